@@ -1,0 +1,114 @@
+"""Isotropic linear elasticity on the cube: stiffness assembly and nodal stresses.
+
+Assembly is scikit-fem's (``linear_elasticity`` bilinear form on an
+``ElementVector`` of ``ElementHex1`` or ``ElementHex2``). Nodal stresses follow
+the convention of CalculiX/Abaqus nodal output: each element's stress is
+evaluated at its own corner vertices and the values of all elements sharing a
+vertex are averaged. For trilinear elements on this rectangular mesh that is
+exactly the extrapolation from the 2x2x2 Gauss points that those codes do.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+from scipy import sparse
+from skfem import Basis, ElementHex1, ElementHex2, ElementVector, asm
+from skfem.models.elasticity import lame_parameters, linear_elasticity
+
+from .mesh import CubeMesh
+
+COMPONENTS = ("xx", "yy", "zz", "yz", "xz", "xy")
+"""Voigt order of the six stress components written to files."""
+
+
+@dataclass
+class ElasticSystem:
+    """The assembled stiffness K (N/m) of one mesh, material and element order."""
+
+    cube: CubeMesh
+    basis: Basis
+    K: sparse.csr_matrix
+    E_Pa: float
+    nu: float
+
+    @cached_property
+    def component_dofs(self) -> np.ndarray:
+        """(3, ndofs_per_component) dof numbers of u_x, u_y, u_z, ordered like ``locations``."""
+        return np.array([self.basis.get_dofs().all(f"u^{c + 1}") for c in range(3)])
+
+    @cached_property
+    def locations(self) -> np.ndarray:
+        """(3, npoints) coordinates (m) of the displacement points (vertices, then mid-edge... for Hex27)."""
+        locs = self.basis.doflocs[:, self.component_dofs]
+        if not (np.allclose(locs[:, 0], locs[:, 1]) and np.allclose(locs[:, 0], locs[:, 2])):
+            raise RuntimeError("component dofs of the vector basis are not aligned by location")
+        return locs[:, 0]
+
+    def dofs_on_plane(self, axis: int, value_m: float) -> np.ndarray:
+        """(3, n) dofs of the displacement points lying on the plane x_axis = value_m."""
+        on = np.isclose(self.locations[axis], value_m, atol=1e-9 * self.cube.side_m)
+        return self.component_dofs[:, on]
+
+    def nodal_displacement(self, u: np.ndarray) -> np.ndarray:
+        """(3, nvertices) displacement (m) at the mesh vertices."""
+        return u[self.basis.nodal_dofs]
+
+
+def assemble(cube: CubeMesh, E_Pa: float, nu: float, order: int = 1) -> ElasticSystem:
+    """Assemble the stiffness matrix of the cube (N/m) for Young's modulus E (Pa) and nu.
+
+    Every element of the uniform tensor mesh is a translate of element 0, so
+    scikit-fem assembles element 0 and its matrix is scattered to all
+    elements (about 20x faster than a full ``asm`` at 20^3; the test suite
+    checks both agree to round-off).
+    """
+    basis = _basis(cube, order)
+    lam, mu = lame_parameters(E_Pa, nu)
+    form = linear_elasticity(lam, mu)
+    dofs = basis.element_dofs  # (ndofs per element, nelems)
+    Ke = asm(form, Basis(cube.mesh, basis.elem, intorder=2 * order, elements=np.array([0])))
+    Ke = Ke[dofs[:, 0]][:, dofs[:, 0]].toarray()
+    rows = np.repeat(dofs, dofs.shape[0], axis=0)  # (n*n, nelems): row a*n+b -> dof a
+    cols = np.tile(dofs, (dofs.shape[0], 1))
+    data = np.broadcast_to(Ke.reshape(-1, 1), rows.shape)
+    K = sparse.coo_matrix((data.ravel(), (rows.ravel(), cols.ravel())), shape=(basis.N, basis.N)).tocsr()
+    return ElasticSystem(cube, basis, K, E_Pa, nu)
+
+
+def assemble_reference(cube: CubeMesh, E_Pa: float, nu: float, order: int = 1) -> sparse.csr_matrix:
+    """Plain scikit-fem assembly over all elements (N/m): the check on :func:`assemble`."""
+    lam, mu = lame_parameters(E_Pa, nu)
+    return asm(linear_elasticity(lam, mu), _basis(cube, order)).tocsr()
+
+
+def _basis(cube: CubeMesh, order: int) -> Basis:
+    element = {1: ElementHex1, 2: ElementHex2}[order]()
+    return Basis(cube.mesh, ElementVector(element), intorder=2 * order)
+
+
+def nodal_stress(system: ElasticSystem, u: np.ndarray) -> np.ndarray:
+    """(3, 3, nvertices) Cauchy stress (Pa), element corner values averaged at each vertex."""
+    mesh = system.cube.mesh
+    corners = ElementHex1().doflocs.T  # reference coordinates of the 8 vertices, in mesh.t order
+    corner_basis = Basis(mesh, system.basis.elem, quadrature=(corners, np.ones(corners.shape[1])))
+    grad = corner_basis.interpolate(u).grad  # (3, 3, nelems, 8): du_i/dx_j at each element corner
+    strain = 0.5 * (grad + grad.transpose(1, 0, 2, 3))
+    lam, mu = lame_parameters(system.E_Pa, system.nu)
+    trace = np.einsum("ii...->...", strain)
+    stress = 2 * mu * strain + lam * trace * np.eye(3)[:, :, None, None]
+    vertex = mesh.t.T  # (nelems, 8) vertex of each corner, same order as the quadrature points
+    count = np.bincount(vertex.ravel(), minlength=mesh.nvertices)
+    out = np.empty((3, 3, mesh.nvertices))
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = np.bincount(vertex.ravel(), weights=stress[i, j].ravel(), minlength=mesh.nvertices)
+    return out / count
+
+
+def voigt(stress: np.ndarray) -> np.ndarray:
+    """(6, n) Voigt components (xx, yy, zz, yz, xz, xy) of a (3, 3, n) tensor field."""
+    pairs = [(0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1)]
+    return np.array([stress[i, j] for i, j in pairs])

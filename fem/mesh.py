@@ -1,0 +1,63 @@
+"""Hexahedral tensor mesh of the cube and its named node sets.
+
+The cube occupies [0, L]^3 with z the loading axis; the bottom platen touches
+z = 0 and the top platen z = L (DESIGN.md conventions).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from skfem import MeshHex
+
+
+@dataclass(frozen=True)
+class CubeMesh:
+    """A cells^3 hexahedral mesh of a cube of side ``side_m`` (m)."""
+
+    mesh: MeshHex
+    side_m: float
+    cells: int
+
+    @property
+    def spacing_m(self) -> float:
+        return self.side_m / self.cells
+
+    @property
+    def grid_index(self) -> np.ndarray:
+        """(3, nnodes) integer lattice index (i, j, k) of every mesh vertex."""
+        return np.rint(self.mesh.p / self.spacing_m).astype(np.int64)
+
+    def nodes_on_plane(self, axis: int, index: int) -> np.ndarray:
+        """Vertices on the lattice plane ``x_axis = index * h``."""
+        return np.flatnonzero(self.grid_index[axis] == index)
+
+    @property
+    def bottom_nodes(self) -> np.ndarray:
+        return self.nodes_on_plane(2, 0)
+
+    @property
+    def top_nodes(self) -> np.ndarray:
+        return self.nodes_on_plane(2, self.cells)
+
+    def nearest_node(self, point_m) -> int:
+        """Index of the vertex nearest to ``point_m`` (m)."""
+        d = np.linalg.norm(self.mesh.p - np.asarray(point_m, dtype=float)[:, None], axis=0)
+        return int(np.argmin(d))
+
+    def to_lattice(self, nodal: np.ndarray) -> np.ndarray:
+        """Rearrange a nodal array (..., nnodes) into (..., n+1, n+1, n+1) indexed [i, j, k]."""
+        n1 = self.cells + 1
+        i, j, k = self.grid_index
+        out = np.empty(nodal.shape[:-1] + (n1, n1, n1), dtype=nodal.dtype)
+        out[..., i, j, k] = nodal
+        return out
+
+
+def cube_mesh(side_m: float, cells: int) -> CubeMesh:
+    """Uniform ``cells``^3 hexahedral mesh of [0, side_m]^3."""
+    if cells < 1:
+        raise ValueError(f"cells = {cells} must be >= 1")
+    x = np.linspace(0.0, side_m, cells + 1)
+    return CubeMesh(MeshHex.init_tensor(x, x, x), side_m, cells)

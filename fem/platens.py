@@ -1,0 +1,240 @@
+"""Platen conditions of the compression test (Yu, Tung & Weng 2008, section 4.1).
+
+Both platens are rigid; the top one moves down by ``delta`` (m), the bottom one
+is held in z. Laterally:
+
+- ``fixed``: both contact faces held in x and y (full adhesion);
+- ``top-frictionless``: bottom held in x, y; top free to slide;
+- ``both-frictionless``: both free to slide; the three in-plane rigid-body
+  modes (two translations, rotation about z) are removed by a statically
+  determinate support of three dofs at the bottom-face centre, which carries
+  no load, so the exact answer sigma_zz = -E * strain is uniform;
+- ``coulomb``: Coulomb friction mu on both platens, solved per contact point
+  (see :func:`solve_coulomb`); mu = 0 is both-frictionless, large mu fixed.
+
+The reaction force is the z-component of K u summed over the top contact
+points: negative in compression (the platen pushes the specimen down).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import sparse
+
+from .elasticity import ElasticSystem
+from .linsolve import SolveInfo, make_solver, solve_with_prescribed
+
+
+class ContactNotConverged(RuntimeError):
+    """The Coulomb stick/slip iteration reached its limit without converging."""
+
+
+@dataclass
+class PlatenSolution:
+    """Displacement (m) of one platen condition and what it took to get it."""
+
+    bc: str
+    u: np.ndarray
+    solves: list[SolveInfo]
+    contact: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class ContactFaces:
+    """Displacement points on the two contact faces and their dofs (columns x, y, z)."""
+
+    bottom: np.ndarray  # (npts, 3) dofs
+    top: np.ndarray
+
+    @classmethod
+    def of(cls, system: ElasticSystem) -> "ContactFaces":
+        L = system.cube.side_m
+        return cls(system.dofs_on_plane(2, 0.0).T, system.dofs_on_plane(2, L).T)
+
+    @property
+    def both(self) -> np.ndarray:
+        return np.vstack([self.bottom, self.top])
+
+
+def normal_prescription(faces: ContactFaces, delta_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """z-dofs of both faces and their values: 0 at the bottom, -delta at the top (m)."""
+    dofs = np.concatenate([faces.bottom[:, 2], faces.top[:, 2]])
+    values = np.concatenate([np.zeros(len(faces.bottom)), np.full(len(faces.top), -delta_m)])
+    return dofs, values
+
+
+def rigid_mode_support(system: ElasticSystem) -> np.ndarray:
+    """Three dofs that remove the in-plane rigid modes: x, y at the bottom centre, y at its +x neighbour.
+
+    On an even mesh both points lie on symmetry planes where these
+    displacements vanish, so the support carries no load.
+    """
+    L = system.cube.side_m
+    pts = system.locations
+    on_bottom = np.flatnonzero(np.isclose(pts[2], 0.0, atol=1e-9 * L))
+    centre = np.array([L / 2, L / 2, 0.0])
+    d = np.linalg.norm(pts[:, on_bottom] - centre[:, None], axis=0)
+    a = on_bottom[np.argmin(d)]
+    along_x = on_bottom[(np.abs(pts[1, on_bottom] - pts[1, a]) < 1e-9 * L) & (pts[0, on_bottom] > pts[0, a] + 1e-9 * L)]
+    b = along_x[np.argmin(pts[0, along_x])]
+    dofs = system.component_dofs
+    return np.array([dofs[0, a], dofs[1, a], dofs[1, b]])
+
+
+def solve_condition(
+    system: ElasticSystem,
+    bc: str,
+    delta_m: float,
+    *,
+    mu: float = 0.0,
+    method: str = "auto",
+    tol: float = 1e-10,
+    contact_tol: float = 1e-8,
+    contact_max_iter: int = 2000,
+    near_null: np.ndarray | None = None,
+) -> PlatenSolution:
+    """Displacement of the cube under platen condition ``bc`` for a platen travel of ``delta_m`` (m)."""
+    faces = ContactFaces.of(system)
+    if bc == "coulomb":
+        return solve_coulomb(system, faces, delta_m, mu, method, tol, contact_tol, contact_max_iter)
+    if bc == "fixed":
+        lateral = np.concatenate([faces.bottom[:, :2].ravel(), faces.top[:, :2].ravel()])
+    elif bc == "top-frictionless":
+        lateral = faces.bottom[:, :2].ravel()
+    elif bc == "both-frictionless":
+        lateral = rigid_mode_support(system)
+    else:
+        raise ValueError(f"bc = '{bc}' is not one of fixed, top-frictionless, both-frictionless, coulomb")
+    nz, vz = normal_prescription(faces, delta_m)
+    prescribed = np.concatenate([nz, lateral])
+    values = np.concatenate([vz, np.zeros(lateral.size)])
+    f = np.zeros(system.K.shape[0])
+    u, info = solve_with_prescribed(system.K, f, prescribed, values, method, tol, near_null=near_null)
+    return PlatenSolution(bc, u, [info])
+
+
+def solve_coulomb(
+    system: ElasticSystem,
+    faces: ContactFaces,
+    delta_m: float,
+    mu: float,
+    method: str,
+    tol: float,
+    contact_tol: float,
+    max_iter: int,
+) -> PlatenSolution:
+    """Coulomb friction mu on both platens, by the alternating direction method of multipliers.
+
+    Per contact point p the platen's tangential force t_p (N) obeys
+    Coulomb's law against the normal force N_p (N): stick (u_t,p = 0) while
+    |t_p| <= mu N_p, else slip with t_p = -mu N_p u_t,p / |u_t,p|. For given
+    bounds g_p = mu N_p (Tresca friction) the displacement minimises
+    1/2 u'Ku + sum_p g_p |u_t,p|, a convex problem that ADMM splits into a
+    linear solve with the fixed matrix K + rho P'P (factorised or
+    preconditioned once) and a closed-form shrinkage per point (Glowinski
+    1984; Boyd et al. 2011, section 6.3). The bounds follow N_p from the
+    current iterate (the usual fixed point from Tresca to Coulomb). The
+    loading is proportional and the law positively homogeneous, so one load
+    step gives the same answer as an incremental path.
+
+    Converged when the consensus gap |u_t - z| and the change of z per step
+    are below ``contact_tol`` x delta, and the friction forces change by less
+    than ``contact_tol`` x max N_p.
+    """
+    pts = faces.both
+    nb = len(faces.bottom)
+    tdofs = pts[:, :2]
+    nz, vz = normal_prescription(faces, delta_m)
+    K = system.K
+    n = K.shape[0]
+    free = np.setdiff1d(np.arange(n), nz)
+    position = np.full(n, -1)
+    position[free] = np.arange(free.size)
+    tpos = position[tdofs]  # (npts, 2) position of the tangential dofs among the free dofs
+    rho = 0.3 * float(K.diagonal()[tdofs].mean())  # measured: 33-73 ADMM iterations for mu in [0, 10] at 10^3
+    Kf = K[free]
+    A = Kf[:, free].tocsr() + sparse.csr_matrix(
+        (np.full(tpos.size, rho), (tpos.ravel(), tpos.ravel())), shape=(free.size, free.size)
+    )
+    rhs_dirichlet = -(Kf[:, nz] @ vz)
+    solve, used = make_solver(A, method, tol)
+    sign = np.where(np.arange(len(pts)) < nb, 1.0, -1.0)  # compressive normal force is +g_z at bottom, -g_z at top
+    u = np.zeros(n)
+    u[nz] = vz
+    z = np.zeros((len(pts), 2))
+    w = np.zeros((len(pts), 2))  # scaled multiplier: tangential force on the specimen = -rho w
+    g = np.zeros(len(pts))
+    x = None
+    cg_iterations = 0
+    history = []
+    for iteration in range(1, max_iter + 1):
+        rhs = rhs_dirichlet.copy()
+        np.add.at(rhs, tpos.ravel(), (rho * (z - w)).ravel())
+        x, its = solve(rhs, x)
+        cg_iterations += its
+        u[free] = x
+        ut = u[tdofs]
+        v = ut + w
+        size = np.linalg.norm(v, axis=1)
+        normal = sign * (K[pts[:, 2]] @ u)
+        g_new = mu * np.maximum(normal, 0.0)
+        keep = np.maximum(0.0, 1.0 - g_new / (rho * np.where(size > 0, size, 1.0)))
+        z_new = v * keep[:, None]
+        w = v - z_new
+        gap = float(np.abs(ut - z_new).max()) / delta_m
+        step = float(np.abs(z_new - z).max()) / delta_m
+        force_change = float(np.abs(g_new - g).max()) / max(float(normal.max()), 1e-300)
+        history.append(max(gap, step, force_change))
+        z, g = z_new, g_new
+        if history[-1] <= contact_tol and iteration > 1:
+            break
+    else:
+        raise ContactNotConverged(
+            f"Coulomb contact (mu = {mu}) did not converge in {max_iter} iterations "
+            f"(last relative change {history[-1]:.3e} > contact_tol {contact_tol:g}); "
+            "raise contact_max_iter or loosen contact_tol"
+        )
+    stick = ~np.any(z != 0.0, axis=1)
+    point = _point_index(system, pts[:, 2])
+    contact = {
+        "mu": mu,
+        "method": "ADMM (Tresca shrinkage per point, Coulomb bound from the current normal force)",
+        "penalty_rho_N_per_m": rho,
+        "iterations": iteration,
+        "linear_solver": used,
+        "linear_iterations": cg_iterations,
+        "converged": True,
+        "relative_change_history": history,
+        "stick": stick,
+        "points_m": system.locations[:, point],
+        "face": np.where(np.arange(len(pts)) < nb, "bottom", "top"),
+        "tangential_force_N": -rho * w,
+        "normal_force_N": normal,
+        "slip_m": z,
+        "slip_fraction_bottom": float(1 - stick[:nb].mean()),
+        "slip_fraction_top": float(1 - stick[nb:].mean()),
+        "tensile_contact_points": int((normal < 0).sum()),
+    }
+    info = SolveInfo(used, int(free.size), cg_iterations, float("nan"))
+    return PlatenSolution("coulomb", u, [info], contact)
+
+
+def _point_index(system: ElasticSystem, zdofs: np.ndarray) -> np.ndarray:
+    """Displacement-point index of each z-dof."""
+    lookup = np.empty(system.K.shape[0], dtype=np.int64)
+    lookup[system.component_dofs[2]] = np.arange(system.component_dofs.shape[1])
+    return lookup[zdofs]
+
+
+def reactions(system: ElasticSystem, u: np.ndarray) -> dict[str, float]:
+    """Platen reaction forces (N): z at top and bottom, and the lateral resultants."""
+    g = system.K @ u
+    faces = ContactFaces.of(system)
+    return {
+        "top_z_N": float(g[faces.top[:, 2]].sum()),
+        "bottom_z_N": float(g[faces.bottom[:, 2]].sum()),
+        "top_x_N": float(g[faces.top[:, 0]].sum()),
+        "top_y_N": float(g[faces.top[:, 1]].sum()),
+    }
