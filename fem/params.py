@@ -67,10 +67,10 @@ class FemConfig(BaseModel):
         "fixed", "-", "platen condition"
     )
     mu: float = _param(0.0, "1", "Coulomb friction coefficient of both platens (bc = coulomb)", ge=0, le=1e6)
-    contact_tol: float = _param(1e-10, "1", "relative tolerance of the Coulomb contact iteration", gt=0, lt=1e-2)
-    contact_max_iter: int = _param(200, "1", "iteration limit of the Coulomb contact iteration", ge=1, le=10000)
-    solver: Literal["auto", "direct", "amg"] = _param(
-        "auto", "-", "linear solver: direct (SuperLU), amg (pyamg-preconditioned CG), auto picks by size"
+    contact_tol: float = _param(1e-9, "1", "relative tolerance of the Coulomb contact iteration", gt=0, lt=1e-2)
+    contact_max_iter: int = _param(2000, "1", "iteration limit of the Coulomb contact iteration", ge=1, le=10000)
+    solver: Literal["auto", "direct", "cg", "amg"] = _param(
+        "auto", "-", "linear solver: direct (SuperLU), cg (Jacobi-CG), amg (pyamg-CG); auto picks by size"
     )
     solver_tol: float = _param(1e-10, "1", "relative residual of the iterative solver", gt=0, lt=1e-3)
     slices: int = _param(5, "1", "number of slices from the outer face to the centre", ge=2, le=32)

@@ -24,7 +24,7 @@ import numpy as np
 from scipy import sparse
 
 from .elasticity import ElasticSystem
-from .linsolve import SolveInfo, make_solver, solve_with_prescribed
+from .linsolve import SolveInfo, make_solver, relative_residual, solve_with_prescribed
 
 
 class ContactNotConverged(RuntimeError):
@@ -217,7 +217,7 @@ def solve_coulomb(
         "slip_fraction_top": float(1 - stick[nb:].mean()),
         "tensile_contact_points": int((normal < 0).sum()),
     }
-    info = SolveInfo(used, int(free.size), cg_iterations, float("nan"))
+    info = SolveInfo(used, int(free.size), cg_iterations, relative_residual(A, x, rhs))
     return PlatenSolution("coulomb", u, [info], contact)
 
 
