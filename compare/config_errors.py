@@ -51,7 +51,8 @@ def describe(error: ValidationError, model: type[BaseModel], flags: dict[str, st
             parts.append(f"unknown parameter '{name}' (known: {known})")
             continue
         if info is None:
-            parts.append(f"{shown}: {e['msg']}")
+            message = e["msg"].removeprefix("Value error, ")
+            parts.append(message if name == "config" else f"{shown}: {message}")
             continue
         unit = (info.json_schema_extra or {}).get("unit", "?")
         unit_text = "dimensionless" if unit == "1" else ("no unit" if unit == "-" else unit)

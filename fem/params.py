@@ -79,10 +79,23 @@ class FemConfig(BaseModel):
     )
     failure: FailureCriterion = Field(default_factory=FailureCriterion)
 
+    @model_validator(mode="before")
+    @classmethod
+    def _default_slices_fit_the_mesh(cls, data):
+        """Without an explicit ``slices``, show 5 slices or as many distinct planes as a coarse mesh has."""
+        if isinstance(data, dict) and "slices" not in data and isinstance(data.get("cells"), int):
+            data = {**data, "slices": max(2, min(5, data["cells"] // 2 + 1))}
+        return data
+
     @model_validator(mode="after")
-    def _check_mu_only_for_coulomb(self) -> "FemConfig":
+    def _check_combinations(self) -> "FemConfig":
         if self.bc != "coulomb" and self.mu != 0.0:
             raise ValueError(f"mu = {self.mu} is only used with bc = 'coulomb' (got bc = '{self.bc}')")
+        if self.slices > self.cells // 2 + 1:
+            raise ValueError(
+                f"slices = {self.slices} needs distinct lattice planes from the outer face to the centre: "
+                f"at most cells//2 + 1 = {self.cells // 2 + 1} for cells = {self.cells}"
+            )
         return self
 
     @property

@@ -38,8 +38,12 @@ SUMMARY_POINTS = {
 }
 """Reported points as fractions of the side L."""
 
+# field, colour-bar label, display scale; sigma_zz is drawn compression-positive so that the paper's
+# "hot" colours (red first) mark the most compressed regions, as in its Figures 5a and 6a
+
+
 SLICE_FIELDS = {
-    "sigma_zz": ("sigma_zz_Pa", "sigma_zz (MPa)", 1e-6),
+    "sigma_zz": ("sigma_zz_Pa", "-sigma_zz, compression positive (MPa)", -1e-6),
     "von_mises": ("von_mises_Pa", "von Mises stress (MPa)", 1e-6),
     "failure_index": ("failure_index", "failure index max(Mohr-Coulomb, Rankine) (1)", 1.0),
 }
