@@ -18,6 +18,7 @@ from scipy import sparse
 from skfem import Basis, ElementHex1, ElementHex2, ElementVector, asm
 from skfem.models.elasticity import lame_parameters, linear_elasticity
 
+from .linsolve import rigid_body_modes
 from .mesh import CubeMesh
 
 COMPONENTS = ("xx", "yy", "zz", "yz", "xz", "xy")
@@ -46,6 +47,11 @@ class ElasticSystem:
         if not (np.allclose(locs[:, 0], locs[:, 1]) and np.allclose(locs[:, 0], locs[:, 2])):
             raise RuntimeError("component dofs of the vector basis are not aligned by location")
         return locs[:, 0]
+
+    @cached_property
+    def rigid_body_modes(self) -> np.ndarray:
+        """(ndofs, 6) rigid translations and rotations: the near-null space for AMG."""
+        return rigid_body_modes(self.locations, self.component_dofs, self.K.shape[0])
 
     def dofs_on_plane(self, axis: int, value_m: float) -> np.ndarray:
         """(3, n) dofs of the displacement points lying on the plane x_axis = value_m."""

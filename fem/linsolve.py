@@ -7,12 +7,13 @@ Three methods, chosen by ``method``:
 - ``amg``: conjugate gradients preconditioned by pyamg smoothed aggregation
   with the six rigid-body modes as near-null space.
 
-Measured on the 2-core development machine for the fixed cube (see
-``benchmarks/fem_conditions.py``): SuperLU needs 7 s to factorise 20^3 and
-does not finish at 40^3; Jacobi-CG solves 20^3 in 0.13 s (98 iterations) and
-40^3 in 2.2 s (197 iterations), while pyamg needs 0.9 s and 10 s (its setup
-and Python-level cycles dominate at these sizes). ``auto`` therefore takes
-``direct`` for small systems and ``cg`` otherwise.
+Measured on the 2-core development machine for the fixed cube
+(``python benchmarks/fem_solvers.py``): SuperLU takes 6.3 s at 20^3 and does
+not finish at 40^3 (over 6 GB); Jacobi-CG solves 20^3 in 0.15 s (98
+iterations) and 40^3 in 3.0 s (197 iterations); pyamg-CG takes 0.9 s and
+10 s (its setup and Python-level cycles dominate at these sizes). ``auto``
+therefore takes ``direct`` for small systems (exact, and factorised once for
+the Coulomb iteration) and ``cg`` otherwise.
 """
 
 from __future__ import annotations

@@ -93,7 +93,6 @@ def solve_condition(
     tol: float = 1e-10,
     contact_tol: float = 1e-8,
     contact_max_iter: int = 2000,
-    near_null: np.ndarray | None = None,
 ) -> PlatenSolution:
     """Displacement of the cube under platen condition ``bc`` for a platen travel of ``delta_m`` (m)."""
     faces = ContactFaces.of(system)
@@ -111,6 +110,7 @@ def solve_condition(
     prescribed = np.concatenate([nz, lateral])
     values = np.concatenate([vz, np.zeros(lateral.size)])
     f = np.zeros(system.K.shape[0])
+    near_null = system.rigid_body_modes if method == "amg" else None
     u, info = solve_with_prescribed(system.K, f, prescribed, values, method, tol, near_null=near_null)
     return PlatenSolution(bc, u, [info])
 
@@ -159,7 +159,7 @@ def solve_coulomb(
         (np.full(tpos.size, rho), (tpos.ravel(), tpos.ravel())), shape=(free.size, free.size)
     )
     rhs_dirichlet = -(Kf[:, nz] @ vz)
-    solve, used = make_solver(A, method, tol)
+    solve, used = make_solver(A, method, tol, system.rigid_body_modes[free] if method == "amg" else None)
     sign = np.where(np.arange(len(pts)) < nb, 1.0, -1.0)  # compressive normal force is +g_z at bottom, -g_z at top
     u = np.zeros(n)
     u[nz] = vz
