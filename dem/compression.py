@@ -1,0 +1,128 @@
+"""Step (7): the platens move toward each other at constant speed until past the peak.
+
+The curve is recorded every ``record_every`` steps; the run proceeds in
+chunks of ``CHUNK`` steps (the neighbour list is rebuilt at each chunk start,
+so a run resumed from a checkpoint at a chunk boundary repeats the
+uninterrupted run bit for bit), and a checkpoint is written every
+``checkpoint_every`` steps.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from . import kernels as K
+from .specimen import Specimen
+
+CHUNK = 2000
+"""Steps between stop checks (and neighbour-list rebuilds)."""
+
+CURVE_COLUMNS = (
+    "step", "time_s", "platen_displacement_m", "axial_strain", "axial_stress_Pa", "axial_force_N",
+    "lateral_strain", "bonds_broken_tensile", "bonds_broken_shear",
+)
+
+
+@dataclass
+class Loading:
+    """Reference geometry of the test and the curve so far."""
+
+    start_step: int
+    height0_m: float
+    width0_m: float
+    rows: list = field(default_factory=list)  # curve rows, CURVE_COLUMNS order
+
+    @property
+    def curve(self) -> np.ndarray:
+        return np.array(self.rows, dtype=float).reshape(-1, len(CURVE_COLUMNS))
+
+    def peak(self) -> tuple[float, int]:
+        stress = self.curve[:, 4]
+        k = int(np.argmax(stress)) if len(stress) else 0
+        return (float(stress[k]) if len(stress) else 0.0), k
+
+
+def start_loading(spec: Specimen) -> Loading:
+    """Set the platen speeds and take the reference height and width (m)."""
+    c = spec.config
+    spec.wall_vel[K.BOTTOM] = c.platen_speed_m_s
+    spec.wall_vel[K.TOP] = -c.platen_speed_m_s
+    height = float(spec.wall_pos[K.TOP] - spec.wall_pos[K.BOTTOM])
+    width = float(K.middle_width(spec.pos, spec.radius, *middle_band(spec, height)))
+    return Loading(spec.step, height, width)
+
+
+def middle_band(spec: Specimen, height: float) -> tuple[float, float]:
+    """The band of the middle half of the height (m), where the lateral strain is measured."""
+    centre = 0.5 * (spec.wall_pos[K.BOTTOM] + spec.wall_pos[K.TOP])
+    return centre - height / 4, centre + height / 4
+
+
+def curve_rows(records: np.ndarray, loading: Loading, spec: Specimen) -> list[list[float]]:
+    """Recorder rows -> curve rows (SI; compression positive)."""
+    c = spec.config
+    rows = []
+    for r in records:
+        height = r[K.REC_TOP] - r[K.REC_BOTTOM]
+        disp = loading.height0_m - height
+        force = 0.5 * (r[K.REC_FTOP] - r[K.REC_FBOTTOM])
+        rows.append([
+            r[K.REC_STEP] - loading.start_step, (r[K.REC_STEP] - loading.start_step) * spec.dt, disp,
+            disp / loading.height0_m, force / (loading.width0_m * c.thickness_m), force,
+            (r[K.REC_WIDTH] - loading.width0_m) / loading.width0_m, r[K.REC_TENSILE], r[K.REC_SHEAR],
+        ])
+    return rows
+
+
+def finished(loading: Loading, stop_fraction: float, max_strain: float) -> str | None:
+    """Why the test is over, or None: past the peak below stop_fraction x peak, or at max_strain."""
+    curve = loading.curve
+    if not len(curve):
+        return None
+    peak, k = loading.peak()
+    if peak > 0 and k < len(curve) - 1 and curve[-1, 4] < stop_fraction * peak:
+        return f"stress fell below {stop_fraction:g} x peak"
+    if curve[-1, 3] >= max_strain:
+        return f"reached max_strain {max_strain:g}"
+    return None
+
+
+def compress(spec: Specimen, loading: Loading, checkpoint: Callable[[Specimen, Loading], None] | None = None,
+             progress: Callable[[str], None] = lambda _: None) -> str:
+    """Run the platen test until ``finished``; returns the reason it stopped."""
+    c = spec.config
+    since_checkpoint = 0
+    while True:
+        band = middle_band(spec, loading.height0_m)
+        records = spec.run(CHUNK, c.record_every, band=band)
+        loading.rows.extend(curve_rows(records, loading, spec))
+        since_checkpoint += CHUNK
+        reason = finished(loading, c.stop_fraction, c.max_strain)
+        last = loading.curve[-1]
+        peak, _ = loading.peak()
+        progress(
+            f"loading: step {int(last[0])}, strain {last[3]:.4%}, stress {last[4] / 1e6:.2f} MPa "
+            f"(peak {peak / 1e6:.2f}), cracks {int(last[7])} tensile / {int(last[8])} shear"
+        )
+        if checkpoint is not None and (since_checkpoint >= c.checkpoint_every or reason):
+            checkpoint(spec, loading)
+            since_checkpoint = 0
+        if reason:
+            return reason
+
+
+def save_loading(path: Path, loading: Loading) -> None:
+    """The loading record as .npz (atomic), beside the specimen checkpoint."""
+    tmp = Path(path).with_name(f".{Path(path).stem}.partial.npz")
+    np.savez(tmp, start_step=loading.start_step, height0_m=loading.height0_m, width0_m=loading.width0_m,
+             curve=loading.curve)
+    tmp.replace(path)
+
+
+def load_loading(path: Path) -> Loading:
+    with np.load(path) as d:
+        return Loading(int(d["start_step"]), float(d["height0_m"]), float(d["width0_m"]), d["curve"].tolist())

@@ -1,0 +1,132 @@
+"""Specimen genesis: the paper's steps (1)-(6) (Yu, Tung & Weng 2008, section 4.2).
+
+(1) fill the walled box with disks, (2) expand their radii to the target
+porosity, (3) relax to the stated unbalanced-force ratio, (4) install bonds on
+the contacts (gap below ``bond_gap_tol`` x mean radius), (5) remove the side
+walls, (6) relax again. Step (7), the platen test, is in ``compression``.
+Every random draw comes from ``numpy.random.default_rng(config.seed)``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from . import kernels as K
+from .params import DemConfig
+from .specimen import Specimen
+
+EXPANSION_START = 0.6
+"""Disks are placed at this fraction of their final radius and grown to it."""
+EXPANSION_STEPS = 4000
+RELAX_CHUNK = 500
+POROSITY_TOL = 0.002
+MAX_POROSITY_ROUNDS = 8
+
+
+@dataclass
+class GenesisReport:
+    n_particles: int
+    n_bonds: int
+    porosity: float
+    porosity_target: float
+    unbalanced_ratio: float
+    relax_steps: int
+    genesis_cracks: int
+    dt_s: float
+    dt_critical_s: float
+
+
+def sample_radii(config: DemConfig, rng: np.random.Generator) -> np.ndarray:
+    """Uniform radii in [r_min, r_max] whose disk area fills (1 - porosity) of the box, exactly."""
+    target = (1.0 - config.porosity) * config.width_m * config.height_m
+    mean_area = math.pi * config.r_min_m**2 * (1 + config.radius_ratio + config.radius_ratio**2) / 3
+    radii = rng.uniform(config.r_min_m, config.r_max_m, size=int(1.5 * target / mean_area) + 10)
+    n = int(np.searchsorted(np.cumsum(math.pi * radii**2), target)) + 1
+    radii = radii[:n]
+    return radii * math.sqrt(target / (math.pi * float((radii**2).sum())))
+
+
+def new_specimen(config: DemConfig) -> Specimen:
+    """Step (1): random centres in the box, radii shrunk to EXPANSION_START of their final value."""
+    rng = np.random.default_rng(config.seed)
+    radii = sample_radii(config, rng)
+    W, H = config.width_m, config.height_m
+    margin = radii * EXPANSION_START
+    pos = np.column_stack([rng.uniform(margin, W - margin), rng.uniform(margin, H - margin)])
+    spec = Specimen(pos=pos, radius=radii.copy(), config=config)
+    spec.wall_pos[:] = (0.0, H, 0.0, W)
+    spec.wall_active[:] = True
+    spec.friction = 0.0  # frictionless genesis packs densely (PFC practice)
+    spec.set_time_step(config.dt_s)
+    return spec
+
+
+def relax(spec: Specimen, config: DemConfig) -> int:
+    """Cycle until the unbalanced-force ratio is below ``config.unbalanced_ratio``; returns the steps taken."""
+    steps = 0
+    while steps < config.relax_max_steps:
+        spec.run(RELAX_CHUNK, RELAX_CHUNK)
+        steps += RELAX_CHUNK
+        if spec.unbalanced_ratio() < config.unbalanced_ratio:
+            return steps
+    raise RuntimeError(
+        f"relaxation did not reach unbalanced ratio {config.unbalanced_ratio:g} in {steps} steps "
+        f"(now {spec.unbalanced_ratio():.3g}); raise relax_max_steps or unbalanced_ratio"
+    )
+
+
+def make_specimen(config: DemConfig, progress: Callable[[str], None] = lambda _: None) -> tuple[Specimen, GenesisReport]:
+    """Steps (1)-(6): a relaxed, bonded specimen standing between the platens."""
+    spec = new_specimen(config)
+    final = spec.radius.copy()
+    progress(f"genesis: {spec.n} disks, r = {final.min() * 1e3:.3f}-{final.max() * 1e3:.3f} mm, dt = {spec.dt:.3g} s")
+    # (2) expand radii to the target porosity
+    stages = 20
+    for k in range(1, stages + 1):
+        spec.radius[:] = final * (EXPANSION_START + (1 - EXPANSION_START) * k / stages)
+        spec.run(EXPANSION_STEPS // stages, EXPANSION_STEPS)
+    box = (0.0, config.width_m, 0.0, config.height_m)
+    steps = relax(spec, config)
+    # (3) relax; overlaps hide area, so grow the radii until the measured porosity meets the target
+    for _ in range(MAX_POROSITY_ROUNDS):
+        n_now = spec.porosity(box)
+        if abs(n_now - config.porosity) <= POROSITY_TOL:
+            break
+        spec.radius[:] *= math.sqrt((1 - config.porosity) / (1 - n_now))
+        steps += relax(spec, config)
+    progress(f"genesis: packed, porosity {spec.porosity(box):.4f} (target {config.porosity}), {steps} steps")
+    # (4) bonds on contacts within the gap tolerance
+    i, j = spec.pi[: spec.n_pairs], spec.pj[: spec.n_pairs]
+    gap = np.linalg.norm(spec.pos[j] - spec.pos[i], axis=1) - spec.radius[i] - spec.radius[j]
+    spec.state[: spec.n_pairs] = np.where(gap <= config.bond_gap_tol * spec.radius.mean(), K.BONDED, K.UNBONDED)
+    spec.friction = config.friction
+    porosity = spec.porosity(box)
+    # (5) remove the side walls, (6) relax again
+    spec.wall_active[K.LEFT] = spec.wall_active[K.RIGHT] = False
+    steps += relax(spec, config)
+    install_platens(spec, config)
+    report = GenesisReport(
+        n_particles=spec.n, n_bonds=spec.n_bonds, porosity=porosity, porosity_target=config.porosity,
+        unbalanced_ratio=spec.unbalanced_ratio(), relax_steps=steps, genesis_cracks=spec.n_cracks,
+        dt_s=spec.dt, dt_critical_s=spec.dt_critical,
+    )
+    progress(f"genesis: {report.n_bonds} bonds, {report.genesis_cracks} broke while the side walls came off")
+    spec.n_cracks = 0
+    spec.broken[:] = 0
+    return spec, report
+
+
+def install_platens(spec: Specimen, config: DemConfig) -> None:
+    """Platen condition: bonded (touching particles stick; others rub with the particle friction),
+    frictional (Coulomb platen_friction) or frictionless."""
+    if config.platen == "bonded":
+        touching = spec.wall_normal_force[:, (K.BOTTOM, K.TOP)] > 0.0
+        spec.wall_bonded[:, K.BOTTOM] = touching[:, 0]
+        spec.wall_bonded[:, K.TOP] = touching[:, 1]
+        spec.platen_friction = config.friction
+    else:
+        spec.platen_friction = config.platen_friction if config.platen == "frictional" else 0.0

@@ -1,0 +1,223 @@
+"""The particle specimen: flat state arrays, the material constants, and stepping.
+
+``Specimen`` owns every array the kernels read or write (allocated once) and
+advances them with :func:`dem.kernels.run_steps`. Its whole state saves to
+and loads from one ``.npz`` file, so genesis and loading can stop and resume
+with the same result.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import kernels as K
+from .params import DemConfig
+
+PAIRS_PER_PARTICLE = 8
+"""Capacity of the pair list per particle (2-D disks have at most about 6 neighbours within the skin)."""
+
+
+class TimeStepError(ValueError):
+    """A time step above the critical step."""
+
+
+def critical_time_step(radius: np.ndarray, density: float, thickness: float, kn: float, ks: float, wall_kn: float) -> float:
+    """Critical step (s) of the explicit scheme for the stiffest, lightest particle.
+
+    A mass m on a spring k is stable for dt < 2 sqrt(m / k). A disk can carry
+    about six contacts, and its rotation about a contact sees a stiffness up to
+    2 ks (I = m r^2 / 2), so k = 6 max(kn, wall_kn, 2 ks) with the smallest
+    mass: dt_crit = 2 sqrt(m_min / k).
+    """
+    m_min = density * math.pi * float(radius.min()) ** 2 * thickness
+    k = 6.0 * max(kn, wall_kn, 2.0 * ks)
+    return 2.0 * math.sqrt(m_min / k)
+
+
+@dataclass
+class Specimen:
+    """All state of one DEM run (SI units)."""
+
+    pos: np.ndarray  # (n, 2) m
+    radius: np.ndarray  # (n,) m
+    config: DemConfig = field(repr=False)
+    dt: float = 0.0
+    step: int = 0
+    vel: np.ndarray = None  # (n, 2) m/s
+    omega: np.ndarray = None  # (n,) rad/s
+    n_pairs: int = 0
+    pi: np.ndarray = None
+    pj: np.ndarray = None
+    state: np.ndarray = None  # UNBONDED / BONDED per pair
+    shear: np.ndarray = None  # N, shear force on j along t
+    normal: np.ndarray = None  # N, normal force, compression positive
+    pb: np.ndarray = None  # (capacity, 3) parallel-bond normal force N, shear force N, moment N m
+    ref_pos: np.ndarray = None
+    wall_pos: np.ndarray = None  # bottom y, top y, left x, right x (m)
+    wall_vel: np.ndarray = None  # rates of wall_pos (m/s)
+    wall_active: np.ndarray = None
+    wall_shear: np.ndarray = None  # (n, 4) N
+    wall_bonded: np.ndarray = None  # (n, 4) 1 where a particle is bonded to a platen
+    wall_normal_force: np.ndarray = None  # (n, 4) N
+    cracks: np.ndarray = None  # (capacity, 5): step, x m, y m, mode, normal angle rad
+    n_cracks: int = 0
+    broken: np.ndarray = None  # (2,) tensile, shear
+    friction: float = 0.0  # inter-particle Coulomb coefficient in force (genesis uses 0)
+    platen_friction: float = 0.0
+
+    SAVED = ("pos", "radius", "vel", "omega", "pi", "pj", "state", "shear", "normal", "pb", "ref_pos",
+             "wall_pos", "wall_vel", "wall_active", "wall_shear", "wall_bonded", "wall_normal_force",
+             "cracks", "broken")
+    SCALARS = ("dt", "step", "n_pairs", "n_cracks", "friction", "platen_friction")
+
+    def __post_init__(self):
+        n = len(self.radius)
+        cap = PAIRS_PER_PARTICLE * n
+        zeros = {
+            "vel": (n, 2), "omega": (n,), "shear": (cap,), "normal": (cap,), "pb": (cap, 3),
+            "wall_shear": (n, 4), "wall_normal_force": (n, 4), "cracks": (cap, 5),
+        }
+        for name, shape in zeros.items():
+            if getattr(self, name) is None:
+                setattr(self, name, np.zeros(shape))
+        if self.pi is None:
+            self.pi = np.zeros(cap, dtype=np.int64)
+            self.pj = np.zeros(cap, dtype=np.int64)
+            self.state = np.zeros(cap, dtype=np.int8)
+        if self.ref_pos is None:
+            self.ref_pos = np.full((n, 2), np.inf)  # forces a first build
+        if self.wall_pos is None:
+            self.wall_pos = np.zeros(4)
+            self.wall_vel = np.zeros(4)
+            self.wall_active = np.zeros(4, dtype=np.bool_)
+        if self.wall_bonded is None:
+            self.wall_bonded = np.zeros((n, 4), dtype=np.int8)
+        if self.broken is None:
+            self.broken = np.zeros(2, dtype=np.int64)
+        c = self.config
+        self.mass = c.density_kg_m3 * math.pi * self.radius**2 * c.thickness_m
+        self.inertia = 0.5 * self.mass * self.radius**2
+        self.fixed = np.zeros(n, dtype=np.bool_)
+        self.force = np.zeros((n, 2))
+        self.moment = np.zeros(n)
+        self._buffers = {
+            "cell_head": np.zeros(4 * n + 64, dtype=np.int64), "cell_next": np.zeros(n, dtype=np.int64),
+            "ci": np.zeros(cap, dtype=np.int64), "cj": np.zeros(cap, dtype=np.int64),
+            "ti": np.zeros(cap, dtype=np.int64), "tj": np.zeros(cap, dtype=np.int64),
+            "tstate": np.zeros(cap, dtype=np.int8), "tshear": np.zeros(cap), "tpb": np.zeros((cap, 3)),
+        }
+        self.wall_force = np.zeros((4, 2))
+
+    # ------------------------------------------------------------------ geometry
+    @property
+    def n(self) -> int:
+        return len(self.radius)
+
+    @property
+    def skin(self) -> float:
+        """Verlet skin (m): a quarter of the smallest radius."""
+        return 0.25 * float(self.radius.min())
+
+    @property
+    def dt_critical(self) -> float:
+        c = self.config
+        return critical_time_step(self.radius, c.density_kg_m3, c.thickness_m, c.kn_N_m, c.ks_N_m, c.wall_kn_N_m)
+
+    def set_time_step(self, dt: float | None) -> None:
+        """Use ``dt`` (s) or, if None, dt_safety x critical; a step above critical is refused."""
+        critical = self.dt_critical
+        if dt is None:
+            dt = self.config.dt_safety * critical
+        elif dt > critical:
+            raise TimeStepError(
+                f"dt_s = {dt:g} s is above the critical time step {critical:.4g} s "
+                f"(2 sqrt(m_min / k) for the smallest disk, r = {self.radius.min():.4g} m, and "
+                f"k = 6 max(kn, wall_kn, 2 ks)); use dt_s <= {critical:.4g} s or leave it unset"
+            )
+        self.dt = float(dt)
+
+    # ------------------------------------------------------------------ stepping
+    def run(self, nsteps: int, record_every: int, band: tuple[float, float] | None = None,
+            rebuild_first: bool = True) -> np.ndarray:
+        """Advance ``nsteps`` steps; return the recorder rows (see ``kernels.REC_*``)."""
+        c = self.config
+        b = self._buffers
+        records = np.zeros((nsteps // record_every + 1, K.N_REC))
+        band = np.array(band if band is not None else (-np.inf, np.inf), dtype=float)
+        bond_model = 1 if c.bond_model == "parallel" else 0
+        out = K.run_steps(
+            nsteps, self.step, rebuild_first, self.dt, self.pos, self.vel, self.omega, self.radius, self.mass,
+            self.inertia, self.fixed, self.force, self.moment,
+            self.n_pairs, self.pi, self.pj, self.state, self.shear, self.normal, self.pb, self.ref_pos, self.skin,
+            b["cell_head"], b["cell_next"], b["ci"], b["cj"], b["ti"], b["tj"], b["tstate"], b["tshear"], b["tpb"],
+            self.wall_pos, self.wall_vel, self.wall_active, self.wall_shear, self.wall_bonded,
+            self.wall_normal_force, self.wall_force,
+            c.kn_N_m, c.ks_N_m, self.friction, c.local_damping, c.viscous_damping, c.wall_kn_N_m, c.wall_ks_N_m,
+            self.platen_friction, bond_model, c.bond_normal_N, c.bond_shear_N, c.pb_radius_multiplier,
+            c.pb_kn_Pa_m, c.pb_ks_Pa_m, c.pb_tensile_Pa, c.pb_shear_Pa, c.thickness_m,
+            self.cracks, self.n_cracks, record_every, records, self.broken, band,
+        )
+        n_pairs, n_cracks, n_records, _ = out
+        if n_pairs < 0:
+            raise RuntimeError(f"pair list overflow: more than {PAIRS_PER_PARTICLE} pairs per particle")
+        self.n_pairs, self.n_cracks = int(n_pairs), int(n_cracks)
+        self.step += nsteps
+        return records[:n_records]
+
+    def unbalanced_ratio(self) -> float:
+        return float(K.unbalanced_ratio(self.force, self.n_pairs, self.normal[: self.n_pairs]))
+
+    # ------------------------------------------------------------------ derived quantities
+    @property
+    def n_bonds(self) -> int:
+        return int((self.state[: self.n_pairs] == K.BONDED).sum())
+
+    def contacts(self) -> np.ndarray:
+        """Indices of the pairs that touch or are bonded."""
+        i, j = self.pi[: self.n_pairs], self.pj[: self.n_pairs]
+        d = np.linalg.norm(self.pos[j] - self.pos[i], axis=1)
+        touching = d < self.radius[i] + self.radius[j]
+        return np.flatnonzero(touching | (self.state[: self.n_pairs] == K.BONDED))
+
+    def porosity(self, box: tuple[float, float, float, float]) -> float:
+        """1 - (disk area - contact lens overlaps) / box area, box = (x0, x1, y0, y1) in m."""
+        x0, x1, y0, y1 = box
+        area = math.pi * float((self.radius**2).sum())
+        c = self.contacts()
+        i, j = self.pi[c], self.pj[c]
+        d = np.linalg.norm(self.pos[j] - self.pos[i], axis=1)
+        area -= float(lens_area(self.radius[i], self.radius[j], d).sum())
+        return 1.0 - area / ((x1 - x0) * (y1 - y0))
+
+    # ------------------------------------------------------------------ files
+    def save(self, path: Path) -> None:
+        """Write the whole state atomically to ``path`` (.npz)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f".{path.stem}.partial.npz")
+        arrays = {name: getattr(self, name) for name in self.SAVED}
+        arrays.update({name: np.array(getattr(self, name)) for name in self.SCALARS})
+        arrays["config_json"] = np.array(self.config.model_dump_json())
+        np.savez(tmp, **arrays)
+        tmp.replace(path)
+
+    @classmethod
+    def load(cls, path: Path) -> "Specimen":
+        with np.load(path) as data:
+            config = DemConfig.model_validate_json(str(data["config_json"]))
+            kwargs = {name: data[name].copy() for name in cls.SAVED}
+            scalars = {name: data[name].item() for name in cls.SCALARS}
+        return cls(config=config, **kwargs, **scalars)
+
+
+def lens_area(r1: np.ndarray, r2: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """Area (m^2 per m of thickness) common to two overlapping disks at centre distance d."""
+    d = np.maximum(d, np.abs(r1 - r2) + 1e-300)
+    a1 = r1**2 * np.arccos(np.clip((d**2 + r1**2 - r2**2) / (2 * d * r1), -1, 1))
+    a2 = r2**2 * np.arccos(np.clip((d**2 + r2**2 - r1**2) / (2 * d * r2), -1, 1))
+    k = 0.5 * np.sqrt(np.clip((-d + r1 + r2) * (d + r1 - r2) * (d - r1 + r2) * (d + r1 + r2), 0, None))
+    return np.where(d < r1 + r2, a1 + a2 - k, 0.0)
