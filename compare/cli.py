@@ -18,7 +18,7 @@ from pathlib import Path
 
 from pydantic import ValidationError
 
-from fem.files import write_json
+from atomicfiles import write_json
 from fem.params import PAPER_CONDITIONS, PLATEN_CONDITIONS, FemConfig
 from fem.platens import ContactNotConverged
 

@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .files import atomic_path  # noqa: E402
+from atomicfiles import atomic_path  # noqa: E402
 
 
 def plot_stick_slip(contact: dict, path: Path, title: str = "") -> dict:

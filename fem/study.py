@@ -19,7 +19,7 @@ from skfem.io.meshio import to_meshio
 
 from .elasticity import ElasticSystem, assemble, nodal_stress
 from .failure import failure_index, mohr_coulomb_index, principal_stresses, rankine_index, von_mises
-from .files import atomic_path, write_json, write_toml
+from atomicfiles import atomic_path, write_csv, write_json, write_toml
 from .mesh import cube_mesh
 from .params import NU_NOT_IN_PAPER, FemConfig
 from .platens import PlatenSolution, reactions, solve_condition
@@ -253,16 +253,14 @@ def write_vtu(result: ConditionResult, path: Path) -> None:
 
 def write_contact_csv(contact: dict, path: Path) -> None:
     """The stick/slip state of every platen contact point (SI units)."""
-    header = "face,x_m,y_m,z_m,state,slip_x_m,slip_y_m,tangential_force_x_N,tangential_force_y_N,normal_force_N"
-    rows = [header]
-    for p in range(len(contact["stick"])):
-        x, y, z = contact["points_m"][:, p]
-        sx, sy = contact["slip_m"][p]
-        tx, ty = contact["tangential_force_N"][p]
-        state = "stick" if contact["stick"][p] else "slip"
-        rows.append(f"{contact['face'][p]},{x:.9g},{y:.9g},{z:.9g},{state},{sx:.9g},{sy:.9g},{tx:.9g},{ty:.9g},{contact['normal_force_N'][p]:.9g}")
-    with atomic_path(path) as tmp:
-        tmp.write_text("\n".join(rows) + "\n", encoding="utf-8")
+    columns = ["face", "x_m", "y_m", "z_m", "state", "slip_x_m", "slip_y_m", "tangential_force_x_N",
+               "tangential_force_y_N", "normal_force_N"]
+    rows = [
+        [contact["face"][p], *contact["points_m"][:, p], "stick" if contact["stick"][p] else "slip",
+         *contact["slip_m"][p], *contact["tangential_force_N"][p], contact["normal_force_N"][p]]
+        for p in range(len(contact["stick"]))
+    ]
+    write_csv(path, columns, rows, fmt="{:.9g}")
 
 
 def render_condition(result: ConditionResult, out_dir: Path) -> dict:

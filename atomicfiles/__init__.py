@@ -1,6 +1,7 @@
-"""Atomic file writes: write to a temporary file beside the target, then rename.
+"""Atomic file writes shared by fem/ and dem/: write to a temporary file beside the target, then rename.
 
 A killed run therefore never leaves a half-written result under its final name.
+This package imports neither fem, dem nor compare, so both engines may use it.
 """
 
 from __future__ import annotations
@@ -38,4 +39,12 @@ def write_json(path: Path, data) -> Path:
 
 
 def write_toml(path: Path, data: dict) -> Path:
-    return write_text(path, tomli_w.dumps(data))
+    """TOML of ``data``; None values (unset optional parameters) are left out."""
+    return write_text(path, tomli_w.dumps({k: v for k, v in data.items() if v is not None}))
+
+
+def write_csv(path: Path, columns, rows, fmt: str = "{:.10g}") -> Path:
+    """CSV with a header line; numbers formatted with ``fmt``, strings as they are."""
+    lines = [",".join(columns)]
+    lines += [",".join(v if isinstance(v, str) else fmt.format(v) for v in row) for row in rows]
+    return write_text(path, "\n".join(lines) + "\n")
