@@ -34,6 +34,7 @@ class Loading:
     start_step: int
     height0_m: float
     width0_m: float
+    box_m: tuple  # (x0, x1, y0, y1) of the specimen when loading starts
     rows: list = field(default_factory=list)  # curve rows, CURVE_COLUMNS order
 
     @property
@@ -52,8 +53,11 @@ def start_loading(spec: Specimen) -> Loading:
     spec.wall_vel[K.BOTTOM] = c.platen_speed_m_s
     spec.wall_vel[K.TOP] = -c.platen_speed_m_s
     height = float(spec.wall_pos[K.TOP] - spec.wall_pos[K.BOTTOM])
-    width = float(K.middle_width(spec.pos, spec.radius, *middle_band(spec, height)))
-    return Loading(spec.step, height, width)
+    low, high = middle_band(spec, height)
+    width = float(K.middle_width(spec.pos, spec.radius, low, high))
+    x_mid = 0.5 * float((spec.pos[:, 0] - spec.radius).min() + (spec.pos[:, 0] + spec.radius).max())
+    box = (x_mid - width / 2, x_mid + width / 2, float(spec.wall_pos[K.BOTTOM]), float(spec.wall_pos[K.TOP]))
+    return Loading(spec.step, height, width, box)
 
 
 def middle_band(spec: Specimen, height: float) -> tuple[float, float]:
@@ -119,10 +123,11 @@ def save_loading(path: Path, loading: Loading) -> None:
     """The loading record as .npz (atomic), beside the specimen checkpoint."""
     tmp = Path(path).with_name(f".{Path(path).stem}.partial.npz")
     np.savez(tmp, start_step=loading.start_step, height0_m=loading.height0_m, width0_m=loading.width0_m,
-             curve=loading.curve)
+             box_m=np.array(loading.box_m), curve=loading.curve)
     tmp.replace(path)
 
 
 def load_loading(path: Path) -> Loading:
     with np.load(path) as d:
-        return Loading(int(d["start_step"]), float(d["height0_m"]), float(d["width0_m"]), d["curve"].tolist())
+        return Loading(int(d["start_step"]), float(d["height0_m"]), float(d["width0_m"]),
+                       tuple(float(v) for v in d["box_m"]), d["curve"].tolist())

@@ -35,7 +35,7 @@ REC_STEP, REC_TIME, REC_BOTTOM, REC_TOP, REC_FBOTTOM, REC_FTOP, REC_WIDTH, REC_T
 N_REC = 9
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath=True)
 def build_pairs(pos, radius, skin, cell_head, cell_next, out_i, out_j):
     """Candidate pairs i < j with centre distance < ri + rj + skin, sorted by (i, j); returns the count.
 
@@ -106,7 +106,7 @@ def build_pairs(pos, radius, skin, cell_head, cell_next, out_i, out_j):
     return count
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath=True)
 def merge_pairs(n_old, pi, pj, state, shear, pb, n_new, ci, cj, ti, tj, tstate, tshear, tpb):
     """Merge the new candidates (ci, cj) with the old list, keeping old per-pair state.
 
@@ -163,7 +163,7 @@ def merge_pairs(n_old, pi, pj, state, shear, pb, n_new, ci, cj, ti, tj, tstate, 
     return count
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath=True)
 def pair_forces(step, dt, pos, vel, omega, radius, mass, force, moment, n_pairs, pi, pj, state, shear, normal, pb,
                 kn, ks, mu, beta, bond_model, bond_n, bond_s, pb_rmul, pb_kn, pb_ks, pb_ten, pb_shr, thickness,
                 cracks, n_cracks):
@@ -265,7 +265,7 @@ def pair_forces(step, dt, pos, vel, omega, radius, mass, force, moment, n_pairs,
     return n_cracks
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath=True)
 def _record_crack(cracks, n_cracks, step, pos, radius, i, j, nx, ny, mode):
     """Append a bond break (step, x, y, mode, angle of the normal in rad) to ``cracks``."""
     if n_cracks < cracks.shape[0]:
@@ -278,7 +278,7 @@ def _record_crack(cracks, n_cracks, step, pos, radius, i, j, nx, ny, mode):
     return n_cracks + 1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath=True)
 def wall_forces(dt, pos, vel, omega, radius, force, moment, wall_pos, wall_vel, wall_active, wall_shear,
                 wall_bonded, wall_normal_force, kn, ks, mu_platen, wall_force):
     """Particle-wall contacts: linear springs, Coulomb friction ``mu_platen`` on the platens (frictionless
@@ -335,7 +335,7 @@ def wall_forces(dt, pos, vel, omega, radius, force, moment, wall_pos, wall_vel, 
             wall_force[w, 1] -= fy
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath=True)
 def integrate(dt, pos, vel, omega, force, moment, mass, inertia, alpha, fixed):
     """Central-difference update with PFC local damping F - alpha |F| sign(v), per component."""
     n = pos.shape[0]
@@ -362,7 +362,7 @@ def integrate(dt, pos, vel, omega, force, moment, mass, inertia, alpha, fixed):
         omega[i] += m / inertia[i] * dt
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath=True)
 def middle_width(pos, radius, y_low, y_high):
     """Lateral extent (m) of the particles whose centres lie in the band y_low <= y <= y_high."""
     lo = 1e300
@@ -374,7 +374,7 @@ def middle_width(pos, radius, y_low, y_high):
     return hi - lo
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath=True)
 def run_steps(nsteps, step0, rebuild_first, dt, pos, vel, omega, radius, mass, inertia, fixed, force, moment,
               n_pairs, pi, pj, state, shear, normal, pb, ref_pos, skin, cell_head, cell_next,
               ci, cj, ti, tj, tstate, tshear, tpb,
@@ -443,7 +443,7 @@ def run_steps(nsteps, step0, rebuild_first, dt, pos, vel, omega, radius, mass, i
     return n_pairs, n_cracks, n_records, rebuilds
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath=True)
 def unbalanced_ratio(force, n_pairs, normal):
     """Mean particle unbalanced force over mean contact force (1); PFC's equilibrium measure."""
     total = 0.0

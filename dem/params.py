@@ -66,7 +66,7 @@ class DemConfig(BaseModel):
     platen_friction: float = _param(0.0, "1", "platen friction coefficient (platen = frictional)", ge=0, le=10)
     wall_kn_N_m: float = _param(1e9, "N/m", "normal stiffness of walls and platens", gt=0, le=1e15)
     wall_ks_N_m: float = _param(2.083e8, "N/m", "shear stiffness of walls and platens", ge=0, le=1e15)
-    platen_speed_m_s: float = _param(0.02, "m/s", "speed of each platen toward the other", gt=0, le=10)
+    platen_speed_m_s: float = _param(0.05, "m/s", "speed of each platen toward the other (quasi-static: see summary quasi_static)", gt=0, le=10)
     # genesis and run control
     seed: int = _param(1, "1", "seed of the packing", ge=0, le=2**31 - 1)
     unbalanced_ratio: float = _param(1e-3, "1", "relaxation ends when mean unbalanced force / mean contact force is below this", gt=0, le=0.5)
@@ -74,7 +74,7 @@ class DemConfig(BaseModel):
     dt_s: float | None = _param(None, "s", "time step; default: safety x critical step", gt=0, le=1)
     dt_safety: float = _param(0.3, "1", "time step = dt_safety x critical step sqrt(m_min / k_max)", gt=0, le=1)
     stop_fraction: float = _param(0.5, "1", "stop when post-peak stress falls below this fraction of the peak", gt=0, lt=1)
-    max_strain: float = _param(0.05, "1", "stop at this axial strain at the latest", gt=0, le=0.5)
+    max_strain: float = _param(0.15, "1", "stop at this axial strain at the latest", gt=0, le=0.5)
     record_every: int = _param(100, "1", "steps between curve rows", ge=1, le=10**6)
     checkpoint_every: int = _param(20_000, "1", "loading steps between checkpoints (resume points)", ge=100, le=10**8)
 

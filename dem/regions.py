@@ -1,0 +1,49 @@
+"""Where damage sits: the specimen's platen cones, lateral skins and core, defined once.
+
+In coordinates normalised by the specimen box (xi = (x - x0) / W, eta =
+(y - y0) / H, both in [0, 1]) the two diagonals cut the square into four
+triangles. The top and bottom ones, with a platen as base and the centre as
+apex, are the **platen cones** (the intact "triangular regions adjacent to the
+contact surfaces" of the paper's Fig. 10b). The two lateral triangles are
+split at |xi - 1/2| = 1/4: the outer parts are the **lateral skins** (where
+the paper's wedges peel off), the inner part is the **core** (the "central
+area [that] still carries most of the vertical pressure"). Area fractions:
+cones 1/2, skins 3/8, core 1/8.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+REGIONS = ("cones", "skins", "core")
+AREA_FRACTION = {"cones": 0.5, "skins": 0.375, "core": 0.125}
+
+
+def classify(xi: np.ndarray, eta: np.ndarray) -> np.ndarray:
+    """Region name of each point given in normalised coordinates."""
+    dx = np.abs(np.asarray(xi) - 0.5)
+    dy = np.abs(np.asarray(eta) - 0.5)
+    return np.where(dy > dx, "cones", np.where(dx > 0.25, "skins", "core"))
+
+
+def damage_distribution(x_m: np.ndarray, y_m: np.ndarray, box: tuple[float, float, float, float]) -> dict:
+    """Count, share, density (1/m^2 of face) and relative density (share / area share) per region.
+
+    ``box`` = (x0, x1, y0, y1) in m. A relative density of 1 means damage as
+    uniform as the region's size; above 1, concentrated there.
+    """
+    x0, x1, y0, y1 = box
+    region = classify((np.asarray(x_m) - x0) / (x1 - x0), (np.asarray(y_m) - y0) / (y1 - y0))
+    total = len(region)
+    area = (x1 - x0) * (y1 - y0)
+    out = {"total": total, "box_m": list(box), "definition": __doc__.split("\n\n")[1].replace("\n", " ")}
+    for name in REGIONS:
+        count = int((region == name).sum())
+        share = count / total if total else 0.0
+        out[name] = {
+            "count": count,
+            "share": share,
+            "density_per_m2": count / (AREA_FRACTION[name] * area),
+            "relative_density": share / AREA_FRACTION[name],
+        }
+    return out

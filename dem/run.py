@@ -1,0 +1,165 @@
+"""A complete DEM compression test and its files, resumable (paper section 4.2, Figs. 10-11).
+
+``run_test(config, out)`` makes the specimen (or reloads ``genesis.npz``),
+compresses it (or resumes from ``checkpoint.npz``), and writes
+``config.toml``, ``curve.csv``, ``cracks.csv``, ``summary.json``,
+``cracks.png``, ``force_chains.png`` and ``particles.vtu``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import time
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from atomicfiles import write_csv, write_json, write_toml
+
+from . import kernels as K
+from .compression import CURVE_COLUMNS, Loading, compress, load_loading, save_loading, start_loading
+from .curve import peak, tangent_modulus
+from .genesis import GenesisReport, make_specimen
+from .params import BOND_UNIT_READING, PAPER_TIME_STEP_S, DemConfig
+from .regions import damage_distribution
+from .specimen import Specimen, TimeStepError, critical_time_step
+
+CRACK_COLUMNS = ("step", "x_m", "y_m", "mode", "normal_angle_deg")
+PAPER_STRENGTH_PA = 33e6
+
+
+class RunConflict(RuntimeError):
+    """The output folder holds a run with another configuration."""
+
+
+def check_time_step(config: DemConfig) -> float:
+    """Refuse, before genesis, a user step above the critical step of the smallest disk; return dt_critical (s)."""
+    critical = critical_time_step(np.array([config.r_min_m]), config.density_kg_m3, config.thickness_m,
+                                  config.kn_N_m, config.ks_N_m, config.wall_kn_N_m)
+    if config.dt_s is not None and config.dt_s > critical:
+        paper = " (the paper's 1e-5 s is above critical for its own stiffness and mm-size disks)" \
+            if config.dt_s == PAPER_TIME_STEP_S else ""
+        raise TimeStepError(f"dt_s = {config.dt_s:g} s is above the critical time step {critical:.4g} s{paper}; "
+                            f"use dt_s <= {critical:.4g} s or leave it unset (dt_safety x critical)")
+    return critical
+
+
+def _same_config(path: Path, config: DemConfig) -> bool:
+    with np.load(path) as data:
+        return DemConfig.model_validate_json(str(data["config_json"])) == config
+
+
+def run_test(config: DemConfig, out: Path, progress: Callable[[str], None] = print, restart: bool = False,
+             render: bool = True) -> dict:
+    """Genesis, compression and all files in ``out``; resumes a run stopped part-way."""
+    out = Path(out)
+    check_time_step(config)
+    genesis_file, checkpoint_file, loading_file = out / "genesis.npz", out / "checkpoint.npz", out / "checkpoint-loading.npz"
+    for f in (genesis_file, checkpoint_file):
+        if f.exists() and not restart and not _same_config(f, config):
+            raise RunConflict(f"{f} was made with another configuration; use another --out or --restart")
+    out.mkdir(parents=True, exist_ok=True)
+    write_toml(out / "config.toml", config.model_dump())
+    start = time.perf_counter()
+    timings = {}
+    if checkpoint_file.exists() and loading_file.exists() and not restart:
+        spec, loading = Specimen.load(checkpoint_file), load_loading(loading_file)
+        genesis = GenesisReport(**_genesis_report(genesis_file))
+        progress(f"resuming from {checkpoint_file} at loading step {spec.step - loading.start_step}")
+    else:
+        if genesis_file.exists() and not restart:
+            spec = Specimen.load(genesis_file)
+            genesis = GenesisReport(**_genesis_report(genesis_file))
+            progress(f"genesis: reloaded {genesis_file}")
+        else:
+            spec, genesis = make_specimen(config, progress)
+            spec.save(genesis_file)
+            _save_genesis_report(genesis_file, genesis)
+        loading = start_loading(spec)
+    timings["genesis_s"] = time.perf_counter() - start
+    steps_before = spec.step - loading.start_step
+
+    def checkpoint(s: Specimen, ld: Loading) -> None:
+        s.save(checkpoint_file)
+        save_loading(loading_file, ld)
+
+    t0 = time.perf_counter()
+    reason = compress(spec, loading, checkpoint, progress)
+    timings["loading_s"] = time.perf_counter() - t0
+    steps = spec.step - loading.start_step
+    timings["particle_steps_per_s"] = spec.n * (steps - steps_before) / max(timings["loading_s"], 1e-12)
+    t0 = time.perf_counter()
+    summary = write_results(spec, loading, genesis, reason, out, render)
+    timings["files_s"] = time.perf_counter() - t0
+    summary["wall_time_s"] = time.perf_counter() - start
+    summary["particle_steps_per_s"] = timings["particle_steps_per_s"]
+    summary["timings_s"] = timings
+    write_json(out / "summary.json", summary)
+    return summary
+
+
+def _save_genesis_report(path: Path, report: GenesisReport) -> None:
+    write_json(path.with_suffix(".json"), dataclasses.asdict(report))
+
+
+def _genesis_report(path: Path) -> dict:
+    return json.loads(path.with_suffix(".json").read_text())
+
+
+def write_results(spec: Specimen, loading: Loading, genesis: GenesisReport, reason: str, out: Path,
+                  render: bool) -> dict:
+    """Curve, cracks, pictures, particles and the summary (returned, written by the caller)."""
+    c = spec.config
+    curve = loading.curve
+    write_csv(out / "curve.csv", CURVE_COLUMNS, curve.tolist())
+    cracks = spec.cracks[: spec.n_cracks]
+    mode_name = {K.TENSILE: "tensile", K.SHEAR: "shear"}
+    write_csv(out / "cracks.csv", CRACK_COLUMNS,
+              [[row[0] - loading.start_step, row[1], row[2], mode_name[int(row[3])], math.degrees(row[4])] for row in cracks])
+    strain, stress = curve[:, 3], curve[:, 4]
+    top, strain_top, _ = peak(strain, stress)
+    E = tangent_modulus(strain, stress)
+    bulk_density = c.density_kg_m3 * (1 - genesis.porosity)
+    wave_speed = math.sqrt(E / bulk_density)
+    strain_rate = 2 * c.platen_speed_m_s / loading.height0_m
+    summary = {
+        "n_particles": spec.n,
+        "n_bonds": genesis.n_bonds,
+        "porosity": genesis.porosity,
+        "porosity_target": genesis.porosity_target,
+        "dt_s": spec.dt,
+        "dt_critical_s": spec.dt_critical,
+        "steps": int(curve[-1, 0]),
+        "stop_reason": reason,
+        "E_Pa": E,
+        "E_method": "ISRM Etan50: least-squares slope of the pre-peak points within 50 +- 10 % of the peak stress",
+        "peak_stress_Pa": top,
+        "strain_at_peak": strain_top,
+        "final_stress_Pa": float(stress[-1]),
+        "cracks": {"tensile": int(spec.broken[0]), "shear": int(spec.broken[1]), "total": spec.n_cracks},
+        "genesis": dataclasses.asdict(genesis),
+        "crack_regions": damage_distribution(cracks[:, 1], cracks[:, 2], loading.box_m),
+        "quasi_static": {
+            "platen_speed_over_wave_speed": c.platen_speed_m_s / wave_speed,
+            "wave_speed_m_s": wave_speed,
+            "inertial_number": strain_rate * 2 * float(spec.radius.mean()) * math.sqrt(bulk_density / max(top, 1e-300)),
+            "note": "wave speed sqrt(E / rho_bulk); inertial number I = strain rate x mean diameter x sqrt(rho_bulk / peak stress)",
+        },
+        "bond_unit_reading": BOND_UNIT_READING,
+        "paper_strength_Pa": PAPER_STRENGTH_PA,
+        "strength_over_paper": top / PAPER_STRENGTH_PA,
+    }
+    if render:
+        from .particles_vtk import write_particles_vtu
+        from .pictures import plot_cracks, plot_force_chains
+
+        title = f"{spec.n} disks, {c.bond_model} bonds {c.bond_normal_N / 1e3:g} kN/m, platens {c.platen}"
+        summary["pictures"] = {
+            "cracks": plot_cracks(spec, out / "cracks.png", title=title),
+            "force_chains": plot_force_chains(spec, out / "force_chains.png", title=title),
+        }
+        write_particles_vtu(spec, out / "particles.vtu")
+    return summary

@@ -1,0 +1,114 @@
+"""Two-disk checks of the contact and bond laws, energy and damping (Cundall & Strack; PFC contact bond)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from dem import kernels as K
+from dem_helpers import R, config, kinetic_energy, two_disks
+
+
+def test_normal_force_is_kn_times_overlap():
+    cfg = config()
+    s = two_disks(cfg, gap=-2e-6)
+    assert s.normal[0] == pytest.approx(cfg.kn_N_m * 2e-6, rel=1e-12)
+    np.testing.assert_allclose(s.force, [[-cfg.kn_N_m * 2e-6, 0.0], [cfg.kn_N_m * 2e-6, 0.0]], rtol=1e-12)
+
+
+def test_separated_unbonded_disks_carry_nothing():
+    s = two_disks(config(), gap=+1e-6)
+    assert s.normal[0] == 0.0 and np.all(s.force == 0.0)
+
+
+def _tension_after(gap, cfg):
+    s = two_disks(cfg, gap=gap, bonded=True)
+    s.run(1, 1)
+    return s
+
+
+def test_bond_breaks_in_tension_exactly_at_its_strength():
+    cfg = config()
+    at_strength = cfg.bond_normal_N / cfg.kn_N_m  # gap that stretches the bond to its strength
+    intact = _tension_after(at_strength * (1 - 1e-9), cfg)
+    assert intact.state[0] == K.BONDED
+    assert -intact.normal[0] == pytest.approx(cfg.bond_normal_N, rel=1e-8)
+    broken = _tension_after(at_strength * (1 + 1e-9), cfg)
+    assert broken.state[0] == K.UNBONDED and broken.n_cracks == 1
+    assert broken.cracks[0, 3] == K.TENSILE
+    assert broken.normal[0] == 0.0  # once broken and apart, nothing is carried
+    assert broken.cracks[0, 1] == pytest.approx(R + 0.5 * at_strength, rel=1e-6)  # at the contact point
+
+
+def test_bond_breaks_in_shear_exactly_at_its_strength():
+    cfg = config()
+    s = two_disks(cfg, gap=0.0, bonded=True)
+    v = 1e-3  # m/s tangential (along t = +y for n = +x)
+    per_step = cfg.ks_N_m * v * s.dt
+    expected_break = math.floor(cfg.bond_shear_N / per_step) + 1
+    for k in range(1, expected_break + 2):
+        s.vel[1] = (0.0, v)
+        s.run(1, 1)
+        if s.state[0] != K.BONDED:
+            break
+        assert abs(s.shear[0]) == pytest.approx(per_step * k, rel=1e-9)
+        assert abs(s.shear[0]) <= cfg.bond_shear_N
+    assert k == expected_break
+    assert s.cracks[0, 3] == K.SHEAR
+
+
+def test_sliding_after_breaking_obeys_coulomb():
+    cfg = config(bond_shear_N=200.0)
+    s = two_disks(cfg, gap=-1e-6, bonded=True)
+    limit = cfg.friction * cfg.kn_N_m * 1e-6  # 577 N > the bond's shear strength
+    shear, bonded = [], []
+    for _ in range(2000):
+        s.vel[1] = (0.0, 1e-2)
+        s.run(1, 1)
+        shear.append(abs(s.shear[0]))
+        bonded.append(s.state[0] == K.BONDED)
+    shear, bonded = np.array(shear), np.array(bonded)
+    assert bonded[0] and not bonded[-1] and s.cracks[0, 3] == K.SHEAR
+    assert shear[bonded].max() <= cfg.bond_shear_N
+    assert np.all(shear <= limit * (1 + 1e-12))
+    assert shear[-1] == pytest.approx(limit, rel=1e-12)  # sliding at mu Fn
+    assert np.sum(np.isclose(shear, limit, rtol=1e-12)) > 100
+
+
+def _collision_energy_error(dt_fraction):
+    cfg = config(local_damping=0.0, friction_deg=0.0)
+    s = two_disks(cfg, gap=1e-7, fixed=False)
+    s.dt = dt_fraction * s.dt_critical
+    s.vel[0] = (0.05, 0.0)
+    s.vel[1] = (-0.05, 0.0)
+    e0 = kinetic_energy(s)
+    for _ in range(200):
+        s.run(50, 50)
+        if s.vel[0, 0] < 0 and s.normal[0] == 0.0:
+            break
+    assert s.vel[0, 0] < 0 < s.vel[1, 0]  # they bounced
+    return abs(kinetic_energy(s) - e0) / e0
+
+
+def test_undamped_collision_conserves_energy_to_the_integrator_order():
+    coarse, fine = _collision_energy_error(0.2), _collision_energy_error(0.05)
+    assert coarse < 5e-3
+    assert fine < coarse / 2  # the error falls with the step
+
+
+def test_local_damping_removes_the_predicted_energy_per_half_cycle():
+    """A bonded pair oscillating about its rest length: with local damping alpha the amplitude
+    ratio per half cycle is sqrt((1 - alpha) / (1 + alpha)) (the force is scaled by (1 - alpha)
+    while it accelerates the disk and by (1 + alpha) while it brakes it)."""
+    alpha = 0.3
+    cfg = config(local_damping=alpha, bond_normal_N=1e9, bond_shear_N=1e9, ks_N_m=0.0)
+    s = two_disks(cfg, gap=-1e-6, bonded=True, fixed=False)
+    s.fixed[0] = True
+    s.dt = 0.01 * s.dt_critical
+    gaps = []
+    for _ in range(20000):
+        s.run(1, 1)
+        gaps.append(s.pos[1, 0] - 2 * R)
+    gaps = np.array(gaps)
+    first_max = gaps[(np.diff(np.sign(np.diff(gaps))) < 0).nonzero()[0][0] + 1]
+    assert first_max / 1e-6 == pytest.approx(math.sqrt((1 - alpha) / (1 + alpha)), rel=1e-2)
