@@ -2,6 +2,7 @@
 
 Subcommands:
   fem        3-D linear-elastic cube under the platen conditions (fem/)
+  dem        2-D bonded-particle specimen crushed between platens (dem/)
   reproduce  the paper's study end to end with embedded defaults
 
 Invalid parameters stop before any computation with one line naming the
@@ -11,6 +12,7 @@ parameter, its value, the allowed range and the unit, and exit status 2.
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 import tomllib
@@ -19,7 +21,9 @@ from pathlib import Path
 from pydantic import ValidationError
 
 from atomicfiles import write_json
+from dem.params import DemConfig
 from fem.params import PAPER_CONDITIONS, PLATEN_CONDITIONS, FemConfig
+from fem.linsolve import SolverError
 from fem.platens import ContactNotConverged
 
 from .config_errors import describe
@@ -41,6 +45,28 @@ FEM_FLAGS = {
     "failure.cohesion_Pa": "--cohesion",
     "failure.friction_angle_deg": "--friction-angle",
     "failure.tensile_strength_Pa": "--tensile-strength",
+}
+
+
+DEM_FLAGS = {
+    "r_min_m": "--r-min",
+    "radius_ratio": "--radius-ratio",
+    "density_kg_m3": "--density",
+    "porosity": "--porosity",
+    "kn_N_m": "--kn",
+    "ks_N_m": "--ks",
+    "friction_deg": "--friction-angle",
+    "local_damping": "--damping",
+    "bond_model": "--bond-model",
+    "bond_normal_N": "--bond-normal",
+    "bond_shear_N": "--bond-shear",
+    "platen": "--platen",
+    "platen_friction": "--platen-friction",
+    "platen_speed_m_s": "--platen-speed",
+    "seed": "--seed",
+    "dt_s": "--dt",
+    "stop_fraction": "--stop-fraction",
+    "max_strain": "--max-strain",
 }
 
 
@@ -71,6 +97,32 @@ def _add_fem_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=Path("results/fem"), help="output folder; one sub-folder per condition (default results/fem)")
 
 
+def _add_dem_arguments(p: argparse.ArgumentParser) -> None:
+    d = DemConfig()
+    p.add_argument("--config", type=Path, help="TOML file with DemConfig parameters (CLI flags override it)")
+    p.add_argument("--r-min", type=float, help=f"smallest disk radius in m (default {d.r_min_m:g}: about 2900 disks)")
+    p.add_argument("--radius-ratio", type=float, help=f"r_max / r_min, 1 (default {d.radius_ratio})")
+    p.add_argument("--density", type=float, help=f"disk density in kg/m3 (default {d.density_kg_m3:g}: the paper's 3.5 g/cm3)")
+    p.add_argument("--porosity", type=float, help=f"target porosity, 1 (default {d.porosity})")
+    p.add_argument("--kn", type=float, help=f"normal contact stiffness in N/m per m of thickness (default {d.kn_N_m:g}: 1e6 kN/m)")
+    p.add_argument("--ks", type=float, help=f"shear contact stiffness in N/m per m of thickness (default {d.ks_N_m:g})")
+    p.add_argument("--friction-angle", type=float, help=f"inter-particle friction angle in deg (default {d.friction_deg:g})")
+    p.add_argument("--damping", type=float, help=f"PFC local damping coefficient, 1 (default {d.local_damping})")
+    p.add_argument("--bond-model", help="contact (default) | parallel")
+    p.add_argument("--bond-normal", type=float, help=f"contact-bond normal strength in N per m of thickness (default {d.bond_normal_N:g}: the paper's '32 kPa/m' read as 32 kN/m)")
+    p.add_argument("--bond-shear", type=float, help=f"contact-bond shear strength in N per m of thickness (default {d.bond_shear_N:g})")
+    p.add_argument("--platen", help="bonded (default: the DEM counterpart of the FEM 'fixed') | frictional | frictionless")
+    p.add_argument("--platen-friction", type=float, help="platen friction coefficient, 1 (with --platen frictional)")
+    p.add_argument("--platen-speed", type=float, help=f"speed of each platen in m/s (default {d.platen_speed_m_s:g})")
+    p.add_argument("--seed", type=int, help=f"packing seed (default {d.seed})")
+    p.add_argument("--dt", type=float, help="time step in s (default: dt_safety x critical; above critical is refused)")
+    p.add_argument("--stop-fraction", type=float, help=f"stop below this fraction of the peak, 1 (default {d.stop_fraction})")
+    p.add_argument("--max-strain", type=float, help=f"stop at this axial strain at the latest, 1 (default {d.max_strain})")
+    p.add_argument("--restart", action="store_true", help="ignore genesis and checkpoint files already in DIR")
+    p.add_argument("--no-render", action="store_true", help="skip the PNG pictures and the VTU file")
+    p.add_argument("--out", type=Path, default=Path("results/dem"), help="output folder (default results/dem)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="cubestudy",
@@ -92,6 +144,19 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_fem_arguments(fem)
     fem.set_defaults(handler=cmd_fem)
+    dem = sub.add_parser(
+        "dem",
+        help="2-D bonded-particle specimen (PFC2D-style contact or parallel bonds) crushed between platens",
+        description=(
+            "Make a seeded bonded-disk specimen (paper's genesis steps 1-6) and compress it between platens "
+            "at constant speed until the stress falls below stop_fraction x peak. Writes to DIR: config.toml, "
+            "genesis.npz, curve.csv (strain, stress Pa, force N, cracks), cracks.csv, summary.json (E_Pa Etan50, "
+            "peak_stress_Pa, crack regions, quasi-static measures), cracks.png, force_chains.png, particles.vtu. "
+            "Rerunning the same command resumes from the last checkpoint."
+        ),
+    )
+    _add_dem_arguments(dem)
+    dem.set_defaults(handler=cmd_dem)
     rep = sub.add_parser(
         "reproduce",
         help="the paper's study end to end with embedded defaults (so far: the FEM platen study)",
@@ -106,24 +171,33 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def fem_configs(args: argparse.Namespace) -> list[FemConfig]:
-    """Validated configurations for every requested condition (raises BadInput)."""
+def _config_data(args: argparse.Namespace, flags: dict[str, str]) -> dict:
+    """Parameters from ``--config`` (TOML) overridden by the flags given (raises BadInput)."""
     data: dict = {}
     if args.config is not None:
         try:
             data = tomllib.loads(args.config.read_text(encoding="utf-8"))
         except FileNotFoundError:
             raise BadInput(f"--config {args.config}: file not found")
+        except (OSError, UnicodeDecodeError) as e:
+            raise BadInput(f"--config {args.config}: cannot be read as UTF-8 text: {e}")
         except tomllib.TOMLDecodeError as e:
             raise BadInput(f"--config {args.config}: not valid TOML: {e}")
-    overrides = {key: getattr(args, flag.lstrip("-").replace("-", "_")) for key, flag in FEM_FLAGS.items()}
-    for key, value in overrides.items():
+    for key, flag in flags.items():
+        value = getattr(args, flag.lstrip("-").replace("-", "_"))
         if value is None:
             continue
-        if key.startswith("failure."):
-            data.setdefault("failure", {})[key.split(".", 1)[1]] = value
+        if "." in key:
+            table, name = key.split(".", 1)
+            data.setdefault(table, {})[name] = value
         else:
             data[key] = value
+    return data
+
+
+def fem_configs(args: argparse.Namespace) -> list[FemConfig]:
+    """Validated configurations for every requested condition (raises BadInput)."""
+    data = _config_data(args, FEM_FLAGS)
     requested = args.bc or data.pop("bc", "all")
     data.pop("bc", None)
     conditions = list(PAPER_CONDITIONS) if requested == "all" else [requested]
@@ -131,6 +205,8 @@ def fem_configs(args: argparse.Namespace) -> list[FemConfig]:
         raise BadInput(f"bc (--bc) = {requested!r} is not allowed: one of {', '.join(PLATEN_CONDITIONS)}, all [unit: no unit]")
     if "coulomb" in conditions and "mu" not in data:
         raise BadInput("mu (--mu) is required with bc = 'coulomb': a friction coefficient >= 0 [unit: dimensionless]")
+    if "coulomb" not in conditions and data.get("mu", 0.0) != 0.0:
+        raise BadInput(f"mu (--mu) = {data['mu']} is only used with bc = 'coulomb' (got bc = '{requested}') [unit: dimensionless]")
     configs = []
     for condition in conditions:
         try:
@@ -140,22 +216,37 @@ def fem_configs(args: argparse.Namespace) -> list[FemConfig]:
     return configs
 
 
+def check_output_folder(out: Path) -> None:
+    """The output folder must be a folder, or creatable (raises BadInput before any computation)."""
+    if out.exists() and not out.is_dir():
+        raise BadInput(f"--out {out}: exists and is not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise BadInput(f"--out {out}: cannot be created: {e}")
+
+
 def run_fem(configs: list[FemConfig], out: Path, render: bool = True) -> dict:
-    """Solve and write each configuration under ``out/<bc>/``; write ``out/study.json``."""
+    """Solve and write each configuration under ``out/<bc>/``; record them in ``out/study.json``."""
     from fem.study import SystemCache, run_condition, write_condition
 
+    check_output_folder(out)
     cache = SystemCache()
     start = time.perf_counter()
     results = {}
     for n, config in enumerate(configs, 1):
         print(f"[fem {n}/{len(configs)}] {config.bc}: {config.cells}^3 cells, order {config.order} ...", flush=True)
+        if config.order == 1 and config.nu > 0.45:
+            print(f"    warning: nu = {config.nu} is near 0.5, where trilinear elements lock (too stiff); "
+                  "--order 2 is safer", flush=True)
         result = run_condition(config, cache)
         summary = write_condition(result, out / config.bc, render=render)
         t = summary["timings_s"]
         extra = ""
         if "contact" in summary:
             c = summary["contact"]
-            extra = f", contact {c['iterations']} iterations, slip {100 * c['slip_fraction_top']:.1f} % of the top face"
+            extra = (f", contact {c['iterations']} iterations, {100 * c['slip_fraction_top']:.1f} % of the top-face "
+                     "contact points slip")
         print(
             f"    reaction {summary['reaction_force_N'] / 1e3:.4f} kN, sigma_zz centre "
             f"{summary['points']['center']['sigma_zz_Pa'] / 1e6:.4f} MPa{extra}; "
@@ -164,13 +255,13 @@ def run_fem(configs: list[FemConfig], out: Path, render: bool = True) -> dict:
         )
         results[config.bc] = summary
     total = time.perf_counter() - start
-    study = {
-        "conditions": list(results),
-        "reaction_force_N": {bc: s["reaction_force_N"] for bc, s in results.items()},
-        "wall_time_s": total,
-        "timings_s": {bc: s["timings_s"] for bc, s in results.items()},
-    }
-    write_json(out / "study.json", study)
+    study_file = out / "study.json"
+    study = json.loads(study_file.read_text()) if study_file.exists() else {"conditions": {}}
+    for bc, s in results.items():  # earlier invocations into the same folder keep their entries
+        study["conditions"][bc] = {"reaction_force_N": s["reaction_force_N"], "timings_s": s["timings_s"],
+                                   "wall_time_s": sum(s["timings_s"].values())}
+    study["last_wall_time_s"] = total
+    write_json(study_file, study)
     print(f"[fem] {len(configs)} condition(s) in {total:.2f} s -> {out}", flush=True)
     return study
 
@@ -178,6 +269,41 @@ def run_fem(configs: list[FemConfig], out: Path, render: bool = True) -> dict:
 def cmd_fem(args: argparse.Namespace) -> int:
     configs = fem_configs(args)
     run_fem(configs, args.out, render=not args.no_render)
+    return 0
+
+
+def dem_config(args: argparse.Namespace) -> DemConfig:
+    """The validated DEM configuration, time step checked against the critical step (raises BadInput)."""
+    from dem.run import check_time_step
+    from dem.specimen import TimeStepError
+
+    try:
+        config = DemConfig(**_config_data(args, DEM_FLAGS))
+    except ValidationError as e:
+        raise BadInput(describe(e, DemConfig, DEM_FLAGS))
+    try:
+        check_time_step(config)
+    except TimeStepError as e:
+        raise BadInput(f"dt_s (--dt): {e}")
+    return config
+
+
+def cmd_dem(args: argparse.Namespace) -> int:
+    from dem.run import RunConflict, run_test
+
+    config = dem_config(args)
+    try:
+        s = run_test(config, args.out, progress=lambda m: print(m, flush=True), restart=args.restart,
+                     render=not args.no_render)
+    except RunConflict as e:
+        raise BadInput(str(e))
+    print(
+        f"[dem] {s['n_particles']} disks, {s['n_bonds']} bonds: E (Etan50) {s['E_Pa'] / 1e9:.3f} GPa, peak "
+        f"{s['peak_stress_Pa'] / 1e6:.2f} MPa at strain {s['strain_at_peak']:.4f} ({s['strength_over_paper']:.2f} x the "
+        f"paper's 33 MPa), cracks {s['cracks']['tensile']} tensile / {s['cracks']['shear']} shear; "
+        f"{s['wall_time_s']:.1f} s, {s['particle_steps_per_s']:.3g} particle-steps/s -> {args.out}",
+        flush=True,
+    )
     return 0
 
 
@@ -204,7 +330,7 @@ def main(argv: list[str] | None = None) -> int:
     except BadInput as e:
         print(f"cubestudy {args.command}: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except ContactNotConverged as e:
+    except (ContactNotConverged, SolverError) as e:
         print(f"cubestudy {args.command}: error: {e}", file=sys.stderr)
         return EXIT_NOT_CONVERGED
 

@@ -47,7 +47,8 @@ def describe(error: ValidationError, model: type[BaseModel], flags: dict[str, st
         info = _field(model, loc)
         value = e.get("input")
         if e["type"] == "extra_forbidden":
-            known = ", ".join(model.model_fields)
+            parent = _field(model, loc[:-1]).annotation if len(loc) > 1 and _field(model, loc[:-1]) else model
+            known = ", ".join(parent.model_fields)
             parts.append(f"unknown parameter '{name}' (known: {known})")
             continue
         if info is None:

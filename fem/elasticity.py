@@ -21,10 +21,6 @@ from skfem.models.elasticity import lame_parameters, linear_elasticity
 from .linsolve import rigid_body_modes
 from .mesh import CubeMesh
 
-COMPONENTS = ("xx", "yy", "zz", "yz", "xz", "xy")
-"""Voigt order of the six stress components written to files."""
-
-
 @dataclass
 class ElasticSystem:
     """The assembled stiffness K (N/m) of one mesh, material and element order."""
@@ -112,9 +108,3 @@ def nodal_stress(system: ElasticSystem, u: np.ndarray) -> np.ndarray:
         for j in range(3):
             out[i, j] = np.bincount(vertex.ravel(), weights=stress[i, j].ravel(), minlength=mesh.nvertices)
     return out / count
-
-
-def voigt(stress: np.ndarray) -> np.ndarray:
-    """(6, n) Voigt components (xx, yy, zz, yz, xz, xy) of a (3, 3, n) tensor field."""
-    pairs = [(0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1)]
-    return np.array([stress[i, j] for i, j in pairs])

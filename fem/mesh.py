@@ -33,14 +33,6 @@ class CubeMesh:
         """Vertices on the lattice plane ``x_axis = index * h``."""
         return np.flatnonzero(self.grid_index[axis] == index)
 
-    @property
-    def bottom_nodes(self) -> np.ndarray:
-        return self.nodes_on_plane(2, 0)
-
-    @property
-    def top_nodes(self) -> np.ndarray:
-        return self.nodes_on_plane(2, self.cells)
-
     def nearest_node(self, point_m) -> int:
         """Index of the vertex nearest to ``point_m`` (m)."""
         d = np.linalg.norm(self.mesh.p - np.asarray(point_m, dtype=float)[:, None], axis=0)

@@ -10,11 +10,12 @@ elements, E = 3.269 GPa from the lab test.
 from __future__ import annotations
 
 import math
-from typing import Literal
+from typing import Literal, get_args
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-PLATEN_CONDITIONS = ("fixed", "top-frictionless", "both-frictionless", "coulomb")
+PlatenCondition = Literal["fixed", "top-frictionless", "both-frictionless", "coulomb"]
+PLATEN_CONDITIONS = get_args(PlatenCondition)
 """Platen conditions the solver knows; ``all`` on the command line means the paper's three."""
 
 PAPER_CONDITIONS = ("fixed", "top-frictionless", "both-frictionless")
@@ -58,17 +59,16 @@ class FemConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     side_m: float = _param(0.05, "m", "cube side L", gt=0, le=10)
-    cells: int = _param(20, "1", "elements along each edge (cells^3 hexahedra)", ge=1, le=128)
+    cells: int = _param(20, "1", "elements along each edge (cells^3 hexahedra; 64^3 needs about 8 GB)", ge=2, le=64, strict=True)
     order: Literal[1, 2] = _param(1, "1", "element order: 1 trilinear Hex8, 2 triquadratic Hex27")
     E_Pa: float = _param(3.269e9, "Pa", "Young's modulus (paper's lab value)", gt=0, le=1e13)
     nu: float = _param(0.2, "1", "Poisson's ratio (not given by the paper)", gt=-1, lt=0.5)
     strain: float = _param(1e-3, "1", "nominal axial strain: top platen moves down by strain*L", gt=0, le=0.05)
-    bc: Literal["fixed", "top-frictionless", "both-frictionless", "coulomb"] = _param(
-        "fixed", "-", "platen condition"
-    )
+    bc: PlatenCondition = _param("fixed", "-", "platen condition")
     mu: float = _param(0.0, "1", "Coulomb friction coefficient of both platens (bc = coulomb)", ge=0, le=1e6)
     contact_tol: float = _param(1e-9, "1", "relative tolerance of the Coulomb contact iteration", gt=0, lt=1e-2)
-    contact_max_iter: int = _param(2000, "1", "iteration limit of the Coulomb contact iteration", ge=1, le=10000)
+    contact_max_iter: int = _param(2000, "1", "iteration limit of the Coulomb contact iteration per load step", ge=1, le=100000)
+    contact_load_steps: int = _param(1, "1", "equal increments of the platen travel for Coulomb friction", ge=1, le=1000)
     solver: Literal["auto", "direct", "cg", "amg"] = _param(
         "auto", "-", "linear solver: direct (SuperLU), cg (Jacobi-CG), amg (pyamg-CG); auto picks by size"
     )
@@ -90,7 +90,7 @@ class FemConfig(BaseModel):
     @model_validator(mode="after")
     def _check_combinations(self) -> "FemConfig":
         if self.bc != "coulomb" and self.mu != 0.0:
-            raise ValueError(f"mu = {self.mu} is only used with bc = 'coulomb' (got bc = '{self.bc}')")
+            raise ValueError(f"mu = {self.mu} is only used with bc = 'coulomb' (got bc = '{self.bc}') [unit: dimensionless]")
         if self.slices > self.cells // 2 + 1:
             raise ValueError(
                 f"slices = {self.slices} needs distinct lattice planes from the outer face to the centre: "

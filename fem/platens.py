@@ -25,6 +25,7 @@ from scipy import sparse
 
 from .elasticity import ElasticSystem
 from .linsolve import SolveInfo, make_solver, relative_residual, solve_with_prescribed
+from .params import PLATEN_CONDITIONS
 
 
 class ContactNotConverged(RuntimeError):
@@ -66,11 +67,8 @@ def normal_prescription(faces: ContactFaces, delta_m: float) -> tuple[np.ndarray
 
 
 def rigid_mode_support(system: ElasticSystem) -> np.ndarray:
-    """Three dofs that remove the in-plane rigid modes: x, y at the bottom centre, y at its +x neighbour.
-
-    On an even mesh both points lie on symmetry planes where these
-    displacements vanish, so the support carries no load.
-    """
+    """Three dofs that remove the in-plane rigid modes: x, y at the bottom point nearest the centre, y at its
+    +x neighbour. The support is statically determinate, so it carries no load on any mesh."""
     L = system.cube.side_m
     pts = system.locations
     on_bottom = np.flatnonzero(np.isclose(pts[2], 0.0, atol=1e-9 * L))
@@ -91,13 +89,14 @@ def solve_condition(
     mu: float = 0.0,
     method: str = "auto",
     tol: float = 1e-10,
-    contact_tol: float = 1e-8,
+    contact_tol: float = 1e-9,
     contact_max_iter: int = 2000,
+    load_steps: int = 1,
 ) -> PlatenSolution:
     """Displacement of the cube under platen condition ``bc`` for a platen travel of ``delta_m`` (m)."""
     faces = ContactFaces.of(system)
     if bc == "coulomb":
-        return solve_coulomb(system, faces, delta_m, mu, method, tol, contact_tol, contact_max_iter)
+        return solve_coulomb(system, faces, delta_m, mu, method, tol, contact_tol, contact_max_iter, load_steps)
     if bc == "fixed":
         lateral = np.concatenate([faces.bottom[:, :2].ravel(), faces.top[:, :2].ravel()])
     elif bc == "top-frictionless":
@@ -105,7 +104,7 @@ def solve_condition(
     elif bc == "both-frictionless":
         lateral = rigid_mode_support(system)
     else:
-        raise ValueError(f"bc = '{bc}' is not one of fixed, top-frictionless, both-frictionless, coulomb")
+        raise ValueError(f"bc = '{bc}' is not one of {', '.join(PLATEN_CONDITIONS)}")
     nz, vz = normal_prescription(faces, delta_m)
     prescribed = np.concatenate([nz, lateral])
     values = np.concatenate([vz, np.zeros(lateral.size)])
@@ -124,95 +123,108 @@ def solve_coulomb(
     tol: float,
     contact_tol: float,
     max_iter: int,
+    load_steps: int = 1,
 ) -> PlatenSolution:
     """Coulomb friction mu on both platens, by the alternating direction method of multipliers.
 
     Per contact point p the platen's tangential force t_p (N) obeys
-    Coulomb's law against the normal force N_p (N): stick (u_t,p = 0) while
-    |t_p| <= mu N_p, else slip with t_p = -mu N_p u_t,p / |u_t,p|. For given
-    bounds g_p = mu N_p (Tresca friction) the displacement minimises
-    1/2 u'Ku + sum_p g_p |u_t,p|, a convex problem that ADMM splits into a
-    linear solve with the fixed matrix K + rho P'P (factorised or
-    preconditioned once) and a closed-form shrinkage per point (Glowinski
-    1984; Boyd et al. 2011, section 6.3). The bounds follow N_p from the
-    current iterate (the usual fixed point from Tresca to Coulomb). The
-    loading is proportional and the law positively homogeneous, so one load
-    step gives the same answer as an incremental path.
+    Coulomb's law against the normal force N_p (N): stick while
+    |t_p| <= mu N_p, else slip with t_p opposite to the slip increment and
+    |t_p| = mu N_p. Within a load step, for given bounds g_p = mu N_p
+    (Tresca friction), the displacement minimises
+    1/2 u'Ku + sum_p g_p |u_t,p - u_t,p(previous step)|, a convex problem
+    that ADMM splits into a linear solve with the fixed matrix K + rho P'P
+    (factorised or preconditioned once) and a closed-form shrinkage per
+    point (Glowinski 1984; Boyd et al. 2011, section 6.3). The bounds follow
+    N_p from the current iterate (the usual fixed point from Tresca to
+    Coulomb). The platen travel is applied in ``load_steps`` equal
+    increments. Because the normal displacement is prescribed (no lift-off),
+    the platens do not move sideways and the law is positively homogeneous,
+    the proportional answer of one step is also the incremental one (given
+    uniqueness); the test suite checks one step against five.
 
-    Converged when the consensus gap |u_t - z| and the change of z per step
-    are below ``contact_tol`` x delta, and the friction forces change by less
-    than ``contact_tol`` x max N_p.
+    A step has converged when the consensus gap |u_t - z| and the change of
+    z per iteration are below ``contact_tol`` x delta and the friction bounds
+    mu N_p change by less than ``contact_tol`` x max N_p. The inner linear
+    solves are kept 100 times tighter than that.
     """
     pts = faces.both
     nb = len(faces.bottom)
     tdofs = pts[:, :2]
-    nz, vz = normal_prescription(faces, delta_m)
     K = system.K
     n = K.shape[0]
+    nz, _ = normal_prescription(faces, delta_m)
     free = np.setdiff1d(np.arange(n), nz)
     position = np.full(n, -1)
     position[free] = np.arange(free.size)
     tpos = position[tdofs]  # (npts, 2) position of the tangential dofs among the free dofs
-    rho = 0.3 * float(K.diagonal()[tdofs].mean())  # measured: 33-73 ADMM iterations for mu in [0, 10] at 10^3
+    rho = 0.3 * float(K.diagonal()[tdofs].mean())  # penalty: a compromise between slip- and stick-dominated mu
     Kf = K[free]
     A = Kf[:, free].tocsr() + sparse.csr_matrix(
         (np.full(tpos.size, rho), (tpos.ravel(), tpos.ravel())), shape=(free.size, free.size)
     )
-    rhs_dirichlet = -(Kf[:, nz] @ vz)
-    solve, used = make_solver(A, method, tol, system.rigid_body_modes[free] if method == "amg" else None)
+    inner_tol = min(tol, 1e-2 * contact_tol)
+    solve, used = make_solver(A, method, inner_tol, system.rigid_body_modes[free] if method == "amg" else None)
     sign = np.where(np.arange(len(pts)) < nb, 1.0, -1.0)  # compressive normal force is +g_z at bottom, -g_z at top
     u = np.zeros(n)
-    u[nz] = vz
-    z = np.zeros((len(pts), 2))
     w = np.zeros((len(pts), 2))  # scaled multiplier: tangential force on the specimen = -rho w
     g = np.zeros(len(pts))
+    slipping = np.zeros(len(pts), dtype=bool)
     x = None
-    cg_iterations = 0
-    history = []
-    for iteration in range(1, max_iter + 1):
-        rhs = rhs_dirichlet.copy()
-        np.add.at(rhs, tpos.ravel(), (rho * (z - w)).ravel())
-        x, its = solve(rhs, x)
-        cg_iterations += its
-        u[free] = x
-        ut = u[tdofs]
-        v = ut + w
-        size = np.linalg.norm(v, axis=1)
-        normal = sign * (K[pts[:, 2]] @ u)
-        g_new = mu * np.maximum(normal, 0.0)
-        keep = np.maximum(0.0, 1.0 - g_new / (rho * np.where(size > 0, size, 1.0)))
-        z_new = v * keep[:, None]
-        w = v - z_new
-        gap = float(np.abs(ut - z_new).max()) / delta_m
-        step = float(np.abs(z_new - z).max()) / delta_m
-        force_change = float(np.abs(g_new - g).max()) / max(float(normal.max()), 1e-300)
-        history.append(max(gap, step, force_change))
-        z, g = z_new, g_new
-        if history[-1] <= contact_tol and iteration > 1:
-            break
-    else:
-        raise ContactNotConverged(
-            f"Coulomb contact (mu = {mu}) did not converge in {max_iter} iterations "
-            f"(last relative change {history[-1]:.3e} > contact_tol {contact_tol:g}); "
-            "raise contact_max_iter or loosen contact_tol"
-        )
-    stick = ~np.any(z != 0.0, axis=1)
+    iterations, cg_iterations, history = [], 0, []
+    for load_step in range(1, load_steps + 1):
+        _, vz = normal_prescription(faces, delta_m * load_step / load_steps)
+        u[nz] = vz
+        rhs_dirichlet = -(Kf[:, nz] @ vz)
+        start = u[tdofs].copy()  # tangential displacement at the end of the previous step
+        z = np.zeros((len(pts), 2))  # slip increment of this step
+        for iteration in range(1, max_iter + 1):
+            rhs = rhs_dirichlet.copy()
+            np.add.at(rhs, tpos.ravel(), (rho * (start + z - w)).ravel())
+            x, its = solve(rhs, x)
+            cg_iterations += its
+            u[free] = x
+            increment = u[tdofs] - start
+            v = increment + w
+            size = np.linalg.norm(v, axis=1)
+            normal = sign * (K[pts[:, 2]] @ u)
+            g_new = mu * np.maximum(normal, 0.0)
+            keep = np.maximum(0.0, 1.0 - g_new / (rho * np.where(size > 0, size, 1.0)))
+            z_new = v * keep[:, None]
+            w = v - z_new
+            gap = float(np.abs(increment - z_new).max()) / delta_m
+            step = float(np.abs(z_new - z).max()) / delta_m
+            bound_change = float(np.abs(g_new - g).max()) / max(float(normal.max()), 1e-300)
+            history.append(max(gap, step, bound_change))
+            z, g = z_new, g_new
+            if history[-1] <= contact_tol and iteration > 1:
+                break
+        else:
+            raise ContactNotConverged(
+                f"Coulomb contact (mu = {mu}) did not converge in {max_iter} iterations of load step {load_step} "
+                f"(last relative change {history[-1]:.3e} > contact_tol {contact_tol:g}); "
+                "raise contact_max_iter or loosen contact_tol"
+            )
+        iterations.append(iteration)
+        slipping |= np.any(z != 0.0, axis=1)
+    stick = ~slipping
     point = _point_index(system, pts[:, 2])
     contact = {
         "mu": mu,
         "method": "ADMM (Tresca shrinkage per point, Coulomb bound from the current normal force)",
         "penalty_rho_N_per_m": rho,
-        "iterations": iteration,
+        "load_steps": load_steps,
+        "iterations": int(sum(iterations)),
+        "iterations_per_load_step": iterations,
         "linear_solver": used,
         "linear_iterations": cg_iterations,
-        "converged": True,
         "relative_change_history": history,
         "stick": stick,
         "points_m": system.locations[:, point],
         "face": np.where(np.arange(len(pts)) < nb, "bottom", "top"),
         "tangential_force_N": -rho * w,
         "normal_force_N": normal,
-        "slip_m": z,
+        "slip_m": u[tdofs] * slipping[:, None],
         "slip_fraction_bottom": float(1 - stick[:nb].mean()),
         "slip_fraction_top": float(1 - stick[nb:].mean()),
         "tensile_contact_points": int((normal < 0).sum()),

@@ -14,7 +14,6 @@ positions are SI (Pa, m) until scaled for display.
 from __future__ import annotations
 
 import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,6 +25,8 @@ if not os.environ.get("DISPLAY"):
 import pyvista as pv  # noqa: E402
 from matplotlib.colors import ListedColormap
 from PIL import Image
+
+from atomicfiles import atomic_path
 
 from .mesh import CubeMesh
 
@@ -230,17 +231,10 @@ def draw(fields: np.ndarray, titles: list[str], side_m: float, *, label: str, pa
         plotter.close()
 
 
-def write_png_atomic(image: np.ndarray, path: Path) -> None:
-    """Write an RGB(A) array as PNG to ``path`` via a temporary file in the same folder."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=".png", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            Image.fromarray(np.ascontiguousarray(image)).save(fh, format="PNG")
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
+def write_png(image: np.ndarray, path: Path) -> None:
+    """Write an RGB(A) array as PNG to ``path``, atomically."""
+    with atomic_path(path) as tmp:
+        Image.fromarray(np.ascontiguousarray(image)).save(tmp, format="PNG")
 
 
 def render_slices(cube: CubeMesh, nodal_values: np.ndarray, path, *, label: str, n_slices: int = 5,
@@ -257,7 +251,7 @@ def render_slices(cube: CubeMesh, nodal_values: np.ndarray, path, *, label: str,
     image = draw(fields, slice_titles(cube, js), cube.side_m, label=label, palette=palette,
                  title=title, note=note, window_size=window_size)
     path = Path(path)
-    write_png_atomic(image, path)
+    write_png(image, path)
     return {
         "path": str(path),
         "slices_y_m": [float(j * cube.spacing_m) for j in js],

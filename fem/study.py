@@ -85,6 +85,7 @@ def run_condition(config: FemConfig, cache: SystemCache | None = None) -> Condit
     solution = solve_condition(
         system, config.bc, config.platen_displacement_m, mu=config.mu, method=config.solver,
         tol=config.solver_tol, contact_tol=config.contact_tol, contact_max_iter=config.contact_max_iter,
+        load_steps=config.contact_load_steps,
     )
     t_solve = time.perf_counter() - start
     start = time.perf_counter()
@@ -121,24 +122,22 @@ def nodal_fields(system: ElasticSystem, solution: PlatenSolution, config: FemCon
 
 
 def singular_vertices(system: ElasticSystem, solution: PlatenSolution) -> np.ndarray:
-    """Vertices on a contact-face edge whose face is held laterally there (stress singular)."""
+    """Vertices on a contact-face edge where that face is restrained laterally: the stress is singular there.
+
+    Held faces (fixed) and frictional faces (coulomb, mu > 0: a friction
+    traction ends abruptly at the free side face, stuck or slipping) count.
+    """
     cube = system.cube
     i, j, k = cube.grid_index
     n = cube.cells
     on_side = (i == 0) | (i == n) | (j == 0) | (j == n)
-    held_bottom, held_top = {
+    restrained = {
         "fixed": (True, True),
         "top-frictionless": (True, False),
         "both-frictionless": (False, False),
-        "coulomb": (None, None),
+        "coulomb": (solution.contact.get("mu", 0.0) > 0,) * 2,
     }[solution.bc]
-    if solution.bc == "coulomb":
-        held = np.zeros(cube.mesh.nvertices, dtype=bool)
-        stuck_points = solution.contact["points_m"][:, solution.contact["stick"]]
-        for p in stuck_points.T:
-            held[cube.nearest_node(p)] = True
-        return on_side & held
-    return on_side & (((k == 0) & held_bottom) | ((k == n) & held_top))
+    return on_side & (((k == 0) & restrained[0]) | ((k == n) & restrained[1]))
 
 
 def point_values(system: ElasticSystem, fields: dict[str, np.ndarray], name: str, points_m: np.ndarray) -> np.ndarray:
@@ -152,15 +151,14 @@ def summary(result: ConditionResult) -> dict:
     """The condition's ``summary.json`` content (SI units; keys carry their unit)."""
     config, system, fields = result.config, result.system, result.fields
     L = config.side_m
-    names = {"sigma_zz_Pa": "sigma_zz_Pa", "von_mises_Pa": "von_mises_Pa", "failure_index": "failure_index"}
     u_z = {"u_z_m": fields["displacement_m"][:, 2]}
     singular = fields["singular_edge"].astype(bool)
     points = {}
     for key, frac in SUMMARY_POINTS.items():
         xyz = np.array(frac, dtype=float)[:, None] * L
         entry = {"position_m": (xyz[:, 0]).tolist()}
-        for out, name in names.items():
-            entry[out] = float(point_values(system, fields, name, xyz)[0])
+        for name in ("sigma_zz_Pa", "von_mises_Pa", "failure_index"):
+            entry[name] = float(point_values(system, fields, name, xyz)[0])
         entry["u_z_m"] = float(point_values(system, u_z, "u_z_m", xyz)[0])
         node = system.cube.nearest_node(xyz[:, 0])
         entry["singular"] = bool(singular[node] and np.allclose(system.cube.mesh.p[:, node], xyz[:, 0]))
@@ -208,11 +206,13 @@ def summary(result: ConditionResult) -> dict:
         out["contact"] = {
             "mu": c["mu"],
             "method": c["method"],
+            "load_steps": c["load_steps"],
             "iterations": c["iterations"],
+            "iterations_per_load_step": c["iterations_per_load_step"],
             "linear_iterations": c["linear_iterations"],
-            "converged": c["converged"],
             "slip_fraction_bottom": c["slip_fraction_bottom"],
             "slip_fraction_top": c["slip_fraction_top"],
+            "slip_fraction_note": "fraction of the contact points (nodes) that slip, not of the face area",
             "tensile_contact_points": c["tensile_contact_points"],
             "final_relative_change": c["relative_change_history"][-1],
         }
@@ -233,6 +233,9 @@ def write_condition(result: ConditionResult, out_dir: Path, render: bool = True)
     start = time.perf_counter()
     if render:
         pictures = render_condition(result, out_dir)
+    else:  # pictures of an earlier run would no longer match these results
+        for stale in [*out_dir.glob("slices-*.png"), out_dir / "contact-map.png"]:
+            stale.unlink(missing_ok=True)
     result.timings_s["files"] = t_files
     result.timings_s["render"] = time.perf_counter() - start
     data = summary(result)
@@ -253,8 +256,8 @@ def write_vtu(result: ConditionResult, path: Path) -> None:
 
 def write_contact_csv(contact: dict, path: Path) -> None:
     """The stick/slip state of every platen contact point (SI units)."""
-    columns = ["face", "x_m", "y_m", "z_m", "state", "slip_x_m", "slip_y_m", "tangential_force_x_N",
-               "tangential_force_y_N", "normal_force_N"]
+    columns = ["face", "x_m", "y_m", "z_m", "state", "slip_x_m", "slip_y_m", "tangential_force_on_specimen_x_N",
+               "tangential_force_on_specimen_y_N", "normal_force_compression_positive_N"]
     rows = [
         [contact["face"][p], *contact["points_m"][:, p], "stick" if contact["stick"][p] else "slip",
          *contact["slip_m"][p], *contact["tangential_force_N"][p], contact["normal_force_N"][p]]

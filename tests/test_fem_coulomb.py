@@ -20,7 +20,7 @@ def test_mu_zero_reproduces_both_frictionless(cache):
     scale = abs(f.fields["sigma_zz_Pa"]).max()
     np.testing.assert_allclose(c.fields["sigma_zz_Pa"], f.fields["sigma_zz_Pa"], atol=1e-7 * scale)
     assert reactions(c.system, c.solution.u)["top_z_N"] == pytest.approx(reactions(f.system, f.solution.u)["top_z_N"], rel=1e-8)
-    assert c.solution.contact["slip_fraction_top"] > 0.9
+    assert not c.solution.contact["stick"].any()  # without friction nothing is held
 
 
 def test_large_mu_reproduces_fixed(cache):
@@ -88,3 +88,27 @@ def test_friction_is_symmetric_about_the_mid_planes(cache):
 def test_iteration_limit_is_reported_not_passed_silently(cache):
     with pytest.raises(ContactNotConverged, match="did not converge in 3 iterations"):
         coulomb(0.15, cache, contact_max_iter=3)
+
+
+def test_one_load_step_equals_the_incremental_path(cache):
+    one = coulomb(0.15, cache)
+    five = coulomb(0.15, cache, contact_load_steps=5)
+    delta = one.config.platen_displacement_m
+    assert np.abs(one.solution.u - five.solution.u).max() < 1e-8 * delta
+    assert np.array_equal(one.solution.contact["stick"], five.solution.contact["stick"])
+    assert five.solution.contact["load_steps"] == 5 and len(five.solution.contact["iterations_per_load_step"]) == 5
+
+
+def test_iterative_inner_solver_reaches_the_contact_tolerance(cache):
+    direct = coulomb(0.15, cache)
+    cg = run_condition(FemConfig(bc="coulomb", mu=0.15, cells=CELLS, solver="cg", contact_tol=1e-11), cache)
+    assert cg.solution.solves[0].method == "cg"
+    assert np.abs(cg.solution.u - direct.solution.u).max() < 1e-8 * direct.config.platen_displacement_m
+
+
+def test_frictional_contact_edges_are_labelled_singular(cache):
+    from fem.study import summary
+
+    s = summary(coulomb(0.15, cache))
+    assert s["points"]["top_corner"]["singular"] and s["sigma_zz_min_singular"]
+    assert not summary(coulomb(0.0, cache))["points"]["top_corner"]["singular"]
