@@ -26,7 +26,7 @@ def run_one(cells: int, out: Path) -> None:
     study = run_fem(fem_configs(args), out)
     wall = time.perf_counter() - start
     peak_gib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
-    print("BENCH " + json.dumps({"cells": cells, "wall_s": wall, "peak_rss_GiB": peak_gib, "timings_s": study["timings_s"]}))
+    print("BENCH " + json.dumps({"cells": cells, "wall_s": wall, "peak_rss_GiB": peak_gib, "timings_s": {bc: c["timings_s"] for bc, c in study["conditions"].items()}}))
 
 
 def main(sizes: list[int]) -> None:
