@@ -3,7 +3,10 @@
 (1) fill the walled box with disks, (2) expand their radii to the target
 porosity, (3) relax to the stated unbalanced-force ratio, (4) install bonds on
 the contacts (gap below ``bond_gap_tol`` x mean radius), (5) remove the side
-walls, (6) relax again. Step (7), the platen test, is in ``compression``.
+walls, (6) relax again. The vertical stress locked in by the radius expansion
+is then released by backing the platens off under servo control to a small
+seating stress (``seating_stress_Pa``), so the test curve starts near zero as
+a lab curve does. Step (7), the platen test, is in ``compression``.
 Every random draw comes from ``numpy.random.default_rng(config.seed)``.
 """
 
@@ -33,6 +36,7 @@ class GenesisReport:
     n_bonds: int
     porosity: float
     porosity_target: float
+    seating_stress_Pa: float
     unbalanced_ratio: float
     relax_steps: int
     genesis_cracks: int
@@ -105,12 +109,14 @@ def make_specimen(config: DemConfig, progress: Callable[[str], None] = lambda _:
     spec.state[: spec.n_pairs] = np.where(gap <= config.bond_gap_tol * spec.radius.mean(), K.BONDED, K.UNBONDED)
     spec.friction = config.friction
     porosity = spec.porosity(box)
-    # (5) remove the side walls, (6) relax again
+    # (5) remove the side walls, (6) relax again, then release the locked-in vertical stress
     spec.wall_active[K.LEFT] = spec.wall_active[K.RIGHT] = False
     steps += relax(spec, config)
+    steps += seat_platens(spec, config)
     install_platens(spec, config)
     report = GenesisReport(
         n_particles=spec.n, n_bonds=spec.n_bonds, porosity=porosity, porosity_target=config.porosity,
+        seating_stress_Pa=platen_stress(spec),
         unbalanced_ratio=spec.unbalanced_ratio(), relax_steps=steps, genesis_cracks=spec.n_cracks,
         dt_s=spec.dt, dt_critical_s=spec.dt_critical,
     )
@@ -118,6 +124,39 @@ def make_specimen(config: DemConfig, progress: Callable[[str], None] = lambda _:
     spec.n_cracks = 0
     spec.broken[:] = 0
     return spec, report
+
+
+def platen_stress(spec: Specimen) -> float:
+    """Mean vertical stress (Pa) of the two platens on the specimen's nominal width, compression positive."""
+    force = 0.5 * (spec.wall_force[K.TOP, 1] - spec.wall_force[K.BOTTOM, 1])
+    return float(force / (spec.config.width_m * spec.config.thickness_m))
+
+
+def seat_platens(spec: Specimen, config: DemConfig) -> int:
+    """Servo the platens apart until their stress is within 20 % of ``seating_stress_Pa``; returns the steps.
+
+    Each chunk the platens move at the speed that would close half of the
+    stress error in that chunk, with the stiffness estimated as kn / t (an
+    upper bound of the packing's modulus, so the servo does not overshoot).
+    """
+    target = config.seating_stress_Pa
+    height = spec.wall_pos[K.TOP] - spec.wall_pos[K.BOTTOM]
+    modulus = config.kn_N_m / config.thickness_m
+    chunk_time = RELAX_CHUNK * spec.dt
+    steps = 0
+    settled = 0
+    while steps < config.relax_max_steps:
+        error = platen_stress(spec) - target
+        speed = 0.5 * error / modulus * (height / 2) / chunk_time
+        spec.wall_vel[K.BOTTOM], spec.wall_vel[K.TOP] = -speed, speed
+        spec.run(RELAX_CHUNK, RELAX_CHUNK)
+        steps += RELAX_CHUNK
+        settled = settled + 1 if abs(error) <= 0.2 * target else 0
+        if settled >= 3 and spec.unbalanced_ratio() < config.unbalanced_ratio:
+            spec.wall_vel[:] = 0.0
+            return steps
+    raise RuntimeError(f"the platens did not settle at the seating stress {target:g} Pa in {steps} steps "
+                       f"(now {platen_stress(spec):.4g} Pa)")
 
 
 def install_platens(spec: Specimen, config: DemConfig) -> None:

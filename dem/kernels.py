@@ -290,6 +290,8 @@ def wall_forces(dt, pos, vel, omega, radius, force, moment, wall_pos, wall_vel, 
     for i in range(n):
         for w in range(4):
             if not wall_active[w]:
+                wall_normal_force[i, w] = 0.0
+                wall_shear[i, w] = 0.0
                 continue
             nx = WALL_NORMALS[w, 0]
             ny = WALL_NORMALS[w, 1]
