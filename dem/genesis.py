@@ -28,6 +28,7 @@ EXPANSION_STEPS = 4000
 RELAX_CHUNK = 500
 POROSITY_TOL = 0.002
 MAX_POROSITY_ROUNDS = 8
+SEATING_CHUNKS = 200
 
 
 @dataclass
@@ -37,6 +38,7 @@ class GenesisReport:
     porosity: float
     porosity_target: float
     seating_stress_Pa: float
+    seating_settled: bool
     unbalanced_ratio: float
     relax_steps: int
     genesis_cracks: int
@@ -112,15 +114,18 @@ def make_specimen(config: DemConfig, progress: Callable[[str], None] = lambda _:
     # (5) remove the side walls, (6) relax again, then release the locked-in vertical stress
     spec.wall_active[K.LEFT] = spec.wall_active[K.RIGHT] = False
     steps += relax(spec, config)
-    steps += seat_platens(spec, config)
+    seated_steps, seated = seat_platens(spec, config)
+    steps += seated_steps
     install_platens(spec, config)
     report = GenesisReport(
         n_particles=spec.n, n_bonds=spec.n_bonds, porosity=porosity, porosity_target=config.porosity,
-        seating_stress_Pa=platen_stress(spec),
+        seating_stress_Pa=platen_stress(spec), seating_settled=seated,
         unbalanced_ratio=spec.unbalanced_ratio(), relax_steps=steps, genesis_cracks=spec.n_cracks,
         dt_s=spec.dt, dt_critical_s=spec.dt_critical,
     )
-    progress(f"genesis: {report.n_bonds} bonds, {report.genesis_cracks} broke while the side walls came off")
+    progress(f"genesis: {report.n_bonds} bonds, {report.genesis_cracks} broke while the side walls came off; "
+             f"platens seated at {report.seating_stress_Pa / 1e6:.3f} MPa"
+             + ("" if seated else f" (did not settle at {config.seating_stress_Pa / 1e6:g} MPa: the specimen cannot carry it)"))
     spec.n_cracks = 0
     spec.broken[:] = 0
     return spec, report
@@ -132,31 +137,31 @@ def platen_stress(spec: Specimen) -> float:
     return float(force / (spec.config.width_m * spec.config.thickness_m))
 
 
-def seat_platens(spec: Specimen, config: DemConfig) -> int:
-    """Servo the platens apart until their stress is within 20 % of ``seating_stress_Pa``; returns the steps.
+def seat_platens(spec: Specimen, config: DemConfig) -> tuple[int, bool]:
+    """Servo the platens until their stress is within 20 % of ``seating_stress_Pa``.
 
     Each chunk the platens move at the speed that would close half of the
     stress error in that chunk, with the stiffness estimated as kn / t (an
     upper bound of the packing's modulus, so the servo does not overshoot).
+    A specimen that cannot carry the seating stress (weak or no bonds: it
+    slumps once the side walls are gone) ends after SEATING_CHUNKS chunks
+    unsettled. Returns the steps taken and whether it settled.
     """
     target = config.seating_stress_Pa
     height = spec.wall_pos[K.TOP] - spec.wall_pos[K.BOTTOM]
     modulus = config.kn_N_m / config.thickness_m
     chunk_time = RELAX_CHUNK * spec.dt
-    steps = 0
     settled = 0
-    while steps < config.relax_max_steps:
+    for chunk in range(1, SEATING_CHUNKS + 1):
         error = platen_stress(spec) - target
         speed = 0.5 * error / modulus * (height / 2) / chunk_time
         spec.wall_vel[K.BOTTOM], spec.wall_vel[K.TOP] = -speed, speed
         spec.run(RELAX_CHUNK, RELAX_CHUNK)
-        steps += RELAX_CHUNK
         settled = settled + 1 if abs(error) <= 0.2 * target else 0
         if settled >= 3 and spec.unbalanced_ratio() < config.unbalanced_ratio:
-            spec.wall_vel[:] = 0.0
-            return steps
-    raise RuntimeError(f"the platens did not settle at the seating stress {target:g} Pa in {steps} steps "
-                       f"(now {platen_stress(spec):.4g} Pa)")
+            break
+    spec.wall_vel[:] = 0.0
+    return chunk * RELAX_CHUNK, settled >= 3
 
 
 def install_platens(spec: Specimen, config: DemConfig) -> None:

@@ -1,0 +1,167 @@
+"""Genesis, the platen test, reproducibility, resume and the command line on small seeded specimens."""
+
+import json
+
+import numpy as np
+import pytest
+
+from compare.cli import main
+from dem.compression import compress, start_loading
+from dem.genesis import make_specimen
+from dem.params import DemConfig
+from dem.run import check_time_step, run_test
+from dem.specimen import TimeStepError
+
+# a 3 cm specimen of about 670 disks: genesis and test in a few seconds
+SMALL = dict(width_m=0.03, height_m=0.03, r_min_m=0.45e-3)
+
+
+def small(**kw) -> DemConfig:
+    return DemConfig(**{**SMALL, **kw})
+
+
+def peak_of(config: DemConfig) -> tuple[float, np.ndarray]:
+    spec, _ = make_specimen(config)
+    loading = start_loading(spec)
+    compress(spec, loading)
+    return float(loading.curve[:, 4].max()), loading.curve
+
+
+@pytest.fixture(scope="module")
+def small_run():
+    spec, report = make_specimen(small())
+    loading = start_loading(spec)
+    reason = compress(spec, loading)
+    return spec, report, loading, reason
+
+
+def test_genesis_meets_the_target_porosity_and_releases_the_locked_in_stress(small_run):
+    spec, report, loading, _ = small_run
+    assert abs(report.porosity - 0.15) <= 0.005
+    assert report.unbalanced_ratio < spec.config.unbalanced_ratio
+    assert report.n_bonds > 1.5 * report.n_particles  # a connected bonded packing
+    assert report.seating_settled
+    assert report.seating_stress_Pa == pytest.approx(spec.config.seating_stress_Pa, rel=0.2)
+    assert loading.curve[0, 4] < 0.02 * loading.curve[:, 4].max()  # the curve starts near zero
+
+
+def test_bonded_specimen_peaks_then_softens_and_cracks(small_run):
+    spec, _, loading, reason = small_run
+    c = loading.curve
+    k = int(np.argmax(c[:, 4]))
+    assert 0 < k < len(c) - 1
+    assert reason.startswith("stress fell below")
+    assert c[-1, 4] < 0.5 * c[k, 4]
+    assert c[-1, 7] + c[-1, 8] > 20  # bonds broke
+    assert c[k, 6] > 0  # the specimen bulges (lateral strain positive)
+
+
+def test_same_seed_gives_the_same_curve_bit_for_bit(small_run):
+    _, _, loading, _ = small_run
+    _, again = peak_of(small())
+    assert np.array_equal(loading.curve, again)
+
+
+def test_another_seed_gives_another_specimen():
+    a, _ = make_specimen(small())
+    b, _ = make_specimen(small(seed=2))
+    assert a.n != b.n or not np.array_equal(a.pos, b.pos)
+
+
+def test_weak_bonds_behave_like_no_bonds(small_run):
+    bonded = small_run[2].curve[:, 4].max()
+    weak, _ = peak_of(small(bond_normal_N=1.0, bond_shear_N=1.0, max_strain=0.03))
+    none, _ = peak_of(small(bond_normal_N=0.0, bond_shear_N=0.0, max_strain=0.03))
+    # without cohesion the unconfined specimen carries next to nothing, bonds of 1 N or none alike:
+    # both peaks are within a thousandth of the bonded strength of each other (and of zero)
+    assert weak < 1e-3 * bonded and none < 1e-3 * bonded
+    assert abs(weak - none) < 1e-3 * bonded
+
+
+def test_a_step_above_critical_is_refused_with_both_numbers():
+    with pytest.raises(TimeStepError, match=r"dt_s = 1e-05 s is above the critical time step [0-9.e-]+ s .*the paper's 1e-5 s"):
+        check_time_step(DemConfig(dt_s=1e-5))
+
+
+def test_resumed_run_repeats_the_uninterrupted_run(tmp_path):
+    cfg = small(checkpoint_every=4000)
+    whole = run_test(cfg, tmp_path / "whole", progress=lambda _: None, render=False)
+
+    import dem.run as run_module
+
+    real_compress = run_module.compress
+    calls = {"n": 0}
+
+    def interrupted(spec, loading, checkpoint, progress):
+        def stop_after_first(s, ld):
+            checkpoint(s, ld)
+            calls["n"] += 1
+            raise KeyboardInterrupt
+
+        return real_compress(spec, loading, stop_after_first, progress)
+
+    run_module.compress = interrupted
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            run_test(cfg, tmp_path / "parts", progress=lambda _: None, render=False)
+    finally:
+        run_module.compress = real_compress
+    assert calls["n"] == 1 and (tmp_path / "parts" / "checkpoint.npz").exists()
+    resumed = run_test(cfg, tmp_path / "parts", progress=lambda _: None, render=False)
+    a = np.loadtxt(tmp_path / "whole" / "curve.csv", delimiter=",", skiprows=1)
+    b = np.loadtxt(tmp_path / "parts" / "curve.csv", delimiter=",", skiprows=1)
+    assert np.array_equal(a, b)
+    assert resumed["peak_stress_Pa"] == whole["peak_stress_Pa"]
+
+
+def test_cli_writes_the_output_contract(tmp_path):
+    out = tmp_path / "dem"
+    argv = ["dem", "--out", str(out)]
+    cfg = tmp_path / "small.toml"
+    cfg.write_text("width_m = 0.03\nheight_m = 0.03\nr_min_m = 0.00045\n")
+    assert main([*argv, "--config", str(cfg)]) == 0
+    names = {p.name for p in out.iterdir()}
+    assert {"config.toml", "curve.csv", "cracks.csv", "summary.json", "cracks.png", "force_chains.png",
+            "particles.vtu", "genesis.npz"} <= names
+    header = (out / "curve.csv").read_text().splitlines()[0].split(",")
+    assert header == ["step", "time_s", "platen_displacement_m", "axial_strain", "axial_stress_Pa", "axial_force_N",
+                      "lateral_strain", "bonds_broken_tensile", "bonds_broken_shear"]
+    assert (out / "cracks.csv").read_text().splitlines()[0] == "step,x_m,y_m,mode,normal_angle_deg"
+    s = json.loads((out / "summary.json").read_text())
+    for key in ("n_particles", "n_bonds", "porosity", "dt_s", "dt_critical_s", "steps", "E_Pa", "peak_stress_Pa",
+                "strain_at_peak", "cracks", "wall_time_s", "particle_steps_per_s", "crack_regions", "quasi_static"):
+        assert key in s
+    assert s["dt_s"] < s["dt_critical_s"]
+    assert s["cracks"]["tensile"] + s["cracks"]["shear"] == s["cracks"]["total"] > 0
+    assert sum(s["crack_regions"][r]["count"] for r in ("cones", "skins", "core")) == s["cracks"]["total"]
+    # the same command again finds the finished run's checkpoint and resumes it (nothing left to do)
+    assert main([*argv, "--config", str(cfg)]) == 0
+
+
+@pytest.mark.parametrize("argv,words", [
+    (["--dt", "1e-5"], ["dt_s", "1e-05", "critical", "paper"]),
+    (["--porosity", "0.6"], ["porosity", "0.6", "< 0.5", "dimensionless"]),
+    (["--platen", "glued"], ["platen", "glued", "bonded", "frictional"]),
+    (["--kn=-1"], ["kn_N_m", "--kn", "0 < kn_N_m", "N/m"]),
+    (["--r-min", "0.005"], ["r_max", "too large"]),
+])
+def test_cli_bad_dem_input_fails_before_computing(argv, words, tmp_path, capsys):
+    out = tmp_path / "o"
+    assert main(["dem", "--out", str(out), *argv]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    for w in words:
+        assert w in err
+    assert not out.exists()
+
+
+@pytest.mark.slow
+def test_halving_the_platen_speed_changes_the_peak_by_less_than_3_percent():
+    """The same 5 cm specimen (766 disks) loaded at the default platen speed and at half of it.
+
+    (On smaller specimens the failure cascade makes the peak of one specimen scatter by a few per cent
+    with any perturbation, the speed included; seed-to-seed scatter is larger still.)"""
+    base = DemConfig(r_min_m=0.7e-3)
+    fast, _ = peak_of(base)
+    slow, _ = peak_of(base.model_copy(update={"platen_speed_m_s": base.platen_speed_m_s / 2}))
+    assert abs(fast - slow) < 0.03 * slow
