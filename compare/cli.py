@@ -159,14 +159,16 @@ def build_parser() -> argparse.ArgumentParser:
     dem.set_defaults(handler=cmd_dem)
     rep = sub.add_parser(
         "reproduce",
-        help="the paper's study end to end with embedded defaults (so far: the FEM platen study)",
+        help="the paper's study end to end with embedded defaults (so far: FEM platen study and DEM test)",
         description=(
-            "Run the paper's study with its defaults and write everything under --out. "
-            "Built so far: the FEM study of section 4.1 (fixed, top-frictionless, both-frictionless at 20^3)."
+            "Run the paper's study with its defaults and write everything under --out. Built so far: the FEM "
+            "study of section 4.1 (fixed, top-frictionless, both-frictionless at 20^3) in DIR/fem and the DEM "
+            "compression test of section 4.2 (bonded platens, paper parameters) in DIR/dem."
         ),
     )
     rep.add_argument("--out", type=Path, default=Path("results/reproduce"), help="output folder (default results/reproduce)")
     rep.add_argument("--palette", default="paper", help="slice colours: paper (default) | continuous")
+    rep.add_argument("--restart", action="store_true", help="redo the DEM test instead of resuming it")
     rep.set_defaults(handler=cmd_reproduce)
     return parser
 
@@ -312,11 +314,21 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         configs = [FemConfig(bc=bc, palette=args.palette) for bc in PAPER_CONDITIONS]
     except ValidationError as e:
         raise BadInput(describe(e, FemConfig, {"palette": "--palette"}))
+    from dem.run import run_test
+
     print("cubestudy reproduce: Yu, Tung & Weng (2008) with embedded defaults", flush=True)
     run_fem(configs, args.out / "fem")
+    check_output_folder(args.out / "dem")
+    s = run_test(DemConfig(), args.out / "dem", progress=lambda m: print(m, flush=True), restart=args.restart)
     print(
-        "Not yet reproduced (not built yet): the DEM specimen and its crack profile, the parametric sweeps "
-        "and calibration, the lab reconciliation and the HTML report.",
+        f"[dem] E (Etan50) {s['E_Pa'] / 1e9:.3f} GPa (lab 3.269), peak {s['peak_stress_Pa'] / 1e6:.1f} MPa "
+        f"(paper 33), strain at peak {s['strain_at_peak']:.4f}; cracks {s['cracks']['total']}; "
+        f"{s['wall_time_s']:.1f} s -> {args.out / 'dem'}",
+        flush=True,
+    )
+    print(
+        "Not yet reproduced (not built yet): the parametric sweeps and calibration (Figs. 12-15), the lab "
+        "reconciliation and the HTML report.",
         flush=True,
     )
     return 0

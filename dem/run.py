@@ -3,11 +3,14 @@
 ``run_test(config, out)`` makes the specimen (or reloads ``genesis.npz``),
 compresses it (or resumes from ``checkpoint.npz``), and writes
 ``config.toml``, ``curve.csv``, ``cracks.csv``, ``summary.json``,
-``cracks.png``, ``force_chains.png`` and ``particles.vtu``.
+``cracks.png``, ``force_chains.png`` (at the peak), ``force_chains-end.png``
+and ``particles.vtu``; ``genesis.npz``, ``checkpoint.npz`` and ``peak.npz``
+hold the states to resume from.
 """
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import json
 import math
@@ -82,17 +85,26 @@ def run_test(config: DemConfig, out: Path, progress: Callable[[str], None] = pri
     timings["genesis_s"] = time.perf_counter() - start
     steps_before = spec.step - loading.start_step
 
+    peak_file = out / "peak.npz"
+    at_peak = {"state": Specimen.load(peak_file) if peak_file.exists() and steps_before > 0 else None, "saved": True}
+
+    def keep_peak(s: Specimen) -> None:
+        at_peak["state"], at_peak["saved"] = copy.deepcopy(s), False
+
     def checkpoint(s: Specimen, ld: Loading) -> None:
+        if not at_peak["saved"]:
+            at_peak["state"].save(peak_file)
+            at_peak["saved"] = True
         s.save(checkpoint_file)
         save_loading(loading_file, ld)
 
     t0 = time.perf_counter()
-    reason = compress(spec, loading, checkpoint, progress)
+    reason = compress(spec, loading, checkpoint, progress, on_peak=keep_peak)
     timings["loading_s"] = time.perf_counter() - t0
     steps = spec.step - loading.start_step
     timings["particle_steps_per_s"] = spec.n * (steps - steps_before) / max(timings["loading_s"], 1e-12)
     t0 = time.perf_counter()
-    summary = write_results(spec, loading, genesis, reason, out, render)
+    summary = write_results(spec, loading, genesis, reason, out, render, at_peak["state"] or spec)
     timings["files_s"] = time.perf_counter() - t0
     summary["wall_time_s"] = time.perf_counter() - start
     summary["particle_steps_per_s"] = timings["particle_steps_per_s"]
@@ -110,8 +122,12 @@ def _genesis_report(path: Path) -> dict:
 
 
 def write_results(spec: Specimen, loading: Loading, genesis: GenesisReport, reason: str, out: Path,
-                  render: bool) -> dict:
-    """Curve, cracks, pictures, particles and the summary (returned, written by the caller)."""
+                  render: bool, at_peak: Specimen) -> dict:
+    """Curve, cracks, pictures, particles and the summary (returned, written by the caller).
+
+    Force chains are drawn at the peak (before failure, as the paper's Figs. 10a and 11) and at the
+    end; the crack profile and particles.vtu at the end (Fig. 10b).
+    """
     c = spec.config
     curve = loading.curve
     write_csv(out / "curve.csv", CURVE_COLUMNS, curve.tolist())
@@ -157,9 +173,12 @@ def write_results(spec: Specimen, loading: Loading, genesis: GenesisReport, reas
         from .pictures import plot_cracks, plot_force_chains
 
         title = f"{spec.n} disks, {c.bond_model} bonds {c.bond_normal_N / 1e3:g} kN/m, platens {c.platen}"
+        peak_strain = at_peak.step - loading.start_step
         summary["pictures"] = {
-            "cracks": plot_cracks(spec, out / "cracks.png", title=title),
-            "force_chains": plot_force_chains(spec, out / "force_chains.png", title=title),
+            "cracks": plot_cracks(spec, out / "cracks.png", title=f"{title}: end of test"),
+            "force_chains": plot_force_chains(at_peak, out / "force_chains.png",
+                                              title=f"{title}: at the peak (step {peak_strain})"),
+            "force_chains_end": plot_force_chains(spec, out / "force_chains-end.png", title=f"{title}: end of test"),
         }
         write_particles_vtu(spec, out / "particles.vtu")
     return summary

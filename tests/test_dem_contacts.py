@@ -112,3 +112,59 @@ def test_local_damping_removes_the_predicted_energy_per_half_cycle():
     gaps = np.array(gaps)
     first_max = gaps[(np.diff(np.sign(np.diff(gaps))) < 0).nonzero()[0][0] + 1]
     assert first_max / 1e-6 == pytest.approx(math.sqrt((1 - alpha) / (1 + alpha)), rel=1e-2)
+
+
+def _parallel(**kw):
+    base = dict(bond_model="parallel", pb_kn_Pa_m=1e12, pb_ks_Pa_m=1e11, pb_tensile_Pa=4e7, pb_shear_Pa=4e7,
+                ks_N_m=0.0)
+    return config(**{**base, **kw})
+
+
+def _drive(s, velocity=(0.0, 0.0), omega=0.0, steps=100000):
+    """Impose the motion of disk 1 step by step until the bond breaks; returns the last intact pb forces."""
+    last = None
+    for k in range(1, steps + 1):
+        s.vel[1] = velocity
+        s.omega[1] = omega
+        s.run(1, 1)
+        if s.state[0] != K.BONDED:
+            return k, last
+        last = s.pb[0].copy()
+    raise AssertionError("the parallel bond never broke")
+
+
+def test_parallel_bond_breaks_in_tension_at_its_strength():
+    cfg = _parallel()
+    s = two_disks(cfg, gap=0.0, bonded=True)
+    area = 2 * R * cfg.thickness_m
+    v = 1e-2
+    per_step = cfg.pb_kn_Pa_m * area * v * s.dt
+    k, last = _drive(s, velocity=(v, 0.0))
+    assert k == math.ceil(cfg.pb_tensile_Pa * area / per_step - 1e-9)
+    assert last[0] == pytest.approx(-per_step * (k - 1), rel=1e-9)  # Fn = -kn_pb A (separation)
+    assert s.cracks[0, 3] == K.TENSILE
+
+
+def test_parallel_bond_resists_bending_and_breaks_at_the_outer_fibre():
+    """Relative rotation theta gives M = -kn_pb I theta; tension at the outer fibre |M| R / I breaks it."""
+    cfg = _parallel(pb_ks_Pa_m=0.0)
+    s = two_disks(cfg, gap=0.0, bonded=True)
+    inertia = 2.0 / 3.0 * R**3 * cfg.thickness_m
+    omega = 100.0  # rad/s
+    per_step = cfg.pb_kn_Pa_m * inertia * omega * s.dt
+    k, last = _drive(s, omega=omega)
+    assert last[2] == pytest.approx(-per_step * (k - 1), rel=1e-9)
+    assert abs(last[2]) * R / inertia < cfg.pb_tensile_Pa <= per_step * k * R / inertia * (1 + 1e-9)
+    assert s.cracks[0, 3] == K.TENSILE
+
+
+def test_parallel_bond_breaks_in_shear_at_its_strength():
+    cfg = _parallel(pb_tensile_Pa=1e12)
+    s = two_disks(cfg, gap=0.0, bonded=True)
+    area = 2 * R * cfg.thickness_m
+    v = 1e-2
+    per_step = cfg.pb_ks_Pa_m * area * v * s.dt
+    k, last = _drive(s, velocity=(0.0, v))
+    assert abs(last[1]) == pytest.approx(per_step * (k - 1), rel=1e-9)
+    assert k == math.ceil(cfg.pb_shear_Pa * area / per_step - 1e-9)
+    assert s.cracks[0, 3] == K.SHEAR

@@ -92,13 +92,13 @@ def test_resumed_run_repeats_the_uninterrupted_run(tmp_path):
     real_compress = run_module.compress
     calls = {"n": 0}
 
-    def interrupted(spec, loading, checkpoint, progress):
+    def interrupted(spec, loading, checkpoint, progress, on_peak=None):
         def stop_after_first(s, ld):
             checkpoint(s, ld)
             calls["n"] += 1
             raise KeyboardInterrupt
 
-        return real_compress(spec, loading, stop_after_first, progress)
+        return real_compress(spec, loading, stop_after_first, progress, on_peak)
 
     run_module.compress = interrupted
     try:
@@ -122,7 +122,7 @@ def test_cli_writes_the_output_contract(tmp_path):
     assert main([*argv, "--config", str(cfg)]) == 0
     names = {p.name for p in out.iterdir()}
     assert {"config.toml", "curve.csv", "cracks.csv", "summary.json", "cracks.png", "force_chains.png",
-            "particles.vtu", "genesis.npz"} <= names
+            "force_chains-end.png", "particles.vtu", "genesis.npz", "checkpoint.npz", "peak.npz"} <= names
     header = (out / "curve.csv").read_text().splitlines()[0].split(",")
     assert header == ["step", "time_s", "platen_displacement_m", "axial_strain", "axial_stress_Pa", "axial_force_N",
                       "lateral_strain", "bonds_broken_tensile", "bonds_broken_shear"]
@@ -165,3 +165,20 @@ def test_halving_the_platen_speed_changes_the_peak_by_less_than_3_percent():
     fast, _ = peak_of(base)
     slow, _ = peak_of(base.model_copy(update={"platen_speed_m_s": base.platen_speed_m_s / 2}))
     assert abs(fast - slow) < 0.03 * slow
+
+
+def test_parallel_bonded_specimen_peaks_softens_and_cracks():
+    peak, curve = peak_of(small(bond_model="parallel"))
+    k = int(np.argmax(curve[:, 4]))
+    assert 0 < k < len(curve) - 1 and curve[-1, 4] < 0.5 * peak
+    assert curve[-1, 7] + curve[-1, 8] > 20
+
+
+@pytest.mark.slow
+def test_paper_default_specimen_peaks_softens_and_reports_where_it_cracks(tmp_path):
+    s = run_test(DemConfig(), tmp_path, progress=lambda _: None, render=False)
+    assert 2500 < s["n_particles"] < 3500
+    assert s["stop_reason"].startswith("stress fell below") and s["final_stress_Pa"] < 0.5 * s["peak_stress_Pa"]
+    assert 0.1 < s["strength_over_paper"] < 10  # the bond-unit reading gives the paper's order of strength
+    regions = s["crack_regions"]
+    assert sum(regions[r]["count"] for r in ("cones", "skins", "core")) == s["cracks"]["total"] > 100
