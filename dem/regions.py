@@ -16,6 +16,11 @@ from __future__ import annotations
 import numpy as np
 
 REGIONS = ("cones", "skins", "core")
+PAPER_DESCRIPTION = (
+    "Yu, Tung & Weng (2008), Fig. 10b and section 5: two triangular regions adjacent to the contact surfaces "
+    "remain pretty much undamaged (intact cones), the vertical surfaces peel off in wedges (damaged lateral "
+    "skins), and the central area still carries most of the vertical pressure after failure (intact core)."
+)
 AREA_FRACTION = {"cones": 0.5, "skins": 0.375, "core": 0.125}
 
 
@@ -36,7 +41,8 @@ def damage_distribution(x_m: np.ndarray, y_m: np.ndarray, box: tuple[float, floa
     region = classify((np.asarray(x_m) - x0) / (x1 - x0), (np.asarray(y_m) - y0) / (y1 - y0))
     total = len(region)
     area = (x1 - x0) * (y1 - y0)
-    out = {"total": total, "box_m": list(box), "definition": __doc__.split("\n\n")[1].replace("\n", " ")}
+    out = {"total": total, "box_m": list(box), "definition": __doc__.split("\n\n")[1].replace("\n", " "),
+           "paper": PAPER_DESCRIPTION}
     for name in REGIONS:
         count = int((region == name).sum())
         share = count / total if total else 0.0
