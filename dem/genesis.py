@@ -3,7 +3,11 @@
 (1) fill the walled box with disks, (2) expand their radii to the target
 porosity, (3) relax to the stated unbalanced-force ratio, (4) install bonds on
 the contacts (gap below ``bond_gap_tol`` x mean radius), (5) remove the side
-walls, (6) relax again. The vertical stress locked in by the radius expansion
+walls, (6) relax again. Steps (1)-(4) run with the paper's stiffnesses
+(``PACKING_STIFFNESS``) whatever the configured ones, so that a seed defines
+one packing and one bond network for every kn, ks and bond strength, as the
+paper's parametric studies and the calibration need; the configured
+stiffnesses, damping and time step apply from step (5) on. The vertical stress locked in by the radius expansion
 is then released by backing the platens off under servo control to a small
 seating stress (``seating_stress_Pa``), so the test curve starts near zero as
 a lab curve does. Step (7), the platen test, is in ``compression``.
@@ -28,6 +32,9 @@ EXPANSION_STEPS = 4000
 RELAX_CHUNK = 500
 POROSITY_TOL = 0.002
 MAX_POROSITY_ROUNDS = 8
+PACKING_STIFFNESS = {"kn_N_m": 1e9, "ks_N_m": 2.083e8, "wall_kn_N_m": 1e9, "wall_ks_N_m": 2.083e8,
+                     "local_damping": 0.7, "viscous_damping": 0.0, "dt_s": None}
+"""Contact law of genesis steps (1)-(4): the paper's kn = 1e6 kN/m and ks = 2.083e5 kN/m."""
 SEATING_CHUNKS = 200
 
 
@@ -87,7 +94,8 @@ def relax(spec: Specimen, config: DemConfig) -> int:
 
 def make_specimen(config: DemConfig, progress: Callable[[str], None] = lambda _: None) -> tuple[Specimen, GenesisReport]:
     """Steps (1)-(6): a relaxed, bonded specimen standing between the platens."""
-    spec = new_specimen(config)
+    packing = config.model_copy(update=PACKING_STIFFNESS)
+    spec = new_specimen(packing)
     final = spec.radius.copy()
     progress(f"genesis: {spec.n} disks, r = {final.min() * 1e3:.3f}-{final.max() * 1e3:.3f} mm, dt = {spec.dt:.3g} s")
     # (2) expand radii to the target porosity
@@ -96,14 +104,14 @@ def make_specimen(config: DemConfig, progress: Callable[[str], None] = lambda _:
         spec.radius[:] = final * (EXPANSION_START + (1 - EXPANSION_START) * k / stages)
         spec.run(EXPANSION_STEPS // stages, EXPANSION_STEPS)
     box = (0.0, config.width_m, 0.0, config.height_m)
-    steps = relax(spec, config)
+    steps = relax(spec, packing)
     # (3) relax; overlaps hide area, so grow the radii until the measured porosity meets the target
     for _ in range(MAX_POROSITY_ROUNDS):
         n_now = spec.porosity(box)
         if abs(n_now - config.porosity) <= POROSITY_TOL:
             break
         spec.radius[:] *= math.sqrt((1 - config.porosity) / (1 - n_now))
-        steps += relax(spec, config)
+        steps += relax(spec, packing)
     progress(f"genesis: packed, porosity {spec.porosity(box):.4f} (target {config.porosity}), {steps} steps")
     # (4) bonds on contacts within the gap tolerance
     i, j = spec.pi[: spec.n_pairs], spec.pj[: spec.n_pairs]
@@ -111,6 +119,8 @@ def make_specimen(config: DemConfig, progress: Callable[[str], None] = lambda _:
     spec.state[: spec.n_pairs] = np.where(gap <= config.bond_gap_tol * spec.radius.mean(), K.BONDED, K.UNBONDED)
     spec.friction = config.friction
     porosity = spec.porosity(box)
+    spec.config = config  # the configured contact law from here on
+    spec.set_time_step(config.dt_s)
     # (5) remove the side walls, (6) relax again, then release the locked-in vertical stress
     spec.wall_active[K.LEFT] = spec.wall_active[K.RIGHT] = False
     steps += relax(spec, config)

@@ -182,3 +182,27 @@ def write_results(spec: Specimen, loading: Loading, genesis: GenesisReport, reas
         }
         write_particles_vtu(spec, out / "particles.vtu")
     return summary
+
+
+def measure_test(config: DemConfig) -> dict:
+    """Genesis and platen test in memory, no files: the numbers one sweep run reports (SI units)."""
+    check_time_step(config)
+    start = time.perf_counter()
+    spec, genesis = make_specimen(config)
+    loading = start_loading(spec)
+    reason = compress(spec, loading)
+    curve = loading.curve
+    top, strain_top, _ = peak(curve[:, 3], curve[:, 4])
+    return {
+        "n_particles": spec.n,
+        "n_bonds": genesis.n_bonds,
+        "porosity": genesis.porosity,
+        "E_Pa": tangent_modulus(curve[:, 3], curve[:, 4]),
+        "peak_stress_Pa": top,
+        "strain_at_peak": strain_top,
+        "cracks_tensile": int(spec.broken[0]),
+        "cracks_shear": int(spec.broken[1]),
+        "steps": int(curve[-1, 0]),
+        "stop_reason": reason,
+        "wall_time_s": time.perf_counter() - start,
+    }

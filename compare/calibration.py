@@ -1,0 +1,115 @@
+"""Inverse calibration of kn and the bond strength to a target E and strength (paper section 5).
+
+At a fixed friction angle: (1) the E-kn relation measured by the model
+(two stiffnesses, ks proportional to kn) gives kn for the target E, since E
+is linear in kn and does not depend on the bond strength before cracking;
+(2) from there a fixed-point iteration on the means over the seeds scales the
+bond strength (normal = shear) by target / achieved strength and kn by
+target / achieved E until both are within the tolerance; (3) the
+found pair is reported with its achieved E and strength and their seed
+scatter, and the number of model runs spent. Every run goes through the
+cache and the backend of ``compare.runs``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Callable
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from atomicfiles import atomic_path, write_json  # noqa: E402
+
+from .runs import Backend, ResultCache, execute  # noqa: E402
+from .sweeps import KS_OVER_KN, PAPER, base_config, stiffness  # noqa: E402
+
+LAB = {"E_Pa": 3.269e9, "strength_Pa": 33e6}
+"""The paper's lab values (section 3)."""
+
+
+def calibrate(E_target: float, strength_target: float, friction_deg: float, seeds: list[int], size: str,
+              out: Path, backend: Backend, tolerance: float = 0.02, max_iterations: int = 8,
+              progress: Callable[[str], None] = print, kn_probe: tuple[float, float] = (1e9, 2e9),
+              bond_start: float = 3.2e4) -> dict:
+    """Find kn (N/m) and bond strength (N per m of thickness); write calibration.json and a convergence plot."""
+    out = Path(out)
+    cache = ResultCache(out / "cache")
+    runs = {"requested": 0, "computed": 0}
+
+    def measure(kn: float, bond: float) -> list[dict]:
+        configs = [base_config(size, seed=s, **stiffness(kn), friction_deg=friction_deg,
+                               bond_normal_N=bond, bond_shear_N=bond) for s in seeds]
+        results, computed = execute(configs, cache, backend, progress)
+        runs["requested"] += len(configs)
+        runs["computed"] += computed
+        return results
+
+    # (1) E is linear in kn: two probes give the line, the target gives kn
+    probes = [measure(kn, bond_start) for kn in kn_probe]
+    E_probe = [float(np.mean([r["E_Pa"] for r in p])) for p in probes]
+    slope = (E_probe[1] - E_probe[0]) / (kn_probe[1] - kn_probe[0])
+    intercept = E_probe[0] - slope * kn_probe[0]
+    kn = (E_target - intercept) / slope
+    progress(f"calibrate: E = {slope:.4f} kn + {intercept / 1e9:.4f} GPa -> kn = {kn:.4g} N/m for E = {E_target:.4g} Pa")
+    # (2) fixed point on both: strength is nearly proportional to the bond strength and E to kn (E at 50 %
+    # of the peak also moves a little with the bond strength, so kn is corrected along the way)
+    history = []
+    bond = bond_start
+    for _ in range(max_iterations):
+        results = measure(kn, bond)
+        E = float(np.mean([r["E_Pa"] for r in results]))
+        strength = float(np.mean([r["peak_stress_Pa"] for r in results]))
+        history.append({"kn_N_m": kn, "bond_N": bond, "strength_Pa": strength, "E_Pa": E})
+        progress(f"calibrate: kn {kn:.4g} N/m, bond {bond:.4g} N -> E {E / 1e9:.4f} GPa, strength "
+                 f"{strength / 1e6:.3f} MPa (targets {E_target / 1e9:.4f}, {strength_target / 1e6:.3f})")
+        if abs(strength - strength_target) <= tolerance * strength_target and abs(E - E_target) <= tolerance * E_target:
+            break
+        kn *= E_target / E
+        bond *= strength_target / strength
+    last = history[-1]
+    converged = (abs(last["strength_Pa"] - strength_target) <= tolerance * strength_target
+                 and abs(last["E_Pa"] - E_target) <= tolerance * E_target)
+    E_final = np.array([r["E_Pa"] for r in results])  # the runs of the last iterate
+    s_final = np.array([r["peak_stress_Pa"] for r in results])
+    scatter = lambda a: float(a.std(ddof=1)) if len(a) > 1 else 0.0  # noqa: E731
+    report = {
+        "targets": {"E_Pa": E_target, "strength_Pa": strength_target, "friction_deg": friction_deg},
+        "found": {"kn_N_m": last["kn_N_m"], "ks_N_m": last["kn_N_m"] * KS_OVER_KN, "bond_N": last["bond_N"]},
+        "achieved": {"E_Pa": float(E_final.mean()), "E_sd_Pa": scatter(E_final),
+                     "strength_Pa": float(s_final.mean()), "strength_sd_Pa": scatter(s_final)},
+        "E_kn_line": {"slope": slope, "intercept_Pa": intercept, "probes_kn_N_m": list(kn_probe), "E_Pa": E_probe},
+        "history": history,
+        "converged": converged,
+        "tolerance": tolerance,
+        "model_runs": runs["requested"],
+        "model_runs_computed_now": runs["computed"],
+        "seeds": seeds,
+        "specimen": size,
+        "paper": PAPER["calibration"],
+        "found_over_paper": {"kn": last["kn_N_m"] / PAPER["calibration"]["kn_N_m"],
+                             "bond": last["bond_N"] / PAPER["calibration"]["bond_N"]},
+    }
+    write_json(out / "calibration.json", report)
+    _convergence_plot(out / "calibration.png", history, strength_target)
+    return report
+
+
+def _convergence_plot(path: Path, history: list[dict], target: float) -> None:
+    fig, (a, b) = plt.subplots(1, 2, figsize=(9.5, 3.8), constrained_layout=True)
+    it = np.arange(1, len(history) + 1)
+    a.plot(it, [h["strength_Pa"] / 1e6 for h in history], "o-", color="black", label="mean strength over seeds")
+    a.axhline(target / 1e6, color="tab:red", linestyle="--", label="target")
+    a.set_xlabel("iteration")
+    a.set_ylabel("peak stress (MPa)")
+    a.legend(fontsize=8)
+    b.plot(it, [h["bond_N"] / 1e3 for h in history], "s-", color="tab:blue")
+    b.set_xlabel("iteration")
+    b.set_ylabel("bond strength (kN per m of thickness)")
+    fig.suptitle("Calibration: strength and bond strength per iteration", fontsize=10)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110)
+    plt.close(fig)

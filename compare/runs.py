@@ -1,0 +1,126 @@
+"""Model runs as independent, cached tasks on a serial loop or a dask cluster.
+
+A run is a ``DemConfig``; its result is the dict of ``dem.run.measure_test``.
+Results are cached on disk under the hash of the full configuration and of
+the DEM source code (``MODEL_VERSION``), one JSON file per run written
+atomically as soon as the run returns, so a repeated sweep runs nothing new,
+a sweep killed halfway computes only what is missing, and a changed parameter
+invalidates only the runs that use it. On dask every run is one task with a
+key derived from its hash (a resubmitted run is the same task) and
+``retries``, so a task whose worker dies is run again; numba kernels are
+compiled once per worker process (and cached on disk), not once per task.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Iterable
+
+from atomicfiles import write_json
+from dem.params import DemConfig
+
+DEM_SOURCES = sorted((Path(__file__).resolve().parent.parent / "dem").glob("*.py"))
+MODEL_VERSION = hashlib.sha256(b"".join(p.read_bytes() for p in DEM_SOURCES)).hexdigest()[:16]
+"""Hash of the DEM source files: results computed by other code are not reused."""
+
+RETRIES = 2
+
+
+def run_key(config: DemConfig) -> str:
+    """Cache key of one run: its whole configuration and the model version."""
+    text = json.dumps({"config": config.model_dump(), "model_version": MODEL_VERSION}, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:24]
+
+
+def run_dem(config_json: str) -> dict:
+    """One model run (the task a worker executes)."""
+    from dem.run import measure_test
+
+    return measure_test(DemConfig.model_validate_json(config_json))
+
+
+class ResultCache:
+    """One JSON file per finished run in ``folder``."""
+
+    def __init__(self, folder: Path):
+        self.folder = Path(folder)
+        self.folder.mkdir(parents=True, exist_ok=True)
+
+    def path(self, key: str) -> Path:
+        return self.folder / f"{key}.json"
+
+    def get(self, key: str) -> dict | None:
+        p = self.path(key)
+        return json.loads(p.read_text())["result"] if p.exists() else None
+
+    def put(self, key: str, config: DemConfig, result: dict) -> None:
+        write_json(self.path(key), {"model_version": MODEL_VERSION, "config": config.model_dump(), "result": result})
+
+
+@dataclass
+class Backend:
+    """Where runs execute: ``serial`` in this process, ``local`` on an embedded dask LocalCluster of
+    ``workers`` processes, or an existing dask scheduler at ``address`` (tcp://host:port)."""
+
+    kind: str = "local"
+    workers: int = 2
+    address: str | None = None
+
+    def describe(self) -> str:
+        if self.kind == "serial":
+            return "serial (this process)"
+        if self.kind == "local":
+            return f"dask LocalCluster, {self.workers} worker processes x 1 thread"
+        return f"dask scheduler {self.address}"
+
+
+def execute(configs: list[DemConfig], cache: ResultCache, backend: Backend,
+            progress: Callable[[str], None] = print) -> tuple[list[dict], int]:
+    """Results of all runs in the order given, computing only those not cached; returns (results, computed).
+
+    Progress: runs done / to do, elapsed time and an ETA from the mean time per run so far.
+    """
+    keys = [run_key(c) for c in configs]
+    todo = {k: c for k, c in zip(keys, configs) if cache.get(k) is None}
+    progress(f"{len(configs)} runs, {len(configs) - len(todo)} cached, {len(todo)} to compute on {backend.describe()}")
+    start = time.perf_counter()
+    for done, (key, result) in enumerate(_compute(todo, backend, progress), 1):
+        cache.put(key, todo[key], result)
+        elapsed = time.perf_counter() - start
+        progress(f"  {done}/{len(todo)} runs done, {elapsed:.1f} s elapsed, ETA {elapsed / done * (len(todo) - done):.1f} s")
+    return [cache.get(k) for k in keys], len(todo)
+
+
+def _compute(todo: dict[str, DemConfig], backend: Backend, progress) -> Iterable[tuple[str, dict]]:
+    if not todo:
+        return
+    if backend.kind == "serial":
+        for key, config in todo.items():
+            yield key, run_dem(config.model_dump_json())
+        return
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    if backend.kind == "local":
+        cluster = LocalCluster(n_workers=backend.workers, threads_per_worker=1, processes=True,
+                               dashboard_address=":0", silence_logs=logging.ERROR)
+        client = Client(cluster)
+    else:
+        cluster, client = None, Client(backend.address)
+    try:
+        link = getattr(client, "dashboard_link", None)
+        progress(f"  dask dashboard: {link}" if link else "  dask dashboard: not available")
+        futures = {
+            client.submit(run_dem, config.model_dump_json(), key=f"dem-{key}", pure=False, retries=RETRIES): key
+            for key, config in todo.items()
+        }
+        for future in as_completed(futures):
+            yield futures[future], future.result()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
