@@ -23,6 +23,7 @@ from pathlib import Path
 from pydantic import ValidationError
 
 from atomicfiles import write_json
+from dem.errors import RelaxationNotConverged, TimeStepError
 from dem.params import DemConfig
 from fem.params import PAPER_CONDITIONS, PLATEN_CONDITIONS, FemConfig
 from fem.linsolve import SolverError
@@ -322,7 +323,6 @@ def cmd_fem(args: argparse.Namespace) -> int:
 def dem_config(args: argparse.Namespace) -> DemConfig:
     """The validated DEM configuration, time step checked against the critical step (raises BadInput)."""
     from dem.run import check_time_step
-    from dem.specimen import TimeStepError
 
     try:
         config = DemConfig(**_config_data(args, DEM_FLAGS))
@@ -339,13 +339,15 @@ def cmd_dem(args: argparse.Namespace) -> int:
     from dem.run import RunConflict, run_test
 
     config = dem_config(args)
+    check_output_folder(args.out)
     try:
         s = run_test(config, args.out, progress=lambda m: print(m, flush=True), restart=args.restart,
                      render=not args.no_render)
     except RunConflict as e:
         raise BadInput(str(e))
+    E = f"{s['E_Pa'] / 1e9:.3f} GPa" if s["E_Pa"] else "none"
     print(
-        f"[dem] {s['n_particles']} disks, {s['n_bonds']} bonds: E (Etan50) {s['E_Pa'] / 1e9:.3f} GPa, peak "
+        f"[dem] {s['n_particles']} disks, {s['n_bonds']} bonds: E (Etan50) {E}, peak "
         f"{s['peak_stress_Pa'] / 1e6:.2f} MPa at strain {s['strain_at_peak']:.4f} ({s['strength_over_paper']:.2f} x the "
         f"paper's 33 MPa), cracks {s['cracks']['tensile']} tensile / {s['cracks']['shear']} shear; "
         f"{s['wall_time_s']:.1f} s, {s['particle_steps_per_s']:.3g} particle-steps/s -> {args.out}",
@@ -474,7 +476,10 @@ def main(argv: list[str] | None = None) -> int:
     except BadInput as e:
         print(f"cubestudy {args.command}: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except (ContactNotConverged, SolverError) as e:
+    except TimeStepError as e:
+        print(f"cubestudy {args.command}: error: dt_s (--dt): {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except (ContactNotConverged, SolverError, RelaxationNotConverged) as e:
         print(f"cubestudy {args.command}: error: {e}", file=sys.stderr)
         return EXIT_NOT_CONVERGED
 

@@ -53,6 +53,8 @@ def describe(error: ValidationError, model: type[BaseModel], flags: dict[str, st
             continue
         if info is None:
             message = e["msg"].removeprefix("Value error, ")
+            for key, flag in flags.items():  # name the command-line flag of each parameter mentioned
+                message = message.replace(f"{key} = ", f"{key} ({flag}) = ")
             parts.append(message if name == "config" else f"{shown}: {message}")
             continue
         unit = (info.json_schema_extra or {}).get("unit", "?")

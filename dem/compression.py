@@ -16,6 +16,7 @@ from typing import Callable
 import numpy as np
 
 from . import kernels as K
+from .curve import peak
 from .specimen import Specimen
 
 CHUNK = 2000
@@ -42,9 +43,11 @@ class Loading:
         return np.array(self.rows, dtype=float).reshape(-1, len(CURVE_COLUMNS))
 
     def peak(self) -> tuple[float, int]:
-        stress = self.curve[:, 4]
-        k = int(np.argmax(stress)) if len(stress) else 0
-        return (float(stress[k]) if len(stress) else 0.0), k
+        """Highest stress so far (Pa) and its row (0, 0 before the first row)."""
+        if not self.rows:
+            return 0.0, 0
+        top, _, k = peak(self.curve[:, 3], self.curve[:, 4])
+        return top, k
 
 
 def start_loading(spec: Specimen) -> Loading:
@@ -105,6 +108,9 @@ def compress(spec: Specimen, loading: Loading, checkpoint: Callable[[Specimen, L
     """
     c = spec.config
     since_checkpoint = 0
+    reason = finished(loading, c.stop_fraction, c.max_strain)
+    if reason:  # a finished test resumed from its last checkpoint: nothing left to do
+        return reason
     while True:
         band = middle_band(spec, loading.height0_m)
         records = spec.run(CHUNK, c.record_every, band=band)

@@ -3,14 +3,16 @@
 (1) fill the walled box with disks, (2) expand their radii to the target
 porosity, (3) relax to the stated unbalanced-force ratio, (4) install bonds on
 the contacts (gap below ``bond_gap_tol`` x mean radius), (5) remove the side
-walls, (6) relax again. Steps (1)-(4) run with the paper's stiffnesses
+walls, (6) relax again. Before step (4) the stress locked in by the radius
+expansion is released by servoing all four walls to a small isotropic stress
+(``seating_stress_Pa``), and after step (6) the platens are servoed to that
+stress again, so the test curve starts near zero as a lab curve does.
+Steps (1)-(4) run with the paper's stiffnesses
 (``PACKING_STIFFNESS``) whatever the configured ones, so that a seed defines
 one packing and one bond network for every kn, ks and bond strength, as the
 paper's parametric studies and the calibration need; the configured
-stiffnesses, damping and time step apply from step (5) on. The vertical stress locked in by the radius expansion
-is then released by backing the platens off under servo control to a small
-seating stress (``seating_stress_Pa``), so the test curve starts near zero as
-a lab curve does. Step (7), the platen test, is in ``compression``.
+stiffnesses, damping and time step apply from step (5) on. Step (7), the
+platen test, is in ``compression``.
 Every random draw comes from ``numpy.random.default_rng(config.seed)``.
 """
 
@@ -23,6 +25,7 @@ from typing import Callable
 import numpy as np
 
 from . import kernels as K
+from .errors import RelaxationNotConverged
 from .params import DemConfig
 from .specimen import Specimen
 
@@ -36,16 +39,20 @@ PACKING_STIFFNESS = {"kn_N_m": 1e9, "ks_N_m": 2.083e8, "wall_kn_N_m": 1e9, "wall
                      "local_damping": 0.7, "viscous_damping": 0.0, "dt_s": None}
 """Contact law of genesis steps (1)-(4): the paper's kn = 1e6 kN/m and ks = 2.083e5 kN/m."""
 SEATING_CHUNKS = 200
+FREE_RELAX_STEPS = 50_000
+"""Step limit of the relaxation after the side walls are removed (step 6)."""
 
 
 @dataclass
 class GenesisReport:
     n_particles: int
-    n_bonds: int
-    porosity: float
+    n_bonds: int  # installed in step (4); genesis_cracks of them broke before the test
+    porosity: float  # after radius expansion and relaxation, at the locked-in stress
     porosity_target: float
+    porosity_at_bonding: float  # after the locked-in stress was released, in the box of the walls
     seating_stress_Pa: float
     seating_settled: bool
+    standing_after_side_walls: bool  # step (6) reached equilibrium (a weak specimen slumps instead)
     unbalanced_ratio: float
     relax_steps: int
     genesis_cracks: int
@@ -78,18 +85,25 @@ def new_specimen(config: DemConfig) -> Specimen:
     return spec
 
 
-def relax(spec: Specimen, config: DemConfig) -> int:
-    """Cycle until the unbalanced-force ratio is below ``config.unbalanced_ratio``; returns the steps taken."""
+def relax(spec: Specimen, config: DemConfig, max_steps: int | None = None, required: bool = True) -> tuple[int, bool]:
+    """Cycle until the unbalanced-force ratio is below ``config.unbalanced_ratio``.
+
+    Returns the steps taken and whether it got there; without it, a required
+    relaxation raises RelaxationNotConverged.
+    """
+    limit = config.relax_max_steps if max_steps is None else max_steps
     steps = 0
-    while steps < config.relax_max_steps:
+    while steps < limit:
         spec.run(RELAX_CHUNK, RELAX_CHUNK)
         steps += RELAX_CHUNK
         if spec.unbalanced_ratio() < config.unbalanced_ratio:
-            return steps
-    raise RuntimeError(
-        f"relaxation did not reach unbalanced ratio {config.unbalanced_ratio:g} in {steps} steps "
-        f"(now {spec.unbalanced_ratio():.3g}); raise relax_max_steps or unbalanced_ratio"
-    )
+            return steps, True
+    if required:
+        raise RelaxationNotConverged(
+            f"relaxation did not reach unbalanced ratio {config.unbalanced_ratio:g} in {steps} steps "
+            f"(now {spec.unbalanced_ratio():.3g}); raise relax_max_steps or unbalanced_ratio"
+        )
+    return steps, False
 
 
 def make_specimen(config: DemConfig, progress: Callable[[str], None] = lambda _: None) -> tuple[Specimen, GenesisReport]:
@@ -104,32 +118,43 @@ def make_specimen(config: DemConfig, progress: Callable[[str], None] = lambda _:
         spec.radius[:] = final * (EXPANSION_START + (1 - EXPANSION_START) * k / stages)
         spec.run(EXPANSION_STEPS // stages, EXPANSION_STEPS)
     box = (0.0, config.width_m, 0.0, config.height_m)
-    steps = relax(spec, packing)
+    steps, _ = relax(spec, packing)
     # (3) relax; overlaps hide area, so grow the radii until the measured porosity meets the target
     for _ in range(MAX_POROSITY_ROUNDS):
         n_now = spec.porosity(box)
         if abs(n_now - config.porosity) <= POROSITY_TOL:
             break
         spec.radius[:] *= math.sqrt((1 - config.porosity) / (1 - n_now))
-        steps += relax(spec, packing)
-    progress(f"genesis: packed, porosity {spec.porosity(box):.4f} (target {config.porosity}), {steps} steps")
+        spec.update_mass()
+        steps += relax(spec, packing)[0]
+    porosity = spec.porosity(box)
+    progress(f"genesis: packed, porosity {porosity:.4f} (target {config.porosity}), {steps} steps")
+    # release the stress locked in by the expansion (isotropic, all four walls) before bonding, as
+    # Potyondy & Cundall (2004) do, so that parallel bonds do not start pre-stressed
+    released_steps, _ = servo_walls(spec, packing, axes=(0, 1))
+    steps += released_steps
+    wall_box = (spec.wall_pos[K.LEFT], spec.wall_pos[K.RIGHT], spec.wall_pos[K.BOTTOM], spec.wall_pos[K.TOP])
+    porosity_released = spec.porosity(tuple(float(v) for v in wall_box))
     # (4) bonds on contacts within the gap tolerance
     i, j = spec.pi[: spec.n_pairs], spec.pj[: spec.n_pairs]
     gap = np.linalg.norm(spec.pos[j] - spec.pos[i], axis=1) - spec.radius[i] - spec.radius[j]
     spec.state[: spec.n_pairs] = np.where(gap <= config.bond_gap_tol * spec.radius.mean(), K.BONDED, K.UNBONDED)
+    installed = spec.n_bonds
     spec.friction = config.friction
-    porosity = spec.porosity(box)
     spec.config = config  # the configured contact law from here on
     spec.set_time_step(config.dt_s)
-    # (5) remove the side walls, (6) relax again, then release the locked-in vertical stress
+    # (5) remove the side walls, (6) relax again and seat the platens
     spec.wall_active[K.LEFT] = spec.wall_active[K.RIGHT] = False
-    steps += relax(spec, config)
-    seated_steps, seated = seat_platens(spec, config)
+    # a weakly bonded specimen without side walls slumps and may never come to rest: bounded, not required
+    free_steps, standing = relax(spec, config, max_steps=min(config.relax_max_steps, FREE_RELAX_STEPS), required=False)
+    steps += free_steps
+    seated_steps, seated = servo_walls(spec, config, axes=(1,))
     steps += seated_steps
     install_platens(spec, config)
     report = GenesisReport(
-        n_particles=spec.n, n_bonds=spec.n_bonds, porosity=porosity, porosity_target=config.porosity,
-        seating_stress_Pa=platen_stress(spec), seating_settled=seated,
+        n_particles=spec.n, n_bonds=installed, porosity=porosity, porosity_target=config.porosity,
+        porosity_at_bonding=porosity_released,
+        seating_stress_Pa=platen_stress(spec), seating_settled=seated, standing_after_side_walls=standing,
         unbalanced_ratio=spec.unbalanced_ratio(), relax_steps=steps, genesis_cracks=spec.n_cracks,
         dt_s=spec.dt, dt_critical_s=spec.dt_critical,
     )
@@ -147,27 +172,53 @@ def platen_stress(spec: Specimen) -> float:
     return float(force / (spec.config.width_m * spec.config.thickness_m))
 
 
-def seat_platens(spec: Specimen, config: DemConfig) -> tuple[int, bool]:
-    """Servo the platens until their stress is within 20 % of ``seating_stress_Pa``.
+def wall_stress(spec: Specimen, axis: int) -> float:
+    """Mean stress (Pa) of the wall pair normal to ``axis`` (1: platens, 0: side walls), compression positive.
 
-    Each chunk the platens move at the speed that would close half of the
-    stress error in that chunk, with the stiffness estimated as kn / t (an
-    upper bound of the packing's modulus, so the servo does not overshoot).
-    A specimen that cannot carry the seating stress (weak or no bonds: it
-    slumps once the side walls are gone) ends after SEATING_CHUNKS chunks
-    unsettled. Returns the steps taken and whether it settled.
+    The platen stress is taken on the side-wall gap while the side walls stand, else on the nominal width;
+    the side-wall stress on the platen gap.
+    """
+    low, high = (K.BOTTOM, K.TOP) if axis == 1 else (K.LEFT, K.RIGHT)
+    force = 0.5 * (spec.wall_force[high, axis] - spec.wall_force[low, axis])
+    if axis == 0:
+        length = spec.wall_pos[K.TOP] - spec.wall_pos[K.BOTTOM]
+    elif spec.wall_active[K.LEFT]:
+        length = spec.wall_pos[K.RIGHT] - spec.wall_pos[K.LEFT]
+    else:
+        length = spec.config.width_m
+    return float(force / (length * spec.config.thickness_m))
+
+
+def platen_stress(spec: Specimen) -> float:
+    """Mean vertical stress (Pa) of the two platens on the specimen's nominal width, compression positive."""
+    return wall_stress(spec, 1)
+
+
+def servo_walls(spec: Specimen, config: DemConfig, axes: tuple[int, ...]) -> tuple[int, bool]:
+    """Move the wall pairs normal to ``axes`` until each carries ``seating_stress_Pa`` within 20 %.
+
+    Each chunk a pair moves at the speed that would close half of its stress
+    error in that chunk, with the stiffness estimated as kn / t (of the order
+    of the packing's modulus, 0.6-0.8 kn here, so the gain stays below one). A
+    specimen that cannot carry the stress (weak or no bonds: it slumps once the
+    side walls are gone) ends after SEATING_CHUNKS chunks unsettled. Returns
+    the steps taken and whether it settled.
     """
     target = config.seating_stress_Pa
-    height = spec.wall_pos[K.TOP] - spec.wall_pos[K.BOTTOM]
-    modulus = config.kn_N_m / config.thickness_m
+    modulus = config.kn_N_m
     chunk_time = RELAX_CHUNK * spec.dt
     settled = 0
     for chunk in range(1, SEATING_CHUNKS + 1):
-        error = platen_stress(spec) - target
-        speed = 0.5 * error / modulus * (height / 2) / chunk_time
-        spec.wall_vel[K.BOTTOM], spec.wall_vel[K.TOP] = -speed, speed
+        within = True
+        for axis in axes:
+            low, high = (K.BOTTOM, K.TOP) if axis == 1 else (K.LEFT, K.RIGHT)
+            error = wall_stress(spec, axis) - target
+            span = spec.wall_pos[high] - spec.wall_pos[low]
+            speed = 0.5 * error / modulus * (span / 2) / chunk_time
+            spec.wall_vel[low], spec.wall_vel[high] = -speed, speed
+            within &= abs(error) <= 0.2 * target
         spec.run(RELAX_CHUNK, RELAX_CHUNK)
-        settled = settled + 1 if abs(error) <= 0.2 * target else 0
+        settled = settled + 1 if within else 0
         if settled >= 3 and spec.unbalanced_ratio() < config.unbalanced_ratio:
             break
     spec.wall_vel[:] = 0.0

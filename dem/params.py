@@ -21,6 +21,9 @@ BOND_UNIT_READING = (
     "thickness (3.2e4 N on the 1 m thick specimen), normal and shear alike."
 )
 
+MAX_PARTICLES = 200_000
+"""Largest specimen accepted (about 10 s per 1000 steps on one core)."""
+
 PAPER_TIME_STEP_S = 1e-5
 """The paper's time step (section 4.2): above the critical step of its own stiffness and disk size."""
 
@@ -71,9 +74,9 @@ class DemConfig(BaseModel):
     seed: int = _param(1, "1", "seed of the packing", ge=0, le=2**31 - 1)
     seating_stress_Pa: float = _param(1e5, "Pa", "platen stress left after genesis (locked-in stress released)", gt=0, le=1e8)
     unbalanced_ratio: float = _param(1e-3, "1", "relaxation ends when mean unbalanced force / mean contact force is below this", gt=0, le=0.5)
-    relax_max_steps: int = _param(200_000, "1", "step limit of each relaxation stage", ge=100, le=10**8)
+    relax_max_steps: int = _param(200_000, "1", "step limit of each relaxation stage", ge=500, le=10**8)
     dt_s: float | None = _param(None, "s", "time step; default: safety x critical step", gt=0, le=1)
-    dt_safety: float = _param(0.3, "1", "time step = dt_safety x critical step sqrt(m_min / k_max)", gt=0, le=1)
+    dt_safety: float = _param(0.4, "1", "time step = dt_safety x the critical step (dem.specimen.critical_time_step)", gt=0, le=1)
     stop_fraction: float = _param(0.5, "1", "stop when post-peak stress falls below this fraction of the peak", gt=0, lt=1)
     max_strain: float = _param(0.15, "1", "stop at this axial strain at the latest", gt=0, le=0.5)
     record_every: int = _param(100, "1", "steps between curve rows", ge=1, le=10**6)
@@ -82,13 +85,24 @@ class DemConfig(BaseModel):
     @model_validator(mode="after")
     def _check_combinations(self) -> "DemConfig":
         if self.platen != "frictional" and self.platen_friction != 0.0:
-            raise ValueError(f"platen_friction = {self.platen_friction} is only used with platen = 'frictional'")
+            raise ValueError(f"platen_friction = {self.platen_friction} is only used with platen = 'frictional' "
+                             f"(got '{self.platen}') [unit: dimensionless]")
+        if self.estimated_particles > MAX_PARTICLES:
+            raise ValueError(f"r_min_m = {self.r_min_m:g} gives about {self.estimated_particles:.3g} disks in a "
+                             f"{self.width_m:g} x {self.height_m:g} m specimen; at most {MAX_PARTICLES:.0e} "
+                             f"(raise r_min_m) [unit: m]")
         if 40 * self.r_max_m > min(self.width_m, self.height_m):
             raise ValueError(
                 f"r_max = {self.r_max_m:g} m is too large for a {self.width_m:g} x {self.height_m:g} m specimen: "
                 f"need at least 20 disks across (r_max <= {min(self.width_m, self.height_m) / 40:g} m)"
             )
         return self
+
+    @property
+    def estimated_particles(self) -> float:
+        """Number of disks the packing will hold (uniform radii in [r_min, r_max])."""
+        mean_area = math.pi * self.r_min_m**2 * (1 + self.radius_ratio + self.radius_ratio**2) / 3
+        return (1 - self.porosity) * self.width_m * self.height_m / mean_area
 
     @property
     def r_max_m(self) -> float:

@@ -31,25 +31,27 @@ def classify(xi: np.ndarray, eta: np.ndarray) -> np.ndarray:
     return np.where(dy > dx, "cones", np.where(dx > 0.25, "skins", "core"))
 
 
-def damage_distribution(x_m: np.ndarray, y_m: np.ndarray, box: tuple[float, float, float, float]) -> dict:
+def damage_distribution(x_m: np.ndarray, y_m: np.ndarray, box: tuple) -> dict:
     """Count, share, density (1/m^2 of face) and relative density (share / area share) per region.
 
-    ``box`` = (x0, x1, y0, y1) in m. A relative density of 1 means damage as
-    uniform as the region's size; above 1, concentrated there.
+    ``box`` = (x0, x1, y0, y1) in m; each entry may be an array, one value per
+    point (the box when that point cracked). A relative density of 1 means
+    damage as uniform as the region's size; above 1, concentrated there.
     """
-    x0, x1, y0, y1 = box
+    x0, x1, y0, y1 = (np.asarray(b, dtype=float) for b in box)
     region = classify((np.asarray(x_m) - x0) / (x1 - x0), (np.asarray(y_m) - y0) / (y1 - y0))
     total = len(region)
-    area = (x1 - x0) * (y1 - y0)
-    out = {"total": total, "box_m": list(box), "definition": __doc__.split("\n\n")[1].replace("\n", " "),
-           "paper": PAPER_DESCRIPTION}
+    spans = (x1 - x0) * (y1 - y0)
+    area = float(spans.mean()) if spans.size else 0.0
+    out = {"total": total, "mean_box_area_m2": area,
+           "definition": __doc__.split("\n\n")[1].replace("\n", " "), "paper": PAPER_DESCRIPTION}
     for name in REGIONS:
         count = int((region == name).sum())
         share = count / total if total else 0.0
         out[name] = {
             "count": count,
             "share": share,
-            "density_per_m2": count / (AREA_FRACTION[name] * area),
+            "density_per_m2": count / (AREA_FRACTION[name] * area) if area else 0.0,
             "relative_density": share / AREA_FRACTION[name],
         }
     return out

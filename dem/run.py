@@ -3,8 +3,8 @@
 ``run_test(config, out)`` makes the specimen (or reloads ``genesis.npz``),
 compresses it (or resumes from ``checkpoint.npz``), and writes
 ``config.toml``, ``curve.csv``, ``cracks.csv``, ``summary.json``,
-``cracks.png``, ``force_chains.png`` (at the peak), ``force_chains-end.png``
-and ``particles.vtu``; ``genesis.npz``, ``checkpoint.npz`` and ``peak.npz``
+``cracks.png``, ``force_chains.png`` (at the peak), ``force_chains-end.png``,
+``particles.vtu`` and ``contacts.vtu`` (contact forces as lines); ``genesis.npz``, ``checkpoint.npz`` and ``peak.npz``
 hold the states to resume from.
 """
 
@@ -26,9 +26,9 @@ from . import kernels as K
 from .compression import CURVE_COLUMNS, Loading, compress, load_loading, save_loading, start_loading
 from .curve import peak, tangent_modulus
 from .genesis import GenesisReport, make_specimen
-from .params import BOND_UNIT_READING, PAPER_TIME_STEP_S, DemConfig
+from .params import BOND_UNIT_READING, DemConfig
 from .regions import damage_distribution
-from .specimen import Specimen, TimeStepError, critical_time_step
+from .specimen import Specimen, critical_time_step, time_step_error
 
 CRACK_COLUMNS = ("step", "x_m", "y_m", "mode", "normal_angle_deg")
 PAPER_STRENGTH_PA = 33e6
@@ -40,13 +40,9 @@ class RunConflict(RuntimeError):
 
 def check_time_step(config: DemConfig) -> float:
     """Refuse, before genesis, a user step above the critical step of the smallest disk; return dt_critical (s)."""
-    critical = critical_time_step(np.array([config.r_min_m]), config.density_kg_m3, config.thickness_m,
-                                  config.kn_N_m, config.ks_N_m, config.wall_kn_N_m)
+    critical = critical_time_step(config, config.r_min_m)
     if config.dt_s is not None and config.dt_s > critical:
-        paper = " (the paper's 1e-5 s is above critical for its own stiffness and mm-size disks)" \
-            if config.dt_s == PAPER_TIME_STEP_S else ""
-        raise TimeStepError(f"dt_s = {config.dt_s:g} s is above the critical time step {critical:.4g} s{paper}; "
-                            f"use dt_s <= {critical:.4g} s or leave it unset (dt_safety x critical)")
+        raise time_step_error(config.dt_s, critical)
     return critical
 
 
@@ -113,6 +109,23 @@ def run_test(config: DemConfig, out: Path, progress: Callable[[str], None] = pri
     return summary
 
 
+def crack_boxes(cracks: np.ndarray, loading: Loading) -> tuple:
+    """The specimen box (x0, x1, y0, y1) in m at each crack's step: the platens close in symmetrically."""
+    x0, x1, y0, y1 = loading.box_m
+    curve = loading.curve
+    closed = np.interp(cracks[:, 0] - loading.start_step, curve[:, 0], curve[:, 2]) if len(cracks) else np.zeros(0)
+    return x0, x1, y0 + closed / 2, y1 - closed / 2
+
+
+def modulus_or_none(strain: np.ndarray, stress: np.ndarray) -> float | None:
+    """Etan50 (Pa), or None where the curve has none (no positive slope near half the peak)."""
+    try:
+        E = tangent_modulus(strain, stress)
+    except ValueError:
+        return None
+    return E if E > 0 else None
+
+
 def _save_genesis_report(path: Path, report: GenesisReport) -> None:
     write_json(path.with_suffix(".json"), dataclasses.asdict(report))
 
@@ -137,9 +150,9 @@ def write_results(spec: Specimen, loading: Loading, genesis: GenesisReport, reas
               [[row[0] - loading.start_step, row[1], row[2], mode_name[int(row[3])], math.degrees(row[4])] for row in cracks])
     strain, stress = curve[:, 3], curve[:, 4]
     top, strain_top, _ = peak(strain, stress)
-    E = tangent_modulus(strain, stress)
+    E = modulus_or_none(strain, stress)
     bulk_density = c.density_kg_m3 * (1 - genesis.porosity)
-    wave_speed = math.sqrt(E / bulk_density)
+    wave_speed = math.sqrt(E / bulk_density) if E else None
     strain_rate = 2 * c.platen_speed_m_s / loading.height0_m
     summary = {
         "n_particles": spec.n,
@@ -151,28 +164,33 @@ def write_results(spec: Specimen, loading: Loading, genesis: GenesisReport, reas
         "steps": int(curve[-1, 0]),
         "stop_reason": reason,
         "E_Pa": E,
-        "E_method": "ISRM Etan50: least-squares slope of the pre-peak points within 50 +- 10 % of the peak stress",
+        "E_method": "ISRM Etan50: least-squares slope of the pre-peak points within 50 +- 10 % of the peak stress "
+                    "(null where the curve has no positive slope there, e.g. an unbonded specimen)",
         "peak_stress_Pa": top,
         "strain_at_peak": strain_top,
         "final_stress_Pa": float(stress[-1]),
         "cracks": {"tensile": int(spec.broken[0]), "shear": int(spec.broken[1]), "total": spec.n_cracks},
         "genesis": dataclasses.asdict(genesis),
-        "crack_regions": damage_distribution(cracks[:, 1], cracks[:, 2], loading.box_m),
+        "crack_regions": damage_distribution(cracks[:, 1], cracks[:, 2], crack_boxes(cracks, loading)),
         "quasi_static": {
-            "platen_speed_over_wave_speed": c.platen_speed_m_s / wave_speed,
+            "platen_speed_over_wave_speed": c.platen_speed_m_s / wave_speed if wave_speed else None,
             "wave_speed_m_s": wave_speed,
-            "inertial_number": strain_rate * 2 * float(spec.radius.mean()) * math.sqrt(bulk_density / max(top, 1e-300)),
-            "note": "wave speed sqrt(E / rho_bulk); inertial number I = strain rate x mean diameter x sqrt(rho_bulk / peak stress)",
+            "inertial_number": (strain_rate * 2 * float(spec.radius.mean())
+                                * math.sqrt(c.density_kg_m3 / (top / 2))) if top > 0 else None,
+            "note": "wave speed sqrt(E / rho_bulk); inertial number I = strain rate x mean diameter x "
+                    "sqrt(grain density / mean pressure), mean pressure = peak axial stress / 2 (2-D, free sides)",
         },
         "bond_unit_reading": BOND_UNIT_READING,
         "paper_strength_Pa": PAPER_STRENGTH_PA,
         "strength_over_paper": top / PAPER_STRENGTH_PA,
     }
     if render:
-        from .particles_vtk import write_particles_vtu
+        from .particles_vtk import write_bonds_vtu, write_particles_vtu
         from .pictures import plot_cracks, plot_force_chains
 
-        title = f"{spec.n} disks, {c.bond_model} bonds {c.bond_normal_N / 1e3:g} kN/m, platens {c.platen}"
+        bonds = (f"contact bonds {c.bond_normal_N / 1e3:g} kN/m" if c.bond_model == "contact" else
+                 f"parallel bonds {c.pb_tensile_Pa / 1e6:g} MPa")
+        title = f"{spec.n} disks, {bonds}, platens {c.platen}"
         peak_strain = at_peak.step - loading.start_step
         summary["pictures"] = {
             "cracks": plot_cracks(spec, out / "cracks.png", title=f"{title}: end of test"),
@@ -181,6 +199,7 @@ def write_results(spec: Specimen, loading: Loading, genesis: GenesisReport, reas
             "force_chains_end": plot_force_chains(spec, out / "force_chains-end.png", title=f"{title}: end of test"),
         }
         write_particles_vtu(spec, out / "particles.vtu")
+        write_bonds_vtu(spec, out / "contacts.vtu")
     return summary
 
 
@@ -197,7 +216,7 @@ def measure_test(config: DemConfig) -> dict:
         "n_particles": spec.n,
         "n_bonds": genesis.n_bonds,
         "porosity": genesis.porosity,
-        "E_Pa": tangent_modulus(curve[:, 3], curve[:, 4]),
+        "E_Pa": modulus_or_none(curve[:, 3], curve[:, 4]),
         "peak_stress_Pa": top,
         "strain_at_peak": strain_top,
         "cracks_tensile": int(spec.broken[0]),

@@ -15,27 +15,43 @@ from pathlib import Path
 import numpy as np
 
 from . import kernels as K
-from .params import DemConfig
+from .errors import TimeStepError
+from .params import PAPER_TIME_STEP_S, DemConfig
 
 PAIRS_PER_PARTICLE = 8
 """Capacity of the pair list per particle (2-D disks have at most about 6 neighbours within the skin)."""
 
 
-class TimeStepError(ValueError):
-    """A time step above the critical step."""
+def critical_time_step(config: DemConfig, r_min: float) -> float:
+    """Critical step (s) of the damped explicit scheme for the lightest disk.
 
-
-def critical_time_step(radius: np.ndarray, density: float, thickness: float, kn: float, ks: float, wall_kn: float) -> float:
-    """Critical step (s) of the explicit scheme for the stiffest, lightest particle.
-
-    A mass m on a spring k is stable for dt < 2 sqrt(m / k). A disk can carry
-    about six contacts, and its rotation about a contact sees a stiffness up to
-    2 ks (I = m r^2 / 2), so k = 6 max(kn, wall_kn, 2 ks) with the smallest
-    mass: dt_crit = 2 sqrt(m_min / k).
+    A mass m on a spring k is stable for dt < 2 sqrt(m / k); PFC local
+    damping scales the braking force by (1 + alpha), which lowers the limit
+    to 2 sqrt(m / ((1 + alpha) k)). A disk carries about six contacts. Per
+    contact, its translation sees kn (+ the parallel-bond beam kn_pb A) or a
+    wall's kn, and its rotation (I = m r^2 / 2) sees 2 ks (+ 2 ks_pb A) and
+    the beam's bending 2 kn_pb I / r^2. Stiffnesses per metre of thickness
+    are multiplied by the thickness t.
     """
-    m_min = density * math.pi * float(radius.min()) ** 2 * thickness
-    k = 6.0 * max(kn, wall_kn, 2.0 * ks)
-    return 2.0 * math.sqrt(m_min / k)
+    c = config
+    t = c.thickness_m
+    m_min = c.density_kg_m3 * math.pi * r_min**2 * t
+    beam_area = 2 * c.pb_radius_multiplier * r_min * t if c.bond_model == "parallel" else 0.0
+    beam_inertia = 2 / 3 * (c.pb_radius_multiplier * r_min) ** 3 * t if c.bond_model == "parallel" else 0.0
+    k = 6.0 * max(
+        c.kn_N_m * t + c.pb_kn_Pa_m * beam_area,
+        c.wall_kn_N_m * t,
+        2.0 * (c.ks_N_m * t + c.pb_ks_Pa_m * beam_area) + 2.0 * c.pb_kn_Pa_m * beam_inertia / r_min**2,
+    )
+    return 2.0 * math.sqrt(m_min / ((1.0 + c.local_damping) * k))
+
+
+def time_step_error(dt: float, critical: float) -> TimeStepError:
+    """The refusal of a step above critical, with both numbers."""
+    paper = (" (the paper's 1e-5 s is above critical for its own stiffness and mm-size disks)"
+             if dt == PAPER_TIME_STEP_S else "")
+    return TimeStepError(f"dt_s = {dt:g} s is above the critical time step {critical:.4g} s{paper}; "
+                         f"use dt_s <= {critical:.4g} s or leave it unset (dt_safety x critical)")
 
 
 @dataclass
@@ -68,11 +84,12 @@ class Specimen:
     broken: np.ndarray = None  # (2,) tensile, shear
     friction: float = 0.0  # inter-particle Coulomb coefficient in force (genesis uses 0)
     platen_friction: float = 0.0
+    rebuilds: int = 0  # neighbour-list rebuilds so far
 
     SAVED = ("pos", "radius", "vel", "omega", "pi", "pj", "state", "shear", "normal", "pb", "ref_pos",
              "wall_pos", "wall_vel", "wall_active", "wall_shear", "wall_bonded", "wall_normal_force",
              "cracks", "broken")
-    SCALARS = ("dt", "step", "n_pairs", "n_cracks", "friction", "platen_friction")
+    SCALARS = ("dt", "step", "n_pairs", "n_cracks", "friction", "platen_friction", "rebuilds")
 
     def __post_init__(self):
         n = len(self.radius)
@@ -89,7 +106,7 @@ class Specimen:
             self.pj = np.zeros(cap, dtype=np.int64)
             self.state = np.zeros(cap, dtype=np.int8)
         if self.ref_pos is None:
-            self.ref_pos = np.full((n, 2), np.inf)  # forces a first build
+            self.ref_pos = np.full((n, 2), 1e300)  # forces a first build (finite: the kernels use fastmath)
         if self.wall_pos is None:
             self.wall_pos = np.zeros(4)
             self.wall_vel = np.zeros(4)
@@ -98,9 +115,7 @@ class Specimen:
             self.wall_bonded = np.zeros((n, 4), dtype=np.int8)
         if self.broken is None:
             self.broken = np.zeros(2, dtype=np.int64)
-        c = self.config
-        self.mass = c.density_kg_m3 * math.pi * self.radius**2 * c.thickness_m
-        self.inertia = 0.5 * self.mass * self.radius**2
+        self.update_mass()
         self.fixed = np.zeros(n, dtype=np.bool_)
         self.force = np.zeros((n, 2))
         self.moment = np.zeros(n)
@@ -111,6 +126,12 @@ class Specimen:
             "tstate": np.zeros(cap, dtype=np.int8), "tshear": np.zeros(cap), "tpb": np.zeros((cap, 3)),
         }
         self.wall_force = np.zeros((4, 2))
+
+    def update_mass(self) -> None:
+        """Masses (kg) and moments of inertia (kg m^2) of the disks from their current radii."""
+        c = self.config
+        self.mass = c.density_kg_m3 * math.pi * self.radius**2 * c.thickness_m
+        self.inertia = 0.5 * self.mass * self.radius**2
 
     # ------------------------------------------------------------------ geometry
     @property
@@ -124,8 +145,7 @@ class Specimen:
 
     @property
     def dt_critical(self) -> float:
-        c = self.config
-        return critical_time_step(self.radius, c.density_kg_m3, c.thickness_m, c.kn_N_m, c.ks_N_m, c.wall_kn_N_m)
+        return critical_time_step(self.config, float(self.radius.min()))
 
     def set_time_step(self, dt: float | None) -> None:
         """Use ``dt`` (s) or, if None, dt_safety x critical; a step above critical is refused."""
@@ -133,11 +153,7 @@ class Specimen:
         if dt is None:
             dt = self.config.dt_safety * critical
         elif dt > critical:
-            raise TimeStepError(
-                f"dt_s = {dt:g} s is above the critical time step {critical:.4g} s "
-                f"(2 sqrt(m_min / k) for the smallest disk, r = {self.radius.min():.4g} m, and "
-                f"k = 6 max(kn, wall_kn, 2 ks)); use dt_s <= {critical:.4g} s or leave it unset"
-            )
+            raise time_step_error(dt, critical)
         self.dt = float(dt)
 
     # ------------------------------------------------------------------ stepping
@@ -145,6 +161,7 @@ class Specimen:
             rebuild_first: bool = True) -> np.ndarray:
         """Advance ``nsteps`` steps; return the recorder rows (see ``kernels.REC_*``)."""
         c = self.config
+        t = c.thickness_m  # stiffnesses and bond strengths are per metre of thickness
         b = self._buffers
         records = np.zeros((nsteps // record_every + 1, K.N_REC))
         band = np.array(band if band is not None else (-np.inf, np.inf), dtype=float)
@@ -156,12 +173,14 @@ class Specimen:
             b["cell_head"], b["cell_next"], b["ci"], b["cj"], b["ti"], b["tj"], b["tstate"], b["tshear"], b["tpb"],
             self.wall_pos, self.wall_vel, self.wall_active, self.wall_shear, self.wall_bonded,
             self.wall_normal_force, self.wall_force,
-            c.kn_N_m, c.ks_N_m, self.friction, c.local_damping, c.viscous_damping, c.wall_kn_N_m, c.wall_ks_N_m,
-            self.platen_friction, bond_model, c.bond_normal_N, c.bond_shear_N, c.pb_radius_multiplier,
+            c.kn_N_m * t, c.ks_N_m * t, self.friction, c.local_damping, c.viscous_damping, c.wall_kn_N_m * t,
+            c.wall_ks_N_m * t, self.platen_friction, bond_model, c.bond_normal_N * t, c.bond_shear_N * t,
+            c.pb_radius_multiplier,
             c.pb_kn_Pa_m, c.pb_ks_Pa_m, c.pb_tensile_Pa, c.pb_shear_Pa, c.thickness_m,
             self.cracks, self.n_cracks, record_every, records, self.broken, band,
         )
-        n_pairs, n_cracks, n_records, _ = out
+        n_pairs, n_cracks, n_records, rebuilds = out
+        self.rebuilds += int(rebuilds)
         if n_pairs < 0:
             raise RuntimeError(f"pair list overflow: more than {PAIRS_PER_PARTICLE} pairs per particle")
         self.n_pairs, self.n_cracks = int(n_pairs), int(n_cracks)

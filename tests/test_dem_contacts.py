@@ -162,9 +162,25 @@ def test_parallel_bond_breaks_in_shear_at_its_strength():
     cfg = _parallel(pb_tensile_Pa=1e12)
     s = two_disks(cfg, gap=0.0, bonded=True)
     area = 2 * R * cfg.thickness_m
-    v = 1e-2
+    v = 0.1
     per_step = cfg.pb_ks_Pa_m * area * v * s.dt
     k, last = _drive(s, velocity=(0.0, v))
     assert abs(last[1]) == pytest.approx(per_step * (k - 1), rel=1e-9)
     assert k == math.ceil(cfg.pb_shear_Pa * area / per_step - 1e-9)
     assert s.cracks[0, 3] == K.SHEAR
+
+
+def test_bonded_pair_survives_neighbour_list_rebuilds_beyond_the_skin():
+    """A bond stretched past the Verlet skin stays in the pair list, still bonded and in tension."""
+    cfg = config(bond_normal_N=1e12, bond_shear_N=1e12)
+    s = two_disks(cfg, gap=0.0, bonded=True)
+    stretch = 3 * s.skin  # well past the candidate range ri + rj + skin
+    s.pos[1, 0] += stretch
+    s.run(1, 1, rebuild_first=True)
+    assert s.n_pairs == 1 and s.state[0] == K.BONDED
+    assert s.normal[0] == pytest.approx(-cfg.kn_N_m * stretch, rel=1e-12)
+    # an unbonded pair that far apart is dropped by the rebuild
+    t = two_disks(config(), gap=0.0)
+    t.pos[1, 0] += stretch
+    t.run(1, 1, rebuild_first=True)
+    assert t.n_pairs == 0

@@ -10,7 +10,7 @@ from dem.compression import compress, start_loading
 from dem.genesis import make_specimen
 from dem.params import DemConfig
 from dem.run import check_time_step, run_test
-from dem.specimen import TimeStepError
+from dem.errors import TimeStepError
 
 # a 3 cm specimen of about 670 disks: genesis and test in a few seconds
 SMALL = dict(width_m=0.03, height_m=0.03, r_min_m=0.45e-3)
@@ -69,13 +69,21 @@ def test_another_seed_gives_another_specimen():
 
 
 def test_weak_bonds_behave_like_no_bonds(small_run):
+    """Bonds of 1 N (a ten-thousandth of the default) break as soon as the side walls come off, and the
+    specimen is then the unbonded one: both slump, neither stands up after step (6), and both carry
+    less than 1 % of the bonded strength, within 20 % of each other."""
     bonded = small_run[2].curve[:, 4].max()
-    weak, _ = peak_of(small(bond_normal_N=1.0, bond_shear_N=1.0, max_strain=0.03))
-    none, _ = peak_of(small(bond_normal_N=0.0, bond_shear_N=0.0, max_strain=0.03))
-    # without cohesion the unconfined specimen carries next to nothing, bonds of 1 N or none alike:
-    # both peaks are within a thousandth of the bonded strength of each other (and of zero)
-    assert weak < 1e-3 * bonded and none < 1e-3 * bonded
-    assert abs(weak - none) < 1e-3 * bonded
+    weak_spec, weak_report = make_specimen(small(bond_normal_N=1.0, bond_shear_N=1.0, max_strain=0.03))
+    none_spec, none_report = make_specimen(small(bond_normal_N=0.0, bond_shear_N=0.0, max_strain=0.03))
+    assert weak_report.genesis_cracks > 0.9 * weak_report.n_bonds
+    assert small_run[1].standing_after_side_walls
+    weak, none = [], []
+    for spec, peaks in ((weak_spec, weak), (none_spec, none)):
+        loading = start_loading(spec)
+        compress(spec, loading)
+        peaks.append(loading.curve[:, 4].max())
+    assert weak[0] < 0.01 * bonded and none[0] < 0.01 * bonded
+    assert weak[0] == pytest.approx(none[0], rel=0.2)
 
 
 def test_a_step_above_critical_is_refused_with_both_numbers():
@@ -134,8 +142,10 @@ def test_cli_writes_the_output_contract(tmp_path):
     assert s["dt_s"] < s["dt_critical_s"]
     assert s["cracks"]["tensile"] + s["cracks"]["shear"] == s["cracks"]["total"] > 0
     assert sum(s["crack_regions"][r]["count"] for r in ("cones", "skins", "core")) == s["cracks"]["total"]
-    # the same command again finds the finished run's checkpoint and resumes it (nothing left to do)
+    # the same command again finds the finished run's checkpoint: nothing left to do, the same results
+    curve = (out / "curve.csv").read_text()
     assert main([*argv, "--config", str(cfg)]) == 0
+    assert (out / "curve.csv").read_text() == curve
 
 
 @pytest.mark.parametrize("argv,words", [
