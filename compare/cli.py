@@ -461,8 +461,9 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         flush=True,
     )
     print(
-        "Not yet reproduced (not built yet): the parametric sweeps and calibration (Figs. 12-15), the lab "
-        "reconciliation and the HTML report.",
+        "Not in this job yet: the parametric sweeps and calibration (Figs. 12-15) run separately with "
+        "`cubestudy sweep kn|friction|bond|surface` and `cubestudy calibrate`; the lab reconciliation and the "
+        "HTML report are not built yet.",
         flush=True,
     )
     return 0

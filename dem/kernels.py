@@ -135,32 +135,28 @@ def merge_pairs(n_old, pi, pj, state, shear, pb, n_new, ci, cj, ti, tj, tstate, 
             count += 1
         elif a < n_old and (b >= n_new or key_old < key_new):
             if state[a] == BONDED:  # a bonded pair outside the candidate range stays
-                ti[count] = pi[a]
-                tj[count] = pj[a]
-                tstate[count] = state[a]
-                tshear[count] = shear[a]
-                for k in range(3):
-                    tpb[count, k] = pb[a, k]
+                _copy_pair(a, count, pi, pj, state, shear, pb, ti, tj, tstate, tshear, tpb)
                 count += 1
             a += 1
         else:  # same pair: carry its state over
-            ti[count] = pi[a]
-            tj[count] = pj[a]
-            tstate[count] = state[a]
-            tshear[count] = shear[a]
-            for k in range(3):
-                tpb[count, k] = pb[a, k]
+            _copy_pair(a, count, pi, pj, state, shear, pb, ti, tj, tstate, tshear, tpb)
             a += 1
             b += 1
             count += 1
     for c in range(count):
-        pi[c] = ti[c]
-        pj[c] = tj[c]
-        state[c] = tstate[c]
-        shear[c] = tshear[c]
-        for k in range(3):
-            pb[c, k] = tpb[c, k]
+        _copy_pair(c, c, ti, tj, tstate, tshear, tpb, pi, pj, state, shear, pb)
     return count
+
+
+@njit(cache=True, error_model="numpy", fastmath=True)
+def _copy_pair(src, dst, pi, pj, state, shear, pb, qi, qj, qstate, qshear, qpb):
+    """Copy pair ``src`` of the first set of arrays to slot ``dst`` of the second."""
+    qi[dst] = pi[src]
+    qj[dst] = pj[src]
+    qstate[dst] = state[src]
+    qshear[dst] = shear[src]
+    for k in range(3):
+        qpb[dst, k] = pb[src, k]
 
 
 @njit(cache=True, error_model="numpy", fastmath=True)
