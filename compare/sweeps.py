@@ -261,12 +261,15 @@ def fit_surface(t: dict, out: Path) -> dict:
 
 def _surface_plot(path, f, b, p, residual, fit):
     fs, bs = np.unique(f), np.unique(b)
-    mean = np.array([[p[(f == x) & (b == y)].mean() for x in fs] for y in bs])
-    res = np.array([[residual[(f == x) & (b == y)].mean() for x in fs] for y in bs])
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.4), constrained_layout=True)
+    cell = lambda v, stat: np.array([[stat(v[(f == x) & (b == y)]) for x in fs] for y in bs])  # noqa: E731
+    mean = cell(p, np.mean)
+    res = cell(residual, np.mean)
+    sd = cell(p, lambda v: v.std(ddof=1) if len(v) > 1 else np.nan)
+    fig, axes = plt.subplots(1, 3, figsize=(16, 4.4), constrained_layout=True)
     for ax, data, label, cmap in ((axes[0], mean / 1e6, "mean peak stress (MPa)", "viridis"),
-                                  (axes[1], res / 1e6, "residual from the plane (MPa)", "coolwarm")):
-        lim = None if cmap == "viridis" else np.nanmax(np.abs(data))
+                                  (axes[1], res / 1e6, "residual from the plane (MPa)", "coolwarm"),
+                                  (axes[2], sd / 1e6, "seed-to-seed standard deviation (MPa)", "magma")):
+        lim = np.nanmax(np.abs(data)) if cmap == "coolwarm" else None
         im = ax.imshow(data, origin="lower", aspect="auto", cmap=cmap, vmin=-lim if lim else None, vmax=lim,
                        extent=(-0.5, len(fs) - 0.5, -0.5, len(bs) - 0.5))
         ax.set_xticks(range(len(fs)), [f"{v:g}" for v in fs])
