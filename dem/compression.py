@@ -100,11 +100,13 @@ def finished(loading: Loading, stop_fraction: float, max_strain: float) -> str |
 
 def compress(spec: Specimen, loading: Loading, checkpoint: Callable[[Specimen, Loading], None] | None = None,
              progress: Callable[[str], None] = lambda _: None,
-             on_peak: Callable[[Specimen], None] | None = None) -> str:
+             on_peak: Callable[[Specimen], None] | None = None,
+             after_chunk: Callable[[Specimen], None] | None = None) -> str:
     """Run the platen test until ``finished``; returns the reason it stopped.
 
     ``on_peak(spec)`` is called after every chunk that ends at a new highest
-    stress, so the caller can keep the state at (within one chunk of) the peak.
+    stress, so the caller can keep the state at (within one chunk of) the peak;
+    ``after_chunk(spec)`` after every chunk.
     """
     c = spec.config
     since_checkpoint = 0
@@ -121,6 +123,8 @@ def compress(spec: Specimen, loading: Loading, checkpoint: Callable[[Specimen, L
         peak, _ = loading.peak()
         if on_peak is not None and last[4] >= peak:
             on_peak(spec)
+        if after_chunk is not None:
+            after_chunk(spec)
         progress(
             f"loading: step {int(last[0])}, strain {last[3]:.4%}, stress {last[4] / 1e6:.2f} MPa "
             f"(peak {peak / 1e6:.2f}), cracks {int(last[7])} tensile / {int(last[8])} shear"

@@ -141,6 +141,22 @@ def particle_stress(spec, symmetric: bool = False) -> np.ndarray:
     return s
 
 
+def cell_stress(spec, box: tuple[float, float, float, float], nx: int, ny: int) -> np.ndarray:
+    """(ny, nx, 2, 2) continuum stress (Pa) averaged over a grid of cells of ``box`` = (x0, x1, y0, y1) in m.
+
+    sigma_cell = (1 / (A_cell t)) sum_i V_i sigma_i over the particles whose
+    centres lie in the cell (Love-Weber; the voids count in the cell area, so
+    a uniformly loaded packing gives the applied stress).
+    """
+    x0, x1, y0, y1 = box
+    weighted = particle_stress(spec, symmetric=True) * particle_volume(spec)[:, None, None]
+    ix = np.clip(((spec.pos[:, 0] - x0) / (x1 - x0) * nx).astype(int), 0, nx - 1)
+    iy = np.clip(((spec.pos[:, 1] - y0) / (y1 - y0) * ny).astype(int), 0, ny - 1)
+    out = np.zeros((ny, nx, 2, 2))
+    np.add.at(out, (iy, ix), weighted)
+    return out / ((x1 - x0) / nx * (y1 - y0) / ny * spec.config.thickness_m)
+
+
 def bonds_per_particle(spec) -> np.ndarray:
     """Number of intact particle-particle bonds of each particle."""
     m = spec.n_pairs

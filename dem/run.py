@@ -4,7 +4,8 @@
 compresses it (or resumes from ``checkpoint.npz``), and writes
 ``config.toml``, ``curve.csv``, ``cracks.csv``, ``summary.json``,
 ``cracks.png``, ``force_chains.png`` (at the peak), ``force_chains-end.png``,
-``particles.vtu`` and ``contacts.vtu`` (contact forces as lines); ``genesis.npz``, ``checkpoint.npz`` and ``peak.npz``
+``particles.vtu`` and ``contacts.vtu`` (contact forces as lines); ``genesis.npz``, ``checkpoint.npz``,
+``before_first_crack.npz`` and ``peak.npz``
 hold the states to resume from.
 """
 
@@ -81,26 +82,25 @@ def run_test(config: DemConfig, out: Path, progress: Callable[[str], None] = pri
     timings["genesis_s"] = time.perf_counter() - start
     steps_before = spec.step - loading.start_step
 
-    peak_file = out / "peak.npz"
-    at_peak = {"state": Specimen.load(peak_file) if peak_file.exists() and steps_before > 0 else None, "saved": True}
+    kept = {name: KeptState(out / f"{name}.npz", steps_before > 0) for name in ("peak", "before_first_crack")}
 
-    def keep_peak(s: Specimen) -> None:
-        at_peak["state"], at_peak["saved"] = copy.deepcopy(s), False
+    def after_chunk(s: Specimen) -> None:
+        if s.n_cracks == 0:
+            kept["before_first_crack"].keep(s)
 
     def checkpoint(s: Specimen, ld: Loading) -> None:
-        if not at_peak["saved"]:
-            at_peak["state"].save(peak_file)
-            at_peak["saved"] = True
+        for state in kept.values():
+            state.save()
         s.save(checkpoint_file)
         save_loading(loading_file, ld)
 
     t0 = time.perf_counter()
-    reason = compress(spec, loading, checkpoint, progress, on_peak=keep_peak)
+    reason = compress(spec, loading, checkpoint, progress, on_peak=kept["peak"].keep, after_chunk=after_chunk)
     timings["loading_s"] = time.perf_counter() - t0
     steps = spec.step - loading.start_step
     timings["particle_steps_per_s"] = spec.n * (steps - steps_before) / max(timings["loading_s"], 1e-12)
     t0 = time.perf_counter()
-    summary = write_results(spec, loading, genesis, reason, out, render, at_peak["state"] or spec)
+    summary = write_results(spec, loading, genesis, reason, out, render, kept["peak"].state or spec)
     timings["files_s"] = time.perf_counter() - t0
     summary["wall_time_s"] = time.perf_counter() - start
     summary["particle_steps_per_s"] = timings["particle_steps_per_s"]
@@ -124,6 +124,24 @@ def modulus_or_none(strain: np.ndarray, stress: np.ndarray) -> float | None:
     except ValueError:
         return None
     return E if E > 0 else None
+
+
+class KeptState:
+    """A copy of the specimen at a moment of the test (the peak, the last chunk before the first crack),
+    saved to ``path`` with the checkpoints so a resumed run still has it."""
+
+    def __init__(self, path: Path, resuming: bool):
+        self.path = path
+        self.state = Specimen.load(path) if resuming and path.exists() else None
+        self.saved = True
+
+    def keep(self, spec: Specimen) -> None:
+        self.state, self.saved = copy.deepcopy(spec), False
+
+    def save(self) -> None:
+        if not self.saved and self.state is not None:
+            self.state.save(self.path)
+            self.saved = True
 
 
 def _save_genesis_report(path: Path, report: GenesisReport) -> None:

@@ -100,13 +100,13 @@ def test_resumed_run_repeats_the_uninterrupted_run(tmp_path):
     real_compress = run_module.compress
     calls = {"n": 0}
 
-    def interrupted(spec, loading, checkpoint, progress, on_peak=None):
+    def interrupted(spec, loading, checkpoint, progress, on_peak=None, after_chunk=None):
         def stop_after_first(s, ld):
             checkpoint(s, ld)
             calls["n"] += 1
             raise KeyboardInterrupt
 
-        return real_compress(spec, loading, stop_after_first, progress, on_peak)
+        return real_compress(spec, loading, stop_after_first, progress, on_peak, after_chunk)
 
     run_module.compress = interrupted
     try:
@@ -130,7 +130,8 @@ def test_cli_writes_the_output_contract(tmp_path):
     assert main([*argv, "--config", str(cfg)]) == 0
     names = {p.name for p in out.iterdir()}
     assert {"config.toml", "curve.csv", "cracks.csv", "summary.json", "cracks.png", "force_chains.png",
-            "force_chains-end.png", "particles.vtu", "genesis.npz", "checkpoint.npz", "peak.npz"} <= names
+            "force_chains-end.png", "particles.vtu", "contacts.vtu", "genesis.npz", "checkpoint.npz", "peak.npz",
+            "before_first_crack.npz"} <= names
     header = (out / "curve.csv").read_text().splitlines()[0].split(",")
     assert header == ["step", "time_s", "platen_displacement_m", "axial_strain", "axial_stress_Pa", "axial_force_N",
                       "lateral_strain", "bonds_broken_tensile", "bonds_broken_shear"]
@@ -142,6 +143,19 @@ def test_cli_writes_the_output_contract(tmp_path):
     assert s["dt_s"] < s["dt_critical_s"]
     assert s["cracks"]["tensile"] + s["cracks"]["shear"] == s["cracks"]["total"] > 0
     assert sum(s["crack_regions"][r]["count"] for r in ("cones", "skins", "core")) == s["cracks"]["total"]
+    # the state kept before the first crack: its cell-averaged stress carries the platen load
+    from dem import kernels as K
+    from dem.particles_vtk import cell_stress
+    from dem.specimen import Specimen
+
+    before = Specimen.load(out / "before_first_crack.npz")
+    assert before.n_cracks == 0 and before.step > 0
+    box = (before.pos[:, 0].min() - before.radius.max(), before.pos[:, 0].max() + before.radius.max(),
+           before.wall_pos[K.BOTTOM], before.wall_pos[K.TOP])
+    cells = cell_stress(before, box, 4, 4)
+    platen = before.wall_normal_force[:, K.TOP].sum() / ((box[1] - box[0]) * before.config.thickness_m)
+    assert cells[:, :, 1, 1].mean() == pytest.approx(-platen, rel=0.05)
+    assert abs(cells[:, :, 0, 0].mean()) < 0.1 * platen  # free sides: little lateral stress
     # the same command again finds the finished run's checkpoint: nothing left to do, the same results
     curve = (out / "curve.csv").read_text()
     assert main([*argv, "--config", str(cfg)]) == 0
