@@ -1,0 +1,98 @@
+"""The paper's "dimension simplification", made visible: the DEM's stresses before the first crack beside a
+2-D plane-stress and a plane-strain FEM model of the same square with the same platen condition.
+
+Both sides are compared as the vertical stress field sigma_yy on a grid of
+cells, each normalised by its own mean (the DEM's modulus differs from the
+FEM material, so the shapes of the fields are compared, not their levels).
+The misfit of a model is the RMS over cells of the difference of the
+normalised fields; the DEM's own cell-to-cell scatter (the coefficient of
+variation of its normalised field, from the packing's randomness) is
+reported beside it as the noise floor.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from scipy.interpolate import RegularGridInterpolator  # noqa: E402
+
+from atomicfiles import atomic_path, write_json  # noqa: E402
+from dem import kernels as K  # noqa: E402
+from dem.particles_vtk import cell_stress  # noqa: E402
+from dem.specimen import Specimen  # noqa: E402
+from fem.plane import solve_plane  # noqa: E402
+
+PLATEN_OF_DEM = {"bonded": "fixed", "frictionless": "frictionless", "frictional": "fixed"}
+"""The plane model's platen for each DEM platen condition (a frictional DEM platen is closest to fixed
+here: the plane model has no Coulomb contact; said in the output)."""
+
+
+def fem_cells(side_m: float, cells: int, E: float, nu: float, mode: str, platen: str, grid: int) -> np.ndarray:
+    """(grid, grid) mean-normalised sigma_yy of the plane model at the cell centres."""
+    r = solve_plane(side_m, cells, E, nu, mode, platen)
+    axis = np.linspace(0.0, side_m, cells + 1)
+    order = np.lexsort((r.points_m[1], r.points_m[0]))  # x-major, as the lattice [i, j]
+    lattice = r.stress_Pa[1, 1][order].reshape(cells + 1, cells + 1)
+    centres = (np.arange(grid) + 0.5) / grid * side_m
+    X, Y = np.meshgrid(centres, centres)  # rows: y, columns: x
+    values = RegularGridInterpolator((axis, axis), lattice)(np.column_stack([X.ravel(), Y.ravel()]))
+    values = values.reshape(grid, grid)
+    return values / values.mean()
+
+
+def compare_dimensions(dem_folder: Path, out: Path, grid: int = 6, fem_cells_per_grid: int = 6,
+                       nu: float = 0.2) -> dict:
+    """Compare the DEM's cell stresses before its first crack with the plane-stress and plane-strain models."""
+    dem_folder, out = Path(dem_folder), Path(out)
+    state_file = dem_folder / "before_first_crack.npz"
+    if not state_file.exists():
+        raise FileNotFoundError(f"{state_file}: no DEM state before the first crack (run `cubestudy dem` first)")
+    spec = Specimen.load(state_file)
+    x0 = float((spec.pos[:, 0] - spec.radius).min())
+    x1 = float((spec.pos[:, 0] + spec.radius).max())
+    box = (x0, x1, float(spec.wall_pos[K.BOTTOM]), float(spec.wall_pos[K.TOP]))
+    dem_yy = cell_stress(spec, box, grid, grid)[:, :, 1, 1]
+    dem_norm = dem_yy / dem_yy.mean()
+    platen = PLATEN_OF_DEM[spec.config.platen]
+    side = box[3] - box[2]
+    models = {mode: fem_cells(side, grid * fem_cells_per_grid, 1e9, nu, mode, platen, grid)
+              for mode in ("stress", "strain")}
+    result = {
+        "dem_state": str(state_file),
+        "grid_cells": grid,
+        "platen_dem": spec.config.platen,
+        "platen_fem": platen,
+        "nu_fem": nu,
+        "dem_mean_sigma_yy_Pa": float(dem_yy.mean()),
+        "dem_cell_scatter_cv": float(dem_norm.std()),
+        "misfit_rms": {f"plane_{mode}": float(np.sqrt(np.mean((field - dem_norm) ** 2))) for mode, field in models.items()},
+        "note": "fields normalised by their means; the DEM scatter is the noise floor of the misfit"
+                + ("; the DEM's frictional platen is modelled as fixed" if spec.config.platen == "frictional" else ""),
+    }
+    out.mkdir(parents=True, exist_ok=True)
+    write_json(out / "dimension.json", result)
+    _plot(out / "dimension.png", dem_norm, models, result)
+    return result
+
+
+def _plot(path: Path, dem: np.ndarray, models: dict, result: dict) -> None:
+    fields = [("DEM before the first crack", dem)] + [(f"FEM plane {m}", f) for m, f in models.items()]
+    lo = min(f.min() for _, f in fields)
+    hi = max(f.max() for _, f in fields)
+    fig, axes = plt.subplots(1, 3, figsize=(12, 4), constrained_layout=True)
+    for ax, (title, field) in zip(axes, fields):
+        im = ax.imshow(field, origin="lower", vmin=lo, vmax=hi, cmap="viridis", extent=(0, 1, 0, 1))
+        misfit = result["misfit_rms"].get(title.replace("FEM plane ", "plane_"))
+        ax.set_title(title + (f"\nRMS misfit {misfit:.3f}" if misfit is not None else
+                              f"\ncell scatter {result['dem_cell_scatter_cv']:.3f}"), fontsize=10)
+        ax.set_xlabel("x / W")
+        ax.set_ylabel("y / H")
+    fig.colorbar(im, ax=axes, label="sigma_yy / mean sigma_yy (1)")
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110)
+    plt.close(fig)
