@@ -64,7 +64,7 @@ STUDIES = tuple(INPUT_COLUMNS)
 
 @dataclass
 class Sweep:
-    """The runs of one study: the configuration of each and the seeds."""
+    """The runs of one study: one configuration per point and seed."""
 
     study: str
     configs: list[DemConfig]
