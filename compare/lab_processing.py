@@ -1,0 +1,504 @@
+"""Lab records processed as ISRM / EN 12390 practice: one result per specimen, means per mix.
+
+- Strength (EN 12390-3): the largest sampled load / the loaded area. E-modulus
+  runs are cycles to about a third of the strength, not strength tests.
+- Etan50 (ISRM suggested method for uniaxial compression): the slope of a
+  least-squares line through the points of the first rising branch whose load
+  lies within 50 +- 10 % of the peak (the band of ``dem.curve.tangent_modulus``),
+  from crosshead strain (displacement / height) and, where present, from the
+  mean of the extensometers (shortening / gauge length). In an E-modulus run
+  the peak is the upper cycle load, so its Etan50 is taken on the first loading.
+- Toe (seating): the tangent-line construction; that tangent at 50 % of the
+  peak extended to zero load meets the displacement axis at the toe length
+  (m); toe-corrected strain = (displacement - toe) / height.
+- E-modulus runs (EN 12390-13, stabilised secant modulus): the cycles are found
+  from the load (holds within 1 % of the load range at the upper load and at
+  the bottom of each unloading); E = (mean load of the last upper hold - mean
+  load of the lower hold before it) / area, divided by the strain difference
+  of the same holds: from the extensometers (gauge length) and from the
+  crosshead (specimen length). The lab XML of the run, matched by its run name
+  and date, gives geometry, gauge length and the lab's own E.
+- Flags (a specimen with any is left out of the mix means): ``aborted`` (an MTS
+  strength test whose load never drops below 20 % of its peak: in load
+  control the load falls to zero at failure), ``duplicate`` (one specimen in
+  several files), ``header_inconsistent`` (header density implausible, or the
+  header names another specimen than the file name), ``geometry_missing``,
+  ``extensometer_unstable`` (a step of a tenth of the channels' range between
+  two samples), ``cycles_not_found``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from atomicfiles import atomic_path, write_csv, write_json  # noqa: E402
+
+from .lab_readers import LabFileError, LabRecord, read_lab_xml, read_record, specimen_id  # noqa: E402
+
+BAND = 0.1
+"""Half-width of the Etan50 band, as a fraction of the peak load (dem.curve uses the same)."""
+HOLD_BAND = 0.01
+"""A load hold: samples within this fraction of the load range of the hold level."""
+FAILURE_DROP = 0.2
+"""A strength test failed if its load falls below this fraction of the peak after it."""
+DENSITY_KG_M3 = (1800.0, 2800.0)
+"""Plausible density of normal concrete; outside it the header's geometry or mass is wrong."""
+JUMP = 0.1
+"""An extensometer step between two samples larger than this fraction of the channels' median range."""
+FILLABLE = ("shape", "side_m", "diameter_m", "height_m", "age_days", "mix", "gauge_length_m", "platen")
+"""Record fields that ``overrides`` (the command line) may give where the files do not."""
+LAB_SUFFIXES = (".dat", ".csv", ".xml")
+
+
+@dataclass
+class SpecimenResult:
+    """The measures of one record (SI); None where a measure does not apply or cannot be taken."""
+
+    record: LabRecord = field(repr=False)
+    peak_force_N: float
+    strength_Pa: float | None = None
+    E_tan50_crosshead_Pa: float | None = None
+    E_tan50_extensometer_Pa: float | None = None
+    E_secant_en12390_13_extensometer_Pa: float | None = None
+    E_secant_en12390_13_crosshead_Pa: float | None = None
+    E_lab_xml_Pa: float | None = None
+    toe_m: float | None = None
+    flags: list[str] = field(default_factory=list)
+    remarks: list[str] = field(default_factory=list)
+
+    @property
+    def file(self) -> str:
+        return str(self.record.source)
+
+    @property
+    def group(self) -> str:
+        """Test and age, e.g. 'cube 28d'."""
+        age = self.record.age_days
+        return f"{self.record.kind} {age:g}d" if age is not None else self.record.kind
+
+
+# ---------------------------------------------------------------- curve measures
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """Start and end (exclusive) of each run of True."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(int), [0]])))
+    return list(zip(edges[::2], edges[1::2]))
+
+
+def rising_end(load: np.ndarray) -> int:
+    """End (exclusive) of the first rising branch: the first sample at 98 % of the largest load."""
+    return int(np.argmax(load >= 0.98 * load.max())) + 1
+
+
+def tangent_line(x: np.ndarray, load: np.ndarray, fraction: float = 0.5, window: float = BAND) -> tuple[float, float]:
+    """Slope and intercept of the least-squares line load(x) at ``fraction`` of the peak (ISRM Etan50 for 0.5)."""
+    n, top = rising_end(load), load.max()
+    band = np.abs(load[:n] - fraction * top) <= window * top
+    if band.sum() < 3:
+        raise ValueError(f"fewer than three points within {fraction:g} +- {window:g} of the peak on the rising branch")
+    slope, intercept = np.polyfit(x[:n][band], load[:n][band], 1)
+    return float(slope), float(intercept)
+
+
+def etan50(strain: np.ndarray, stress_Pa: np.ndarray) -> float:
+    """Tangent modulus at 50 % of the peak stress (Pa)."""
+    return tangent_line(strain, stress_Pa)[0]
+
+
+def toe_length(displacement_m: np.ndarray, force_N: np.ndarray) -> float:
+    """Seating (toe) length (m): where the tangent at 50 % of the peak meets zero load."""
+    slope, intercept = tangent_line(displacement_m, force_N)
+    return -intercept / slope
+
+
+def toe_corrected_strain(displacement_m: np.ndarray, toe_m: float, height_m: float) -> np.ndarray:
+    """Strain from crosshead displacement with the seating removed: (d - toe) / h."""
+    return (displacement_m - toe_m) / height_m
+
+
+def loading_start(force_N: np.ndarray) -> int:
+    """The last sample at the bottom of the first rising branch (2 % of its range), after any settling rows."""
+    n = rising_end(force_N)
+    low = force_N[:n].min()
+    return int(np.flatnonzero(force_N[:n] <= low + 0.02 * (force_N.max() - low))[-1])
+
+
+def failed(force_N: np.ndarray) -> bool:
+    """Whether the load falls below FAILURE_DROP of the peak after the peak."""
+    k = int(np.argmax(force_N))
+    return bool((force_N[k:] < FAILURE_DROP * force_N[k]).any())
+
+
+def last_cycle(force_N: np.ndarray, band: float = HOLD_BAND) -> tuple[slice, slice] | None:
+    """(lower hold, upper hold) of the last loading cycle, or None for a record with fewer than two upper holds."""
+    lo, hi = force_N.min(), force_N.max()
+    span = hi - lo
+    upper = []
+    for run in _runs(force_N >= hi - band * span):
+        if upper and force_N[upper[-1][1]:run[0]].min() > lo + 0.5 * span:
+            upper[-1] = (upper[-1][0], run[1])  # a dip within one hold, not an unloading
+        else:
+            upper.append(run)
+    if len(upper) < 2:
+        return None
+    a, (b0, b1) = upper[-2][1], upper[-1]
+    m = a + int(np.argmin(force_N[a:b0]))
+    lower = next(r for r in _runs(force_N[a:b0] <= force_N[m] + band * span) if r[0] <= m - a < r[1])
+    if min(lower[1] - lower[0], b1 - b0) < 3:
+        return None
+    return slice(a + lower[0], a + lower[1]), slice(b0, b1)
+
+
+def secant_modulus(force_N, shortening_m, length_m: float, area_m2: float, cycle: tuple[slice, slice]) -> float:
+    """EN 12390-13 stabilised secant modulus (Pa) between the holds of ``cycle``: delta stress / delta strain."""
+    low, up = cycle
+    stress = (force_N[up].mean() - force_N[low].mean()) / area_m2
+    strain = (shortening_m[up].mean() - shortening_m[low].mean()) / length_m
+    return float(stress / strain)
+
+
+# ---------------------------------------------------------------- specimen checks
+
+
+def _jumping_channels(record: LabRecord) -> list[str]:
+    """Extensometers with a step of JUMP x the channels' median 5-95 % range between two samples."""
+    ext = record.extensometers_m[:, loading_start(record.force_N):]
+    spread = np.median(np.percentile(ext, 95, axis=1) - np.percentile(ext, 5, axis=1))
+    steps = np.abs(np.diff(ext, axis=1)).max(axis=1)
+    return [n for n, s in zip(record.extensometer_names, steps) if s > JUMP * spread]
+
+
+def specimen_checks(record: LabRecord) -> tuple[list[str], list[str]]:
+    """Flags and their reasons that one record shows by itself (aborted, header, extensometers)."""
+    flags, remarks = [], []
+    F = record.force_N
+    if record.kind in ("cube", "cylinder") and not failed(F):
+        flags.append("aborted")
+        remarks.append(f"aborted: the record ends at {100 * F[-1] / F.max():.0f} % of its peak load "
+                       f"{F.max() / 1e3:.1f} kN without failing")
+    area, h = record.area_m2, record.height_m
+    if record.mass_kg and area and h:
+        density = record.mass_kg / (area * h)
+        if not DENSITY_KG_M3[0] <= density <= DENSITY_KG_M3[1]:
+            flags.append("header_inconsistent")
+            remarks.append(f"header_inconsistent: density {density:.0f} kg/m3 from the header's mass and geometry")
+    named = specimen_id(record.source.stem)
+    if record.specimen and named and named != record.specimen:
+        flags.append("header_inconsistent")
+        remarks.append(f"header_inconsistent: the header names specimen {record.specimen}, the file name {named}")
+    if record.extensometers_m is not None and (jumps := _jumping_channels(record)):
+        flags.append("extensometer_unstable")
+        remarks.append(f"extensometer_unstable: steps between samples on channels {', '.join(jumps)}")
+    return flags, remarks
+
+
+def duplicates(records: list[LabRecord]) -> dict[int, str]:
+    """Index -> reason for each record whose specimen (mix, test, header label) appears in several records."""
+    groups = defaultdict(list)
+    for i, r in enumerate(records):
+        if r.specimen:
+            groups[(r.mix, r.kind, r.specimen)].append(i)
+    reasons = {}
+    for (mix, kind, label), members in groups.items():
+        if len(members) > 1:
+            where = "; ".join(f"{records[i].source.name} ({records[i].tested_at})" for i in members)
+            for i in members:
+                reasons[i] = f"duplicate: {mix} {kind} {label} is in {len(members)} records: {where}"
+    return reasons
+
+
+# ---------------------------------------------------------------- records to results
+
+
+def attach_lab_summaries(records: list[LabRecord], summaries: list[dict]) -> tuple[list[LabRecord], list[dict]]:
+    """E-modulus runs with their lab XML (same run name and date): geometry, gauge length, mix, age, lab E.
+
+    Returns the records and the summaries that no run matched.
+    """
+    by_run = {(s["test_run"], s["tested_at"]): s for s in summaries}
+    used, out = set(), []
+    for r in records:
+        s = by_run.get((r.test_run, r.tested_at)) if r.kind == "emod" else None
+        if s is None:
+            out.append(r)
+            continue
+        used.add(id(s))
+        notes = r.notes
+        if s["extensometers"] and set(s["extensometers"]) != set(r.extensometer_names):
+            notes += (f"extensometers used {list(r.extensometer_names)}, the lab XML names {s['extensometers']}",)
+        out.append(replace(
+            r, lab_summary=s, shape=r.shape or "cylinder", diameter_m=r.diameter_m or s["diameter_m"],
+            height_m=r.height_m or s["length_m"], mass_kg=r.mass_kg or s["mass_kg"],
+            gauge_length_m=r.gauge_length_m or s["gauge_length_m"], mix=r.mix or s["mix"],
+            specimen=r.specimen or s["specimen_id"], age_days=r.age_days if r.age_days is not None else s["age_days"],
+            notes=notes,
+        ))
+    return out, [s for s in summaries if id(s) not in used]
+
+
+def fill_missing(record: LabRecord, overrides: dict) -> LabRecord:
+    """Fields the files did not give, from ``overrides`` (FILLABLE); the mix falls back to the folder's name."""
+    unknown = set(overrides) - set(FILLABLE)
+    if unknown:
+        raise ValueError(f"unknown override(s) {sorted(unknown)} (known: {', '.join(FILLABLE)})")
+    for k, v in overrides.items():
+        if (k.endswith("_m") or k == "age_days") and not (isinstance(v, (int, float)) and v > 0):
+            raise ValueError(f"override {k} = {v!r}: must be a number > 0 ({'d' if k == 'age_days' else 'm'})")
+    given = {k: v for k, v in overrides.items() if getattr(record, k) is None}
+    if record.mix is None and "mix" not in given:
+        given["mix"] = record.source.parent.name
+    return replace(record, **given)
+
+
+def analyse(record: LabRecord, flags: list[str], remarks: list[str]) -> SpecimenResult:
+    """Strength, Etan50 (crosshead, extensometers), toe, EN 12390-13 secant moduli of one record."""
+    F, d, A, h = record.force_N, record.displacement_m, record.area_m2, record.height_m
+    res = SpecimenResult(record=record, peak_force_N=float(F.max()), flags=flags, remarks=remarks + list(record.notes))
+    if record.lab_summary:
+        res.E_lab_xml_Pa = record.lab_summary["E_Pa"]
+    elif record.kind == "emod":
+        res.remarks.append(f"no lab XML for {record.test_run} ({record.tested_at})")
+    if not (A and h):
+        flags.append("geometry_missing")
+        res.remarks.append("geometry_missing: no area or height in the file, its sidecar/XML or the command line")
+        return res
+    try:
+        slope, intercept = tangent_line(d, F)
+        res.E_tan50_crosshead_Pa = slope * h / A
+        if record.kind != "emod":
+            res.toe_m = -intercept / slope
+            if F[loading_start(F)] > 0.05 * F.max():
+                res.remarks.append(f"the record starts loaded ({F[loading_start(F)] / A / 1e6:.1f} MPa): seating "
+                                   "before it is not recorded and the toe is measured from its first displacement")
+    except ValueError as e:
+        res.remarks.append(f"no crosshead Etan50: {e}")
+    ext = record.extensometers_m.mean(axis=0) if record.extensometers_m is not None else None
+    if ext is not None and record.gauge_length_m:
+        try:
+            res.E_tan50_extensometer_Pa = etan50(ext / record.gauge_length_m, F / A)
+        except ValueError as e:
+            res.remarks.append(f"no extensometer Etan50: {e}")
+    if record.kind != "emod":
+        res.strength_Pa = res.peak_force_N / A
+        return res
+    cycle = last_cycle(F)
+    if cycle is None:
+        flags.append("cycles_not_found")
+        res.remarks.append("cycles_not_found: fewer than two upper-load holds")
+        return res
+    res.E_secant_en12390_13_crosshead_Pa = secant_modulus(F, d, h, A, cycle)
+    if ext is not None and record.gauge_length_m:
+        res.E_secant_en12390_13_extensometer_Pa = secant_modulus(F, ext, record.gauge_length_m, A, cycle)
+    return res
+
+
+def process(records: list[LabRecord]) -> list[SpecimenResult]:
+    """One result per record, with the flags of each record and of duplicated specimens."""
+    dup = duplicates(records)
+    results = []
+    for i, r in enumerate(records):
+        flags, remarks = specimen_checks(r)
+        if i in dup:
+            flags.append("duplicate")
+            remarks.append(dup[i])
+        results.append(analyse(r, flags, remarks))
+    return results
+
+
+# ---------------------------------------------------------------- per-mix summary
+
+MEASURES = ("strength_Pa", "E_tan50_crosshead_Pa", "E_tan50_extensometer_Pa", "E_secant_en12390_13_extensometer_Pa",
+            "E_secant_en12390_13_crosshead_Pa", "E_lab_xml_Pa", "toe_m")
+
+
+def _mean(values: list) -> float | None:
+    values = [v for v in values if v is not None]
+    return float(np.mean(values)) if values else None
+
+
+def mix_means(results: list[SpecimenResult]) -> dict:
+    """Per mix and group (test + age): means of each measure over the unflagged specimens."""
+    mixes = defaultdict(lambda: defaultdict(list))
+    for r in results:
+        mixes[r.record.mix][r.group].append(r)
+    out = {}
+    for mix, groups in sorted(mixes.items()):
+        out[mix] = {}
+        for group, members in sorted(groups.items()):
+            good = [r for r in members if not r.flags]
+            strengths = [r.strength_Pa for r in good if r.strength_Pa is not None]
+            out[mix][group] = {
+                "n": len(members), "n_used": len(good),
+                "excluded": {r.file: r.flags for r in members if r.flags},
+                **{f"mean_{m}": _mean([getattr(r, m) for r in good]) for m in MEASURES},
+                "std_strength_Pa": float(np.std(strengths, ddof=1)) if len(strengths) > 1 else None,
+            }
+        cube, cyl = out[mix].get("cube 28d", {}), out[mix].get("cylinder 28d", {})
+        if cube.get("mean_strength_Pa") and cyl.get("mean_strength_Pa"):
+            out[mix]["cube_over_cylinder_strength_28d"] = cube["mean_strength_Pa"] / cyl["mean_strength_Pa"]
+    return out
+
+
+def e_modulus_check(results: list[SpecimenResult], tolerance: float = 0.03) -> list[dict]:
+    """EN 12390-13 modulus from the raw extensometers against the lab's XML, and the crosshead's beside it."""
+    rows = []
+    for r in results:
+        ext, lab, cross = r.E_secant_en12390_13_extensometer_Pa, r.E_lab_xml_Pa, r.E_secant_en12390_13_crosshead_Pa
+        if r.record.kind != "emod" or ext is None or lab is None:
+            continue
+        rows.append({
+            "file": r.file, "lab_xml": r.record.lab_summary["source"], "test_run": r.record.test_run,
+            "E_secant_en12390_13_extensometer_Pa": ext, "E_lab_xml_Pa": lab,
+            "difference_percent": 100 * (ext / lab - 1), "within_tolerance": abs(ext / lab - 1) <= tolerance,
+            "E_secant_en12390_13_crosshead_Pa": cross,
+            "crosshead_over_extensometer": cross / ext if cross is not None else None,
+        })
+    return rows
+
+
+# ---------------------------------------------------------------- outputs
+
+COLUMNS = ("file", "mix", "specimen", "age_days", "kind", "shape", "side_m", "diameter_m", "height_m", "area_m2",
+           "peak_force_N", "peak_force_detector_N", *MEASURES, "flags")
+RESULT_COLUMNS = ("peak_force_N", *MEASURES)
+
+
+def _cell(value) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return ""
+    return value if isinstance(value, str) else f"{value:.10g}"
+
+
+def specimen_row(r: SpecimenResult) -> list[str]:
+    """One specimens.csv row: measures from the result, the specimen from its record."""
+    def value(c: str):
+        if c == "flags":
+            return ";".join(r.flags)
+        return r.file if c == "file" else getattr(r if c in RESULT_COLUMNS else r.record, c)
+
+    return [_cell(value(c)) for c in COLUMNS]
+
+
+def plot_mix(mix: str, results: list[SpecimenResult], path: Path) -> Path:
+    """Stress (MPa) against strain of every record of a mix: strength tests to their peak (crosshead strain, toe
+    removed; the load drops to zero after it) and E-modulus runs (extensometers and crosshead)."""
+    fig, (left, right) = plt.subplots(1, 2, figsize=(12, 5), constrained_layout=True)
+    colours = plt.get_cmap("tab10")
+    strength = [r for r in results if r.record.kind != "emod" and r.record.area_m2 and r.record.height_m]
+    emod = [r for r in results if r.record.kind == "emod" and r.record.area_m2 and r.record.height_m]
+    for i, r in enumerate(strength):
+        rec = r.record
+        start, end = loading_start(rec.force_N), int(np.argmax(rec.force_N)) + 1
+        strain = toe_corrected_strain(rec.displacement_m, r.toe_m or 0.0, rec.height_m)[start:end]
+        style = {"color": "0.6", "ls": ":"} if r.flags else {"color": colours(i % 10)}
+        label = f"{r.group} {rec.specimen}" if not r.flags else f"{rec.source.stem} ({', '.join(r.flags)})"
+        left.plot(strain * 1e3, rec.force_N[start:end] / rec.area_m2 / 1e6, lw=1.2, label=label, **style)
+    for i, r in enumerate(emod):
+        rec = r.record
+        start = loading_start(rec.force_N)
+        stress = rec.force_N[start:] / rec.area_m2 / 1e6
+        colour = "0.6" if r.flags else colours(i % 10)
+        name = f"{rec.specimen} {rec.test_run}" if not r.flags else f"{rec.source.stem} ({', '.join(r.flags)})"
+        if rec.extensometers_m is not None and rec.gauge_length_m:
+            strain = rec.extensometers_m.mean(axis=0)[start:] / rec.gauge_length_m
+            right.plot(strain * 1e3, stress, color=colour, lw=1.0, label=f"{name}: extensometers")
+        right.plot(rec.displacement_m[start:] / rec.height_m * 1e3, stress, color=colour, lw=1.0, ls="--",
+                   label=f"{name}: crosshead")
+    left.set_title(f"{mix}: strength tests up to the peak (crosshead, toe removed)", fontsize=10)
+    right.set_title(f"{mix}: E-modulus cycles (EN 12390-13)", fontsize=10)
+    for ax, xlabel in ((left, "strain = (crosshead displacement - toe) / height (mm/m)"),
+                       (right, "strain: extensometers / gauge length, crosshead / length (mm/m)")):
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel("stress = force / area (MPa)")
+        ax.grid(alpha=0.3)
+        if ax.lines:
+            ax.legend(fontsize=7)
+    with atomic_path(Path(path)) as tmp:
+        fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    return Path(path)
+
+
+def lab_files(paths: list[Path]) -> list[Path]:
+    """The files given, with each folder expanded to its .dat, .csv and .xml files (sorted)."""
+    files = []
+    for p in map(Path, paths):
+        files += sorted(f for f in p.rglob("*") if f.suffix.lower() in LAB_SUFFIXES) if p.is_dir() else [p]
+    return files
+
+
+def read_all(paths: list[Path]) -> tuple[list[LabRecord], list[dict], list[dict]]:
+    """Records, lab XML summaries and the bad files (file, line, error) of a batch: a bad file does not stop it."""
+    records, summaries, bad = [], [], []
+    for p in lab_files(paths):
+        try:
+            if p.suffix.lower() == ".xml":
+                summaries.append(read_lab_xml(p))
+            else:
+                records.append(read_record(p))
+        except LabFileError as e:
+            bad.append({"file": str(p), "line": e.line, "error": str(e)})
+        except OSError as e:
+            bad.append({"file": str(p), "line": None, "error": f"{p}: {e.strerror}"})
+    return records, summaries, bad
+
+
+def run_lab(paths: list[Path], out: Path, overrides: dict | None = None) -> dict:
+    """Read, process and write a batch of lab files: specimens.csv, lab_summary.json, curves_<mix>.png.
+
+    ``overrides`` gives the fields (FILLABLE) that the files do not, as the
+    command line does. Returns the summary written to lab_summary.json.
+    """
+    out = Path(out)
+    records, summaries, bad = read_all(paths)
+    records, unmatched = attach_lab_summaries(records, summaries)
+    records = [fill_missing(r, overrides or {}) for r in records]
+    results = process(records)
+    write_csv(out / "specimens.csv", COLUMNS, [specimen_row(r) for r in results])
+    by_mix = defaultdict(list)
+    for r in results:
+        by_mix[r.record.mix].append(r)
+    plots = [plot_mix(mix, rs, out / f"curves_{mix}.png").name for mix, rs in sorted(by_mix.items())]
+    summary = {
+        "n_files": len(records) + len(summaries) + len(bad), "n_specimens": len(results),
+        "mixes": mix_means(results),
+        "e_modulus_check": e_modulus_check(results),
+        "unmatched_lab_xml": [{"file": s["source"], "test_run": s["test_run"], "tested_at": s["tested_at"]}
+                              for s in unmatched],
+        "specimens": [{"file": r.file, "group": r.group, "flags": r.flags, "remarks": r.remarks} for r in results],
+        "bad_files": bad,
+        "files": {"specimens": "specimens.csv", "plots": plots},
+        "methods": {
+            "strength": "EN 12390-3: largest sampled load / area (cube: header Breite^2; cylinder: pi d^2/4)",
+            "E_tan50": f"ISRM: least-squares slope at 50 +- {100 * BAND:g} % of the peak on the first rising branch",
+            "toe": "tangent at 50 % of the peak extended to zero load: intercept on the displacement axis (m)",
+            "E_secant_en12390_13": f"last cycle: mean of the upper hold minus mean of the lower hold before it "
+                                   f"(holds within {100 * HOLD_BAND:g} % of the load range)",
+        },
+    }
+    summary = _json_safe(summary)
+    write_json(out / "lab_summary.json", summary)
+    return summary
+
+
+def _json_safe(value):
+    """NaN and infinities -> None, numpy scalars -> Python, recursively."""
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    if isinstance(value, (np.floating, float)):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, np.bool_):
+        return bool(value)
+    return value
