@@ -235,6 +235,8 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--out", type=Path, default=Path("results/reproduce"), help="output folder (default results/reproduce)")
     rep.add_argument("--palette", default="paper", help="slice colours: paper (default) | continuous")
     rep.add_argument("--restart", action="store_true", help="redo the DEM test instead of resuming it")
+    rep.add_argument("--skip-sweeps", action="store_true", help="leave out the sweeps and the calibration (about 5 min)")
+    rep.add_argument("--workers", type=int, help="dask worker processes for the sweeps (default: cores)")
     rep.set_defaults(handler=cmd_reproduce)
     return parser
 
@@ -517,13 +519,51 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         f"{s['wall_time_s']:.1f} s -> {args.out / 'dem'}",
         flush=True,
     )
-    print(
-        "Not in this job yet: the parametric sweeps and calibration (Figs. 12-15) run separately with "
-        "`cubestudy sweep kn|friction|bond|surface` and `cubestudy calibrate`; the lab reconciliation and the "
-        "HTML report are not built yet.",
-        flush=True,
-    )
+    if not args.skip_sweeps:
+        reproduce_sweeps(args)
+    write_paper_table(args.out)
+    print("Not in this job yet: the lab reconciliation and the HTML report (issue 5).", flush=True)
     return 0
+
+
+def reproduce_sweeps(args: argparse.Namespace) -> None:
+    """The paper's four studies and its calibration at the quick resolution (3 seeds), cached."""
+    import os
+
+    from .calibration import LAB, calibrate
+    from .runs import Backend
+    from .sweeps import STUDIES, build_sweep, run_sweep
+
+    if args.workers is not None and args.workers < 1:
+        raise BadInput(f"workers (--workers) = {args.workers} is not allowed: 1 <= workers [unit: dimensionless]")
+    backend = Backend("local", workers=args.workers or os.cpu_count() or 1)
+    seeds = [1, 2, 3]
+    quiet = lambda m: print(m, flush=True) if m.startswith(("[", "calibrate")) or "runs," in m else None  # noqa: E731
+    for study in STUDIES:
+        start = time.perf_counter()
+        fit = run_sweep(build_sweep(study, "quick", seeds), args.out / f"sweep-{study}", backend, quiet)
+        print(f"[sweep {study}] {fit['runs']} runs in {time.perf_counter() - start:.1f} s", flush=True)
+    start = time.perf_counter()
+    r = calibrate(LAB["E_Pa"], LAB["strength_Pa"], 20.0, seeds, "quick", args.out / "calibrate", backend, progress=quiet)
+    print(f"[calibrate] kn {r['found']['kn_N_m']:.4g} N/m, bond {r['found']['bond_N']:.4g} N per m in "
+          f"{time.perf_counter() - start:.1f} s", flush=True)
+
+
+def write_paper_table(out: Path) -> None:
+    """The paper's numbers beside the workbench's: paper_vs_workbench.csv, and a summary on the terminal."""
+    from atomicfiles import write_csv
+
+    from .paper import comparison_rows, format_value
+
+    rows = comparison_rows(out)
+    write_csv(out / "paper_vs_workbench.csv",
+              ["key", "what", "where", "unit", "paper", "workbench", "relative_difference", "status", "reason"],
+              [[("" if v is None else v) for v in r.values()] for r in rows])
+    for r in rows:
+        diff = f" ({100 * r['relative_difference']:+.0f} %)" if r["relative_difference"] is not None else ""
+        print(f"  {r['what']}: paper {format_value(r['paper'], r['unit'])}, workbench "
+              f"{format_value(r['workbench'], r['unit'])}{diff} [{r['status']}]", flush=True)
+    print(f"[paper] {len(rows)} numbers -> {out / 'paper_vs_workbench.csv'}", flush=True)
 
 
 def main(argv: list[str] | None = None) -> int:
