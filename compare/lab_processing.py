@@ -42,10 +42,10 @@ import numpy as np  # noqa: E402
 
 from atomicfiles import atomic_path, write_csv, write_json  # noqa: E402
 
+from dem.curve import BAND, rising_end, tangent_line, tangent_modulus  # noqa: E402
+
 from .lab_readers import LabFileError, LabRecord, read_lab_xml, read_record, specimen_id  # noqa: E402
 
-BAND = 0.1
-"""Half-width of the Etan50 band, as a fraction of the peak load (dem.curve uses the same)."""
 HOLD_BAND = 0.01
 """A load hold: samples within this fraction of the load range of the hold level."""
 FAILURE_DROP = 0.2
@@ -95,24 +95,9 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(edges[::2], edges[1::2]))
 
 
-def rising_end(load: np.ndarray) -> int:
-    """End (exclusive) of the first rising branch: the first sample at 98 % of the largest load."""
-    return int(np.argmax(load >= 0.98 * load.max())) + 1
-
-
-def tangent_line(x: np.ndarray, load: np.ndarray, fraction: float = 0.5, window: float = BAND) -> tuple[float, float]:
-    """Slope and intercept of the least-squares line load(x) at ``fraction`` of the peak (ISRM Etan50 for 0.5)."""
-    n, top = rising_end(load), load.max()
-    band = np.abs(load[:n] - fraction * top) <= window * top
-    if band.sum() < 3:
-        raise ValueError(f"fewer than three points within {fraction:g} +- {window:g} of the peak on the rising branch")
-    slope, intercept = np.polyfit(x[:n][band], load[:n][band], 1)
-    return float(slope), float(intercept)
-
-
 def etan50(strain: np.ndarray, stress_Pa: np.ndarray) -> float:
-    """Tangent modulus at 50 % of the peak stress (Pa)."""
-    return tangent_line(strain, stress_Pa)[0]
+    """Tangent modulus at 50 % of the peak stress (Pa), the same measure as the DEM's (dem.curve)."""
+    return tangent_modulus(strain, stress_Pa)
 
 
 def toe_length(displacement_m: np.ndarray, force_N: np.ndarray) -> float:

@@ -1,8 +1,16 @@
-"""Stress-strain curve measures (ISRM suggested method): peak, strain at peak, Etan50."""
+"""Curve measures (ISRM suggested method): peak, strain at peak, the tangent line at a fraction of the peak.
+
+One definition for simulation and lab alike: ``compare.lab_processing``
+measures lab records with these same functions, so that a simulated and a
+measured Etan50 or toe differ by the material, not by the method.
+"""
 
 from __future__ import annotations
 
 import numpy as np
+
+BAND = 0.1
+"""Half-width of the stress band around ``fraction`` x peak used for a tangent, as a fraction of the peak."""
 
 
 def peak(strain: np.ndarray, stress: np.ndarray) -> tuple[float, float, int]:
@@ -11,16 +19,22 @@ def peak(strain: np.ndarray, stress: np.ndarray) -> tuple[float, float, int]:
     return float(stress[k]), float(strain[k]), k
 
 
-def tangent_modulus(strain: np.ndarray, stress: np.ndarray, fraction: float = 0.5, window: float = 0.1) -> float:
-    """Tangent modulus (Pa) at ``fraction`` of the peak on the rising branch (ISRM Etan50 for 0.5).
+def rising_end(load: np.ndarray) -> int:
+    """End (exclusive) of the first rising branch: the first sample at 98 % of the largest load."""
+    return int(np.argmax(load >= 0.98 * load.max())) + 1
 
-    The slope of a least-squares line through the pre-peak points whose stress
-    lies within ``fraction`` +- ``window`` of the peak stress.
-    """
-    top, _, k = peak(strain, stress)
-    rising_s, rising_e = stress[: k + 1], strain[: k + 1]
-    band = np.abs(rising_s - fraction * top) <= window * top
-    if band.sum() < 2:
-        raise ValueError(f"fewer than two curve points within {fraction:g} +- {window:g} of the peak stress")
-    slope, _ = np.polyfit(rising_e[band], rising_s[band], 1)
-    return float(slope)
+
+def tangent_line(x: np.ndarray, load: np.ndarray, fraction: float = 0.5, window: float = BAND) -> tuple[float, float]:
+    """Slope and intercept of the least-squares line load(x) through the points of the first rising branch
+    whose load lies within ``fraction`` +- ``window`` of the peak (ISRM Etan50 for fraction 0.5)."""
+    n, top = rising_end(load), load.max()
+    band = np.abs(load[:n] - fraction * top) <= window * top
+    if band.sum() < 3:
+        raise ValueError(f"fewer than three points within {fraction:g} +- {window:g} of the peak on the rising branch")
+    slope, intercept = np.polyfit(x[:n][band], load[:n][band], 1)
+    return float(slope), float(intercept)
+
+
+def tangent_modulus(strain: np.ndarray, stress: np.ndarray, fraction: float = 0.5, window: float = BAND) -> float:
+    """Tangent modulus (Pa) at ``fraction`` of the peak on the first rising branch (ISRM Etan50 for 0.5)."""
+    return tangent_line(strain, stress, fraction, window)[0]
