@@ -41,7 +41,6 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from atomicfiles import atomic_path, write_csv, write_json  # noqa: E402
-
 from dem.curve import BAND, rising_end, tangent_line, tangent_modulus  # noqa: E402
 
 from .lab_readers import LabFileError, LabRecord, read_lab_xml, read_record, specimen_id  # noqa: E402
