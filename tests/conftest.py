@@ -20,3 +20,14 @@ def paper():
 def lattice(result, name):
     """Nodal field ``name`` of a result as an [i, j, k] array."""
     return result.system.cube.to_lattice(np.asarray(result.fields[name]).T)
+
+
+@pytest.fixture(scope="session")
+def small_dem_run(tmp_path_factory):
+    """One finished DEM test on the quick 3 cm specimen (about 670 disks), files written, no pictures."""
+    from dem.params import DemConfig
+    from dem.run import run_test
+
+    folder = tmp_path_factory.mktemp("dem")
+    run_test(DemConfig(width_m=0.03, height_m=0.03, r_min_m=0.45e-3), folder, progress=lambda _: None, render=False)
+    return folder

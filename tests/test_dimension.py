@@ -6,8 +6,6 @@ import numpy as np
 import pytest
 
 from compare.dimension import compare_dimensions, fem_cells
-from dem.params import DemConfig
-from dem.run import run_test
 
 
 def test_frictionless_plane_model_gives_a_uniform_normalised_field():
@@ -21,10 +19,8 @@ def test_fixed_plane_model_concentrates_stress_at_the_platen_corners():
     np.testing.assert_allclose(field, field[:, ::-1], rtol=1e-9)  # symmetric about the vertical mid-line
 
 
-def test_comparison_of_a_small_dem_run(tmp_path):
-    run_test(DemConfig(width_m=0.03, height_m=0.03, r_min_m=0.45e-3), tmp_path / "dem", progress=lambda _: None,
-             render=False)
-    r = compare_dimensions(tmp_path / "dem", tmp_path / "cmp", grid=4)
+def test_comparison_of_a_small_dem_run(small_dem_run, tmp_path):
+    r = compare_dimensions(small_dem_run, tmp_path / "cmp", grid=4)
     assert r["platen_fem"] == "fixed" and r["dem_mean_sigma_yy_Pa"] < 0
     assert 0 < r["dem_cell_scatter_cv"] < 0.5
     for misfit in r["misfit_rms"].values():
