@@ -519,10 +519,19 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         f"{s['wall_time_s']:.1f} s -> {args.out / 'dem'}",
         flush=True,
     )
+    from .dimension import compare_dimensions
+    from .hotspots import compare_hotspots
+
+    d = compare_dimensions(args.out / "dem", args.out / "compare")
+    h = compare_hotspots(args.out / "dem", args.out / "compare")
+    print(f"[compare] sigma_yy shape misfit, plane stress {d['misfit_rms']['plane_stress']:.3f} / plane strain "
+          f"{d['misfit_rms']['plane_strain']:.3f} against DEM cell scatter {d['dem_cell_scatter_cv']:.3f}; "
+          f"{100 * h['early_cracks_in_hot_spots']:.0f} % of the DEM's pre-peak cracks in the FEM's hottest "
+          f"10 % -> {args.out / 'compare'}", flush=True)
     if not args.skip_sweeps:
         reproduce_sweeps(args)
     write_paper_table(args.out)
-    print("Not in this job yet: the lab reconciliation and the HTML report (issue 5).", flush=True)
+    print("Not in this job yet: the FEM-DEM-lab curves and table, and the HTML report (issue 5).", flush=True)
     return 0
 
 
