@@ -522,6 +522,13 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     from .dimension import compare_dimensions
     from .hotspots import compare_hotspots
 
+    from .reconcile import reconcile
+
+    rec = reconcile(args.out / "fem" / "fixed", args.out / "dem", args.out / "compare")["table"]
+    print(f"[compare] E lab / FEM fixed / DEM: {rec['E_Pa']['lab'] / 1e9:.3f} / {rec['E_Pa']['fem'] / 1e9:.3f} / "
+          f"{rec['E_Pa']['dem'] / 1e9:.3f} GPa; strength lab / FEM onset / DEM peak: "
+          f"{rec['strength_Pa']['lab'] / 1e6:.1f} / {rec['strength_Pa']['fem'] / 1e6:.1f} / "
+          f"{rec['strength_Pa']['dem'] / 1e6:.1f} MPa", flush=True)
     d = compare_dimensions(args.out / "dem", args.out / "compare")
     h = compare_hotspots(args.out / "dem", args.out / "compare")
     print(f"[compare] sigma_yy shape misfit, plane stress {d['misfit_rms']['plane_stress']:.3f} / plane strain "
@@ -531,7 +538,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     if not args.skip_sweeps:
         reproduce_sweeps(args)
     write_paper_table(args.out)
-    print("Not in this job yet: the FEM-DEM-lab curves and table, and the HTML report (issue 5).", flush=True)
+    print("Not in this job yet: the HTML report (issue 5).", flush=True)
     return 0
 
 

@@ -1,0 +1,113 @@
+"""FEM, DEM and lab side by side on the same measures (paper sections 3-5).
+
+- lab: the paper's record (E = 3.269 GPa from the crosshead, F_u = 82 kN,
+  33 MPa on the 5 cm cube), built in;
+- FEM: the linear-elastic cube with fixed platens (the paper's choice): its
+  apparent modulus from the platen reaction, and the nominal stress at which
+  the failure index first reaches 1 away from the singular edges (the onset
+  of failure the elastic model can predict);
+- DEM: Etan50, peak, strain at peak, the post-peak secant slope from the peak
+  to the end of the test, and where its cracks sit.
+
+Writes ``reconciliation.json`` (the table) and ``curves.png`` (stress-strain
+curves on common axes).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import meshio  # noqa: E402
+import numpy as np  # noqa: E402
+
+from atomicfiles import atomic_path, write_json  # noqa: E402
+
+PAPER_LAB = {"E_Pa": 3.269e9, "strength_Pa": 33e6, "peak_force_N": 82e3, "side_m": 0.05,
+             "source": "Yu, Tung & Weng (2008), section 3: mean of the lab tests (crosshead E, Etan50)"}
+
+
+def fem_measures(fem_folder: Path) -> dict:
+    """Apparent modulus (Pa) and the nominal stress at the first failure-index of 1 off the singular edges (Pa)."""
+    summary = json.loads((Path(fem_folder) / "summary.json").read_text())
+    mesh = meshio.read(Path(fem_folder) / "field.vtu")
+    field = mesh.point_data
+    regular = field["singular_edge"] == 0
+    index_max = float(field["failure_index"][regular].max())
+    points = mesh.points[regular]
+    hottest = points[np.argmax(field["failure_index"][regular])] / summary["side_m"]
+    nominal = -summary["nominal_stress_Pa"]
+    return {
+        "hottest_regular_point_over_L": [round(float(v), 4) for v in hottest],
+        "bc": summary["bc"],
+        "E_Pa": summary["apparent_modulus_Pa"],
+        "first_failure_stress_Pa": nominal / index_max,
+        "first_failure_strain": summary["strain"] / index_max,
+        "failure_index_max_regular": index_max,
+        "note": "linear elastic: failure index scales with the load, so it first reaches 1 at nominal / max index "
+                "(the singular contact-face edges left out)",
+    }
+
+
+def dem_measures(dem_folder: Path) -> dict:
+    """Etan50, peak, strain at peak, post-peak secant slope (Pa) and crack regions of a DEM run."""
+    s = json.loads((Path(dem_folder) / "summary.json").read_text())
+    curve = np.loadtxt(Path(dem_folder) / "curve.csv", delimiter=",", skiprows=1, ndmin=2)
+    k = int(np.argmax(curve[:, 4]))
+    post = (curve[-1, 4] - curve[k, 4]) / (curve[-1, 3] - curve[k, 3]) if k < len(curve) - 1 else None
+    return {
+        "E_Pa": s["E_Pa"], "strength_Pa": s["peak_stress_Pa"], "strain_at_peak": s["strain_at_peak"],
+        "post_peak_slope_Pa": post,
+        "crack_relative_density": {r: s["crack_regions"][r]["relative_density"] for r in ("cones", "skins", "core")},
+        "n_particles": s["n_particles"],
+    }
+
+
+def reconcile(fem_folder: Path, dem_folder: Path, out: Path) -> dict:
+    """The table of E, strength, strain at peak, post-peak slope and failure pattern for lab, FEM and DEM."""
+    fem, dem = fem_measures(fem_folder), dem_measures(dem_folder)
+    lab = dict(PAPER_LAB, strain_at_peak=None, post_peak_slope_Pa=None,
+               strain_note="not given by the paper (33 MPa / 3.269 GPa = 0.010 if the curve were linear)")
+    table = {
+        "E_Pa": {"lab": lab["E_Pa"], "fem": fem["E_Pa"], "dem": dem["E_Pa"]},
+        "strength_Pa": {"lab": lab["strength_Pa"], "fem": fem["first_failure_stress_Pa"], "dem": dem["strength_Pa"]},
+        "strain_at_peak": {"lab": None, "fem": fem["first_failure_strain"], "dem": dem["strain_at_peak"]},
+        "post_peak_slope_Pa": {"lab": None, "fem": None, "dem": dem["post_peak_slope_Pa"]},
+        "failure_pattern": {
+            "lab": "intact cones at the platens, wedges peeling off the lateral faces, intact core (paper, Fig. 4)",
+            "fem": "failure index, off the singular edges, highest at (x, y, z) / L = "
+                   + ", ".join(f"{v:g}" for v in fem["hottest_regular_point_over_L"]),
+            "dem": "crack relative density (1 = uniform): " + ", ".join(
+                f"{r} {v:.2f}" for r, v in dem["crack_relative_density"].items()),
+        },
+    }
+    result = {"table": table, "lab": lab, "fem": fem, "dem": dem,
+              "notes": {"fem_strength": "the FEM is elastic: its 'strength' is the onset of failure, not a peak",
+                        "lab_post_peak": "the paper reports no post-peak slope"}}
+    Path(out).mkdir(parents=True, exist_ok=True)
+    write_json(Path(out) / "reconciliation.json", result)
+    _plot(Path(out) / "curves.png", dem_folder, fem, lab)
+    return result
+
+
+def _plot(path: Path, dem_folder: Path, fem: dict, lab: dict) -> None:
+    curve = np.loadtxt(Path(dem_folder) / "curve.csv", delimiter=",", skiprows=1, ndmin=2)
+    fig, ax = plt.subplots(figsize=(7, 4.6), constrained_layout=True)
+    ax.plot(curve[:, 3] * 1e3, curve[:, 4] / 1e6, color="tab:blue", label="DEM (2-D bonded disks)")
+    e = fem["first_failure_strain"]
+    ax.plot([0, e * 1e3], [0, fem["first_failure_stress_Pa"] / 1e6], color="tab:red",
+            label=f"FEM {fem['bc']} (elastic, to the first failure index of 1)")
+    lab_strain = lab["strength_Pa"] / lab["E_Pa"]
+    ax.plot([0, lab_strain * 1e3], [0, lab["strength_Pa"] / 1e6], "--", color="black",
+            label="lab (paper): E = 3.269 GPa to 33 MPa")
+    ax.set_xlabel("axial strain (mm/m)")
+    ax.set_ylabel("axial stress (MPa)")
+    ax.set_title("Lab, FEM and DEM on common axes", fontsize=10)
+    ax.legend(fontsize=8)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110)
+    plt.close(fig)
