@@ -166,12 +166,6 @@ def make_specimen(config: DemConfig, progress: Callable[[str], None] = lambda _:
     return spec, report
 
 
-def platen_stress(spec: Specimen) -> float:
-    """Mean vertical stress (Pa) of the two platens on the specimen's nominal width, compression positive."""
-    force = 0.5 * (spec.wall_force[K.TOP, 1] - spec.wall_force[K.BOTTOM, 1])
-    return float(force / (spec.config.width_m * spec.config.thickness_m))
-
-
 def wall_stress(spec: Specimen, axis: int) -> float:
     """Mean stress (Pa) of the wall pair normal to ``axis`` (1: platens, 0: side walls), compression positive.
 
@@ -190,7 +184,7 @@ def wall_stress(spec: Specimen, axis: int) -> float:
 
 
 def platen_stress(spec: Specimen) -> float:
-    """Mean vertical stress (Pa) of the two platens on the specimen's nominal width, compression positive."""
+    """Mean vertical stress (Pa) of the two platens, compression positive (see ``wall_stress``)."""
     return wall_stress(spec, 1)
 
 

@@ -6,7 +6,7 @@ from matplotlib.colors import to_rgb
 
 from fem.mesh import cube_mesh
 from fem.slices import PAPER_COLOURS, render_slices, slice_positions
-from pictures import chromatic, panel_boxes, read_rgb, runs
+from pictures import panel_boxes, read_rgb
 
 L = 0.05
 CELLS = 6
