@@ -26,8 +26,8 @@ from pydantic import ValidationError
 from atomicfiles import write_json
 from dem.errors import RelaxationNotConverged, TimeStepError
 from dem.params import DemConfig
-from fem.params import PAPER_CONDITIONS, PLATEN_CONDITIONS, FemConfig
 from fem.linsolve import SolverError
+from fem.params import PAPER_CONDITIONS, PLATEN_CONDITIONS, FemConfig
 from fem.platens import ContactNotConverged
 
 from .config_errors import describe
@@ -225,19 +225,42 @@ def build_parser() -> argparse.ArgumentParser:
     lab.set_defaults(handler=cmd_lab)
     rep = sub.add_parser(
         "reproduce",
-        help="the paper's study end to end with embedded defaults (so far: FEM platen study and DEM test)",
+        help="the paper's study end to end with embedded defaults, and its report DIR/index.html",
         description=(
-            "Run the paper's study with its defaults and write everything under --out. Built so far: the FEM "
-            "study of section 4.1 (fixed, top-frictionless, both-frictionless at 20^3) in DIR/fem and the DEM "
-            "compression test of section 4.2 (bonded platens, paper parameters) in DIR/dem."
+            "Run the paper's study with its defaults and write everything under --out: the FEM study of "
+            "section 4.1 (fixed, top-frictionless, both-frictionless at 20^3) in DIR/fem, the DEM compression "
+            "test of section 4.2 in DIR/dem, lab/FEM/DEM on common axes and the 2-D FEM beside the DEM in "
+            "DIR/compare, the four parametric studies and the calibration (quick 3 cm specimen; --full for the "
+            "paper's 5 cm), paper_vs_workbench.csv, and the self-contained report DIR/index.html. Rerunning "
+            "resumes: finished runs are reused."
         ),
     )
     rep.add_argument("--out", type=Path, default=Path("results/reproduce"), help="output folder (default results/reproduce)")
+    rep.add_argument("--full", action="store_true",
+                     help="sweeps and calibration on the paper's 5 cm specimen instead of the quick 3 cm one "
+                          "(about 40 min on 2 cores instead of 5)")
+    rep.add_argument("--lab", nargs="+", type=Path,
+                     help="measured lab records (files or folders) to draw beside FEM and DEM in the report")
     rep.add_argument("--palette", default="paper", help="slice colours: paper (default) | continuous")
     rep.add_argument("--restart", action="store_true", help="redo the DEM test instead of resuming it")
     rep.add_argument("--skip-sweeps", action="store_true", help="leave out the sweeps and the calibration (about 5 min)")
     rep.add_argument("--workers", type=int, help="dask worker processes for the sweeps (default: cores)")
     rep.set_defaults(handler=cmd_reproduce)
+    rp = sub.add_parser(
+        "report",
+        help="the side-by-side HTML report of a results folder (DIR/index.html, self-contained)",
+        description=(
+            "Arrange the results in DIR (as written by cubestudy reproduce, or by fem/dem/sweep/calibrate with "
+            "--out DIR/fem, DIR/dem, DIR/sweep-<study>, DIR/calibrate) into DIR/index.html: the paper-vs-workbench "
+            "table, FEM slices of the three platen conditions side by side, the DEM crack profile and force "
+            "chains, the curves, the sweeps. Self-contained: inline style, pictures by relative path, no network. "
+            "With --lab, measured lab records are processed into DIR/lab and drawn beside FEM and DEM."
+        ),
+    )
+    rp.add_argument("--out", type=Path, default=Path("results/reproduce"),
+                    help="results folder to report on; index.html is written into it (default results/reproduce)")
+    rp.add_argument("--lab", nargs="+", type=Path, help="lab files or folders to draw beside FEM and DEM")
+    rp.set_defaults(handler=cmd_report)
     return parser
 
 
@@ -521,7 +544,6 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     )
     from .dimension import compare_dimensions
     from .hotspots import compare_hotspots
-
     from .reconcile import reconcile
 
     rec = reconcile(args.out / "fem" / "fixed", args.out / "dem", args.out / "compare")["table"]
@@ -538,12 +560,51 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     if not args.skip_sweeps:
         reproduce_sweeps(args)
     write_paper_table(args.out)
-    print("Not in this job yet: the HTML report (issue 5).", flush=True)
+    if args.lab:
+        draw_lab_beside(args.lab, args.out)
+    write_report(args.out, "cubestudy reproduce" + (" --full" if args.full else ""))
+    return 0
+
+
+def draw_lab_beside(paths: list[Path], out: Path) -> None:
+    """Process lab records into out/lab and draw their curves beside FEM and DEM (out/compare/curves-lab.png)."""
+    from .lab_processing import attach_lab_summaries, process, read_all, run_lab
+    from .reconcile import fem_measures, measured_strength_curves, plot_with_measured
+
+    missing = [str(p) for p in paths if not Path(p).exists()]
+    if missing:
+        raise BadInput(f"--lab: {', '.join(missing)}: no such file or folder")
+    for needed in (out / "fem" / "fixed" / "summary.json", out / "dem" / "curve.csv"):
+        if not needed.exists():
+            raise BadInput(f"--lab: {needed} not found: run cubestudy reproduce --out {out} first")
+    s = run_lab(paths, out / "lab")
+    records, summaries, _ = read_all(paths)
+    curves = measured_strength_curves(process(attach_lab_summaries(records, summaries)[0]))
+    plot_with_measured(out / "compare" / "curves-lab.png", out / "dem", fem_measures(out / "fem" / "fixed"), curves)
+    print(f"[lab] {s['n_specimens']} specimens ({len(curves)} strength curves drawn), {len(s['bad_files'])} bad "
+          f"files -> {out / 'lab'}", flush=True)
+
+
+def write_report(out: Path, command: str) -> Path:
+    from .report import build_report
+
+    path = build_report(out, command=command)
+    print(f"[report] {path} (open it in a browser; the folder is self-contained)", flush=True)
+    return path
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    if not args.out.is_dir():
+        raise BadInput(f"--out {args.out}: no such results folder (run cubestudy reproduce --out {args.out})")
+    if args.lab:
+        draw_lab_beside(args.lab, args.out)
+    write_report(args.out, "cubestudy report")
     return 0
 
 
 def reproduce_sweeps(args: argparse.Namespace) -> None:
-    """The paper's four studies and its calibration at the quick resolution (3 seeds), cached."""
+    """The paper's four studies and its calibration (3 seeds; quick 3 cm specimen, or the paper's 5 cm with
+    --full), cached."""
     import os
 
     from .calibration import LAB, calibrate
@@ -555,12 +616,13 @@ def reproduce_sweeps(args: argparse.Namespace) -> None:
     backend = Backend("local", workers=args.workers or os.cpu_count() or 1)
     seeds = [1, 2, 3]
     quiet = lambda m: print(m, flush=True) if m.startswith(("[", "calibrate")) or "runs," in m else None  # noqa: E731
+    size = "paper" if args.full else "quick"
     for study in STUDIES:
         start = time.perf_counter()
-        fit = run_sweep(build_sweep(study, "quick", seeds), args.out / f"sweep-{study}", backend, quiet)
+        fit = run_sweep(build_sweep(study, size, seeds), args.out / f"sweep-{study}", backend, quiet)
         print(f"[sweep {study}] {fit['runs']} runs in {time.perf_counter() - start:.1f} s", flush=True)
     start = time.perf_counter()
-    r = calibrate(LAB["E_Pa"], LAB["strength_Pa"], 20.0, seeds, "quick", args.out / "calibrate", backend, progress=quiet)
+    r = calibrate(LAB["E_Pa"], LAB["strength_Pa"], 20.0, seeds, size, args.out / "calibrate", backend, progress=quiet)
     print(f"[calibrate] kn {r['found']['kn_N_m']:.4g} N/m, bond {r['found']['bond_N']:.4g} N per m in "
           f"{time.perf_counter() - start:.1f} s", flush=True)
 

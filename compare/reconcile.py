@@ -111,3 +111,57 @@ def _plot(path: Path, dem_folder: Path, fem: dict, lab: dict) -> None:
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=110)
     plt.close(fig)
+
+
+def measured_strength_curves(results) -> list[dict]:
+    """Stress-strain of each good strength test (lab_processing results) up to its peak: toe-corrected crosshead
+    strain (1) and stress (Pa), with a label naming mix (first word), test and specimen."""
+    from .lab_processing import loading_start, toe_corrected_strain
+
+    curves = []
+    for r in results:
+        rec = r.record
+        if rec.kind == "emod" or r.flags or not (rec.area_m2 and rec.height_m):
+            continue
+        start, end = loading_start(rec.force_N), int(np.argmax(rec.force_N)) + 1
+        curves.append({"label": f"{rec.mix} {r.group} {rec.specimen}",
+                       "strain": toe_corrected_strain(rec.displacement_m, r.toe_m or 0.0, rec.height_m)[start:end],
+                       "stress_Pa": rec.force_N[start:end] / rec.area_m2})
+    return curves
+
+
+def plot_with_measured(path: Path, dem_folder: Path, fem: dict, curves: list[dict]) -> Path:
+    """Measured lab curves beside the DEM and the FEM: on absolute axes, and normalised by each curve's peak
+    stress and strain at peak (the shapes compared whatever the specimen size and strength)."""
+    dem = np.loadtxt(Path(dem_folder) / "curve.csv", delimiter=",", skiprows=1, ndmin=2)
+    k = int(np.argmax(dem[:, 4]))
+    dem_strain, dem_stress = dem[: k + 1, 3], dem[: k + 1, 4]
+    fig, (left, right) = plt.subplots(1, 2, figsize=(12, 4.8), constrained_layout=True)
+    mixes = sorted({c["label"].split()[0] for c in curves})
+    shades = {m: plt.get_cmap("Greys")(0.4 + 0.5 * i / max(len(mixes) - 1, 1)) for i, m in enumerate(mixes)}
+    labelled = set()
+    for c in curves:
+        mix = c["label"].split()[0]
+        colour, label = shades[mix], (f"lab {mix}" if mix not in labelled else None)
+        labelled.add(mix)
+        left.plot(c["strain"] * 1e3, c["stress_Pa"] / 1e6, color=colour, lw=0.9, label=label)
+        j = int(np.argmax(c["stress_Pa"]))
+        right.plot(c["strain"] / c["strain"][j], c["stress_Pa"] / c["stress_Pa"][j], color=colour, lw=0.9)
+    left.plot(dem_strain * 1e3, dem_stress / 1e6, color="tab:blue", lw=1.6, label="DEM (2-D) to its peak")
+    e, s = fem["first_failure_strain"], fem["first_failure_stress_Pa"]
+    left.plot([0, e * 1e3], [0, s / 1e6], color="tab:red", lw=1.6, label=f"FEM {fem['bc']} to the first failure")
+    right.plot(dem_strain / dem_strain[-1], dem_stress / dem_stress[-1], color="tab:blue", lw=1.6, label="DEM (2-D)")
+    right.plot([0, 1], [0, 1], color="tab:red", lw=1.6, label="FEM (linear elastic)")
+    left.set_xlabel("axial strain (mm/m; lab: crosshead, toe removed)")
+    left.set_ylabel("axial stress (MPa)")
+    left.set_title(f"{len(curves)} measured strength tests, FEM and DEM", fontsize=10)
+    right.set_xlabel("strain / strain at peak (1)")
+    right.set_ylabel("stress / peak stress (1)")
+    right.set_title("shapes up to the peak", fontsize=10)
+    for ax in (left, right):
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    return Path(path)

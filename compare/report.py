@@ -1,0 +1,327 @@
+"""The side-by-side report of a results folder: one self-contained ``index.html``.
+
+The report only arranges what the other commands wrote (DESIGN.md: the
+package that owns the data draws its pictures): the paper-vs-workbench table
+(compare/paper.py), the FEM slices of the three platen conditions side by
+side (fem/), the DEM crack profile and force chains (dem/), the curves of lab,
+FEM and DEM on common axes, the dimension and hot-spot comparisons, the
+sweeps and the calibration, and — where they were run — the FEM damage study
+and the sim-to-real diagnosis. Pictures are referenced by relative paths
+inside the folder and the style is inline, so the folder opens offline in any
+browser and can be zipped or copied as a whole. A section whose results are
+missing says which command makes them.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import os
+import platform
+import time
+from pathlib import Path
+
+from atomicfiles import write_text
+
+from .paper import comparison_rows, format_value
+
+FEM_CONDITIONS = ("fixed", "top-frictionless", "both-frictionless")
+FEM_FIELDS = {
+    "sigma_zz": "axial stress sigma_zz (Pa)",
+    "von_mises": "von Mises stress (Pa)",
+    "failure_index": "Mohr-Coulomb / Rankine failure index (1)",
+}
+SWEEP_FIGURES = {
+    "sweep-kn": ("E_vs_kn.png", "Fig. 12: E (Etan50) against kn, with the truss estimates"),
+    "sweep-friction": ("peak_vs_friction.png", "Fig. 13: peak stress against the friction angle"),
+    "sweep-bond": ("peak_vs_bond.png", "Fig. 14: peak stress against the bond strength"),
+    "sweep-surface": ("peak_surface.png", "Fig. 15: peak stress over friction angle and bond strength"),
+}
+STYLE = """
+body{font-family:system-ui,-apple-system,'Segoe UI',sans-serif;margin:0 auto;max-width:1500px;padding:0 1.5em 3em;
+color:#222;line-height:1.45}
+h1{margin-bottom:.2em} h2{border-bottom:2px solid #ccc;padding-bottom:.2em;margin-top:2em}
+nav a{margin-right:1em} table{border-collapse:collapse;margin:.8em 0;font-size:.9em;max-width:100%}
+th,td{border:1px solid #ccc;padding:.3em .6em;text-align:left;vertical-align:top;overflow-wrap:break-word;max-width:36em}
+th{background:#f2f2f2} ul.files{columns:3;font-size:.9em}
+td.num{text-align:right;white-space:nowrap} .matches{color:#18691e} .differs{color:#a33}
+.row{display:flex;gap:1em;flex-wrap:wrap;align-items:flex-start} figure{margin:.5em 0;flex:1 1 0;min-width:300px}
+figure img{width:100%;height:auto;border:1px solid #ddd} figcaption{font-size:.85em;color:#555}
+.missing{background:#fff6e0;border-left:4px solid #e0a800;padding:.5em 1em} .meta{color:#666;font-size:.9em}
+code{background:#f4f4f4;padding:0 .2em}
+"""
+
+
+def _e(text) -> str:
+    return html.escape(str(text))
+
+
+def _json(path: Path) -> dict | None:
+    return json.loads(path.read_text()) if path.exists() else None
+
+
+def _missing(what: str, command: str) -> str:
+    return f'<p class="missing">{_e(what)} not found in this folder: run <code>{_e(command)}</code>.</p>'
+
+
+def _figure(folder: Path, rel: str, caption: str) -> str:
+    """An image inside ``folder`` by its relative path, or a note that it is missing."""
+    if not (folder / rel).exists():
+        return f'<figure><p class="missing">{_e(rel)} is missing</p><figcaption>{_e(caption)}</figcaption></figure>'
+    return (f'<figure><a href="{_e(rel)}"><img src="{_e(rel)}" alt="{_e(caption)}" loading="eager"></a>'
+            f"<figcaption>{_e(caption)}</figcaption></figure>")
+
+
+def _rows(figures: list[str], per_row: int) -> str:
+    """Figures in rows of ``per_row`` equal columns (a short last row keeps the column width)."""
+    figures = figures + ["<figure></figure>"] * (-len(figures) % per_row)
+    return "".join("<div class='row'>" + "".join(figures[i:i + per_row]) + "</div>"
+                   for i in range(0, len(figures), per_row))
+
+
+def _table(header: list[str], rows: list[list[str]], numeric: set[int] = frozenset()) -> str:
+    head = "".join(f"<th>{_e(h)}</th>" for h in header)
+    body = "".join(
+        "<tr>" + "".join(f'<td class="num">{c}</td>' if i in numeric else f"<td>{c}</td>" for i, c in enumerate(r))
+        + "</tr>" for r in rows)
+    return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+
+
+def _si(value, unit: str, scale: float = 1.0, digits: int = 4) -> str:
+    if value is None:
+        return "-"
+    return f"{value / scale:.{digits}g} {unit}"
+
+
+def paper_section(folder: Path) -> str:
+    rows = []
+    for r in comparison_rows(folder):
+        diff = f"{100 * r['relative_difference']:+.1f} %" if r["relative_difference"] is not None else "-"
+        rows.append([_e(r["what"]), _e(r["where"]), _e(format_value(r["paper"], r["unit"])),
+                     _e(format_value(r["workbench"], r["unit"])), diff,
+                     f'<span class="{_e(r["status"])}">{_e(r["status"])}</span>', _e(r["reason"])])
+    return ("<p>Every number the paper reports (listed once, in <code>compare/paper.py</code>), the value this "
+            "workbench produced from the files in this folder, the relative difference, and the reason where "
+            "they differ or where the number is a model input. Also in <code>paper_vs_workbench.csv</code>.</p>"
+            + _table(["paper number", "where", "paper", "this workbench", "difference", "status", "reason"],
+                     rows, {2, 3, 4}))
+
+
+def fem_section(folder: Path) -> str:
+    summaries = {bc: _json(folder / "fem" / bc / "summary.json") for bc in FEM_CONDITIONS}
+    if not any(summaries.values()):
+        return _missing("The FEM platen study (fem/)", f"cubestudy fem --out {folder / 'fem'}")
+    parts = [("<p>The 5 cm linear-elastic cube, top platen moved down by strain x L, under the paper's three "
+              "platen conditions (section 4.1, Figs. 5-7). Each picture shows slices from the outer face to the "
+              "centre on one colour scale per picture. Fields for ParaView: <code>fem/&lt;condition&gt;/field.vtu"
+              "</code>.</p>")]
+    rows = []
+    for bc, s in summaries.items():
+        if s is None:
+            rows.append([_e(bc), "not run", "", "", ""])
+            continue
+        rows.append([_e(bc), _si(s.get("reaction_force_N"), "kN", 1e3),
+                     _si(s.get("apparent_modulus_Pa"), "GPa", 1e9),
+                     _si(s.get("points", {}).get("center", {}).get("sigma_zz_Pa"), "MPa", 1e6),
+                     f"{s.get('elements', '-')}"])
+    parts.append(_table(["condition", "top platen reaction", "apparent modulus", "sigma_zz at the centre",
+                         "elements"], rows, {1, 2, 3, 4}))
+    for key, label in FEM_FIELDS.items():
+        parts.append(f"<h3>{_e(label)}</h3><div class='row'>" + "".join(
+            _figure(folder, f"fem/{bc}/slices-{key}.png", f"{bc}: {label}") for bc in FEM_CONDITIONS) + "</div>")
+    return "".join(parts)
+
+
+def dem_section(folder: Path) -> str:
+    s = _json(folder / "dem" / "summary.json")
+    if s is None:
+        return _missing("The DEM test (dem/)", f"cubestudy dem --out {folder / 'dem'}")
+    regions = s.get("crack_regions", {})
+    rows = [
+        ["particles", f"{s.get('n_particles')}"],
+        ["bonds at the start", f"{s.get('n_bonds', '-')}"],
+        ["E (Etan50)", _si(s.get("E_Pa"), "GPa", 1e9)],
+        ["peak stress", _si(s.get("peak_stress_Pa"), "MPa", 1e6)],
+        ["strain at peak", _si(s.get("strain_at_peak"), "", 1, 3)],
+        ["cracks (tensile / shear)",
+         f"{s['cracks'].get('tensile', '-')} / {s['cracks'].get('shear', '-')}" if "cracks" in s else "-"],
+        *[[f"crack relative density: {r}", f"{v['relative_density']:.2f}"] for r, v in regions.items()
+          if isinstance(v, dict) and "relative_density" in v],
+        ["time step", _si(s.get("dt_s"), "s")],
+        ["wall time", _si(s.get("wall_time_s"), "s", 1, 3)],
+    ]
+    return ("<p>The 2-D bonded-particle specimen crushed between bonded platens at constant speed (section 4.2). "
+            "Crack segments red (tensile) and blue (shear) where the bond broke; force chains black (compression) "
+            "and red (tension), width proportional to the force. Particles for ParaView: "
+            "<code>dem/particles.vtu</code>, contacts: <code>dem/contacts.vtu</code>, curve: "
+            "<code>dem/curve.csv</code>.</p>"
+            + _table(["measure", "value"], rows, {1})
+            + "<div class='row'>"
+            + _figure(folder, "dem/cracks.png", "Crack profile at the end of the test (paper Fig. 10b)")
+            + _figure(folder, "dem/force_chains.png", "Contact force chains at the peak (paper Fig. 11)")
+            + _figure(folder, "dem/force_chains-end.png", "Contact force chains at the end of the test")
+            + "</div>")
+
+
+def curves_section(folder: Path) -> str:
+    rec = _json(folder / "compare" / "reconciliation.json")
+    if rec is None:
+        return _missing("The reconciliation (compare/reconciliation.json)", f"cubestudy reproduce --out {folder}")
+    t = rec["table"]
+    measures = {"E_Pa": ("Young's modulus: lab and DEM Etan50, FEM apparent", 1e9, "GPa"),
+                "strength_Pa": ("strength: lab and DEM peak, FEM onset of failure", 1e6, "MPa"),
+                "strain_at_peak": ("strain at peak (FEM: at the onset)", 1, ""),
+                "post_peak_slope_Pa": ("post-peak secant slope", 1e9, "GPa")}
+    rows = []
+    for key, (name, k, unit) in measures.items():
+        rows.append([_e(name)] + [_si(t[key][side], unit, k) for side in ("lab", "fem", "dem")])
+    notes = "".join(f"<li>{_e(v)}</li>" for v in rec.get("notes", {}).values())
+    figures = _rows([_figure(folder, "compare/curves.png", "Stress-strain: lab (paper record), FEM, DEM")], 2)
+    if (folder / "compare" / "curves-lab.png").exists():
+        figures += "<div class='row'>" + _figure(folder, "compare/curves-lab.png", "Measured lab curves (cubestudy "
+                                                 "report --lab) beside FEM and DEM: absolute and normalised by each "
+                                                 "peak") + "</div>"
+    return ("<p>The same measures for the lab (the paper's record), the FEM (fixed platens) and the DEM. Table: "
+            "<code>compare/reconciliation.json</code>.</p>"
+            + _table(["measure", "lab", "FEM", "DEM"], rows, {1, 2, 3})
+            + "<p>Failure pattern:</p><ul>" + "".join(f"<li><b>{side.upper()}</b>: {_e(t['failure_pattern'][side])}"
+                                                     f"</li>" for side in ("lab", "fem", "dem")) + "</ul>"
+            + f"<ul class='meta'>{notes}</ul>{figures}")
+
+
+def lab_section(folder: Path) -> str | None:
+    s = _json(folder / "lab" / "lab_summary.json")
+    if s is None:
+        return None
+    rows, ratios = [], []
+    for mix, groups in sorted(s["mixes"].items()):
+        if "cube_over_cylinder_strength_28d" in groups:
+            ratios.append(f"{mix} {groups['cube_over_cylinder_strength_28d']:.3f}")
+        for group, g in sorted(groups.items()):
+            if not isinstance(g, dict):
+                continue
+            rows.append([_e(mix), _e(group), f"{g['n_used']} of {g['n']}",
+                         _si(g.get("mean_strength_Pa"), "MPa", 1e6), _si(g.get("mean_E_tan50_crosshead_Pa"), "GPa", 1e9),
+                         _si(g.get("mean_E_secant_en12390_13_extensometer_Pa"), "GPa", 1e9),
+                         _si(g.get("mean_E_lab_xml_Pa"), "GPa", 1e9), _si(g.get("mean_toe_m"), "mm", 1e-3, 3)])
+    bad = "".join(f"<li>{_e(b['error'])}</li>" for b in s.get("bad_files", []))
+    plots = "".join(_figure(folder, f"lab/{p}", f"All curves of {Path(p).stem[7:]}") for p in s["files"]["plots"])
+    return ("<p>Measured records processed as EN 12390 / ISRM practice (<code>lab/specimens.csv</code>, one row "
+            "per specimen; flagged specimens are left out of the means).</p>"
+            + _table(["mix", "test", "specimens used", "strength", "Etan50 crosshead",
+                      "EN 12390-13 E extensometers", "E lab XML", "toe"], rows, {2, 3, 4, 5, 6, 7})
+            + (f"<p>Cube / cylinder strength at 28 days: {_e(', '.join(ratios))}.</p>" if ratios else "")
+            + (f"<p>Files that could not be read:</p><ul>{bad}</ul>" if bad else "")
+            + f"<div class='row'>{plots}</div>")
+
+
+def dimension_section(folder: Path) -> str:
+    d = _json(folder / "compare" / "dimension.json")
+    h = _json(folder / "compare" / "hotspots.json")
+    if d is None and h is None:
+        return _missing("The dimension and hot-spot comparisons", f"cubestudy reproduce --out {folder}")
+    text = []
+    if d is not None:
+        m = d["misfit_rms"]
+        text.append(f"Shape misfit of the DEM's cell-averaged sigma_yy before the first crack against the 2-D FEM: "
+                    f"plane stress {m['plane_stress']:.3f}, plane strain {m['plane_strain']:.3f}, against the DEM's "
+                    f"own cell scatter {d['dem_cell_scatter_cv']:.3f} (all 1).")
+    if h is not None:
+        text.append(f"{100 * h['early_cracks_in_hot_spots']:.0f} % of the DEM's pre-peak cracks lie in the FEM's "
+                    f"hottest 10 % of failure index.")
+    return ("<p>The paper's 'dimension simplification': a 2-D specimen stands for a 3-D cube. "
+            + " ".join(_e(t) for t in text) + "</p><div class='row'>"
+            + _figure(folder, "compare/dimension.png", "DEM cell stresses beside 2-D plane stress / plane strain FEM")
+            + _figure(folder, "compare/hotspots.png", "FEM failure-index hot spots beside the DEM's first cracks")
+            + "</div>")
+
+
+def sweeps_section(folder: Path) -> str:
+    present = [name for name in SWEEP_FIGURES if (folder / name / "fit.json").exists()]
+    calibration = _json(folder / "calibrate" / "calibration.json")
+    if not present and calibration is None:
+        return _missing("The parametric studies and the calibration",
+                        f"cubestudy reproduce --out {folder} (without --skip-sweeps)")
+    parts = [("<p>The paper's parametric studies as cached dask sweeps, error bars over seeds. Tables: "
+              "<code>sweep-*/sweep.csv</code>, fits: <code>sweep-*/fit.json</code>.</p>")]
+    figures = []
+    for name, (png, caption) in SWEEP_FIGURES.items():
+        if name in present:
+            figures.append(_figure(folder, f"{name}/{png}", caption))
+        else:
+            figures.append(f"<figure>{_missing(caption, f'cubestudy sweep {name[6:]}')}</figure>")
+    parts.append(_rows(figures, 2))
+    if calibration is not None:
+        found = calibration["found"]
+        parts.append(f"<h3>Calibration</h3><p>kn = {found['kn_N_m']:.4g} N/m and bond strength = "
+                     f"{found['bond_N']:.4g} N per m of thickness reach the lab's E and strength (paper: 9e8 N/m "
+                     f"and 2.2e4 N).</p>" + _rows([_figure(folder, "calibrate/calibration.png",
+                                                            "Calibration iterations")], 2))
+    return "".join(parts)
+
+
+def damage_section(folder: Path) -> str | None:
+    s = _json(folder / "fem-damage" / "summary.json")
+    if s is None:
+        return None
+    parts = [f"<p>{_e(s.get('report_paragraph', ''))}</p>"]
+    figures = [(name, caption) for name, caption in (
+        ("fem-damage/curve.png", "Force-displacement past the peak beside the elastic FEM and the DEM"),
+        ("fem-damage/slices-damage-peak.png", "Damage at the peak"),
+        ("fem-damage/slices-damage-end.png", "Damage at the end"))]
+    parts.append("<div class='row'>" + "".join(_figure(folder, n, c) for n, c in figures) + "</div>")
+    parts.append("<p>Time series for ParaView: <code>fem-damage/damage.pvd</code>.</p>")
+    return "".join(parts)
+
+
+def diagnosis_section(folder: Path) -> str | None:
+    d = _json(folder / "diagnosis" / "diagnosis.json")
+    if d is None:
+        return None
+    verdict = d.get("verdict", {})
+    text = verdict.get("text", verdict) if isinstance(verdict, dict) else verdict
+    return (f"<p>{_e(text)}</p><p><a href='diagnosis/diagnosis.html'>The full diagnosis</a> (curves before and "
+            f"after, per-feature bars, fitted parameters).</p>")
+
+
+def files_section(folder: Path) -> str:
+    kinds = (".csv", ".json", ".vtu", ".pvd", ".toml")
+    files = sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*")
+                   if p.is_file() and p.suffix in kinds and "cache" not in p.parts)
+    items = "".join(f"<li><a href='{_e(f)}'>{_e(f)}</a></li>" for f in files)
+    items = f"<ul class='files'>{items}</ul>"
+    return (f"<p>Open these elsewhere: CSV in a spreadsheet, VTU/PVD in ParaView, JSON and TOML in any editor. "
+            f"Every result folder holds the <code>config.toml</code> it was made with.</p>{items}")
+
+
+def build_report(folder: Path, title: str = "cubestudy: the failure of a concrete cube", command: str = "") -> Path:
+    """Write ``folder/index.html`` from the results in ``folder``; returns its path."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise FileNotFoundError(f"{folder}: no such results folder (run cubestudy reproduce --out {folder})")
+    sections = [
+        ("paper", "Paper vs this workbench", paper_section(folder)),
+        ("fem", "FEM: three platen conditions side by side", fem_section(folder)),
+        ("dem", "DEM: crack profile and force chains", dem_section(folder)),
+        ("curves", "Lab, FEM and DEM on common axes", curves_section(folder)),
+        ("lab", "Measured lab records", lab_section(folder)),
+        ("dimension", "2-D against 3-D: the dimension simplification", dimension_section(folder)),
+        ("sweeps", "Parametric studies and calibration", sweeps_section(folder)),
+        ("damage", "FEM past the peak: brittle damage", damage_section(folder)),
+        ("diagnosis", "Sim-to-real diagnosis", diagnosis_section(folder)),
+        ("files", "Files", files_section(folder)),
+    ]
+    sections = [s for s in sections if s[2] is not None]
+    nav = "".join(f"<a href='#{key}'>{_e(name)}</a>" for key, name, _ in sections)
+    body = "".join(f"<section id='{key}'><h2>{_e(name)}</h2>{content}</section>" for key, name, content in sections)
+    meta = (f"Yu, Tung &amp; Weng (2008), <i>The failure mechanism of a concrete cube</i>, reproduced from the "
+            f"results in this folder. Generated {time.strftime('%Y-%m-%d %H:%M:%S %Z')} on {_e(platform.node())} "
+            f"({_e(platform.machine())}, {os.cpu_count()} cores, Python {_e(platform.python_version())})"
+            + (f" by <code>{_e(command)}</code>" if command else "") + ".")
+    page = (f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{_e(title)}</title>"
+            f"<meta name='viewport' content='width=device-width, initial-scale=1'>"
+            f"<link rel='icon' href='data:,'><style>{STYLE}</style></head><body><h1>{_e(title)}</h1>"
+            f"<p class='meta'>{meta}</p><nav>{nav}</nav>{body}</body></html>\n")
+    path = folder / "index.html"
+    write_text(path, page)
+    return path

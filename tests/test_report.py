@@ -1,0 +1,86 @@
+"""The side-by-side report: every paper number has a row with a value or a reason, the folder is
+self-contained, and a real browser (headless Chromium) loads every picture without a console error."""
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+from browser import load_page
+from PIL import Image
+
+from compare.cli import main
+from compare.dimension import compare_dimensions
+from compare.hotspots import compare_hotspots
+from compare.paper import PAPER_NUMBERS, comparison_rows
+from compare.reconcile import reconcile
+from compare.report import build_report
+from dem.params import DemConfig
+from dem.run import run_test
+
+BAM = Path(__file__).resolve().parents[2] / "shared" / "data" / "bam-7188"
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory):
+    """A results folder as reproduce writes it, at small sizes: FEM 6^3, the quick DEM, one two-point sweep,
+    the comparisons and a mix of measured lab records; no calibration (its section must say so)."""
+    folder = tmp_path_factory.mktemp("report")
+    assert main(["fem", "--cells", "6", "--slices", "3", "--out", str(folder / "fem")]) == 0
+    run_test(DemConfig(width_m=0.03, height_m=0.03, r_min_m=0.45e-3), folder / "dem", progress=lambda _: None)
+    reconcile(folder / "fem" / "fixed", folder / "dem", folder / "compare")
+    compare_dimensions(folder / "dem", folder / "compare")
+    compare_hotspots(folder / "dem", folder / "compare", cells=12)
+    assert main(["sweep", "kn", "--values", "5e8,1e9", "--seeds", "1", "--serial", "--out",
+                 str(folder / "sweep-kn")]) == 0
+    assert main(["report", "--out", str(folder), "--lab", str(BAM / "M01")]) == 0
+    return folder
+
+
+def test_every_paper_number_has_a_row_with_a_value_or_a_reason(results):
+    rows = comparison_rows(results)
+    assert [r["key"] for r in rows] == [p.key for p in PAPER_NUMBERS]
+    for r in rows:
+        assert r["workbench"] is not None or r["reason"], r
+    not_run = {r["key"] for r in rows if r["status"] == "not run"}
+    assert not_run == {"calibrated_kn", "calibrated_bond"}  # the calibration was not run here
+    page = (results / "index.html").read_text()
+    table = page[page.index("<section id='paper'>"):page.index("</section>")]
+    assert table.count("<tr>") == len(PAPER_NUMBERS) + 1  # header + one row per paper number
+    for p in PAPER_NUMBERS:
+        assert p.what.replace("'", "&#x27;") in table
+
+
+def test_report_is_self_contained_and_names_what_is_missing(results):
+    page = (results / "index.html").read_text()
+    sources = re.findall(r"<img src=\"([^\"]+)\"", page)
+    assert len(sources) >= 3 * 3 + 3 + 2 + 2 + 1 + 1  # FEM 3x3, DEM 3, curves 2, dimension 2, sweep 1, lab 1
+    for src in sources:
+        assert not re.match(r"[a-z]+:", src) and not src.startswith("/"), src  # relative, inside the folder
+        assert (results / src).is_file(), src
+    assert not re.search(r"(src|href)=[\"'](https?:)?//", page)  # nothing fetched from the network
+    assert "cubestudy sweep friction" in page  # the sweeps not run are named with their command
+    assert "calibration" in page.lower()
+
+
+def test_report_of_a_missing_folder_is_refused(tmp_path, capsys):
+    assert main(["report", "--out", str(tmp_path / "nothing")]) == 2
+    assert "no such results folder" in capsys.readouterr().err
+    with pytest.raises(FileNotFoundError):
+        build_report(tmp_path / "nothing")
+
+
+@pytest.mark.browser
+def test_report_opens_in_headless_chromium_with_every_image_and_no_console_error(results, tmp_path):
+    shot = tmp_path / "report.png"
+    page = load_page(results / "index.html", shot)
+    assert page.title.startswith("cubestudy")
+    assert len(page.images) == (results / "index.html").read_text().count("<img ") >= 18
+    broken = [i["src"] for i in page.images if not (i["complete"] and i["width"] > 0 and i["height"] > 0)]
+    assert broken == []
+    errors = [c for c in page.console if c["level"] in ("SEVERE", "ERROR", "WARNING")]
+    assert errors == []
+    assert page.resources and all(url.startswith("file://") for url in page.resources)
+    pixels = np.asarray(Image.open(shot).convert("L"), dtype=float)
+    assert pixels.shape[0] > 3000 and pixels.std() > 10  # the long page was drawn, not a blank sheet
+    print(f"screenshot: {shot} ({pixels.shape[1]} x {pixels.shape[0]} px)")
