@@ -1,4 +1,4 @@
-"""Isotropic linear elasticity on the cube: stiffness assembly and nodal stresses.
+"""Isotropic linear elasticity on the cube (or any hexahedral specimen): stiffness assembly and nodal stresses.
 
 Assembly is scikit-fem's (``linear_elasticity`` bilinear form on an
 ``ElementVector`` of ``ElementHex1`` or ``ElementHex2``). Nodal stresses follow
@@ -6,6 +6,8 @@ the convention of CalculiX/Abaqus nodal output: each element's stress is
 evaluated at its own corner vertices and the values of all elements sharing a
 vertex are averaged. For trilinear elements on this rectangular mesh that is
 exactly the extrapolation from the 2x2x2 Gauss points that those codes do.
+The functions take any :class:`~fem.mesh.SpecimenGeometry` (the field keeps
+its historical name ``cube``).
 """
 
 from __future__ import annotations
@@ -19,13 +21,14 @@ from skfem import Basis, ElementHex1, ElementHex2, ElementVector, asm
 from skfem.models.elasticity import lame_parameters, linear_elasticity
 
 from .linsolve import rigid_body_modes
-from .mesh import CubeMesh
+from .mesh import SpecimenGeometry
+
 
 @dataclass
 class ElasticSystem:
     """The assembled stiffness K (N/m) of one mesh, material and element order."""
 
-    cube: CubeMesh
+    cube: SpecimenGeometry
     basis: Basis
     K: sparse.csr_matrix
     E_Pa: float
@@ -33,12 +36,13 @@ class ElasticSystem:
 
     @cached_property
     def component_dofs(self) -> np.ndarray:
-        """(3, ndofs_per_component) dof numbers of u_x, u_y, u_z, ordered like ``locations``."""
+        """(3, n) dof numbers of u_x, u_y, u_z at the boundary points (``get_dofs()`` takes the boundary
+        facets), ordered like ``locations``."""
         return np.array([self.basis.get_dofs().all(f"u^{c + 1}") for c in range(3)])
 
     @cached_property
     def locations(self) -> np.ndarray:
-        """(3, npoints) coordinates (m) of the displacement points (vertices, then mid-edge... for Hex27)."""
+        """(3, npoints) coordinates (m) of the boundary displacement points (vertices, mid-edges... for Hex27)."""
         locs = self.basis.doflocs[:, self.component_dofs]
         if not (np.allclose(locs[:, 0], locs[:, 1]) and np.allclose(locs[:, 0], locs[:, 2])):
             raise RuntimeError("component dofs of the vector basis are not aligned by location")
@@ -46,12 +50,16 @@ class ElasticSystem:
 
     @cached_property
     def rigid_body_modes(self) -> np.ndarray:
-        """(ndofs, 6) rigid translations and rotations: the near-null space for AMG."""
-        return rigid_body_modes(self.locations, self.component_dofs, self.K.shape[0])
+        """(ndofs, 6) rigid translations and rotations of all dofs: the near-null space for AMG."""
+        components = np.array(self.basis.split_indices())  # (3, npoints): u_x, u_y, u_z of every point
+        locs = self.basis.doflocs[:, components]
+        if not (np.allclose(locs[:, 0], locs[:, 1]) and np.allclose(locs[:, 0], locs[:, 2])):
+            raise RuntimeError("component dofs of the vector basis are not aligned by location")
+        return rigid_body_modes(locs[:, 0], components, self.K.shape[0])
 
     def dofs_on_plane(self, axis: int, value_m: float) -> np.ndarray:
         """(3, n) dofs of the displacement points lying on the plane x_axis = value_m."""
-        on = np.isclose(self.locations[axis], value_m, atol=1e-9 * self.cube.side_m)
+        on = np.isclose(self.locations[axis], value_m, atol=1e-9 * self.cube.height_m)
         return self.component_dofs[:, on]
 
     def nodal_displacement(self, u: np.ndarray) -> np.ndarray:
@@ -59,17 +67,20 @@ class ElasticSystem:
         return u[self.basis.nodal_dofs]
 
 
-def assemble(cube: CubeMesh, E_Pa: float, nu: float, order: int = 1) -> ElasticSystem:
-    """Assemble the stiffness matrix of the cube (N/m) for Young's modulus E (Pa) and nu.
+def assemble(cube: SpecimenGeometry, E_Pa: float, nu: float, order: int = 1) -> ElasticSystem:
+    """Assemble the stiffness matrix of the specimen (N/m) for Young's modulus E (Pa) and nu.
 
-    Every element of the uniform tensor mesh is a translate of element 0, so
-    scikit-fem assembles element 0 and its matrix is scattered to all
-    elements (about 20x faster than a full ``asm`` at 20^3; the test suite
-    checks both agree to round-off).
+    Where every element is a translate of element 0 (a uniform tensor mesh:
+    the cube, a prism), scikit-fem assembles element 0 and its matrix is
+    scattered to all elements (about 20x faster than a full ``asm`` at 20^3;
+    the test suite checks both agree to round-off). Other meshes (the
+    cylinder) get the full ``asm``.
     """
     basis = _basis(cube, order)
     lam, mu = lame_parameters(E_Pa, nu)
     form = linear_elasticity(lam, mu)
+    if not _translates_of_first(cube.mesh):
+        return ElasticSystem(cube, basis, asm(form, basis).tocsr(), E_Pa, nu)
     dofs = basis.element_dofs  # (ndofs per element, nelems)
     Ke = asm(form, Basis(cube.mesh, basis.elem, intorder=2 * order, elements=np.array([0])))
     Ke = Ke[dofs[:, 0]][:, dofs[:, 0]].toarray()
@@ -80,13 +91,20 @@ def assemble(cube: CubeMesh, E_Pa: float, nu: float, order: int = 1) -> ElasticS
     return ElasticSystem(cube, basis, K, E_Pa, nu)
 
 
-def assemble_reference(cube: CubeMesh, E_Pa: float, nu: float, order: int = 1) -> sparse.csr_matrix:
+def _translates_of_first(mesh) -> bool:
+    """Whether every element's vertices are those of element 0 shifted by one vector."""
+    corners = mesh.p[:, mesh.t]  # (3, 8, nelems)
+    offsets = corners - corners[:, :1]
+    return bool(np.allclose(offsets, offsets[:, :, :1], rtol=0.0, atol=1e-9 * float(np.ptp(mesh.p))))
+
+
+def assemble_reference(cube: SpecimenGeometry, E_Pa: float, nu: float, order: int = 1) -> sparse.csr_matrix:
     """Plain scikit-fem assembly over all elements (N/m): the check on :func:`assemble`."""
     lam, mu = lame_parameters(E_Pa, nu)
     return asm(linear_elasticity(lam, mu), _basis(cube, order)).tocsr()
 
 
-def _basis(cube: CubeMesh, order: int) -> Basis:
+def _basis(cube: SpecimenGeometry, order: int) -> Basis:
     element = {1: ElementHex1, 2: ElementHex2}[order]()
     return Basis(cube.mesh, ElementVector(element), intorder=2 * order)
 

@@ -1,15 +1,32 @@
 """Hexahedral tensor mesh of the cube and its named node sets.
 
 The cube occupies [0, L]^3 with z the loading axis; the bottom platen touches
-z = 0 and the top platen z = L (DESIGN.md conventions).
+z = 0 and the top platen z = L (DESIGN.md conventions). Other specimens
+(``fem.specimens``) follow the same :class:`SpecimenGeometry` protocol, which
+is all that assembly and the platen conditions need.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 from skfem import MeshHex
+
+
+class SpecimenGeometry(Protocol):
+    """A hexahedral specimen mesh loaded along z between the planes z = 0 and z = ``height_m`` (m)."""
+
+    mesh: MeshHex
+
+    @property
+    def height_m(self) -> float: ...
+
+    @property
+    def axis_m(self) -> tuple[float, float]:
+        """(x, y) of the loading axis (m): the centre of the contact faces."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -19,6 +36,14 @@ class CubeMesh:
     mesh: MeshHex
     side_m: float
     cells: int
+
+    @property
+    def height_m(self) -> float:
+        return self.side_m
+
+    @property
+    def axis_m(self) -> tuple[float, float]:
+        return (self.side_m / 2, self.side_m / 2)
 
     @property
     def spacing_m(self) -> float:

@@ -50,9 +50,8 @@ class ContactFaces:
     top: np.ndarray
 
     @classmethod
-    def of(cls, system: ElasticSystem) -> "ContactFaces":
-        L = system.cube.side_m
-        return cls(system.dofs_on_plane(2, 0.0).T, system.dofs_on_plane(2, L).T)
+    def of(cls, system: ElasticSystem) -> ContactFaces:
+        return cls(system.dofs_on_plane(2, 0.0).T, system.dofs_on_plane(2, system.cube.height_m).T)
 
     @property
     def both(self) -> np.ndarray:
@@ -67,12 +66,13 @@ def normal_prescription(faces: ContactFaces, delta_m: float) -> tuple[np.ndarray
 
 
 def rigid_mode_support(system: ElasticSystem) -> np.ndarray:
-    """Three dofs that remove the in-plane rigid modes: x, y at the bottom point nearest the centre, y at its
-    +x neighbour. The support is statically determinate, so it carries no load on any mesh."""
-    L = system.cube.side_m
+    """Three dofs that remove the in-plane rigid modes: x, y at the bottom point nearest the loading axis, y at
+    its nearest +x neighbour on the same line y = const. The support is statically determinate, so it carries no
+    load on any mesh."""
+    L = system.cube.height_m
     pts = system.locations
     on_bottom = np.flatnonzero(np.isclose(pts[2], 0.0, atol=1e-9 * L))
-    centre = np.array([L / 2, L / 2, 0.0])
+    centre = np.array([*system.cube.axis_m, 0.0])
     d = np.linalg.norm(pts[:, on_bottom] - centre[:, None], axis=0)
     a = on_bottom[np.argmin(d)]
     along_x = on_bottom[(np.abs(pts[1, on_bottom] - pts[1, a]) < 1e-9 * L) & (pts[0, on_bottom] > pts[0, a] + 1e-9 * L)]
