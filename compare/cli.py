@@ -530,12 +530,15 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         configs = [FemConfig(bc=bc, palette=args.palette) for bc in PAPER_CONDITIONS]
     except ValidationError as e:
         raise BadInput(describe(e, FemConfig, {"palette": "--palette"}))
-    from dem.run import run_test
+    from dem.run import RunConflict, run_test
 
     print("cubestudy reproduce: Yu, Tung & Weng (2008) with embedded defaults", flush=True)
     run_fem(configs, args.out / "fem")
     check_output_folder(args.out / "dem")
-    s = run_test(DemConfig(), args.out / "dem", progress=lambda m: print(m, flush=True), restart=args.restart)
+    try:
+        s = run_test(DemConfig(), args.out / "dem", progress=lambda m: print(m, flush=True), restart=args.restart)
+    except RunConflict as e:
+        raise BadInput(str(e))
     print(
         f"[dem] E (Etan50) {s['E_Pa'] / 1e9:.3f} GPa (lab 3.269), peak {s['peak_stress_Pa'] / 1e6:.1f} MPa "
         f"(paper 33), strain at peak {s['strain_at_peak']:.4f}; cracks {s['cracks']['total']}; "

@@ -14,8 +14,8 @@ compiled once per worker process (and cached on disk), not once per task.
 from __future__ import annotations
 
 import hashlib
-import logging
 import json
+import logging
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,10 +23,7 @@ from typing import Callable, Iterable
 
 from atomicfiles import write_json
 from dem.params import DemConfig
-
-DEM_SOURCES = sorted((Path(__file__).resolve().parent.parent / "dem").glob("*.py"))
-MODEL_VERSION = hashlib.sha256(b"".join(p.read_bytes() for p in DEM_SOURCES)).hexdigest()[:16]
-"""Hash of the DEM source files: results computed by other code are not reused."""
+from dem.version import MODEL_VERSION
 
 RETRIES = 2
 

@@ -30,13 +30,14 @@ from .genesis import GenesisReport, make_specimen
 from .params import BOND_UNIT_READING, DemConfig
 from .regions import damage_distribution
 from .specimen import Specimen, critical_time_step, time_step_error
+from .version import MODEL_VERSION
 
 CRACK_COLUMNS = ("step", "x_m", "y_m", "mode", "normal_angle_deg")
 PAPER_STRENGTH_PA = 33e6
 
 
 class RunConflict(RuntimeError):
-    """The output folder holds a run with another configuration."""
+    """The output folder holds a run with another configuration or made by another version of the code."""
 
 
 def check_time_step(config: DemConfig) -> float:
@@ -47,9 +48,15 @@ def check_time_step(config: DemConfig) -> float:
     return critical
 
 
-def _same_config(path: Path, config: DemConfig) -> bool:
+def _conflict(path: Path, config: DemConfig) -> str | None:
+    """Why the state in ``path`` cannot be resumed with ``config`` and this code, or None if it can."""
     with np.load(path) as data:
-        return DemConfig.model_validate_json(str(data["config_json"])) == config
+        if DemConfig.model_validate_json(str(data["config_json"])) != config:
+            return "was made with another configuration"
+        made_by = str(data["model_version"]) if "model_version" in data else "an older version"
+    if made_by != MODEL_VERSION:
+        return f"was made by another version of the DEM code ({made_by}, this is {MODEL_VERSION})"
+    return None
 
 
 def run_test(config: DemConfig, out: Path, progress: Callable[[str], None] = print, restart: bool = False,
@@ -59,8 +66,9 @@ def run_test(config: DemConfig, out: Path, progress: Callable[[str], None] = pri
     check_time_step(config)
     genesis_file, checkpoint_file, loading_file = out / "genesis.npz", out / "checkpoint.npz", out / "checkpoint-loading.npz"
     for f in (genesis_file, checkpoint_file):
-        if f.exists() and not restart and not _same_config(f, config):
-            raise RunConflict(f"{f} was made with another configuration; use another --out or --restart")
+        why = _conflict(f, config) if f.exists() and not restart else None
+        if why:
+            raise RunConflict(f"{f} {why}; use another --out or --restart")
     out.mkdir(parents=True, exist_ok=True)
     write_toml(out / "config.toml", config.model_dump())
     start = time.perf_counter()

@@ -17,6 +17,7 @@ import numpy as np
 from . import kernels as K
 from .errors import TimeStepError
 from .params import PAPER_TIME_STEP_S, DemConfig
+from .version import MODEL_VERSION
 
 PAIRS_PER_PARTICLE = 8
 """Capacity of the pair list per particle (2-D disks have at most about 6 neighbours within the skin)."""
@@ -221,6 +222,7 @@ class Specimen:
         arrays = {name: getattr(self, name) for name in self.SAVED}
         arrays.update({name: np.array(getattr(self, name)) for name in self.SCALARS})
         arrays["config_json"] = np.array(self.config.model_dump_json())
+        arrays["model_version"] = np.array(MODEL_VERSION)
         np.savez(tmp, **arrays)
         tmp.replace(path)
 

@@ -122,6 +122,22 @@ def test_resumed_run_repeats_the_uninterrupted_run(tmp_path):
     assert resumed["peak_stress_Pa"] == whole["peak_stress_Pa"]
 
 
+def test_a_state_from_another_configuration_or_code_version_is_not_resumed(tmp_path):
+    from dem.run import RunConflict
+
+    cfg = small()
+    run_test(cfg, tmp_path, progress=lambda _: None, render=False)
+    with pytest.raises(RunConflict, match="another configuration"):
+        run_test(small(seed=cfg.seed + 1), tmp_path, progress=lambda _: None, render=False)
+    with np.load(tmp_path / "checkpoint.npz") as data:
+        arrays = {k: data[k] for k in data.files}
+    arrays["model_version"] = np.array("0123456789abcdef")  # as if an older dem/ had written it
+    np.savez(tmp_path / "checkpoint.npz", **arrays)
+    with pytest.raises(RunConflict, match="another version of the DEM code"):
+        run_test(cfg, tmp_path, progress=lambda _: None, render=False)
+    assert run_test(cfg, tmp_path, progress=lambda _: None, render=False, restart=True)["steps"] > 0
+
+
 def test_cli_writes_the_output_contract(tmp_path):
     out = tmp_path / "dem"
     argv = ["dem", "--out", str(out)]
