@@ -42,12 +42,14 @@ def test_patch_test_affine_boundary_displacement_gives_exact_uniform_stress():
     E, nu = 3.269e9, 0.2
     system = assemble(cube_mesh(0.05, 5), E, nu)
     grad = np.array([[1.0, 0.3, -0.2], [0.1, -0.5, 0.4], [0.25, -0.1, 0.7]]) * 1e-3
-    p = system.locations
+    components = np.array(system.basis.split_indices())  # (3, npoints): every point, interior included
+    p = system.basis.doflocs[:, components[0]]
     exact = grad @ p + np.array([[1e-6], [-2e-6], [3e-6]])
     on_boundary = np.any((p < 1e-12) | (p > 0.05 - 1e-12), axis=0)
-    dofs = system.component_dofs[:, on_boundary]
+    assert (~on_boundary).sum() == 4**3  # the 4^3 interior vertices of the 5^3 mesh are free
+    dofs = components[:, on_boundary]
     u, _ = solve_with_prescribed(system.K, np.zeros(system.K.shape[0]), dofs.ravel(), exact[:, on_boundary].ravel(), "direct", 1e-12)
-    inside = system.component_dofs[:, ~on_boundary]
+    inside = components[:, ~on_boundary]
     np.testing.assert_allclose(u[inside], exact[:, ~on_boundary], rtol=0, atol=1e-12 * 0.05)
     eps = 0.5 * (grad + grad.T)
     lam, mu = E * nu / ((1 + nu) * (1 - 2 * nu)), E / (2 * (1 + nu))
