@@ -1,0 +1,236 @@
+"""Continuum damage for the concrete cube past its peak (the paper's "Brittle-Damage Model" re-run).
+
+Yu, Tung & Weng (2008, section 4.1) re-ran their cube with LS-DYNA's
+MAT_BRITTLE_DAMAGE (MAT_096), the anisotropic smeared-crack damage model of
+Govindjee, Kay & Simo (1995): a crack starts where the principal tension
+reaches f_n, its normal and shear stiffness then degrade with one crack
+intensity variable, the shear traction across it decays from f_s to
+beta * f_s, and a fracture toughness g_c sets the softening modulus through
+the element's characteristic length (Oliver 1989). This module is this
+workbench's own, simpler model in that spirit (not a re-implementation):
+
+*Effective stress* ``s = C : eps`` (Pa), with C the isotropic elasticity of E, nu.
+
+*Loading index* (1) of the effective principal stresses s1 >= s2 >= s3 (tension positive)::
+
+    F = max( <s1> / f_t ,  tau_eq / f_s ),
+    tau_eq = [ (s1 - s3)/2 + (s1 + s3)/2 sin(phi) ] / cos(phi)
+
+a Rankine tension criterion and a shear criterion; phi = 0 (default) is the
+pressure-insensitive Tresca limit, phi > 0 makes it Mohr–Coulomb with
+cohesion f_s. Damage starts where F reaches 1. The history variable
+kappa = max(1, max over the past of F) never decreases, and the point's
+*mode* is the criterion that governed when kappa last grew.
+
+*Strength left* ``g(kappa) = r + (1 - r) exp(-(kappa - 1) / kappa_f)``: the
+fraction of the onset strength still carried; r = 0 in the tension mode and
+r = beta = tau_r / f_s in the shear mode (the shear retention).
+
+*Damage* ``d = 1 - g(kappa) / kappa`` (at most ``max_damage``, never
+decreasing), nominal stress ``sigma = (1 - d) s``: on a loading path the
+governing index of sigma is exactly g(kappa).
+
+*Regularisation* (crack band, Bazant & Oh 1983): in uniaxial tension the law
+dissipates (f_t^2 / E) (1/2 + kappa_f) per unit volume; setting that to
+G_f / h gives ``kappa_f = E G_f / (h f_t^2) - 1/2``, so a band one element
+wide (h = element volume^(1/3)) dissipates G_f per unit crack area on every
+mesh. ``regularise = False`` fixes h at ``reference_length_m`` instead: a
+plain stress-strain law whose dissipation grows with the element size. The
+shear mode softens with the same kappa_f (as MAT_096 degrades the shear
+traction with the same crack variable), i.e. it dissipates
+(1 - beta) (f_s^2 / G) kappa_f per unit volume above the retained strength.
+A band wider than 2 E G_f / f_t^2 would snap back locally; that is refused.
+
+What the paper's four numbers mean here (its units are ambiguous for two of
+them; :data:`PAPER_READINGS` says so in every summary):
+
+- tensile limit 12 MPa -> ``tensile_limit_Pa`` f_t (MAT_096 TLIMIT f_n);
+- shear limit 10.5 MPa -> ``shear_limit_Pa`` f_s (MAT_096 SLIMIT: there the
+  shear traction a crack can carry; here also the onset of the shear mode);
+- fracture toughness "8 MPa" -> ``fracture_energy_J_per_m2`` G_f = 8000 J/m^2;
+- shear retention "4.5 MPa" -> ``shear_retention_Pa`` tau_r = beta f_s.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, model_validator
+
+from .params import _param
+
+TENSION, SHEAR = 0, 1
+"""Values of the ``mode`` field: which criterion governed a point's damage."""
+
+PAPER_READINGS = {
+    "tensile_limit_Pa": (
+        "paper: 'tensile limit of 12MPa' = MAT_096 TLIMIT f_n, the principal tensile stress at which a smeared "
+        "crack starts. Unit unambiguous. Here: onset of the tension (Rankine) mode, f_t = 12e6 Pa."
+    ),
+    "shear_limit_Pa": (
+        "paper: 'shear limit of 10.5MPa' = MAT_096 SLIMIT f_s, the shear traction a smeared crack can carry at "
+        "its onset. Unit unambiguous. Here (isotropic damage, no crack plane): also the onset of the shear mode, "
+        "the Tresca (phi = 0) or Mohr-Coulomb cohesion of the uncracked material, f_s = 10.5e6 Pa. Deviation from "
+        "MAT_096, which starts cracks in tension only."
+    ),
+    "fracture_energy_J_per_m2": (
+        "paper: 'fracture toughness of 8MPa' = MAT_096 FTOUGH g_c, which MAT_096 uses as a fracture energy (force "
+        "per length = energy per crack area) to set the softening modulus by the characteristic length. MPa cannot "
+        "be its unit (units slip). Read as 8 in the N-mm-MPa system the paper's stresses imply: 8 N/mm = "
+        "8000 J/m^2, about 50-100 times the usual fracture energy of concrete (70-150 J/m^2). Reading it as a "
+        "toughness K_Ic = 8 MPa sqrt(m) would give K^2/E = 19.6 kJ/m^2 instead. Both make the cube very ductile."
+    ),
+    "shear_retention_Pa": (
+        "paper: 'shear retention of 4.5MPa'; MAT_096 SRETEN beta is dimensionless (the fraction of f_s a fully "
+        "opened crack keeps, typically a few per cent). Taken literally beta = 4.5 > 1 would make cracked concrete "
+        "stronger in shear, so the stress is read as the retained shear strength tau_r = beta f_s = 4.5e6 Pa, "
+        "beta = 4.5 / 10.5 = 0.43."
+    ),
+}
+
+
+class DamageConfig(BaseModel):
+    """Material and load-stepping parameters of a damage run (SI; see the module docstring for the law)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    tensile_limit_Pa: float = _param(12e6, "Pa", "f_t: effective principal tension at damage onset (paper 12 MPa)",
+                                     gt=0, le=1e10)
+    shear_limit_Pa: float = _param(10.5e6, "Pa", "f_s: effective shear stress (Tresca/Mohr-Coulomb) at damage onset "
+                                   "(paper 10.5 MPa)", gt=0, le=1e10)
+    fracture_energy_J_per_m2: float = _param(8000.0, "J/m^2", "G_f: energy dissipated per unit crack area in tension "
+                                             "(paper 'fracture toughness 8 MPa', read as 8 N/mm)", gt=0, le=1e7)
+    shear_retention_Pa: float = _param(4.5e6, "Pa", "tau_r = beta f_s: shear strength kept by fully damaged material "
+                                       "(paper 4.5 MPa)", ge=0, le=1e10)
+    friction_angle_deg: float = _param(0.0, "deg", "phi of the shear criterion: 0 Tresca (pressure-insensitive, as "
+                                       "MAT_096's shear limit), > 0 Mohr-Coulomb", ge=0, lt=90)
+    regularise: bool = _param(True, "-", "crack-band regularisation: h = element size (True) or reference_length_m")
+    reference_length_m: float = _param(2.5e-3, "m", "band width h of the unregularised law (regularise = False); "
+                                       "default: the paper's element, 50 mm / 20", gt=0, le=10)
+    max_damage: float = _param(0.999, "1", "cap on d: the residual stiffness (1 - d) E keeps the secant matrix "
+                               "positive definite", gt=0, lt=1)
+    step_strain: float = _param(2.5e-4, "1", "first platen increment after the onset of damage, as nominal strain",
+                                gt=0, le=0.01)
+    max_step_strain: float = _param(1e-3, "1", "largest platen increment (nominal strain)", gt=0, le=0.05)
+    max_strain: float = _param(0.05, "1", "stop at this nominal strain (platen travel / height) if not earlier",
+                               gt=0, le=0.5)
+    stop_fraction: float = _param(0.5, "1", "stop once the force is below this fraction of the peak after the peak "
+                                  "(0.5: 50 % post-peak)", gt=0, lt=1)
+    tol: float = _param(1e-4, "1", "secant iteration converged when |out-of-balance force| <= tol |reactions|",
+                        gt=0, lt=0.1)
+    max_iter: int = _param(60, "1", "secant iterations per step before a cutback", ge=2, le=10000, strict=True)
+    max_cutbacks: int = _param(5, "1", "halvings of a step that does not converge before it is recorded as not "
+                               "converged (no step becomes smaller than step_strain / 2^max_cutbacks)",
+                               ge=0, le=30, strict=True)
+    max_steps: int = _param(1000, "1", "stop after this many load steps", ge=2, le=100000, strict=True)
+    linear_rtol: float = _param(1e-2, "1", "relative tolerance of each iterative linear solve (of the correction)",
+                                gt=0, lt=1)
+    friction_penalty: float = _param(1e3, "1", "Coulomb platens: tangential stick stiffness per contact point, in "
+                                     "units of the mean stiffness-matrix diagonal there", gt=0, le=1e8)
+    on_nonconverged: Literal["record", "raise"] = _param(
+        "record", "-", "a step that does not converge even after all cutbacks: record it (flagged in the curve, "
+        "summary and progress) and go on, or raise")
+    vtu_every: int = _param(1, "1", "write the damage field every this many steps (peak and last always)",
+                            ge=1, le=100000, strict=True)
+
+    @model_validator(mode="after")
+    def _check(self) -> DamageConfig:
+        if self.shear_retention_Pa >= self.shear_limit_Pa:
+            raise ValueError(
+                f"shear_retention_Pa = {self.shear_retention_Pa:g} must be below shear_limit_Pa = "
+                f"{self.shear_limit_Pa:g} (range [0, shear_limit_Pa), unit Pa): it is the strength a fully damaged "
+                "point keeps")
+        if self.step_strain > self.max_step_strain:
+            raise ValueError(f"step_strain = {self.step_strain:g} must not exceed max_step_strain = "
+                             f"{self.max_step_strain:g} (unit: dimensionless strain)")
+        return self
+
+    @property
+    def shear_retention_factor(self) -> float:
+        """beta = tau_r / f_s (1)."""
+        return self.shear_retention_Pa / self.shear_limit_Pa
+
+    def band_width_m(self, element_size_m: float) -> float:
+        """Crack-band width h (m): the element size if regularised, else the fixed reference length."""
+        return element_size_m if self.regularise else self.reference_length_m
+
+    def max_band_width_m(self, E_Pa: float, strength_scale: float = 1.0) -> float:
+        """Widest band 2 E G_f / f_t^2 (m) whose softening does not snap back."""
+        return 2 * E_Pa * self.fracture_energy_J_per_m2 / (strength_scale * self.tensile_limit_Pa) ** 2
+
+    def softening_length(self, E_Pa: float, band_m: float, strength_scale=1.0) -> np.ndarray:
+        """kappa_f (1) = E G_f / (h f_t^2) - 1/2 per point, f_t scaled by ``strength_scale``."""
+        ft = self.tensile_limit_Pa * np.asarray(strength_scale, dtype=float)
+        kf = E_Pa * self.fracture_energy_J_per_m2 / (band_m * ft**2) - 0.5
+        if np.any(kf <= 0):
+            worst = float(np.max(ft))
+            raise ValueError(
+                f"crack band h = {band_m:g} m is too wide for fracture_energy_J_per_m2 = "
+                f"{self.fracture_energy_J_per_m2:g} J/m^2 and tensile_limit_Pa = {worst:g} Pa: the softening "
+                f"would snap back (need h < 2 E G_f / f_t^2 = {2 * E_Pa * self.fracture_energy_J_per_m2 / worst**2:g} m); "
+                "refine the mesh, raise the fracture energy or lower the reference length")
+        return kf
+
+    def meanings(self) -> dict:
+        """Every parameter with its value, unit and description, plus the readings of the paper's numbers."""
+        out = {}
+        for name, field in type(self).model_fields.items():
+            out[name] = {"value": getattr(self, name), "unit": field.json_schema_extra["unit"],
+                         "description": field.description}
+            if name in PAPER_READINGS:
+                out[name]["paper_reading"] = PAPER_READINGS[name]
+        out["shear_retention_factor"] = {"value": self.shear_retention_factor, "unit": "1",
+                                         "description": "beta = tau_r / f_s"}
+        return out
+
+
+def effective_stress(strain: np.ndarray, E_Pa: float, nu: float) -> np.ndarray:
+    """(..., 3, 3) effective stress C : eps (Pa) of a (..., 3, 3) small-strain tensor (1)."""
+    lam = E_Pa * nu / ((1 + nu) * (1 - 2 * nu))
+    mu = E_Pa / (2 * (1 + nu))
+    trace = np.trace(strain, axis1=-2, axis2=-1)[..., None, None]
+    return 2 * mu * strain + lam * trace * np.eye(3)
+
+
+def principal_extremes(stress: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Largest and smallest principal values of symmetric (..., 3, 3) tensors, in closed form (Smith 1961)."""
+    a = stress
+    q = np.trace(a, axis1=-2, axis2=-1) / 3
+    off = a[..., 0, 1] ** 2 + a[..., 0, 2] ** 2 + a[..., 1, 2] ** 2
+    d0, d1, d2 = a[..., 0, 0] - q, a[..., 1, 1] - q, a[..., 2, 2] - q
+    p = np.sqrt((d0**2 + d1**2 + d2**2 + 2 * off) / 6)
+    safe = np.where(p > 0, p, 1.0)
+    b01, b02, b12 = a[..., 0, 1] / safe, a[..., 0, 2] / safe, a[..., 1, 2] / safe
+    b0, b1, b2 = d0 / safe, d1 / safe, d2 / safe
+    det = b0 * (b1 * b2 - b12**2) - b01 * (b01 * b2 - b12 * b02) + b02 * (b01 * b12 - b1 * b02)
+    angle = np.arccos(np.clip(det / 2, -1.0, 1.0)) / 3
+    return q + 2 * p * np.cos(angle), q + 2 * p * np.cos(angle + 2 * np.pi / 3)
+
+
+def loading_index(stress: np.ndarray, config: DamageConfig, strength_scale=1.0) -> tuple[np.ndarray, np.ndarray]:
+    """Loading index F (1) and governing mode (TENSION or SHEAR) of (..., 3, 3) effective stresses (Pa).
+
+    ``strength_scale`` (broadcast to the points) multiplies f_t, f_s and tau_r: a weaker or stronger point.
+    """
+    s1, s3 = principal_extremes(stress)
+    phi = math.radians(config.friction_angle_deg)
+    tau = ((s1 - s3) / 2 + (s1 + s3) / 2 * math.sin(phi)) / math.cos(phi)
+    scale = np.asarray(strength_scale, dtype=float)
+    tension = np.maximum(s1, 0.0) / (config.tensile_limit_Pa * scale)
+    shear = tau / (config.shear_limit_Pa * scale)
+    return np.maximum(tension, shear), np.where(tension >= shear, TENSION, SHEAR).astype(np.int8)
+
+
+def damage(kappa: np.ndarray, mode: np.ndarray, kappa_f: np.ndarray, config: DamageConfig) -> np.ndarray:
+    """Damage d (1) of history kappa (1) in ``mode`` with softening length kappa_f (1): 1 - g(kappa)/kappa, capped."""
+    r = np.where(mode == SHEAR, config.shear_retention_factor, 0.0)
+    g = r + (1 - r) * np.exp(-(kappa - 1.0) / kappa_f)
+    return np.clip(1.0 - g / kappa, 0.0, config.max_damage)
+
+
+def dissipated_uniaxial_J_per_m3(config: DamageConfig, E_Pa: float, band_m: float) -> float:
+    """Energy per unit volume (J/m^3) that uniaxial tension to full damage dissipates: G_f / h when regularised."""
+    ft = config.tensile_limit_Pa
+    return ft**2 / E_Pa * (0.5 + float(config.softening_length(E_Pa, band_m)))

@@ -1,0 +1,506 @@
+"""Displacement-controlled damage analysis of a specimen between platens, past the peak.
+
+Discretisation: the trilinear hexahedra of :func:`fem.elasticity.assemble`
+with their 2x2x2 Gauss points. On a uniform tensor mesh every element is a
+translate of element 0, so scikit-fem gives, once, the strain of each element
+dof at each Gauss point and the elastic stiffness contribution K_q of each
+point q; the secant stiffness of a damage state is then
+``K_e = sum_q (1 - d_eq) K_q``, scattered by a precomputed sparse pattern
+(no per-iteration assembly loop).
+
+Equilibrium: the platen travel is applied in steps; each step is solved by
+secant (fixed-point) iterations: damage from the current strains (history
+never decreasing), secant matrix K(d), correction K_ff du = -r on the free
+dofs. A step has converged when the out-of-balance force on the free dofs is
+at most ``tol`` times the norm of the reactions on the prescribed dofs. A step
+that does not converge in ``max_iter`` iterations is halved, up to
+``max_cutbacks`` times; one that still fails is recorded as not converged
+(``StepRecord.converged``, reported through ``progress``) or raises, as
+``DamageConfig.on_nonconverged`` says. The first step goes straight to the
+onset of damage: below it the problem is linear, so the elastic solution is
+scaled to where the loading index first reaches 1.
+
+Platen conditions are those of :mod:`fem.platens` (``fixed``,
+``top-frictionless``, ``both-frictionless``) with the same dof sets, plus
+``coulomb``: a penalty stick spring per contact point (stiffness
+``friction_penalty`` x the mean matrix diagonal there) with a Coulomb slip
+limit |t| <= mu N from the current normal reaction N, integrated by return
+mapping inside the same secant iteration (the statically determinate support
+of ``both-frictionless`` removes the in-plane rigid modes).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import pyamg
+from scipy import sparse
+from scipy.sparse.linalg import LinearOperator, cg, splu
+from skfem import Basis
+
+from .damage import (
+    SHEAR,
+    TENSION,
+    DamageConfig,
+    damage,
+    effective_stress,
+    loading_index,
+)
+from .elasticity import ElasticSystem
+from .linsolve import SolverError, resolve_method
+from .params import PLATEN_CONDITIONS
+from .platens import ContactFaces, normal_prescription, rigid_mode_support
+
+
+class DamageNotConverged(RuntimeError):
+    """A load step did not reach equilibrium after all cutbacks (``on_nonconverged = 'raise'``)."""
+
+
+@dataclass
+class GaussPointOperator:
+    """Strain and secant-stiffness operators of a uniform hexahedral mesh at its Gauss points."""
+
+    system: ElasticSystem
+    strain_of_dof: np.ndarray  # (24, nq, 3, 3): strain at each Gauss point of a unit value of each element dof
+    point_stiffness: np.ndarray  # (nq, 24 * 24): elastic element stiffness contribution of each Gauss point (N/m)
+    dofs: np.ndarray  # (24, nelems) global dofs of each element
+    volume_m3: float  # of one element
+    slot: np.ndarray  # csr data slot of each (local entry, element) pair
+    K: sparse.csr_matrix  # the secant matrix, data overwritten by assemble
+
+    @classmethod
+    def of(cls, system: ElasticSystem) -> GaussPointOperator:
+        basis = system.basis
+        if basis.Nbfun != 24:
+            raise ValueError(f"the damage solver needs trilinear hexahedra (order = 1, 24 dofs per element); "
+                             f"got {basis.Nbfun} dofs per element")
+        _require_translates(system)
+        first = Basis(system.cube.mesh, basis.elem, quadrature=(basis.X, basis.W), elements=np.array([0]))
+        grads = np.stack([first.basis[a][0].grad[:, :, 0, :] for a in range(len(first.basis))])  # (24, 3, 3, nq)
+        strain = 0.5 * (grads + grads.transpose(0, 2, 1, 3))
+        strain = strain.transpose(0, 3, 1, 2)  # (24, nq, 3, 3)
+        dx = first.dx[0]  # (nq,) weight x det J (m^3)
+        stress = effective_stress(strain, system.E_Pa, system.nu)  # (24, nq, 3, 3)
+        point_stiffness = np.einsum("aqij,bqij,q->qab", stress, strain, dx).reshape(len(dx), -1)
+        dofs = basis.element_dofs
+        n = dofs.shape[0]
+        N = basis.N
+        rows = np.repeat(dofs, n, axis=0).ravel()
+        cols = np.tile(dofs, (n, 1)).ravel()
+        keys, slot = np.unique(rows * N + cols, return_inverse=True)
+        indptr = np.concatenate([[0], np.cumsum(np.bincount(keys // N, minlength=N))])
+        K = sparse.csr_matrix((np.zeros(keys.size), (keys % N).astype(np.int32), indptr), shape=(N, N))
+        return cls(system, strain, point_stiffness, dofs, float(dx.sum()), slot.reshape(rows.size), K)
+
+    @property
+    def element_size_m(self) -> float:
+        """Crack-band element size: the cube root of the element volume (m)."""
+        return self.volume_m3 ** (1 / 3)
+
+    @property
+    def nelems(self) -> int:
+        return self.dofs.shape[1]
+
+    @property
+    def npoints(self) -> int:
+        return self.point_stiffness.shape[0]
+
+    def strain(self, u: np.ndarray) -> np.ndarray:
+        """(nelems, nq, 3, 3) small strain (1) at every Gauss point of displacement u (m)."""
+        n, nq = self.strain_of_dof.shape[:2]
+        eps = self.strain_of_dof.reshape(n, -1).T @ u[self.dofs]  # (nq*9, nelems)
+        return eps.T.reshape(-1, nq, 3, 3)
+
+    def assemble(self, integrity: np.ndarray) -> sparse.csr_matrix:
+        """Secant stiffness (N/m) for integrity 1 - d of shape (nelems, nq); overwrites and returns ``K``."""
+        values = self.point_stiffness.T @ integrity.T  # (24*24, nelems), the layout of ``slot``
+        self.K.data[:] = np.bincount(self.slot, weights=values.ravel(), minlength=self.K.data.size)
+        return self.K
+
+
+def _require_translates(system: ElasticSystem) -> None:
+    mesh = system.cube.mesh
+    corners = mesh.p[:, mesh.t]
+    offsets = corners - corners[:, :1]
+    if not np.allclose(offsets, offsets[:, :, :1], rtol=0.0, atol=1e-9 * float(np.ptp(mesh.p))):
+        raise ValueError("the damage solver needs a uniform tensor mesh (every element a translate of element 0)")
+
+
+@dataclass
+class Supports:
+    """Prescribed dofs of a platen condition, the free-dof part of K, and the Coulomb contact points."""
+
+    prescribed: np.ndarray
+    top_z: np.ndarray
+    bottom_z: np.ndarray
+    free: np.ndarray
+    Kff: sparse.csr_matrix
+    ff_slots: np.ndarray  # slots of K.data that make Kff.data
+    faces: ContactFaces
+    friction_dofs: np.ndarray | None = None  # (npts, 2) tangential dofs with a stick spring (coulomb)
+    friction_normal_dofs: np.ndarray | None = None  # (npts,) their z dofs
+    friction_diag: np.ndarray | None = None  # (npts, 2) position of the tangential dofs' diagonal in Kff.data
+    normal_sign: np.ndarray | None = None  # +1 bottom, -1 top: compressive normal force = sign * reaction_z
+
+    def values(self, delta_m: float) -> np.ndarray:
+        """Prescribed values (m) for a platen shortening ``delta_m`` (negative: extension)."""
+        _, vz = normal_prescription(self.faces, delta_m)
+        return np.concatenate([vz, np.zeros(self.prescribed.size - vz.size)])
+
+
+def supports(op: GaussPointOperator, bc: str) -> Supports:
+    """Dof sets of platen condition ``bc`` as in :func:`fem.platens.solve_condition`."""
+    system = op.system
+    faces = ContactFaces.of(system)
+    if bc == "fixed":
+        lateral = np.concatenate([faces.bottom[:, :2].ravel(), faces.top[:, :2].ravel()])
+    elif bc == "top-frictionless":
+        lateral = faces.bottom[:, :2].ravel()
+    elif bc in ("both-frictionless", "coulomb"):
+        lateral = rigid_mode_support(system)
+    else:
+        raise ValueError(f"bc = '{bc}' is not one of {', '.join(PLATEN_CONDITIONS)}")
+    nz, _ = normal_prescription(faces, 0.0)
+    prescribed = np.concatenate([nz, lateral])
+    N = op.K.shape[0]
+    is_free = np.ones(N, dtype=bool)
+    is_free[prescribed] = False
+    free = np.flatnonzero(is_free)
+    position = np.full(N, -1)
+    position[free] = np.arange(free.size)
+    rows = np.repeat(np.arange(N), np.diff(op.K.indptr))
+    cols = op.K.indices
+    ff = is_free[rows] & is_free[cols]
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(position[rows[ff]], minlength=free.size))])
+    Kff = sparse.csr_matrix((np.zeros(ff.sum()), position[cols[ff]].astype(np.int32), indptr),
+                            shape=(free.size, free.size))
+    out = Supports(prescribed, faces.top[:, 2], faces.bottom[:, 2], free, Kff, np.flatnonzero(ff), faces)
+    if bc == "coulomb":
+        pts = faces.both
+        keep = np.all(is_free[pts[:, :2]], axis=1)  # the support's points are held anyway
+        out.friction_dofs = pts[keep][:, :2]
+        p = position[out.friction_dofs]
+        diag = np.empty(p.shape, dtype=np.int64)
+        for idx in np.ndindex(p.shape):
+            r = p[idx]
+            start, stop = Kff.indptr[r], Kff.indptr[r + 1]
+            diag[idx] = start + np.flatnonzero(Kff.indices[start:stop] == r)[0]
+        out.friction_diag = diag
+        out.normal_sign = np.where(np.arange(len(pts))[keep] < len(faces.bottom), 1.0, -1.0)
+        out.friction_normal_dofs = pts[keep][:, 2]
+    return out
+
+
+@dataclass
+class DamageState:
+    """A converged (or recorded) state: displacement (m), history and damage per Gauss point."""
+
+    u: np.ndarray
+    kappa: np.ndarray  # (nelems, nq) history of the loading index (1), starts at 1
+    mode: np.ndarray  # (nelems, nq) TENSION or SHEAR
+    d: np.ndarray  # (nelems, nq) damage (1)
+    slip: np.ndarray | None = None  # (npts, 2) Coulomb slip of the contact points (m)
+
+    def copy(self) -> DamageState:
+        return DamageState(self.u.copy(), self.kappa.copy(), self.mode.copy(), self.d.copy(),
+                           None if self.slip is None else self.slip.copy())
+
+
+@dataclass(frozen=True)
+class StepRecord:
+    """One load step: platen shortening (m), platen force (N, compression positive) and how it was solved."""
+
+    step: int
+    displacement_m: float
+    force_N: float
+    iterations: int
+    converged: bool
+    residual: float  # final |r_free| / |reactions|
+    cutbacks: int
+    linear_iterations: int
+    damaged_points: int
+    max_damage: float
+    work_J: float  # external work up to this step (trapezoidal in the steps)
+    stored_J: float  # elastic energy 1/2 u . K(d) u of the continuum
+    wall_s: float
+
+
+@dataclass
+class DamageRun:
+    """The result of :func:`solve_damage`."""
+
+    records: list[StepRecord]
+    peak: StepRecord
+    peak_state: DamageState
+    final_state: DamageState
+    elastic_state: DamageState  # step 1: the elastic solution at the onset of damage (or at the largest travel)
+    first_damage_state: DamageState | None  # the first step with damaged points
+    onset_displacement_m: float
+    onset_point: tuple[int, int]  # (element, Gauss point) where the loading index first reached 1
+    stop_reason: str
+    friction: dict = field(default_factory=dict)
+
+    @property
+    def nonconverged_steps(self) -> list[int]:
+        return [r.step for r in self.records if not r.converged]
+
+    @property
+    def dissipated_J(self) -> float:
+        """External work minus the stored elastic energy at the end (J): damage (and friction) dissipation."""
+        return self.records[-1].work_J - self.records[-1].stored_J
+
+
+class _LinearSolver:
+    """Solves with the current K_ff: SuperLU, Jacobi-CG or pyamg-CG (by :func:`fem.linsolve.resolve_method`)."""
+
+    def __init__(self, method: str, n: int, rtol: float, near_null: np.ndarray | None):
+        self.method = resolve_method(method, n)
+        self.rtol = rtol
+        self.near_null = near_null
+
+    def __call__(self, A: sparse.csr_matrix, b: np.ndarray) -> tuple[np.ndarray, int]:
+        if self.method == "direct":
+            return splu(A.tocsc()).solve(b), 1
+        if self.method == "cg":
+            inv_diag = 1.0 / A.diagonal()
+            M = LinearOperator(A.shape, matvec=lambda r: inv_diag * r, dtype=float)
+        else:
+            M = pyamg.smoothed_aggregation_solver(A, B=self.near_null, symmetry="symmetric", max_coarse=500,
+                                                  coarse_solver="splu").aspreconditioner()
+        count = [0]
+
+        def tick(_):
+            count[0] += 1
+
+        maxiter = 50 * int(math.sqrt(A.shape[0])) + 500
+        x, status = cg(A, b, rtol=self.rtol, atol=0.0, M=M, maxiter=maxiter, callback=tick)
+        if status != 0:
+            raise SolverError(f"{self.method} did not reach relative residual {self.rtol:g} in {count[0]} iterations")
+        return x, count[0]
+
+
+class DamageSolver:
+    """Incremental secant solution of one specimen, platen condition and damage law."""
+
+    def __init__(self, system: ElasticSystem, bc: str, material: DamageConfig, *, mu: float = 0.0,
+                 method: str = "auto", strength_scale: np.ndarray | float = 1.0):
+        if bc == "coulomb" and mu <= 0:
+            raise ValueError(f"mu = {mu} must be > 0 for bc = 'coulomb' in the damage solver (unit: "
+                             "dimensionless); use bc = 'both-frictionless' for mu = 0")
+        self.op = GaussPointOperator.of(system)
+        self.system, self.bc, self.material, self.mu = system, bc, material, mu
+        self.sup = supports(self.op, bc)
+        shape = (self.op.nelems, self.op.npoints)
+        self.scale = np.broadcast_to(np.asarray(strength_scale, dtype=float).reshape(-1, 1)
+                                     if np.ndim(strength_scale) == 1 else strength_scale, shape)
+        self.band_m = material.band_width_m(self.op.element_size_m)
+        self.kappa_f = material.softening_length(system.E_Pa, self.band_m, self.scale)
+        near_null = system.rigid_body_modes[self.sup.free] if method == "amg" else None
+        self.solve_linear = _LinearSolver(method, self.sup.free.size, material.linear_rtol, near_null)
+        if bc == "coulomb":
+            diag = system.K.diagonal()[self.sup.friction_dofs]
+            self.penalty = material.friction_penalty * float(diag.mean())
+
+    @property
+    def height_m(self) -> float:
+        """Specimen height along the loading axis z (m)."""
+        cube = self.system.cube
+        return float(getattr(cube, "height_m", None) or cube.side_m)
+
+    def initial_state(self) -> DamageState:
+        shape = (self.op.nelems, self.op.npoints)
+        slip = None if self.sup.friction_dofs is None else np.zeros(self.sup.friction_dofs.shape)
+        return DamageState(np.zeros(self.op.K.shape[0]), np.ones(shape), np.full(shape, TENSION, np.int8),
+                           np.zeros(shape), slip)
+
+    def trial(self, u: np.ndarray, conv: DamageState) -> DamageState:
+        """History, mode and damage of displacement u, loading from the converged state ``conv``."""
+        stress = effective_stress(self.op.strain(u), self.system.E_Pa, self.system.nu)
+        F, mode = loading_index(stress, self.material, self.scale)
+        grow = F > conv.kappa
+        kappa = np.where(grow, F, conv.kappa)
+        mode = np.where(grow, mode, conv.mode)
+        d = np.maximum(conv.d, damage(kappa, mode, self.kappa_f, self.material))
+        return DamageState(u, kappa, mode, d, conv.slip)
+
+    def element_fields(self, state: DamageState) -> dict[str, np.ndarray]:
+        """Per-element means over the Gauss points: strain (1), nominal stress (Pa), damage; and the largest damage."""
+        strain = self.op.strain(state.u)
+        stress = (1.0 - state.d)[..., None, None] * effective_stress(strain, self.system.E_Pa, self.system.nu)
+        return {
+            "damage": state.d.mean(axis=1),
+            "damage_max": state.d.max(axis=1),
+            "shear_mode_fraction": ((state.mode == SHEAR) & (state.d > 0)).mean(axis=1),
+            "strain": strain.mean(axis=1),
+            "stress_Pa": stress.mean(axis=1),
+        }
+
+    def loading_index_of(self, u: np.ndarray) -> np.ndarray:
+        """(nelems, nq) loading index F of the undamaged material at displacement u."""
+        stress = effective_stress(self.op.strain(u), self.system.E_Pa, self.system.nu)
+        return loading_index(stress, self.material, self.scale)[0]
+
+    def _forces(self, state: DamageState) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+        """Internal force K(d) u (N), plus Coulomb tangential forces and secant spring stiffnesses (N/m)."""
+        K = self.op.assemble(1.0 - state.d)
+        f = K @ state.u
+        if self.sup.friction_dofs is None:
+            return f, None, None
+        normal = self.sup.normal_sign * f[self.sup.friction_normal_dofs]
+        rel = state.u[self.sup.friction_dofs] - state.slip
+        size = np.linalg.norm(rel, axis=1)
+        limit = self.mu * np.maximum(normal, 0.0)
+        k_eff = self.penalty * np.minimum(1.0, limit / np.maximum(self.penalty * size, 1e-300))
+        t = k_eff[:, None] * rel
+        return f, t, k_eff
+
+    def equilibrate(self, conv: DamageState, guess: np.ndarray, delta_m: float) -> tuple[DamageState, dict]:
+        """Secant iterations at platen shortening ``delta_m`` (m) from converged state ``conv``."""
+        sup, cfg = self.sup, self.material
+        u = guess.copy()
+        u[sup.prescribed] = sup.values(delta_m)
+        linear = 0
+        residual = math.inf
+        for iteration in range(cfg.max_iter + 1):
+            state = self.trial(u, conv)
+            f, t, k_eff = self._forces(state)
+            full = f.copy()
+            if t is not None:
+                np.add.at(full, sup.friction_dofs, t)
+            r = full[sup.free]
+            residual = float(np.linalg.norm(r) / max(np.linalg.norm(full[sup.prescribed]), 1e-300))
+            if residual <= cfg.tol:
+                break
+            if iteration == cfg.max_iter:
+                break
+            sup.Kff.data[:] = self.op.K.data[sup.ff_slots]
+            if k_eff is not None:
+                np.add.at(sup.Kff.data, sup.friction_diag, np.repeat(k_eff[:, None], 2, axis=1))
+            du, its = self.solve_linear(sup.Kff, -r)
+            linear += its
+            u = u.copy()
+            u[sup.free] += du
+        if t is not None:
+            state.slip = state.u[sup.friction_dofs] - t / self.penalty
+        info = {"iterations": iteration, "converged": residual <= cfg.tol, "residual": residual,
+                "linear_iterations": linear, "force_N": -float(f[sup.top_z].sum()),
+                "stored_J": 0.5 * float(state.u @ f)}
+        return state, info
+
+    def run(self, max_displacement_m: float | None = None, progress: Callable[[str], None] = print,
+            on_step: Callable[[StepRecord, DamageState], None] | None = None) -> DamageRun:
+        """Load by platen shortening (negative: extension) until ``stop_fraction`` post-peak or the largest travel.
+
+        ``max_displacement_m`` defaults to ``max_strain`` x height. ``on_step`` sees every recorded step.
+        """
+        cfg = self.material
+        H = self.height_m
+        target = cfg.max_strain * H if max_displacement_m is None else max_displacement_m
+        sign = 1.0 if target > 0 else -1.0
+        start = time.perf_counter()
+        conv, first, info, onset, onset_point = self._onset(target)
+        work = 0.5 * info["force_N"] * first
+        records = [self._record(1, first, info, 0, conv, work, start)]
+        peak, peak_state, elastic_state = records[0], conv.copy(), conv.copy()
+        first_damage = conv.copy() if records[0].damaged_points else None
+        if on_step:
+            on_step(records[0], conv)
+        progress(f"step 1: elastic to {first * 1e3:.4g} mm (onset of damage at {onset * 1e3:.4g} mm), "
+                 f"force {records[0].force_N / 1e3:.4g} kN")
+        prev_u, prev_delta, delta = np.zeros_like(conv.u), 0.0, first
+        step = cfg.step_strain * H
+        min_step = step / 2**cfg.max_cutbacks
+        stop_reason = "max_strain" if abs(first) >= abs(target) * (1 - 1e-12) else ""
+        while not stop_reason:
+            remaining = abs(target - delta)
+            size = remaining if remaining < 1.25 * step else step  # no sliver of a last step
+            cutbacks = 0
+            while True:
+                new = delta + sign * size
+                guess = conv.u + (new - delta) / (delta - prev_delta) * (conv.u - prev_u)
+                try:
+                    state, info = self.equilibrate(conv, guess, new)
+                except SolverError as err:
+                    raise DamageNotConverged(f"step {len(records) + 1} at {new * 1e3:.4g} mm: {err}") from err
+                if info["converged"] or cutbacks == cfg.max_cutbacks or size / 2 < min_step:
+                    break
+                cutbacks += 1
+                size /= 2
+            if not info["converged"]:
+                message = (f"step {len(records) + 1} at {new * 1e3:.4g} mm did NOT converge after {cutbacks} "
+                           f"cutbacks ({info['iterations']} iterations, residual {info['residual']:.2e} > "
+                           f"tol {cfg.tol:g})")
+                if cfg.on_nonconverged == "raise":
+                    raise DamageNotConverged(message)
+                progress("WARNING: " + message + "; recorded as not converged")
+            work += 0.5 * (info["force_N"] + records[-1].force_N) * (new - delta)
+            prev_u, prev_delta, conv, delta = conv.u, delta, state, new
+            record = self._record(len(records) + 1, new, info, cutbacks, conv, work, start)
+            records.append(record)
+            if abs(record.force_N) > abs(peak.force_N):
+                peak, peak_state = record, conv.copy()
+            if first_damage is None and record.damaged_points:
+                first_damage = conv.copy()
+            if on_step:
+                on_step(record, conv)
+            progress(f"step {record.step}: {new * 1e3:.4g} mm, {record.force_N / 1e3:.4g} kN "
+                     f"({record.force_N / peak.force_N:.0%} of peak), {record.iterations} iterations"
+                     + (f", {cutbacks} cutbacks" if cutbacks else "") + f", {record.damaged_points} damaged points")
+            if peak.step < record.step and abs(record.force_N) < cfg.stop_fraction * abs(peak.force_N):
+                stop_reason = "post_peak"
+            elif abs(new) >= abs(target) * (1 - 1e-12):
+                stop_reason = "max_strain"
+            elif len(records) >= cfg.max_steps:
+                stop_reason = "max_steps"
+            if record.converged and record.iterations <= cfg.max_iter // 6:
+                step = min(1.5 * size, cfg.max_step_strain * H)
+            elif record.iterations > cfg.max_iter // 2:
+                step = max(0.7 * size, min_step)
+            else:
+                step = size
+        return DamageRun(records, peak, peak_state, conv, elastic_state, first_damage, float(onset), onset_point,
+                         stop_reason, self._friction_summary(conv))
+
+    def _onset(self, target: float) -> tuple[DamageState, float, dict, float, tuple[int, int]]:
+        """Solve a small travel, scale it to the onset of damage (or to ``target`` if nearer).
+
+        Below the onset the problem is linear (and, with Coulomb friction, positively homogeneous under this
+        proportional loading), so scaling is exact. Returns the state, its travel (m), its solve info, the
+        onset travel (m) and the (element, Gauss point) that reaches the loading index 1 first.
+        """
+        cfg = self.material
+        probe = math.copysign(min(cfg.step_strain * self.height_m, abs(target)), target)
+        zero = self.initial_state()
+        state, info = self.equilibrate(zero, zero.u, probe)
+        index = self.loading_index_of(state.u)
+        point = np.unravel_index(int(np.argmax(index)), index.shape)
+        peak_index = float(index.max())
+        onset = probe / peak_index if peak_index > 0 else math.inf
+        if peak_index >= 1.0:  # already damaging at the probe: keep it as the first step
+            return state, probe, info, onset, (int(point[0]), int(point[1]))
+        first = onset if abs(onset) < abs(target) else target
+        factor = first / probe
+        slip = None if state.slip is None else state.slip * factor
+        scaled = DamageState(state.u * factor, np.maximum(1.0, index * factor), zero.mode, zero.d, slip)
+        info = {**info, "force_N": info["force_N"] * factor, "stored_J": info["stored_J"] * factor**2}
+        return scaled, first, info, onset, (int(point[0]), int(point[1]))
+
+    def _record(self, step: int, delta: float, info: dict, cutbacks: int, state: DamageState, work: float,
+                start: float) -> StepRecord:
+        return StepRecord(step, float(delta), info["force_N"], info["iterations"], bool(info["converged"]),
+                          info["residual"], cutbacks, info["linear_iterations"], int((state.d > 0).sum()),
+                          float(state.d.max()), float(work), info["stored_J"], time.perf_counter() - start)
+
+    def _friction_summary(self, state: DamageState) -> dict:
+        if state.slip is None:
+            return {}
+        slipping = np.linalg.norm(state.slip, axis=1) > 0
+        bottom = self.sup.normal_sign > 0
+        return {"mu": self.mu, "penalty_N_per_m": self.penalty,
+                "slip_fraction_bottom": float(slipping[bottom].mean()),
+                "slip_fraction_top": float(slipping[~bottom].mean()),
+                "method": "penalty stick spring per contact point, Coulomb return mapping, inside the secant iteration"}

@@ -1,0 +1,333 @@
+"""The damage study of the cube past its peak (paper section 4.1, the "Brittle-Damage Model" re-run) and its files.
+
+:func:`run_damage_study` solves one platen condition with :mod:`fem.damage`
+and :mod:`fem.damage_solve` and writes into one folder:
+
+- ``curve.csv``: platen shortening, force (compression positive), nominal
+  strain and stress, and how each step was solved (iterations, converged, ...);
+- ``damage.pvd`` with ``damage-NNNN.vtu`` (cell data: damage, stress, strain;
+  point data: displacement, nodal damage): a ParaView time series whose time
+  value is the platen shortening (m);
+- ``slices-damage-peak.png`` and ``slices-damage-end.png`` (damage on the
+  slices of :func:`fem.slices.render_slices`) and ``curve.png``;
+- ``summary.json``: peak, where damage starts (edge / corner / face /
+  interior), how much of the damage and of the shortening sits in the element
+  layers next to the platens against the middle, at the peak and at the end
+  (the paper's "flattened" first layers), energies, iterations, steps that
+  did not converge, timings and what every parameter means;
+- ``config.toml``: the FEM and damage parameters.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import meshio
+import numpy as np
+from skfem.io.meshio import to_meshio
+
+from atomicfiles import atomic_path, write_csv, write_json, write_text, write_toml
+
+from .damage import DamageConfig
+from .damage_solve import DamageRun, DamageSolver, DamageState, StepRecord
+from .elasticity import assemble
+from .mesh import CubeMesh, cube_mesh
+from .params import NU_NOT_IN_PAPER, FemConfig
+
+CURVE_COLUMNS = ["step", "displacement_m", "force_N", "strain", "stress_Pa", "iterations", "converged", "residual",
+                 "cutbacks", "linear_iterations", "damaged_points", "max_damage", "work_J", "stored_J", "wall_s"]
+"""curve.csv columns: force and stress compression positive; ``converged`` is true/false; residual is relative."""
+
+HEAVY = 0.5
+"""An element counts as heavily damaged when its mean damage is at least this."""
+
+
+def element_classes(cells: int) -> tuple[np.ndarray, np.ndarray]:
+    """(nelems,) class of each element of a cells^3 cube in :func:`cube_mesh` order, and its layer index k.
+
+    Classes: ``corner`` (touches three faces), ``contact-face edge`` / ``vertical edge`` (two),
+    ``contact face`` / ``side face`` (one), ``interior``.
+    """
+    cube = cube_mesh(1.0, cells)
+    centre = cube.mesh.p[:, cube.mesh.t].mean(axis=1)
+    i, j, k = np.floor(centre * cells).astype(int)
+    at = [(a == 0) | (a == cells - 1) for a in (i, j, k)]
+    count = at[0].astype(int) + at[1] + at[2]
+    cls = np.where(count == 3, "corner", np.where(
+        count == 2, np.where(at[2], "contact-face edge", "vertical edge"), np.where(
+            count == 1, np.where(at[2], "contact face", "side face"), "interior")))
+    return cls, k
+
+
+def _class_counts(classes: np.ndarray, mask: np.ndarray) -> dict[str, int]:
+    names, counts = np.unique(classes[mask], return_counts=True)
+    return {str(n): int(c) for n, c in zip(names, counts)}
+
+
+def _layer_shortening(cube: CubeMesh, solver: DamageSolver, u: np.ndarray) -> np.ndarray:
+    """(cells,) shortening (m) of each element layer: mean u_z of its lower plane minus that of its upper plane."""
+    uz = cube.to_lattice(solver.system.nodal_displacement(u)[2]).mean(axis=(0, 1))
+    return -np.diff(uz)
+
+
+def zone_report(cube: CubeMesh, solver: DamageSolver, state: DamageState, classes: np.ndarray,
+                layer: np.ndarray) -> dict:
+    """Damage and shortening in the element layers next to the platens against the middle layer(s)."""
+    n = cube.cells
+    d = state.d.mean(axis=1)
+    platen = (layer == 0) | (layer == n - 1)
+    middle = np.isin(layer, [n // 2] if n % 2 else [n // 2 - 1, n // 2])
+    shortening = _layer_shortening(cube, solver, state.u)
+    total = float(shortening.sum())
+    profile = [float(d[layer == k].mean()) for k in range(n)]
+    return {
+        "damaged_fraction_platen_layers": float((d[platen] > 0).mean()),
+        "damaged_fraction_middle_layers": float((d[middle] > 0).mean()),
+        "heavily_damaged_fraction_platen_layers": float((d[platen] >= HEAVY).mean()),
+        "heavily_damaged_fraction_middle_layers": float((d[middle] >= HEAVY).mean()),
+        "mean_damage_platen_layers": float(d[platen].mean()),
+        "mean_damage_middle_layers": float(d[middle].mean()),
+        "mean_damage_by_layer_bottom_to_top": profile,
+        "shortening_share_platen_layers": float((shortening[0] + shortening[-1]) / total) if total else 0.0,
+        "shortening_share_by_layer_bottom_to_top": (shortening / total).tolist() if total else [],
+        "damaged_elements_by_class": _class_counts(classes, d > 0),
+        "heavily_damaged_elements_by_class": _class_counts(classes, d >= HEAVY),
+    }
+
+
+class SeriesWriter:
+    """Writes ``damage-NNNN.vtu`` per recorded step and keeps ``damage.pvd`` (rewritten atomically) listing them."""
+
+    def __init__(self, out: Path, solver: DamageSolver, every: int):
+        self.out, self.solver, self.every = Path(out), solver, every
+        mesh = solver.system.cube.mesh
+        self.points = mesh.p.T
+        self.cells = [("hexahedron", to_meshio(mesh).cells_dict["hexahedron"])]  # scikit-fem order -> VTK's
+        self.vertex = mesh.t
+        self.written: list[tuple[int, float]] = []
+        self.seconds = 0.0  # spent writing (s)
+        for stale in self.out.glob("damage-*.vtu"):
+            stale.unlink()
+
+    def __call__(self, record: StepRecord, state: DamageState) -> None:
+        if record.step == 1 or record.step % self.every == 0:
+            self.write(record, state)
+
+    def write(self, record: StepRecord, state: DamageState) -> None:
+        if any(step == record.step for step, _ in self.written):
+            return
+        start = time.perf_counter()
+        fields = self.solver.element_fields(state)
+        cell = {
+            "damage": fields["damage"],
+            "damage_max": fields["damage_max"],
+            "shear_mode_fraction": fields["shear_mode_fraction"],
+            "stress_Pa": fields["stress_Pa"].reshape(-1, 9),
+            "sigma_zz_Pa": fields["stress_Pa"][:, 2, 2],
+            "strain": fields["strain"].reshape(-1, 9),
+            "strain_zz": fields["strain"][:, 2, 2],
+        }
+        point = {"displacement_m": self.solver.system.nodal_displacement(state.u).T,
+                 "damage": nodal_average(self.vertex, fields["damage"], self.points.shape[0])}
+        mesh = meshio.Mesh(self.points, self.cells, point_data={k: v.astype(np.float32) for k, v in point.items()},
+                           cell_data={k: [v.astype(np.float32)] for k, v in cell.items()})
+        name = f"damage-{record.step:04d}.vtu"
+        with atomic_path(self.out / name) as tmp:
+            mesh.write(tmp, file_format="vtu")
+        self.written.append((record.step, record.displacement_m))
+        self.written.sort()
+        datasets = "\n".join(f'    <DataSet timestep="{delta:.9g}" group="" part="0" file="damage-{step:04d}.vtu"/>'
+                             for step, delta in self.written)
+        write_text(self.out / "damage.pvd", '<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1" '
+                   f'byte_order="LittleEndian">\n  <Collection>\n{datasets}\n  </Collection>\n</VTKFile>\n')
+        self.seconds += time.perf_counter() - start
+
+
+def nodal_average(vertex: np.ndarray, cell_values: np.ndarray, nvertices: int) -> np.ndarray:
+    """(nvertices,) mean of the cell values of the elements sharing each vertex (``vertex``: (8, nelems))."""
+    total = np.bincount(vertex.ravel(), weights=np.tile(cell_values, vertex.shape[0]), minlength=nvertices)
+    return total / np.bincount(vertex.ravel(), minlength=nvertices)
+
+
+def run_damage_study(config: FemConfig, damage: DamageConfig, out: Path, progress: Callable[[str], None] = print,
+                     render: bool = True) -> dict:
+    """Run the damage study of ``config`` (mesh, material, platen condition) with law ``damage``; write ``out``.
+
+    ``config.strain`` is not used: the platen travels until the force falls below
+    ``damage.stop_fraction`` x peak after the peak, or to ``damage.max_strain``. Returns the summary.
+    """
+    if config.order != 1:
+        raise ValueError(f"order = {config.order}: the damage study needs trilinear elements, order = 1")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    write_toml(out / "config.toml", {"fem": config.model_dump(), "damage": damage.model_dump()})
+    start = time.perf_counter()
+    cube = cube_mesh(config.side_m, config.cells)
+    system = assemble(cube, config.E_Pa, config.nu)
+    solver = DamageSolver(system, config.bc, damage, mu=config.mu, method=config.solver)
+    t_setup = time.perf_counter() - start
+    writer = SeriesWriter(out, solver, damage.vtu_every)
+    start = time.perf_counter()
+    run = solver.run(progress=progress, on_step=writer)
+    t_solve = time.perf_counter() - start
+    start = time.perf_counter()
+    writer.write(run.peak, run.peak_state)
+    writer.write(run.records[-1], run.final_state)
+    write_curve(run, config, out / "curve.csv")
+    t_files = time.perf_counter() - start
+    start = time.perf_counter()
+    pictures = render_damage(run, solver, config, damage, out) if render else {}
+    if not render:  # pictures of an earlier run would no longer match these results
+        for stale in (out / "curve.png", out / "slices-damage-peak.png", out / "slices-damage-end.png"):
+            stale.unlink(missing_ok=True)
+    t_render = time.perf_counter() - start
+    data = summary(run, solver, config, damage)
+    data["timings_s"] = {"setup": t_setup, "solve": t_solve - writer.seconds, "files": t_files + writer.seconds,
+                         "render": t_render}
+    data["files"] = {"curve": "curve.csv", "series": "damage.pvd",
+                     "steps_written": [f"damage-{s:04d}.vtu" for s, _ in writer.written], **pictures}
+    write_json(out / "summary.json", data)
+    return data
+
+
+def write_curve(run: DamageRun, config: FemConfig, path: Path) -> None:
+    H, A = config.side_m, config.side_m**2
+    rows = [[0, 0.0, 0.0, 0.0, 0.0, 0, "true", 0.0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0]]
+    rows += [[r.step, r.displacement_m, r.force_N, r.displacement_m / H, r.force_N / A, r.iterations,
+              "true" if r.converged else "false", r.residual, r.cutbacks, r.linear_iterations, r.damaged_points,
+              r.max_damage, r.work_J, r.stored_J, r.wall_s] for r in run.records]
+    write_csv(path, CURVE_COLUMNS, rows)
+
+
+def summary(run: DamageRun, solver: DamageSolver, config: FemConfig, damage: DamageConfig) -> dict:
+    """The study's ``summary.json`` content (SI units; keys carry their unit)."""
+    cube = solver.system.cube
+    classes, layer = element_classes(config.cells)
+    H, A = config.side_m, config.side_m**2
+    first = next((r for r in run.records if r.damaged_points), None)
+    onset_element, onset_point = run.onset_point
+    onset_xyz = solver.system.basis.global_coordinates().value[:, onset_element, onset_point]
+    elastic = run.records[0]
+    end = run.records[-1]
+    peak = run.peak
+    records = run.records
+    data = {
+        "model": "isotropic continuum damage, Rankine tension + Tresca/Mohr-Coulomb shear modes, exponential "
+                 "softening to the shear retention, crack-band regularised (fem.damage)",
+        "bc": config.bc,
+        "mu": config.mu,
+        "cells": config.cells,
+        "elements": int(solver.op.nelems),
+        "side_m": H,
+        "E_Pa": config.E_Pa,
+        "nu": config.nu,
+        "nu_note": NU_NOT_IN_PAPER,
+        "element_size_m": solver.op.element_size_m,
+        "band_width_m": solver.band_m,
+        "max_band_width_m": damage.max_band_width_m(config.E_Pa),
+        "regularise": damage.regularise,
+        "softening_length_kappa_f": float(np.min(solver.kappa_f)),
+        "parameters": damage.meanings(),
+        "elastic_stiffness_N_per_m": elastic.force_N / elastic.displacement_m,
+        "onset": {
+            "displacement_m": run.onset_displacement_m,
+            "force_N": elastic.force_N * run.onset_displacement_m / elastic.displacement_m,
+            "nominal_stress_Pa": elastic.force_N * run.onset_displacement_m / elastic.displacement_m / A,
+            "first_point_m": onset_xyz.tolist(),
+            "first_point_element_class": str(classes[onset_element]),
+            "note": "where the loading index of the elastic solution first reaches 1",
+        },
+        "first_damage": None if first is None else {
+            "step": first.step,
+            "displacement_m": first.displacement_m,
+            "damaged_points": first.damaged_points,
+            "note": "the elements damaged in the first step past the onset",
+        },
+        "peak": {"step": peak.step, "force_N": peak.force_N, "displacement_m": peak.displacement_m,
+                 "nominal_stress_Pa": peak.force_N / A, "strain": peak.displacement_m / H,
+                 "zones": zone_report(cube, solver, run.peak_state, classes, layer)},
+        "end": {"step": end.step, "force_N": end.force_N, "displacement_m": end.displacement_m,
+                "fraction_of_peak": end.force_N / peak.force_N, "stop_reason": run.stop_reason,
+                "reached_stop_fraction": run.stop_reason == "post_peak",
+                "zones": zone_report(cube, solver, run.final_state, classes, layer)},
+        "elastic_shortening_share_platen_layers": _share(_layer_shortening(cube, solver, run.elastic_state.u)),
+        "uniform_shortening_share_platen_layers": 2 / config.cells,
+        "post_peak_shortening_share_platen_layers": _post_peak_share(cube, solver, run),
+        "energy": {"external_work_J": end.work_J, "stored_elastic_J": end.stored_J,
+                   "dissipated_J": run.dissipated_J,
+                   "dissipated_per_cross_section_J_per_m2": run.dissipated_J / A},
+        "steps": len(records),
+        "iterations": int(sum(r.iterations for r in records)),
+        "iterations_max_per_step": int(max(r.iterations for r in records)),
+        "linear_iterations": int(sum(r.linear_iterations for r in records)),
+        "cutbacks": int(sum(r.cutbacks for r in records)),
+        "nonconverged_steps": run.nonconverged_steps,
+        "nonconverged_note": "steps that did not reach tol after all cutbacks (e.g. a snap-back that displacement "
+                             "control cannot follow); flagged converged = false in curve.csv",
+        "tolerance": {"tol": damage.tol, "criterion": "|out-of-balance force on free dofs| <= tol |reactions|"},
+        "solver_wall_s": end.wall_s,
+        "linear_solver": solver.solve_linear.method,
+    }
+    if first is not None:
+        data["first_damage"]["elements_by_class"] = _class_counts(classes, run.first_damage_state.d.max(axis=1) > 0)
+    if run.friction:
+        data["friction"] = run.friction
+    return data
+
+
+def _share(shortening: np.ndarray) -> float:
+    return float((shortening[0] + shortening[-1]) / shortening.sum())
+
+
+def _post_peak_share(cube: CubeMesh, solver: DamageSolver, run: DamageRun) -> float | None:
+    """Share of the shortening after the peak taken by the two platen layers (None if there is no post-peak)."""
+    increment = _layer_shortening(cube, solver, run.final_state.u) - _layer_shortening(cube, solver, run.peak_state.u)
+    total = float(increment.sum())
+    return float((increment[0] + increment[-1]) / total) if total > 0 else None
+
+
+def render_damage(run: DamageRun, solver: DamageSolver, config: FemConfig, damage: DamageConfig, out: Path) -> dict:
+    """Damage slices at the peak and at the end, and the force-displacement curve, as PNG."""
+    from .slices import render_slices
+
+    cube = solver.system.cube
+    title = (f"{config.bc}" + (f" (mu = {config.mu:g})" if config.bc == "coulomb" else "")
+             + f", {config.cells}^3 cells, G_f = {damage.fracture_energy_J_per_m2:g} J/m^2"
+             + ("" if damage.regularise else " (unregularised)"))
+    pictures = {}
+    for key, record, state in (("peak", run.peak, run.peak_state), ("end", run.records[-1], run.final_state)):
+        nodal = nodal_average(cube.mesh.t, state.d.mean(axis=1), cube.mesh.nvertices)
+        pictures[f"slices_damage_{key}"] = render_slices(
+            cube, nodal, out / f"slices-damage-{key}.png", label="damage d (1), element mean averaged to nodes",
+            n_slices=config.slices, palette=config.palette,
+            title=f"{title}; {key}: {record.displacement_m * 1e3:.3g} mm, {record.force_N / 1e3:.3g} kN")
+    pictures["curve"] = plot_curve(run, out / "curve.png", title)
+    return pictures
+
+
+def plot_curve(run: DamageRun, path: Path, title: str) -> dict:
+    """Force against platen shortening (kN, mm) with the elastic line and the non-converged steps marked."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    delta = np.array([0.0] + [r.displacement_m for r in run.records]) * 1e3
+    force = np.array([0.0] + [r.force_N for r in run.records]) / 1e3
+    fig, ax = plt.subplots(figsize=(7, 4.5), constrained_layout=True)
+    ax.plot(delta, force, "-o", ms=2.5, label="damage")
+    k = run.records[0].force_N / run.records[0].displacement_m
+    ax.plot([0, run.peak.force_N / k * 1e3], [0, run.peak.force_N / 1e3], "--", c="0.5", label="elastic")
+    bad = [i + 1 for i, r in enumerate(run.records) if not r.converged]
+    if bad:
+        ax.plot(delta[bad], force[bad], "x", c="tab:red", ms=8, label="not converged")
+    ax.set_xlabel("platen shortening (mm)")
+    ax.set_ylabel("platen force, compression positive (kN)")
+    ax.set_title(title, fontsize=9)
+    ax.legend()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    return {"path": str(path)}
