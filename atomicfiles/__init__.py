@@ -6,6 +6,8 @@ This package imports neither fem, dem nor compare, so both engines may use it.
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import os
 from contextlib import contextmanager
@@ -44,7 +46,10 @@ def write_toml(path: Path, data: dict) -> Path:
 
 
 def write_csv(path: Path, columns, rows, fmt: str = "{:.10g}") -> Path:
-    """CSV with a header line; numbers formatted with ``fmt``, strings as they are."""
-    lines = [",".join(columns)]
-    lines += [",".join(v if isinstance(v, str) else fmt.format(v) for v in row) for row in rows]
-    return write_text(path, "\n".join(lines) + "\n")
+    """CSV with a header line; numbers formatted with ``fmt``, strings as they are (quoted where they hold a
+    comma, a quote or a line break, as RFC 4180 and spreadsheets expect)."""
+    text = io.StringIO()
+    writer = csv.writer(text, lineterminator="\n")
+    writer.writerow(columns)
+    writer.writerows([v if isinstance(v, str) else fmt.format(v) for v in row] for row in rows)
+    return write_text(path, text.getvalue())

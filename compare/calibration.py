@@ -24,10 +24,11 @@ import numpy as np  # noqa: E402
 
 from atomicfiles import atomic_path, write_json  # noqa: E402
 
+from .paper import paper_value  # noqa: E402
 from .runs import Backend, ResultCache, execute  # noqa: E402
 from .sweeps import KS_OVER_KN, PAPER, base_config, stiffness  # noqa: E402
 
-LAB = {"E_Pa": 3.269e9, "strength_Pa": 33e6}
+LAB = {"E_Pa": paper_value("lab_E"), "strength_Pa": paper_value("lab_strength")}
 """The paper's lab values (section 3)."""
 
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shlex
 import sys
 import time
 import tomllib
@@ -31,6 +32,7 @@ from fem.params import PAPER_CONDITIONS, PLATEN_CONDITIONS, FemConfig
 from fem.platens import ContactNotConverged
 
 from .config_errors import describe
+from .paper import paper_value
 
 EXIT_BAD_INPUT = 2
 EXIT_NOT_CONVERGED = 3
@@ -197,9 +199,12 @@ def build_parser() -> argparse.ArgumentParser:
             "DIR/calibration.png."
         ),
     )
-    cal.add_argument("--E", type=float, default=3.269e9, help="target Young's modulus in Pa (default 3.269e9, lab)")
-    cal.add_argument("--strength", type=float, default=33e6, help="target strength in Pa (default 33e6, lab)")
-    cal.add_argument("--friction-angle", type=float, default=20.0, help="inter-particle friction in deg (default 20)")
+    cal.add_argument("--E", type=float, default=paper_value("lab_E"),
+                     help=f"target Young's modulus in Pa (default {paper_value('lab_E'):g}, the paper's lab)")
+    cal.add_argument("--strength", type=float, default=paper_value("lab_strength"),
+                     help=f"target strength in Pa (default {paper_value('lab_strength'):g}, the paper's lab)")
+    cal.add_argument("--friction-angle", type=float, default=paper_value("dem_friction"),
+                     help=f"inter-particle friction in deg (default {paper_value('dem_friction'):g}, the paper's)")
     cal.add_argument("--tolerance", type=float, default=0.02, help="relative tolerance on the strength, 1 (default 0.02)")
     cal.add_argument("--max-iterations", type=int, default=8, help="secant iterations at most (default 8)")
     _add_run_arguments(cal, default_out="results/calibrate")
@@ -530,15 +535,17 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         configs = [FemConfig(bc=bc, palette=args.palette) for bc in PAPER_CONDITIONS]
     except ValidationError as e:
         raise BadInput(describe(e, FemConfig, {"palette": "--palette"}))
-    from dem.run import RunConflict, run_test
+    from dem.run import RunConflict, check_resumable, run_test
 
-    print("cubestudy reproduce: Yu, Tung & Weng (2008) with embedded defaults", flush=True)
-    run_fem(configs, args.out / "fem")
+    check_lab_paths(args.lab)
     check_output_folder(args.out / "dem")
     try:
-        s = run_test(DemConfig(), args.out / "dem", progress=lambda m: print(m, flush=True), restart=args.restart)
+        check_resumable(DemConfig(), args.out / "dem", args.restart)
     except RunConflict as e:
         raise BadInput(str(e))
+    print("cubestudy reproduce: Yu, Tung & Weng (2008) with embedded defaults", flush=True)
+    run_fem(configs, args.out / "fem")
+    s = run_test(DemConfig(), args.out / "dem", progress=lambda m: print(m, flush=True), restart=args.restart)
     print(
         f"[dem] E (Etan50) {s['E_Pa'] / 1e9:.3f} GPa (lab 3.269), peak {s['peak_stress_Pa'] / 1e6:.1f} MPa "
         f"(paper 33), strain at peak {s['strain_at_peak']:.4f}; cracks {s['cracks']['total']}; "
@@ -565,27 +572,31 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     write_paper_table(args.out)
     if args.lab:
         draw_lab_beside(args.lab, args.out)
-    write_report(args.out, "cubestudy reproduce" + (" --full" if args.full else ""))
+    write_report(args.out, shlex.join(["cubestudy", *sys.argv[1:]]) if sys.argv[1:2] == ["reproduce"] else
+                 "cubestudy reproduce")
     return 0
 
 
 def draw_lab_beside(paths: list[Path], out: Path) -> None:
     """Process lab records into out/lab and draw their curves beside FEM and DEM (out/compare/curves-lab.png)."""
-    from .lab_processing import attach_lab_summaries, process, read_all, run_lab
+    from .lab_processing import run_lab
     from .reconcile import fem_measures, measured_strength_curves, plot_with_measured
 
-    missing = [str(p) for p in paths if not Path(p).exists()]
-    if missing:
-        raise BadInput(f"--lab: {', '.join(missing)}: no such file or folder")
+    check_lab_paths(paths)
     for needed in (out / "fem" / "fixed" / "summary.json", out / "dem" / "curve.csv"):
         if not needed.exists():
             raise BadInput(f"--lab: {needed} not found: run cubestudy reproduce --out {out} first")
-    s = run_lab(paths, out / "lab")
-    records, summaries, _ = read_all(paths)
-    curves = measured_strength_curves(process(attach_lab_summaries(records, summaries)[0]))
+    s, results = run_lab(paths, out / "lab", keep_results=True)
+    curves = measured_strength_curves(results)
     plot_with_measured(out / "compare" / "curves-lab.png", out / "dem", fem_measures(out / "fem" / "fixed"), curves)
     print(f"[lab] {s['n_specimens']} specimens ({len(curves)} strength curves drawn), {len(s['bad_files'])} bad "
           f"files -> {out / 'lab'}", flush=True)
+
+
+def check_lab_paths(paths: list[Path] | None) -> None:
+    missing = [str(p) for p in paths or [] if not Path(p).exists()]
+    if missing:
+        raise BadInput(f"--lab: {', '.join(missing)}: no such file or folder")
 
 
 def write_report(out: Path, command: str) -> Path:
@@ -601,7 +612,8 @@ def cmd_report(args: argparse.Namespace) -> int:
         raise BadInput(f"--out {args.out}: no such results folder (run cubestudy reproduce --out {args.out})")
     if args.lab:
         draw_lab_beside(args.lab, args.out)
-    write_report(args.out, "cubestudy report")
+    write_report(args.out, shlex.join(["cubestudy", *sys.argv[1:]]) if sys.argv[1:2] == ["report"] else
+                 "cubestudy report")
     return 0
 
 
@@ -632,14 +644,9 @@ def reproduce_sweeps(args: argparse.Namespace) -> None:
 
 def write_paper_table(out: Path) -> None:
     """The paper's numbers beside the workbench's: paper_vs_workbench.csv, and a summary on the terminal."""
-    from atomicfiles import write_csv
+    from .paper import format_value, write_comparison_csv
 
-    from .paper import comparison_rows, format_value
-
-    rows = comparison_rows(out)
-    write_csv(out / "paper_vs_workbench.csv",
-              ["key", "what", "where", "unit", "paper", "workbench", "relative_difference", "status", "reason"],
-              [[("" if v is None else v) for v in r.values()] for r in rows])
+    rows = write_comparison_csv(out)
     for r in rows:
         diff = f" ({100 * r['relative_difference']:+.0f} %)" if r["relative_difference"] is not None else ""
         print(f"  {r['what']}: paper {format_value(r['paper'], r['unit'])}, workbench "

@@ -32,6 +32,7 @@ from fem.params import FailureCriterion  # noqa: E402
 from fem.plane import solve_plane  # noqa: E402
 
 from .dimension import PLATEN_OF_DEM  # noqa: E402
+from .paper import paper_value  # noqa: E402
 
 HOT_SHARE = 0.10
 """The hot spots: the nodes whose failure index is in the top 10 %."""
@@ -39,7 +40,7 @@ HOT_SHARE = 0.10
 
 def plane_failure_index(cells: int, platen: str, mode: str = "stress", criterion: FailureCriterion | None = None):
     """(cells+1, cells+1) failure index on the unit-normalised square, indexed [i (x), j (y)]."""
-    r = solve_plane(1.0, cells, 3.269e9, 0.2, mode, platen, strain=1e-3)
+    r = solve_plane(1.0, cells, paper_value("lab_E"), 0.2, mode, platen, strain=1e-3)
     index, _ = failure_index(principal_stresses(r.stress_Pa), criterion or FailureCriterion())
     order = np.lexsort((r.points_m[1], r.points_m[0]))
     return index[order].reshape(cells + 1, cells + 1)

@@ -437,11 +437,12 @@ def read_all(paths: list[Path]) -> tuple[list[LabRecord], list[dict], list[dict]
     return records, summaries, bad
 
 
-def run_lab(paths: list[Path], out: Path, overrides: dict | None = None) -> dict:
+def run_lab(paths: list[Path], out: Path, overrides: dict | None = None, keep_results: bool = False):
     """Read, process and write a batch of lab files: specimens.csv, lab_summary.json, curves_<mix>.png.
 
     ``overrides`` gives the fields (FILLABLE) that the files do not, as the
-    command line does. Returns the summary written to lab_summary.json.
+    command line does. Returns the summary written to lab_summary.json (and the
+    per-specimen results with their records, with ``keep_results``).
     """
     out = Path(out)
     records, summaries, bad = read_all(paths)
@@ -472,7 +473,7 @@ def run_lab(paths: list[Path], out: Path, overrides: dict | None = None) -> dict
     }
     summary = _json_safe(summary)
     write_json(out / "lab_summary.json", summary)
-    return summary
+    return (summary, results) if keep_results else summary
 
 
 def _json_safe(value):

@@ -27,7 +27,10 @@ import numpy as np  # noqa: E402
 
 from atomicfiles import atomic_path, write_json  # noqa: E402
 
-PAPER_LAB = {"E_Pa": 3.269e9, "strength_Pa": 33e6, "peak_force_N": 82e3, "side_m": 0.05,
+from .paper import paper_value  # noqa: E402
+
+PAPER_LAB = {"E_Pa": paper_value("lab_E"), "strength_Pa": paper_value("lab_strength"),
+             "peak_force_N": paper_value("lab_force"), "side_m": paper_value("cube_side"),
              "source": "Yu, Tung & Weng (2008), section 3: mean of the lab tests (crosshead E, Etan50)"}
 
 
@@ -103,7 +106,7 @@ def _plot(path: Path, dem_folder: Path, fem: dict, lab: dict) -> None:
             label=f"FEM {fem['bc']} (elastic, to the first failure index of 1)")
     lab_strain = lab["strength_Pa"] / lab["E_Pa"]
     ax.plot([0, lab_strain * 1e3], [0, lab["strength_Pa"] / 1e6], "--", color="black",
-            label="lab (paper): E = 3.269 GPa to 33 MPa")
+            label=f"lab (paper): E = {lab['E_Pa'] / 1e9:g} GPa to {lab['strength_Pa'] / 1e6:g} MPa")
     ax.set_xlabel("axial strain (mm/m)")
     ax.set_ylabel("axial stress (MPa)")
     ax.set_title("Lab, FEM and DEM on common axes", fontsize=10)
@@ -115,7 +118,7 @@ def _plot(path: Path, dem_folder: Path, fem: dict, lab: dict) -> None:
 
 def measured_strength_curves(results) -> list[dict]:
     """Stress-strain of each good strength test (lab_processing results) up to its peak: toe-corrected crosshead
-    strain (1) and stress (Pa), with a label naming mix (first word), test and specimen."""
+    strain (1) and stress (Pa), with its mix and a label naming mix, test and specimen."""
     from .lab_processing import loading_start, toe_corrected_strain
 
     curves = []
@@ -124,7 +127,7 @@ def measured_strength_curves(results) -> list[dict]:
         if rec.kind == "emod" or r.flags or not (rec.area_m2 and rec.height_m):
             continue
         start, end = loading_start(rec.force_N), int(np.argmax(rec.force_N)) + 1
-        curves.append({"label": f"{rec.mix} {r.group} {rec.specimen}",
+        curves.append({"mix": str(rec.mix), "label": f"{rec.mix} {r.group} {rec.specimen}",
                        "strain": toe_corrected_strain(rec.displacement_m, r.toe_m or 0.0, rec.height_m)[start:end],
                        "stress_Pa": rec.force_N[start:end] / rec.area_m2})
     return curves
@@ -137,11 +140,11 @@ def plot_with_measured(path: Path, dem_folder: Path, fem: dict, curves: list[dic
     k = int(np.argmax(dem[:, 4]))
     dem_strain, dem_stress = dem[: k + 1, 3], dem[: k + 1, 4]
     fig, (left, right) = plt.subplots(1, 2, figsize=(12, 4.8), constrained_layout=True)
-    mixes = sorted({c["label"].split()[0] for c in curves})
+    mixes = sorted({c["mix"] for c in curves})
     shades = {m: plt.get_cmap("Greys")(0.4 + 0.5 * i / max(len(mixes) - 1, 1)) for i, m in enumerate(mixes)}
     labelled = set()
     for c in curves:
-        mix = c["label"].split()[0]
+        mix = c["mix"]
         colour, label = shades[mix], (f"lab {mix}" if mix not in labelled else None)
         labelled.add(mix)
         left.plot(c["strain"] * 1e3, c["stress_Pa"] / 1e6, color=colour, lw=0.9, label=label)

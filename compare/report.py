@@ -18,12 +18,16 @@ import html
 import json
 import os
 import platform
+import shlex
 import time
+import tomllib
 from pathlib import Path
+from urllib.parse import quote
 
 from atomicfiles import write_text
+from dem.version import MODEL_VERSION
 
-from .paper import comparison_rows, format_value
+from .paper import comparison_rows, format_value, write_comparison_csv
 
 FEM_CONDITIONS = ("fixed", "top-frictionless", "both-frictionless")
 FEM_FIELDS = {
@@ -60,15 +64,32 @@ def _json(path: Path) -> dict | None:
     return json.loads(path.read_text()) if path.exists() else None
 
 
+def _toml(path: Path) -> dict:
+    return tomllib.loads(path.read_text()) if path.exists() else {}
+
+
+def _href(rel: str) -> str:
+    """A relative path as an attribute value: URL-encoded (#, ?, % and spaces in names), then HTML-escaped."""
+    return _e(quote(rel))
+
+
+def _command(*words) -> str:
+    return shlex.join(str(w) for w in words)
+
+
 def _missing(what: str, command: str) -> str:
     return f'<p class="missing">{_e(what)} not found in this folder: run <code>{_e(command)}</code>.</p>'
+
+
+def _note(text: str) -> str:
+    return f'<p class="missing">{_e(text)}</p>'
 
 
 def _figure(folder: Path, rel: str, caption: str) -> str:
     """An image inside ``folder`` by its relative path, or a note that it is missing."""
     if not (folder / rel).exists():
         return f'<figure><p class="missing">{_e(rel)} is missing</p><figcaption>{_e(caption)}</figcaption></figure>'
-    return (f'<figure><a href="{_e(rel)}"><img src="{_e(rel)}" alt="{_e(caption)}" loading="eager"></a>'
+    return (f'<figure><a href="{_href(rel)}"><img src="{_href(rel)}" alt="{_e(caption)}" loading="eager"></a>'
             f"<figcaption>{_e(caption)}</figcaption></figure>")
 
 
@@ -95,6 +116,7 @@ def _si(value, unit: str, scale: float = 1.0, digits: int = 4) -> str:
 
 def paper_section(folder: Path) -> str:
     rows = []
+    write_comparison_csv(folder)
     for r in comparison_rows(folder):
         diff = f"{100 * r['relative_difference']:+.1f} %" if r["relative_difference"] is not None else "-"
         rows.append([_e(r["what"]), _e(r["where"]), _e(format_value(r["paper"], r["unit"])),
@@ -110,11 +132,13 @@ def paper_section(folder: Path) -> str:
 def fem_section(folder: Path) -> str:
     summaries = {bc: _json(folder / "fem" / bc / "summary.json") for bc in FEM_CONDITIONS}
     if not any(summaries.values()):
-        return _missing("The FEM platen study (fem/)", f"cubestudy fem --out {folder / 'fem'}")
-    parts = [("<p>The 5 cm linear-elastic cube, top platen moved down by strain x L, under the paper's three "
-              "platen conditions (section 4.1, Figs. 5-7). Each picture shows slices from the outer face to the "
-              "centre on one colour scale per picture. Fields for ParaView: <code>fem/&lt;condition&gt;/field.vtu"
-              "</code>.</p>")]
+        return _missing("The FEM platen study (fem/)", _command("cubestudy", "fem", "--out", folder / "fem"))
+    first = next(s for s in summaries.values() if s)
+    parts = [(f"<p>The linear-elastic cube of side {100 * first['side_m']:g} cm (E = {first['E_Pa'] / 1e9:g} GPa, "
+              f"nu = {first['nu']:g}: {_e(first.get('nu_note', ''))}), top platen moved down by strain x L = "
+              f"{first['strain']:g} x L, under the paper's three platen conditions (section 4.1, Figs. 5-7). Each "
+              "picture shows slices from the outer face to the centre on one colour scale per picture. Fields for "
+              "ParaView: <code>fem/&lt;condition&gt;/field.vtu</code>.</p>")]
     rows = []
     for bc, s in summaries.items():
         if s is None:
@@ -135,14 +159,15 @@ def fem_section(folder: Path) -> str:
 def dem_section(folder: Path) -> str:
     s = _json(folder / "dem" / "summary.json")
     if s is None:
-        return _missing("The DEM test (dem/)", f"cubestudy dem --out {folder / 'dem'}")
+        return _missing("The DEM test (dem/)", _command("cubestudy", "dem", "--out", folder / "dem"))
+    config = _toml(folder / "dem" / "config.toml")
     regions = s.get("crack_regions", {})
     rows = [
         ["particles", f"{s.get('n_particles')}"],
         ["bonds at the start", f"{s.get('n_bonds', '-')}"],
         ["E (Etan50)", _si(s.get("E_Pa"), "GPa", 1e9)],
         ["peak stress", _si(s.get("peak_stress_Pa"), "MPa", 1e6)],
-        ["strain at peak", _si(s.get("strain_at_peak"), "", 1, 3)],
+        ["strain at peak", _si(s.get("strain_at_peak"), "(1)", 1, 3)],
         ["cracks (tensile / shear)",
          f"{s['cracks'].get('tensile', '-')} / {s['cracks'].get('shear', '-')}" if "cracks" in s else "-"],
         *[[f"crack relative density: {r}", f"{v['relative_density']:.2f}"] for r, v in regions.items()
@@ -150,7 +175,9 @@ def dem_section(folder: Path) -> str:
         ["time step", _si(s.get("dt_s"), "s")],
         ["wall time", _si(s.get("wall_time_s"), "s", 1, 3)],
     ]
-    return ("<p>The 2-D bonded-particle specimen crushed between bonded platens at constant speed (section 4.2). "
+    platen = config.get("platen", "?")
+    return (f"<p>The 2-D bonded-particle specimen crushed between {_e(platen)} platens at constant speed "
+            f"{config.get('platen_speed_m_s', float('nan')):g} m/s (section 4.2). "
             "Crack segments red (tensile) and blue (shear) where the bond broke; force chains black (compression) "
             "and red (tension), width proportional to the force. Particles for ParaView: "
             "<code>dem/particles.vtu</code>, contacts: <code>dem/contacts.vtu</code>, curve: "
@@ -166,26 +193,32 @@ def dem_section(folder: Path) -> str:
 def curves_section(folder: Path) -> str:
     rec = _json(folder / "compare" / "reconciliation.json")
     if rec is None:
-        return _missing("The reconciliation (compare/reconciliation.json)", f"cubestudy reproduce --out {folder}")
+        return _missing("The reconciliation (compare/reconciliation.json)", _command("cubestudy", "reproduce", "--out",
+                                                                                     folder))
     t = rec["table"]
     measures = {"E_Pa": ("Young's modulus: lab and DEM Etan50, FEM apparent", 1e9, "GPa"),
                 "strength_Pa": ("strength: lab and DEM peak, FEM onset of failure", 1e6, "MPa"),
-                "strain_at_peak": ("strain at peak (FEM: at the onset)", 1, ""),
+                "strain_at_peak": ("strain at peak (FEM: at the onset)", 1, "(1)"),
                 "post_peak_slope_Pa": ("post-peak secant slope", 1e9, "GPa")}
     rows = []
     for key, (name, k, unit) in measures.items():
-        rows.append([_e(name)] + [_si(t[key][side], unit, k) for side in ("lab", "fem", "dem")])
+        rows.append([_e(name)] + [_si(t.get(key, {}).get(side), unit, k) for side in ("lab", "fem", "dem")])
     notes = "".join(f"<li>{_e(v)}</li>" for v in rec.get("notes", {}).values())
     figures = _rows([_figure(folder, "compare/curves.png", "Stress-strain: lab (paper record), FEM, DEM")], 2)
-    if (folder / "compare" / "curves-lab.png").exists():
+    lab_png, dem_curve = folder / "compare" / "curves-lab.png", folder / "dem" / "curve.csv"
+    if lab_png.exists() and dem_curve.exists() and lab_png.stat().st_mtime < dem_curve.stat().st_mtime:
+        figures += _note("compare/curves-lab.png is older than the DEM curve: not shown; redraw it with "
+                         + _command("cubestudy", "report", "--out", folder, "--lab", "LAB_FILES"))
+    elif lab_png.exists():
         figures += "<div class='row'>" + _figure(folder, "compare/curves-lab.png", "Measured lab curves (cubestudy "
                                                  "report --lab) beside FEM and DEM: absolute and normalised by each "
                                                  "peak") + "</div>"
     return ("<p>The same measures for the lab (the paper's record), the FEM (fixed platens) and the DEM. Table: "
             "<code>compare/reconciliation.json</code>.</p>"
             + _table(["measure", "lab", "FEM", "DEM"], rows, {1, 2, 3})
-            + "<p>Failure pattern:</p><ul>" + "".join(f"<li><b>{side.upper()}</b>: {_e(t['failure_pattern'][side])}"
-                                                     f"</li>" for side in ("lab", "fem", "dem")) + "</ul>"
+            + "<p>Failure pattern:</p><ul>" + "".join(
+                f"<li><b>{side.upper()}</b>: {_e(t.get('failure_pattern', {}).get(side, '-'))}</li>"
+                for side in ("lab", "fem", "dem")) + "</ul>"
             + f"<ul class='meta'>{notes}</ul>{figures}")
 
 
@@ -200,12 +233,13 @@ def lab_section(folder: Path) -> str | None:
         for group, g in sorted(groups.items()):
             if not isinstance(g, dict):
                 continue
-            rows.append([_e(mix), _e(group), f"{g['n_used']} of {g['n']}",
+            rows.append([_e(mix), _e(group), f"{g.get('n_used', '-')} of {g.get('n', '-')}",
                          _si(g.get("mean_strength_Pa"), "MPa", 1e6), _si(g.get("mean_E_tan50_crosshead_Pa"), "GPa", 1e9),
                          _si(g.get("mean_E_secant_en12390_13_extensometer_Pa"), "GPa", 1e9),
                          _si(g.get("mean_E_lab_xml_Pa"), "GPa", 1e9), _si(g.get("mean_toe_m"), "mm", 1e-3, 3)])
     bad = "".join(f"<li>{_e(b['error'])}</li>" for b in s.get("bad_files", []))
-    plots = "".join(_figure(folder, f"lab/{p}", f"All curves of {Path(p).stem[7:]}") for p in s["files"]["plots"])
+    plots = "".join(_figure(folder, f"lab/{p}", f"All curves of {Path(p).stem.removeprefix('curves_')}")
+                    for p in s.get("files", {}).get("plots", []))
     return ("<p>Measured records processed as EN 12390 / ISRM practice (<code>lab/specimens.csv</code>, one row "
             "per specimen; flagged specimens are left out of the means).</p>"
             + _table(["mix", "test", "specimens used", "strength", "Etan50 crosshead",
@@ -219,16 +253,19 @@ def dimension_section(folder: Path) -> str:
     d = _json(folder / "compare" / "dimension.json")
     h = _json(folder / "compare" / "hotspots.json")
     if d is None and h is None:
-        return _missing("The dimension and hot-spot comparisons", f"cubestudy reproduce --out {folder}")
+        return _missing("The dimension and hot-spot comparisons", _command("cubestudy", "reproduce", "--out", folder))
     text = []
-    if d is not None:
+    if d is not None and "misfit_rms" in d:
         m = d["misfit_rms"]
         text.append(f"Shape misfit of the DEM's cell-averaged sigma_yy before the first crack against the 2-D FEM: "
                     f"plane stress {m['plane_stress']:.3f}, plane strain {m['plane_strain']:.3f}, against the DEM's "
                     f"own cell scatter {d['dem_cell_scatter_cv']:.3f} (all 1).")
     if h is not None:
-        text.append(f"{100 * h['early_cracks_in_hot_spots']:.0f} % of the DEM's pre-peak cracks lie in the FEM's "
-                    f"hottest 10 % of failure index.")
+        share = h.get("early_cracks_in_hot_spots")
+        text.append("The DEM broke no bond before its peak, so there are no early cracks to set beside the FEM's "
+                    "hot spots." if share is None else
+                    f"{100 * share:.0f} % of the DEM's pre-peak cracks lie in the FEM's hottest 10 % of failure "
+                    f"index.")
     return ("<p>The paper's 'dimension simplification': a 2-D specimen stands for a 3-D cube. "
             + " ".join(_e(t) for t in text) + "</p><div class='row'>"
             + _figure(folder, "compare/dimension.png", "DEM cell stresses beside 2-D plane stress / plane strain FEM")
@@ -236,27 +273,53 @@ def dimension_section(folder: Path) -> str:
             + "</div>")
 
 
+def _specimen(specimen) -> str:
+    if isinstance(specimen, dict):
+        return f"{100 * specimen['width_m']:g} cm specimen, about {specimen.get('n_particles_mean', 0):.0f} disks"
+    return f"{specimen} specimen"
+
+
 def sweeps_section(folder: Path) -> str:
-    present = [name for name in SWEEP_FIGURES if (folder / name / "fit.json").exists()]
+    fits = {name: _json(folder / name / "fit.json") for name in SWEEP_FIGURES}
     calibration = _json(folder / "calibrate" / "calibration.json")
-    if not present and calibration is None:
+    if not any(fits.values()) and calibration is None:
         return _missing("The parametric studies and the calibration",
-                        f"cubestudy reproduce --out {folder} (without --skip-sweeps)")
+                        _command("cubestudy", "reproduce", "--out", folder) + " (without --skip-sweeps)")
     parts = [("<p>The paper's parametric studies as cached dask sweeps, error bars over seeds. Tables: "
               "<code>sweep-*/sweep.csv</code>, fits: <code>sweep-*/fit.json</code>.</p>")]
-    figures = []
+    figures, notes = [], []
     for name, (png, caption) in SWEEP_FIGURES.items():
-        if name in present:
-            figures.append(_figure(folder, f"{name}/{png}", caption))
-        else:
-            figures.append(f"<figure>{_missing(caption, f'cubestudy sweep {name[6:]}')}</figure>")
-    parts.append(_rows(figures, 2))
-    if calibration is not None:
-        found = calibration["found"]
-        parts.append(f"<h3>Calibration</h3><p>kn = {found['kn_N_m']:.4g} N/m and bond strength = "
-                     f"{found['bond_N']:.4g} N per m of thickness reach the lab's E and strength (paper: 9e8 N/m "
-                     f"and 2.2e4 N).</p>" + _rows([_figure(folder, "calibrate/calibration.png",
-                                                            "Calibration iterations")], 2))
+        fit = fits[name]
+        if fit is None:
+            figures.append(f"<figure>{_missing(caption, _command('cubestudy', 'sweep', name.removeprefix('sweep-'), '--out', folder / name))}</figure>")
+            continue
+        figures.append(_figure(folder, f"{name}/{png}", f"{caption} ({_specimen(fit.get('specimen'))}, "
+                                                        f"{fit.get('runs', '?')} runs)"))
+        if fit.get("model_version") != MODEL_VERSION:
+            notes.append(f"{name} was computed by another version of the DEM code ({fit.get('model_version')}, "
+                         f"this is {MODEL_VERSION}): rerun it to refresh")
+        if name == "sweep-surface" and "verdict" in fit:
+            notes.append(f"Fig. 15 dent: {fit['verdict']}")
+    parts.append(_rows(figures, 2) + "".join(_note(n) for n in notes))
+    if calibration is None:
+        parts.append("<h3>Calibration</h3>" + _missing("The calibration (calibrate/calibration.json)",
+                                                       _command("cubestudy", "calibrate", "--out",
+                                                                folder / "calibrate")))
+        return "".join(parts)
+    found, target = calibration["found"], calibration.get("targets", {})
+    achieved = calibration.get("achieved", {})
+    state = "converged" if calibration.get("converged") else "did NOT converge"
+    parts.append(
+        f"<h3>Calibration</h3><p>On the {_e(_specimen(calibration.get('specimen')))} at friction "
+        f"{target.get('friction_deg', float('nan')):g} deg, kn = {found['kn_N_m']:.4g} N/m and bond strength = "
+        f"{found['bond_N']:.4g} N per m of thickness give E = {_si(achieved.get('E_Pa'), 'GPa', 1e9)} "
+        f"(sd {_si(achieved.get('E_sd_Pa'), 'GPa', 1e9)}) and strength {_si(achieved.get('strength_Pa'), 'MPa', 1e6)} "
+        f"(sd {_si(achieved.get('strength_sd_Pa'), 'MPa', 1e6)}) against the targets "
+        f"{_si(target.get('E_Pa'), 'GPa', 1e9)} and {_si(target.get('strength_Pa'), 'MPa', 1e6)}; the iteration "
+        f"{state} ({calibration.get('model_runs', '?')} runs). The paper found kn = "
+        f"{format_value(calibration.get('paper', {}).get('kn_N_m'), 'N/m')} and bond "
+        f"{format_value(calibration.get('paper', {}).get('bond_N'), 'N')}.</p>"
+        + _rows([_figure(folder, "calibrate/calibration.png", "Calibration iterations")], 2))
     return "".join(parts)
 
 
@@ -287,11 +350,12 @@ def diagnosis_section(folder: Path) -> str | None:
 def files_section(folder: Path) -> str:
     kinds = (".csv", ".json", ".vtu", ".pvd", ".toml")
     files = sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*")
-                   if p.is_file() and p.suffix in kinds and "cache" not in p.parts)
-    items = "".join(f"<li><a href='{_e(f)}'>{_e(f)}</a></li>" for f in files)
+                   if p.is_file() and p.suffix in kinds and "cache" not in p.relative_to(folder).parts)
+    items = "".join(f"<li><a href='{_href(f)}'>{_e(f)}</a></li>" for f in files)
     items = f"<ul class='files'>{items}</ul>"
     return (f"<p>Open these elsewhere: CSV in a spreadsheet, VTU/PVD in ParaView, JSON and TOML in any editor. "
-            f"Every result folder holds the <code>config.toml</code> it was made with.</p>{items}")
+            f"The FEM and DEM folders hold the <code>config.toml</code> they were made with; sweeps and the "
+            f"calibration keep every run's configuration in their <code>cache/</code>.</p>{items}")
 
 
 def build_report(folder: Path, title: str = "cubestudy: the failure of a concrete cube", command: str = "") -> Path:
@@ -315,8 +379,8 @@ def build_report(folder: Path, title: str = "cubestudy: the failure of a concret
     nav = "".join(f"<a href='#{key}'>{_e(name)}</a>" for key, name, _ in sections)
     body = "".join(f"<section id='{key}'><h2>{_e(name)}</h2>{content}</section>" for key, name, content in sections)
     meta = (f"Yu, Tung &amp; Weng (2008), <i>The failure mechanism of a concrete cube</i>, reproduced from the "
-            f"results in this folder. Generated {time.strftime('%Y-%m-%d %H:%M:%S %Z')} on {_e(platform.node())} "
-            f"({_e(platform.machine())}, {os.cpu_count()} cores, Python {_e(platform.python_version())})"
+            f"results in this folder. Generated {time.strftime('%Y-%m-%d %H:%M:%S %Z')} on {_e(platform.machine())} "
+            f"with {os.cpu_count()} cores, Python {_e(platform.python_version())}, DEM code {MODEL_VERSION}"
             + (f" by <code>{_e(command)}</code>" if command else "") + ".")
     page = (f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{_e(title)}</title>"
             f"<meta name='viewport' content='width=device-width, initial-scale=1'>"

@@ -29,6 +29,7 @@ import numpy as np  # noqa: E402
 from atomicfiles import atomic_path, write_csv, write_json  # noqa: E402
 from dem.params import DemConfig  # noqa: E402
 
+from .paper import paper_value  # noqa: E402
 from .runs import MODEL_VERSION, Backend, ResultCache, execute, run_key  # noqa: E402
 
 QUICK = {"width_m": 0.03, "height_m": 0.03, "r_min_m": 0.45e-3}
@@ -36,8 +37,9 @@ QUICK = {"width_m": 0.03, "height_m": 0.03, "r_min_m": 0.45e-3}
 
 KS_OVER_KN = 2.083e5 / 1e6
 PAPER = {
-    "kn": {"slope": 2.123, "R2": 0.9969, "truss_quoted": 1.16},
-    "calibration": {"kn_N_m": 9e8, "bond_N": 2.2e4, "friction_deg": 20.0},
+    "kn": {"slope": paper_value("fig12_slope"), "R2": paper_value("fig12_R2"), "truss_quoted": paper_value("truss_slope")},
+    "calibration": {"kn_N_m": paper_value("calibrated_kn"), "bond_N": paper_value("calibrated_bond"),
+                    "friction_deg": paper_value("dem_friction")},
 }
 DEFAULT_VALUES = {
     "kn": [5e8, 7.5e8, 1e9, 1.5e9, 2e9],

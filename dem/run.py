@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Callable
 
 import numpy as np
+from pydantic import ValidationError
 
 from atomicfiles import write_csv, write_json, write_toml
 
@@ -51,12 +52,22 @@ def check_time_step(config: DemConfig) -> float:
 def _conflict(path: Path, config: DemConfig) -> str | None:
     """Why the state in ``path`` cannot be resumed with ``config`` and this code, or None if it can."""
     with np.load(path) as data:
-        if DemConfig.model_validate_json(str(data["config_json"])) != config:
-            return "was made with another configuration"
         made_by = str(data["model_version"]) if "model_version" in data else "an older version"
-    if made_by != MODEL_VERSION:
-        return f"was made by another version of the DEM code ({made_by}, this is {MODEL_VERSION})"
-    return None
+        if made_by != MODEL_VERSION:
+            return f"was made by another version of the DEM code ({made_by}, this is {MODEL_VERSION})"
+        try:
+            saved = DemConfig.model_validate_json(str(data["config_json"]))
+        except ValidationError:
+            return "holds a configuration this version cannot read"
+    return "was made with another configuration" if saved != config else None
+
+
+def check_resumable(config: DemConfig, out: Path, restart: bool = False) -> None:
+    """Raise RunConflict, before any computation, if ``out`` holds a state of another configuration or code."""
+    for f in (Path(out) / "genesis.npz", Path(out) / "checkpoint.npz"):
+        why = _conflict(f, config) if f.exists() and not restart else None
+        if why:
+            raise RunConflict(f"{f} {why}; use another --out or --restart")
 
 
 def run_test(config: DemConfig, out: Path, progress: Callable[[str], None] = print, restart: bool = False,
@@ -65,10 +76,7 @@ def run_test(config: DemConfig, out: Path, progress: Callable[[str], None] = pri
     out = Path(out)
     check_time_step(config)
     genesis_file, checkpoint_file, loading_file = out / "genesis.npz", out / "checkpoint.npz", out / "checkpoint-loading.npz"
-    for f in (genesis_file, checkpoint_file):
-        why = _conflict(f, config) if f.exists() and not restart else None
-        if why:
-            raise RunConflict(f"{f} {why}; use another --out or --restart")
+    check_resumable(config, out, restart)
     out.mkdir(parents=True, exist_ok=True)
     write_toml(out / "config.toml", config.model_dump())
     start = time.perf_counter()
@@ -113,6 +121,7 @@ def run_test(config: DemConfig, out: Path, progress: Callable[[str], None] = pri
     summary["wall_time_s"] = time.perf_counter() - start
     summary["particle_steps_per_s"] = timings["particle_steps_per_s"]
     summary["timings_s"] = timings
+    summary["model_version"] = MODEL_VERSION
     write_json(out / "summary.json", summary)
     return summary
 

@@ -19,7 +19,7 @@ CHROMIUM_FLAGS = ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-
 @dataclass
 class PageLoad:
     images: list[dict]  # src, complete, natural width and height (px)
-    console: list[dict]  # level, message
+    console: list[dict]  # level (Chromium: SEVERE, WARNING, INFO, DEBUG), message
     resources: list[str]  # URLs of the page's images, scripts, links and fetched resources
     title: str
     screenshot: Path
@@ -49,6 +49,7 @@ def load_page(page: Path, screenshot: Path) -> PageLoad:
     driver = webdriver.Chrome(service=Service(executable_path=driver_path), options=options)
     try:
         driver.set_page_load_timeout(60)
+        driver.set_script_timeout(60)
         driver.get(Path(page).resolve().as_uri())
         driver.execute_async_script(
             "const done = arguments[arguments.length - 1];"

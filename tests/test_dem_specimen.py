@@ -135,6 +135,10 @@ def test_a_state_from_another_configuration_or_code_version_is_not_resumed(tmp_p
     np.savez(tmp_path / "checkpoint.npz", **arrays)
     with pytest.raises(RunConflict, match="another version of the DEM code"):
         run_test(cfg, tmp_path, progress=lambda _: None, render=False)
+    del arrays["model_version"]  # written before checkpoints carried a version
+    np.savez(tmp_path / "checkpoint.npz", **arrays)
+    with pytest.raises(RunConflict, match="an older version"):
+        run_test(cfg, tmp_path, progress=lambda _: None, render=False)
     assert run_test(cfg, tmp_path, progress=lambda _: None, render=False, restart=True)["steps"] > 0
 
 
