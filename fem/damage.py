@@ -109,7 +109,7 @@ class DamageConfig(BaseModel):
     regularise: bool = _param(True, "-", "crack-band regularisation: h = element size (True) or reference_length_m")
     reference_length_m: float = _param(2.5e-3, "m", "band width h of the unregularised law (regularise = False); "
                                        "default: the paper's element, 50 mm / 20", gt=0, le=10)
-    max_damage: float = _param(0.999, "1", "cap on d: the residual stiffness (1 - d) E keeps the secant matrix "
+    max_damage: float = _param(0.9999, "1", "cap on d: the residual stiffness (1 - d) E keeps the secant matrix "
                                "positive definite", gt=0, lt=1)
     step_strain: float = _param(2.5e-4, "1", "first platen increment after the onset of damage, as nominal strain",
                                 gt=0, le=0.01)

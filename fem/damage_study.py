@@ -208,7 +208,7 @@ def summary(run: DamageRun, solver: DamageSolver, config: FemConfig, damage: Dam
     H, A = config.side_m, config.side_m**2
     first = next((r for r in run.records if r.damaged_points), None)
     onset_element, onset_point = run.onset_point
-    onset_xyz = solver.system.basis.global_coordinates().value[:, onset_element, onset_point]
+    onset_xyz = np.asarray(solver.system.basis.global_coordinates())[:, onset_element, onset_point]
     elastic = run.records[0]
     end = run.records[-1]
     peak = run.peak

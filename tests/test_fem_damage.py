@@ -1,0 +1,179 @@
+"""Verification of the continuum damage model and its displacement-controlled solver (issue 7).
+
+1. One element in uniaxial tension: the stress peaks at the tensile limit and the
+   softening dissipates the fracture energy per unit area (tolerance 1 %).
+2. Below the first damage threshold the damage solver returns the elastic
+   solution of :func:`fem.platens.solve_condition` (round-off tolerance).
+3. Mesh regularisation: an imperfect bar in tension dissipates the same energy
+   on two meshes (h = 5 and 2.5 mm) to within 3 % with the crack band; without
+   it the energy changes by more than 30 % (it halves). The band, held
+   laterally by its undamaged neighbours, is strained nearly uniaxially, so its
+   stiffness is the constrained modulus M = E (1 - nu) / ((1 + nu)(1 - 2 nu))
+   = 1.11 E rather than E, and it dissipates about (E / M) G_f = 0.9 G_f per
+   unit area (tolerance 5 %), where a free element dissipates G_f exactly.
+4. The study writes a ParaView series that meshio reads back and a curve with units.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+
+import meshio
+import numpy as np
+import pytest
+from skfem import MeshHex
+
+from fem.damage import DamageConfig
+from fem.damage_solve import DamageNotConverged, DamageSolver
+from fem.damage_study import run_damage_study
+from fem.elasticity import assemble
+from fem.mesh import cube_mesh
+from fem.params import FemConfig
+from fem.platens import reactions, solve_condition
+
+E, NU = 3.269e9, 0.2
+QUIET = {"progress": lambda _: None}
+
+
+@dataclass(frozen=True)
+class Bar:
+    """A b x b x length prism along z with cubic elements of size length / cells_z (m)."""
+
+    mesh: MeshHex
+    side_m: float  # the loading length (the platen code's historical name)
+    width_m: float
+
+    @property
+    def height_m(self) -> float:
+        return self.side_m
+
+    @property
+    def axis_m(self) -> tuple[float, float]:
+        return (self.width_m / 2, self.width_m / 2)
+
+
+def bar(width_m: float, length_m: float, h_m: float) -> Bar:
+    xy = np.linspace(0.0, width_m, round(width_m / h_m) + 1)
+    z = np.linspace(0.0, length_m, round(length_m / h_m) + 1)
+    return Bar(MeshHex.init_tensor(xy, xy, z), length_m, width_m)
+
+
+def test_one_element_tension_peaks_at_tensile_limit_and_dissipates_fracture_energy():
+    h = 2e-3
+    material = DamageConfig(fracture_energy_J_per_m2=100.0, max_step_strain=2e-3, stop_fraction=0.01)
+    solver = DamageSolver(assemble(cube_mesh(h, 1), E, NU), "both-frictionless", material)
+    run = solver.run(max_displacement_m=-0.2 * h, **QUIET)  # negative: extension
+    stress = -np.array([r.force_N for r in run.records]) / h**2
+    assert stress.max() == pytest.approx(material.tensile_limit_Pa, rel=1e-3)
+    assert run.stop_reason == "post_peak"
+    assert not run.nonconverged_steps
+    # work minus the energy still stored in the residual stiffness, per unit crack area
+    assert run.dissipated_J / h**2 == pytest.approx(material.fracture_energy_J_per_m2, rel=0.01)
+
+
+@pytest.mark.parametrize("bc", ["fixed", "top-frictionless", "both-frictionless"])
+def test_below_the_first_damage_threshold_the_result_is_the_elastic_solution(bc):
+    system = assemble(cube_mesh(0.05, 4), E, NU)
+    solver = DamageSolver(system, bc, DamageConfig())
+    onset = solver.run(max_displacement_m=1e-9, **QUIET).onset_displacement_m
+    delta = 0.8 * onset
+    run = solver.run(max_displacement_m=delta, **QUIET)
+    assert run.stop_reason == "max_strain"
+    assert not run.final_state.d.any()
+    elastic = solve_condition(system, bc, delta)
+    assert np.allclose(run.final_state.u, elastic.u, rtol=0, atol=1e-9 * np.abs(elastic.u).max())
+    assert run.records[-1].force_N == pytest.approx(-reactions(system, elastic.u)["top_z_N"], rel=1e-9)
+    # and the onset is where the loading index of that elastic field reaches 1
+    assert solver.loading_index_of(elastic.u * onset / delta).max() == pytest.approx(1.0, rel=1e-9)
+
+
+def _imperfect_bar_energy(h_m: float, regularise: bool) -> tuple[float, list[int]]:
+    """Energy (J) dissipated by a 10 x 10 x 40 mm bar pulled to 1 % of its peak; strength 10 % low near z = 14.8 mm."""
+    width, length = 0.01, 0.04
+    geometry = bar(width, length, h_m)
+    system = assemble(geometry, E, NU)
+    z = geometry.mesh.p[2, geometry.mesh.t].mean(axis=0)
+    scale = 1.0 - 0.1 * np.maximum(0.0, 1.0 - np.abs(z - 0.37 * length) / 0.01)
+    material = DamageConfig(regularise=regularise, reference_length_m=5e-3, stop_fraction=0.01,
+                            max_step_strain=2e-3, max_damage=1 - 1e-6)
+    run = DamageSolver(system, "both-frictionless", material, strength_scale=scale).run(
+        max_displacement_m=-0.25 * length, **QUIET)
+    assert run.stop_reason == "post_peak"
+    return run.dissipated_J, run.nonconverged_steps
+
+
+def test_crack_band_makes_the_dissipated_energy_mesh_independent():
+    area = 0.01**2
+    G_f = DamageConfig().fracture_energy_J_per_m2
+    coarse, bad_coarse = _imperfect_bar_energy(5e-3, regularise=True)
+    fine, bad_fine = _imperfect_bar_energy(2.5e-3, regularise=True)
+    assert not bad_coarse and not bad_fine
+    assert abs(fine / coarse - 1) < 0.03
+    constrained = (1 + NU) * (1 - 2 * NU) / (1 - NU)  # E / M
+    assert coarse / area == pytest.approx(constrained * G_f, rel=0.05)
+    # without regularisation the band's softening law is that of a 5 mm element: the finer band dissipates half
+    plain_coarse, _ = _imperfect_bar_energy(5e-3, regularise=False)
+    plain_fine, _ = _imperfect_bar_energy(2.5e-3, regularise=False)
+    assert plain_coarse == pytest.approx(coarse, rel=1e-6)  # same band width on the 5 mm mesh
+    assert plain_fine / plain_coarse < 0.7
+
+
+def test_coulomb_platens_match_the_elastic_contact_solution_below_the_onset():
+    system = assemble(cube_mesh(0.05, 4), E, NU)
+    solver = DamageSolver(system, "coulomb", DamageConfig(), mu=0.3)
+    delta = 0.8 * solver.run(max_displacement_m=1e-9, **QUIET).onset_displacement_m
+    run = solver.run(max_displacement_m=delta, **QUIET)
+    admm = solve_condition(system, "coulomb", delta, mu=0.3, contact_tol=1e-10)
+    # penalty stick (1000 x the matrix diagonal) against the ADMM solution: the force to 0.1 %
+    assert run.records[-1].force_N == pytest.approx(-reactions(system, admm.u)["top_z_N"], rel=1e-3)
+    assert 0 < run.friction["slip_fraction_top"] < 1
+
+
+def test_a_step_that_does_not_converge_is_reported_or_raises():
+    system = assemble(cube_mesh(0.05, 4), E, NU)
+    strict = {"max_iter": 2, "max_cutbacks": 0, "tol": 1e-13, "max_strain": 0.008}
+    messages = []
+    run = DamageSolver(system, "fixed", DamageConfig(**strict)).run(progress=messages.append)
+    assert run.nonconverged_steps
+    assert all(not r.converged for r in run.records if r.step in run.nonconverged_steps)
+    assert any(m.startswith("WARNING") and "did NOT converge" in m for m in messages)
+    with pytest.raises(DamageNotConverged, match="did NOT converge"):
+        DamageSolver(system, "fixed", DamageConfig(**strict, on_nonconverged="raise")).run(**QUIET)
+
+
+def test_snap_back_band_is_refused_with_a_clear_message():
+    with pytest.raises(ValueError, match="fracture_energy_J_per_m2 = 10 J/m\\^2.*snap back"):
+        DamageSolver(assemble(cube_mesh(0.05, 4), E, NU), "fixed", DamageConfig(fracture_energy_J_per_m2=10.0))
+
+
+def test_bad_parameters_name_value_range_and_unit():
+    with pytest.raises(ValueError, match="shear_retention_Pa = 1.2e\\+07 must be below shear_limit_Pa"):
+        DamageConfig(shear_retention_Pa=12e6)
+    with pytest.raises(ValueError, match="tensile_limit_Pa"):
+        DamageConfig(tensile_limit_Pa=-1.0)
+
+
+def test_study_writes_a_series_meshio_reads_and_a_curve_with_units(tmp_path):
+    config = FemConfig(cells=4)
+    material = DamageConfig(max_strain=0.012)
+    data = run_damage_study(config, material, tmp_path, render=False, **QUIET)
+    header = (tmp_path / "curve.csv").read_text().splitlines()[0].split(",")
+    assert header[:6] == ["step", "displacement_m", "force_N", "strain", "stress_Pa", "iterations"]
+    assert "converged" in header
+    rows = np.genfromtxt(tmp_path / "curve.csv", delimiter=",", names=True, dtype=None, encoding="utf-8")
+    assert len(rows) == data["steps"] + 1
+    assert rows["force_N"].max() == pytest.approx(data["peak"]["force_N"])
+    series = ET.parse(tmp_path / "damage.pvd").getroot().find("Collection")
+    files = [d.get("file") for d in series]
+    times = [float(d.get("timestep")) for d in series]
+    assert times == sorted(times) and times[-1] == pytest.approx(data["end"]["displacement_m"])
+    last = meshio.read(tmp_path / files[-1])
+    assert last.cells_dict["hexahedron"].shape == (64, 8)
+    damage = last.cell_data_dict["damage"]["hexahedron"]
+    assert damage.shape == (64,) and damage.max() > 0
+    assert last.point_data["displacement_m"].shape == (125, 3)
+    assert {"stress_Pa", "strain", "sigma_zz_Pa"} <= set(last.cell_data_dict)
+    assert data["onset"]["first_point_element_class"] == "corner"
+    assert data["parameters"]["fracture_energy_J_per_m2"]["paper_reading"]
+    assert not data["nonconverged_steps"]
