@@ -223,11 +223,12 @@ class StepRecord:
     step: int
     displacement_m: float
     force_N: float
-    iterations: int
+    iterations: int  # secant iterations of the accepted attempt
     converged: bool
     residual: float  # final |r_free| / |reactions|
     cutbacks: int
-    linear_iterations: int
+    iterations_all_attempts: int  # including the attempts that were cut back
+    linear_iterations: int  # CG iterations (1 per direct solve) of all attempts
     damaged_points: int
     max_damage: float
     work_J: float  # external work up to this step (trapezoidal in the steps)
@@ -237,7 +238,7 @@ class StepRecord:
 
 @dataclass
 class DamageRun:
-    """The result of :func:`solve_damage`."""
+    """The result of :meth:`DamageSolver.run`."""
 
     records: list[StepRecord]
     peak: StepRecord
@@ -429,7 +430,7 @@ class DamageSolver:
         while not stop_reason:
             remaining = abs(target - delta)
             size = remaining if remaining < 1.25 * step else step  # no sliver of a last step
-            cutbacks = 0
+            cutbacks, spent, spent_linear = 0, 0, 0
             while True:
                 new = delta + sign * size
                 guess = conv.u + (new - delta) / (delta - prev_delta) * (conv.u - prev_u)
@@ -437,10 +438,13 @@ class DamageSolver:
                     state, info = self.equilibrate(conv, guess, new)
                 except SolverError as err:
                     raise DamageNotConverged(f"step {len(records) + 1} at {new * 1e3:.4g} mm: {err}") from err
+                spent += info["iterations"]
+                spent_linear += info["linear_iterations"]
                 if info["converged"] or cutbacks == cfg.max_cutbacks or size / 2 < min_step:
                     break
                 cutbacks += 1
                 size /= 2
+            info = {**info, "iterations_all_attempts": spent, "linear_iterations": spent_linear}
             if not info["converged"]:
                 message = (f"step {len(records) + 1} at {new * 1e3:.4g} mm did NOT converge after {cutbacks} "
                            f"cutbacks ({info['iterations']} iterations, residual {info['residual']:.2e} > "
@@ -503,7 +507,8 @@ class DamageSolver:
     def _record(self, step: int, delta: float, info: dict, cutbacks: int, state: DamageState, work: float,
                 start: float) -> StepRecord:
         return StepRecord(step, float(delta), info["force_N"], info["iterations"], bool(info["converged"]),
-                          info["residual"], cutbacks, info["linear_iterations"], int((state.d > 0).sum()),
+                          info["residual"], cutbacks, info.get("iterations_all_attempts", info["iterations"]),
+                          info["linear_iterations"], int((state.d > 0).sum()),
                           float(state.d.max()), float(work), info["stored_J"], time.perf_counter() - start)
 
     def _friction_summary(self, state: DamageState) -> dict:

@@ -37,7 +37,7 @@ from .mesh import CubeMesh, cube_mesh
 from .params import NU_NOT_IN_PAPER, FemConfig
 
 CURVE_COLUMNS = ["step", "displacement_m", "force_N", "strain", "stress_Pa", "iterations", "converged", "residual",
-                 "cutbacks", "linear_iterations", "damaged_points", "max_damage", "work_J", "stored_J", "wall_s"]
+                 "cutbacks", "iterations_all_attempts", "linear_iterations", "damaged_points", "max_damage", "work_J", "stored_J", "wall_s"]
 """curve.csv columns: force and stress compression positive; ``converged`` is true/false; residual is relative."""
 
 HEAVY = 0.5
@@ -194,9 +194,10 @@ def run_damage_study(config: FemConfig, damage: DamageConfig, out: Path, progres
 
 def write_curve(run: DamageRun, config: FemConfig, path: Path) -> None:
     H, A = config.side_m, config.side_m**2
-    rows = [[0, 0.0, 0.0, 0.0, 0.0, 0, "true", 0.0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0]]
+    rows = [[0, 0.0, 0.0, 0.0, 0.0, 0, "true", 0.0, 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0]]
     rows += [[r.step, r.displacement_m, r.force_N, r.displacement_m / H, r.force_N / A, r.iterations,
-              "true" if r.converged else "false", r.residual, r.cutbacks, r.linear_iterations, r.damaged_points,
+              "true" if r.converged else "false", r.residual, r.cutbacks, r.iterations_all_attempts,
+              r.linear_iterations, r.damaged_points,
               r.max_damage, r.work_J, r.stored_J, r.wall_s] for r in run.records]
     write_csv(path, CURVE_COLUMNS, rows)
 
@@ -261,6 +262,7 @@ def summary(run: DamageRun, solver: DamageSolver, config: FemConfig, damage: Dam
         "steps": len(records),
         "iterations": int(sum(r.iterations for r in records)),
         "iterations_max_per_step": int(max(r.iterations for r in records)),
+        "iterations_all_attempts": int(sum(r.iterations_all_attempts for r in records)),
         "linear_iterations": int(sum(r.linear_iterations for r in records)),
         "cutbacks": int(sum(r.cutbacks for r in records)),
         "nonconverged_steps": run.nonconverged_steps,

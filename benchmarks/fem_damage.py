@@ -1,0 +1,64 @@
+"""Benchmark: the 20^3 fixed-platen damage run past the peak (issue 7), files and pictures included.
+
+Run by hand:  python benchmarks/fem_damage.py [CASE ...]   (default: brittle paper; CELLS via --cells N)
+
+Cases (``fem.damage.DamageConfig`` overrides):
+
+- ``brittle``: concrete-like fracture energy G_f = 100 J/m^2 and shear retention
+  0.03 f_s; falls below 50 % of the peak: the timed "run to 50 % post-peak";
+- ``paper``: the paper's four numbers as read in ``fem.damage`` (G_f = 8000 J/m^2,
+  tau_r = 4.5 MPa): so ductile, and its retained shear strength so high, that the
+  force never falls to 50 % of the peak; it runs to ``max_strain`` (5 %).
+
+Target (issue 7, 2-core machine): the run to 50 % post-peak at 20^3 under 5 minutes.
+"""
+
+from __future__ import annotations
+
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from fem.damage import DamageConfig
+from fem.damage_study import run_damage_study
+from fem.params import FemConfig
+
+CASES = {
+    "brittle": {"fracture_energy_J_per_m2": 100.0, "shear_retention_Pa": 0.03 * 10.5e6},
+    "paper": {},
+}
+
+
+def run_case(name: str, cells: int) -> dict:
+    config, damage = FemConfig(cells=cells), DamageConfig(**CASES[name])
+    with tempfile.TemporaryDirectory() as out:
+        start = time.perf_counter()
+        data = run_damage_study(config, damage, Path(out), progress=lambda _: None)
+        wall = time.perf_counter() - start
+    end = data["end"]
+    print(f"{name:8s} {cells}^3: {wall:6.1f} s wall ({data['timings_s']['solve']:.1f} s solve, "
+          f"{data['timings_s']['files']:.1f} s files, {data['timings_s']['render']:.1f} s pictures); "
+          f"{data['steps']} steps, {data['iterations']} secant iterations (at most {data['iterations_max_per_step']} "
+          f"per step; {data['iterations_all_attempts']} with the cut-back attempts), {data['linear_iterations']} CG "
+          f"iterations, not converged: {data['nonconverged_steps'] or 'none'}")
+    print(f"{'':8s} peak {data['peak']['force_N'] / 1e3:.2f} kN = {data['peak']['nominal_stress_Pa'] / 1e6:.2f} MPa "
+          f"at {data['peak']['displacement_m'] * 1e3:.3f} mm; end {end['fraction_of_peak']:.0%} of the peak at "
+          f"{end['displacement_m'] * 1e3:.3f} mm ({end['stop_reason']})")
+    return data
+
+
+def main(argv: list[str]) -> None:
+    cells = 20
+    if "--cells" in argv:
+        at = argv.index("--cells")
+        cells = int(argv[at + 1])
+        argv = argv[:at] + argv[at + 2:]
+    for name in argv or ["brittle", "paper"]:
+        if name not in CASES:
+            raise SystemExit(f"case {name!r} is not one of {', '.join(CASES)}")
+        run_case(name, cells)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
