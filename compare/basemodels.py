@@ -1,0 +1,191 @@
+"""The simulation side of a diagnosis: what a model predicts for one lab record, with effects switched on.
+
+- ``ElasticBase``: the linear-elastic FEM specimen (``compare.effects.FemSpec``)
+  of modulus E and material strength (uniaxial compressive strength) UCS.
+  It replays the lab record's stress history (cycles included) as strain =
+  stress / E_app, E_app = E x the FEM's apparent-modulus ratio, and fails
+  at UCS x the FEM's capacity ratio (a strength test's curve runs on to that
+  stress if the record failed below it). Without a record it loads a ramp.
+  E and UCS are the specimen's own (fitted with the effects, ``None``) or a
+  simulation's (a FEM result folder).
+- ``CurveBase``: a fixed curve: a DEM run (re-simulated for its effects from
+  its configuration, ``compare.effects.dem_runs``), a bare curve CSV, or the
+  specimen's own strain measured by its extensometers (``measured``).
+
+``load_sim`` reads a FEM or DEM result folder (``config.toml`` +
+``summary.json``) or a curve CSV (``strain`` and ``stress_Pa`` or
+``stress_MPa`` columns).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import tomllib
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from . import effects as fx
+from .features import Curve
+
+RAMP_POINTS = 200
+
+
+@dataclass
+class ElasticBase:
+    """Linear-elastic FEM specimen; E_Pa / ucs_Pa None where they are fitted per specimen / material."""
+
+    spec: fx.FemSpec
+    E_Pa: float | None
+    ucs_Pa: float | None
+    history_Pa: np.ndarray | None
+    lab_failed: bool
+    meta: dict
+    kind: str = "fem"
+    label: str = "linear-elastic FEM"
+
+    def spec_with(self, resim: list) -> fx.FemSpec:
+        spec = self.spec
+        for effect, values in resim:
+            spec = effect.fem_spec(spec, values)
+        return spec
+
+    def curve(self, resim: list, E_Pa: float | None = None, ucs_Pa: float | None = None, exact: bool = False) -> Curve:
+        """The model's curve with the re-simulation effects ``resim`` [(effect, values)] switched on."""
+        r = fx.fem_response(self.spec_with(resim), exact=exact)
+        E = (E_Pa or self.E_Pa) * r.E_ratio
+        ucs = ucs_Pa or self.ucs_Pa
+        strength = ucs * r.capacity_ratio if ucs else np.inf  # a specimen of unknown strength does not fail
+        s = self.history_Pa
+        if s is None:
+            if not np.isfinite(strength):
+                raise ValueError("a model loaded without a lab history needs its strength (ucs_Pa)")
+            s, failed = np.linspace(0.0, strength, RAMP_POINTS), True
+        elif self.lab_failed:
+            s = s[: int(np.argmax(s)) + 1]
+            failed = True
+            if strength <= s.max():
+                j = int(np.argmax(s >= strength))
+                s = np.concatenate([s[:j], [strength]])
+            else:
+                s = np.concatenate([s, np.linspace(s[-1], strength, 50)[1:]])
+        else:
+            failed = strength < s.max()
+            if failed:
+                j = int(np.argmax(s >= strength))
+                s = np.concatenate([s[:j], [strength]])
+        return Curve(s / E, s, failed=failed, post_peak=False, meta=dict(self.meta), label=self.label)
+
+    def factors(self, resim: list) -> fx.Response:
+        return fx.fem_response(self.spec_with(resim))
+
+
+@dataclass
+class CurveBase:
+    """A fixed model curve (DEM run, curve CSV, or the extensometer strain); DEM runs re-simulate their effects."""
+
+    curve0: Curve
+    kind: str
+    config: object | None = None
+    table_folder: Path | None = None
+    backend: object | None = None
+    progress: object = print
+    label: str = ""
+    tables: dict = field(default_factory=dict)
+
+    def table(self, effect: fx.Effect) -> fx.CurveTable:
+        """The DEM response table of ``effect`` (runs cached in ``table_folder``)."""
+        if effect.name not in self.tables:
+            from .runs import Backend
+
+            grid = fx.DEM_GRIDS[effect.name]
+            configs = [self.config.model_copy(update=effect.dem_overrides(v)) for v in grid]
+            runs = fx.dem_runs(configs, self.table_folder, self.backend or Backend("serial"), self.progress)
+            curves = [replace(fx.run_curve(r), meta=dict(self.curve0.meta)) for r in runs]
+            self.tables[effect.name] = fx.CurveTable(np.array(grid), curves, log=effect.params[0].log)
+        return self.tables[effect.name]
+
+    def curve(self, resim: list, E_Pa: float | None = None, ucs_Pa: float | None = None, exact: bool = False) -> Curve:
+        if not resim:
+            return self.curve0
+        if len(resim) > 1:
+            raise ValueError("a DEM curve takes one re-simulation effect at a time (its tables are 1-D)")
+        effect, values = resim[0]
+        if effect.name == "dimension":
+            return dem_dimension(self.curve0, values, self.config)
+        return self.table(effect)(values[effect.params[0].name])
+
+
+def dem_dimension(curve: Curve, values: dict, config) -> Curve:
+    """A 2-D DEM curve scaled to another dimension by the FEM's ratios (the DEM taken as plane stress)."""
+    condition = "both-frictionless" if config is not None and config.platen == "frictionless" else "fixed"
+    nu = 0.2
+    square = fx.FemSpec("square", 1.0, nu, condition, mode="plane-stress")
+    r0 = fx.fem_response(square)
+    r1 = fx.fem_response(fx.DIMENSION.fem_spec(square, values))
+    rs, re = r1.capacity_ratio / r0.capacity_ratio, r1.E_ratio / r0.E_ratio
+    return replace(curve, strain=curve.strain * rs / re, stress_Pa=curve.stress_Pa * rs)
+
+
+# ---------------------------------------------------------------------------------------------- simulations
+
+
+@dataclass
+class Sim:
+    """A simulation given by the user: its kind, a description, and how to make a base for a record."""
+
+    kind: str
+    path: Path
+    description: str
+    fem_spec: fx.FemSpec | None = None
+    E_Pa: float | None = None
+    ucs_Pa: float | None = None
+    curve: Curve | None = None
+    config: object | None = None
+
+
+def load_sim(path: Path) -> Sim:
+    """A FEM result folder, a DEM result folder, or a curve CSV."""
+    path = Path(path)
+    if path.is_dir():
+        config_file, summary_file = path / "config.toml", path / "summary.json"
+        if not (config_file.exists() and summary_file.exists()):
+            raise FileNotFoundError(f"{path}: a result folder needs config.toml and summary.json "
+                                    "(a `cubestudy fem` or `cubestudy dem` output)")
+        config = tomllib.loads(config_file.read_text())
+        summary = json.loads(summary_file.read_text())
+        if "bc" in config:
+            from fem.params import FemConfig
+
+            c = FemConfig.model_validate(config)
+            spec = fx.FemSpec("prism", 1.0, c.nu, c.bc, c.mu if c.bc == "coulomb" else 0.0)
+            return Sim("fem", path, f"FEM cube {c.side_m:g} m, {c.bc}, E = {c.E_Pa / 1e9:.4g} GPa, nu = {c.nu:g}",
+                       fem_spec=spec, E_Pa=c.E_Pa, ucs_Pa=c.failure.uniaxial_compressive_strength_Pa, config=c)
+        from dem.params import DemConfig
+
+        c = DemConfig.model_validate(config)
+        data = np.loadtxt(path / "curve.csv", delimiter=",", skiprows=1, ndmin=2)
+        shares = {r: summary["crack_regions"][r]["share"] for r in ("cones", "skins", "core")}
+        curve = Curve(*fx.from_zero(data[:, 3], data[:, 4]), pattern=shares, label=path.name,
+                      meta={"height_m": c.height_m, "area_m2": c.width_m * c.thickness_m})
+        return Sim("dem", path, f"DEM {summary['n_particles']} disks, platens {c.platen}, kn = {c.kn_N_m:.4g} N/m",
+                   curve=curve, config=c)
+    return Sim("curve", path, f"curve {path.name}", curve=read_curve_csv(path))
+
+
+def read_curve_csv(path: Path) -> Curve:
+    """A curve CSV: a ``strain`` (or ``axial_strain``) column and ``stress_Pa`` / ``stress_MPa`` (or axial_...)."""
+    with open(path, encoding="utf-8-sig") as f:
+        rows = list(csv.reader(f))
+    names = [n.strip() for n in rows[0]]
+    strain_col = next((i for i, n in enumerate(names) if n in ("strain", "axial_strain")), None)
+    stress_col = next((i for i, n in enumerate(names) if n in ("stress_Pa", "axial_stress_Pa", "stress_MPa",
+                                                               "axial_stress_MPa")), None)
+    if strain_col is None or stress_col is None:
+        raise ValueError(f"{path}: a curve CSV needs a strain column (strain, axial_strain) and a stress column "
+                         f"(stress_Pa, stress_MPa); found {names}")
+    data = np.array([[float(r[strain_col]), float(r[stress_col])] for r in rows[1:] if r], dtype=float)
+    factor = 1e6 if names[stress_col].endswith("_MPa") else 1.0
+    return Curve(data[:, 0], data[:, 1] * factor, label=Path(path).name, meta={})

@@ -1,0 +1,317 @@
+"""Features of a compression curve and the one misfit measure of the sim-to-real diagnosis.
+
+A curve is stress (Pa, compression positive) against strain (1, shortening
+over height, zero at the start of loading), in time order: a monotone test,
+a test past its peak, or the load cycles of an E-modulus test.
+
+Features (``FEATURES``), each measured the same way on the simulation and on
+the lab record:
+
+- ``toe_strain`` (1): where the tangent at 50 % of the peak (``dem.curve``,
+  the ISRM tangent line) meets zero stress; the seating ("toe") over height;
+- ``E_tan50_Pa``: the ISRM tangent modulus at 50 % of the peak (``dem.curve``);
+- ``E_sec50_Pa``: the secant from the origin to 50 % of the peak;
+- ``E_cycle_Pa``: the EN 12390-13 stabilised secant of the last load cycle
+  (``compare.lab_processing.last_cycle``; E-modulus tests only);
+- ``peak_stress_Pa``, ``strain_at_peak`` (1);
+- ``energy_to_peak_J_m3``: the area under the curve up to the peak;
+- ``post_peak_slope_Pa``: the secant from the peak to the first post-peak
+  point at ``POST_PEAK_LEVEL`` of the peak (negative);
+- ``residual_strength_Pa``: the stress on the post-peak branch at
+  ``RESIDUAL_AT`` x the strain at peak;
+- ``damage_cones``, ``damage_skins``, ``damage_core`` (1): the share of the
+  cracks (DEM) or damage in each region of ``dem.regions``, where known.
+
+A feature that a curve does not have is None (no cycles, a record that
+starts loaded has no toe or secant from the origin, a load-controlled test
+has no post-peak branch, an E-modulus test has no peak: its largest stress is
+an upper load).
+
+Misfit (``misfit``): the sum of squared residuals r_i = (f_sim - f_lab) /
+(s_i x ref_i) over the features that both sides have, where s_i is the
+feature's declared resolution (``Feature.scale``) and ref_i its reference
+magnitude taken from the lab side: the feature itself for moduli, stresses
+and energies, the lab's strain at peak for strains, 1 for the damage shares.
+A residual of 1 is a difference of one declared resolution; the misfit is a
+chi-square in those units. The post-peak slope enters through its inverse
+(the strain from the peak to ``POST_PEAK_LEVEL``), so that a vertical drop
+is a finite difference. Each feature belongs to one phase of the curve
+(``PHASES``), so the misfit splits into the phases' shares.
+
+Why it does not depend on sampling rate or curve length: band fits and the
+secant are taken on the curve up to its peak (the first loading of cycles) resampled at ``CANONICAL_POINTS``
+points of equal arc length in (strain / strain at peak, stress / peak), which a denser
+sampling of the same polyline reproduces; the area and the interpolations
+are exact on the polyline; every feature is defined on a window relative to
+the peak, so a record that runs on past that window (or stops after it)
+gives the same numbers; and the misfit is a sum over a fixed set of
+features, not over curve points.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from dem.curve import rising_end, tangent_line, tangent_modulus
+
+from .lab_processing import failed, last_cycle, loading_start, secant_modulus
+
+AT_PEAK = 0.98
+"""The strain at peak is where the rising branch first reaches this fraction of the peak."""
+POST_PEAK_LEVEL = 0.8
+"""The post-peak slope is the secant from the peak to the first point at this fraction of the peak."""
+RESIDUAL_AT = 1.5
+"""Residual strength: the stress on the post-peak branch at this multiple of the strain at peak."""
+CANONICAL_POINTS = 4000
+"""Points of the equal-arc-length resampling on which the band fits are taken."""
+MIN_POST_PEAK_SAMPLES = 3
+"""A lab record's softening branch is recorded if more samples than this lie between the peak and its drop."""
+LOADED_START = 0.05
+"""A curve whose first stress exceeds this fraction of its largest starts loaded (no toe, no secant from 0)."""
+
+PHASES = ("toe", "linear", "pre-peak", "post-peak", "pattern")
+"""Phases of the curve (and the failure pattern) that the features belong to."""
+
+
+@dataclass(frozen=True)
+class Feature:
+    """One feature: its unit, phase, the reference that normalises its difference, and its declared resolution."""
+
+    name: str
+    unit: str
+    phase: str
+    reference: str  # "self" (the lab value), "strain_at_peak" (the lab's), "one" (absolute)
+    scale: float
+    description: str
+
+
+FEATURES = (
+    Feature("toe_strain", "1", "toe", "strain_at_peak", 0.01, "seating: tangent at 50 % of the peak at zero stress"),
+    Feature("E_tan50_Pa", "Pa", "linear", "self", 0.01, "ISRM tangent modulus at 50 % of the peak"),
+    Feature("E_sec50_Pa", "Pa", "linear", "self", 0.01, "secant modulus from the origin to 50 % of the peak"),
+    Feature("E_cycle_Pa", "Pa", "linear", "self", 0.01, "EN 12390-13 stabilised secant of the last cycle"),
+    Feature("peak_stress_Pa", "Pa", "pre-peak", "self", 0.01, "peak stress"),
+    Feature("strain_at_peak", "1", "pre-peak", "strain_at_peak", 0.01, "strain at the peak"),
+    Feature("energy_to_peak_J_m3", "J/m3", "pre-peak", "self", 0.02, "area under the curve up to the peak"),
+    Feature("post_peak_slope_Pa", "Pa", "post-peak", "strain_at_peak", 0.02,
+            f"secant from the peak to {POST_PEAK_LEVEL:g} x peak (compared through its strain span)"),
+    Feature("residual_strength_Pa", "Pa", "post-peak", "peak", 0.02,
+            f"post-peak stress at {RESIDUAL_AT:g} x the strain at peak"),
+    Feature("damage_cones", "1", "pattern", "one", 0.03, "share of damage in the platen cones"),
+    Feature("damage_skins", "1", "pattern", "one", 0.03, "share of damage in the lateral skins"),
+    Feature("damage_core", "1", "pattern", "one", 0.03, "share of damage in the core"),
+)
+BY_NAME = {f.name: f for f in FEATURES}
+NAMES = tuple(f.name for f in FEATURES)
+
+
+@dataclass(frozen=True)
+class Curve:
+    """A stress-strain curve in time order (SI), with what it can tell.
+
+    ``failed``: the curve reaches a peak it cannot pass (a strength test or a
+    simulation to failure); False for E-modulus cycles, whose largest stress
+    is an upper load, not a strength. ``post_peak``: a softening branch is
+    recorded (False for load-controlled tests whose load drops at once).
+    ``pattern``: damage share per region (cones, skins, core), where known.
+    """
+
+    strain: np.ndarray
+    stress_Pa: np.ndarray
+    failed: bool = True
+    post_peak: bool = True
+    pattern: dict | None = None
+    label: str = ""
+    meta: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        strain, stress = np.asarray(self.strain, float), np.asarray(self.stress_Pa, float)
+        if strain.shape != stress.shape or strain.ndim != 1 or len(strain) < 3:
+            raise ValueError(f"a curve needs matching 1-D strain and stress arrays of at least 3 points "
+                             f"(got {strain.shape} and {stress.shape})")
+        if not (np.isfinite(strain).all() and np.isfinite(stress).all()):
+            raise ValueError("a curve has non-finite strain or stress values")
+        if stress.max() <= 0:
+            raise ValueError(f"a curve needs a positive (compressive) stress; largest is {stress.max():g} Pa")
+        object.__setattr__(self, "strain", strain)
+        object.__setattr__(self, "stress_Pa", stress)
+
+    def with_strain(self, strain: np.ndarray) -> Curve:
+        return replace(self, strain=np.asarray(strain, float))
+
+    @property
+    def peak_index(self) -> int:
+        return int(np.argmax(self.stress_Pa))
+
+
+def canonical(strain: np.ndarray, stress: np.ndarray, points: int = CANONICAL_POINTS) -> tuple[np.ndarray, np.ndarray]:
+    """The polyline resampled at ``points`` points of equal arc length in (strain / strain at peak, stress / peak).
+
+    Strain at peak is replaced by the strain span where it is not positive.
+    """
+    k = int(np.argmax(stress))
+    sx = strain[k] - strain[0] if strain[k] - strain[0] > 0 else max(float(np.ptp(strain)), 1e-300)
+    sy = stress[k]
+    step = np.hypot(np.diff(strain) / sx, np.diff(stress) / sy)
+    s = np.concatenate([[0.0], np.cumsum(step)])
+    keep = np.concatenate([[True], step > 0])
+    s, x, y = s[keep], strain[keep], stress[keep]
+    t = np.linspace(0.0, s[-1], points)
+    return np.interp(t, s, x), np.interp(t, s, y)
+
+
+def _first_crossing(x: np.ndarray, y: np.ndarray, level: float, start: int = 0, falling: bool = False) -> float | None:
+    """x where y first crosses ``level`` after index ``start`` (rising or falling), linearly interpolated."""
+    yy = y[start:]
+    hit = np.flatnonzero(yy <= level) if falling else np.flatnonzero(yy >= level)
+    if not len(hit):
+        return None
+    j = start + int(hit[0])
+    if j == start:
+        return float(x[j])
+    y0, y1 = y[j - 1], y[j]
+    w = (level - y0) / (y1 - y0) if y1 != y0 else 1.0
+    return float(x[j - 1] + w * (x[j] - x[j - 1]))
+
+
+def features(curve: Curve) -> dict[str, float | None]:
+    """Every feature of ``curve`` (SI, see the module docstring); None where the curve does not have it."""
+    e, s = curve.strain - curve.strain[0], curve.stress_Pa
+    out: dict[str, float | None] = dict.fromkeys(NAMES)
+    k = curve.peak_index
+    top = float(s[k])
+    loaded = s[0] > LOADED_START * top
+    end = k + 1 if curve.failed else rising_end(s)  # up to the peak (the first loading of cycles)
+    ce, cs = canonical(e[:end], s[:end])
+    try:
+        slope, intercept = tangent_line(ce, cs)
+        out["E_tan50_Pa"] = float(tangent_modulus(ce, cs))
+        if not loaded and slope > 0:
+            out["toe_strain"] = -intercept / slope
+    except ValueError:
+        pass
+    if not loaded:
+        e50 = _first_crossing(ce, cs, 0.5 * top)
+        if e50 and e50 > 0:
+            out["E_sec50_Pa"] = 0.5 * top / e50
+    cycle = last_cycle(s) if not curve.failed else None
+    if cycle is not None:
+        out["E_cycle_Pa"] = secant_modulus(s, e, 1.0, 1.0, cycle)
+    j = rising_end(s) - 1
+    ep = _first_crossing(e[: j + 1], s[: j + 1], AT_PEAK * top) if j > 0 else float(e[j])
+    out["strain_at_peak"] = ep
+    if curve.failed:
+        out["peak_stress_Pa"] = top
+    if not loaded:
+        upto = e[: j + 1] <= ep
+        out["energy_to_peak_J_m3"] = float(np.trapezoid(np.append(s[: j + 1][upto], AT_PEAK * top),
+                                                        np.append(e[: j + 1][upto], ep)))
+    if curve.failed and curve.post_peak:
+        e80 = _first_crossing(e, s, POST_PEAK_LEVEL * top, start=k, falling=True)
+        if e80 is not None:
+            out["post_peak_slope_Pa"] = -(1 - POST_PEAK_LEVEL) * top / max(e80 - ep, 1e-12 * max(ep, 1e-12))
+        target = RESIDUAL_AT * ep
+        after = np.flatnonzero(e[k:] >= target)
+        if len(after) and ep > 0 and after[0] > 0:
+            i = k + int(after[0])
+            out["residual_strength_Pa"] = float(np.interp(target, e[i - 1: i + 1], s[i - 1: i + 1]))
+    if curve.pattern:
+        for region in ("cones", "skins", "core"):
+            if curve.pattern.get(region) is not None:
+                out[f"damage_{region}"] = float(curve.pattern[region])
+    return out
+
+
+def _reference(feature: Feature, lab: dict) -> float | None:
+    if feature.reference == "one":
+        return 1.0
+    if feature.reference == "self":
+        v = lab.get(feature.name)
+        return abs(v) if v else None
+    if feature.reference == "peak":
+        return lab.get("peak_stress_Pa") or None
+    return lab.get("strain_at_peak") or None
+
+
+def _compared(name: str, value: float, side: dict) -> float:
+    """The quantity a feature is compared through: the post-peak slope through its strain span (with the peak
+    of its own side)."""
+    if name == "post_peak_slope_Pa":
+        return -(1 - POST_PEAK_LEVEL) * side["peak_stress_Pa"] / value if side.get("peak_stress_Pa") else math.nan
+    return value
+
+
+def residuals(sim: dict, lab: dict, use: tuple[str, ...] | None = None) -> dict[str, float]:
+    """Normalised residuals (sim - lab) / (scale x reference) of the features both sides have (1)."""
+    out = {}
+    for f in FEATURES:
+        if use is not None and f.name not in use:
+            continue
+        a, b = sim.get(f.name), lab.get(f.name)
+        ref = _reference(f, lab)
+        if a is None or b is None or ref is None:
+            continue
+        if f.name == "post_peak_slope_Pa":
+            a, b = _compared(f.name, a, sim), _compared(f.name, b, lab)
+        r = (a - b) / (f.scale * ref)
+        if math.isfinite(r):
+            out[f.name] = float(r)
+    return out
+
+
+def misfit(sim: dict, lab: dict, use: tuple[str, ...] | None = None) -> float:
+    """Sum of squared normalised residuals (chi-square in units of the declared resolutions)."""
+    return float(sum(r * r for r in residuals(sim, lab, use).values()))
+
+
+def phase_shares(res: dict[str, float]) -> dict[str, float]:
+    """Share (1) of the misfit carried by each phase; zeros when the misfit is zero."""
+    total = sum(r * r for r in res.values())
+    shares = dict.fromkeys(PHASES, 0.0)
+    for name, r in res.items():
+        shares[BY_NAME[name].phase] += r * r / total if total > 0 else 0.0
+    return shares
+
+
+def resample(curve: Curve, factor: float) -> Curve:
+    """The same polyline sampled ``factor`` times as densely (factor > 1) or more sparsely, keeping the ends."""
+    n = len(curve.strain)
+    t_old = np.arange(n)
+    t_new = np.linspace(0, n - 1, max(3, round((n - 1) * factor) + 1))
+    return replace(curve, strain=np.interp(t_new, t_old, curve.strain), stress_Pa=np.interp(t_new, t_old, curve.stress_Pa))
+
+
+def record_curve(record, channel: str = "crosshead") -> Curve:
+    """The curve of a lab record (``compare.lab_readers.LabRecord``) from the start of its loading.
+
+    ``channel``: ``crosshead`` (displacement / specimen height) or
+    ``extensometers`` (their mean / gauge length). A strength test's softening
+    branch counts as recorded only if at least ``MIN_POST_PEAK_SAMPLES``
+    samples lie between the peak and the drop to ``POST_PEAK_LEVEL``.
+    """
+    F, A, h = record.force_N, record.area_m2, record.height_m
+    if not (A and h):
+        raise ValueError(f"{record.source}: no area or height: the record's geometry is needed for its curve")
+    start = loading_start(F)
+    if channel == "crosshead":
+        d, length = record.displacement_m, h
+    elif channel == "extensometers":
+        if record.extensometers_m is None or not record.gauge_length_m:
+            raise ValueError(f"{record.source}: no extensometers or no gauge length")
+        d, length = record.extensometers_m.mean(axis=0), record.gauge_length_m
+    else:
+        raise ValueError(f"channel = {channel!r} is not one of crosshead, extensometers")
+    d, F = d[start:], F[start:]
+    is_failed = record.kind != "emod" and failed(F)
+    k = int(np.argmax(F))
+    drop = np.flatnonzero(F[k:] <= POST_PEAK_LEVEL * F[k])
+    post = bool(is_failed and len(drop) and drop[0] > MIN_POST_PEAK_SAMPLES)
+    if is_failed:  # a strength test's curve ends where its load has fallen to nothing
+        gone = np.flatnonzero(F[k:] <= 0.05 * F[k])
+        end = k + int(gone[0]) + 1 if len(gone) else len(F)
+        d, F = d[:end], F[:end]
+    return Curve((d - d[0]) / length, F / A, failed=is_failed, post_peak=post, label=record.source.name,
+                 meta={"channel": channel, "height_m": h, "area_m2": A})

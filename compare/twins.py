@@ -1,0 +1,296 @@
+"""Synthetic twins: lab-like records made by the workbench's own models with one effect switched on at a random
+value (plus measurement noise and resampling), diagnosed blind; the confusion matrix and parameter recovery.
+
+Each twin is one record against the model it came from (the same specimen:
+a DEM twin shares the base run's packing, so the only differences are the
+effect and the noise). Twins per effect (``TWINS``):
+
+- ``none``, ``seating``, ``compliance``: alternately on the quick DEM run and
+  on the linear-elastic FEM cube (frictionless platens); the effect's
+  closed form at a random value;
+- ``friction``: the FEM cube re-solved with Coulomb platens at a random mu
+  (``exact``, not from the table the diagnosis interpolates in);
+- ``dimension``: the 2-D plane-stress square (fixed platens) re-solved as
+  plane strain or as the 3-D cube;
+- ``dem_friction``, ``loading_rate``: the DEM re-run with frictional
+  platens or another platen speed at a random value (again not from the
+  table).
+
+Noise: Gaussian, ``NOISE`` x the peak on every stress and x the strain at
+peak on every strain; resampling: between 0.3 and 3 times the points, at
+random positions along the record. Ranges of the random values (``RANGES``)
+are stated with the results; they are where each effect moves its features
+beyond the noise (e.g. above mu = 0.2 the FEM cube responds within 1 % of fixed platens).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import replace
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from atomicfiles import atomic_path, write_json
+
+from . import effects as fx
+from .basemodels import CurveBase, ElasticBase
+from .diagnose import Case, analyse, public
+from .features import Curve, features
+
+NOISE = 0.002
+"""Measurement noise (1): standard deviation of stress / peak and of strain / strain at peak per point."""
+RECOVERY = 0.10
+"""A parameter is recovered when within this fraction of its true value."""
+TWINS = ("none", "seating", "compliance", "friction", "dimension", "dem_friction", "loading_rate")
+RANGES = {
+    "seating": "toe g / H between 5 % and 30 % of the strain at peak; sigma_s between 0.5 % and 3 % of the peak",
+    "compliance": "C between 0.1 and 1 times the specimen's own compliance H / (E A)",
+    "friction": "mu between 0.05 and 0.2 (FEM cube; above, its response is within 1 % of fixed platens)",
+    "dimension": "plane strain or 3-D (the plane-stress square's twin)",
+    "dem_friction": "mu between 0.05 and 0.8 (DEM frictional platens; the base has bonded platens)",
+    "loading_rate": "platen speed between 0.1 and 0.4 m/s (the base runs at 0.05 m/s)",
+}
+TRUE_EFFECT = {"dem_friction": "friction"}
+"""The registry effect a twin's effect is (the DEM's platen friction is ``friction``)."""
+FEM_CUBE = {"E_Pa": 3.269e9, "ucs_Pa": 33e6, "side_m": 0.05}
+"""The FEM twins' material and size: the paper's cube."""
+
+
+def dem_base_config():
+    """The quick DEM specimen of ``compare.sweeps`` (3 cm square, about 670 disks), seed 1."""
+    from .sweeps import base_config
+
+    return base_config("quick", seed=1)
+
+
+def noisy(curve: Curve, rng: np.random.Generator) -> Curve:
+    """``curve`` resampled at 0.3-3 x its points (random positions along it) with Gaussian noise."""
+    n = len(curve.strain)
+    m = max(30, int(n * rng.uniform(0.3, 3.0)))
+    t = np.sort(np.concatenate([[0.0, n - 1.0], rng.uniform(0, n - 1, m - 2)]))
+    idx = np.arange(n)
+    strain = np.interp(t, idx, curve.strain)
+    stress = np.interp(t, idx, curve.stress_Pa)
+    k = int(np.argmax(stress))
+    strain = strain + rng.normal(0.0, NOISE * abs(strain[k] - strain[0]), m)
+    stress = stress + rng.normal(0.0, NOISE * stress[k], m)
+    pattern = ({r: v + rng.normal(0.0, 0.01) for r, v in curve.pattern.items()} if curve.pattern else None)
+    return replace(curve, strain=strain - strain[0], stress_Pa=stress, pattern=pattern, label="twin")
+
+
+def _fem_base(spec: fx.FemSpec) -> ElasticBase:
+    side = FEM_CUBE["side_m"]
+    meta = {"height_m": side, "area_m2": side * side if spec.kind != "square" else side * 1.0}
+    return ElasticBase(spec, FEM_CUBE["E_Pa"], FEM_CUBE["ucs_Pa"], None, True, meta, label=f"FEM {spec.kind}")
+
+
+class TwinMaker:
+    """Makes twins of each kind on the FEM and DEM bases (DEM runs cached in ``folder``)."""
+
+    def __init__(self, folder: Path | None, backend=None, progress: Callable[[str], None] = print):
+        self.folder, self.backend, self.progress = folder, backend, progress
+        self._dem = None
+
+    def dem_base(self) -> CurveBase:
+        if self._dem is None:
+            from .runs import Backend
+
+            config = dem_base_config()
+            run = fx.dem_runs([config], self.folder, self.backend or Backend("serial"), self.progress)[0]
+            self._dem = CurveBase(fx.run_curve(run, "DEM"), "dem", config, self.folder, self.backend, self.progress,
+                                  label="DEM quick specimen")
+        return self._dem
+
+    def dem_rerun(self, overrides: dict) -> Curve:
+        from .runs import Backend
+
+        config = dem_base_config().model_copy(update=overrides)
+        return fx.run_curve(fx.dem_runs([config], self.folder, self.backend or Backend("serial"),
+                                        lambda _: None)[0])
+
+    def make(self, kind: str, i: int, u: np.ndarray) -> tuple[CurveBase | ElasticBase, Curve, dict]:
+        """(base model, clean twin curve, true values {effect: {param: value}}) of twin ``i`` of ``kind``, its
+        effect at the point ``u`` (two numbers in [0, 1)) of its range (``RANGES``)."""
+        cube = fx.FemSpec("prism", 1.0, 0.2)
+        if kind in ("none", "seating", "compliance"):
+            base = self.dem_base() if i % 2 == 0 else _fem_base(cube)
+            clean = base.curve([])
+            f = features(clean)
+            h, area = clean.meta["height_m"], clean.meta["area_m2"]
+            if kind == "none":
+                return base, clean, {}
+            if kind == "seating":
+                v = {"seating_gap_m": _between(u[0], 0.05, 0.3) * f["strain_at_peak"] * h,
+                     "seating_stress_Pa": _between(u[1], 0.005, 0.03) * f["peak_stress_Pa"]}
+                return base, fx.SEATING.transform(clean, v), {"seating": v}
+            v = {"machine_compliance_m_N": _between(u[0], 0.1, 1.0) * h / (f["E_tan50_Pa"] * area)}
+            return base, fx.COMPLIANCE.transform(clean, v), {"compliance": v}
+        if kind == "friction":
+            base = _fem_base(cube)
+            v = {"platen_mu": _between(u[0], 0.05, 0.2)}
+            return base, base.curve([(fx.FRICTION, v)], exact=True), {"friction": v}
+        if kind == "dimension":
+            square = fx.FemSpec("square", 1.0, 0.2, "fixed", mode="plane-stress")
+            base = _fem_base(square)
+            v = {"dimension": 1.0 if u[0] < 0.5 else 2.0}
+            twin = replace(base.curve([(fx.DIMENSION, v)], exact=True), meta=dict(base.meta))
+            return base, twin, {"dimension": v}
+        if kind not in ("dem_friction", "loading_rate"):
+            raise ValueError(f"twin kind {kind!r} is not one of {', '.join(TWINS)}")
+        base = self.dem_base()
+        effect, v = _dem_twin(kind, u)
+        curve = self.dem_rerun(effect.dem_overrides(v[effect.primary]))
+        return base, replace(curve, meta=dict(base.curve0.meta)), {effect.name: v}
+
+    def prefetch(self, kinds: list[str], draws: dict) -> None:
+        """Run every DEM run the twins need at once (so that a dask backend runs them in parallel)."""
+        from .runs import Backend
+
+        configs = []
+        for kind in kinds:
+            if kind in ("dem_friction", "loading_rate"):
+                for u in draws[kind]:
+                    effect, v = _dem_twin(kind, u)
+                    configs.append(dem_base_config().model_copy(update=effect.dem_overrides(v[effect.primary])))
+        if any(k not in ("friction", "dimension") for k in kinds):
+            configs.append(dem_base_config())
+            for name, grid in fx.DEM_GRIDS.items():
+                configs += [dem_base_config().model_copy(update=fx.EFFECTS[name].dem_overrides(v)) for v in grid]
+        if configs:
+            fx.dem_runs(configs, self.folder, self.backend or Backend("serial"), self.progress)
+
+
+def _between(u: float, lo: float, hi: float) -> float:
+    return lo + float(u) * (hi - lo)
+
+
+def _dem_twin(kind: str, u: np.ndarray) -> tuple[fx.Effect, dict]:
+    if kind == "dem_friction":
+        return fx.FRICTION, {"platen_mu": _between(u[0], 0.05, 0.8)}
+    return fx.LOADING_RATE, {"platen_speed_m_s": _between(u[0], 0.1, 0.4)}
+
+
+def points(kinds: list[str], n: int, seed: int) -> dict:
+    """The random points (n x 2 in [0, 1)) of each kind's twins: the effects' values, drawn apart from the noise."""
+    return {k: np.random.default_rng([seed, TWINS.index(k)]).uniform(size=(n, 2)) for k in kinds}
+
+
+def noise_rng(seed: int, kind: str, i: int) -> np.random.Generator:
+    """The generator of twin i's noise and resampling."""
+    return np.random.default_rng([seed, TWINS.index(kind), i, 1])
+
+
+def twin_case(base, clean: Curve, rng: np.random.Generator, key: str) -> Case:
+    lab = noisy(clean, rng)
+    lab = replace(lab, meta=dict(clean.meta))
+    case = Case(key, lab, base, ())
+    model = features(base.curve([]))
+    case.use = tuple(n for n, v in case.lab_features.items() if v is not None and model.get(n) is not None)
+    return case
+
+
+def validate(cases_per_effect: int = 20, seed: int = 0, out: Path | None = None, kinds: list[str] | None = None,
+             backend=None, progress: Callable[[str], None] = print) -> dict:
+    """Diagnose ``cases_per_effect`` blind twins of each kind; the confusion matrix and parameter recovery.
+
+    Writes ``twins.json`` and ``twins.png`` into ``out`` (DEM runs cached in
+    ``out/dem-runs``). Returns the summary.
+    """
+    start = time.perf_counter()
+    kinds = list(kinds or TWINS)
+    maker = TwinMaker(Path(out) / "dem-runs" if out is not None else None, backend, progress)
+    if out is None and any(k not in ("friction", "dimension") for k in kinds):
+        raise ValueError("DEM twins need an output folder for their cached runs (out)")
+    draws = points(kinds, cases_per_effect, seed)
+    maker.prefetch(kinds, draws)
+    rows = []
+    for kind in kinds:
+        t0 = time.perf_counter()
+        for i in range(cases_per_effect):
+            base, clean, truth = maker.make(kind, i, draws[kind][i])
+            case = twin_case(base, clean, noise_rng(seed, kind, i), f"{kind}-{i}")
+            result = analyse([case], None, None, lambda _: None, held=False, uncertainty=False)
+            rows.append(_row(kind, i, truth, result, base))
+        progress(f"twins {kind}: {cases_per_effect} diagnosed in {time.perf_counter() - t0:.1f} s")
+    summary = summarise(rows, kinds)
+    summary.update({"cases_per_effect": cases_per_effect, "seed": seed, "noise": NOISE, "ranges": RANGES,
+                    "recovery_tolerance": RECOVERY, "run_time_s": time.perf_counter() - start, "cases": rows})
+    summary = public(summary)
+    if out is not None:
+        write_json(Path(out) / "twins.json", summary)
+        plot(summary, Path(out) / "twins.png")
+    return summary
+
+
+def _row(kind: str, i: int, truth: dict, result: dict, base) -> dict:
+    verdict = result["verdict"]
+    named = verdict["effect"] if verdict["diagnosed"] else "none"
+    true_effect = TRUE_EFFECT.get(kind, kind)
+    row = {"twin": kind, "i": i, "base": base.label, "true_effect": true_effect, "named": named,
+           "top_score": result["candidates"][0]["score"] if result["candidates"] else None,
+           "truth": truth, "recovered": None, "fitted": None}
+    if true_effect != "none":
+        effect = fx.EFFECTS[true_effect]
+        fitted = result["_fits"][true_effect].values[true_effect][effect.primary]
+        actual = truth[true_effect][effect.primary]
+        row["fitted"] = fitted
+        row["true_value"] = actual
+        row["relative_error"] = (fitted / actual - 1) if effect.param(effect.primary).choices is None else None
+        row["recovered"] = (fitted == actual if effect.param(effect.primary).choices is not None
+                            else abs(fitted / actual - 1) <= RECOVERY)
+    return row
+
+
+def summarise(rows: list[dict], kinds: list[str]) -> dict:
+    """Confusion matrix (twin kind x named effect), the share named right, and parameter recovery per kind."""
+    labels = sorted({r["named"] for r in rows} | {TRUE_EFFECT.get(k, k) for k in kinds})
+    matrix = {k: {lab: 0 for lab in labels} for k in kinds}
+    for r in rows:
+        matrix[r["twin"]][r["named"]] += 1
+    per = {}
+    for k in kinds:
+        mine = [r for r in rows if r["twin"] == k]
+        right = [r for r in mine if r["named"] == r["true_effect"]]
+        rec = [r for r in mine if r["recovered"] is not None]
+        errs = [abs(r["relative_error"]) for r in mine if r.get("relative_error") is not None]
+        per[k] = {"n": len(mine), "named_right_pct": 100 * len(right) / len(mine) if mine else None,
+                  "recovered_pct": 100 * sum(r["recovered"] for r in rec) / len(rec) if rec else None,
+                  "recovered_when_named_pct": (100 * sum(r["recovered"] for r in right if r["recovered"] is not None)
+                                               / len(right) if right and rec else None),
+                  "median_abs_relative_error": float(np.median(errs)) if errs else None}
+    return {"labels": labels, "confusion": matrix, "per_kind": per,
+            "target": "the right effect named in >= 90 % of the twins; its parameter within 10 %"}
+
+
+def plot(summary: dict, path: Path) -> None:
+    kinds, labels = list(summary["confusion"]), summary["labels"]
+    M = np.array([[summary["confusion"][k][lab] for lab in labels] for k in kinds])
+    fig, (left, right) = plt.subplots(1, 2, figsize=(13, 5), constrained_layout=True)
+    left.imshow(M, cmap="Blues")
+    for i in range(len(kinds)):
+        for j in range(len(labels)):
+            left.text(j, i, str(M[i, j]), ha="center", va="center", fontsize=8)
+    left.set_xticks(range(len(labels)), labels, rotation=35, ha="right", fontsize=8)
+    left.set_yticks(range(len(kinds)), kinds, fontsize=8)
+    left.set_xlabel("effect named by the diagnosis")
+    left.set_ylabel("twin (effect switched on)")
+    left.set_title("confusion matrix", fontsize=10)
+    for k in kinds:
+        rows = [r for r in summary["cases"] if r["twin"] == k and r.get("relative_error") is not None]
+        if rows:
+            right.scatter([r["true_value"] for r in rows], [r["fitted"] / r["true_value"] for r in rows], s=12, label=k)
+    right.axhspan(1 - RECOVERY, 1 + RECOVERY, color="0.9")
+    right.set_xscale("log")
+    right.set_xlabel("true value of the effect's parameter (SI)")
+    right.set_ylabel("fitted / true")
+    right.set_title("parameter recovery (band: +- 10 %)", fontsize=10)
+    right.legend(fontsize=7)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=100)
+    plt.close(fig)

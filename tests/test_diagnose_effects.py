@@ -1,0 +1,155 @@
+"""Effect models of the sim-to-real diagnosis against closed forms; the features' insensitivity to sampling."""
+
+import math
+
+import numpy as np
+import pytest
+
+from compare import effects as fx
+from compare.features import Curve, features, misfit, phase_shares, resample, residuals
+
+H, A = 0.05, 0.0025
+E = 3.0e9
+
+
+def linear(peak=30e6, n=200, failed=True) -> Curve:
+    s = np.linspace(0.0, peak, n)
+    return Curve(s / E, s, failed=failed, post_peak=False, meta={"height_m": H, "area_m2": A})
+
+
+def softening() -> Curve:
+    """A curve with a rounded peak and a softening branch (and a pattern)."""
+    e = np.linspace(0.0, 0.02, 400)
+    ep = 0.01
+    s = 30e6 * (e / ep) * np.exp(1 - e / ep)
+    return Curve(e, s, pattern={"cones": 0.2, "skins": 0.5, "core": 0.3}, meta={"height_m": H, "area_m2": A})
+
+
+def cycles() -> Curve:
+    """Load cycles between 5 and 15 MPa with a little hysteresis (an E-modulus test)."""
+    up = np.linspace(5e6, 15e6, 60)
+    hold_hi, hold_lo = np.full(10, 15e6), np.full(10, 5e6)
+    s = np.concatenate([up, hold_hi, up[::-1], hold_lo] * 3 + [up, hold_hi])
+    e = (s - 5e6) / 30e9 + 1e-5 * np.sin(np.linspace(0, 20, len(s))) ** 2
+    return Curve(e, s, failed=False, post_peak=False, meta={"height_m": 0.3, "area_m2": 7.7e-3})
+
+
+def test_series_spring_closed_form():
+    """1/E_crosshead = 1/E + C A / H: the compliance effect is a spring in series."""
+    C = 2e-9
+    f = features(fx.COMPLIANCE.transform(linear(), {"machine_compliance_m_N": C}))
+    assert f["E_tan50_Pa"] == pytest.approx(1 / (1 / E + C * A / H), rel=1e-6)
+    assert f["peak_stress_Pa"] == pytest.approx(30e6, rel=1e-12)
+    assert abs(f["toe_strain"]) < 1e-9
+
+
+def test_gap_closure_closed_form():
+    """A gap that closes before any load (sigma_s -> 0) shifts the curve by g / H: toe = g / H, E unchanged; the
+    soft layer's closure is g (1 - exp(-sigma / sigma_s))."""
+    g = 1e-4
+    f0 = features(linear())
+    f = features(fx.SEATING.transform(linear(), {"seating_gap_m": g, "seating_stress_Pa": 1e4}))
+    assert f["toe_strain"] == pytest.approx(g / H, rel=1e-3)
+    assert f["E_tan50_Pa"] == pytest.approx(f0["E_tan50_Pa"], rel=1e-4)
+    v = {"seating_gap_m": g, "seating_stress_Pa": 2e6}
+    assert fx.SEATING.closure_m(v, np.array([2e6]))[0] == pytest.approx(g * (1 - math.exp(-1)), rel=1e-12)
+
+
+def test_seating_is_irreversible_so_cycles_keep_their_secant():
+    """The layer closes with the largest stress so far: later cycles (EN 12390-13 secant) do not see it."""
+    c = cycles()
+    f0 = features(c)
+    f = features(fx.SEATING.transform(c, {"seating_gap_m": 5e-5, "seating_stress_Pa": 3e6}))
+    assert f["E_cycle_Pa"] == pytest.approx(f0["E_cycle_Pa"], rel=1e-9)
+    assert f["E_tan50_Pa"] < f0["E_tan50_Pa"]
+
+
+@pytest.mark.parametrize("effect, values", [
+    (fx.COMPLIANCE, {"machine_compliance_m_N": 5e-9}),
+    (fx.SEATING, {"seating_gap_m": 2e-4, "seating_stress_Pa": 1e6}),
+])
+def test_transforms_move_only_their_signature(effect, values):
+    """Outside its signature an effect moves no feature by more than 5 % of the feature's declared resolution."""
+    for curve in (softening(), cycles()):
+        before, after = features(curve), features(effect.transform(curve, values))
+        moved = {n for n, r in residuals(after, before).items() if abs(r) > 0.05}
+        assert moved <= effect.signature, moved - effect.signature
+        assert moved, "the effect should move something"
+
+
+def test_friction_limits_equal_frictionless_and_fixed():
+    """Coulomb mu = 0 is the frictionless cube, mu -> infinity the fixed one (apparent modulus and capacity)."""
+    cube = fx.FemSpec("prism", 1.0, 0.2)
+    free = fx.fem_response(fx.FemSpec("prism", 1.0, 0.2, "both-frictionless"), exact=True)
+    zero = fx.fem_response(fx.FRICTION.fem_spec(cube, {"platen_mu": 0.0}), exact=True)
+    stuck = fx.fem_response(fx.FemSpec("prism", 1.0, 0.2, "coulomb", 1e3), exact=True)
+    fixed = fx.fem_response(fx.FemSpec("prism", 1.0, 0.2, "fixed"), exact=True)
+    assert zero.E_ratio == pytest.approx(free.E_ratio, rel=1e-12)
+    assert free.E_ratio == pytest.approx(1.0, rel=1e-9) and free.capacity_ratio == pytest.approx(1.0, rel=1e-9)
+    assert stuck.E_ratio == pytest.approx(fixed.E_ratio, rel=1e-8)
+    assert stuck.capacity_ratio == pytest.approx(fixed.capacity_ratio, rel=1e-8)
+    assert 1.0 < fx.fem_response(fx.FemSpec("prism", 1.0, 0.2, "coulomb", 0.1)).E_ratio < fixed.E_ratio
+
+
+def test_plane_strain_frictionless_is_e_over_one_minus_nu_squared():
+    nu = 0.2
+    r = fx.fem_response(fx.FemSpec("square", 1.0, nu, "both-frictionless", mode="plane-strain"))
+    assert r.E_ratio == pytest.approx(1 / (1 - nu**2), rel=1e-9)
+    assert fx.fem_response(fx.FemSpec("square", 1.0, nu, "both-frictionless", mode="plane-stress")).E_ratio == \
+        pytest.approx(1.0, rel=1e-9)
+
+
+def test_parameters_are_bounded_with_clear_errors():
+    with pytest.raises(ValueError, match=r"machine_compliance_m_N = -1e-09 is outside \[0, 1e-07\] \[unit: m/N\]"):
+        fx.COMPLIANCE.checked({"machine_compliance_m_N": -1e-9})
+    with pytest.raises(ValueError, match="dimension = 3.0 is not one of"):
+        fx.DIMENSION.checked({"dimension": 3.0})
+    for p in (fx.COMPLIANCE.params[0], fx.SEATING.params[1], fx.FRICTION.params[0]):
+        for v in (p.lower, p.upper, 0.5 * (p.lower + p.upper)):
+            assert p.from_unit(p.to_unit(v)) == pytest.approx(v, rel=1e-12, abs=1e-300)
+
+
+def test_features_do_not_depend_on_sampling_rate():
+    """Resampling the same polyline 10x leaves every feature and the misfit unchanged."""
+    for curve in (softening(), linear()):
+        f, f10 = features(curve), features(resample(curve, 10))
+        for name, v in f.items():
+            if v is not None:
+                assert f10[name] == pytest.approx(v, rel=1e-9), name
+        assert misfit(features(resample(curve, 10)), f) == pytest.approx(0.0, abs=1e-12)
+    f, f10 = features(cycles()), features(resample(cycles(), 10))
+    assert f10["E_cycle_Pa"] == pytest.approx(f["E_cycle_Pa"], rel=0.01)
+
+
+def test_features_do_not_depend_on_curve_length():
+    """A record that runs on past the features' windows gives the same features."""
+    c = softening()
+    longer = Curve(np.concatenate([c.strain, c.strain[-1] + np.linspace(1e-4, 0.02, 100)]),
+                   np.concatenate([c.stress_Pa, np.full(100, c.stress_Pa[-1])]), meta=c.meta, pattern=c.pattern)
+    f, g = features(c), features(longer)
+    for name, v in f.items():
+        if v is not None:
+            assert g[name] == pytest.approx(v, rel=1e-9), name
+
+
+def test_misfit_and_phase_shares():
+    f = features(softening())
+    g = dict(f, E_tan50_Pa=f["E_tan50_Pa"] * 1.02, toe_strain=f["toe_strain"] + 0.01 * f["strain_at_peak"])
+    r = residuals(g, f)
+    assert r["E_tan50_Pa"] == pytest.approx(2.0, rel=1e-9)
+    assert r["toe_strain"] == pytest.approx(1.0, rel=1e-9)
+    assert misfit(g, f) == pytest.approx(5.0, rel=1e-9)
+    shares = phase_shares({"peak_stress_Pa": 2.0, "toe_strain": 1.0})
+    assert shares["pre-peak"] == pytest.approx(0.8) and shares["toe"] == pytest.approx(0.2)
+    assert sum(shares.values()) == pytest.approx(1.0)
+
+
+def test_curve_table_returns_its_runs_at_their_values():
+    curves = [softening(), fx.COMPLIANCE.transform(softening(), {"machine_compliance_m_N": 1e-8})]
+    table = fx.CurveTable(np.array([0.0, 1.0]), curves)
+    for v, c in zip((0.0, 1.0), curves):
+        got = features(table(v))
+        assert got["peak_stress_Pa"] == pytest.approx(features(c)["peak_stress_Pa"], rel=1e-3)
+        assert got["strain_at_peak"] == pytest.approx(features(c)["strain_at_peak"], rel=1e-3)
+    mid = features(table(0.5))["strain_at_peak"]
+    assert features(curves[0])["strain_at_peak"] < mid < features(curves[1])["strain_at_peak"]
