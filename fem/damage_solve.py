@@ -456,7 +456,7 @@ class DamageSolver:
             prev_u, prev_delta, conv, delta = conv.u, delta, state, new
             record = self._record(len(records) + 1, new, info, cutbacks, conv, work, start)
             records.append(record)
-            if abs(record.force_N) > abs(peak.force_N):
+            if record.converged and abs(record.force_N) > abs(peak.force_N):  # the peak is an equilibrium state
                 peak, peak_state = record, conv.copy()
             if first_damage is None and record.damaged_points:
                 first_damage = conv.copy()
@@ -465,7 +465,8 @@ class DamageSolver:
             progress(f"step {record.step}: {new * 1e3:.4g} mm, {record.force_N / 1e3:.4g} kN "
                      f"({record.force_N / peak.force_N:.0%} of peak), {record.iterations} iterations"
                      + (f", {cutbacks} cutbacks" if cutbacks else "") + f", {record.damaged_points} damaged points")
-            if peak.step < record.step and abs(record.force_N) < cfg.stop_fraction * abs(peak.force_N):
+            if (record.converged and peak.step < record.step
+                    and abs(record.force_N) < cfg.stop_fraction * abs(peak.force_N)):
                 stop_reason = "post_peak"
             elif abs(new) >= abs(target) * (1 - 1e-12):
                 stop_reason = "max_strain"

@@ -43,6 +43,10 @@ CURVE_COLUMNS = ["step", "displacement_m", "force_N", "strain", "stress_Pa", "it
 HEAVY = 0.5
 """An element counts as heavily damaged when its mean damage is at least this."""
 
+FLATTENING = 2.0
+"""The platen layers "flatten" (the paper's words) when their share of the shortening at the end exceeds this
+multiple of the share 2/cells they would take in a uniform cube."""
+
 
 def element_classes(cells: int) -> tuple[np.ndarray, np.ndarray]:
     """(nelems,) class of each element of a cells^3 cube in :func:`cube_mesh` order, and its layer index k.
@@ -253,9 +257,7 @@ def summary(run: DamageRun, solver: DamageSolver, config: FemConfig, damage: Dam
                 "fraction_of_peak": end.force_N / peak.force_N, "stop_reason": run.stop_reason,
                 "reached_stop_fraction": run.stop_reason == "post_peak",
                 "zones": zone_report(cube, solver, run.final_state, classes, layer)},
-        "elastic_shortening_share_platen_layers": _share(_layer_shortening(cube, solver, run.elastic_state.u)),
-        "uniform_shortening_share_platen_layers": 2 / config.cells,
-        "post_peak_shortening_share_platen_layers": _post_peak_share(cube, solver, run),
+        "flattening": flattening(run, solver, cube),
         "energy": {"external_work_J": end.work_J, "stored_elastic_J": end.stored_J,
                    "dissipated_J": run.dissipated_J,
                    "dissipated_per_cross_section_J_per_m2": run.dissipated_J / A},
@@ -279,15 +281,23 @@ def summary(run: DamageRun, solver: DamageSolver, config: FemConfig, damage: Dam
     return data
 
 
-def _share(shortening: np.ndarray) -> float:
-    return float((shortening[0] + shortening[-1]) / shortening.sum())
+def flattening(run: DamageRun, solver: DamageSolver, cube: CubeMesh) -> dict:
+    """Share of the platen shortening taken by the two element layers next to the platens, elastic to end."""
+    def share(state: DamageState) -> float:
+        shortening = _layer_shortening(cube, solver, state.u)
+        return float((shortening[0] + shortening[-1]) / shortening.sum())
 
-
-def _post_peak_share(cube: CubeMesh, solver: DamageSolver, run: DamageRun) -> float | None:
-    """Share of the shortening after the peak taken by the two platen layers (None if there is no post-peak)."""
-    increment = _layer_shortening(cube, solver, run.final_state.u) - _layer_shortening(cube, solver, run.peak_state.u)
-    total = float(increment.sum())
-    return float((increment[0] + increment[-1]) / total) if total > 0 else None
+    uniform = 2 / cube.cells
+    end = share(run.final_state)
+    return {
+        "platen_layers_share_elastic": share(run.elastic_state),
+        "platen_layers_share_peak": share(run.peak_state),
+        "platen_layers_share_end": end,
+        "uniform_share": uniform,
+        "platen_layers_flatten": end > FLATTENING * uniform,
+        "rule": f"the platen layers flatten when at the end they take more than {FLATTENING:g} x their uniform "
+                "share 2/cells of the platen shortening",
+    }
 
 
 def render_damage(run: DamageRun, solver: DamageSolver, config: FemConfig, damage: DamageConfig, out: Path) -> dict:

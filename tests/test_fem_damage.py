@@ -177,3 +177,4 @@ def test_study_writes_a_series_meshio_reads_and_a_curve_with_units(tmp_path):
     assert data["onset"]["first_point_element_class"] == "corner"
     assert data["parameters"]["fracture_energy_J_per_m2"]["paper_reading"]
     assert not data["nonconverged_steps"]
+    assert set(data["flattening"]) >= {"platen_layers_share_elastic", "platen_layers_share_end", "platen_layers_flatten"}
