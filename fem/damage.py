@@ -228,9 +228,3 @@ def damage(kappa: np.ndarray, mode: np.ndarray, kappa_f: np.ndarray, config: Dam
     r = np.where(mode == SHEAR, config.shear_retention_factor, 0.0)
     g = r + (1 - r) * np.exp(-(kappa - 1.0) / kappa_f)
     return np.clip(1.0 - g / kappa, 0.0, config.max_damage)
-
-
-def dissipated_uniaxial_J_per_m3(config: DamageConfig, E_Pa: float, band_m: float) -> float:
-    """Energy per unit volume (J/m^3) that uniaxial tension to full damage dissipates: G_f / h when regularised."""
-    ft = config.tensile_limit_Pa
-    return ft**2 / E_Pa * (0.5 + float(config.softening_length(E_Pa, band_m)))

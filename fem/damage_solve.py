@@ -19,7 +19,11 @@ prescribed dofs. A step
 that does not converge in ``max_iter`` iterations is halved, up to
 ``max_cutbacks`` times; one that still fails is recorded as not converged
 (``StepRecord.converged``, reported through ``progress``) or raises, as
-``DamageConfig.on_nonconverged`` says. The first step goes straight to the
+``DamageConfig.on_nonconverged`` says. A global snap-back (brittle softening
+that releases more elastic energy than the band dissipates) cannot be followed
+by displacement control at all: its steps show up as not converged, and the
+next converged state lies on the far side of the jump (an arc-length method
+would trace it). The first step goes straight to the
 onset of damage: below it the problem is linear, so the elastic solution is
 scaled to where the loading index first reaches 1.
 
