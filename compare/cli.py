@@ -28,6 +28,7 @@ from atomicfiles import write_json
 from dem.errors import RelaxationNotConverged, TimeStepError
 from dem.params import DemConfig
 from fem.linsolve import SolverError
+from fem.damage import DamageConfig
 from fem.params import PAPER_CONDITIONS, PLATEN_CONDITIONS, FemConfig
 from fem.platens import ContactNotConverged
 
@@ -52,6 +53,26 @@ FEM_FLAGS = {
     "failure.friction_angle_deg": "--friction-angle",
     "failure.tensile_strength_Pa": "--tensile-strength",
 }
+
+
+DAMAGE_FLAGS = {
+    "tensile_limit_Pa": "--tensile-limit",
+    "shear_limit_Pa": "--shear-limit",
+    "fracture_energy_J_per_m2": "--fracture-energy",
+    "shear_retention_Pa": "--shear-retention",
+    "friction_angle_deg": "--damage-friction-angle",
+    "reference_length_m": "--reference-length",
+    "step_strain": "--step-strain",
+    "max_step_strain": "--max-step-strain",
+    "max_strain": "--max-strain",
+    "stop_fraction": "--stop-fraction",
+    "tol": "--tol",
+    "max_iter": "--max-iter",
+    "max_steps": "--max-steps",
+    "on_nonconverged": "--on-nonconverged",
+    "vtu_every": "--vtu-every",
+}
+"""DamageConfig fields (fem.damage) and their flags with ``cubestudy fem --material damage``."""
 
 
 DEM_FLAGS = {
@@ -80,6 +101,10 @@ class BadInput(Exception):
     """A user error found before computing; reported in one line with exit status 2."""
 
 
+class NotConverged(Exception):
+    """A solve that did not converge; reported in one line with exit status 3."""
+
+
 def _add_fem_arguments(p: argparse.ArgumentParser) -> None:
     d = FemConfig()
     p.add_argument("--config", type=Path, help="TOML file with FemConfig parameters (CLI flags override it)")
@@ -101,6 +126,32 @@ def _add_fem_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--palette", help="slice colours: continuous (default) | paper (red, pink, orange, yellow, green, blue, black)")
     p.add_argument("--no-render", action="store_true", help="skip the PNG pictures (VTU, JSON and CSV still written)")
     p.add_argument("--out", type=Path, default=Path("results/fem"), help="output folder; one sub-folder per condition (default results/fem)")
+    g = p.add_argument_group(
+        "past the peak (--material damage)",
+        "the paper's brittle-damage re-run (fem.damage): incremental displacement control to --stop-fraction of the "
+        "peak after it, or --max-strain; writes curve.csv, damage.pvd + damage-NNNN.vtu, slices of damage at the "
+        "peak and the end, summary.json. --strain is not used. Parameters also from a [damage] table in --config")
+    dd = DamageConfig()
+    g.add_argument("--material", choices=("elastic", "damage"), default="elastic",
+                   help="elastic (default): one linear solve at --strain; damage: the study past the peak")
+    g.add_argument("--tensile-limit", type=float, help=f"principal tension at damage onset, Pa (default {dd.tensile_limit_Pa:g}, paper)")
+    g.add_argument("--shear-limit", type=float, help=f"shear stress at damage onset, Pa (default {dd.shear_limit_Pa:g}, paper)")
+    g.add_argument("--fracture-energy", type=float, help=f"fracture energy G_f, J/m^2 (default {dd.fracture_energy_J_per_m2:g}: "
+                   "the paper's 'fracture toughness 8 MPa' read as 8 N/mm)")
+    g.add_argument("--shear-retention", type=float, help=f"shear strength kept when fully damaged, Pa (default {dd.shear_retention_Pa:g}, paper)")
+    g.add_argument("--damage-friction-angle", type=float, help=f"friction angle of the shear onset, deg (default {dd.friction_angle_deg:g}: "
+                   "pressure-insensitive, as LS-DYNA's)")
+    g.add_argument("--no-regularise", action="store_true", help="softening without the crack band (mesh-dependent; to show the effect)")
+    g.add_argument("--reference-length", type=float, help=f"band width of the unregularised law, m (default {dd.reference_length_m:g})")
+    g.add_argument("--step-strain", type=float, help=f"first increment after the onset, nominal strain (default {dd.step_strain:g})")
+    g.add_argument("--max-step-strain", type=float, help=f"largest increment, nominal strain (default {dd.max_step_strain:g})")
+    g.add_argument("--max-strain", type=float, help=f"stop at this nominal strain (default {dd.max_strain:g})")
+    g.add_argument("--stop-fraction", type=float, help=f"stop below this fraction of the peak after it (default {dd.stop_fraction:g})")
+    g.add_argument("--tol", type=float, help=f"secant tolerance on the out-of-balance force / reactions (default {dd.tol:g})")
+    g.add_argument("--max-iter", type=int, help=f"secant iterations per step before a cutback (default {dd.max_iter})")
+    g.add_argument("--max-steps", type=int, help=f"load steps at most (default {dd.max_steps})")
+    g.add_argument("--on-nonconverged", help="record (default: flag the step and go on) | raise (stop with an error)")
+    g.add_argument("--vtu-every", type=int, help=f"write the damage field every N steps (default {dd.vtu_every}; peak and last always)")
 
 
 def _add_dem_arguments(p: argparse.ArgumentParser) -> None:
@@ -249,6 +300,8 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--palette", default="paper", help="slice colours: paper (default) | continuous")
     rep.add_argument("--restart", action="store_true", help="redo the DEM test instead of resuming it")
     rep.add_argument("--skip-sweeps", action="store_true", help="leave out the sweeps and the calibration (about 5 min)")
+    rep.add_argument("--skip-damage", action="store_true",
+                     help="leave out the FEM brittle-damage study past the peak (about 1-2 min)")
     rep.add_argument("--workers", type=int, help="dask worker processes for the sweeps (default: cores)")
     rep.set_defaults(handler=cmd_reproduce)
     rp = sub.add_parser(
@@ -296,6 +349,7 @@ def _config_data(args: argparse.Namespace, flags: dict[str, str]) -> dict:
 def fem_configs(args: argparse.Namespace) -> list[FemConfig]:
     """Validated configurations for every requested condition (raises BadInput)."""
     data = _config_data(args, FEM_FLAGS)
+    data.pop("damage", None)
     requested = args.bc or data.pop("bc", "all")
     data.pop("bc", None)
     conditions = list(PAPER_CONDITIONS) if requested == "all" else [requested]
@@ -364,10 +418,64 @@ def run_fem(configs: list[FemConfig], out: Path, render: bool = True) -> dict:
     return study
 
 
+def damage_config(args: argparse.Namespace) -> DamageConfig:
+    """The validated damage parameters: the [damage] table of --config, overridden by the flags (raises BadInput)."""
+    data = _config_data(args, {}).get("damage", {})
+    for key, flag in DAMAGE_FLAGS.items():
+        value = getattr(args, flag.lstrip("-").replace("-", "_"))
+        if value is not None:
+            data[key] = value
+    if args.no_regularise:
+        data["regularise"] = False
+    try:
+        return DamageConfig(**data)
+    except ValidationError as e:
+        raise BadInput(describe(e, DamageConfig, DAMAGE_FLAGS))
+
+
 def cmd_fem(args: argparse.Namespace) -> int:
     configs = fem_configs(args)
+    if args.material == "damage":
+        damage = damage_config(args)
+        for config in configs:
+            if config.order != 1:
+                raise BadInput(f"order (--order) = {config.order} is not allowed with --material damage: 1 [unit: no unit]")
+        run_damage(configs, damage, args.out, render=not args.no_render)
+        return 0
+    if any(getattr(args, flag.lstrip("-").replace("-", "_")) is not None for flag in DAMAGE_FLAGS.values()) \
+            or args.no_regularise:
+        raise BadInput("damage parameters (--tensile-limit ... --vtu-every, --no-regularise) need --material damage")
     run_fem(configs, args.out, render=not args.no_render)
     return 0
+
+
+def run_damage(configs: list[FemConfig], damage: DamageConfig, out: Path, render: bool = True) -> list[dict]:
+    """The damage study of each condition into ``out/<bc>/``."""
+    from fem.damage import DamageInputError
+    from fem.damage_solve import DamageNotConverged
+    from fem.damage_study import run_damage_study
+
+    check_output_folder(out)
+    summaries = []
+    for n, config in enumerate(configs, 1):
+        print(f"[fem damage {n}/{len(configs)}] {config.bc}: {config.cells}^3 cells ...", flush=True)
+        try:
+            s = run_damage_study(config, damage, out / config.bc, progress=lambda m: print(f"    {m}", flush=True),
+                                 render=render)
+        except DamageInputError as e:
+            raise BadInput(str(e))
+        except DamageNotConverged as e:
+            raise NotConverged(str(e))
+        flat = s["flattening"]
+        print(f"    peak {s['peak']['force_N'] / 1e3:.2f} kN ({s['peak']['nominal_stress_Pa'] / 1e6:.1f} MPa) at "
+              f"{s['peak']['displacement_m'] * 1e3:.3f} mm; damage starts at the {s['onset']['first_point_element_class']}"
+              f"s; end at {s['end']['fraction_of_peak']:.0%} of the peak ({s['end']['stop_reason']}); platen layers "
+              f"take {flat['platen_layers_share_end']:.0%} of the shortening at the end (uniform "
+              f"{flat['uniform_share']:.0%}: {'flattened' if flat['platen_layers_flatten'] else 'not flattened'}); "
+              f"{s['steps']} steps, {s['iterations']} iterations, not converged: {s['nonconverged_steps'] or 'none'}; "
+              f"{s['solver_wall_s']:.1f} s -> {out / config.bc}", flush=True)
+        summaries.append(s)
+    return summaries
 
 
 def dem_config(args: argparse.Namespace) -> DemConfig:
@@ -567,6 +675,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
           f"{d['misfit_rms']['plane_strain']:.3f} against DEM cell scatter {d['dem_cell_scatter_cv']:.3f}; "
           f"{100 * h['early_cracks_in_hot_spots']:.0f} % of the DEM's pre-peak cracks in the FEM's hottest "
           f"10 % -> {args.out / 'compare'}", flush=True)
+    if not args.skip_damage:
+        reproduce_damage(args)
     if not args.skip_sweeps:
         reproduce_sweeps(args)
     write_paper_table(args.out)
@@ -617,6 +727,18 @@ def cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def reproduce_damage(args: argparse.Namespace) -> None:
+    """The paper's brittle-damage re-run and the two variants that explain its flattening (compare.damage_compare)."""
+    from .damage_compare import compare_damage, run_variants
+
+    start = time.perf_counter()
+    run_variants(args.out / "fem-damage", progress=lambda m: print(m, flush=True))
+    d = compare_damage(args.out / "fem-damage", args.out / "fem" / "fixed", args.out / "dem", args.out / "compare")
+    flat = {name: v["flattening"]["platen_layers_flatten"] for name, v in d["variants"].items()}
+    print(f"[fem damage] platen layers flatten: {', '.join(f'{k} {v}' for k, v in flat.items())}; "
+          f"{time.perf_counter() - start:.1f} s -> {args.out / 'fem-damage'}", flush=True)
+
+
 def reproduce_sweeps(args: argparse.Namespace) -> None:
     """The paper's four studies and its calibration (3 seeds; quick 3 cm specimen, or the paper's 5 cm with
     --full), cached."""
@@ -665,7 +787,7 @@ def main(argv: list[str] | None = None) -> int:
     except TimeStepError as e:
         print(f"cubestudy {args.command}: error: dt_s (--dt): {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except (ContactNotConverged, SolverError, RelaxationNotConverged) as e:
+    except (ContactNotConverged, SolverError, RelaxationNotConverged, NotConverged) as e:
         print(f"cubestudy {args.command}: error: {e}", file=sys.stderr)
         return EXIT_NOT_CONVERGED
 

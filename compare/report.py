@@ -323,18 +323,31 @@ def sweeps_section(folder: Path) -> str:
     return "".join(parts)
 
 
-def damage_section(folder: Path) -> str | None:
-    s = _json(folder / "fem-damage" / "summary.json")
-    if s is None:
-        return None
-    parts = [f"<p>{_e(s.get('report_paragraph', ''))}</p>"]
-    figures = [(name, caption) for name, caption in (
-        ("fem-damage/curve.png", "Force-displacement past the peak beside the elastic FEM and the DEM"),
-        ("fem-damage/slices-damage-peak.png", "Damage at the peak"),
-        ("fem-damage/slices-damage-end.png", "Damage at the end"))]
-    parts.append("<div class='row'>" + "".join(_figure(folder, n, c) for n, c in figures) + "</div>")
-    parts.append("<p>Time series for ParaView: <code>fem-damage/damage.pvd</code>.</p>")
-    return "".join(parts)
+def damage_section(folder: Path) -> str:
+    d = _json(folder / "compare" / "damage.json")
+    if d is None:
+        return _missing("The brittle-damage study (compare/damage.json)",
+                        _command("cubestudy", "reproduce", "--out", folder))
+    rows = [[_e(name), f"{v['cells']}^3", _e(v["onset_class"]), _si(v["onset_stress_Pa"], "MPa", 1e6),
+             _si(v["peak_stress_Pa"], "MPa", 1e6), f"{v['end_fraction_of_peak']:.0%} ({_e(v['stop_reason'])})",
+             f"{v['flattening']['platen_layers_share_end']:.0%} (uniform {v['flattening']['uniform_share']:.0%})",
+             "yes" if v["flattening"]["platen_layers_flatten"] else "no", _e(v["nonconverged_steps"] or "none")]
+            for name, v in d["variants"].items()]
+    figures = [_figure(folder, "compare/damage-curves.png", "Past the peak: the damage variants beside the elastic "
+                                                             "FEM and the DEM")]
+    for name in d["variants"]:
+        for when in ("peak", "end"):
+            figures.append(_figure(folder, f"fem-damage/{name}/slices-damage-{when}.png",
+                                   f"{name}: damage at the {when}"))
+    return (f"<p>{_e(d['paragraph'])}</p>"
+            + _table(["variant", "mesh", "damage starts in", "onset (nominal)", "peak (nominal)", "end",
+                      "platen layers' share of the shortening at the end", "flattened", "steps not converged"],
+                     rows, {3, 4, 5, 6})
+            + "<p class='meta'>" + "; ".join(f"<b>{_e(n)}</b>: {_e(v['description'])}" for n, v in
+                                            d["variants"].items())
+            + ". ParaView time series: <code>fem-damage/&lt;variant&gt;/damage.pvd</code>; curves: "
+              "<code>fem-damage/&lt;variant&gt;/curve.csv</code>.</p>"
+            + _rows(figures[:1], 2) + _rows(figures[1:], 2))
 
 
 def diagnosis_section(folder: Path) -> str | None:

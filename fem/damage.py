@@ -61,6 +61,10 @@ from pydantic import BaseModel, ConfigDict, model_validator
 
 from .params import _param
 
+
+class DamageInputError(ValueError):
+    """Damage parameters that cannot work with this mesh (found before the first step)."""
+
 TENSION, SHEAR = 0, 1
 """Values of the ``mode`` field: which criterion governed a point's damage."""
 
@@ -166,7 +170,7 @@ class DamageConfig(BaseModel):
         kf = E_Pa * self.fracture_energy_J_per_m2 / (band_m * ft**2) - 0.5
         if np.any(kf <= 0):
             worst = float(np.max(ft))
-            raise ValueError(
+            raise DamageInputError(
                 f"crack band h = {band_m:g} m is too wide for fracture_energy_J_per_m2 = "
                 f"{self.fracture_energy_J_per_m2:g} J/m^2 and tensile_limit_Pa = {worst:g} Pa: the softening "
                 f"would snap back (need h < 2 E G_f / f_t^2 = {2 * E_Pa * self.fracture_energy_J_per_m2 / worst**2:g} m); "

@@ -56,6 +56,7 @@ from .damage import (
     SHEAR,
     TENSION,
     DamageConfig,
+    DamageInputError,
     damage,
     effective_stress,
     loading_index,
@@ -86,7 +87,7 @@ class GaussPointOperator:
     def of(cls, system: ElasticSystem) -> GaussPointOperator:
         basis = system.basis
         if basis.Nbfun != 24:
-            raise ValueError(f"the damage solver needs trilinear hexahedra (order = 1, 24 dofs per element); "
+            raise DamageInputError(f"the damage solver needs trilinear hexahedra (order = 1, 24 dofs per element); "
                              f"got {basis.Nbfun} dofs per element")
         _require_translates(system)
         first = Basis(system.cube.mesh, basis.elem, quadrature=(basis.X, basis.W), elements=np.array([0]))
@@ -137,7 +138,7 @@ def _require_translates(system: ElasticSystem) -> None:
     corners = mesh.p[:, mesh.t]
     offsets = corners - corners[:, :1]
     if not np.allclose(offsets, offsets[:, :, :1], rtol=0.0, atol=1e-9 * float(np.ptp(mesh.p))):
-        raise ValueError("the damage solver needs a uniform tensor mesh (every element a translate of element 0)")
+        raise DamageInputError("the damage solver needs a uniform tensor mesh (every element a translate of element 0)")
 
 
 @dataclass
@@ -173,7 +174,7 @@ def supports(op: GaussPointOperator, bc: str) -> Supports:
     elif bc in ("both-frictionless", "coulomb"):
         lateral = rigid_mode_support(system)
     else:
-        raise ValueError(f"bc = '{bc}' is not one of {', '.join(PLATEN_CONDITIONS)}")
+        raise DamageInputError(f"bc = '{bc}' is not one of {', '.join(PLATEN_CONDITIONS)}")
     nz, _ = normal_prescription(faces, 0.0)
     prescribed = np.concatenate([nz, lateral])
     N = op.K.shape[0]
@@ -300,7 +301,7 @@ class DamageSolver:
     def __init__(self, system: ElasticSystem, bc: str, material: DamageConfig, *, mu: float = 0.0,
                  method: str = "auto", strength_scale: np.ndarray | float = 1.0):
         if bc == "coulomb" and mu <= 0:
-            raise ValueError(f"mu = {mu} must be > 0 for bc = 'coulomb' in the damage solver (unit: "
+            raise DamageInputError(f"mu = {mu} must be > 0 for bc = 'coulomb' in the damage solver (unit: "
                              "dimensionless); use bc = 'both-frictionless' for mu = 0")
         self.op = GaussPointOperator.of(system)
         self.system, self.bc, self.material, self.mu = system, bc, material, mu

@@ -31,3 +31,14 @@ def small_dem_run(tmp_path_factory):
     folder = tmp_path_factory.mktemp("dem")
     run_test(DemConfig(width_m=0.03, height_m=0.03, r_min_m=0.45e-3), folder, progress=lambda _: None, render=False)
     return folder
+
+
+@pytest.fixture(scope="session")
+def damage_variants(tmp_path_factory):
+    """The three damage variants of compare.damage_compare on small meshes (paper 4^3; the brittle ones on 12^3,
+    the coarsest mesh whose crack band softens without snap-back), pictures included."""
+    from compare.damage_compare import run_variants
+
+    folder = tmp_path_factory.mktemp("damage") / "fem-damage"
+    summaries = run_variants(folder, progress=lambda _: None, cells={"paper": 4})
+    return folder, summaries

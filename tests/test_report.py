@@ -3,6 +3,7 @@ self-contained, and a real browser (headless Chromium) loads every picture witho
 
 import html
 import re
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +12,7 @@ from browser import load_page
 from PIL import Image
 
 from compare.cli import main
+from compare.damage_compare import compare_damage
 from compare.dimension import compare_dimensions
 from compare.hotspots import compare_hotspots
 from compare.paper import PAPER_NUMBERS, comparison_rows
@@ -23,9 +25,10 @@ BAM = Path(__file__).resolve().parents[2] / "shared" / "data" / "bam-7188"
 
 
 @pytest.fixture(scope="module")
-def results(tmp_path_factory):
+def results(tmp_path_factory, damage_variants):
     """A results folder as reproduce writes it, at small sizes: FEM 6^3, the quick DEM, one two-point sweep,
-    the comparisons and a mix of measured lab records; no calibration (its section must say so)."""
+    the comparisons, the damage variants and a mix of measured lab records; no calibration (its section must say
+    so)."""
     folder = tmp_path_factory.mktemp("report")
     assert main(["fem", "--cells", "6", "--slices", "3", "--out", str(folder / "fem")]) == 0
     run_test(DemConfig(width_m=0.03, height_m=0.03, r_min_m=0.45e-3), folder / "dem", progress=lambda _: None)
@@ -34,6 +37,9 @@ def results(tmp_path_factory):
     compare_hotspots(folder / "dem", folder / "compare", cells=12)
     assert main(["sweep", "kn", "--values", "5e8,1e9", "--seeds", "1", "--serial", "--out",
                  str(folder / "sweep-kn")]) == 0
+    damage_folder, _ = damage_variants
+    shutil.copytree(damage_folder, folder / "fem-damage")
+    compare_damage(folder / "fem-damage", folder / "fem" / "fixed", folder / "dem", folder / "compare")
     assert main(["report", "--out", str(folder), "--lab", str(BAM / "M01")]) == 0
     return folder
 
@@ -56,7 +62,8 @@ def test_every_paper_number_has_a_row_with_a_value_or_a_reason(results):
 def test_report_is_self_contained_and_names_what_is_missing(results):
     page = (results / "index.html").read_text()
     sources = re.findall(r"<img src=\"([^\"]+)\"", page)
-    assert len(sources) >= 3 * 3 + 3 + 2 + 2 + 1 + 1  # FEM 3x3, DEM 3, curves 2, dimension 2, sweep 1, lab 1
+    assert len(sources) >= 3 * 3 + 3 + 2 + 2 + 1 + 1 + 7  # FEM 3x3, DEM 3, curves 2, 2-D 2, sweep 1, lab 1, damage 7
+    assert "fem-damage/brittle/slices-damage-end.png" in sources
     for src in sources:
         assert not re.match(r"[a-z]+:", src) and not src.startswith("/"), src  # relative, inside the folder
         assert (results / src).is_file(), src
@@ -67,7 +74,6 @@ def test_report_is_self_contained_and_names_what_is_missing(results):
 
 def test_names_are_url_encoded_and_a_run_without_early_cracks_is_reported(results, tmp_path):
     import json
-    import shutil
 
     folder = tmp_path / "cache" / "odd #1"  # a folder named cache above, a '#' and a space in the name
     shutil.copytree(results, folder)

@@ -1,0 +1,193 @@
+"""The paper's brittle-damage re-run, and why its platen layers flatten (paper section 4.1; issue 7).
+
+The paper re-ran its FEM cube with LS-DYNA's brittle damage material and found
+that damage starts at the eight edges and corners but that afterwards "the
+first layers adjacent to the contact surfaces are flattened", matching neither
+the elastic FEM nor the lab. This module runs the damage model of fem.damage
+in three variants on the fixed-platen cube and sets them beside the elastic
+FEM and the DEM:
+
+- ``paper``: the paper's four numbers as read in fem.damage (its mesh, 20^3);
+- ``brittle``: a concrete-like fracture energy (100 J/m^2) and a small shear
+  retention, with the pressure-insensitive shear onset of LS-DYNA's material;
+- ``brittle-confined``: the same with a 30 deg friction angle in the shear
+  onset, so that confinement raises the shear strength, as it does in concrete.
+
+The flattening is measured, not assumed (fem.damage_study's rule: the two
+platen layers take more than twice their uniform share of the shortening at
+the end); the paragraph of the report is assembled from those measures.
+Writes ``damage.json`` and ``damage-curves.png`` beside the variants' folders.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Callable
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from atomicfiles import atomic_path, write_json  # noqa: E402
+from fem.damage import DamageConfig  # noqa: E402
+from fem.damage_study import run_damage_study  # noqa: E402
+from fem.params import FemConfig  # noqa: E402
+
+BRITTLE = {"fracture_energy_J_per_m2": 100.0, "shear_retention_Pa": 0.03 * 10.5e6}
+VARIANTS = {
+    "paper": ({}, 20, "the paper's four numbers (as read in fem.damage)"),
+    "brittle": (BRITTLE, 12, "brittle: G_f = 100 J/m^2, shear onset independent of pressure (as LS-DYNA's)"),
+    "brittle-confined": ({**BRITTLE, "friction_angle_deg": 30.0}, 12,
+                         "brittle, shear onset with a 30 deg friction angle (confinement strengthens)"),
+}
+"""Variant: (DamageConfig overrides, cells per edge, description). The brittle variants run on 12^3, where the
+crack band of 100 J/m^2 still softens without snap-back and a run takes seconds."""
+
+
+def run_variants(out: Path, progress: Callable[[str], None] = print, render: bool = True,
+                 cells: dict[str, int] | None = None) -> dict[str, dict]:
+    """Run every variant into ``out/<variant>/`` (fixed platens); returns their summaries."""
+    summaries = {}
+    for name, (overrides, default_cells, what) in VARIANTS.items():
+        n = (cells or {}).get(name, default_cells)
+        progress(f"[fem damage] {name} ({what}) at {n}^3 ...")
+        s = run_damage_study(FemConfig(bc="fixed", cells=n), DamageConfig(**overrides), Path(out) / name,
+                             progress=lambda _: None, render=render)
+        progress(f"    peak {s['peak']['nominal_stress_Pa'] / 1e6:.1f} MPa, end at {s['end']['fraction_of_peak']:.0%} "
+                 f"of the peak, platen layers' share of the shortening {s['flattening']['platen_layers_share_end']:.0%}"
+                 f" (uniform {s['flattening']['uniform_share']:.0%}); {s['steps']} steps, not converged: "
+                 f"{s['nonconverged_steps'] or 'none'}; {s['solver_wall_s']:.1f} s")
+        summaries[name] = s
+    return summaries
+
+
+def _curve(folder: Path) -> dict[str, np.ndarray]:
+    with open(Path(folder) / "curve.csv") as fh:
+        names = fh.readline().strip().split(",")
+    data = np.genfromtxt(Path(folder) / "curve.csv", delimiter=",", skip_header=1, dtype=None, encoding="utf-8",
+                         names=names)
+    return {n: np.atleast_1d(data[n]) for n in ("strain", "stress_Pa", "converged")}
+
+
+def _spread(zones: dict) -> str:
+    return (f"mean damage {zones['mean_damage_platen_layers']:.2f} in the two platen layers against "
+            f"{zones['mean_damage_middle_layers']:.2f} in the middle layers")
+
+
+def paragraph(summaries: dict[str, dict]) -> str:
+    """The report's paragraph: where damage starts, how it spreads, whether and why the platen layers flatten."""
+    paper = summaries["paper"]
+    onset = paper["onset"]
+    flat = {name: s["flattening"]["platen_layers_flatten"] for name, s in summaries.items()}
+    share = {name: s["flattening"]["platen_layers_share_end"] for name, s in summaries.items()}
+    text = [
+        f"With the paper's numbers damage starts in the {onset['first_point_element_class']} elements at "
+        f"{onset['nominal_stress_Pa'] / 1e6:.1f} MPa nominal, as the paper found at its eight corners: the "
+        f"laterally held contact faces make those edges stress singularities. At the peak "
+        f"({paper['peak']['nominal_stress_Pa'] / 1e6:.1f} MPa) it has spread with {_spread(paper['peak']['zones'])}; "
+        f"at the end ({paper['end']['fraction_of_peak']:.0%} of the peak, {paper['end']['stop_reason']}) with "
+        f"{_spread(paper['end']['zones'])}."]
+    if flat["paper"]:
+        text.append(f"The platen layers flatten: they take {share['paper']:.0%} of the shortening at the end "
+                    f"(uniform {paper['flattening']['uniform_share']:.0%}), as the paper reports.")
+    else:
+        text.append(f"The workbench does not reproduce the paper's flattening with these numbers: the platen layers "
+                    f"take {share['paper']:.0%} of the shortening at the end (uniform "
+                    f"{paper['flattening']['uniform_share']:.0%}). The 'fracture toughness 8 MPa', read as a fracture "
+                    f"energy of 8000 J/m^2, and the high retained shear strength make the material so ductile that "
+                    f"damage spreads from the edges into the middle layers instead of running along the platen "
+                    f"layers: the cube ends with a damaged mid-height band and nearly intact layers at the platens.")
+    if "brittle" in summaries and "brittle-confined" in summaries:
+        b, c = summaries["brittle"], summaries["brittle-confined"]
+        text.append(
+            f"With a brittle, concrete-like fracture energy and LS-DYNA's pressure-insensitive shear onset the "
+            f"platen layers {'do' if flat['brittle'] else 'do not'} flatten ({share['brittle']:.0%} of the shortening "
+            f"at the end, peak {b['peak']['nominal_stress_Pa'] / 1e6:.1f} MPa): the damaged edge elements shed load "
+            f"into their neighbours of the same first layer, where the platen restraint concentrates the shear, and "
+            f"the damage runs along that layer. Once the shear onset grows with confinement (30 deg friction angle) "
+            f"the layers {'still flatten' if flat['brittle-confined'] else 'stay intact'} "
+            f"({share['brittle-confined']:.0%}, peak {c['peak']['nominal_stress_Pa'] / 1e6:.1f} MPa): the confined "
+            f"zones under the platens become the strongest part of the cube, as the lab's intact cones show.")
+        if flat["brittle"] and not flat["brittle-confined"]:
+            text.append("So the paper's surprising flattening is a property of a brittle model whose shear strength "
+                        "ignores confinement, together with fully held contact faces, not of concrete.")
+    bad = {name: s["nonconverged_steps"] for name, s in summaries.items() if s["nonconverged_steps"]}
+    if bad:
+        text.append("Steps that did not converge (a sudden collapse that displacement control cannot follow), "
+                    "flagged in each curve.csv: " + "; ".join(f"{n}: {v}" for n, v in bad.items()) + ".")
+    return " ".join(text)
+
+
+def verdict(summaries: dict[str, dict]) -> str:
+    """One line per variant: flattened or not, by the measured share of the shortening."""
+    return "; ".join(
+        f"{name}: {'flattened' if s['flattening']['platen_layers_flatten'] else 'not flattened'} (platen layers "
+        f"{s['flattening']['platen_layers_share_end']:.0%} of the shortening, uniform {s['flattening']['uniform_share']:.0%})"
+        for name, s in summaries.items())
+
+
+def compare_damage(damage_folder: Path, fem_fixed: Path | None, dem_folder: Path | None, out: Path) -> dict:
+    """damage.json (variants' measures and the paragraph) and damage-curves.png beside the elastic FEM and DEM."""
+    damage_folder = Path(damage_folder)
+    summaries = {name: json.loads((damage_folder / name / "summary.json").read_text())
+                 for name in VARIANTS if (damage_folder / name / "summary.json").exists()}
+    if "paper" not in summaries:
+        raise FileNotFoundError(f"{damage_folder / 'paper' / 'summary.json'}: run the damage variants first")
+    result = {
+        "variants": {name: {
+            "description": VARIANTS[name][2], "cells": s["cells"], "onset_class": s["onset"]["first_point_element_class"],
+            "onset_stress_Pa": s["onset"]["nominal_stress_Pa"], "peak_stress_Pa": s["peak"]["nominal_stress_Pa"],
+            "strain_at_peak": s["peak"]["strain"], "end_fraction_of_peak": s["end"]["fraction_of_peak"],
+            "stop_reason": s["end"]["stop_reason"], "flattening": s["flattening"],
+            "nonconverged_steps": s["nonconverged_steps"], "solver_wall_s": s["solver_wall_s"]}
+            for name, s in summaries.items()},
+        "paragraph": paragraph(summaries),
+        "verdict": verdict(summaries),
+    }
+    Path(out).mkdir(parents=True, exist_ok=True)
+    write_json(Path(out) / "damage.json", result)
+    _plot(Path(out) / "damage-curves.png", damage_folder, summaries, fem_fixed, dem_folder)
+    return result
+
+
+def _plot(path: Path, damage_folder: Path, summaries: dict, fem_fixed: Path | None, dem_folder: Path | None) -> None:
+    fig, (left, right) = plt.subplots(1, 2, figsize=(12, 4.8), constrained_layout=True)
+    colours = {"paper": "tab:red", "brittle": "tab:orange", "brittle-confined": "tab:purple"}
+    top = 0.0
+    for name in summaries:
+        c = _curve(damage_folder / name)
+        ok = np.char.lower(c["converged"].astype(str)) == "true"
+        label = f"FEM damage: {VARIANTS[name][2]}"
+        left.plot(c["strain"] * 1e3, c["stress_Pa"] / 1e6, "-", color=colours[name], lw=1.4, label=label)
+        left.plot(c["strain"][~ok] * 1e3, c["stress_Pa"][~ok] / 1e6, "x", color=colours[name], ms=7)
+        k = int(np.argmax(np.where(ok, c["stress_Pa"], -np.inf)))
+        right.plot(c["strain"] / c["strain"][k], c["stress_Pa"] / c["stress_Pa"][k], color=colours[name], lw=1.4,
+                   label=f"FEM damage: {name}")
+        top = max(top, c["strain"].max())
+    if fem_fixed is not None and (Path(fem_fixed) / "summary.json").exists():
+        E = json.loads((Path(fem_fixed) / "summary.json").read_text())["apparent_modulus_Pa"]
+        left.plot([0, top * 1e3], [0, E * top / 1e6], "--", color="0.4", lw=1, label="FEM elastic (fixed platens)")
+    if dem_folder is not None and (Path(dem_folder) / "curve.csv").exists():
+        d = np.loadtxt(Path(dem_folder) / "curve.csv", delimiter=",", skiprows=1, ndmin=2)
+        keep = d[:, 3] <= top
+        left.plot(d[keep, 3] * 1e3, d[keep, 4] / 1e6, color="tab:blue", lw=1.2, label="DEM (2-D), same strain range")
+        k = int(np.argmax(d[:, 4]))
+        right.plot(d[:, 3] / d[k, 3], d[:, 4] / d[k, 4], color="tab:blue", lw=1.2, label="DEM (2-D)")
+    left.set_ylim(bottom=0, top=max(s["peak"]["nominal_stress_Pa"] for s in summaries.values()) / 1e6 * 1.6)
+    left.set_xlabel("nominal axial strain (mm/m)")
+    left.set_ylabel("nominal axial stress = force / L^2 (MPa)")
+    left.set_title("past the peak: damage variants, elastic FEM and DEM (x: step not converged)", fontsize=10)
+    right.set_xlabel("strain / strain at peak (1)")
+    right.set_ylabel("stress / peak stress (1)")
+    right.set_title("shapes, normalised by each peak", fontsize=10)
+    right.set_xlim(0, 4)
+    for ax in (left, right):
+        ax.grid(alpha=0.3)
+    left.legend(fontsize=7)
+    right.legend(fontsize=7)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110)
+    plt.close(fig)
