@@ -27,8 +27,8 @@ from pydantic import ValidationError
 from atomicfiles import write_json
 from dem.errors import RelaxationNotConverged, TimeStepError
 from dem.params import DemConfig
-from fem.linsolve import SolverError
 from fem.damage import DamageConfig
+from fem.linsolve import SolverError
 from fem.params import PAPER_CONDITIONS, PLATEN_CONDITIONS, FemConfig
 from fem.platens import ContactNotConverged
 
