@@ -80,6 +80,9 @@ EXCLUDED_FLAGS = ("aborted", "duplicate", "geometry_missing", "cycles_not_found"
 """Lab records with any of these flags (``compare.lab_processing``) are left out, with the reason."""
 SPARSE_FROM = 8
 """Fits with at least this many unknowns use a sparse finite-difference Jacobian."""
+ABSORBED = 0.01
+"""An effect parameter whose Jacobian column keeps less than this share of its norm once projected off the
+nuisance columns is not identifiable (the specimens' own modulus or strength would do the same)."""
 NUISANCE_SPAN = 20.0
 """Fitted specimen moduli and material strengths lie within this factor of their starting guess."""
 
@@ -292,12 +295,14 @@ def _product(lists):
 def _jacobian_sigma(result: Fit, problem: _Problem, sol) -> None:
     """Standard errors (SI) of the effect parameters from the Jacobian at the fit, the nuisance parameters
     profiled out (the effect columns projected off the nuisance columns); not identifiable where the projected
-    normal matrix is singular or a standard error spans half the parameter's [0, 1] range."""
+    normal matrix is singular, a standard error spans half the parameter's [0, 1] range, or the nuisance
+    parameters absorb all but ``ABSORBED`` of the parameter's effect on the residuals."""
     J = sol.jac.toarray() if hasattr(sol.jac, "toarray") else np.asarray(sol.jac)
     k = len(problem.theta)
     Jt, Jn = J[:, :k], J[:, k:]
     if Jn.shape[1]:
         Jt = Jt - Jn @ np.linalg.lstsq(Jn, Jt, rcond=None)[0]
+    kept = np.linalg.norm(Jt, axis=0) / np.maximum(np.linalg.norm(J[:, :k], axis=0), 1e-300)
     normal = Jt.T @ Jt
     scale = max(float(np.abs(J[:, :k]).max()) ** 2, 1e-300)
     eig = np.linalg.eigvalsh(normal) if k else np.zeros(0)
@@ -310,7 +315,7 @@ def _jacobian_sigma(result: Fit, problem: _Problem, sol) -> None:
         lo, hi = max(sol.x[j] - 1e-4, 0.0), min(sol.x[j] + 1e-4, 1.0)
         dv = (p.from_unit(hi) - p.from_unit(lo)) / (hi - lo)
         result.sigma[e.name][p.name] = su * abs(dv) if math.isfinite(su) else None
-        result.identifiable[e.name][p.name] = bool(math.isfinite(su) and su < 0.5)
+        result.identifiable[e.name][p.name] = bool(math.isfinite(su) and su < 0.5 and kept[j] > ABSORBED)
 
 
 def bootstrap(cases: list[Case], candidate: Candidate, start: Fit, seed: int = 0,
@@ -347,6 +352,28 @@ def candidates_for(cases: list[Case], allowed: list[str] | None = None) -> list[
     return effects
 
 
+def common_features(cases: list[Case], effects: list[fx.Effect]) -> None:
+    """Compare only the features that every run of a DEM case's response tables has (a run that stops early has
+    no residual strength, say), so that every candidate is measured on the same features."""
+    for c in cases:
+        if not isinstance(c.base, CurveBase) or c.base.kind != "dem":
+            continue
+        for e in effects:
+            if e.name in fx.DEM_GRIDS:
+                table = c.base.table(e)
+                for v in table.values:
+                    f = features(table(v))
+                    c.use = tuple(n for n in c.use if f.get(n) is not None)
+
+
+def _neutral(effect: fx.Effect, fitted: dict) -> dict:
+    """The effect switched off where its parameters can say so (a closed-form effect at its lower bounds), else
+    its fitted values: a start from which a pair is no worse than the single effect it contains."""
+    if effect.resim:
+        return fitted
+    return {effect.name: {p.name: p.lower if p.lower == 0 else fitted[effect.name][p.name] for p in effect.params}}
+
+
 def _pairable(a: fx.Effect, b: fx.Effect, cases: list[Case]) -> bool:
     """Two re-simulation effects combine only on the FEM specimen (the DEM tables are one-dimensional)."""
     return not (a.resim and b.resim and any(c.base.kind != "fem" for c in cases))
@@ -363,12 +390,14 @@ def rank(cases: list[Case], effects: list[fx.Effect], progress: Callable[[str], 
     singles = sorted((f for k, f in fits.items() if k != "none"), key=lambda f: f.chi2)
     removed = 1 - singles[0].chi2 / base.chi2 if singles and base.chi2 > 0 else 1.0
     rest = singles[0].chi2 / max(singles[0].n, 1) if singles else 0.0
-    if singles and (removed < MOST or rest > RESOLVED) and base.chi2 > THRESHOLD:
+    if singles and (removed < MOST or rest > RESOLVED) and base.chi2 > THRESHOLD:  # a gap worth explaining
         top = [f.candidate.effects[0] for f in singles[:3] if f.chi2 < base.chi2]
         for a, b in combinations(top, 2):
             if _pairable(a, b, cases):
                 name = Candidate((a, b)).name
-                fits[name] = fit(cases, Candidate((a, b)), hints=[{**fits[a.name].values, **fits[b.name].values}])
+                fa, fb = fits[a.name].values, fits[b.name].values
+                hints = [{**fa, **fb}, {**fa, **_neutral(b, fb)}, {**_neutral(a, fa), **fb}]
+                fits[name] = fit(cases, Candidate((a, b)), hints=hints)
                 progress(f"  {name}: misfit {base.chi2:.4g} -> {fits[name].chi2:.4g}")
     n = base.n
     k_max = max(f.candidate.k for f in fits.values())
@@ -433,6 +462,7 @@ def analyse(cases: list[Case], train: list[str] | None = None, allowed: list[str
     train_cases = [c for c in cases if c.key in train_keys]
     test_cases = [c for c in cases if c.key not in train_keys]
     effects = candidates_for(cases, allowed)
+    common_features(cases, effects)
     progress(f"diagnosis: {len(train_cases)} records fitted, {len(test_cases)} held out; "
              f"candidates {', '.join(e.name for e in effects)}")
     ranking = rank(train_cases, effects, progress)
@@ -466,7 +496,6 @@ def analyse(cases: list[Case], train: list[str] | None = None, allowed: list[str
         "records": {"train": sorted(c.key for c in train_cases), "held_out": sorted(c.key for c in test_cases),
                     "held_out_method": ("--train split" if train is not None else
                                         f"{len(cross.get('_folds', []))}-fold cross-validation" if cross else None)},
-        "not_in_registry": fx.NOT_MODELLED,
         "_fits": fits,
         "_best": best,
         "_cross": cross,
@@ -554,6 +583,10 @@ def _verdict(candidates: list[dict], fits: dict, scores: dict, threshold: float,
                 f"{candidates[0]['effect']} {candidates[0]['score']:.3g})" if candidates else "no candidate effect")
         if base.chi2 <= threshold:
             text += f"; the model already agrees with the records (misfit {base.chi2:.3g})"
+        else:
+            worst = sorted(base.per_feature().items(), key=lambda x: -x[1])[:3]
+            text += (f"; the gap (misfit {base.chi2:.3g}, most in {', '.join(n for n, _ in worst)}) is not explained "
+                     "by any candidate: the model itself differs from the specimens (its calibration or physics)")
         return {"diagnosed": False, "effect": None, "text": text}, messages
     best = candidates[0]
     tied = [c for c in candidates[1:] if best["score"] - c["score"] < TIE
@@ -564,6 +597,10 @@ def _verdict(candidates: list[dict], fits: dict, scores: dict, threshold: float,
         messages.append(f"cannot tell apart: {best['effect']} (score {best['score']:.3g}) and {c['effect']} "
                         f"(score {c['score']:.3g}) explain the records equally well. What would separate them: "
                         f"{fx.EFFECTS[a].separating}; {fx.EFFECTS[b].separating}.")
+    if best["moved_outside_signature"]:
+        messages.append(f"{best['effect']} lowered the misfit of {', '.join(best['moved_outside_signature'])}, "
+                        "which it is not supposed to move (through the refitted specimen modulus or strength): "
+                        "read its shrink with care")
     params = ", ".join(f"{k} = {v['label']}" + (f" +- {v['standard_error']:.2g}" if v["standard_error"] else "")
                        for k, v in best["params"].items())
     text = (f"{best['title']} ({params}) removes {best['shrink_pct']:.0f} % of the misfit"

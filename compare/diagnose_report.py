@@ -201,7 +201,5 @@ over-dispersion c = {_fmt(crit['overdispersion_c'])}; diagnosed from {_fmt(crit[
 {_table(['record', 'E crosshead', 'E specimen', 'standard error', 'E lab XML', 'E specimen vs XML',
          'strength', 'strength without end restraint', 'fitted'], spec_rows)}
 <h2>Skipped records</h2><ul>{skipped}</ul>
-<h2>Not in the registry</h2><ul>{''.join(f'<li>{html.escape(k)}: {html.escape(t)}</li>'
-                                          for k, t in data['not_in_registry'].items())}</ul>
 </body></html>
 """

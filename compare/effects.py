@@ -11,9 +11,9 @@ measured by extensometers) and what data tell it apart from the others
 - re-simulations (expensive), evaluated on small response tables:
   ``friction`` and ``dimension`` on the FEM specimen (``fem.specimens``,
   ``fem.plane``; dimensionless responses, so one table serves every
-  specimen of the same shape and slenderness), ``friction`` and
-  ``loading_rate`` on the DEM (a table of cached DEM runs, interpolated
-  between its curves).
+  specimen of the same shape and slenderness), ``friction``,
+  ``heterogeneity`` and ``loading_rate`` on the DEM (a table of cached DEM
+  runs, interpolated between its curves).
 
 Models:
 
@@ -26,10 +26,9 @@ Models:
   frictionless, mu -> inf fixed; DEM: ``frictional`` platens);
 - dimension: the 2-D plane-stress model against plane strain or the 3-D
   specimen (FEM of the same square / cube and platen condition);
+- heterogeneity: Weibull scatter of the DEM's bond strengths, coefficient of
+  variation c (``dem.genesis.bond_multipliers``);
 - loading_rate: the DEM's platen speed (inertial rate dependence).
-
-Material heterogeneity (Weibull scatter of bond strength) needs per-bond
-strengths in the DEM, which it does not have: it is not in the registry.
 
 The FEM strength of a specimen (``Response.capacity_ratio``) is the platen
 stress at which the volume-averaged Mohr-Coulomb/Rankine index
@@ -313,6 +312,13 @@ class Dimension(Effect):
         return replace(spec, kind="square", mode=mode)
 
 
+class Heterogeneity(Effect):
+    """Material heterogeneity: Weibull scatter of the DEM's bond strengths, re-simulated."""
+
+    def dem_overrides(self, value: float) -> dict:
+        return {"bond_strength_cov": value}
+
+
 class LoadingRate(Effect):
     """Loading rate: the DEM's platen speed (inertial rate dependence), re-simulated."""
 
@@ -368,6 +374,17 @@ DIMENSION = Dimension(
     "stress and scaled by the FEM's ratios",
     resim=True,
 )
+HETEROGENEITY = Heterogeneity(
+    "heterogeneity", "material heterogeneity (Weibull scatter of bond strength)",
+    (Param("bond_strength_cov", "1", 0.0, 0.6, "coefficient of variation of the bond strengths (Weibull)"),),
+    frozenset({"E_tan50_Pa", "E_sec50_Pa", "peak_stress_Pa", "strain_at_peak", "energy_to_peak_J_m3",
+               "post_peak_slope_Pa", "residual_strength_Pa", "toe_strain"}) | PATTERN,
+    frozenset({"dem"}), "bond_strength_cov",
+    "the scatter of strength between specimens, cracking (acoustic emission) before the peak",
+    "per-disk Weibull bond-strength multipliers, a bond the weaker of its two (dem.genesis.bond_multipliers), "
+    "re-simulated",
+    resim=True,
+)
 LOADING_RATE = LoadingRate(
     "loading_rate", "loading rate (DEM platen speed)",
     (Param("platen_speed_m_s", "m/s", 0.025, 0.4, "speed of each platen", log=True),),
@@ -378,11 +395,7 @@ LOADING_RATE = LoadingRate(
     "DEM platen speed, re-simulated (inertial rate dependence of the bonded packing)",
     resim=True,
 )
-EFFECTS = {e.name: e for e in (SEATING, COMPLIANCE, FRICTION, DIMENSION, LOADING_RATE)}
-NOT_MODELLED = {
-    "heterogeneity": "material heterogeneity (Weibull scatter of bond strength): the DEM has one bond strength for "
-                     "all bonds; per-bond strengths are needed to re-simulate it",
-}
+EFFECTS = {e.name: e for e in (SEATING, COMPLIANCE, FRICTION, DIMENSION, HETEROGENEITY, LOADING_RATE)}
 
 
 def applicable(base_kind: str, spec: FemSpec | None = None) -> list[Effect]:
@@ -402,8 +415,9 @@ def applicable(base_kind: str, spec: FemSpec | None = None) -> list[Effect]:
 # ---------------------------------------------------------------------------------------------- DEM tables
 
 DEM_GRIDS = {
-    "friction": (0.0, 0.1, 0.25, 0.5, 1.0),
-    "loading_rate": (0.025, 0.05, 0.1, 0.2, 0.4),
+    "friction": (0.0, 0.05, 0.1, 0.175, 0.25, 0.375, 0.5, 0.75, 1.0),
+    "heterogeneity": (0.0, 0.075, 0.15, 0.225, 0.3, 0.375, 0.45, 0.525, 0.6),
+    "loading_rate": (0.025, 0.035, 0.05, 0.07, 0.1, 0.14, 0.2, 0.28, 0.4),
 }
 """Parameter values of the DEM response tables (the base run itself is the effect switched off)."""
 SHAPE_POINTS = 1000
@@ -484,7 +498,8 @@ def run_curve(run: dict, label: str = "") -> Curve:
 @dataclass
 class CurveTable:
     """DEM curves at parameter values, interpolated in normalised shape (strain / strain at peak, stress / peak)
-    with the peak point and the crack shares interpolated linearly in the parameter (log for log parameters)."""
+    with the peak point and the crack shares interpolated linearly in the parameter (log for log parameters);
+    an interpolated curve ends where the shorter of its two neighbours does."""
 
     values: np.ndarray
     curves: list[Curve]
@@ -496,9 +511,8 @@ class CurveTable:
         self.curves = [self.curves[i] for i in order]
         peaks = [c.peak_index for c in self.curves]
         self.peak = np.array([[c.strain[k], c.stress_Pa[k]] for c, k in zip(self.curves, peaks)])
-        span = min(c.strain[-1] / c.strain[k] for c, k in zip(self.curves, peaks))
-        self.x = np.linspace(0.0, span, SHAPE_POINTS)
-        self.y = np.array([np.interp(self.x * c.strain[k], c.strain, c.stress_Pa) / c.stress_Pa[k]
+        self.x = np.linspace(0.0, max(c.strain[-1] / c.strain[k] for c, k in zip(self.curves, peaks)), SHAPE_POINTS)
+        self.y = np.array([np.interp(self.x * c.strain[k], c.strain, c.stress_Pa, right=np.nan) / c.stress_Pa[k]
                            for c, k in zip(self.curves, peaks)])
 
     def _axis(self, v):
@@ -516,5 +530,7 @@ class CurveTable:
         if all(c.pattern for c in self.curves):
             pattern = {r: mix(np.array([c.pattern[r] for c in self.curves])) for r in self.curves[0].pattern}
         base = self.curves[i]
-        return Curve(self.x * strain_peak, mix(self.y) * stress_peak, pattern=pattern, meta=dict(base.meta),
+        y = self.y[i] if w == 0 else self.y[i + 1] if w == 1 else mix(self.y)
+        keep = np.isfinite(y)  # up to the end of the shorter of the two curves
+        return Curve(self.x[keep] * strain_peak, y[keep] * stress_peak, pattern=pattern, meta=dict(base.meta),
                      label=base.label)

@@ -12,9 +12,9 @@ effect and the noise). Twins per effect (``TWINS``):
   (``exact``, not from the table the diagnosis interpolates in);
 - ``dimension``: the 2-D plane-stress square (fixed platens) re-solved as
   plane strain or as the 3-D cube;
-- ``dem_friction``, ``loading_rate``: the DEM re-run with frictional
-  platens or another platen speed at a random value (again not from the
-  table).
+- ``dem_friction``, ``heterogeneity``, ``loading_rate``: the DEM re-run with
+  frictional platens, Weibull bond strengths or another platen speed at a
+  random value (again not from the table).
 
 Noise: Gaussian, ``NOISE`` x the peak on every stress and x the strain at
 peak on every strain; resampling: between 0.3 and 3 times the points, at
@@ -36,7 +36,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from atomicfiles import atomic_path, write_json
+from atomicfiles import atomic_path, write_json, write_text
 
 from . import effects as fx
 from .basemodels import CurveBase, ElasticBase
@@ -47,13 +47,15 @@ NOISE = 0.002
 """Measurement noise (1): standard deviation of stress / peak and of strain / strain at peak per point."""
 RECOVERY = 0.10
 """A parameter is recovered when within this fraction of its true value."""
-TWINS = ("none", "seating", "compliance", "friction", "dimension", "dem_friction", "loading_rate")
+TWINS = ("none", "seating", "compliance", "friction", "dimension", "dem_friction", "heterogeneity", "loading_rate")
+DEM_TWINS = ("dem_friction", "heterogeneity", "loading_rate")
 RANGES = {
     "seating": "toe g / H between 5 % and 30 % of the strain at peak; sigma_s between 0.5 % and 3 % of the peak",
     "compliance": "C between 0.1 and 1 times the specimen's own compliance H / (E A)",
     "friction": "mu between 0.05 and 0.2 (FEM cube; above, its response is within 1 % of fixed platens)",
     "dimension": "plane strain or 3-D (the plane-stress square's twin)",
     "dem_friction": "mu between 0.05 and 0.8 (DEM frictional platens; the base has bonded platens)",
+    "heterogeneity": "coefficient of variation of the bond strengths between 0.15 and 0.6 (the base has none)",
     "loading_rate": "platen speed between 0.1 and 0.4 m/s (the base runs at 0.05 m/s)",
 }
 TRUE_EFFECT = {"dem_friction": "friction"}
@@ -141,7 +143,7 @@ class TwinMaker:
             v = {"dimension": 1.0 if u[0] < 0.5 else 2.0}
             twin = replace(base.curve([(fx.DIMENSION, v)], exact=True), meta=dict(base.meta))
             return base, twin, {"dimension": v}
-        if kind not in ("dem_friction", "loading_rate"):
+        if kind not in DEM_TWINS:
             raise ValueError(f"twin kind {kind!r} is not one of {', '.join(TWINS)}")
         base = self.dem_base()
         effect, v = _dem_twin(kind, u)
@@ -154,7 +156,7 @@ class TwinMaker:
 
         configs = []
         for kind in kinds:
-            if kind in ("dem_friction", "loading_rate"):
+            if kind in DEM_TWINS:
                 for u in draws[kind]:
                     effect, v = _dem_twin(kind, u)
                     configs.append(dem_base_config().model_copy(update=effect.dem_overrides(v[effect.primary])))
@@ -173,6 +175,8 @@ def _between(u: float, lo: float, hi: float) -> float:
 def _dem_twin(kind: str, u: np.ndarray) -> tuple[fx.Effect, dict]:
     if kind == "dem_friction":
         return fx.FRICTION, {"platen_mu": _between(u[0], 0.05, 0.8)}
+    if kind == "heterogeneity":
+        return fx.HETEROGENEITY, {"bond_strength_cov": _between(u[0], 0.15, 0.6)}
     return fx.LOADING_RATE, {"platen_speed_m_s": _between(u[0], 0.1, 0.4)}
 
 
@@ -199,7 +203,7 @@ def validate(cases_per_effect: int = 20, seed: int = 0, out: Path | None = None,
              backend=None, progress: Callable[[str], None] = print) -> dict:
     """Diagnose ``cases_per_effect`` blind twins of each kind; the confusion matrix and parameter recovery.
 
-    Writes ``twins.json`` and ``twins.png`` into ``out`` (DEM runs cached in
+    Writes ``twins.json``, ``twins.png`` and ``twins.html`` into ``out`` (DEM runs cached in
     ``out/dem-runs``). Returns the summary.
     """
     start = time.perf_counter()
@@ -225,6 +229,7 @@ def validate(cases_per_effect: int = 20, seed: int = 0, out: Path | None = None,
     if out is not None:
         write_json(Path(out) / "twins.json", summary)
         plot(summary, Path(out) / "twins.png")
+        write_text(Path(out) / "twins.html", page(summary))
     return summary
 
 
@@ -294,3 +299,36 @@ def plot(summary: dict, path: Path) -> None:
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=100)
     plt.close(fig)
+
+
+def page(summary: dict) -> str:
+    """A self-contained HTML page of the validation: the confusion matrix, recovery per kind, the ranges."""
+    import html
+
+    labels = summary["labels"]
+    head = "".join(f"<th>{html.escape(lab)}</th>" for lab in labels)
+    rows = "".join(f"<tr><th>{html.escape(k)}</th>" + "".join(f"<td>{summary['confusion'][k][lab]}</td>"
+                                                              for lab in labels) + "</tr>" for k in summary["confusion"])
+
+    def pct(v):
+        return "-" if v is None else f"{v:.0f} %"
+
+    per = "".join(f"<tr><th>{html.escape(k)}</th><td>{v['n']}</td><td>{pct(v['named_right_pct'])}</td>"
+                  f"<td>{pct(v['recovered_pct'])}</td><td>{pct(v['recovered_when_named_pct'])}</td>"
+                  f"<td>{'-' if v['median_abs_relative_error'] is None else format(100 * v['median_abs_relative_error'], '.1f') + ' %'}"
+                  f"</td><td>{html.escape(summary['ranges'].get(k, '-'))}</td></tr>" for k, v in summary["per_kind"].items())
+    return f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>Synthetic twins</title>
+<style>body{{font-family:sans-serif;max-width:1200px;margin:1em auto}}table{{border-collapse:collapse;margin:0.5em 0}}
+td,th{{border:1px solid #ccc;padding:3px 6px;font-size:13px}}img{{max-width:100%}}</style></head><body>
+<h1>Synthetic twins diagnosed blind</h1>
+<p>{summary['cases_per_effect']} twins per kind, seed {summary['seed']}, noise {100 * summary['noise']:g} % per point,
+resampled 0.3-3 x. Target: {html.escape(summary['target'])}. Run time {summary['run_time_s']:.0f} s.</p>
+<h2>Confusion matrix (rows: the effect switched on; columns: the effect named)</h2>
+<table><tr><th></th>{head}</tr>{rows}</table>
+<h2>Per kind</h2>
+<table><tr><th>twin</th><th>n</th><th>named right</th><th>parameter within {100 * summary['recovery_tolerance']:g} %</th>
+<th>within, when named</th><th>median |error|</th><th>range of the random values</th></tr>{per}</table>
+<img src="twins.png" alt="confusion matrix and parameter recovery">
+</body></html>
+"""

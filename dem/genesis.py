@@ -140,6 +140,7 @@ def make_specimen(config: DemConfig, progress: Callable[[str], None] = lambda _:
     gap = np.linalg.norm(spec.pos[j] - spec.pos[i], axis=1) - spec.radius[i] - spec.radius[j]
     spec.state[: spec.n_pairs] = np.where(gap <= config.bond_gap_tol * spec.radius.mean(), K.BONDED, K.UNBONDED)
     installed = spec.n_bonds
+    spec.strength[:] = bond_multipliers(config, spec.n)
     spec.friction = config.friction
     spec.config = config  # the configured contact law from here on
     spec.set_time_step(config.dt_s)
@@ -164,6 +165,39 @@ def make_specimen(config: DemConfig, progress: Callable[[str], None] = lambda _:
     spec.n_cracks = 0
     spec.broken[:] = 0
     return spec, report
+
+
+def weibull_modulus(cov: float) -> float:
+    """The Weibull modulus k (1) whose coefficient of variation sqrt(G(1 + 2/k) / G(1 + 1/k)^2 - 1) is ``cov``
+    (bisection on log k; 0 < cov <= 1)."""
+    def cv(k: float) -> float:
+        return math.sqrt(math.gamma(1 + 2 / k) / math.gamma(1 + 1 / k) ** 2 - 1)
+
+    lo, hi = 0.0, math.log(1e4)
+    for _ in range(100):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if cv(math.exp(mid)) > cov else (lo, mid)
+    return math.exp(0.5 * (lo + hi))
+
+
+def bond_multipliers(config: DemConfig, n: int) -> np.ndarray:
+    """Bond-strength multipliers of the n disks (1); a bond takes the smaller of its two disks'.
+
+    Without scatter (``bond_strength_cov`` = 0) all are 1, so the run is the
+    one without this feature bit for bit. Otherwise the disks' multipliers are
+    Weibull with modulus k (``weibull_modulus``) and scale
+    2^(1/k) / G(1 + 1/k): the minimum of two is Weibull with the same k and
+    mean 1, so the bonds' strengths scatter with the configured coefficient
+    of variation about the configured strength. The draws come from their own
+    generator (seed, 1), leaving the packing's unchanged, as quantiles u of a
+    fixed uniform field: a larger scatter widens the same pattern of weak and
+    strong disks (Weibull 1951; Potyondy & Cundall 2004 on strength scatter).
+    """
+    if config.bond_strength_cov == 0:
+        return np.ones(n)
+    k = weibull_modulus(config.bond_strength_cov)
+    u = np.random.default_rng([config.seed, 1]).uniform(size=n)
+    return 2 ** (1 / k) / math.gamma(1 + 1 / k) * (-np.log1p(-u)) ** (1 / k)
 
 
 def wall_stress(spec: Specimen, axis: int) -> float:

@@ -162,8 +162,10 @@ def _copy_pair(src, dst, pi, pj, state, shear, pb, qi, qj, qstate, qshear, qpb):
 @njit(cache=True, error_model="numpy", fastmath=True)
 def pair_forces(step, dt, pos, vel, omega, radius, mass, force, moment, n_pairs, pi, pj, state, shear, normal, pb,
                 kn, ks, mu, beta, bond_model, bond_n, bond_s, pb_rmul, pb_kn, pb_ks, pb_ten, pb_shr, thickness,
-                cracks, n_cracks):
-    """Contact and bond laws on every pair; accumulates force and moment; returns the new crack count."""
+                cracks, n_cracks, strength):
+    """Contact and bond laws on every pair; accumulates force and moment; returns the new crack count.
+
+    A bond's strengths are the configured ones times min(strength[i], strength[j]) (1 without scatter)."""
     for c in range(n_pairs):
         i = pi[c]
         j = pj[c]
@@ -199,9 +201,10 @@ def pair_forces(step, dt, pos, vel, omega, radius, mass, force, moment, n_pairs,
             sigma = -pb[c, 0] / area + abs(pb[c, 2]) * rb / inertia
             tau = abs(pb[c, 1]) / area
             mode = 0
-            if sigma >= pb_ten:
+            scale = min(strength[i], strength[j])
+            if sigma >= pb_ten * scale:
                 mode = TENSILE
-            elif tau >= pb_shr:
+            elif tau >= pb_shr * scale:
                 mode = SHEAR
             if mode != 0:
                 state[c] = UNBONDED
@@ -226,9 +229,10 @@ def pair_forces(step, dt, pos, vel, omega, radius, mass, force, moment, n_pairs,
         else:
             if bonded:  # contact bond: tension and shear up to the strengths, no slip
                 mode = 0
-                if -fn > bond_n:
+                scale = min(strength[i], strength[j])
+                if -fn > bond_n * scale:
                     mode = TENSILE
-                elif abs(fs) > bond_s:
+                elif abs(fs) > bond_s * scale:
                     mode = SHEAR
                 if mode != 0:
                     state[c] = UNBONDED
@@ -379,7 +383,7 @@ def run_steps(nsteps, step0, rebuild_first, dt, pos, vel, omega, radius, mass, i
               wall_pos, wall_vel, wall_active, wall_shear, wall_bonded, wall_normal_force, wall_force,
               kn, ks, mu, alpha, beta, wall_kn, wall_ks, mu_platen,
               bond_model, bond_n, bond_s, pb_rmul, pb_kn, pb_ks, pb_ten, pb_shr, thickness,
-              cracks, n_cracks, record_every, records, broken, band):
+              cracks, n_cracks, record_every, records, broken, band, strength):
     """Advance ``nsteps`` steps; returns (n_pairs, n_cracks, n_records, rebuilds) or negative on overflow."""
     n = pos.shape[0]
     n_records = 0
@@ -414,7 +418,7 @@ def run_steps(nsteps, step0, rebuild_first, dt, pos, vel, omega, radius, mass, i
         before = n_cracks
         n_cracks = pair_forces(step, dt, pos, vel, omega, radius, mass, force, moment, n_pairs, pi, pj, state, shear,
                                normal, pb, kn, ks, mu, beta, bond_model, bond_n, bond_s, pb_rmul, pb_kn, pb_ks,
-                               pb_ten, pb_shr, thickness, cracks, n_cracks)
+                               pb_ten, pb_shr, thickness, cracks, n_cracks, strength)
         for k in range(before, min(n_cracks, cracks.shape[0])):
             broken[int(cracks[k, 3]) - 1] += 1
         # 3. walls and platens

@@ -62,6 +62,9 @@ class DemConfig(BaseModel):
     pb_ks_Pa_m: float = _param(2.083e11, "Pa/m", "parallel-bond shear stiffness per area", ge=0, le=1e18)
     pb_tensile_Pa: float = _param(4e7, "Pa", "parallel-bond tensile strength", ge=0, le=1e12)
     pb_shear_Pa: float = _param(4e7, "Pa", "parallel-bond shear strength", ge=0, le=1e12)
+    bond_strength_cov: float = _param(0.0, "1", "scatter of the bond strengths: coefficient of variation of their "
+                                      "Weibull distribution (dem.genesis.bond_multipliers; 0: all bonds equal)",
+                                      ge=0, le=1)
     # walls and platens
     platen: Literal["bonded", "frictional", "frictionless"] = _param(
         "bonded", "-", "platen condition: bonded (particles touching stick), frictional (platen_friction), frictionless"

@@ -83,13 +83,14 @@ class Specimen:
     cracks: np.ndarray = None  # (capacity, 5): step, x m, y m, mode, normal angle rad
     n_cracks: int = 0
     broken: np.ndarray = None  # (2,) tensile, shear
+    strength: np.ndarray = None  # (n,) bond-strength multiplier per disk; a bond takes the smaller of its two
     friction: float = 0.0  # inter-particle Coulomb coefficient in force (genesis uses 0)
     platen_friction: float = 0.0
     rebuilds: int = 0  # neighbour-list rebuilds so far
 
     SAVED = ("pos", "radius", "vel", "omega", "pi", "pj", "state", "shear", "normal", "pb", "ref_pos",
              "wall_pos", "wall_vel", "wall_active", "wall_shear", "wall_bonded", "wall_normal_force",
-             "cracks", "broken")
+             "cracks", "broken", "strength")
     SCALARS = ("dt", "step", "n_pairs", "n_cracks", "friction", "platen_friction", "rebuilds")
 
     def __post_init__(self):
@@ -116,6 +117,8 @@ class Specimen:
             self.wall_bonded = np.zeros((n, 4), dtype=np.int8)
         if self.broken is None:
             self.broken = np.zeros(2, dtype=np.int64)
+        if self.strength is None:
+            self.strength = np.ones(n)
         self.update_mass()
         self.fixed = np.zeros(n, dtype=np.bool_)
         self.force = np.zeros((n, 2))
@@ -178,7 +181,7 @@ class Specimen:
             c.wall_ks_N_m * t, self.platen_friction, bond_model, c.bond_normal_N * t, c.bond_shear_N * t,
             c.pb_radius_multiplier,
             c.pb_kn_Pa_m, c.pb_ks_Pa_m, c.pb_tensile_Pa, c.pb_shear_Pa, c.thickness_m,
-            self.cracks, self.n_cracks, record_every, records, self.broken, band,
+            self.cracks, self.n_cracks, record_every, records, self.broken, band, self.strength,
         )
         n_pairs, n_cracks, n_records, rebuilds = out
         self.rebuilds += int(rebuilds)
@@ -230,7 +233,7 @@ class Specimen:
     def load(cls, path: Path) -> "Specimen":
         with np.load(path) as data:
             config = DemConfig.model_validate_json(str(data["config_json"]))
-            kwargs = {name: data[name].copy() for name in cls.SAVED}
+            kwargs = {name: data[name].copy() for name in cls.SAVED if name in data}  # states without scatter
             scalars = {name: data[name].item() for name in cls.SCALARS}
         return cls(config=config, **kwargs, **scalars)
 

@@ -153,3 +153,20 @@ def test_curve_table_returns_its_runs_at_their_values():
         assert got["strain_at_peak"] == pytest.approx(features(c)["strain_at_peak"], rel=1e-3)
     mid = features(table(0.5))["strain_at_peak"]
     assert features(curves[0])["strain_at_peak"] < mid < features(curves[1])["strain_at_peak"]
+
+
+def test_weibull_bond_multipliers():
+    """The DEM's bond-strength scatter: the weaker of two disks' Weibull multipliers has mean 1 and the configured
+    coefficient of variation; no scatter is exactly 1 (the run without scatter, bit for bit)."""
+    from dem.genesis import bond_multipliers, weibull_modulus
+    from dem.params import DemConfig
+
+    for cov in (0.1, 0.3, 0.6, 1.0):
+        k = weibull_modulus(cov)
+        assert math.sqrt(math.gamma(1 + 2 / k) / math.gamma(1 + 1 / k) ** 2 - 1) == pytest.approx(cov, rel=1e-9)
+    m = bond_multipliers(DemConfig(bond_strength_cov=0.3, seed=3), 400_000)
+    bond = np.minimum(m[::2], m[1::2])
+    assert bond.mean() == pytest.approx(1.0, rel=0.01)
+    assert bond.std() / bond.mean() == pytest.approx(0.3, rel=0.02)
+    assert np.array_equal(bond_multipliers(DemConfig(), 10), np.ones(10))
+    assert fx.HETEROGENEITY.dem_overrides(0.3) == {"bond_strength_cov": 0.3}
