@@ -286,16 +286,17 @@ def plot(summary: dict, path: Path) -> None:
     left.set_xlabel("effect named by the diagnosis")
     left.set_ylabel("twin (effect switched on)")
     left.set_title("confusion matrix", fontsize=10)
-    for k in kinds:
-        rows = [r for r in summary["cases"] if r["twin"] == k and r.get("relative_error") is not None]
-        if rows:
-            right.scatter([r["true_value"] for r in rows], [r["fitted"] / r["true_value"] for r in rows], s=12, label=k)
-    right.axhspan(1 - RECOVERY, 1 + RECOVERY, color="0.9")
-    right.set_xscale("log")
-    right.set_xlabel("true value of the effect's parameter (SI)")
-    right.set_ylabel("fitted / true")
-    right.set_title("parameter recovery (band: +- 10 %)", fontsize=10)
-    right.legend(fontsize=7)
+    shown = [k for k in kinds if any(r["twin"] == k and r.get("relative_error") is not None for r in summary["cases"])]
+    for x, k in enumerate(shown):
+        ratios = [r["fitted"] / r["true_value"] for r in summary["cases"] if r["twin"] == k
+                  and r.get("relative_error") is not None]
+        jitter = np.linspace(-0.25, 0.25, len(ratios))
+        right.scatter(x + jitter, ratios, s=12)
+    right.axhspan(1 - RECOVERY, 1 + RECOVERY, color="0.9", zorder=0)
+    right.set_xticks(range(len(shown)), shown, rotation=30, ha="right", fontsize=8)
+    right.set_yscale("log")
+    right.set_ylabel("fitted / true value of the effect's parameter")
+    right.set_title("parameter recovery (band: +- 10 %; dimension: the mode, always right)", fontsize=10)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=100)
     plt.close(fig)
