@@ -304,6 +304,45 @@ def build_parser() -> argparse.ArgumentParser:
                      help="leave out the FEM brittle-damage study past the peak (about 1-2 min)")
     rep.add_argument("--workers", type=int, help="dask worker processes for the sweeps (default: cores)")
     rep.set_defaults(handler=cmd_reproduce)
+    dg = sub.add_parser(
+        "diagnose",
+        help="where simulation and lab disagree, which unmodelled effect causes it, how far the gap shrinks",
+        description=(
+            "Diagnose the sim-to-real gap (compare.diagnose): the same curve features on both sides and the share "
+            "of the misfit per phase (where), every candidate effect of compare.effects fitted and ranked by BIC "
+            "(which), misfit before/after on the fitted and the held-out records (how far). Writes "
+            "DIR/diagnosis.json and DIR/diagnosis.html. Without --sim the model is the linear-elastic FEM of each "
+            "record's own specimen. --validate: blind synthetic twins (confusion matrix, parameter recovery); "
+            "--paper: the paper's 5 cm cube; --lab-checks DATA: the real-data checks (E-modulus runs with the "
+            "extensometers hidden, the cube/cylinder strength ratio) and the paper with the fitted compliance."
+        ),
+    )
+    mode = dg.add_mutually_exclusive_group(required=True)
+    mode.add_argument("--lab", nargs="+", type=Path, help="lab files or folders to diagnose")
+    mode.add_argument("--validate", action="store_true", help="diagnose blind synthetic twins of every effect")
+    mode.add_argument("--paper", action="store_true", help="the paper's lab test (E = 3.269 GPa from the crosshead)")
+    mode.add_argument("--lab-checks", type=Path, metavar="DATA",
+                      help="folder of lab records (e.g. ../shared/data/bam-7188): the real-data checks")
+    dg.add_argument("--sim", type=Path, help="FEM or DEM result folder, or a curve CSV (strain,stress_Pa); default: "
+                    "the FEM of each record's specimen")
+    dg.add_argument("--train", nargs="+", metavar="PATTERN",
+                    help="records to fit (file names or glob patterns, e.g. 'M01/*'); the rest are held out "
+                         "(default: all fitted, 4-fold cross-validation for the held-out numbers)")
+    dg.add_argument("--effects", nargs="+", metavar="NAME", help="candidate effects to try (default: all that apply)")
+    dg.add_argument("--features", nargs="+", metavar="NAME", help="features to compare (default: all on both sides)")
+    dg.add_argument("--nu", type=float, default=0.2, help="Poisson's ratio of the FEM specimens, 1 (default 0.2)")
+    dg.add_argument("--threshold", type=float, default=10.0,
+                    help="BIC score from which an effect is diagnosed (default 10: 'very strong')")
+    dg.add_argument("--hide-extensometers", action="store_true", help="hide the extensometers of every record")
+    dg.add_argument("--no-bootstrap", action="store_true", help="skip the bootstrap over specimens")
+    dg.add_argument("--cases", type=int, default=20, help="--validate: twins per effect (default 20)")
+    dg.add_argument("--seed", type=int, default=0, help="--validate: seed of the twins (default 0)")
+    dg.add_argument("--twins", nargs="+", metavar="KIND", help="--validate: the kinds of twin (default all)")
+    dg.add_argument("--compliance", type=float, metavar="M_PER_N",
+                    help="--paper: a machine compliance to assume (m/N), e.g. one fitted by --lab-checks")
+    dg.add_argument("--workers", type=int, help="dask worker processes for DEM re-simulations (default: cores)")
+    dg.add_argument("--out", type=Path, default=Path("results/diagnosis"), help="output folder (default results/diagnosis)")
+    dg.set_defaults(handler=cmd_diagnose)
     rp = sub.add_parser(
         "report",
         help="the side-by-side HTML report of a results folder (DIR/index.html, self-contained)",
@@ -679,6 +718,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         reproduce_damage(args)
     if not args.skip_sweeps:
         reproduce_sweeps(args)
+    reproduce_diagnosis(args)
     write_paper_table(args.out)
     if args.lab:
         draw_lab_beside(args.lab, args.out)
@@ -703,6 +743,88 @@ def draw_lab_beside(paths: list[Path], out: Path) -> None:
           f"files -> {out / 'lab'}", flush=True)
 
 
+def cmd_diagnose(args: argparse.Namespace) -> int:
+    import os
+
+    from . import effects as fx
+    from .features import NAMES
+    from .runs import Backend
+
+    for name, value, allowed in (("nu (--nu)", args.nu, 0 <= args.nu < 0.5), ("cases (--cases)", args.cases,
+                                                                            args.cases >= 1)):
+        if not allowed:
+            raise BadInput(f"{name} = {value} is not allowed: " + ("0 <= nu < 0.5 [unit: dimensionless]"
+                                                                   if "nu" in name else "cases >= 1 [unit: count]"))
+    unknown = sorted(set(args.effects or []) - set(fx.EFFECTS))
+    if unknown:
+        raise BadInput(f"effects (--effects) = {', '.join(unknown)} is not allowed: one of {', '.join(fx.EFFECTS)}")
+    unknown = sorted(set(args.features or []) - set(NAMES))
+    if unknown:
+        raise BadInput(f"features (--features) = {', '.join(unknown)} is not allowed: one of {', '.join(NAMES)}")
+    if args.sim is not None and not args.sim.exists():
+        raise BadInput(f"--sim {args.sim}: no such result folder or curve file")
+    check_lab_paths(args.lab or ([args.lab_checks] if args.lab_checks else None))
+    if args.workers is not None and args.workers < 1:
+        raise BadInput(f"workers (--workers) = {args.workers} is not allowed: 1 <= workers [unit: dimensionless]")
+    check_output_folder(args.out)
+    backend = Backend("local", workers=args.workers or os.cpu_count() or 1)
+    say = lambda m: print(m, flush=True)  # noqa: E731
+    try:
+        if args.validate:
+            from .twins import TWINS, validate
+
+            unknown = sorted(set(args.twins or []) - set(TWINS))
+            if unknown:
+                raise BadInput(f"twins (--twins) = {', '.join(unknown)} is not allowed: one of {', '.join(TWINS)}")
+            r = validate(args.cases, args.seed, args.out, args.twins, backend, say)
+            for kind, k in r["per_kind"].items():
+                rec = "" if k["recovered_pct"] is None else f", parameter within 10 % in {k['recovered_pct']:.0f} %"
+                print(f"[diagnose] twins {kind}: right effect named in {k['named_right_pct']:.0f} % of {k['n']}{rec}",
+                      flush=True)
+            print(f"[diagnose] confusion matrix and recovery -> {args.out / 'twins.html'}", flush=True)
+            return 0
+        if args.paper:
+            from .lab_checks import diagnose_paper
+
+            r = diagnose_paper(args.out, args.compliance, say)
+            print(f"[diagnose] paper: E_specimen >= {r['conclusion']['E_specimen_lower_bound_Pa'] / 1e9:.3f} GPa; "
+                  f"{r['diagnosis']['verdict']['text']} -> {args.out / 'paper.json'}", flush=True)
+            return 0
+        if args.lab_checks:
+            run_lab_checks([args.lab_checks], args.out, say)
+            return 0
+        from .diagnose import diagnose
+
+        r = diagnose(args.lab, sim=args.sim, train=args.train, out=args.out, progress=say, nu=args.nu,
+                     effects=args.effects, features_used=args.features, backend=backend, threshold=args.threshold,
+                     extensometers=not args.hide_extensometers, uncertainty=not args.no_bootstrap)
+    except ValueError as e:  # the diagnosis's own input checks (no usable record, an unknown pattern, ...)
+        raise BadInput(str(e))
+    print(f"[diagnose] {r['verdict']['text']} -> {args.out / 'diagnosis.html'}", flush=True)
+    for m in r.get("messages", []):
+        print(f"  note: {m}", flush=True)
+    return 0
+
+
+def run_lab_checks(data: list[Path], out: Path, say) -> dict:
+    """The real-data checks of the diagnosis and the paper diagnosed with the compliance they fitted."""
+    from .lab_checks import diagnose_paper, emod_check, strength_ratio_check
+
+    emod = emod_check(data, out / "emod", progress=say)
+    split = emod["split"]
+    print(f"[diagnose] E-modulus runs: compliance fitted on {', '.join(split['train'])}; held out "
+          f"{', '.join(split['held_out'])}: RMS error of E_specimen against the lab XML "
+          f"{split.get('rms_error_pct', float('nan')):.1f} %; leave one out RMS "
+          f"{emod['leave_one_out']['rms_error_pct']:.1f} %", flush=True)
+    ratio = strength_ratio_check(data, out / "ratio", progress=say)
+    print(f"[diagnose] cube / cylinder strength: {ratio['all_mixes']['verdict']}", flush=True)
+    compliance = ((split.get("fit") or {}).get("params", {}).get("machine_compliance_m_N") or {}).get("value")
+    paper = diagnose_paper(out / "paper", compliance, say)
+    print(f"[diagnose] paper: E_specimen >= {paper['conclusion']['E_specimen_lower_bound_Pa'] / 1e9:.3f} GPa -> "
+          f"{out / 'paper'}", flush=True)
+    return {"emod": emod, "ratio": ratio, "paper": paper}
+
+
 def check_lab_paths(paths: list[Path] | None) -> None:
     missing = [str(p) for p in paths or [] if not Path(p).exists()]
     if missing:
@@ -725,6 +847,22 @@ def cmd_report(args: argparse.Namespace) -> int:
     write_report(args.out, shlex.join(["cubestudy", *sys.argv[1:]]) if sys.argv[1:2] == ["report"] else
                  "cubestudy report")
     return 0
+
+
+def reproduce_diagnosis(args: argparse.Namespace) -> None:
+    """The paper's lab test diagnosed (what its crosshead E says about the specimen and kn); with --lab, the
+    real-data checks first, whose fitted machine compliance the paper's diagnosis then assumes."""
+    from .lab_checks import diagnose_paper
+
+    say = lambda m: print(m, flush=True) if m.startswith(("[", "emod check", "strength ratio")) else None  # noqa: E731
+    start = time.perf_counter()
+    if args.lab:
+        run_lab_checks(args.lab, args.out / "diagnosis", lambda m: print(m, flush=True))
+    else:
+        r = diagnose_paper(args.out / "diagnosis" / "paper", None, say)
+        print(f"[diagnose] paper: E_specimen >= {r['conclusion']['E_specimen_lower_bound_Pa'] / 1e9:.3f} GPa (no "
+              f"upper bound from one crosshead record)", flush=True)
+    print(f"[diagnose] {time.perf_counter() - start:.1f} s -> {args.out / 'diagnosis'}", flush=True)
 
 
 def reproduce_damage(args: argparse.Namespace) -> None:

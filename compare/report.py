@@ -350,14 +350,80 @@ def damage_section(folder: Path) -> str:
             + _rows(figures[:1], 2) + _rows(figures[1:], 2))
 
 
-def diagnosis_section(folder: Path) -> str | None:
-    d = _json(folder / "diagnosis" / "diagnosis.json")
-    if d is None:
-        return None
-    verdict = d.get("verdict", {})
-    text = verdict.get("text", verdict) if isinstance(verdict, dict) else verdict
-    return (f"<p>{_e(text)}</p><p><a href='diagnosis/diagnosis.html'>The full diagnosis</a> (curves before and "
-            f"after, per-feature bars, fitted parameters).</p>")
+def _paper_diagnosis(folder: Path) -> str:
+    p = _json(folder / "diagnosis" / "paper" / "paper.json")
+    if p is None:
+        return _missing("The paper's diagnosis (diagnosis/paper/paper.json)",
+                        _command("cubestudy", "diagnose", "--paper", "--out", folder / "diagnosis" / "paper"))
+    c = p["conclusion"]
+    text = (f"The paper's E = {p['paper']['E_crosshead_Pa'] / 1e9:g} GPa was measured from the crosshead of a "
+            f"{100 * p['paper']['side_m']:g} cm cube without an extensometer. From that one record the specimen's "
+            f"modulus and the machine's compliance cannot be told apart: E_specimen is at least "
+            f"{c['E_specimen_lower_bound_Pa'] / 1e9:.3f} GPa ({c['E_specimen_lower_bound_note']}); "
+            f"{c['upper_bound_note']}. A {c['typical_E_Pa'] / 1e9:g} GPa specimen would need a compliance of "
+            f"{c['compliance_for_typical_E_m_N']:.3g} m/N. So the calibrated kn "
+            f"({format_value(p['paper']['calibrated_kn_N_m'], 'N/m')}) is a lower bound that includes the machine.")
+    ref = c.get("at_reference_compliance")
+    if ref:
+        text += (f" If the paper's machine were as compliant as the press fitted on the E-modulus runs "
+                 f"(C = {ref['compliance_m_N']:.3g} m/N; {ref['note']}), E_specimen = "
+                 f"{ref['E_specimen_frictionless_Pa'] / 1e9:.2f} GPa (frictionless) to "
+                 f"{ref['E_specimen_fixed_platens_Pa'] / 1e9:.2f} GPa (fixed platens) and kn = "
+                 f"{ref['kn_N_m_frictionless']:.3g} to {ref['kn_N_m_fixed_platens']:.3g} N/m.")
+    return (f"<h3>The paper's lab test</h3><p>{_e(text)}</p>"
+            + _rows([_figure(folder, "diagnosis/paper/paper-modulus.png", "Specimen modulus and kn against the "
+                                                                          "unknown machine compliance")], 2)
+            + "<p><a href='diagnosis/paper/diagnosis.html'>The diagnosis of the paper's record</a></p>")
+
+
+def _lab_checks(folder: Path) -> str:
+    emod = _json(folder / "diagnosis" / "emod" / "emod_check.json")
+    ratio = _json(folder / "diagnosis" / "ratio" / "strength_ratio_check.json")
+    if emod is None and ratio is None:
+        return ("<h3>Checked on real records</h3>"
+                + _missing("The real-data checks", _command("cubestudy", "reproduce", "--out", folder, "--lab",
+                                                            "../shared/data/bam-7188")))
+    parts = ["<h3>Checked on real records whose answer it was not told</h3>"]
+    if emod is not None:
+        split, loo = emod["split"], emod["leave_one_out"]
+        rows = [[_e(k), _si(v.get("E_specimen_Pa"), "GPa", 1e9), _si(v.get("E_lab_xml_Pa"), "GPa", 1e9),
+                 f"{v['error_pct']:+.1f} %" if v.get("error_pct") is not None else "-"]
+                for k, v in split.get("per_record", {}).items()]
+        parts.append(
+            f"<p>E-modulus runs, extensometers hidden on the held-out runs: {_e(split['verdict'])}. Fitted on "
+            f"{_e(', '.join(split['train']))}; held out {_e(', '.join(split['held_out']))}: RMS error of the "
+            f"recovered specimen modulus against the lab's extensometer modulus "
+            f"{split.get('rms_error_pct', float('nan')):.1f} % (largest {split.get('max_abs_error_pct', float('nan')):.1f}"
+            f" %); leave one out: RMS {loo['rms_error_pct']:.1f} %, largest {loo['max_abs_error_pct']:.1f} %. With "
+            f"every extensometer hidden: {_e(emod['all_extensometers_hidden']['verdict'])}.</p>"
+            + _table(["held-out run", "E specimen (crosshead, corrected)", "E lab (extensometers, XML)", "error"],
+                     rows, {1, 2, 3})
+            + "<p><a href='diagnosis/emod/split/diagnosis.html'>The diagnosis of the split</a></p>")
+    if ratio is not None:
+        rows = [[_e(m), f"{v['fit']['params']['platen_mu']['value']:.3f}" if v.get("fit") else "-",
+                 *(f"{r['measured_ratio']:.3f}", f"{r['predicted_ratio']:.3f}", f"{r['error_pct']:+.1f} %")]
+                for m, v in ratio["leave_one_mix_out"].items() for r in [v["ratios"][m]]]
+        parts.append(
+            f"<p>Cube / cylinder strength of the same mixes, explained by platen friction on the FEM specimens "
+            f"of their geometry: {_e(ratio['all_mixes']['verdict'])}. Each mix held out in turn:</p>"
+            + _table(["held-out mix", "mu fitted on the others", "measured ratio", "predicted", "error"], rows,
+                     {1, 2, 3, 4})
+            + f"<p class='meta'>{_e(ratio['method'])}</p>"
+            + "<p><a href='diagnosis/ratio/all/diagnosis.html'>The diagnosis of all mixes</a></p>")
+    return "".join(parts)
+
+
+def diagnosis_section(folder: Path) -> str:
+    twins = _json(folder / "diagnosis" / "twins" / "twins.json")
+    twin_text = ""
+    if twins is not None:
+        twin_text = ("<h3>Synthetic twins</h3><p>" + "; ".join(
+            f"{_e(k)}: named right {v['named_right_pct']:.0f} % of {v['n']}"
+            + ("" if v["recovered_pct"] is None else f", parameter within 10 % {v['recovered_pct']:.0f} %")
+            for k, v in twins["per_kind"].items()) + ". <a href='diagnosis/twins/twins.html'>Confusion matrix</a></p>")
+    return ("<p>Where the simulation and the lab disagree, which unmodelled effect causes it and how much of the "
+            "gap it explains (compare/diagnose.py; <code>cubestudy diagnose</code>).</p>"
+            + _paper_diagnosis(folder) + _lab_checks(folder) + twin_text)
 
 
 def files_section(folder: Path) -> str:

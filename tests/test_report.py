@@ -40,6 +40,7 @@ def results(tmp_path_factory, damage_variants):
     damage_folder, _ = damage_variants
     shutil.copytree(damage_folder, folder / "fem-damage")
     compare_damage(folder / "fem-damage", folder / "fem" / "fixed", folder / "dem", folder / "compare")
+    assert main(["diagnose", "--paper", "--out", str(folder / "diagnosis" / "paper")]) == 0
     assert main(["report", "--out", str(folder), "--lab", str(BAM / "M01")]) == 0
     return folder
 
@@ -62,7 +63,8 @@ def test_every_paper_number_has_a_row_with_a_value_or_a_reason(results):
 def test_report_is_self_contained_and_names_what_is_missing(results):
     page = (results / "index.html").read_text()
     sources = re.findall(r"<img src=\"([^\"]+)\"", page)
-    assert len(sources) >= 3 * 3 + 3 + 2 + 2 + 1 + 1 + 7  # FEM 3x3, DEM 3, curves 2, 2-D 2, sweep 1, lab 1, damage 7
+    assert len(sources) >= 3 * 3 + 3 + 2 + 2 + 1 + 1 + 7 + 1  # FEM 9, DEM 3, curves 2, 2-D 2, sweep, lab, damage 7,
+    # the paper's diagnosis 1
     assert "fem-damage/brittle/slices-damage-end.png" in sources
     for src in sources:
         assert not re.match(r"[a-z]+:", src) and not src.startswith("/"), src  # relative, inside the folder
@@ -70,6 +72,7 @@ def test_report_is_self_contained_and_names_what_is_missing(results):
     assert not re.search(r"(src|href)=[\"'](https?:)?//", page)  # nothing fetched from the network
     assert f"cubestudy sweep friction --out {results / 'sweep-friction'}" in page  # what is missing, and its command
     assert "The calibration (calibrate/calibration.json) not found" in page
+    assert "diagnosis/paper/diagnosis.html" in page and "The real-data checks not found" in page
 
 
 def test_names_are_url_encoded_and_a_run_without_early_cracks_is_reported(results, tmp_path):
@@ -111,3 +114,9 @@ def test_report_opens_in_headless_chromium_with_every_image_and_no_console_error
     pixels = np.asarray(Image.open(shot).convert("L"), dtype=float)
     assert pixels.shape[0] > 3000 and pixels.std() > 10  # the long page was drawn, not a blank sheet
     print(f"screenshot: {shot} ({pixels.shape[1]} x {pixels.shape[0]} px)")
+    linked = sorted(set(re.findall(r"href='([^']+\.html)'", (results / "index.html").read_text())))
+    assert "diagnosis/paper/diagnosis.html" in linked
+    for page_name in linked:  # every linked page loads its pictures without a console error too
+        sub = load_page(results / page_name, tmp_path / (page_name.replace("/", "-") + ".png"))
+        assert all(i["complete"] and i["width"] > 0 for i in sub.images), page_name
+        assert not [c for c in sub.console if c["level"] in ("SEVERE", "WARNING")], page_name
