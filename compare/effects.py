@@ -446,37 +446,11 @@ def dem_curve(config_json: str) -> dict:
 
 def dem_runs(configs: list, folder: Path, backend, progress: Callable[[str], None] = print) -> list[dict]:
     """``dem_curve`` of each configuration, cached in ``folder`` by ``compare.runs.run_key`` (config and DEM
-    version), computed on ``backend`` (``compare.runs.Backend``: serial or dask)."""
-    from .runs import ResultCache, run_key
+    version), computed on ``backend`` (``compare.runs.Backend``: serial or dask) by ``compare.runs.execute``."""
+    from .runs import ResultCache, execute
 
-    cache = ResultCache(folder)
-    keys = [run_key(c) for c in configs]
-    todo = {k: c for k, c in zip(keys, configs) if cache.get(k) is None}
-    progress(f"DEM response runs: {len(configs)}, {len(configs) - len(todo)} cached, {len(todo)} to compute "
-             f"on {backend.describe()}")
-    if todo and backend.kind == "serial":
-        for i, (k, c) in enumerate(todo.items(), 1):
-            cache.put(k, c, dem_curve(c.model_dump_json()))
-            progress(f"  {i}/{len(todo)} DEM runs done")
-    elif todo:
-        import logging
-
-        from dask.distributed import Client, LocalCluster, as_completed
-
-        cluster = (LocalCluster(n_workers=backend.workers, threads_per_worker=1, processes=True,
-                                dashboard_address=":0", silence_logs=logging.ERROR) if backend.kind == "local" else None)
-        client = Client(cluster) if cluster is not None else Client(backend.address)
-        try:
-            futures = {client.submit(dem_curve, c.model_dump_json(), key=f"dem-curve-{k}", pure=False, retries=2): k
-                       for k, c in todo.items()}
-            for i, f in enumerate(as_completed(futures), 1):
-                cache.put(futures[f], todo[futures[f]], f.result())
-                progress(f"  {i}/{len(todo)} DEM runs done")
-        finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
-    return [cache.get(k) for k in keys]
+    results, _ = execute(configs, ResultCache(folder), backend, progress, task=dem_curve)
+    return results
 
 
 def from_zero(strain: np.ndarray, stress: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -77,28 +77,32 @@ class Backend:
 
 
 def execute(configs: list[DemConfig], cache: ResultCache, backend: Backend,
-            progress: Callable[[str], None] = print) -> tuple[list[dict], int]:
+            progress: Callable[[str], None] = print, task: Callable[[str], dict] = run_dem) -> tuple[list[dict], int]:
     """Results of all runs in the order given, computing only those not cached; returns (results, computed).
+
+    ``task`` computes one run from its configuration as JSON (default ``run_dem``: the test's measures); the
+    results of another task are cached under its name, so two tasks never read each other's results.
 
     Progress: runs done / to do, elapsed time and an ETA from the mean time per run so far.
     """
-    keys = [run_key(c) for c in configs]
+    prefix = "" if task is run_dem else f"{task.__name__}-"  # another task's results never share a file name
+    keys = [prefix + run_key(c) for c in configs]
     todo = {k: c for k, c in zip(keys, configs) if cache.get(k) is None}
     progress(f"{len(configs)} runs, {len(configs) - len(todo)} cached, {len(todo)} to compute on {backend.describe()}")
     start = time.perf_counter()
-    for done, (key, result) in enumerate(_compute(todo, backend, progress), 1):
+    for done, (key, result) in enumerate(_compute(todo, backend, progress, task), 1):
         cache.put(key, todo[key], result)
         elapsed = time.perf_counter() - start
         progress(f"  {done}/{len(todo)} runs done, {elapsed:.1f} s elapsed, ETA {elapsed / done * (len(todo) - done):.1f} s")
     return [cache.get(k) for k in keys], len(todo)
 
 
-def _compute(todo: dict[str, DemConfig], backend: Backend, progress) -> Iterable[tuple[str, dict]]:
+def _compute(todo: dict[str, DemConfig], backend: Backend, progress, task) -> Iterable[tuple[str, dict]]:
     if not todo:
         return
     if backend.kind == "serial":
         for key, config in todo.items():
-            yield key, run_dem(config.model_dump_json())
+            yield key, task(config.model_dump_json())
         return
     from dask.distributed import Client, LocalCluster, as_completed
 
@@ -112,7 +116,8 @@ def _compute(todo: dict[str, DemConfig], backend: Backend, progress) -> Iterable
         link = getattr(client, "dashboard_link", None)
         progress(f"  dask dashboard: {link}" if link else "  dask dashboard: not available")
         futures = {
-            client.submit(run_dem, config.model_dump_json(), key=f"dem-{key}", pure=False, retries=RETRIES): key
+            client.submit(task, config.model_dump_json(), key=f"{task.__name__}-{key}", pure=False,
+                          retries=RETRIES): key
             for key, config in todo.items()
         }
         for future in as_completed(futures):
