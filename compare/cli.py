@@ -140,7 +140,7 @@ def _add_fem_arguments(p: argparse.ArgumentParser) -> None:
                    "the paper's 'fracture toughness 8 MPa' read as 8 N/mm)")
     g.add_argument("--shear-retention", type=float, help=f"shear strength kept when fully damaged, Pa (default {dd.shear_retention_Pa:g}, paper)")
     g.add_argument("--damage-friction-angle", type=float, help=f"friction angle of the shear onset, deg (default {dd.friction_angle_deg:g}: "
-                   "pressure-insensitive, as LS-DYNA's)")
+                   "pressure-insensitive; LS-DYNA's MAT_096 has no shear onset)")
     g.add_argument("--no-regularise", action="store_true", help="softening without the crack band (mesh-dependent; to show the effect)")
     g.add_argument("--reference-length", type=float, help=f"band width of the unregularised law, m (default {dd.reference_length_m:g})")
     g.add_argument("--step-strain", type=float, help=f"first increment after the onset, nominal strain (default {dd.step_strain:g})")

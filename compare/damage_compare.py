@@ -9,7 +9,8 @@ FEM and the DEM:
 
 - ``paper``: the paper's four numbers as read in fem.damage (its mesh, 20^3);
 - ``brittle``: a concrete-like fracture energy (100 J/m^2) and a small shear
-  retention, with the pressure-insensitive shear onset of LS-DYNA's material;
+  retention, with a pressure-insensitive shear onset (the workbench's shear
+  mode: LS-DYNA's MAT_096 starts cracks in tension only);
 - ``brittle-confined``: the same with a 30 deg friction angle in the shear
   onset, so that confinement raises the shear strength, as it does in concrete.
 
@@ -39,7 +40,7 @@ from fem.params import FemConfig  # noqa: E402
 BRITTLE = {"fracture_energy_J_per_m2": 100.0, "shear_retention_Pa": 0.03 * 10.5e6}
 VARIANTS = {
     "paper": ({}, 20, "the paper's four numbers (as read in fem.damage)"),
-    "brittle": (BRITTLE, 12, "brittle: G_f = 100 J/m^2, shear onset independent of pressure (as LS-DYNA's)"),
+    "brittle": (BRITTLE, 12, "brittle: G_f = 100 J/m^2, shear onset independent of pressure"),
     "brittle-confined": ({**BRITTLE, "friction_angle_deg": 30.0}, 12,
                          "brittle, shear onset with a 30 deg friction angle (confinement strengthens)"),
 }
@@ -77,47 +78,73 @@ def _spread(zones: dict) -> str:
             f"{zones['mean_damage_middle_layers']:.2f} in the middle layers")
 
 
+def _where(zones: dict) -> str:
+    platen, middle = zones["mean_damage_platen_layers"], zones["mean_damage_middle_layers"]
+    if middle > 2 * platen:
+        return "a damaged mid-height band between nearly intact layers at the platens"
+    if platen > 2 * middle:
+        return "damage concentrated in the layers next to the platens"
+    return "damage spread over the height"
+
+
+def _jumps(s: dict) -> list[int]:
+    return sorted(set(s.get("snap_back_steps", [])) | set(s.get("nonconverged_steps", [])))
+
+
+def _path_note(name: str, s: dict) -> str:
+    """How the end state was reached: traced, or through steps that were not (snap-back, not converged)."""
+    snap, bad = s.get("snap_back_steps", []), s.get("nonconverged_steps", [])
+    if not snap and not bad:
+        return ""
+    parts = ([f"a snap-back at step(s) {snap} that displacement control cannot trace"] if snap else []) + \
+            ([f"step(s) {bad} not converged"] if bad else [])
+    return (f" ({name} passes through {' and '.join(parts)}: its end state is reached by an untraced jump, so "
+            f"the path, not the end state, is uncertain)")
+
+
 def paragraph(summaries: dict[str, dict]) -> str:
-    """The report's paragraph: where damage starts, how it spreads, whether and why the platen layers flatten."""
+    """The report's paragraph, assembled from the measures: where damage starts, how it spreads, whether the
+    platen layers flatten in each variant, and what the contrast of the variants says about why."""
     paper = summaries["paper"]
     onset = paper["onset"]
     flat = {name: s["flattening"]["platen_layers_flatten"] for name, s in summaries.items()}
     share = {name: s["flattening"]["platen_layers_share_end"] for name, s in summaries.items()}
     text = [
         f"With the paper's numbers damage starts in the {onset['first_point_element_class']} elements at "
-        f"{onset['nominal_stress_Pa'] / 1e6:.1f} MPa nominal, as the paper found at its eight corners: the "
-        f"laterally held contact faces make those edges stress singularities. At the peak "
-        f"({paper['peak']['nominal_stress_Pa'] / 1e6:.1f} MPa) it has spread with {_spread(paper['peak']['zones'])}; "
-        f"at the end ({paper['end']['fraction_of_peak']:.0%} of the peak, {paper['end']['stop_reason']}) with "
-        f"{_spread(paper['end']['zones'])}."]
+        f"{onset['nominal_stress_Pa'] / 1e6:.1f} MPa nominal"
+        + (", as the paper found at its eight corners (the laterally held contact faces make those edges stress "
+           "singularities)." if onset["first_point_element_class"] == "corner" else
+           f", not at the corners the paper names."),
+        f"At the peak ({paper['peak']['nominal_stress_Pa'] / 1e6:.1f} MPa) it has spread with "
+        f"{_spread(paper['peak']['zones'])}; at the end ({paper['end']['fraction_of_peak']:.0%} of the peak, "
+        f"{paper['end']['stop_reason']}) with {_spread(paper['end']['zones'])}: {_where(paper['end']['zones'])}"
+        f"{_path_note('this run', paper)}."]
+    uniform = paper["flattening"]["uniform_share"]
     if flat["paper"]:
         text.append(f"The platen layers flatten: they take {share['paper']:.0%} of the shortening at the end "
-                    f"(uniform {paper['flattening']['uniform_share']:.0%}), as the paper reports.")
+                    f"(uniform {uniform:.0%}), as the paper reports.")
     else:
         text.append(f"The workbench does not reproduce the paper's flattening with these numbers: the platen layers "
-                    f"take {share['paper']:.0%} of the shortening at the end (uniform "
-                    f"{paper['flattening']['uniform_share']:.0%}). The 'fracture toughness 8 MPa', read as a fracture "
-                    f"energy of 8000 J/m^2, and the high retained shear strength make the material so ductile that "
-                    f"damage spreads from the edges into the middle layers instead of running along the platen "
-                    f"layers: the cube ends with a damaged mid-height band and nearly intact layers at the platens.")
+                    f"take {share['paper']:.0%} of the shortening at the end (uniform {uniform:.0%}).")
     if "brittle" in summaries and "brittle-confined" in summaries:
         b, c = summaries["brittle"], summaries["brittle-confined"]
         text.append(
-            f"With a brittle, concrete-like fracture energy and LS-DYNA's pressure-insensitive shear onset the "
-            f"platen layers {'do' if flat['brittle'] else 'do not'} flatten ({share['brittle']:.0%} of the shortening "
-            f"at the end, peak {b['peak']['nominal_stress_Pa'] / 1e6:.1f} MPa): the damaged edge elements shed load "
-            f"into their neighbours of the same first layer, where the platen restraint concentrates the shear, and "
-            f"the damage runs along that layer. Once the shear onset grows with confinement (30 deg friction angle) "
-            f"the layers {'still flatten' if flat['brittle-confined'] else 'stay intact'} "
-            f"({share['brittle-confined']:.0%}, peak {c['peak']['nominal_stress_Pa'] / 1e6:.1f} MPa): the confined "
-            f"zones under the platens become the strongest part of the cube, as the lab's intact cones show.")
+            f"With a brittle, concrete-like fracture energy and a pressure-insensitive shear onset the platen layers "
+            f"{'flatten' if flat['brittle'] else 'do not flatten'} ({share['brittle']:.0%} of the shortening at the "
+            f"end, {_where(b['end']['zones'])}, peak {b['peak']['nominal_stress_Pa'] / 1e6:.1f} MPa"
+            f"{_path_note('it', b)}); with a shear onset that grows with confinement (30 deg friction angle) they "
+            f"{'still flatten' if flat['brittle-confined'] else 'do not'} ({share['brittle-confined']:.0%}, "
+            f"{_where(c['end']['zones'])}, peak {c['peak']['nominal_stress_Pa'] / 1e6:.1f} MPa"
+            f"{_path_note('it', c)}).")
         if flat["brittle"] and not flat["brittle-confined"]:
-            text.append("So the paper's surprising flattening is a property of a brittle model whose shear strength "
-                        "ignores confinement, together with fully held contact faces, not of concrete.")
-    bad = {name: s["nonconverged_steps"] for name, s in summaries.items() if s["nonconverged_steps"]}
-    if bad:
-        text.append("Steps that did not converge (a sudden collapse that displacement control cannot follow), "
-                    "flagged in each curve.csv: " + "; ".join(f"{n}: {v}" for n, v in bad.items()) + ".")
+            text.append(
+                "The contrast points to the cause: near the fully held contact faces the platen restraint "
+                "concentrates shear in the first layers, and a shear strength that ignores the confinement there "
+                "lets damage run along them; where confinement strengthens the material, the zones under the "
+                "platens stay intact, as the lab's cones do. So the paper's flattening would be a property of its "
+                "model (brittle, confinement-insensitive) with held contact faces, not of concrete"
+                + ("; the brittle end states are reached through untraced jumps, so this rests on where they end, "
+                   "not on the path." if _jumps(b) or _jumps(c) else "."))
     return " ".join(text)
 
 

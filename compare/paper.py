@@ -77,7 +77,8 @@ PAPER_NUMBERS = (
                 "principal tension at the onset of damage (fem.damage)", "input"),
     PaperNumber("damage_shear", "brittle damage: shear limit", "section 4.1", 10.5e6, "Pa",
                 "fem-damage/paper/config.toml:damage.shear_limit_Pa",
-                "shear stress at the onset of damage, pressure-insensitive as LS-DYNA's (fem.damage)", "input"),
+                "shear stress at the onset of damage (pressure-insensitive; the workbench adds this shear mode: LS-DYNA's "
+                "MAT_096 starts cracks in tension only)", "input"),
     PaperNumber("damage_toughness", "brittle damage: fracture toughness '8 MPa'", "section 4.1", 8000.0, "J/m2",
                 "fem-damage/paper/config.toml:damage.fracture_energy_J_per_m2",
                 "LS-DYNA's fracture toughness is an energy per crack area, so 'MPa' is read as 8 N/mm = 8000 J/m^2 "
