@@ -12,9 +12,22 @@ the gap shrinks once that effect is added, on the records fitted and on records 
    per residual) by the Bayesian information criterion on those residuals:
    score = BIC(model alone) - BIC(model + effect), BIC = chi2 / c + k ln n,
    n the number of residuals, k the effect's parameters, chi2 the misfit and
-   c = max(1, chi2_min / (n - k_max)) the over-dispersion of the best fit
-   (the declared resolutions of the features are a floor; where the records
-   scatter more, c rescales them, as quasi-likelihood criteria do). An effect
+   c = max(1, chi2_min / (n - k_max - m)) the over-dispersion of the best fit,
+   m the nuisance parameters (free specimen moduli and material strengths)
+   fitted beside the effects (the declared resolutions of the features are a
+   floor; where the records scatter more, c rescales them, as quasi-likelihood
+   criteria do; with no degree of freedom left c cannot be estimated: c = 1,
+   with a message). The residuals are not independent: E_tan50, E_sec50,
+   strain_at_peak and energy_to_peak all move with 1/E (a modulus error shows
+   in all four), so an effect acting through the stiffness is counted up to
+   four times; c absorbs part of this, the criterion is not down-weighted for
+   it. No credit outside the signature: a feature that an effect is not
+   supposed to move must not be "fixed" by it (through the refitted modulus or
+   strength, or a side effect of its model), so in the misfit after, the
+   shrink and the score of a candidate every residual outside its signature
+   counts at its value with the model alone (the no-effect fit) where the
+   candidate's fit made it smaller (``credit``); a candidate that could lower
+   the misfit only there scores nothing. An effect
    with score >= ``THRESHOLD`` (10: "very strong" on Kass & Raftery's 1995
    scale) is diagnosed. Parameter uncertainty: c (J'J)^-1 from the Jacobian
    at the fit (the nuisance parameters profiled out), and a bootstrap over
@@ -30,8 +43,12 @@ whose modulus (per specimen) and strength (per material: mix and age) are
 unknown and fitted beside the effects; a training record with extensometers
 is modelled by its own measured strain instead, which is what lets machine
 effects be told from the specimen's modulus. A parameter that the data
-cannot determine (its standard error spans half its range, or the normal
-matrix is singular) is reported as not identifiable, with the data that would.
+cannot determine is reported as not identifiable, with the data that would:
+the normal matrix is singular, the nuisance parameters absorb its effect, it
+lies at a bound of its range (``at_bound``: the fit wants it further, so no
+standard error is defined there), or its standard error is too large: for a
+parameter fitted on a log scale more than 100 % of its value, otherwise half
+its range.
 """
 
 from __future__ import annotations
@@ -105,6 +122,9 @@ class Case:
     ucs_guess: float | None = None
     record: object | None = None
     lab_features: dict = field(default_factory=dict)
+    held_variant: "Case | None" = None
+    """The case as modelled when held out in cross-validation (a record with extensometers: by its crosshead,
+    its extensometers hidden), where it differs."""
 
     def __post_init__(self):
         if not self.lab_features:
@@ -170,10 +190,16 @@ class Fit:
     sigma: dict = field(default_factory=dict)  # effect -> param -> standard error (SI) or None
     identifiable: dict = field(default_factory=dict)  # effect -> param -> bool
     bootstrap_sigma: dict = field(default_factory=dict)
+    fitted_chi2: float | None = None  # the misfit of the fit itself, before ``credit`` (None: not credited)
+    fitted_per_case: dict | None = None
+    denied: dict = field(default_factory=dict)  # feature -> misfit reduction outside the signature, not credited
+    n_nuisance: int = 0  # free specimen moduli and material strengths of the fit
+    cov: np.ndarray | None = None  # covariance (SI) of the continuous parameters (``Candidate.continuous`` order)
 
-    def per_feature(self) -> dict[str, float]:
+    def per_feature(self, fitted: bool = False) -> dict[str, float]:
         out = {}
-        for res in self.per_case.values():
+        per_case = self.fitted_per_case if fitted and self.fitted_per_case is not None else self.per_case
+        for res in per_case.values():
             for name, r in res.items():
                 out[name] = out.get(name, 0.0) + r * r
         return out
@@ -280,7 +306,8 @@ def fit(cases: list[Case], candidate: Candidate, theta: dict | None = None, hint
         got = residuals(features(model), c.lab_features, c.use)
         per_case[c.key] = {name: got.get(name, PENALTY) for name in c.use}
         nuisance[c.key] = {"E_Pa": E, "ucs_Pa": ucs}
-    out = Fit(candidate, values, cost, int(sum(problem.rows)), per_case, nuisance)
+    out = Fit(candidate, values, cost, int(sum(problem.rows)), per_case, nuisance,
+              n_nuisance=problem.size - len(problem.theta))
     if uncertainty and theta is None and problem.theta and sol is not None:
         _jacobian_sigma(out, problem, sol)
     return out
@@ -290,6 +317,29 @@ def _product(lists):
     if not lists:
         return [()]
     return [(a, *rest) for a in lists[0] for rest in _product(lists[1:])]
+
+
+def credit(f: Fit, base: Fit) -> Fit:
+    """Deny ``f`` the credit of features outside its candidate's signature: a residual there counts at its
+    no-effect value (``base``, the model alone on the same cases) where the candidate's fit made it smaller (a
+    larger one counts as it is: a worse fit is a worse fit). The fit's own numbers stay in ``fitted_chi2`` and
+    ``fitted_per_case``, what was denied per feature in ``denied``. Returns ``f`` (changed in place)."""
+    if f.fitted_per_case is None:
+        f.fitted_chi2, f.fitted_per_case = f.chi2, f.per_case
+    signature = f.candidate.signature
+    scored, denied = {}, {}
+    for key, res in f.fitted_per_case.items():
+        ref = base.per_case.get(key, {})
+        scored[key] = {}
+        for name, r in res.items():
+            b = ref.get(name)
+            if name not in signature and b is not None and abs(r) < abs(b):
+                denied[name] = denied.get(name, 0.0) + b * b - r * r
+                r = b
+            scored[key][name] = r
+    f.per_case, f.denied = scored, denied
+    f.chi2 = float(sum(r * r for res in scored.values() for r in res.values()))
+    return f
 
 
 def _jacobian_sigma(result: Fit, problem: _Problem, sol) -> None:
@@ -310,12 +360,37 @@ def _jacobian_sigma(result: Fit, problem: _Problem, sol) -> None:
     cov = np.linalg.pinv(normal) if k and not singular else None
     result.sigma = {e.name: {} for e in result.candidate.effects}
     result.identifiable = {e.name: {} for e in result.candidate.effects}
+    dvs = []
     for j, (e, p) in enumerate(problem.theta):
         su = math.sqrt(max(cov[j, j], 0.0)) if cov is not None else math.inf
         lo, hi = max(sol.x[j] - 1e-4, 0.0), min(sol.x[j] + 1e-4, 1.0)
         dv = (p.from_unit(hi) - p.from_unit(lo)) / (hi - lo)
-        result.sigma[e.name][p.name] = su * abs(dv) if math.isfinite(su) else None
-        result.identifiable[e.name][p.name] = bool(math.isfinite(su) and su < 0.5 and kept[j] > ABSORBED)
+        dvs.append(dv)
+        sigma = su * abs(dv) if math.isfinite(su) else None
+        result.sigma[e.name][p.name] = sigma
+        v = p.from_unit(sol.x[j])
+        if not math.isfinite(su) or kept[j] <= ABSORBED or at_bound(p, v):
+            ok = False
+        elif p.log:  # judged against the value: a log scale spans decades, its range says nothing
+            ok = v > 0 and sigma is not None and sigma < v
+        else:
+            ok = su < 0.5
+        result.identifiable[e.name][p.name] = bool(ok)
+    if cov is not None:
+        D = np.diag(dvs)
+        result.cov = D @ cov @ D
+
+
+AT_BOUND = 1e-6
+"""A parameter within this share of its [0, 1] fitting range from a bound lies at the bound."""
+
+
+def at_bound(p: fx.Param, v: float) -> bool:
+    """Whether the continuous parameter ``p`` at ``v`` lies at a bound of its range (on its fitting scale)."""
+    if p.choices is not None:
+        return False
+    u = p.to_unit(min(max(v, p.lower), p.upper))
+    return u <= AT_BOUND or u >= 1 - AT_BOUND
 
 
 def bootstrap(cases: list[Case], candidate: Candidate, start: Fit, seed: int = 0,
@@ -385,7 +460,7 @@ def rank(cases: list[Case], effects: list[fx.Effect], progress: Callable[[str], 
     fits = {"none": base}
     for e in effects:
         t0 = time.perf_counter()
-        fits[e.name] = fit(cases, Candidate((e,)))
+        fits[e.name] = credit(fit(cases, Candidate((e,))), base)
         progress(f"  {e.name}: misfit {base.chi2:.4g} -> {fits[e.name].chi2:.4g} ({time.perf_counter() - t0:.1f} s)")
     singles = sorted((f for k, f in fits.items() if k != "none"), key=lambda f: f.chi2)
     removed = 1 - singles[0].chi2 / base.chi2 if singles and base.chi2 > 0 else 1.0
@@ -397,20 +472,31 @@ def rank(cases: list[Case], effects: list[fx.Effect], progress: Callable[[str], 
                 name = Candidate((a, b)).name
                 fa, fb = fits[a.name].values, fits[b.name].values
                 hints = [{**fa, **fb}, {**fa, **_neutral(b, fb)}, {**_neutral(a, fa), **fb}]
-                fits[name] = fit(cases, Candidate((a, b)), hints=hints)
+                fits[name] = credit(fit(cases, Candidate((a, b)), hints=hints), base)
                 progress(f"  {name}: misfit {base.chi2:.4g} -> {fits[name].chi2:.4g}")
     n = base.n
     k_max = max(f.candidate.k for f in fits.values())
     chi2_min = min(f.chi2 for f in fits.values())
-    dispersion = max(1.0, chi2_min / (n - k_max)) if n > k_max else 1.0
+    dof = n - k_max - base.n_nuisance
+    messages = []
+    if dof > 0:
+        dispersion = max(1.0, chi2_min / dof)
+    else:
+        dispersion = 1.0
+        messages.append(f"the over-dispersion c cannot be estimated: {n} residuals against {k_max} effect and "
+                        f"{base.n_nuisance} nuisance parameters leave {dof} degrees of freedom; c = 1 is used "
+                        "(the declared resolutions of the features taken as the records' scatter)")
     bic = {k: f.chi2 / dispersion + f.candidate.k * math.log(max(n, 1)) for k, f in fits.items()}
     scores = {k: bic["none"] - v for k, v in bic.items()}
     for f in fits.values():
+        if f.cov is not None:
+            f.cov = f.cov * dispersion
         for e in f.sigma:
             for p in f.sigma[e]:
                 if f.sigma[e][p] is not None:
                     f.sigma[e][p] *= math.sqrt(dispersion)
-    return {"fits": fits, "scores": scores, "bic": bic, "dispersion": dispersion, "n": n}
+    return {"fits": fits, "scores": scores, "bic": bic, "dispersion": dispersion, "n": n, "dof": dof,
+            "n_nuisance": base.n_nuisance, "messages": messages}
 
 
 # ---------------------------------------------------------------------------------------------- held out
@@ -419,7 +505,7 @@ def rank(cases: list[Case], effects: list[fx.Effect], progress: Callable[[str], 
 def held_out(train: list[Case], test: list[Case], candidate: Candidate, train_fit: Fit) -> dict:
     """Misfit of the test cases before and after, the effect's parameters fixed at the training fit."""
     before = fit(test, Candidate(()))
-    after = fit(test, candidate, theta=train_fit.values)
+    after = credit(fit(test, candidate, theta=train_fit.values), before)
     return {"misfit_before": before.chi2, "misfit_after": after.chi2, "n": before.n,
             "per_feature_before": before.per_feature(), "per_feature_after": after.per_feature(),
             "per_case_after": after.per_case, "nuisance": after.nuisance, "nuisance_before": before.nuisance}
@@ -480,6 +566,7 @@ def analyse(cases: list[Case], train: list[str] | None = None, allowed: list[str
         f = fits[k]
         candidates.append(_candidate_entry(f, base, scores[k], ranking["bic"][k], cross.get(k)))
     verdict, messages = _verdict(candidates, fits, scores, threshold, train_cases)
+    messages = ranking["messages"] + messages
     best = fits[candidates[0]["effect"]] if candidates and verdict["diagnosed"] else None
     where = _where(train_cases, base)
     return {
@@ -490,6 +577,9 @@ def analyse(cases: list[Case], train: list[str] | None = None, allowed: list[str
         "criterion": {
             "score": "BIC(model alone) - BIC(model + effect); BIC = chi2 / c + k ln n",
             "n_residuals": ranking["n"], "overdispersion_c": ranking["dispersion"], "threshold": threshold,
+            "nuisance_parameters": ranking["n_nuisance"], "degrees_of_freedom": ranking["dof"],
+            "outside_signature": "a residual outside the candidate's signature counts at its value without the "
+                                 "effect where the fit made it smaller (no credit)",
             "pairs_when_best_single_removes_less_than": MOST,
             "pairs_when_best_single_leaves_per_residual_more_than": RESOLVED, "tie": TIE,
         },
@@ -510,34 +600,47 @@ def _held_out_all(cases, train, test_cases, train_cases, fits, ordered, progress
             return out
         for k in ordered:
             out[k] = held_out(train_cases, test_cases, fits[k].candidate, fits[k])
+            out[k]["values"] = {c.key: fits[k].values for c in test_cases}
+            out[k]["_cases"] = {c.key: c for c in test_cases}
         return out
     if len(cases) < 2:
         return out
     groups = folds([c.key for c in cases], min(len(cases), 4))
     by_key = {c.key: c for c in cases}
     out["_folds"] = groups
-    for k in ordered:
+    fold_fits = [{} for _ in groups]  # each fold's own fits: no hint from the fit on all records
+    for k in sorted(ordered, key=lambda k: len(fits[k].candidate.effects)):  # singles first: the pairs' hints
         total = {"misfit_before": 0.0, "misfit_after": 0.0, "n": 0, "per_case_after": {}, "nuisance": {},
-                 "nuisance_before": {}}
-        for g in groups:
+                 "nuisance_before": {}, "values": {}, "extensometers_hidden": []}
+        candidate = fits[k].candidate
+        for g, own in zip(groups, fold_fits):
             tr = [c for c in cases if c.key not in g]
-            te = [by_key[x] for x in g]
-            f = fit(tr, fits[k].candidate, hints=[fits[k].values], uncertainty=False)
+            te = [by_key[x].held_variant or by_key[x] for x in g]
+            total["extensometers_hidden"] += [x for x in g if by_key[x].held_variant is not None]
+            hints = []
+            if len(candidate.effects) == 2 and all(e.name in own for e in candidate.effects):
+                a, b = candidate.effects
+                fa, fb = own[a.name].values, own[b.name].values
+                hints = [{**fa, **fb}, {**fa, **_neutral(b, fb)}, {**_neutral(a, fa), **fb}]
+            f = fit(tr, candidate, hints=hints, uncertainty=False)
+            own[k] = f
             h = held_out(tr, te, f.candidate, f)
             for name in ("misfit_before", "misfit_after", "n"):
                 total[name] += h[name]
             total["per_case_after"].update(h["per_case_after"])
             total["nuisance"].update(h["nuisance"])
             total["nuisance_before"].update(h["nuisance_before"])
+            total["values"].update({c.key: f.values for c in te})
+        total["_cases"] = {x: by_key[x].held_variant or by_key[x] for g in groups for x in g}
         out[k] = total
         progress(f"  held out ({len(groups)} folds) {k}: {total['misfit_before']:.4g} -> {total['misfit_after']:.4g}")
     return out
 
 
 def _candidate_entry(f: Fit, base: Fit, score: float, bic: float, cross: dict | None) -> dict:
-    before, after = base.per_feature(), f.per_feature()
+    before, after, fitted = base.per_feature(), f.per_feature(), f.per_feature(fitted=True)
     outside = sorted(n for n in before if n not in f.candidate.signature
-                     and after.get(n, 0.0) < 0.9 * before[n] - 1.0)
+                     and fitted.get(n, 0.0) < 0.9 * before[n] - 1.0)
     params = {}
     for e in f.candidate.effects:
         for p in e.params:
@@ -547,8 +650,10 @@ def _candidate_entry(f: Fit, base: Fit, score: float, bic: float, cross: dict | 
                 "standard_error": f.sigma.get(e.name, {}).get(p.name),
                 "bootstrap_sd": f.bootstrap_sigma.get(e.name, {}).get(p.name),
                 "identifiable": f.identifiable.get(e.name, {}).get(p.name, p.choices is not None),
-                "at_bound": p.choices is None and (math.isclose(v, p.lower, abs_tol=1e-12 * max(1, p.upper))
-                                                   or math.isclose(v, p.upper, rel_tol=1e-6)),
+                "at_bound": at_bound(p, v),
+                "relative_standard_error": (f.sigma.get(e.name, {}).get(p.name) / abs(v)
+                                            if p.log and v and f.sigma.get(e.name, {}).get(p.name) is not None
+                                            else None),
             }
     return {
         "effect": f.candidate.name,
@@ -564,7 +669,64 @@ def _candidate_entry(f: Fit, base: Fit, score: float, bic: float, cross: dict | 
         "per_feature_before": before, "per_feature_after": after,
         "signature": sorted(f.candidate.signature),
         "moved_outside_signature": outside,
+        "misfit_after_fitted": f.fitted_chi2 if f.fitted_chi2 is not None else f.chi2,
+        "credit_denied_outside_signature": dict(f.denied),
+        **_held_out_stiffness(f.candidate, cross),
     }
+
+
+STIFFNESS = frozenset({"E_tan50_Pa", "E_sec50_Pa", "E_cycle_Pa"})
+
+
+def reference_modulus(case: Case) -> tuple[float | None, str | None]:
+    """An independent modulus of the record's specimen: its extensometers' (the same definition as the
+    crosshead's, ``_lab_modulus``), else the lab XML's; (None, None) without either."""
+    r = case.record
+    if r is not None and getattr(r, "extensometers_m", None) is not None and getattr(r, "gauge_length_m", None):
+        try:
+            E = _lab_modulus(features(record_curve(r, "extensometers")))
+        except ValueError:
+            E = None
+        if E:
+            return E, "extensometer"
+    summary = getattr(r, "lab_summary", None) if r is not None else None
+    if summary and summary.get("E_Pa"):
+        return summary["E_Pa"], "lab XML"
+    return None, None
+
+
+def _held_out_stiffness(candidate: Candidate, cross: dict | None) -> dict:
+    """What the held-out shrink of a stiffness effect means when the held-out specimens refit their own modulus,
+    and the independent check: the corrected modulus (the effect at the fold's / training fit) against an
+    extensometer (or lab XML) modulus of each held-out record that has one."""
+    if not cross or not cross.get("_cases"):
+        return {"held_out_refits_E": None, "held_out_note": None, "held_out_E_specimen_check": None,
+                "held_out_extensometers_hidden": []}
+    held = cross["_cases"]
+    refits = any(c.free_E for c in held.values())
+    note = None
+    if refits and candidate.signature & STIFFNESS:
+        note = ("held-out shrink measured after each held-out specimen's own modulus is refitted: a stiffness "
+                "effect (compliance alone, say) cannot show there, the refitted modulus absorbs it; the independent "
+                "check is E_specimen against an extensometer modulus where a held-out record has one "
+                "(held_out_E_specimen_check)")
+    rows = {}
+    for key, c in held.items():
+        ref, source = reference_modulus(c)
+        values = cross.get("values", {}).get(key)
+        if ref is None or values is None:
+            continue
+        E = corrected(c, candidate, values)["E_specimen_Pa"]
+        if E:
+            rows[key] = {"E_specimen_Pa": E, "E_reference_Pa": ref, "reference": source,
+                         "error_pct": 100 * (E / ref - 1)}
+    check = None
+    if rows:
+        err = np.array([r["error_pct"] for r in rows.values()])
+        check = {"n": len(rows), "mean_error_pct": float(err.mean()), "rms_error_pct": float(np.sqrt(np.mean(err ** 2))),
+                 "references": sorted({r["reference"] for r in rows.values()}), "per_record": rows}
+    return {"held_out_refits_E": refits, "held_out_note": note, "held_out_E_specimen_check": check,
+            "held_out_extensometers_hidden": sorted(cross.get("extensometers_hidden", []))}
 
 
 def _verdict(candidates: list[dict], fits: dict, scores: dict, threshold: float, cases: list[Case]) -> tuple[dict, list[str]]:
@@ -574,7 +736,9 @@ def _verdict(candidates: list[dict], fits: dict, scores: dict, threshold: float,
         for name, p in c["params"].items():
             if not p["identifiable"] and c["k"] == 1:
                 effect = fx.EFFECTS[c["effect"]]
-                messages.append(f"{c['effect']}: the data cannot determine {name} (standard error "
+                messages.append(f"{c['effect']}: the data cannot determine {name} ("
+                                + (f"at a bound of its range, {p['label']}; " if p["at_bound"] else "")
+                                + "standard error "
                                 f"{'unbounded' if p['standard_error'] is None else format(p['standard_error'], '.3g')}"
                                 f" {p['unit']}). "
                                 + _why_not(effect, cases) + f" What would tell it: {effect.separating}.")
@@ -600,7 +764,8 @@ def _verdict(candidates: list[dict], fits: dict, scores: dict, threshold: float,
     if best["moved_outside_signature"]:
         messages.append(f"{best['effect']} lowered the misfit of {', '.join(best['moved_outside_signature'])}, "
                         "which it is not supposed to move (through the refitted specimen modulus or strength): "
-                        "read its shrink with care")
+                        "that reduction is not credited to it (those residuals count at their values without the "
+                        "effect in its misfit, shrink and score)")
     params = ", ".join(f"{k} = {v['label']}" + (f" +- {v['standard_error']:.2g}" if v["standard_error"] else "")
                        for k, v in best["params"].items())
     text = (f"{best['title']} ({params}) removes {best['shrink_pct']:.0f} % of the misfit"
@@ -704,16 +869,27 @@ def lab_cases(records: list, sim: Sim | None, train: list[str] | None, nu: float
         lab_f = features(lab)
         group = f"{r.mix} {r.age_days:g}d" if r.mix and r.age_days is not None else key
         in_train = train_keys is None or key in train_keys
+        def crosshead_case() -> Case:
+            spec = fem_spec_of(r, nu)
+            base = ElasticBase(spec, None, None, lab.stress_Pa, lab.failed, dict(lab.meta),
+                               label=f"linear-elastic FEM {spec.kind} H/D = {spec.aspect:g}")
+            return Case(key, lab, base, (), group, free_E=True, free_ucs=lab.failed, E_guess=_lab_modulus(lab_f),
+                        ucs_guess=lab_f.get("peak_stress_Pa"), record=r, lab_features=lab_f)
+
         if sim is None and extensometers and in_train and r.extensometers_m is not None and r.gauge_length_m:
             ext = replace(record_curve(r, "extensometers"), meta=dict(lab.meta), label="extensometers")
             base = CurveBase(ext, "measured", label="the specimen's measured strain (extensometers)")
             case = Case(key, lab, base, (), group, record=r, lab_features=lab_f)
+            if train_keys is None:  # cross-validation: held out, its extensometers are hidden
+                try:
+                    variant = crosshead_case()
+                except ValueError:
+                    variant = None
+                if variant is not None:
+                    variant.use = _usable(variant, only)
+                    case.held_variant = variant if variant.use else None
         elif sim is None:
-            spec = fem_spec_of(r, nu)
-            base = ElasticBase(spec, None, None, lab.stress_Pa, lab.failed, dict(lab.meta),
-                               label=f"linear-elastic FEM {spec.kind} H/D = {spec.aspect:g}")
-            case = Case(key, lab, base, (), group, free_E=True, free_ucs=lab.failed,
-                        E_guess=_lab_modulus(lab_f), ucs_guess=lab_f.get("peak_stress_Pa"), record=r, lab_features=lab_f)
+            case = crosshead_case()
         elif sim.kind == "fem":
             base = ElasticBase(sim.fem_spec, sim.E_Pa, sim.ucs_Pa, lab.stress_Pa, lab.failed, dict(lab.meta),
                                label=sim.description)
@@ -750,15 +926,10 @@ def corrected(case: Case, candidate: Candidate, values: dict) -> dict:
     """The record with the candidate's machine effects removed from its curve and its end restraint from its
     modulus and strength: E_specimen_Pa (EN 12390-13 secant where there are cycles, else Etan50), strength."""
     lab = case.lab
-    strain = lab.strain.copy()
-    h, area = lab.meta["height_m"], lab.meta["area_m2"]
-    for e in candidate.effects:
-        v = values[e.name]
-        if e.name == "seating":
-            strain -= e.closure_m(v, np.maximum.accumulate(lab.stress_Pa)) / h
-        elif e.name == "compliance":
-            strain -= v["machine_compliance_m_N"] * lab.stress_Pa * area / h
-    f = features(lab.with_strain(strain))
+    for e in reversed(candidate.effects):  # the closed-form effects taken out of the curve (``Effect.remove``)
+        if not e.resim and e.invertible:
+            lab = e.remove(lab, values[e.name])
+    f = features(lab)
     E, strength = _lab_modulus(f), f.get("peak_stress_Pa")
     resim = [(e, values[e.name]) for e in candidate.effects if e.resim]
     if resim and isinstance(case.base, ElasticBase):
@@ -766,6 +937,53 @@ def corrected(case: Case, candidate: Candidate, values: dict) -> dict:
         E = E / r.E_ratio * r0.E_ratio if E else None
         strength = strength / r.capacity_ratio * r0.capacity_ratio if strength else None
     return {"E_specimen_Pa": E, "strength_uniaxial_Pa": strength}
+
+
+def _E_specimen_error(case: Case, best: Fit, E0: float | None) -> tuple[float | None, str | None]:
+    """Standard error of the corrected modulus: sqrt(g' Sigma g), g its gradient in the candidate's continuous
+    parameters (central differences inside the bounds, one-sided away from a bound near one), Sigma their
+    covariance (the Jacobian's, its variances raised to the bootstrap's where those are larger). None, with the
+    reason, for a parameter at a bound or without a standard error."""
+    if E0 is None:
+        return None, "no corrected modulus"
+    params = best.candidate.continuous
+    if not params:
+        return 0.0, None
+    sd, grad = [], []
+    for e, p in params:
+        v = best.values[e.name][p.name]
+        if at_bound(p, v):
+            return None, f"{p.name} lies at a bound of its range: no standard error there"
+        s = best.sigma.get(e.name, {}).get(p.name)
+        b = best.bootstrap_sigma.get(e.name, {}).get(p.name)
+        known = [x for x in (s, b) if x is not None]
+        if not known:
+            return None, f"{p.name} has no standard error (not identifiable)"
+        sd.append(max(known))
+        h = 0.1 * sd[-1] if sd[-1] > 0 else 1e-6 * (p.upper - p.lower)
+        up, down = p.upper - v, v - p.lower
+        if up >= h and down >= h:
+            lo, hi = v - h, v + h
+        elif up >= h:
+            lo, hi = v, v + h
+        elif down >= h:
+            lo, hi = v - h, v
+        else:
+            lo, hi = (v, p.upper) if up >= down else (p.lower, v)
+        shifted = [{k: dict(x) for k, x in best.values.items()} for _ in range(2)]
+        shifted[0][e.name][p.name], shifted[1][e.name][p.name] = lo, hi
+        E_lo, E_hi = (corrected(case, best.candidate, x)["E_specimen_Pa"] for x in shifted)
+        if E_lo is None or E_hi is None:
+            return None, f"the corrected modulus is undefined near {p.name} = {p.label(v)}"
+        grad.append((E_hi - E_lo) / (hi - lo))
+    sd, grad = np.array(sd), np.array(grad)
+    if best.cov is not None and best.cov.shape == (len(sd), len(sd)):
+        jac_sd = np.sqrt(np.maximum(np.diag(best.cov), 1e-300))
+        scale = sd / jac_sd
+        sigma = best.cov * np.outer(scale, scale)
+    else:
+        sigma = np.diag(sd ** 2)
+    return float(math.sqrt(max(float(grad @ sigma @ grad), 0.0))), None
 
 
 def specimen_entries(cases: list[Case], result: dict) -> dict:
@@ -790,21 +1008,10 @@ def specimen_entries(cases: list[Case], result: dict) -> dict:
             nuisance = best.nuisance.get(c.key) or held.get(c.key) or nuisance
             fixed = corrected(c, best.candidate, best.values)
             entry.update(fixed)
-            sig2 = 0.0
-            for e, p in best.candidate.continuous:
-                s = best.sigma.get(e.name, {}).get(p.name)
-                b = best.bootstrap_sigma.get(e.name, {}).get(p.name)
-                s = max(x for x in (s, b, 0.0) if x is not None)
-                if not s or fixed["E_specimen_Pa"] is None:
-                    continue
-                v = best.values[e.name][p.name]
-                step = max(s, 1e-9 * (p.upper - p.lower))
-                shifted = {k: dict(x) for k, x in best.values.items()}
-                shifted[e.name][p.name] = min(v + step, p.upper)
-                E1 = corrected(c, best.candidate, shifted)["E_specimen_Pa"]
-                if E1 is not None:
-                    sig2 += ((E1 - fixed["E_specimen_Pa"]) / (shifted[e.name][p.name] - v) * s) ** 2
-            entry["E_specimen_standard_error_Pa"] = math.sqrt(sig2) if fixed["E_specimen_Pa"] else None
+            se, why = _E_specimen_error(c, best, fixed["E_specimen_Pa"])
+            entry["E_specimen_standard_error_Pa"] = se
+            if why:
+                entry["E_specimen_standard_error_note"] = why
             entry["corrected_for"] = name
         else:
             entry.update({"E_specimen_Pa": entry["E_crosshead_Pa"], "E_specimen_standard_error_Pa": None,

@@ -155,8 +155,14 @@ def page(data: dict, files: dict) -> str:
                           + (f" &plusmn; {_fmt(p['standard_error'])}" if p["standard_error"] is not None else "")
                           + ("" if p["identifiable"] else " (not identifiable)") for k, p in c["params"].items()),
               _fmt(c["misfit_before"]), _fmt(c["misfit_after"]), _fmt(c["shrink_pct"], "%"),
-              _fmt(c["held_out_shrink_pct"], "%"), _fmt(c["score"]),
+              _fmt(c["held_out_shrink_pct"], "%"),
+              (f"{_fmt(chk['rms_error_pct'], '%')} RMS, {_fmt(chk['mean_error_pct'], '%')} mean "
+               f"({chk['n']}, {html.escape(' / '.join(chk['references']))})"
+               if (chk := c.get("held_out_E_specimen_check")) else "-"),
+              _fmt(c["score"]),
               html.escape(", ".join(c["moved_outside_signature"]) or "none")] for c in data["candidates"]]
+    notes = sorted({c["held_out_note"] for c in data["candidates"] if c.get("held_out_note")})
+    held_notes = "".join(f"<p><b>Held-out shrink:</b> {html.escape(n)}.</p>" for n in notes)
     where = data["where"]
     feats = [[html.escape(n), _fmt(m), html.escape(data["features"][n]["phase"]),
               _fmt(data["features"][n]["scale"])] for n, m in sorted(where["per_feature_misfit"].items(),
@@ -192,8 +198,10 @@ resolution, see diagnosis.json: features).</p>
 <h2>2. Which effect: candidates ranked</h2>
 <p>Score = BIC(model alone) - BIC(model + effect), BIC = chi2 / c + k ln n, n = {crit['n_residuals']},
 over-dispersion c = {_fmt(crit['overdispersion_c'])}; diagnosed from {_fmt(crit['threshold'])}.</p>
-{_table(['effect', 'fitted parameters', 'misfit before', 'misfit after', 'shrink', 'held-out shrink', 'score',
-         'features moved outside its signature'], cands)}
+{_table(['effect', 'fitted parameters', 'misfit before', 'misfit after', 'shrink', 'held-out shrink',
+         'held-out E specimen vs extensometer / XML', 'score',
+         'features moved outside its signature (not credited)'], cands)}
+{held_notes}
 <img src="{files['scores']}" alt="scores">
 <h2>3. How far it shrinks: curves before and after</h2>
 <img src="{files['curves']}" alt="curves before and after">

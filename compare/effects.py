@@ -246,6 +246,16 @@ class Effect:
     def param(self, name: str) -> Param:
         return next(p for p in self.params if p.name == name)
 
+    @property
+    def invertible(self) -> bool:
+        """Whether the effect can be removed from a measured curve in closed form (``remove``)."""
+        return type(self).remove is not Effect.remove
+
+    def remove(self, curve: Curve, values: dict) -> Curve:
+        """The measured ``curve`` with the effect at ``values`` taken out (the inverse of ``transform``, up to
+        the crosshead's monotone post-peak); only closed-form effects have one."""
+        raise NotImplementedError(f"effect {self.name} has no closed-form inverse: it is re-simulated")
+
     def checked(self, values: dict) -> dict:
         """``values`` checked against the parameters (all of them needed, no others)."""
         names = {p.name for p in self.params}
@@ -266,6 +276,10 @@ class Seating(Effect):
         strain = curve.strain + self.closure_m(values, np.maximum.accumulate(curve.stress_Pa)) / h
         return curve.with_strain(_crosshead_monotone(curve, strain))
 
+    def remove(self, curve: Curve, values: dict) -> Curve:
+        h = curve.meta["height_m"]
+        return curve.with_strain(curve.strain - self.closure_m(values, np.maximum.accumulate(curve.stress_Pa)) / h)
+
 
 class Compliance(Effect):
     """Testing-machine compliance: a linear spring C (m/N) in series with the specimen."""
@@ -274,6 +288,10 @@ class Compliance(Effect):
         h, area = curve.meta["height_m"], curve.meta["area_m2"]
         strain = curve.strain + values["machine_compliance_m_N"] * curve.stress_Pa * area / h
         return curve.with_strain(_crosshead_monotone(curve, strain))
+
+    def remove(self, curve: Curve, values: dict) -> Curve:
+        h, area = curve.meta["height_m"], curve.meta["area_m2"]
+        return curve.with_strain(curve.strain - values["machine_compliance_m_N"] * curve.stress_Pa * area / h)
 
 
 def _crosshead_monotone(curve: Curve, strain: np.ndarray) -> np.ndarray:
@@ -354,7 +372,7 @@ COMPLIANCE = Compliance(
 )
 FRICTION = Friction(
     "friction", "platen friction / end restraint (Coulomb mu)",
-    (Param("platen_mu", "1", 0.0, 1.0, "Coulomb friction coefficient of both platens (>= 0.5 acts as fixed)"),),
+    (Param("platen_mu", "1", 0.0, 1.0, "Coulomb friction coefficient of both platens (FEM cube, nu = 0.2: at mu = 0.3 the apparent modulus and capacity are within 0.2 % of fixed platens, at 0.5 every response equals fixed)"),),
     frozenset({"E_tan50_Pa", "E_sec50_Pa", "E_cycle_Pa", "peak_stress_Pa", "strain_at_peak", "energy_to_peak_J_m3",
                "post_peak_slope_Pa", "residual_strength_Pa"}) | PATTERN,
     frozenset({"fem", "dem"}), "platen_mu",

@@ -30,8 +30,11 @@ an upper load).
 Misfit (``misfit``): the sum of squared residuals r_i = (f_sim - f_lab) /
 (s_i x ref_i) over the features that both sides have, where s_i is the
 feature's declared resolution (``Feature.scale``) and ref_i its reference
-magnitude taken from the lab side: the feature itself for moduli, stresses
-and energies, the lab's strain at peak for strains, 1 for the damage shares.
+magnitude taken from the lab side: the feature itself for moduli, the peak
+stress and the energy, the lab's peak stress for the residual strength (a
+residual stress near zero is compared as a share of the peak), the lab's
+strain at peak for strains and for the post-peak slope's strain span, 1 for
+the damage shares.
 A residual of 1 is a difference of one declared resolution; the misfit is a
 chi-square in those units. The post-peak slope enters through its inverse
 (the strain from the peak to ``POST_PEAK_LEVEL``), so that a vertical drop
@@ -83,7 +86,7 @@ class Feature:
     name: str
     unit: str
     phase: str
-    reference: str  # "self" (the lab value), "strain_at_peak" (the lab's), "one" (absolute)
+    reference: str  # "self" (the lab value), "peak" (the lab's peak stress), "strain_at_peak" (the lab's), "one"
     scale: float
     description: str
 

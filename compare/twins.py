@@ -20,7 +20,9 @@ Noise: Gaussian, ``NOISE`` x the peak on every stress and x the strain at
 peak on every strain; resampling: between 0.3 and 3 times the points, at
 random positions along the record. Ranges of the random values (``RANGES``)
 are stated with the results; they are where each effect moves its features
-beyond the noise (e.g. above mu = 0.2 the FEM cube responds within 1 % of fixed platens).
+beyond the noise (e.g. the FEM cube's response to mu saturates near 0.3: at mu = 0.2 its apparent
+modulus is 0.3 % and its capacity 2.5 % below fixed platens, at 0.3 both are within 0.2 %, so mu above 0.2 is
+hardly told from fixed platens).
 """
 
 from __future__ import annotations
@@ -42,6 +44,7 @@ from . import effects as fx
 from .basemodels import CurveBase, ElasticBase
 from .diagnose import Case, analyse, public
 from .features import Curve, features
+from .paper import paper_value
 
 NOISE = 0.002
 """Measurement noise (1): standard deviation of stress / peak and of strain / strain at peak per point."""
@@ -52,7 +55,7 @@ DEM_TWINS = ("dem_friction", "heterogeneity", "loading_rate")
 RANGES = {
     "seating": "toe g / H between 5 % and 30 % of the strain at peak; sigma_s between 0.5 % and 3 % of the peak",
     "compliance": "C between 0.1 and 1 times the specimen's own compliance H / (E A)",
-    "friction": "mu between 0.05 and 0.2 (FEM cube; above, its response is within 1 % of fixed platens)",
+    "friction": "mu between 0.05 and 0.2 (FEM cube; at 0.2 its capacity is 2.5 % and its modulus 0.3 % below fixed platens, at 0.3 both within 0.2 %)",
     "dimension": "plane strain or 3-D (the plane-stress square's twin)",
     "dem_friction": "mu between 0.05 and 0.8 (DEM frictional platens; the base has bonded platens)",
     "heterogeneity": "coefficient of variation of the bond strengths between 0.15 and 0.6 (the base has none)",
@@ -60,8 +63,8 @@ RANGES = {
 }
 TRUE_EFFECT = {"dem_friction": "friction"}
 """The registry effect a twin's effect is (the DEM's platen friction is ``friction``)."""
-FEM_CUBE = {"E_Pa": 3.269e9, "ucs_Pa": 33e6, "side_m": 0.05}
-"""The FEM twins' material and size: the paper's cube."""
+FEM_CUBE = {"E_Pa": paper_value("lab_E"), "ucs_Pa": paper_value("lab_strength"), "side_m": paper_value("cube_side")}
+"""The FEM twins' material and size: the paper's cube (``compare.paper``)."""
 
 
 def dem_base_config():

@@ -78,13 +78,15 @@ def test_transforms_move_only_their_signature(effect, values):
 
 
 def test_friction_limits_equal_frictionless_and_fixed():
-    """Coulomb mu = 0 is the frictionless cube, mu -> infinity the fixed one (apparent modulus and capacity)."""
-    cube = fx.FemSpec("prism", 1.0, 0.2)
+    """Coulomb mu = 0 (solved through the Coulomb stick/slip platens, not the frictionless condition) is the
+    frictionless cube, mu -> infinity the fixed one (apparent modulus and capacity)."""
     free = fx.fem_response(fx.FemSpec("prism", 1.0, 0.2, "both-frictionless"), exact=True)
-    zero = fx.fem_response(fx.FRICTION.fem_spec(cube, {"platen_mu": 0.0}), exact=True)
+    zero = fx.fem_response(fx.FemSpec("prism", 1.0, 0.2, "coulomb", 0.0), exact=True)
+    assert fx._solve.cache_info().currsize >= 2  # two distinct solves, not one cached object compared with itself
+    assert zero.capacity_ratio == pytest.approx(free.capacity_ratio, rel=1e-8)
     stuck = fx.fem_response(fx.FemSpec("prism", 1.0, 0.2, "coulomb", 1e3), exact=True)
     fixed = fx.fem_response(fx.FemSpec("prism", 1.0, 0.2, "fixed"), exact=True)
-    assert zero.E_ratio == pytest.approx(free.E_ratio, rel=1e-12)
+    assert zero.E_ratio == pytest.approx(free.E_ratio, rel=1e-8)
     assert free.E_ratio == pytest.approx(1.0, rel=1e-9) and free.capacity_ratio == pytest.approx(1.0, rel=1e-9)
     assert stuck.E_ratio == pytest.approx(fixed.E_ratio, rel=1e-8)
     assert stuck.capacity_ratio == pytest.approx(fixed.capacity_ratio, rel=1e-8)
@@ -109,16 +111,59 @@ def test_parameters_are_bounded_with_clear_errors():
             assert p.from_unit(p.to_unit(v)) == pytest.approx(v, rel=1e-12, abs=1e-300)
 
 
-def test_features_do_not_depend_on_sampling_rate():
-    """Resampling the same polyline 10x leaves every feature and the misfit unchanged."""
-    for curve in (softening(), linear()):
-        f, f10 = features(curve), features(resample(curve, 10))
-        for name, v in f.items():
-            if v is not None:
-                assert f10[name] == pytest.approx(v, rel=1e-9), name
-        assert misfit(features(resample(curve, 10)), f) == pytest.approx(0.0, abs=1e-12)
+def smooth_sampled(n: int, seed: int) -> Curve:
+    """The analytic softening curve 30 MPa (e / ep) exp(1 - e / ep) at ``n`` random (non-uniform) strains."""
+    rng = np.random.default_rng(seed)
+    e = np.sort(np.concatenate([[0.0, 0.02], rng.uniform(0.0, 0.02, n - 2)]))
+    s = 30e6 * (e / 0.01) * np.exp(1 - e / 0.01)
+    return Curve(e, s, pattern={"cones": 0.2, "skins": 0.5, "core": 0.3}, meta={"height_m": H, "area_m2": A})
+
+
+SAMPLING_TOLERANCE = {300: 1.0, 1000: 0.1}
+"""Points of a random sampling -> largest difference (in declared resolutions) of any feature from the 3000-point
+sampling. Measured over 20 seeds: 0.64 at 300 points (the ISRM tangent at 50 %, a local slope of the polyline,
+where random positions leave a gap), 0.05 at 1000."""
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+@pytest.mark.parametrize("n", sorted(SAMPLING_TOLERANCE))
+def test_features_do_not_depend_on_sampling_rate(n, seed):
+    """One smooth curve sampled at n and at 3000 random positions (different positions, not a refinement of the
+    same polyline): every feature agrees within SAMPLING_TOLERANCE[n] resolutions; the peak and the energy agree
+    with their closed forms (30 MPa; the energy up to the strain at peak, where the rising branch reaches
+    AT_PEAK of the peak: 30 MPa x 0.01 x e x (1 - (1 + x) e^-x), x e^(1 - x) = AT_PEAK)."""
+    from scipy.optimize import brentq
+
+    from compare.features import AT_PEAK
+
+    x = brentq(lambda x: x * math.exp(1 - x) - AT_PEAK, 0.1, 1.0)
+    energy = 30e6 * 0.01 * math.e * (1 - (1 + x) * math.exp(-x))
+    sparse, dense = features(smooth_sampled(n, seed)), features(smooth_sampled(3000, 100 + seed))
+    r = residuals(sparse, dense)
+    assert set(r) >= {"toe_strain", "E_tan50_Pa", "E_sec50_Pa", "peak_stress_Pa", "strain_at_peak",
+                      "energy_to_peak_J_m3", "post_peak_slope_Pa", "residual_strength_Pa"}
+    assert max(abs(v) for v in r.values()) < SAMPLING_TOLERANCE[n], r
+    assert misfit(sparse, dense) < len(r) * SAMPLING_TOLERANCE[n] ** 2
+    for f in (sparse, dense):
+        assert f["peak_stress_Pa"] == pytest.approx(30e6, rel=1e-4)
+        assert f["strain_at_peak"] == pytest.approx(0.01 * x, rel=0.005)
+        assert f["energy_to_peak_J_m3"] == pytest.approx(energy, rel=0.005)
     f, f10 = features(cycles()), features(resample(cycles(), 10))
     assert f10["E_cycle_Pa"] == pytest.approx(f["E_cycle_Pa"], rel=0.01)
+
+
+@pytest.mark.parametrize("effect, values", [
+    (fx.COMPLIANCE, {"machine_compliance_m_N": 5e-9}),
+    (fx.SEATING, {"seating_gap_m": 2e-4, "seating_stress_Pa": 1e6}),
+])
+def test_closed_form_effects_remove_what_they_add(effect, values):
+    """``Effect.remove`` inverts ``transform`` on the rising branch; re-simulated effects have no inverse."""
+    c = linear(failed=False)
+    back = effect.remove(effect.transform(c, values), values)
+    assert np.allclose(back.strain, c.strain, rtol=0, atol=1e-12)
+    assert effect.invertible and not fx.FRICTION.invertible
+    with pytest.raises(NotImplementedError):
+        fx.FRICTION.remove(c, {"platen_mu": 0.1})
 
 
 def test_features_do_not_depend_on_curve_length():

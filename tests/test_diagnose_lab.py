@@ -37,6 +37,10 @@ def test_compliance_fitted_on_some_runs_recovers_the_others_modulus(emod_split):
         assert s["E_specimen_Pa"] > 1.5 * s["E_crosshead_Pa"]
         assert abs(s["E_specimen_vs_lab_xml_pct"]) < 15, key
         assert s["E_specimen_standard_error_Pa"] > 0
+    best = result["candidates"][0]
+    assert best["held_out_refits_E"] and "own modulus is refitted" in best["held_out_note"]
+    check = best["held_out_E_specimen_check"]
+    assert check["n"] == 5 and abs(check["rms_error_pct"]) < 15 and check["references"]
 
 
 def test_outputs_of_a_diagnosis(emod_split):
@@ -52,6 +56,7 @@ def test_outputs_of_a_diagnosis(emod_split):
     for name in ("diagnosis-curves.png", "diagnosis-features.png", "diagnosis-scores.png"):
         assert f'src="{name}"' in page and (out / name).stat().st_size > 1000
     assert "http" not in page
+    assert "held-out shrink measured after each held-out specimen" in page.lower()
 
 
 def test_crosshead_alone_cannot_separate_compliance_from_modulus():
@@ -93,3 +98,15 @@ def test_the_paper_cube(tmp_path):
     assert ref["kn_N_m_frictionless"] == pytest.approx(
         PAPER_CUBE["calibrated_kn_N_m"] * ref["E_specimen_frictionless_Pa"] / PAPER_CUBE["E_crosshead_Pa"])
     assert (tmp_path / "paper-modulus.png").exists() and (tmp_path / "diagnosis.html").exists()
+
+
+def test_cross_validation_hides_the_held_out_extensometers():
+    """Without --train every record is held out once: one with extensometers is then modelled by its crosshead
+    (its extensometers hidden), and its corrected modulus is checked against them."""
+    files = [DATA / "M01" / n for n in ("emod-run03.csv", "emod-Z04.xml")]
+    files += [DATA / "M02" / n for n in ("emod-run07.csv", "emod-Z04.xml")]
+    result = diagnose(files, effects=["compliance"], progress=lambda _: None, uncertainty=False)
+    assert result["records"]["held_out_method"] == "2-fold cross-validation"
+    c = result["candidates"][0]
+    assert c["held_out_extensometers_hidden"] == sorted(result["records"]["train"])
+    assert c["held_out_E_specimen_check"]["n"] == 2

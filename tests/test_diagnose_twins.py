@@ -63,3 +63,127 @@ def test_noise_and_resampling_keep_the_curve():
     assert len(lab.strain) != len(clean.strain)
     assert lab.stress_Pa.max() == pytest.approx(clean.stress_Pa.max(), rel=0.01)
     assert fx.FRICTION.name in {e.name for e in fx.applicable("fem", base.spec)}
+
+
+# ---------------------------------------------------------------------------------------------- scoring rules
+
+from dataclasses import replace as _replace  # noqa: E402
+
+from compare.basemodels import CurveBase, ElasticBase  # noqa: E402
+from compare.diagnose import Candidate, Case, Fit, _E_specimen_error, at_bound  # noqa: E402
+from compare.features import Curve  # noqa: E402
+
+H, A, E = 0.05, 0.0025, 3.0e9
+
+
+class StressScale(fx.Effect):
+    """A made-up effect that scales the stress (moving moduli, peak and energy)."""
+
+    def transform(self, curve, values):
+        return _replace(curve, stress_Pa=curve.stress_Pa * values["stress_factor"])
+
+
+def _stress_scale(signature):
+    return StressScale("stress_scale", "stress scale (test)",
+                       (fx.Param("stress_factor", "1", 0.5, 2.0, "factor on the stress"),), frozenset(signature),
+                       frozenset({"curve"}), "stress_factor", "-", "-")
+
+
+def _softening(scale=1.0):
+    e = np.linspace(0.0, 0.02, 400)
+    s = scale * 30e6 * (e / 0.01) * np.exp(1 - e / 0.01)
+    return Curve(e, s, meta={"height_m": H, "area_m2": A})
+
+
+def _scaled_case():
+    lab = _softening(1.2)
+    case = Case("scaled", lab, CurveBase(_softening(), "curve", label="curve"), ())
+    case.use = tuple(n for n, v in case.lab_features.items() if v is not None)
+    return case
+
+
+@pytest.mark.parametrize("signature, named", [
+    ({"toe_strain", "strain_at_peak"}, False),  # could lower the misfit only outside its signature
+    ({"E_tan50_Pa", "E_sec50_Pa", "peak_stress_Pa", "energy_to_peak_J_m3", "residual_strength_Pa"}, True),
+])
+def test_no_credit_outside_the_signature(monkeypatch, signature, named):
+    """An effect that removes the misfit only through features outside its signature earns nothing: those
+    residuals count at their no-effect values (misfit after = before, score <= 0, not named); the same effect
+    with those features in its signature is named (the test can fail)."""
+    effect = _stress_scale(signature)
+    monkeypatch.setitem(fx.EFFECTS, effect.name, effect)
+    result = analyse([_scaled_case()], None, [effect.name], lambda _: None, held=False, uncertainty=False)
+    c = result["candidates"][0]
+    assert c["misfit_after_fitted"] < 0.01 * c["misfit_before"]  # the fit itself removes the misfit ...
+    assert result["_fits"][effect.name].values[effect.name]["stress_factor"] == pytest.approx(1.2, rel=1e-3)
+    if named:
+        assert result["verdict"]["effect"] == effect.name and c["shrink_pct"] > 99
+    else:  # ... but gets no credit for it
+        assert not result["verdict"]["diagnosed"]
+        assert c["misfit_after"] == pytest.approx(c["misfit_before"], rel=1e-9)
+        assert c["score"] < 0 and c["shrink_pct"] == pytest.approx(0.0, abs=1e-6)
+        assert set(c["credit_denied_outside_signature"]) >= {"E_tan50_Pa", "peak_stress_Pa"}
+
+
+def _compliance_case(C_lab=1e-7):
+    s = np.linspace(0.0, 30e6, 200)
+    clean = Curve(s / E, s, failed=False, post_peak=False, meta={"height_m": H, "area_m2": A})
+    lab = fx.COMPLIANCE.transform(clean, {"machine_compliance_m_N": C_lab})
+    return Case("c", lab, CurveBase(clean, "curve"), ("E_tan50_Pa",))
+
+
+@pytest.mark.parametrize("C", [3e-8, 1e-7 * (1 - 1e-5)])
+def test_E_specimen_error_is_the_closed_form_derivative(C):
+    """1/E_specimen = 1/E_crosshead - C A / H, so its standard error is E_specimen^2 A / H x sigma_C: central
+    differences inside the range and a one-sided one next to the upper bound (no division by ~0)."""
+    p = fx.COMPLIANCE.params[0]
+    assert not at_bound(p, C)
+    case, sd = _compliance_case(), 1e-9
+    fit = Fit(Candidate((fx.COMPLIANCE,)), {"compliance": {p.name: C}}, 0.0, 1, {}, {},
+              sigma={"compliance": {p.name: sd}}, cov=np.array([[sd * sd]]))
+    from compare.diagnose import corrected
+
+    E_spec = corrected(case, fit.candidate, fit.values)["E_specimen_Pa"]
+    se, why = _E_specimen_error(case, fit, E_spec)
+    assert why is None
+    assert se == pytest.approx(E_spec ** 2 * A / H * sd, rel=0.02)
+
+
+def test_E_specimen_error_at_a_bound_is_none_with_a_reason():
+    p = fx.COMPLIANCE.params[0]
+    case = _compliance_case()
+    fit = Fit(Candidate((fx.COMPLIANCE,)), {"compliance": {p.name: p.upper}}, 0.0, 1, {}, {},
+              sigma={"compliance": {p.name: 1e-9}}, cov=np.array([[1e-18]]))
+    se, why = _E_specimen_error(case, fit, E)
+    assert se is None and "bound" in why
+
+
+def test_identifiability_of_log_and_bounded_parameters():
+    """No compliance in the record: the fit drives the log-scaled compliance towards 0, where its standard error
+    is many times its value (> 100 %: not identifiable, though it is small against the range); a value at a bound
+    is at_bound."""
+    case = _compliance_case(0.0)
+    result = analyse([case], None, ["compliance"], lambda _: None, held=False, uncertainty=False)
+    p = result["candidates"][0]["params"]["machine_compliance_m_N"]
+    assert not p["identifiable"] and p["relative_standard_error"] > 1
+    assert p["standard_error"] < 0.5 * (p["upper"] - p["lower"])  # the old range rule would have passed it
+    q = fx.COMPLIANCE.params[0]
+    assert at_bound(q, q.lower) and at_bound(q, q.upper) and not at_bound(q, 1e-9)
+    result = analyse([_compliance_case(5e-9)], None, ["compliance"], lambda _: None, held=False, uncertainty=False)
+    p = result["candidates"][0]["params"]["machine_compliance_m_N"]
+    assert p["value"] == pytest.approx(5e-9, rel=0.01) and p["identifiable"]
+
+
+def test_overdispersion_counts_the_nuisance_parameters():
+    """A crosshead record with its own modulus and strength fitted: n - k - 2 degrees of freedom; none left ->
+    c = 1 with a message."""
+    s = np.linspace(0.0, 30e6, 200)
+    lab = Curve(s / E, s, failed=True, post_peak=False, meta={"height_m": H, "area_m2": A})
+    base = ElasticBase(fx.FemSpec("prism", 1.0, 0.2), None, None, lab.stress_Pa, True, dict(lab.meta))
+    case = Case("x", lab, base, ("E_tan50_Pa", "peak_stress_Pa"), "g", free_E=True, free_ucs=True, E_guess=E,
+                ucs_guess=30e6)
+    result = analyse([case], None, ["compliance"], lambda _: None, held=False, uncertainty=False)
+    crit = result["criterion"]
+    assert crit["nuisance_parameters"] == 2 and crit["degrees_of_freedom"] == 2 - 1 - 2
+    assert crit["overdispersion_c"] == 1.0
+    assert any("over-dispersion c cannot be estimated" in m for m in result["messages"])
