@@ -11,14 +11,20 @@
 - ``strength_ratio_check``: the cube / cylinder strength ratio of mixes
   tested as both, explained by platen friction (end restraint, slenderness)
   on the FEM specimens of their geometry: mu fitted on some mixes and the
-  ratio predicted for the others (leave one mix out).
-- ``diagnose_paper``: the paper's 5 cm cube, E = 3.269 GPa from crosshead
+  ratio predicted for the others (leave one mix out). The FEM strength is a
+  heuristic (volume mean of the elastic failure index), so mu is conditional
+  on it, the mesh, nu and the failure criterion: the result carries a
+  ``sensitivity`` block (the ceiling of the ratio per mesh and nu) and a
+  ``caveat``. The records are told apart by their own fields (kind, shape,
+  mix, age), not by their file names.
+- ``diagnose_paper``: the paper's 5 cm cube, its E from crosshead
   displacement without an extensometer: what a diagnosis can and cannot say
   about the specimen's modulus and the DEM stiffness kn calibrated to it.
 """
 
 from __future__ import annotations
 
+import glob
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -35,6 +41,7 @@ from . import effects as fx
 from .basemodels import ElasticBase
 from .diagnose import (
     EXCLUDED_FLAGS,
+    NU_DEFAULT,
     Case,
     analyse,
     complete,
@@ -45,10 +52,25 @@ from .diagnose import (
 )
 from .features import Curve
 from .lab_processing import lab_files, process
+from .paper import paper_value
 
 
-def _emod_files(paths: list[Path]) -> list[Path]:
-    return [p for p in lab_files(paths) if p.name.startswith("emod-") or p.suffix.lower() == ".xml"]
+def _emod_runs(paths: list[Path]) -> tuple[list, list[Path]]:
+    """The E-modulus runs among the files (``kind == 'emod'``, whatever their names) with their lab XML attached,
+    and the files to diagnose: those runs and every lab XML (the summaries they are matched to)."""
+    records, _ = read_lab(paths)
+    runs = [r for r in records if r.kind == "emod"]
+    summaries = [p for p in lab_files(paths) if p.suffix.lower() == ".xml"]
+    return runs, [r.source for r in runs] + summaries
+
+
+def first_of_each_mix(runs: list, keys: dict[Path, str]) -> list[str]:
+    """Keys of the first usable run (by key) of each mix (``LabRecord.mix``; runs without one count as one mix)."""
+    usable = [r for r, res in zip(runs, process(runs)) if not set(res.flags) & set(EXCLUDED_FLAGS)]
+    first = {}
+    for r in sorted(usable, key=lambda r: keys[r.source]):
+        first.setdefault(r.mix or "(no mix)", keys[r.source])
+    return sorted(first.values())
 
 
 def _errors(result: dict, keys: list[str]) -> dict:
@@ -74,22 +96,17 @@ def emod_check(paths: list[Path], out: Path, train: list[str] | None = None,
                progress: Callable[[str], None] = print) -> dict:
     """E_specimen from the crosshead curve (extensometers hidden) against the lab XML (see the module docstring).
 
-    ``train``: patterns of the training runs (default: the first run of each
-    mix folder, by name). Writes ``emod_check.json`` and the diagnosis of the
-    split into ``out/split``.
+    ``train``: patterns of the training runs (default: the first usable run
+    of each mix, ``LabRecord.mix`` from the lab XML, by key). The runs are
+    found by their content (``kind == 'emod'``), not their names. Writes
+    ``emod_check.json`` and the diagnosis of the split into ``out/split``.
     """
     start = time.perf_counter()
     out = Path(out)
-    files = _emod_files(paths)
-    records, _ = read_lab(files)
-    runs = [r for r in records if r.kind == "emod"]
+    runs, files = _emod_runs(paths)
     keys = record_keys([r.source for r in runs])
-    if train is None:  # the first usable run of each folder (mix)
-        usable = [r for r, res in zip(runs, process(runs)) if not set(res.flags) & set(EXCLUDED_FLAGS)]
-        first = {}
-        for r in sorted(usable, key=lambda r: keys[r.source]):
-            first.setdefault(r.source.parent, keys[r.source])
-        train = sorted(first.values())
+    if train is None:
+        train = [glob.escape(k) for k in first_of_each_mix(runs, keys)]
     progress(f"emod check: {len(runs)} runs, training on {', '.join(train)}")
     split = diagnose(files, train=train, out=out / "split", progress=progress)
     held = split["records"]["held_out"]
@@ -120,51 +137,106 @@ def emod_check(paths: list[Path], out: Path, train: list[str] | None = None,
     return result
 
 
-def strength_ratio_check(paths: list[Path], out: Path, progress: Callable[[str], None] = print) -> dict:
+STRENGTH_AGE_DAYS = 28.0
+"""Age of the strength tests compared (d); a mix without both shapes at this age uses the latest age that has both."""
+SENSITIVITY_CELLS = (8, 12, 16)
+"""Elements across the smallest lateral dimension of the FEM specimens of the sensitivity block."""
+SENSITIVITY_NU = (0.15, 0.2, 0.25)
+"""Poisson's ratios of the sensitivity block."""
+MEASURE = ("strength = platen stress at which the volume mean of the linear-elastic Mohr-Coulomb/Rankine failure "
+           "index (fem.failure, the paper's phi and strengths) reaches 1, over the material's uniaxial strength "
+           "(compare.effects, Response.capacity_ratio)")
+CAVEAT = ("the FEM strength is a heuristic (the volume mean of an elastic failure index), not a failure criterion: "
+          "the local onset off the platen edges gives a cube / cylinder ratio of only 1.00-1.04 (local_onset_ratio). "
+          "The fitted mu is conditional on that measure, on the FEM mesh, on the assumed nu and on the failure "
+          "criterion (the paper's phi and strengths, not the mix's): see the sensitivity block for the ceiling of "
+          "the ratio (fixed platens) per mesh and nu.")
+
+
+def _strength_records(paths: list[Path]) -> tuple[list, dict[str, str], list[dict]]:
+    """The strength tests (cube and cylinder records, not E-modulus runs) of each mix at one age, by their own
+    fields (``shape``, ``mix``, ``age_days``), whatever the files are called; their keys (``record_keys``) and the
+    mixes left out with the reason."""
+    records, _ = read_lab(paths)
+    tests = [r for r in records if r.kind != "emod" and r.shape in ("cube", "cylinder")]
+    chosen, left_out = [], []
+    for mix in sorted({r.mix or "(no mix)" for r in tests}):
+        own = [r for r in tests if (r.mix or "(no mix)") == mix and r.age_days is not None]
+        ages = {a for a in {r.age_days for r in own} if {r.shape for r in own if r.age_days == a} >= {"cube", "cylinder"}}
+        if not ages:
+            left_out.append({"mix": mix, "reason": "no age with both cube and cylinder strength tests"})
+            continue
+        age = STRENGTH_AGE_DAYS if STRENGTH_AGE_DAYS in ages else max(ages)
+        chosen += [r for r in own if r.age_days == age]
+    keys = record_keys([r.source for r in chosen])
+    return chosen, {keys[r.source]: r for r in chosen}, left_out
+
+
+def strength_ratio_check(paths: list[Path], out: Path, progress: Callable[[str], None] = print,
+                         sensitivity: bool = True, uncertainty: bool = True) -> dict:
     """Platen friction fitted to the cube and cylinder strengths of all mixes but one, the held-out mix's ratio
-    predicted; for every mix in turn. Uses the 28-day strength tests of each mix folder. Writes
-    ``strength_ratio_check.json`` and the diagnosis of all mixes together into ``out/all``."""
+    predicted; for every mix in turn. Uses the strength tests of each mix at 28 days (``LabRecord`` fields, not
+    file names). Writes ``strength_ratio_check.json`` and the diagnosis of all mixes together into ``out/all``.
+
+    ``sensitivity``: the ceiling of the ratio (fixed platens) and the ratio at the fitted mu on finer meshes and
+    other Poisson's ratios (``SENSITIVITY_CELLS``, ``SENSITIVITY_NU``; about a minute and a half on 2 cores);
+    ``uncertainty`` False skips the bootstrap of the all-mixes fit."""
     start = time.perf_counter()
     out = Path(out)
-    files = [p for p in lab_files(paths) if p.suffix.lower() == ".dat" and "-28d-" in p.name]
-    mixes = sorted({p.parent.name for p in files})
+    records, by_key, left_out = _strength_records(paths)
+    if not records:
+        raise ValueError(f"no mix with both cube and cylinder strength tests in {', '.join(map(str, paths))}")
+    files = [r.source for r in records]
+    meta = {k: {"mix": r.mix or "(no mix)", "shape": r.shape, "age_days": r.age_days} for k, r in by_key.items()}
+    mixes = sorted({m["mix"] for m in meta.values()})
     options = {"effects": ["friction"], "features_used": ["peak_stress_Pa"]}
-    together = diagnose(files, out=out / "all", progress=progress, **options)
+    together = diagnose(files, out=out / "all", progress=progress, uncertainty=uncertainty, **options)
     per_mix = {}
-    for m in mixes:
+    for m in (mixes if len(mixes) > 1 else []):
         progress(f"strength ratio check: {m} held out")
-        r = diagnose(files, train=[f"{x}/*" for x in mixes if x != m], progress=lambda _: None, uncertainty=False,
-                     **options)
-        per_mix[m] = {"fit_on": [x for x in mixes if x != m], "fit": _params(r),
-                      **_ratios(r, m)}
+        fit_on = [x for x in mixes if x != m]
+        train = [glob.escape(k) for k, v in meta.items() if v["mix"] != m]
+        r = diagnose(files, train=train, progress=lambda _: None, uncertainty=False, **options)
+        per_mix[m] = {"fit_on": fit_on, "fit": _params(r), **_ratios(r, meta, m)}
+    all_mixes = {"fit": _params(together), **_ratios(together, meta, None)}
+    block = (_sensitivity(all_mixes["cylinder_aspect"], all_mixes["platen_mu"],
+                          {m: v["measured_ratio"] for m, v in all_mixes["ratios"].items()}, progress)
+             if sensitivity else None)
+    caveat = CAVEAT + (" " + block["summary"] if block else "")
+    all_mixes["verdict"] = f"{together['verdict']['text']}. Caveat: {caveat}"
     result = public({
-        "mixes": mixes, "all_mixes": {"fit": _params(together), "verdict": together["verdict"]["text"],
-                                      **_ratios(together, None)},
+        "mixes": mixes, "records": {k: meta[k] for k in sorted(meta)}, "mixes_left_out": left_out,
+        "all_mixes": all_mixes,
         "leave_one_mix_out": per_mix,
-        "method": "FEM cube (H/D = 1) and cylinder (H/D of the record) with Coulomb platens; strength = platen "
-                  "stress at which the volume-mean failure index reaches 1 (compare.effects); the material strength "
-                  "of each mix fitted on its records, mu shared",
+        "leave_one_mix_out_note": None if per_mix else "one mix only: no other mix to fit mu on",
+        "method": "FEM cube (H/D = 1) and cylinder (H/D of the records) with Coulomb platens, linear elastic, "
+                  f"nu = {NU_DEFAULT:g}, {fx.FEM_CELLS} elements across; {MEASURE}: a heuristic measure of "
+                  "capacity in which the confined platen zones carry more, not a failure criterion; the material "
+                  "strength of each mix fitted on its records, mu shared. mu is conditional on the mesh, nu and "
+                  "the failure criterion (sensitivity)",
+        "caveat": caveat,
         "local_onset_ratio": _onset_ratio(together),
+        "sensitivity": block,
         "run_time_s": time.perf_counter() - start,
     })
     write_json(out / "strength_ratio_check.json", result)
     return result
 
 
-def _ratios(result: dict, mix: str | None) -> dict:
-    """Measured cube / cylinder strength ratio of each mix, and the FEM's at the fitted mu."""
+def _ratios(result: dict, meta: dict[str, dict], mix: str | None) -> dict:
+    """Measured cube / cylinder strength ratio of each mix (``meta``: key -> mix and shape of its record), and the
+    FEM's at the fitted mu."""
     spec = result["specimens"]
     mu = result["candidates"][0]["params"]["platen_mu"]["value"] if result["candidates"] else 0.0
     out = {}
-    for m in sorted({k.split("/")[0] for k in spec}):
+    for m in sorted({meta[k]["mix"] for k in spec if k in meta}):
         if mix is not None and m != mix:
             continue
-        cube = [s["strength_Pa"] for k, s in spec.items() if k.startswith(m + "/") and "cube" in k and s["strength_Pa"]]
-        cyl = [s["strength_Pa"] for k, s in spec.items() if k.startswith(m + "/") and "cylinder" in k
-               and s["strength_Pa"]]
-        if cube and cyl:
-            out[m] = {"measured_ratio": float(np.mean(cube) / np.mean(cyl)), "n_cubes": len(cube),
-                      "n_cylinders": len(cyl)}
+        of = {shape: [s["strength_Pa"] for k, s in spec.items() if k in meta and meta[k]["mix"] == m
+                      and meta[k]["shape"] == shape and s["strength_Pa"]] for shape in ("cube", "cylinder")}
+        if of["cube"] and of["cylinder"]:
+            out[m] = {"measured_ratio": float(np.mean(of["cube"]) / np.mean(of["cylinder"])),
+                      "n_cubes": len(of["cube"]), "n_cylinders": len(of["cylinder"])}
     aspect = _cylinder_aspect(result)
     predicted = _model_ratio(mu, aspect, "capacity_ratio")
     for row in out.values():
@@ -181,8 +253,8 @@ def _cylinder_aspect(result: dict) -> float:
 
 def _model_ratio(mu: float, aspect: float, measure: str) -> float:
     cond = "coulomb" if mu > 0 else "both-frictionless"
-    cube = fx.fem_response(fx.FemSpec("prism", 1.0, 0.2, cond, mu))
-    cyl = fx.fem_response(fx.FemSpec("cylinder", aspect, 0.2, cond, mu))
+    cube = fx.fem_response(fx.FemSpec("prism", 1.0, NU_DEFAULT, cond, mu))
+    cyl = fx.fem_response(fx.FemSpec("cylinder", aspect, NU_DEFAULT, cond, mu))
     return getattr(cube, measure) / getattr(cyl, measure)
 
 
@@ -191,8 +263,75 @@ def _onset_ratio(result: dict) -> dict:
     return {f"mu_{m:g}": _model_ratio(m, aspect, "onset_ratio") for m in (0.0, 0.1, 0.2, 0.3, 0.5)}
 
 
-PAPER_CUBE = {"side_m": 0.05, "E_crosshead_Pa": 3.269e9, "strength_Pa": 33e6, "calibrated_kn_N_m": 9e8,
-              "source": "Yu, Tung & Weng (2008), sections 3 and 5 (crosshead E, no extensometer; calibrated kn)"}
+def capacity(kind: str, aspect: float, nu: float, condition: str, mu: float | None, cells: int) -> float:
+    """``Response.capacity_ratio`` of compare.effects (the same measure, ``MEASURE``) on a mesh of ``cells``
+    elements across: compare.effects fixes its mesh (FEM_CELLS), so the sensitivity solves here."""
+    from fem.failure import failure_index, principal_stresses
+    from fem.params import FailureCriterion
+    from fem.specimens import SpecimenShape, element_jacobians, solve_specimen
+
+    criterion = FailureCriterion()
+    lateral = 0.1
+    shape = (SpecimenShape.cylinder(lateral, round(aspect, 3) * lateral) if kind == "cylinder"
+             else SpecimenShape.prism(lateral, lateral, round(aspect, 3) * lateral))
+    s = solve_specimen(shape, 1e9, nu, condition, mu, cells_across=cells, method="direct")
+    mesh = s.system.cube.mesh
+    index, _ = failure_index(principal_stresses(s.stress_Pa), criterion)
+    weights = element_jacobians(mesh)[:, 8:].mean(axis=1)
+    mean = float(np.average(index[mesh.t].mean(axis=0), weights=weights))
+    return s.platen_stress_Pa / mean / criterion.uniaxial_compressive_strength_Pa
+
+
+def _sensitivity(aspect: float, mu: float, measured: dict[str, float], progress: Callable[[str], None]) -> dict:
+    """The ceiling of the cube / cylinder ratio (both fixed platens: the ratio rises monotonically with mu from 1
+    at mu = 0 to it) on each mesh and nu, the FEM ratio at the fitted ``mu`` (one parameter varied at a time about
+    the diagnosis' FEM_CELLS and NU_DEFAULT) and the mixes whose measured ratio lies above the ceiling."""
+    start = time.perf_counter()
+    progress(f"strength ratio check: sensitivity to the mesh ({SENSITIVITY_CELLS}) and nu ({SENSITIVITY_NU})")
+    cube, cyl, ceiling, unreachable = {}, {}, {}, {}
+    for cells in SENSITIVITY_CELLS:
+        c = f"cells_{cells}"
+        cube[c], cyl[c], ceiling[c], unreachable[c] = {}, {}, {}, {}
+        for nu in SENSITIVITY_NU:
+            n = f"nu_{nu:g}"
+            a = capacity("prism", 1.0, nu, "fixed", None, cells)
+            b = capacity("cylinder", aspect, nu, "fixed", None, cells)
+            cube[c][n], cyl[c][n], ceiling[c][n] = a, b, a / b
+            unreachable[c][n] = sorted(m for m, r in measured.items() if r > a / b)
+    at_mu = {}
+    for cells, nu in [(x, NU_DEFAULT) for x in SENSITIVITY_CELLS] + [(fx.FEM_CELLS, x) for x in SENSITIVITY_NU
+                                                                     if x != NU_DEFAULT]:
+        ratio = (capacity("prism", 1.0, nu, "coulomb", mu, cells) / capacity("cylinder", aspect, nu, "coulomb", mu,
+                                                                              cells) if mu > 0 else 1.0)
+        at_mu[f"cells_{cells}"] = at_mu.get(f"cells_{cells}", {})
+        at_mu[f"cells_{cells}"][f"nu_{nu:g}"] = ratio
+    finest = f"cells_{max(SENSITIVITY_CELLS)}"
+    lines = []
+    for n in ceiling[finest]:
+        above = unreachable[finest][n]
+        lines.append(f"nu = {n[3:]}: ceiling {ceiling[finest][n]:.3f}, "
+                     + (f"{', '.join(above)} above it (cannot be reached by any mu)" if above else
+                        "every measured ratio below it"))
+    summary = (f"On the finest mesh ({max(SENSITIVITY_CELLS)} elements across) the fixed-platen ceiling of the ratio "
+               f"is, at " + "; ".join(lines) + " (measured " +
+               ", ".join(f"{m} {r:.3f}" for m, r in sorted(measured.items())) + ").")
+    return {
+        "measure": MEASURE, "cylinder_aspect": aspect, "cells": list(SENSITIVITY_CELLS), "nu": list(SENSITIVITY_NU),
+        "ceiling_ratio": ceiling, "cube_capacity_fixed": cube, "cylinder_capacity_fixed": cyl,
+        "measured_ratio": measured, "above_ceiling": unreachable,
+        "fitted_mu": mu, "fitted_mu_at": {"cells": fx.FEM_CELLS, "nu": NU_DEFAULT},
+        "ratio_at_fitted_mu": at_mu,
+        "ratio_at_fitted_mu_note": "the FEM ratio at the mu fitted on the diagnosis' mesh and nu, on the other "
+                                   "meshes (nu = 0.2) and nu (the diagnosis' mesh): the prediction that mu would "
+                                   "give there; mu itself is refitted only on the diagnosis' mesh and nu",
+        "summary": summary, "run_time_s": time.perf_counter() - start,
+    }
+
+
+PAPER_CUBE = {"side_m": paper_value("cube_side"), "E_crosshead_Pa": paper_value("lab_E"),
+              "strength_Pa": paper_value("lab_strength"), "calibrated_kn_N_m": paper_value("calibrated_kn"),
+              "source": "Yu, Tung & Weng (2008), sections 3 and 5 (crosshead E, no extensometer; calibrated kn); "
+                        "the numbers from compare.paper"}
 TYPICAL_E_PA = 30e9
 """A typical modulus of a normal concrete or mortar (Pa), to show the compliance it would take."""
 
@@ -237,7 +376,7 @@ def diagnose_paper(out: Path, compliance_reference_m_N: float | None = None,
         "compliance_for_typical_E_m_N": C_typical,
         "typical_E_Pa": TYPICAL_E_PA,
         "kn_scaling": "the DEM's E is linear in kn (Fig. 12, compare.sweeps): kn for the specimen = calibrated kn "
-                      "x E_specimen / 3.269 GPa",
+                      f"x E_specimen / {E / 1e9:.4g} GPa",
     }
     if compliance_reference_m_N is not None:
         C = compliance_reference_m_N
@@ -264,12 +403,13 @@ def _paper_plot(path: Path, specimen_E, k_app: float, fixed: float, C_ref: float
         ax.plot(C * 1e9, [specimen_E(c, ratio) / 1e9 for c in C], label=f"E specimen, {label}")
     if C_ref is not None:
         ax.axvline(C_ref * 1e9, color="black", ls="--", lw=1, label=f"BAM press C = {C_ref * 1e9:.3g} mm/MN")
-    ax.axhline(p["E_crosshead_Pa"] / 1e9, color="0.5", ls=":", label="paper's crosshead E = 3.269 GPa")
+    E_GPa = p["E_crosshead_Pa"] / 1e9
+    ax.axhline(E_GPa, color="0.5", ls=":", label=f"paper's crosshead E = {E_GPa:.4g} GPa")
     ax.set_yscale("log")
     ax.set_xlabel("machine compliance C (mm/MN = 1e-9 m/N)")
     ax.set_ylabel("specimen modulus (GPa)")
-    right = ax.secondary_yaxis("right", functions=(lambda e: e * p["calibrated_kn_N_m"] / 1e9 / 3.269,
-                                                   lambda k: k * 3.269 / (p["calibrated_kn_N_m"] / 1e9)))
+    right = ax.secondary_yaxis("right", functions=(lambda e: e * p["calibrated_kn_N_m"] / 1e9 / E_GPa,
+                                                   lambda k: k * E_GPa / (p["calibrated_kn_N_m"] / 1e9)))
     right.set_ylabel("kn for that modulus (GN/m per m)")
     ax.set_title("5 cm cube, one crosshead record: specimen modulus against the unknown compliance", fontsize=9)
     ax.legend(fontsize=7)
