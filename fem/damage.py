@@ -133,9 +133,16 @@ class DamageConfig(BaseModel):
                                 gt=0, lt=1)
     friction_penalty: float = _param(1e3, "1", "Coulomb platens: tangential stick stiffness per contact point, in "
                                      "units of the mean stiffness-matrix diagonal there", gt=0, le=1e8)
-    on_nonconverged: Literal["record", "raise"] = _param(
-        "record", "-", "a step that does not converge even after all cutbacks: record it (flagged in the curve, "
-        "summary and progress) and go on, or raise")
+    on_nonconverged: Literal["stop", "record", "raise"] = _param(
+        "stop", "-", "a step that does not converge even after all cutbacks: stop the run there (stop_reason "
+        "'not_converged'; the last converged step is the end), record it and go on from its unbalanced state "
+        "(every later step flagged after_nonconverged), or raise")
+    jump_force_drop: float = _param(0.10, "1", "a converged step whose force falls by more than this fraction of "
+                                    "the peak is a jump: cut back, and a snap-back if it persists at the smallest "
+                                    "step", gt=0, le=1)
+    jump_energy_tol: float = _param(0.02, "1", "a converged step whose energy balance (work - stored - material "
+                                    "dissipation - friction work) is off by more than this fraction of the work so "
+                                    "far is a jump (cut back; a snap-back at the smallest step)", gt=0, le=1)
     vtu_every: int = _param(1, "1", "write the damage field every this many steps (peak and last always)",
                             ge=1, le=100000, strict=True)
 

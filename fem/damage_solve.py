@@ -82,6 +82,7 @@ class GaussPointOperator:
     volume_m3: float  # of one element
     slot: np.ndarray  # csr data slot of each (local entry, element) pair
     K: sparse.csr_matrix  # the secant matrix, data overwritten by assemble
+    weights: np.ndarray | None = None  # (nq,) Gauss weight x det J of each point (m^3)
 
     @classmethod
     def of(cls, system: ElasticSystem) -> GaussPointOperator:
@@ -105,7 +106,8 @@ class GaussPointOperator:
         keys, slot = np.unique(rows * N + cols, return_inverse=True)
         indptr = np.concatenate([[0], np.cumsum(np.bincount(keys // N, minlength=N))])
         K = sparse.csr_matrix((np.zeros(keys.size), (keys % N).astype(np.int32), indptr), shape=(N, N))
-        return cls(system, strain, point_stiffness, dofs, float(dx.sum()), slot.reshape(rows.size), K)
+        return cls(system, strain, point_stiffness, dofs, float(dx.sum()), slot.reshape(rows.size), K,
+                   np.asarray(dx, dtype=float))
 
     @property
     def element_size_m(self) -> float:
@@ -215,10 +217,15 @@ class DamageState:
     mode: np.ndarray  # (nelems, nq) TENSION or SHEAR
     d: np.ndarray  # (nelems, nq) damage (1)
     slip: np.ndarray | None = None  # (npts, 2) Coulomb slip of the contact points (m)
+    release: np.ndarray | None = None  # (nelems, nq) damage energy release rate Y = 1/2 eps : C : eps (J/m^3)
+    traction: np.ndarray | None = None  # (npts, 2) Coulomb tangential force of the contact points (N)
+    sliding: np.ndarray | None = None  # (npts,) the point slid in the step that reached this state
 
     def copy(self) -> DamageState:
-        return DamageState(self.u.copy(), self.kappa.copy(), self.mode.copy(), self.d.copy(),
-                           None if self.slip is None else self.slip.copy())
+        def c(a):
+            return None if a is None else a.copy()
+        return DamageState(self.u.copy(), self.kappa.copy(), self.mode.copy(), self.d.copy(), c(self.slip),
+                           c(self.release), c(self.traction), c(self.sliding))
 
 
 @dataclass(frozen=True)
@@ -239,6 +246,15 @@ class StepRecord:
     work_J: float  # external work up to this step (trapezoidal in the steps)
     stored_J: float  # elastic energy 1/2 u . K(d) u of the continuum
     wall_s: float
+    material_dissipation_J: float = 0.0  # sum over steps and points of w Y dd (Y trapezoidal in the step)
+    friction_work_J: float = 0.0  # Coulomb: sum over steps of t . d(slip)
+    penalty_stored_J: float = 0.0  # Coulomb: energy in the stick springs, 1/2 |t|^2 / penalty
+    balance_residual_J: float = 0.0  # work - stored - penalty_stored - material dissipation - friction work
+    step_balance_residual_J: float = 0.0  # the same, of this step alone
+    force_drop: float = 0.0  # (|F| of the previous step - |F|) / |peak F so far|
+    snap_back: bool = False  # converged, but reached by a jump (force drop / energy residual) at the smallest step
+    after_nonconverged: bool = False  # a step before it did not converge and its state was carried on
+    error: str = ""  # linear-solver failure of the accepted attempt, if any
 
 
 @dataclass
@@ -255,15 +271,40 @@ class DamageRun:
     onset_point: tuple[int, int]  # (element, Gauss point) where the loading index first reached 1
     stop_reason: str
     friction: dict = field(default_factory=dict)
+    failed: StepRecord | None = None  # the attempt that did not converge and stopped the run (on_nonconverged 'stop')
 
     @property
     def nonconverged_steps(self) -> list[int]:
-        return [r.step for r in self.records if not r.converged]
+        return [r.step for r in self.records if not r.converged] + ([self.failed.step] if self.failed else [])
+
+    @property
+    def snap_back_steps(self) -> list[int]:
+        return [r.step for r in self.records if r.snap_back]
+
+    @property
+    def first_nonconverged_step(self) -> int | None:
+        bad = self.nonconverged_steps
+        return min(bad) if bad else None
+
+    @property
+    def reliable_after_step(self) -> int:
+        """The last step whose state follows from converged steps only (all later ones: ``after_nonconverged``)."""
+        first = self.first_nonconverged_step
+        return self.records[-1].step if first is None else first - 1
 
     @property
     def dissipated_J(self) -> float:
-        """External work minus the stored elastic energy at the end (J): damage (and friction) dissipation."""
-        return self.records[-1].work_J - self.records[-1].stored_J
+        """External work minus the stored elastic energy at the end (J): damage dissipation, friction work, and
+        what jumps (snap-backs) and the step discretisation lose; see ``material_dissipation_J``."""
+        return self.records[-1].work_J - self.records[-1].stored_J - self.records[-1].penalty_stored_J
+
+    @property
+    def material_dissipation_J(self) -> float:
+        return self.records[-1].material_dissipation_J
+
+    @property
+    def balance_residual_J(self) -> float:
+        return self.records[-1].balance_residual_J
 
 
 class _LinearSolver:
@@ -326,18 +367,21 @@ class DamageSolver:
     def initial_state(self) -> DamageState:
         shape = (self.op.nelems, self.op.npoints)
         slip = None if self.sup.friction_dofs is None else np.zeros(self.sup.friction_dofs.shape)
+        traction = None if slip is None else np.zeros_like(slip)
         return DamageState(np.zeros(self.op.K.shape[0]), np.ones(shape), np.full(shape, TENSION, np.int8),
-                           np.zeros(shape), slip)
+                           np.zeros(shape), slip, np.zeros(shape), traction)
 
     def trial(self, u: np.ndarray, conv: DamageState) -> DamageState:
         """History, mode and damage of displacement u, loading from the converged state ``conv``."""
-        stress = effective_stress(self.op.strain(u), self.system.E_Pa, self.system.nu)
+        strain = self.op.strain(u)
+        stress = effective_stress(strain, self.system.E_Pa, self.system.nu)
         F, mode = loading_index(stress, self.material, self.scale)
         grow = F > conv.kappa
         kappa = np.where(grow, F, conv.kappa)
         mode = np.where(grow, mode, conv.mode)
         d = np.maximum(conv.d, damage(kappa, mode, self.kappa_f, self.material))
-        return DamageState(u, kappa, mode, d, conv.slip)
+        release = 0.5 * np.einsum("...ij,...ij->...", strain, stress)
+        return DamageState(u, kappa, mode, d, conv.slip, release)
 
     def element_fields(self, state: DamageState) -> dict[str, np.ndarray]:
         """Per-element means over the Gauss points: strain (1), nominal stress (Pa), damage; and the largest damage."""
@@ -378,6 +422,7 @@ class DamageSolver:
         linear = 0
         residual = math.inf
         previous, omega = None, 1.0
+        error = ""
         for iteration in range(cfg.max_iter + 1):
             state = self.trial(u, conv)
             f, t, k_eff = self._forces(state)
@@ -393,7 +438,11 @@ class DamageSolver:
             sup.Kff.data[:] = self.op.K.data[sup.ff_slots]
             if k_eff is not None:
                 np.add.at(sup.Kff.data, sup.friction_diag, np.repeat(k_eff[:, None], 2, axis=1))
-            du, its = self.solve_linear(sup.Kff, -r)
+            try:
+                du, its = self.solve_linear(sup.Kff, -r)
+            except SolverError as err:  # a failed attempt like any other: cut back
+                error = str(err)
+                break
             linear += its
             if previous is not None:  # Aitken's dynamic relaxation of the secant correction
                 change = du - previous
@@ -403,10 +452,49 @@ class DamageSolver:
             u[sup.free] += omega * du
         if t is not None:
             state.slip = state.u[sup.friction_dofs] - t / self.penalty
-        info = {"iterations": iteration, "converged": residual <= cfg.tol, "residual": residual,
+            state.traction = t
+            state.sliding = k_eff < self.penalty * (1 - 1e-9)
+        info = {"iterations": iteration, "converged": residual <= cfg.tol and not error, "residual": residual,
                 "linear_iterations": linear, "force_N": -float(f[sup.top_z].sum()),
-                "stored_J": 0.5 * float(state.u @ f)}
+                "stored_J": 0.5 * float(state.u @ f), "error": error}
         return state, info
+
+    def _spring_J(self, state: DamageState) -> float:
+        """Energy (J) in the Coulomb stick springs, 1/2 |t|^2 / penalty."""
+        if state.traction is None:
+            return 0.0
+        return 0.5 * float(np.sum(state.traction**2)) / self.penalty
+
+    def _step_energy(self, conv: DamageState, state: DamageState, info: dict, last: StepRecord, ddelta: float,
+                     peak_force: float) -> dict:
+        """Energy increments of a step from ``conv`` (recorded as ``last``) to ``state`` and its jump measures."""
+        dissipation = float(np.sum(self.op.weights * 0.5 * (conv.release + state.release) * (state.d - conv.d)))
+        friction = 0.0 if state.slip is None else float(np.sum(state.traction * (state.slip - conv.slip)))
+        work = 0.5 * (info["force_N"] + last.force_N) * ddelta
+        spring = self._spring_J(state)
+        residual = work - (info["stored_J"] + spring - last.stored_J - last.penalty_stored_J) - dissipation - friction
+        drop = (abs(last.force_N) - abs(info["force_N"])) / max(abs(peak_force), 1e-300)
+        cfg = self.material
+        scale = max(abs(last.work_J + work), 1e-300)
+        jump = bool(drop > cfg.jump_force_drop or abs(residual) > cfg.jump_energy_tol * scale)
+        return {"work": work, "dissipation": dissipation, "friction": friction, "spring": spring,
+                "residual": residual, "drop": drop, "jump": jump}
+
+    def _nonconverged(self, step: int, delta: float, info: dict, cutbacks: int, progress) -> str:
+        """Warn about (or raise for) a step that did not converge; returns the message."""
+        cfg = self.material
+        message = (f"step {step} at {delta * 1e3:.4g} mm did NOT converge after {cutbacks} cutbacks "
+                   f"({info['iterations']} iterations, residual {info['residual']:.2e} > tol {cfg.tol:g}"
+                   + (f"; linear solver: {info['error']}" if info.get("error") else "") + ")")
+        if cfg.on_nonconverged == "raise":
+            raise DamageNotConverged(message)
+        if cfg.on_nonconverged == "stop":
+            progress("WARNING: " + message + "; run stopped (stop_reason 'not_converged'): the last converged "
+                     "step is the end")
+        else:
+            progress("WARNING: " + message + "; its state is carried on, every later step is flagged "
+                     "after_nonconverged")
+        return message
 
     def run(self, max_displacement_m: float | None = None, progress: Callable[[str], None] = print,
             on_step: Callable[[StepRecord, DamageState], None] | None = None) -> DamageRun:
@@ -420,9 +508,25 @@ class DamageSolver:
         sign = 1.0 if target > 0 else -1.0
         start = time.perf_counter()
         conv, first, info, onset, onset_point = self._onset(target)
+        # proportional loading from zero: the work, and the friction work of points sliding with a growing
+        # normal force, are half the final force times the travel
         work = 0.5 * info["force_N"] * first
-        records = [self._record(1, first, info, 0, conv, work, start)]
-        peak, peak_state, elastic_state = records[0], conv.copy(), conv.copy()
+        friction = 0.0 if conv.slip is None else 0.5 * float(np.sum(conv.traction * conv.slip))
+        spring = self._spring_J(conv)
+        dissipation = float(np.sum(self.op.weights * 0.5 * conv.release * conv.d))  # 0 unless the probe damaged
+        residual = work - info["stored_J"] - spring - friction - dissipation
+        tainted = False
+        stop_reason = ""
+        if not info["converged"]:
+            self._nonconverged(1, first, info, 0, progress)
+            tainted = True
+            if cfg.on_nonconverged == "stop":
+                stop_reason = "not_converged"
+        records = [self._record(1, first, info, 0, conv, work, start, material_dissipation_J=dissipation,
+                                friction_work_J=friction, penalty_stored_J=spring, balance_residual_J=residual,
+                                step_balance_residual_J=residual)]
+        peak = records[0] if records[0].converged else None  # the peak is an equilibrium state
+        peak_state, elastic_state = conv.copy(), conv.copy()
         first_damage = conv.copy() if records[0].damaged_points else None
         if on_step:
             on_step(records[0], conv)
@@ -431,60 +535,93 @@ class DamageSolver:
         prev_u, prev_delta, delta = np.zeros_like(conv.u), 0.0, first
         step = cfg.step_strain * H
         min_step = step / 2**cfg.max_cutbacks
-        stop_reason = "max_strain" if abs(first) >= abs(target) * (1 - 1e-12) else ""
+        failed = None
+        if not stop_reason and abs(first) >= abs(target) * (1 - 1e-12):
+            stop_reason = "max_strain"
         while not stop_reason:
             remaining = abs(target - delta)
             size = remaining if remaining < 1.25 * step else step  # no sliver of a last step
-            cutbacks, spent, spent_linear = 0, 0, 0
+            cutbacks, spent, spent_linear, jump_cut = 0, 0, 0, False
+            peak_force = (peak or records[0]).force_N
+            jumped = None  # the smallest converged attempt that jumped
             while True:
                 new = delta + sign * size
                 guess = conv.u + (new - delta) / (delta - prev_delta) * (conv.u - prev_u)
-                try:
-                    state, info = self.equilibrate(conv, guess, new)
-                except SolverError as err:
-                    raise DamageNotConverged(f"step {len(records) + 1} at {new * 1e3:.4g} mm: {err}") from err
+                state, info = self.equilibrate(conv, guess, new)
                 spent += info["iterations"]
                 spent_linear += info["linear_iterations"]
-                if info["converged"] or cutbacks == cfg.max_cutbacks or size / 2 < min_step:
+                energy = self._step_energy(conv, state, info, records[-1], new - delta, peak_force)
+                if info["converged"] and not energy["jump"]:
                     break
+                if info["converged"]:
+                    jumped = (new, size, cutbacks, state, info, energy)
+                if cutbacks >= cfg.max_cutbacks or size / 2 < min_step * (1 - 1e-12):
+                    if not info["converged"] and jumped is not None:
+                        # the smaller steps find no equilibrium near the path: the jump stands (a snap-back)
+                        new, size, cutbacks, state, info, energy = jumped
+                    break
+                jump_cut = jump_cut or info["converged"]
                 cutbacks += 1
                 size /= 2
             info = {**info, "iterations_all_attempts": spent, "linear_iterations": spent_linear}
+            number = len(records) + 1
+            snap = bool(info["converged"] and energy["jump"])
             if not info["converged"]:
-                message = (f"step {len(records) + 1} at {new * 1e3:.4g} mm did NOT converge after {cutbacks} "
-                           f"cutbacks ({info['iterations']} iterations, residual {info['residual']:.2e} > "
-                           f"tol {cfg.tol:g})")
-                if cfg.on_nonconverged == "raise":
-                    raise DamageNotConverged(message)
-                progress("WARNING: " + message + "; recorded as not converged")
-            work += 0.5 * (info["force_N"] + records[-1].force_N) * (new - delta)
+                self._nonconverged(number, new, info, cutbacks, progress)
+                if cfg.on_nonconverged == "stop":
+                    failed = self._record(number, new, info, cutbacks, state, records[-1].work_J + energy["work"],
+                                          start, step_balance_residual_J=energy["residual"],
+                                          force_drop=energy["drop"], after_nonconverged=tainted,
+                                          error=info.get("error", ""))
+                    stop_reason = "not_converged"
+                    break
+            if snap:
+                progress(f"WARNING: step {number} at {new * 1e3:.4g} mm is a SNAP-BACK: converged, but the force "
+                         f"fell from {records[-1].force_N / 1e3:.4g} to {info['force_N'] / 1e3:.4g} kN "
+                         f"({energy['drop']:.0%} of the peak) and the energy balance of the step is off by "
+                         f"{energy['residual']:.3g} J after {cutbacks} cutbacks: an equilibrium state reached by "
+                         f"an untraced jump (snap_back = true)")
+            work += energy["work"]
+            dissipation += energy["dissipation"]
+            friction += energy["friction"]
+            residual += energy["residual"]
             prev_u, prev_delta, conv, delta = conv.u, delta, state, new
-            record = self._record(len(records) + 1, new, info, cutbacks, conv, work, start)
+            record = self._record(number, new, info, cutbacks, conv, work, start,
+                                  material_dissipation_J=dissipation, friction_work_J=friction,
+                                  penalty_stored_J=energy["spring"], balance_residual_J=residual,
+                                  step_balance_residual_J=energy["residual"], force_drop=energy["drop"],
+                                  snap_back=snap, after_nonconverged=tainted, error=info.get("error", ""))
+            tainted = tainted or not record.converged
             records.append(record)
-            if record.converged and abs(record.force_N) > abs(peak.force_N):  # the peak is an equilibrium state
+            if record.converged and (peak is None or abs(record.force_N) > abs(peak.force_N)):
                 peak, peak_state = record, conv.copy()
             if first_damage is None and record.damaged_points:
                 first_damage = conv.copy()
             if on_step:
                 on_step(record, conv)
+            reference = (peak or records[0]).force_N
             progress(f"step {record.step}: {new * 1e3:.4g} mm, {record.force_N / 1e3:.4g} kN "
-                     f"({record.force_N / peak.force_N:.0%} of peak), {record.iterations} iterations"
+                     f"({record.force_N / reference:.0%} of peak), {record.iterations} iterations"
                      + (f", {cutbacks} cutbacks" if cutbacks else "") + f", {record.damaged_points} damaged points")
-            if (record.converged and peak.step < record.step
+            if (record.converged and peak is not None and peak.step < record.step
                     and abs(record.force_N) < cfg.stop_fraction * abs(peak.force_N)):
                 stop_reason = "post_peak"
             elif abs(new) >= abs(target) * (1 - 1e-12):
                 stop_reason = "max_strain"
             elif len(records) >= cfg.max_steps:
                 stop_reason = "max_steps"
-            if record.converged and record.iterations <= cfg.max_iter // 6:
+            if jump_cut:  # the step was halved for a jump: do not grow it straight back
+                step = size
+            elif record.converged and record.iterations <= cfg.max_iter // 6:
                 step = min(1.5 * size, cfg.max_step_strain * H)
             elif record.iterations > cfg.max_iter // 2:
                 step = max(0.7 * size, min_step)
             else:
                 step = size
+        if peak is None:  # no step converged: the first one stands in (flagged converged = false)
+            peak, peak_state = records[0], elastic_state.copy()
         return DamageRun(records, peak, peak_state, conv, elastic_state, first_damage, float(onset), onset_point,
-                         stop_reason, self._friction_summary(conv))
+                         stop_reason, self._friction_summary(conv), failed)
 
     def _onset(self, target: float) -> tuple[DamageState, float, dict, float, tuple[int, int]]:
         """Solve a small travel, scale it to the onset of damage (or to ``target`` if nearer).
@@ -505,24 +642,35 @@ class DamageSolver:
             return state, probe, info, onset, (int(point[0]), int(point[1]))
         first = onset if abs(onset) < abs(target) else target
         factor = first / probe
-        slip = None if state.slip is None else state.slip * factor
-        scaled = DamageState(state.u * factor, np.maximum(1.0, index * factor), zero.mode, zero.d, slip)
+        def scaled(a, power=1):
+            return None if a is None else a * factor**power
+        state = DamageState(state.u * factor, np.maximum(1.0, index * factor), zero.mode, zero.d,
+                            scaled(state.slip), scaled(state.release, 2), scaled(state.traction), state.sliding)
         info = {**info, "force_N": info["force_N"] * factor, "stored_J": info["stored_J"] * factor**2}
-        return scaled, first, info, onset, (int(point[0]), int(point[1]))
+        return state, first, info, onset, (int(point[0]), int(point[1]))
 
     def _record(self, step: int, delta: float, info: dict, cutbacks: int, state: DamageState, work: float,
-                start: float) -> StepRecord:
+                start: float, **extra) -> StepRecord:
         return StepRecord(step, float(delta), info["force_N"], info["iterations"], bool(info["converged"]),
                           info["residual"], cutbacks, info.get("iterations_all_attempts", info["iterations"]),
                           info["linear_iterations"], int((state.d > 0).sum()),
-                          float(state.d.max()), float(work), info["stored_J"], time.perf_counter() - start)
+                          float(state.d.max()), float(work), info["stored_J"], time.perf_counter() - start, **extra)
 
     def _friction_summary(self, state: DamageState) -> dict:
         if state.slip is None:
             return {}
-        slipping = np.linalg.norm(state.slip, axis=1) > 0
+        # sliding in the last step: the return mapping cut the stick spring (k_eff < penalty); slipped at all:
+        # a slip above 1e-6 of the largest tangential displacement of the contact points (not round-off)
+        sliding = np.zeros(len(state.slip), dtype=bool) if state.sliding is None else state.sliding
+        tangential = float(np.abs(state.u[self.sup.friction_dofs]).max())
+        slipped = np.linalg.norm(state.slip, axis=1) > 1e-6 * max(tangential, 1e-300)
         bottom = self.sup.normal_sign > 0
         return {"mu": self.mu, "penalty_N_per_m": self.penalty,
-                "slip_fraction_bottom": float(slipping[bottom].mean()),
-                "slip_fraction_top": float(slipping[~bottom].mean()),
+                "slip_fraction_bottom": float(sliding[bottom].mean()),
+                "slip_fraction_top": float(sliding[~bottom].mean()),
+                "slipped_fraction_bottom": float(slipped[bottom].mean()),
+                "slipped_fraction_top": float(slipped[~bottom].mean()),
+                "slip_rule": "slip_fraction: points sliding in the last step (return mapping active, k_eff < "
+                             "penalty); slipped_fraction: points whose accumulated slip exceeds 1e-6 of the largest "
+                             "tangential contact displacement",
                 "method": "penalty stick spring per contact point, Coulomb return mapping, inside the secant iteration"}

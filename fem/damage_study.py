@@ -15,7 +15,11 @@ and :mod:`fem.damage_solve` and writes into one folder:
   layers next to the platens against the middle, at the peak and at the end
   (the paper's "flattened" first layers), energies, iterations, steps that
   did not converge, timings and what every parameter means;
-- ``config.toml``: the FEM and damage parameters.
+- ``config.toml``: the FEM and damage parameters (written once the parameters passed the solver's checks).
+
+A run first removes the ``damage.pvd``, ``summary.json``, ``damage-*.vtu`` and
+pictures of an earlier run in the folder, so nothing stale survives a failed run.
+Paths in ``summary['files']`` are relative to the folder.
 """
 
 from __future__ import annotations
@@ -37,8 +41,13 @@ from .mesh import CubeMesh, cube_mesh
 from .params import NU_NOT_IN_PAPER, FemConfig
 
 CURVE_COLUMNS = ["step", "displacement_m", "force_N", "strain", "stress_Pa", "iterations", "converged", "residual",
-                 "cutbacks", "iterations_all_attempts", "linear_iterations", "damaged_points", "max_damage", "work_J", "stored_J", "wall_s"]
-"""curve.csv columns: force and stress compression positive; ``converged`` is true/false; residual is relative."""
+                 "cutbacks", "iterations_all_attempts", "linear_iterations", "damaged_points", "max_damage", "work_J",
+                 "stored_J", "wall_s", "snap_back", "after_nonconverged", "accepted", "material_dissipation_J",
+                 "friction_work_J", "balance_residual_J", "step_balance_residual_J"]
+"""curve.csv columns: force and stress compression positive; ``converged``, ``snap_back`` (a converged step reached
+by an untraced jump), ``after_nonconverged`` (a step before it did not converge and was carried on) and
+``accepted`` (false only for the last row of a run stopped by a step that did not converge: that attempt's
+unbalanced values) are true/false; residual is relative; energies in J."""
 
 HEAVY = 0.5
 """An element counts as heavily damaged when its mean damage is at least this."""
@@ -142,7 +151,8 @@ class SeriesWriter:
             mesh.write(tmp, file_format="vtu")
         self.written.append((record.step, record.displacement_m))
         self.written.sort()
-        datasets = "\n".join(f'    <DataSet timestep="{delta:.9g}" group="" part="0" file="damage-{step:04d}.vtu"/>'
+        # the time value is |shortening| (m): monotonic for compression and extension alike
+        datasets = "\n".join(f'    <DataSet timestep="{abs(delta):.9g}" group="" part="0" file="damage-{step:04d}.vtu"/>'
                              for step, delta in self.written)
         write_text(self.out / "damage.pvd", '<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1" '
                    f'byte_order="LittleEndian">\n  <Collection>\n{datasets}\n  </Collection>\n</VTKFile>\n')
@@ -166,11 +176,14 @@ def run_damage_study(config: FemConfig, damage: DamageConfig, out: Path, progres
         raise ValueError(f"order = {config.order}: the damage study needs trilinear elements, order = 1")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    write_toml(out / "config.toml", {"fem": config.model_dump(), "damage": damage.model_dump()})
+    for stale in ("damage.pvd", "summary.json", "config.toml", "curve.csv", "curve.png", "slices-damage-peak.png",
+                  "slices-damage-end.png"):
+        (out / stale).unlink(missing_ok=True)
     start = time.perf_counter()
     cube = cube_mesh(config.side_m, config.cells)
     system = assemble(cube, config.E_Pa, config.nu)
     solver = DamageSolver(system, config.bc, damage, mu=config.mu, method=config.solver)
+    write_toml(out / "config.toml", {"fem": config.model_dump(), "damage": damage.model_dump()})
     t_setup = time.perf_counter() - start
     writer = SeriesWriter(out, solver, damage.vtu_every)
     start = time.perf_counter()
@@ -183,9 +196,6 @@ def run_damage_study(config: FemConfig, damage: DamageConfig, out: Path, progres
     t_files = time.perf_counter() - start
     start = time.perf_counter()
     pictures = render_damage(run, solver, config, damage, out) if render else {}
-    if not render:  # pictures of an earlier run would no longer match these results
-        for stale in (out / "curve.png", out / "slices-damage-peak.png", out / "slices-damage-end.png"):
-            stale.unlink(missing_ok=True)
     t_render = time.perf_counter() - start
     data = summary(run, solver, config, damage)
     data["timings_s"] = {"setup": t_setup, "solve": t_solve - writer.seconds, "files": t_files + writer.seconds,
@@ -197,12 +207,20 @@ def run_damage_study(config: FemConfig, damage: DamageConfig, out: Path, progres
 
 
 def write_curve(run: DamageRun, config: FemConfig, path: Path) -> None:
+    """curve.csv: a zero row, every recorded step, and the failed attempt of a run stopped by it (accepted false)."""
     H, A = config.side_m, config.side_m**2
-    rows = [[0, 0.0, 0.0, 0.0, 0.0, 0, "true", 0.0, 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0]]
+
+    def yes(flag: bool) -> str:
+        return "true" if flag else "false"
+
+    rows = [[0, 0.0, 0.0, 0.0, 0.0, 0, "true", 0.0, 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0, "false", "false", "true",
+             0.0, 0.0, 0.0, 0.0]]
+    attempts = [(r, True) for r in run.records] + ([(run.failed, False)] if run.failed else [])
     rows += [[r.step, r.displacement_m, r.force_N, r.displacement_m / H, r.force_N / A, r.iterations,
-              "true" if r.converged else "false", r.residual, r.cutbacks, r.iterations_all_attempts,
-              r.linear_iterations, r.damaged_points,
-              r.max_damage, r.work_J, r.stored_J, r.wall_s] for r in run.records]
+              yes(r.converged), r.residual, r.cutbacks, r.iterations_all_attempts,
+              r.linear_iterations, r.damaged_points, r.max_damage, r.work_J, r.stored_J, r.wall_s, yes(r.snap_back),
+              yes(r.after_nonconverged), yes(accepted), r.material_dissipation_J, r.friction_work_J,
+              r.balance_residual_J, r.step_balance_residual_J] for r, accepted in attempts]
     write_csv(path, CURVE_COLUMNS, rows)
 
 
@@ -252,6 +270,7 @@ def summary(run: DamageRun, solver: DamageSolver, config: FemConfig, damage: Dam
         },
         "peak": {"step": peak.step, "force_N": peak.force_N, "displacement_m": peak.displacement_m,
                  "nominal_stress_Pa": peak.force_N / A, "strain": peak.displacement_m / H,
+                 "converged": peak.converged,
                  "zones": zone_report(cube, solver, run.peak_state, classes, layer)},
         "end": {"step": end.step, "force_N": end.force_N, "displacement_m": end.displacement_m,
                 "fraction_of_peak": end.force_N / peak.force_N, "stop_reason": run.stop_reason,
@@ -259,8 +278,19 @@ def summary(run: DamageRun, solver: DamageSolver, config: FemConfig, damage: Dam
                 "zones": zone_report(cube, solver, run.final_state, classes, layer)},
         "flattening": flattening(run, solver, cube),
         "energy": {"external_work_J": end.work_J, "stored_elastic_J": end.stored_J,
+                   "penalty_stored_J": end.penalty_stored_J,
                    "dissipated_J": run.dissipated_J,
-                   "dissipated_per_cross_section_J_per_m2": run.dissipated_J / A},
+                   "dissipated_per_cross_section_J_per_m2": run.dissipated_J / A,
+                   "material_dissipation_J": end.material_dissipation_J,
+                   "friction_work_J": end.friction_work_J,
+                   "balance_residual_J": end.balance_residual_J,
+                   "balance_residual_fraction_of_work": end.balance_residual_J / end.work_J if end.work_J else 0.0,
+                   "note": "dissipated_J = work - stored (continuum and stick springs) lumps everything; "
+                           "material_dissipation_J = sum over steps and Gauss points of w Y dd with the damage "
+                           "energy release rate Y = 1/2 eps : C : eps of the secant law (trapezoidal in the step); "
+                           "friction_work_J = sum of t . d(slip) at the Coulomb contact points; balance_residual_J "
+                           "= work - stored - material dissipation - friction work: the step discretisation (small) "
+                           "plus what jumps (snap-backs) and unbalanced steps lose"},
         "steps": len(records),
         "iterations": int(sum(r.iterations for r in records)),
         "iterations_max_per_step": int(max(r.iterations for r in records)),
@@ -268,8 +298,24 @@ def summary(run: DamageRun, solver: DamageSolver, config: FemConfig, damage: Dam
         "linear_iterations": int(sum(r.linear_iterations for r in records)),
         "cutbacks": int(sum(r.cutbacks for r in records)),
         "nonconverged_steps": run.nonconverged_steps,
-        "nonconverged_note": "steps that did not reach tol after all cutbacks (e.g. a snap-back that displacement "
-                             "control cannot follow); flagged converged = false in curve.csv",
+        "nonconverged_note": "steps that did not reach tol after all cutbacks; flagged converged = false in "
+                             "curve.csv. on_nonconverged 'stop' ends the run at the first one (stop_reason "
+                             "'not_converged'; the attempt is the last curve.csv row, accepted = false); 'record' "
+                             "carries its unbalanced state on and flags every later step after_nonconverged",
+        "on_nonconverged": damage.on_nonconverged,
+        "first_nonconverged_step": run.first_nonconverged_step,
+        "reliable_after_step": run.reliable_after_step,
+        "reliable_note": "reliable_after_step: the last step reached through converged steps only; the results of "
+                         "later steps (if any) rest on a state that was not in equilibrium",
+        "not_converged_attempt": None if run.failed is None else {
+            "step": run.failed.step, "displacement_m": run.failed.displacement_m, "force_N": run.failed.force_N,
+            "residual": run.failed.residual, "cutbacks": run.failed.cutbacks, "linear_solver_error": run.failed.error},
+        "snap_back_steps": run.snap_back_steps,
+        "snap_back_note": "converged steps reached by a jump that did not go away at the smallest step (force drop "
+                          f"above {damage.jump_force_drop:g} x peak in one step, or an energy residual of the step "
+                          f"above {damage.jump_energy_tol:g} x the work so far): equilibrium states reached by an "
+                          "untraced jump (a snap-back displacement control cannot follow); snap_back = true in "
+                          "curve.csv",
         "tolerance": {"tol": damage.tol, "criterion": "|out-of-balance force on free dofs| <= tol |reactions|"},
         "solver_wall_s": end.wall_s,
         "linear_solver": solver.solve_linear.method,
@@ -316,6 +362,8 @@ def render_damage(run: DamageRun, solver: DamageSolver, config: FemConfig, damag
             n_slices=config.slices, palette=config.palette,
             title=f"{title}; {key}: {record.displacement_m * 1e3:.3g} mm, {record.force_N / 1e3:.3g} kN")
     pictures["curve"] = plot_curve(run, out / "curve.png", title)
+    for picture in pictures.values():  # paths relative to the study folder
+        picture["path"] = Path(picture["path"]).name
     return pictures
 
 
@@ -335,6 +383,12 @@ def plot_curve(run: DamageRun, path: Path, title: str) -> dict:
     bad = [i + 1 for i, r in enumerate(run.records) if not r.converged]
     if bad:
         ax.plot(delta[bad], force[bad], "x", c="tab:red", ms=8, label="not converged")
+    snap = [i + 1 for i, r in enumerate(run.records) if r.snap_back]
+    if snap:
+        ax.plot(delta[snap], force[snap], "v", c="tab:orange", ms=7, label="snap-back (untraced jump)")
+    if run.failed is not None:
+        ax.plot([run.failed.displacement_m * 1e3], [run.failed.force_N / 1e3], "x", c="tab:red", ms=8,
+                label="not converged (run stopped)")
     ax.set_xlabel("platen shortening (mm)")
     ax.set_ylabel("platen force, compression positive (kN)")
     ax.set_title(title, fontsize=9)

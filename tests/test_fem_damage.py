@@ -1,7 +1,9 @@
 """Verification of the continuum damage model and its displacement-controlled solver (issue 7).
 
-1. One element in uniaxial tension: the stress peaks at the tensile limit and the
-   softening dissipates the fracture energy per unit area (tolerance 1 %).
+1. One element in uniaxial tension: the stress peaks at the tensile limit; the
+   work less the stored energy, and the accumulated material dissipation
+   sum w Y dd, match the closed-form dissipation of the law at the final kappa
+   (tolerance 0.5 %, for two step sizes), which tends to G_f per unit area.
 2. Below the first damage threshold the damage solver returns the elastic
    solution of :func:`fem.platens.solve_condition` (round-off tolerance).
 3. Mesh regularisation: an imperfect bar in tension dissipates the same energy
@@ -59,17 +61,27 @@ def bar(width_m: float, length_m: float, h_m: float) -> Bar:
     return Bar(MeshHex.init_tensor(xy, xy, z), length_m, width_m)
 
 
-def test_one_element_tension_peaks_at_tensile_limit_and_dissipates_fracture_energy():
+@pytest.mark.parametrize("max_step_strain", [2.5e-4, 1e-4])
+def test_one_element_tension_peaks_at_tensile_limit_and_dissipates_fracture_energy(max_step_strain):
     h = 2e-3
-    material = DamageConfig(fracture_energy_J_per_m2=100.0, max_step_strain=2e-3, stop_fraction=0.01)
+    material = DamageConfig(fracture_energy_J_per_m2=100.0, step_strain=max_step_strain,
+                            max_step_strain=max_step_strain, stop_fraction=0.01)
     solver = DamageSolver(assemble(cube_mesh(h, 1), E, NU), "both-frictionless", material)
     run = solver.run(max_displacement_m=-0.2 * h, **QUIET)  # negative: extension
     stress = -np.array([r.force_N for r in run.records]) / h**2
     assert stress.max() == pytest.approx(material.tensile_limit_Pa, rel=1e-3)
     assert run.stop_reason == "post_peak"
-    assert not run.nonconverged_steps
-    # work minus the energy still stored in the residual stiffness, per unit crack area
-    assert run.dissipated_J / h**2 == pytest.approx(material.fracture_energy_J_per_m2, rel=0.01)
+    assert not run.nonconverged_steps and not run.snap_back_steps
+    # closed form in uniaxial stress: eps = kappa f_t / E, sigma = f_t g(kappa); the work per volume is
+    # f_t^2/E (1/2 + kappa_f (1 - g)), the stored energy f_t^2/E g kappa / 2
+    ft, kf = material.tensile_limit_Pa, float(solver.kappa_f.min())
+    kappa = float(run.final_state.kappa.max())
+    g = np.exp(-(kappa - 1) / kf)
+    dissipation = ft**2 / E * (0.5 + kf * (1 - g) - g * kappa / 2) * h**3
+    assert ft**2 / E * (0.5 + kf) * h == pytest.approx(material.fracture_energy_J_per_m2, rel=1e-12)  # kappa -> inf
+    assert run.dissipated_J == pytest.approx(dissipation, rel=5e-3)  # work - stored
+    assert run.material_dissipation_J == pytest.approx(dissipation, rel=5e-3)  # sum w Y dd
+    assert abs(run.balance_residual_J) < 5e-3 * dissipation
 
 
 @pytest.mark.parametrize("bc", ["fixed", "top-frictionless", "both-frictionless"])
@@ -121,25 +133,92 @@ def test_crack_band_makes_the_dissipated_energy_mesh_independent():
 
 def test_coulomb_platens_match_the_elastic_contact_solution_below_the_onset():
     system = assemble(cube_mesh(0.05, 4), E, NU)
-    solver = DamageSolver(system, "coulomb", DamageConfig(), mu=0.3)
+    solver = DamageSolver(system, "coulomb", DamageConfig(max_iter=600), mu=0.3)
     delta = 0.8 * solver.run(max_displacement_m=1e-9, **QUIET).onset_displacement_m
     run = solver.run(max_displacement_m=delta, **QUIET)
+    assert not run.nonconverged_steps
     admm = solve_condition(system, "coulomb", delta, mu=0.3, contact_tol=1e-10)
     # penalty stick (1000 x the matrix diagonal) against the ADMM solution: the force to 0.1 %
     assert run.records[-1].force_N == pytest.approx(-reactions(system, admm.u)["top_z_N"], rel=1e-3)
-    assert 0 < run.friction["slip_fraction_top"] < 1
+    assert abs(run.balance_residual_J) < 1e-4 * run.records[-1].work_J  # work = stored + springs + friction
 
 
-def test_a_step_that_does_not_converge_is_reported_or_raises():
+@pytest.mark.parametrize("mu, low, high", [(100.0, 0.0, 0.0), (0.01, 0.9, 1.0)])
+def test_coulomb_slip_fraction_is_zero_when_sticking_and_about_one_when_sliding(mu, low, high):
+    system = assemble(cube_mesh(0.05, 4), E, NU)
+    solver = DamageSolver(system, "coulomb", DamageConfig(), mu=mu)
+    delta = 0.8 * solver.run(max_displacement_m=1e-9, **QUIET).onset_displacement_m
+    run = solver.run(max_displacement_m=delta, **QUIET)
+    assert not run.nonconverged_steps
+    for key in ("slip_fraction_top", "slip_fraction_bottom", "slipped_fraction_top", "slipped_fraction_bottom"):
+        assert low <= run.friction[key] <= high, key
+
+
+def test_a_step_that_does_not_converge_stops_is_flagged_or_raises():
     system = assemble(cube_mesh(0.05, 4), E, NU)
     strict = {"max_iter": 2, "max_cutbacks": 0, "tol": 1e-13, "max_strain": 0.008}
     messages = []
-    run = DamageSolver(system, "fixed", DamageConfig(**strict)).run(progress=messages.append)
-    assert run.nonconverged_steps
+    run = DamageSolver(system, "fixed", DamageConfig(**strict)).run(progress=messages.append)  # default: stop
+    assert run.stop_reason == "not_converged" and run.failed is not None
+    assert run.nonconverged_steps == [run.failed.step] and all(r.converged for r in run.records)
+    assert run.reliable_after_step == run.records[-1].step == run.failed.step - 1
+    assert any(m.startswith("WARNING") and "did NOT converge" in m for m in messages)
+    messages = []
+    run = DamageSolver(system, "fixed", DamageConfig(**strict, on_nonconverged="record")).run(progress=messages.append)
+    first = run.first_nonconverged_step
+    assert first is not None and run.reliable_after_step == first - 1
     assert all(not r.converged for r in run.records if r.step in run.nonconverged_steps)
+    assert all(r.after_nonconverged == (r.step > first) for r in run.records)
+    assert run.peak.converged
     assert any(m.startswith("WARNING") and "did NOT converge" in m for m in messages)
     with pytest.raises(DamageNotConverged, match="did NOT converge"):
         DamageSolver(system, "fixed", DamageConfig(**strict, on_nonconverged="raise")).run(**QUIET)
+
+
+def test_a_first_step_that_does_not_converge_is_reported_or_raises():
+    system = assemble(cube_mesh(0.05, 4), E, NU)
+    with pytest.raises(DamageNotConverged, match="step 1 .*did NOT converge"):
+        DamageSolver(system, "coulomb", DamageConfig(max_iter=3, on_nonconverged="raise"), mu=0.05).run(**QUIET)
+    messages = []
+    run = DamageSolver(system, "coulomb", DamageConfig(max_iter=3), mu=0.05).run(progress=messages.append)
+    assert run.stop_reason == "not_converged" and run.nonconverged_steps == [1]
+    assert any(m.startswith("WARNING: step 1") for m in messages)
+
+
+def test_a_linear_solver_failure_is_a_failed_attempt_not_an_abort(monkeypatch):
+    from fem import damage_solve
+    from fem.linsolve import SolverError
+
+    system = assemble(cube_mesh(0.05, 4), E, NU)
+    solver = DamageSolver(system, "fixed", DamageConfig(max_strain=0.01, max_cutbacks=1))
+    real, calls = solver.solve_linear, [0]
+
+    def flaky(A, b):
+        calls[0] += 1
+        if calls[0] > 6:
+            raise SolverError("cg did not reach relative residual 0.01")
+        return real(A, b)
+
+    monkeypatch.setattr(solver, "solve_linear", flaky)
+    messages = []
+    run = solver.run(progress=messages.append)
+    assert run.stop_reason == "not_converged" and run.failed is not None and "cg did not" in run.failed.error
+    assert any("linear solver" in m for m in messages)
+    assert damage_solve.DamageNotConverged  # no exception escaped
+
+
+def test_a_snap_back_is_cut_back_then_flagged():
+    # brittle: G_f = 100 J/m^2 on a 12^3 fixed-platen cube jumps from the peak to a low branch in one step
+    system = assemble(cube_mesh(0.05, 12), E, NU)
+    material = DamageConfig(fracture_energy_J_per_m2=100.0, shear_retention_Pa=0.03 * 10.5e6, max_cutbacks=2)
+    messages = []
+    run = DamageSolver(system, "fixed", material).run(progress=messages.append)
+    assert run.snap_back_steps
+    jump = next(r for r in run.records if r.snap_back)
+    assert jump.converged and jump.force_drop > material.jump_force_drop
+    assert abs(jump.step_balance_residual_J) > material.jump_energy_tol * jump.work_J  # energy lost in the jump
+    assert any(m.startswith("WARNING") and "SNAP-BACK" in m for m in messages)
+    assert run.peak.step < jump.step
 
 
 def test_snap_back_band_is_refused_with_a_clear_message():
@@ -167,7 +246,7 @@ def test_study_writes_a_series_meshio_reads_and_a_curve_with_units(tmp_path):
     series = ET.parse(tmp_path / "damage.pvd").getroot().find("Collection")
     files = [d.get("file") for d in series]
     times = [float(d.get("timestep")) for d in series]
-    assert times == sorted(times) and times[-1] == pytest.approx(data["end"]["displacement_m"])
+    assert times == sorted(times) and times[-1] == pytest.approx(abs(data["end"]["displacement_m"]))
     last = meshio.read(tmp_path / files[-1])
     assert last.cells_dict["hexahedron"].shape == (64, 8)
     damage = last.cell_data_dict["damage"]["hexahedron"]
@@ -176,5 +255,18 @@ def test_study_writes_a_series_meshio_reads_and_a_curve_with_units(tmp_path):
     assert {"stress_Pa", "strain", "sigma_zz_Pa"} <= set(last.cell_data_dict)
     assert data["onset"]["first_point_element_class"] == "corner"
     assert data["parameters"]["fracture_energy_J_per_m2"]["paper_reading"]
-    assert not data["nonconverged_steps"]
+    assert not data["nonconverged_steps"] and data["reliable_after_step"] == data["steps"]
+    assert {"material_dissipation_J", "balance_residual_J", "friction_work_J"} <= set(data["energy"])
+    assert {"snap_back", "after_nonconverged", "accepted"} <= set(header)
+    assert data["files"]["series"] == "damage.pvd" and (tmp_path / "config.toml").exists()
     assert set(data["flattening"]) >= {"platen_layers_share_elastic", "platen_layers_share_end", "platen_layers_flatten"}
+
+
+def test_study_refuses_bad_input_before_writing_config_and_clears_stale_files(tmp_path):
+    (tmp_path / "summary.json").write_text("{}")
+    (tmp_path / "damage.pvd").write_text("")
+    with pytest.raises(ValueError, match="snap back"):
+        run_damage_study(FemConfig(cells=4), DamageConfig(fracture_energy_J_per_m2=10.0), tmp_path, render=False,
+                         **QUIET)
+    assert not (tmp_path / "config.toml").exists()
+    assert not (tmp_path / "summary.json").exists() and not (tmp_path / "damage.pvd").exists()
