@@ -37,6 +37,16 @@ def run_case(name: str, cells: int) -> dict:
         data = run_damage_study(config, damage, Path(out), progress=lambda _: None)
         wall = time.perf_counter() - start
     end = data["end"]
+    target = 300.0
+    if name == "brittle":
+        met = wall < target and end["stop_reason"] == "post_peak"
+        print(f"{'':8s} target (run to 50 % post-peak at 20^3 under {target:.0f} s): "
+              f"{'MET' if met else 'NOT MET'} ({wall:.1f} s, stop_reason {end['stop_reason']}"
+              + ("" if cells == 20 else f"; at {cells}^3, not the target's 20^3") + ")")
+    print(f"{'':8s} snap-back steps: {data.get('snap_back_steps') or 'none'}; not converged: "
+          f"{data['nonconverged_steps'] or 'none'} (reliable through step {data.get('reliable_after_step')}); "
+          f"energy balance residual {data['energy'].get('balance_residual_J', float('nan')):.3g} J of "
+          f"{data['energy']['external_work_J']:.3g} J work")
     print(f"{name:8s} {cells}^3: {wall:6.1f} s wall ({data['timings_s']['solve']:.1f} s solve, "
           f"{data['timings_s']['files']:.1f} s files, {data['timings_s']['render']:.1f} s pictures); "
           f"{data['steps']} steps, {data['iterations']} secant iterations (at most {data['iterations_max_per_step']} "

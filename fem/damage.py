@@ -33,8 +33,11 @@ governing index of sigma is exactly g(kappa).
 *Regularisation* (crack band, Bazant & Oh 1983): in uniaxial tension the law
 dissipates (f_t^2 / E) (1/2 + kappa_f) per unit volume; setting that to
 G_f / h gives ``kappa_f = E G_f / (h f_t^2) - 1/2``, so a band one element
-wide (h = element volume^(1/3)) dissipates G_f per unit crack area on every
-mesh. ``regularise = False`` fixes h at ``reference_length_m`` instead: a
+wide (h = element volume^(1/3)) dissipates G_f per unit crack area in
+uniaxial *stress*. A band held laterally by its undamaged neighbours is
+strained nearly uniaxially instead and dissipates about (E / M) G_f
+= 0.87 G_f at nu = 0.2 (M the constrained modulus); and h = volume^(1/3)
+ignores inclined bands (a band across the element diagonal is wider). ``regularise = False`` fixes h at ``reference_length_m`` instead: a
 plain stress-strain law whose dissipation grows with the element size. The
 shear mode softens with the same kappa_f (as MAT_096 degrades the shear
 traction with the same crack variable), i.e. it dissipates
@@ -45,8 +48,11 @@ What the paper's four numbers mean here (its units are ambiguous for two of
 them; :data:`PAPER_READINGS` says so in every summary):
 
 - tensile limit 12 MPa -> ``tensile_limit_Pa`` f_t (MAT_096 TLIMIT f_n);
-- shear limit 10.5 MPa -> ``shear_limit_Pa`` f_s (MAT_096 SLIMIT: there the
-  shear traction a crack can carry; here also the onset of the shear mode);
+- shear limit 10.5 MPa -> ``shear_limit_Pa`` f_s (MAT_096 SLIMIT: there it
+  limits the shear traction across a crack, and MAT_096 starts cracks in
+  tension only, compression being a separate J2 yield; the shear *onset*
+  criterion here is this workbench's addition, and the paper variant's peak
+  of about 21 MPa = 2 f_s comes from it);
 - fracture toughness "8 MPa" -> ``fracture_energy_J_per_m2`` G_f = 8000 J/m^2;
 - shear retention "4.5 MPa" -> ``shear_retention_Pa`` tau_r = beta f_s.
 """
@@ -76,8 +82,10 @@ PAPER_READINGS = {
     "shear_limit_Pa": (
         "paper: 'shear limit of 10.5MPa' = MAT_096 SLIMIT f_s, the shear traction a smeared crack can carry at "
         "its onset. Unit unambiguous. Here (isotropic damage, no crack plane): also the onset of the shear mode, "
-        "the Tresca (phi = 0) or Mohr-Coulomb cohesion of the uncracked material, f_s = 10.5e6 Pa. Deviation from "
-        "MAT_096, which starts cracks in tension only."
+        "the Tresca (phi = 0) or Mohr-Coulomb cohesion of the uncracked material, f_s = 10.5e6 Pa. This shear onset is "
+        "the workbench's addition, not MAT_096's: MAT_096 starts cracks in tension only (SLIMIT limits the shear "
+        "traction across a crack; compression is a separate J2 yield). The paper variant's peak of about "
+        "21 MPa = 2 f_s (uniaxial Tresca) comes from it."
     ),
     "fracture_energy_J_per_m2": (
         "paper: 'fracture toughness of 8MPa' = MAT_096 FTOUGH g_c, which MAT_096 uses as a fracture energy (force "
@@ -108,8 +116,9 @@ class DamageConfig(BaseModel):
                                              "(paper 'fracture toughness 8 MPa', read as 8 N/mm)", gt=0, le=1e7)
     shear_retention_Pa: float = _param(4.5e6, "Pa", "tau_r = beta f_s: shear strength kept by fully damaged material "
                                        "(paper 4.5 MPa)", ge=0, le=1e10)
-    friction_angle_deg: float = _param(0.0, "deg", "phi of the shear criterion: 0 Tresca (pressure-insensitive, as "
-                                       "MAT_096's shear limit), > 0 Mohr-Coulomb", ge=0, lt=90)
+    friction_angle_deg: float = _param(0.0, "deg", "phi of the workbench's shear-onset criterion (not in MAT_096, "
+                                       "which starts cracks in tension only): 0 Tresca (pressure-insensitive), > 0 "
+                                       "Mohr-Coulomb", ge=0, lt=90)
     regularise: bool = _param(True, "-", "crack-band regularisation: h = element size (True) or reference_length_m")
     reference_length_m: float = _param(2.5e-3, "m", "band width h of the unregularised law (regularise = False); "
                                        "default: the paper's element, 50 mm / 20", gt=0, le=10)

@@ -17,15 +17,35 @@ plain secant scheme here. A step has converged when the out-of-balance force
 on the free dofs is at most ``tol`` times the norm of the reactions on the
 prescribed dofs. A step
 that does not converge in ``max_iter`` iterations is halved, up to
-``max_cutbacks`` times; one that still fails is recorded as not converged
-(``StepRecord.converged``, reported through ``progress``) or raises, as
-``DamageConfig.on_nonconverged`` says. A global snap-back (brittle softening
-that releases more elastic energy than the band dissipates) cannot be followed
-by displacement control at all: its steps show up as not converged, and the
-next converged state lies on the far side of the jump (an arc-length method
-would trace it). The first step goes straight to the
-onset of damage: below it the problem is linear, so the elastic solution is
-scaled to where the loading index first reaches 1.
+``max_cutbacks`` times (a linear-solver failure counts as a failed attempt
+too); one that still fails warns through ``progress`` and, as
+``DamageConfig.on_nonconverged`` says, stops the run (``'stop'``, the default:
+stop_reason ``'not_converged'``, the last converged step is the end and the
+failed attempt is kept as ``DamageRun.failed``), is recorded and carried on
+(``'record'``: ``converged = False``, every later record
+``after_nonconverged``), or raises. The first step (the onset solve) goes
+through the same path. A non-converged record is never the peak.
+
+Energy: besides the work (trapezoidal in the steps) and the stored energy,
+each step accumulates the material dissipation sum_q w_q Y_q dd_q, with the
+damage energy release rate Y = 1/2 eps : C : eps of the secant law
+(trapezoidal in the step), and the Coulomb friction work t . d(slip); the
+balance residual work - stored - dissipation - friction is the step
+discretisation error on a traced path.
+
+Snap-back: a global snap-back (brittle softening that releases more elastic
+energy than the band dissipates) cannot be followed by displacement control.
+A converged step is a *jump* when its force falls by more than
+``jump_force_drop`` x peak, or its energy residual exceeds ``jump_energy_tol``
+x the work so far; it is cut back, and if the jump persists (or the smaller
+steps find no equilibrium) it is recorded with ``snap_back = True`` and a
+WARNING: an equilibrium state reached by an untraced jump (an arc-length
+method would trace the path; its material dissipation by the trapezoidal Y is
+then meaningless, the residual says how much the jump loses).
+
+The first step goes straight to the onset of damage: below it the problem is
+linear, so the elastic solution is scaled to where the loading index first
+reaches 1.
 
 Platen conditions are those of :mod:`fem.platens` (``fixed``,
 ``top-frictionless``, ``both-frictionless``) with the same dof sets, plus
@@ -36,7 +56,9 @@ mapping inside the same secant iteration (the statically determinate support
 of ``both-frictionless`` removes the in-plane rigid modes). It matches the
 ADMM solution of :func:`fem.platens.solve_coulomb` below the onset of damage;
 past it, the fixed point converges slowly for small mu (mu < about 0.5 on
-coarse meshes), and such steps are recorded as not converged.
+coarse meshes; even the onset solve at mu = 0.3 on 4^3 needs about 200
+iterations), and such steps are not converged. The slip fraction counts the
+points whose return mapping is active (k_eff < penalty) in the last step.
 """
 
 from __future__ import annotations
