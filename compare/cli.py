@@ -150,7 +150,8 @@ def _add_fem_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--tol", type=float, help=f"secant tolerance on the out-of-balance force / reactions (default {dd.tol:g})")
     g.add_argument("--max-iter", type=int, help=f"secant iterations per step before a cutback (default {dd.max_iter})")
     g.add_argument("--max-steps", type=int, help=f"load steps at most (default {dd.max_steps})")
-    g.add_argument("--on-nonconverged", help="record (default: flag the step and go on) | raise (stop with an error)")
+    g.add_argument("--on-nonconverged", help="a step that does not converge after all cutbacks: stop (default: end the "
+                   "run at the last converged step) | record (flag it and every later step, go on) | raise (an error)")
     g.add_argument("--vtu-every", type=int, help=f"write the damage field every N steps (default {dd.vtu_every}; peak and last always)")
 
 

@@ -37,7 +37,9 @@ from fem.damage import DamageConfig  # noqa: E402
 from fem.damage_study import run_damage_study  # noqa: E402
 from fem.params import FemConfig  # noqa: E402
 
-BRITTLE = {"fracture_energy_J_per_m2": 100.0, "shear_retention_Pa": 0.03 * 10.5e6}
+BRITTLE = {"fracture_energy_J_per_m2": 100.0, "shear_retention_Pa": 0.03 * 10.5e6, "max_iter": 300}
+"""Concrete-like fracture energy, small retention; up to 300 secant iterations per step (the confined variant needs
+about 200 at its peak, measured on 12^3), so that its steps converge instead of stopping the run."""
 VARIANTS = {
     "paper": ({}, 20, "the paper's four numbers (as read in fem.damage)"),
     "brittle": (BRITTLE, 12, "brittle: G_f = 100 J/m^2, shear onset independent of pressure"),
@@ -107,6 +109,10 @@ def paragraph(summaries: dict[str, dict]) -> str:
     platen layers flatten in each variant, and what the contrast of the variants says about why."""
     paper = summaries["paper"]
     onset = paper["onset"]
+    cut = [name for name, s in summaries.items() if s["end"]["stop_reason"] == "not_converged"]
+    if cut:
+        return (f"Not determined: the run(s) {', '.join(cut)} stopped at a step that did not converge (see "
+                f"not_converged_attempt in their summary.json), so where their damage ends is not known.")
     flat = {name: s["flattening"]["platen_layers_flatten"] for name, s in summaries.items()}
     share = {name: s["flattening"]["platen_layers_share_end"] for name, s in summaries.items()}
     text = [
