@@ -175,7 +175,8 @@ def compare_damage(damage_folder: Path, fem_fixed: Path | None, dem_folder: Path
             "onset_stress_Pa": s["onset"]["nominal_stress_Pa"], "peak_stress_Pa": s["peak"]["nominal_stress_Pa"],
             "strain_at_peak": s["peak"]["strain"], "end_fraction_of_peak": s["end"]["fraction_of_peak"],
             "stop_reason": s["end"]["stop_reason"], "flattening": s["flattening"],
-            "nonconverged_steps": s["nonconverged_steps"], "solver_wall_s": s["solver_wall_s"]}
+            "nonconverged_steps": s["nonconverged_steps"], "snap_back_steps": s.get("snap_back_steps", []),
+            "solver_wall_s": s["solver_wall_s"]}
             for name, s in summaries.items()},
         "paragraph": paragraph(summaries),
         "verdict": verdict(summaries),

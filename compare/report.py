@@ -331,7 +331,8 @@ def damage_section(folder: Path) -> str:
     rows = [[_e(name), f"{v['cells']}^3", _e(v["onset_class"]), _si(v["onset_stress_Pa"], "MPa", 1e6),
              _si(v["peak_stress_Pa"], "MPa", 1e6), f"{v['end_fraction_of_peak']:.0%} ({_e(v['stop_reason'])})",
              f"{v['flattening']['platen_layers_share_end']:.0%} (uniform {v['flattening']['uniform_share']:.0%})",
-             "yes" if v["flattening"]["platen_layers_flatten"] else "no", _e(v["nonconverged_steps"] or "none")]
+             "yes" if v["flattening"]["platen_layers_flatten"] else "no", _e(v["nonconverged_steps"] or "none"),
+             _e(v.get("snap_back_steps") or "none")]
             for name, v in d["variants"].items()]
     figures = [_figure(folder, "compare/damage-curves.png", "Past the peak: the damage variants beside the elastic "
                                                              "FEM and the DEM")]
@@ -341,7 +342,8 @@ def damage_section(folder: Path) -> str:
                                    f"{name}: damage at the {when}"))
     return (f"<p>{_e(d['paragraph'])}</p>"
             + _table(["variant", "mesh", "damage starts in", "onset (nominal)", "peak (nominal)", "end",
-                      "platen layers' share of the shortening at the end", "flattened", "steps not converged"],
+                      "platen layers' share of the shortening at the end", "flattened", "steps not converged",
+                      "snap-back steps (untraced jumps)"],
                      rows, {3, 4, 5, 6})
             + "<p class='meta'>" + "; ".join(f"<b>{_e(n)}</b>: {_e(v['description'])}" for n, v in
                                             d["variants"].items())
