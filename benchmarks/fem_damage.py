@@ -5,7 +5,10 @@ Run by hand:  python benchmarks/fem_damage.py [CASE ...]   (default: brittle pap
 Cases (``fem.damage.DamageConfig`` overrides):
 
 - ``brittle``: concrete-like fracture energy G_f = 100 J/m^2 and shear retention
-  0.03 f_s; falls below 50 % of the peak: the timed "run to 50 % post-peak";
+  0.03 f_s, up to 300 secant iterations per step (with the default 60 its
+  collapse step does not converge and the run stops at the peak); falls below
+  50 % of the peak: the timed "run to 50 % post-peak". On 20^3 the fall is one
+  snap-back that displacement control cannot trace (reported as such);
 - ``paper``: the paper's four numbers as read in ``fem.damage`` (G_f = 8000 J/m^2,
   tau_r = 4.5 MPa): so ductile, and its retained shear strength so high, that the
   force never falls to 50 % of the peak; it runs to ``max_strain`` (5 %).
@@ -25,7 +28,7 @@ from fem.damage_study import run_damage_study
 from fem.params import FemConfig
 
 CASES = {
-    "brittle": {"fracture_energy_J_per_m2": 100.0, "shear_retention_Pa": 0.03 * 10.5e6},
+    "brittle": {"fracture_energy_J_per_m2": 100.0, "shear_retention_Pa": 0.03 * 10.5e6, "max_iter": 300},
     "paper": {},
 }
 
