@@ -771,6 +771,12 @@ def _verdict(candidates: list[dict], fits: dict, scores: dict, threshold: float,
     text = (f"{best['title']} ({params}) removes {best['shrink_pct']:.0f} % of the misfit"
             + (f", {best['held_out_shrink_pct']:.0f} % on the held-out records" if best["held_out_shrink_pct"]
                is not None else "") + f" (score {best['score']:.3g})")
+    undetermined = [k for k, v in best["params"].items() if not v["identifiable"]]
+    if undetermined:
+        text += f"; but the data do not determine {', '.join(undetermined)} (see the messages)"
+    if tied:
+        text += (f"; {', '.join(c['effect'] for c in tied)} explain the records equally well: the data cannot tell "
+                 "them apart (see the messages for what would)")
     return {"diagnosed": True, "effect": best["effect"], "text": text, "tied_with": [c["effect"] for c in tied]}, messages
 
 

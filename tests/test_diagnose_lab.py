@@ -66,6 +66,9 @@ def test_crosshead_alone_cannot_separate_compliance_from_modulus():
     text = " ".join(result["messages"])
     assert "cannot separate specimen stiffness from machine compliance" in text
     assert "extensometer" in text
+    if result["verdict"]["diagnosed"]:  # whatever is named, the verdict itself says what the data leave open
+        v = result["verdict"]["text"]
+        assert "do not determine" in v or "cannot tell" in v, v
 
 
 def test_platen_friction_explains_the_cube_cylinder_ratio_of_a_held_out_mix():
