@@ -723,8 +723,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     write_paper_table(args.out)
     if args.lab:
         draw_lab_beside(args.lab, args.out)
-    write_report(args.out, shlex.join(["cubestudy", *sys.argv[1:]]) if sys.argv[1:2] == ["reproduce"] else
-                 "cubestudy reproduce")
+    write_report(args.out, shlex.join(["cubestudy", *args.argv]))
     return 0
 
 
@@ -845,8 +844,7 @@ def cmd_report(args: argparse.Namespace) -> int:
         raise BadInput(f"--out {args.out}: no such results folder (run cubestudy reproduce --out {args.out})")
     if args.lab:
         draw_lab_beside(args.lab, args.out)
-    write_report(args.out, shlex.join(["cubestudy", *sys.argv[1:]]) if sys.argv[1:2] == ["report"] else
-                 "cubestudy report")
+    write_report(args.out, shlex.join(["cubestudy", *args.argv]))
     return 0
 
 
@@ -917,7 +915,9 @@ def write_paper_table(out: Path) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
     args = parser.parse_args(argv)
+    args.argv = argv  # the command as typed, recorded in the report
     try:
         return args.handler(args)
     except BadInput as e:

@@ -383,8 +383,7 @@ class DamageSolver:
     @property
     def height_m(self) -> float:
         """Specimen height along the loading axis z (m)."""
-        cube = self.system.cube
-        return float(getattr(cube, "height_m", None) or cube.side_m)
+        return float(self.system.cube.height_m)
 
     def initial_state(self) -> DamageState:
         shape = (self.op.nelems, self.op.npoints)

@@ -19,12 +19,10 @@
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass
 
 import meshio
 import numpy as np
 import pytest
-from skfem import MeshHex
 
 from fem.damage import DamageConfig
 from fem.damage_solve import DamageNotConverged, DamageSolver
@@ -33,32 +31,10 @@ from fem.elasticity import assemble
 from fem.mesh import cube_mesh
 from fem.params import FemConfig
 from fem.platens import reactions, solve_condition
+from fem.specimens import prism_mesh
 
 E, NU = 3.269e9, 0.2
 QUIET = {"progress": lambda _: None}
-
-
-@dataclass(frozen=True)
-class Bar:
-    """A b x b x length prism along z with cubic elements of size length / cells_z (m)."""
-
-    mesh: MeshHex
-    side_m: float  # the loading length (the platen code's historical name)
-    width_m: float
-
-    @property
-    def height_m(self) -> float:
-        return self.side_m
-
-    @property
-    def axis_m(self) -> tuple[float, float]:
-        return (self.width_m / 2, self.width_m / 2)
-
-
-def bar(width_m: float, length_m: float, h_m: float) -> Bar:
-    xy = np.linspace(0.0, width_m, round(width_m / h_m) + 1)
-    z = np.linspace(0.0, length_m, round(length_m / h_m) + 1)
-    return Bar(MeshHex.init_tensor(xy, xy, z), length_m, width_m)
 
 
 @pytest.mark.parametrize("max_step_strain", [2.5e-4, 1e-4])
@@ -103,7 +79,8 @@ def test_below_the_first_damage_threshold_the_result_is_the_elastic_solution(bc)
 def _imperfect_bar_energy(h_m: float, regularise: bool) -> tuple[float, list[int]]:
     """Energy (J) dissipated by a 10 x 10 x 40 mm bar pulled to 1 % of its peak; strength 10 % low near z = 14.8 mm."""
     width, length = 0.01, 0.04
-    geometry = bar(width, length, h_m)
+    across, along = round(width / h_m), round(length / h_m)
+    geometry = prism_mesh(width, width, length, across, across, along)
     system = assemble(geometry, E, NU)
     z = geometry.mesh.p[2, geometry.mesh.t].mean(axis=0)
     scale = 1.0 - 0.1 * np.maximum(0.0, 1.0 - np.abs(z - 0.37 * length) / 0.01)
