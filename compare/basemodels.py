@@ -81,6 +81,9 @@ class ElasticBase:
     def factors(self, resim: list) -> fx.Response:
         return fx.fem_response(self.spec_with(resim))
 
+    def scatter(self) -> None:
+        """A linear-elastic FEM solution repeats itself exactly: no realisation scatter (None)."""
+
 
 @dataclass
 class CurveBase:
@@ -94,6 +97,17 @@ class CurveBase:
     progress: object = print
     label: str = ""
     tables: dict = field(default_factory=dict)
+    _scatter: dict | None = None
+
+    def scatter(self) -> dict | None:
+        """The DEM's realisation scatter per feature, from the roughness of all its response tables
+        (``compare.effects.table_scatter``, computed once); None for a fixed curve, whose repeatability is not
+        known."""
+        if self.kind != "dem" or self.config is None:
+            return None
+        if self._scatter is None:
+            self._scatter = fx.table_scatter([self.table(fx.EFFECTS[name]) for name in fx.DEM_GRIDS])
+        return self._scatter
 
     def table(self, effect: fx.Effect) -> fx.CurveTable:
         """The DEM response table of ``effect`` (runs cached in ``table_folder``)."""
@@ -101,7 +115,7 @@ class CurveBase:
             from .runs import Backend
 
             grid = fx.DEM_GRIDS[effect.name]
-            configs = [self.config.model_copy(update=effect.dem_overrides(v)) for v in grid]
+            configs = [fx.diagnosis_config(self.config).model_copy(update=effect.dem_overrides(v)) for v in grid]
             runs = fx.dem_runs(configs, self.table_folder, self.backend or Backend("serial"), self.progress)
             curves = [replace(fx.run_curve(r), meta=dict(self.curve0.meta)) for r in runs]
             self.tables[effect.name] = fx.CurveTable(np.array(grid), curves, log=effect.params[0].log)

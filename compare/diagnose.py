@@ -7,7 +7,8 @@ the gap shrinks once that effect is added, on the records fitted and on records 
    them when no single one removes ``MOST`` of the misfit) is added to the
    model, its parameters fitted by bounded least squares on the normalised
    feature residuals of the training records (``scipy.optimize.least_squares``,
-   trf, several starts; a discrete parameter is tried at each value), and
+   trf, started from the best minima of a scan of the effect's parameters,
+   ``_Problem.starts``; a discrete parameter is tried at each value), and
    ranked (pairs also when the best single effect leaves more than ``RESOLVED``
    per residual) by the Bayesian information criterion on those residuals:
    score = BIC(model alone) - BIC(model + effect), BIC = chi2 / c + k ln n,
@@ -100,6 +101,11 @@ SPARSE_FROM = 8
 ABSORBED = 0.01
 """An effect parameter whose Jacobian column keeps less than this share of its norm once projected off the
 nuisance columns is not identifiable (the specimens' own modulus or strength would do the same)."""
+SCAN_POINTS = {1: 21, 2: 9}
+"""Points per parameter of the scan that seeds the local fits of a candidate with one or two continuous
+parameters (more parameters: three starts along the diagonal)."""
+SCAN_STARTS = 3
+"""Local fits started from the best minima of that scan."""
 NUISANCE_SPAN = 20.0
 """Fitted specimen moduli and material strengths lie within this factor of their starting guess."""
 
@@ -170,7 +176,7 @@ def predict(case: Case, candidate: Candidate, values: dict, E: float | None = No
 
 def case_residuals(case: Case, model: Curve) -> np.ndarray:
     """Residuals of the case's compared features (``PENALTY`` for one the model does not have)."""
-    got = residuals(features(model), case.lab_features, case.use)
+    got = residuals(features(model), case.lab_features, case.use, case.base.scatter())
     return np.array([got.get(name, PENALTY) for name in case.use])
 
 
@@ -265,12 +271,38 @@ class _Problem:
         return S
 
     def starts(self, hints: list[np.ndarray]) -> list[np.ndarray]:
+        """Starting points of the local fits: the ``SCAN_STARTS`` best minima of a scan of the effect parameters
+        (``SCAN_POINTS`` per parameter over their unit range, nuisance at its guess) and the ``hints``. A
+        response table of a chaotic model (DEM) is rough, and a local fit started in a plateau, where a feature
+        the model loses costs a constant ``PENALTY``, does not leave it."""
         nuisance = np.full(self.size - len(self.theta), 0.5)
-        grids = {1: [[0.2], [0.5], [0.8]], 2: [[a, b] for a in (0.2, 0.5, 0.8) for b in (0.2, 0.5, 0.8)]}
-        thetas = grids.get(len(self.theta), [[0.2] * len(self.theta), [0.5] * len(self.theta),
-                                             [0.8] * len(self.theta)])
-        thetas = [np.array(t, float) for t in thetas] + [h for h in hints if len(h) == len(self.theta)]
-        return [np.concatenate([t, nuisance]) for t in thetas] if self.theta else [nuisance]
+        d = len(self.theta)
+        if not d:
+            return [nuisance]
+        if d in SCAN_POINTS:
+            axis = np.linspace(0.0, 1.0, SCAN_POINTS[d])
+            grid = np.array(np.meshgrid(*[axis] * d, indexing="ij")).reshape(d, -1).T
+            cost = np.array([np.sum(self.residuals(np.concatenate([t, nuisance])) ** 2) for t in grid])
+            cost = cost.reshape((SCAN_POINTS[d],) * d)
+            thetas = [grid[i] for i in _grid_minima(cost)[:SCAN_STARTS]]
+        else:
+            thetas = [np.full(d, x) for x in (0.2, 0.5, 0.8)]
+        thetas += [h for h in hints if len(h) == d]
+        return [np.concatenate([t, nuisance]) for t in thetas]
+
+
+def _grid_minima(cost: np.ndarray) -> list[int]:
+    """Flat indices of the local minima of ``cost`` on its grid (no neighbour along an axis lower), lowest first."""
+    is_min = np.ones(cost.shape, bool)
+    for axis in range(cost.ndim):
+        for shift in (1, -1):
+            neighbour = np.roll(cost, shift, axis)
+            edge = [slice(None)] * cost.ndim
+            edge[axis] = 0 if shift == 1 else -1
+            neighbour[tuple(edge)] = np.inf
+            is_min &= cost <= neighbour
+    flat = np.flatnonzero(is_min)
+    return [int(i) for i in flat[np.argsort(cost.ravel()[flat], kind="stable")]]
 
 
 def _unit_start(candidate: Candidate, values: dict) -> np.ndarray:
@@ -303,7 +335,7 @@ def fit(cases: list[Case], candidate: Candidate, theta: dict | None = None, hint
     for c in cases:
         E, ucs = problem.nuisance(u, c)
         model = predict(c, candidate, values, E, ucs)
-        got = residuals(features(model), c.lab_features, c.use)
+        got = residuals(features(model), c.lab_features, c.use, c.base.scatter())
         per_case[c.key] = {name: got.get(name, PENALTY) for name in c.use}
         nuisance[c.key] = {"E_Pa": E, "ucs_Pa": ucs}
     out = Fit(candidate, values, cost, int(sum(problem.rows)), per_case, nuisance,

@@ -13,7 +13,10 @@ measured by extensometers) and what data tell it apart from the others
   ``fem.plane``; dimensionless responses, so one table serves every
   specimen of the same shape and slenderness), ``friction``,
   ``heterogeneity`` and ``loading_rate`` on the DEM (a table of cached DEM
-  runs, interpolated between its curves).
+  runs, interpolated between its curves; the runs go on to 5 % of the peak,
+  ``diagnosis_config``; how far a run departs from its neighbours is the
+  DEM's realisation scatter, ``table_scatter``, which the misfit adds to the
+  features' resolutions).
 
 Models:
 
@@ -50,7 +53,7 @@ from pathlib import Path
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
-from .features import Curve
+from .features import BY_NAME, Curve, features, residuals
 
 # ---------------------------------------------------------------------------------------------- parameters
 
@@ -433,11 +436,16 @@ def applicable(base_kind: str, spec: FemSpec | None = None) -> list[Effect]:
 # ---------------------------------------------------------------------------------------------- DEM tables
 
 DEM_GRIDS = {
-    "friction": (0.0, 0.05, 0.1, 0.175, 0.25, 0.375, 0.5, 0.75, 1.0),
+    "friction": (0.0, 0.025, 0.05, 0.075, 0.1, 0.125, 0.15, 0.2, 0.25, 0.35, 0.5, 1.0),
     "heterogeneity": (0.0, 0.075, 0.15, 0.225, 0.3, 0.375, 0.45, 0.525, 0.6),
     "loading_rate": (0.025, 0.035, 0.05, 0.07, 0.1, 0.14, 0.2, 0.28, 0.4),
 }
 """Parameter values of the DEM response tables (the base run itself is the effect switched off)."""
+DIAGNOSIS_STOP_FRACTION = 0.05
+"""The DEM runs of a diagnosis (response tables and twins) go on until the stress falls below this fraction of the
+peak (``DemConfig.stop_fraction``), as a lab record's curve ends where its load has fallen to 5 % of the peak
+(``compare.features.record_curve``): a run stopped at half the peak often ends before the residual strength's
+strain (``compare.features.RESIDUAL_AT`` x the strain at peak)."""
 SHAPE_POINTS = 1000
 """Points of the normalised curve shape interpolated between the runs of a DEM table."""
 
@@ -460,6 +468,11 @@ def dem_curve(config_json: str) -> dict:
     return {"strain": curve[:, 3].tolist(), "stress_Pa": curve[:, 4].tolist(), "stop_reason": reason,
             "pattern": {r: regions[r]["share"] for r in REGIONS}, "height_m": loading.height0_m,
             "area_m2": loading.width0_m * config.thickness_m}
+
+
+def diagnosis_config(config):
+    """``config`` as the diagnosis runs it: the same test, continued to ``DIAGNOSIS_STOP_FRACTION`` of the peak."""
+    return config.model_copy(update={"stop_fraction": min(config.stop_fraction, DIAGNOSIS_STOP_FRACTION)})
 
 
 def dem_runs(configs: list, folder: Path, backend, progress: Callable[[str], None] = print) -> list[dict]:
@@ -526,3 +539,32 @@ class CurveTable:
         keep = np.isfinite(y)  # up to the end of the shorter of the two curves
         return Curve(self.x[keep] * strain_peak, y[keep] * stress_peak, pattern=pattern, meta=dict(base.meta),
                      label=base.label)
+
+
+def table_scatter(tables: list[CurveTable]) -> dict[str, float]:
+    """The interpolation error (1, in units of each feature's reference) of a DEM's response ``tables``: how far a
+    run lies from the line through its two neighbours on the table's axis (its pseudo-residual, normalised to unit
+    variance for independent scatter: Gasser, Sroka & Jennen-Steinmetz 1986, Biometrika 73: 625), pooled over the
+    tables and estimated robustly, ``MAD_TO_SD`` x the median absolute pseudo-residual, so that a genuine jump of
+    one table (where cracking before the peak sets in, say) does not set it.
+
+    A small DEM specimen's response moves in steps as single bonds and platen contacts change state, and a run
+    at a parameter value between two of the table's is one more such step: this is the resolution with which the
+    table can be compared with a record, below which a difference is not a sign of an effect."""
+    pseudo = {}
+    for table in tables:
+        x = table._axis(table.values)
+        f = [features(c) for c in table.curves]
+        for j in range(1, len(x) - 1):
+            a = (x[j + 1] - x[j]) / (x[j + 1] - x[j - 1])
+            b = 1.0 - a
+            after = residuals(f[j + 1], f[j])
+            for name, r_before in residuals(f[j - 1], f[j]).items():
+                if name in after:
+                    d = (a * r_before + b * after[name]) * BY_NAME[name].scale / math.sqrt(a * a + b * b + 1.0)
+                    pseudo.setdefault(name, []).append(abs(d))
+    return {name: MAD_TO_SD * float(np.median(d)) for name, d in pseudo.items()}
+
+
+MAD_TO_SD = 1.4826
+"""Standard deviation of a normal distribution over its median absolute deviation."""

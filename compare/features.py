@@ -247,9 +247,16 @@ def _compared(name: str, value: float, side: dict) -> float:
     return value
 
 
-def residuals(sim: dict, lab: dict, use: tuple[str, ...] | None = None) -> dict[str, float]:
-    """Normalised residuals (sim - lab) / (scale x reference) of the features both sides have (1)."""
+def residuals(sim: dict, lab: dict, use: tuple[str, ...] | None = None,
+              scatter: dict[str, float] | None = None) -> dict[str, float]:
+    """Normalised residuals (sim - lab) / (s x reference) of the features both sides have (1).
+
+    s is the feature's declared resolution, or where the model's own realisation scatter ``scatter``
+    {feature: standard deviation / reference} is known (a DEM run, ``compare.effects.table_scatter``), the two
+    added in quadrature: a model that is one realisation of a chaotic process cannot be compared more finely
+    than it repeats itself."""
     out = {}
+    scatter = scatter or {}
     for f in FEATURES:
         if use is not None and f.name not in use:
             continue
@@ -259,7 +266,7 @@ def residuals(sim: dict, lab: dict, use: tuple[str, ...] | None = None) -> dict[
             continue
         if f.name == "post_peak_slope_Pa":
             a, b = _compared(f.name, a, sim), _compared(f.name, b, lab)
-        r = (a - b) / (f.scale * ref)
+        r = (a - b) / (math.hypot(f.scale, scatter.get(f.name, 0.0)) * ref)
         if math.isfinite(r):
             out[f.name] = float(r)
     return out
