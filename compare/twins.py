@@ -1,9 +1,13 @@
 """Synthetic twins: lab-like records made by the workbench's own models with one effect switched on at a random
 value (plus measurement noise and resampling), diagnosed blind; the confusion matrix and parameter recovery.
 
-Each twin is one record against the model it came from (the same specimen:
-a DEM twin shares the base run's packing, so the only differences are the
-effect and the noise). Twins per effect (``TWINS``):
+Each twin is one record (or a series of records) against the model it came
+from (the same specimen: a DEM twin shares the base run's packing, so the
+only differences are the effect, the noise and the DEM's own steps between
+nearby parameter values; a FEM twin of the first five kinds is diagnosed
+against the FEM of known modulus and strength, as ``--sim`` diagnoses a
+simulation, the series twins as records with those unknown). Twins per
+effect (``TWINS``):
 
 - ``none``, ``seating``, ``compliance``: alternately on the quick DEM run and
   on the linear-elastic FEM cube (frictionless platens); the effect's
@@ -13,8 +17,19 @@ effect and the noise). Twins per effect (``TWINS``):
 - ``dimension``: the 2-D plane-stress square (fixed platens) re-solved as
   plane strain or as the 3-D cube;
 - ``dem_friction``, ``heterogeneity``, ``loading_rate``: the DEM re-run with
-  frictional platens, Weibull bond strengths or another platen speed at a
-  random value (again not from the table).
+  frictional platens (on the DEM with frictionless platens, the model that
+  leaves friction out), Weibull bond strengths or another platen speed (on
+  the DEM with the paper's bonded platens) at a random value (again not from
+  the table). Whether the DEM itself can resolve the value to ``RECOVERY``
+  is measured too (``TwinMaker.resolvability``): the quick specimen's
+  response moves in steps as single bonds and platen contacts change state;
+- ``series_none``, ``series_seating``, ``series_compliance``,
+  ``series_friction``: a lab's test series diagnosed as real records are,
+  without a simulation: the linear-elastic FEM of each specimen with its own
+  random modulus, the series' random strength and the effect, modelled with
+  every modulus and the strength unknown (``series_cases``). Each series
+  holds what separates its effect from those unknowns: one specimen with
+  extensometers (seating, compliance), cubes and cylinders (friction).
 
 Noise: Gaussian, ``NOISE`` x the peak on every stress and x the strain at
 peak on every strain; resampling: between 0.3 and 3 times the points, at
@@ -43,35 +58,68 @@ from atomicfiles import atomic_path, write_json, write_text
 from . import effects as fx
 from .basemodels import CurveBase, ElasticBase
 from .diagnose import Case, analyse, public
-from .features import Curve, features
+from .features import Curve, features, residuals
 from .paper import paper_value
 
 NOISE = 0.002
 """Measurement noise (1): standard deviation of stress / peak and of strain / strain at peak per point."""
 RECOVERY = 0.10
 """A parameter is recovered when within this fraction of its true value."""
-TWINS = ("none", "seating", "compliance", "friction", "dimension", "dem_friction", "heterogeneity", "loading_rate")
+TWINS = ("none", "seating", "compliance", "friction", "dimension", "dem_friction", "heterogeneity", "loading_rate",
+         "series_none", "series_seating", "series_compliance", "series_friction")
 DEM_TWINS = ("dem_friction", "heterogeneity", "loading_rate")
+ON_DEM = ("none", "seating", "compliance")
+"""Twins made alternately on the quick DEM run and on the FEM cube."""
+SERIES_TWINS = ("series_none", "series_seating", "series_compliance", "series_friction")
+"""Twins of a lab's test series diagnosed without a simulation, as real records are: every specimen's modulus and
+the material's strength unknown and fitted beside the effect (``series_cases``)."""
+SERIES_E_PA = (25e9, 45e9)
+"""Range of the series twins' specimen moduli (Pa), drawn per specimen."""
+SERIES_UCS_PA = (30e6, 60e6)
+"""Range of the series twins' material strength (Pa), drawn per series."""
+SERIES_SHAPES = {"series_none": ("cube", "cylinder", "cube", "cylinder"),
+                 "series_seating": ("cylinder", "cylinder", "cylinder"),
+                 "series_compliance": ("cylinder", "cylinder", "cylinder"),
+                 "series_friction": ("cube", "cylinder", "cube", "cylinder")}
+"""The specimens of each series: what separates its effect from the unknown moduli and strength (``Effect.
+separating``): one specimen with extensometers on the same machine (the first of a seating or compliance series,
+``WITH_EXTENSOMETERS``), cubes and cylinders of one material (friction)."""
+WITH_EXTENSOMETERS = ("series_seating", "series_compliance")
 RANGES = {
     "seating": "toe g / H between 5 % and 30 % of the strain at peak; sigma_s between 0.5 % and 3 % of the peak",
     "compliance": "C between 0.1 and 1 times the specimen's own compliance H / (E A)",
     "friction": "mu between 0.05 and 0.2 (FEM cube; at 0.2 its capacity is 2.5 % and its modulus 0.3 % below fixed platens, at 0.3 both within 0.2 %)",
     "dimension": "plane strain or 3-D (the plane-stress square's twin)",
-    "dem_friction": "mu between 0.05 and 0.8 (DEM frictional platens; the base has bonded platens)",
+    "dem_friction": "mu between 0.05 and 0.2 (DEM frictional platens; the base has frictionless platens; the quick "
+                    "specimen's response saturates near mu = 0.25: above it every feature is within 0.3 % of mu = 1)",
     "heterogeneity": "coefficient of variation of the bond strengths between 0.15 and 0.6 (the base has none)",
     "loading_rate": "platen speed between 0.1 and 0.4 m/s (the base runs at 0.05 m/s)",
+    "series_none": "two 150 mm cubes and two 100 x 200 mm cylinders of one material, no effect",
+    "series_seating": "three 100 x 200 mm cylinders from zero load on one machine, the first with extensometers; "
+                      "toe and sigma_s of the first as for seating",
+    "series_compliance": "three 100 x 200 mm cylinders on one machine, the first with extensometers; C between 0.1 "
+                         "and 1 times the first specimen's own compliance H / (E A)",
+    "series_friction": "two 150 mm cubes and two 100 x 200 mm cylinders of one material, mu between 0.05 and 0.2",
 }
-TRUE_EFFECT = {"dem_friction": "friction"}
+RESOLVABLE_CHI2 = 4.0
+"""A DEM twin's parameter is resolvable within ``RECOVERY`` when the DEM re-run at (1 -+ RECOVERY) x its value
+differs from the twin by at least this misfit (two resolutions) on each side: a bound on what any fit of that
+model can recover, since a small specimen's response moves in steps (``resolvability``)."""
+TRUE_EFFECT = {"dem_friction": "friction", "series_none": "none", "series_seating": "seating",
+               "series_compliance": "compliance", "series_friction": "friction"}
 """The registry effect a twin's effect is (the DEM's platen friction is ``friction``)."""
 FEM_CUBE = {"E_Pa": paper_value("lab_E"), "ucs_Pa": paper_value("lab_strength"), "side_m": paper_value("cube_side")}
 """The FEM twins' material and size: the paper's cube (``compare.paper``)."""
 
 
-def dem_base_config():
-    """The quick DEM specimen of ``compare.sweeps`` (3 cm square, about 670 disks), seed 1."""
+def dem_base_config(kind: str | None = None):
+    """The quick DEM specimen of ``compare.sweeps`` (3 cm square, about 670 disks), seed 1, as the diagnosis runs
+    it (``compare.effects.diagnosis_config``); for the platen-friction twins with frictionless platens (the
+    model that leaves the friction out), for the others with the paper's bonded platens."""
     from .sweeps import base_config
 
-    return base_config("quick", seed=1)
+    config = fx.diagnosis_config(base_config("quick", seed=1))
+    return config.model_copy(update={"platen": "frictionless"}) if kind == "dem_friction" else config
 
 
 def noisy(curve: Curve, rng: np.random.Generator) -> Curve:
@@ -100,22 +148,22 @@ class TwinMaker:
 
     def __init__(self, folder: Path | None, backend=None, progress: Callable[[str], None] = print):
         self.folder, self.backend, self.progress = folder, backend, progress
-        self._dem = None
+        self._dem = {}
 
-    def dem_base(self) -> CurveBase:
-        if self._dem is None:
+    def dem_base(self, kind: str | None = None) -> CurveBase:
+        config = dem_base_config(kind)
+        if config.platen not in self._dem:
             from .runs import Backend
 
-            config = dem_base_config()
             run = fx.dem_runs([config], self.folder, self.backend or Backend("serial"), self.progress)[0]
-            self._dem = CurveBase(fx.run_curve(run, "DEM"), "dem", config, self.folder, self.backend, self.progress,
-                                  label="DEM quick specimen")
-        return self._dem
+            self._dem[config.platen] = CurveBase(fx.run_curve(run, "DEM"), "dem", config, self.folder, self.backend,
+                                                 self.progress, label=f"DEM quick specimen, {config.platen} platens")
+        return self._dem[config.platen]
 
-    def dem_rerun(self, overrides: dict) -> Curve:
+    def dem_rerun(self, kind: str, overrides: dict) -> Curve:
         from .runs import Backend
 
-        config = dem_base_config().model_copy(update=overrides)
+        config = dem_base_config(kind).model_copy(update=overrides)
         return fx.run_curve(fx.dem_runs([config], self.folder, self.backend or Backend("serial"),
                                         lambda _: None)[0])
 
@@ -123,7 +171,7 @@ class TwinMaker:
         """(base model, clean twin curve, true values {effect: {param: value}}) of twin ``i`` of ``kind``, its
         effect at the point ``u`` (two numbers in [0, 1)) of its range (``RANGES``)."""
         cube = fx.FemSpec("prism", 1.0, 0.2)
-        if kind in ("none", "seating", "compliance"):
+        if kind in ON_DEM:
             base = self.dem_base() if i % 2 == 0 else _fem_base(cube)
             clean = base.curve([])
             f = features(clean)
@@ -148,27 +196,51 @@ class TwinMaker:
             return base, twin, {"dimension": v}
         if kind not in DEM_TWINS:
             raise ValueError(f"twin kind {kind!r} is not one of {', '.join(TWINS)}")
-        base = self.dem_base()
+        base = self.dem_base(kind)
         effect, v = _dem_twin(kind, u)
-        curve = self.dem_rerun(effect.dem_overrides(v[effect.primary]))
+        curve = self.dem_rerun(kind, effect.dem_overrides(v[effect.primary]))
         return base, replace(curve, meta=dict(base.curve0.meta)), {effect.name: v}
+
+    def resolvability(self, kind: str, u: np.ndarray, case: Case) -> dict:
+        """Whether the DEM twin's effect parameter can be resolved within ``RECOVERY`` at all: the misfits of the
+        re-runs at (1 -+ RECOVERY) x its value (``bracket``) against the clean twin on the case's features (in
+        the case's resolutions, its model's realisation scatter included)."""
+        effect, v = _dem_twin(kind, u)
+        clean = features(self.dem_rerun(kind, effect.dem_overrides(v[effect.primary])))
+        scatter = case.base.scatter()
+        chi2 = []
+        for value in bracket(effect, v[effect.primary]):
+            side = features(self.dem_rerun(kind, effect.dem_overrides(value)))
+            chi2.append(float(sum(r * r for r in residuals(side, clean, case.use, scatter).values())))
+        return {"bracket_chi2": chi2, "resolvable": min(chi2) >= RESOLVABLE_CHI2}
 
     def prefetch(self, kinds: list[str], draws: dict) -> None:
         """Run every DEM run the twins need at once (so that a dask backend runs them in parallel)."""
         from .runs import Backend
 
-        configs = []
+        configs, bases = [], set()
         for kind in kinds:
             if kind in DEM_TWINS:
                 for u in draws[kind]:
                     effect, v = _dem_twin(kind, u)
-                    configs.append(dem_base_config().model_copy(update=effect.dem_overrides(v[effect.primary])))
-        if any(k not in ("friction", "dimension") for k in kinds):
-            configs.append(dem_base_config())
+                    for value in (v[effect.primary], *bracket(effect, v[effect.primary])):
+                        configs.append(dem_base_config(kind).model_copy(update=effect.dem_overrides(value)))
+                bases.add(kind)
+            elif kind in ON_DEM:
+                bases.add(None)
+        for kind in bases:  # each base and its response tables (which also give its realisation scatter)
+            base = dem_base_config(kind)
+            configs.append(base)
             for name, grid in fx.DEM_GRIDS.items():
-                configs += [dem_base_config().model_copy(update=fx.EFFECTS[name].dem_overrides(v)) for v in grid]
+                configs += [base.model_copy(update=fx.EFFECTS[name].dem_overrides(v)) for v in grid]
         if configs:
             fx.dem_runs(configs, self.folder, self.backend or Backend("serial"), self.progress)
+
+
+def bracket(effect: fx.Effect, value: float) -> tuple[float, float]:
+    """The parameter values (1 -+ RECOVERY) x ``value``, within the parameter's range."""
+    p = effect.param(effect.primary)
+    return max(p.lower, (1 - RECOVERY) * value), min(p.upper, (1 + RECOVERY) * value)
 
 
 def _between(u: float, lo: float, hi: float) -> float:
@@ -177,10 +249,71 @@ def _between(u: float, lo: float, hi: float) -> float:
 
 def _dem_twin(kind: str, u: np.ndarray) -> tuple[fx.Effect, dict]:
     if kind == "dem_friction":
-        return fx.FRICTION, {"platen_mu": _between(u[0], 0.05, 0.8)}
+        return fx.FRICTION, {"platen_mu": _between(u[0], 0.05, 0.2)}
     if kind == "heterogeneity":
         return fx.HETEROGENEITY, {"bond_strength_cov": _between(u[0], 0.15, 0.6)}
     return fx.LOADING_RATE, {"platen_speed_m_s": _between(u[0], 0.1, 0.4)}
+
+
+def _series_specimen(shape: str) -> tuple[fx.FemSpec, dict]:
+    """The FEM specimen and geometry of a 150 mm cube or a 100 x 200 mm cylinder (nu 0.2, frictionless)."""
+    if shape == "cylinder":
+        return fx.FemSpec("cylinder", 2.0, 0.2), {"height_m": 0.2, "area_m2": np.pi * 0.05**2}
+    return fx.FemSpec("prism", 1.0, 0.2), {"height_m": 0.15, "area_m2": 0.15**2}
+
+
+def series_cases(kind: str, i: int, u: np.ndarray, rng: np.random.Generator) -> tuple[list[Case], dict, dict]:
+    """The cases of series twin ``i`` of ``kind`` (``SERIES_SHAPES``), its effect at the point ``u`` of its range
+    (``RANGES``), and the true values {effect: {param: value}} and specimen moduli {key: E (Pa)}.
+
+    Each record is the linear-elastic FEM of its specimen with its own modulus, the series' strength and the
+    effect, plus noise and resampling (``noisy``); it is modelled as a real record is (``compare.diagnose.
+    lab_cases``): by the frictionless FEM of its geometry with the modulus and the strength fitted, or for the
+    first specimen of a seating or compliance series by its own strain as its extensometers measure it (with
+    noise)."""
+    from .diagnose import _lab_modulus, _usable
+
+    ucs = _between(rng.uniform(), *SERIES_UCS_PA)
+    moduli = {f"{kind}-{i}-{j}": _between(rng.uniform(), *SERIES_E_PA) for j in range(len(SERIES_SHAPES[kind]))}
+    resim, truth, cases = [], {}, []
+    for j, (shape, (key, E)) in enumerate(zip(SERIES_SHAPES[kind], moduli.items())):
+        spec, meta = _series_specimen(shape)
+        model = ElasticBase(spec, E, ucs, None, True, meta, label=f"FEM {shape}")
+        if kind == "series_friction" and not truth:
+            truth = {"friction": {"platen_mu": _between(u[0], 0.05, 0.2)}}
+            resim = [(fx.FRICTION, truth["friction"])]
+        own = model.curve(resim, exact=True)
+        clean = own
+        if kind == "series_seating":
+            if not truth:
+                f = features(own)
+                truth = {"seating": {"seating_gap_m": _between(u[0], 0.05, 0.3) * f["strain_at_peak"] * meta["height_m"],
+                                     "seating_stress_Pa": _between(u[1], 0.005, 0.03) * f["peak_stress_Pa"]}}
+            clean = fx.SEATING.transform(own, truth["seating"])
+        elif kind == "series_compliance":
+            if not truth:
+                C = _between(u[0], 0.1, 1.0) * meta["height_m"] / (E * spec_modulus_ratio(spec) * meta["area_m2"])
+                truth = {"compliance": {"machine_compliance_m_N": C}}
+            clean = fx.COMPLIANCE.transform(own, truth["compliance"])
+        lab = replace(noisy(clean, rng), meta=dict(meta), label=key)
+        lab_f = features(lab)
+        if kind in WITH_EXTENSOMETERS and j == 0:
+            measured = replace(noisy(own, rng), meta=dict(meta), label="extensometers")
+            case = Case(key, lab, CurveBase(measured, "measured", label="the specimen's measured strain"), (),
+                        "series", lab_features=lab_f)
+        else:
+            base = ElasticBase(spec, None, None, lab.stress_Pa, lab.failed, dict(meta),
+                               label=f"linear-elastic FEM {spec.kind} H/D = {spec.aspect:g}")
+            case = Case(key, lab, base, (), "series", free_E=True, free_ucs=lab.failed, E_guess=_lab_modulus(lab_f),
+                        ucs_guess=lab_f.get("peak_stress_Pa"), lab_features=lab_f)
+        case.use = _usable(case, None)
+        cases.append(case)
+    return cases, truth, moduli
+
+
+def spec_modulus_ratio(spec: fx.FemSpec) -> float:
+    """Apparent modulus / E of the FEM specimen ``spec``."""
+    return fx.fem_response(spec).E_ratio
 
 
 def points(kinds: list[str], n: int, seed: int) -> dict:
@@ -212,7 +345,7 @@ def validate(cases_per_effect: int = 20, seed: int = 0, out: Path | None = None,
     start = time.perf_counter()
     kinds = list(kinds or TWINS)
     maker = TwinMaker(Path(out) / "dem-runs" if out is not None else None, backend, progress)
-    if out is None and any(k not in ("friction", "dimension") for k in kinds):
+    if out is None and any(k in ON_DEM or k in DEM_TWINS for k in kinds):
         raise ValueError("DEM twins need an output folder for their cached runs (out)")
     draws = points(kinds, cases_per_effect, seed)
     maker.prefetch(kinds, draws)
@@ -220,10 +353,18 @@ def validate(cases_per_effect: int = 20, seed: int = 0, out: Path | None = None,
     for kind in kinds:
         t0 = time.perf_counter()
         for i in range(cases_per_effect):
+            if kind in SERIES_TWINS:
+                cases, truth, moduli = series_cases(kind, i, draws[kind][i], noise_rng(seed, kind, i))
+                result = analyse(cases, None, None, lambda _: None, held=False, uncertainty=False)
+                rows.append(_row(kind, i, truth, result, cases[-1].base))
+                rows[-1]["E_relative_errors"] = _modulus_errors(result, cases, moduli)
+                continue
             base, clean, truth = maker.make(kind, i, draws[kind][i])
             case = twin_case(base, clean, noise_rng(seed, kind, i), f"{kind}-{i}")
             result = analyse([case], None, None, lambda _: None, held=False, uncertainty=False)
             rows.append(_row(kind, i, truth, result, base))
+            if kind in DEM_TWINS:
+                rows[-1].update(maker.resolvability(kind, draws[kind][i], case))
         progress(f"twins {kind}: {cases_per_effect} diagnosed in {time.perf_counter() - t0:.1f} s")
     summary = summarise(rows, kinds)
     summary.update({"cases_per_effect": cases_per_effect, "seed": seed, "noise": NOISE, "ranges": RANGES,
@@ -255,6 +396,19 @@ def _row(kind: str, i: int, truth: dict, result: dict, base) -> dict:
     return row
 
 
+def _modulus_errors(result: dict, cases: list[Case], moduli: dict) -> list[float]:
+    """Relative errors of the specimen moduli fitted with the named effect (or with none) on the records modelled
+    by the FEM (not the one with extensometers)."""
+    verdict = result["verdict"]
+    fit = result["_fits"][verdict["effect"] if verdict["diagnosed"] else "none"]
+    out = []
+    for c in cases:
+        E = fit.nuisance[c.key]["E_Pa"]
+        if E is not None:
+            out.append(E / moduli[c.key] - 1)
+    return out
+
+
 def summarise(rows: list[dict], kinds: list[str]) -> dict:
     """Confusion matrix (twin kind x named effect), the share named right, and parameter recovery per kind."""
     labels = sorted({r["named"] for r in rows} | {TRUE_EFFECT.get(k, k) for k in kinds})
@@ -267,11 +421,18 @@ def summarise(rows: list[dict], kinds: list[str]) -> dict:
         right = [r for r in mine if r["named"] == r["true_effect"]]
         rec = [r for r in mine if r["recovered"] is not None]
         errs = [abs(r["relative_error"]) for r in mine if r.get("relative_error") is not None]
+        resolvable = [r for r in mine if r.get("resolvable")]
+        judged = [r for r in mine if r.get("resolvable") is not None]
         per[k] = {"n": len(mine), "named_right_pct": 100 * len(right) / len(mine) if mine else None,
                   "recovered_pct": 100 * sum(r["recovered"] for r in rec) / len(rec) if rec else None,
                   "recovered_when_named_pct": (100 * sum(r["recovered"] for r in right if r["recovered"] is not None)
                                                / len(right) if right and rec else None),
-                  "median_abs_relative_error": float(np.median(errs)) if errs else None}
+                  "median_abs_relative_error": float(np.median(errs)) if errs else None,
+                  "resolvable_pct": 100 * len(resolvable) / len(judged) if judged else None,
+                  "median_abs_E_error": (float(np.median([abs(e) for r in mine for e in r["E_relative_errors"]]))
+                                         if any(r.get("E_relative_errors") for r in mine) else None),
+                  "recovered_when_resolvable_pct": (100 * sum(bool(r["recovered"]) for r in resolvable)
+                                                    / len(resolvable) if resolvable else None)}
     return {"labels": labels, "confusion": matrix, "per_kind": per,
             "target": "the right effect named in >= 90 % of the twins; its parameter within 10 %"}
 
@@ -320,7 +481,8 @@ def page(summary: dict) -> str:
     per = "".join(f"<tr><th>{html.escape(k)}</th><td>{v['n']}</td><td>{pct(v['named_right_pct'])}</td>"
                   f"<td>{pct(v['recovered_pct'])}</td><td>{pct(v['recovered_when_named_pct'])}</td>"
                   f"<td>{'-' if v['median_abs_relative_error'] is None else format(100 * v['median_abs_relative_error'], '.1f') + ' %'}"
-                  f"</td><td>{html.escape(summary['ranges'].get(k, '-'))}</td></tr>" for k, v in summary["per_kind"].items())
+                  f"</td><td>{pct(v.get('resolvable_pct'))}</td><td>{pct(v.get('recovered_when_resolvable_pct'))}</td>"
+                  f"<td>{html.escape(summary['ranges'].get(k, '-'))}</td></tr>" for k, v in summary["per_kind"].items())
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>Synthetic twins</title>
 <style>body{{font-family:sans-serif;max-width:1200px;margin:1em auto}}table{{border-collapse:collapse;margin:0.5em 0}}
@@ -332,7 +494,12 @@ resampled 0.3-3 x. Target: {html.escape(summary['target'])}. Run time {summary['
 <table><tr><th></th>{head}</tr>{rows}</table>
 <h2>Per kind</h2>
 <table><tr><th>twin</th><th>n</th><th>named right</th><th>parameter within {100 * summary['recovery_tolerance']:g} %</th>
-<th>within, when named</th><th>median |error|</th><th>range of the random values</th></tr>{per}</table>
+<th>within, when named</th><th>median |error|</th><th>resolvable by the model (DEM)</th>
+<th>within, when resolvable</th><th>range of the random values</th></tr>{per}</table>
+<p>Resolvable: the DEM re-run at (1 -+ {100 * summary['recovery_tolerance']:g} %) x the twin's value differs from the
+twin by a misfit of at least {RESOLVABLE_CHI2:g} on each side, on the twin's features and in its resolutions: where it
+does not, the small specimen's response is flat there (it moves in steps as single bonds and platen contacts change
+state) and no fit of that model can recover the value to {100 * summary['recovery_tolerance']:g} %.</p>
 <img src="twins.png" alt="confusion matrix and parameter recovery">
 </body></html>
 """

@@ -1,0 +1,108 @@
+"""The DEM's realisation scatter in the misfit, the scan that seeds the fits, and the lab-series twins (every
+modulus and the strength unknown, as for real records)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from compare import effects as fx
+from compare import twins
+from compare.basemodels import CurveBase
+from compare.diagnose import Candidate, Case, _grid_minima, analyse, fit
+from compare.features import BY_NAME, Curve, features, residuals
+
+H, A = 0.05, 0.0025
+
+
+def peaked(scale: float = 1.0) -> Curve:
+    """A curve with a rounded peak of 30 MPa x ``scale`` and a softening branch (and a crack pattern)."""
+    e = np.linspace(0.0, 0.03, 600)
+    s = 30e6 * scale * (e / 0.01) * np.exp(1 - e / 0.01)
+    return Curve(e, s, pattern={"cones": 0.2, "skins": 0.5, "core": 0.3}, meta={"height_m": H, "area_m2": A})
+
+
+def test_scatter_adds_to_the_resolution_in_quadrature():
+    lab, sim = features(peaked(1.0)), features(peaked(1.03))
+    plain = residuals(sim, lab)["peak_stress_Pa"]
+    assert plain == pytest.approx(3.0, rel=1e-6)  # 3 % in units of the declared 1 %
+    scale = BY_NAME["peak_stress_Pa"].scale
+    with_scatter = residuals(sim, lab, scatter={"peak_stress_Pa": 2 * scale})["peak_stress_Pa"]
+    assert with_scatter == pytest.approx(plain / math.sqrt(5.0), rel=1e-9)
+    assert residuals(sim, lab, scatter={})["E_sec50_Pa"] == residuals(sim, lab)["E_sec50_Pa"]
+
+
+def test_table_scatter_recovers_independent_scatter_and_ignores_a_linear_trend():
+    """Peaks on a linear trend plus Gaussian scatter of 1 %: the pseudo-residual estimate gives 1 % (within the
+    sampling error of 200 runs); the trend alone gives none."""
+    rng = np.random.default_rng(3)
+    v = np.linspace(0.0, 1.0, 201)
+    trend = 1.0 + 0.2 * v
+    noisy = fx.CurveTable(v, [peaked(t * (1 + 0.01 * rng.standard_normal())) for t in trend])
+    got = fx.table_scatter([noisy])["peak_stress_Pa"]
+    assert got == pytest.approx(0.01, rel=0.2)
+    smooth = fx.CurveTable(v, [peaked(t) for t in trend])
+    assert fx.table_scatter([smooth])["peak_stress_Pa"] < 1e-4
+
+
+def test_grid_minima_are_the_local_minima_lowest_first():
+    assert _grid_minima(np.array([3.0, 1.0, 2.0, 0.0, 5.0])) == [3, 1]
+    cost = np.array([[5.0, 4.0, 5.0], [4.0, 9.0, 4.0], [5.0, 0.5, 5.0]])
+    assert _grid_minima(cost) == [7, 1, 3, 5]
+
+
+def test_fit_finds_a_narrow_global_minimum_away_from_the_starts_of_a_local_fit():
+    """A response table with a broad local minimum of the misfit near cov = 0.24 and a narrow exact one at 0.57:
+    local fits started at 0.2, 0.5 and 0.8 of the range all fall into the broad one; the scan finds the other."""
+    v = np.linspace(0.0, 0.6, 121)
+    scale = 1 + 0.5 * (v - 0.24) ** 2 - 0.04 * np.exp(-(((v - 0.57) / 0.01) ** 2))
+    table = fx.CurveTable(v, [peaked(s) for s in scale])
+    base = CurveBase(peaked(), "dem", tables={"heterogeneity": table})
+    lab = table(0.57)
+    case = Case("twin", lab, base, ("E_tan50_Pa", "E_sec50_Pa", "peak_stress_Pa"))
+    got = fit([case], Candidate((fx.HETEROGENEITY,)), uncertainty=False)
+    assert got.values["heterogeneity"]["bond_strength_cov"] == pytest.approx(0.57, abs=0.005)
+    assert got.chi2 < 1e-3
+
+
+def series(kind: str, i: int, seed: int = 0):
+    u = twins.points([kind], i + 1, seed)[kind][i]
+    cases, truth, moduli = twins.series_cases(kind, i, u, twins.noise_rng(seed, kind, i))
+    return analyse(cases, None, None, lambda _: None, held=False, uncertainty=False), truth, cases, moduli
+
+
+@pytest.mark.parametrize("i", [0, 1])
+def test_series_without_an_effect_names_none(i):
+    result, _, _, _ = series("series_none", i)
+    assert not result["verdict"]["diagnosed"]
+
+
+@pytest.mark.parametrize("kind, effect, param", [("series_compliance", "compliance", "machine_compliance_m_N"),
+                                                 ("series_seating", "seating", "seating_gap_m")])
+def test_series_compliance_is_not_seating_and_the_reverse(kind, effect, param):
+    """Moduli unknown, one specimen with extensometers: the machine effect is named and its parameter recovered,
+    and so are the moduli of the specimens measured by the crosshead only."""
+    result, truth, cases, moduli = series(kind, 1)
+    assert result["verdict"]["effect"] == effect
+    got = result["_fits"][effect]
+    assert got.values[effect][param] == pytest.approx(truth[effect][param], rel=0.1)
+    for c in cases[1:]:
+        assert got.nuisance[c.key]["E_Pa"] == pytest.approx(moduli[c.key], rel=0.02)
+    assert cases[0].base.kind == "measured" and all(c.free_E for c in cases[1:])
+
+
+def test_series_friction_from_cubes_and_cylinders():
+    result, truth, cases, _ = series("series_friction", 2)
+    assert result["verdict"]["effect"] == "friction"
+    mu = result["_fits"]["friction"].values["friction"]["platen_mu"]
+    assert mu == pytest.approx(truth["friction"]["platen_mu"], rel=0.1)
+    assert {c.base.spec.kind for c in cases} == {"prism", "cylinder"}
+
+
+def test_diagnosis_config_changes_only_where_the_run_stops():
+    from compare.sweeps import base_config
+
+    c = base_config("quick", seed=1)
+    d = fx.diagnosis_config(c)
+    assert d.stop_fraction == fx.DIAGNOSIS_STOP_FRACTION < c.stop_fraction
+    assert d.model_dump() == {**c.model_dump(), "stop_fraction": fx.DIAGNOSIS_STOP_FRACTION}
