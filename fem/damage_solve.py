@@ -1,12 +1,12 @@
 """Displacement-controlled damage analysis of a specimen between platens, past the peak.
 
 Discretisation: the trilinear hexahedra of :func:`fem.elasticity.assemble`
-with their 2x2x2 Gauss points. On a uniform tensor mesh every element is a
-translate of element 0, so scikit-fem gives, once, the strain of each element
-dof at each Gauss point and the elastic stiffness contribution K_q of each
-point q; the secant stiffness of a damage state is then
-``K_e = sum_q (1 - d_eq) K_q``, scattered by a precomputed sparse pattern
-(no per-iteration assembly loop).
+with their 2x2x2 Gauss points. scikit-fem gives, once, the strain of each
+element dof at each Gauss point and the elastic stiffness contribution K_q of
+each point q (on a uniform tensor mesh, where every element is a translate of
+element 0, those of element 0 only); the secant stiffness of a damage state is
+then ``K_e = sum_q (1 - d_eq) K_q``, scattered by a precomputed sparse pattern
+(no per-iteration assembly loop). The crack band is each element's own size.
 
 Equilibrium: the platen travel is applied in steps; each step is solved by
 secant (fixed-point) iterations: damage from the current strains (history
@@ -95,16 +95,20 @@ class DamageNotConverged(RuntimeError):
 
 @dataclass
 class GaussPointOperator:
-    """Strain and secant-stiffness operators of a uniform hexahedral mesh at its Gauss points."""
+    """Strain and secant-stiffness operators of a hexahedral mesh at its Gauss points.
+
+    On a uniform tensor mesh (every element a translate of element 0) the operators of element 0 serve all
+    (``strain_of_dof`` (24, nq, 3, 3), ``point_stiffness`` (nq, 576), ``weights`` (nq,)); on any other mesh (the
+    O-grid cylinder of ``fem.specimens``) each element has its own, with a leading element axis.
+    """
 
     system: ElasticSystem
-    strain_of_dof: np.ndarray  # (24, nq, 3, 3): strain at each Gauss point of a unit value of each element dof
-    point_stiffness: np.ndarray  # (nq, 24 * 24): elastic element stiffness contribution of each Gauss point (N/m)
+    strain_of_dof: np.ndarray  # ([nelems,] 24, nq, 3, 3): strain at each Gauss point of a unit value of each dof
+    point_stiffness: np.ndarray  # ([nelems,] nq, 24 * 24): elastic stiffness contribution of each Gauss point (N/m)
     dofs: np.ndarray  # (24, nelems) global dofs of each element
-    volume_m3: float  # of one element
     slot: np.ndarray  # csr data slot of each (local entry, element) pair
     K: sparse.csr_matrix  # the secant matrix, data overwritten by assemble
-    weights: np.ndarray | None = None  # (nq,) Gauss weight x det J of each point (m^3)
+    weights: np.ndarray  # ([nelems,] nq) Gauss weight x det J of each point (m^3)
 
     @classmethod
     def of(cls, system: ElasticSystem) -> GaussPointOperator:
@@ -112,14 +116,15 @@ class GaussPointOperator:
         if basis.Nbfun != 24:
             raise DamageInputError(f"the damage solver needs trilinear hexahedra (order = 1, 24 dofs per element); "
                              f"got {basis.Nbfun} dofs per element")
-        _require_translates(system)
-        first = Basis(system.cube.mesh, basis.elem, quadrature=(basis.X, basis.W), elements=np.array([0]))
-        grads = np.stack([first.basis[a][0].grad[:, :, 0, :] for a in range(len(first.basis))])  # (24, 3, 3, nq)
-        strain = 0.5 * (grads + grads.transpose(0, 2, 1, 3))
-        strain = strain.transpose(0, 3, 1, 2)  # (24, nq, 3, 3)
-        dx = first.dx[0]  # (nq,) weight x det J (m^3)
-        stress = effective_stress(strain, system.E_Pa, system.nu)  # (24, nq, 3, 3)
-        point_stiffness = np.einsum("aqij,bqij,q->qab", stress, strain, dx).reshape(len(dx), -1)
+        uniform = _translates(system)
+        elements = np.array([0]) if uniform else np.arange(system.cube.mesh.t.shape[1])
+        own = Basis(system.cube.mesh, basis.elem, quadrature=(basis.X, basis.W), elements=elements)
+        grads = np.stack([own.basis[a][0].grad for a in range(len(own.basis))])  # (24, 3, 3, nel, nq)
+        strain = 0.5 * (grads + grads.transpose(0, 2, 1, 3, 4))
+        strain = strain.transpose(3, 0, 4, 1, 2)  # (nel, 24, nq, 3, 3)
+        dx = np.asarray(own.dx, dtype=float)  # (nel, nq) weight x det J (m^3)
+        stress = effective_stress(strain, system.E_Pa, system.nu)
+        point_stiffness = np.einsum("eaqij,ebqij,eq->eqab", stress, strain, dx).reshape(*dx.shape, -1)
         dofs = basis.element_dofs
         n = dofs.shape[0]
         N = basis.N
@@ -128,13 +133,19 @@ class GaussPointOperator:
         keys, slot = np.unique(rows * N + cols, return_inverse=True)
         indptr = np.concatenate([[0], np.cumsum(np.bincount(keys // N, minlength=N))])
         K = sparse.csr_matrix((np.zeros(keys.size), (keys % N).astype(np.int32), indptr), shape=(N, N))
-        return cls(system, strain, point_stiffness, dofs, float(dx.sum()), slot.reshape(rows.size), K,
-                   np.asarray(dx, dtype=float))
+        if uniform:
+            strain, point_stiffness, dx = strain[0], point_stiffness[0], dx[0]
+        return cls(system, strain, point_stiffness, dofs, slot.reshape(rows.size), K, dx)
 
     @property
-    def element_size_m(self) -> float:
-        """Crack-band element size: the cube root of the element volume (m)."""
-        return self.volume_m3 ** (1 / 3)
+    def uniform(self) -> bool:
+        return self.strain_of_dof.ndim == 4
+
+    @property
+    def element_size_m(self) -> float | np.ndarray:
+        """Crack-band element size (m): the cube root of the element volume; on a non-uniform mesh (nelems, 1)."""
+        volume = self.weights.sum(axis=-1)
+        return float(volume) ** (1 / 3) if self.uniform else (volume ** (1 / 3))[:, None]
 
     @property
     def nelems(self) -> int:
@@ -142,27 +153,32 @@ class GaussPointOperator:
 
     @property
     def npoints(self) -> int:
-        return self.point_stiffness.shape[0]
+        return self.point_stiffness.shape[-2]
 
     def strain(self, u: np.ndarray) -> np.ndarray:
         """(nelems, nq, 3, 3) small strain (1) at every Gauss point of displacement u (m)."""
+        if not self.uniform:
+            return np.einsum("eaqij,ae->eqij", self.strain_of_dof, u[self.dofs], optimize=True)
         n, nq = self.strain_of_dof.shape[:2]
         eps = self.strain_of_dof.reshape(n, -1).T @ u[self.dofs]  # (nq*9, nelems)
         return eps.T.reshape(-1, nq, 3, 3)
 
     def assemble(self, integrity: np.ndarray) -> sparse.csr_matrix:
         """Secant stiffness (N/m) for integrity 1 - d of shape (nelems, nq); overwrites and returns ``K``."""
-        values = self.point_stiffness.T @ integrity.T  # (24*24, nelems), the layout of ``slot``
+        if self.uniform:
+            values = self.point_stiffness.T @ integrity.T  # (24*24, nelems), the layout of ``slot``
+        else:
+            values = np.einsum("eqk,eq->ke", self.point_stiffness, integrity, optimize=True)
         self.K.data[:] = np.bincount(self.slot, weights=values.ravel(), minlength=self.K.data.size)
         return self.K
 
 
-def _require_translates(system: ElasticSystem) -> None:
+def _translates(system: ElasticSystem) -> bool:
+    """Whether every element of the mesh is a translate of element 0 (a uniform tensor mesh)."""
     mesh = system.cube.mesh
     corners = mesh.p[:, mesh.t]
     offsets = corners - corners[:, :1]
-    if not np.allclose(offsets, offsets[:, :, :1], rtol=0.0, atol=1e-9 * float(np.ptp(mesh.p))):
-        raise DamageInputError("the damage solver needs a uniform tensor mesh (every element a translate of element 0)")
+    return bool(np.allclose(offsets, offsets[:, :, :1], rtol=0.0, atol=1e-9 * float(np.ptp(mesh.p))))
 
 
 @dataclass
