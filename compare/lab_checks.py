@@ -15,8 +15,10 @@
   heuristic (volume mean of the elastic failure index), so mu is conditional
   on it, the mesh, nu and the failure criterion: the result carries a
   ``sensitivity`` block (the ceiling of the ratio per mesh and nu) and a
-  ``caveat``. The records are told apart by their own fields (kind, shape,
-  mix, age), not by their file names.
+  ``caveat``; ``damage_ceiling`` checks that ceiling with real limit loads
+  (the peak of the damage model, ``fem.damage``, on the cube and the O-grid
+  cylinder under fixed and frictionless platens). The records are told apart
+  by their own fields (kind, shape, mix, age), not by their file names.
 - ``diagnose_paper``: the paper's 5 cm cube, its E from crosshead
   displacement without an extensometer: what a diagnosis can and cannot say
   about the specimen's modulus and the DEM stiffness kn calibrated to it.
@@ -202,7 +204,10 @@ def strength_ratio_check(paths: list[Path], out: Path, progress: Callable[[str],
     block = (_sensitivity(all_mixes["cylinder_aspect"], all_mixes["platen_mu"],
                           {m: v["measured_ratio"] for m, v in all_mixes["ratios"].items()}, progress)
              if sensitivity else None)
-    caveat = CAVEAT + (" " + block["summary"] if block else "")
+    limit = (damage_ceiling(all_mixes["cylinder_aspect"], {m: v["measured_ratio"]
+                                                          for m, v in all_mixes["ratios"].items()}, progress)
+             if sensitivity else None)
+    caveat = CAVEAT + (" " + block["summary"] if block else "") + (" " + limit["summary"] if limit else "")
     all_mixes["verdict"] = f"{together['verdict']['text']}. Caveat: {caveat}"
     result = public({
         "mixes": mixes, "records": {k: meta[k] for k in sorted(meta)}, "mixes_left_out": left_out,
@@ -217,6 +222,7 @@ def strength_ratio_check(paths: list[Path], out: Path, progress: Callable[[str],
         "caveat": caveat,
         "local_onset_ratio": _onset_ratio(together),
         "sensitivity": block,
+        "damage_limit_loads": limit,
         "run_time_s": time.perf_counter() - start,
     })
     write_json(out / "strength_ratio_check.json", result)
@@ -326,6 +332,86 @@ def _sensitivity(aspect: float, mu: float, measured: dict[str, float], progress:
                                    "give there; mu itself is refitted only on the diagnosis' mesh and nu",
         "summary": summary, "run_time_s": time.perf_counter() - start,
     }
+
+
+DAMAGE_CELLS = (4, 8, 12)
+"""Elements across the specimens of the damage-model limit loads (``damage_ceiling``)."""
+DAMAGE_FRICTION_ANGLES_DEG = (0.0, 30.0)
+"""Shear-onset friction angles of those limit loads: Tresca (the paper's reading) and Mohr-Coulomb."""
+DAMAGE_LATERAL_M = 0.1
+"""Cube side and cylinder diameter (m) of those limit loads."""
+
+
+def damage_ceiling(aspect: float, measured: dict[str, float], progress: Callable[[str], None] = print) -> dict:
+    """The cube / cylinder strength ratio from real limit loads: the peak platen stress of the damage model
+    (``fem.damage``, the paper's strengths and fracture energy, ``DamageConfig`` defaults) on a cube and on a
+    cylinder of slenderness ``aspect`` under fixed platens (full end restraint: the ceiling that friction can
+    reach) and frictionless ones (the floor), for each shear onset of ``DAMAGE_FRICTION_ANGLES_DEG`` and mesh of
+    ``DAMAGE_CELLS``. The peak is that of a converged step; a run that failed to converge before its peak is
+    marked."""
+    from fem.damage import DamageConfig
+    from fem.damage_solve import DamageSolver
+    from fem.elasticity import assemble
+    from fem.specimens import SpecimenShape, specimen_mesh
+
+    start = time.perf_counter()
+    shapes = {"cube": SpecimenShape.prism(DAMAGE_LATERAL_M, DAMAGE_LATERAL_M, DAMAGE_LATERAL_M),
+              "cylinder": SpecimenShape.cylinder(DAMAGE_LATERAL_M, round(aspect, 3) * DAMAGE_LATERAL_M)}
+    rows = []
+    for phi in DAMAGE_FRICTION_ANGLES_DEG:
+        material = DamageConfig(friction_angle_deg=phi, stop_fraction=0.9, max_iter=150)
+        for cells in DAMAGE_CELLS:
+            row = {"friction_angle_deg": phi, "cells": cells}
+            for name, shape in shapes.items():
+                mesh = specimen_mesh(shape, cells)
+                system = assemble(mesh, TYPICAL_E_PA, NU_DEFAULT)
+                area = mesh.volume_m3 / shape.height_m
+                for bc in ("fixed", "both-frictionless"):
+                    run = DamageSolver(system, bc, material).run(progress=lambda _: None)
+                    key = f"{name}_{'fixed' if bc == 'fixed' else 'frictionless'}"
+                    row[f"{key}_peak_Pa"] = run.peak.force_N / area
+                    first = run.first_nonconverged_step
+                    row[f"{key}_converged_to_peak"] = first is None or first > run.peak.step
+            row["ceiling_ratio"] = row["cube_fixed_peak_Pa"] / row["cylinder_fixed_peak_Pa"]
+            row["floor_ratio"] = row["cube_frictionless_peak_Pa"] / row["cylinder_frictionless_peak_Pa"]
+            row["above_ceiling"] = sorted(m for m, r in measured.items() if r > row["ceiling_ratio"])
+            rows.append(row)
+            progress(f"strength ratio check: damage limit loads, phi = {phi:g} deg, {cells} cells: ratio "
+                     f"{row['floor_ratio']:.3f} (frictionless) to {row['ceiling_ratio']:.3f} (fixed)")
+    finest = [r for r in rows if r["cells"] == max(DAMAGE_CELLS)]
+    def ceilings(phi: float) -> str:
+        return ", ".join(format(r["ceiling_ratio"], ".3f") for r in rows if r["friction_angle_deg"] == phi)
+
+    cells = ", ".join(str(c) for c in DAMAGE_CELLS)
+    summary = ("Real limit loads (the damage model's peak, the paper's strengths): the cube / cylinder ratio under "
+               "fixed platens is " + "; ".join(
+                   f"{ceilings(phi)} at {cells} elements across with a shear onset of phi = {phi:g} deg"
+                   for phi in DAMAGE_FRICTION_ANGLES_DEG)
+               + " (frictionless: 1.000)" + _trend(rows)
+               + (", and on the finest mesh the measured ratios lie above it for "
+                  + "; ".join(f"phi = {r['friction_angle_deg']:g} deg (" + ", ".join(r["above_ceiling"]) + ")"
+                              for r in finest if r["above_ceiling"])
+                  if any(r["above_ceiling"] for r in finest) else "")
+               + ". End restraint alone explains the measured ratios only as far as the damage model's ceiling "
+                 "reaches them.")
+    return {"method": "fem.damage (DamageConfig defaults: the paper's tensile limit, shear limit, fracture energy and "
+                      f"shear retention, not the mixes') on a cube and a cylinder, E = {TYPICAL_E_PA:g} Pa (a typical "
+                      f"concrete), nu = {NU_DEFAULT:g}; peak platen stress over the O-grid's area",
+            "lateral_m": DAMAGE_LATERAL_M, "cylinder_aspect": aspect, "rows": rows, "measured_ratio": measured,
+            "summary": summary, "run_time_s": time.perf_counter() - start}
+
+
+def _trend(rows: list[dict]) -> str:
+    """How the fixed-platen ceiling moves with the mesh, per friction angle, as measured in ``rows``."""
+    parts = []
+    for phi in DAMAGE_FRICTION_ANGLES_DEG:
+        c = [r["ceiling_ratio"] for r in sorted(rows, key=lambda r: r["cells"]) if r["friction_angle_deg"] == phi]
+        if len(c) < 2:
+            continue
+        steps = np.diff(c)
+        how = "falls" if np.all(steps < 0) else "rises" if np.all(steps > 0) else "is not monotone"
+        parts.append(f"at phi = {phi:g} deg it {how} as the mesh is refined")
+    return (": " + "; ".join(parts)) if parts else ""
 
 
 PAPER_CUBE = {"side_m": paper_value("cube_side"), "E_crosshead_Pa": paper_value("lab_E"),

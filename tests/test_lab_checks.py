@@ -47,6 +47,7 @@ def small_grid():
     mp = pytest.MonkeyPatch()
     mp.setattr(lab_checks, "SENSITIVITY_CELLS", (8,))
     mp.setattr(lab_checks, "SENSITIVITY_NU", (0.15, 0.2))
+    mp.setattr(lab_checks, "DAMAGE_CELLS", (4,))
     yield
     mp.undo()
 
@@ -73,6 +74,13 @@ def test_one_mix_folder_and_renamed_files_give_the_ratio(tmp_path, small_grid):
     assert s["ratio_at_fitted_mu"]["cells_8"]["nu_0.2"] == pytest.approx(a["predicted_ratio"], rel=0.01)
     assert "heuristic" in one["caveat"] and "heuristic" in one["method"]
     assert one["caveat"] in one["all_mixes"]["verdict"]
+    limit = one["damage_limit_loads"]
+    tresca, coulomb = sorted(limit["rows"], key=lambda r: r["friction_angle_deg"])
+    for row in (tresca, coulomb):  # frictionless platens: uniaxial stress in both shapes, the same peak
+        assert row["floor_ratio"] == pytest.approx(1.0, abs=1e-6)
+        assert all(v for k, v in row.items() if k.endswith("converged_to_peak"))
+    assert 1.0 < tresca["ceiling_ratio"] < coulomb["ceiling_ratio"]  # confinement raises the restrained cube more
+    assert limit["summary"] in one["caveat"] and renamed["damage_limit_loads"] is None
 
 
 @lab
