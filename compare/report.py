@@ -422,6 +422,8 @@ def diagnosis_section(folder: Path) -> str:
         twin_text = ("<h3>Synthetic twins</h3><p>" + "; ".join(
             f"{_e(k)}: named right {v['named_right_pct']:.0f} % of {v['n']}"
             + ("" if v["recovered_pct"] is None else f", parameter within 10 % {v['recovered_pct']:.0f} %")
+            + ("" if v.get("resolvable_pct") is None else
+               f" (resolvable to 10 % by the DEM itself in {v['resolvable_pct']:.0f} %)")
             for k, v in twins["per_kind"].items()) + ". <a href='diagnosis/twins/twins.html'>Confusion matrix</a></p>")
     return ("<p>Where the simulation and the lab disagree, which unmodelled effect causes it and how much of the "
             "gap it explains (compare/diagnose.py; <code>cubestudy diagnose</code>).</p>"

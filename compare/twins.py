@@ -101,6 +101,8 @@ RANGES = {
                          "and 1 times the first specimen's own compliance H / (E A)",
     "series_friction": "two 150 mm cubes and two 100 x 200 mm cylinders of one material, mu between 0.05 and 0.2",
 }
+RATIO_SHOWN = (0.25, 4.0)
+"""Range of fitted / true values drawn as dots in the recovery plot; those beyond are drawn at its edge."""
 RESOLVABLE_CHI2 = 4.0
 """A DEM twin's parameter is resolvable within ``RECOVERY`` when the DEM re-run at (1 -+ RECOVERY) x its value
 differs from the twin by at least this misfit (two resolutions) on each side: a bound on what any fit of that
@@ -455,12 +457,20 @@ def plot(summary: dict, path: Path) -> None:
         ratios = [r["fitted"] / r["true_value"] for r in summary["cases"] if r["twin"] == k
                   and r.get("relative_error") is not None]
         jitter = np.linspace(-0.25, 0.25, len(ratios))
-        right.scatter(x + jitter, ratios, s=12)
+        ratios = np.asarray(ratios)
+        inside = (ratios >= RATIO_SHOWN[0]) & (ratios <= RATIO_SHOWN[1])
+        colour = f"C{x % 10}"
+        right.scatter(x + jitter[inside], ratios[inside], s=12, color=colour)
+        for beyond, edge, marker in ((ratios > RATIO_SHOWN[1], RATIO_SHOWN[1], "^"),
+                                     (ratios < RATIO_SHOWN[0], RATIO_SHOWN[0], "v")):
+            right.scatter(x + jitter[beyond], np.full(beyond.sum(), edge), s=30, marker=marker, color=colour)
+    right.set_ylim(RATIO_SHOWN[0] / 1.1, RATIO_SHOWN[1] * 1.1)
     right.axhspan(1 - RECOVERY, 1 + RECOVERY, color="0.9", zorder=0)
     right.set_xticks(range(len(shown)), shown, rotation=30, ha="right", fontsize=8)
     right.set_yscale("log")
     right.set_ylabel("fitted / true value of the effect's parameter")
-    right.set_title("parameter recovery (band: +- 10 %; dimension: the mode, always right)", fontsize=10)
+    right.set_title(f"parameter recovery (band: +- {100 * RECOVERY:g} %; triangles: beyond {RATIO_SHOWN[0]:g} or "
+                    f"{RATIO_SHOWN[1]:g}; dimension: the mode)", fontsize=9)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=100)
     plt.close(fig)
