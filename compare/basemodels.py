@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -97,16 +98,25 @@ class CurveBase:
     progress: object = print
     label: str = ""
     tables: dict = field(default_factory=dict)
+    own_packing: bool = False
+    """The records are this DEM run's own packing with an effect (synthetic twins): the packing scatter does not
+    apply to them, only the steps of the response tables."""
     _scatter: dict | None = None
 
     def scatter(self) -> dict | None:
-        """The DEM's realisation scatter per feature, from the roughness of all its response tables
-        (``compare.effects.table_scatter``, computed once); None for a fixed curve, whose repeatability is not
-        known."""
+        """The DEM's scatter per feature (computed once): the roughness of all its response tables
+        (``compare.effects.table_scatter``) and, unless ``own_packing``, the difference between two packings of
+        the specimen (``compare.effects.packing_scatter``; a lab record is never the model's own packing), added
+        in quadrature; None for a fixed curve, whose repeatability is not known."""
         if self.kind != "dem" or self.config is None:
             return None
         if self._scatter is None:
-            self._scatter = fx.table_scatter([self.table(fx.EFFECTS[name]) for name in fx.DEM_GRIDS])
+            from .runs import Backend
+
+            rough = fx.table_scatter([self.table(fx.EFFECTS[name]) for name in fx.DEM_GRIDS])
+            packing = {} if self.own_packing else fx.packing_scatter(
+                self.config, self.table_folder, self.backend or Backend("serial"), self.progress)
+            self._scatter = {n: math.hypot(rough.get(n, 0.0), packing.get(n, 0.0)) for n in set(rough) | set(packing)}
         return self._scatter
 
     def table(self, effect: fx.Effect) -> fx.CurveTable:

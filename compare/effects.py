@@ -14,9 +14,10 @@ measured by extensometers) and what data tell it apart from the others
   specimen of the same shape and slenderness), ``friction``,
   ``heterogeneity`` and ``loading_rate`` on the DEM (a table of cached DEM
   runs, interpolated between its curves; the runs go on to 5 % of the peak,
-  ``diagnosis_config``; how far a run departs from its neighbours is the
-  DEM's realisation scatter, ``table_scatter``, which the misfit adds to the
-  features' resolutions).
+  ``diagnosis_config``; how far a run departs from its neighbours,
+  ``table_scatter``, and how far two packings of the specimen differ,
+  ``packing_scatter``, are the DEM's own scatter, which the misfit adds to
+  the features' resolutions).
 
 Models:
 
@@ -564,6 +565,30 @@ def table_scatter(tables: list[CurveTable]) -> dict[str, float]:
                     d = (a * r_before + b * after[name]) * BY_NAME[name].scale / math.sqrt(a * a + b * b + 1.0)
                     pseudo.setdefault(name, []).append(abs(d))
     return {name: MAD_TO_SD * float(np.median(d)) for name, d in pseudo.items()}
+
+
+PACKINGS = 6
+"""Other packings of a DEM specimen (seeds ``PACKING_SEED_OFFSET`` + k) whose spread gives its packing scatter."""
+PACKING_SEED_OFFSET = 1000
+"""Seed offset of those packings from the specimen's own."""
+
+
+def packing_scatter(config, folder: Path, backend, progress: Callable[[str], None] = print) -> dict[str, float]:
+    """The difference (1, in units of each feature's reference) between two packings of the DEM specimen
+    ``config``: the root mean square, over every pair of the specimen and ``PACKINGS`` re-packings of it (the same
+    material and size, other seeds), of their feature difference as the misfit measures it (``compare.features.
+    residuals`` times the resolution). A lab record is never the model's own packing (cached runs in
+    ``folder``)."""
+    base = diagnosis_config(config)
+    configs = [base] + [base.model_copy(update={"seed": (base.seed + PACKING_SEED_OFFSET + k) % 2**31})
+                        for k in range(PACKINGS)]
+    f = [features(run_curve(r)) for r in dem_runs(configs, folder, backend, progress)]
+    squares = {}
+    for i in range(len(f)):
+        for j in range(i + 1, len(f)):
+            for name, r in residuals(f[i], f[j]).items():
+                squares.setdefault(name, []).append((r * BY_NAME[name].scale) ** 2)
+    return {name: math.sqrt(float(np.mean(d))) for name, d in squares.items()}
 
 
 MAD_TO_SD = 1.4826

@@ -29,7 +29,11 @@ effect (``TWINS``):
   random modulus, the series' random strength and the effect, modelled with
   every modulus and the strength unknown (``series_cases``). Each series
   holds what separates its effect from those unknowns: one specimen with
-  extensometers (seating, compliance), cubes and cylinders (friction).
+  extensometers (seating, compliance), cubes and cylinders (friction);
+- ``dem_packing``: the quick DEM specimen packed anew (another seed), no
+  effect, against the model's packing: the other DEM twins share the model's
+  packing (an "inverse crime"), this one measures how often a specimen's own
+  packing is taken for an effect.
 
 Noise: Gaussian, ``NOISE`` x the peak on every stress and x the strain at
 peak on every strain; resampling: between 0.3 and 3 times the points, at
@@ -66,8 +70,10 @@ NOISE = 0.002
 RECOVERY = 0.10
 """A parameter is recovered when within this fraction of its true value."""
 TWINS = ("none", "seating", "compliance", "friction", "dimension", "dem_friction", "heterogeneity", "loading_rate",
-         "series_none", "series_seating", "series_compliance", "series_friction")
+         "series_none", "series_seating", "series_compliance", "series_friction", "dem_packing")
 DEM_TWINS = ("dem_friction", "heterogeneity", "loading_rate")
+PACKING_SEED = 100
+"""The ``dem_packing`` twin i is the quick specimen packed with seed PACKING_SEED + i (the model has seed 1)."""
 ON_DEM = ("none", "seating", "compliance")
 """Twins made alternately on the quick DEM run and on the FEM cube."""
 SERIES_TWINS = ("series_none", "series_seating", "series_compliance", "series_friction")
@@ -100,6 +106,8 @@ RANGES = {
     "series_compliance": "three 100 x 200 mm cylinders on one machine, the first with extensometers; C between 0.1 "
                          "and 1 times the first specimen's own compliance H / (E A)",
     "series_friction": "two 150 mm cubes and two 100 x 200 mm cylinders of one material, mu between 0.05 and 0.2",
+    "dem_packing": "another packing of the quick DEM specimen (seed 100 + i; the model has seed 1), no effect: how "
+                   "often a specimen's own packing is read as an effect (the twins above share the model's packing)",
 }
 RATIO_SHOWN = (0.25, 4.0)
 """Range of fitted / true values drawn as dots in the recovery plot; those beyond are drawn at its edge."""
@@ -108,7 +116,7 @@ RESOLVABLE_CHI2 = 4.0
 differs from the twin by at least this misfit (two resolutions) on each side: a bound on what any fit of that
 model can recover, since a small specimen's response moves in steps (``resolvability``)."""
 TRUE_EFFECT = {"dem_friction": "friction", "series_none": "none", "series_seating": "seating",
-               "series_compliance": "compliance", "series_friction": "friction"}
+               "series_compliance": "compliance", "series_friction": "friction", "dem_packing": "none"}
 """The registry effect a twin's effect is (the DEM's platen friction is ``friction``)."""
 FEM_CUBE = {"E_Pa": paper_value("lab_E"), "ucs_Pa": paper_value("lab_strength"), "side_m": paper_value("cube_side")}
 """The FEM twins' material and size: the paper's cube (``compare.paper``)."""
@@ -153,16 +161,20 @@ class TwinMaker:
         self._dem = {}
 
     def dem_base(self, kind: str | None = None) -> CurveBase:
+        """The DEM model of a twin of ``kind``: its own packing for the twins made on it (``own_packing``: their
+        scatter is only the steps of its response tables), another specimen's for ``dem_packing``."""
         config = dem_base_config(kind)
-        if config.platen not in self._dem:
+        own = kind != "dem_packing"
+        if (config.platen, own) not in self._dem:
             from .runs import Backend
 
             run = fx.dem_runs([config], self.folder, self.backend or Backend("serial"), self.progress)[0]
-            self._dem[config.platen] = CurveBase(fx.run_curve(run, "DEM"), "dem", config, self.folder, self.backend,
-                                                 self.progress, label=f"DEM quick specimen, {config.platen} platens")
-        return self._dem[config.platen]
+            self._dem[config.platen, own] = CurveBase(
+                fx.run_curve(run, "DEM"), "dem", config, self.folder, self.backend, self.progress, own_packing=own,
+                label=f"DEM quick specimen, {config.platen} platens")
+        return self._dem[config.platen, own]
 
-    def dem_rerun(self, kind: str, overrides: dict) -> Curve:
+    def dem_rerun(self, kind: str | None, overrides: dict) -> Curve:
         from .runs import Backend
 
         config = dem_base_config(kind).model_copy(update=overrides)
@@ -196,6 +208,10 @@ class TwinMaker:
             v = {"dimension": 1.0 if u[0] < 0.5 else 2.0}
             twin = replace(base.curve([(fx.DIMENSION, v)], exact=True), meta=dict(base.meta))
             return base, twin, {"dimension": v}
+        if kind == "dem_packing":
+            base = self.dem_base(kind)
+            curve = self.dem_rerun(None, {"seed": PACKING_SEED + i})
+            return base, replace(curve, meta=dict(base.curve0.meta)), {}
         if kind not in DEM_TWINS:
             raise ValueError(f"twin kind {kind!r} is not one of {', '.join(TWINS)}")
         base = self.dem_base(kind)
@@ -229,6 +245,12 @@ class TwinMaker:
                         configs.append(dem_base_config(kind).model_copy(update=effect.dem_overrides(value)))
                 bases.add(kind)
             elif kind in ON_DEM:
+                bases.add(None)
+            elif kind == "dem_packing":
+                base = dem_base_config()
+                configs += [base.model_copy(update={"seed": PACKING_SEED + i}) for i in range(len(draws[kind]))]
+                configs += [base.model_copy(update={"seed": base.seed + fx.PACKING_SEED_OFFSET + k})
+                            for k in range(fx.PACKINGS)]  # its packing scatter
                 bases.add(None)
         for kind in bases:  # each base and its response tables (which also give its realisation scatter)
             base = dem_base_config(kind)
@@ -347,7 +369,7 @@ def validate(cases_per_effect: int = 20, seed: int = 0, out: Path | None = None,
     start = time.perf_counter()
     kinds = list(kinds or TWINS)
     maker = TwinMaker(Path(out) / "dem-runs" if out is not None else None, backend, progress)
-    if out is None and any(k in ON_DEM or k in DEM_TWINS for k in kinds):
+    if out is None and any(k in ON_DEM or k in DEM_TWINS or k == "dem_packing" for k in kinds):
         raise ValueError("DEM twins need an output folder for their cached runs (out)")
     draws = points(kinds, cases_per_effect, seed)
     maker.prefetch(kinds, draws)

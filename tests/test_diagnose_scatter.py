@@ -106,3 +106,52 @@ def test_diagnosis_config_changes_only_where_the_run_stops():
     d = fx.diagnosis_config(c)
     assert d.stop_fraction == fx.DIAGNOSIS_STOP_FRACTION < c.stop_fraction
     assert d.model_dump() == {**c.model_dump(), "stop_fraction": fx.DIAGNOSIS_STOP_FRACTION}
+
+
+def test_packing_twin_is_another_specimen_without_an_effect(tmp_path):
+    maker = twins.TwinMaker(tmp_path, progress=lambda _: None)
+    base, twin, truth = maker.make("dem_packing", 0, np.zeros(2))
+    assert truth == {} and twins.TRUE_EFFECT["dem_packing"] == "none"
+    assert base.config.seed == 1 and twins.PACKING_SEED != 1
+    a, b = features(base.curve0), features(twin)
+    assert a["peak_stress_Pa"] != b["peak_stress_Pa"]  # another packing, another specimen
+    assert twin.meta == base.curve0.meta
+
+
+def _run(curve: Curve) -> dict:
+    return {"strain": curve.strain.tolist(), "stress_Pa": curve.stress_Pa.tolist(), "pattern": curve.pattern,
+            "height_m": H, "area_m2": A}
+
+
+def test_packing_scatter_is_the_rms_difference_of_two_packings(monkeypatch):
+    """Packings whose curves differ only in their peak stress: the packing scatter of the peak is the root mean
+    square of the pairwise relative differences; a feature that does not differ (the strain at peak) has none."""
+    from compare.sweeps import base_config
+
+    scales = 1.0 + np.array([0.0, 0.01, -0.02, 0.015, 0.0, -0.01, 0.03])[: fx.PACKINGS + 1]
+    seen = []
+
+    def runs(configs, folder, backend, progress):
+        seen.extend(c.seed for c in configs)
+        return [_run(peaked(s)) for s in scales]
+
+    monkeypatch.setattr(fx, "dem_runs", runs)
+    got = fx.packing_scatter(base_config("quick", seed=1), None, None)
+    pairs = [(a - b) / b for i, a in enumerate(scales) for j, b in enumerate(scales) if i < j]
+    assert got["peak_stress_Pa"] == pytest.approx(math.sqrt(np.mean(np.square(pairs))), rel=1e-6)
+    assert got["strain_at_peak"] < 1e-9
+    assert len(set(seen)) == fx.PACKINGS + 1 and seen[0] == 1
+
+
+def test_a_dem_model_of_its_own_packing_leaves_the_packing_scatter_out(monkeypatch):
+    from compare.sweeps import base_config
+
+    monkeypatch.setattr(fx, "packing_scatter", lambda *a: {"peak_stress_Pa": 0.1})
+    monkeypatch.setattr(fx, "table_scatter", lambda tables: {"peak_stress_Pa": 0.02, "E_sec50_Pa": 0.01})
+    tables = {name: None for name in fx.DEM_GRIDS}
+    config = base_config("quick", seed=1)
+    own = CurveBase(peaked(), "dem", config, tables=dict(tables), own_packing=True)
+    record = CurveBase(peaked(), "dem", config, tables=dict(tables))
+    assert own.scatter() == {"peak_stress_Pa": 0.02, "E_sec50_Pa": 0.01}
+    assert record.scatter()["peak_stress_Pa"] == pytest.approx(math.hypot(0.02, 0.1))
+    assert CurveBase(peaked(), "measured").scatter() is None
