@@ -174,10 +174,16 @@ def predict(case: Case, candidate: Candidate, values: dict, E: float | None = No
     return curve
 
 
-def case_residuals(case: Case, model: Curve) -> np.ndarray:
-    """Residuals of the case's compared features (``PENALTY`` for one the model does not have)."""
+def case_residual_map(case: Case, model: Curve) -> dict[str, float]:
+    """Residual of each of the case's compared features (``PENALTY`` for one the model does not have), in the
+    features' resolutions with the model's own scatter (``residuals``)."""
     got = residuals(features(model), case.lab_features, case.use, case.base.scatter())
-    return np.array([got.get(name, PENALTY) for name in case.use])
+    return {name: got.get(name, PENALTY) for name in case.use}
+
+
+def case_residuals(case: Case, model: Curve) -> np.ndarray:
+    """``case_residual_map`` as a vector in the order of ``case.use``."""
+    return np.array(list(case_residual_map(case, model).values()))
 
 
 # ---------------------------------------------------------------------------------------------- fitting
@@ -334,9 +340,7 @@ def fit(cases: list[Case], candidate: Candidate, theta: dict | None = None, hint
     per_case, nuisance = {}, {}
     for c in cases:
         E, ucs = problem.nuisance(u, c)
-        model = predict(c, candidate, values, E, ucs)
-        got = residuals(features(model), c.lab_features, c.use, c.base.scatter())
-        per_case[c.key] = {name: got.get(name, PENALTY) for name in c.use}
+        per_case[c.key] = case_residual_map(c, predict(c, candidate, values, E, ucs))
         nuisance[c.key] = {"E_Pa": E, "ucs_Pa": ucs}
     out = Fit(candidate, values, cost, int(sum(problem.rows)), per_case, nuisance,
               n_nuisance=problem.size - len(problem.theta))
@@ -614,6 +618,10 @@ def analyse(cases: list[Case], train: list[str] | None = None, allowed: list[str
                                  "effect where the fit made it smaller (no credit)",
             "pairs_when_best_single_removes_less_than": MOST,
             "pairs_when_best_single_leaves_per_residual_more_than": RESOLVED, "tie": TIE,
+            "model_scatter": {c.base.label: c.base.scatter() for c in cases if c.base.scatter()},
+            "model_scatter_note": "the model's own scatter per feature (1, in units of the feature's reference), "
+                                  "added in quadrature to its declared resolution: a DEM's response-table steps "
+                                  "and, for records that are not its own packing, two packings' difference",
         },
         "records": {"train": sorted(c.key for c in train_cases), "held_out": sorted(c.key for c in test_cases),
                     "held_out_method": ("--train split" if train is not None else
