@@ -97,7 +97,8 @@ RANGES = {
     "friction": "mu between 0.05 and 0.2 (FEM cube; at 0.2 its capacity is 2.5 % and its modulus 0.3 % below fixed platens, at 0.3 both within 0.2 %)",
     "dimension": "plane strain or 3-D (the plane-stress square's twin)",
     "dem_friction": "mu between 0.05 and 0.2 (DEM frictional platens; the base has frictionless platens; the quick "
-                    "specimen's response saturates near mu = 0.25: above it every feature is within 0.3 % of mu = 1)",
+                    "specimen's response saturates: from mu = 0.5 on, Etan50, Esec50 and the peak are within 0.1 % "
+                    "of their values at mu = 1)",
     "heterogeneity": "coefficient of variation of the bond strengths between 0.15 and 0.6 (the base has none)",
     "loading_rate": "platen speed between 0.1 and 0.4 m/s (the base runs at 0.05 m/s)",
     "series_none": "two 150 mm cubes and two 100 x 200 mm cylinders of one material, no effect",
