@@ -101,13 +101,14 @@ class CurveBase:
     own_packing: bool = False
     """The records are this DEM run's own packing with an effect (synthetic twins): the packing scatter does not
     apply to them, only the steps of the response tables."""
-    _scatter: dict | None = None
+    _scatter: dict | None = field(default=None, init=False, repr=False)
 
     def scatter(self) -> dict | None:
         """The DEM's scatter per feature (computed once): the roughness of all its response tables
         (``compare.effects.table_scatter``) and, unless ``own_packing``, the difference between two packings of
         the specimen (``compare.effects.packing_scatter``; a lab record is never the model's own packing), added
-        in quadrature; None for a fixed curve, whose repeatability is not known."""
+        in quadrature (the packing difference already holds some of the steps, so they count partly twice: on the
+        safe side); None for a fixed curve, whose repeatability is not known."""
         if self.kind != "dem" or self.config is None:
             return None
         if self._scatter is None:

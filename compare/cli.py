@@ -780,8 +780,9 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
             for kind, k in r["per_kind"].items():
                 rec = "" if k["recovered_pct"] is None else f", parameter within 10 % in {k['recovered_pct']:.0f} %"
                 if k.get("resolvable_pct") is not None:
+                    within = k["recovered_when_resolvable_pct"]
                     rec += (f" (resolvable within 10 % by the model itself in {k['resolvable_pct']:.0f} %; of those "
-                            f"recovered {k['recovered_when_resolvable_pct'] or 0:.0f} %)")
+                            f"recovered {'-' if within is None else format(within, '.0f') + ' %'})")
                 print(f"[diagnose] twins {kind}: right effect named in {k['named_right_pct']:.0f} % of {k['n']}{rec}",
                       flush=True)
             print(f"[diagnose] confusion matrix and recovery -> {args.out / 'twins.html'}", flush=True)

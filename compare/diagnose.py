@@ -278,7 +278,8 @@ class _Problem:
 
     def starts(self, hints: list[np.ndarray]) -> list[np.ndarray]:
         """Starting points of the local fits: the ``SCAN_STARTS`` best minima of a scan of the effect parameters
-        (``SCAN_POINTS`` per parameter over their unit range, nuisance at its guess) and the ``hints``. A
+        (``SCAN_POINTS`` per parameter over their unit range, nuisance at its guess; points along the diagonal
+        where it finds fewer, or for more parameters) and the ``hints``. A
         response table of a chaotic model (DEM) is rough, and a local fit started in a plateau, where a feature
         the model loses costs a constant ``PENALTY``, does not leave it."""
         nuisance = np.full(self.size - len(self.theta), 0.5)
@@ -292,13 +293,20 @@ class _Problem:
             cost = cost.reshape((SCAN_POINTS[d],) * d)
             thetas = [grid[i] for i in _grid_minima(cost)[:SCAN_STARTS]]
         else:
-            thetas = [np.full(d, x) for x in (0.2, 0.5, 0.8)]
+            thetas = []
+        spread = [np.full(d, x) for x in (0.2, 0.5, 0.8)]  # where the scan finds fewer minima (a plateau)
+        thetas += spread[: max(0, SCAN_STARTS - len(thetas))]
         thetas += [h for h in hints if len(h) == d]
         return [np.concatenate([t, nuisance]) for t in thetas]
 
 
 def _grid_minima(cost: np.ndarray) -> list[int]:
-    """Flat indices of the local minima of ``cost`` on its grid (no neighbour along an axis lower), lowest first."""
+    """Flat indices of the local minima of ``cost`` on its grid (no neighbour along an axis lower; a non-finite
+    cost counts as infinite), lowest first; a flat run of equal minima (a plateau) counts once, at its point
+    nearest its centre."""
+    from scipy import ndimage
+
+    cost = np.where(np.isfinite(cost), cost, np.inf)
     is_min = np.ones(cost.shape, bool)
     for axis in range(cost.ndim):
         for shift in (1, -1):
@@ -307,8 +315,13 @@ def _grid_minima(cost: np.ndarray) -> list[int]:
             edge[axis] = 0 if shift == 1 else -1
             neighbour[tuple(edge)] = np.inf
             is_min &= cost <= neighbour
-    flat = np.flatnonzero(is_min)
-    return [int(i) for i in flat[np.argsort(cost.ravel()[flat], kind="stable")]]
+    labels, n = ndimage.label(is_min)
+    picks = []
+    for k in range(1, n + 1):
+        members = np.argwhere(labels == k)
+        centre = members[np.argmin(np.sum((members - members.mean(axis=0)) ** 2, axis=1))]
+        picks.append(int(np.ravel_multi_index(tuple(centre), cost.shape)))
+    return sorted(picks, key=lambda i: (cost.ravel()[i], i))
 
 
 def _unit_start(candidate: Candidate, values: dict) -> np.ndarray:

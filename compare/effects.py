@@ -543,15 +543,16 @@ class CurveTable:
 
 
 def table_scatter(tables: list[CurveTable]) -> dict[str, float]:
-    """The interpolation error (1, in units of each feature's reference) of a DEM's response ``tables``: how far a
-    run lies from the line through its two neighbours on the table's axis (its pseudo-residual, normalised to unit
-    variance for independent scatter: Gasser, Sroka & Jennen-Steinmetz 1986, Biometrika 73: 625), pooled over the
-    tables and estimated robustly, ``MAD_TO_SD`` x the median absolute pseudo-residual, so that a genuine jump of
-    one table (where cracking before the peak sets in, say) does not set it.
+    """The scatter (1, a standard deviation in units of each feature's reference) of one DEM run about a locally
+    linear trend of its response ``tables``: each interior run's pseudo-residual, its departure from the line
+    through its two neighbours on the table's axis, normalised to unit variance for independent scatter (Gasser,
+    Sroka & Jennen-Steinmetz 1986, Biometrika 73: 625), pooled over the tables and estimated robustly,
+    ``MAD_TO_SD`` x the median absolute pseudo-residual.
 
-    A small DEM specimen's response moves in steps as single bonds and platen contacts change state, and a run
-    at a parameter value between two of the table's is one more such step: this is the resolution with which the
-    table can be compared with a record, below which a difference is not a sign of an effect."""
+    A small DEM specimen's response moves in small steps as single bonds and platen contacts change state; this
+    is their typical size. The median leaves out the few large jumps (where cracking before the peak sets in,
+    say): a record beside such a jump still shows as misfit. A table interpolated between two runs, compared
+    with a third, differs by 1.2-1.4 times this (not counted)."""
     pseudo = {}
     for table in tables:
         x = table._axis(table.values)
@@ -573,16 +574,21 @@ PACKING_SEED_OFFSET = 1000
 """Seed offset of those packings from the specimen's own."""
 
 
+def packing_configs(config) -> list:
+    """The DEM specimen ``config`` as the diagnosis runs it and its ``PACKINGS`` re-packings (other seeds)."""
+    base = diagnosis_config(config)
+    return [base] + [base.model_copy(update={"seed": (base.seed + PACKING_SEED_OFFSET + k) % 2**31})
+                     for k in range(PACKINGS)]
+
+
 def packing_scatter(config, folder: Path, backend, progress: Callable[[str], None] = print) -> dict[str, float]:
     """The difference (1, in units of each feature's reference) between two packings of the DEM specimen
     ``config``: the root mean square, over every pair of the specimen and ``PACKINGS`` re-packings of it (the same
     material and size, other seeds), of their feature difference as the misfit measures it (``compare.features.
-    residuals`` times the resolution). A lab record is never the model's own packing (cached runs in
-    ``folder``)."""
-    base = diagnosis_config(config)
-    configs = [base] + [base.model_copy(update={"seed": (base.seed + PACKING_SEED_OFFSET + k) % 2**31})
-                        for k in range(PACKINGS)]
-    f = [features(run_curve(r)) for r in dem_runs(configs, folder, backend, progress)]
+    residuals`` times the resolution): sqrt(2) times one packing's standard deviation, the spread of a record
+    about the model if a lab specimen scatters like a packing. A lab record is never the model's own packing
+    (cached runs in ``folder``)."""
+    f = [features(run_curve(r)) for r in dem_runs(packing_configs(config), folder, backend, progress)]
     squares = {}
     for i in range(len(f)):
         for j in range(i + 1, len(f)):

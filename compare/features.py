@@ -251,10 +251,9 @@ def residuals(sim: dict, lab: dict, use: tuple[str, ...] | None = None,
               scatter: dict[str, float] | None = None) -> dict[str, float]:
     """Normalised residuals (sim - lab) / (s x reference) of the features both sides have (1).
 
-    s is the feature's declared resolution, or where the model's own realisation scatter ``scatter``
-    {feature: standard deviation / reference} is known (a DEM run, ``compare.effects.table_scatter``), the two
-    added in quadrature: a model that is one realisation of a chaotic process cannot be compared more finely
-    than it repeats itself."""
+    s is the feature's declared resolution, or where the model's own scatter ``scatter`` {feature: spread /
+    reference} is known (a DEM run: ``compare.basemodels.CurveBase.scatter``), the two added in quadrature: a
+    model that is one realisation of a chaotic process cannot be compared more finely than it repeats itself."""
     out = {}
     scatter = scatter or {}
     for f in FEATURES:
@@ -272,9 +271,9 @@ def residuals(sim: dict, lab: dict, use: tuple[str, ...] | None = None,
     return out
 
 
-def misfit(sim: dict, lab: dict, use: tuple[str, ...] | None = None) -> float:
-    """Sum of squared normalised residuals (chi-square in units of the declared resolutions)."""
-    return float(sum(r * r for r in residuals(sim, lab, use).values()))
+def misfit(sim: dict, lab: dict, use: tuple[str, ...] | None = None, scatter: dict[str, float] | None = None) -> float:
+    """Sum of squared normalised residuals (chi-square in units of the resolutions, ``residuals``)."""
+    return float(sum(r * r for r in residuals(sim, lab, use, scatter).values()))
 
 
 def phase_shares(res: dict[str, float]) -> dict[str, float]:

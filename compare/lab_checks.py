@@ -387,7 +387,8 @@ def damage_ceiling(aspect: float, measured: dict[str, float], progress: Callable
                "fixed platens is " + "; ".join(
                    f"{ceilings(phi)} at {cells} elements across with a shear onset of phi = {phi:g} deg"
                    for phi in DAMAGE_FRICTION_ANGLES_DEG)
-               + " (frictionless: 1.000)" + _trend(rows)
+               + " (frictionless: " + ", ".join(sorted({format(r["floor_ratio"], ".3f") for r in rows})) + ")"
+               + _trend(rows)
                + (", and on the finest mesh the measured ratios lie above it for "
                   + "; ".join(f"phi = {r['friction_angle_deg']:g} deg (" + ", ".join(r["above_ceiling"]) + ")"
                               for r in finest if r["above_ceiling"])

@@ -62,7 +62,7 @@ from atomicfiles import atomic_path, write_json, write_text
 from . import effects as fx
 from .basemodels import CurveBase, ElasticBase
 from .diagnose import Case, analyse, public
-from .features import Curve, features, residuals
+from .features import Curve, features, misfit
 from .paper import paper_value
 
 NOISE = 0.002
@@ -226,12 +226,9 @@ class TwinMaker:
         the case's resolutions, its model's realisation scatter included)."""
         effect, v = _dem_twin(kind, u)
         clean = features(self.dem_rerun(kind, effect.dem_overrides(v[effect.primary])))
-        scatter = case.base.scatter()
-        chi2 = []
-        for value in bracket(effect, v[effect.primary]):
-            side = features(self.dem_rerun(kind, effect.dem_overrides(value)))
-            chi2.append(float(sum(r * r for r in residuals(side, clean, case.use, scatter).values())))
-        return {"bracket_chi2": chi2, "resolvable": min(chi2) >= RESOLVABLE_CHI2}
+        chi2 = [misfit(features(self.dem_rerun(kind, effect.dem_overrides(value))), clean, case.use,
+                       case.base.scatter()) for value in bracket(effect, v[effect.primary])]
+        return {"bracket_chi2": chi2, "resolvable": all(c >= RESOLVABLE_CHI2 for c in chi2)}
 
     def prefetch(self, kinds: list[str], draws: dict) -> None:
         """Run every DEM run the twins need at once (so that a dask backend runs them in parallel)."""
@@ -250,8 +247,7 @@ class TwinMaker:
             elif kind == "dem_packing":
                 base = dem_base_config()
                 configs += [base.model_copy(update={"seed": PACKING_SEED + i}) for i in range(len(draws[kind]))]
-                configs += [base.model_copy(update={"seed": base.seed + fx.PACKING_SEED_OFFSET + k})
-                            for k in range(fx.PACKINGS)]  # its packing scatter
+                configs += fx.packing_configs(base)  # its packing scatter
                 bases.add(None)
         for kind in bases:  # each base and its response tables (which also give its realisation scatter)
             base = dem_base_config(kind)
@@ -262,10 +258,11 @@ class TwinMaker:
             fx.dem_runs(configs, self.folder, self.backend or Backend("serial"), self.progress)
 
 
-def bracket(effect: fx.Effect, value: float) -> tuple[float, float]:
-    """The parameter values (1 -+ RECOVERY) x ``value``, within the parameter's range."""
+def bracket(effect: fx.Effect, value: float) -> tuple[float, ...]:
+    """The parameter values (1 -+ RECOVERY) x ``value`` that lie within the parameter's range (beyond it no value
+    competes with the twin's)."""
     p = effect.param(effect.primary)
-    return max(p.lower, (1 - RECOVERY) * value), min(p.upper, (1 + RECOVERY) * value)
+    return tuple(x for x in ((1 - RECOVERY) * value, (1 + RECOVERY) * value) if p.lower <= x <= p.upper)
 
 
 def _between(u: float, lo: float, hi: float) -> float:

@@ -172,22 +172,23 @@ class DamageConfig(BaseModel):
         """beta = tau_r / f_s (1)."""
         return self.shear_retention_Pa / self.shear_limit_Pa
 
-    def band_width_m(self, element_size_m: float) -> float:
-        """Crack-band width h (m): the element size if regularised, else the fixed reference length."""
+    def band_width_m(self, element_size_m: float | np.ndarray) -> float | np.ndarray:
+        """Crack-band width h (m): the element size (per element on a non-uniform mesh) if regularised, else the
+        fixed reference length."""
         return element_size_m if self.regularise else self.reference_length_m
 
     def max_band_width_m(self, E_Pa: float, strength_scale: float = 1.0) -> float:
         """Widest band 2 E G_f / f_t^2 (m) whose softening does not snap back."""
         return 2 * E_Pa * self.fracture_energy_J_per_m2 / (strength_scale * self.tensile_limit_Pa) ** 2
 
-    def softening_length(self, E_Pa: float, band_m: float, strength_scale=1.0) -> np.ndarray:
+    def softening_length(self, E_Pa: float, band_m: float | np.ndarray, strength_scale=1.0) -> np.ndarray:
         """kappa_f (1) = E G_f / (h f_t^2) - 1/2 per point, f_t scaled by ``strength_scale``."""
         ft = self.tensile_limit_Pa * np.asarray(strength_scale, dtype=float)
         kf = E_Pa * self.fracture_energy_J_per_m2 / (band_m * ft**2) - 0.5
         if np.any(kf <= 0):
             worst = float(np.max(ft))
             raise DamageInputError(
-                f"crack band h = {band_m:g} m is too wide for fracture_energy_J_per_m2 = "
+                f"crack band h = {float(np.max(band_m)):g} m is too wide for fracture_energy_J_per_m2 = "
                 f"{self.fracture_energy_J_per_m2:g} J/m^2 and tensile_limit_Pa = {worst:g} Pa: the softening "
                 f"would snap back (need h < 2 E G_f / f_t^2 = {2 * E_Pa * self.fracture_energy_J_per_m2 / worst**2:g} m); "
                 "refine the mesh, raise the fracture energy or lower the reference length")

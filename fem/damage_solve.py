@@ -83,7 +83,7 @@ from .damage import (
     effective_stress,
     loading_index,
 )
-from .elasticity import ElasticSystem
+from .elasticity import ElasticSystem, _translates_of_first
 from .linsolve import SolverError, resolve_method
 from .params import PLATEN_CONDITIONS
 from .platens import ContactFaces, normal_prescription, rigid_mode_support
@@ -175,10 +175,7 @@ class GaussPointOperator:
 
 def _translates(system: ElasticSystem) -> bool:
     """Whether every element of the mesh is a translate of element 0 (a uniform tensor mesh)."""
-    mesh = system.cube.mesh
-    corners = mesh.p[:, mesh.t]
-    offsets = corners - corners[:, :1]
-    return bool(np.allclose(offsets, offsets[:, :, :1], rtol=0.0, atol=1e-9 * float(np.ptp(mesh.p))))
+    return _translates_of_first(system.cube.mesh)
 
 
 @dataclass

@@ -10,7 +10,7 @@ from compare import effects as fx
 from compare import twins
 from compare.basemodels import CurveBase
 from compare.diagnose import Candidate, Case, _grid_minima, analyse, fit
-from compare.features import BY_NAME, Curve, features, residuals
+from compare.features import BY_NAME, Curve, features, misfit, residuals
 
 H, A = 0.05, 0.0025
 
@@ -29,7 +29,7 @@ def test_scatter_adds_to_the_resolution_in_quadrature():
     scale = BY_NAME["peak_stress_Pa"].scale
     with_scatter = residuals(sim, lab, scatter={"peak_stress_Pa": 2 * scale})["peak_stress_Pa"]
     assert with_scatter == pytest.approx(plain / math.sqrt(5.0), rel=1e-9)
-    assert residuals(sim, lab, scatter={})["E_sec50_Pa"] == residuals(sim, lab)["E_sec50_Pa"]
+    assert misfit(sim, lab, ("peak_stress_Pa",), {"peak_stress_Pa": 2 * scale}) == pytest.approx(with_scatter**2)
 
 
 def test_table_scatter_recovers_independent_scatter_and_ignores_a_linear_trend():
@@ -49,6 +49,12 @@ def test_grid_minima_are_the_local_minima_lowest_first():
     assert _grid_minima(np.array([3.0, 1.0, 2.0, 0.0, 5.0])) == [3, 1]
     cost = np.array([[5.0, 4.0, 5.0], [4.0, 9.0, 4.0], [5.0, 0.5, 5.0]])
     assert _grid_minima(cost) == [7, 1, 3, 5]
+
+
+def test_a_plateau_of_the_scan_is_one_minimum_at_its_centre():
+    assert _grid_minima(np.array([9.0, 9.0, 1.0, 1.0, 1.0, 1.0, 1.0, 9.0, 9.0, 0.9, 9.0])) == [9, 4, 0]
+    assert _grid_minima(np.full(21, 30.0)) == [10]  # a feature lost everywhere: one start, not the lower bound
+    assert _grid_minima(np.array([2.0, np.nan, 1.0, 3.0])) == [2, 0]
 
 
 def test_fit_finds_a_narrow_global_minimum_away_from_the_starts_of_a_local_fit():
@@ -112,7 +118,7 @@ def test_packing_twin_is_another_specimen_without_an_effect(tmp_path):
     maker = twins.TwinMaker(tmp_path, progress=lambda _: None)
     base, twin, truth = maker.make("dem_packing", 0, np.zeros(2))
     assert truth == {} and twins.TRUE_EFFECT["dem_packing"] == "none"
-    assert base.config.seed == 1 and twins.PACKING_SEED != 1
+    assert base.config.seed == 1 and not base.own_packing  # its scatter holds the packing's
     a, b = features(base.curve0), features(twin)
     assert a["peak_stress_Pa"] != b["peak_stress_Pa"]  # another packing, another specimen
     assert twin.meta == base.curve0.meta
@@ -155,3 +161,8 @@ def test_a_dem_model_of_its_own_packing_leaves_the_packing_scatter_out(monkeypat
     assert own.scatter() == {"peak_stress_Pa": 0.02, "E_sec50_Pa": 0.01}
     assert record.scatter()["peak_stress_Pa"] == pytest.approx(math.hypot(0.02, 0.1))
     assert CurveBase(peaked(), "measured").scatter() is None
+
+
+def test_bracket_keeps_only_values_inside_the_range():
+    assert twins.bracket(fx.HETEROGENEITY, 0.3) == pytest.approx((0.27, 0.33))
+    assert twins.bracket(fx.HETEROGENEITY, 0.58) == pytest.approx((0.522,))  # 0.638 lies beyond the upper 0.6
