@@ -120,7 +120,7 @@ def paragraph(summaries: dict[str, dict]) -> str:
         f"{onset['nominal_stress_Pa'] / 1e6:.1f} MPa nominal"
         + (", as the paper found at its eight corners (the laterally held contact faces make those edges stress "
            "singularities)." if onset["first_point_element_class"] == "corner" else
-           f", not at the corners the paper names."),
+           ", not at the corners the paper names."),
         f"At the peak ({paper['peak']['nominal_stress_Pa'] / 1e6:.1f} MPa) it has spread with "
         f"{_spread(paper['peak']['zones'])}; at the end ({paper['end']['fraction_of_peak']:.0%} of the peak, "
         f"{paper['end']['stop_reason']}) with {_spread(paper['end']['zones'])}: {_where(paper['end']['zones'])}"
