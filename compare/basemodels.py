@@ -85,6 +85,9 @@ class ElasticBase:
     def scatter(self) -> None:
         """A linear-elastic FEM solution repeats itself exactly: no realisation scatter (None)."""
 
+    def shared_scatter(self) -> dict:
+        return {}
+
 
 @dataclass
 class CurveBase:
@@ -102,6 +105,7 @@ class CurveBase:
     """The records are this DEM run's own packing with an effect (synthetic twins): the packing scatter does not
     apply to them, only the steps of the response tables."""
     _scatter: dict | None = field(default=None, init=False, repr=False)
+    _shared: dict = field(default_factory=dict, init=False, repr=False)
 
     def scatter(self) -> dict | None:
         """The DEM's scatter per feature (computed once): the roughness of all its response tables
@@ -118,19 +122,47 @@ class CurveBase:
             packing = {} if self.own_packing else fx.packing_scatter(
                 self.config, self.table_folder, self.backend or Backend("serial"), self.progress)
             self._scatter = {n: math.hypot(rough.get(n, 0.0), packing.get(n, 0.0)) for n in set(rough) | set(packing)}
+            self._shared = {n: d / math.sqrt(2.0) for n, d in packing.items()}
         return self._scatter
+
+    def shared_scatter(self) -> dict:
+        """The part of ``scatter`` common to every record compared with this model (1, per feature): the model
+        packing's own departure from the material's mean, packing difference / sqrt(2) (a record's difference
+        from the model is its own departure minus the model's, each of that spread). Records of several
+        specimens against one packing are correlated through it (``compare.diagnose.residual_maps``); none for
+        the model's own packing."""
+        self.scatter()
+        return self._shared
 
     def table(self, effect: fx.Effect) -> fx.CurveTable:
         """The DEM response table of ``effect`` (runs cached in ``table_folder``)."""
         if effect.name not in self.tables:
-            from .runs import Backend
-
             grid = fx.DEM_GRIDS[effect.name]
-            configs = [fx.diagnosis_config(self.config).model_copy(update=effect.dem_overrides(v)) for v in grid]
-            runs = fx.dem_runs(configs, self.table_folder, self.backend or Backend("serial"), self.progress)
-            curves = [replace(fx.run_curve(r), meta=dict(self.curve0.meta)) for r in runs]
+            curves = self.reruns(effect, grid, self.progress)
             self.tables[effect.name] = fx.CurveTable(np.array(grid), curves, log=effect.params[0].log)
         return self.tables[effect.name]
+
+    def reruns(self, effect: fx.Effect, values, progress=None) -> list[Curve]:
+        """The DEM re-run with ``effect`` at each of ``values`` (cached in ``table_folder``), as the diagnosis
+        runs it (``compare.effects.diagnosis_config``)."""
+        from .runs import Backend
+
+        configs = [fx.diagnosis_config(self.config).model_copy(update=effect.dem_overrides(v)) for v in values]
+        runs = fx.dem_runs(configs, self.table_folder, self.backend or Backend("serial"),
+                           progress or (lambda _: None))
+        return [replace(fx.run_curve(r), meta=dict(self.curve0.meta)) for r in runs]
+
+    def resimulate(self, effect: fx.Effect, value: float) -> None:
+        """Add the DEM run at ``value`` to the response table of ``effect``: there the table is the DEM itself,
+        not an interpolation between its neighbours (a small specimen's response moves in steps between them).
+        The scatter stays that of the table's grid (``scatter``, fixed before the table grows)."""
+        self.scatter()
+        table = self.table(effect)
+        if np.any(table.values == value):
+            return
+        curve = self.reruns(effect, [value])[0]
+        self.tables[effect.name] = fx.CurveTable(np.append(table.values, value), [*table.curves, curve],
+                                                 log=table.log)
 
     def curve(self, resim: list, E_Pa: float | None = None, ucs_Pa: float | None = None, exact: bool = False) -> Curve:
         if not resim:

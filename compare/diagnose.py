@@ -174,16 +174,46 @@ def predict(case: Case, candidate: Candidate, values: dict, E: float | None = No
     return curve
 
 
-def case_residual_map(case: Case, model: Curve) -> dict[str, float]:
+def case_residual_map(case: Case, model: Curve, scatter: dict | None = None) -> dict[str, float]:
     """Residual of each of the case's compared features (``PENALTY`` for one the model does not have), in the
-    features' resolutions with the model's own scatter (``residuals``)."""
-    got = residuals(features(model), case.lab_features, case.use, case.base.scatter())
+    features' resolutions with the model's own scatter (``residuals``; ``scatter``: in place of its own)."""
+    got = residuals(features(model), case.lab_features, case.use,
+                    case.base.scatter() if scatter is None else scatter)
     return {name: got.get(name, PENALTY) for name in case.use}
 
 
-def case_residuals(case: Case, model: Curve) -> np.ndarray:
-    """``case_residual_map`` as a vector in the order of ``case.use``."""
-    return np.array(list(case_residual_map(case, model).values()))
+def residual_maps(cases: list[Case], models: list[Curve]) -> list[dict[str, float]]:
+    """``case_residual_map`` of each case against its model curve, whitened where several records are compared
+    with one DEM packing: their residuals share that packing's own departure (``CurveBase.shared_scatter``, b
+    per feature), so they are correlated, covariance a I + b 11' with a the rest of each residual's variance
+    (resolution, table steps, the specimen's own departure). For the n records of one packing with residuals
+    z_i (normalised by sqrt(a)) the whitened ones are z_i - k mean(z), k = 1 - sqrt(a / (a + n b)): their sum
+    of squares is the generalised least-squares misfit z' (I + (b/a) 11')^-1 z, so n records are not counted as
+    n independent looks at the packing offset. One record gets z / sqrt(1 + b/a), the independent residual."""
+    maps = [None] * len(cases)
+    groups: dict[str, list[int]] = {}
+    for i, c in enumerate(cases):
+        shared = c.base.shared_scatter()
+        if shared:
+            groups.setdefault(c.base.config.model_dump_json(), []).append(i)
+        else:
+            maps[i] = case_residual_map(c, models[i])
+    for members in groups.values():
+        shared = cases[members[0]].base.shared_scatter()
+        total = cases[members[0]].base.scatter()
+        own = {n: math.sqrt(max(total.get(n, 0.0) ** 2 - shared.get(n, 0.0) ** 2, 0.0)) for n in total}
+        for i in members:
+            maps[i] = case_residual_map(cases[i], models[i], own)
+        for name in {n for i in members for n in maps[i]}:
+            real = [i for i in members if name in maps[i] and maps[i][name] != PENALTY]
+            if name not in shared or not real:
+                continue
+            a = BY_NAME[name].scale ** 2 + own.get(name, 0.0) ** 2
+            k = 1.0 - math.sqrt(a / (a + len(real) * shared[name] ** 2))
+            mean = sum(maps[i][name] for i in real) / len(real)
+            for i in real:
+                maps[i][name] -= k * mean
+    return maps
 
 
 # ---------------------------------------------------------------------------------------------- fitting
@@ -259,7 +289,8 @@ class _Problem:
 
     def residuals(self, u: np.ndarray) -> np.ndarray:
         values = self.values(u)
-        out = [case_residuals(c, predict(c, self.candidate, values, *self.nuisance(u, c))) for c in self.cases]
+        models = [predict(c, self.candidate, values, *self.nuisance(u, c)) for c in self.cases]
+        out = [list(m.values()) for m in residual_maps(self.cases, models)]
         return np.concatenate(out) if out else np.zeros(0)
 
     def sparsity(self):
@@ -350,11 +381,9 @@ def fit(cases: list[Case], candidate: Candidate, theta: dict | None = None, hint
                 best = (cost, u, problem, sol)
     cost, u, problem, sol = best
     values = problem.values(u)
-    per_case, nuisance = {}, {}
-    for c in cases:
-        E, ucs = problem.nuisance(u, c)
-        per_case[c.key] = case_residual_map(c, predict(c, candidate, values, E, ucs))
-        nuisance[c.key] = {"E_Pa": E, "ucs_Pa": ucs}
+    nuisance = {c.key: dict(zip(("E_Pa", "ucs_Pa"), problem.nuisance(u, c))) for c in cases}
+    models = [predict(c, candidate, values, nuisance[c.key]["E_Pa"], nuisance[c.key]["ucs_Pa"]) for c in cases]
+    per_case = {c.key: m for c, m in zip(cases, residual_maps(cases, models))}
     out = Fit(candidate, values, cost, int(sum(problem.rows)), per_case, nuisance,
               n_nuisance=problem.size - len(problem.theta))
     if uncertainty and theta is None and problem.theta and sol is not None:
@@ -523,6 +552,13 @@ def rank(cases: list[Case], effects: list[fx.Effect], progress: Callable[[str], 
                 hints = [{**fa, **fb}, {**fa, **_neutral(b, fb)}, {**_neutral(a, fa), **fb}]
                 fits[name] = credit(fit(cases, Candidate((a, b)), hints=hints), base)
                 progress(f"  {name}: misfit {base.chi2:.4g} -> {fits[name].chi2:.4g}")
+    return {**criterion(fits), "fits": fits}
+
+
+def criterion(fits: dict) -> dict:
+    """Scores of the candidates ``fits`` (the BIC of the module docstring, with its over-dispersion c); the
+    parameters' standard errors are scaled by sqrt(c) in place once the fits are final (``scale``)."""
+    base = fits["none"]
     n = base.n
     k_max = max(f.candidate.k for f in fits.values())
     chi2_min = min(f.chi2 for f in fits.values())
@@ -537,6 +573,12 @@ def rank(cases: list[Case], effects: list[fx.Effect], progress: Callable[[str], 
                         "(the declared resolutions of the features taken as the records' scatter)")
     bic = {k: f.chi2 / dispersion + f.candidate.k * math.log(max(n, 1)) for k, f in fits.items()}
     scores = {k: bic["none"] - v for k, v in bic.items()}
+    return {"scores": scores, "bic": bic, "dispersion": dispersion, "n": n, "dof": dof,
+            "n_nuisance": base.n_nuisance, "messages": messages}
+
+
+def scale_uncertainty(fits: dict, dispersion: float) -> None:
+    """The standard errors and covariances of the final fits times the over-dispersion (c (J'J)^-1)."""
     for f in fits.values():
         if f.cov is not None:
             f.cov = f.cov * dispersion
@@ -544,8 +586,46 @@ def rank(cases: list[Case], effects: list[fx.Effect], progress: Callable[[str], 
             for p in f.sigma[e]:
                 if f.sigma[e][p] is not None:
                     f.sigma[e][p] *= math.sqrt(dispersion)
-    return {"fits": fits, "scores": scores, "bic": bic, "dispersion": dispersion, "n": n, "dof": dof,
-            "n_nuisance": base.n_nuisance, "messages": messages}
+
+
+# ---------------------------------------------------------------------------------------------- DEM check
+
+
+def dem_bases(cases: list[Case], effect: fx.Effect) -> list[CurveBase]:
+    """The distinct DEM models of ``cases`` that re-simulate ``effect`` (a response table of DEM runs)."""
+    out = []
+    if effect.name not in fx.DEM_GRIDS:
+        return out
+    for c in cases:
+        b = c.base
+        if isinstance(b, CurveBase) and b.kind == "dem" and b.config is not None and all(b is not o for o in out):
+            out.append(b)
+    return out
+
+
+def dem_check(cases: list[Case], f: Fit, base: Fit) -> Fit | None:
+    """The candidate ``f`` with DEM runs at its fitted values in place of its response tables' interpolation
+    (``CurveBase.resimulate``; the specimens' moduli and strengths refitted): its misfit is then that of the DEM
+    itself. None where the candidate has no DEM effect. The tables are left as they were.
+
+    Between its runs a DEM table is an interpolation, and a small specimen's response moves in steps there, so
+    the run can fit worse than the table promised. The fit itself stays on the table: refitting on tables grown
+    by such runs (a secant search on the DEM itself) was tried and recovered the twins' parameters less often
+    (heterogeneity 75 % within 10 % against 85 %, platen friction 40 % against 45 %, loading rate 45 % against
+    60 %): the rugged response of one packing traps such a search, the interpolation smooths it."""
+    dem = [(e, dem_bases(cases, e)) for e in f.candidate.effects]
+    dem = [(e, b) for e, b in dem if b]
+    if not dem:
+        return None
+    kept = [(b, dict(b.tables)) for _, bases in dem for b in bases]
+    try:
+        for e, bases in dem:
+            for b in bases:
+                b.resimulate(e, f.values[e.name][e.params[0].name])
+        return credit(fit(cases, f.candidate, theta=f.values), base)
+    finally:  # the tables as they were: a model shared by several diagnoses (twins) answers each alike
+        for b, tables in kept:
+            b.tables = tables
 
 
 # ---------------------------------------------------------------------------------------------- held out
@@ -602,6 +682,7 @@ def analyse(cases: list[Case], train: list[str] | None = None, allowed: list[str
              f"candidates {', '.join(e.name for e in effects)}")
     ranking = rank(train_cases, effects, progress)
     fits, scores = ranking["fits"], ranking["scores"]
+    scale_uncertainty(fits, ranking["dispersion"])
     base = fits["none"]
     ordered = sorted((k for k in fits if k != "none"), key=lambda k: -scores[k])
     if uncertainty and len(train_cases) >= BOOTSTRAP_MIN and ordered and scores[ordered[0]] >= threshold:
@@ -616,6 +697,20 @@ def analyse(cases: list[Case], train: list[str] | None = None, allowed: list[str
         candidates.append(_candidate_entry(f, base, scores[k], ranking["bic"][k], cross.get(k)))
     verdict, messages = _verdict(candidates, fits, scores, threshold, train_cases)
     messages = ranking["messages"] + messages
+    checked = dem_check(train_cases, fits[ordered[0]], base) if ordered and scores[ordered[0]] > 0 else None
+    if checked is not None:
+        k = ordered[0]
+        score = ranking["bic"]["none"] - (checked.chi2 / ranking["dispersion"]
+                                          + checked.candidate.k * math.log(max(ranking["n"], 1)))
+        candidates[0]["dem_run"] = {
+            "at": {e.name: checked.values[e.name] for e in checked.candidate.effects if e.name in fx.DEM_GRIDS},
+            "misfit_after": checked.chi2, "score": score,
+            "note": "the DEM run at the fitted values in place of its table's interpolation (dem_check)"}
+        if scores[k] >= threshold > score:
+            messages.append(f"a DEM run at the fitted values of {k} fits worse than its response table promised "
+                            f"(misfit {checked.chi2:.4g} against {fits[k].chi2:.4g}, score {score:.3g} below "
+                            f"{threshold:g}): the DEM's own steps between the table's runs are as large as the "
+                            "effect; more specimens (records and packings) would tell")
     best = fits[candidates[0]["effect"]] if candidates and verdict["diagnosed"] else None
     where = _where(train_cases, base)
     return {

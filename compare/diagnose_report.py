@@ -177,6 +177,11 @@ def page(data: dict, files: dict) -> str:
     skipped = "".join(f"<li>{html.escape(s['record'])}: {html.escape(s['reason'])}</li>"
                       for s in data["skipped_records"]) or "<li>none</li>"
     crit = data["criterion"]
+    run = data["candidates"][0].get("dem_run") if data["candidates"] else None
+    dem_run = (f"<p><b>DEM run at the fit:</b> {html.escape(data['candidates'][0]['effect'])} re-simulated at "
+               + ", ".join(f"{html.escape(p)} = {_fmt(x)}" for vals in run["at"].values() for p, x in vals.items())
+               + f": misfit after {_fmt(run['misfit_after'])} (the table's interpolation: "
+               f"{_fmt(data['candidates'][0]['misfit_after'])}), score {_fmt(run['score'])}.</p>") if run else ""
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>Sim-to-real diagnosis</title>
 <style>body{{font-family:sans-serif;max-width:1200px;margin:1em auto;padding:0 1em}}
@@ -202,6 +207,7 @@ over-dispersion c = {_fmt(crit['overdispersion_c'])}; diagnosed from {_fmt(crit[
          'held-out E specimen vs extensometer / XML', 'score',
          'features moved outside its signature (not credited)'], cands)}
 {held_notes}
+{dem_run}
 <img src="{files['scores']}" alt="scores">
 <h2>3. How far it shrinks: curves before and after</h2>
 <img src="{files['curves']}" alt="curves before and after">

@@ -9,7 +9,7 @@ import pytest
 from compare import effects as fx
 from compare import twins
 from compare.basemodels import CurveBase
-from compare.diagnose import Candidate, Case, _grid_minima, analyse, fit
+from compare.diagnose import Candidate, Case, _grid_minima, analyse, fit, residual_maps
 from compare.features import BY_NAME, Curve, features, misfit, residuals
 
 H, A = 0.05, 0.0025
@@ -166,3 +166,68 @@ def test_a_dem_model_of_its_own_packing_leaves_the_packing_scatter_out(monkeypat
 def test_bracket_keeps_only_values_inside_the_range():
     assert twins.bracket(fx.HETEROGENEITY, 0.3) == pytest.approx((0.27, 0.33))
     assert twins.bracket(fx.HETEROGENEITY, 0.58) == pytest.approx((0.522,))  # 0.638 lies beyond the upper 0.6
+
+
+def test_dem_check_replaces_the_tables_interpolation_by_the_dem_run(monkeypatch):
+    """A DEM whose response has a bump of +3 % on the stresses at cov = 0.34, between the table's runs at 0.3
+    and 0.375 (where it is nil): a record equal to the table's interpolation at 0.34 is fitted there exactly,
+    but the DEM run at the fitted value carries the bump. ``dem_check`` gives that run's misfit, and the
+    diagnosis says the run does not confirm the table: the effect (-2.9 % on the stresses) is as large as the
+    DEM's step."""
+    from compare.sweeps import base_config
+
+    def response(cov: float) -> Curve:
+        return peaked(1.0 - 0.085 * cov + 0.03 * math.exp(-(((cov - 0.34) / 0.01) ** 2)))
+
+    ran = []
+
+    def runs(configs, folder, backend, progress):
+        ran.extend(c.bond_strength_cov for c in configs)
+        return [_run(response(c.bond_strength_cov)) for c in configs]
+
+    monkeypatch.setattr(fx, "dem_runs", runs)
+    base = CurveBase(response(0.0), "dem", base_config("quick", seed=1), own_packing=True)
+    lab = base.table(fx.HETEROGENEITY)(0.34)
+    case = Case("twin", lab, base, ("E_tan50_Pa", "E_sec50_Pa", "peak_stress_Pa", "strain_at_peak"))
+    result = analyse([case], allowed=["heterogeneity"], progress=lambda _: None, held=False, uncertainty=False)
+    top = result["candidates"][0]
+    fitted = top["params"]["bond_strength_cov"]["value"]
+    assert fitted == pytest.approx(0.34, abs=2e-3) and top["misfit_after"] < 0.01
+    assert ran[-1] == fitted  # the check ran the DEM at the fitted value
+    expected = misfit(features(response(fitted)), features(lab), case.use, base.scatter())
+    assert expected > 20.0  # the bump: 3 % on the peak and moduli at 1 % resolution
+    # the table holds the run resampled on its shape grid (compare.effects.SHAPE_POINTS): equal to 1 %
+    assert top["dem_run"]["misfit_after"] == pytest.approx(expected, rel=0.01)
+    assert top["dem_run"]["score"] < result["criterion"]["threshold"] <= top["score"]
+    assert any("fits worse than its response table promised" in m for m in result["messages"])
+
+
+def test_records_of_one_packing_are_whitened_by_their_shared_offset(monkeypatch):
+    """Three records against one DEM packing (packing difference P = 10 % on the peak, table steps 2 %, declared
+    resolution 1 %): the sum of their squared residuals is the generalised least-squares misfit e' C^-1 e with
+    C = a I + b 11', b = P^2 / 2 the model packing's own departure, a the rest (numpy's solve); one record keeps
+    its independent residual e / sqrt(1 % ^2 + 2 % ^2 + P^2); on the model's own packing nothing is shared."""
+    from compare.sweeps import base_config
+
+    monkeypatch.setattr(fx, "packing_scatter", lambda *a: {"peak_stress_Pa": 0.1})
+    monkeypatch.setattr(fx, "table_scatter", lambda tables: {"peak_stress_Pa": 0.02})
+    config = base_config("quick", seed=1)
+
+    def case(scale: float, own: bool = False) -> Case:
+        base = CurveBase(peaked(), "dem", config, tables=dict.fromkeys(fx.DEM_GRIDS), own_packing=own)
+        return Case(f"record {scale}", peaked(scale), base, ("peak_stress_Pa",))
+
+    scales = [1.05, 0.98, 1.10]
+    cases = [case(x) for x in scales]
+    e = np.array([(1.0 - x) / x for x in scales])  # (model - record) / record peak
+    a, b = 0.01**2 + 0.02**2 + 0.1**2 / 2, 0.1**2 / 2
+    gls = float(e @ np.linalg.solve(a * np.eye(3) + b * np.ones((3, 3)), e))
+    maps = residual_maps(cases, [peaked()] * 3)
+    assert sum(m["peak_stress_Pa"] ** 2 for m in maps) == pytest.approx(gls, rel=1e-9)
+    # three records alike: the model's offset seen once, 3 e^2 / (a + 3 b), not three times, 3 e^2 / (a + b)
+    same = residual_maps([case(1.05) for _ in range(3)], [peaked()] * 3)
+    assert sum(m["peak_stress_Pa"] ** 2 for m in same) == pytest.approx(3 * e[0] ** 2 / (a + 3 * b), rel=1e-9)
+    one = residual_maps(cases[:1], [peaked()])[0]["peak_stress_Pa"]
+    assert one == pytest.approx(e[0] / math.sqrt(0.01**2 + 0.02**2 + 0.1**2), rel=1e-9)
+    own = residual_maps([case(x, own=True) for x in scales], [peaked()] * 3)
+    assert [m["peak_stress_Pa"] for m in own] == pytest.approx(list(e / math.hypot(0.01, 0.02)), rel=1e-9)
