@@ -122,15 +122,16 @@ class CurveBase:
             packing = {} if self.own_packing else fx.packing_scatter(
                 self.config, self.table_folder, self.backend or Backend("serial"), self.progress)
             self._scatter = {n: math.hypot(rough.get(n, 0.0), packing.get(n, 0.0)) for n in set(rough) | set(packing)}
-            self._shared = {n: d / math.sqrt(2.0) for n, d in packing.items()}
+            self._shared = {n: math.hypot(rough.get(n, 0.0), packing.get(n, 0.0) / math.sqrt(2.0))
+                            for n in self._scatter}
         return self._scatter
 
     def shared_scatter(self) -> dict:
-        """The part of ``scatter`` common to every record compared with this model (1, per feature): the model
-        packing's own departure from the material's mean, packing difference / sqrt(2) (a record's difference
-        from the model is its own departure minus the model's, each of that spread). Records of several
-        specimens against one packing are correlated through it (``compare.diagnose.residual_maps``); none for
-        the model's own packing."""
+        """The part of ``scatter`` common to every record compared with this model (1, per feature): the
+        steps of its response tables (every record meets the same model curve) and the model packing's own
+        departure from the material's mean, packing difference / sqrt(2) (a record's difference from the model
+        is its own departure minus the model's, each of that spread), in quadrature. Records compared with one
+        packing are correlated through it (``compare.diagnose.residual_maps``)."""
         self.scatter()
         return self._shared
 
@@ -158,7 +159,7 @@ class CurveBase:
         The scatter stays that of the table's grid (``scatter``, fixed before the table grows)."""
         self.scatter()
         table = self.table(effect)
-        if np.any(table.values == value):
+        if np.any(np.isclose(table.values, value, rtol=1e-9, atol=0.0)):
             return
         curve = self.reruns(effect, [value])[0]
         self.tables[effect.name] = fx.CurveTable(np.append(table.values, value), [*table.curves, curve],

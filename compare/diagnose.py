@@ -184,9 +184,10 @@ def case_residual_map(case: Case, model: Curve, scatter: dict | None = None) -> 
 
 def residual_maps(cases: list[Case], models: list[Curve]) -> list[dict[str, float]]:
     """``case_residual_map`` of each case against its model curve, whitened where several records are compared
-    with one DEM packing: their residuals share that packing's own departure (``CurveBase.shared_scatter``, b
-    per feature), so they are correlated, covariance a I + b 11' with a the rest of each residual's variance
-    (resolution, table steps, the specimen's own departure). For the n records of one packing with residuals
+    with one DEM packing: their residuals share the model's own error (``CurveBase.shared_scatter``, b per
+    feature: its table's steps and its packing's departure), so they are correlated, covariance a I + b 11'
+    with a the rest of each residual's variance (resolution, the specimen's own departure). For the n records
+    of one packing with residuals
     z_i (normalised by sqrt(a)) the whitened ones are z_i - k mean(z), k = 1 - sqrt(a / (a + n b)): their sum
     of squares is the generalised least-squares misfit z' (I + (b/a) 11')^-1 z, so n records are not counted as
     n independent looks at the packing offset. One record gets z / sqrt(1 + b/a), the independent residual."""
@@ -557,7 +558,7 @@ def rank(cases: list[Case], effects: list[fx.Effect], progress: Callable[[str], 
 
 def criterion(fits: dict) -> dict:
     """Scores of the candidates ``fits`` (the BIC of the module docstring, with its over-dispersion c); the
-    parameters' standard errors are scaled by sqrt(c) in place once the fits are final (``scale``)."""
+    parameters' standard errors are scaled by sqrt(c) once the fits are final (``scale_uncertainty``)."""
     base = fits["none"]
     n = base.n
     k_max = max(f.candidate.k for f in fits.values())
@@ -603,10 +604,11 @@ def dem_bases(cases: list[Case], effect: fx.Effect) -> list[CurveBase]:
     return out
 
 
-def dem_check(cases: list[Case], f: Fit, base: Fit) -> Fit | None:
+def dem_check(cases: list[Case], f: Fit, base: Fit) -> Fit | list[str] | None:
     """The candidate ``f`` with DEM runs at its fitted values in place of its response tables' interpolation
     (``CurveBase.resimulate``; the specimens' moduli and strengths refitted): its misfit is then that of the DEM
-    itself. None where the candidate has no DEM effect. The tables are left as they were.
+    itself. None where the candidate has no DEM effect; the names of the compared features the run does not
+    have (it stopped early, say) where it lost some. The tables are left as they were.
 
     Between its runs a DEM table is an interpolation, and a small specimen's response moves in steps there, so
     the run can fit worse than the table promised. The fit itself stays on the table: refitting on tables grown
@@ -619,9 +621,15 @@ def dem_check(cases: list[Case], f: Fit, base: Fit) -> Fit | None:
         return None
     kept = [(b, dict(b.tables)) for _, bases in dem for b in bases]
     try:
+        lost = set()
         for e, bases in dem:
+            value = f.values[e.name][e.params[0].name]
             for b in bases:
-                b.resimulate(e, f.values[e.name][e.params[0].name])
+                b.resimulate(e, value)
+                got = features(b.table(e)(value))
+                lost |= {n for c in cases if c.base is b for n in c.use if got.get(n) is None}
+        if lost:
+            return sorted(lost)
         return credit(fit(cases, f.candidate, theta=f.values), base)
     finally:  # the tables as they were: a model shared by several diagnoses (twins) answers each alike
         for b, tables in kept:
@@ -698,7 +706,11 @@ def analyse(cases: list[Case], train: list[str] | None = None, allowed: list[str
     verdict, messages = _verdict(candidates, fits, scores, threshold, train_cases)
     messages = ranking["messages"] + messages
     checked = dem_check(train_cases, fits[ordered[0]], base) if ordered and scores[ordered[0]] > 0 else None
-    if checked is not None:
+    if isinstance(checked, list):
+        candidates[0]["dem_run"] = {"lost_features": checked, "misfit_after": None, "score": None}
+        messages.append(f"a DEM run at the fitted values of {ordered[0]} does not have {', '.join(checked)}: its "
+                        "misfit there is not known (the table's runs all have them)")
+    elif checked is not None:
         k = ordered[0]
         score = ranking["bic"]["none"] - (checked.chi2 / ranking["dispersion"]
                                           + checked.candidate.k * math.log(max(ranking["n"], 1)))
@@ -942,7 +954,7 @@ def _where(cases: list[Case], base: Fit) -> dict:
     for c in cases:
         model = predict(c, Candidate(()), {}, base.nuisance[c.key]["E_Pa"], base.nuisance[c.key]["ucs_Pa"])
         sim = features(model)
-        res = base.per_case[c.key]
+        res = case_residual_map(c, model)  # the record's own residuals (not whitened with other records)
         per_record[c.key] = {
             "features": {n: {"lab": c.lab_features.get(n), "sim": sim.get(n), "residual": res.get(n),
                              "unit": BY_NAME[n].unit, "phase": BY_NAME[n].phase}
@@ -954,7 +966,9 @@ def _where(cases: list[Case], base: Fit) -> dict:
     total = base.per_feature()
     merged = {n: math.sqrt(v) for n, v in total.items()}
     return {"misfit": base.chi2, "per_feature_misfit": total, "phase_shares": phase_shares(merged),
-            "phases": list(PHASES), "records": per_record}
+            "phases": list(PHASES), "records": per_record,
+            "note": "records' residuals each against the model alone; the misfit and its per-feature sums are "
+                    "whitened where records share one DEM packing (compare.diagnose.residual_maps)"}
 
 
 # ---------------------------------------------------------------------------------------------- lab records

@@ -178,6 +178,7 @@ def page(data: dict, files: dict) -> str:
                       for s in data["skipped_records"]) or "<li>none</li>"
     crit = data["criterion"]
     run = data["candidates"][0].get("dem_run") if data["candidates"] else None
+    run = run if run and run.get("misfit_after") is not None else None
     dem_run = (f"<p><b>DEM run at the fit:</b> {html.escape(data['candidates'][0]['effect'])} re-simulated at "
                + ", ".join(f"{html.escape(p)} = {_fmt(x)}" for vals in run["at"].values() for p, x in vals.items())
                + f": misfit after {_fmt(run['misfit_after'])} (the table's interpolation: "

@@ -9,7 +9,7 @@ import pytest
 from compare import effects as fx
 from compare import twins
 from compare.basemodels import CurveBase
-from compare.diagnose import Candidate, Case, _grid_minima, analyse, fit, residual_maps
+from compare.diagnose import PENALTY, Candidate, Case, _grid_minima, analyse, fit, residual_maps
 from compare.features import BY_NAME, Curve, features, misfit, residuals
 
 H, A = 0.05, 0.0025
@@ -198,36 +198,55 @@ def test_dem_check_replaces_the_tables_interpolation_by_the_dem_run(monkeypatch)
     assert expected > 20.0  # the bump: 3 % on the peak and moduli at 1 % resolution
     # the table holds the run resampled on its shape grid (compare.effects.SHAPE_POINTS): equal to 1 %
     assert top["dem_run"]["misfit_after"] == pytest.approx(expected, rel=0.01)
+    c, n = result["criterion"]["overdispersion_c"], result["criterion"]["n_residuals"]
+    assert top["dem_run"]["score"] == pytest.approx(
+        top["misfit_before"] / c - (top["dem_run"]["misfit_after"] / c + math.log(n)), rel=1e-9)
     assert top["dem_run"]["score"] < result["criterion"]["threshold"] <= top["score"]
+    assert fitted not in base.table(fx.HETEROGENEITY).values  # the table is left as it was
     assert any("fits worse than its response table promised" in m for m in result["messages"])
 
 
 def test_records_of_one_packing_are_whitened_by_their_shared_offset(monkeypatch):
     """Three records against one DEM packing (packing difference P = 10 % on the peak, table steps 2 %, declared
     resolution 1 %): the sum of their squared residuals is the generalised least-squares misfit e' C^-1 e with
-    C = a I + b 11', b = P^2 / 2 the model packing's own departure, a the rest (numpy's solve); one record keeps
-    its independent residual e / sqrt(1 % ^2 + 2 % ^2 + P^2); on the model's own packing nothing is shared."""
+    C = a I + b 11' (numpy's solve), b = (2 %)^2 + P^2 / 2 what every record shares (the model's table steps and
+    its packing's own departure), a = (1 %)^2 + P^2 / 2 the rest; one record keeps its independent residual
+    e / sqrt(1 % ^2 + 2 % ^2 + P^2); on the model's own packing only the steps are shared."""
     from compare.sweeps import base_config
 
-    monkeypatch.setattr(fx, "packing_scatter", lambda *a: {"peak_stress_Pa": 0.1})
-    monkeypatch.setattr(fx, "table_scatter", lambda tables: {"peak_stress_Pa": 0.02})
-    config = base_config("quick", seed=1)
+    monkeypatch.setattr(fx, "packing_scatter", lambda *a: {"peak_stress_Pa": 0.1, "residual_strength_Pa": 0.1})
+    monkeypatch.setattr(fx, "table_scatter", lambda tables: {"peak_stress_Pa": 0.02, "residual_strength_Pa": 0.02})
 
-    def case(scale: float, own: bool = False) -> Case:
-        base = CurveBase(peaked(), "dem", config, tables=dict.fromkeys(fx.DEM_GRIDS), own_packing=own)
-        return Case(f"record {scale}", peaked(scale), base, ("peak_stress_Pa",))
+    def case(scale: float, own: bool = False, seed: int = 1, use=("peak_stress_Pa",)) -> Case:
+        base = CurveBase(peaked(), "dem", base_config("quick", seed=seed), tables=dict.fromkeys(fx.DEM_GRIDS),
+                         own_packing=own)
+        return Case(f"record {scale} {seed}", peaked(scale), base, use)
+
+    def gls(e, a, b):
+        return float(e @ np.linalg.solve(a * np.eye(len(e)) + b * np.ones((len(e), len(e))), e))
+
+    def total(maps):
+        return sum(m["peak_stress_Pa"] ** 2 for m in maps)
 
     scales = [1.05, 0.98, 1.10]
-    cases = [case(x) for x in scales]
     e = np.array([(1.0 - x) / x for x in scales])  # (model - record) / record peak
-    a, b = 0.01**2 + 0.02**2 + 0.1**2 / 2, 0.1**2 / 2
-    gls = float(e @ np.linalg.solve(a * np.eye(3) + b * np.ones((3, 3)), e))
-    maps = residual_maps(cases, [peaked()] * 3)
-    assert sum(m["peak_stress_Pa"] ** 2 for m in maps) == pytest.approx(gls, rel=1e-9)
-    # three records alike: the model's offset seen once, 3 e^2 / (a + 3 b), not three times, 3 e^2 / (a + b)
-    same = residual_maps([case(1.05) for _ in range(3)], [peaked()] * 3)
-    assert sum(m["peak_stress_Pa"] ** 2 for m in same) == pytest.approx(3 * e[0] ** 2 / (a + 3 * b), rel=1e-9)
-    one = residual_maps(cases[:1], [peaked()])[0]["peak_stress_Pa"]
+    a, b = 0.01**2 + 0.1**2 / 2, 0.02**2 + 0.1**2 / 2
+    assert total(residual_maps([case(x) for x in scales], [peaked()] * 3)) == pytest.approx(gls(e, a, b), rel=1e-9)
+    one = residual_maps([case(1.05)], [peaked()])[0]["peak_stress_Pa"]
     assert one == pytest.approx(e[0] / math.sqrt(0.01**2 + 0.02**2 + 0.1**2), rel=1e-9)
+    # three records alike: the model's error seen once, 3 e^2 / (a + 3 b), not three times, 3 e^2 / (a + b)
+    same = residual_maps([case(1.05) for _ in range(3)], [peaked()] * 3)
+    assert total(same) == pytest.approx(3 * e[0] ** 2 / (a + 3 * b), rel=1e-9)
     own = residual_maps([case(x, own=True) for x in scales], [peaked()] * 3)
-    assert [m["peak_stress_Pa"] for m in own] == pytest.approx(list(e / math.hypot(0.01, 0.02)), rel=1e-9)
+    assert total(own) == pytest.approx(gls(e, 0.01**2, 0.02**2), rel=1e-9)
+    # two packings (seeds) are two groups; a record whose model lost the feature keeps its penalty
+    mixed = residual_maps([case(1.05), case(0.98, seed=2), case(1.10)], [peaked()] * 3)
+    expected = gls(e[[0, 2]], a, b) + e[1] ** 2 / (a + b)
+    assert total(mixed) == pytest.approx(expected, rel=1e-9)
+    both = ("peak_stress_Pa", "residual_strength_Pa")
+    whole = peaked()
+    early = Curve(whole.strain[:205], whole.stress_Pa[:205], meta=dict(whole.meta))  # ends just past the peak
+    penalised = residual_maps([case(1.05, use=both), case(1.10, use=both)], [whole, early])
+    assert penalised[1]["residual_strength_Pa"] == PENALTY  # lost: not whitened, not counted in the mean
+    alone = residual_maps([case(1.05, use=both)], [whole])[0]["residual_strength_Pa"]
+    assert penalised[0]["residual_strength_Pa"] == pytest.approx(alone, rel=1e-9)
