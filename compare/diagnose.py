@@ -612,9 +612,10 @@ def dem_check(cases: list[Case], f: Fit, base: Fit) -> Fit | list[str] | None:
 
     Between its runs a DEM table is an interpolation, and a small specimen's response moves in steps there, so
     the run can fit worse than the table promised. The fit itself stays on the table: refitting on tables grown
-    by such runs (a secant search on the DEM itself) was tried and recovered the twins' parameters less often
-    (heterogeneity 75 % within 10 % against 85 %, platen friction 40 % against 45 %, loading rate 45 % against
-    60 %): the rugged response of one packing traps such a search, the interpolation smooths it."""
+    by such runs at the fitted values (a secant search on the DEM itself, up to 4 runs) was tried on the 20
+    twins per DEM effect and gave no consistent gain for three times the runs: heterogeneity recovered within
+    10 % in 75 % against 85 %, platen friction 50 % against 45 %, loading rate 65 % against 60 % (one packing's
+    rugged response traps such a search where the interpolation smooths it)."""
     dem = [(e, dem_bases(cases, e)) for e in f.candidate.effects]
     dem = [(e, b) for e, b in dem if b]
     if not dem:
