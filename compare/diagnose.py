@@ -187,10 +187,10 @@ def residual_maps(cases: list[Case], models: list[Curve]) -> list[dict[str, floa
     with one DEM packing: their residuals share the model's own error (``CurveBase.shared_scatter``, b per
     feature: its table's steps and its packing's departure), so they are correlated, covariance a I + b 11'
     with a the rest of each residual's variance (resolution, the specimen's own departure). For the n records
-    of one packing with residuals
-    z_i (normalised by sqrt(a)) the whitened ones are z_i - k mean(z), k = 1 - sqrt(a / (a + n b)): their sum
-    of squares is the generalised least-squares misfit z' (I + (b/a) 11')^-1 z, so n records are not counted as
-    n independent looks at the packing offset. One record gets z / sqrt(1 + b/a), the independent residual."""
+    of one packing with residuals z_i (normalised by sqrt(a)) the whitened ones are z_i - k mean(z),
+    k = 1 - sqrt(a / (a + n b)): their sum of squares is the generalised least-squares misfit
+    z' (I + (b/a) 11')^-1 z, so n records are not counted as n independent looks at the model's own error.
+    One record gets z / sqrt(1 + b/a), the independent residual. A lost feature (``PENALTY``) is left out."""
     maps = [None] * len(cases)
     groups: dict[str, list[int]] = {}
     for i, c in enumerate(cases):
