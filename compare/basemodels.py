@@ -154,8 +154,9 @@ class CurveBase:
         return [replace(fx.run_curve(r), meta=dict(self.curve0.meta)) for r in runs]
 
     def resimulate(self, effect: fx.Effect, value: float) -> None:
-        """Add the DEM run at ``value`` to the response table of ``effect``: there the table is the DEM itself,
-        not an interpolation between its neighbours (a small specimen's response moves in steps between them).
+        """Add the DEM run at ``value`` to the response table of ``effect``: there the table gives that run
+        (resampled on its shape grid, ``compare.effects.SHAPE_POINTS``), not an interpolation between its
+        neighbours (a small specimen's response moves in steps between them).
         The scatter stays that of the table's grid (``scatter``, fixed before the table grows)."""
         self.scatter()
         table = self.table(effect)
