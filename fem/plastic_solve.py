@@ -1,0 +1,287 @@
+"""Limit load of a specimen between platens with the Drucker-Prager perfectly plastic law (:mod:`fem.plasticity`).
+
+Discretisation: the trilinear hexahedra and Gauss points of :class:`fem.damage_solve.GaussPointOperator`, with
+the B-bar strain (Hughes 1980): the volumetric strain of each point replaced by the element's mean, so that
+plastic flow at a fixed dilatancy does not lock the fully integrated element (``bbar = False`` keeps the plain
+strain). The element stiffness is sum_q w_q eps_a : D_q : eps_b with D_q the consistent tangent, written
+through ``fem.plasticity.tangent_coefficients`` and the precomputed dev eps_a : dev eps_b, tr eps_a of the
+element dofs.
+
+Equilibrium: the platen travel is applied in steps, each solved by Newton's method with the consistent tangent
+(SuperLU: the tangent is not symmetric when psi < phi); a step that does not converge in ``max_iter`` is
+halved, up to ``max_cutbacks`` times. Convergence: out-of-balance force on the free dofs at most ``tol`` times
+the norm of the reactions. The first step is the elastic solution scaled to first yield (below it the problem
+is linear). Platen conditions are those of :mod:`fem.damage_solve` (``fixed``, ``top-frictionless``,
+``both-frictionless``) and ``coulomb``: a penalty stick spring per contact point with the slip limit
+|t| <= mu N (N its current normal reaction), by return mapping, with its secant stiffness in the tangent.
+
+Limit load: perfect plasticity has no peak, the force approaches the limit from below. The run stops when a
+step's tangent stiffness dF/d(delta) has fallen below ``plateau_fraction`` of the elastic one (the force is then
+within about that fraction x the remaining travel / travel of the limit), or at ``max_strain``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import sparse
+from scipy.sparse.linalg import splu
+
+from .damage_solve import GaussPointOperator, supports
+from .elasticity import ElasticSystem
+from .plasticity import DruckerPrager, PlasticityInputError, deviator, return_map, tangent_coefficients
+
+
+LINE_SEARCH = 6
+"""Halvings of a Newton correction tried before it is taken anyway."""
+
+
+@dataclass
+class PlasticStep:
+    """One converged (or failed) load step."""
+
+    step: int
+    delta_m: float  # platen shortening (m)
+    force_N: float  # compressive platen force (N)
+    iterations: int
+    converged: bool
+    residual: float
+    plastic_fraction: float  # share of the Gauss points on the yield surface (1)
+    tangent_ratio: float  # dF/d(delta) of the step over the elastic stiffness (1)
+
+
+@dataclass
+class PlasticRun:
+    steps: list[PlasticStep]
+    limit_force_N: float  # largest converged force (N)
+    reached_plateau: bool
+    stop_reason: str
+    run_time_s: float
+    plastic_strain: np.ndarray = field(repr=False)
+    u: np.ndarray = field(repr=False)
+
+
+class BarStrain:
+    """Strain of the element dofs at the Gauss points, optionally B-bar, and the tangent's dof products."""
+
+    def __init__(self, op: GaussPointOperator, bbar: bool):
+        eps = op.strain_of_dof  # ([ne,] 24, nq, 3, 3)
+        w = op.weights  # ([ne,] nq)
+        tr = np.trace(eps, axis1=-2, axis2=-1)  # ([ne,] 24, nq)
+        if bbar:
+            mean = np.einsum("...aq,...q->...a", tr, w) / w.sum(axis=-1)[..., None]
+            eps = eps + ((mean[..., None] - tr) / 3.0)[..., None, None] * np.eye(3)
+            tr = np.broadcast_to(mean[..., None], tr.shape).copy()
+        self.op, self.eps, self.tr, self.w = op, eps, tr, w
+        dev = deviator(eps)
+        self.dev_products = np.einsum("...aqij,...bqij->...qab", dev, dev, optimize=True)  # ([ne,] nq, 24, 24)
+
+    def strain(self, u: np.ndarray) -> np.ndarray:
+        """(nelems, nq, 3, 3) strain of displacement u (m)."""
+        ue = u[self.op.dofs]  # (24, ne)
+        if self.op.uniform:
+            n, nq = self.eps.shape[:2]
+            return (self.eps.reshape(n, -1).T @ ue).T.reshape(-1, nq, 3, 3)
+        return np.einsum("eaqij,ae->eqij", self.eps, ue, optimize=True)
+
+    def internal_force(self, stress: np.ndarray, N: int) -> np.ndarray:
+        """sum over points of w eps_a : sigma, scattered to the dofs (N)."""
+        if self.op.uniform:
+            fe = np.einsum("aqij,eqij,q->ae", self.eps, stress, self.w, optimize=True)
+        else:
+            fe = np.einsum("eaqij,eqij,eq->ae", self.eps, stress, self.w, optimize=True)
+        return np.bincount(self.op.dofs.ravel(), weights=fe.ravel(), minlength=N)
+
+    def stiffness_values(self, c: dict[str, np.ndarray], n: np.ndarray) -> np.ndarray:
+        """(576, nelems) element tangent entries (N/m) in the layout of ``GaussPointOperator.slot``."""
+        sub = "aq" if self.op.uniform else "eaq"
+        N_a = np.einsum(f"{sub}ij,eqij->eqa", self.eps, n, optimize=True)  # n : eps_a
+        T = self.tr.transpose(1, 0) if self.op.uniform else self.tr.transpose(0, 2, 1)  # ([ne,] nq, 24)
+        T = np.broadcast_to(T, N_a.shape)
+        w = np.broadcast_to(self.w, c["dev"].shape)
+        Dv = self.dev_products
+        Ke = (np.einsum("eq,qab->eab" if self.op.uniform else "eq,eqab->eab", w * c["dev"], Dv, optimize=True)
+              + np.einsum("eq,eqa,eqb->eab", w * c["nn"], N_a, N_a, optimize=True)
+              + np.einsum("eq,eqa,eqb->eab", w * c["nt"], N_a, T, optimize=True)
+              + np.einsum("eq,eqa,eqb->eab", w * c["tn"], T, N_a, optimize=True)
+              + np.einsum("eq,eqa,eqb->eab", w * c["tt"], T, T, optimize=True))
+        return Ke.reshape(len(Ke), -1).T
+
+
+class PlasticSolver:
+    """Incremental Newton solution of one specimen, platen condition and Drucker-Prager material."""
+
+    def __init__(self, system: ElasticSystem, bc: str, material: DruckerPrager, *, mu: float = 0.0,
+                 bbar: bool = True, tol: float = 1e-6, max_iter: int = 30, max_cutbacks: int = 6,
+                 friction_penalty: float = 10.0):
+        if bc == "coulomb" and not mu > 0:
+            raise PlasticityInputError(f"mu = {mu} must be > 0 for bc = 'coulomb' (unit: dimensionless); use "
+                                       "bc = 'both-frictionless' for mu = 0")
+        self.op = GaussPointOperator.of(system)
+        self.system, self.bc, self.material, self.mu = system, bc, material, mu
+        self.bar = BarStrain(self.op, bbar)
+        self.sup = supports(self.op, bc)
+        self.tol, self.max_iter, self.max_cutbacks = tol, max_iter, max_cutbacks
+        if bc == "coulomb":
+            self.penalty = friction_penalty * float(system.K.diagonal()[self.sup.friction_dofs].mean())
+            self._free_position = np.full(system.K.shape[0], -1)
+            self._free_position[self.sup.free] = np.arange(self.sup.free.size)
+
+    @property
+    def height_m(self) -> float:
+        return float(self.system.cube.height_m)
+
+    def _map(self, u: np.ndarray, plastic: np.ndarray) -> dict[str, np.ndarray]:
+        return return_map(self.bar.strain(u), plastic, self.material, self.system.E_Pa, self.system.nu)
+
+    def _friction(self, u: np.ndarray, f: np.ndarray, slip: np.ndarray) -> dict[str, np.ndarray]:
+        """Tangential spring forces ``t`` (N) of the contact points (stick: penalty x (u_t - slip); slip: mu N along
+        it, N the point's compressive normal reaction), with what the tangent needs: ``sliding``, the unit slip
+        direction ``e`` and ``mu_N / |u_t - slip|`` (N/m)."""
+        sup = self.sup
+        normal = np.maximum(sup.normal_sign * f[sup.friction_normal_dofs], 0.0)
+        rel = u[sup.friction_dofs] - slip
+        size = np.maximum(np.linalg.norm(rel, axis=1), 1e-300)
+        sliding = self.penalty * size > self.mu * normal
+        t = np.where(sliding[:, None], (self.mu * normal / size)[:, None] * rel, self.penalty * rel)
+        return {"t": t, "sliding": sliding, "e": rel / size[:, None], "mu_N_per_size": self.mu * normal / size}
+
+    def _friction_tangent(self, fr: dict[str, np.ndarray]) -> sparse.csr_matrix:
+        """d t / d u_free (N/m) on the free dofs: the stick penalty, the sliding points' (mu N / |rel|)(I - e e)
+        and mu e (d N / d u), d N / d u the normal dof's row of the material tangent (Newton's, not a secant)."""
+        sup = self.sup
+        position = self._free_position
+        rows_t = position[sup.friction_dofs]  # (npts, 2)
+        stick = ~fr["sliding"]
+        k = np.where(stick, self.penalty, fr["mu_N_per_size"])
+        e = fr["e"]
+        block = k[:, None, None] * (np.eye(2) - np.where(stick, 0.0, 1.0)[:, None, None] * np.einsum("pi,pj->pij", e, e))
+        r = np.repeat(rows_t, 2, axis=1).ravel()
+        c = np.tile(rows_t, (1, 2)).ravel()
+        parts = [sparse.csr_matrix((block.ravel(), (r, c)), shape=(sup.free.size,) * 2)]
+        slide = np.flatnonzero(fr["sliding"])
+        if slide.size:
+            normal_rows = self.op.K[sup.friction_normal_dofs[slide]][:, sup.free]  # d f_z / d u_free
+            scale = self.mu * sup.normal_sign[slide][:, None] * e[slide]  # (nslide, 2)
+            for comp in range(2):
+                pick = sparse.csr_matrix((scale[:, comp], (rows_t[slide, comp], np.arange(slide.size))),
+                                         shape=(sup.free.size, slide.size))
+                parts.append(pick @ normal_rows)
+        return sum(parts[1:], parts[0])
+
+    def _state(self, u: np.ndarray, plastic: np.ndarray, slip: np.ndarray | None) -> dict:
+        """Stresses, internal force f, out-of-balance force (f plus the friction springs) and its relative norm."""
+        sup = self.sup
+        mapped = self._map(u, plastic)
+        f = self.bar.internal_force(mapped["stress"], self.op.K.shape[0])
+        full = f.copy()
+        fr = None
+        if slip is not None:
+            fr = self._friction(u, f, slip)
+            np.add.at(full, sup.friction_dofs, fr["t"])
+        reaction = max(float(np.linalg.norm(full[sup.prescribed])), 1e-300)
+        return {"u": u, "mapped": mapped, "f": f, "full": full, "friction": fr,
+                "residual": float(np.linalg.norm(full[sup.free])) / reaction}
+
+    def _tangent(self, state: dict) -> sparse.csr_matrix:
+        """Consistent tangent on the free dofs (N/m): the material's and the friction springs'."""
+        mapped, sup = state["mapped"], self.sup
+        c = tangent_coefficients(mapped, self.material, self.system.E_Pa, self.system.nu)
+        values = self.bar.stiffness_values(c, mapped["n"])
+        self.op.K.data[:] = np.bincount(self.op.slot, weights=values.ravel(), minlength=self.op.K.data.size)
+        sup.Kff.data[:] = self.op.K.data[sup.ff_slots]
+        return sup.Kff if state["friction"] is None else sup.Kff + self._friction_tangent(state["friction"])
+
+    def equilibrate(self, u0: np.ndarray, plastic: np.ndarray, slip: np.ndarray | None, delta_m: float) -> dict:
+        """Newton iterations at platen shortening ``delta_m`` (m) from the converged plastic strain and slip, with
+        a backtracking line search on the out-of-balance norm (halving the correction up to ``LINE_SEARCH`` times:
+        the stick / slip switch makes the residual non-smooth)."""
+        sup = self.sup
+        u = u0.copy()
+        u[sup.prescribed] = sup.values(delta_m)
+        state = self._state(u, plastic, slip)
+        for iteration in range(self.max_iter + 1):
+            if state["residual"] <= self.tol or iteration == self.max_iter or not math.isfinite(state["residual"]):
+                break
+            try:
+                du = splu(self._tangent(state).tocsc()).solve(-state["full"][sup.free])
+            except RuntimeError:  # a singular tangent: a failed attempt, cut back
+                state["residual"] = math.inf
+                break
+            step = 1.0
+            for _ in range(LINE_SEARCH + 1):
+                trial = state["u"].copy()
+                trial[sup.free] += step * du
+                candidate = self._state(trial, plastic, slip)
+                if candidate["residual"] < state["residual"]:
+                    break
+                step *= 0.5
+            state = candidate
+        fr = state["friction"]
+        new_slip = None if fr is None else state["u"][sup.friction_dofs] - fr["t"] / self.penalty
+        mapped = state["mapped"]
+        return {"u": state["u"], "plastic": mapped["plastic_strain"], "slip": new_slip,
+                "force_N": -float(state["f"][sup.top_z].sum()), "iterations": iteration,
+                "converged": state["residual"] <= self.tol, "residual": state["residual"],
+                "plastic_fraction": float((mapped["mode"] > 0).mean()),
+                "sliding_fraction": None if fr is None else float(fr["sliding"].mean())}
+
+    def run(self, max_strain: float = 0.02, steps_to_yield: int = 1, growth: float = 1.5,
+            first_increment: float = 0.2, plateau_fraction: float = 0.01,
+            progress: Callable[[str], None] = print) -> PlasticRun:
+        """Load to the limit: first yield, then increments of ``first_increment`` x the yield travel, each
+        ``growth`` times the last while Newton converges in a few iterations; stop at the plateau (a step's tangent
+        below ``plateau_fraction`` of the elastic stiffness) or at ``max_strain`` x height."""
+        start = time.perf_counter()
+        H = self.height_m
+        zero_p = np.zeros((self.op.nelems, self.op.npoints, 3, 3))
+        zero_slip = None if self.sup.friction_dofs is None else np.zeros(self.sup.friction_dofs.shape)
+        probe_delta = 1e-6 * H
+        probe = self.equilibrate(np.zeros(self.op.K.shape[0]), zero_p, zero_slip, probe_delta)
+        if not probe.get("converged"):
+            raise RuntimeError(f"the elastic probe at {probe_delta:g} m did not converge "
+                               f"(residual {probe['residual']:.3g})")
+        stress = self._map(probe["u"], zero_p)["stress"]
+        index = self.material.yield_function(stress) + self.material.xi_c  # homogeneous part, degree 1
+        yield_delta = probe_delta * self.material.xi_c / float(index.max())
+        stiffness = probe["force_N"] / probe_delta
+        factor = yield_delta / probe_delta
+        u = probe["u"] * factor
+        slip = None if zero_slip is None else probe["slip"] * factor
+        plastic = zero_p
+        steps = [PlasticStep(0, yield_delta, probe["force_N"] * factor, probe["iterations"], True,
+                             probe["residual"], 0.0, 1.0)]
+        delta, increment = yield_delta, first_increment * yield_delta
+        limit = steps[0].force_N
+        stop_reason, plateau = "max_strain", False
+        while delta < max_strain * H:
+            for cutback in range(self.max_cutbacks + 1):
+                target = min(delta + increment, max_strain * H)
+                guess = u.copy()
+                guess[self.sup.free] += (u[self.sup.free] / max(delta, 1e-300)) * (target - delta)
+                result = self.equilibrate(guess, plastic, slip, target)
+                if result["converged"]:
+                    break
+                increment *= 0.5
+            if not result["converged"]:
+                stop_reason = "not_converged"
+                progress(f"plastic run: no equilibrium at {target:.4g} m after {self.max_cutbacks} cutbacks "
+                         f"(residual {result['residual']:.3g}); the limit is the last converged step")
+                break
+            ratio = (result["force_N"] - steps[-1].force_N) / (target - delta) / stiffness
+            steps.append(PlasticStep(len(steps), target, result["force_N"], result["iterations"], True,
+                                     result["residual"], result["plastic_fraction"], ratio))
+            u, plastic, slip, delta = result["u"], result["plastic"], result["slip"], target
+            limit = max(limit, result["force_N"])
+            progress(f"plastic run: step {len(steps) - 1}, travel {delta:.4g} m, force {result['force_N']:.5g} N, "
+                     f"tangent {ratio:.3g} of elastic, {result['iterations']} iterations")
+            if abs(ratio) < plateau_fraction:
+                stop_reason, plateau = "plateau", True
+                break
+            if result["iterations"] <= 6:
+                increment *= growth
+        return PlasticRun(steps, limit, plateau, stop_reason, time.perf_counter() - start, plastic, u)

@@ -1,0 +1,170 @@
+"""Drucker-Prager elastic-perfectly plastic material: return mapping and consistent tangent at Gauss points.
+
+The yield function (stress positive in tension, p = tr(sigma) / 3, s = dev(sigma), J2 = s:s / 2)
+
+    Phi = sqrt(J2) + eta p - xi c,
+
+and the flow potential sqrt(J2) + eta_bar p (non-associated where the dilation angle psi differs from the
+friction angle phi). The cone passes through the compressive meridian of Mohr-Coulomb (de Souza Neto, Peric &
+Owen 2008, *Computational Methods for Plasticity*, section 6.4.4, eq. 6.121 "outer edges"):
+
+    eta = 6 sin(phi) / (sqrt(3) (3 - sin(phi))),   xi = 6 cos(phi) / (sqrt(3) (3 - sin(phi))),
+
+so uniaxial compression yields at f_c = 2 c cos(phi) / (1 - sin(phi)) and a triaxial compression at lateral
+pressure sigma_3 at f_c + sigma_3 (1 + sin(phi)) / (1 - sin(phi)), as Mohr-Coulomb. There is no tension
+cut-off (uniaxial tension yields at 3 f_c (1 - sin phi) / (3 + sin phi)) and no softening: it is the confinement-
+strengthened, never-softening counterpart of :mod:`fem.damage`, for limit loads in compression.
+
+Return mapping (de Souza Neto et al. 2008, Box 8.9, perfect plasticity): the return to the cone,
+Delta gamma = Phi_trial / (G + K eta eta_bar), s = (1 - G Delta gamma / sqrt(J2_trial)) s_trial,
+p = p_trial - K eta_bar Delta gamma; where that overshoots the apex (G Delta gamma > sqrt(J2_trial)), the
+return to the apex, sigma = (xi c / eta) I.
+
+The consistent tangent of a cone return, with n = s_trial / |s_trial| and
+A = d(Delta gamma)/d(eps) = (sqrt(2) G n + eta K I) / (G + K eta eta_bar):
+
+    D = 2G (1 - a) I_dev + 2G a n x n - sqrt(2) G n x A + K I x I - K eta_bar I x A,
+    a = sqrt(2) G Delta gamma / |s_trial|;
+
+it is applied here through the strains of the element dofs (``tangent_coefficients``), never as a 4th-order
+array. An apex return has a zero tangent (perfect plasticity); the solver keeps ``APEX_STIFFNESS`` of the
+elastic one there so that K stays regular, which changes the Newton path, not the equilibrium.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+SQRT2 = math.sqrt(2.0)
+APEX_STIFFNESS = 1e-6
+"""Fraction of the elastic tangent kept at an apex return (1)."""
+
+
+class PlasticityInputError(ValueError):
+    """A Drucker-Prager parameter out of its range (the message names it, its range and unit)."""
+
+
+class DruckerPrager(BaseModel):
+    """Drucker-Prager concrete matched to Mohr-Coulomb in compression (SI units)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    compressive_strength_Pa: float = Field(gt=0, description="uniaxial compressive strength f_c (Pa)")
+    friction_angle_deg: float = Field(gt=0, lt=60, description="friction angle phi (deg), 0 < phi < 60")
+    dilation_angle_deg: float = Field(ge=0, lt=60, description="dilation angle psi (deg), 0 <= psi <= phi")
+
+    @model_validator(mode="after")
+    def _check(self) -> DruckerPrager:
+        if self.dilation_angle_deg > self.friction_angle_deg:
+            raise PlasticityInputError(
+                f"dilation_angle_deg = {self.dilation_angle_deg:g} is not allowed: it must lie between 0 and the "
+                f"friction angle {self.friction_angle_deg:g} [unit: deg]")
+        return self
+
+    @staticmethod
+    def _cone(angle_deg: float) -> tuple[float, float]:
+        s, c = math.sin(math.radians(angle_deg)), math.cos(math.radians(angle_deg))
+        d = math.sqrt(3.0) * (3.0 - s)
+        return 6.0 * s / d, 6.0 * c / d
+
+    @property
+    def eta(self) -> float:
+        return self._cone(self.friction_angle_deg)[0]
+
+    @property
+    def eta_bar(self) -> float:
+        return self._cone(self.dilation_angle_deg)[0]
+
+    @property
+    def cohesion_Pa(self) -> float:
+        """Mohr-Coulomb cohesion c (Pa) of f_c: f_c (1 - sin phi) / (2 cos phi)."""
+        phi = math.radians(self.friction_angle_deg)
+        return self.compressive_strength_Pa * (1.0 - math.sin(phi)) / (2.0 * math.cos(phi))
+
+    @property
+    def xi_c(self) -> float:
+        """xi c (Pa): sqrt(J2) at yield under zero mean stress."""
+        return self._cone(self.friction_angle_deg)[1] * self.cohesion_Pa
+
+    def yield_function(self, stress: np.ndarray) -> np.ndarray:
+        """Phi (Pa) of stresses (..., 3, 3) (Pa): negative inside the elastic domain."""
+        p = np.trace(stress, axis1=-2, axis2=-1) / 3.0
+        s = stress - p[..., None, None] * np.eye(3)
+        return np.sqrt(0.5 * np.einsum("...ij,...ij->...", s, s)) + self.eta * p - self.xi_c
+
+
+def elastic_moduli(E_Pa: float, nu: float) -> tuple[float, float]:
+    """Shear and bulk modulus G, K (Pa)."""
+    return E_Pa / (2.0 * (1.0 + nu)), E_Pa / (3.0 * (1.0 - 2.0 * nu))
+
+
+def deviator(t: np.ndarray) -> np.ndarray:
+    return t - (np.trace(t, axis1=-2, axis2=-1) / 3.0)[..., None, None] * np.eye(3)
+
+
+def return_map(strain: np.ndarray, plastic_strain: np.ndarray, material: DruckerPrager, E_Pa: float,
+               nu: float) -> dict[str, np.ndarray]:
+    """Stress of total strains (..., 3, 3) (1) from the converged plastic strains, by the return mapping.
+
+    Returns ``stress`` (Pa), ``plastic_strain`` (1), ``mode`` (0 elastic, 1 cone, 2 apex) and what the tangent
+    needs: ``n`` (the unit deviatoric trial direction) and ``dgamma`` (the plastic multiplier, 1)."""
+    G, K = elastic_moduli(E_Pa, nu)
+    eta, eta_bar, xi_c = material.eta, material.eta_bar, material.xi_c
+    elastic = strain - plastic_strain
+    volumetric = np.trace(elastic, axis1=-2, axis2=-1)
+    s_trial = 2.0 * G * deviator(elastic)
+    p_trial = K * volumetric
+    s_norm = np.sqrt(np.einsum("...ij,...ij->...", s_trial, s_trial))
+    j2_root = s_norm / SQRT2
+    phi_trial = j2_root + eta * p_trial - xi_c
+    dgamma = np.where(phi_trial > 0.0, phi_trial / (G + K * eta * eta_bar), 0.0)
+    apex = (phi_trial > 0.0) & (G * dgamma >= j2_root)
+    cone = (phi_trial > 0.0) & ~apex
+    n = s_trial / np.maximum(s_norm, 1e-300)[..., None, None]
+    scale = np.where(cone, 1.0 - G * dgamma / np.maximum(j2_root, 1e-300), np.where(apex, 0.0, 1.0))
+    p = np.where(cone, p_trial - K * eta_bar * dgamma, np.where(apex, xi_c / eta, p_trial))
+    stress = scale[..., None, None] * s_trial + p[..., None, None] * np.eye(3)
+    new_elastic = deviator(stress) / (2.0 * G) + (p / (3.0 * K))[..., None, None] * np.eye(3)
+    mode = np.where(cone, 1, np.where(apex, 2, 0)).astype(np.int8)
+    return {"stress": stress, "plastic_strain": strain - new_elastic, "mode": mode, "n": n,
+            "dgamma": np.where(cone, dgamma, 0.0), "s_norm": s_norm}
+
+
+def tangent_coefficients(mapped: dict[str, np.ndarray], material: DruckerPrager, E_Pa: float,
+                         nu: float) -> dict[str, np.ndarray]:
+    """Coefficients of the consistent tangent D at each point, for ``ddot(eps_a, D, eps_b)`` written as
+
+        c_dev (dev eps_a : dev eps_b) + c_nn (n:eps_a)(n:eps_b) + c_nt (n:eps_a) tr eps_b
+        + c_tn tr eps_a (n:eps_b) + c_tt tr eps_a tr eps_b
+
+    (Pa each; the module docstring gives D). Elastic points: c_dev = 2G, c_tt = K, the rest 0."""
+    G, K = elastic_moduli(E_Pa, nu)
+    eta, eta_bar = material.eta, material.eta_bar
+    mode, dgamma = mapped["mode"], mapped["dgamma"]
+    cone = mode == 1
+    h = G + K * eta * eta_bar
+    a = np.where(cone, SQRT2 * G * dgamma / np.maximum(mapped["s_norm"], 1e-300), 0.0)
+    alpha_n = np.where(cone, SQRT2 * G / h, 0.0)  # A = alpha_n n + alpha_t I
+    alpha_t = np.where(cone, eta * K / h, 0.0)
+    apex = np.where(mode == 2, APEX_STIFFNESS, 1.0)
+    return {
+        "dev": apex * 2.0 * G * (1.0 - a),
+        "nn": 2.0 * G * a - SQRT2 * G * alpha_n,
+        "nt": -SQRT2 * G * alpha_t,
+        "tn": -K * eta_bar * alpha_n,
+        "tt": apex * (K - np.where(cone, K * eta_bar * alpha_t, 0.0)),
+    }
+
+
+def tangent_apply(coefficients: dict[str, np.ndarray], n: np.ndarray, strain: np.ndarray) -> np.ndarray:
+    """D : strain (Pa) at each point from ``tangent_coefficients`` and the direction n (..., 3, 3)."""
+    c = coefficients
+    n_eps = np.einsum("...ij,...ij->...", n, strain)
+    tr = np.trace(strain, axis1=-2, axis2=-1)
+    eye = np.eye(3)
+    return (c["dev"][..., None, None] * deviator(strain)
+            + (c["nn"] * n_eps + c["nt"] * tr)[..., None, None] * n
+            + (c["tn"] * n_eps + c["tt"] * tr)[..., None, None] * eye)
