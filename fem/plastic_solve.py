@@ -13,11 +13,16 @@ halved, up to ``max_cutbacks`` times. Convergence: out-of-balance force on the f
 the norm of the reactions. The first step is the elastic solution scaled to first yield (below it the problem
 is linear). Platen conditions are those of :mod:`fem.damage_solve` (``fixed``, ``top-frictionless``,
 ``both-frictionless``) and ``coulomb``: a penalty stick spring per contact point with the slip limit
-|t| <= mu N (N its current normal reaction), by return mapping, with its secant stiffness in the tangent.
+|t| <= mu N (N its current compressive normal reaction), by return mapping, with the exact tangent of the
+slip (including mu e dN/du through the normal dof's row of the material tangent). The stick / slip switch makes
+the residual non-smooth: each Newton correction is halved until the out-of-balance norm falls (up to
+``LINE_SEARCH`` times; if none does, the full correction is taken and the iteration count decides).
 
-Limit load: perfect plasticity has no peak, the force approaches the limit from below. The run stops when a
-step's tangent stiffness dF/d(delta) has fallen below ``plateau_fraction`` of the elastic one (the force is then
-within about that fraction x the remaining travel / travel of the limit), or at ``max_strain``.
+Limit load: perfect plasticity has no peak, the force approaches the limit from below. The run stops at the
+plateau, when a step's secant stiffness (its force rise over its travel) has fallen below ``plateau_fraction``
+of the elastic stiffness; or at ``max_strain`` (``stop_reason`` 'max_strain', ``reached_plateau`` False); or
+when a step finds no equilibrium after all cutbacks ('not_converged'). Only a run that reached the plateau
+gives a limit load; the caller must check ``reached_plateau``.
 """
 
 from __future__ import annotations
@@ -37,32 +42,33 @@ from .plasticity import DruckerPrager, PlasticityInputError, deviator, return_ma
 
 
 LINE_SEARCH = 6
-"""Halvings of a Newton correction tried before it is taken anyway."""
+"""Halvings of a Newton correction tried for a fall of the out-of-balance norm."""
 
 
 @dataclass
 class PlasticStep:
-    """One converged (or failed) load step."""
+    """One converged load step (step 0: first yield)."""
 
     step: int
     delta_m: float  # platen shortening (m)
     force_N: float  # compressive platen force (N)
-    iterations: int
-    converged: bool
-    residual: float
+    iterations: int  # Newton iterations of the attempt that converged
+    residual: float  # out-of-balance norm over the reactions' (1)
     plastic_fraction: float  # share of the Gauss points on the yield surface (1)
-    tangent_ratio: float  # dF/d(delta) of the step over the elastic stiffness (1)
+    sliding_fraction: float | None  # share of the Coulomb contact points sliding (1); None without friction
+    secant_ratio: float  # (force rise over the step / its travel) / elastic stiffness (1)
 
 
 @dataclass
 class PlasticRun:
     steps: list[PlasticStep]
-    limit_force_N: float  # largest converged force (N)
+    limit_force_N: float  # largest converged force (N): the limit load if reached_plateau
     reached_plateau: bool
-    stop_reason: str
+    stop_reason: str  # 'plateau', 'max_strain' or 'not_converged'
     run_time_s: float
-    plastic_strain: np.ndarray = field(repr=False)
-    u: np.ndarray = field(repr=False)
+    plastic_strain: np.ndarray = field(repr=False)  # (nelems, nq, 3, 3) at the last converged step (1)
+    u: np.ndarray = field(repr=False)  # displacement (m)
+    slip: np.ndarray | None = field(default=None, repr=False)  # (npts, 2) Coulomb slip of the contact points (m)
 
 
 class BarStrain:
@@ -118,6 +124,9 @@ class PlasticSolver:
     def __init__(self, system: ElasticSystem, bc: str, material: DruckerPrager, *, mu: float = 0.0,
                  bbar: bool = True, tol: float = 1e-6, max_iter: int = 30, max_cutbacks: int = 6,
                  friction_penalty: float = 10.0):
+        """``mu`` (1): Coulomb coefficient of ``bc = 'coulomb'``; ``tol`` (1): out-of-balance norm over the
+        reactions' norm; ``friction_penalty`` (1): the stick spring's stiffness over the mean diagonal of K at the
+        contact dofs."""
         if bc == "coulomb" and not mu > 0:
             raise PlasticityInputError(f"mu = {mu} must be > 0 for bc = 'coulomb' (unit: dimensionless); use "
                                        "bc = 'both-frictionless' for mu = 0")
@@ -148,7 +157,8 @@ class PlasticSolver:
         size = np.maximum(np.linalg.norm(rel, axis=1), 1e-300)
         sliding = self.penalty * size > self.mu * normal
         t = np.where(sliding[:, None], (self.mu * normal / size)[:, None] * rel, self.penalty * rel)
-        return {"t": t, "sliding": sliding, "e": rel / size[:, None], "mu_N_per_size": self.mu * normal / size}
+        return {"t": t, "sliding": sliding, "pressed": normal > 0.0, "e": rel / size[:, None],
+                "mu_N_per_size": self.mu * normal / size}
 
     def _friction_tangent(self, fr: dict[str, np.ndarray]) -> sparse.csr_matrix:
         """d t / d u_free (N/m) on the free dofs: the stick penalty, the sliding points' (mu N / |rel|)(I - e e)
@@ -163,7 +173,7 @@ class PlasticSolver:
         r = np.repeat(rows_t, 2, axis=1).ravel()
         c = np.tile(rows_t, (1, 2)).ravel()
         parts = [sparse.csr_matrix((block.ravel(), (r, c)), shape=(sup.free.size,) * 2)]
-        slide = np.flatnonzero(fr["sliding"])
+        slide = np.flatnonzero(fr["sliding"] & fr["pressed"])  # a separated point (N clipped to 0) has t = 0
         if slide.size:
             normal_rows = self.op.K[sup.friction_normal_dofs[slide]][:, sup.free]  # d f_z / d u_free
             scale = self.mu * sup.normal_sign[slide][:, None] * e[slide]  # (nslide, 2)
@@ -196,10 +206,20 @@ class PlasticSolver:
         sup.Kff.data[:] = self.op.K.data[sup.ff_slots]
         return sup.Kff if state["friction"] is None else sup.Kff + self._friction_tangent(state["friction"])
 
+    def _line_search(self, state: dict, du: np.ndarray, plastic: np.ndarray, slip: np.ndarray | None) -> dict:
+        """The first of du, du / 2, ... (``LINE_SEARCH`` halvings) that lowers the out-of-balance norm; else du."""
+        full_step = None
+        for halving in range(LINE_SEARCH + 1):
+            trial = state["u"].copy()
+            trial[self.sup.free] += 0.5**halving * du
+            candidate = self._state(trial, plastic, slip)
+            full_step = full_step or candidate
+            if candidate["residual"] < state["residual"]:
+                return candidate
+        return full_step
+
     def equilibrate(self, u0: np.ndarray, plastic: np.ndarray, slip: np.ndarray | None, delta_m: float) -> dict:
-        """Newton iterations at platen shortening ``delta_m`` (m) from the converged plastic strain and slip, with
-        a backtracking line search on the out-of-balance norm (halving the correction up to ``LINE_SEARCH`` times:
-        the stick / slip switch makes the residual non-smooth)."""
+        """Newton iterations at platen shortening ``delta_m`` (m) from the converged plastic strain and slip."""
         sup = self.sup
         u = u0.copy()
         u[sup.prescribed] = sup.values(delta_m)
@@ -212,15 +232,7 @@ class PlasticSolver:
             except RuntimeError:  # a singular tangent: a failed attempt, cut back
                 state["residual"] = math.inf
                 break
-            step = 1.0
-            for _ in range(LINE_SEARCH + 1):
-                trial = state["u"].copy()
-                trial[sup.free] += step * du
-                candidate = self._state(trial, plastic, slip)
-                if candidate["residual"] < state["residual"]:
-                    break
-                step *= 0.5
-            state = candidate
+            state = self._line_search(state, du, plastic, slip)
         fr = state["friction"]
         new_slip = None if fr is None else state["u"][sup.friction_dofs] - fr["t"] / self.penalty
         mapped = state["mapped"]
@@ -230,12 +242,12 @@ class PlasticSolver:
                 "plastic_fraction": float((mapped["mode"] > 0).mean()),
                 "sliding_fraction": None if fr is None else float(fr["sliding"].mean())}
 
-    def run(self, max_strain: float = 0.02, steps_to_yield: int = 1, growth: float = 1.5,
-            first_increment: float = 0.2, plateau_fraction: float = 0.01,
-            progress: Callable[[str], None] = print) -> PlasticRun:
-        """Load to the limit: first yield, then increments of ``first_increment`` x the yield travel, each
-        ``growth`` times the last while Newton converges in a few iterations; stop at the plateau (a step's tangent
-        below ``plateau_fraction`` of the elastic stiffness) or at ``max_strain`` x height."""
+    def run(self, max_strain: float = 0.02, growth: float = 1.5, first_increment: float = 0.2,
+            plateau_fraction: float = 0.001, progress: Callable[[str], None] = print) -> PlasticRun:
+        """Load to the limit: first yield, then increments of ``first_increment`` (1) x the travel to first yield,
+        each ``growth`` (1) times the last while Newton converges in at most 6 iterations; stop at the plateau (a
+        step's secant stiffness below ``plateau_fraction`` (1) of the elastic stiffness) or at a travel of
+        ``max_strain`` (1) x the height."""
         start = time.perf_counter()
         H = self.height_m
         zero_p = np.zeros((self.op.nelems, self.op.npoints, 3, 3))
@@ -247,14 +259,16 @@ class PlasticSolver:
                                f"(residual {probe['residual']:.3g})")
         stress = self._map(probe["u"], zero_p)["stress"]
         index = self.material.yield_function(stress) + self.material.xi_c  # homogeneous part, degree 1
+        if not float(index.max()) > 0:
+            raise RuntimeError("the platen shortening loads no point towards the yield surface")
         yield_delta = probe_delta * self.material.xi_c / float(index.max())
         stiffness = probe["force_N"] / probe_delta
         factor = yield_delta / probe_delta
         u = probe["u"] * factor
         slip = None if zero_slip is None else probe["slip"] * factor
         plastic = zero_p
-        steps = [PlasticStep(0, yield_delta, probe["force_N"] * factor, probe["iterations"], True,
-                             probe["residual"], 0.0, 1.0)]
+        steps = [PlasticStep(0, yield_delta, probe["force_N"] * factor, probe["iterations"], probe["residual"], 0.0,
+                             probe["sliding_fraction"], 1.0)]
         delta, increment = yield_delta, first_increment * yield_delta
         limit = steps[0].force_N
         stop_reason, plateau = "max_strain", False
@@ -273,15 +287,15 @@ class PlasticSolver:
                          f"(residual {result['residual']:.3g}); the limit is the last converged step")
                 break
             ratio = (result["force_N"] - steps[-1].force_N) / (target - delta) / stiffness
-            steps.append(PlasticStep(len(steps), target, result["force_N"], result["iterations"], True,
-                                     result["residual"], result["plastic_fraction"], ratio))
+            steps.append(PlasticStep(len(steps), target, result["force_N"], result["iterations"], result["residual"],
+                                     result["plastic_fraction"], result["sliding_fraction"], ratio))
             u, plastic, slip, delta = result["u"], result["plastic"], result["slip"], target
             limit = max(limit, result["force_N"])
             progress(f"plastic run: step {len(steps) - 1}, travel {delta:.4g} m, force {result['force_N']:.5g} N, "
-                     f"tangent {ratio:.3g} of elastic, {result['iterations']} iterations")
+                     f"secant {ratio:.3g} of elastic, {result['iterations']} iterations")
             if abs(ratio) < plateau_fraction:
                 stop_reason, plateau = "plateau", True
                 break
             if result["iterations"] <= 6:
                 increment *= growth
-        return PlasticRun(steps, limit, plateau, stop_reason, time.perf_counter() - start, plastic, u)
+        return PlasticRun(steps, limit, plateau, stop_reason, time.perf_counter() - start, plastic, u, slip)

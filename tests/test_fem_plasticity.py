@@ -49,7 +49,13 @@ def test_the_return_lands_on_the_surface_and_elastic_points_keep_hookes_law(psi)
     assert np.all(modes > 0), modes  # elastic, cone and apex points all drawn
     cone, apex, elastic = (mapped["mode"] == k for k in (1, 2, 0))
     assert np.abs(m.yield_function(mapped["stress"][cone])).max() < 1e-8 * FC
-    assert np.allclose(mapped["stress"][apex], m.xi_c / m.eta * np.eye(3))
+    # an apex return is hydrostatic, on the surface, and its plastic strain lies in the potential's normal cone
+    assert np.allclose(mapped["stress"][apex], mapped["stress"][apex][:, :1, :1] * np.eye(3))
+    assert np.abs(m.yield_function(mapped["stress"][apex])).max() < 1e-8 * FC
+    apex_dep = mapped["plastic_strain"][apex]
+    apex_dev = apex_dep - np.trace(apex_dep, axis1=1, axis2=2)[:, None, None] / 3 * np.eye(3)
+    assert np.all(np.trace(apex_dep, axis1=1, axis2=2)
+                  >= math.sqrt(2) * m.eta_bar * np.linalg.norm(apex_dev, axis=(1, 2)) * (1 - 1e-9))
     G, K = elastic_moduli(E, NU)
     tr = np.trace(strain[elastic], axis1=1, axis2=2)
     hooke = 2 * G * (strain[elastic] - tr[:, None, None] / 3 * np.eye(3)) + K * tr[:, None, None] * np.eye(3)
@@ -75,6 +81,36 @@ def test_the_consistent_tangent_is_the_derivative_of_the_return_map(psi):
     analytic = tangent_apply(c, mapped["n"], d)
     keep = mapped["mode"] != 2  # the apex tangent is regularised on purpose
     assert np.abs(numeric[keep] - analytic[keep]).max() < 1e-5 * np.abs(numeric[keep]).max()
+
+
+@pytest.mark.parametrize("shape, bc, psi, mu", [
+    (SpecimenShape.prism(0.15, 0.15, 0.15), "fixed", 10.0, 0.0),
+    (SpecimenShape.cylinder(0.1, 0.2), "fixed", 0.0, 0.0),
+    (SpecimenShape.prism(0.15, 0.15, 0.15), "coulomb", 0.0, 0.1),
+    (SpecimenShape.cylinder(0.1, 0.2), "coulomb", 10.0, 0.3),
+])
+def test_the_assembled_tangent_is_the_derivative_of_the_out_of_balance_force(shape, bc, psi, mu):
+    mesh = specimen_mesh(shape, 3)
+    solver = PlasticSolver(assemble(mesh, E, NU), bc, material(psi), mu=mu)
+    run = solver.run(max_strain=0.004, progress=lambda _: None)
+    rng = np.random.default_rng(0)
+    u = run.u.copy()
+    u[solver.sup.free] += rng.normal(size=solver.sup.free.size) * 1e-3 * np.abs(u).max()
+    slip = run.slip  # the converged slip: the perturbed state has points in stick and in slip
+    state = solver._state(u, run.plastic_strain, slip)
+    assert (state["mapped"]["mode"] == 1).sum() > 10
+    if slip is not None:
+        assert 0 < state["friction"]["sliding"].sum() < state["friction"]["sliding"].size  # stick and slip both
+    tangent = solver._tangent(state)
+    du = rng.normal(size=solver.sup.free.size) * 1e-7 * np.abs(u).max()
+
+    def out_of_balance(v):
+        w = u.copy()
+        w[solver.sup.free] += v
+        return solver._state(w, run.plastic_strain, slip)["full"][solver.sup.free]
+
+    numeric = (out_of_balance(du) - out_of_balance(-du)) / 2
+    assert np.abs(numeric - tangent @ du).max() < 1e-6 * np.abs(numeric).max()
 
 
 def test_a_dilation_angle_above_the_friction_angle_is_refused():
@@ -113,11 +149,12 @@ def test_the_cylinder_mesh_reaches_the_uniaxial_strength_between_frictionless_pl
 def cube_limits():
     sys, area = system(CUBE, 4)
     m = material(psi=0.0)
-    out = {"fixed": PlasticSolver(sys, "fixed", m).run(progress=lambda _: None).limit_force_N / area,
-           "frictionless": PlasticSolver(sys, "both-frictionless", m).run(progress=lambda _: None).limit_force_N / area}
+    runs = {"fixed": PlasticSolver(sys, "fixed", m).run(max_strain=0.05, progress=lambda _: None),
+            "frictionless": PlasticSolver(sys, "both-frictionless", m).run(progress=lambda _: None)}
     for mu in (1e-4, 0.1, 0.2, 1e3):
-        out[mu] = PlasticSolver(sys, "coulomb", m, mu=mu).run(progress=lambda _: None).limit_force_N / area
-    return out
+        runs[mu] = PlasticSolver(sys, "coulomb", m, mu=mu).run(max_strain=0.05, progress=lambda _: None)
+    assert all(r.reached_plateau and r.stop_reason == "plateau" for r in runs.values())
+    return {k: r.limit_force_N / area for k, r in runs.items()}
 
 
 def test_coulomb_platens_go_from_frictionless_to_fixed_as_mu_grows(cube_limits):
@@ -132,3 +169,13 @@ def test_coulomb_needs_a_positive_mu():
     sys, _ = system(CUBE, 2)
     with pytest.raises(ValueError, match=r"mu = 0.0 must be > 0 .*dimensionless"):
         PlasticSolver(sys, "coulomb", material(), mu=0.0)
+
+
+def test_a_run_without_a_plateau_says_so():
+    sys, _ = system(CUBE, 3)
+    short = PlasticSolver(sys, "fixed", material(psi=0.0)).run(max_strain=0.003, progress=lambda _: None)
+    assert short.stop_reason == "max_strain" and not short.reached_plateau
+    messages = []
+    stuck = PlasticSolver(sys, "fixed", material(psi=0.0), max_iter=1, max_cutbacks=1).run(progress=messages.append)
+    assert stuck.stop_reason == "not_converged" and not stuck.reached_plateau
+    assert len(stuck.steps) == 1 and "no equilibrium" in messages[-1]
