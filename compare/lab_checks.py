@@ -19,7 +19,9 @@
   (the peak of the damage model, ``fem.damage``, on the records' cube and
   O-grid cylinder under fixed and frictionless platens, with the paper's
   strengths and with a Model Code 2010 concrete of the mixes' cylinder
-  strength, ``concrete_like``). The records are told apart
+  strength, ``concrete_like``); and ``compare.plastic_ratio`` fits mu again on
+  real limit loads of a perfectly plastic (Drucker-Prager) concrete, the
+  never-softening extreme, which can reach the measured ratios. The records are told apart
   by their own fields (kind, shape, mix, age), not by their file names.
 - ``diagnose_paper``: the paper's 5 cm cube, its E from crosshead
   displacement without an extensometer: what a diagnosis can and cannot say
@@ -59,6 +61,8 @@ from .diagnose import (
 from .features import Curve
 from .lab_processing import lab_files, process
 from .paper import paper_value
+from .plastic_ratio import plastic_ratio_check
+from .plastic_ratio import plot as plastic_plot
 
 
 def _emod_runs(paths: list[Path]) -> tuple[list, list[Path]]:
@@ -185,8 +189,9 @@ def strength_ratio_check(paths: list[Path], out: Path, progress: Callable[[str],
     file names). Writes ``strength_ratio_check.json`` and the diagnosis of all mixes together into ``out/all``.
 
     ``sensitivity``: the ceiling of the ratio (fixed platens) and the ratio at the fitted mu on finer meshes and
-    other Poisson's ratios (``SENSITIVITY_CELLS``, ``SENSITIVITY_NU``; about a minute and a half on 2 cores), and
-    the damage model's limit loads (``damage_ceiling``, about 12 min);
+    other Poisson's ratios (``SENSITIVITY_CELLS``, ``SENSITIVITY_NU``; about a minute and a half on 2 cores),
+    the damage model's limit loads (``damage_ceiling``, about 12 min) and mu fitted on the plastic limit loads
+    (``compare.plastic_ratio``, about 2 min);
     ``uncertainty`` False skips the bootstrap of the all-mixes fit."""
     start = time.perf_counter()
     out = Path(out)
@@ -210,10 +215,11 @@ def strength_ratio_check(paths: list[Path], out: Path, progress: Callable[[str],
                           {m: v["measured_ratio"] for m, v in all_mixes["ratios"].items()}, progress)
              if sensitivity else None)
     used = [by_key[k] for k in together["specimens"] if k in by_key]
-    limit = (damage_ceiling(specimen_sizes(used), _mean_cylinder_strength(together, meta),
-                            {m: v["measured_ratio"] for m, v in all_mixes["ratios"].items()}, progress)
-             if sensitivity else None)
-    caveat = CAVEAT + (" " + block["summary"] if block else "") + (" " + limit["summary"] if limit else "")
+    measured = {m: v["measured_ratio"] for m, v in all_mixes["ratios"].items()}
+    sizes, f_cm = (specimen_sizes(used), _mean_cylinder_strength(together, meta)) if sensitivity else (None, None)
+    limit = damage_ceiling(sizes, f_cm, measured, progress) if sensitivity else None
+    plastic = plastic_ratio_check(sizes, f_cm, measured, progress) if sensitivity else None
+    caveat = CAVEAT + "".join(" " + b["summary"] for b in (block, limit, plastic) if b)
     all_mixes["verdict"] = f"{together['verdict']['text']}. Caveat: {caveat}"
     result = public({
         "mixes": mixes, "records": {k: meta[k] for k in sorted(meta)}, "mixes_left_out": left_out,
@@ -229,8 +235,11 @@ def strength_ratio_check(paths: list[Path], out: Path, progress: Callable[[str],
         "local_onset_ratio": _onset_ratio(together),
         "sensitivity": block,
         "damage_limit_loads": limit,
+        "plastic_limit_loads": plastic,
         "run_time_s": time.perf_counter() - start,
     })
+    if plastic is not None:
+        plastic_plot(plastic, out / "plastic-ratio.png")
     write_json(out / "strength_ratio_check.json", result)
     return result
 

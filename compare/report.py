@@ -411,8 +411,25 @@ def _lab_checks(folder: Path) -> str:
             + _table(["held-out mix", "mu fitted on the others", "measured ratio", "predicted", "error"], rows,
                      {1, 2, 3, 4})
             + f"<p class='meta'>{_e(ratio['method'])}</p>"
-            + "<p><a href='diagnosis/ratio/all/diagnosis.html'>The diagnosis of all mixes</a></p>")
+            + "<p><a href='diagnosis/ratio/all/diagnosis.html'>The diagnosis of all mixes</a></p>"
+            + _plastic_ratio(folder, ratio.get("plastic_limit_loads")))
     return "".join(parts)
+
+
+def _plastic_ratio(folder: Path, plastic: dict | None) -> str:
+    """mu fitted again on the limit loads of a perfectly plastic concrete (compare.plastic_ratio)."""
+    if not plastic:
+        return ""
+    rows = [[_e(m), f"{v['platen_mu']:.3f}" if v["platen_mu"] is not None else "-", f"{v['measured_ratio']:.3f}",
+             f"{v['predicted_ratio']:.3f}" if v["predicted_ratio"] is not None else "-",
+             f"{v['error_pct']:+.1f} %" if v["error_pct"] is not None else "-"]
+            for m, v in plastic["leave_one_mix_out"].items()]
+    return (f"<p>The same fit on real limit loads, of a perfectly plastic concrete: {_e(plastic['summary'])}</p>"
+            + (_table(["held-out mix", "mu fitted on the others", "measured ratio", "predicted", "error"], rows,
+                      {1, 2, 3, 4}) if rows else "")
+            + _rows([_figure(folder, "diagnosis/ratio/plastic-ratio.png", "Plastic cube / cylinder ratio against "
+                                                                          "platen friction")], 2)
+            + f"<p class='meta'>{_e(plastic['method'])}</p>")
 
 
 def diagnosis_section(folder: Path) -> str:

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from compare import effects as fx
-from compare import lab_checks
+from compare import lab_checks, plastic_ratio
 from compare.diagnose import record_keys
 from compare.lab_checks import (
     PAPER_CUBE,
@@ -92,6 +92,9 @@ def small_grid():
     mp.setattr(lab_checks, "SENSITIVITY_CELLS", (8,))
     mp.setattr(lab_checks, "SENSITIVITY_NU", (0.15, 0.2))
     mp.setattr(lab_checks, "DAMAGE_CELLS", (4,))
+    mp.setattr(plastic_ratio, "CELLS", 4)
+    mp.setattr(plastic_ratio, "MESHES", (4,))
+    mp.setattr(plastic_ratio, "MU_GRID", (0.05, 0.1, 0.15, 0.2))
     yield
     mp.undo()
 
@@ -142,6 +145,14 @@ def test_one_mix_folder_and_renamed_files_give_the_ratio(tmp_path, small_grid):
     assert mix["cube_frictionless_peak_Pa"] == pytest.approx(limit["f_cm_Pa"], rel=1e-3)
     assert uniaxial == pytest.approx(limit["f_cm_Pa"], rel=1e-12)
     assert limit["summary"] in one["caveat"] and renamed["damage_limit_loads"] is None
+    plastic = one["plastic_limit_loads"]  # mu fitted on perfectly plastic limit loads of the same specimens
+    assert plastic["f_c_Pa"] == limit["f_cm_Pa"] and plastic["cells"] == 4
+    assert plastic["ratio_curve"][0]["ratio"] == pytest.approx(1.0, abs=1e-6)
+    assert plastic["fixed_ratio"] > 1.3 > a["measured_ratio"]  # unlike the damage model, it can reach the ratio
+    assert 0.05 < plastic["all_mixes"]["platen_mu"] < 0.2
+    assert plastic["checks"]["ratio_run_at_fitted_mu"] == pytest.approx(a["measured_ratio"], rel=5e-3)
+    assert plastic["summary"] in one["caveat"] and renamed["plastic_limit_loads"] is None
+    assert (tmp_path / "one" / "plastic-ratio.png").stat().st_size > 10_000
 
 
 @lab
