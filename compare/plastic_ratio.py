@@ -149,6 +149,13 @@ def _fmt(x: float | None) -> str:
     return "no plateau" if x is None else f"{x:.3f}"
 
 
+def _case(key: str) -> str:
+    """'psi_10' -> 'psi = 10 deg', 'plateau_0.0003' -> 'the plateau at 0.0003 of the elastic stiffness'."""
+    name, value = key.split("_", 1)
+    return {"psi": f"psi = {value} deg", "phi": f"phi = {value} deg", "nu": f"nu = {value}",
+            "plateau": f"the plateau at {value} of the elastic stiffness"}[name]
+
+
 def fit_and_check(limits: Limits, measured: dict[str, float], progress: Callable[[str], None] = print) -> dict:
     """The ratio curve, mu fitted on all mixes and on all but each one (``measured``: mix -> measured ratio), and
     the held-out mix's predicted ratio and error; with the ceiling and the fitted mu's ratio on other meshes and in
@@ -211,7 +218,7 @@ def fit_and_check(limits: Limits, measured: dict[str, float], progress: Callable
                       if errors else "")
                    + ". At that mu the ratio is " + ", ".join(map(_fmt, check["ratio_at_fitted_mu_by_mesh"].values()))
                    + f" at {meshes} elements; "
-                   + ", ".join(f"{_fmt(v)} with {k.replace('_', ' = ', 1)}" for k, v in other.items())
+                   + ", ".join(f"{_fmt(v)} with {_case(k)}" for k, v in other.items())
                    + ". A model that softens in its unconfined skins and cracks in tension would need more end "
                      "restraint for the same ratio (the damage model, which softens from the onset, cannot reach "
                      "it at all), so this mu is argued to be a lower estimate for the phi assumed; a larger phi "

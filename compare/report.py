@@ -424,7 +424,7 @@ def _plastic_ratio(folder: Path, plastic: dict | None) -> str:
              f"{v['predicted_ratio']:.3f}" if v["predicted_ratio"] is not None else "-",
              f"{v['error_pct']:+.1f} %" if v["error_pct"] is not None else "-"]
             for m, v in plastic["leave_one_mix_out"].items()]
-    return (f"<p>The same fit on real limit loads, of a perfectly plastic concrete: {_e(plastic['summary'])}</p>"
+    return (f"<p>mu fitted again, on real limit loads (compare.plastic_ratio). {_e(plastic['summary'])}</p>"
             + (_table(["held-out mix", "mu fitted on the others", "measured ratio", "predicted", "error"], rows,
                       {1, 2, 3, 4}) if rows else "")
             + _rows([_figure(folder, "diagnosis/ratio/plastic-ratio.png", "Plastic cube / cylinder ratio against "
