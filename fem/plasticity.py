@@ -66,16 +66,19 @@ class DruckerPrager(BaseModel):
 
     @staticmethod
     def _cone(angle_deg: float) -> tuple[float, float]:
+        """(eta, xi) (1) of the cone through Mohr-Coulomb's compressive meridian at ``angle_deg`` (deg)."""
         s, c = math.sin(math.radians(angle_deg)), math.cos(math.radians(angle_deg))
         d = math.sqrt(3.0) * (3.0 - s)
         return 6.0 * s / d, 6.0 * c / d
 
     @property
     def eta(self) -> float:
+        """Pressure coefficient of the yield function (1)."""
         return self._cone(self.friction_angle_deg)[0]
 
     @property
     def eta_bar(self) -> float:
+        """Pressure coefficient of the flow potential (1), from the dilation angle."""
         return self._cone(self.dilation_angle_deg)[0]
 
     @property
@@ -102,6 +105,7 @@ def elastic_moduli(E_Pa: float, nu: float) -> tuple[float, float]:
 
 
 def deviator(t: np.ndarray) -> np.ndarray:
+    """Deviatoric part of tensors (..., 3, 3), in their own unit."""
     return t - (np.trace(t, axis1=-2, axis2=-1) / 3.0)[..., None, None] * np.eye(3)
 
 
