@@ -190,8 +190,8 @@ def strength_ratio_check(paths: list[Path], out: Path, progress: Callable[[str],
 
     ``sensitivity``: the ceiling of the ratio (fixed platens) and the ratio at the fitted mu on finer meshes and
     other Poisson's ratios (``SENSITIVITY_CELLS``, ``SENSITIVITY_NU``; about a minute and a half on 2 cores),
-    the damage model's limit loads (``damage_ceiling``, about 12 min) and mu fitted on the plastic limit loads
-    (``compare.plastic_ratio``, about 2 min);
+    the damage model's limit loads (``damage_ceiling``, about 10 min) and mu fitted on the plastic limit loads
+    (``compare.plastic_ratio``, about 4.6 min);
     ``uncertainty`` False skips the bootstrap of the all-mixes fit."""
     start = time.perf_counter()
     out = Path(out)

@@ -15,7 +15,7 @@ check says whether one mu serves all mixes.
 
 A model that softens in its unconfined skins and cracks in tension (real concrete, between the two) would need
 more end restraint for the same ratio: the mu found here is argued to be a lower estimate, conditional on the
-friction angle phi (a larger phi lowers it) and the dilation angle psi; the result carries the ratio at the
+friction angle phi (a larger phi lowers it) and the dilation angle psi (a larger psi raises it); the result carries the ratio at the
 fitted mu on other meshes and with other phi, psi, nu and plateau.
 """
 
@@ -53,7 +53,8 @@ one (``fem.plastic_solve``); ``OTHER`` has a stricter one."""
 OTHER = {"psi": 10.0, "phi": 37.0, "nu": (0.15, 0.25), "plateau": 0.0003}
 """The ratio at the fitted mu is also computed with each of these in turn."""
 MAX_STRAIN = 0.05
-"""Largest platen travel / height (1) of a run: a run that reaches it has no plateau and gives no limit."""
+"""Largest platen travel / height (1) of a run: a run that ends there without passing the plateau test gives no
+limit (the fixed-platen cube passes it only on its last step, at this travel)."""
 E_PA = 30e9
 """A typical concrete's E (Pa): the limit load does not depend on E."""
 
@@ -174,11 +175,17 @@ def fit_and_check(limits: Limits, measured: dict[str, float], progress: Callable
         target = float(np.mean([measured[m] for m in mixes]))
         mu = mu_for(target, curve) if len(curve) >= 2 else None
         note = None
-        if mu is None:
+        if mu is None and len(curve) < 2:
+            note = "fewer than two points of the ratio curve reached their plateau"
+        elif mu is None:
             note = (f"the mean measured ratio {target:.3f} lies outside the plastic ratio curve "
                     f"({curve[0]['ratio']:.3f} at mu = {curve[0]['mu']:g} to {curve[-1]['ratio']:.3f} at mu = "
-                    f"{curve[-1]['mu']:g}; fixed platens {_fmt(fixed)})" if len(curve) >= 2 else
-                    "fewer than two points of the ratio curve reached their plateau")
+                    f"{curve[-1]['mu']:g})")
+            if target > curve[-1]["ratio"] and fixed is not None and target <= fixed:
+                note += (f", below the fixed-platen ratio {fixed:.3f}: a mu above {curve[-1]['mu']:g} would reach "
+                         "it (extend MU_GRID)")
+            elif target > curve[-1]["ratio"]:
+                note += f", and above the fixed-platen ratio {_fmt(fixed)}: no mu reaches it"
         return {"fit_on": mixes, "target_ratio": target, "platen_mu": mu, "note": note}
 
     together = fitted(sorted(measured))
@@ -204,7 +211,8 @@ def fit_and_check(limits: Limits, measured: dict[str, float], progress: Callable
     head = ("Perfectly plastic limit loads (Drucker-Prager concrete matched to Mohr-Coulomb, phi = "
             f"{FRICTION_ANGLE_DEG:g} deg, psi = {DILATION_ANGLE_DEG:g} deg, nu = {NU:g}, no softening, no tension "
             f"cut-off; {CELLS} elements across; Coulomb platens): the cube / cylinder ratio rises from "
-            f"{_fmt(curve[0]['ratio'] if curve else None)} (frictionless) to {_fmt(fixed)} (fixed platens; "
+            + (f"{curve[0]['ratio']:.3f} at mu = {curve[0]['mu']:g}" if curve else "no mu with a plateau")
+            + f" to {_fmt(fixed)} (fixed platens; "
             + ", ".join(map(_fmt, ceiling.values())) + f" at {meshes} elements)"
             + (f" [left out: {'; '.join(left_out)}]" if left_out else ""))
     if mu is None:
@@ -213,16 +221,18 @@ def fit_and_check(limits: Limits, measured: dict[str, float], progress: Callable
         other = check["ratio_at_fitted_mu_other"]
         summary = (f"{head}, so the mixes' mean measured ratio {together['target_ratio']:.3f} is reached at mu = "
                    f"{mu:.3f} (a run there gives {_fmt(check['ratio_run_at_fitted_mu'])})"
-                   + (f"; fitted on all mixes but one, the held-out mix's ratio is within {max(errors):.1f} % (the "
-                      "model's ratio is the same for every mix, so this measures how far one mu serves them all)"
-                      if errors else "")
+                   + (f"; fitted on all mixes but one, the held-out mix's ratio is within {max(errors):.1f} % "
+                      + (f"for {len(errors)} of {len(held_out)} held-out mixes (the others: no mu) "
+                         if len(errors) < len(held_out) else "")
+                      + "(the model's ratio is the same for every mix, so this measures how far one mu serves "
+                        "them all)" if errors else "")
                    + ". At that mu the ratio is " + ", ".join(map(_fmt, check["ratio_at_fitted_mu_by_mesh"].values()))
                    + f" at {meshes} elements; "
                    + ", ".join(f"{_fmt(v)} with {_case(k)}" for k, v in other.items())
                    + ". A model that softens in its unconfined skins and cracks in tension would need more end "
-                     "restraint for the same ratio (the damage model, which softens from the onset, cannot reach "
-                     "it at all), so this mu is argued to be a lower estimate for the phi assumed; a larger phi "
-                     "lowers it.")
+                     "restraint for the same ratio (the damage model, which softens from the onset, does not reach "
+                     "it on the finer meshes even with fixed platens), so this mu is argued to be a lower estimate "
+                     "for the phi assumed (a larger phi lowers it; a larger psi or a stricter plateau raises it).")
     return {"method": "fem.plastic_solve (Drucker-Prager, perfect plasticity, B-bar trilinear hexahedra) on the "
                       f"records' cube and cylinder (mean sizes), E = {E_PA:g} Pa, f_c the mixes' mean cylinder "
                       "strength (the ratio does not depend on f_c or E); limit load: the platen force once a step's "

@@ -426,7 +426,9 @@ def _plastic_ratio(folder: Path, plastic: dict | None) -> str:
             for m, v in plastic["leave_one_mix_out"].items()]
     return (f"<p>mu fitted again, on real limit loads (compare.plastic_ratio). {_e(plastic['summary'])}</p>"
             + (_table(["held-out mix", "mu fitted on the others", "measured ratio", "predicted", "error"], rows,
-                      {1, 2, 3, 4}) if rows else "")
+                      {1, 2, 3, 4}) if rows else "<p>One mix only: no mix to hold out.</p>")
+            + "".join(f"<p class='meta'>{_e(m)} held out: {_e(v['note'])}</p>"
+                      for m, v in plastic["leave_one_mix_out"].items() if v.get("note"))
             + _rows([_figure(folder, "diagnosis/ratio/plastic-ratio.png", "Plastic cube / cylinder ratio against "
                                                                           "platen friction")], 2)
             + f"<p class='meta'>{_e(plastic['method'])}</p>")

@@ -20,9 +20,10 @@ the residual non-smooth: each Newton correction is halved until the out-of-balan
 
 Limit load: perfect plasticity has no peak, the force approaches the limit from below. The run stops at the
 plateau, when a step's secant stiffness (its force rise over its travel) has fallen below ``plateau_fraction``
-of the elastic stiffness; or at ``max_strain`` (``stop_reason`` 'max_strain', ``reached_plateau`` False); or
+of the elastic stiffness (every step is tested, the last one too, even where it was shortened to end at
+``max_strain``); or at ``max_strain`` without it (``stop_reason`` 'max_strain', ``reached_plateau`` False); or
 when a step finds no equilibrium after all cutbacks ('not_converged'). Only a run that reached the plateau
-gives a limit load; the caller must check ``reached_plateau``.
+gives a limit load; the caller must check ``reached_plateau``; ``steps[-1].delta_m`` says where it was met.
 """
 
 from __future__ import annotations

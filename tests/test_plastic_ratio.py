@@ -61,6 +61,11 @@ def test_a_ratio_above_the_curve_leaves_mu_unfitted_and_says_so(coarse):
     result = pr.fit_and_check(coarse, {"A": 3.0}, progress=lambda _: None)
     assert result["all_mixes"]["platen_mu"] is None and not result["leave_one_mix_out"]
     assert "lies outside the plastic ratio curve" in result["summary"] and result["checks"] == {}
+    assert "no mu reaches it" in result["summary"]
+    between = (coarse.ratio(0.2) + coarse.ratio(None)) / 2  # above the grid, below fixed platens
+    result = pr.fit_and_check(coarse, {"A": between}, progress=lambda _: None)
+    assert result["all_mixes"]["platen_mu"] is None
+    assert "a mu above 0.2 would reach it (extend MU_GRID)" in result["all_mixes"]["note"]
 
 
 def test_a_bad_strength_is_refused_before_any_run():
