@@ -157,11 +157,7 @@ class GaussPointOperator:
 
     def strain(self, u: np.ndarray) -> np.ndarray:
         """(nelems, nq, 3, 3) small strain (1) at every Gauss point of displacement u (m)."""
-        if not self.uniform:
-            return np.einsum("eaqij,ae->eqij", self.strain_of_dof, u[self.dofs], optimize=True)
-        n, nq = self.strain_of_dof.shape[:2]
-        eps = self.strain_of_dof.reshape(n, -1).T @ u[self.dofs]  # (nq*9, nelems)
-        return eps.T.reshape(-1, nq, 3, 3)
+        return point_strains(self.strain_of_dof, self.dofs, u)
 
     def assemble(self, integrity: np.ndarray) -> sparse.csr_matrix:
         """Secant stiffness (N/m) for integrity 1 - d of shape (nelems, nq); overwrites and returns ``K``."""
@@ -171,6 +167,17 @@ class GaussPointOperator:
             values = np.einsum("eqk,eq->ke", self.point_stiffness, integrity, optimize=True)
         self.K.data[:] = np.bincount(self.slot, weights=values.ravel(), minlength=self.K.data.size)
         return self.K
+
+
+def point_strains(strain_of_dof: np.ndarray, dofs: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """(nelems, nq, 3, 3) strain (1) at the Gauss points of displacement u (m), from the strain of each element dof
+    (``(24, nq, 3, 3)`` shared by every element of a uniform mesh, or ``(nelems, 24, nq, 3, 3)``) and the elements'
+    dofs ``(24, nelems)``."""
+    if strain_of_dof.ndim == 5:
+        return np.einsum("eaqij,ae->eqij", strain_of_dof, u[dofs], optimize=True)
+    n, nq = strain_of_dof.shape[:2]
+    eps = strain_of_dof.reshape(n, -1).T @ u[dofs]  # (nq*9, nelems)
+    return eps.T.reshape(-1, nq, 3, 3)
 
 
 def _translates(system: ElasticSystem) -> bool:

@@ -37,7 +37,7 @@ import numpy as np
 from scipy import sparse
 from scipy.sparse.linalg import splu
 
-from .damage_solve import GaussPointOperator, supports
+from .damage_solve import GaussPointOperator, point_strains, supports
 from .elasticity import ElasticSystem
 from .plasticity import DruckerPrager, PlasticityInputError, deviator, return_map, tangent_coefficients
 
@@ -88,12 +88,8 @@ class BarStrain:
         self.dev_products = np.einsum("...aqij,...bqij->...qab", dev, dev, optimize=True)  # ([ne,] nq, 24, 24)
 
     def strain(self, u: np.ndarray) -> np.ndarray:
-        """(nelems, nq, 3, 3) strain of displacement u (m)."""
-        ue = u[self.op.dofs]  # (24, ne)
-        if self.op.uniform:
-            n, nq = self.eps.shape[:2]
-            return (self.eps.reshape(n, -1).T @ ue).T.reshape(-1, nq, 3, 3)
-        return np.einsum("eaqij,ae->eqij", self.eps, ue, optimize=True)
+        """(nelems, nq, 3, 3) strain (1) of displacement u (m)."""
+        return point_strains(self.eps, self.op.dofs, u)
 
     def internal_force(self, stress: np.ndarray, N: int) -> np.ndarray:
         """sum over points of w eps_a : sigma, scattered to the dofs (N)."""
