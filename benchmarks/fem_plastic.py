@@ -18,7 +18,8 @@ from fem.plasticity import DruckerPrager
 from fem.specimens import SpecimenShape, specimen_mesh
 
 F_C = 52.3e6
-SHAPES = {"cube 150 mm": SpecimenShape.prism(0.15, 0.15, 0.15), "cylinder 99 x 300 mm": SpecimenShape.cylinder(0.0988, 0.3)}
+SHAPES = {"cube 150 mm": SpecimenShape.prism(0.15, 0.15, 0.15),
+          "cylinder 99 x 300 mm": SpecimenShape.cylinder(0.0988, 0.3)}
 
 
 def main(cells_list: list[int]) -> None:

@@ -15,8 +15,8 @@ check says whether one mu serves all mixes.
 
 A model that softens in its unconfined skins and cracks in tension (real concrete, between the two) would need
 more end restraint for the same ratio: the mu found here is argued to be a lower estimate, conditional on the
-friction angle phi (a larger phi lowers it) and the dilation angle psi (a larger psi raises it); the result carries the ratio at the
-fitted mu on other meshes and with other phi, psi, nu and plateau.
+friction angle phi (a larger phi lowers it) and the dilation angle psi (a larger psi raises it); the result
+carries the ratio at the fitted mu on other meshes and with other phi, psi, nu and plateau.
 """
 
 from __future__ import annotations

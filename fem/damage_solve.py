@@ -165,6 +165,10 @@ class GaussPointOperator:
             values = self.point_stiffness.T @ integrity.T  # (24*24, nelems), the layout of ``slot``
         else:
             values = np.einsum("eqk,eq->ke", self.point_stiffness, integrity, optimize=True)
+        return self.scatter(values)
+
+    def scatter(self, values: np.ndarray) -> sparse.csr_matrix:
+        """Element matrix entries (576, nelems) (N/m, the layout of ``slot``) summed into ``K``; returns it."""
         self.K.data[:] = np.bincount(self.slot, weights=values.ravel(), minlength=self.K.data.size)
         return self.K
 

@@ -142,6 +142,7 @@ class PlasticSolver:
         return float(self.system.cube.height_m)
 
     def _map(self, u: np.ndarray, plastic: np.ndarray) -> dict[str, np.ndarray]:
+        """``fem.plasticity.return_map`` at every Gauss point of displacement u (m) from plastic strain (1)."""
         return return_map(self.bar.strain(u), plastic, self.material, self.system.E_Pa, self.system.nu)
 
     def _friction(self, u: np.ndarray, f: np.ndarray, slip: np.ndarray) -> dict[str, np.ndarray]:
@@ -166,7 +167,8 @@ class PlasticSolver:
         stick = ~fr["sliding"]
         k = np.where(stick, self.penalty, fr["mu_N_per_size"])
         e = fr["e"]
-        block = k[:, None, None] * (np.eye(2) - np.where(stick, 0.0, 1.0)[:, None, None] * np.einsum("pi,pj->pij", e, e))
+        ee = np.where(stick, 0.0, 1.0)[:, None, None] * np.einsum("pi,pj->pij", e, e)
+        block = k[:, None, None] * (np.eye(2) - ee)
         r = np.repeat(rows_t, 2, axis=1).ravel()
         c = np.tile(rows_t, (1, 2)).ravel()
         parts = [sparse.csr_matrix((block.ravel(), (r, c)), shape=(sup.free.size,) * 2)]
@@ -198,22 +200,19 @@ class PlasticSolver:
         """Consistent tangent on the free dofs (N/m): the material's and the friction springs'."""
         mapped, sup = state["mapped"], self.sup
         c = tangent_coefficients(mapped, self.material, self.system.E_Pa, self.system.nu)
-        values = self.bar.stiffness_values(c, mapped["n"])
-        self.op.K.data[:] = np.bincount(self.op.slot, weights=values.ravel(), minlength=self.op.K.data.size)
-        sup.Kff.data[:] = self.op.K.data[sup.ff_slots]
+        sup.Kff.data[:] = self.op.scatter(self.bar.stiffness_values(c, mapped["n"])).data[sup.ff_slots]
         return sup.Kff if state["friction"] is None else sup.Kff + self._friction_tangent(state["friction"])
 
     def _line_search(self, state: dict, du: np.ndarray, plastic: np.ndarray, slip: np.ndarray | None) -> dict:
         """The first of du, du / 2, ... (``LINE_SEARCH`` halvings) that lowers the out-of-balance norm; else du."""
-        full_step = None
+        tried = []
         for halving in range(LINE_SEARCH + 1):
             trial = state["u"].copy()
             trial[self.sup.free] += 0.5**halving * du
-            candidate = self._state(trial, plastic, slip)
-            full_step = full_step or candidate
-            if candidate["residual"] < state["residual"]:
-                return candidate
-        return full_step
+            tried.append(self._state(trial, plastic, slip))
+            if tried[-1]["residual"] < state["residual"]:
+                return tried[-1]
+        return tried[0]
 
     def equilibrate(self, u0: np.ndarray, plastic: np.ndarray, slip: np.ndarray | None, delta_m: float) -> dict:
         """Newton iterations at platen shortening ``delta_m`` (m) from the converged plastic strain and slip."""

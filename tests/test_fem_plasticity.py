@@ -77,7 +77,8 @@ def test_the_consistent_tangent_is_the_derivative_of_the_return_map(psi):
     assert (mapped["mode"] == 1).sum() > 10
     c = tangent_coefficients(mapped, m, E, NU)
     d = symmetric(rng, 60, 1e-9)
-    numeric = (return_map(strain + d, start, m, E, NU)["stress"] - return_map(strain - d, start, m, E, NU)["stress"]) / 2
+    plus, minus = (return_map(strain + sign * d, start, m, E, NU)["stress"] for sign in (1, -1))
+    numeric = (plus - minus) / 2
     analytic = tangent_apply(c, mapped["n"], d)
     keep = mapped["mode"] != 2  # the apex tangent is regularised on purpose
     assert np.abs(numeric[keep] - analytic[keep]).max() < 1e-5 * np.abs(numeric[keep]).max()

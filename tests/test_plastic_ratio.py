@@ -78,7 +78,9 @@ class _NoPlateauAt(pr.Limits):
 
     def stress(self, name, mu, **case):
         out = super().stress(name, mu, **case)
-        return {**out, "reached_plateau": False, "stop_reason": "max_strain"} if name == "cylinder" and mu == 0.1 else out
+        if name == "cylinder" and mu == 0.1:
+            return {**out, "reached_plateau": False, "stop_reason": "max_strain"}
+        return out
 
 
 def test_a_run_without_a_plateau_is_left_out_of_the_curve_and_named(coarse):
