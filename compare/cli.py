@@ -28,6 +28,7 @@ from atomicfiles import write_json
 from dem.errors import RelaxationNotConverged, TimeStepError
 from dem.params import DemConfig
 from fem.damage import DamageConfig
+from fem.plastic_study import PlasticConfig
 from fem.linsolve import SolverError
 from fem.params import PAPER_CONDITIONS, PLATEN_CONDITIONS, FemConfig
 from fem.platens import ContactNotConverged
@@ -73,6 +74,16 @@ DAMAGE_FLAGS = {
     "vtu_every": "--vtu-every",
 }
 """DamageConfig fields (fem.damage) and their flags with ``cubestudy fem --material damage``."""
+
+
+PLASTIC_FLAGS = {
+    "compressive_strength_Pa": "--compressive-strength",
+    "friction_angle_deg": "--dp-friction-angle",
+    "dilation_angle_deg": "--dilation-angle",
+    "plateau_fraction": "--plateau-fraction",
+    "max_strain": "--max-strain",
+}
+"""PlasticConfig fields (fem.plastic_study) and their flags with ``cubestudy fem --material plastic``."""
 
 
 DEM_FLAGS = {
@@ -132,8 +143,9 @@ def _add_fem_arguments(p: argparse.ArgumentParser) -> None:
         "peak after it, or --max-strain; writes curve.csv, damage.pvd + damage-NNNN.vtu, slices of damage at the "
         "peak and the end, summary.json. --strain is not used. Parameters also from a [damage] table in --config")
     dd = DamageConfig()
-    g.add_argument("--material", choices=("elastic", "damage"), default="elastic",
-                   help="elastic (default): one linear solve at --strain; damage: the study past the peak")
+    g.add_argument("--material", choices=("elastic", "damage", "plastic"), default="elastic",
+                   help="elastic (default): one linear solve at --strain; damage: the study past the peak; "
+                        "plastic: the Drucker-Prager limit load (see below)")
     g.add_argument("--tensile-limit", type=float, help=f"principal tension at damage onset, Pa (default {dd.tensile_limit_Pa:g}, paper)")
     g.add_argument("--shear-limit", type=float, help=f"shear stress at damage onset, Pa (default {dd.shear_limit_Pa:g}, paper)")
     g.add_argument("--fracture-energy", type=float, help=f"fracture energy G_f, J/m^2 (default {dd.fracture_energy_J_per_m2:g}: "
@@ -145,7 +157,8 @@ def _add_fem_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--reference-length", type=float, help=f"band width of the unregularised law, m (default {dd.reference_length_m:g})")
     g.add_argument("--step-strain", type=float, help=f"first increment after the onset, nominal strain (default {dd.step_strain:g})")
     g.add_argument("--max-step-strain", type=float, help=f"largest increment, nominal strain (default {dd.max_step_strain:g})")
-    g.add_argument("--max-strain", type=float, help=f"stop at this nominal strain (default {dd.max_strain:g})")
+    g.add_argument("--max-strain", type=float, help=f"stop at this nominal strain (default {dd.max_strain:g}; "
+                   f"with --material plastic {PlasticConfig().max_strain:g})")
     g.add_argument("--stop-fraction", type=float, help=f"stop below this fraction of the peak after it (default {dd.stop_fraction:g})")
     g.add_argument("--tol", type=float, help=f"secant tolerance on the out-of-balance force / reactions (default {dd.tol:g})")
     g.add_argument("--max-iter", type=int, help=f"secant iterations per step before a cutback (default {dd.max_iter})")
@@ -153,6 +166,22 @@ def _add_fem_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--on-nonconverged", help="a step that does not converge after all cutbacks: stop (default: end the "
                    "run at the last converged step) | record (flag it and every later step, go on) | raise (an error)")
     g.add_argument("--vtu-every", type=int, help=f"write the damage field every N steps (default {dd.vtu_every}; peak and last always)")
+    pd = PlasticConfig()
+    g = p.add_argument_group(
+        "limit load (--material plastic)",
+        "a perfectly plastic Drucker-Prager concrete (fem.plasticity; the cone through Mohr-Coulomb's compressive "
+        "meridian, no softening, no tension cut-off) loaded by Newton steps to the plateau of the platen force, or "
+        "--max-strain; writes curve.csv, plastic.vtu, slices of the plastic strain, curve.png, summary.json. "
+        "--strain is not used. Parameters also from a [plastic] table in --config")
+    g.add_argument("--compressive-strength", type=float, help="uniaxial compressive strength f_c, Pa "
+                   f"(default {pd.compressive_strength_Pa:g}, the paper's lab cube)")
+    g.add_argument("--dp-friction-angle", type=float,
+                   help=f"friction angle phi of the cone, deg (default {pd.friction_angle_deg:g})")
+    g.add_argument("--dilation-angle", type=float,
+                   help=f"dilation angle psi, deg, 0 to phi (default {pd.dilation_angle_deg:g})")
+    g.add_argument("--plateau-fraction", type=float, help="the limit: a step's secant stiffness below this "
+                   f"fraction of the elastic one (default {pd.plateau_fraction:g})")
+    g.add_argument("--no-bbar", action="store_true", help="plain strains instead of B-bar (locks; to show the effect)")
 
 
 def _add_dem_arguments(p: argparse.ArgumentParser) -> None:
@@ -390,6 +419,7 @@ def fem_configs(args: argparse.Namespace) -> list[FemConfig]:
     """Validated configurations for every requested condition (raises BadInput)."""
     data = _config_data(args, FEM_FLAGS)
     data.pop("damage", None)
+    data.pop("plastic", None)
     requested = args.bc or data.pop("bc", "all")
     data.pop("bc", None)
     conditions = list(PAPER_CONDITIONS) if requested == "all" else [requested]
@@ -473,20 +503,70 @@ def damage_config(args: argparse.Namespace) -> DamageConfig:
         raise BadInput(describe(e, DamageConfig, DAMAGE_FLAGS))
 
 
+def plastic_config(args: argparse.Namespace) -> PlasticConfig:
+    """The validated plastic parameters: the [plastic] table of --config, overridden by the flags (raises BadInput)."""
+    data = _config_data(args, {}).get("plastic", {})
+    for key, flag in PLASTIC_FLAGS.items():
+        value = getattr(args, flag.lstrip("-").replace("-", "_"))
+        if value is not None:
+            data[key] = value
+    if args.no_bbar:
+        data["bbar"] = False
+    try:
+        return PlasticConfig(**data)
+    except ValidationError as e:
+        raise BadInput(describe(e, PlasticConfig, PLASTIC_FLAGS))
+
+
+def _given(args: argparse.Namespace, flags: dict[str, str]) -> list[str]:
+    """The flags of ``flags`` given on the command line."""
+    return [flag for flag in flags.values() if getattr(args, flag.lstrip("-").replace("-", "_")) is not None]
+
+
 def cmd_fem(args: argparse.Namespace) -> int:
     configs = fem_configs(args)
-    if args.material == "damage":
-        damage = damage_config(args)
+    used = {"elastic": (), "damage": (*DAMAGE_FLAGS.values(), "--no-regularise"),
+            "plastic": (*PLASTIC_FLAGS.values(), "--no-bbar")}
+    given = _given(args, {**DAMAGE_FLAGS, **PLASTIC_FLAGS}) + ["--no-regularise"] * args.no_regularise \
+        + ["--no-bbar"] * args.no_bbar
+    stray = [flag for flag in given if flag not in used[args.material]]
+    if stray:
+        need = " or ".join(m for m in ("damage", "plastic") if any(f in used[m] for f in stray))
+        raise BadInput(f"{', '.join(stray)}: not used with --material {args.material} (need --material {need})")
+    if args.material in ("damage", "plastic"):
         for config in configs:
             if config.order != 1:
-                raise BadInput(f"order (--order) = {config.order} is not allowed with --material damage: 1 [unit: no unit]")
-        run_damage(configs, damage, args.out, render=not args.no_render)
+                raise BadInput(f"order (--order) = {config.order} is not allowed with --material {args.material}: 1 "
+                               "[unit: no unit]")
+    if args.material == "plastic":
+        run_plastic(configs, plastic_config(args), args.out, render=not args.no_render)
         return 0
-    if any(getattr(args, flag.lstrip("-").replace("-", "_")) is not None for flag in DAMAGE_FLAGS.values()) \
-            or args.no_regularise:
-        raise BadInput("damage parameters (--tensile-limit ... --vtu-every, --no-regularise) need --material damage")
+    if args.material == "damage":
+        run_damage(configs, damage_config(args), args.out, render=not args.no_render)
+        return 0
     run_fem(configs, args.out, render=not args.no_render)
     return 0
+
+
+def run_plastic(configs: list[FemConfig], plastic: PlasticConfig, out: Path, render: bool = True) -> list[dict]:
+    """The limit-load study of each condition into ``out/<bc>/``."""
+    from fem.plastic_study import run_plastic_study
+
+    check_output_folder(out)
+    summaries = []
+    for n, config in enumerate(configs, 1):
+        print(f"[fem plastic {n}/{len(configs)}] {config.bc}: {config.cells}^3 cells ...", flush=True)
+        try:
+            s = run_plastic_study(config, plastic, out / config.bc, progress=lambda m: print(f"    {m}", flush=True),
+                                  render=render)
+        except RuntimeError as e:  # the elastic probe found no equilibrium
+            raise NotConverged(str(e))
+        limit = (f"limit {s['limit_stress_Pa'] / 1e6:.2f} MPa = {s['limit_over_f_c']:.4f} f_c" if s["reached_plateau"]
+                 else f"no plateau ({s['stop_reason']}): largest {s['largest_stress_Pa'] / 1e6:.2f} MPa, not a limit")
+        print(f"    {limit} at {s['end']['strain']:.3%} strain; {s['steps']} steps, {s['iterations']} iterations; "
+              f"{s['solver_wall_s']:.1f} s -> {out / config.bc}", flush=True)
+        summaries.append(s)
+    return summaries
 
 
 def run_damage(configs: list[FemConfig], damage: DamageConfig, out: Path, render: bool = True) -> list[dict]:

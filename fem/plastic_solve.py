@@ -70,6 +70,9 @@ class PlasticRun:
     plastic_strain: np.ndarray = field(repr=False)  # (nelems, nq, 3, 3) at the last converged step (1)
     u: np.ndarray = field(repr=False)  # displacement (m)
     slip: np.ndarray | None = field(default=None, repr=False)  # (npts, 2) Coulomb slip of the contact points (m)
+    stress: np.ndarray | None = field(default=None, repr=False)  # (nelems, nq, 3, 3) at the last converged step (Pa)
+    mode: np.ndarray | None = field(default=None, repr=False)  # (nelems, nq) 0 elastic, 1 cone, 2 apex, same step
+    sliding: np.ndarray | None = field(default=None, repr=False)  # (npts,) contact point sliding, same step
 
 
 class BarStrain:
@@ -233,6 +236,7 @@ class PlasticSolver:
         new_slip = None if fr is None else state["u"][sup.friction_dofs] - fr["t"] / self.penalty
         mapped = state["mapped"]
         return {"u": state["u"], "plastic": mapped["plastic_strain"], "slip": new_slip,
+                "stress": mapped["stress"], "mode": mapped["mode"], "sliding": None if fr is None else fr["sliding"],
                 "force_N": -float(state["f"][sup.top_z].sum()), "iterations": iteration,
                 "converged": state["residual"] <= self.tol, "residual": state["residual"],
                 "plastic_fraction": float((mapped["mode"] > 0).mean()),
@@ -263,6 +267,8 @@ class PlasticSolver:
         u = probe["u"] * factor
         slip = None if zero_slip is None else probe["slip"] * factor
         plastic = zero_p
+        last = {"stress": self._map(u, zero_p)["stress"], "mode": np.zeros(zero_p.shape[:2], dtype=int),
+                "sliding": probe["sliding"]}
         steps = [PlasticStep(0, yield_delta, probe["force_N"] * factor, probe["iterations"], probe["residual"], 0.0,
                              probe["sliding_fraction"], 1.0)]
         delta, increment = yield_delta, first_increment * yield_delta
@@ -285,7 +291,7 @@ class PlasticSolver:
             ratio = (result["force_N"] - steps[-1].force_N) / (target - delta) / stiffness
             steps.append(PlasticStep(len(steps), target, result["force_N"], result["iterations"], result["residual"],
                                      result["plastic_fraction"], result["sliding_fraction"], ratio))
-            u, plastic, slip, delta = result["u"], result["plastic"], result["slip"], target
+            u, plastic, slip, delta, last = result["u"], result["plastic"], result["slip"], target, result
             limit = max(limit, result["force_N"])
             progress(f"plastic run: step {len(steps) - 1}, travel {delta:.4g} m, force {result['force_N']:.5g} N, "
                      f"secant {ratio:.3g} of elastic, {result['iterations']} iterations")
@@ -294,4 +300,5 @@ class PlasticSolver:
                 break
             if result["iterations"] <= 6:
                 increment *= growth
-        return PlasticRun(steps, limit, plateau, stop_reason, time.perf_counter() - start, plastic, u, slip)
+        return PlasticRun(steps, limit, plateau, stop_reason, time.perf_counter() - start, plastic, u, slip,
+                          last["stress"], last["mode"], last["sliding"])

@@ -1,0 +1,271 @@
+"""The limit load of the cube with the Drucker-Prager perfectly plastic law, and its files.
+
+:func:`run_plastic_study` loads one platen condition to its limit with
+:class:`fem.plastic_solve.PlasticSolver` (material :class:`fem.plasticity.DruckerPrager`, parameters in
+:class:`PlasticConfig`) and writes into one folder:
+
+- ``curve.csv``: every converged step (platen shortening, force and nominal stress, compression positive;
+  the stress over f_c, Newton iterations, residual, the share of Gauss points on the yield surface and of
+  the Coulomb contact points sliding, and the step's secant stiffness over the elastic one);
+- ``plastic.vtu`` at the last converged step, for ParaView (cell data: the element's mean stress tensor,
+  sigma_zz, von Mises and mean stress, equivalent and volumetric plastic strain, the share of its Gauss
+  points on the cone and at the apex; point data: displacement and, between Coulomb platens, the slip of
+  every contact point and whether it slides);
+- ``slices-plastic_strain.png`` (equivalent plastic strain on the slices of :func:`fem.slices.render_slices`)
+  and ``curve.png``;
+- ``summary.json``: the limit force and stress, their ratio to f_c (1 exactly between frictionless
+  platens: a uniform uniaxial stress), whether the plateau was reached and where, the material's
+  Drucker-Prager constants, iterations, timings and what every field means;
+- ``config.toml``: the FEM parameters and a ``[plastic]`` table (``cubestudy fem --material plastic --config``
+  on it reruns it).
+
+A run first removes the files of an earlier run in the folder, so nothing stale survives a failed run.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import meshio
+import numpy as np
+from pydantic import BaseModel, ConfigDict, model_validator
+from skfem.io.meshio import to_meshio
+
+from atomicfiles import atomic_path, write_csv, write_json, write_toml
+
+from .damage_study import nodal_average
+from .elasticity import assemble
+from .mesh import cube_mesh
+from .params import FemConfig, _param
+from .plastic_solve import PlasticRun, PlasticSolver
+from .plasticity import DruckerPrager, deviator
+
+CURVE_COLUMNS = ["step", "displacement_m", "force_N", "strain", "stress_Pa", "stress_over_f_c", "iterations",
+                 "residual", "plastic_point_fraction", "sliding_fraction", "secant_over_elastic"]
+"""curve.csv columns: force and stress compression positive; ``residual`` relative; ``sliding_fraction`` empty
+without Coulomb platens. The first row, without a step number, is the unloaded specimen; step 0 is first yield
+(the elastic solution scaled to it)."""
+
+FILES = ("summary.json", "config.toml", "curve.csv", "plastic.vtu", "curve.png", "slices-plastic_strain.png")
+"""What a run writes (removed first by the next run in the same folder)."""
+
+
+class PlasticConfig(BaseModel):
+    """Material and load-stepping parameters of a limit-load run (SI; the law: :mod:`fem.plasticity`)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    compressive_strength_Pa: float = _param(33e6, "Pa", "f_c: uniaxial compressive strength (the paper's lab "
+                                            "cube strength, 33 MPa)", gt=0, le=1e10)
+    friction_angle_deg: float = _param(30.0, "deg", "phi of the Drucker-Prager cone through Mohr-Coulomb's "
+                                       "compressive meridian", gt=0, lt=60)
+    dilation_angle_deg: float = _param(0.0, "deg", "psi of the plastic potential: 0 (no plastic volume change) "
+                                       "up to phi (associated flow)", ge=0, lt=60)
+    bbar: bool = _param(True, "-", "B-bar strains (Hughes 1980): no volumetric locking of the trilinear element")
+    max_strain: float = _param(0.5, "1", "stop at this nominal strain (platen travel / height) without a plateau "
+                               "(held platen faces reach it at about 30 times the strain of first yield)", gt=0,
+                               le=1.0)
+    plateau_fraction: float = _param(0.001, "1", "the limit is reached when a step's secant stiffness falls "
+                                     "below this fraction of the elastic one", gt=0, lt=0.5)
+    first_increment: float = _param(0.2, "1", "first platen increment past first yield, in units of the "
+                                    "travel to first yield", gt=0, le=10)
+    growth: float = _param(1.5, "1", "each increment this times the last while Newton converges in at most 6 "
+                           "iterations", ge=1, le=10)
+    tol: float = _param(1e-6, "1", "Newton converged when |out-of-balance force| <= tol |reactions|",
+                        gt=0, lt=0.01)
+    max_iter: int = _param(30, "1", "Newton iterations per step before a cutback", ge=2, le=1000, strict=True)
+    max_cutbacks: int = _param(6, "1", "halvings of a step that does not converge before the run stops",
+                               ge=0, le=30, strict=True)
+    friction_penalty: float = _param(10.0, "1", "Coulomb platens: tangential stick stiffness per contact point, "
+                                     "in units of the mean stiffness-matrix diagonal there", gt=0, le=1e8)
+
+    @model_validator(mode="after")
+    def _check(self) -> PlasticConfig:
+        if self.dilation_angle_deg > self.friction_angle_deg:
+            raise ValueError(f"dilation_angle_deg = {self.dilation_angle_deg:g} must lie between 0 and "
+                             f"friction_angle_deg = {self.friction_angle_deg:g} [unit: deg]")
+        return self
+
+    def material(self) -> DruckerPrager:
+        return DruckerPrager(compressive_strength_Pa=self.compressive_strength_Pa,
+                             friction_angle_deg=self.friction_angle_deg, dilation_angle_deg=self.dilation_angle_deg)
+
+
+def run_plastic_study(config: FemConfig, plastic: PlasticConfig, out: Path, progress: Callable[[str], None] = print,
+                      render: bool = True) -> dict:
+    """Load the cube of ``config`` (mesh, E, nu, platen condition) to its limit with ``plastic``; write ``out``.
+
+    ``config.strain`` is not used: the platen travels to the plateau or to ``plastic.max_strain``. Returns the
+    summary.
+    """
+    if config.order != 1:
+        raise ValueError(f"order = {config.order}: the plastic study needs trilinear elements, order = 1")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    for stale in FILES:
+        (out / stale).unlink(missing_ok=True)
+    start = time.perf_counter()
+    system = assemble(cube_mesh(config.side_m, config.cells), config.E_Pa, config.nu)
+    solver = PlasticSolver(system, config.bc, plastic.material(), mu=config.mu, bbar=plastic.bbar, tol=plastic.tol,
+                           max_iter=plastic.max_iter, max_cutbacks=plastic.max_cutbacks,
+                           friction_penalty=plastic.friction_penalty)
+    write_toml(out / "config.toml", {**config.model_dump(), "plastic": plastic.model_dump()})
+    t_setup = time.perf_counter() - start
+    run = solver.run(max_strain=plastic.max_strain, growth=plastic.growth, first_increment=plastic.first_increment,
+                     plateau_fraction=plastic.plateau_fraction, progress=progress)
+    start = time.perf_counter()
+    write_curve(run, config, plastic, out / "curve.csv")
+    fields = element_fields(run)
+    write_field(run, solver, fields, out / "plastic.vtu")
+    t_files = time.perf_counter() - start
+    start = time.perf_counter()
+    pictures = render_plastic(run, solver, fields, config, plastic, out) if render else {}
+    t_render = time.perf_counter() - start
+    data = summary(run, solver, config, plastic)
+    data["timings_s"] = {"setup": t_setup, "solve": run.run_time_s, "files": t_files, "render": t_render}
+    data["files"] = {"curve": "curve.csv", "field": "plastic.vtu", **pictures}
+    write_json(out / "summary.json", data)
+    return data
+
+
+def write_curve(run: PlasticRun, config: FemConfig, plastic: PlasticConfig, path: Path) -> None:
+    """curve.csv: a zero row and every converged step."""
+    H, A, f_c = config.side_m, config.side_m**2, plastic.compressive_strength_Pa
+    rows = [["", 0.0, 0.0, 0.0, 0.0, 0.0, "", "", 0.0, "", ""]]
+    rows += [[s.step, s.delta_m, s.force_N, s.delta_m / H, s.force_N / A, s.force_N / A / f_c, s.iterations,
+              s.residual, s.plastic_fraction, "" if s.sliding_fraction is None else s.sliding_fraction,
+              s.secant_ratio] for s in run.steps]
+    write_csv(path, CURVE_COLUMNS, rows)
+
+
+def element_fields(run: PlasticRun) -> dict[str, np.ndarray]:
+    """Per element (SI): mean stress tensor, sigma_zz, von Mises and mean stress, equivalent plastic strain
+    sqrt(2/3 e_p : e_p) of the deviatoric plastic strain e_p and volumetric plastic strain tr eps_p (Gauss-point
+    means), and the shares of its Gauss points on the cone and at the apex."""
+    stress = run.stress.mean(axis=1)
+    s = deviator(stress)
+    e_p = deviator(run.plastic_strain)
+    return {
+        "stress_Pa": stress.reshape(-1, 9),
+        "sigma_zz_Pa": stress[:, 2, 2],
+        "von_mises_Pa": np.sqrt(1.5 * np.einsum("eij,eij->e", s, s)),
+        "mean_stress_Pa": np.trace(stress, axis1=1, axis2=2) / 3.0,
+        "equivalent_plastic_strain": np.sqrt(2.0 / 3.0 * np.einsum("eqij,eqij->eq", e_p, e_p)).mean(axis=1),
+        "volumetric_plastic_strain": np.trace(run.plastic_strain, axis1=2, axis2=3).mean(axis=1),
+        "cone_point_fraction": (run.mode == 1).mean(axis=1),
+        "apex_point_fraction": (run.mode == 2).mean(axis=1),
+    }
+
+
+def contact_point_data(run: PlasticRun, solver: PlasticSolver) -> dict[str, np.ndarray]:
+    """Nodal slip (m, in-plane components, zero off the contact points) and sliding flag of Coulomb platens."""
+    if run.slip is None:
+        return {}
+    components = np.array(solver.system.basis.split_indices())  # (3, nvertices) dofs of u_x, u_y, u_z
+    node_of_dof = np.empty(components.size, dtype=int)
+    node_of_dof[components[0]] = np.arange(components.shape[1])
+    nodes = node_of_dof[solver.sup.friction_dofs[:, 0]]
+    slip = np.zeros((components.shape[1], 3))
+    slip[nodes, :2] = run.slip
+    sliding = np.zeros(components.shape[1])
+    sliding[nodes] = run.sliding
+    return {"platen_slip_m": slip, "platen_sliding": sliding}
+
+
+def write_field(run: PlasticRun, solver: PlasticSolver, fields: dict[str, np.ndarray], path: Path) -> None:
+    """``plastic.vtu``: the last converged step's element fields and nodal displacement (and platen slip)."""
+    mesh = to_meshio(solver.system.cube.mesh)
+    point = {"displacement_m": solver.system.nodal_displacement(run.u).T, **contact_point_data(run, solver)}
+    out = meshio.Mesh(mesh.points, mesh.cells, point_data={k: v.astype(np.float32) for k, v in point.items()},
+                      cell_data={k: [v.astype(np.float32)] for k, v in fields.items()})
+    with atomic_path(path) as tmp:
+        out.write(tmp, file_format="vtu")
+
+
+def summary(run: PlasticRun, solver: PlasticSolver, config: FemConfig, plastic: PlasticConfig) -> dict:
+    """The study's ``summary.json`` content (SI units; keys carry their unit)."""
+    area, f_c = config.side_m**2, plastic.compressive_strength_Pa
+    material = solver.material
+    limit_stress = run.limit_force_N / area
+    last = run.steps[-1]
+    return {
+        "bc": config.bc, "mu": config.mu if config.bc == "coulomb" else None, "cells": config.cells,
+        "side_m": config.side_m, "E_Pa": config.E_Pa, "nu": config.nu,
+        "material": {**plastic.model_dump(), "cohesion_Pa": material.cohesion_Pa, "eta": material.eta,
+                     "eta_bar": material.eta_bar, "xi_c_Pa": material.xi_c},
+        "limit_force_N": run.limit_force_N if run.reached_plateau else None,
+        "limit_stress_Pa": limit_stress if run.reached_plateau else None,
+        "limit_over_f_c": limit_stress / f_c if run.reached_plateau else None,
+        "largest_force_N": run.limit_force_N,
+        "largest_stress_Pa": limit_stress,
+        "reached_plateau": run.reached_plateau,
+        "stop_reason": run.stop_reason,
+        "first_yield": {"displacement_m": run.steps[0].delta_m, "force_N": run.steps[0].force_N,
+                        "stress_Pa": run.steps[0].force_N / area},
+        "end": {"displacement_m": last.delta_m, "strain": last.delta_m / config.side_m,
+                "secant_over_elastic": last.secant_ratio, "plastic_point_fraction": last.plastic_fraction,
+                "sliding_fraction": last.sliding_fraction},
+        "steps": len(run.steps) - 1,
+        "iterations": sum(s.iterations for s in run.steps[1:]),
+        "solver_wall_s": run.run_time_s,
+        "notes": {
+            "limit": "the platen force where a step's secant stiffness fell below plateau_fraction of the elastic "
+                     "one (perfect plasticity has no peak); null unless reached_plateau, in which case "
+                     "largest_force_N is only the largest force reached",
+            "frictionless": "between frictionless platens the stress is uniaxial and uniform: the limit is f_c x "
+                            "area exactly; end restraint raises it (confinement of the cone)",
+            "stress": "nominal: force over the undeformed area; compression positive",
+            "small_strain": "small-strain plasticity: a plateau far past concrete's peak strain (about 0.2-0.3 %) "
+                            "is a bound of the perfectly plastic material, not a test's strain at peak",
+        },
+    }
+
+
+def render_plastic(run: PlasticRun, solver: PlasticSolver, fields: dict[str, np.ndarray], config: FemConfig,
+                   plastic: PlasticConfig, out: Path) -> dict:
+    """Equivalent plastic strain on the slices at the end, and the stress-strain curve, as PNG."""
+    from .slices import render_slices
+
+    cube = solver.system.cube
+    title = (f"{config.bc}" + (f" (mu = {config.mu:g})" if config.bc == "coulomb" else "")
+             + f", {config.cells}^3 cells, phi = {plastic.friction_angle_deg:g} deg, "
+             f"psi = {plastic.dilation_angle_deg:g} deg")
+    last = run.steps[-1]
+    nodal = nodal_average(cube.mesh.t, fields["equivalent_plastic_strain"], cube.mesh.nvertices)
+    pictures = {"slices_plastic_strain": render_slices(
+        cube, nodal, out / "slices-plastic_strain.png", label="equivalent plastic strain (1), element mean "
+        "averaged to nodes", n_slices=config.slices, palette=config.palette,
+        title=f"{title}; end: {last.delta_m * 1e3:.3g} mm, {last.force_N / 1e3:.4g} kN")}
+    pictures["curve"] = plot_curve(run, config, plastic, out / "curve.png", title)
+    for picture in pictures.values():  # paths relative to the study folder
+        picture["path"] = Path(picture["path"]).name
+    return pictures
+
+
+def plot_curve(run: PlasticRun, config: FemConfig, plastic: PlasticConfig, path: Path, title: str) -> dict:
+    """Nominal stress against nominal strain (MPa, %) with f_c and, if reached, the limit."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    area, H = config.side_m**2, config.side_m
+    strain = np.array([0.0] + [s.delta_m / H for s in run.steps]) * 100
+    stress = np.array([0.0] + [s.force_N / area for s in run.steps]) / 1e6
+    fig, ax = plt.subplots(figsize=(7, 4.5), constrained_layout=True)
+    ax.plot(strain, stress, "-o", ms=2.5, label="Drucker-Prager, perfectly plastic")  # title: its phi and psi
+    ax.axhline(plastic.compressive_strength_Pa / 1e6, ls=":", c="0.4", label="f_c (uniaxial strength)")
+    if run.reached_plateau:
+        ax.axhline(run.limit_force_N / area / 1e6, ls="--", c="tab:red",
+                   label=f"limit {run.limit_force_N / area / plastic.compressive_strength_Pa:.3f} f_c")
+    ax.set_xlabel("nominal axial strain (%)")
+    ax.set_ylabel("nominal axial stress (MPa)")
+    ax.set_title(title, fontsize=9)
+    ax.legend(loc="lower right", fontsize=8)
+    ax.grid(alpha=0.3)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=120, format="png")
+    plt.close(fig)
+    return {"path": str(path)}
