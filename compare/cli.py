@@ -28,9 +28,9 @@ from atomicfiles import write_json
 from dem.errors import RelaxationNotConverged, TimeStepError
 from dem.params import DemConfig
 from fem.damage import DamageConfig
-from fem.plastic_study import PlasticConfig
 from fem.linsolve import SolverError
 from fem.params import PAPER_CONDITIONS, PLATEN_CONDITIONS, FemConfig
+from fem.plasticity import PlasticConfig
 from fem.platens import ContactNotConverged
 
 from .config_errors import describe
@@ -83,7 +83,9 @@ PLASTIC_FLAGS = {
     "plateau_fraction": "--plateau-fraction",
     "max_strain": "--max-strain",
 }
-"""PlasticConfig fields (fem.plastic_study) and their flags with ``cubestudy fem --material plastic``."""
+"""PlasticConfig fields (fem.plasticity) and their flags with ``cubestudy fem --material plastic``."""
+PLASTIC_UNUSED_FEM_FLAGS = ("--strain", "--solver", "--cohesion", "--friction-angle", "--tensile-strength")
+"""Flags of the elastic cube that ``--material plastic`` does not use (refused, not ignored)."""
 
 
 DEM_FLAGS = {
@@ -491,6 +493,9 @@ def run_fem(configs: list[FemConfig], out: Path, render: bool = True) -> dict:
 def damage_config(args: argparse.Namespace) -> DamageConfig:
     """The validated damage parameters: the [damage] table of --config, overridden by the flags (raises BadInput)."""
     data = _config_data(args, {}).get("damage", {})
+    if not isinstance(data, dict):
+        raise BadInput(f"--config {args.config}: damage must be a table ([damage]), got {data!r}")
+    data = dict(data)
     for key, flag in DAMAGE_FLAGS.items():
         value = getattr(args, flag.lstrip("-").replace("-", "_"))
         if value is not None:
@@ -506,6 +511,9 @@ def damage_config(args: argparse.Namespace) -> DamageConfig:
 def plastic_config(args: argparse.Namespace) -> PlasticConfig:
     """The validated plastic parameters: the [plastic] table of --config, overridden by the flags (raises BadInput)."""
     data = _config_data(args, {}).get("plastic", {})
+    if not isinstance(data, dict):
+        raise BadInput(f"--config {args.config}: plastic must be a table ([plastic]), got {data!r}")
+    data = dict(data)
     for key, flag in PLASTIC_FLAGS.items():
         value = getattr(args, flag.lstrip("-").replace("-", "_"))
         if value is not None:
@@ -533,6 +541,19 @@ def cmd_fem(args: argparse.Namespace) -> int:
     if stray:
         need = " or ".join(m for m in ("damage", "plastic") if any(f in used[m] for f in stray))
         raise BadInput(f"{', '.join(stray)}: not used with --material {args.material} (need --material {need})")
+    if args.material == "plastic":
+        elastic_only = [f for f in _given(args, FEM_FLAGS) if f in PLASTIC_UNUSED_FEM_FLAGS]
+        if elastic_only:
+            raise BadInput(f"{', '.join(elastic_only)}: not used with --material plastic (the elastic cube's failure "
+                           "index, strain and solver; the cone's strength and angles are --compressive-strength, "
+                           "--dp-friction-angle, --dilation-angle)")
+        if any(c.bc == "coulomb" and c.mu == 0 for c in configs):
+            raise BadInput("mu (--mu) = 0 is not allowed with --material plastic and bc = 'coulomb': mu > 0 (use "
+                           "--bc both-frictionless for mu = 0) [unit: dimensionless]")
+    tables = [t for t in ("damage", "plastic") if t in _config_data(args, {})]
+    for table in tables:
+        if table != args.material:
+            raise BadInput(f"--config {args.config}: its [{table}] table needs --material {table}")
     if args.material in ("damage", "plastic"):
         for config in configs:
             if config.order != 1:
@@ -562,8 +583,8 @@ def run_plastic(configs: list[FemConfig], plastic: PlasticConfig, out: Path, ren
         except RuntimeError as e:  # the elastic probe found no equilibrium
             raise NotConverged(str(e))
         limit = (f"limit {s['limit_stress_Pa'] / 1e6:.2f} MPa = {s['limit_over_f_c']:.4f} f_c" if s["reached_plateau"]
-                 else f"no plateau ({s['stop_reason']}): largest {s['largest_stress_Pa'] / 1e6:.2f} MPa, not a limit")
-        print(f"    {limit} at {s['end']['strain']:.3%} strain; {s['steps']} steps, {s['iterations']} iterations; "
+                 else f"no plateau ({s['stop_reason']}): largest {s['largest_stress_Pa'] / 1e6:.2f} MPa (not a limit)")
+        print(f"    {limit}; end at {s['end']['strain']:.3%} strain; {s['steps']} steps, {s['iterations']} iterations; "
               f"{s['solver_wall_s']:.1f} s -> {out / config.bc}", flush=True)
         summaries.append(s)
     return summaries

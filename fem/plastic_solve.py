@@ -244,7 +244,8 @@ class PlasticSolver:
 
     def run(self, max_strain: float = 0.02, growth: float = 1.5, first_increment: float = 0.2,
             plateau_fraction: float = 0.001, progress: Callable[[str], None] = print) -> PlasticRun:
-        """Load to the limit: first yield, then increments of ``first_increment`` (1) x the travel to first yield,
+        """Load to the limit: first yield (step 0; the elastic state at ``max_strain`` if that comes first), then
+        increments of ``first_increment`` (1) x the travel to first yield,
         each ``growth`` (1) times the last while Newton converges in at most 6 iterations; stop at the plateau (a
         step's secant stiffness below ``plateau_fraction`` (1) of the elastic stiffness) or at a travel of
         ``max_strain`` (1) x the height."""
@@ -262,16 +263,17 @@ class PlasticSolver:
         if not float(index.max()) > 0:
             raise RuntimeError("the platen shortening loads no point towards the yield surface")
         yield_delta = probe_delta * self.material.xi_c / float(index.max())
+        first_delta = min(yield_delta, max_strain * H)  # a travel cap before first yield ends the run elastic
         stiffness = probe["force_N"] / probe_delta
-        factor = yield_delta / probe_delta
+        factor = first_delta / probe_delta
         u = probe["u"] * factor
         slip = None if zero_slip is None else probe["slip"] * factor
         plastic = zero_p
         last = {"stress": self._map(u, zero_p)["stress"], "mode": np.zeros(zero_p.shape[:2], dtype=int),
                 "sliding": probe["sliding"]}
-        steps = [PlasticStep(0, yield_delta, probe["force_N"] * factor, probe["iterations"], probe["residual"], 0.0,
+        steps = [PlasticStep(0, first_delta, probe["force_N"] * factor, probe["iterations"], probe["residual"], 0.0,
                              probe["sliding_fraction"], 1.0)]
-        delta, increment = yield_delta, first_increment * yield_delta
+        delta, increment = first_delta, first_increment * yield_delta
         limit = steps[0].force_N
         stop_reason, plateau = "max_strain", False
         while delta < max_strain * H:
@@ -286,7 +288,7 @@ class PlasticSolver:
             if not result["converged"]:
                 stop_reason = "not_converged"
                 progress(f"plastic run: no equilibrium at {target:.4g} m after {self.max_cutbacks} cutbacks "
-                         f"(residual {result['residual']:.3g}); the limit is the last converged step")
+                         f"(residual {result['residual']:.3g}); the run ends at the last converged step, no limit")
                 break
             ratio = (result["force_N"] - steps[-1].force_N) / (target - delta) / stiffness
             steps.append(PlasticStep(len(steps), target, result["force_N"], result["iterations"], result["residual"],

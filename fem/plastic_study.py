@@ -2,7 +2,7 @@
 
 :func:`run_plastic_study` loads one platen condition to its limit with
 :class:`fem.plastic_solve.PlasticSolver` (material :class:`fem.plasticity.DruckerPrager`, parameters in
-:class:`PlasticConfig`) and writes into one folder:
+:class:`fem.plasticity.PlasticConfig`) and writes into one folder:
 
 - ``curve.csv``: every converged step (platen shortening, force and nominal stress, compression positive;
   the stress over f_c, Newton iterations, residual, the share of Gauss points on the yield surface and of
@@ -30,17 +30,17 @@ from pathlib import Path
 
 import meshio
 import numpy as np
-from pydantic import BaseModel, ConfigDict, model_validator
 from skfem.io.meshio import to_meshio
 
 from atomicfiles import atomic_path, write_csv, write_json, write_toml
 
 from .damage_study import nodal_average
 from .elasticity import assemble
+from .failure import von_mises
 from .mesh import cube_mesh
-from .params import FemConfig, _param
+from .params import FemConfig
 from .plastic_solve import PlasticRun, PlasticSolver
-from .plasticity import DruckerPrager, deviator
+from .plasticity import PlasticConfig, deviator
 
 CURVE_COLUMNS = ["step", "displacement_m", "force_N", "strain", "stress_Pa", "stress_over_f_c", "iterations",
                  "residual", "plastic_point_fraction", "sliding_fraction", "secant_over_elastic"]
@@ -50,47 +50,6 @@ without Coulomb platens. The first row, without a step number, is the unloaded s
 
 FILES = ("summary.json", "config.toml", "curve.csv", "plastic.vtu", "curve.png", "slices-plastic_strain.png")
 """What a run writes (removed first by the next run in the same folder)."""
-
-
-class PlasticConfig(BaseModel):
-    """Material and load-stepping parameters of a limit-load run (SI; the law: :mod:`fem.plasticity`)."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    compressive_strength_Pa: float = _param(33e6, "Pa", "f_c: uniaxial compressive strength (the paper's lab "
-                                            "cube strength, 33 MPa)", gt=0, le=1e10)
-    friction_angle_deg: float = _param(30.0, "deg", "phi of the Drucker-Prager cone through Mohr-Coulomb's "
-                                       "compressive meridian", gt=0, lt=60)
-    dilation_angle_deg: float = _param(0.0, "deg", "psi of the plastic potential: 0 (no plastic volume change) "
-                                       "up to phi (associated flow)", ge=0, lt=60)
-    bbar: bool = _param(True, "-", "B-bar strains (Hughes 1980): no volumetric locking of the trilinear element")
-    max_strain: float = _param(0.5, "1", "stop at this nominal strain (platen travel / height) without a plateau "
-                               "(held platen faces reach it at about 30 times the strain of first yield)", gt=0,
-                               le=1.0)
-    plateau_fraction: float = _param(0.001, "1", "the limit is reached when a step's secant stiffness falls "
-                                     "below this fraction of the elastic one", gt=0, lt=0.5)
-    first_increment: float = _param(0.2, "1", "first platen increment past first yield, in units of the "
-                                    "travel to first yield", gt=0, le=10)
-    growth: float = _param(1.5, "1", "each increment this times the last while Newton converges in at most 6 "
-                           "iterations", ge=1, le=10)
-    tol: float = _param(1e-6, "1", "Newton converged when |out-of-balance force| <= tol |reactions|",
-                        gt=0, lt=0.01)
-    max_iter: int = _param(30, "1", "Newton iterations per step before a cutback", ge=2, le=1000, strict=True)
-    max_cutbacks: int = _param(6, "1", "halvings of a step that does not converge before the run stops",
-                               ge=0, le=30, strict=True)
-    friction_penalty: float = _param(10.0, "1", "Coulomb platens: tangential stick stiffness per contact point, "
-                                     "in units of the mean stiffness-matrix diagonal there", gt=0, le=1e8)
-
-    @model_validator(mode="after")
-    def _check(self) -> PlasticConfig:
-        if self.dilation_angle_deg > self.friction_angle_deg:
-            raise ValueError(f"dilation_angle_deg = {self.dilation_angle_deg:g} must lie between 0 and "
-                             f"friction_angle_deg = {self.friction_angle_deg:g} [unit: deg]")
-        return self
-
-    def material(self) -> DruckerPrager:
-        return DruckerPrager(compressive_strength_Pa=self.compressive_strength_Pa,
-                             friction_angle_deg=self.friction_angle_deg, dilation_angle_deg=self.dilation_angle_deg)
 
 
 def run_plastic_study(config: FemConfig, plastic: PlasticConfig, out: Path, progress: Callable[[str], None] = print,
@@ -141,16 +100,16 @@ def write_curve(run: PlasticRun, config: FemConfig, plastic: PlasticConfig, path
 
 
 def element_fields(run: PlasticRun) -> dict[str, np.ndarray]:
-    """Per element (SI): mean stress tensor, sigma_zz, von Mises and mean stress, equivalent plastic strain
+    """Per element (SI): Gauss-point mean stress tensor, its sigma_zz, von Mises and mean stress, equivalent
+    plastic strain
     sqrt(2/3 e_p : e_p) of the deviatoric plastic strain e_p and volumetric plastic strain tr eps_p (Gauss-point
     means), and the shares of its Gauss points on the cone and at the apex."""
     stress = run.stress.mean(axis=1)
-    s = deviator(stress)
     e_p = deviator(run.plastic_strain)
     return {
         "stress_Pa": stress.reshape(-1, 9),
         "sigma_zz_Pa": stress[:, 2, 2],
-        "von_mises_Pa": np.sqrt(1.5 * np.einsum("eij,eij->e", s, s)),
+        "von_mises_Pa": von_mises(stress.transpose(1, 2, 0)),
         "mean_stress_Pa": np.trace(stress, axis1=1, axis2=2) / 3.0,
         "equivalent_plastic_strain": np.sqrt(2.0 / 3.0 * np.einsum("eqij,eqij->eq", e_p, e_p)).mean(axis=1),
         "volumetric_plastic_strain": np.trace(run.plastic_strain, axis1=2, axis2=3).mean(axis=1),
@@ -193,8 +152,9 @@ def summary(run: PlasticRun, solver: PlasticSolver, config: FemConfig, plastic: 
     return {
         "bc": config.bc, "mu": config.mu if config.bc == "coulomb" else None, "cells": config.cells,
         "side_m": config.side_m, "E_Pa": config.E_Pa, "nu": config.nu,
-        "material": {**plastic.model_dump(), "cohesion_Pa": material.cohesion_Pa, "eta": material.eta,
+        "material": {**material.model_dump(), "cohesion_Pa": material.cohesion_Pa, "eta": material.eta,
                      "eta_bar": material.eta_bar, "xi_c_Pa": material.xi_c},
+        "solver": {k: v for k, v in plastic.model_dump().items() if k not in material.model_dump()},
         "limit_force_N": run.limit_force_N if run.reached_plateau else None,
         "limit_stress_Pa": limit_stress if run.reached_plateau else None,
         "limit_over_f_c": limit_stress / f_c if run.reached_plateau else None,
@@ -212,10 +172,13 @@ def summary(run: PlasticRun, solver: PlasticSolver, config: FemConfig, plastic: 
         "solver_wall_s": run.run_time_s,
         "notes": {
             "limit": "the platen force where a step's secant stiffness fell below plateau_fraction of the elastic "
-                     "one (perfect plasticity has no peak); null unless reached_plateau, in which case "
+                     "one (perfect plasticity has no peak); null unless reached_plateau; without it, "
                      "largest_force_N is only the largest force reached",
-            "frictionless": "between frictionless platens the stress is uniaxial and uniform: the limit is f_c x "
-                            "area exactly; end restraint raises it (confinement of the cone)",
+            "frictionless": "with bc both-frictionless the stress is uniaxial and uniform: the limit is f_c x area "
+                            "exactly; end restraint raises it (confinement of the cone)",
+            "plateau_strain": "where the plateau is met depends on the load steps (growth, first_increment, "
+                              "plateau_fraction), the limit hardly: 4 cells, fixed, growth 1.2 / 1.5 / 2 meet it "
+                              "at 20 / 32 / 47 % strain with limits 1.5894 to 1.5905 f_c",
             "stress": "nominal: force over the undeformed area; compression positive",
             "small_strain": "small-strain plasticity: a plateau far past concrete's peak strain (about 0.2-0.3 %) "
                             "is a bound of the perfectly plastic material, not a test's strain at peak",
@@ -255,7 +218,7 @@ def plot_curve(run: PlasticRun, config: FemConfig, plastic: PlasticConfig, path:
     strain = np.array([0.0] + [s.delta_m / H for s in run.steps]) * 100
     stress = np.array([0.0] + [s.force_N / area for s in run.steps]) / 1e6
     fig, ax = plt.subplots(figsize=(7, 4.5), constrained_layout=True)
-    ax.plot(strain, stress, "-o", ms=2.5, label="Drucker-Prager, perfectly plastic")  # title: its phi and psi
+    ax.plot(strain, stress, "-o", ms=2.5, label="Drucker-Prager, perfectly plastic")
     ax.axhline(plastic.compressive_strength_Pa / 1e6, ls=":", c="0.4", label="f_c (uniaxial strength)")
     if run.reached_plateau:
         ax.axhline(run.limit_force_N / area / 1e6, ls="--", c="tab:red",

@@ -38,6 +38,8 @@ import math
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from .params import _param
+
 SQRT2 = math.sqrt(2.0)
 APEX_STIFFNESS = 1e-6
 """Fraction of the elastic tangent kept at an apex return (1)."""
@@ -97,6 +99,47 @@ class DruckerPrager(BaseModel):
         p = np.trace(stress, axis1=-2, axis2=-1) / 3.0
         s = stress - p[..., None, None] * np.eye(3)
         return np.sqrt(0.5 * np.einsum("...ij,...ij->...", s, s)) + self.eta * p - self.xi_c
+
+
+class PlasticConfig(BaseModel):
+    """Material and load-stepping parameters of a limit-load run (SI; the solver: :mod:`fem.plastic_solve`)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    compressive_strength_Pa: float = _param(33e6, "Pa", "f_c: uniaxial compressive strength (the paper's lab "
+                                            "cube strength, 33 MPa)", gt=0, le=1e10)
+    friction_angle_deg: float = _param(30.0, "deg", "phi of the Drucker-Prager cone through Mohr-Coulomb's "
+                                       "compressive meridian", gt=0, lt=60)
+    dilation_angle_deg: float = _param(0.0, "deg", "psi of the plastic potential: 0 (no plastic volume change) "
+                                       "up to phi (associated flow)", ge=0, lt=60)
+    bbar: bool = _param(True, "-", "B-bar strains (Hughes 1980): no volumetric locking of the trilinear element")
+    max_strain: float = _param(0.5, "1", "stop at this nominal strain (platen travel / height) without a plateau "
+                               "(with a platen face held, the 5 cm cube meets it at 20-35 % strain)", gt=0, le=1.0)
+    plateau_fraction: float = _param(0.001, "1", "the limit is reached when a step's secant stiffness falls "
+                                     "below this fraction of the elastic one", gt=0, lt=0.5)
+    first_increment: float = _param(0.2, "1", "first platen increment past first yield, in units of the "
+                                    "travel to first yield", gt=0, le=10)
+    growth: float = _param(1.5, "1", "each increment this times the last while Newton converges in at most 6 "
+                           "iterations", ge=1, le=10)
+    tol: float = _param(1e-6, "1", "Newton converged when |out-of-balance force| <= tol |reactions|",
+                        gt=0, lt=0.01)
+    max_iter: int = _param(30, "1", "Newton iterations per step before a cutback", ge=2, le=1000, strict=True)
+    max_cutbacks: int = _param(6, "1", "halvings of a step that does not converge before the run stops",
+                               ge=0, le=30, strict=True)
+    friction_penalty: float = _param(10.0, "1", "Coulomb platens: tangential stick stiffness per contact point, "
+                                     "in units of the mean stiffness-matrix diagonal there", gt=0, le=1e8)
+
+    @model_validator(mode="after")
+    def _check(self) -> PlasticConfig:
+        if self.dilation_angle_deg > self.friction_angle_deg:
+            raise ValueError(f"dilation_angle_deg = {self.dilation_angle_deg:g} must lie between 0 and "
+                             f"friction_angle_deg = {self.friction_angle_deg:g} [unit: deg]")
+        return self
+
+    def material(self) -> DruckerPrager:
+        """The Drucker-Prager material of these parameters."""
+        return DruckerPrager(compressive_strength_Pa=self.compressive_strength_Pa,
+                             friction_angle_deg=self.friction_angle_deg, dilation_angle_deg=self.dilation_angle_deg)
 
 
 def elastic_moduli(E_Pa: float, nu: float) -> tuple[float, float]:

@@ -8,7 +8,8 @@ import pytest
 
 from compare.cli import main
 from fem.params import FemConfig
-from fem.plastic_study import CURVE_COLUMNS, PlasticConfig, run_plastic_study
+from fem.plastic_study import CURVE_COLUMNS, run_plastic_study
+from fem.plasticity import PlasticConfig
 
 F_C = 40e6
 
@@ -28,29 +29,43 @@ def test_frictionless_limit_is_the_uniaxial_strength_with_a_uniform_field(tmp_pa
     assert np.allclose(stress, uniaxial, atol=1e-4 * F_C)  # float32 in the file
     assert np.allclose(cell["von_mises_Pa"][0], F_C, rtol=1e-4)
     assert np.allclose(cell["cone_point_fraction"][0], 1.0)
-    strain = cell["equivalent_plastic_strain"][0]
-    assert strain.min() > 0 and np.ptp(strain) < 1e-6 * strain.max()
+    delta = s["end"]["displacement_m"]
+    plastic = delta / 0.05 - F_C / 3.269e9  # the axial strain past first yield is all plastic, deviatoric at psi = 0
+    assert np.allclose(cell["equivalent_plastic_strain"][0], plastic, rtol=1e-5)
     assert np.allclose(cell["volumetric_plastic_strain"][0], 0.0, atol=1e-9)  # psi = 0: no plastic volume change
 
 
-def test_coulomb_platens_raise_the_limit_and_the_specimen_slips_outwards(tmp_path):
+def test_coulomb_platens_lie_between_frictionless_and_fixed_and_the_faces_slip_outwards(tmp_path):
     limits = {}
-    for mu in (0.05, 0.2):
-        out = tmp_path / f"mu{mu}"
-        s = run_plastic_study(FemConfig(cells=4, bc="coulomb", mu=mu), PlasticConfig(compressive_strength_Pa=F_C),
-                              out, progress=lambda _: None, render=False)
+    for bc, mu in (("coulomb", 0.05), ("coulomb", 0.2), ("fixed", 0.0)):
+        out = tmp_path / f"{bc}{mu}"
+        s = run_plastic_study(FemConfig(cells=4, bc=bc, mu=mu), PlasticConfig(compressive_strength_Pa=F_C), out,
+                              progress=lambda _: None, render=False)
         assert s["reached_plateau"]
         limits[mu] = s["limit_over_f_c"]
-    assert 1.0 < limits[0.05] < limits[0.2]
-    vtu = meshio.read(tmp_path / "mu0.2" / "plastic.vtu")
+        force = float(np.genfromtxt(out / "curve.csv", delimiter=",", names=True)["force_N"][-1])
+        sigma_zz = meshio.read(out / "plastic.vtu").cell_data["sigma_zz_Pa"][0]
+        assert -sigma_zz.mean() * 0.05**2 == pytest.approx(force, rel=1e-5)  # the field is the last step's
+    assert 1.0 < limits[0.05] < limits[0.2] < limits[0.0]
+    vtu = meshio.read(tmp_path / "coulomb0.2" / "plastic.vtu")
     z = vtu.points[:, 2]
     slip = vtu.point_data["platen_slip_m"]
     on_platen = np.isclose(z, 0.0) | np.isclose(z, 0.05)
     assert np.all(slip[~on_platen] == 0.0) and np.all(slip[:, 2] == 0.0)
     outward = np.einsum("ij,ij->i", slip[:, :2], vtu.points[:, :2] - 0.025)
-    moved = np.linalg.norm(slip, axis=1) > 1e-9
-    assert moved.sum() > 0 and np.all(outward[moved] > 0)  # the lateral expansion drags the faces outwards
-    assert set(np.unique(vtu.point_data["platen_sliding"])) <= {0.0, 1.0}
+    sliding = vtu.point_data["platen_sliding"] == 1.0
+    assert set(np.unique(vtu.point_data["platen_sliding"])) <= {0.0, 1.0} and sliding.sum() > 0
+    assert np.all(outward[sliding] > 0)  # the lateral expansion drags the faces outwards
+    u = vtu.point_data["displacement_m"][sliding, :2]
+    # a sliding point's slip is its displacement less the stick spring's small elastic part
+    assert np.allclose(slip[sliding, :2], u, atol=0.05 * np.abs(u).max())
+
+
+def test_a_travel_cap_before_first_yield_ends_elastic(tmp_path):
+    s = run_plastic_study(FemConfig(cells=3, bc="fixed"), PlasticConfig(max_strain=0.001), tmp_path,
+                          progress=lambda _: None, render=False)
+    assert s["stop_reason"] == "max_strain" and s["steps"] == 0 and s["end"]["strain"] == pytest.approx(0.001)
+    assert s["limit_force_N"] is None and s["largest_stress_Pa"] < 33e6
 
 
 def test_a_run_without_plateau_reports_no_limit(tmp_path):
@@ -91,6 +106,9 @@ def test_cli_runs_renders_and_reruns_from_its_config(tmp_path, capsys):
         (["--dp-friction-angle", "30"], ["--dp-friction-angle", "need --material plastic"]),
         (["--material", "damage", "--no-bbar"], ["--no-bbar", "need --material plastic"]),
         (["--max-strain", "0.01"], ["--max-strain", "need --material damage or plastic"]),
+        (["--material", "plastic", "--friction-angle", "45"], ["--friction-angle", "--dp-friction-angle"]),
+        (["--material", "plastic", "--strain", "0.002"], ["--strain", "not used with --material plastic"]),
+        (["--material", "plastic", "--bc", "coulomb", "--mu", "0"], ["mu", "0", "mu > 0", "both-frictionless"]),
     ],
 )
 def test_bad_plastic_input_fails_before_computing(argv, words, tmp_path, capsys):
@@ -101,3 +119,26 @@ def test_bad_plastic_input_fails_before_computing(argv, words, tmp_path, capsys)
     for w in words:
         assert w in err, err
     assert not out.exists()
+
+
+def test_a_plastic_config_needs_the_plastic_material(tmp_path, capsys):
+    config = tmp_path / "c.toml"
+    config.write_text("cells = 3\nslices = 2\nbc = 'both-frictionless'\n[plastic]\ncompressive_strength_Pa = 2e7\n")
+    assert main(["fem", "--config", str(config), "--out", str(tmp_path / "a")]) == 2
+    assert "[plastic] table needs --material plastic" in capsys.readouterr().err
+    out = tmp_path / "b"  # the flag overrides the table
+    assert main(["fem", "--material", "plastic", "--no-render", "--config", str(config), "--compressive-strength",
+                 "3e7", "--out", str(out)]) == 0
+    s = json.loads((out / "both-frictionless" / "summary.json").read_text())
+    assert s["limit_stress_Pa"] == pytest.approx(3e7, rel=1e-6)
+    config.write_text("plastic = 3\n")
+    assert main(["fem", "--material", "plastic", "--config", str(config), "--out", str(tmp_path / "c")]) == 2
+    assert "plastic must be a table" in capsys.readouterr().err
+
+
+def test_plain_strains_lock_where_b_bar_does_not(tmp_path):
+    runs = {bbar: run_plastic_study(FemConfig(cells=4, bc="fixed"), PlasticConfig(bbar=bbar),
+                                    tmp_path / str(bbar), progress=lambda _: None, render=False)
+            for bbar in (True, False)}
+    assert runs[True]["reached_plateau"] and not runs[False]["reached_plateau"]
+    assert runs[False]["largest_stress_Pa"] > runs[True]["limit_stress_Pa"]  # locking: a spurious extra strength
