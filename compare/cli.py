@@ -84,6 +84,8 @@ PLASTIC_FLAGS = {
     "max_strain": "--max-strain",
 }
 """PlasticConfig fields (fem.plasticity) and their flags with ``cubestudy fem --material plastic``."""
+PLASTIC_CELLS = 12
+"""Elements per edge of ``reproduce``'s limit loads (``fem.plastic_study``): within 1 % of 8 (README)."""
 PLASTIC_UNUSED_FEM_FLAGS = ("--strain", "--solver", "--cohesion", "--friction-angle", "--tensile-strength")
 """Flags of the elastic cube that ``--material plastic`` does not use (refused, not ignored)."""
 
@@ -332,6 +334,9 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--palette", default="paper", help="slice colours: paper (default) | continuous")
     rep.add_argument("--restart", action="store_true", help="redo the DEM test instead of resuming it")
     rep.add_argument("--skip-sweeps", action="store_true", help="leave out the sweeps and the calibration (about 5 min)")
+    rep.add_argument("--skip-plastic", action="store_true",
+                     help=f"leave out the FEM limit loads of a perfectly plastic concrete ({PLASTIC_CELLS}^3, "
+                          "about 40 s)")
     rep.add_argument("--skip-damage", action="store_true",
                      help="leave out the FEM brittle-damage study past the peak (about 1-2 min)")
     rep.add_argument("--workers", type=int, help="dask worker processes for the sweeps (default: cores)")
@@ -816,6 +821,11 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
           f"{d['misfit_rms']['plane_strain']:.3f} against DEM cell scatter {d['dem_cell_scatter_cv']:.3f}; "
           f"{100 * h['early_cracks_in_hot_spots']:.0f} % of the DEM's pre-peak cracks in the FEM's hottest "
           f"10 % -> {args.out / 'compare'}", flush=True)
+    if not args.skip_plastic:
+        start = time.perf_counter()
+        run_plastic([FemConfig(bc=bc, cells=PLASTIC_CELLS, palette=args.palette) for bc in PAPER_CONDITIONS],
+                    PlasticConfig(), args.out / "fem-plastic")
+        print(f"[fem plastic] {time.perf_counter() - start:.1f} s -> {args.out / 'fem-plastic'}", flush=True)
     if not args.skip_damage:
         reproduce_damage(args)
     if not args.skip_sweeps:

@@ -26,6 +26,7 @@ from urllib.parse import quote
 
 from atomicfiles import write_text
 from dem.version import MODEL_VERSION
+from fem.params import PAPER_CONDITIONS
 
 from .paper import comparison_rows, format_value, write_comparison_csv
 
@@ -352,6 +353,41 @@ def damage_section(folder: Path) -> str:
             + _rows(figures[:1], 2) + _rows(figures[1:], 2))
 
 
+def plastic_section(folder: Path) -> str:
+    runs = {bc: _json(folder / "fem-plastic" / bc / "summary.json") for bc in PAPER_CONDITIONS}
+    if not any(runs.values()):
+        return _missing("The limit loads of a perfectly plastic concrete (fem-plastic/)",
+                        _command("cubestudy", "fem", "--material", "plastic", "--bc", "all", "--cells", "12",
+                                 "--out", folder / "fem-plastic"))
+    rows, figures = [], []
+    for bc, s in runs.items():
+        if s is None:
+            rows.append([_e(bc), "not run", "", "", "", ""])
+            continue
+        m = s["material"]
+        largest = s["largest_stress_Pa"] / m["compressive_strength_Pa"]
+        limit = (f"{s['limit_over_f_c']:.4f}" if s["reached_plateau"]
+                 else f"no plateau ({_e(s['stop_reason'])}); largest {largest:.4f}")
+        rows.append([_e(bc), f"{s['cells']}^3", limit, _si(s["largest_stress_Pa"], "MPa", 1e6),
+                     f"{100 * s['end']['strain']:.1f} %", f"{s['steps']} ({s['iterations']} Newton iterations)"])
+        figures += [_figure(folder, f"fem-plastic/{bc}/curve.png", f"{bc}: stress against strain to the limit"),
+                    _figure(folder, f"fem-plastic/{bc}/slices-plastic_strain.png",
+                            f"{bc}: equivalent plastic strain at the limit")]
+    m = next(s for s in runs.values() if s)["material"]
+    return ("<p>The opposite extreme to the damage model: a Drucker-Prager concrete that never softens "
+            f"(f_c = {m['compressive_strength_Pa'] / 1e6:g} MPa, phi = {m['friction_angle_deg']:g} deg, psi = "
+            f"{m['dilation_angle_deg']:g} deg; <code>fem/plasticity.py</code>) under the paper's three platen "
+            "conditions, loaded to the plateau of the platen force. Between frictionless platens the limit is f_c "
+            "exactly (a uniform uniaxial stress); every held platen face raises it through the confined cone under "
+            "it. The plateau's strain is a bound of the small-strain perfectly plastic material, not a strain a "
+            "concrete reaches.</p>"
+            + _table(["platen condition", "mesh", "limit / f_c", "largest nominal stress", "strain at the end",
+                      "load steps"], rows, {2, 3, 4})
+            + "<p class='meta'>Fields for ParaView: <code>fem-plastic/&lt;condition&gt;/plastic.vtu</code>; curves: "
+              "<code>fem-plastic/&lt;condition&gt;/curve.csv</code>.</p>"
+            + _rows(figures, 2))
+
+
 def _paper_diagnosis(folder: Path) -> str:
     p = _json(folder / "diagnosis" / "paper" / "paper.json")
     if p is None:
@@ -473,6 +509,7 @@ def build_report(folder: Path, title: str = "cubestudy: the failure of a concret
         ("lab", "Measured lab records", lab_section(folder)),
         ("dimension", "2-D against 3-D: the dimension simplification", dimension_section(folder)),
         ("sweeps", "Parametric studies and calibration", sweeps_section(folder)),
+        ("plastic", "FEM limit loads: a perfectly plastic concrete", plastic_section(folder)),
         ("damage", "FEM past the peak: brittle damage", damage_section(folder)),
         ("diagnosis", "Sim-to-real diagnosis", diagnosis_section(folder)),
         ("files", "Files", files_section(folder)),

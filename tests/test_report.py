@@ -27,8 +27,8 @@ BAM = Path(__file__).resolve().parents[2] / "shared" / "data" / "bam-7188"
 @pytest.fixture(scope="module")
 def results(tmp_path_factory, damage_variants):
     """A results folder as reproduce writes it, at small sizes: FEM 6^3, the quick DEM, one two-point sweep,
-    the comparisons, the damage variants and a mix of measured lab records; no calibration (its section must say
-    so)."""
+    the comparisons, the limit loads on 4^3, the damage variants and a mix of measured lab records; no
+    calibration (its section must say so)."""
     folder = tmp_path_factory.mktemp("report")
     assert main(["fem", "--cells", "6", "--slices", "3", "--out", str(folder / "fem")]) == 0
     run_test(DemConfig(width_m=0.03, height_m=0.03, r_min_m=0.45e-3), folder / "dem", progress=lambda _: None)
@@ -40,6 +40,8 @@ def results(tmp_path_factory, damage_variants):
     damage_folder, _ = damage_variants
     shutil.copytree(damage_folder, folder / "fem-damage")
     compare_damage(folder / "fem-damage", folder / "fem" / "fixed", folder / "dem", folder / "compare")
+    assert main(["fem", "--material", "plastic", "--cells", "4", "--slices", "3", "--out",
+                 str(folder / "fem-plastic")]) == 0
     assert main(["diagnose", "--paper", "--out", str(folder / "diagnosis" / "paper")]) == 0
     assert main(["report", "--out", str(folder), "--lab", str(BAM / "M01")]) == 0
     return folder
@@ -63,9 +65,11 @@ def test_every_paper_number_has_a_row_with_a_value_or_a_reason(results):
 def test_report_is_self_contained_and_names_what_is_missing(results):
     page = (results / "index.html").read_text()
     sources = re.findall(r"<img src=\"([^\"]+)\"", page)
-    assert len(sources) >= 3 * 3 + 3 + 2 + 2 + 1 + 1 + 7 + 1  # FEM 9, DEM 3, curves 2, 2-D 2, sweep, lab, damage 7,
-    # the paper's diagnosis 1
+    assert len(sources) >= 3 * 3 + 3 + 2 + 2 + 1 + 1 + 6 + 7 + 1  # FEM 9, DEM 3, curves 2, 2-D 2, sweep, lab,
+    # limit loads 6, damage 7, the paper's diagnosis 1
     assert "fem-damage/brittle/slices-damage-end.png" in sources
+    assert {f"fem-plastic/{bc}/{name}" for bc in ("fixed", "top-frictionless", "both-frictionless")
+            for name in ("curve.png", "slices-plastic_strain.png")} <= set(sources)
     for src in sources:
         assert not re.match(r"[a-z]+:", src) and not src.startswith("/"), src  # relative, inside the folder
         assert (results / src).is_file(), src
@@ -120,3 +124,12 @@ def test_report_opens_in_headless_chromium_with_every_image_and_no_console_error
         sub = load_page(results / page_name, tmp_path / (page_name.replace("/", "-") + ".png"))
         assert all(i["complete"] and i["width"] > 0 for i in sub.images), page_name
         assert not [c for c in sub.console if c["level"] in ("SEVERE", "WARNING")], page_name
+
+
+def test_limit_loads_section_gives_each_condition(results):
+    page = (results / "index.html").read_text()
+    section = page[page.index("<section id='plastic'>"):]
+    section = section[:section.index("</section>")]
+    for bc in ("fixed", "top-frictionless", "both-frictionless"):
+        assert f"<td>{bc}</td>" in section
+    assert '<td class="num">1.0000</td>' in section  # both-frictionless: f_c exactly
