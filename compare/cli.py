@@ -85,7 +85,8 @@ PLASTIC_FLAGS = {
 }
 """PlasticConfig fields (fem.plasticity) and their flags with ``cubestudy fem --material plastic``."""
 PLASTIC_CELLS = 12
-"""Elements per edge of ``reproduce``'s limit loads (``fem.plastic_study``): within 1 % of 8 (README)."""
+"""Elements per edge of ``reproduce``'s limit loads (``fem.plastic_study``); 8 gives limits 0.7 % (fixed) and 0.3 %
+(top-frictionless) above it (README)."""
 PLASTIC_UNUSED_FEM_FLAGS = ("--strain", "--solver", "--cohesion", "--friction-angle", "--tensile-strength")
 """Flags of the elastic cube that ``--material plastic`` does not use (refused, not ignored)."""
 
@@ -336,7 +337,7 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--skip-sweeps", action="store_true", help="leave out the sweeps and the calibration (about 5 min)")
     rep.add_argument("--skip-plastic", action="store_true",
                      help=f"leave out the FEM limit loads of a perfectly plastic concrete ({PLASTIC_CELLS}^3, "
-                          "about 40 s)")
+                          "about 30 s)")
     rep.add_argument("--skip-damage", action="store_true",
                      help="leave out the FEM brittle-damage study past the peak (about 1-2 min)")
     rep.add_argument("--workers", type=int, help="dask worker processes for the sweeps (default: cores)")
