@@ -496,40 +496,33 @@ def run_fem(configs: list[FemConfig], out: Path, render: bool = True) -> dict:
     return study
 
 
-def damage_config(args: argparse.Namespace) -> DamageConfig:
-    """The validated damage parameters: the [damage] table of --config, overridden by the flags (raises BadInput)."""
-    data = _config_data(args, {}).get("damage", {})
+def _material_config(args: argparse.Namespace, table: str, model, flags: dict[str, str], switches: dict):
+    """``model`` validated from the [``table``] table of --config, overridden by ``flags`` and the set boolean
+    ``switches`` {field: value} (raises BadInput)."""
+    data = _config_data(args, {}).get(table, {})
     if not isinstance(data, dict):
-        raise BadInput(f"--config {args.config}: damage must be a table ([damage]), got {data!r}")
+        raise BadInput(f"--config {args.config}: {table} must be a table ([{table}]), got {data!r}")
     data = dict(data)
-    for key, flag in DAMAGE_FLAGS.items():
+    for key, flag in flags.items():
         value = getattr(args, flag.lstrip("-").replace("-", "_"))
         if value is not None:
             data[key] = value
-    if args.no_regularise:
-        data["regularise"] = False
+    data.update(switches)
     try:
-        return DamageConfig(**data)
+        return model(**data)
     except ValidationError as e:
-        raise BadInput(describe(e, DamageConfig, DAMAGE_FLAGS))
+        raise BadInput(describe(e, model, flags))
+
+
+def damage_config(args: argparse.Namespace) -> DamageConfig:
+    """The validated damage parameters: the [damage] table of --config, overridden by the flags (raises BadInput)."""
+    return _material_config(args, "damage", DamageConfig, DAMAGE_FLAGS,
+                            {"regularise": False} if args.no_regularise else {})
 
 
 def plastic_config(args: argparse.Namespace) -> PlasticConfig:
     """The validated plastic parameters: the [plastic] table of --config, overridden by the flags (raises BadInput)."""
-    data = _config_data(args, {}).get("plastic", {})
-    if not isinstance(data, dict):
-        raise BadInput(f"--config {args.config}: plastic must be a table ([plastic]), got {data!r}")
-    data = dict(data)
-    for key, flag in PLASTIC_FLAGS.items():
-        value = getattr(args, flag.lstrip("-").replace("-", "_"))
-        if value is not None:
-            data[key] = value
-    if args.no_bbar:
-        data["bbar"] = False
-    try:
-        return PlasticConfig(**data)
-    except ValidationError as e:
-        raise BadInput(describe(e, PlasticConfig, PLASTIC_FLAGS))
+    return _material_config(args, "plastic", PlasticConfig, PLASTIC_FLAGS, {"bbar": False} if args.no_bbar else {})
 
 
 def _given(args: argparse.Namespace, flags: dict[str, str]) -> list[str]:
