@@ -376,6 +376,9 @@ def build_parser() -> argparse.ArgumentParser:
     dg.add_argument("--cases", type=int, default=20, help="--validate: twins per effect (default 20)")
     dg.add_argument("--seed", type=int, default=0, help="--validate: seed of the twins (default 0)")
     dg.add_argument("--twins", nargs="+", metavar="KIND", help="--validate: the kinds of twin (default all)")
+    dg.add_argument("--dem-size", choices=("quick", "paper"), default="quick",
+                    help="--validate: the DEM specimen of the twins made on the DEM: quick (3 cm, about 670 disks; "
+                         "default) or paper (5 cm, about 2900 disks, about 40 s a run)")
     dg.add_argument("--compliance", type=float, metavar="M_PER_N",
                     help="--paper: a machine compliance to assume (m/N), e.g. one fitted by --lab-checks")
     dg.add_argument("--workers", type=int, help="dask worker processes for DEM re-simulations (default: cores)")
@@ -881,7 +884,7 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
             unknown = sorted(set(args.twins or []) - set(TWINS))
             if unknown:
                 raise BadInput(f"twins (--twins) = {', '.join(unknown)} is not allowed: one of {', '.join(TWINS)}")
-            r = validate(args.cases, args.seed, args.out, args.twins, backend, say)
+            r = validate(args.cases, args.seed, args.out, args.twins, backend, say, dem_size=args.dem_size)
             for kind, k in r["per_kind"].items():
                 rec = "" if k["recovered_pct"] is None else f", parameter within 10 % in {k['recovered_pct']:.0f} %"
                 if k.get("resolvable_pct") is not None:

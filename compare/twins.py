@@ -123,13 +123,20 @@ FEM_CUBE = {"E_Pa": paper_value("lab_E"), "ucs_Pa": paper_value("lab_strength"),
 """The FEM twins' material and size: the paper's cube (``compare.paper``)."""
 
 
-def dem_base_config(kind: str | None = None):
-    """The quick DEM specimen of ``compare.sweeps`` (3 cm square, about 670 disks), seed 1, as the diagnosis runs
-    it (``compare.effects.diagnosis_config``); for the platen-friction twins with frictionless platens (the
-    model that leaves the friction out), for the others with the paper's bonded platens."""
+DEM_SIZES = ("quick", "paper")
+"""Specimens the DEM twins can be made on (``compare.sweeps.base_config``): quick (3 cm, about 670 disks, the
+default) or the paper's (5 cm, about 2900 disks; about 40 s a run to 5 % of the peak on this machine)."""
+
+
+def dem_base_config(kind: str | None = None, size: str = "quick"):
+    """The DEM specimen ``size`` of ``compare.sweeps`` (quick: 3 cm square, about 670 disks), seed 1, as the
+    diagnosis runs it (``compare.effects.diagnosis_config``); for the platen-friction twins with frictionless
+    platens (the model that leaves the friction out), for the others with the paper's bonded platens."""
     from .sweeps import base_config
 
-    config = fx.diagnosis_config(base_config("quick", seed=1))
+    if size not in DEM_SIZES:
+        raise ValueError(f"dem_size = {size!r} is not one of {', '.join(DEM_SIZES)}")
+    config = fx.diagnosis_config(base_config(size, seed=1))
     return config.model_copy(update={"platen": "frictionless"}) if kind == "dem_friction" else config
 
 
@@ -157,14 +164,15 @@ def _fem_base(spec: fx.FemSpec) -> ElasticBase:
 class TwinMaker:
     """Makes twins of each kind on the FEM and DEM bases (DEM runs cached in ``folder``)."""
 
-    def __init__(self, folder: Path | None, backend=None, progress: Callable[[str], None] = print):
-        self.folder, self.backend, self.progress = folder, backend, progress
+    def __init__(self, folder: Path | None, backend=None, progress: Callable[[str], None] = print,
+                 dem_size: str = "quick"):
+        self.folder, self.backend, self.progress, self.dem_size = folder, backend, progress, dem_size
         self._dem = {}
 
     def dem_base(self, kind: str | None = None) -> CurveBase:
         """The DEM model of a twin of ``kind``: its own packing for the twins made on it (``own_packing``: their
         scatter is only the steps of its response tables), another specimen's for ``dem_packing``."""
-        config = dem_base_config(kind)
+        config = dem_base_config(kind, self.dem_size)
         own = kind != "dem_packing"
         if (config.platen, own) not in self._dem:
             from .runs import Backend
@@ -172,13 +180,13 @@ class TwinMaker:
             run = fx.dem_runs([config], self.folder, self.backend or Backend("serial"), self.progress)[0]
             self._dem[config.platen, own] = CurveBase(
                 fx.run_curve(run, "DEM"), "dem", config, self.folder, self.backend, self.progress, own_packing=own,
-                label=f"DEM quick specimen, {config.platen} platens")
+                label=f"DEM {self.dem_size} specimen, {config.platen} platens")
         return self._dem[config.platen, own]
 
     def dem_rerun(self, kind: str | None, overrides: dict) -> Curve:
         from .runs import Backend
 
-        config = dem_base_config(kind).model_copy(update=overrides)
+        config = dem_base_config(kind, self.dem_size).model_copy(update=overrides)
         return fx.run_curve(fx.dem_runs([config], self.folder, self.backend or Backend("serial"),
                                         lambda _: None)[0])
 
@@ -240,17 +248,18 @@ class TwinMaker:
                 for u in draws[kind]:
                     effect, v = _dem_twin(kind, u)
                     for value in (v[effect.primary], *bracket(effect, v[effect.primary])):
-                        configs.append(dem_base_config(kind).model_copy(update=effect.dem_overrides(value)))
+                        configs.append(dem_base_config(kind, self.dem_size).model_copy(
+                            update=effect.dem_overrides(value)))
                 bases.add(kind)
             elif kind in ON_DEM:
                 bases.add(None)
             elif kind == "dem_packing":
-                base = dem_base_config()
+                base = dem_base_config(None, self.dem_size)
                 configs += [base.model_copy(update={"seed": PACKING_SEED + i}) for i in range(len(draws[kind]))]
                 configs += fx.packing_configs(base)  # its packing scatter
                 bases.add(None)
         for kind in bases:  # each base and its response tables (which also give its realisation scatter)
-            base = dem_base_config(kind)
+            base = dem_base_config(kind, self.dem_size)
             configs.append(base)
             for name, grid in fx.DEM_GRIDS.items():
                 configs += [base.model_copy(update=fx.EFFECTS[name].dem_overrides(v)) for v in grid]
@@ -358,15 +367,18 @@ def twin_case(base, clean: Curve, rng: np.random.Generator, key: str) -> Case:
 
 
 def validate(cases_per_effect: int = 20, seed: int = 0, out: Path | None = None, kinds: list[str] | None = None,
-             backend=None, progress: Callable[[str], None] = print) -> dict:
+             backend=None, progress: Callable[[str], None] = print, dem_size: str = "quick") -> dict:
     """Diagnose ``cases_per_effect`` blind twins of each kind; the confusion matrix and parameter recovery.
+    ``dem_size``: the DEM specimen of the twins made on the DEM (``DEM_SIZES``).
 
     Writes ``twins.json``, ``twins.png`` and ``twins.html`` into ``out`` (DEM runs cached in
     ``out/dem-runs``). Returns the summary.
     """
     start = time.perf_counter()
     kinds = list(kinds or TWINS)
-    maker = TwinMaker(Path(out) / "dem-runs" if out is not None else None, backend, progress)
+    if dem_size not in DEM_SIZES:
+        raise ValueError(f"dem_size = {dem_size!r} is not one of {', '.join(DEM_SIZES)}")
+    maker = TwinMaker(Path(out) / "dem-runs" if out is not None else None, backend, progress, dem_size)
     if out is None and any(k in ON_DEM or k in DEM_TWINS or k == "dem_packing" for k in kinds):
         raise ValueError("DEM twins need an output folder for their cached runs (out)")
     draws = points(kinds, cases_per_effect, seed)
@@ -389,7 +401,8 @@ def validate(cases_per_effect: int = 20, seed: int = 0, out: Path | None = None,
                 rows[-1].update(maker.resolvability(kind, draws[kind][i], case))
         progress(f"twins {kind}: {cases_per_effect} diagnosed in {time.perf_counter() - t0:.1f} s")
     summary = summarise(rows, kinds)
-    summary.update({"cases_per_effect": cases_per_effect, "seed": seed, "noise": NOISE, "ranges": RANGES,
+    summary.update({"cases_per_effect": cases_per_effect, "seed": seed, "dem_size": dem_size, "noise": NOISE,
+                    "ranges": RANGES,
                     "recovery_tolerance": RECOVERY, "run_time_s": time.perf_counter() - start, "cases": rows})
     summary = public(summary)
     if out is not None:
@@ -519,7 +532,8 @@ def page(summary: dict) -> str:
 td,th{{border:1px solid #ccc;padding:3px 6px;font-size:13px}}img{{max-width:100%}}</style></head><body>
 <h1>Synthetic twins diagnosed blind</h1>
 <p>{summary['cases_per_effect']} twins per kind, seed {summary['seed']}, noise {100 * summary['noise']:g} % per point,
-resampled 0.3-3 x. Target: {html.escape(summary['target'])}. Run time {summary['run_time_s']:.0f} s.</p>
+resampled 0.3-3 x; DEM twins on the {html.escape(summary['dem_size'])} specimen. Target:
+{html.escape(summary['target'])}. Run time {summary['run_time_s']:.0f} s.</p>
 <h2>Confusion matrix (rows: the effect switched on; columns: the effect named)</h2>
 <table><tr><th></th>{head}</tr>{rows}</table>
 <h2>Per kind</h2>

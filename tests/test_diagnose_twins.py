@@ -187,3 +187,20 @@ def test_overdispersion_counts_the_nuisance_parameters():
     assert crit["nuisance_parameters"] == 2 and crit["degrees_of_freedom"] == 2 - 1 - 2
     assert crit["overdispersion_c"] == 1.0
     assert any("over-dispersion c cannot be estimated" in m for m in result["messages"])
+
+
+def test_dem_twins_on_the_paper_specimen_run_only_that_specimen(tmp_path, monkeypatch):
+    from compare.sweeps import base_config
+
+    paper, quick = base_config("paper"), base_config("quick")
+    assert paper.width_m != quick.width_m
+    config = twins.dem_base_config("dem_friction", "paper")
+    assert (config.width_m, config.r_min_m, config.platen) == (paper.width_m, paper.r_min_m, "frictionless")
+    assert twins.dem_base_config("heterogeneity", "paper").platen == paper.platen
+    seen = []
+    monkeypatch.setattr(fx, "dem_runs", lambda configs, *a, **k: seen.extend(configs))
+    twins.TwinMaker(tmp_path, dem_size="paper").prefetch(["dem_friction", "dem_packing"],
+                                                         twins.points(["dem_friction", "dem_packing"], 2, 0))
+    assert len(seen) > 2 * 3 and {(c.width_m, c.r_min_m) for c in seen} == {(paper.width_m, paper.r_min_m)}
+    with pytest.raises(ValueError, match="dem_size"):
+        twins.dem_base_config(None, "huge")
