@@ -245,10 +245,9 @@ class PlasticSolver:
     def run(self, max_strain: float = 0.02, growth: float = 1.5, first_increment: float = 0.2,
             plateau_fraction: float = 0.001, progress: Callable[[str], None] = print) -> PlasticRun:
         """Load to the limit: first yield (step 0; the elastic state at ``max_strain`` if that comes first), then
-        increments of ``first_increment`` (1) x the travel to first yield,
-        each ``growth`` (1) times the last while Newton converges in at most 6 iterations; stop at the plateau (a
-        step's secant stiffness below ``plateau_fraction`` (1) of the elastic stiffness) or at a travel of
-        ``max_strain`` (1) x the height."""
+        increments of ``first_increment`` (1) x the travel to first yield, each ``growth`` (1) times the last while
+        Newton converges in at most 6 iterations; stop at the plateau (a step's secant stiffness below
+        ``plateau_fraction`` (1) of the elastic stiffness) or at a travel of ``max_strain`` (1) x the height."""
         start = time.perf_counter()
         H = self.height_m
         zero_p = np.zeros((self.op.nelems, self.op.npoints, 3, 3))

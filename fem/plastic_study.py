@@ -90,7 +90,7 @@ def run_plastic_study(config: FemConfig, plastic: PlasticConfig, out: Path, prog
 
 
 def write_curve(run: PlasticRun, config: FemConfig, plastic: PlasticConfig, path: Path) -> None:
-    """curve.csv: a zero row and every converged step."""
+    """curve.csv: the unloaded specimen and every converged step."""
     H, A, f_c = config.side_m, config.side_m**2, plastic.compressive_strength_Pa
     rows = [["", 0.0, 0.0, 0.0, 0.0, 0.0, "", "", 0.0, "", ""]]
     rows += [[s.step, s.delta_m, s.force_N, s.delta_m / H, s.force_N / A, s.force_N / A / f_c, s.iterations,
@@ -100,10 +100,9 @@ def write_curve(run: PlasticRun, config: FemConfig, plastic: PlasticConfig, path
 
 
 def element_fields(run: PlasticRun) -> dict[str, np.ndarray]:
-    """Per element (SI): Gauss-point mean stress tensor, its sigma_zz, von Mises and mean stress, equivalent
-    plastic strain
-    sqrt(2/3 e_p : e_p) of the deviatoric plastic strain e_p and volumetric plastic strain tr eps_p (Gauss-point
-    means), and the shares of its Gauss points on the cone and at the apex."""
+    """Per element (SI): the Gauss-point mean stress tensor, its sigma_zz, von Mises and mean stress; the
+    Gauss-point means of the equivalent plastic strain sqrt(2/3 e_p : e_p) (e_p the deviatoric plastic strain)
+    and of the volumetric plastic strain tr eps_p; the shares of its Gauss points on the cone and at the apex."""
     stress = run.stress.mean(axis=1)
     e_p = deviator(run.plastic_strain)
     return {
