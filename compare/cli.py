@@ -373,10 +373,10 @@ def build_parser() -> argparse.ArgumentParser:
                     help="BIC score from which an effect is diagnosed (default 10: 'very strong')")
     dg.add_argument("--hide-extensometers", action="store_true", help="hide the extensometers of every record")
     dg.add_argument("--no-bootstrap", action="store_true", help="skip the bootstrap over specimens")
-    dg.add_argument("--cases", type=int, default=20, help="--validate: twins per effect (default 20)")
-    dg.add_argument("--seed", type=int, default=0, help="--validate: seed of the twins (default 0)")
+    dg.add_argument("--cases", type=int, help="--validate: twins per effect (default 20)")
+    dg.add_argument("--seed", type=int, help="--validate: seed of the twins (default 0)")
     dg.add_argument("--twins", nargs="+", metavar="KIND", help="--validate: the kinds of twin (default all)")
-    dg.add_argument("--dem-size", choices=("quick", "paper"), default="quick",
+    dg.add_argument("--dem-size", choices=("quick", "paper"),
                     help="--validate: the DEM specimen of the twins made on the DEM: quick (3 cm, about 670 disks; "
                          "default) or paper (5 cm, about 2900 disks, about 40 s a run)")
     dg.add_argument("--compliance", type=float, metavar="M_PER_N",
@@ -858,8 +858,13 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
     from .features import NAMES
     from .runs import Backend
 
-    for name, value, allowed in (("nu (--nu)", args.nu, 0 <= args.nu < 0.5), ("cases (--cases)", args.cases,
-                                                                            args.cases >= 1)):
+    twin_options = [f"--{name.replace('_', '-')}" for name in ("cases", "seed", "twins", "dem_size")
+                    if getattr(args, name) is not None]
+    if twin_options and not args.validate:
+        raise BadInput(f"{', '.join(twin_options)}: options of --validate (the synthetic twins), not used here")
+    cases = 20 if args.cases is None else args.cases
+    for name, value, allowed in (("nu (--nu)", args.nu, 0 <= args.nu < 0.5), ("cases (--cases)", cases,
+                                                                            cases >= 1)):
         if not allowed:
             raise BadInput(f"{name} = {value} is not allowed: " + ("0 <= nu < 0.5 [unit: dimensionless]"
                                                                    if "nu" in name else "cases >= 1 [unit: count]"))
@@ -884,7 +889,7 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
             unknown = sorted(set(args.twins or []) - set(TWINS))
             if unknown:
                 raise BadInput(f"twins (--twins) = {', '.join(unknown)} is not allowed: one of {', '.join(TWINS)}")
-            r = validate(args.cases, args.seed, args.out, args.twins, backend, say, dem_size=args.dem_size)
+            r = validate(cases, args.seed or 0, args.out, args.twins, backend, say, dem_size=args.dem_size or "quick")
             for kind, k in r["per_kind"].items():
                 rec = "" if k["recovered_pct"] is None else f", parameter within 10 % in {k['recovered_pct']:.0f} %"
                 if k.get("resolvable_pct") is not None:

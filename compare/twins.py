@@ -476,10 +476,12 @@ def plot(summary: dict, path: Path) -> None:
     kinds, labels = list(summary["confusion"]), summary["labels"]
     M = np.array([[summary["confusion"][k][lab] for lab in labels] for k in kinds])
     fig, (left, right) = plt.subplots(1, 2, figsize=(13, 5), constrained_layout=True)
-    left.imshow(M, cmap="Blues")
+    top = max(1, int(M.max()))
+    left.imshow(M, cmap="Blues", vmin=0, vmax=top)  # from zero: a lone kind's single count is dark, not pale
     for i in range(len(kinds)):
         for j in range(len(labels)):
-            left.text(j, i, str(M[i, j]), ha="center", va="center", fontsize=8)
+            left.text(j, i, str(M[i, j]), ha="center", va="center", fontsize=8,
+                      color="white" if M[i, j] > top / 2 else "black")
     left.set_xticks(range(len(labels)), labels, rotation=35, ha="right", fontsize=8)
     left.set_yticks(range(len(kinds)), kinds, fontsize=8)
     left.set_xlabel("effect named by the diagnosis")
@@ -502,7 +504,7 @@ def plot(summary: dict, path: Path) -> None:
     right.set_xticks(range(len(shown)), shown, rotation=30, ha="right", fontsize=8)
     right.set_yscale("log")
     right.set_ylabel("fitted / true value of the effect's parameter")
-    right.set_title(f"parameter recovery (band: +- {100 * RECOVERY:g} %; triangles: beyond {RATIO_SHOWN[0]:g} or "
+    right.set_title(f"parameter recovery (band: +- {100 * RECOVERY:g} %;\ntriangles: beyond {RATIO_SHOWN[0]:g} or "
                     f"{RATIO_SHOWN[1]:g}; dimension: the mode)", fontsize=9)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=100)

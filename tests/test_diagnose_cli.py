@@ -37,4 +37,8 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys):
     assert "effects (--effects) = magic is not allowed" in capsys.readouterr().err
     assert main(["diagnose", "--validate", "--twins", "ghost", "--out", str(tmp_path / "o")]) == 2
     assert "twins (--twins) = ghost" in capsys.readouterr().err
+    assert main(["diagnose", "--paper", "--dem-size", "paper", "--cases", "3", "--out", str(tmp_path / "o")]) == 2
+    assert "--cases, --dem-size: options of --validate" in capsys.readouterr().err
+    assert main(["diagnose", "--validate", "--cases", "0", "--out", str(tmp_path / "o")]) == 2
+    assert "cases (--cases) = 0 is not allowed" in capsys.readouterr().err
     assert main(["diagnose", "--paper", "--nu", "0.7", "--out", str(tmp_path / "o")]) == 2
