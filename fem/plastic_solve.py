@@ -40,6 +40,7 @@ from scipy.sparse.linalg import splu
 from .damage_solve import GaussPointOperator, point_strains, supports
 from .elasticity import ElasticSystem
 from .plasticity import DruckerPrager, PlasticityInputError, deviator, return_map, tangent_coefficients
+from .tension_cutoff import VOIGT, cutoff_return_map, first_yield_scale
 
 
 LINE_SEARCH = 6
@@ -89,6 +90,7 @@ class BarStrain:
         self.op, self.eps, self.tr, self.w = op, eps, tr, w
         dev = deviator(eps)
         self.dev_products = np.einsum("...aqij,...bqij->...qab", dev, dev, optimize=True)  # ([ne,] nq, 24, 24)
+        self.voigt = np.stack([eps[..., i, j] * (1.0 if i == j else 2.0) for i, j in VOIGT], axis=-1)
 
     def strain(self, u: np.ndarray) -> np.ndarray:
         """(nelems, nq, 3, 3) strain (1) of displacement u (m)."""
@@ -115,6 +117,14 @@ class BarStrain:
               + np.einsum("eq,eqa,eqb->eab", w * c["nt"], N_a, T, optimize=True)
               + np.einsum("eq,eqa,eqb->eab", w * c["tn"], T, N_a, optimize=True)
               + np.einsum("eq,eqa,eqb->eab", w * c["tt"], T, T, optimize=True))
+        return Ke.reshape(len(Ke), -1).T
+
+    def stiffness_values_voigt(self, D: np.ndarray) -> np.ndarray:
+        """(576, nelems) element tangent entries (N/m) of a general tangent D (nelems, nq, 6, 6) (Pa, Voigt with
+        engineering shear strains), in the layout of ``GaussPointOperator.slot``."""
+        wD = self.w[..., None, None] * D
+        a, b = ("aqi", "bqj") if self.op.uniform else ("eaqi", "ebqj")
+        Ke = np.einsum(f"{a},eqij,{b}->eab", self.voigt, wD, self.voigt, optimize=True)
         return Ke.reshape(len(Ke), -1).T
 
 
@@ -196,14 +206,20 @@ class PlasticSolver:
             fr = self._friction(u, f, slip)
             np.add.at(full, sup.friction_dofs, fr["t"])
         reaction = max(float(np.linalg.norm(full[sup.prescribed])), 1e-300)
-        return {"u": u, "mapped": mapped, "f": f, "full": full, "friction": fr,
+        return {"u": u, "plastic_in": plastic, "mapped": mapped, "f": f, "full": full, "friction": fr,
                 "residual": float(np.linalg.norm(full[sup.free])) / reaction}
 
     def _tangent(self, state: dict) -> sparse.csr_matrix:
         """Consistent tangent on the free dofs (N/m): the material's and the friction springs'."""
         mapped, sup = state["mapped"], self.sup
-        c = tangent_coefficients(mapped, self.material, self.system.E_Pa, self.system.nu)
-        sup.Kff.data[:] = self.op.scatter(self.bar.stiffness_values(c, mapped["n"])).data[sup.ff_slots]
+        if self.material.tensile_strength_Pa is None:
+            c = tangent_coefficients(mapped, self.material, self.system.E_Pa, self.system.nu)
+            values = self.bar.stiffness_values(c, mapped["n"])
+        else:  # the cut-off's tangent by differences of its return (fem.tension_cutoff)
+            D = cutoff_return_map(self.bar.strain(state["u"]), state["plastic_in"], self.material, self.system.E_Pa,
+                                  self.system.nu, tangent=True)["tangent"]
+            values = self.bar.stiffness_values_voigt(D)
+        sup.Kff.data[:] = self.op.scatter(values).data[sup.ff_slots]
         return sup.Kff if state["friction"] is None else sup.Kff + self._friction_tangent(state["friction"])
 
     def _line_search(self, state: dict, du: np.ndarray, plastic: np.ndarray, slip: np.ndarray | None) -> dict:
@@ -258,10 +274,10 @@ class PlasticSolver:
             raise RuntimeError(f"the elastic probe at {probe_delta:g} m did not converge "
                                f"(residual {probe['residual']:.3g})")
         stress = self._map(probe["u"], zero_p)["stress"]
-        index = self.material.yield_function(stress) + self.material.xi_c  # homogeneous part, degree 1
-        if not float(index.max()) > 0:
+        scale = float(first_yield_scale(stress, self.material).min())
+        if not math.isfinite(scale):
             raise RuntimeError("the platen shortening loads no point towards the yield surface")
-        yield_delta = probe_delta * self.material.xi_c / float(index.max())
+        yield_delta = probe_delta * scale
         first_delta = min(yield_delta, max_strain * H)  # a travel cap before first yield ends the run elastic
         stiffness = probe["force_N"] / probe_delta
         factor = first_delta / probe_delta

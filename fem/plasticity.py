@@ -11,9 +11,10 @@ Owen 2008, *Computational Methods for Plasticity*, section 6.4.4, eq. 6.121 "out
     eta = 6 sin(phi) / (sqrt(3) (3 - sin(phi))),   xi = 6 cos(phi) / (sqrt(3) (3 - sin(phi))),
 
 so uniaxial compression yields at f_c = 2 c cos(phi) / (1 - sin(phi)) and a triaxial compression at lateral
-pressure sigma_3 at f_c + sigma_3 (1 + sin(phi)) / (1 - sin(phi)), as Mohr-Coulomb. There is no tension
-cut-off (uniaxial tension yields at 3 f_c (1 - sin phi) / (3 + sin phi)) and no softening: it is the confinement-
-strengthened, never-softening counterpart of :mod:`fem.damage`, for limit loads in compression.
+pressure sigma_3 at f_c + sigma_3 (1 + sin(phi)) / (1 - sin(phi)), as Mohr-Coulomb. Uniaxial tension yields at
+3 f_c (1 - sin phi) / (3 + sin phi), unless ``tensile_strength_Pa`` adds a Rankine cut-off (:mod:`fem.tension_cutoff`).
+There is no softening: it is the confinement-strengthened, never-softening counterpart of :mod:`fem.damage`, for
+limit loads in compression.
 
 Return mapping (de Souza Neto et al. 2008, Box 8.9, perfect plasticity): the return to the cone,
 Delta gamma = Phi_trial / (G + K eta eta_bar), s = (1 - G Delta gamma / sqrt(J2_trial)) s_trial,
@@ -57,6 +58,8 @@ class DruckerPrager(BaseModel):
     compressive_strength_Pa: float = Field(gt=0, description="uniaxial compressive strength f_c (Pa)")
     friction_angle_deg: float = Field(gt=0, lt=60, description="friction angle phi (deg), 0 < phi < 60")
     dilation_angle_deg: float = Field(ge=0, lt=60, description="dilation angle psi (deg), 0 <= psi <= phi")
+    tensile_strength_Pa: float | None = Field(default=None, gt=0, description="Rankine tension cut-off f_t (Pa); "
+                                              "None: none (the cone's own uniaxial tensile strength)")
 
     @model_validator(mode="after")
     def _check(self) -> DruckerPrager:
@@ -64,6 +67,11 @@ class DruckerPrager(BaseModel):
             raise PlasticityInputError(
                 f"dilation_angle_deg = {self.dilation_angle_deg:g} is not allowed: it must lie between 0 and the "
                 f"friction angle {self.friction_angle_deg:g} [unit: deg]")
+        if self.tensile_strength_Pa is not None and not self.tensile_strength_Pa < self.cone_tensile_strength_Pa:
+            raise PlasticityInputError(
+                f"tensile_strength_Pa = {self.tensile_strength_Pa:g} is not allowed: a tension cut-off must lie "
+                f"between 0 and the cone's own uniaxial tensile strength {self.cone_tensile_strength_Pa:.6g} "
+                "[unit: Pa]")
         return self
 
     @staticmethod
@@ -94,6 +102,11 @@ class DruckerPrager(BaseModel):
         """xi c (Pa): sqrt(J2) at yield under zero mean stress."""
         return self._cone(self.friction_angle_deg)[1] * self.cohesion_Pa
 
+    @property
+    def cone_tensile_strength_Pa(self) -> float:
+        """Uniaxial tensile strength of the cone alone (Pa): xi c / (1 / sqrt(3) + eta / 3)."""
+        return self.xi_c / (1.0 / math.sqrt(3.0) + self.eta / 3.0)
+
     def yield_function(self, stress: np.ndarray) -> np.ndarray:
         """Phi (Pa) of stresses (..., 3, 3) (Pa): negative inside the elastic domain."""
         p = np.trace(stress, axis1=-2, axis2=-1) / 3.0
@@ -112,6 +125,8 @@ class PlasticConfig(BaseModel):
                                        "compressive meridian", gt=0, lt=60)
     dilation_angle_deg: float = _param(0.0, "deg", "psi of the plastic potential: 0 (no plastic volume change) "
                                        "up to phi (associated flow)", ge=0, lt=60)
+    tensile_strength_Pa: float | None = _param(None, "Pa", "Rankine tension cut-off f_t (fem.tension_cutoff), below "
+                                               "the cone's own uniaxial tensile strength; None: none", gt=0, le=1e10)
     bbar: bool = _param(True, "-", "B-bar strains (Hughes 1980): no volumetric locking of the trilinear element")
     max_strain: float = _param(0.5, "1", "stop at this nominal strain (platen travel / height) without a plateau "
                                "(with a platen face held, the 5 cm cube meets it at 20-35 % strain)", gt=0, le=1.0)
@@ -134,12 +149,14 @@ class PlasticConfig(BaseModel):
         if self.dilation_angle_deg > self.friction_angle_deg:
             raise ValueError(f"dilation_angle_deg = {self.dilation_angle_deg:g} must lie between 0 and "
                              f"friction_angle_deg = {self.friction_angle_deg:g} [unit: deg]")
+        self.material()  # the cut-off below the cone's own tensile strength
         return self
 
     def material(self) -> DruckerPrager:
         """The Drucker-Prager material of these parameters."""
         return DruckerPrager(compressive_strength_Pa=self.compressive_strength_Pa,
-                             friction_angle_deg=self.friction_angle_deg, dilation_angle_deg=self.dilation_angle_deg)
+                             friction_angle_deg=self.friction_angle_deg, dilation_angle_deg=self.dilation_angle_deg,
+                             tensile_strength_Pa=self.tensile_strength_Pa)
 
 
 def elastic_moduli(E_Pa: float, nu: float) -> tuple[float, float]:
@@ -157,7 +174,13 @@ def return_map(strain: np.ndarray, plastic_strain: np.ndarray, material: Drucker
     """Stress of total strains (..., 3, 3) (1) from the converged plastic strains, by the return mapping.
 
     Returns ``stress`` (Pa), ``plastic_strain`` (1), ``mode`` (0 elastic, 1 cone, 2 apex) and what the tangent
-    needs: ``n`` (the unit deviatoric trial direction) and ``dgamma`` (the plastic multiplier, 1)."""
+    needs: ``n`` (the unit deviatoric trial direction) and ``dgamma`` (the plastic multiplier, 1). A material with
+    a tension cut-off is mapped by :func:`fem.tension_cutoff.cutoff_return_map` (modes 3 and 4 too; its tangent
+    comes from that function with ``tangent=True``)."""
+    if material.tensile_strength_Pa is not None:
+        from .tension_cutoff import cutoff_return_map
+
+        return cutoff_return_map(strain, plastic_strain, material, E_Pa, nu)
     G, K = elastic_moduli(E_Pa, nu)
     eta, eta_bar, xi_c = material.eta, material.eta_bar, material.xi_c
     elastic = strain - plastic_strain

@@ -1,0 +1,244 @@
+"""Drucker-Prager cone with a Rankine tension cut-off: return mapping in principal stresses and its tangent.
+
+The admissible stresses (positive in tension, principal stresses sigma_1 >= sigma_2 >= sigma_3) are those of
+the cone of :mod:`fem.plasticity`, Phi_D = sqrt(J2) + eta p - xi c <= 0 (flow potential sqrt(J2) + eta_bar p),
+and of the three Rankine planes Phi_i = sigma_i - f_t <= 0 (associated flow): a perfectly plastic concrete that
+still gains strength under confinement but carries at most f_t in tension, where the cone alone would carry
+3 f_c (1 - sin phi) / (3 + sin phi) (0.43 f_c at phi = 30 deg).
+
+Both surfaces are isotropic, so the return keeps the trial stress's principal directions and is solved on its
+principal values (de Souza Neto, Peric & Owen 2008, *Computational Methods for Plasticity*, section 8.1: the
+multisurface return in principal stresses, Box 8.5 for Mohr-Coulomb). With the elastic law in principal
+stresses, D = lambda 1 1' + 2G I, the return is sigma = sigma_trial - D sum_k dgamma_k n_k (n_k the flow
+directions, dgamma_k >= 0) onto the surfaces k of one active set, tried in turn until one is consistent (every
+dgamma_k >= 0, every surface satisfied):
+
+- ``CONE``: the cone alone, the closed form of :func:`fem.plasticity.return_map`;
+- ``TENSION``: plane 1, planes 1 and 2, or all three (sigma = f_t I): linear, closed form;
+- ``CONE_TENSION``: the cone and plane 1, one scalar equation in dgamma_1 (dgamma of the cone eliminated by its
+  own consistency), solved by bisection; the cone and planes 1 and 2, where sigma = (f_t, f_t, f_t - 3a) with
+  a = (xi c - eta f_t) / (sqrt(3) - eta) is fixed by the two surfaces and the multipliers by a 3 x 3 system.
+
+The cone's apex (mean stress xi c / eta) lies beyond the Rankine planes when f_t < xi c / eta (required), so
+the cone is only ever active where its deviator is not zero.
+
+Tangent: the consistent tangent is the derivative of this map, taken by forward differences of the whole return
+(``FD_STEP`` x the yield strain f_c / E per engineering strain component), as a 6 x 6 Voigt matrix (engineering
+shear strains, stresses 11, 22, 33, 23, 13, 12). On the cone alone it equals the closed form of
+:func:`fem.plasticity.tangent_coefficients` to about 1e-6 (``tests/test_fem_tension_cutoff.py``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+ELASTIC, CONE, APEX, TENSION, CONE_TENSION, NO_RETURN = 0, 1, 2, 3, 4, -1
+"""Modes of a point: elastic, on the cone, at its apex (never with a cut-off), on the Rankine planes only, on
+the cone and a Rankine plane; ``NO_RETURN``: no active set was consistent (an error)."""
+YIELD_TOL = 1e-10
+"""A surface is satisfied within this fraction of xi c (Pa / Pa)."""
+BISECTION_STEPS = 80
+"""Bisection steps of the cone-and-plane-1 return (each halves the interval of dgamma_1)."""
+FD_STEP = 1e-6
+"""Forward-difference step of the tangent, in units of the yield strain f_c / E (1)."""
+VOIGT = ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))
+"""Tensor indices of the Voigt components (engineering shear strains: 2 eps_23, 2 eps_13, 2 eps_12)."""
+
+
+@njit(cache=True)
+def _cone(sig, eta, xi_c):
+    p = (sig[0] + sig[1] + sig[2]) / 3.0
+    q = math.sqrt(0.5 * ((sig[0] - p) ** 2 + (sig[1] - p) ** 2 + (sig[2] - p) ** 2))
+    return q + eta * p - xi_c
+
+
+@njit(cache=True)
+def _cone_and_plane1(t, x, G, K, eta, eta_bar, xi_c):
+    """(sigma, dgamma of the cone, q) after a plane-1 multiplier x and the cone's own consistent multiplier."""
+    p_t = (t[0] + t[1] + t[2]) / 3.0
+    w = np.empty(3)
+    d1 = (2.0 / 3.0, -1.0 / 3.0, -1.0 / 3.0)
+    for i in range(3):
+        w[i] = t[i] - p_t - 2.0 * G * x * d1[i]
+    qw = math.sqrt(0.5 * (w[0] ** 2 + w[1] ** 2 + w[2] ** 2))
+    pw = p_t - K * x
+    y = (qw + eta * pw - xi_c) / (G + K * eta * eta_bar)
+    if y < 0.0:
+        y = 0.0
+    q = qw - G * y
+    p = pw - K * eta_bar * y
+    sig = np.empty(3)
+    for i in range(3):
+        sig[i] = w[i] * (q / qw if qw > 0.0 else 0.0) + p
+    return sig, y, q
+
+
+@njit(cache=True)
+def principal_return(t, G, K, eta, eta_bar, xi_c, f_t, sig, dgamma):
+    """Return of the trial principal stresses ``t`` (Pa, descending) into ``sig`` (Pa); ``dgamma`` (1) gets the
+    multipliers of planes 1-3 and the cone. Returns the mode (``ELASTIC`` ... ``NO_RETURN``)."""
+    lam = K - 2.0 * G / 3.0
+    a = lam + 2.0 * G
+    tol = YIELD_TOL * xi_c
+    dgamma[:] = 0.0
+    f_trial = _cone(t, eta, xi_c)
+    if f_trial <= tol and t[0] <= f_t + tol:
+        sig[:] = t
+        return ELASTIC
+    p_t = (t[0] + t[1] + t[2]) / 3.0
+    q_t = math.sqrt(0.5 * ((t[0] - p_t) ** 2 + (t[1] - p_t) ** 2 + (t[2] - p_t) ** 2))
+    if f_trial > 0.0:  # the cone alone
+        y = f_trial / (G + K * eta * eta_bar)
+        if G * y < q_t:
+            scale = 1.0 - G * y / q_t
+            p = p_t - K * eta_bar * y
+            for i in range(3):
+                sig[i] = scale * (t[i] - p_t) + p
+            if sig[0] <= f_t + tol:
+                dgamma[3] = y
+                return CONE
+    if t[0] <= f_t:
+        return NO_RETURN
+    x_hi = (t[0] - f_t) / a  # plane 1 alone
+    sig[0], sig[1], sig[2] = f_t, t[1] - lam * x_hi, t[2] - lam * x_hi
+    if sig[1] <= f_t + tol and _cone(sig, eta, xi_c) <= tol:
+        dgamma[0] = x_hi
+        return TENSION
+    lo, hi = 0.0, x_hi  # the cone and plane 1: sigma_1(x) - f_t falls from > 0 at x = 0 to <= 0 at x_hi
+    for _ in range(BISECTION_STEPS):
+        mid = 0.5 * (lo + hi)
+        s_mid, y, q = _cone_and_plane1(t, mid, G, K, eta, eta_bar, xi_c)
+        if s_mid[0] > f_t:
+            lo = mid
+        else:
+            hi = mid
+    x = 0.5 * (lo + hi)
+    s_x, y, q = _cone_and_plane1(t, x, G, K, eta, eta_bar, xi_c)
+    if y > 0.0 and q > 0.0 and abs(s_x[0] - f_t) <= tol and s_x[1] <= f_t + tol and s_x[2] <= s_x[1] + tol:
+        sig[:] = s_x
+        sig[0] = f_t
+        dgamma[0], dgamma[3] = x, y
+        return CONE_TENSION
+    det = a * a - lam * lam  # planes 1 and 2
+    x1 = (a * (t[0] - f_t) - lam * (t[1] - f_t)) / det
+    x2 = (a * (t[1] - f_t) - lam * (t[0] - f_t)) / det
+    sig[0], sig[1], sig[2] = f_t, f_t, t[2] - lam * (x1 + x2)
+    if x1 >= 0.0 and x2 >= 0.0 and sig[2] <= f_t + tol and _cone(sig, eta, xi_c) <= tol:
+        dgamma[0], dgamma[1] = x1, x2
+        return TENSION
+    c = (xi_c - eta * f_t) / (math.sqrt(3.0) - eta)  # the cone and planes 1 and 2
+    target = np.array([f_t, f_t, f_t - 3.0 * c])
+    n = np.array([1.0, 1.0, -2.0]) / math.sqrt(3.0)
+    M = np.empty((3, 3))
+    for i in range(3):
+        M[i, 0] = a if i == 0 else lam
+        M[i, 1] = a if i == 1 else lam
+        M[i, 2] = G * n[i] + K * eta_bar
+    m = np.linalg.solve(M, t - target)
+    if m[0] >= 0.0 and m[1] >= 0.0 and m[2] >= 0.0:
+        sig[:] = target
+        dgamma[0], dgamma[1], dgamma[3] = m[0], m[1], m[2]
+        return CONE_TENSION
+    for i in range(3):  # all three planes: sigma = f_t I
+        sig[i] = f_t
+    E = G * (3.0 * lam + 2.0 * G) / (lam + G)
+    nu = lam / (2.0 * (lam + G))
+    ok = True
+    for i in range(3):
+        dgamma[i] = ((t[i] - f_t) - nu * ((t[0] - f_t) + (t[1] - f_t) + (t[2] - f_t) - (t[i] - f_t))) / E
+        ok = ok and dgamma[i] >= 0.0
+    return TENSION if ok else NO_RETURN
+
+
+@njit(cache=True)
+def _point_stress(elastic, G, K, eta, eta_bar, xi_c, f_t, stress):
+    """Stress (Pa, 3 x 3, into ``stress``) of the elastic trial strain ``elastic`` (1); returns the mode."""
+    lam = K - 2.0 * G / 3.0
+    tr = elastic[0, 0] + elastic[1, 1] + elastic[2, 2]
+    trial = 2.0 * G * elastic
+    for i in range(3):
+        trial[i, i] += lam * tr
+    w, V = np.linalg.eigh(trial)  # ascending
+    t = np.array([w[2], w[1], w[0]])
+    sig, dgamma = np.empty(3), np.empty(4)
+    mode = principal_return(t, G, K, eta, eta_bar, xi_c, f_t, sig, dgamma)
+    if mode == ELASTIC:
+        stress[:, :] = trial
+        return mode
+    for i in range(3):
+        for j in range(3):
+            stress[i, j] = sig[0] * V[i, 2] * V[j, 2] + sig[1] * V[i, 1] * V[j, 1] + sig[2] * V[i, 0] * V[j, 0]
+    return mode
+
+
+@njit(cache=True)
+def map_points(elastic, G, K, eta, eta_bar, xi_c, f_t, strain_step, stress, mode, tangent, with_tangent):
+    """Stress (Pa) and mode of each point's elastic trial strain (n, 3, 3) (1); with ``with_tangent`` also the
+    forward-difference tangent (n, 6, 6) (Pa) at steps of ``strain_step`` (1) per Voigt component."""
+    pairs = ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))
+    moved = np.empty((3, 3))
+    for k in range(elastic.shape[0]):
+        mode[k] = _point_stress(elastic[k].copy(), G, K, eta, eta_bar, xi_c, f_t, stress[k])
+        if not with_tangent:
+            continue
+        for j in range(6):
+            moved[:, :] = elastic[k]
+            r, c = pairs[j]
+            if r == c:
+                moved[r, r] += strain_step
+            else:
+                moved[r, c] += 0.5 * strain_step
+                moved[c, r] += 0.5 * strain_step
+            out = np.empty((3, 3))
+            _point_stress(moved, G, K, eta, eta_bar, xi_c, f_t, out)
+            for i in range(6):
+                ri, ci = pairs[i]
+                tangent[k, i, j] = (out[ri, ci] - stress[k, ri, ci]) / strain_step
+
+
+def cutoff_return_map(strain: np.ndarray, plastic_strain: np.ndarray, material, E_Pa: float, nu: float,
+                      tangent: bool = False) -> dict[str, np.ndarray]:
+    """:func:`fem.plasticity.return_map` with the material's tension cut-off: ``stress`` (Pa), ``plastic_strain``
+    (1), ``mode`` and, with ``tangent``, the consistent tangent ``tangent`` (..., 6, 6) (Pa, Voigt)."""
+    from .plasticity import elastic_moduli
+
+    G, K = elastic_moduli(E_Pa, nu)
+    shape = strain.shape[:-2]
+    elastic = np.ascontiguousarray((strain - plastic_strain).reshape(-1, 3, 3), dtype=float)
+    n = elastic.shape[0]
+    stress = np.empty((n, 3, 3))
+    mode = np.empty(n, dtype=np.int8)
+    D = np.empty((n, 6, 6) if tangent else (0, 6, 6))
+    step = FD_STEP * material.compressive_strength_Pa / E_Pa
+    map_points(elastic, G, K, material.eta, material.eta_bar, material.xi_c, material.tensile_strength_Pa, step,
+               stress, mode, D, tangent)
+    if np.any(mode == NO_RETURN):
+        k = int(np.flatnonzero(mode == NO_RETURN)[0])
+        raise RuntimeError(f"the tension cut-off return found no consistent active set at point {k} "
+                           f"(elastic trial strain {elastic[k].tolist()})")
+    p = np.trace(stress, axis1=-2, axis2=-1) / 3.0
+    new_elastic = (stress - p[:, None, None] * np.eye(3)) / (2.0 * G) + (p / (3.0 * K))[:, None, None] * np.eye(3)
+    out = {"stress": stress.reshape(*shape, 3, 3),
+           "plastic_strain": strain - new_elastic.reshape(*shape, 3, 3),
+           "mode": mode.reshape(shape)}
+    if tangent:
+        out["tangent"] = D.reshape(*shape, 6, 6)
+    return out
+
+
+def first_yield_scale(stress: np.ndarray, material) -> np.ndarray:
+    """Factor (1) by which each stress (..., 3, 3) (Pa) of a proportional load must be scaled to reach the cone or
+    the cut-off (inf where it reaches neither)."""
+    p = np.trace(stress, axis1=-2, axis2=-1) / 3.0
+    s = stress - p[..., None, None] * np.eye(3)
+    cone = np.sqrt(0.5 * np.einsum("...ij,...ij->...", s, s)) + material.eta * p
+    top = np.linalg.eigvalsh(stress)[..., -1]
+    with np.errstate(divide="ignore"):
+        scale = np.where(cone > 0.0, material.xi_c / np.where(cone > 0.0, cone, 1.0), np.inf)
+        if material.tensile_strength_Pa is not None:
+            scale = np.minimum(scale, np.where(top > 0.0, material.tensile_strength_Pa / np.where(top > 0.0, top, 1.0),
+                                               np.inf))
+    return scale

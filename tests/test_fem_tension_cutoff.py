@@ -1,0 +1,243 @@
+"""Drucker-Prager cone with a Rankine tension cut-off (fem.tension_cutoff) and its limit loads (fem.plastic_solve)."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import minimize
+
+from fem import tension_cutoff as tc
+from fem.elasticity import assemble
+from fem.plastic_solve import PlasticSolver
+from fem.plasticity import DruckerPrager, elastic_moduli, return_map, tangent_apply, tangent_coefficients
+from fem.specimens import SpecimenShape, specimen_mesh
+
+E, NU, FC, FT = 30e9, 0.2, 50e6, 4e6
+G, K = elastic_moduli(E, NU)
+LAM = K - 2 * G / 3
+D_PRINCIPAL = LAM * np.ones((3, 3)) + 2 * G * np.eye(3)
+
+
+def material(psi=0.0, f_t=FT, phi=30.0):
+    return DruckerPrager(compressive_strength_Pa=FC, friction_angle_deg=phi, dilation_angle_deg=psi,
+                         tensile_strength_Pa=f_t)
+
+
+def principal(t, m):
+    sig, dgamma = np.empty(3), np.empty(4)
+    mode = tc.principal_return(np.asarray(t, float), G, K, m.eta, m.eta_bar, m.xi_c, m.tensile_strength_Pa, sig,
+                               dgamma)
+    return sig, dgamma, mode
+
+
+def trials(rng, n):
+    """Sorted (descending) trial principal stresses (Pa) around the admissible set, tension and compression."""
+    t = rng.normal(size=(n, 3)) * 0.6 * FC + rng.uniform(-0.8, 0.3, (n, 1)) * FC
+    return -np.sort(-t, axis=1)
+
+
+def test_the_cone_alone_carries_its_own_tensile_strength_and_the_cut_off_must_lie_below_it():
+    m = material(f_t=None)
+    s = math.sin(math.radians(30.0))
+    assert m.cone_tensile_strength_Pa == pytest.approx(3 * FC * (1 - s) / (3 + s), rel=1e-12)
+    assert abs(m.yield_function(np.diag([m.cone_tensile_strength_Pa, 0.0, 0.0]))) < 1e-9 * FC
+    with pytest.raises(ValueError, match=r"tensile_strength_Pa = 3e\+07 .*between 0 and the cone's own uniaxial "
+                                         r"tensile strength 2\.14286e\+07 \[unit: Pa\]"):
+        material(f_t=30e6)
+    with pytest.raises(ValueError, match="tensile_strength_Pa"):
+        material(f_t=0.0)
+
+
+def test_hydrostatic_tension_returns_to_f_t_with_a_volumetric_plastic_strain():
+    m = material()
+    strain = np.eye(3) * 3 * FT / (3 * K)  # trial mean stress 3 f_t
+    mapped = return_map(strain[None], np.zeros((1, 3, 3)), m, E, NU)
+    assert np.allclose(mapped["stress"][0], FT * np.eye(3), rtol=1e-12, atol=1e-9 * FC)
+    assert np.allclose(mapped["plastic_strain"][0], 2 * FT / (3 * K) * np.eye(3), rtol=1e-10, atol=1e-18)
+    assert mapped["mode"][0] == tc.TENSION
+
+
+def test_uniaxial_strain_in_tension_holds_sigma_1_at_f_t_and_the_cone_elsewhere():
+    m = material()
+    for e in (2 * FT / E, 20 * FT / E):
+        mapped = return_map(np.diag([e, 0.0, 0.0])[None], np.zeros((1, 3, 3)), m, E, NU)
+        s = np.linalg.eigvalsh(mapped["stress"][0])
+        assert s[-1] == pytest.approx(FT, rel=1e-12)
+        assert m.yield_function(mapped["stress"][0]) <= 1e-9 * FC
+
+
+def _closest_point(t, m):
+    """The associated return as an independent optimisation: the admissible stress nearest the trial in the
+    complementary-energy norm (SLSQP on the principal stresses, in units of f_c)."""
+    C = np.linalg.inv(D_PRINCIPAL) * FC
+    tt = t / FC
+
+    def cone(x):
+        p = x.sum() / 3
+        return -(math.sqrt(0.5 * np.sum((x - p) ** 2)) + m.eta * p - m.xi_c / FC)
+
+    cons = [{"type": "ineq", "fun": cone}] + [{"type": "ineq", "fun": lambda x, i=i: FT / FC - x[i]} for i in range(3)]
+    start = np.minimum(tt, FT / FC) - 0.01
+    best = minimize(lambda x: (x - tt) @ C @ (x - tt), start, constraints=cons, method="SLSQP",
+                    options={"ftol": 1e-15, "maxiter": 500})
+    return best.x * FC
+
+
+def test_the_associated_return_is_the_closest_admissible_stress():
+    m = material(psi=30.0)
+    rng = np.random.default_rng(1)
+    seen = set()
+    for t in trials(rng, 150):
+        sig, dgamma, mode = principal(t, m)
+        if mode == tc.ELASTIC:
+            continue
+        seen.add((mode, int(np.count_nonzero(dgamma[:3] > 0))))
+        assert np.abs(sig - _closest_point(t, m)).max() < 2e-5 * FC, (t, mode)
+    # every active set drawn: cone; one, two, three planes; cone and one plane, cone and two planes
+    assert {(tc.CONE, 0), (tc.TENSION, 1), (tc.TENSION, 2), (tc.TENSION, 3), (tc.CONE_TENSION, 1),
+            (tc.CONE_TENSION, 2)} <= seen, seen
+
+
+@pytest.mark.parametrize("psi", [0.0, 10.0])
+def test_the_non_associated_return_obeys_the_flow_rule_and_complementarity(psi):
+    m = material(psi=psi)
+    rng = np.random.default_rng(2)
+    modes = set()
+    for t in trials(rng, 3000):
+        sig, dgamma, mode = principal(t, m)
+        assert mode != tc.NO_RETURN, t
+        modes.add(mode)
+        assert np.all(dgamma >= 0) and sig.max() <= FT * (1 + 1e-9)
+        p = sig.mean()
+        q = math.sqrt(0.5 * np.sum((sig - p) ** 2))
+        cone = q + m.eta * p - m.xi_c
+        assert cone <= 1e-9 * FC
+        flow = np.zeros(3)  # D times the flow directions: Rankine planes and the cone's potential
+        for i in range(3):
+            flow += dgamma[i] * D_PRINCIPAL[:, i]
+        if dgamma[3] > 0:
+            assert abs(cone) <= 1e-9 * FC  # a multiplier only on an active surface
+            flow += dgamma[3] * (G * (sig - p) / q + K * m.eta_bar)
+        for i in range(3):
+            if dgamma[i] > 0:
+                assert sig[i] == pytest.approx(FT, rel=1e-9)
+        assert np.abs(sig - (t - flow)).max() < 1e-7 * FC
+    assert {tc.ELASTIC, tc.CONE, tc.TENSION, tc.CONE_TENSION} <= modes
+
+
+def symmetric(rng, n, scale):
+    a = rng.normal(size=(n, 3, 3)) * scale
+    return 0.5 * (a + a.transpose(0, 2, 1))
+
+
+def test_below_the_cut_off_the_map_is_the_cone_alone_and_keeps_the_principal_directions():
+    rng = np.random.default_rng(3)
+    strain = symmetric(rng, 2000, 2e-3) - 1e-3 * np.eye(3)
+    start = symmetric(rng, 2000, 2e-4)
+    with_cut, without = (return_map(strain, start, material(psi=10.0, f_t=f), E, NU) for f in (FT, None))
+    top = np.linalg.eigvalsh(without["stress"])[:, -1]
+    below = top < FT
+    assert 100 < below.sum() < len(top)
+    assert np.abs(with_cut["stress"][below] - without["stress"][below]).max() < 1e-9 * FC
+    assert np.array_equal(with_cut["mode"][below], without["mode"][below])
+    trial = return_map(strain, start, material(f_t=0.4 * FC), E, NU)  # every point commutes
+    elastic = strain - start
+    sigma_trial = 2 * G * elastic + LAM * np.trace(elastic, axis1=1, axis2=2)[:, None, None] * np.eye(3)
+    assert np.abs(trial["stress"] @ sigma_trial - sigma_trial @ trial["stress"]).max() < 1e-6 * FC**2
+
+
+def _voigt_column(j):
+    r, c = tc.VOIGT[j]
+    e = np.zeros((3, 3))
+    if r == c:
+        e[r, r] = 1.0
+    else:
+        e[r, c] = e[c, r] = 0.5
+    return e
+
+
+def test_the_tangent_is_the_cones_closed_form_there_and_the_maps_derivative_everywhere():
+    rng = np.random.default_rng(4)
+    strain = symmetric(rng, 600, 2e-3) - 1e-3 * np.eye(3)
+    start = symmetric(rng, 600, 2e-4)
+    m = material(psi=10.0)
+    mapped = tc.cutoff_return_map(strain, start, m, E, NU, tangent=True)
+    D = mapped["tangent"]
+    cone = mapped["mode"] == tc.CONE
+    reference = return_map(strain, start, material(psi=10.0, f_t=None), E, NU)
+    c = tangent_coefficients(reference, m, E, NU)
+    for j in range(6):
+        column = tangent_apply(c, reference["n"], np.broadcast_to(_voigt_column(j), strain.shape))
+        voigt = np.stack([column[:, a, b] for a, b in tc.VOIGT], axis=-1)
+        assert np.abs(D[cone][:, :, j] - voigt[cone]).max() < 1e-5 * E
+    d = symmetric(rng, 600, 1e-9)  # central differences of the map in a random direction, every mode
+    plus, minus = (tc.cutoff_return_map(strain + s * d, start, m, E, NU)["stress"] for s in (1, -1))
+    numeric = (plus - minus) / 2
+    dv = np.stack([d[:, a, b] * (1 if a == b else 2) for a, b in tc.VOIGT], axis=-1)
+    applied = np.einsum("nij,nj->ni", D, dv)
+    numeric_v = np.stack([numeric[:, a, b] for a, b in tc.VOIGT], axis=-1)
+    for mode in (tc.ELASTIC, tc.CONE, tc.TENSION, tc.CONE_TENSION):
+        sel = mapped["mode"] == mode
+        assert sel.sum() > 10, mode
+        assert np.abs(applied[sel] - numeric_v[sel]).max() < 1e-4 * np.abs(numeric_v).max(), mode
+
+
+CUBE = SpecimenShape.prism(0.15, 0.15, 0.15)
+
+
+def test_the_assembled_tangent_is_the_derivative_of_the_out_of_balance_force():
+    mesh = specimen_mesh(SpecimenShape.cylinder(0.1, 0.2), 3)
+    solver = PlasticSolver(assemble(mesh, E, NU), "coulomb", material(psi=10.0, f_t=1e6), mu=0.3)
+    run = solver.run(max_strain=0.004, progress=lambda _: None)
+    rng = np.random.default_rng(0)
+    u = run.u.copy()
+    u[solver.sup.free] += rng.normal(size=solver.sup.free.size) * 1e-3 * np.abs(u).max()
+    state = solver._state(u, run.plastic_strain, run.slip)
+    assert (state["mapped"]["mode"] >= tc.TENSION).sum() > 5
+    tangent = solver._tangent(state)
+    du = rng.normal(size=solver.sup.free.size) * 1e-7 * np.abs(u).max()
+
+    def out_of_balance(v):
+        w = u.copy()
+        w[solver.sup.free] += v
+        return solver._state(w, run.plastic_strain, run.slip)["full"][solver.sup.free]
+
+    numeric = (out_of_balance(du) - out_of_balance(-du)) / 2
+    assert np.abs(numeric - tangent @ du).max() < 1e-4 * np.abs(numeric).max()
+
+
+def test_the_voigt_stiffness_of_the_elastic_tangent_is_the_elastic_stiffness():
+    mesh = specimen_mesh(CUBE, 2)
+    solver = PlasticSolver(assemble(mesh, E, NU), "fixed", material())
+    D = np.zeros((solver.op.nelems, solver.op.npoints, 6, 6))
+    D[..., :3, :3] = LAM
+    D[..., range(3), range(3)] += 2 * G
+    D[..., range(3, 6), range(3, 6)] = G
+    zero = {k: np.zeros((solver.op.nelems, solver.op.npoints)) for k in ("dev", "nn", "nt", "tn", "tt")}
+    zero["dev"][:], zero["tt"][:] = 2 * G, K
+    n = np.zeros((solver.op.nelems, solver.op.npoints, 3, 3))
+    assert np.allclose(solver.bar.stiffness_values_voigt(D), solver.bar.stiffness_values(zero, n),
+                       rtol=1e-10, atol=1e-10 * E)
+
+
+def _limit(bc, f_t, cells=4, mu=0.0):
+    mesh = specimen_mesh(CUBE, cells)
+    run = PlasticSolver(assemble(mesh, E, NU), bc, material(f_t=f_t), mu=mu).run(max_strain=0.05,
+                                                                                 progress=lambda _: None)
+    assert run.reached_plateau
+    return run.limit_force_N / (mesh.volume_m3 / CUBE.height_m), run
+
+
+def test_frictionless_platens_still_reach_f_c_with_no_point_in_tension():
+    limit, run = _limit("both-frictionless", FT)
+    assert limit == pytest.approx(FC, rel=1e-9)
+    assert not np.any(run.mode >= tc.TENSION)
+
+
+def test_a_lower_tensile_strength_never_raises_the_fixed_platen_limit():
+    limits = {f: _limit("fixed", f) for f in (None, 0.2 * FC, 0.05 * FC, 0.01 * FC)}
+    values = [v[0] for v in limits.values()]
+    assert all(a >= b * (1 - 1e-6) for a, b in zip(values, values[1:])), values
+    assert values[-1] < values[0]
+    assert np.any(limits[0.01 * FC][1].mode >= tc.TENSION)
+    assert values[-1] > FC  # the confined core still carries more than the uniaxial strength
