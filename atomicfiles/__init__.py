@@ -41,8 +41,11 @@ def write_json(path: Path, data) -> Path:
 
 
 def write_toml(path: Path, data: dict) -> Path:
-    """TOML of ``data``; None values (unset optional parameters) are left out."""
-    return write_text(path, tomli_w.dumps({k: v for k, v in data.items() if v is not None}))
+    """TOML of ``data``; None values (unset optional parameters), in its tables too, are left out."""
+    def kept(table: dict) -> dict:
+        return {k: kept(v) if isinstance(v, dict) else v for k, v in table.items() if v is not None}
+
+    return write_text(path, tomli_w.dumps(kept(data)))
 
 
 def write_csv(path: Path, columns, rows, fmt: str = "{:.10g}") -> Path:

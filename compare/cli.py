@@ -80,6 +80,7 @@ PLASTIC_FLAGS = {
     "compressive_strength_Pa": "--compressive-strength",
     "friction_angle_deg": "--dp-friction-angle",
     "dilation_angle_deg": "--dilation-angle",
+    "tensile_strength_Pa": "--tension-cutoff",
     "plateau_fraction": "--plateau-fraction",
     "max_strain": "--max-strain",
 }
@@ -175,7 +176,8 @@ def _add_fem_arguments(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group(
         "limit load (--material plastic)",
         "a perfectly plastic Drucker-Prager concrete (fem.plasticity; the cone through Mohr-Coulomb's compressive "
-        "meridian, no softening, no tension cut-off) loaded by Newton steps to the plateau of the platen force, or "
+        "meridian, no softening, a Rankine tension cut-off with --tension-cutoff) loaded by Newton steps to the "
+        "plateau of the platen force, or "
         "--max-strain; writes curve.csv, plastic.vtu, slices of the plastic strain, curve.png, summary.json. "
         "--strain is not used. Parameters also from a [plastic] table in --config")
     g.add_argument("--compressive-strength", type=float, help="uniaxial compressive strength f_c, Pa "
@@ -184,6 +186,8 @@ def _add_fem_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"friction angle phi of the cone, deg (default {pd.friction_angle_deg:g})")
     g.add_argument("--dilation-angle", type=float,
                    help=f"dilation angle psi, deg, 0 to phi (default {pd.dilation_angle_deg:g})")
+    g.add_argument("--tension-cutoff", type=float, help="Rankine tension cut-off f_t, Pa, below the cone's own "
+                   "uniaxial tensile strength (0.43 f_c at phi = 30 deg; default: none)")
     g.add_argument("--plateau-fraction", type=float, help="the limit: a step's secant stiffness below this "
                    f"fraction of the elastic one (default {pd.plateau_fraction:g})")
     g.add_argument("--no-bbar", action="store_true", help="plain strains instead of B-bar (locks; to show the effect)")
@@ -548,7 +552,7 @@ def cmd_fem(args: argparse.Namespace) -> int:
         if elastic_only:
             raise BadInput(f"{', '.join(elastic_only)}: not used with --material plastic (the elastic cube's failure "
                            "index, strain and solver; the cone's strength and angles are --compressive-strength, "
-                           "--dp-friction-angle, --dilation-angle)")
+                           "--dp-friction-angle, --dilation-angle, its tension cut-off --tension-cutoff)")
         if any(c.bc == "coulomb" and c.mu == 0 for c in configs):
             raise BadInput("mu (--mu) = 0 is not allowed with --material plastic and bc = 'coulomb': mu > 0 (use "
                            "--bc both-frictionless for mu = 0) [unit: dimensionless]")

@@ -9,7 +9,7 @@
   the Coulomb contact points sliding, and the step's secant stiffness over the elastic one);
 - ``plastic.vtu`` at the last converged step, for ParaView (cell data: the element's mean stress tensor,
   sigma_zz, von Mises and mean stress, equivalent and volumetric plastic strain, the share of its Gauss
-  points on the cone and at the apex; point data: displacement and, between Coulomb platens, the slip of
+  points on the cone, at the apex and on the tension cut-off; point data: displacement and, between Coulomb platens, the slip of
   every contact point and whether it slides);
 - ``slices-plastic_strain.png`` (equivalent plastic strain on the slices of :func:`fem.slices.render_slices`)
   and ``curve.png``;
@@ -41,6 +41,7 @@ from .mesh import cube_mesh
 from .params import FemConfig
 from .plastic_solve import PlasticRun, PlasticSolver
 from .plasticity import PlasticConfig, deviator
+from .tension_cutoff import APEX, CONE, CONE_TENSION, TENSION
 
 CURVE_COLUMNS = ["step", "displacement_m", "force_N", "strain", "stress_Pa", "stress_over_f_c", "iterations",
                  "residual", "plastic_point_fraction", "sliding_fraction", "secant_over_elastic"]
@@ -102,7 +103,8 @@ def write_curve(run: PlasticRun, config: FemConfig, plastic: PlasticConfig, path
 def element_fields(run: PlasticRun) -> dict[str, np.ndarray]:
     """Per element (SI): the Gauss-point mean stress tensor, its sigma_zz, von Mises and mean stress; the
     Gauss-point means of the equivalent plastic strain sqrt(2/3 e_p : e_p) (e_p the deviatoric plastic strain)
-    and of the volumetric plastic strain tr eps_p; the shares of its Gauss points on the cone and at the apex."""
+    and of the volumetric plastic strain tr eps_p; the shares of its Gauss points on the cone, at its apex and on
+    the tension cut-off (``fem.tension_cutoff``; a point on the cone and the cut-off counts in both)."""
     stress = run.stress.mean(axis=1)
     e_p = deviator(run.plastic_strain)
     return {
@@ -112,8 +114,9 @@ def element_fields(run: PlasticRun) -> dict[str, np.ndarray]:
         "mean_stress_Pa": np.trace(stress, axis1=1, axis2=2) / 3.0,
         "equivalent_plastic_strain": np.sqrt(2.0 / 3.0 * np.einsum("eqij,eqij->eq", e_p, e_p)).mean(axis=1),
         "volumetric_plastic_strain": np.trace(run.plastic_strain, axis1=2, axis2=3).mean(axis=1),
-        "cone_point_fraction": (run.mode == 1).mean(axis=1),
-        "apex_point_fraction": (run.mode == 2).mean(axis=1),
+        "cone_point_fraction": np.isin(run.mode, (CONE, CONE_TENSION)).mean(axis=1),
+        "apex_point_fraction": (run.mode == APEX).mean(axis=1),
+        "tension_point_fraction": np.isin(run.mode, (TENSION, CONE_TENSION)).mean(axis=1),
     }
 
 
@@ -152,7 +155,8 @@ def summary(run: PlasticRun, solver: PlasticSolver, config: FemConfig, plastic: 
         "bc": config.bc, "mu": config.mu if config.bc == "coulomb" else None, "cells": config.cells,
         "side_m": config.side_m, "E_Pa": config.E_Pa, "nu": config.nu,
         "material": {**material.model_dump(), "cohesion_Pa": material.cohesion_Pa, "eta": material.eta,
-                     "eta_bar": material.eta_bar, "xi_c_Pa": material.xi_c},
+                     "eta_bar": material.eta_bar, "xi_c_Pa": material.xi_c,
+                     "cone_tensile_strength_Pa": material.cone_tensile_strength_Pa},
         "solver": {k: v for k, v in plastic.model_dump().items() if k not in material.model_dump()},
         "limit_force_N": run.limit_force_N if run.reached_plateau else None,
         "limit_stress_Pa": limit_stress if run.reached_plateau else None,
@@ -193,7 +197,8 @@ def render_plastic(run: PlasticRun, solver: PlasticSolver, fields: dict[str, np.
     cube = solver.system.cube
     title = (f"{config.bc}" + (f" (mu = {config.mu:g})" if config.bc == "coulomb" else "")
              + f", {config.cells}^3 cells, phi = {plastic.friction_angle_deg:g} deg, "
-             f"psi = {plastic.dilation_angle_deg:g} deg")
+             f"psi = {plastic.dilation_angle_deg:g} deg"
+             + ("" if plastic.tensile_strength_Pa is None else f", f_t = {plastic.tensile_strength_Pa / 1e6:.3g} MPa"))
     last = run.steps[-1]
     nodal = nodal_average(cube.mesh.t, fields["equivalent_plastic_strain"], cube.mesh.nvertices)
     pictures = {"slices_plastic_strain": render_slices(

@@ -109,6 +109,10 @@ def test_cli_runs_renders_and_reruns_from_its_config(tmp_path, capsys):
         (["--material", "plastic", "--friction-angle", "45"], ["--friction-angle", "--dp-friction-angle"]),
         (["--material", "plastic", "--strain", "0.002"], ["--strain", "not used with --material plastic"]),
         (["--material", "plastic", "--bc", "coulomb", "--mu", "0"], ["mu", "0", "mu > 0", "both-frictionless"]),
+        (["--material", "plastic", "--tension-cutoff", "2e7"],
+         ["tensile_strength_Pa (--tension-cutoff)", "2e+07", "cone's own uniaxial tensile strength", "Pa"]),
+        (["--material", "plastic", "--tensile-strength", "3e6"], ["--tensile-strength", "--tension-cutoff"]),
+        (["--tension-cutoff", "3e6"], ["--tension-cutoff", "need --material plastic"]),
     ],
 )
 def test_bad_plastic_input_fails_before_computing(argv, words, tmp_path, capsys):
@@ -119,6 +123,29 @@ def test_bad_plastic_input_fails_before_computing(argv, words, tmp_path, capsys)
     for w in words:
         assert w in err, err
     assert not out.exists()
+
+
+def test_the_tension_cut_off_is_written_marked_in_the_vtu_and_rerun_from_the_config(tmp_path):
+    out = tmp_path / "cut"
+    assert main(["fem", "--material", "plastic", "--bc", "fixed", "--cells", "4", "--no-render",
+                 "--tension-cutoff", "1e6", "--out", str(out)]) == 0
+    s = json.loads((out / "fixed" / "summary.json").read_text())
+    assert s["material"]["tensile_strength_Pa"] == 1e6 and s["reached_plateau"]
+    assert s["material"]["cone_tensile_strength_Pa"] == pytest.approx(3 * 33e6 * 0.5 / 3.5, rel=1e-12)
+    cells = meshio.read(out / "fixed" / "plastic.vtu").cell_data
+    assert cells["tension_point_fraction"][0].max() > 0
+    plain = tmp_path / "plain"
+    assert main(["fem", "--material", "plastic", "--bc", "fixed", "--cells", "4", "--no-render", "--out",
+                 str(plain)]) == 0
+    p = json.loads((plain / "fixed" / "summary.json").read_text())
+    assert p["material"]["tensile_strength_Pa"] is None
+    assert not meshio.read(plain / "fixed" / "plastic.vtu").cell_data["tension_point_fraction"][0].any()
+    assert s["limit_force_N"] < p["limit_force_N"]  # a cut-off below what the cone carries lowers the limit
+    again = tmp_path / "again"
+    assert main(["fem", "--material", "plastic", "--no-render", "--config", str(out / "fixed" / "config.toml"),
+                 "--out", str(again)]) == 0
+    r = json.loads((again / "fixed" / "summary.json").read_text())
+    assert r["limit_force_N"] == pytest.approx(s["limit_force_N"], rel=1e-12) and r["material"] == s["material"]
 
 
 def test_a_plastic_config_needs_the_plastic_material(tmp_path, capsys):
