@@ -187,7 +187,8 @@ def _add_fem_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--dilation-angle", type=float,
                    help=f"dilation angle psi, deg, 0 to phi (default {pd.dilation_angle_deg:g})")
     g.add_argument("--tension-cutoff", type=float, help="Rankine tension cut-off f_t, Pa, below the cone's own "
-                   "uniaxial tensile strength (0.43 f_c at phi = 30 deg; default: none)")
+                   "uniaxial tensile strength (0.43 f_c at phi = 30 deg) and its apex mean stress (the lower above "
+                   "phi = 36.87 deg; default: none)")
     g.add_argument("--plateau-fraction", type=float, help="the limit: a step's secant stiffness below this "
                    f"fraction of the elastic one (default {pd.plateau_fraction:g})")
     g.add_argument("--no-bbar", action="store_true", help="plain strains instead of B-bar (locks; to show the effect)")

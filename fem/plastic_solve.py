@@ -40,7 +40,7 @@ from scipy.sparse.linalg import splu
 from .damage_solve import GaussPointOperator, point_strains, supports
 from .elasticity import ElasticSystem
 from .plasticity import DruckerPrager, PlasticityInputError, deviator, return_map, tangent_coefficients
-from .tension_cutoff import VOIGT, cutoff_return_map, first_yield_scale
+from .tension_cutoff import VOIGT, NoReturn, cutoff_return_map, first_yield_scale
 
 
 LINE_SEARCH = 6
@@ -72,7 +72,7 @@ class PlasticRun:
     u: np.ndarray = field(repr=False)  # displacement (m)
     slip: np.ndarray | None = field(default=None, repr=False)  # (npts, 2) Coulomb slip of the contact points (m)
     stress: np.ndarray | None = field(default=None, repr=False)  # (nelems, nq, 3, 3) at the last converged step (Pa)
-    mode: np.ndarray | None = field(default=None, repr=False)  # (nelems, nq) 0 elastic, 1 cone, 2 apex, same step
+    mode: np.ndarray | None = field(default=None, repr=False)  # (nelems, nq) fem.tension_cutoff's modes, same step
     sliding: np.ndarray | None = field(default=None, repr=False)  # (npts,) contact point sliding, same step
 
 
@@ -234,7 +234,14 @@ class PlasticSolver:
         return tried[0]
 
     def equilibrate(self, u0: np.ndarray, plastic: np.ndarray, slip: np.ndarray | None, delta_m: float) -> dict:
-        """Newton iterations at platen shortening ``delta_m`` (m) from the converged plastic strain and slip."""
+        """Newton iterations at platen shortening ``delta_m`` (m) from the converged plastic strain and slip; an
+        iterate with no return at some point (``fem.tension_cutoff.NoReturn``) is a failed attempt (cut back)."""
+        try:
+            return self._newton(u0, plastic, slip, delta_m)
+        except NoReturn as e:
+            return {"converged": False, "residual": math.inf, "error": str(e)}
+
+    def _newton(self, u0: np.ndarray, plastic: np.ndarray, slip: np.ndarray | None, delta_m: float) -> dict:
         sup = self.sup
         u = u0.copy()
         u[sup.prescribed] = sup.values(delta_m)
@@ -302,8 +309,10 @@ class PlasticSolver:
                 increment *= 0.5
             if not result["converged"]:
                 stop_reason = "not_converged"
+                why = f"; {result['error']}" if "error" in result else ""
                 progress(f"plastic run: no equilibrium at {target:.4g} m after {self.max_cutbacks} cutbacks "
-                         f"(residual {result['residual']:.3g}); the run ends at the last converged step, no limit")
+                         f"(residual {result['residual']:.3g}{why}); the run ends at the last converged step, "
+                         "no limit")
                 break
             ratio = (result["force_N"] - steps[-1].force_N) / (target - delta) / stiffness
             steps.append(PlasticStep(len(steps), target, result["force_N"], result["iterations"], result["residual"],

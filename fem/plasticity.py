@@ -67,11 +67,12 @@ class DruckerPrager(BaseModel):
             raise PlasticityInputError(
                 f"dilation_angle_deg = {self.dilation_angle_deg:g} is not allowed: it must lie between 0 and the "
                 f"friction angle {self.friction_angle_deg:g} [unit: deg]")
-        if self.tensile_strength_Pa is not None and not self.tensile_strength_Pa < self.cone_tensile_strength_Pa:
+        if self.tensile_strength_Pa is not None and not self.tensile_strength_Pa < self.tensile_strength_limit_Pa:
             raise PlasticityInputError(
                 f"tensile_strength_Pa = {self.tensile_strength_Pa:g} is not allowed: a tension cut-off must lie "
-                f"between 0 and the cone's own uniaxial tensile strength {self.cone_tensile_strength_Pa:.6g} "
-                "[unit: Pa]")
+                f"between 0 and {self.tensile_strength_limit_Pa:.6g}, the lower of the cone's own uniaxial tensile "
+                f"strength ({self.cone_tensile_strength_Pa:.6g}) and its apex mean stress xi c / eta "
+                f"({self.xi_c / self.eta:.6g}) [unit: Pa]")
         return self
 
     @staticmethod
@@ -107,6 +108,12 @@ class DruckerPrager(BaseModel):
         """Uniaxial tensile strength of the cone alone (Pa): xi c / (1 / sqrt(3) + eta / 3)."""
         return self.xi_c / (1.0 / math.sqrt(3.0) + self.eta / 3.0)
 
+    @property
+    def tensile_strength_limit_Pa(self) -> float:
+        """Largest tension cut-off (Pa, exclusive): the cone's uniaxial tensile strength, or its apex mean stress
+        xi c / eta where that is lower (phi above 36.87 deg), beyond which f_t I would lie outside the cone."""
+        return min(self.cone_tensile_strength_Pa, self.xi_c / self.eta)
+
     def yield_function(self, stress: np.ndarray) -> np.ndarray:
         """Phi (Pa) of stresses (..., 3, 3) (Pa): negative inside the elastic domain."""
         p = np.trace(stress, axis1=-2, axis2=-1) / 3.0
@@ -126,7 +133,8 @@ class PlasticConfig(BaseModel):
     dilation_angle_deg: float = _param(0.0, "deg", "psi of the plastic potential: 0 (no plastic volume change) "
                                        "up to phi (associated flow)", ge=0, lt=60)
     tensile_strength_Pa: float | None = _param(None, "Pa", "Rankine tension cut-off f_t (fem.tension_cutoff), below "
-                                               "the cone's own uniaxial tensile strength; None: none", gt=0, le=1e10)
+                                               "the cone's own uniaxial tensile strength and its apex mean stress; "
+                                               "None: none", gt=0, le=1e10)
     bbar: bool = _param(True, "-", "B-bar strains (Hughes 1980): no volumetric locking of the trilinear element")
     max_strain: float = _param(0.5, "1", "stop at this nominal strain (platen travel / height) without a plateau "
                                "(with a platen face held, the 5 cm cube meets it at 20-35 % strain)", gt=0, le=1.0)

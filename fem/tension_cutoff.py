@@ -19,8 +19,11 @@ dgamma_k >= 0, every surface satisfied):
   own consistency), solved by bisection; the cone and planes 1 and 2, where sigma = (f_t, f_t, f_t - 3a) with
   a = (xi c - eta f_t) / (sqrt(3) - eta) is fixed by the two surfaces and the multipliers by a 3 x 3 system.
 
-The cone's apex (mean stress xi c / eta) lies beyond the Rankine planes when f_t < xi c / eta (required), so
-the cone is only ever active where its deviator is not zero.
+The cone's apex (mean stress xi c / eta) lies beyond the Rankine planes when f_t < xi c / eta (required, with
+f_t below the cone's own uniaxial tensile strength: ``DruckerPrager.tensile_strength_limit_Pa``; the apex is the
+tighter bound above phi = 36.87 deg), so the cone is only ever active where its deviator is not zero. Where the
+cone alone would return past its apex, the cone-and-plane-1 equation is not monotone; its roots are bracketed
+along the path first (``_cone_and_plane1_root``).
 
 Tangent: the consistent tangent is the derivative of this map, taken by forward differences of the whole return
 (``FD_STEP`` x the yield strain f_c / E per engineering strain component), as a 6 x 6 Voigt matrix (engineering
@@ -39,9 +42,11 @@ ELASTIC, CONE, APEX, TENSION, CONE_TENSION, NO_RETURN = 0, 1, 2, 3, 4, -1
 """Modes of a point: elastic, on the cone, at its apex (never with a cut-off), on the Rankine planes only, on
 the cone and a Rankine plane; ``NO_RETURN``: no active set was consistent (an error)."""
 YIELD_TOL = 1e-10
-"""A surface is satisfied within this fraction of xi c (Pa / Pa)."""
-BISECTION_STEPS = 80
+"""A surface is satisfied within this fraction of xi c or of the largest trial principal stress (Pa / Pa)."""
+BISECTION_STEPS = 60
 """Bisection steps of the cone-and-plane-1 return (each halves the interval of dgamma_1)."""
+PATH_SAMPLES = 32
+"""Points along dgamma_1 in [0, its plane-1-alone value] at which the cone-and-plane-1 equation is bracketed."""
 FD_STEP = 1e-6
 """Forward-difference step of the tangent, in units of the yield strain f_c / E (1)."""
 VOIGT = ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))
@@ -77,12 +82,52 @@ def _cone_and_plane1(t, x, G, K, eta, eta_bar, xi_c):
 
 
 @njit(cache=True)
+def _cone_and_plane1_root(t, x_hi, G, K, eta, eta_bar, xi_c, f_t, tol, sig, dgamma):
+    """The cone and plane 1: the multiplier x in (0, x_hi] of plane 1 at which sigma_1 = f_t with the cone's
+    deviator q > 0, written into ``sig`` and ``dgamma``; False where there is none. sigma_1(x) - f_t is > 0 at
+    x = 0 and <= 0 at x_hi, but not monotone where the cone alone would return past its apex (q < 0 between):
+    the path is sampled (``PATH_SAMPLES``) and each sign change bisected between the sample points, from where
+    q has grown back from zero if it starts below, the first consistent root taken."""
+    x_prev = 0.0
+    s_prev, y, q_prev = _cone_and_plane1(t, 0.0, G, K, eta, eta_bar, xi_c)
+    for k in range(1, PATH_SAMPLES + 1):
+        x_next = x_hi * k / PATH_SAMPLES
+        s_next, y, q_next = _cone_and_plane1(t, x_next, G, K, eta, eta_bar, xi_c)
+        lo, hi = x_prev, x_next
+        if q_next > 0.0 and q_prev <= 0.0:  # start where the deviator has grown back from zero
+            for _ in range(BISECTION_STEPS):
+                mid = 0.5 * (lo + hi)
+                if _cone_and_plane1(t, mid, G, K, eta, eta_bar, xi_c)[2] <= 0.0:
+                    lo = mid
+                else:
+                    hi = mid
+            lo, hi = hi, x_next
+            s_prev = _cone_and_plane1(t, lo, G, K, eta, eta_bar, xi_c)[0]
+        if q_next > 0.0 and s_prev[0] > f_t >= s_next[0]:
+            for _ in range(BISECTION_STEPS):
+                mid = 0.5 * (lo + hi)
+                if _cone_and_plane1(t, mid, G, K, eta, eta_bar, xi_c)[0][0] > f_t:
+                    lo = mid
+                else:
+                    hi = mid
+            x = 0.5 * (lo + hi)
+            s_x, y, q = _cone_and_plane1(t, x, G, K, eta, eta_bar, xi_c)
+            if y > 0.0 and q > 0.0 and abs(s_x[0] - f_t) <= tol and s_x[1] <= f_t + tol and s_x[2] <= s_x[1] + tol:
+                sig[:] = s_x
+                sig[0] = f_t
+                dgamma[0], dgamma[3] = x, y
+                return True
+        x_prev, s_prev, q_prev = x_next, s_next, q_next
+    return False
+
+
+@njit(cache=True)
 def principal_return(t, G, K, eta, eta_bar, xi_c, f_t, sig, dgamma):
     """Return of the trial principal stresses ``t`` (Pa, descending) into ``sig`` (Pa); ``dgamma`` (1) gets the
     multipliers of planes 1-3 and the cone. Returns the mode (``ELASTIC`` ... ``NO_RETURN``)."""
     lam = K - 2.0 * G / 3.0
     a = lam + 2.0 * G
-    tol = YIELD_TOL * xi_c
+    tol = YIELD_TOL * max(xi_c, abs(t[0]), abs(t[2]))
     dgamma[:] = 0.0
     f_trial = _cone(t, eta, xi_c)
     if f_trial <= tol and t[0] <= f_t + tol:
@@ -107,20 +152,7 @@ def principal_return(t, G, K, eta, eta_bar, xi_c, f_t, sig, dgamma):
     if sig[1] <= f_t + tol and _cone(sig, eta, xi_c) <= tol:
         dgamma[0] = x_hi
         return TENSION
-    lo, hi = 0.0, x_hi  # the cone and plane 1: sigma_1(x) - f_t falls from > 0 at x = 0 to <= 0 at x_hi
-    for _ in range(BISECTION_STEPS):
-        mid = 0.5 * (lo + hi)
-        s_mid, y, q = _cone_and_plane1(t, mid, G, K, eta, eta_bar, xi_c)
-        if s_mid[0] > f_t:
-            lo = mid
-        else:
-            hi = mid
-    x = 0.5 * (lo + hi)
-    s_x, y, q = _cone_and_plane1(t, x, G, K, eta, eta_bar, xi_c)
-    if y > 0.0 and q > 0.0 and abs(s_x[0] - f_t) <= tol and s_x[1] <= f_t + tol and s_x[2] <= s_x[1] + tol:
-        sig[:] = s_x
-        sig[0] = f_t
-        dgamma[0], dgamma[3] = x, y
+    if _cone_and_plane1_root(t, x_hi, G, K, eta, eta_bar, xi_c, f_t, tol, sig, dgamma):
         return CONE_TENSION
     det = a * a - lam * lam  # planes 1 and 2
     x1 = (a * (t[0] - f_t) - lam * (t[1] - f_t)) / det
@@ -165,7 +197,7 @@ def _point_stress(elastic, G, K, eta, eta_bar, xi_c, f_t, stress):
     t = np.array([w[2], w[1], w[0]])
     sig, dgamma = np.empty(3), np.empty(4)
     mode = principal_return(t, G, K, eta, eta_bar, xi_c, f_t, sig, dgamma)
-    if mode == ELASTIC:
+    if mode == ELASTIC or mode == NO_RETURN:
         stress[:, :] = trial
         return mode
     for i in range(3):
@@ -177,7 +209,8 @@ def _point_stress(elastic, G, K, eta, eta_bar, xi_c, f_t, stress):
 @njit(cache=True)
 def map_points(elastic, G, K, eta, eta_bar, xi_c, f_t, strain_step, stress, mode, tangent, with_tangent):
     """Stress (Pa) and mode of each point's elastic trial strain (n, 3, 3) (1); with ``with_tangent`` also the
-    forward-difference tangent (n, 6, 6) (Pa) at steps of ``strain_step`` (1) per Voigt component."""
+    forward-difference tangent (n, 6, 6) (Pa) at steps of ``strain_step`` (1) per Voigt component (a point whose
+    perturbed return fails is marked ``NO_RETURN``)."""
     pairs = ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))
     moved = np.empty((3, 3))
     for k in range(elastic.shape[0]):
@@ -193,16 +226,22 @@ def map_points(elastic, G, K, eta, eta_bar, xi_c, f_t, strain_step, stress, mode
                 moved[r, c] += 0.5 * strain_step
                 moved[c, r] += 0.5 * strain_step
             out = np.empty((3, 3))
-            _point_stress(moved, G, K, eta, eta_bar, xi_c, f_t, out)
+            if _point_stress(moved, G, K, eta, eta_bar, xi_c, f_t, out) == NO_RETURN:
+                mode[k] = NO_RETURN
             for i in range(6):
                 ri, ci = pairs[i]
                 tangent[k, i, j] = (out[ri, ci] - stress[k, ri, ci]) / strain_step
 
 
+class NoReturn(RuntimeError):
+    """The return found no consistent active set at some point (the message names it)."""
+
+
 def cutoff_return_map(strain: np.ndarray, plastic_strain: np.ndarray, material, E_Pa: float, nu: float,
                       tangent: bool = False) -> dict[str, np.ndarray]:
     """:func:`fem.plasticity.return_map` with the material's tension cut-off: ``stress`` (Pa), ``plastic_strain``
-    (1), ``mode`` and, with ``tangent``, the consistent tangent ``tangent`` (..., 6, 6) (Pa, Voigt)."""
+    (1), ``mode`` and, with ``tangent``, the consistent tangent ``tangent`` (..., 6, 6) (Pa, Voigt); raises
+    ``NoReturn`` where a point has none."""
     from .plasticity import elastic_moduli
 
     G, K = elastic_moduli(E_Pa, nu)
@@ -217,7 +256,7 @@ def cutoff_return_map(strain: np.ndarray, plastic_strain: np.ndarray, material, 
                stress, mode, D, tangent)
     if np.any(mode == NO_RETURN):
         k = int(np.flatnonzero(mode == NO_RETURN)[0])
-        raise RuntimeError(f"the tension cut-off return found no consistent active set at point {k} "
+        raise NoReturn(f"the tension cut-off return found no consistent active set at point {k} "
                            f"(elastic trial strain {elastic[k].tolist()})")
     p = np.trace(stress, axis1=-2, axis2=-1) / 3.0
     new_elastic = (stress - p[:, None, None] * np.eye(3)) / (2.0 * G) + (p / (3.0 * K))[:, None, None] * np.eye(3)

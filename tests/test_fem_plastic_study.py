@@ -146,6 +146,11 @@ def test_the_tension_cut_off_is_written_marked_in_the_vtu_and_rerun_from_the_con
                  "--out", str(again)]) == 0
     r = json.loads((again / "fixed" / "summary.json").read_text())
     assert r["limit_force_N"] == pytest.approx(s["limit_force_N"], rel=1e-12) and r["material"] == s["material"]
+    assert "tensile_strength_Pa" not in (plain / "fixed" / "config.toml").read_text()  # TOML has no null
+    assert main(["fem", "--material", "plastic", "--no-render", "--config", str(plain / "fixed" / "config.toml"),
+                 "--out", str(tmp_path / "plain-again")]) == 0
+    q = json.loads((tmp_path / "plain-again" / "fixed" / "summary.json").read_text())
+    assert q["limit_force_N"] == pytest.approx(p["limit_force_N"], rel=1e-12) and q["material"] == p["material"]
 
 
 def test_a_plastic_config_needs_the_plastic_material(tmp_path, capsys):

@@ -41,11 +41,16 @@ def test_the_cone_alone_carries_its_own_tensile_strength_and_the_cut_off_must_li
     s = math.sin(math.radians(30.0))
     assert m.cone_tensile_strength_Pa == pytest.approx(3 * FC * (1 - s) / (3 + s), rel=1e-12)
     assert abs(m.yield_function(np.diag([m.cone_tensile_strength_Pa, 0.0, 0.0]))) < 1e-9 * FC
-    with pytest.raises(ValueError, match=r"tensile_strength_Pa = 3e\+07 .*between 0 and the cone's own uniaxial "
-                                         r"tensile strength 2\.14286e\+07 \[unit: Pa\]"):
+    with pytest.raises(ValueError, match=r"tensile_strength_Pa = 3e\+07 .*between 0 and 2\.14286e\+07, the lower of "
+                                         r"the cone's own uniaxial tensile strength .*\[unit: Pa\]"):
         material(f_t=30e6)
     with pytest.raises(ValueError, match="tensile_strength_Pa"):
         material(f_t=0.0)
+    steep = material(f_t=None, phi=50.0)  # above phi = 36.87 deg the apex lies inside the cone's tensile strength
+    apex = steep.xi_c / steep.eta
+    assert steep.tensile_strength_limit_Pa == pytest.approx(apex) and apex < steep.cone_tensile_strength_Pa
+    with pytest.raises(ValueError, match="apex mean stress"):
+        material(f_t=1.05 * apex, phi=50.0)
 
 
 def test_hydrostatic_tension_returns_to_f_t_with_a_volumetric_plastic_strain():
@@ -98,31 +103,50 @@ def test_the_associated_return_is_the_closest_admissible_stress():
             (tc.CONE_TENSION, 2)} <= seen, seen
 
 
-@pytest.mark.parametrize("psi", [0.0, 10.0])
-def test_the_non_associated_return_obeys_the_flow_rule_and_complementarity(psi):
-    m = material(psi=psi)
+@pytest.mark.parametrize("phi, psi, share, scale", [
+    (30.0, 0.0, 0.08 / 0.43, 1.0), (30.0, 10.0, 0.08 / 0.43, 1.0),
+    (50.0, 0.0, 0.65, 5.0), (55.0, 15.0, 0.4, 5.0), (45.0, 45.0, 0.9, 5.0), (40.0, 0.0, 0.9, 5.0)])
+def test_the_return_obeys_the_flow_rule_and_complementarity(phi, psi, share, scale):
+    """``share``: f_t over its largest allowed value; ``scale``: of the trials, in units of the default ones (the
+    larger reach the cone's apex)."""
+    m = material(psi=psi, phi=phi, f_t=share * material(f_t=None, phi=phi).tensile_strength_limit_Pa)
     rng = np.random.default_rng(2)
     modes = set()
-    for t in trials(rng, 3000):
+    for t in scale * trials(rng, 4000):
         sig, dgamma, mode = principal(t, m)
         assert mode != tc.NO_RETURN, t
         modes.add(mode)
-        assert np.all(dgamma >= 0) and sig.max() <= FT * (1 + 1e-9)
+        f_t = m.tensile_strength_Pa
+        assert np.all(dgamma >= 0) and sig.max() <= f_t * (1 + 1e-9)
         p = sig.mean()
         q = math.sqrt(0.5 * np.sum((sig - p) ** 2))
         cone = q + m.eta * p - m.xi_c
-        assert cone <= 1e-9 * FC
+        assert cone <= 1e-9 * scale * FC
         flow = np.zeros(3)  # D times the flow directions: Rankine planes and the cone's potential
         for i in range(3):
             flow += dgamma[i] * D_PRINCIPAL[:, i]
         if dgamma[3] > 0:
-            assert abs(cone) <= 1e-9 * FC  # a multiplier only on an active surface
+            assert abs(cone) <= 1e-9 * scale * FC  # a multiplier only on an active surface
             flow += dgamma[3] * (G * (sig - p) / q + K * m.eta_bar)
         for i in range(3):
             if dgamma[i] > 0:
-                assert sig[i] == pytest.approx(FT, rel=1e-9)
-        assert np.abs(sig - (t - flow)).max() < 1e-7 * FC
+                assert sig[i] == pytest.approx(f_t, rel=1e-9)
+        assert np.abs(sig - (t - flow)).max() < 1e-7 * scale * FC
     assert {tc.ELASTIC, tc.CONE, tc.TENSION, tc.CONE_TENSION} <= modes
+
+
+def test_first_yield_is_the_nearer_of_the_cone_and_the_cut_off():
+    m = material()
+    stress = np.array([np.diag([1e6, 0.0, 0.0]), np.diag([0.0, 0.0, -1e6]), -1e6 * np.eye(3),
+                       np.diag([0.1e6, -0.5e6, -3e6])])
+    scale = tc.first_yield_scale(stress, m)
+    assert scale[0] == pytest.approx(FT / 1e6)  # uniaxial tension: the cut-off, not the cone's 0.43 f_c
+    assert scale[1] == pytest.approx(FC / 1e6)  # uniaxial compression: the cone's f_c
+    assert scale[2] == np.inf  # hydrostatic compression reaches neither
+    # a mixed state: the cone first (its index is homogeneous of degree 1 in the stress), before 0.1 MPa x scale = f_t
+    cone = m.xi_c / (m.yield_function(stress[3]) + m.xi_c)
+    assert cone < FT / 0.1e6 and scale[3] == pytest.approx(cone)
+    assert abs(m.yield_function(stress[3] * scale[3])) < 1e-9 * FC
 
 
 def symmetric(rng, n, scale):
@@ -226,6 +250,29 @@ def _limit(bc, f_t, cells=4, mu=0.0):
                                                                                  progress=lambda _: None)
     assert run.reached_plateau
     return run.limit_force_N / (mesh.volume_m3 / CUBE.height_m), run
+
+
+def test_a_step_whose_iterate_has_no_return_is_cut_back_not_fatal(monkeypatch):
+    mesh = specimen_mesh(CUBE, 2)
+    solver = PlasticSolver(assemble(mesh, E, NU), "fixed", material(f_t=0.01 * FC))
+    real, calls = solver._map, {"n": 0}
+
+    def flaky(u, plastic):
+        calls["n"] += 1
+        if calls["n"] == 8:  # one iterate after first yield
+            raise tc.NoReturn("no consistent active set (test)")
+        return real(u, plastic)
+
+    monkeypatch.setattr(solver, "_map", flaky)
+    run = solver.run(max_strain=0.05, progress=lambda _: None)
+    assert calls["n"] > 8 and run.reached_plateau
+
+    def never(u, plastic):
+        raise tc.NoReturn("none")
+
+    monkeypatch.setattr(solver, "_map", never)
+    failed = solver.equilibrate(run.u, run.plastic_strain, None, run.steps[-1].delta_m)
+    assert failed == {"converged": False, "residual": math.inf, "error": "none"}
 
 
 def test_frictionless_platens_still_reach_f_c_with_no_point_in_tension():
