@@ -1,6 +1,7 @@
 """The limit-load study (fem.plastic_study) and ``cubestudy fem --material plastic``: exact answers, files, CLI."""
 
 import json
+import tomllib
 
 import meshio
 import numpy as np
@@ -146,7 +147,8 @@ def test_the_tension_cut_off_is_written_marked_in_the_vtu_and_rerun_from_the_con
                  "--out", str(again)]) == 0
     r = json.loads((again / "fixed" / "summary.json").read_text())
     assert r["limit_force_N"] == pytest.approx(s["limit_force_N"], rel=1e-12) and r["material"] == s["material"]
-    assert "tensile_strength_Pa" not in (plain / "fixed" / "config.toml").read_text()  # TOML has no null
+    table = tomllib.loads((plain / "fixed" / "config.toml").read_text())["plastic"]
+    assert "tensile_strength_Pa" not in table and table["compressive_strength_Pa"] == 33e6  # TOML has no null
     assert main(["fem", "--material", "plastic", "--no-render", "--config", str(plain / "fixed" / "config.toml"),
                  "--out", str(tmp_path / "plain-again")]) == 0
     q = json.loads((tmp_path / "plain-again" / "fixed" / "summary.json").read_text())
