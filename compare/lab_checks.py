@@ -61,6 +61,7 @@ from .diagnose import (
 from .features import Curve
 from .lab_processing import lab_files, process
 from .paper import paper_value
+from .plastic_ratio import FRICTION_ANGLE_DEG as PLASTIC_FRICTION_ANGLE_DEG
 from .plastic_ratio import plastic_ratio_check
 from .plastic_ratio import plot as plastic_plot
 
@@ -191,7 +192,8 @@ def strength_ratio_check(paths: list[Path], out: Path, progress: Callable[[str],
     ``sensitivity``: the ceiling of the ratio (fixed platens) and the ratio at the fitted mu on finer meshes and
     other Poisson's ratios (``SENSITIVITY_CELLS``, ``SENSITIVITY_NU``; about a minute and a half on 2 cores),
     the damage model's limit loads (``damage_ceiling``, about 10 min) and mu fitted on the plastic limit loads
-    (``compare.plastic_ratio``, about 4.6 min);
+    (``compare.plastic_ratio``, about 4.6 min; the ratio at the fitted mu also with a tension cut-off at the Model
+    Code f_ctm of ``concrete_like``);
     ``uncertainty`` False skips the bootstrap of the all-mixes fit."""
     start = time.perf_counter()
     out = Path(out)
@@ -218,7 +220,11 @@ def strength_ratio_check(paths: list[Path], out: Path, progress: Callable[[str],
     measured = {m: v["measured_ratio"] for m, v in all_mixes["ratios"].items()}
     sizes, f_cm = (specimen_sizes(used), _mean_cylinder_strength(together, meta)) if sensitivity else (None, None)
     limit = damage_ceiling(sizes, f_cm, measured, progress) if sensitivity else None
-    plastic = plastic_ratio_check(sizes, f_cm, measured, progress) if sensitivity else None
+    if sensitivity:
+        f_ctm = concrete_like(f_cm, PLASTIC_FRICTION_ANGLE_DEG)["tensile_limit_Pa"]
+        plastic = plastic_ratio_check(sizes, f_cm, measured, progress, tensile_strength_Pa=f_ctm)
+    else:
+        plastic = None
     caveat = CAVEAT + "".join(" " + b["summary"] for b in (block, limit, plastic) if b)
     all_mixes["verdict"] = f"{together['verdict']['text']}. Caveat: {caveat}"
     result = public({

@@ -13,10 +13,14 @@ f_c, so the ratio, and mu, do not depend on it (one f_c, the mixes' mean cylinde
 every mix is modelled by the same specimens: the held-out prediction is the other mixes' mean ratio, so that
 check says whether one mu serves all mixes.
 
-A model that softens in its unconfined skins and cracks in tension (real concrete, between the two) would need
-more end restraint for the same ratio: the mu found here is argued to be a lower estimate, conditional on the
-friction angle phi (a larger phi lowers it) and the dilation angle psi (a larger psi raises it); the result
-carries the ratio at the fitted mu on other meshes and with other phi, psi, nu and plateau.
+The result carries the ratio at the fitted mu on other meshes and with other phi, psi, nu and plateau, and with a
+Rankine tension cut-off at the concrete's tensile strength (``fem.tension_cutoff``; the cone alone carries
+0.43 f_c in uniaxial tension at phi = 30 deg). A tension limit that does not soften hardly moves the limit
+loads of a compression test (under 0.01 % on the ratio at mu = 0.125 on 8 elements, with f_t = 3.76 MPa and
+f_c = 52.3 MPa): a model that softens in its unconfined skins (real concrete, between this one and the damage
+model) would need more end restraint for the same ratio, so the mu found here is argued to be a lower estimate,
+conditional on the friction angle phi (a larger phi lowers it) and the dilation angle psi (a larger psi raises
+it).
 """
 
 from __future__ import annotations
@@ -51,7 +55,8 @@ PLATEAU_FRACTION = 0.001
 """A run has reached its limit load when a step's secant stiffness falls below this fraction of the elastic
 one (``fem.plastic_solve``); ``OTHER`` has a stricter one."""
 OTHER = {"psi": 10.0, "phi": 37.0, "nu": (0.15, 0.25), "plateau": 0.0003}
-"""The ratio at the fitted mu is also computed with each of these in turn."""
+"""The ratio at the fitted mu is also computed with each of these in turn (and with the tension cut-off, where
+``Limits`` has a tensile strength)."""
 MAX_STRAIN = 0.05
 """Largest platen travel / height (1) of a run: a run that ends there without passing the plateau test gives no
 limit (the fixed-platen cube passes it only on its last step, at this travel)."""
@@ -62,11 +67,12 @@ E_PA = 30e9
 class Limits:
     """Limit platen stress (Pa, force over the section's area) of the cube and the cylinder, cached per case."""
 
-    def __init__(self, sizes: dict[str, float], f_c_Pa: float):
+    def __init__(self, sizes: dict[str, float], f_c_Pa: float, tensile_strength_Pa: float | None = None):
+        """``tensile_strength_Pa``: the Rankine cut-off of the ``tension`` case (None: that case is not run)."""
         side = sizes["cube_side_m"]
         self.shapes = {"cube": SpecimenShape.prism(side, side, side),
                        "cylinder": SpecimenShape.cylinder(sizes["cylinder_diameter_m"], sizes["cylinder_height_m"])}
-        self.f_c_Pa = f_c_Pa
+        self.f_c_Pa, self.tensile_strength_Pa = f_c_Pa, tensile_strength_Pa
         self._systems, self._limits = {}, {}
 
     def _system(self, name: str, cells: int, nu: float):
@@ -76,18 +82,22 @@ class Limits:
         return self._systems[name, cells, nu]
 
     def stress(self, name: str, mu: float | None, cells: int | None = None, phi: float | None = None,
-               psi: float | None = None, nu: float | None = None, plateau: float | None = None) -> dict:
+               psi: float | None = None, nu: float | None = None, plateau: float | None = None,
+               tension: bool = False) -> dict:
         """The run of ``name`` at platen friction ``mu`` (0: frictionless, None: fixed): its largest platen stress
         ``limit_Pa``, a limit load only if ``reached_plateau``. ``cells``, ``phi``, ``psi``, ``nu``, ``plateau``
-        default to CELLS, FRICTION_ANGLE_DEG, DILATION_ANGLE_DEG, NU and PLATEAU_FRACTION."""
+        default to CELLS, FRICTION_ANGLE_DEG, DILATION_ANGLE_DEG, NU and PLATEAU_FRACTION; ``tension`` adds the
+        tension cut-off at ``tensile_strength_Pa``."""
+        if tension and self.tensile_strength_Pa is None:
+            raise ValueError("tension = True needs Limits(..., tensile_strength_Pa) [unit: Pa]")
         key = (name, mu, CELLS if cells is None else cells, FRICTION_ANGLE_DEG if phi is None else phi,
                DILATION_ANGLE_DEG if psi is None else psi, NU if nu is None else nu,
-               PLATEAU_FRACTION if plateau is None else plateau)
+               PLATEAU_FRACTION if plateau is None else plateau, self.tensile_strength_Pa if tension else None)
         if key not in self._limits:
-            _, _, cells, phi, psi, nu, plateau = key
+            _, _, cells, phi, psi, nu, plateau, f_t = key
             system, area = self._system(name, cells, nu)
             material = DruckerPrager(compressive_strength_Pa=self.f_c_Pa, friction_angle_deg=phi,
-                                     dilation_angle_deg=psi)
+                                     dilation_angle_deg=psi, tensile_strength_Pa=f_t)
             bc = "fixed" if mu is None else "both-frictionless" if mu == 0 else "coulomb"
             run = PlasticSolver(system, bc, material, mu=mu or 0.0).run(
                 max_strain=MAX_STRAIN, plateau_fraction=plateau, progress=lambda _: None)
@@ -99,9 +109,9 @@ class Limits:
 
     @property
     def runs(self) -> dict[str, dict]:
-        """Every run so far, keyed by shape, mu, cells, phi, psi, nu and plateau fraction."""
-        return {f"{k[0]}|mu={k[1]}|cells={k[2]}|phi={k[3]:g}|psi={k[4]:g}|nu={k[5]:g}|plateau={k[6]:g}": v
-                for k, v in self._limits.items()}
+        """Every run so far, keyed by shape, mu, cells, phi, psi, nu, plateau fraction and tension cut-off (Pa)."""
+        return {f"{k[0]}|mu={k[1]}|cells={k[2]}|phi={k[3]:g}|psi={k[4]:g}|nu={k[5]:g}|plateau={k[6]:g}"
+                + ("" if k[7] is None else f"|f_t={k[7]:g}"): v for k, v in self._limits.items()}
 
     def ratio(self, mu: float | None, **case) -> float | None:
         """Cube / cylinder limit stress (1); None where either run did not reach its plateau."""
@@ -151,8 +161,11 @@ def _fmt(x: float | None) -> str:
 
 
 def _case(key: str) -> str:
-    """'psi_10' -> 'psi = 10 deg', 'plateau_0.0003' -> 'the plateau at 0.0003 of the elastic stiffness'."""
+    """'psi_10' -> 'psi = 10 deg', 'plateau_0.0003' -> 'the plateau at 0.0003 of the elastic stiffness',
+    'tension_3.8e+06' -> 'a tension cut-off at 3.8 MPa'."""
     name, value = key.split("_", 1)
+    if name == "tension":
+        return f"a tension cut-off at {float(value) / 1e6:.3g} MPa"
     return {"psi": f"psi = {value} deg", "phi": f"phi = {value} deg", "nu": f"nu = {value}",
             "plateau": f"the plateau at {value} of the elastic stiffness"}[name]
 
@@ -205,6 +218,9 @@ def fit_and_check(limits: Limits, measured: dict[str, float], progress: Callable
             f"phi_{OTHER['phi']:g}": limits.ratio(mu, phi=OTHER["phi"]),
             **{f"nu_{nu:g}": limits.ratio(mu, nu=nu) for nu in OTHER["nu"]},
             f"plateau_{OTHER['plateau']:g}": limits.ratio(mu, plateau=OTHER["plateau"])}
+        if limits.tensile_strength_Pa is not None:
+            check["ratio_at_fitted_mu_other"][f"tension_{limits.tensile_strength_Pa:g}"] = limits.ratio(
+                mu, tension=True)
     ceiling = {f"cells_{c}": limits.ratio(None, cells=c) for c in MESHES}
     errors = [abs(v["error_pct"]) for v in held_out.values() if v["error_pct"] is not None]
     meshes = ", ".join(map(str, MESHES))
@@ -228,11 +244,12 @@ def fit_and_check(limits: Limits, measured: dict[str, float], progress: Callable
                         "them all)" if errors else "")
                    + ". At that mu the ratio is " + ", ".join(map(_fmt, check["ratio_at_fitted_mu_by_mesh"].values()))
                    + f" at {meshes} elements; "
-                   + ", ".join(f"{_fmt(v)} with {_case(k)}" for k, v in other.items())
-                   + ". A model that softens in its unconfined skins and cracks in tension would need more end "
-                     "restraint for the same ratio (the damage model, which softens from the onset, does not reach "
-                     "it on the finer meshes even with fixed platens), so this mu is argued to be a lower estimate "
-                     "for the phi assumed (a larger phi lowers it; a larger psi or a stricter plateau raises it).")
+                   + ", ".join(f"{_fmt(v)} with {_case(k)}" for k, v in other.items() if not k.startswith("tension_"))
+                   + ". " + _tension_note(limits, check)
+                   + "A model that softens in its unconfined skins would need more end restraint for the same ratio "
+                     "(the damage model, which softens from the onset, does not reach it on the finer meshes even "
+                     "with fixed platens), so this mu is argued to be a lower estimate for the phi assumed (a larger "
+                     "phi lowers it; a larger psi or a stricter plateau raises it).")
     return {"method": "fem.plastic_solve (Drucker-Prager, perfect plasticity, B-bar trilinear hexahedra) on the "
                       f"records' cube and cylinder (mean sizes), E = {E_PA:g} Pa, f_c the mixes' mean cylinder "
                       "strength (the ratio does not depend on f_c or E); limit load: the platen force once a step's "
@@ -245,13 +262,30 @@ def fit_and_check(limits: Limits, measured: dict[str, float], progress: Callable
             "run_time_s": time.perf_counter() - start}
 
 
+def _tension_note(limits: Limits, check: dict) -> str:
+    """What the tension cut-off case says (empty without it)."""
+    if limits.tensile_strength_Pa is None:
+        return ""
+    key = f"tension_{limits.tensile_strength_Pa:g}"
+    with_cutoff, without = check["ratio_at_fitted_mu_other"][key], check["ratio_run_at_fitted_mu"]
+    if with_cutoff is None or without is None:
+        return f"With {_case(key)} a run reached no plateau. "
+    return (f"With {_case(key)} the ratio there is {with_cutoff:.5f} against {without:.5f} "
+            f"({100 * (with_cutoff / without - 1):+.3f} %): a tension limit that does not soften hardly moves the "
+            "limit loads of a compression test. ")
+
+
 def plastic_ratio_check(sizes: dict[str, float], f_c_Pa: float, measured: dict[str, float],
-                        progress: Callable[[str], None] = print) -> dict:
-    """``fit_and_check`` on the records' specimens (``compare.lab_checks.specimen_sizes``)."""
+                        progress: Callable[[str], None] = print, tensile_strength_Pa: float | None = None) -> dict:
+    """``fit_and_check`` on the records' specimens (``compare.lab_checks.specimen_sizes``); with
+    ``tensile_strength_Pa`` (Pa) the ratio at the fitted mu is also run with that tension cut-off."""
     if not (np.isfinite(f_c_Pa) and f_c_Pa > 0):
         raise ValueError(f"f_c_Pa = {f_c_Pa} is not allowed: the mixes' mean cylinder strength, a positive "
                          "finite number [unit: Pa]")
-    return fit_and_check(Limits(sizes, f_c_Pa), measured, progress)
+    if tensile_strength_Pa is not None:  # refused here, before any run, as the material refuses it
+        DruckerPrager(compressive_strength_Pa=f_c_Pa, friction_angle_deg=FRICTION_ANGLE_DEG,
+                      dilation_angle_deg=DILATION_ANGLE_DEG, tensile_strength_Pa=tensile_strength_Pa)
+    return fit_and_check(Limits(sizes, f_c_Pa, tensile_strength_Pa), measured, progress)
 
 
 def plot(result: dict, path) -> None:

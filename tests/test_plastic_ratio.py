@@ -90,3 +90,18 @@ def test_a_run_without_a_plateau_is_left_out_of_the_curve_and_named(coarse):
     assert [r["mu"] for r in result["ratio_curve"]] == [0.0, 0.05, 0.15, 0.2]
     assert result["left_out"] == ["mu = 0.1: no plateau (cube plateau, cylinder max_strain)"]
     assert "left out: mu = 0.1" in result["summary"]
+
+
+def test_the_tension_cut_off_case_runs_at_the_fitted_mu_and_says_how_far_it_moves_the_ratio(coarse):
+    limits = pr.Limits(SIZES, F_C, tensile_strength_Pa=4e6)
+    limits._limits, limits._systems = coarse._limits, coarse._systems  # the runs without the cut-off are shared
+    result = pr.fit_and_check(limits, {"A": coarse.ratio(0.1)}, progress=lambda _: None)
+    other = result["checks"]["ratio_at_fitted_mu_other"]
+    run = result["checks"]["ratio_run_at_fitted_mu"]
+    assert other["tension_4e+06"] == pytest.approx(run, rel=0.01)  # a tension limit hardly moves it
+    assert any(k.endswith("|f_t=4e+06") for k in result["runs"])
+    assert f"With a tension cut-off at 4 MPa the ratio there is {other['tension_4e+06']:.5f}" in result["summary"]
+    with pytest.raises(ValueError, match="tension = True needs"):
+        coarse.stress("cube", 0.1, tension=True)
+    with pytest.raises(ValueError, match=r"tensile_strength_Pa = 3e\+07 .*between 0 and 2\.14286e\+07.*\[unit: Pa\]"):
+        pr.plastic_ratio_check(SIZES, F_C, {"A": 1.1}, progress=None, tensile_strength_Pa=3e7)
