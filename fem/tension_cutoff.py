@@ -61,64 +61,74 @@ def _cone(sig, eta, xi_c):
 
 
 @njit(cache=True)
-def _cone_and_plane1(t, x, G, K, eta, eta_bar, xi_c):
-    """(sigma, dgamma of the cone, q) after a plane-1 multiplier x and the cone's own consistent multiplier."""
+def _cone_and_plane1(t, x, G, K, eta, eta_bar, xi_c, sig):
+    """(dgamma of the cone, q) after a plane-1 multiplier x and the cone's own consistent multiplier; the stress
+    into ``sig``."""
     p_t = (t[0] + t[1] + t[2]) / 3.0
-    w = np.empty(3)
-    d1 = (2.0 / 3.0, -1.0 / 3.0, -1.0 / 3.0)
-    for i in range(3):
-        w[i] = t[i] - p_t - 2.0 * G * x * d1[i]
-    qw = math.sqrt(0.5 * (w[0] ** 2 + w[1] ** 2 + w[2] ** 2))
+    w0 = t[0] - p_t - 4.0 / 3.0 * G * x  # the deviator after plane 1: s_trial - 2G x dev(e_1)
+    w1 = t[1] - p_t + 2.0 / 3.0 * G * x
+    w2 = t[2] - p_t + 2.0 / 3.0 * G * x
+    qw = math.sqrt(0.5 * (w0 * w0 + w1 * w1 + w2 * w2))
     pw = p_t - K * x
-    y = (qw + eta * pw - xi_c) / (G + K * eta * eta_bar)
-    if y < 0.0:
-        y = 0.0
+    y = max((qw + eta * pw - xi_c) / (G + K * eta * eta_bar), 0.0)
     q = qw - G * y
     p = pw - K * eta_bar * y
-    sig = np.empty(3)
-    for i in range(3):
-        sig[i] = w[i] * (q / qw if qw > 0.0 else 0.0) + p
-    return sig, y, q
+    scale = q / qw if qw > 0.0 else 0.0
+    sig[0], sig[1], sig[2] = w0 * scale + p, w1 * scale + p, w2 * scale + p
+    return y, q
 
 
 @njit(cache=True)
 def _cone_and_plane1_root(t, x_hi, G, K, eta, eta_bar, xi_c, f_t, tol, sig, dgamma):
     """The cone and plane 1: the multiplier x in (0, x_hi] of plane 1 at which sigma_1 = f_t with the cone's
-    deviator q > 0, written into ``sig`` and ``dgamma``; False where there is none. sigma_1(x) - f_t is > 0 at
-    x = 0 and <= 0 at x_hi, but not monotone where the cone alone would return past its apex (q < 0 between):
-    the path is sampled (``PATH_SAMPLES``) and each sign change bisected between the sample points, from where
-    q has grown back from zero if it starts below, the first consistent root taken."""
+    deviator q > 0, written into ``sig`` and ``dgamma``; False where there is none (``sig`` is then scratch).
+    sigma_1(x) - f_t is > 0 at x = 0 and <= 0 at x_hi, but not monotone where the cone alone would return past
+    its apex (q < 0 between): the path is sampled (``PATH_SAMPLES``) and each sign change bisected between the
+    sample points, from where q has grown back from zero if it starts below, the first consistent root taken."""
     x_prev = 0.0
-    s_prev, y, q_prev = _cone_and_plane1(t, 0.0, G, K, eta, eta_bar, xi_c)
+    y, q_prev = _cone_and_plane1(t, 0.0, G, K, eta, eta_bar, xi_c, sig)
+    s_prev = sig[0]
     for k in range(1, PATH_SAMPLES + 1):
         x_next = x_hi * k / PATH_SAMPLES
-        s_next, y, q_next = _cone_and_plane1(t, x_next, G, K, eta, eta_bar, xi_c)
+        y, q_next = _cone_and_plane1(t, x_next, G, K, eta, eta_bar, xi_c, sig)
+        s_next = sig[0]
         lo, hi = x_prev, x_next
         if q_next > 0.0 and q_prev <= 0.0:  # start where the deviator has grown back from zero
             for _ in range(BISECTION_STEPS):
                 mid = 0.5 * (lo + hi)
-                if _cone_and_plane1(t, mid, G, K, eta, eta_bar, xi_c)[2] <= 0.0:
+                if _cone_and_plane1(t, mid, G, K, eta, eta_bar, xi_c, sig)[1] <= 0.0:
                     lo = mid
                 else:
                     hi = mid
             lo, hi = hi, x_next
-            s_prev = _cone_and_plane1(t, lo, G, K, eta, eta_bar, xi_c)[0]
-        if q_next > 0.0 and s_prev[0] > f_t >= s_next[0]:
+            _cone_and_plane1(t, lo, G, K, eta, eta_bar, xi_c, sig)
+            s_prev = sig[0]
+        if q_next > 0.0 and s_prev > f_t >= s_next:
             for _ in range(BISECTION_STEPS):
                 mid = 0.5 * (lo + hi)
-                if _cone_and_plane1(t, mid, G, K, eta, eta_bar, xi_c)[0][0] > f_t:
+                _cone_and_plane1(t, mid, G, K, eta, eta_bar, xi_c, sig)
+                if sig[0] > f_t:
                     lo = mid
                 else:
                     hi = mid
             x = 0.5 * (lo + hi)
-            s_x, y, q = _cone_and_plane1(t, x, G, K, eta, eta_bar, xi_c)
-            if y > 0.0 and q > 0.0 and abs(s_x[0] - f_t) <= tol and s_x[1] <= f_t + tol and s_x[2] <= s_x[1] + tol:
-                sig[:] = s_x
+            y, q = _cone_and_plane1(t, x, G, K, eta, eta_bar, xi_c, sig)
+            if y > 0.0 and q > 0.0 and abs(sig[0] - f_t) <= tol and sig[1] <= f_t + tol and sig[2] <= sig[1] + tol:
                 sig[0] = f_t
                 dgamma[0], dgamma[3] = x, y
                 return True
         x_prev, s_prev, q_prev = x_next, s_next, q_next
     return False
+
+
+@njit(cache=True)
+def _solve3(a00, a01, a02, a10, a11, a12, a20, a21, a22, r0, r1, r2):
+    """The solution of a 3 x 3 linear system by Cramer's rule (no allocation)."""
+    det = a00 * (a11 * a22 - a12 * a21) - a01 * (a10 * a22 - a12 * a20) + a02 * (a10 * a21 - a11 * a20)
+    x0 = (r0 * (a11 * a22 - a12 * a21) - a01 * (r1 * a22 - a12 * r2) + a02 * (r1 * a21 - a11 * r2)) / det
+    x1 = (a00 * (r1 * a22 - a12 * r2) - r0 * (a10 * a22 - a12 * a20) + a02 * (a10 * r2 - r1 * a20)) / det
+    x2 = (a00 * (a11 * r2 - r1 * a21) - a01 * (a10 * r2 - r1 * a20) + r0 * (a10 * a21 - a11 * a20)) / det
+    return x0, x1, x2
 
 
 @njit(cache=True)
@@ -161,18 +171,13 @@ def principal_return(t, G, K, eta, eta_bar, xi_c, f_t, sig, dgamma):
     if x1 >= 0.0 and x2 >= 0.0 and sig[2] <= f_t + tol and _cone(sig, eta, xi_c) <= tol:
         dgamma[0], dgamma[1] = x1, x2
         return TENSION
-    c = (xi_c - eta * f_t) / (math.sqrt(3.0) - eta)  # the cone and planes 1 and 2
-    target = np.array([f_t, f_t, f_t - 3.0 * c])
-    n = np.array([1.0, 1.0, -2.0]) / math.sqrt(3.0)
-    M = np.empty((3, 3))
-    for i in range(3):
-        M[i, 0] = a if i == 0 else lam
-        M[i, 1] = a if i == 1 else lam
-        M[i, 2] = G * n[i] + K * eta_bar
-    m = np.linalg.solve(M, t - target)
-    if m[0] >= 0.0 and m[1] >= 0.0 and m[2] >= 0.0:
-        sig[:] = target
-        dgamma[0], dgamma[1], dgamma[3] = m[0], m[1], m[2]
+    c = (xi_c - eta * f_t) / (math.sqrt(3.0) - eta)  # the cone and planes 1 and 2: sigma = (f_t, f_t, f_t - 3c)
+    n0, n2 = 1.0 / math.sqrt(3.0), -2.0 / math.sqrt(3.0)  # the cone's flow direction s / q there
+    m0, m1, m2 = _solve3(a, lam, G * n0 + K * eta_bar, lam, a, G * n0 + K * eta_bar, lam, lam, G * n2 + K * eta_bar,
+                         t[0] - f_t, t[1] - f_t, t[2] - f_t + 3.0 * c)
+    if m0 >= 0.0 and m1 >= 0.0 and m2 >= 0.0:
+        sig[0], sig[1], sig[2] = f_t, f_t, f_t - 3.0 * c
+        dgamma[0], dgamma[1], dgamma[3] = m0, m1, m2
         return CONE_TENSION
     for i in range(3):  # all three planes: sigma = f_t I
         sig[i] = f_t
@@ -186,16 +191,17 @@ def principal_return(t, G, K, eta, eta_bar, xi_c, f_t, sig, dgamma):
 
 
 @njit(cache=True)
-def _point_stress(elastic, G, K, eta, eta_bar, xi_c, f_t, stress):
-    """Stress (Pa, 3 x 3, into ``stress``) of the elastic trial strain ``elastic`` (1); returns the mode."""
+def _point_stress(elastic, G, K, eta, eta_bar, xi_c, f_t, stress, trial, t, sig, dgamma):
+    """Stress (Pa, 3 x 3, into ``stress``) of the elastic trial strain ``elastic`` (1); returns the mode.
+    ``trial`` (3 x 3), ``t``, ``sig`` (3) and ``dgamma`` (4) are work arrays."""
     lam = K - 2.0 * G / 3.0
     tr = elastic[0, 0] + elastic[1, 1] + elastic[2, 2]
-    trial = 2.0 * G * elastic
     for i in range(3):
+        for j in range(3):
+            trial[i, j] = 2.0 * G * elastic[i, j]
         trial[i, i] += lam * tr
     w, V = np.linalg.eigh(trial)  # ascending
-    t = np.array([w[2], w[1], w[0]])
-    sig, dgamma = np.empty(3), np.empty(4)
+    t[0], t[1], t[2] = w[2], w[1], w[0]
     mode = principal_return(t, G, K, eta, eta_bar, xi_c, f_t, sig, dgamma)
     if mode == ELASTIC or mode == NO_RETURN:
         stress[:, :] = trial
@@ -210,11 +216,12 @@ def _point_stress(elastic, G, K, eta, eta_bar, xi_c, f_t, stress):
 def map_points(elastic, G, K, eta, eta_bar, xi_c, f_t, strain_step, stress, mode, tangent, with_tangent):
     """Stress (Pa) and mode of each point's elastic trial strain (n, 3, 3) (1); with ``with_tangent`` also the
     forward-difference tangent (n, 6, 6) (Pa) at steps of ``strain_step`` (1) per Voigt component (a point whose
-    perturbed return fails is marked ``NO_RETURN``)."""
+    perturbed return fails is marked ``NO_RETURN``). Work arrays are allocated once, not per point."""
     pairs = ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))
-    moved = np.empty((3, 3))
+    moved, out, trial = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+    t, sig, dgamma = np.empty(3), np.empty(3), np.empty(4)
     for k in range(elastic.shape[0]):
-        mode[k] = _point_stress(elastic[k].copy(), G, K, eta, eta_bar, xi_c, f_t, stress[k])
+        mode[k] = _point_stress(elastic[k], G, K, eta, eta_bar, xi_c, f_t, stress[k], trial, t, sig, dgamma)
         if not with_tangent:
             continue
         for j in range(6):
@@ -225,8 +232,7 @@ def map_points(elastic, G, K, eta, eta_bar, xi_c, f_t, strain_step, stress, mode
             else:
                 moved[r, c] += 0.5 * strain_step
                 moved[c, r] += 0.5 * strain_step
-            out = np.empty((3, 3))
-            if _point_stress(moved, G, K, eta, eta_bar, xi_c, f_t, out) == NO_RETURN:
+            if _point_stress(moved, G, K, eta, eta_bar, xi_c, f_t, out, trial, t, sig, dgamma) == NO_RETURN:
                 mode[k] = NO_RETURN
             for i in range(6):
                 ri, ci = pairs[i]
