@@ -16,7 +16,7 @@ dgamma_k >= 0, every surface satisfied):
 - ``CONE``: the cone alone, the closed form of :func:`fem.plasticity.return_map`;
 - ``TENSION``: plane 1, planes 1 and 2, or all three (sigma = f_t I): linear, closed form;
 - ``CONE_TENSION``: the cone and plane 1, one scalar equation in dgamma_1 (dgamma of the cone eliminated by its
-  own consistency), solved by bisection; the cone and planes 1 and 2, where sigma = (f_t, f_t, f_t - 3a) with
+  own consistency), bracketed along its path and bisected; the cone and planes 1 and 2, where sigma = (f_t, f_t, f_t - 3a) with
   a = (xi c - eta f_t) / (sqrt(3) - eta) is fixed by the two surfaces and the multipliers by a 3 x 3 system.
 
 The cone's apex (mean stress xi c / eta) lies beyond the Rankine planes when f_t < xi c / eta (required, with
@@ -263,7 +263,7 @@ def cutoff_return_map(strain: np.ndarray, plastic_strain: np.ndarray, material, 
     if np.any(mode == NO_RETURN):
         k = int(np.flatnonzero(mode == NO_RETURN)[0])
         raise NoReturn(f"the tension cut-off return found no consistent active set at point {k} "
-                           f"(elastic trial strain {elastic[k].tolist()})")
+                       f"(elastic trial strain {elastic[k].tolist()})")
     p = np.trace(stress, axis1=-2, axis2=-1) / 3.0
     new_elastic = (stress - p[:, None, None] * np.eye(3)) / (2.0 * G) + (p / (3.0 * K))[:, None, None] * np.eye(3)
     out = {"stress": stress.reshape(*shape, 3, 3),
@@ -280,10 +280,9 @@ def first_yield_scale(stress: np.ndarray, material) -> np.ndarray:
     p = np.trace(stress, axis1=-2, axis2=-1) / 3.0
     s = stress - p[..., None, None] * np.eye(3)
     cone = np.sqrt(0.5 * np.einsum("...ij,...ij->...", s, s)) + material.eta * p
-    top = np.linalg.eigvalsh(stress)[..., -1]
-    with np.errstate(divide="ignore"):
-        scale = np.where(cone > 0.0, material.xi_c / np.where(cone > 0.0, cone, 1.0), np.inf)
-        if material.tensile_strength_Pa is not None:
-            scale = np.minimum(scale, np.where(top > 0.0, material.tensile_strength_Pa / np.where(top > 0.0, top, 1.0),
-                                               np.inf))
+    scale = np.where(cone > 0.0, material.xi_c / np.where(cone > 0.0, cone, 1.0), np.inf)
+    if material.tensile_strength_Pa is not None:
+        top = np.linalg.eigvalsh(stress)[..., -1]
+        scale = np.minimum(scale, np.where(top > 0.0, material.tensile_strength_Pa / np.where(top > 0.0, top, 1.0),
+                                           np.inf))
     return scale
