@@ -15,6 +15,7 @@ parameter, its value, the allowed range and the unit, and exit status 2.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import shlex
 import sys
@@ -464,11 +465,23 @@ def check_output_folder(out: Path) -> None:
         raise BadInput(f"--out {out}: cannot be created: {e}")
 
 
+@functools.cache
+def announce_pictures() -> None:
+    """Before the first picture, once: where VTK cannot render off screen, what is drawn instead and left out."""
+    from plotting.offscreen import fallback_line
+
+    line = fallback_line()
+    if line:
+        print(f"[pictures] {line}", flush=True)
+
+
 def run_fem(configs: list[FemConfig], out: Path, render: bool = True) -> dict:
     """Solve and write each configuration under ``out/<bc>/``; record them in ``out/study.json``."""
     from fem.study import SystemCache, run_condition, write_condition
 
     check_output_folder(out)
+    if render:
+        announce_pictures()
     cache = SystemCache()
     start = time.perf_counter()
     results = {}
@@ -581,6 +594,8 @@ def run_plastic(configs: list[FemConfig], plastic: PlasticConfig, out: Path, ren
     from fem.plastic_study import run_plastic_study
 
     check_output_folder(out)
+    if render:
+        announce_pictures()
     summaries = []
     for n, config in enumerate(configs, 1):
         print(f"[fem plastic {n}/{len(configs)}] {config.bc}: {config.cells}^3 cells ...", flush=True)
@@ -604,6 +619,8 @@ def run_damage(configs: list[FemConfig], damage: DamageConfig, out: Path, render
     from fem.damage_study import run_damage_study
 
     check_output_folder(out)
+    if render:
+        announce_pictures()
     summaries = []
     for n, config in enumerate(configs, 1):
         print(f"[fem damage {n}/{len(configs)}] {config.bc}: {config.cells}^3 cells ...", flush=True)

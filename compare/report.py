@@ -24,6 +24,8 @@ import tomllib
 from pathlib import Path
 from urllib.parse import quote
 
+from PIL import Image
+
 from atomicfiles import write_text
 from dem.version import MODEL_VERSION
 from fem.params import PAPER_CONDITIONS
@@ -86,10 +88,25 @@ def _note(text: str) -> str:
     return f'<p class="missing">{_e(text)}</p>'
 
 
+def drawn_by(path: Path) -> str | None:
+    """Which program drew a PNG, from its Software field: 'VTK', 'matplotlib', the field as written, or None."""
+    try:
+        with Image.open(path) as image:
+            software = str(image.info.get("Software", "")).strip()
+    except OSError:
+        return None
+    for name in ("VTK", "matplotlib"):
+        if software.lower().startswith(name.lower()):
+            return name
+    return software or None
+
+
 def _figure(folder: Path, rel: str, caption: str) -> str:
-    """An image inside ``folder`` by its relative path, or a note that it is missing."""
+    """An image inside ``folder`` by its relative path, captioned with what drew it, or a note that it is missing."""
     if not (folder / rel).exists():
         return f'<figure><p class="missing">{_e(rel)} is missing</p><figcaption>{_e(caption)}</figcaption></figure>'
+    renderer = drawn_by(folder / rel)
+    caption += f" (drawn by {renderer})" if renderer else ""
     return (f'<figure><a href="{_href(rel)}"><img src="{_href(rel)}" alt="{_e(caption)}" loading="eager"></a>'
             f"<figcaption>{_e(caption)}</figcaption></figure>")
 

@@ -33,6 +33,7 @@ import numpy as np
 from skfem.io.meshio import to_meshio
 
 from atomicfiles import atomic_path, write_csv, write_json, write_text, write_toml
+from plotting.offscreen import rendering_record
 
 from .damage import DamageConfig
 from .damage_solve import DamageRun, DamageSolver, DamageState, StepRecord
@@ -202,6 +203,8 @@ def run_damage_study(config: FemConfig, damage: DamageConfig, out: Path, progres
                          "render": t_render}
     data["files"] = {"curve": "curve.csv", "series": "damage.pvd",
                      "steps_written": [f"damage-{s:04d}.vtu" for s, _ in writer.written], **pictures}
+    if render:
+        data["rendering"] = rendering_record()
     write_json(out / "summary.json", data)
     return data
 

@@ -33,6 +33,7 @@ import numpy as np
 from skfem.io.meshio import to_meshio
 
 from atomicfiles import atomic_path, write_csv, write_json, write_toml
+from plotting.offscreen import rendering_record
 
 from .damage_study import nodal_average
 from .elasticity import assemble
@@ -86,6 +87,8 @@ def run_plastic_study(config: FemConfig, plastic: PlasticConfig, out: Path, prog
     data = summary(run, solver, config, plastic)
     data["timings_s"] = {"setup": t_setup, "solve": run.run_time_s, "files": t_files, "render": t_render}
     data["files"] = {"curve": "curve.csv", "field": "plastic.vtu", **pictures}
+    if render:
+        data["rendering"] = rendering_record()
     write_json(out / "summary.json", data)
     return data
 

@@ -20,6 +20,7 @@ from skfem.io.meshio import to_meshio
 from .elasticity import ElasticSystem, assemble, nodal_stress
 from .failure import failure_index, mohr_coulomb_index, principal_stresses, rankine_index, von_mises
 from atomicfiles import atomic_path, write_csv, write_json, write_toml
+from plotting.offscreen import rendering_record
 from .mesh import cube_mesh
 from .params import NU_NOT_IN_PAPER, FemConfig
 from .platens import PlatenSolution, reactions, solve_condition
@@ -240,6 +241,8 @@ def write_condition(result: ConditionResult, out_dir: Path, render: bool = True)
     result.timings_s["render"] = time.perf_counter() - start
     data = summary(result)
     data["pictures"] = pictures
+    if render:
+        data["rendering"] = rendering_record()
     write_json(out_dir / "summary.json", data)
     return data
 

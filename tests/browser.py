@@ -7,9 +7,10 @@ and saves a full-page screenshot.
 
 from __future__ import annotations
 
-import shutil
 from dataclasses import dataclass
 from pathlib import Path
+
+from system_libs import chromium_binaries
 
 CHROMIUM_FLAGS = ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
                   "--disable-background-networking", "--disable-extensions", "--disable-sync",
@@ -25,18 +26,9 @@ class PageLoad:
     screenshot: Path
 
 
-def chromium_binaries() -> tuple[str, str]:
-    """Paths of chromium and chromedriver; a clear error naming the packages where they are missing."""
-    browser = shutil.which("chromium") or shutil.which("chromium-browser")
-    driver = shutil.which("chromedriver")
-    if not browser or not driver:
-        raise RuntimeError("headless Chromium is needed for the report test: apt-get install chromium "
-                           "chromium-driver (.ci/run installs them)")
-    return browser, driver
-
-
 def load_page(page: Path, screenshot: Path) -> PageLoad:
-    """Load ``page`` (a local file) in headless Chromium, wait for it, and report what loaded."""
+    """Load ``page`` (a local file) in headless Chromium, wait for it, and report what loaded (skipped, or failed
+    under CUBESTUDY_REQUIRE_SYSTEM_LIBS=1, without Chromium)."""
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service
 

@@ -133,3 +133,17 @@ def test_limit_loads_section_gives_each_condition(results):
     for bc in ("fixed", "top-frictionless", "both-frictionless"):
         assert f"<td>{bc}</td>" in section
     assert '<td class="num">1.0000</td>' in section  # both-frictionless: f_c exactly
+
+
+def test_every_picture_says_what_drew_it(results):
+    """Each figure's caption names its renderer, read from the PNG itself: the FEM slices by the renderer their
+    summary records (VTK, or matplotlib where VTK cannot render), every other picture by matplotlib."""
+    import json
+
+    page = (results / "index.html").read_text()
+    figures = re.findall(r'<img src="([^"]+)"[^>]*></a><figcaption>([^<]*)</figcaption>', page)
+    assert len(figures) == page.count("<img ")
+    slices = json.loads((results / "fem" / "fixed" / "summary.json").read_text())["rendering"]["slices_drawn_by"]
+    for src, caption in figures:
+        drawn = {"vtk": "VTK", "matplotlib": "matplotlib"}[slices] if "/slices-" in src else "matplotlib"
+        assert html.unescape(caption).endswith(f"(drawn by {drawn})"), (src, caption)

@@ -1,0 +1,82 @@
+"""The slice picture drawn by matplotlib, where VTK cannot render off screen.
+
+Same layout, colour rules and titles as the VTK drawer (both read
+``fem.slice_layout``). Each panel is the nodal field interpolated
+bilinearly to the centre of every pixel and only then mapped to colours, as
+VTK's interpolation before the map does, and placed pixel for pixel
+(``figimage``), so the paper palette's bands keep exact edges. The figure is
+drawn at 72 dots per inch: one point is one pixel, as VTK's font sizes are.
+"""
+
+from __future__ import annotations
+
+import matplotlib as mpl
+import numpy as np
+from matplotlib.colors import Normalize
+from matplotlib.patches import Rectangle
+from scipy.ndimage import map_coordinates
+
+from plotting import pyplot
+
+from . import slice_layout as sl
+
+DPI = 72
+FONT_SCALE = 1.6
+"""Matplotlib's font size (pt = px at 72 dpi) per pyvista font_size: DejaVu Sans this large is as wide as VTK's text."""
+
+
+def pixel_values(field: np.ndarray, side: int) -> np.ndarray:
+    """Field [i (x), k (z)] on the nodes of a square, bilinearly interpolated at the centres of ``side`` x ``side``
+    pixels; returned as [row (z, bottom first), column (x)]."""
+    n1 = field.shape[0]
+    centres = (np.arange(side) + 0.5) * (n1 - 1) / side
+    k, i = np.meshgrid(centres, centres, indexing="ij")
+    return map_coordinates(field, [i, k], order=1, mode="nearest")
+
+
+def colour_bar(fig, cmap, norm: Normalize, label: str, n_colours: int | None) -> None:
+    """The horizontal colour bar in the colour-bar box: the bar on top, its labels, then its title."""
+    width, height = fig.canvas.get_width_height()
+    x, y, w, h = sl.colour_bar_box(width)
+    bar_px = 0.33 * h
+    cax = fig.add_axes((x / width, (y + h - bar_px) / height, w / width, bar_px / height))
+    bar = fig.colorbar(mpl.cm.ScalarMappable(norm=norm, cmap=cmap), cax=cax, orientation="horizontal")
+    ticks = np.linspace(norm.vmin, norm.vmax, sl.colour_bar_labels(n_colours))
+    bar.set_ticks(ticks, labels=[sl.COLOUR_BAR_FORMAT % t for t in ticks])
+    bar.ax.tick_params(labelsize=FONT_SCALE * sl.TICK_SIZE, length=3, pad=2)
+    bar.outline.set_visible(False)
+    bar.set_label(label, size=FONT_SCALE * sl.TICK_SIZE, labelpad=1)
+
+
+def draw(fields: np.ndarray, titles: list[str], side_m: float, *, label: str, palette: str,
+         title: str, note: str | None, window_size: tuple[int, int] | None) -> np.ndarray:
+    """Draw the slice panels with matplotlib; return the RGB picture (rows top to bottom)."""
+    plt = pyplot()
+    lay = sl.layout(len(fields), window_size)
+    cmap, n_colours = sl.colour_map(palette)
+    cmap = plt.get_cmap(cmap).resampled(n_colours or sl.CONTINUOUS_COLOURS)
+    norm = Normalize(*sl.colour_limits(fields))
+    fig = plt.figure(figsize=(lay.width / DPI, lay.height / DPI), dpi=DPI, facecolor=sl.BACKGROUND)
+    try:
+        for field, corner in zip(fields, lay.corners):
+            rgb = cmap(norm(pixel_values(field, lay.side)))
+            fig.figimage(rgb, xo=corner[0], yo=corner[1], origin="lower")
+        overlay = fig.add_axes((0, 0, 1, 1), xlim=(0, lay.width), ylim=(0, lay.height))
+        overlay.set_axis_off()
+        for corner in lay.corners:
+            for x0, x1, y0, y1 in sl.platen_bars(corner, lay.side):
+                overlay.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, color=sl.PLATEN_COLOUR, lw=0,
+                                            antialiased=False))
+        for text in [*(t for c in lay.corners for t in sl.tick_labels(c, lay.side, side_m)),
+                     *sl.texts(lay, titles, title, note)]:
+            overlay.text(*text.xy, text.text, size=FONT_SCALE * text.size, ha=text.align, va="baseline", color=sl.TEXT_COLOUR)
+        colour_bar(fig, cmap, norm, label, n_colours)
+        fig.canvas.draw()
+        return np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+    finally:
+        plt.close(fig)
+
+
+def version() -> str:
+    """What drew the picture, for the PNG's Software field."""
+    return f"matplotlib {mpl.__version__}"
