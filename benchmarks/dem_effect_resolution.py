@@ -5,16 +5,16 @@ Run by hand:  python benchmarks/dem_effect_resolution.py [EFFECT] [SIZE ...]
               (default: friction over mu = 0.05, 0.06, ..., 0.2 on the quick and the paper specimen;
               EFFECT one of friction, heterogeneity, loading_rate)
 
-The runs are those of the diagnosis (``compare.effects.diagnosis_config``, seed 1; the friction scan on the
-frictionless-platen model, the others on bonded platens, as ``compare.twins`` makes its DEM twins), cached
+The runs are those of the diagnosis (``compare.gap.effects.diagnosis_config``, seed 1; the friction scan on the
+frictionless-platen model, the others on bonded platens, as ``compare.gap.validate.twins`` makes its DEM twins), cached
 in ``results/dem-resolution`` (those not cached run on a dask LocalCluster of 2 workers). Prints, per specimen:
 
-- per value, Etan50, Esec50, the peak and the strain at peak, and the misfit (``compare.features.misfit``,
+- per value, Etan50, Esec50, the peak and the strain at peak, and the misfit (``compare.gap.features.misfit``,
   in the declared resolutions, without the DEM's own scatter) between the runs at neighbouring values: the
   run-to-run steps of one packing;
 - a response without steps: each feature's quadratic trend over the scan (the effect's parameter in log where
   the diagnosis interpolates it in log), and the smallest relative change of the parameter, within the scan,
-  at which the trend's misfit reaches one resolution (1) and two (``compare.twins.RESOLVABLE_CHI2`` = 4, the
+  at which the trend's misfit reaches one resolution (1) and two (``compare.gap.validate.twins.RESOLVABLE_CHI2`` = 4, the
   twins' "resolvable"). It is the signal a smooth specimen of that response would carry, not a bound on the
   twins, whose steps are shared with the model and so are signal too; near the scan's ends the numbers move
   with the trend chosen.
@@ -27,16 +27,16 @@ from pathlib import Path
 
 import numpy as np
 
-import compare.effects as fx
-from compare.features import NAMES, features, misfit
+import compare.gap.effects as fx
+from compare.gap.features import NAMES, features, misfit
 from compare.runs import Backend
-from compare.sweeps import base_config
-from compare.twins import RESOLVABLE_CHI2
+from compare.studies.sweeps import base_config
+from compare.gap.validate.twins import RESOLVABLE_CHI2
 
 SCANS = {"friction": np.round(np.linspace(0.05, 0.2, 16), 4),
          "heterogeneity": np.round(np.linspace(0.15, 0.6, 16), 4),
          "loading_rate": np.round(np.geomspace(0.1, 0.4, 16), 4)}
-"""Parameter values of each effect's scan: the ranges of the DEM twins (``compare.twins.RANGES``)."""
+"""Parameter values of each effect's scan: the ranges of the DEM twins (``compare.gap.validate.twins.RANGES``)."""
 SIZES = ("quick", "paper")
 SHOWN = ("E_tan50_Pa", "E_sec50_Pa", "peak_stress_Pa", "strain_at_peak")
 """Features printed per run (Pa, Pa, Pa, 1)."""

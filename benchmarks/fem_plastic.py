@@ -1,5 +1,5 @@
 """Benchmark: perfectly plastic limit loads (fem.plastic_solve) of the BAM specimens, as the strength-ratio check
-runs them (compare.plastic_ratio: Drucker-Prager phi = 30 deg, psi = 0, plateau at 0.001 of the elastic
+runs them (compare.studies.plastic_ratio: Drucker-Prager phi = 30 deg, psi = 0, plateau at 0.001 of the elastic
 stiffness).
 
 Run by hand:  python benchmarks/fem_plastic.py [CELLS ...]   (default: 4 8 12)

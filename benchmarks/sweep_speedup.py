@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 from compare.runs import Backend
-from compare.sweeps import build_sweep, run_sweep
+from compare.studies.sweeps import build_sweep, run_sweep
 
 ANGLES = [0.0, 10.0, 15.0, 20.0, 25.0, 30.0, 40.0, 50.0]
 

@@ -16,7 +16,7 @@ from typing import Callable
 import numpy as np
 
 from . import kernels as K
-from .curve import peak
+from curves import peak
 from .specimen import Specimen
 
 CHUNK = 2000

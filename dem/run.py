@@ -26,7 +26,7 @@ from atomicfiles import write_csv, write_json, write_toml
 
 from . import kernels as K
 from .compression import CURVE_COLUMNS, Loading, compress, load_loading, save_loading, start_loading
-from .curve import peak, tangent_modulus
+from curves import peak, tangent_modulus
 from .genesis import GenesisReport, make_specimen
 from .params import BOND_UNIT_READING, DemConfig
 from .regions import damage_distribution

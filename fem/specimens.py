@@ -17,7 +17,7 @@ condition (``fem.platens``: fixed, top-/both-frictionless, Coulomb friction
 mu by ADMM) and reports the platen force, the apparent modulus
 (force / area) / (travel / height) and the platen stress at which the
 Mohr-Coulomb/Rankine failure index (``fem.failure``) first reaches 1 off the
-singular contact-face edges (as ``compare.reconcile`` does for the cube), over
+singular contact-face edges (as ``compare.studies.reconcile`` does for the cube), over
 the whole specimen and on its mid-height section.
 """
 

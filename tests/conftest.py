@@ -35,9 +35,9 @@ def small_dem_run(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def damage_variants(tmp_path_factory):
-    """The three damage variants of compare.damage_compare on small meshes (paper 4^3; the brittle ones on 12^3,
+    """The three damage variants of compare.studies.damage_variants on small meshes (paper 4^3; the brittle ones on 12^3,
     the coarsest mesh whose crack band softens without snap-back), pictures included."""
-    from compare.damage_compare import run_variants
+    from compare.studies.damage_variants import run_variants
 
     folder = tmp_path_factory.mktemp("damage") / "fem-damage"
     summaries = run_variants(folder, progress=lambda _: None, cells={"paper": 4})

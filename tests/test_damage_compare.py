@@ -3,7 +3,7 @@
 
 import json
 
-from compare.damage_compare import compare_damage
+from compare.studies.damage_variants import compare_damage
 
 
 def test_brittle_pressure_insensitive_damage_flattens_the_platen_layers_and_confinement_prevents_it(damage_variants):

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from compare import effects as fx
-from compare.features import Curve, features, misfit, phase_shares, resample, residuals
+from compare.gap import effects as fx
+from compare.gap.features import Curve, features, misfit, phase_shares, resample, residuals
 
 H, A = 0.05, 0.0025
 E = 3.0e9
@@ -134,7 +134,7 @@ def test_features_do_not_depend_on_sampling_rate(n, seed):
     AT_PEAK of the peak: 30 MPa x 0.01 x e x (1 - (1 + x) e^-x), x e^(1 - x) = AT_PEAK)."""
     from scipy.optimize import brentq
 
-    from compare.features import AT_PEAK
+    from compare.gap.features import AT_PEAK
 
     x = brentq(lambda x: x * math.exp(1 - x) - AT_PEAK, 0.1, 1.0)
     energy = 30e6 * 0.01 * math.e * (1 - (1 + x) * math.exp(-x))

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from compare.diagnose import diagnose, select
-from compare.lab_checks import PAPER_CUBE, diagnose_paper
+from compare.gap.diagnose import diagnose, select
+from compare.gap.validate.lab_checks import PAPER_CUBE, diagnose_paper
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "bam-7188"
 pytestmark = pytest.mark.skipif(not DATA.exists(), reason=f"lab data not found at {DATA}")

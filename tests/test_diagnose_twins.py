@@ -1,12 +1,12 @@
 """Synthetic twins diagnosed blind: no effect gives no effect; compliance is not seating and the reverse;
-a small validation on the FEM twins (the 20-per-effect run is ``compare.twins.validate``, a command)."""
+a small validation on the FEM twins (the 20-per-effect run is ``compare.gap.validate.twins.validate``, a command)."""
 
 import numpy as np
 import pytest
 
-from compare import effects as fx
-from compare import twins
-from compare.diagnose import THRESHOLD, analyse
+from compare.gap import effects as fx
+from compare.gap.validate import twins
+from compare.gap.diagnose import THRESHOLD, analyse
 
 
 def diagnose_twin(kind: str, i: int = 1, seed: int = 0, maker=None):
@@ -69,9 +69,9 @@ def test_noise_and_resampling_keep_the_curve():
 
 from dataclasses import replace as _replace  # noqa: E402
 
-from compare.basemodels import CurveBase, ElasticBase  # noqa: E402
-from compare.diagnose import Candidate, Case, Fit, _E_specimen_error, at_bound  # noqa: E402
-from compare.features import Curve  # noqa: E402
+from compare.gap.basemodels import CurveBase, ElasticBase  # noqa: E402
+from compare.gap.diagnose import Candidate, Case, Fit, _E_specimen_error, at_bound  # noqa: E402
+from compare.gap.features import Curve  # noqa: E402
 
 H, A, E = 0.05, 0.0025, 3.0e9
 
@@ -141,7 +141,7 @@ def test_E_specimen_error_is_the_closed_form_derivative(C):
     case, sd = _compliance_case(), 1e-9
     fit = Fit(Candidate((fx.COMPLIANCE,)), {"compliance": {p.name: C}}, 0.0, 1, {}, {},
               sigma={"compliance": {p.name: sd}}, cov=np.array([[sd * sd]]))
-    from compare.diagnose import corrected
+    from compare.gap.diagnose import corrected
 
     E_spec = corrected(case, fit.candidate, fit.values)["E_specimen_Pa"]
     se, why = _E_specimen_error(case, fit, E_spec)
@@ -190,7 +190,7 @@ def test_overdispersion_counts_the_nuisance_parameters():
 
 
 def test_dem_twins_on_the_paper_specimen_run_only_that_specimen(tmp_path, monkeypatch):
-    from compare.sweeps import base_config
+    from compare.studies.sweeps import base_config
 
     paper, quick = base_config("paper"), base_config("quick")
     assert paper.width_m != quick.width_m

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from compare.dimension import compare_dimensions, fem_cells
+from compare.studies.dimension import compare_dimensions, fem_cells
 
 
 def test_frictionless_plane_model_gives_a_uniform_normalised_field():

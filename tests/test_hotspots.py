@@ -4,7 +4,7 @@ import json
 
 import numpy as np
 
-from compare.hotspots import HOT_SHARE, compare_hotspots, plane_failure_index
+from compare.studies.hotspots import HOT_SHARE, compare_hotspots, plane_failure_index
 
 
 def test_fixed_platen_index_is_hottest_at_the_platen_corners_and_symmetric():

@@ -12,10 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from compare.lab_processing import (
-    attach_lab_summaries, last_cycle, process, read_all, run_lab, secant_modulus, toe_corrected_strain, toe_length,
-)
-from compare.lab_readers import (
+from compare.lab.processing import attach_lab_summaries, process, read_all, run_lab, toe_corrected_strain
+from curves import last_cycle, secant_modulus, toe_length
+from compare.lab.readers import (
     LabFileError, LabRecord, read_emod_csv, read_lab_xml, read_mts_dat, read_plain_csv, read_record,
 )
 

@@ -10,10 +10,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from compare import effects as fx
-from compare import lab_checks, plastic_ratio
-from compare.diagnose import record_keys
-from compare.lab_checks import (
+from compare.gap import effects as fx
+from compare.gap.validate import lab_checks
+from compare.studies import plastic_ratio
+from compare.gap.diagnose import record_keys
+from compare.gap.validate.lab_checks import (
     PAPER_CUBE,
     capacity,
     concrete_like,

@@ -8,7 +8,7 @@ from PIL import Image
 
 import plotting.offscreen as offscreen
 from compare.cli import announce_pictures, main
-from compare.report import build_report
+from reports.main import build_report
 
 CRASH = "import os, signal; os.kill(os.getpid(), signal.SIGSEGV)"
 

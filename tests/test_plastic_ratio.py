@@ -1,8 +1,8 @@
-"""mu fitted on perfectly plastic cube / cylinder limit loads and checked on held-out mixes (compare.plastic_ratio)."""
+"""mu fitted on perfectly plastic cube / cylinder limit loads and checked on held-out mixes (compare.studies.plastic_ratio)."""
 
 import pytest
 
-from compare import plastic_ratio as pr
+from compare.studies import plastic_ratio as pr
 
 SIZES = {"cube_side_m": 0.15, "cylinder_diameter_m": 0.1, "cylinder_height_m": 0.3}
 F_C = 50e6

@@ -5,7 +5,7 @@ import json
 import pytest
 
 from compare.cli import main
-from compare.reconcile import PAPER_LAB, reconcile
+from compare.studies.reconcile import PAPER_LAB, reconcile
 
 
 def test_reconciliation_table_of_small_runs(small_dem_run, tmp_path):

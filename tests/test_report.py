@@ -12,12 +12,12 @@ from browser import load_page
 from PIL import Image
 
 from compare.cli import main
-from compare.damage_compare import compare_damage
-from compare.dimension import compare_dimensions
-from compare.hotspots import compare_hotspots
+from compare.studies.damage_variants import compare_damage
+from compare.studies.dimension import compare_dimensions
+from compare.studies.hotspots import compare_hotspots
 from compare.paper import PAPER_NUMBERS, comparison_rows
-from compare.reconcile import reconcile
-from compare.report import build_report
+from compare.studies.reconcile import reconcile
+from reports.main import build_report
 from dem.params import DemConfig
 from dem.run import run_test
 

@@ -5,12 +5,12 @@ import json
 
 import pytest
 
-from compare.calibration import calibrate
+from compare.studies.calibration import calibrate
 from compare.cli import main
 from compare.runs import Backend
-from compare.sweeps import build_sweep, run_sweep
+from compare.studies.sweeps import build_sweep, run_sweep
 from dem.run import measure_test
-from compare.sweeps import base_config, stiffness
+from compare.studies.sweeps import base_config, stiffness
 
 QUIET = lambda _: None  # noqa: E731
 

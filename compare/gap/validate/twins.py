@@ -59,11 +59,11 @@ import numpy as np
 
 from atomicfiles import atomic_path, write_json, write_text
 
-from . import effects as fx
-from .basemodels import CurveBase, ElasticBase
-from .diagnose import Case, analyse, public
-from .features import Curve, features, misfit
-from .paper import paper_value
+from compare.gap import effects as fx
+from compare.gap.basemodels import CurveBase, ElasticBase
+from compare.gap.diagnose import Case, analyse, public
+from compare.gap.features import Curve, features, misfit
+from compare.paper import paper_value
 
 NOISE = 0.002
 """Measurement noise (1): standard deviation of stress / peak and of strain / strain at peak per point."""
@@ -124,15 +124,15 @@ FEM_CUBE = {"E_Pa": paper_value("lab_E"), "ucs_Pa": paper_value("lab_strength"),
 
 
 DEM_SIZES = ("quick", "paper")
-"""Specimens the DEM twins can be made on (``compare.sweeps.base_config``): quick (3 cm, about 670 disks, the
+"""Specimens the DEM twins can be made on (``compare.studies.sweeps.base_config``): quick (3 cm, about 670 disks, the
 default) or the paper's (5 cm, about 2900 disks; about 40 s a run to 5 % of the peak on this machine)."""
 
 
 def dem_base_config(kind: str | None = None, size: str = "quick"):
-    """The DEM specimen ``size`` of ``compare.sweeps`` (quick: 3 cm square, about 670 disks), seed 1, as the
-    diagnosis runs it (``compare.effects.diagnosis_config``); for the platen-friction twins with frictionless
+    """The DEM specimen ``size`` of ``compare.studies.sweeps`` (quick: 3 cm square, about 670 disks), seed 1, as the
+    diagnosis runs it (``compare.gap.effects.diagnosis_config``); for the platen-friction twins with frictionless
     platens (the model that leaves the friction out), for the others with the paper's bonded platens."""
-    from .sweeps import base_config
+    from compare.studies.sweeps import base_config
 
     if size not in DEM_SIZES:
         raise ValueError(f"dem_size = {size!r} is not one of {', '.join(DEM_SIZES)}")
@@ -175,7 +175,7 @@ class TwinMaker:
         config = dem_base_config(kind, self.dem_size)
         own = kind != "dem_packing"
         if (config.platen, own) not in self._dem:
-            from .runs import Backend
+            from compare.runs import Backend
 
             run = fx.dem_runs([config], self.folder, self.backend or Backend("serial"), self.progress)[0]
             self._dem[config.platen, own] = CurveBase(
@@ -184,7 +184,7 @@ class TwinMaker:
         return self._dem[config.platen, own]
 
     def dem_rerun(self, kind: str | None, overrides: dict) -> Curve:
-        from .runs import Backend
+        from compare.runs import Backend
 
         config = dem_base_config(kind, self.dem_size).model_copy(update=overrides)
         return fx.run_curve(fx.dem_runs([config], self.folder, self.backend or Backend("serial"),
@@ -240,7 +240,7 @@ class TwinMaker:
 
     def prefetch(self, kinds: list[str], draws: dict) -> None:
         """Run every DEM run the twins need at once (so that a dask backend runs them in parallel)."""
-        from .runs import Backend
+        from compare.runs import Backend
 
         configs, bases = [], set()
         for kind in kinds:
@@ -298,11 +298,11 @@ def series_cases(kind: str, i: int, u: np.ndarray, rng: np.random.Generator) -> 
     (``RANGES``), and the true values {effect: {param: value}} and specimen moduli {key: E (Pa)}.
 
     Each record is the linear-elastic FEM of its specimen with its own modulus, the series' strength and the
-    effect, plus noise and resampling (``noisy``); it is modelled as a real record is (``compare.diagnose.
+    effect, plus noise and resampling (``noisy``); it is modelled as a real record is (``compare.gap.diagnose.
     lab_cases``): by the frictionless FEM of its geometry with the modulus and the strength fitted, or for the
     first specimen of a seating or compliance series by its own strain as its extensometers measure it (with
     noise)."""
-    from .diagnose import _lab_modulus, _usable
+    from compare.gap.diagnose import _lab_modulus, _usable
 
     ucs = _between(rng.uniform(), *SERIES_UCS_PA)
     moduli = {f"{kind}-{i}-{j}": _between(rng.uniform(), *SERIES_E_PA) for j in range(len(SERIES_SHAPES[kind]))}

@@ -1,6 +1,6 @@
 """The simulation side of a diagnosis: what a model predicts for one lab record, with effects switched on.
 
-- ``ElasticBase``: the linear-elastic FEM specimen (``compare.effects.FemSpec``)
+- ``ElasticBase``: the linear-elastic FEM specimen (``compare.gap.effects.FemSpec``)
   of modulus E and material strength (uniaxial compressive strength) UCS.
   It replays the lab record's stress history (cycles included) as strain =
   stress / E_app, E_app = E x the FEM's apparent-modulus ratio, and fails
@@ -9,7 +9,7 @@
   E and UCS are the specimen's own (fitted with the effects, ``None``) or a
   simulation's (a FEM result folder).
 - ``CurveBase``: a fixed curve: a DEM run (re-simulated for its effects from
-  its configuration, ``compare.effects.dem_runs``), a bare curve CSV, or the
+  its configuration, ``compare.gap.effects.dem_runs``), a bare curve CSV, or the
   specimen's own strain measured by its extensometers (``measured``).
 
 ``load_sim`` reads a FEM or DEM result folder (``config.toml`` +
@@ -28,8 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import effects as fx
-from .features import Curve
+from compare.gap import effects as fx
+from compare.gap.features import Curve
 
 RAMP_POINTS = 200
 
@@ -109,14 +109,14 @@ class CurveBase:
 
     def scatter(self) -> dict | None:
         """The DEM's scatter per feature (computed once): the roughness of all its response tables
-        (``compare.effects.table_scatter``) and, unless ``own_packing``, the difference between two packings of
-        the specimen (``compare.effects.packing_scatter``; a lab record is never the model's own packing), added
+        (``compare.gap.effects.table_scatter``) and, unless ``own_packing``, the difference between two packings of
+        the specimen (``compare.gap.effects.packing_scatter``; a lab record is never the model's own packing), added
         in quadrature (the packing difference already holds some of the steps, so they count partly twice: on the
         safe side); None for a fixed curve, whose repeatability is not known."""
         if self.kind != "dem" or self.config is None:
             return None
         if self._scatter is None:
-            from .runs import Backend
+            from compare.runs import Backend
 
             rough = fx.table_scatter([self.table(fx.EFFECTS[name]) for name in fx.DEM_GRIDS])
             packing = {} if self.own_packing else fx.packing_scatter(
@@ -131,7 +131,7 @@ class CurveBase:
         steps of its response tables (every record meets the same model curve) and the model packing's own
         departure from the material's mean, packing difference / sqrt(2) (a record's difference from the model
         is its own departure minus the model's, each of that spread), in quadrature. Records compared with one
-        packing are correlated through it (``compare.diagnose.residual_maps``)."""
+        packing are correlated through it (``compare.gap.diagnose.residual_maps``)."""
         self.scatter()
         return self._shared
 
@@ -145,8 +145,8 @@ class CurveBase:
 
     def reruns(self, effect: fx.Effect, values, progress=None) -> list[Curve]:
         """The DEM re-run with ``effect`` at each of ``values`` (cached in ``table_folder``), as the diagnosis
-        runs it (``compare.effects.diagnosis_config``)."""
-        from .runs import Backend
+        runs it (``compare.gap.effects.diagnosis_config``)."""
+        from compare.runs import Backend
 
         configs = [fx.diagnosis_config(self.config).model_copy(update=effect.dem_overrides(v)) for v in values]
         runs = fx.dem_runs(configs, self.table_folder, self.backend or Backend("serial"),
@@ -155,7 +155,7 @@ class CurveBase:
 
     def resimulate(self, effect: fx.Effect, value: float) -> None:
         """Add the DEM run at ``value`` to the response table of ``effect``: there the table gives that run
-        (resampled on its shape grid, ``compare.effects.SHAPE_POINTS``), not an interpolation between its
+        (resampled on its shape grid, ``compare.gap.effects.SHAPE_POINTS``), not an interpolation between its
         neighbours (a small specimen's response moves in steps between them).
         The scatter stays that of the table's grid (``scatter``, fixed before the table grows)."""
         self.scatter()

@@ -31,8 +31,8 @@ from fem.failure import failure_index, principal_stresses  # noqa: E402
 from fem.params import FailureCriterion  # noqa: E402
 from fem.plane import solve_plane  # noqa: E402
 
-from .dimension import PLATEN_OF_DEM  # noqa: E402
-from .paper import paper_value  # noqa: E402
+from compare.studies.dimension import PLATEN_OF_DEM  # noqa: E402
+from compare.paper import paper_value  # noqa: E402
 
 HOT_SHARE = 0.10
 """The hot spots: the nodes whose failure index is in the top 10 %."""

@@ -4,7 +4,7 @@
   runs are cycles to about a third of the strength, not strength tests.
 - Etan50 (ISRM suggested method for uniaxial compression): the slope of a
   least-squares line through the points of the first rising branch whose load
-  lies within 50 +- 10 % of the peak (the band of ``dem.curve.tangent_modulus``),
+  lies within 50 +- 10 % of the peak (the band of ``curves.tangent_modulus``),
   from crosshead strain (displacement / height) and, where present, from the
   mean of the extensometers (shortening / gauge length). In an E-modulus run
   the peak is the upper cycle load, so its Etan50 is taken on the first loading.
@@ -41,14 +41,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from atomicfiles import atomic_path, write_csv, write_json  # noqa: E402
-from dem.curve import BAND, rising_end, tangent_line, tangent_modulus  # noqa: E402
+from curves import BAND, HOLD_BAND, failed, last_cycle, loading_start, secant_modulus, tangent_line, tangent_modulus  # noqa: E402
 
-from .lab_readers import LabFileError, LabRecord, read_lab_xml, read_record, specimen_id  # noqa: E402
+from compare.lab.readers import LabFileError, LabRecord, read_lab_xml, read_record, specimen_id  # noqa: E402
 
-HOLD_BAND = 0.01
-"""A load hold: samples within this fraction of the load range of the hold level."""
-FAILURE_DROP = 0.2
-"""A strength test failed if its load falls below this fraction of the peak after it."""
 DENSITY_KG_M3 = (1800.0, 2800.0)
 """Plausible density of normal concrete; outside it the header's geometry or mass is wrong."""
 JUMP = 0.1
@@ -88,67 +84,14 @@ class SpecimenResult:
 # ---------------------------------------------------------------- curve measures
 
 
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    """Start and end (exclusive) of each run of True."""
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(int), [0]])))
-    return list(zip(edges[::2], edges[1::2]))
-
-
 def etan50(strain: np.ndarray, stress_Pa: np.ndarray) -> float:
-    """Tangent modulus at 50 % of the peak stress (Pa), the same measure as the DEM's (dem.curve)."""
+    """Tangent modulus at 50 % of the peak stress (Pa), the same measure as the DEM's (``curves``)."""
     return tangent_modulus(strain, stress_Pa)
-
-
-def toe_length(displacement_m: np.ndarray, force_N: np.ndarray) -> float:
-    """Seating (toe) length (m): where the tangent at 50 % of the peak meets zero load."""
-    slope, intercept = tangent_line(displacement_m, force_N)
-    return -intercept / slope
 
 
 def toe_corrected_strain(displacement_m: np.ndarray, toe_m: float, height_m: float) -> np.ndarray:
     """Strain from crosshead displacement with the seating removed: (d - toe) / h."""
     return (displacement_m - toe_m) / height_m
-
-
-def loading_start(force_N: np.ndarray) -> int:
-    """The last sample at the bottom of the first rising branch (2 % of its range), after any settling rows."""
-    n = rising_end(force_N)
-    low = force_N[:n].min()
-    return int(np.flatnonzero(force_N[:n] <= low + 0.02 * (force_N.max() - low))[-1])
-
-
-def failed(force_N: np.ndarray) -> bool:
-    """Whether the load falls below FAILURE_DROP of the peak after the peak."""
-    k = int(np.argmax(force_N))
-    return bool((force_N[k:] < FAILURE_DROP * force_N[k]).any())
-
-
-def last_cycle(force_N: np.ndarray, band: float = HOLD_BAND) -> tuple[slice, slice] | None:
-    """(lower hold, upper hold) of the last loading cycle, or None for a record with fewer than two upper holds."""
-    lo, hi = force_N.min(), force_N.max()
-    span = hi - lo
-    upper = []
-    for run in _runs(force_N >= hi - band * span):
-        if upper and force_N[upper[-1][1]:run[0]].min() > lo + 0.5 * span:
-            upper[-1] = (upper[-1][0], run[1])  # a dip within one hold, not an unloading
-        else:
-            upper.append(run)
-    if len(upper) < 2:
-        return None
-    a, (b0, b1) = upper[-2][1], upper[-1]
-    m = a + int(np.argmin(force_N[a:b0]))
-    lower = next(r for r in _runs(force_N[a:b0] <= force_N[m] + band * span) if r[0] <= m - a < r[1])
-    if min(lower[1] - lower[0], b1 - b0) < 3:
-        return None
-    return slice(a + lower[0], a + lower[1]), slice(b0, b1)
-
-
-def secant_modulus(force_N, shortening_m, length_m: float, area_m2: float, cycle: tuple[slice, slice]) -> float:
-    """EN 12390-13 stabilised secant modulus (Pa) between the holds of ``cycle``: delta stress / delta strain."""
-    low, up = cycle
-    stress = (force_N[up].mean() - force_N[low].mean()) / area_m2
-    strain = (shortening_m[up].mean() - shortening_m[low].mean()) / length_m
-    return float(stress / strain)
 
 
 # ---------------------------------------------------------------- specimen checks

@@ -7,12 +7,12 @@ a test past its peak, or the load cycles of an E-modulus test.
 Features (``FEATURES``), each measured the same way on the simulation and on
 the lab record:
 
-- ``toe_strain`` (1): where the tangent at 50 % of the peak (``dem.curve``,
+- ``toe_strain`` (1): where the tangent at 50 % of the peak (``curves``,
   the ISRM tangent line) meets zero stress; the seating ("toe") over height;
-- ``E_tan50_Pa``: the ISRM tangent modulus at 50 % of the peak (``dem.curve``);
+- ``E_tan50_Pa``: the ISRM tangent modulus at 50 % of the peak (``curves``);
 - ``E_sec50_Pa``: the secant from the origin to 50 % of the peak;
 - ``E_cycle_Pa``: the EN 12390-13 stabilised secant of the last load cycle
-  (``compare.lab_processing.last_cycle``; E-modulus tests only);
+  (``curves.last_cycle``; E-modulus tests only);
 - ``peak_stress_Pa``, ``strain_at_peak`` (1);
 - ``energy_to_peak_J_m3``: the area under the curve up to the peak;
 - ``post_peak_slope_Pa``: the secant from the peak to the first post-peak
@@ -58,9 +58,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from dem.curve import rising_end, tangent_line, tangent_modulus
-
-from .lab_processing import failed, last_cycle, loading_start, secant_modulus
+from curves import failed, first_crossing, last_cycle, loading_start, rising_end, secant_modulus, tangent_line, tangent_modulus
 
 AT_PEAK = 0.98
 """The strain at peak is where the rising branch first reaches this fraction of the peak."""
@@ -166,20 +164,6 @@ def canonical(strain: np.ndarray, stress: np.ndarray, points: int = CANONICAL_PO
     return np.interp(t, s, x), np.interp(t, s, y)
 
 
-def _first_crossing(x: np.ndarray, y: np.ndarray, level: float, start: int = 0, falling: bool = False) -> float | None:
-    """x where y first crosses ``level`` after index ``start`` (rising or falling), linearly interpolated."""
-    yy = y[start:]
-    hit = np.flatnonzero(yy <= level) if falling else np.flatnonzero(yy >= level)
-    if not len(hit):
-        return None
-    j = start + int(hit[0])
-    if j == start:
-        return float(x[j])
-    y0, y1 = y[j - 1], y[j]
-    w = (level - y0) / (y1 - y0) if y1 != y0 else 1.0
-    return float(x[j - 1] + w * (x[j] - x[j - 1]))
-
-
 def features(curve: Curve) -> dict[str, float | None]:
     """Every feature of ``curve`` (SI, see the module docstring); None where the curve does not have it."""
     e, s = curve.strain - curve.strain[0], curve.stress_Pa
@@ -197,14 +181,14 @@ def features(curve: Curve) -> dict[str, float | None]:
     except ValueError:
         pass
     if not loaded:
-        e50 = _first_crossing(ce, cs, 0.5 * top)
+        e50 = first_crossing(ce, cs, 0.5 * top)
         if e50 and e50 > 0:
             out["E_sec50_Pa"] = 0.5 * top / e50
     cycle = last_cycle(s) if not curve.failed else None
     if cycle is not None:
         out["E_cycle_Pa"] = secant_modulus(s, e, 1.0, 1.0, cycle)
     j = rising_end(s) - 1
-    ep = _first_crossing(e[: j + 1], s[: j + 1], AT_PEAK * top) if j > 0 else float(e[j])
+    ep = first_crossing(e[: j + 1], s[: j + 1], AT_PEAK * top) if j > 0 else float(e[j])
     out["strain_at_peak"] = ep
     if curve.failed:
         out["peak_stress_Pa"] = top
@@ -213,7 +197,7 @@ def features(curve: Curve) -> dict[str, float | None]:
         out["energy_to_peak_J_m3"] = float(np.trapezoid(np.append(s[: j + 1][upto], AT_PEAK * top),
                                                         np.append(e[: j + 1][upto], ep)))
     if curve.failed and curve.post_peak:
-        e80 = _first_crossing(e, s, POST_PEAK_LEVEL * top, start=k, falling=True)
+        e80 = first_crossing(e, s, POST_PEAK_LEVEL * top, start=k, falling=True)
         if e80 is not None:
             out["post_peak_slope_Pa"] = -(1 - POST_PEAK_LEVEL) * top / max(e80 - ep, 1e-12 * max(ep, 1e-12))
         target = RESIDUAL_AT * ep
@@ -252,7 +236,7 @@ def residuals(sim: dict, lab: dict, use: tuple[str, ...] | None = None,
     """Normalised residuals (sim - lab) / (s x reference) of the features both sides have (1).
 
     s is the feature's declared resolution, or where the model's own scatter ``scatter`` {feature: spread /
-    reference} is known (a DEM run: ``compare.basemodels.CurveBase.scatter``), the two added in quadrature: a
+    reference} is known (a DEM run: ``compare.gap.basemodels.CurveBase.scatter``), the two added in quadrature: a
     model that is one realisation of a chaotic process cannot be compared more finely than it repeats itself."""
     out = {}
     scatter = scatter or {}
@@ -294,7 +278,7 @@ def resample(curve: Curve, factor: float) -> Curve:
 
 
 def record_curve(record, channel: str = "crosshead") -> Curve:
-    """The curve of a lab record (``compare.lab_readers.LabRecord``) from the start of its loading.
+    """The curve of a lab record (``compare.lab.readers.LabRecord``) from the start of its loading.
 
     ``channel``: ``crosshead`` (displacement / specimen height) or
     ``extensometers`` (their mean / gauge length). A strength test's softening

@@ -30,7 +30,7 @@ from atomicfiles import write_text
 from dem.version import MODEL_VERSION
 from fem.params import PAPER_CONDITIONS
 
-from .paper import comparison_rows, format_value, write_comparison_csv
+from compare.paper import comparison_rows, format_value, write_comparison_csv
 
 FEM_CONDITIONS = ("fixed", "top-frictionless", "both-frictionless")
 FEM_FIELDS = {
@@ -470,14 +470,14 @@ def _lab_checks(folder: Path) -> str:
 
 
 def _plastic_ratio(folder: Path, plastic: dict | None) -> str:
-    """mu fitted again on the limit loads of a perfectly plastic concrete (compare.plastic_ratio)."""
+    """mu fitted again on the limit loads of a perfectly plastic concrete (compare.studies.plastic_ratio)."""
     if not plastic:
         return ""
     rows = [[_e(m), f"{v['platen_mu']:.3f}" if v["platen_mu"] is not None else "-", f"{v['measured_ratio']:.3f}",
              f"{v['predicted_ratio']:.3f}" if v["predicted_ratio"] is not None else "-",
              f"{v['error_pct']:+.1f} %" if v["error_pct"] is not None else "-"]
             for m, v in plastic["leave_one_mix_out"].items()]
-    return (f"<p>mu fitted again, on real limit loads (compare.plastic_ratio). {_e(plastic['summary'])}</p>"
+    return (f"<p>mu fitted again, on real limit loads (compare.studies.plastic_ratio). {_e(plastic['summary'])}</p>"
             + (_table(["held-out mix", "mu fitted on the others", "measured ratio", "predicted", "error"], rows,
                       {1, 2, 3, 4}) if rows else "<p>One mix only: no mix to hold out.</p>")
             + "".join(f"<p class='meta'>{_e(m)} held out: {_e(v['note'])}</p>"

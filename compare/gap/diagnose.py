@@ -1,9 +1,9 @@
 """Diagnose the sim-to-real gap: where a simulation and lab records disagree, which effect causes it, how far
 the gap shrinks once that effect is added, on the records fitted and on records held out.
 
-1. Where: the features of ``compare.features`` on both sides, each difference
+1. Where: the features of ``compare.gap.features`` on both sides, each difference
    and the share of the misfit per phase of the curve.
-2. Which effect: every applicable effect of ``compare.effects`` (and pairs of
+2. Which effect: every applicable effect of ``compare.gap.effects`` (and pairs of
    them when no single one removes ``MOST`` of the misfit) is added to the
    model, its parameters fitted by bounded least squares on the normalised
    feature residuals of the training records (``scipy.optimize.least_squares``,
@@ -41,7 +41,7 @@ the gap shrinks once that effect is added, on the records fitted and on records 
    strength are refitted on it, as they would be for any new specimen).
 
 Without a simulation the model of each record is the linear-elastic FEM of
-its own specimen with frictionless platens (``compare.basemodels.ElasticBase``)
+its own specimen with frictionless platens (``compare.gap.basemodels.ElasticBase``)
 whose modulus (per specimen) and strength (per material: mix and age) are
 unknown and fitted beside the effects; a training record with extensometers
 is modelled by its own measured strain instead, which is what lets machine
@@ -68,9 +68,9 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.sparse import lil_matrix
 
-from . import effects as fx
-from .basemodels import CurveBase, ElasticBase, Sim, load_sim
-from .features import (
+from compare.gap import effects as fx
+from compare.gap.basemodels import CurveBase, ElasticBase, Sim, load_sim
+from compare.gap.features import (
     BY_NAME,
     NAMES,
     PHASES,
@@ -97,7 +97,7 @@ NU_DEFAULT = 0.2
 """Poisson's ratio of the FEM specimens (the records do not give it)."""
 EXCLUDED_FLAGS = ("aborted", "duplicate", "geometry_missing", "cycles_not_found", "extensometer_unstable",
                   "header_inconsistent")
-"""Lab records with any of these flags (``compare.lab_processing``) are left out, with the reason."""
+"""Lab records with any of these flags (``compare.lab.processing``) are left out, with the reason."""
 SPARSE_FROM = 8
 """Fits with at least this many unknowns use a sparse finite-difference Jacobian."""
 ABSORBED = 0.01
@@ -994,7 +994,7 @@ def _where(cases: list[Case], base: Fit) -> dict:
     return {"misfit": base.chi2, "per_feature_misfit": total, "phase_shares": phase_shares(merged),
             "phases": list(PHASES), "records": per_record,
             "note": "records' residuals each against the model alone; the misfit and its per-feature sums are "
-                    "whitened where records share one DEM packing (compare.diagnose.residual_maps)"}
+                    "whitened where records share one DEM packing (compare.gap.diagnose.residual_maps)"}
 
 
 # ---------------------------------------------------------------------------------------------- lab records
@@ -1042,7 +1042,7 @@ def lab_cases(records: list, sim: Sim | None, train: list[str] | None, nu: float
     geometry with its own modulus and its material's strength fitted.
     ``extensometers`` False hides them on every record.
     """
-    from .lab_processing import process
+    from compare.lab.processing import process
 
     keys = record_keys([r.source for r in records])
     results = process(records)
@@ -1106,7 +1106,7 @@ def lab_cases(records: list, sim: Sim | None, train: list[str] | None, nu: float
 
 def read_lab(paths: list[Path]) -> tuple[list, list[dict]]:
     """Records (with their lab XML attached) of the files and folders given, and the unreadable files."""
-    from .lab_processing import attach_lab_summaries, fill_missing, read_all
+    from compare.lab.processing import attach_lab_summaries, fill_missing, read_all
 
     records, summaries, bad = read_all([Path(p) for p in paths])
     records, _ = attach_lab_summaries(records, summaries)
@@ -1274,7 +1274,7 @@ def complete(result: dict, cases: list[Case], sim_info: dict, skipped: list[dict
                                    "description": f.description} for f in BY_NAME.values()}
     result["run_time_s"] = time.perf_counter() - start
     if out is not None:
-        from .diagnose_report import write_outputs
+        from compare.gap.diagnose_report import write_outputs
 
         write_outputs(result, cases, Path(out))
     return public(result)
@@ -1282,6 +1282,6 @@ def complete(result: dict, cases: list[Case], sim_info: dict, skipped: list[dict
 
 def public(result: dict) -> dict:
     """The JSON-ready part of a result (without the fit objects)."""
-    from .lab_processing import _json_safe
+    from compare.lab.processing import _json_safe
 
     return _json_safe({k: v for k, v in result.items() if not k.startswith("_")})

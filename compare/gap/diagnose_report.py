@@ -16,8 +16,8 @@ import numpy as np
 
 from atomicfiles import atomic_path, write_json, write_text
 
-from .diagnose import Candidate, predict, public
-from .features import PHASES, phase_shares
+from compare.gap.diagnose import Candidate, predict, public
+from compare.gap.features import PHASES, phase_shares
 
 MAX_PANELS = 12
 

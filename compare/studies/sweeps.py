@@ -29,8 +29,8 @@ import numpy as np  # noqa: E402
 from atomicfiles import atomic_path, write_csv, write_json  # noqa: E402
 from dem.params import DemConfig  # noqa: E402
 
-from .paper import paper_value  # noqa: E402
-from .runs import MODEL_VERSION, Backend, ResultCache, execute, run_key  # noqa: E402
+from compare.paper import paper_value  # noqa: E402
+from compare.runs import MODEL_VERSION, Backend, ResultCache, execute, run_key  # noqa: E402
 
 QUICK = {"width_m": 0.03, "height_m": 0.03, "r_min_m": 0.45e-3}
 """Quick specimen: 3 cm square, about 670 disks, a few seconds per run (the paper's is 5 cm)."""

@@ -39,7 +39,7 @@ stress at which the volume-averaged Mohr-Coulomb/Rankine index
 (``fem.failure``) reaches 1, over the material's uniaxial strength: a crude
 global capacity in which the confined platen zones carry more, so that end
 restraint raises it. The local onset off the singular edges
-(``Response.onset_ratio``, as ``compare.reconcile``) falls with friction
+(``Response.onset_ratio``, as ``compare.studies.reconcile``) falls with friction
 instead (stress concentrations at the platen edges) and is reported beside it.
 """
 
@@ -54,7 +54,7 @@ from pathlib import Path
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
-from .features import BY_NAME, Curve, features, residuals
+from compare.gap.features import BY_NAME, Curve, features, residuals
 
 # ---------------------------------------------------------------------------------------------- parameters
 
@@ -445,8 +445,8 @@ DEM_GRIDS = {
 DIAGNOSIS_STOP_FRACTION = 0.05
 """The DEM runs of a diagnosis (response tables and twins) go on until the stress falls below this fraction of the
 peak (``DemConfig.stop_fraction``), as a lab record's curve ends where its load has fallen to 5 % of the peak
-(``compare.features.record_curve``): a run stopped at half the peak often ends before the residual strength's
-strain (``compare.features.RESIDUAL_AT`` x the strain at peak)."""
+(``compare.gap.features.record_curve``): a run stopped at half the peak often ends before the residual strength's
+strain (``compare.gap.features.RESIDUAL_AT`` x the strain at peak)."""
 SHAPE_POINTS = 1000
 """Points of the normalised curve shape interpolated between the runs of a DEM table."""
 
@@ -479,7 +479,7 @@ def diagnosis_config(config):
 def dem_runs(configs: list, folder: Path, backend, progress: Callable[[str], None] = print) -> list[dict]:
     """``dem_curve`` of each configuration, cached in ``folder`` by ``compare.runs.run_key`` (config and DEM
     version), computed on ``backend`` (``compare.runs.Backend``: serial or dask) by ``compare.runs.execute``."""
-    from .runs import ResultCache, execute
+    from compare.runs import ResultCache, execute
 
     results, _ = execute(configs, ResultCache(folder), backend, progress, task=dem_curve)
     return results
@@ -591,7 +591,7 @@ def packing_configs(config) -> list:
 def packing_scatter(config, folder: Path, backend, progress: Callable[[str], None] = print) -> dict[str, float]:
     """The difference (1, in units of each feature's reference) between two packings of the DEM specimen
     ``config``: the root mean square, over every pair of the specimen and ``PACKINGS`` re-packings of it (the same
-    material and size, other seeds), of their feature difference as the misfit measures it (``compare.features.
+    material and size, other seeds), of their feature difference as the misfit measures it (``compare.gap.features.
     residuals`` times the resolution): sqrt(2) times one packing's standard deviation, the spread of a record
     about the model if a lab specimen scatters like a packing. A lab record is never the model's own packing
     (cached runs in ``folder``)."""

@@ -19,7 +19,7 @@
   (the peak of the damage model, ``fem.damage``, on the records' cube and
   O-grid cylinder under fixed and frictionless platens, with the paper's
   strengths and with a Model Code 2010 concrete of the mixes' cylinder
-  strength, ``concrete_like``); and ``compare.plastic_ratio`` fits mu again on
+  strength, ``concrete_like``); and ``compare.studies.plastic_ratio`` fits mu again on
   real limit loads of a perfectly plastic (Drucker-Prager) concrete, the
   never-softening extreme, which can reach the measured ratios. The records are told apart
   by their own fields (kind, shape, mix, age), not by their file names.
@@ -45,9 +45,9 @@ import numpy as np
 from atomicfiles import atomic_path, write_json
 from fem.damage import DamageConfig
 
-from . import effects as fx
-from .basemodels import ElasticBase
-from .diagnose import (
+from compare.gap import effects as fx
+from compare.gap.basemodels import ElasticBase
+from compare.gap.diagnose import (
     EXCLUDED_FLAGS,
     NU_DEFAULT,
     Case,
@@ -58,12 +58,12 @@ from .diagnose import (
     read_lab,
     record_keys,
 )
-from .features import Curve
-from .lab_processing import lab_files, process
-from .paper import paper_value
-from .plastic_ratio import FRICTION_ANGLE_DEG as PLASTIC_FRICTION_ANGLE_DEG
-from .plastic_ratio import plastic_ratio_check
-from .plastic_ratio import plot as plastic_plot
+from compare.gap.features import Curve
+from compare.lab.processing import lab_files, process
+from compare.paper import paper_value
+from compare.studies.plastic_ratio import FRICTION_ANGLE_DEG as PLASTIC_FRICTION_ANGLE_DEG
+from compare.studies.plastic_ratio import plastic_ratio_check
+from compare.studies.plastic_ratio import plot as plastic_plot
 
 
 def _emod_runs(paths: list[Path]) -> tuple[list, list[Path]]:
@@ -156,7 +156,7 @@ SENSITIVITY_NU = (0.15, 0.2, 0.25)
 """Poisson's ratios of the sensitivity block."""
 MEASURE = ("strength = platen stress at which the volume mean of the linear-elastic Mohr-Coulomb/Rankine failure "
            "index (fem.failure, the paper's phi and strengths) reaches 1, over the material's uniaxial strength "
-           "(compare.effects, Response.capacity_ratio)")
+           "(compare.gap.effects, Response.capacity_ratio)")
 CAVEAT = ("the FEM strength is a heuristic (the volume mean of an elastic failure index), not a failure criterion: "
           "the local onset off the platen edges gives a cube / cylinder ratio of only 1.00-1.04 (local_onset_ratio). "
           "The fitted mu is conditional on that measure, on the FEM mesh, on the assumed nu and on the failure "
@@ -192,7 +192,7 @@ def strength_ratio_check(paths: list[Path], out: Path, progress: Callable[[str],
     ``sensitivity``: the ceiling of the ratio (fixed platens) and the ratio at the fitted mu on finer meshes and
     other Poisson's ratios (``SENSITIVITY_CELLS``, ``SENSITIVITY_NU``; about a minute and a half on 2 cores),
     the damage model's limit loads (``damage_ceiling``, about 10 min) and mu fitted on the plastic limit loads
-    (``compare.plastic_ratio``, about 4.6 min; the ratio at the fitted mu also with a tension cut-off at the Model
+    (``compare.studies.plastic_ratio``, about 4.6 min; the ratio at the fitted mu also with a tension cut-off at the Model
     Code f_ctm of ``concrete_like``);
     ``uncertainty`` False skips the bootstrap of the all-mixes fit."""
     start = time.perf_counter()
@@ -297,8 +297,8 @@ def _onset_ratio(result: dict) -> dict:
 
 
 def capacity(kind: str, aspect: float, nu: float, condition: str, mu: float | None, cells: int) -> float:
-    """``Response.capacity_ratio`` of compare.effects (the same measure, ``MEASURE``) on a mesh of ``cells``
-    elements across: compare.effects fixes its mesh (FEM_CELLS), so the sensitivity solves here."""
+    """``Response.capacity_ratio`` of compare.gap.effects (the same measure, ``MEASURE``) on a mesh of ``cells``
+    elements across: compare.gap.effects fixes its mesh (FEM_CELLS), so the sensitivity solves here."""
     from fem.failure import failure_index, principal_stresses
     from fem.params import FailureCriterion
     from fem.specimens import SpecimenShape, element_jacobians, solve_specimen
@@ -553,7 +553,7 @@ def diagnose_paper(out: Path, compliance_reference_m_N: float | None = None,
                             f"{1 / k_app:.4g} m/N",
         "compliance_for_typical_E_m_N": C_typical,
         "typical_E_Pa": TYPICAL_E_PA,
-        "kn_scaling": "the DEM's E is linear in kn (Fig. 12, compare.sweeps): kn for the specimen = calibrated kn "
+        "kn_scaling": "the DEM's E is linear in kn (Fig. 12, compare.studies.sweeps): kn for the specimen = calibrated kn "
                       f"x E_specimen / {E / 1e9:.4g} GPa",
     }
     if compliance_reference_m_N is not None:

@@ -34,8 +34,8 @@ from fem.params import PAPER_CONDITIONS, PLATEN_CONDITIONS, FemConfig
 from fem.plasticity import PlasticConfig
 from fem.platens import ContactNotConverged
 
-from .config_errors import describe
-from .paper import paper_value
+from compare.cli.errors import describe
+from compare.paper import paper_value
 
 EXIT_BAD_INPUT = 2
 EXIT_NOT_CONVERGED = 3
@@ -352,8 +352,8 @@ def build_parser() -> argparse.ArgumentParser:
         "diagnose",
         help="where simulation and lab disagree, which unmodelled effect causes it, how far the gap shrinks",
         description=(
-            "Diagnose the sim-to-real gap (compare.diagnose): the same curve features on both sides and the share "
-            "of the misfit per phase (where), every candidate effect of compare.effects fitted and ranked by BIC "
+            "Diagnose the sim-to-real gap (compare.gap.diagnose): the same curve features on both sides and the share "
+            "of the misfit per phase (where), every candidate effect of compare.gap.effects fitted and ranked by BIC "
             "(which), misfit before/after on the fitted and the held-out records (how far). Writes "
             "DIR/diagnosis.json and DIR/diagnosis.html. Without --sim the model is the linear-elastic FEM of each "
             "record's own specimen. --validate: blind synthetic twins (confusion matrix, parameter recovery); "
@@ -695,7 +695,7 @@ def backend_of(args: argparse.Namespace):
     """The run backend chosen on the command line (raises BadInput)."""
     import os
 
-    from .runs import Backend
+    from compare.runs import Backend
 
     if args.size not in ("quick", "paper"):
         raise BadInput(f"size (--size) = {args.size!r} is not allowed: one of quick, paper [unit: no unit]")
@@ -713,7 +713,7 @@ def backend_of(args: argparse.Namespace):
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from .sweeps import STUDIES, build_sweep, run_sweep
+    from compare.studies.sweeps import STUDIES, build_sweep, run_sweep
 
     if args.study not in STUDIES:
         raise BadInput(f"study = {args.study!r} is not allowed: one of {', '.join(STUDIES)} [unit: no unit]")
@@ -722,7 +722,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if args.study == "surface":
         if args.values:
             raise BadInput("--values is for the 1-D studies; the surface takes --friction-values and --bond-values")
-        from .sweeps import DEFAULT_SURFACE
+        from compare.studies.sweeps import DEFAULT_SURFACE
 
         surface = {"friction_deg": _floats(args.friction_values, "--friction-values") or DEFAULT_SURFACE["friction_deg"],
                    "bond_N": _floats(args.bond_values, "--bond-values") or DEFAULT_SURFACE["bond_N"]}
@@ -741,7 +741,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
-    from .calibration import calibrate
+    from compare.studies.calibration import calibrate
 
     backend = backend_of(args)
     for name, value, low, high, unit in (("E (--E)", args.E, 0, 1e13, "Pa"), ("strength (--strength)", args.strength, 0, 1e10, "Pa"),
@@ -767,7 +767,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 
 
 def cmd_lab(args: argparse.Namespace) -> int:
-    from .lab_processing import run_lab
+    from compare.lab.processing import run_lab
 
     missing = [str(p) for p in args.paths if not p.exists()]
     if missing:
@@ -825,9 +825,9 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         f"{s['wall_time_s']:.1f} s -> {args.out / 'dem'}",
         flush=True,
     )
-    from .dimension import compare_dimensions
-    from .hotspots import compare_hotspots
-    from .reconcile import reconcile
+    from compare.studies.dimension import compare_dimensions
+    from compare.studies.hotspots import compare_hotspots
+    from compare.studies.reconcile import reconcile
 
     rec = reconcile(args.out / "fem" / "fixed", args.out / "dem", args.out / "compare")["table"]
     print(f"[compare] E lab / FEM fixed / DEM: {rec['E_Pa']['lab'] / 1e9:.3f} / {rec['E_Pa']['fem'] / 1e9:.3f} / "
@@ -859,8 +859,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 def draw_lab_beside(paths: list[Path], out: Path) -> None:
     """Process lab records into out/lab and draw their curves beside FEM and DEM (out/compare/curves-lab.png)."""
-    from .lab_processing import run_lab
-    from .reconcile import fem_measures, measured_strength_curves, plot_with_measured
+    from compare.lab.processing import run_lab
+    from compare.studies.reconcile import fem_measures, measured_strength_curves, plot_with_measured
 
     check_lab_paths(paths)
     for needed in (out / "fem" / "fixed" / "summary.json", out / "dem" / "curve.csv"):
@@ -876,9 +876,9 @@ def draw_lab_beside(paths: list[Path], out: Path) -> None:
 def cmd_diagnose(args: argparse.Namespace) -> int:
     import os
 
-    from . import effects as fx
-    from .features import NAMES
-    from .runs import Backend
+    from compare.gap import effects as fx
+    from compare.gap.features import NAMES
+    from compare.runs import Backend
 
     twin_options = [f"--{name.replace('_', '-')}" for name in ("cases", "seed", "twins", "dem_size")
                     if getattr(args, name) is not None]
@@ -906,7 +906,7 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
     say = lambda m: print(m, flush=True)  # noqa: E731
     try:
         if args.validate:
-            from .twins import TWINS, validate
+            from compare.gap.validate.twins import TWINS, validate
 
             unknown = sorted(set(args.twins or []) - set(TWINS))
             if unknown:
@@ -923,7 +923,7 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
             print(f"[diagnose] confusion matrix and recovery -> {args.out / 'twins.html'}", flush=True)
             return 0
         if args.paper:
-            from .lab_checks import diagnose_paper
+            from compare.gap.validate.lab_checks import diagnose_paper
 
             r = diagnose_paper(args.out, args.compliance, say)
             print(f"[diagnose] paper: E_specimen >= {r['conclusion']['E_specimen_lower_bound_Pa'] / 1e9:.3f} GPa; "
@@ -932,7 +932,7 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
         if args.lab_checks:
             run_lab_checks([args.lab_checks], args.out, say)
             return 0
-        from .diagnose import diagnose
+        from compare.gap.diagnose import diagnose
 
         r = diagnose(args.lab, sim=args.sim, train=args.train, out=args.out, progress=say, nu=args.nu,
                      effects=args.effects, features_used=args.features, backend=backend, threshold=args.threshold,
@@ -947,7 +947,7 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
 
 def run_lab_checks(data: list[Path], out: Path, say) -> dict:
     """The real-data checks of the diagnosis and the paper diagnosed with the compliance they fitted."""
-    from .lab_checks import diagnose_paper, emod_check, strength_ratio_check
+    from compare.gap.validate.lab_checks import diagnose_paper, emod_check, strength_ratio_check
 
     emod = emod_check(data, out / "emod", progress=say)
     split = emod["split"]
@@ -971,7 +971,7 @@ def check_lab_paths(paths: list[Path] | None) -> None:
 
 
 def write_report(out: Path, command: str) -> Path:
-    from .report import build_report
+    from reports.main import build_report
 
     path = build_report(out, command=command)
     print(f"[report] {path} (open it in a browser; the folder is self-contained)", flush=True)
@@ -990,7 +990,7 @@ def cmd_report(args: argparse.Namespace) -> int:
 def reproduce_diagnosis(args: argparse.Namespace) -> None:
     """The paper's lab test diagnosed (what its crosshead E says about the specimen and kn); with --lab, the
     real-data checks first, whose fitted machine compliance the paper's diagnosis then assumes."""
-    from .lab_checks import diagnose_paper
+    from compare.gap.validate.lab_checks import diagnose_paper
 
     say = lambda m: print(m, flush=True) if m.startswith(("[", "emod check", "strength ratio")) else None  # noqa: E731
     start = time.perf_counter()
@@ -1004,8 +1004,8 @@ def reproduce_diagnosis(args: argparse.Namespace) -> None:
 
 
 def reproduce_damage(args: argparse.Namespace) -> None:
-    """The paper's brittle-damage re-run and the two variants that explain its flattening (compare.damage_compare)."""
-    from .damage_compare import compare_damage, run_variants
+    """The paper's brittle-damage re-run and the two variants that explain its flattening (compare.studies.damage_variants)."""
+    from compare.studies.damage_variants import compare_damage, run_variants
 
     start = time.perf_counter()
     run_variants(args.out / "fem-damage", progress=lambda m: print(m, flush=True))
@@ -1020,9 +1020,9 @@ def reproduce_sweeps(args: argparse.Namespace) -> None:
     --full), cached."""
     import os
 
-    from .calibration import LAB, calibrate
-    from .runs import Backend
-    from .sweeps import STUDIES, build_sweep, run_sweep
+    from compare.studies.calibration import LAB, calibrate
+    from compare.runs import Backend
+    from compare.studies.sweeps import STUDIES, build_sweep, run_sweep
 
     if args.workers is not None and args.workers < 1:
         raise BadInput(f"workers (--workers) = {args.workers} is not allowed: 1 <= workers [unit: dimensionless]")
@@ -1042,7 +1042,7 @@ def reproduce_sweeps(args: argparse.Namespace) -> None:
 
 def write_paper_table(out: Path) -> None:
     """The paper's numbers beside the workbench's: paper_vs_workbench.csv, and a summary on the terminal."""
-    from .paper import format_value, write_comparison_csv
+    from compare.paper import format_value, write_comparison_csv
 
     rows = write_comparison_csv(out)
     for r in rows:

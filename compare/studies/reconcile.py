@@ -27,7 +27,7 @@ import numpy as np  # noqa: E402
 
 from atomicfiles import atomic_path, write_json  # noqa: E402
 
-from .paper import paper_value  # noqa: E402
+from compare.paper import paper_value  # noqa: E402
 
 PAPER_LAB = {"E_Pa": paper_value("lab_E"), "strength_Pa": paper_value("lab_strength"),
              "peak_force_N": paper_value("lab_force"), "side_m": paper_value("cube_side"),
@@ -119,7 +119,7 @@ def _plot(path: Path, dem_folder: Path, fem: dict, lab: dict) -> None:
 def measured_strength_curves(results) -> list[dict]:
     """Stress-strain of each good strength test (lab_processing results) up to its peak: toe-corrected crosshead
     strain (1) and stress (Pa), with its mix and a label naming mix, test and specimen."""
-    from .lab_processing import loading_start, toe_corrected_strain
+    from compare.lab.processing import loading_start, toe_corrected_strain
 
     curves = []
     for r in results:

@@ -1,0 +1,2 @@
+"""Lab records: readers of the lab's files (``readers``) and their processing as ISRM / EN 12390 practice
+(``processing``), with one curve plot per mix (``plots``)."""
