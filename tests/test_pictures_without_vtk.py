@@ -7,7 +7,8 @@ import pytest
 from PIL import Image
 
 import plotting.offscreen as offscreen
-from compare.cli import announce_pictures, main
+from compare.cli import main
+from compare.cli.fem import announce_pictures
 from reports.main import build_report
 
 CRASH = "import os, signal; os.kill(os.getpid(), signal.SIGSEGV)"

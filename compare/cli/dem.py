@@ -1,0 +1,116 @@
+"""``cubestudy dem``: the 2-D bonded-particle specimen made and crushed between platens."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from pydantic import ValidationError
+
+from dem.errors import TimeStepError
+from dem.params import DemConfig
+
+from .inputs import BadInput, check_output_folder, config_data, describe
+
+
+DEM_FLAGS = {
+    "r_min_m": "--r-min",
+    "radius_ratio": "--radius-ratio",
+    "density_kg_m3": "--density",
+    "porosity": "--porosity",
+    "kn_N_m": "--kn",
+    "ks_N_m": "--ks",
+    "friction_deg": "--friction-angle",
+    "local_damping": "--damping",
+    "bond_model": "--bond-model",
+    "bond_normal_N": "--bond-normal",
+    "bond_shear_N": "--bond-shear",
+    "platen": "--platen",
+    "platen_friction": "--platen-friction",
+    "platen_speed_m_s": "--platen-speed",
+    "seed": "--seed",
+    "dt_s": "--dt",
+    "stop_fraction": "--stop-fraction",
+    "max_strain": "--max-strain",
+}
+
+
+def add_dem_arguments(p: argparse.ArgumentParser) -> None:
+    d = DemConfig()
+    p.add_argument("--config", type=Path, help="TOML file with DemConfig parameters (CLI flags override it)")
+    p.add_argument("--r-min", type=float, help=f"smallest disk radius in m (default {d.r_min_m:g}: about 2900 disks)")
+    p.add_argument("--radius-ratio", type=float, help=f"r_max / r_min, 1 (default {d.radius_ratio})")
+    p.add_argument("--density", type=float, help=f"disk density in kg/m3 (default {d.density_kg_m3:g}: the paper's 3.5 g/cm3)")
+    p.add_argument("--porosity", type=float, help=f"target porosity, 1 (default {d.porosity})")
+    p.add_argument("--kn", type=float, help=f"normal contact stiffness in N/m per m of thickness (default {d.kn_N_m:g}: 1e6 kN/m)")
+    p.add_argument("--ks", type=float, help=f"shear contact stiffness in N/m per m of thickness (default {d.ks_N_m:g})")
+    p.add_argument("--friction-angle", type=float, help=f"inter-particle friction angle in deg (default {d.friction_deg:g})")
+    p.add_argument("--damping", type=float, help=f"PFC local damping coefficient, 1 (default {d.local_damping})")
+    p.add_argument("--bond-model", help="contact (default) | parallel")
+    p.add_argument("--bond-normal", type=float, help=f"contact-bond normal strength in N per m of thickness (default {d.bond_normal_N:g}: the paper's '32 kPa/m' read as 32 kN/m)")
+    p.add_argument("--bond-shear", type=float, help=f"contact-bond shear strength in N per m of thickness (default {d.bond_shear_N:g})")
+    p.add_argument("--platen", help="bonded (default: the DEM counterpart of the FEM 'fixed') | frictional | frictionless")
+    p.add_argument("--platen-friction", type=float, help="platen friction coefficient, 1 (with --platen frictional)")
+    p.add_argument("--platen-speed", type=float, help=f"speed of each platen in m/s (default {d.platen_speed_m_s:g})")
+    p.add_argument("--seed", type=int, help=f"packing seed (default {d.seed})")
+    p.add_argument("--dt", type=float, help="time step in s (default: dt_safety x critical; above critical is refused)")
+    p.add_argument("--stop-fraction", type=float, help=f"stop below this fraction of the peak, 1 (default {d.stop_fraction})")
+    p.add_argument("--max-strain", type=float, help=f"stop at this axial strain at the latest, 1 (default {d.max_strain})")
+    p.add_argument("--restart", action="store_true", help="ignore genesis and checkpoint files already in DIR")
+    p.add_argument("--no-render", action="store_true", help="skip the PNG pictures and the VTU file")
+    p.add_argument("--out", type=Path, default=Path("results/dem"), help="output folder (default results/dem)")
+
+
+def add_parser(sub) -> None:
+    """The dem sub-command."""
+    dem = sub.add_parser(
+        "dem",
+        help="2-D bonded-particle specimen (PFC2D-style contact or parallel bonds) crushed between platens",
+        description=(
+            "Make a seeded bonded-disk specimen (paper's genesis steps 1-6) and compress it between platens "
+            "at constant speed until the stress falls below stop_fraction x peak. Writes to DIR: config.toml, "
+            "genesis.npz, curve.csv (strain, stress Pa, force N, cracks), cracks.csv, summary.json (E_Pa Etan50, "
+            "peak_stress_Pa, crack regions, quasi-static measures), cracks.png, force_chains.png, particles.vtu. "
+            "Rerunning the same command resumes from the last checkpoint."
+        ),
+    )
+    add_dem_arguments(dem)
+    dem.set_defaults(handler=cmd_dem)
+
+
+def dem_config(args: argparse.Namespace) -> DemConfig:
+    """The validated DEM configuration, time step checked against the critical step (raises BadInput)."""
+    from dem.run import check_time_step
+
+    try:
+        config = DemConfig(**config_data(args, DEM_FLAGS))
+    except ValidationError as e:
+        raise BadInput(describe(e, DemConfig, DEM_FLAGS))
+    try:
+        check_time_step(config)
+    except TimeStepError as e:
+        raise BadInput(f"dt_s (--dt): {e}")
+    return config
+
+
+def cmd_dem(args: argparse.Namespace) -> int:
+    from dem.run import RunConflict, run_test
+
+    config = dem_config(args)
+    check_output_folder(args.out)
+    try:
+        s = run_test(config, args.out, progress=lambda m: print(m, flush=True), restart=args.restart,
+                     render=not args.no_render)
+    except RunConflict as e:
+        raise BadInput(str(e))
+    E = f"{s['E_Pa'] / 1e9:.3f} GPa" if s["E_Pa"] else "none"
+    print(
+        f"[dem] {s['n_particles']} disks, {s['n_bonds']} bonds: E (Etan50) {E}, peak "
+        f"{s['peak_stress_Pa'] / 1e6:.2f} MPa at strain {s['strain_at_peak']:.4f} ({s['strength_over_paper']:.2f} x the "
+        f"paper's 33 MPa), cracks {s['cracks']['tensile']} tensile / {s['cracks']['shear']} shear; "
+        f"{s['wall_time_s']:.1f} s, {s['particle_steps_per_s']:.3g} particle-steps/s -> {args.out}",
+        flush=True,
+    )
+    return 0
+
+

@@ -1,0 +1,70 @@
+"""``cubestudy lab``: lab records read and processed as ISRM / EN 12390 practice."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from .inputs import BadInput, check_output_folder
+
+
+def add_parser(sub) -> None:
+    """The lab sub-command."""
+    lab = sub.add_parser(
+        "lab",
+        help="read lab records (MTS793 .dat, E-modulus .csv + .xml, plain CSV + sidecar): strength, E, toe",
+        description=(
+            "Read lab compression records (files or folders) and process them as ISRM / EN 12390 practice: "
+            "strength = peak load / area (Pa), Etan50 from crosshead and extensometers (Pa), toe length by the "
+            "tangent-line construction (m), the EN 12390-13 stabilised secant modulus of E-modulus runs checked "
+            "against the lab's XML. Writes DIR/specimens.csv, DIR/lab_summary.json and one curve plot per mix. "
+            "Bad files are listed with file and line; the batch goes on."
+        ),
+    )
+    lab.add_argument("paths", nargs="+", type=Path, help="lab files or folders")
+    lab.add_argument("--shape", help="specimen shape where the files give none: cube | cylinder | prism")
+    lab.add_argument("--side", type=float, help="cube or prism side in m where the files give none")
+    lab.add_argument("--diameter", type=float, help="cylinder diameter in m where the files give none")
+    lab.add_argument("--height", type=float, help="specimen height in m where the files give none")
+    lab.add_argument("--age", type=float, help="age at test in days where the files give none")
+    lab.add_argument("--out", type=Path, default=Path("results/lab"), help="output folder (default results/lab)")
+    lab.set_defaults(handler=cmd_lab)
+
+
+def cmd_lab(args: argparse.Namespace) -> int:
+    from compare.lab.processing import run_lab
+
+    missing = [str(p) for p in args.paths if not p.exists()]
+    if missing:
+        raise BadInput(f"paths: not found: {', '.join(missing)}")
+    overrides = {key: value for key, value in (("shape", args.shape), ("side_m", args.side),
+                 ("diameter_m", args.diameter), ("height_m", args.height), ("age_days", args.age)) if value is not None}
+    for key, value in overrides.items():
+        if key == "shape" and value not in ("cube", "cylinder", "prism"):
+            raise BadInput(f"shape (--shape) = {value!r} is not allowed: one of cube, cylinder, prism [unit: no unit]")
+        if key != "shape" and not value > 0:
+            unit = "d" if key == "age_days" else "m"
+            raise BadInput(f"{key} (--{key.split('_')[0]}) = {value} is not allowed: 0 < {key} [unit: {unit}]")
+    check_output_folder(args.out)
+    try:
+        s = run_lab(args.paths, args.out, overrides)
+    except ValueError as e:  # a bad override value, found before any file is processed
+        raise BadInput(str(e))
+    for mix, groups in s["mixes"].items():
+        for group, g in groups.items():
+            if not isinstance(g, dict):
+                continue
+            parts = [f"{g['n_used']}/{g['n']} used"]
+            for key, label, scale, unit in (("mean_strength_Pa", "strength", 1e-6, "MPa"),
+                                            ("mean_E_tan50_crosshead_Pa", "Etan50 crosshead", 1e-9, "GPa"),
+                                            ("mean_E_secant_en12390_13_extensometer_Pa", "E EN 12390-13", 1e-9, "GPa"),
+                                            ("mean_toe_m", "toe", 1e6, "um")):
+                if g.get(key) is not None:
+                    parts.append(f"{label} {g[key] * scale:.4g} {unit}")
+            print(f"[lab] {mix} {group}: " + ", ".join(parts), flush=True)
+    for bad in s["bad_files"]:
+        print(f"[lab] bad file: {bad['error']}", flush=True)
+    print(f"[lab] {s['n_specimens']} specimens, {len(s['bad_files'])} bad files -> {args.out}", flush=True)
+    return 0
+
+

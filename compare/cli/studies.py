@@ -1,0 +1,143 @@
+"""``cubestudy sweep`` and ``cubestudy calibrate``: the paper's parametric studies and the calibration of the DEM,
+as cached runs on dask."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from pydantic import ValidationError
+
+from compare.paper import paper_value
+from dem.params import DemConfig
+
+from .dem import DEM_FLAGS
+from .inputs import BadInput, check_output_folder, describe, floats
+
+
+def add_run_arguments(p: argparse.ArgumentParser, default_out: str) -> None:
+    p.add_argument("--size", default="quick", help="specimen: quick (3 cm, about 670 disks, seconds per run; default) "
+                   "| paper (the paper's 5 cm specimen, about 2900 disks, about 25 s per run)")
+    p.add_argument("--seeds", type=int, default=3, help="seeds per point (default 3): the scatter shown as error bars")
+    p.add_argument("--workers", type=int, help="worker processes of the embedded dask LocalCluster (default: cores)")
+    p.add_argument("--scheduler", help="address of an existing dask scheduler (tcp://host:8786) instead of a local cluster")
+    p.add_argument("--serial", action="store_true", help="run in this process, one run after another (debugging)")
+    p.add_argument("--out", type=Path, default=Path(default_out), help=f"output folder (default {default_out})")
+
+
+def add_parser(sub) -> None:
+    """The sweep and calibrate sub-commands."""
+    sw = sub.add_parser(
+        "sweep",
+        help="the paper's parametric studies: kn (Fig. 12), friction (13), bond (14), surface (15), on dask",
+        description=(
+            "Run one parametric study of the DEM specimen as independent cached tasks (an embedded dask "
+            "LocalCluster by default) and write DIR/sweep.csv (inputs, seed, E_Pa, peak_stress_Pa, "
+            "strain_at_peak, cracks, wall time), DIR/fit.json and PNG plots with error bars over seeds. "
+            "Rerunning resumes: cached runs (DIR/cache) are not computed again."
+        ),
+    )
+    sw.add_argument("study", help="kn | friction | bond | surface")
+    sw.add_argument("--values", help="comma-separated values of the swept input (kn in N/m, friction in deg, "
+                    "bond in N per m of thickness); default: the paper's ranges")
+    sw.add_argument("--friction-values", help="surface: friction angles in deg, comma-separated")
+    sw.add_argument("--bond-values", help="surface: bond strengths in N per m of thickness, comma-separated")
+    add_run_arguments(sw, default_out="results/sweep")
+    sw.set_defaults(handler=cmd_sweep)
+    cal = sub.add_parser(
+        "calibrate",
+        help="find kn and bond strength for a target E and strength (default: the paper's lab values)",
+        description=(
+            "Inverse calibration at a fixed friction angle: kn from the model's measured E-kn line, then a "
+            "secant iteration on the bond strength for the target strength. Writes DIR/calibration.json and "
+            "DIR/calibration.png."
+        ),
+    )
+    cal.add_argument("--E", type=float, default=paper_value("lab_E"),
+                     help=f"target Young's modulus in Pa (default {paper_value('lab_E'):g}, the paper's lab)")
+    cal.add_argument("--strength", type=float, default=paper_value("lab_strength"),
+                     help=f"target strength in Pa (default {paper_value('lab_strength'):g}, the paper's lab)")
+    cal.add_argument("--friction-angle", type=float, default=paper_value("dem_friction"),
+                     help=f"inter-particle friction in deg (default {paper_value('dem_friction'):g}, the paper's)")
+    cal.add_argument("--tolerance", type=float, default=0.02, help="relative tolerance on the strength, 1 (default 0.02)")
+    cal.add_argument("--max-iterations", type=int, default=8, help="secant iterations at most (default 8)")
+    add_run_arguments(cal, default_out="results/calibrate")
+    cal.set_defaults(handler=cmd_calibrate)
+
+
+def backend_of(args: argparse.Namespace):
+    """The run backend chosen on the command line (raises BadInput)."""
+    import os
+
+    from compare.runs import Backend
+
+    if args.size not in ("quick", "paper"):
+        raise BadInput(f"size (--size) = {args.size!r} is not allowed: one of quick, paper [unit: no unit]")
+    if args.seeds < 1:
+        raise BadInput(f"seeds (--seeds) = {args.seeds} is not allowed: 1 <= seeds [unit: dimensionless]")
+    if args.workers is not None and args.workers < 1:
+        raise BadInput(f"workers (--workers) = {args.workers} is not allowed: 1 <= workers [unit: dimensionless]")
+    if args.serial and args.scheduler:
+        raise BadInput("--serial and --scheduler exclude each other")
+    if args.serial:
+        return Backend("serial")
+    if args.scheduler:
+        return Backend("scheduler", address=args.scheduler)
+    return Backend("local", workers=args.workers or os.cpu_count() or 1)
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from compare.studies.sweeps import STUDIES, build_sweep, run_sweep
+
+    if args.study not in STUDIES:
+        raise BadInput(f"study = {args.study!r} is not allowed: one of {', '.join(STUDIES)} [unit: no unit]")
+    backend = backend_of(args)
+    surface = None
+    if args.study == "surface":
+        if args.values:
+            raise BadInput("--values is for the 1-D studies; the surface takes --friction-values and --bond-values")
+        from compare.studies.sweeps import DEFAULT_SURFACE
+
+        surface = {"friction_deg": floats(args.friction_values, "--friction-values") or DEFAULT_SURFACE["friction_deg"],
+                   "bond_N": floats(args.bond_values, "--bond-values") or DEFAULT_SURFACE["bond_N"]}
+    try:
+        sweep = build_sweep(args.study, args.size, list(range(1, args.seeds + 1)), floats(args.values, "--values"), surface)
+    except ValidationError as e:
+        raise BadInput(describe(e, DemConfig, DEM_FLAGS))
+    check_output_folder(args.out)
+    start = time.perf_counter()
+    fit = run_sweep(sweep, args.out, backend, progress=lambda m: print(m, flush=True))
+    keys = {"kn": ("slope", "R2"), "friction": ("slope", "R2"), "bond": ("slope", "R2"), "surface": ("verdict",)}[args.study]
+    print(f"[sweep {args.study}] {fit['runs']} runs ({fit['computed_now']} computed) in "
+          f"{time.perf_counter() - start:.1f} s: " + ", ".join(f"{k} {fit[k]}" for k in keys) + f" -> {args.out}",
+          flush=True)
+    return 0
+
+
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    from compare.studies.calibration import calibrate
+
+    backend = backend_of(args)
+    for name, value, low, high, unit in (("E (--E)", args.E, 0, 1e13, "Pa"), ("strength (--strength)", args.strength, 0, 1e10, "Pa"),
+                                         ("tolerance (--tolerance)", args.tolerance, 0, 0.5, "dimensionless")):
+        if not low < value <= high:
+            raise BadInput(f"{name} = {value} is not allowed: {low:g} < value <= {high:g} [unit: {unit}]")
+    if args.max_iterations < 1:
+        raise BadInput(f"max_iterations (--max-iterations) = {args.max_iterations} is not allowed: 1 <= value")
+    try:
+        DemConfig(friction_deg=args.friction_angle)
+    except ValidationError as e:
+        raise BadInput(describe(e, DemConfig, DEM_FLAGS))
+    check_output_folder(args.out)
+    r = calibrate(args.E, args.strength, args.friction_angle, list(range(1, args.seeds + 1)), args.size, args.out,
+                  backend, tolerance=args.tolerance, max_iterations=args.max_iterations,
+                  progress=lambda m: print(m, flush=True))
+    f, a = r["found"], r["achieved"]
+    print(f"[calibrate] kn = {f['kn_N_m']:.4g} N/m, bond = {f['bond_N']:.4g} N/m (paper: 9e8, 2.2e4): E "
+          f"{a['E_Pa'] / 1e9:.3f} +- {a['E_sd_Pa'] / 1e9:.3f} GPa, strength {a['strength_Pa'] / 1e6:.2f} +- "
+          f"{a['strength_sd_Pa'] / 1e6:.2f} MPa; {r['model_runs']} runs; converged {r['converged']} -> {args.out}",
+          flush=True)
+    return 0
+
+
