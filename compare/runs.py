@@ -26,6 +26,15 @@ from dem.params import DemConfig
 from dem.version import MODEL_VERSION
 
 RETRIES = 2
+QUICK = {"width_m": 0.03, "height_m": 0.03, "r_min_m": 0.45e-3}
+"""Quick specimen: 3 cm square, about 670 disks, a few seconds per run (the paper's is 5 cm)."""
+SIZES = ("quick", "paper")
+"""The DEM specimens that studies and twins run on: ``quick`` (``QUICK``) or ``paper`` (``DemConfig``'s defaults)."""
+
+
+def base_config(size: str, **overrides) -> DemConfig:
+    """The paper's DEM defaults on the quick or the paper-size specimen (``SIZES``), with ``overrides``."""
+    return DemConfig(**({**QUICK} if size == "quick" else {}), **overrides)
 
 
 def run_key(config: DemConfig) -> str:

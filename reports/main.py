@@ -1,36 +1,27 @@
-"""The side-by-side report of a results folder: one self-contained ``index.html``.
+"""The report of a results folder: one self-contained ``index.html``.
 
-The report only arranges what the other commands wrote (DESIGN.md: the
-package that owns the data draws its pictures): the paper-vs-workbench table
-(compare/paper.py), the FEM slices of the three platen conditions side by
-side (fem/), the DEM crack profile and force chains (dem/), the curves of lab,
-FEM and DEM on common axes, the dimension and hot-spot comparisons, the
-sweeps and the calibration, and — where they were run — the FEM damage study
-and the sim-to-real diagnosis. Pictures are referenced by relative paths
-inside the folder and the style is inline, so the folder opens offline in any
-browser and can be zipped or copied as a whole. A section whose results are
+It leads with what a reader came for (the three platen conditions side by
+side, the DEM crack profile, the curves on common axes and five headline
+numbers beside the paper's), then every study's details and the whole
+paper-vs-workbench table. It only arranges what the other commands wrote (the
+package that owns the data draws its pictures); a section whose results are
 missing says which command makes them.
 """
 
 from __future__ import annotations
 
-import html
-import json
 import os
 import platform
-import shlex
 import time
-import tomllib
 from pathlib import Path
-from urllib.parse import quote
-
-from PIL import Image
 
 from atomicfiles import write_text
+from compare.paper import comparison_rows, format_value, write_comparison_csv
 from dem.version import MODEL_VERSION
 from fem.params import PAPER_CONDITIONS
 
-from compare.paper import comparison_rows, format_value, write_comparison_csv
+from .html import (command, escape, figure, figure_rows, href, missing, note, page, read_json, read_toml, si,
+                   table)
 
 FEM_CONDITIONS = ("fixed", "top-frictionless", "both-frictionless")
 FEM_FIELDS = {
@@ -44,174 +35,86 @@ SWEEP_FIGURES = {
     "sweep-bond": ("peak_vs_bond.png", "Fig. 14: peak stress against the bond strength"),
     "sweep-surface": ("peak_surface.png", "Fig. 15: peak stress over friction angle and bond strength"),
 }
-STYLE = """
-body{font-family:system-ui,-apple-system,'Segoe UI',sans-serif;margin:0 auto;max-width:1500px;padding:0 1.5em 3em;
-color:#222;line-height:1.45}
-h1{margin-bottom:.2em} h2{border-bottom:2px solid #ccc;padding-bottom:.2em;margin-top:2em}
-nav a{margin-right:1em} table{border-collapse:collapse;margin:.8em 0;font-size:.9em;max-width:100%}
-th,td{border:1px solid #ccc;padding:.3em .6em;text-align:left;vertical-align:top;overflow-wrap:break-word;max-width:36em}
-th{background:#f2f2f2} ul.files{columns:3;font-size:.9em}
-td.num{text-align:right;white-space:nowrap} .matches{color:#18691e} .differs{color:#a33}
-.row{display:flex;gap:1em;flex-wrap:wrap;align-items:flex-start} figure{margin:.5em 0;flex:1 1 0;min-width:300px}
-figure img{width:100%;height:auto;border:1px solid #ddd} figcaption{font-size:.85em;color:#555}
-.missing{background:#fff6e0;border-left:4px solid #e0a800;padding:.5em 1em} .meta{color:#666;font-size:.9em}
-code{background:#f4f4f4;padding:0 .2em}
-"""
-
-
-def _e(text) -> str:
-    return html.escape(str(text))
-
-
-def _json(path: Path) -> dict | None:
-    return json.loads(path.read_text()) if path.exists() else None
-
-
-def _toml(path: Path) -> dict:
-    return tomllib.loads(path.read_text()) if path.exists() else {}
-
-
-def _href(rel: str) -> str:
-    """A relative path as an attribute value: URL-encoded (#, ?, % and spaces in names), then HTML-escaped."""
-    return _e(quote(rel))
-
-
-def _command(*words) -> str:
-    return shlex.join(str(w) for w in words)
-
-
-def _missing(what: str, command: str) -> str:
-    return f'<p class="missing">{_e(what)} not found in this folder: run <code>{_e(command)}</code>.</p>'
-
-
-def _note(text: str) -> str:
-    return f'<p class="missing">{_e(text)}</p>'
-
-
-def drawn_by(path: Path) -> str | None:
-    """Which program drew a PNG, from its Software field: 'VTK', 'matplotlib', the field as written, or None."""
-    try:
-        with Image.open(path) as image:
-            software = str(image.info.get("Software", "")).strip()
-    except OSError:
-        return None
-    for name in ("VTK", "matplotlib"):
-        if software.lower().startswith(name.lower()):
-            return name
-    return software or None
-
-
-def _figure(folder: Path, rel: str, caption: str) -> str:
-    """An image inside ``folder`` by its relative path, captioned with what drew it, or a note that it is missing."""
-    if not (folder / rel).exists():
-        return f'<figure><p class="missing">{_e(rel)} is missing</p><figcaption>{_e(caption)}</figcaption></figure>'
-    renderer = drawn_by(folder / rel)
-    caption += f" (drawn by {renderer})" if renderer else ""
-    return (f'<figure><a href="{_href(rel)}"><img src="{_href(rel)}" alt="{_e(caption)}" loading="eager"></a>'
-            f"<figcaption>{_e(caption)}</figcaption></figure>")
-
-
-def _rows(figures: list[str], per_row: int) -> str:
-    """Figures in rows of ``per_row`` equal columns (a short last row keeps the column width)."""
-    figures = figures + ["<figure></figure>"] * (-len(figures) % per_row)
-    return "".join("<div class='row'>" + "".join(figures[i:i + per_row]) + "</div>"
-                   for i in range(0, len(figures), per_row))
-
-
-def _table(header: list[str], rows: list[list[str]], numeric: set[int] = frozenset()) -> str:
-    head = "".join(f"<th>{_e(h)}</th>" for h in header)
-    body = "".join(
-        "<tr>" + "".join(f'<td class="num">{c}</td>' if i in numeric else f"<td>{c}</td>" for i, c in enumerate(r))
-        + "</tr>" for r in rows)
-    return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
-
-
-def _si(value, unit: str, scale: float = 1.0, digits: int = 4) -> str:
-    if value is None:
-        return "-"
-    return f"{value / scale:.{digits}g} {unit}"
-
-
 def paper_section(folder: Path) -> str:
     rows = []
     write_comparison_csv(folder)
     for r in comparison_rows(folder):
         diff = f"{100 * r['relative_difference']:+.1f} %" if r["relative_difference"] is not None else "-"
-        rows.append([_e(r["what"]), _e(r["where"]), _e(format_value(r["paper"], r["unit"])),
-                     _e(format_value(r["workbench"], r["unit"])), diff,
-                     f'<span class="{_e(r["status"])}">{_e(r["status"])}</span>', _e(r["reason"])])
+        rows.append([escape(r["what"]), escape(r["where"]), escape(format_value(r["paper"], r["unit"])),
+                     escape(format_value(r["workbench"], r["unit"])), diff,
+                     f'<span class="{escape(r["status"])}">{escape(r["status"])}</span>', escape(r["reason"])])
     return ("<p>Every number the paper reports (listed once, in <code>compare/paper.py</code>), the value this "
             "workbench produced from the files in this folder, the relative difference, and the reason where "
             "they differ or where the number is a model input. Also in <code>paper_vs_workbench.csv</code>.</p>"
-            + _table(["paper number", "where", "paper", "this workbench", "difference", "status", "reason"],
+            + table(["paper number", "where", "paper", "this workbench", "difference", "status", "reason"],
                      rows, {2, 3, 4}))
 
 
 def fem_section(folder: Path) -> str:
-    summaries = {bc: _json(folder / "fem" / bc / "summary.json") for bc in FEM_CONDITIONS}
+    summaries = {bc: read_json(folder / "fem" / bc / "summary.json") for bc in FEM_CONDITIONS}
     if not any(summaries.values()):
-        return _missing("The FEM platen study (fem/)", _command("cubestudy", "fem", "--out", folder / "fem"))
+        return missing("The FEM platen study (fem/)", command("cubestudy", "fem", "--out", folder / "fem"))
     first = next(s for s in summaries.values() if s)
     parts = [(f"<p>The linear-elastic cube of side {100 * first['side_m']:g} cm (E = {first['E_Pa'] / 1e9:g} GPa, "
-              f"nu = {first['nu']:g}: {_e(first.get('nu_note', ''))}), top platen moved down by strain x L = "
+              f"nu = {first['nu']:g}: {escape(first.get('nu_note', ''))}), top platen moved down by strain x L = "
               f"{first['strain']:g} x L, under the paper's three platen conditions (section 4.1, Figs. 5-7). Each "
               "picture shows slices from the outer face to the centre on one colour scale per picture. Fields for "
               "ParaView: <code>fem/&lt;condition&gt;/field.vtu</code>.</p>")]
     rows = []
     for bc, s in summaries.items():
         if s is None:
-            rows.append([_e(bc), "not run", "", "", ""])
+            rows.append([escape(bc), "not run", "", "", ""])
             continue
-        rows.append([_e(bc), _si(s.get("reaction_force_N"), "kN", 1e3),
-                     _si(s.get("apparent_modulus_Pa"), "GPa", 1e9),
-                     _si(s.get("points", {}).get("center", {}).get("sigma_zz_Pa"), "MPa", 1e6),
+        rows.append([escape(bc), si(s.get("reaction_force_N"), "kN", 1e3),
+                     si(s.get("apparent_modulus_Pa"), "GPa", 1e9),
+                     si(s.get("points", {}).get("center", {}).get("sigma_zz_Pa"), "MPa", 1e6),
                      f"{s.get('elements', '-')}"])
-    parts.append(_table(["condition", "top platen reaction", "apparent modulus", "sigma_zz at the centre",
+    parts.append(table(["condition", "top platen reaction", "apparent modulus", "sigma_zz at the centre",
                          "elements"], rows, {1, 2, 3, 4}))
     for key, label in FEM_FIELDS.items():
-        parts.append(f"<h3>{_e(label)}</h3><div class='row'>" + "".join(
-            _figure(folder, f"fem/{bc}/slices-{key}.png", f"{bc}: {label}") for bc in FEM_CONDITIONS) + "</div>")
+        parts.append(f"<h3>{escape(label)}</h3><div class='row'>" + "".join(
+            figure(folder, f"fem/{bc}/slices-{key}.png", f"{bc}: {label}") for bc in FEM_CONDITIONS) + "</div>")
     return "".join(parts)
 
 
 def dem_section(folder: Path) -> str:
-    s = _json(folder / "dem" / "summary.json")
+    s = read_json(folder / "dem" / "summary.json")
     if s is None:
-        return _missing("The DEM test (dem/)", _command("cubestudy", "dem", "--out", folder / "dem"))
-    config = _toml(folder / "dem" / "config.toml")
+        return missing("The DEM test (dem/)", command("cubestudy", "dem", "--out", folder / "dem"))
+    config = read_toml(folder / "dem" / "config.toml")
     regions = s.get("crack_regions", {})
     rows = [
         ["particles", f"{s.get('n_particles')}"],
         ["bonds at the start", f"{s.get('n_bonds', '-')}"],
-        ["E (Etan50)", _si(s.get("E_Pa"), "GPa", 1e9)],
-        ["peak stress", _si(s.get("peak_stress_Pa"), "MPa", 1e6)],
-        ["strain at peak", _si(s.get("strain_at_peak"), "(1)", 1, 3)],
+        ["E (Etan50)", si(s.get("E_Pa"), "GPa", 1e9)],
+        ["peak stress", si(s.get("peak_stress_Pa"), "MPa", 1e6)],
+        ["strain at peak", si(s.get("strain_at_peak"), "(1)", 1, 3)],
         ["cracks (tensile / shear)",
          f"{s['cracks'].get('tensile', '-')} / {s['cracks'].get('shear', '-')}" if "cracks" in s else "-"],
         *[[f"crack relative density: {r}", f"{v['relative_density']:.2f}"] for r, v in regions.items()
           if isinstance(v, dict) and "relative_density" in v],
-        ["time step", _si(s.get("dt_s"), "s")],
-        ["wall time", _si(s.get("wall_time_s"), "s", 1, 3)],
+        ["time step", si(s.get("dt_s"), "s")],
+        ["wall time", si(s.get("wall_time_s"), "s", 1, 3)],
     ]
     platen = config.get("platen", "?")
-    return (f"<p>The 2-D bonded-particle specimen crushed between {_e(platen)} platens at constant speed "
+    return (f"<p>The 2-D bonded-particle specimen crushed between {escape(platen)} platens at constant speed "
             f"{config.get('platen_speed_m_s', float('nan')):g} m/s (section 4.2). "
             "Crack segments red (tensile) and blue (shear) where the bond broke; force chains black (compression) "
             "and red (tension), width proportional to the force. Particles for ParaView: "
             "<code>dem/particles.vtu</code>, contacts: <code>dem/contacts.vtu</code>, curve: "
             "<code>dem/curve.csv</code>.</p>"
-            + _table(["measure", "value"], rows, {1})
+            + table(["measure", "value"], rows, {1})
             + "<div class='row'>"
-            + _figure(folder, "dem/cracks.png", "Crack profile at the end of the test (paper Fig. 10b)")
-            + _figure(folder, "dem/force_chains.png", "Contact force chains at the peak (paper Fig. 11)")
-            + _figure(folder, "dem/force_chains-end.png", "Contact force chains at the end of the test")
+            + figure(folder, "dem/cracks.png", "Crack profile at the end of the test (paper Fig. 10b)")
+            + figure(folder, "dem/force_chains.png", "Contact force chains at the peak (paper Fig. 11)")
+            + figure(folder, "dem/force_chains-end.png", "Contact force chains at the end of the test")
             + "</div>")
 
 
 def curves_section(folder: Path) -> str:
-    rec = _json(folder / "compare" / "reconciliation.json")
+    rec = read_json(folder / "compare" / "reconciliation.json")
     if rec is None:
-        return _missing("The reconciliation (compare/reconciliation.json)", _command("cubestudy", "reproduce", "--out",
+        return missing("The reconciliation (compare/reconciliation.json)", command("cubestudy", "reproduce", "--out",
                                                                                      folder))
     t = rec["table"]
     measures = {"E_Pa": ("Young's modulus: lab and DEM Etan50, FEM apparent", 1e9, "GPa"),
@@ -220,28 +123,28 @@ def curves_section(folder: Path) -> str:
                 "post_peak_slope_Pa": ("post-peak secant slope", 1e9, "GPa")}
     rows = []
     for key, (name, k, unit) in measures.items():
-        rows.append([_e(name)] + [_si(t.get(key, {}).get(side), unit, k) for side in ("lab", "fem", "dem")])
-    notes = "".join(f"<li>{_e(v)}</li>" for v in rec.get("notes", {}).values())
-    figures = _rows([_figure(folder, "compare/curves.png", "Stress-strain: lab (paper record), FEM, DEM")], 2)
+        rows.append([escape(name)] + [si(t.get(key, {}).get(side), unit, k) for side in ("lab", "fem", "dem")])
+    notes = "".join(f"<li>{escape(v)}</li>" for v in rec.get("notes", {}).values())
+    figures = figure_rows([figure(folder, "compare/curves.png", "Stress-strain: lab (paper record), FEM, DEM")], 2)
     lab_png, dem_curve = folder / "compare" / "curves-lab.png", folder / "dem" / "curve.csv"
     if lab_png.exists() and dem_curve.exists() and lab_png.stat().st_mtime < dem_curve.stat().st_mtime:
-        figures += _note("compare/curves-lab.png is older than the DEM curve: not shown; redraw it with "
-                         + _command("cubestudy", "report", "--out", folder, "--lab", "LAB_FILES"))
+        figures += note("compare/curves-lab.png is older than the DEM curve: not shown; redraw it with "
+                         + command("cubestudy", "report", "--out", folder, "--lab", "LAB_FILES"))
     elif lab_png.exists():
-        figures += "<div class='row'>" + _figure(folder, "compare/curves-lab.png", "Measured lab curves (cubestudy "
+        figures += "<div class='row'>" + figure(folder, "compare/curves-lab.png", "Measured lab curves (cubestudy "
                                                  "report --lab) beside FEM and DEM: absolute and normalised by each "
                                                  "peak") + "</div>"
     return ("<p>The same measures for the lab (the paper's record), the FEM (fixed platens) and the DEM. Table: "
             "<code>compare/reconciliation.json</code>.</p>"
-            + _table(["measure", "lab", "FEM", "DEM"], rows, {1, 2, 3})
+            + table(["measure", "lab", "FEM", "DEM"], rows, {1, 2, 3})
             + "<p>Failure pattern:</p><ul>" + "".join(
-                f"<li><b>{side.upper()}</b>: {_e(t.get('failure_pattern', {}).get(side, '-'))}</li>"
+                f"<li><b>{side.upper()}</b>: {escape(t.get('failure_pattern', {}).get(side, '-'))}</li>"
                 for side in ("lab", "fem", "dem")) + "</ul>"
             + f"<ul class='meta'>{notes}</ul>{figures}")
 
 
 def lab_section(folder: Path) -> str | None:
-    s = _json(folder / "lab" / "lab_summary.json")
+    s = read_json(folder / "lab" / "lab_summary.json")
     if s is None:
         return None
     rows, ratios = [], []
@@ -251,27 +154,27 @@ def lab_section(folder: Path) -> str | None:
         for group, g in sorted(groups.items()):
             if not isinstance(g, dict):
                 continue
-            rows.append([_e(mix), _e(group), f"{g.get('n_used', '-')} of {g.get('n', '-')}",
-                         _si(g.get("mean_strength_Pa"), "MPa", 1e6), _si(g.get("mean_E_tan50_crosshead_Pa"), "GPa", 1e9),
-                         _si(g.get("mean_E_secant_en12390_13_extensometer_Pa"), "GPa", 1e9),
-                         _si(g.get("mean_E_lab_xml_Pa"), "GPa", 1e9), _si(g.get("mean_toe_m"), "mm", 1e-3, 3)])
-    bad = "".join(f"<li>{_e(b['error'])}</li>" for b in s.get("bad_files", []))
-    plots = "".join(_figure(folder, f"lab/{p}", f"All curves of {Path(p).stem.removeprefix('curves_')}")
+            rows.append([escape(mix), escape(group), f"{g.get('n_used', '-')} of {g.get('n', '-')}",
+                         si(g.get("mean_strength_Pa"), "MPa", 1e6), si(g.get("mean_E_tan50_crosshead_Pa"), "GPa", 1e9),
+                         si(g.get("mean_E_secant_en12390_13_extensometer_Pa"), "GPa", 1e9),
+                         si(g.get("mean_E_lab_xml_Pa"), "GPa", 1e9), si(g.get("mean_toe_m"), "mm", 1e-3, 3)])
+    bad = "".join(f"<li>{escape(b['error'])}</li>" for b in s.get("bad_files", []))
+    plots = "".join(figure(folder, f"lab/{p}", f"All curves of {Path(p).stem.removeprefix('curves_')}")
                     for p in s.get("files", {}).get("plots", []))
     return ("<p>Measured records processed as EN 12390 / ISRM practice (<code>lab/specimens.csv</code>, one row "
             "per specimen; flagged specimens are left out of the means).</p>"
-            + _table(["mix", "test", "specimens used", "strength", "Etan50 crosshead",
+            + table(["mix", "test", "specimens used", "strength", "Etan50 crosshead",
                       "EN 12390-13 E extensometers", "E lab XML", "toe"], rows, {2, 3, 4, 5, 6, 7})
-            + (f"<p>Cube / cylinder strength at 28 days: {_e(', '.join(ratios))}.</p>" if ratios else "")
+            + (f"<p>Cube / cylinder strength at 28 days: {escape(', '.join(ratios))}.</p>" if ratios else "")
             + (f"<p>Files that could not be read:</p><ul>{bad}</ul>" if bad else "")
             + f"<div class='row'>{plots}</div>")
 
 
 def dimension_section(folder: Path) -> str:
-    d = _json(folder / "compare" / "dimension.json")
-    h = _json(folder / "compare" / "hotspots.json")
+    d = read_json(folder / "compare" / "dimension.json")
+    h = read_json(folder / "compare" / "hotspots.json")
     if d is None and h is None:
-        return _missing("The dimension and hot-spot comparisons", _command("cubestudy", "reproduce", "--out", folder))
+        return missing("The dimension and hot-spot comparisons", command("cubestudy", "reproduce", "--out", folder))
     text = []
     if d is not None and "misfit_rms" in d:
         m = d["misfit_rms"]
@@ -285,9 +188,9 @@ def dimension_section(folder: Path) -> str:
                     f"{100 * share:.0f} % of the DEM's pre-peak cracks lie in the FEM's hottest 10 % of failure "
                     f"index.")
     return ("<p>The paper's 'dimension simplification': a 2-D specimen stands for a 3-D cube. "
-            + " ".join(_e(t) for t in text) + "</p><div class='row'>"
-            + _figure(folder, "compare/dimension.png", "DEM cell stresses beside 2-D plane stress / plane strain FEM")
-            + _figure(folder, "compare/hotspots.png", "FEM failure-index hot spots beside the DEM's first cracks")
+            + " ".join(escape(t) for t in text) + "</p><div class='row'>"
+            + figure(folder, "compare/dimension.png", "DEM cell stresses beside 2-D plane stress / plane strain FEM")
+            + figure(folder, "compare/hotspots.png", "FEM failure-index hot spots beside the DEM's first cracks")
             + "</div>")
 
 
@@ -298,97 +201,97 @@ def _specimen(specimen) -> str:
 
 
 def sweeps_section(folder: Path) -> str:
-    fits = {name: _json(folder / name / "fit.json") for name in SWEEP_FIGURES}
-    calibration = _json(folder / "calibrate" / "calibration.json")
+    fits = {name: read_json(folder / name / "fit.json") for name in SWEEP_FIGURES}
+    calibration = read_json(folder / "calibrate" / "calibration.json")
     if not any(fits.values()) and calibration is None:
-        return _missing("The parametric studies and the calibration",
-                        _command("cubestudy", "reproduce", "--out", folder) + " (without --skip-sweeps)")
+        return missing("The parametric studies and the calibration",
+                        command("cubestudy", "reproduce", "--out", folder) + " (without --skip-sweeps)")
     parts = [("<p>The paper's parametric studies as cached dask sweeps, error bars over seeds. Tables: "
               "<code>sweep-*/sweep.csv</code>, fits: <code>sweep-*/fit.json</code>.</p>")]
     figures, notes = [], []
     for name, (png, caption) in SWEEP_FIGURES.items():
         fit = fits[name]
         if fit is None:
-            figures.append(f"<figure>{_missing(caption, _command('cubestudy', 'sweep', name.removeprefix('sweep-'), '--out', folder / name))}</figure>")
+            figures.append(f"<figure>{missing(caption, command('cubestudy', 'sweep', name.removeprefix('sweep-'), '--out', folder / name))}</figure>")
             continue
-        figures.append(_figure(folder, f"{name}/{png}", f"{caption} ({_specimen(fit.get('specimen'))}, "
+        figures.append(figure(folder, f"{name}/{png}", f"{caption} ({_specimen(fit.get('specimen'))}, "
                                                         f"{fit.get('runs', '?')} runs)"))
         if fit.get("model_version") != MODEL_VERSION:
             notes.append(f"{name} was computed by another version of the DEM code ({fit.get('model_version')}, "
                          f"this is {MODEL_VERSION}): rerun it to refresh")
         if name == "sweep-surface" and "verdict" in fit:
             notes.append(f"Fig. 15 dent: {fit['verdict']}")
-    parts.append(_rows(figures, 2) + "".join(_note(n) for n in notes))
+    parts.append(figure_rows(figures, 2) + "".join(note(n) for n in notes))
     if calibration is None:
-        parts.append("<h3>Calibration</h3>" + _missing("The calibration (calibrate/calibration.json)",
-                                                       _command("cubestudy", "calibrate", "--out",
+        parts.append("<h3>Calibration</h3>" + missing("The calibration (calibrate/calibration.json)",
+                                                       command("cubestudy", "calibrate", "--out",
                                                                 folder / "calibrate")))
         return "".join(parts)
     found, target = calibration["found"], calibration.get("targets", {})
     achieved = calibration.get("achieved", {})
     state = "converged" if calibration.get("converged") else "did NOT converge"
     parts.append(
-        f"<h3>Calibration</h3><p>On the {_e(_specimen(calibration.get('specimen')))} at friction "
+        f"<h3>Calibration</h3><p>On the {escape(_specimen(calibration.get('specimen')))} at friction "
         f"{target.get('friction_deg', float('nan')):g} deg, kn = {found['kn_N_m']:.4g} N/m and bond strength = "
-        f"{found['bond_N']:.4g} N per m of thickness give E = {_si(achieved.get('E_Pa'), 'GPa', 1e9)} "
-        f"(sd {_si(achieved.get('E_sd_Pa'), 'GPa', 1e9)}) and strength {_si(achieved.get('strength_Pa'), 'MPa', 1e6)} "
-        f"(sd {_si(achieved.get('strength_sd_Pa'), 'MPa', 1e6)}) against the targets "
-        f"{_si(target.get('E_Pa'), 'GPa', 1e9)} and {_si(target.get('strength_Pa'), 'MPa', 1e6)}; the iteration "
+        f"{found['bond_N']:.4g} N per m of thickness give E = {si(achieved.get('E_Pa'), 'GPa', 1e9)} "
+        f"(sd {si(achieved.get('E_sd_Pa'), 'GPa', 1e9)}) and strength {si(achieved.get('strength_Pa'), 'MPa', 1e6)} "
+        f"(sd {si(achieved.get('strength_sd_Pa'), 'MPa', 1e6)}) against the targets "
+        f"{si(target.get('E_Pa'), 'GPa', 1e9)} and {si(target.get('strength_Pa'), 'MPa', 1e6)}; the iteration "
         f"{state} ({calibration.get('model_runs', '?')} runs). The paper found kn = "
         f"{format_value(calibration.get('paper', {}).get('kn_N_m'), 'N/m')} and bond "
         f"{format_value(calibration.get('paper', {}).get('bond_N'), 'N')}.</p>"
-        + _rows([_figure(folder, "calibrate/calibration.png", "Calibration iterations")], 2))
+        + figure_rows([figure(folder, "calibrate/calibration.png", "Calibration iterations")], 2))
     return "".join(parts)
 
 
 def damage_section(folder: Path) -> str:
-    d = _json(folder / "compare" / "damage.json")
+    d = read_json(folder / "compare" / "damage.json")
     if d is None:
-        return _missing("The brittle-damage study (compare/damage.json)",
-                        _command("cubestudy", "reproduce", "--out", folder))
-    rows = [[_e(name), f"{v['cells']}^3", _e(v["onset_class"]), _si(v["onset_stress_Pa"], "MPa", 1e6),
-             _si(v["peak_stress_Pa"], "MPa", 1e6), f"{v['end_fraction_of_peak']:.0%} ({_e(v['stop_reason'])})",
+        return missing("The brittle-damage study (compare/damage.json)",
+                        command("cubestudy", "reproduce", "--out", folder))
+    rows = [[escape(name), f"{v['cells']}^3", escape(v["onset_class"]), si(v["onset_stress_Pa"], "MPa", 1e6),
+             si(v["peak_stress_Pa"], "MPa", 1e6), f"{v['end_fraction_of_peak']:.0%} ({escape(v['stop_reason'])})",
              f"{v['flattening']['platen_layers_share_end']:.0%} (uniform {v['flattening']['uniform_share']:.0%})",
-             "yes" if v["flattening"]["platen_layers_flatten"] else "no", _e(v["nonconverged_steps"] or "none"),
-             _e(v.get("snap_back_steps") or "none")]
+             "yes" if v["flattening"]["platen_layers_flatten"] else "no", escape(v["nonconverged_steps"] or "none"),
+             escape(v.get("snap_back_steps") or "none")]
             for name, v in d["variants"].items()]
-    figures = [_figure(folder, "compare/damage-curves.png", "Past the peak: the damage variants beside the elastic "
+    figures = [figure(folder, "compare/damage-curves.png", "Past the peak: the damage variants beside the elastic "
                                                              "FEM and the DEM")]
     for name in d["variants"]:
         for when in ("peak", "end"):
-            figures.append(_figure(folder, f"fem-damage/{name}/slices-damage-{when}.png",
+            figures.append(figure(folder, f"fem-damage/{name}/slices-damage-{when}.png",
                                    f"{name}: damage at the {when}"))
-    return (f"<p>{_e(d['paragraph'])}</p>"
-            + _table(["variant", "mesh", "damage starts in", "onset (nominal)", "peak (nominal)", "end",
+    return (f"<p>{escape(d['paragraph'])}</p>"
+            + table(["variant", "mesh", "damage starts in", "onset (nominal)", "peak (nominal)", "end",
                       "platen layers' share of the shortening at the end", "flattened", "steps not converged",
                       "snap-back steps (untraced jumps)"],
                      rows, {3, 4, 5, 6})
-            + "<p class='meta'>" + "; ".join(f"<b>{_e(n)}</b>: {_e(v['description'])}" for n, v in
+            + "<p class='meta'>" + "; ".join(f"<b>{escape(n)}</b>: {escape(v['description'])}" for n, v in
                                             d["variants"].items())
             + ". ParaView time series: <code>fem-damage/&lt;variant&gt;/damage.pvd</code>; curves: "
               "<code>fem-damage/&lt;variant&gt;/curve.csv</code>.</p>"
-            + _rows(figures[:1], 2) + _rows(figures[1:], 2))
+            + figure_rows(figures[:1], 2) + figure_rows(figures[1:], 2))
 
 
 def plastic_section(folder: Path) -> str:
-    runs = {bc: _json(folder / "fem-plastic" / bc / "summary.json") for bc in PAPER_CONDITIONS}
+    runs = {bc: read_json(folder / "fem-plastic" / bc / "summary.json") for bc in PAPER_CONDITIONS}
     if not any(runs.values()):
-        return _missing("The limit loads of a perfectly plastic concrete (fem-plastic/)",
-                        _command("cubestudy", "fem", "--material", "plastic", "--bc", "all", "--cells", "12",
+        return missing("The limit loads of a perfectly plastic concrete (fem-plastic/)",
+                        command("cubestudy", "fem", "--material", "plastic", "--bc", "all", "--cells", "12",
                                  "--out", folder / "fem-plastic"))
     rows, figures = [], []
     for bc, s in runs.items():
         if s is None:
-            rows.append([_e(bc), "not run", "", "", "", ""])
+            rows.append([escape(bc), "not run", "", "", "", ""])
             continue
         m = s["material"]
         largest = s["largest_stress_Pa"] / m["compressive_strength_Pa"]
         limit = (f"{s['limit_over_f_c']:.4f}" if s["reached_plateau"]
-                 else f"no plateau ({_e(s['stop_reason'])}); largest {largest:.4f}")
-        rows.append([_e(bc), f"{s['cells']}^3", limit, _si(s["largest_stress_Pa"], "MPa", 1e6),
+                 else f"no plateau ({escape(s['stop_reason'])}); largest {largest:.4f}")
+        rows.append([escape(bc), f"{s['cells']}^3", limit, si(s["largest_stress_Pa"], "MPa", 1e6),
                      f"{100 * s['end']['strain']:.1f} %", f"{s['steps']} ({s['iterations']} Newton iterations)"])
-        figures += [_figure(folder, f"fem-plastic/{bc}/curve.png", f"{bc}: stress against strain to the limit"),
-                    _figure(folder, f"fem-plastic/{bc}/slices-plastic_strain.png",
+        figures += [figure(folder, f"fem-plastic/{bc}/curve.png", f"{bc}: stress against strain to the limit"),
+                    figure(folder, f"fem-plastic/{bc}/slices-plastic_strain.png",
                             f"{bc}: equivalent plastic strain at the limit")]
     m = next(s for s in runs.values() if s)["material"]
     return ("<p>The opposite extreme to the damage model: a Drucker-Prager concrete that never softens "
@@ -398,18 +301,18 @@ def plastic_section(folder: Path) -> str:
             "exactly (a uniform uniaxial stress); every held platen face raises it through the confined cone under "
             "it. The plateau's strain is a bound of the small-strain perfectly plastic material, not a strain a "
             "concrete reaches.</p>"
-            + _table(["platen condition", "mesh", "limit / f_c", "largest nominal stress", "strain at the end",
+            + table(["platen condition", "mesh", "limit / f_c", "largest nominal stress", "strain at the end",
                       "load steps"], rows, {2, 3, 4})
             + "<p class='meta'>Fields for ParaView: <code>fem-plastic/&lt;condition&gt;/plastic.vtu</code>; curves: "
               "<code>fem-plastic/&lt;condition&gt;/curve.csv</code>.</p>"
-            + _rows(figures, 2))
+            + figure_rows(figures, 2))
 
 
 def _paper_diagnosis(folder: Path) -> str:
-    p = _json(folder / "diagnosis" / "paper" / "paper.json")
+    p = read_json(folder / "diagnosis" / "paper" / "paper.json")
     if p is None:
-        return _missing("The paper's diagnosis (diagnosis/paper/paper.json)",
-                        _command("cubestudy", "diagnose", "--paper", "--out", folder / "diagnosis" / "paper"))
+        return missing("The paper's diagnosis (diagnosis/paper/paper.json)",
+                        command("cubestudy", "diagnose", "--paper", "--out", folder / "diagnosis" / "paper"))
     c = p["conclusion"]
     text = (f"The paper's E = {p['paper']['E_crosshead_Pa'] / 1e9:g} GPa was measured from the crosshead of a "
             f"{100 * p['paper']['side_m']:g} cm cube without an extensometer. From that one record the specimen's "
@@ -425,45 +328,45 @@ def _paper_diagnosis(folder: Path) -> str:
                  f"{ref['E_specimen_frictionless_Pa'] / 1e9:.2f} GPa (frictionless) to "
                  f"{ref['E_specimen_fixed_platens_Pa'] / 1e9:.2f} GPa (fixed platens) and kn = "
                  f"{ref['kn_N_m_frictionless']:.3g} to {ref['kn_N_m_fixed_platens']:.3g} N/m.")
-    return (f"<h3>The paper's lab test</h3><p>{_e(text)}</p>"
-            + _rows([_figure(folder, "diagnosis/paper/paper-modulus.png", "Specimen modulus and kn against the "
+    return (f"<h3>The paper's lab test</h3><p>{escape(text)}</p>"
+            + figure_rows([figure(folder, "diagnosis/paper/paper-modulus.png", "Specimen modulus and kn against the "
                                                                           "unknown machine compliance")], 2)
             + "<p><a href='diagnosis/paper/diagnosis.html'>The diagnosis of the paper's record</a></p>")
 
 
 def _lab_checks(folder: Path) -> str:
-    emod = _json(folder / "diagnosis" / "emod" / "emod_check.json")
-    ratio = _json(folder / "diagnosis" / "ratio" / "strength_ratio_check.json")
+    emod = read_json(folder / "diagnosis" / "emod" / "emod_check.json")
+    ratio = read_json(folder / "diagnosis" / "ratio" / "strength_ratio_check.json")
     if emod is None and ratio is None:
         return ("<h3>Checked on real records</h3>"
-                + _missing("The real-data checks", _command("cubestudy", "reproduce", "--out", folder, "--lab",
+                + missing("The real-data checks", command("cubestudy", "reproduce", "--out", folder, "--lab",
                                                             "../shared/data/bam-7188")))
     parts = ["<h3>Checked on real records whose answer it was not told</h3>"]
     if emod is not None:
         split, loo = emod["split"], emod["leave_one_out"]
-        rows = [[_e(k), _si(v.get("E_specimen_Pa"), "GPa", 1e9), _si(v.get("E_lab_xml_Pa"), "GPa", 1e9),
+        rows = [[escape(k), si(v.get("E_specimen_Pa"), "GPa", 1e9), si(v.get("E_lab_xml_Pa"), "GPa", 1e9),
                  f"{v['error_pct']:+.1f} %" if v.get("error_pct") is not None else "-"]
                 for k, v in split.get("per_record", {}).items()]
         parts.append(
-            f"<p>E-modulus runs, extensometers hidden on the held-out runs: {_e(split['verdict'])}. Fitted on "
-            f"{_e(', '.join(split['train']))}; held out {_e(', '.join(split['held_out']))}: RMS error of the "
+            f"<p>E-modulus runs, extensometers hidden on the held-out runs: {escape(split['verdict'])}. Fitted on "
+            f"{escape(', '.join(split['train']))}; held out {escape(', '.join(split['held_out']))}: RMS error of the "
             f"recovered specimen modulus against the lab's extensometer modulus "
             f"{split.get('rms_error_pct', float('nan')):.1f} % (largest {split.get('max_abs_error_pct', float('nan')):.1f}"
             f" %); leave one out: RMS {loo['rms_error_pct']:.1f} %, largest {loo['max_abs_error_pct']:.1f} %. With "
-            f"every extensometer hidden: {_e(emod['all_extensometers_hidden']['verdict'])}.</p>"
-            + _table(["held-out run", "E specimen (crosshead, corrected)", "E lab (extensometers, XML)", "error"],
+            f"every extensometer hidden: {escape(emod['all_extensometers_hidden']['verdict'])}.</p>"
+            + table(["held-out run", "E specimen (crosshead, corrected)", "E lab (extensometers, XML)", "error"],
                      rows, {1, 2, 3})
             + "<p><a href='diagnosis/emod/split/diagnosis.html'>The diagnosis of the split</a></p>")
     if ratio is not None:
-        rows = [[_e(m), f"{v['fit']['params']['platen_mu']['value']:.3f}" if v.get("fit") else "-",
+        rows = [[escape(m), f"{v['fit']['params']['platen_mu']['value']:.3f}" if v.get("fit") else "-",
                  *(f"{r['measured_ratio']:.3f}", f"{r['predicted_ratio']:.3f}", f"{r['error_pct']:+.1f} %")]
                 for m, v in ratio["leave_one_mix_out"].items() for r in [v["ratios"][m]]]
         parts.append(
             f"<p>Cube / cylinder strength of the same mixes, explained by platen friction on the FEM specimens "
-            f"of their geometry: {_e(ratio['all_mixes']['verdict'])}. Each mix held out in turn:</p>"
-            + _table(["held-out mix", "mu fitted on the others", "measured ratio", "predicted", "error"], rows,
+            f"of their geometry: {escape(ratio['all_mixes']['verdict'])}. Each mix held out in turn:</p>"
+            + table(["held-out mix", "mu fitted on the others", "measured ratio", "predicted", "error"], rows,
                      {1, 2, 3, 4})
-            + f"<p class='meta'>{_e(ratio['method'])}</p>"
+            + f"<p class='meta'>{escape(ratio['method'])}</p>"
             + "<p><a href='diagnosis/ratio/all/diagnosis.html'>The diagnosis of all mixes</a></p>"
             + _plastic_ratio(folder, ratio.get("plastic_limit_loads")))
     return "".join(parts)
@@ -473,26 +376,26 @@ def _plastic_ratio(folder: Path, plastic: dict | None) -> str:
     """mu fitted again on the limit loads of a perfectly plastic concrete (compare.studies.plastic_ratio)."""
     if not plastic:
         return ""
-    rows = [[_e(m), f"{v['platen_mu']:.3f}" if v["platen_mu"] is not None else "-", f"{v['measured_ratio']:.3f}",
+    rows = [[escape(m), f"{v['platen_mu']:.3f}" if v["platen_mu"] is not None else "-", f"{v['measured_ratio']:.3f}",
              f"{v['predicted_ratio']:.3f}" if v["predicted_ratio"] is not None else "-",
              f"{v['error_pct']:+.1f} %" if v["error_pct"] is not None else "-"]
             for m, v in plastic["leave_one_mix_out"].items()]
-    return (f"<p>mu fitted again, on real limit loads (compare.studies.plastic_ratio). {_e(plastic['summary'])}</p>"
-            + (_table(["held-out mix", "mu fitted on the others", "measured ratio", "predicted", "error"], rows,
+    return (f"<p>mu fitted again, on real limit loads (compare.studies.plastic_ratio). {escape(plastic['summary'])}</p>"
+            + (table(["held-out mix", "mu fitted on the others", "measured ratio", "predicted", "error"], rows,
                       {1, 2, 3, 4}) if rows else "<p>One mix only: no mix to hold out.</p>")
-            + "".join(f"<p class='meta'>{_e(m)} held out: {_e(v['note'])}</p>"
+            + "".join(f"<p class='meta'>{escape(m)} held out: {escape(v['note'])}</p>"
                       for m, v in plastic["leave_one_mix_out"].items() if v.get("note"))
-            + _rows([_figure(folder, "diagnosis/ratio/plastic-ratio.png", "Plastic cube / cylinder ratio against "
+            + figure_rows([figure(folder, "diagnosis/ratio/plastic-ratio.png", "Plastic cube / cylinder ratio against "
                                                                           "platen friction")], 2)
-            + f"<p class='meta'>{_e(plastic['method'])}</p>")
+            + f"<p class='meta'>{escape(plastic['method'])}</p>")
 
 
 def diagnosis_section(folder: Path) -> str:
-    twins = _json(folder / "diagnosis" / "twins" / "twins.json")
+    twins = read_json(folder / "diagnosis" / "twins" / "twins.json")
     twin_text = ""
     if twins is not None:
         twin_text = ("<h3>Synthetic twins</h3><p>" + "; ".join(
-            f"{_e(k)}: named right {v['named_right_pct']:.0f} % of {v['n']}"
+            f"{escape(k)}: named right {v['named_right_pct']:.0f} % of {v['n']}"
             + ("" if v["recovered_pct"] is None else f", parameter within 10 % {v['recovered_pct']:.0f} %")
             + ("" if v.get("resolvable_pct") is None else
                f" (resolvable to 10 % by the DEM itself in {v['resolvable_pct']:.0f} %)")
@@ -506,20 +409,46 @@ def files_section(folder: Path) -> str:
     kinds = (".csv", ".json", ".vtu", ".pvd", ".toml")
     files = sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*")
                    if p.is_file() and p.suffix in kinds and "cache" not in p.relative_to(folder).parts)
-    items = "".join(f"<li><a href='{_href(f)}'>{_e(f)}</a></li>" for f in files)
+    items = "".join(f"<li><a href='{href(f)}'>{escape(f)}</a></li>" for f in files)
     items = f"<ul class='files'>{items}</ul>"
     return (f"<p>Open these elsewhere: CSV in a spreadsheet, VTU/PVD in ParaView, JSON and TOML in any editor. "
             f"The FEM and DEM folders hold the <code>config.toml</code> they were made with; sweeps and the "
             f"calibration keep every run's configuration in their <code>cache/</code>.</p>{items}")
 
 
-def build_report(folder: Path, title: str = "cubestudy: the failure of a concrete cube", command: str = "") -> Path:
+HEADLINE = ("lab_E", "lab_strength", "fem_uniform", "fig12_slope", "calibrated_kn")
+"""The paper's numbers shown first, each beside the workbench's (compare.paper)."""
+
+
+def glance_section(folder: Path) -> str:
+    """The headline numbers, the three platen conditions' failure index side by side, the DEM crack profile and
+    the curves on common axes."""
+    rows = {r["key"]: r for r in comparison_rows(folder)}
+    boxes = []
+    for key in HEADLINE:
+        r = rows[key]
+        diff = f" ({100 * r['relative_difference']:+.0f} %)" if r["relative_difference"] is not None else ""
+        boxes.append(f"<div>{escape(r['what'])}<b>{escape(format_value(r['workbench'], r['unit']))}{diff}</b>"
+                     f"paper: {escape(format_value(r['paper'], r['unit']))} <span class='meta'>"
+                     f"[{escape(r['status'])}]</span></div>")
+    slices = [figure(folder, f"fem/{bc}/slices-failure_index.png", f"{bc}: {FEM_FIELDS['failure_index']}")
+              for bc in FEM_CONDITIONS]
+    dem = figure(folder, "dem/cracks.png", "DEM crack profile at the end of the test (paper Fig. 10b)")
+    curves = figure(folder, "compare/curves.png", "Stress-strain: lab (paper record), FEM, DEM")
+    return (f"<div class='headline'>{''.join(boxes)}</div>"
+            "<p>The paper's three platen conditions side by side (failure index on slices from the outer face to "
+            "the centre), the DEM's cracks and the curves of lab, FEM and DEM; details below, every number of the "
+            "paper in <a href='#paper'>the last table</a>.</p>"
+            + figure_rows(slices, 3) + figure_rows([dem, curves], 2))
+
+
+def build_report(folder: Path, title: str = "cubestudy: the failure of a concrete cube", command_line: str = "") -> Path:
     """Write ``folder/index.html`` from the results in ``folder``; returns its path."""
     folder = Path(folder)
     if not folder.is_dir():
         raise FileNotFoundError(f"{folder}: no such results folder (run cubestudy reproduce --out {folder})")
     sections = [
-        ("paper", "Paper vs this workbench", paper_section(folder)),
+        ("glance", "At a glance", glance_section(folder)),
         ("fem", "FEM: three platen conditions side by side", fem_section(folder)),
         ("dem", "DEM: crack profile and force chains", dem_section(folder)),
         ("curves", "Lab, FEM and DEM on common axes", curves_section(folder)),
@@ -529,19 +458,16 @@ def build_report(folder: Path, title: str = "cubestudy: the failure of a concret
         ("plastic", "FEM limit loads: a perfectly plastic concrete", plastic_section(folder)),
         ("damage", "FEM past the peak: brittle damage", damage_section(folder)),
         ("diagnosis", "Sim-to-real diagnosis", diagnosis_section(folder)),
+        ("paper", "Paper vs this workbench", paper_section(folder)),
         ("files", "Files", files_section(folder)),
     ]
     sections = [s for s in sections if s[2] is not None]
-    nav = "".join(f"<a href='#{key}'>{_e(name)}</a>" for key, name, _ in sections)
-    body = "".join(f"<section id='{key}'><h2>{_e(name)}</h2>{content}</section>" for key, name, content in sections)
+    nav = "".join(f"<a href='#{key}'>{escape(name)}</a>" for key, name, _ in sections)
+    body = "".join(f"<section id='{key}'><h2>{escape(name)}</h2>{content}</section>" for key, name, content in sections)
     meta = (f"Yu, Tung &amp; Weng (2008), <i>The failure mechanism of a concrete cube</i>, reproduced from the "
-            f"results in this folder. Generated {time.strftime('%Y-%m-%d %H:%M:%S %Z')} on {_e(platform.machine())} "
-            f"with {os.cpu_count()} cores, Python {_e(platform.python_version())}, DEM code {MODEL_VERSION}"
-            + (f" by <code>{_e(command)}</code>" if command else "") + ".")
-    page = (f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{_e(title)}</title>"
-            f"<meta name='viewport' content='width=device-width, initial-scale=1'>"
-            f"<link rel='icon' href='data:,'><style>{STYLE}</style></head><body><h1>{_e(title)}</h1>"
-            f"<p class='meta'>{meta}</p><nav>{nav}</nav>{body}</body></html>\n")
+            f"results in this folder. Generated {time.strftime('%Y-%m-%d %H:%M:%S %Z')} on {escape(platform.machine())} "
+            f"with {os.cpu_count()} cores, Python {escape(platform.python_version())}, DEM code {MODEL_VERSION}"
+            + (f" by <code>{escape(command_line)}</code>" if command_line else "") + ".")
     path = folder / "index.html"
-    write_text(path, page)
+    write_text(path, page(title, f"<nav>{nav}</nav>{body}", meta))
     return path

@@ -4,9 +4,9 @@ import math
 
 import numpy as np
 import pytest
+from dem_helpers import R, config, kinetic_energy, two_disks
 
 from dem import kernels as K
-from dem_helpers import R, config, kinetic_energy, two_disks
 
 
 def test_normal_force_is_kn_times_overlap():

@@ -4,9 +4,9 @@ import math
 
 import numpy as np
 import pytest
+from dem_helpers import R, config, lattice
 
 from dem import kernels as K
-from dem_helpers import R, config, lattice
 
 KN = 1e9
 

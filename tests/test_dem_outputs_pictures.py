@@ -11,17 +11,22 @@ import math
 import meshio
 import numpy as np
 import pytest
+from pictures import read_rgb
 
 from dem import kernels as K
 from dem.compression import compress, start_loading
 from dem.genesis import make_specimen
 from dem.params import DemConfig
 from dem.particles_vtk import (
-    pair_forces, particle_stress, particle_volume, wall_forces, write_bonds_vtu, write_particles_vtu,
+    pair_forces,
+    particle_stress,
+    particle_volume,
+    wall_forces,
+    write_bonds_vtu,
+    write_particles_vtu,
 )
 from dem.pictures import plot_cracks, plot_force_chains
 from dem.specimen import Specimen
-from pictures import read_rgb
 
 
 @pytest.fixture(scope="module")

@@ -7,10 +7,10 @@ import pytest
 
 from compare.cli import main
 from dem.compression import compress, start_loading
+from dem.errors import TimeStepError
 from dem.genesis import make_specimen
 from dem.params import DemConfig
 from dem.run import check_time_step, run_test
-from dem.errors import TimeStepError
 
 # a 3 cm specimen of about 670 disks: genesis and test in a few seconds
 SMALL = dict(width_m=0.03, height_m=0.03, r_min_m=0.45e-3)

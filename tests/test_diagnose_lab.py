@@ -7,8 +7,10 @@ from pathlib import Path
 
 import pytest
 
-from compare.gap.diagnose import diagnose, select
-from compare.gap.validate.lab_checks import PAPER_CUBE, diagnose_paper
+from compare.gap.diagnose import diagnose
+from compare.gap.paper_record import PAPER_CUBE, diagnose_paper
+from compare.gap.records import select
+from reports.diagnosis import write_pages
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "bam-7188"
 pytestmark = pytest.mark.skipif(not DATA.exists(), reason=f"lab data not found at {DATA}")
@@ -22,7 +24,9 @@ def emod_files():
 def emod_split(tmp_path_factory):
     out = tmp_path_factory.mktemp("emod")
     train = ["M01/emod-run03.csv", "M02/emod-run07.csv", "M03/emod-run13.csv"]
-    return diagnose(emod_files(), train=train, out=out, progress=lambda _: None, uncertainty=False), out
+    result = diagnose(emod_files(), train=train, out=out, progress=lambda _: None, uncertainty=False)
+    write_pages(out)  # the page is the caller's: the diagnosis writes its JSON and pictures
+    return result, out
 
 
 def test_compliance_fitted_on_some_runs_recovers_the_others_modulus(emod_split):
@@ -92,6 +96,7 @@ def test_train_patterns_match_names_and_paths():
 
 def test_the_paper_cube(tmp_path):
     result = diagnose_paper(tmp_path, compliance_reference_m_N=1e-9, progress=lambda _: None)
+    assert write_pages(tmp_path) == [tmp_path / "diagnosis.html"]
     assert not result["diagnosis"]["verdict"]["diagnosed"]
     assert any("cannot separate" in m for m in result["diagnosis"]["messages"])
     c = result["conclusion"]

@@ -7,10 +7,12 @@ import numpy as np
 import pytest
 
 from compare.gap import effects as fx
-from compare.gap.validate import twins
 from compare.gap.basemodels import CurveBase
-from compare.gap.diagnose import PENALTY, Candidate, Case, _grid_minima, analyse, fit, residual_maps
+from compare.gap.cases import PENALTY, Candidate, Case, residual_maps
+from compare.gap.diagnose import analyse
 from compare.gap.features import BY_NAME, Curve, features, misfit, residuals
+from compare.gap.fit import fit, grid_minima
+from compare.gap.validate import twins
 
 H, A = 0.05, 0.0025
 
@@ -46,15 +48,15 @@ def test_table_scatter_recovers_independent_scatter_and_ignores_a_linear_trend()
 
 
 def test_grid_minima_are_the_local_minima_lowest_first():
-    assert _grid_minima(np.array([3.0, 1.0, 2.0, 0.0, 5.0])) == [3, 1]
+    assert grid_minima(np.array([3.0, 1.0, 2.0, 0.0, 5.0])) == [3, 1]
     cost = np.array([[5.0, 4.0, 5.0], [4.0, 9.0, 4.0], [5.0, 0.5, 5.0]])
-    assert _grid_minima(cost) == [7, 1, 3, 5]
+    assert grid_minima(cost) == [7, 1, 3, 5]
 
 
 def test_a_plateau_of_the_scan_is_one_minimum_at_its_centre():
-    assert _grid_minima(np.array([9.0, 9.0, 1.0, 1.0, 1.0, 1.0, 1.0, 9.0, 9.0, 0.9, 9.0])) == [9, 4, 0]
-    assert _grid_minima(np.full(21, 30.0)) == [10]  # a feature lost everywhere: one start, not the lower bound
-    assert _grid_minima(np.array([2.0, np.nan, 1.0, 3.0])) == [2, 0]
+    assert grid_minima(np.array([9.0, 9.0, 1.0, 1.0, 1.0, 1.0, 1.0, 9.0, 9.0, 0.9, 9.0])) == [9, 4, 0]
+    assert grid_minima(np.full(21, 30.0)) == [10]  # a feature lost everywhere: one start, not the lower bound
+    assert grid_minima(np.array([2.0, np.nan, 1.0, 3.0])) == [2, 0]
 
 
 def test_fit_finds_a_narrow_global_minimum_away_from_the_starts_of_a_local_fit():
@@ -106,7 +108,7 @@ def test_series_friction_from_cubes_and_cylinders():
 
 
 def test_diagnosis_config_changes_only_where_the_run_stops():
-    from compare.studies.sweeps import base_config
+    from compare.runs import base_config
 
     c = base_config("quick", seed=1)
     d = fx.diagnosis_config(c)
@@ -132,7 +134,7 @@ def _run(curve: Curve) -> dict:
 def test_packing_scatter_is_the_rms_difference_of_two_packings(monkeypatch):
     """Packings whose curves differ only in their peak stress: the packing scatter of the peak is the root mean
     square of the pairwise relative differences; a feature that does not differ (the strain at peak) has none."""
-    from compare.studies.sweeps import base_config
+    from compare.runs import base_config
 
     scales = 1.0 + np.array([0.0, 0.01, -0.02, 0.015, 0.0, -0.01, 0.03])[: fx.PACKINGS + 1]
     seen = []
@@ -150,7 +152,7 @@ def test_packing_scatter_is_the_rms_difference_of_two_packings(monkeypatch):
 
 
 def test_a_dem_model_of_its_own_packing_leaves_the_packing_scatter_out(monkeypatch):
-    from compare.studies.sweeps import base_config
+    from compare.runs import base_config
 
     monkeypatch.setattr(fx, "packing_scatter", lambda *a: {"peak_stress_Pa": 0.1})
     monkeypatch.setattr(fx, "table_scatter", lambda tables: {"peak_stress_Pa": 0.02, "E_sec50_Pa": 0.01})
@@ -174,7 +176,7 @@ def test_dem_check_replaces_the_tables_interpolation_by_the_dem_run(monkeypatch)
     but the DEM run at the fitted value carries the bump. ``dem_check`` gives that run's misfit, and the
     diagnosis says the run does not confirm the table: the effect (-2.9 % on the stresses) is as large as the
     DEM's step."""
-    from compare.studies.sweeps import base_config
+    from compare.runs import base_config
 
     def response(cov: float) -> Curve:
         return peaked(1.0 - 0.085 * cov + 0.03 * math.exp(-(((cov - 0.34) / 0.01) ** 2)))
@@ -212,7 +214,7 @@ def test_records_of_one_packing_are_whitened_by_their_shared_offset(monkeypatch)
     C = a I + b 11' (numpy's solve), b = (2 %)^2 + P^2 / 2 what every record shares (the model's table steps and
     its packing's own departure), a = (1 %)^2 + P^2 / 2 the rest; one record keeps its independent residual
     e / sqrt(1 % ^2 + 2 % ^2 + P^2); on the model's own packing only the steps are shared."""
-    from compare.studies.sweeps import base_config
+    from compare.runs import base_config
 
     monkeypatch.setattr(fx, "packing_scatter", lambda *a: {"peak_stress_Pa": 0.1, "residual_strength_Pa": 0.1})
     monkeypatch.setattr(fx, "table_scatter", lambda tables: {"peak_stress_Pa": 0.02, "residual_strength_Pa": 0.02})
@@ -255,7 +257,7 @@ def test_records_of_one_packing_are_whitened_by_their_shared_offset(monkeypatch)
 def test_bootstrap_over_records_of_one_packing_says_what_it_cannot_see(monkeypatch):
     """Three records with machine compliance against one DEM packing share its error, which resampling them does
     not vary: the bootstrap's spread carries a note; records of three packings (seeds) share nothing and get none."""
-    from compare.studies.sweeps import base_config
+    from compare.runs import base_config
 
     monkeypatch.setattr(fx, "packing_scatter", lambda *a: {"peak_stress_Pa": 0.01, "E_tan50_Pa": 0.01})
     monkeypatch.setattr(fx, "table_scatter", lambda tables: {"peak_stress_Pa": 0.005, "E_tan50_Pa": 0.005})

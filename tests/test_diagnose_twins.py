@@ -5,8 +5,9 @@ import numpy as np
 import pytest
 
 from compare.gap import effects as fx
+from compare.gap.diagnose import analyse
+from compare.gap.rank import THRESHOLD
 from compare.gap.validate import twins
-from compare.gap.diagnose import THRESHOLD, analyse
 
 
 def diagnose_twin(kind: str, i: int = 1, seed: int = 0, maker=None):
@@ -70,8 +71,10 @@ def test_noise_and_resampling_keep_the_curve():
 from dataclasses import replace as _replace  # noqa: E402
 
 from compare.gap.basemodels import CurveBase, ElasticBase  # noqa: E402
-from compare.gap.diagnose import Candidate, Case, Fit, _E_specimen_error, at_bound  # noqa: E402
+from compare.gap.cases import Candidate, Case  # noqa: E402
 from compare.gap.features import Curve  # noqa: E402
+from compare.gap.fit import Fit, at_bound
+from compare.gap.specimens import E_specimen_error
 
 H, A, E = 0.05, 0.0025, 3.0e9
 
@@ -141,10 +144,10 @@ def test_E_specimen_error_is_the_closed_form_derivative(C):
     case, sd = _compliance_case(), 1e-9
     fit = Fit(Candidate((fx.COMPLIANCE,)), {"compliance": {p.name: C}}, 0.0, 1, {}, {},
               sigma={"compliance": {p.name: sd}}, cov=np.array([[sd * sd]]))
-    from compare.gap.diagnose import corrected
+    from compare.gap.specimens import corrected
 
     E_spec = corrected(case, fit.candidate, fit.values)["E_specimen_Pa"]
-    se, why = _E_specimen_error(case, fit, E_spec)
+    se, why = E_specimen_error(case, fit, E_spec)
     assert why is None
     assert se == pytest.approx(E_spec ** 2 * A / H * sd, rel=0.02)
 
@@ -154,7 +157,7 @@ def test_E_specimen_error_at_a_bound_is_none_with_a_reason():
     case = _compliance_case()
     fit = Fit(Candidate((fx.COMPLIANCE,)), {"compliance": {p.name: p.upper}}, 0.0, 1, {}, {},
               sigma={"compliance": {p.name: 1e-9}}, cov=np.array([[1e-18]]))
-    se, why = _E_specimen_error(case, fit, E)
+    se, why = E_specimen_error(case, fit, E)
     assert se is None and "bound" in why
 
 
@@ -190,7 +193,7 @@ def test_overdispersion_counts_the_nuisance_parameters():
 
 
 def test_dem_twins_on_the_paper_specimen_run_only_that_specimen(tmp_path, monkeypatch):
-    from compare.studies.sweeps import base_config
+    from compare.runs import base_config
 
     paper, quick = base_config("paper"), base_config("quick")
     assert paper.width_m != quick.width_m

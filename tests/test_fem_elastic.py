@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from conftest import lattice
 from skfem import Basis, ElementHex1
 
 from fem.elasticity import assemble, assemble_reference, nodal_stress
@@ -10,8 +11,6 @@ from fem.mesh import cube_mesh
 from fem.params import FemConfig
 from fem.platens import reactions
 from fem.study import run_condition, summary
-
-from conftest import lattice
 
 
 @pytest.mark.parametrize("order", [1, 2])

@@ -5,12 +5,11 @@ import json
 import meshio
 import numpy as np
 import pytest
+from pictures import chromatic, panel_boxes, read_rgb
 
 from compare.cli import main
 from fem.params import FemConfig
 from fem.study import run_condition
-
-from pictures import chromatic, panel_boxes, read_rgb
 
 FIELDS = [
     "displacement_m", "stress_Pa", "sigma_xx_Pa", "sigma_yy_Pa", "sigma_zz_Pa", "sigma_yz_Pa", "sigma_xz_Pa",

@@ -13,10 +13,16 @@ import numpy as np
 import pytest
 
 from compare.lab.processing import attach_lab_summaries, process, read_all, run_lab, toe_corrected_strain
-from curves import last_cycle, secant_modulus, toe_length
 from compare.lab.readers import (
-    LabFileError, LabRecord, read_emod_csv, read_lab_xml, read_mts_dat, read_plain_csv, read_record,
+    LabFileError,
+    LabRecord,
+    read_emod_csv,
+    read_lab_xml,
+    read_mts_dat,
+    read_plain_csv,
+    read_record,
 )
+from curves import last_cycle, secant_modulus, toe_length
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "bam-7188"
 MIXES = ("M01", "M02", "M03")

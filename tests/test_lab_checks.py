@@ -11,17 +11,13 @@ import numpy as np
 import pytest
 
 from compare.gap import effects as fx
-from compare.gap.validate import lab_checks
-from compare.studies import plastic_ratio
-from compare.gap.diagnose import record_keys
-from compare.gap.validate.lab_checks import (
-    PAPER_CUBE,
-    capacity,
-    concrete_like,
-    first_of_each_mix,
-    strength_ratio_check,
-)
+from compare.gap.paper_record import PAPER_CUBE
+from compare.gap.records import record_keys
+from compare.gap.validate.emod import emod_runs, first_of_each_mix
+from compare.gap.validate.strength_ratio import strength_ratio_check
 from compare.paper import paper_value
+from compare.studies import cube_cylinder, plastic_ratio
+from compare.studies.cube_cylinder import capacity, concrete_like
 from fem.damage import SHEAR, TENSION, DamageConfig, loading_index
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "bam-7188"
@@ -71,7 +67,7 @@ def test_damage_ceiling_refuses_a_bad_strength_before_any_run(monkeypatch):
     sizes = {"cube_side_m": 0.15, "cylinder_diameter_m": 0.1, "cylinder_height_m": 0.3}
     for bad in (5e6, float("nan")):
         with pytest.raises(ValueError, match="f_cm_Pa = "):
-            lab_checks.damage_ceiling(sizes, bad, {}, progress=lambda _: None)
+            cube_cylinder.damage_ceiling(sizes, bad, {}, progress=lambda _: None)
 
 
 def test_capacity_is_the_measure_of_compare_effects():
@@ -90,9 +86,9 @@ def _renamed_copy(src: Path, dst: Path) -> Path:
 @pytest.fixture(scope="module")
 def small_grid():
     mp = pytest.MonkeyPatch()
-    mp.setattr(lab_checks, "SENSITIVITY_CELLS", (8,))
-    mp.setattr(lab_checks, "SENSITIVITY_NU", (0.15, 0.2))
-    mp.setattr(lab_checks, "DAMAGE_CELLS", (4,))
+    mp.setattr(cube_cylinder, "SENSITIVITY_CELLS", (8,))
+    mp.setattr(cube_cylinder, "SENSITIVITY_NU", (0.15, 0.2))
+    mp.setattr(cube_cylinder, "DAMAGE_CELLS", (4,))
     mp.setattr(plastic_ratio, "CELLS", 4)
     mp.setattr(plastic_ratio, "MESHES", (4,))
     mp.setattr(plastic_ratio, "MU_GRID", (0.05, 0.1, 0.15, 0.2))
@@ -103,9 +99,8 @@ def small_grid():
 @lab
 def test_one_mix_folder_and_renamed_files_give_the_ratio(tmp_path, small_grid):
     quiet = {"progress": lambda _: None, "uncertainty": False}
-    one = strength_ratio_check([DATA / "M01"], tmp_path / "one", **quiet)
-    renamed = strength_ratio_check([_renamed_copy(DATA / "M01", tmp_path / "renamed")], tmp_path / "two", sensitivity=False,
-                                   **quiet)
+    one = strength_ratio_check([DATA / "M01"], tmp_path / "one", limit_studies=cube_cylinder.limit_studies, **quiet)
+    renamed = strength_ratio_check([_renamed_copy(DATA / "M01", tmp_path / "renamed")], tmp_path / "two", **quiet)
     assert one["mixes"] == ["M01"] == renamed["mixes"]
     a, b = one["all_mixes"]["ratios"]["M01"], renamed["all_mixes"]["ratios"]["M01"]
     assert a["n_cubes"] == 3 and a["n_cylinders"] >= 2
@@ -159,12 +154,12 @@ def test_one_mix_folder_and_renamed_files_give_the_ratio(tmp_path, small_grid):
 @lab
 def test_emod_runs_and_training_set_by_mix_not_by_name(tmp_path):
     folder = _renamed_copy(DATA / "M01", tmp_path / "renamed")
-    runs, files = lab_checks._emod_runs([folder])
+    runs, files = emod_runs([folder])
     assert len(runs) == 3 and all(r.kind == "emod" and r.mix == "M01" for r in runs)
     assert sum(p.suffix == ".xml" for p in files) == 3
     keys = record_keys([r.source for r in runs])
     assert len(first_of_each_mix(runs, keys)) == 1
     both = [DATA / "M01", DATA / "M02"]
-    runs, _ = lab_checks._emod_runs(both)
+    runs, _ = emod_runs(both)
     train = first_of_each_mix(runs, record_keys([r.source for r in runs]))
     assert train == ["emod-run03.csv", "emod-run07.csv"]  # the first usable run of M01 and of M02

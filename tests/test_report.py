@@ -12,14 +12,14 @@ from browser import load_page
 from PIL import Image
 
 from compare.cli import main
+from compare.paper import PAPER_NUMBERS, comparison_rows, format_value
 from compare.studies.damage_variants import compare_damage
 from compare.studies.dimension import compare_dimensions
 from compare.studies.hotspots import compare_hotspots
-from compare.paper import PAPER_NUMBERS, comparison_rows
 from compare.studies.reconcile import reconcile
-from reports.main import build_report
 from dem.params import DemConfig
 from dem.run import run_test
+from reports.main import build_report
 
 BAM = Path(__file__).resolve().parents[2] / "shared" / "data" / "bam-7188"
 
@@ -55,11 +55,28 @@ def test_every_paper_number_has_a_row_with_a_value_or_a_reason(results):
     not_run = {r["key"] for r in rows if r["status"] == "not run"}
     assert not_run == {"calibrated_kn", "calibrated_bond", "fig15_dent"}  # neither calibration nor surface here
     page = (results / "index.html").read_text()
-    table = page[page.index("<section id='paper'>"):page.index("</section>")]
+    start = page.index("<section id='paper'>")
+    table = page[start:page.index("</section>", start)]
     assert table.count("<tr>") == len(PAPER_NUMBERS) + 1  # header + one row per paper number
     for p in PAPER_NUMBERS:
         assert html.escape(p.what) in table
     assert (results / "paper_vs_workbench.csv").read_text().count("\n") == len(PAPER_NUMBERS) + 1
+
+
+def test_report_leads_with_the_conditions_the_cracks_the_curves_and_five_headline_numbers(results):
+    page = (results / "index.html").read_text()
+    sections = re.findall(r"<section id='([a-z]+)'>", page)
+    assert sections[0] == "glance" and sections[-2:] == ["paper", "files"]
+    glance = page[page.index("<section id='glance'>"):page.index("</section>")]
+    assert [src for src in re.findall(r'<img src="([^"]+)"', glance)] == [
+        "fem/fixed/slices-failure_index.png", "fem/top-frictionless/slices-failure_index.png",
+        "fem/both-frictionless/slices-failure_index.png", "dem/cracks.png", "compare/curves.png"]
+    rows = {r["key"]: r for r in comparison_rows(results)}
+    boxes = re.findall(r"<div>(.*?)</div>", glance[:glance.index("</div><p>")])
+    assert len(boxes) == 5
+    for key, box in zip(("lab_E", "lab_strength", "fem_uniform", "fig12_slope", "calibrated_kn"), boxes):
+        r = rows[key]
+        assert html.escape(r["what"]) in box and f"paper: {html.escape(format_value(r['paper'], r['unit']))}" in box
 
 
 def test_report_is_self_contained_and_names_what_is_missing(results):

@@ -4,12 +4,12 @@ picture test runs with both drawers (VTK off screen, and matplotlib where VTK ca
 import numpy as np
 import pytest
 from matplotlib.colors import to_rgb
+from pictures import panel_boxes, read_rgb
+from system_libs import require_vtk_rendering
 
 from fem.mesh import cube_mesh
 from fem.slice_layout import PAPER_COLOURS, layout
 from fem.slices import render_slices, slice_positions
-from pictures import panel_boxes, read_rgb
-from system_libs import require_vtk_rendering
 
 L = 0.05
 CELLS = 6

@@ -5,12 +5,11 @@ import json
 
 import pytest
 
-from compare.studies.calibration import calibrate
 from compare.cli import main
-from compare.runs import Backend
-from compare.studies.sweeps import build_sweep, run_sweep
+from compare.runs import Backend, base_config
+from compare.studies.calibration import calibrate
+from compare.studies.sweeps import build_sweep, run_sweep, stiffness
 from dem.run import measure_test
-from compare.studies.sweeps import base_config, stiffness
 
 QUIET = lambda _: None  # noqa: E731
 

@@ -12,7 +12,6 @@ from dem.params import DemConfig
 
 from .inputs import BadInput, check_output_folder, config_data, describe
 
-
 DEM_FLAGS = {
     "r_min_m": "--r-min",
     "radius_ratio": "--radius-ratio",

@@ -6,6 +6,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from reports.diagnosis import write_pages
+from reports.twins import write_twins_page
+
 from .inputs import BadInput, check_lab_paths, check_output_folder
 
 
@@ -102,12 +105,13 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
                             f"recovered {'-' if within is None else format(within, '.0f') + ' %'})")
                 print(f"[diagnose] twins {kind}: right effect named in {k['named_right_pct']:.0f} % of {k['n']}{rec}",
                       flush=True)
-            print(f"[diagnose] confusion matrix and recovery -> {args.out / 'twins.html'}", flush=True)
+            print(f"[diagnose] confusion matrix and recovery -> {write_twins_page(args.out)}", flush=True)
             return 0
         if args.paper:
-            from compare.gap.validate.lab_checks import diagnose_paper
+            from compare.gap.paper_record import diagnose_paper
 
             r = diagnose_paper(args.out, args.compliance, say)
+            write_pages(args.out)
             print(f"[diagnose] paper: E_specimen >= {r['conclusion']['E_specimen_lower_bound_Pa'] / 1e9:.3f} GPa; "
                   f"{r['diagnosis']['verdict']['text']} -> {args.out / 'paper.json'}", flush=True)
             return 0
@@ -121,6 +125,7 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
                      extensometers=not args.hide_extensometers, uncertainty=not args.no_bootstrap)
     except ValueError as e:  # the diagnosis's own input checks (no usable record, an unknown pattern, ...)
         raise BadInput(str(e))
+    write_pages(args.out)
     print(f"[diagnose] {r['verdict']['text']} -> {args.out / 'diagnosis.html'}", flush=True)
     for m in r.get("messages", []):
         print(f"  note: {m}", flush=True)
@@ -129,7 +134,10 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
 
 def run_lab_checks(data: list[Path], out: Path, say) -> dict:
     """The real-data checks of the diagnosis and the paper diagnosed with the compliance they fitted."""
-    from compare.gap.validate.lab_checks import diagnose_paper, emod_check, strength_ratio_check
+    from compare.gap.paper_record import diagnose_paper
+    from compare.gap.validate.emod import emod_check
+    from compare.gap.validate.strength_ratio import strength_ratio_check
+    from compare.studies.cube_cylinder import limit_studies
 
     emod = emod_check(data, out / "emod", progress=say)
     split = emod["split"]
@@ -137,12 +145,13 @@ def run_lab_checks(data: list[Path], out: Path, say) -> dict:
           f"{', '.join(split['held_out'])}: RMS error of E_specimen against the lab XML "
           f"{split.get('rms_error_pct', float('nan')):.1f} %; leave one out RMS "
           f"{emod['leave_one_out']['rms_error_pct']:.1f} %", flush=True)
-    ratio = strength_ratio_check(data, out / "ratio", progress=say)
+    ratio = strength_ratio_check(data, out / "ratio", progress=say, limit_studies=limit_studies)
     print(f"[diagnose] cube / cylinder strength: {ratio['all_mixes']['verdict']}", flush=True)
     compliance = ((split.get("fit") or {}).get("params", {}).get("machine_compliance_m_N") or {}).get("value")
     paper = diagnose_paper(out / "paper", compliance, say)
     print(f"[diagnose] paper: E_specimen >= {paper['conclusion']['E_specimen_lower_bound_Pa'] / 1e9:.3f} GPa -> "
           f"{out / 'paper'}", flush=True)
+    write_pages(out)
     return {"emod": emod, "ratio": ratio, "paper": paper}
 
 

@@ -18,7 +18,6 @@ from fem.plasticity import PlasticConfig
 
 from .inputs import BadInput, NotConverged, check_output_folder, config_data, describe, given_flags
 
-
 FEM_FLAGS = {
     "side_m": "--side",
     "cells": "--cells",

@@ -12,7 +12,6 @@ from pathlib import Path
 import annotated_types as at
 from pydantic import BaseModel, ValidationError
 
-
 EXIT_BAD_INPUT = 2
 
 

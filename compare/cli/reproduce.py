@@ -13,6 +13,7 @@ from pydantic import ValidationError
 from dem.params import DemConfig
 from fem.params import PAPER_CONDITIONS, FemConfig
 from fem.plasticity import PlasticConfig
+from reports.diagnosis import write_pages
 
 from .diagnose import run_lab_checks
 from .fem import PLASTIC_CELLS, run_fem, run_plastic
@@ -139,7 +140,7 @@ def draw_lab_beside(paths: list[Path], out: Path) -> None:
 def write_report(out: Path, command: str) -> Path:
     from reports.main import build_report
 
-    path = build_report(out, command=command)
+    path = build_report(out, command_line=command)
     print(f"[report] {path} (open it in a browser; the folder is self-contained)", flush=True)
     return path
 
@@ -156,7 +157,7 @@ def cmd_report(args: argparse.Namespace) -> int:
 def reproduce_diagnosis(args: argparse.Namespace) -> None:
     """The paper's lab test diagnosed (what its crosshead E says about the specimen and kn); with --lab, the
     real-data checks first, whose fitted machine compliance the paper's diagnosis then assumes."""
-    from compare.gap.validate.lab_checks import diagnose_paper
+    from compare.gap.paper_record import diagnose_paper
 
     say = lambda m: print(m, flush=True) if m.startswith(("[", "emod check", "strength ratio")) else None  # noqa: E731
     start = time.perf_counter()
@@ -164,6 +165,7 @@ def reproduce_diagnosis(args: argparse.Namespace) -> None:
         run_lab_checks(args.lab, args.out / "diagnosis", lambda m: print(m, flush=True))
     else:
         r = diagnose_paper(args.out / "diagnosis" / "paper", None, say)
+        write_pages(args.out / "diagnosis")
         print(f"[diagnose] paper: E_specimen >= {r['conclusion']['E_specimen_lower_bound_Pa'] / 1e9:.3f} GPa (no "
               f"upper bound from one crosshead record)", flush=True)
     print(f"[diagnose] {time.perf_counter() - start:.1f} s -> {args.out / 'diagnosis'}", flush=True)
@@ -186,8 +188,8 @@ def reproduce_sweeps(args: argparse.Namespace) -> None:
     --full), cached."""
     import os
 
-    from compare.studies.calibration import LAB, calibrate
     from compare.runs import Backend
+    from compare.studies.calibration import LAB, calibrate
     from compare.studies.sweeps import STUDIES, build_sweep, run_sweep
 
     if args.workers is not None and args.workers < 1:

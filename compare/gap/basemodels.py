@@ -131,7 +131,7 @@ class CurveBase:
         steps of its response tables (every record meets the same model curve) and the model packing's own
         departure from the material's mean, packing difference / sqrt(2) (a record's difference from the model
         is its own departure minus the model's, each of that spread), in quadrature. Records compared with one
-        packing are correlated through it (``compare.gap.diagnose.residual_maps``)."""
+        packing are correlated through it (``compare.gap.cases.residual_maps``)."""
         self.scatter()
         return self._shared
 

@@ -58,7 +58,16 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from curves import failed, first_crossing, last_cycle, loading_start, rising_end, secant_modulus, tangent_line, tangent_modulus
+from curves import (
+    failed,
+    first_crossing,
+    last_cycle,
+    loading_start,
+    rising_end,
+    secant_modulus,
+    tangent_line,
+    tangent_modulus,
+)
 
 AT_PEAK = 0.98
 """The strain at peak is where the rising branch first reaches this fraction of the peak."""

@@ -40,10 +40,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from atomicfiles import atomic_path, write_csv, write_json  # noqa: E402
-from curves import BAND, HOLD_BAND, failed, last_cycle, loading_start, secant_modulus, tangent_line, tangent_modulus  # noqa: E402
-
+from atomicfiles import atomic_path, json_ready, write_csv, write_json  # noqa: E402
 from compare.lab.readers import LabFileError, LabRecord, read_lab_xml, read_record, specimen_id  # noqa: E402
+from curves import BAND, HOLD_BAND, failed, last_cycle, loading_start, secant_modulus, tangent_line, tangent_modulus  # noqa: E402
 
 DENSITY_KG_M3 = (1800.0, 2800.0)
 """Plausible density of normal concrete; outside it the header's geometry or mass is wrong."""
@@ -414,19 +413,6 @@ def run_lab(paths: list[Path], out: Path, overrides: dict | None = None, keep_re
                                    f"(holds within {100 * HOLD_BAND:g} % of the load range)",
         },
     }
-    summary = _json_safe(summary)
+    summary = json_ready(summary)
     write_json(out / "lab_summary.json", summary)
     return (summary, results) if keep_results else summary
-
-
-def _json_safe(value):
-    """NaN and infinities -> None, numpy scalars -> Python, recursively."""
-    if isinstance(value, dict):
-        return {k: _json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_safe(v) for v in value]
-    if isinstance(value, (np.floating, float)):
-        return float(value) if math.isfinite(value) else None
-    if isinstance(value, np.bool_):
-        return bool(value)
-    return value

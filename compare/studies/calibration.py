@@ -24,10 +24,14 @@ import numpy as np  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from atomicfiles import atomic_path, write_json  # noqa: E402
-
 from compare.paper import paper_value  # noqa: E402
-from compare.runs import Backend, ResultCache, execute  # noqa: E402
-from compare.studies.sweeps import KS_OVER_KN, PAPER, base_config, stiffness  # noqa: E402
+from compare.runs import (  # noqa: E402
+    Backend,
+    ResultCache,
+    base_config,  # noqa: E402
+    execute,
+)
+from compare.studies.sweeps import KS_OVER_KN, PAPER, stiffness  # noqa: E402
 
 LAB = {"E_Pa": paper_value("lab_E"), "strength_Pa": paper_value("lab_strength")}
 """The paper's lab values (section 3)."""

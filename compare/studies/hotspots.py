@@ -24,15 +24,14 @@ import numpy as np  # noqa: E402
 from scipy.interpolate import RegularGridInterpolator  # noqa: E402
 
 from atomicfiles import atomic_path, write_json  # noqa: E402
+from compare.paper import paper_value  # noqa: E402
+from compare.studies.dimension import PLATEN_OF_DEM  # noqa: E402
 from dem.compression import load_loading  # noqa: E402
 from dem.params import DemConfig  # noqa: E402
 from dem.regions import AREA_FRACTION, REGIONS, classify  # noqa: E402
 from fem.failure import failure_index, principal_stresses  # noqa: E402
 from fem.params import FailureCriterion  # noqa: E402
 from fem.plane import solve_plane  # noqa: E402
-
-from compare.studies.dimension import PLATEN_OF_DEM  # noqa: E402
-from compare.paper import paper_value  # noqa: E402
 
 HOT_SHARE = 0.10
 """The hot spots: the nodes whose failure index is in the top 10 %."""

@@ -2,7 +2,7 @@
 some mixes, the ratio predicted for the others.
 
 The damage model (``fem.damage``) softens from the onset, and even fully fixed platens leave its cube /
-cylinder ratio below the measured one (``compare.gap.validate.lab_checks.damage_ceiling``), so no friction can be fitted
+cylinder ratio below the measured one (``compare.studies.cube_cylinder.damage_ceiling``), so no friction can be fitted
 with it. Here the other extreme: ``fem.plasticity``'s Drucker-Prager concrete, strengthened by confinement and
 never softening, on the records' cube and cylinder (``fem.plastic_solve``, B-bar hexahedra) between Coulomb
 platens (``coulomb``, a penalty stick spring and slip at mu N per contact point). Its limit load is the plateau
@@ -277,7 +277,7 @@ def _tension_note(limits: Limits, check: dict) -> str:
 
 def plastic_ratio_check(sizes: dict[str, float], f_c_Pa: float, measured: dict[str, float],
                         progress: Callable[[str], None] = print, tensile_strength_Pa: float | None = None) -> dict:
-    """``fit_and_check`` on the records' specimens (``compare.gap.validate.lab_checks.specimen_sizes``); with
+    """``fit_and_check`` on the records' specimens (``compare.studies.cube_cylinder.specimen_sizes``); with
     ``tensile_strength_Pa`` (Pa) the ratio at the fitted mu is also run with that tension cut-off."""
     if not (np.isfinite(f_c_Pa) and f_c_Pa > 0):
         raise ValueError(f"f_c_Pa = {f_c_Pa} is not allowed: the mixes' mean cylinder strength, a positive "

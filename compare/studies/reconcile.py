@@ -26,7 +26,6 @@ import meshio  # noqa: E402
 import numpy as np  # noqa: E402
 
 from atomicfiles import atomic_path, write_json  # noqa: E402
-
 from compare.paper import paper_value  # noqa: E402
 
 PAPER_LAB = {"E_Pa": paper_value("lab_E"), "strength_Pa": paper_value("lab_strength"),

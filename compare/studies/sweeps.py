@@ -27,13 +27,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from atomicfiles import atomic_path, write_csv, write_json  # noqa: E402
-from dem.params import DemConfig  # noqa: E402
-
 from compare.paper import paper_value  # noqa: E402
-from compare.runs import MODEL_VERSION, Backend, ResultCache, execute, run_key  # noqa: E402
-
-QUICK = {"width_m": 0.03, "height_m": 0.03, "r_min_m": 0.45e-3}
-"""Quick specimen: 3 cm square, about 670 disks, a few seconds per run (the paper's is 5 cm)."""
+from compare.runs import MODEL_VERSION, Backend, ResultCache, base_config, execute, run_key  # noqa: E402
+from dem.params import DemConfig  # noqa: E402
 
 KS_OVER_KN = 2.083e5 / 1e6
 PAPER = {
@@ -80,11 +76,6 @@ def stiffness(kn: float) -> dict:
     """Contact and wall stiffnesses for a given kn (N/m): ks in the paper's ratio, walls as stiff as contacts
     (so that the platen springs in series do not bend the E-kn line)."""
     return {"kn_N_m": kn, "ks_N_m": kn * KS_OVER_KN, "wall_kn_N_m": kn, "wall_ks_N_m": kn * KS_OVER_KN}
-
-
-def base_config(size: str, **overrides) -> DemConfig:
-    """The paper's DEM defaults on the quick or the paper-size specimen."""
-    return DemConfig(**({**QUICK} if size == "quick" else {}), **overrides)
 
 
 def build_sweep(study: str, size: str, seeds: list[int], values: list[float] | None = None,

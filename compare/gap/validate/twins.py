@@ -57,11 +57,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from atomicfiles import atomic_path, write_json, write_text
-
+from atomicfiles import atomic_path, write_json
 from compare.gap import effects as fx
 from compare.gap.basemodels import CurveBase, ElasticBase
-from compare.gap.diagnose import Case, analyse, public
+from compare.gap.cases import Case
+from compare.gap.diagnose import analyse, public
 from compare.gap.features import Curve, features, misfit
 from compare.paper import paper_value
 
@@ -124,15 +124,15 @@ FEM_CUBE = {"E_Pa": paper_value("lab_E"), "ucs_Pa": paper_value("lab_strength"),
 
 
 DEM_SIZES = ("quick", "paper")
-"""Specimens the DEM twins can be made on (``compare.studies.sweeps.base_config``): quick (3 cm, about 670 disks, the
+"""Specimens the DEM twins can be made on (``compare.runs.base_config``): quick (3 cm, about 670 disks, the
 default) or the paper's (5 cm, about 2900 disks; about 40 s a run to 5 % of the peak on this machine)."""
 
 
 def dem_base_config(kind: str | None = None, size: str = "quick"):
-    """The DEM specimen ``size`` of ``compare.studies.sweeps`` (quick: 3 cm square, about 670 disks), seed 1, as the
+    """The DEM specimen ``size`` of ``compare.runs.base_config`` (quick: 3 cm square, about 670 disks), seed 1, as the
     diagnosis runs it (``compare.gap.effects.diagnosis_config``); for the platen-friction twins with frictionless
     platens (the model that leaves the friction out), for the others with the paper's bonded platens."""
-    from compare.studies.sweeps import base_config
+    from compare.runs import base_config
 
     if size not in DEM_SIZES:
         raise ValueError(f"dem_size = {size!r} is not one of {', '.join(DEM_SIZES)}")
@@ -302,7 +302,7 @@ def series_cases(kind: str, i: int, u: np.ndarray, rng: np.random.Generator) -> 
     lab_cases``): by the frictionless FEM of its geometry with the modulus and the strength fitted, or for the
     first specimen of a seating or compliance series by its own strain as its extensometers measure it (with
     noise)."""
-    from compare.gap.diagnose import _lab_modulus, _usable
+    from compare.gap.records import lab_modulus, usable_features
 
     ucs = _between(rng.uniform(), *SERIES_UCS_PA)
     moduli = {f"{kind}-{i}-{j}": _between(rng.uniform(), *SERIES_E_PA) for j in range(len(SERIES_SHAPES[kind]))}
@@ -335,9 +335,9 @@ def series_cases(kind: str, i: int, u: np.ndarray, rng: np.random.Generator) -> 
         else:
             base = ElasticBase(spec, None, None, lab.stress_Pa, lab.failed, dict(meta),
                                label=f"linear-elastic FEM {spec.kind} H/D = {spec.aspect:g}")
-            case = Case(key, lab, base, (), "series", free_E=True, free_ucs=lab.failed, E_guess=_lab_modulus(lab_f),
+            case = Case(key, lab, base, (), "series", free_E=True, free_ucs=lab.failed, E_guess=lab_modulus(lab_f),
                         ucs_guess=lab_f.get("peak_stress_Pa"), lab_features=lab_f)
-        case.use = _usable(case, None)
+        case.use = usable_features(case, None)
         cases.append(case)
     return cases, truth, moduli
 
@@ -371,7 +371,7 @@ def validate(cases_per_effect: int = 20, seed: int = 0, out: Path | None = None,
     """Diagnose ``cases_per_effect`` blind twins of each kind; the confusion matrix and parameter recovery.
     ``dem_size``: the DEM specimen of the twins made on the DEM (``DEM_SIZES``).
 
-    Writes ``twins.json``, ``twins.png`` and ``twins.html`` into ``out`` (DEM runs cached in
+    Writes ``twins.json`` and ``twins.png`` into ``out`` (the page: ``reports.twins``) (DEM runs cached in
     ``out/dem-runs``). Returns the summary.
     """
     start = time.perf_counter()
@@ -408,7 +408,6 @@ def validate(cases_per_effect: int = 20, seed: int = 0, out: Path | None = None,
     if out is not None:
         write_json(Path(out) / "twins.json", summary)
         plot(summary, Path(out) / "twins.png")
-        write_text(Path(out) / "twins.html", page(summary))
     return summary
 
 
@@ -509,43 +508,3 @@ def plot(summary: dict, path: Path) -> None:
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=100)
     plt.close(fig)
-
-
-def page(summary: dict) -> str:
-    """A self-contained HTML page of the validation: the confusion matrix, recovery per kind, the ranges."""
-    import html
-
-    labels = summary["labels"]
-    head = "".join(f"<th>{html.escape(lab)}</th>" for lab in labels)
-    rows = "".join(f"<tr><th>{html.escape(k)}</th>" + "".join(f"<td>{summary['confusion'][k][lab]}</td>"
-                                                              for lab in labels) + "</tr>" for k in summary["confusion"])
-
-    def pct(v):
-        return "-" if v is None else f"{v:.0f} %"
-
-    per = "".join(f"<tr><th>{html.escape(k)}</th><td>{v['n']}</td><td>{pct(v['named_right_pct'])}</td>"
-                  f"<td>{pct(v['recovered_pct'])}</td><td>{pct(v['recovered_when_named_pct'])}</td>"
-                  f"<td>{'-' if v['median_abs_relative_error'] is None else format(100 * v['median_abs_relative_error'], '.1f') + ' %'}"
-                  f"</td><td>{pct(v.get('resolvable_pct'))}</td><td>{pct(v.get('recovered_when_resolvable_pct'))}</td>"
-                  f"<td>{html.escape(summary['ranges'].get(k, '-'))}</td></tr>" for k, v in summary["per_kind"].items())
-    return f"""<!DOCTYPE html>
-<html lang="en"><head><meta charset="utf-8"><title>Synthetic twins</title>
-<style>body{{font-family:sans-serif;max-width:1200px;margin:1em auto}}table{{border-collapse:collapse;margin:0.5em 0}}
-td,th{{border:1px solid #ccc;padding:3px 6px;font-size:13px}}img{{max-width:100%}}</style></head><body>
-<h1>Synthetic twins diagnosed blind</h1>
-<p>{summary['cases_per_effect']} twins per kind, seed {summary['seed']}, noise {100 * summary['noise']:g} % per point,
-resampled 0.3-3 x; DEM twins on the {html.escape(summary['dem_size'])} specimen. Target:
-{html.escape(summary['target'])}. Run time {summary['run_time_s']:.0f} s.</p>
-<h2>Confusion matrix (rows: the effect switched on; columns: the effect named)</h2>
-<table><tr><th></th>{head}</tr>{rows}</table>
-<h2>Per kind</h2>
-<table><tr><th>twin</th><th>n</th><th>named right</th><th>parameter within {100 * summary['recovery_tolerance']:g} %</th>
-<th>within, when named</th><th>median |error|</th><th>resolvable by the model (DEM)</th>
-<th>within, when resolvable</th><th>range of the random values</th></tr>{per}</table>
-<p>Resolvable: the DEM re-run at (1 -+ {100 * summary['recovery_tolerance']:g} %) x the twin's value differs from the
-twin by a misfit of at least {RESOLVABLE_CHI2:g} on each side, on the twin's features and in its resolutions: where it
-does not, the small specimen's response is flat there (it moves in steps as single bonds and platen contacts change
-state) and no fit of that model can recover the value to {100 * summary['recovery_tolerance']:g} %.</p>
-<img src="twins.png" alt="confusion matrix and parameter recovery">
-</body></html>
-"""

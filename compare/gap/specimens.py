@@ -1,0 +1,122 @@
+"""Each record's specimen once the diagnosed effect is taken out: its corrected modulus and strength, with the
+standard error that the effect's parameters give."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from compare.gap.basemodels import ElasticBase
+from compare.gap.cases import Candidate, Case
+from compare.gap.features import features
+from compare.gap.fit import Fit, at_bound
+from compare.gap.records import lab_modulus
+
+
+def corrected(case: Case, candidate: Candidate, values: dict) -> dict:
+    """The record with the candidate's machine effects removed from its curve and its end restraint from its
+    modulus and strength: E_specimen_Pa (EN 12390-13 secant where there are cycles, else Etan50), strength."""
+    lab = case.lab
+    for e in reversed(candidate.effects):  # the closed-form effects taken out of the curve (``Effect.remove``)
+        if not e.resim and e.invertible:
+            lab = e.remove(lab, values[e.name])
+    f = features(lab)
+    E, strength = lab_modulus(f), f.get("peak_stress_Pa")
+    resim = [(e, values[e.name]) for e in candidate.effects if e.resim]
+    if resim and isinstance(case.base, ElasticBase):
+        r0, r = case.base.factors([]), case.base.factors(resim)
+        E = E / r.E_ratio * r0.E_ratio if E else None
+        strength = strength / r.capacity_ratio * r0.capacity_ratio if strength else None
+    return {"E_specimen_Pa": E, "strength_uniaxial_Pa": strength}
+
+
+def E_specimen_error(case: Case, best: Fit, E0: float | None) -> tuple[float | None, str | None]:
+    """Standard error of the corrected modulus: sqrt(g' Sigma g), g its gradient in the candidate's continuous
+    parameters (central differences inside the bounds, one-sided away from a bound near one), Sigma their
+    covariance (the Jacobian's, its variances raised to the bootstrap's where those are larger). None, with the
+    reason, for a parameter at a bound or without a standard error."""
+    if E0 is None:
+        return None, "no corrected modulus"
+    params = best.candidate.continuous
+    if not params:
+        return 0.0, None
+    sd, grad = [], []
+    for e, p in params:
+        v = best.values[e.name][p.name]
+        if at_bound(p, v):
+            return None, f"{p.name} lies at a bound of its range: no standard error there"
+        s = best.sigma.get(e.name, {}).get(p.name)
+        b = best.bootstrap_sigma.get(e.name, {}).get(p.name)
+        known = [x for x in (s, b) if x is not None]
+        if not known:
+            return None, f"{p.name} has no standard error (not identifiable)"
+        sd.append(max(known))
+        h = 0.1 * sd[-1] if sd[-1] > 0 else 1e-6 * (p.upper - p.lower)
+        up, down = p.upper - v, v - p.lower
+        if up >= h and down >= h:
+            lo, hi = v - h, v + h
+        elif up >= h:
+            lo, hi = v, v + h
+        elif down >= h:
+            lo, hi = v - h, v
+        else:
+            lo, hi = (v, p.upper) if up >= down else (p.lower, v)
+        shifted = [{k: dict(x) for k, x in best.values.items()} for _ in range(2)]
+        shifted[0][e.name][p.name], shifted[1][e.name][p.name] = lo, hi
+        E_lo, E_hi = (corrected(case, best.candidate, x)["E_specimen_Pa"] for x in shifted)
+        if E_lo is None or E_hi is None:
+            return None, f"the corrected modulus is undefined near {p.name} = {p.label(v)}"
+        grad.append((E_hi - E_lo) / (hi - lo))
+    sd, grad = np.array(sd), np.array(grad)
+    if best.cov is not None and best.cov.shape == (len(sd), len(sd)):
+        jac_sd = np.sqrt(np.maximum(np.diag(best.cov), 1e-300))
+        scale = sd / jac_sd
+        sigma = best.cov * np.outer(scale, scale)
+    else:
+        sigma = np.diag(sd ** 2)
+    return float(math.sqrt(max(float(grad @ sigma @ grad), 0.0))), None
+
+
+def specimen_entries(cases: list[Case], result: dict) -> dict:
+    """One entry per record: measured and corrected quantities, with uncertainty from the effect parameters."""
+    best = result["_best"]
+    fits, cross = result["_fits"], result["_cross"]
+    out = {}
+    for c in cases:
+        f = c.lab_features
+        entry = {
+            "E_crosshead_Pa": lab_modulus(f), "E_crosshead_definition": "EN 12390-13 secant" if f.get("E_cycle_Pa")
+            else "Etan50", "toe_m": f["toe_strain"] * c.lab.meta["height_m"] if f.get("toe_strain") else None,
+            "strength_Pa": f.get("peak_stress_Pa"), "model": c.base.label,
+            "model_spec": ({"kind": c.base.spec.kind, "aspect": c.base.spec.aspect, "nu": c.base.spec.nu}
+                           if isinstance(c.base, ElasticBase) else None),
+            "in_training_set": c.key in result["records"]["train"],
+        }
+        nuisance = (fits["none"].nuisance.get(c.key) or {})
+        if best is not None:
+            name = best.candidate.name
+            held = cross.get(name, {}).get("nuisance", {}) if c.key not in best.nuisance else {}
+            nuisance = best.nuisance.get(c.key) or held.get(c.key) or nuisance
+            fixed = corrected(c, best.candidate, best.values)
+            entry.update(fixed)
+            se, why = E_specimen_error(c, best, fixed["E_specimen_Pa"])
+            entry["E_specimen_standard_error_Pa"] = se
+            if why:
+                entry["E_specimen_standard_error_note"] = why
+            entry["corrected_for"] = name
+        else:
+            entry.update({"E_specimen_Pa": entry["E_crosshead_Pa"], "E_specimen_standard_error_Pa": None,
+                          "strength_uniaxial_Pa": entry["strength_Pa"], "corrected_for": None})
+        if best is None or "compliance" not in best.candidate.name:
+            entry["E_note"] = ("machine compliance not separated: E_specimen_Pa is the crosshead modulus, a lower "
+                               "bound of the specimen's modulus")
+        entry["E_fitted_model_Pa"] = nuisance.get("E_Pa")
+        entry["ucs_fitted_model_Pa"] = nuisance.get("ucs_Pa")
+        summary = getattr(c.record, "lab_summary", None) if c.record is not None else None
+        if summary and summary.get("E_Pa"):
+            entry["E_lab_xml_Pa"] = summary["E_Pa"]
+            if entry["E_specimen_Pa"]:
+                entry["E_specimen_vs_lab_xml_pct"] = 100 * (entry["E_specimen_Pa"] / summary["E_Pa"] - 1)
+        out[c.key] = entry
+    return out

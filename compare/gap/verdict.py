@@ -1,0 +1,199 @@
+"""What the diagnosis says: each candidate's entry (parameters, misfits, scores), the verdict with what the data
+cannot tell and what would, and where the gap lies (each feature and phase, per record)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from compare.gap import effects as fx
+from compare.gap.cases import Candidate, Case, case_residual_map, predict
+from compare.gap.features import BY_NAME, NAMES, PHASES, features, phase_shares, record_curve
+from compare.gap.fit import Fit, at_bound
+from compare.gap.records import lab_modulus
+from compare.gap.specimens import corrected
+
+TIE = 2.0
+"""Two candidates whose scores differ by less than this cannot be told apart (BIC difference < 2)."""
+
+
+def shrink(before: float, after: float) -> float | None:
+    """Share of the misfit removed (%)."""
+    return 100.0 * (1.0 - after / before) if before > 0 else None
+
+
+def candidate_entry(f: Fit, base: Fit, score: float, bic: float, cross: dict | None) -> dict:
+    before, after, fitted = base.per_feature(), f.per_feature(), f.per_feature(fitted=True)
+    outside = sorted(n for n in before if n not in f.candidate.signature
+                     and fitted.get(n, 0.0) < 0.9 * before[n] - 1.0)
+    params = {}
+    for e in f.candidate.effects:
+        for p in e.params:
+            v = f.values[e.name][p.name]
+            params[p.name] = {
+                "value": v, "unit": p.unit, "label": p.label(v), "lower": p.lower, "upper": p.upper,
+                "standard_error": f.sigma.get(e.name, {}).get(p.name),
+                "bootstrap_sd": f.bootstrap_sigma.get(e.name, {}).get(p.name),
+                "bootstrap_sd_note": (f.bootstrap_note if f.bootstrap_sigma.get(e.name, {}).get(p.name) is not None
+                                      else None),
+                "identifiable": f.identifiable.get(e.name, {}).get(p.name, p.choices is not None),
+                "at_bound": at_bound(p, v),
+                "relative_standard_error": (f.sigma.get(e.name, {}).get(p.name) / abs(v)
+                                            if p.log and v and f.sigma.get(e.name, {}).get(p.name) is not None
+                                            else None),
+            }
+    return {
+        "effect": f.candidate.name,
+        "title": " + ".join(e.title for e in f.candidate.effects),
+        "params": params,
+        "k": f.candidate.k,
+        "misfit_before": base.chi2, "misfit_after": f.chi2,
+        "shrink_pct": shrink(base.chi2, f.chi2),
+        "held_out_misfit_before": cross["misfit_before"] if cross else None,
+        "held_out_misfit_after": cross["misfit_after"] if cross else None,
+        "held_out_shrink_pct": shrink(cross["misfit_before"], cross["misfit_after"]) if cross else None,
+        "score": score, "bic": bic,
+        "per_feature_before": before, "per_feature_after": after,
+        "signature": sorted(f.candidate.signature),
+        "moved_outside_signature": outside,
+        "misfit_after_fitted": f.fitted_chi2 if f.fitted_chi2 is not None else f.chi2,
+        "credit_denied_outside_signature": dict(f.denied),
+        **_held_out_stiffness(f.candidate, cross),
+    }
+
+
+STIFFNESS = frozenset({"E_tan50_Pa", "E_sec50_Pa", "E_cycle_Pa"})
+
+
+def reference_modulus(case: Case) -> tuple[float | None, str | None]:
+    """An independent modulus of the record's specimen: its extensometers' (the same definition as the
+    crosshead's, ``lab_modulus``), else the lab XML's; (None, None) without either."""
+    r = case.record
+    if r is not None and getattr(r, "extensometers_m", None) is not None and getattr(r, "gauge_length_m", None):
+        try:
+            E = lab_modulus(features(record_curve(r, "extensometers")))
+        except ValueError:
+            E = None
+        if E:
+            return E, "extensometer"
+    summary = getattr(r, "lab_summary", None) if r is not None else None
+    if summary and summary.get("E_Pa"):
+        return summary["E_Pa"], "lab XML"
+    return None, None
+
+
+def _held_out_stiffness(candidate: Candidate, cross: dict | None) -> dict:
+    """What the held-out shrink of a stiffness effect means when the held-out specimens refit their own modulus,
+    and the independent check: the corrected modulus (the effect at the fold's / training fit) against an
+    extensometer (or lab XML) modulus of each held-out record that has one."""
+    if not cross or not cross.get("_cases"):
+        return {"held_out_refits_E": None, "held_out_note": None, "held_out_E_specimen_check": None,
+                "held_out_extensometers_hidden": []}
+    held = cross["_cases"]
+    refits = any(c.free_E for c in held.values())
+    note = None
+    if refits and candidate.signature & STIFFNESS:
+        note = ("held-out shrink measured after each held-out specimen's own modulus is refitted: a stiffness "
+                "effect (compliance alone, say) cannot show there, the refitted modulus absorbs it; the independent "
+                "check is E_specimen against an extensometer modulus where a held-out record has one "
+                "(held_out_E_specimen_check)")
+    rows = {}
+    for key, c in held.items():
+        ref, source = reference_modulus(c)
+        values = cross.get("values", {}).get(key)
+        if ref is None or values is None:
+            continue
+        E = corrected(c, candidate, values)["E_specimen_Pa"]
+        if E:
+            rows[key] = {"E_specimen_Pa": E, "E_reference_Pa": ref, "reference": source,
+                         "error_pct": 100 * (E / ref - 1)}
+    check = None
+    if rows:
+        err = np.array([r["error_pct"] for r in rows.values()])
+        check = {"n": len(rows), "mean_error_pct": float(err.mean()), "rms_error_pct": float(np.sqrt(np.mean(err ** 2))),
+                 "references": sorted({r["reference"] for r in rows.values()}), "per_record": rows}
+    return {"held_out_refits_E": refits, "held_out_note": note, "held_out_E_specimen_check": check,
+            "held_out_extensometers_hidden": sorted(cross.get("extensometers_hidden", []))}
+
+
+def verdict_of(candidates: list[dict], fits: dict, scores: dict, threshold: float, cases: list[Case]) -> tuple[dict, list[str]]:
+    messages = []
+    base = fits["none"]
+    for c in candidates:
+        for name, p in c["params"].items():
+            if not p["identifiable"] and c["k"] == 1:
+                effect = fx.EFFECTS[c["effect"]]
+                messages.append(f"{c['effect']}: the data cannot determine {name} ("
+                                + (f"at a bound of its range, {p['label']}; " if p["at_bound"] else "")
+                                + "standard error "
+                                f"{'unbounded' if p['standard_error'] is None else format(p['standard_error'], '.3g')}"
+                                f" {p['unit']}). "
+                                + _why_not(effect, cases) + f" What would tell it: {effect.separating}.")
+    if not candidates or candidates[0]["score"] < threshold:
+        text = (f"no effect is diagnosed: none scores {threshold:g} or more (best: "
+                f"{candidates[0]['effect']} {candidates[0]['score']:.3g})" if candidates else "no candidate effect")
+        if base.chi2 <= threshold:
+            text += f"; the model already agrees with the records (misfit {base.chi2:.3g})"
+        else:
+            worst = sorted(base.per_feature().items(), key=lambda x: -x[1])[:3]
+            text += (f"; the gap (misfit {base.chi2:.3g}, most in {', '.join(n for n, _ in worst)}) is not explained "
+                     "by any candidate: the model itself differs from the specimens (its calibration or physics)")
+        return {"diagnosed": False, "effect": None, "text": text}, messages
+    best = candidates[0]
+    tied = [c for c in candidates[1:] if best["score"] - c["score"] < TIE
+            and not set(c["effect"].split("+")) <= set(best["effect"].split("+"))
+            and not set(best["effect"].split("+")) <= set(c["effect"].split("+"))]
+    for c in tied:
+        a, b = best["effect"].split("+")[0], c["effect"].split("+")[0]
+        messages.append(f"cannot tell apart: {best['effect']} (score {best['score']:.3g}) and {c['effect']} "
+                        f"(score {c['score']:.3g}) explain the records equally well. What would separate them: "
+                        f"{fx.EFFECTS[a].separating}; {fx.EFFECTS[b].separating}.")
+    if best["moved_outside_signature"]:
+        messages.append(f"{best['effect']} lowered the misfit of {', '.join(best['moved_outside_signature'])}, "
+                        "which it is not supposed to move (through the refitted specimen modulus or strength): "
+                        "that reduction is not credited to it (those residuals count at their values without the "
+                        "effect in its misfit, shrink and score)")
+    params = ", ".join(f"{k} = {v['label']}" + (f" +- {v['standard_error']:.2g}" if v["standard_error"] else "")
+                       for k, v in best["params"].items())
+    text = (f"{best['title']} ({params}) removes {best['shrink_pct']:.0f} % of the misfit"
+            + (f", {best['held_out_shrink_pct']:.0f} % on the held-out records" if best["held_out_shrink_pct"]
+               is not None else "") + f" (score {best['score']:.3g})")
+    undetermined = [k for k, v in best["params"].items() if not v["identifiable"]]
+    if undetermined:
+        text += f"; but the data do not determine {', '.join(undetermined)} (see the messages)"
+    if tied:
+        text += (f"; {', '.join(c['effect'] for c in tied)} explain the records equally well: the data cannot tell "
+                 "them apart (see the messages for what would)")
+    return {"diagnosed": True, "effect": best["effect"], "text": text, "tied_with": [c["effect"] for c in tied]}, messages
+
+
+def _why_not(effect: fx.Effect, cases: list[Case]) -> str:
+    if effect.name == "compliance" and any(c.free_E for c in cases):
+        return ("A specimen whose modulus is fitted from its own crosshead curve absorbs any series spring: "
+                "1/k = h/(E A) + C has two unknowns per specimen (one specimen, or specimens of one shape, "
+                "cannot separate specimen stiffness from machine compliance).")
+    return "Its signature features are not in the records, or it moves them as other fitted parameters do."
+
+
+def locate_gap(cases: list[Case], base: Fit) -> dict:
+    """Per record and overall: each feature on both sides, its residual, the misfit share of each phase."""
+    per_record = {}
+    for c in cases:
+        model = predict(c, Candidate(()), {}, base.nuisance[c.key]["E_Pa"], base.nuisance[c.key]["ucs_Pa"])
+        sim = features(model)
+        res = case_residual_map(c, model)  # the record's own residuals (not whitened with other records)
+        per_record[c.key] = {
+            "features": {n: {"lab": c.lab_features.get(n), "sim": sim.get(n), "residual": res.get(n),
+                             "unit": BY_NAME[n].unit, "phase": BY_NAME[n].phase}
+                         for n in NAMES if c.lab_features.get(n) is not None or sim.get(n) is not None},
+            "misfit": float(sum(r * r for r in res.values())),
+            "phase_shares": phase_shares(res),
+            "fitted_E_Pa": base.nuisance[c.key]["E_Pa"], "fitted_ucs_Pa": base.nuisance[c.key]["ucs_Pa"],
+        }
+    total = base.per_feature()
+    merged = {n: math.sqrt(v) for n, v in total.items()}
+    return {"misfit": base.chi2, "per_feature_misfit": total, "phase_shares": phase_shares(merged),
+            "phases": list(PHASES), "records": per_record,
+            "note": "records' residuals each against the model alone; the misfit and its per-feature sums are "
+                    "whitened where records share one DEM packing (compare.gap.cases.residual_maps)"}
