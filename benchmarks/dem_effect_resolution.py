@@ -28,10 +28,10 @@ from pathlib import Path
 import numpy as np
 
 import compare.gap.effects as fx
+from compare.gap import dem_tables
 from compare.gap.features import NAMES, features, misfit
-from compare.runs import Backend
-from compare.studies.sweeps import base_config
 from compare.gap.validate.twins import RESOLVABLE_CHI2
+from compare.runs import Backend, base_config
 
 SCANS = {"friction": np.round(np.linspace(0.05, 0.2, 16), 4),
          "heterogeneity": np.round(np.linspace(0.15, 0.6, 16), 4),
@@ -48,13 +48,13 @@ THRESHOLDS = (1.0, RESOLVABLE_CHI2)
 
 def scan(effect: str, size: str) -> tuple[np.ndarray, list[dict]]:
     """The parameter values (mu 1, CoV 1 or platen speed m/s) and the features of their runs."""
-    base = fx.diagnosis_config(base_config(size, seed=1))
+    base = dem_tables.diagnosis_config(base_config(size, seed=1))
     if effect == "friction":
         base = base.model_copy(update={"platen": "frictionless"})
     values = SCANS[effect]
     configs = [base.model_copy(update=fx.EFFECTS[effect].dem_overrides(v)) for v in values]
-    runs = fx.dem_runs(configs, FOLDER, Backend("local", workers=2), lambda m: print(f"  {m}", flush=True))
-    return values, [features(fx.run_curve(r)) for r in runs]
+    runs = dem_tables.dem_runs(configs, FOLDER, Backend("local", workers=2), lambda m: print(f"  {m}", flush=True))
+    return values, [features(dem_tables.run_curve(r)) for r in runs]
 
 
 def finest_step(values: np.ndarray, feats: list[dict], at: float, names: list[str], threshold: float,

@@ -57,6 +57,11 @@ def toe_length(displacement_m: np.ndarray, force_N: np.ndarray) -> float:
     return -intercept / slope
 
 
+def toe_corrected_strain(displacement_m: np.ndarray, toe_m: float, height_m: float) -> np.ndarray:
+    """Strain from crosshead displacement with the seating (toe, m) removed: (d - toe) / h (1)."""
+    return (displacement_m - toe_m) / height_m
+
+
 def first_crossing(x: np.ndarray, y: np.ndarray, level: float, start: int = 0, falling: bool = False) -> float | None:
     """x where y first crosses ``level`` after index ``start`` (rising or falling), linearly interpolated; None if
     it never does."""

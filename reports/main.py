@@ -20,8 +20,7 @@ from compare.paper import comparison_rows, format_value, write_comparison_csv
 from dem.version import MODEL_VERSION
 from fem.params import PAPER_CONDITIONS
 
-from .html import (command, escape, figure, figure_rows, href, missing, note, page, read_json, read_toml, si,
-                   table)
+from .html import command, escape, figure, figure_rows, href, missing, note, page, read_json, read_toml, si, table
 
 FEM_CONDITIONS = ("fixed", "top-frictionless", "both-frictionless")
 FEM_FIELDS = {

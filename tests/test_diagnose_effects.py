@@ -5,8 +5,10 @@ import math
 import numpy as np
 import pytest
 
+from compare.gap import dem_tables
 from compare.gap import effects as fx
 from compare.gap.features import Curve, features, misfit, phase_shares, resample, residuals
+from compare.gap.fem_responses import FemSpec, fem_response, solve_spec
 
 H, A = 0.05, 0.0025
 E = 3.0e9
@@ -80,24 +82,24 @@ def test_transforms_move_only_their_signature(effect, values):
 def test_friction_limits_equal_frictionless_and_fixed():
     """Coulomb mu = 0 (solved through the Coulomb stick/slip platens, not the frictionless condition) is the
     frictionless cube, mu -> infinity the fixed one (apparent modulus and capacity)."""
-    free = fx.fem_response(fx.FemSpec("prism", 1.0, 0.2, "both-frictionless"), exact=True)
-    zero = fx.fem_response(fx.FemSpec("prism", 1.0, 0.2, "coulomb", 0.0), exact=True)
-    assert fx._solve.cache_info().currsize >= 2  # two distinct solves, not one cached object compared with itself
+    free = fem_response(FemSpec("prism", 1.0, 0.2, "both-frictionless"), exact=True)
+    zero = fem_response(FemSpec("prism", 1.0, 0.2, "coulomb", 0.0), exact=True)
+    assert solve_spec.cache_info().currsize >= 2  # two distinct solves, not one cached object compared with itself
     assert zero.capacity_ratio == pytest.approx(free.capacity_ratio, rel=1e-8)
-    stuck = fx.fem_response(fx.FemSpec("prism", 1.0, 0.2, "coulomb", 1e3), exact=True)
-    fixed = fx.fem_response(fx.FemSpec("prism", 1.0, 0.2, "fixed"), exact=True)
+    stuck = fem_response(FemSpec("prism", 1.0, 0.2, "coulomb", 1e3), exact=True)
+    fixed = fem_response(FemSpec("prism", 1.0, 0.2, "fixed"), exact=True)
     assert zero.E_ratio == pytest.approx(free.E_ratio, rel=1e-8)
     assert free.E_ratio == pytest.approx(1.0, rel=1e-9) and free.capacity_ratio == pytest.approx(1.0, rel=1e-9)
     assert stuck.E_ratio == pytest.approx(fixed.E_ratio, rel=1e-8)
     assert stuck.capacity_ratio == pytest.approx(fixed.capacity_ratio, rel=1e-8)
-    assert 1.0 < fx.fem_response(fx.FemSpec("prism", 1.0, 0.2, "coulomb", 0.1)).E_ratio < fixed.E_ratio
+    assert 1.0 < fem_response(FemSpec("prism", 1.0, 0.2, "coulomb", 0.1)).E_ratio < fixed.E_ratio
 
 
 def test_plane_strain_frictionless_is_e_over_one_minus_nu_squared():
     nu = 0.2
-    r = fx.fem_response(fx.FemSpec("square", 1.0, nu, "both-frictionless", mode="plane-strain"))
+    r = fem_response(FemSpec("square", 1.0, nu, "both-frictionless", mode="plane-strain"))
     assert r.E_ratio == pytest.approx(1 / (1 - nu**2), rel=1e-9)
-    assert fx.fem_response(fx.FemSpec("square", 1.0, nu, "both-frictionless", mode="plane-stress")).E_ratio == \
+    assert fem_response(FemSpec("square", 1.0, nu, "both-frictionless", mode="plane-stress")).E_ratio == \
         pytest.approx(1.0, rel=1e-9)
 
 
@@ -191,7 +193,7 @@ def test_misfit_and_phase_shares():
 
 def test_curve_table_returns_its_runs_at_their_values():
     curves = [softening(), fx.COMPLIANCE.transform(softening(), {"machine_compliance_m_N": 1e-8})]
-    table = fx.CurveTable(np.array([0.0, 1.0]), curves)
+    table = dem_tables.CurveTable(np.array([0.0, 1.0]), curves)
     for v, c in zip((0.0, 1.0), curves):
         got = features(table(v))
         assert got["peak_stress_Pa"] == pytest.approx(features(c)["peak_stress_Pa"], rel=1e-3)

@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from compare.gap import dem_tables
 from compare.gap import effects as fx
 from compare.gap.basemodels import CurveBase
 from compare.gap.cases import PENALTY, Candidate, Case, residual_maps
@@ -40,11 +41,11 @@ def test_table_scatter_recovers_independent_scatter_and_ignores_a_linear_trend()
     rng = np.random.default_rng(3)
     v = np.linspace(0.0, 1.0, 201)
     trend = 1.0 + 0.2 * v
-    noisy = fx.CurveTable(v, [peaked(t * (1 + 0.01 * rng.standard_normal())) for t in trend])
-    got = fx.table_scatter([noisy])["peak_stress_Pa"]
+    noisy = dem_tables.CurveTable(v, [peaked(t * (1 + 0.01 * rng.standard_normal())) for t in trend])
+    got = dem_tables.table_scatter([noisy])["peak_stress_Pa"]
     assert got == pytest.approx(0.01, rel=0.2)
-    smooth = fx.CurveTable(v, [peaked(t) for t in trend])
-    assert fx.table_scatter([smooth])["peak_stress_Pa"] < 1e-4
+    smooth = dem_tables.CurveTable(v, [peaked(t) for t in trend])
+    assert dem_tables.table_scatter([smooth])["peak_stress_Pa"] < 1e-4
 
 
 def test_grid_minima_are_the_local_minima_lowest_first():
@@ -64,7 +65,7 @@ def test_fit_finds_a_narrow_global_minimum_away_from_the_starts_of_a_local_fit()
     local fits started at 0.2, 0.5 and 0.8 of the range all fall into the broad one; the scan finds the other."""
     v = np.linspace(0.0, 0.6, 121)
     scale = 1 + 0.5 * (v - 0.24) ** 2 - 0.04 * np.exp(-(((v - 0.57) / 0.01) ** 2))
-    table = fx.CurveTable(v, [peaked(s) for s in scale])
+    table = dem_tables.CurveTable(v, [peaked(s) for s in scale])
     base = CurveBase(peaked(), "dem", tables={"heterogeneity": table})
     lab = table(0.57)
     case = Case("twin", lab, base, ("E_tan50_Pa", "E_sec50_Pa", "peak_stress_Pa"))
@@ -111,9 +112,9 @@ def test_diagnosis_config_changes_only_where_the_run_stops():
     from compare.runs import base_config
 
     c = base_config("quick", seed=1)
-    d = fx.diagnosis_config(c)
-    assert d.stop_fraction == fx.DIAGNOSIS_STOP_FRACTION < c.stop_fraction
-    assert d.model_dump() == {**c.model_dump(), "stop_fraction": fx.DIAGNOSIS_STOP_FRACTION}
+    d = dem_tables.diagnosis_config(c)
+    assert d.stop_fraction == dem_tables.DIAGNOSIS_STOP_FRACTION < c.stop_fraction
+    assert d.model_dump() == {**c.model_dump(), "stop_fraction": dem_tables.DIAGNOSIS_STOP_FRACTION}
 
 
 def test_packing_twin_is_another_specimen_without_an_effect(tmp_path):
@@ -136,27 +137,27 @@ def test_packing_scatter_is_the_rms_difference_of_two_packings(monkeypatch):
     square of the pairwise relative differences; a feature that does not differ (the strain at peak) has none."""
     from compare.runs import base_config
 
-    scales = 1.0 + np.array([0.0, 0.01, -0.02, 0.015, 0.0, -0.01, 0.03])[: fx.PACKINGS + 1]
+    scales = 1.0 + np.array([0.0, 0.01, -0.02, 0.015, 0.0, -0.01, 0.03])[: dem_tables.PACKINGS + 1]
     seen = []
 
     def runs(configs, folder, backend, progress):
         seen.extend(c.seed for c in configs)
         return [_run(peaked(s)) for s in scales]
 
-    monkeypatch.setattr(fx, "dem_runs", runs)
-    got = fx.packing_scatter(base_config("quick", seed=1), None, None)
+    monkeypatch.setattr(dem_tables, "dem_runs", runs)
+    got = dem_tables.packing_scatter(base_config("quick", seed=1), None, None)
     pairs = [(a - b) / b for i, a in enumerate(scales) for j, b in enumerate(scales) if i < j]
     assert got["peak_stress_Pa"] == pytest.approx(math.sqrt(np.mean(np.square(pairs))), rel=1e-6)
     assert got["strain_at_peak"] < 1e-9
-    assert len(set(seen)) == fx.PACKINGS + 1 and seen[0] == 1
+    assert len(set(seen)) == dem_tables.PACKINGS + 1 and seen[0] == 1
 
 
 def test_a_dem_model_of_its_own_packing_leaves_the_packing_scatter_out(monkeypatch):
     from compare.runs import base_config
 
-    monkeypatch.setattr(fx, "packing_scatter", lambda *a: {"peak_stress_Pa": 0.1})
-    monkeypatch.setattr(fx, "table_scatter", lambda tables: {"peak_stress_Pa": 0.02, "E_sec50_Pa": 0.01})
-    tables = {name: None for name in fx.DEM_GRIDS}
+    monkeypatch.setattr(dem_tables, "packing_scatter", lambda *a: {"peak_stress_Pa": 0.1})
+    monkeypatch.setattr(dem_tables, "table_scatter", lambda tables: {"peak_stress_Pa": 0.02, "E_sec50_Pa": 0.01})
+    tables = {name: None for name in dem_tables.DEM_GRIDS}
     config = base_config("quick", seed=1)
     own = CurveBase(peaked(), "dem", config, tables=dict(tables), own_packing=True)
     record = CurveBase(peaked(), "dem", config, tables=dict(tables))
@@ -187,7 +188,7 @@ def test_dem_check_replaces_the_tables_interpolation_by_the_dem_run(monkeypatch)
         ran.extend(c.bond_strength_cov for c in configs)
         return [_run(response(c.bond_strength_cov)) for c in configs]
 
-    monkeypatch.setattr(fx, "dem_runs", runs)
+    monkeypatch.setattr(dem_tables, "dem_runs", runs)
     base = CurveBase(response(0.0), "dem", base_config("quick", seed=1), own_packing=True)
     lab = base.table(fx.HETEROGENEITY)(0.34)
     case = Case("twin", lab, base, ("E_tan50_Pa", "E_sec50_Pa", "peak_stress_Pa", "strain_at_peak"))
@@ -216,11 +217,11 @@ def test_records_of_one_packing_are_whitened_by_their_shared_offset(monkeypatch)
     e / sqrt(1 % ^2 + 2 % ^2 + P^2); on the model's own packing only the steps are shared."""
     from compare.runs import base_config
 
-    monkeypatch.setattr(fx, "packing_scatter", lambda *a: {"peak_stress_Pa": 0.1, "residual_strength_Pa": 0.1})
-    monkeypatch.setattr(fx, "table_scatter", lambda tables: {"peak_stress_Pa": 0.02, "residual_strength_Pa": 0.02})
+    monkeypatch.setattr(dem_tables, "packing_scatter", lambda *a: {"peak_stress_Pa": 0.1, "residual_strength_Pa": 0.1})
+    monkeypatch.setattr(dem_tables, "table_scatter", lambda tables: {"peak_stress_Pa": 0.02, "residual_strength_Pa": 0.02})
 
     def case(scale: float, own: bool = False, seed: int = 1, use=("peak_stress_Pa",)) -> Case:
-        base = CurveBase(peaked(), "dem", base_config("quick", seed=seed), tables=dict.fromkeys(fx.DEM_GRIDS),
+        base = CurveBase(peaked(), "dem", base_config("quick", seed=seed), tables=dict.fromkeys(dem_tables.DEM_GRIDS),
                          own_packing=own)
         return Case(f"record {scale} {seed}", peaked(scale), base, use)
 
@@ -259,14 +260,14 @@ def test_bootstrap_over_records_of_one_packing_says_what_it_cannot_see(monkeypat
     not vary: the bootstrap's spread carries a note; records of three packings (seeds) share nothing and get none."""
     from compare.runs import base_config
 
-    monkeypatch.setattr(fx, "packing_scatter", lambda *a: {"peak_stress_Pa": 0.01, "E_tan50_Pa": 0.01})
-    monkeypatch.setattr(fx, "table_scatter", lambda tables: {"peak_stress_Pa": 0.005, "E_tan50_Pa": 0.005})
+    monkeypatch.setattr(dem_tables, "packing_scatter", lambda *a: {"peak_stress_Pa": 0.01, "E_tan50_Pa": 0.01})
+    monkeypatch.setattr(dem_tables, "table_scatter", lambda tables: {"peak_stress_Pa": 0.005, "E_tan50_Pa": 0.005})
     use = ("E_tan50_Pa", "E_sec50_Pa", "peak_stress_Pa", "strain_at_peak")
 
     def diagnosed(seeds):
         cases = []
         for i, (scale, seed) in enumerate(zip((1.0, 1.01, 0.99), seeds)):
-            base = CurveBase(peaked(), "dem", base_config("quick", seed=seed), tables=dict.fromkeys(fx.DEM_GRIDS))
+            base = CurveBase(peaked(), "dem", base_config("quick", seed=seed), tables=dict.fromkeys(dem_tables.DEM_GRIDS))
             lab = fx.COMPLIANCE.transform(peaked(scale), {"machine_compliance_m_N": (1.0 + 0.05 * i) * 1e-9})
             cases.append(Case(f"record {i}", lab, base, use))
         result = analyse(cases, allowed=["compliance"], progress=lambda _: None, held=False)

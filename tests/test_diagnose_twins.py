@@ -4,8 +4,10 @@ a small validation on the FEM twins (the 20-per-effect run is ``compare.gap.vali
 import numpy as np
 import pytest
 
+from compare.gap import dem_tables
 from compare.gap import effects as fx
 from compare.gap.diagnose import analyse
+from compare.gap.fem_responses import FemSpec
 from compare.gap.rank import THRESHOLD
 from compare.gap.validate import twins
 
@@ -182,7 +184,7 @@ def test_overdispersion_counts_the_nuisance_parameters():
     c = 1 with a message."""
     s = np.linspace(0.0, 30e6, 200)
     lab = Curve(s / E, s, failed=True, post_peak=False, meta={"height_m": H, "area_m2": A})
-    base = ElasticBase(fx.FemSpec("prism", 1.0, 0.2), None, None, lab.stress_Pa, True, dict(lab.meta))
+    base = ElasticBase(FemSpec("prism", 1.0, 0.2), None, None, lab.stress_Pa, True, dict(lab.meta))
     case = Case("x", lab, base, ("E_tan50_Pa", "peak_stress_Pa"), "g", free_E=True, free_ucs=True, E_guess=E,
                 ucs_guess=30e6)
     result = analyse([case], None, ["compliance"], lambda _: None, held=False, uncertainty=False)
@@ -201,7 +203,7 @@ def test_dem_twins_on_the_paper_specimen_run_only_that_specimen(tmp_path, monkey
     assert (config.width_m, config.r_min_m, config.platen) == (paper.width_m, paper.r_min_m, "frictionless")
     assert twins.dem_base_config("heterogeneity", "paper").platen == paper.platen
     seen = []
-    monkeypatch.setattr(fx, "dem_runs", lambda configs, *a, **k: seen.extend(configs))
+    monkeypatch.setattr(dem_tables, "dem_runs", lambda configs, *a, **k: seen.extend(configs))
     twins.TwinMaker(tmp_path, dem_size="paper").prefetch(["dem_friction", "dem_packing"],
                                                          twins.points(["dem_friction", "dem_packing"], 2, 0))
     assert len(seen) > 2 * 3 and {(c.width_m, c.r_min_m) for c in seen} == {(paper.width_m, paper.r_min_m)}

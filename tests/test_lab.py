@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from compare.lab.processing import attach_lab_summaries, process, read_all, run_lab, toe_corrected_strain
+from compare.lab.processing import attach_lab_summaries, process, read_all, run_lab
 from compare.lab.readers import (
     LabFileError,
     LabRecord,
@@ -22,7 +22,7 @@ from compare.lab.readers import (
     read_plain_csv,
     read_record,
 )
-from curves import last_cycle, secant_modulus, toe_length
+from curves import last_cycle, secant_modulus, toe_corrected_strain, toe_length
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "bam-7188"
 MIXES = ("M01", "M02", "M03")

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from compare.gap import effects as fx
+from compare.gap.fem_responses import FEM_CELLS, FemSpec, fem_response
 from compare.gap.paper_record import PAPER_CUBE
 from compare.gap.records import record_keys
 from compare.gap.validate.emod import emod_runs, first_of_each_mix
@@ -71,8 +71,8 @@ def test_damage_ceiling_refuses_a_bad_strength_before_any_run(monkeypatch):
 
 
 def test_capacity_is_the_measure_of_compare_effects():
-    got = capacity("prism", 1.0, 0.2, "fixed", None, fx.FEM_CELLS)
-    assert got == pytest.approx(fx.fem_response(fx.FemSpec("prism", 1.0, 0.2, "fixed")).capacity_ratio, rel=1e-9)
+    got = capacity("prism", 1.0, 0.2, "fixed", None, FEM_CELLS)
+    assert got == pytest.approx(fem_response(FemSpec("prism", 1.0, 0.2, "fixed")).capacity_ratio, rel=1e-9)
 
 
 def _renamed_copy(src: Path, dst: Path) -> Path:

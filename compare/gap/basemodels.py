@@ -28,8 +28,10 @@ from pathlib import Path
 
 import numpy as np
 
+from compare.gap import dem_tables
 from compare.gap import effects as fx
 from compare.gap.features import Curve
+from compare.gap.fem_responses import FemSpec, Response, fem_response
 
 RAMP_POINTS = 200
 
@@ -38,7 +40,7 @@ RAMP_POINTS = 200
 class ElasticBase:
     """Linear-elastic FEM specimen; E_Pa / ucs_Pa None where they are fitted per specimen / material."""
 
-    spec: fx.FemSpec
+    spec: FemSpec
     E_Pa: float | None
     ucs_Pa: float | None
     history_Pa: np.ndarray | None
@@ -47,7 +49,7 @@ class ElasticBase:
     kind: str = "fem"
     label: str = "linear-elastic FEM"
 
-    def spec_with(self, resim: list) -> fx.FemSpec:
+    def spec_with(self, resim: list) -> FemSpec:
         spec = self.spec
         for effect, values in resim:
             spec = effect.fem_spec(spec, values)
@@ -55,7 +57,7 @@ class ElasticBase:
 
     def curve(self, resim: list, E_Pa: float | None = None, ucs_Pa: float | None = None, exact: bool = False) -> Curve:
         """The model's curve with the re-simulation effects ``resim`` [(effect, values)] switched on."""
-        r = fx.fem_response(self.spec_with(resim), exact=exact)
+        r = fem_response(self.spec_with(resim), exact=exact)
         E = (E_Pa or self.E_Pa) * r.E_ratio
         ucs = ucs_Pa or self.ucs_Pa
         strength = ucs * r.capacity_ratio if ucs else np.inf  # a specimen of unknown strength does not fail
@@ -79,8 +81,8 @@ class ElasticBase:
                 s = np.concatenate([s[:j], [strength]])
         return Curve(s / E, s, failed=failed, post_peak=False, meta=dict(self.meta), label=self.label)
 
-    def factors(self, resim: list) -> fx.Response:
-        return fx.fem_response(self.spec_with(resim))
+    def factors(self, resim: list) -> Response:
+        return fem_response(self.spec_with(resim))
 
     def scatter(self) -> None:
         """A linear-elastic FEM solution repeats itself exactly: no realisation scatter (None)."""
@@ -118,8 +120,8 @@ class CurveBase:
         if self._scatter is None:
             from compare.runs import Backend
 
-            rough = fx.table_scatter([self.table(fx.EFFECTS[name]) for name in fx.DEM_GRIDS])
-            packing = {} if self.own_packing else fx.packing_scatter(
+            rough = dem_tables.table_scatter([self.table(fx.EFFECTS[name]) for name in dem_tables.DEM_GRIDS])
+            packing = {} if self.own_packing else dem_tables.packing_scatter(
                 self.config, self.table_folder, self.backend or Backend("serial"), self.progress)
             self._scatter = {n: math.hypot(rough.get(n, 0.0), packing.get(n, 0.0)) for n in set(rough) | set(packing)}
             self._shared = {n: math.hypot(rough.get(n, 0.0), packing.get(n, 0.0) / math.sqrt(2.0))
@@ -135,12 +137,12 @@ class CurveBase:
         self.scatter()
         return self._shared
 
-    def table(self, effect: fx.Effect) -> fx.CurveTable:
+    def table(self, effect: fx.Effect) -> dem_tables.CurveTable:
         """The DEM response table of ``effect`` (runs cached in ``table_folder``)."""
         if effect.name not in self.tables:
-            grid = fx.DEM_GRIDS[effect.name]
+            grid = dem_tables.DEM_GRIDS[effect.name]
             curves = self.reruns(effect, grid, self.progress)
-            self.tables[effect.name] = fx.CurveTable(np.array(grid), curves, log=effect.params[0].log)
+            self.tables[effect.name] = dem_tables.CurveTable(np.array(grid), curves, log=effect.params[0].log)
         return self.tables[effect.name]
 
     def reruns(self, effect: fx.Effect, values, progress=None) -> list[Curve]:
@@ -148,10 +150,10 @@ class CurveBase:
         runs it (``compare.gap.effects.diagnosis_config``)."""
         from compare.runs import Backend
 
-        configs = [fx.diagnosis_config(self.config).model_copy(update=effect.dem_overrides(v)) for v in values]
-        runs = fx.dem_runs(configs, self.table_folder, self.backend or Backend("serial"),
+        configs = [dem_tables.diagnosis_config(self.config).model_copy(update=effect.dem_overrides(v)) for v in values]
+        runs = dem_tables.dem_runs(configs, self.table_folder, self.backend or Backend("serial"),
                            progress or (lambda _: None))
-        return [replace(fx.run_curve(r), meta=dict(self.curve0.meta)) for r in runs]
+        return [replace(dem_tables.run_curve(r), meta=dict(self.curve0.meta)) for r in runs]
 
     def resimulate(self, effect: fx.Effect, value: float) -> None:
         """Add the DEM run at ``value`` to the response table of ``effect``: there the table gives that run
@@ -163,7 +165,7 @@ class CurveBase:
         if np.any(np.isclose(table.values, value, rtol=1e-9, atol=0.0)):
             return
         curve = self.reruns(effect, [value])[0]
-        self.tables[effect.name] = fx.CurveTable(np.append(table.values, value), [*table.curves, curve],
+        self.tables[effect.name] = dem_tables.CurveTable(np.append(table.values, value), [*table.curves, curve],
                                                  log=table.log)
 
     def curve(self, resim: list, E_Pa: float | None = None, ucs_Pa: float | None = None, exact: bool = False) -> Curve:
@@ -181,9 +183,9 @@ def dem_dimension(curve: Curve, values: dict, config) -> Curve:
     """A 2-D DEM curve scaled to another dimension by the FEM's ratios (the DEM taken as plane stress)."""
     condition = "both-frictionless" if config is not None and config.platen == "frictionless" else "fixed"
     nu = 0.2
-    square = fx.FemSpec("square", 1.0, nu, condition, mode="plane-stress")
-    r0 = fx.fem_response(square)
-    r1 = fx.fem_response(fx.DIMENSION.fem_spec(square, values))
+    square = FemSpec("square", 1.0, nu, condition, mode="plane-stress")
+    r0 = fem_response(square)
+    r1 = fem_response(fx.DIMENSION.fem_spec(square, values))
     rs, re = r1.capacity_ratio / r0.capacity_ratio, r1.E_ratio / r0.E_ratio
     return replace(curve, strain=curve.strain * rs / re, stress_Pa=curve.stress_Pa * rs)
 
@@ -198,7 +200,7 @@ class Sim:
     kind: str
     path: Path
     description: str
-    fem_spec: fx.FemSpec | None = None
+    fem_spec: FemSpec | None = None
     E_Pa: float | None = None
     ucs_Pa: float | None = None
     curve: Curve | None = None
@@ -219,7 +221,7 @@ def load_sim(path: Path) -> Sim:
             from fem.params import FemConfig
 
             c = FemConfig.model_validate(config)
-            spec = fx.FemSpec("prism", 1.0, c.nu, c.bc, c.mu if c.bc == "coulomb" else 0.0)
+            spec = FemSpec("prism", 1.0, c.nu, c.bc, c.mu if c.bc == "coulomb" else 0.0)
             return Sim("fem", path, f"FEM cube {c.side_m:g} m, {c.bc}, E = {c.E_Pa / 1e9:.4g} GPa, nu = {c.nu:g}",
                        fem_spec=spec, E_Pa=c.E_Pa, ucs_Pa=c.failure.uniaxial_compressive_strength_Pa, config=c)
         from dem.params import DemConfig
@@ -227,7 +229,7 @@ def load_sim(path: Path) -> Sim:
         c = DemConfig.model_validate(config)
         data = np.loadtxt(path / "curve.csv", delimiter=",", skiprows=1, ndmin=2)
         shares = {r: summary["crack_regions"][r]["share"] for r in ("cones", "skins", "core")}
-        curve = Curve(*fx.from_zero(data[:, 3], data[:, 4]), pattern=shares, label=path.name,
+        curve = Curve(*dem_tables.from_zero(data[:, 3], data[:, 4]), pattern=shares, label=path.name,
                       meta={"height_m": c.height_m, "area_m2": c.width_m * c.thickness_m})
         return Sim("dem", path, f"DEM {summary['n_particles']} disks, platens {c.platen}, kn = {c.kn_N_m:.4g} N/m",
                    curve=curve, config=c)

@@ -11,7 +11,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from atomicfiles import json_ready, write_json
-from compare.gap import effects as fx
+from compare.gap import dem_tables
 from compare.gap.basemodels import load_sim
 from compare.gap.cases import Case
 from compare.gap.features import BY_NAME, NAMES
@@ -74,7 +74,7 @@ def analyse(cases: list[Case], train: list[str] | None = None, allowed: list[str
         score = ranking["bic"]["none"] - (checked.chi2 / ranking["dispersion"]
                                           + checked.candidate.k * math.log(max(ranking["n"], 1)))
         candidates[0]["dem_run"] = {
-            "at": {e.name: checked.values[e.name] for e in checked.candidate.effects if e.name in fx.DEM_GRIDS},
+            "at": {e.name: checked.values[e.name] for e in checked.candidate.effects if e.name in dem_tables.DEM_GRIDS},
             "misfit_after": checked.chi2, "score": score,
             "note": "the DEM run at the fitted values in place of its table's interpolation (dem_check)"}
         if scores[k] >= threshold > score:

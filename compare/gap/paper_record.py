@@ -11,11 +11,11 @@ from pathlib import Path
 import numpy as np
 
 from atomicfiles import atomic_path, write_json
-from compare.gap import effects as fx
 from compare.gap.basemodels import ElasticBase
 from compare.gap.cases import Case
 from compare.gap.diagnose import analyse, complete, public
 from compare.gap.features import Curve
+from compare.gap.fem_responses import FemSpec, fem_response
 from compare.paper import paper_value
 from plotting import pyplot
 
@@ -43,7 +43,7 @@ def diagnose_paper(out: Path, compliance_reference_m_N: float | None = None,
     stress = np.linspace(0.0, strength, 200)
     meta = {"height_m": height, "area_m2": area}
     lab = Curve(stress / E, stress, failed=True, post_peak=False, label="paper lab cube", meta=meta)
-    spec = fx.FemSpec("prism", 1.0, 0.2)
+    spec = FemSpec("prism", 1.0, 0.2)
     base = ElasticBase(spec, None, None, stress, True, meta, label="linear-elastic FEM cube 5 cm")
     case = Case("paper-cube-5cm", lab, base, ("E_tan50_Pa", "peak_stress_Pa"), "paper", free_E=True,
                 free_ucs=True, E_guess=E, ucs_guess=strength)
@@ -51,7 +51,7 @@ def diagnose_paper(out: Path, compliance_reference_m_N: float | None = None,
     sim = {"kind": "fem-specimens", "description": "linear-elastic FEM of the 5 cm cube, frictionless platens, "
            "nu = 0.2, its modulus and strength fitted (the paper gives E and the strength only)"}
     diagnosis = complete(result, [case], sim, [], out, start)
-    fixed = fx.fem_response(fx.FemSpec("prism", 1.0, 0.2, "fixed")).E_ratio
+    fixed = fem_response(FemSpec("prism", 1.0, 0.2, "fixed")).E_ratio
     k_app = E * area / height
 
     def specimen_E(C: float, ratio: float) -> float:

@@ -9,6 +9,7 @@ import time
 from collections.abc import Callable
 from itertools import combinations
 
+from compare.gap import dem_tables
 from compare.gap import effects as fx
 from compare.gap.basemodels import CurveBase
 from compare.gap.cases import Candidate, Case
@@ -48,7 +49,7 @@ def common_features(cases: list[Case], effects: list[fx.Effect]) -> None:
         if not isinstance(c.base, CurveBase) or c.base.kind != "dem":
             continue
         for e in effects:
-            if e.name in fx.DEM_GRIDS:
+            if e.name in dem_tables.DEM_GRIDS:
                 table = c.base.table(e)
                 for v in table.values:
                     f = features(table(v))
@@ -127,7 +128,7 @@ def scale_uncertainty(fits: dict, dispersion: float) -> None:
 def dem_bases(cases: list[Case], effect: fx.Effect) -> list[CurveBase]:
     """The distinct DEM models of ``cases`` that re-simulate ``effect`` (a response table of DEM runs)."""
     out = []
-    if effect.name not in fx.DEM_GRIDS:
+    if effect.name not in dem_tables.DEM_GRIDS:
         return out
     for c in cases:
         b = c.base

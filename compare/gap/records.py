@@ -8,10 +8,10 @@ from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 
-from compare.gap import effects as fx
 from compare.gap.basemodels import CurveBase, ElasticBase, Sim
 from compare.gap.cases import Case
 from compare.gap.features import NAMES, features, record_curve
+from compare.gap.fem_responses import FemSpec
 
 NU_DEFAULT = 0.2
 """Poisson's ratio of the FEM specimens (the records do not give it)."""
@@ -45,12 +45,12 @@ def select(paths: dict[str, str], patterns: list[str]) -> list[str]:
     return chosen
 
 
-def fem_spec_of(record, nu: float) -> fx.FemSpec:
+def fem_spec_of(record, nu: float) -> FemSpec:
     """The frictionless FEM specimen of a record's geometry (cube/prism: square section; cylinder)."""
     if record.shape in ("cube", "prism") and record.side_m and record.height_m:
-        return fx.FemSpec("prism", record.height_m / record.side_m, nu)
+        return FemSpec("prism", record.height_m / record.side_m, nu)
     if record.shape == "cylinder" and record.diameter_m and record.height_m:
-        return fx.FemSpec("cylinder", record.height_m / record.diameter_m, nu)
+        return FemSpec("cylinder", record.height_m / record.diameter_m, nu)
     raise ValueError(f"{record.source}: shape {record.shape!r} without its dimensions: no FEM specimen")
 
 

@@ -34,15 +34,12 @@ from collections import defaultdict
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from atomicfiles import atomic_path, json_ready, write_csv, write_json  # noqa: E402
-from compare.lab.readers import LabFileError, LabRecord, read_lab_xml, read_record, specimen_id  # noqa: E402
-from curves import BAND, HOLD_BAND, failed, last_cycle, loading_start, secant_modulus, tangent_line, tangent_modulus  # noqa: E402
+from atomicfiles import json_ready, write_csv, write_json
+from compare.lab.plots import plot_mix
+from compare.lab.readers import LabFileError, LabRecord, read_lab_xml, read_record, specimen_id
+from curves import BAND, HOLD_BAND, failed, last_cycle, loading_start, secant_modulus, tangent_line, tangent_modulus
 
 DENSITY_KG_M3 = (1800.0, 2800.0)
 """Plausible density of normal concrete; outside it the header's geometry or mass is wrong."""
@@ -86,11 +83,6 @@ class SpecimenResult:
 def etan50(strain: np.ndarray, stress_Pa: np.ndarray) -> float:
     """Tangent modulus at 50 % of the peak stress (Pa), the same measure as the DEM's (``curves``)."""
     return tangent_modulus(strain, stress_Pa)
-
-
-def toe_corrected_strain(displacement_m: np.ndarray, toe_m: float, height_m: float) -> np.ndarray:
-    """Strain from crosshead displacement with the seating removed: (d - toe) / h."""
-    return (displacement_m - toe_m) / height_m
 
 
 # ---------------------------------------------------------------- specimen checks
@@ -313,46 +305,6 @@ def specimen_row(r: SpecimenResult) -> list[str]:
         return r.file if c == "file" else getattr(r if c in RESULT_COLUMNS else r.record, c)
 
     return [_cell(value(c)) for c in COLUMNS]
-
-
-def plot_mix(mix: str, results: list[SpecimenResult], path: Path) -> Path:
-    """Stress (MPa) against strain of every record of a mix: strength tests to their peak (crosshead strain, toe
-    removed; the load drops to zero after it) and E-modulus runs (extensometers and crosshead)."""
-    fig, (left, right) = plt.subplots(1, 2, figsize=(12, 5), constrained_layout=True)
-    colours = plt.get_cmap("tab10")
-    strength = [r for r in results if r.record.kind != "emod" and r.record.area_m2 and r.record.height_m]
-    emod = [r for r in results if r.record.kind == "emod" and r.record.area_m2 and r.record.height_m]
-    for i, r in enumerate(strength):
-        rec = r.record
-        start, end = loading_start(rec.force_N), int(np.argmax(rec.force_N)) + 1
-        strain = toe_corrected_strain(rec.displacement_m, r.toe_m or 0.0, rec.height_m)[start:end]
-        style = {"color": "0.6", "ls": ":"} if r.flags else {"color": colours(i % 10)}
-        label = f"{r.group} {rec.specimen}" if not r.flags else f"{rec.source.stem} ({', '.join(r.flags)})"
-        left.plot(strain * 1e3, rec.force_N[start:end] / rec.area_m2 / 1e6, lw=1.2, label=label, **style)
-    for i, r in enumerate(emod):
-        rec = r.record
-        start = loading_start(rec.force_N)
-        stress = rec.force_N[start:] / rec.area_m2 / 1e6
-        colour = "0.6" if r.flags else colours(i % 10)
-        name = f"{rec.specimen} {rec.test_run}" if not r.flags else f"{rec.source.stem} ({', '.join(r.flags)})"
-        if rec.extensometers_m is not None and rec.gauge_length_m:
-            strain = rec.extensometers_m.mean(axis=0)[start:] / rec.gauge_length_m
-            right.plot(strain * 1e3, stress, color=colour, lw=1.0, label=f"{name}: extensometers")
-        right.plot(rec.displacement_m[start:] / rec.height_m * 1e3, stress, color=colour, lw=1.0, ls="--",
-                   label=f"{name}: crosshead")
-    left.set_title(f"{mix}: strength tests up to the peak (crosshead, toe removed)", fontsize=10)
-    right.set_title(f"{mix}: E-modulus cycles (EN 12390-13)", fontsize=10)
-    for ax, xlabel in ((left, "strain = (crosshead displacement - toe) / height (mm/m)"),
-                       (right, "strain: extensometers / gauge length, crosshead / length (mm/m)")):
-        ax.set_xlabel(xlabel)
-        ax.set_ylabel("stress = force / area (MPa)")
-        ax.grid(alpha=0.3)
-        if ax.lines:
-            ax.legend(fontsize=7)
-    with atomic_path(Path(path)) as tmp:
-        fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    return Path(path)
 
 
 def lab_files(paths: list[Path]) -> list[Path]:

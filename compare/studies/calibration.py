@@ -16,22 +16,16 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Callable
 
-import matplotlib
+import numpy as np
+from matplotlib.ticker import MaxNLocator
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.ticker import MaxNLocator  # noqa: E402
+from atomicfiles import atomic_path, write_json
+from compare.paper import paper_value
+from compare.runs import Backend, ResultCache, base_config, execute
+from compare.studies.sweeps import KS_OVER_KN, PAPER, stiffness
+from plotting import pyplot
 
-from atomicfiles import atomic_path, write_json  # noqa: E402
-from compare.paper import paper_value  # noqa: E402
-from compare.runs import (  # noqa: E402
-    Backend,
-    ResultCache,
-    base_config,  # noqa: E402
-    execute,
-)
-from compare.studies.sweeps import KS_OVER_KN, PAPER, stiffness  # noqa: E402
+plt = pyplot()
 
 LAB = {"E_Pa": paper_value("lab_E"), "strength_Pa": paper_value("lab_strength")}
 """The paper's lab values (section 3)."""

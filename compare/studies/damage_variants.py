@@ -26,16 +26,15 @@ import json
 from pathlib import Path
 from typing import Callable
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from atomicfiles import atomic_path, write_json
+from fem.damage import DamageConfig
+from fem.damage_study import run_damage_study
+from fem.params import FemConfig
+from plotting import pyplot
 
-from atomicfiles import atomic_path, write_json  # noqa: E402
-from fem.damage import DamageConfig  # noqa: E402
-from fem.damage_study import run_damage_study  # noqa: E402
-from fem.params import FemConfig  # noqa: E402
+plt = pyplot()
 
 BRITTLE = {"fracture_energy_J_per_m2": 100.0, "shear_retention_Pa": 0.03 * 10.5e6, "max_iter": 300}
 """Concrete-like fracture energy, small retention; up to 300 secant iterations per step (the confined variant needs

@@ -14,18 +14,17 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from scipy.interpolate import RegularGridInterpolator
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from scipy.interpolate import RegularGridInterpolator  # noqa: E402
+from atomicfiles import atomic_path, write_json
+from dem import kernels as K
+from dem.particles_vtk import cell_stress
+from dem.specimen import Specimen
+from fem.plane import solve_plane
+from plotting import pyplot
 
-from atomicfiles import atomic_path, write_json  # noqa: E402
-from dem import kernels as K  # noqa: E402
-from dem.particles_vtk import cell_stress  # noqa: E402
-from dem.specimen import Specimen  # noqa: E402
-from fem.plane import solve_plane  # noqa: E402
+plt = pyplot()
 
 PLATEN_OF_DEM = {"bonded": "fixed", "frictionless": "frictionless", "frictional": "fixed"}
 """The plane model's platen for each DEM platen condition (a frictional DEM platen is closest to fixed

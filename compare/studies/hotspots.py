@@ -16,22 +16,21 @@ from __future__ import annotations
 import tomllib
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from scipy.interpolate import RegularGridInterpolator
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from scipy.interpolate import RegularGridInterpolator  # noqa: E402
+from atomicfiles import atomic_path, write_json
+from compare.paper import paper_value
+from compare.studies.dimension import PLATEN_OF_DEM
+from dem.compression import load_loading
+from dem.params import DemConfig
+from dem.regions import AREA_FRACTION, REGIONS, classify
+from fem.failure import failure_index, principal_stresses
+from fem.params import FailureCriterion
+from fem.plane import solve_plane
+from plotting import pyplot
 
-from atomicfiles import atomic_path, write_json  # noqa: E402
-from compare.paper import paper_value  # noqa: E402
-from compare.studies.dimension import PLATEN_OF_DEM  # noqa: E402
-from dem.compression import load_loading  # noqa: E402
-from dem.params import DemConfig  # noqa: E402
-from dem.regions import AREA_FRACTION, REGIONS, classify  # noqa: E402
-from fem.failure import failure_index, principal_stresses  # noqa: E402
-from fem.params import FailureCriterion  # noqa: E402
-from fem.plane import solve_plane  # noqa: E402
+plt = pyplot()
 
 HOT_SHARE = 0.10
 """The hot spots: the nodes whose failure index is in the top 10 %."""

@@ -28,10 +28,6 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 
 from atomicfiles import atomic_path
@@ -39,6 +35,9 @@ from fem.elasticity import assemble
 from fem.plastic_solve import PlasticSolver
 from fem.plasticity import DruckerPrager
 from fem.specimens import SpecimenShape, specimen_mesh
+from plotting import pyplot
+
+plt = pyplot()
 
 CELLS = 8
 """Elements across each specimen for the fit (the cylinder's are smaller by its diameter / the cube's side)."""

@@ -18,15 +18,14 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import matplotlib
+import meshio
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import meshio  # noqa: E402
-import numpy as np  # noqa: E402
+from atomicfiles import atomic_path, write_json
+from compare.paper import paper_value
+from plotting import pyplot
 
-from atomicfiles import atomic_path, write_json  # noqa: E402
-from compare.paper import paper_value  # noqa: E402
+plt = pyplot()
 
 PAPER_LAB = {"E_Pa": paper_value("lab_E"), "strength_Pa": paper_value("lab_strength"),
              "peak_force_N": paper_value("lab_force"), "side_m": paper_value("cube_side"),
@@ -118,7 +117,7 @@ def _plot(path: Path, dem_folder: Path, fem: dict, lab: dict) -> None:
 def measured_strength_curves(results) -> list[dict]:
     """Stress-strain of each good strength test (lab_processing results) up to its peak: toe-corrected crosshead
     strain (1) and stress (Pa), with its mix and a label naming mix, test and specimen."""
-    from compare.lab.processing import loading_start, toe_corrected_strain
+    from curves import loading_start, toe_corrected_strain
 
     curves = []
     for r in results:

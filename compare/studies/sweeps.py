@@ -20,16 +20,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from atomicfiles import atomic_path, write_csv, write_json
+from compare.paper import paper_value
+from compare.runs import MODEL_VERSION, Backend, ResultCache, base_config, execute, run_key
+from dem.params import DemConfig
+from plotting import pyplot
 
-from atomicfiles import atomic_path, write_csv, write_json  # noqa: E402
-from compare.paper import paper_value  # noqa: E402
-from compare.runs import MODEL_VERSION, Backend, ResultCache, base_config, execute, run_key  # noqa: E402
-from dem.params import DemConfig  # noqa: E402
+plt = pyplot()
 
 KS_OVER_KN = 2.083e5 / 1e6
 PAPER = {

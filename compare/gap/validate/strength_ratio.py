@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 
 from atomicfiles import write_json
-from compare.gap import effects as fx
 from compare.gap.diagnose import diagnose, public
+from compare.gap.fem_responses import FEM_CELLS, FemSpec, fem_response
 from compare.gap.records import NU_DEFAULT, read_lab, record_keys
 from compare.gap.validate.emod import fitted_effect
 
@@ -82,7 +82,7 @@ def strength_ratio_check(paths: list[Path], out: Path, progress: Callable[[str],
     block = limit = plastic = None
     if limit_studies is not None:
         used = [by_key[k] for k in together["specimens"] if k in by_key]
-        fitted_at = {"cells": fx.FEM_CELLS, "nu": NU_DEFAULT, "measure": MEASURE}
+        fitted_at = {"cells": FEM_CELLS, "nu": NU_DEFAULT, "measure": MEASURE}
         block, limit, plastic = limit_studies(all_mixes["cylinder_aspect"], all_mixes["platen_mu"], measured, used,
                                               _mean_cylinder_strength(together, meta), out, progress, fitted_at)
     caveat = CAVEAT + "".join(" " + b["summary"] for b in (block, limit, plastic) if b)
@@ -93,7 +93,7 @@ def strength_ratio_check(paths: list[Path], out: Path, progress: Callable[[str],
         "leave_one_mix_out": per_mix,
         "leave_one_mix_out_note": None if per_mix else "one mix only: no other mix to fit mu on",
         "method": "FEM cube (H/D = 1) and cylinder (H/D of the records) with Coulomb platens, linear elastic, "
-                  f"nu = {NU_DEFAULT:g}, {fx.FEM_CELLS} elements across; {MEASURE}: a heuristic measure of "
+                  f"nu = {NU_DEFAULT:g}, {FEM_CELLS} elements across; {MEASURE}: a heuristic measure of "
                   "capacity in which the confined platen zones carry more, not a failure criterion; the material "
                   "strength of each mix fitted on its records, mu shared. mu is conditional on the mesh, nu and "
                   "the failure criterion (sensitivity)",
@@ -144,8 +144,8 @@ def _cylinder_aspect(result: dict) -> float:
 
 def _model_ratio(mu: float, aspect: float, measure: str) -> float:
     cond = "coulomb" if mu > 0 else "both-frictionless"
-    cube = fx.fem_response(fx.FemSpec("prism", 1.0, NU_DEFAULT, cond, mu))
-    cyl = fx.fem_response(fx.FemSpec("cylinder", aspect, NU_DEFAULT, cond, mu))
+    cube = fem_response(FemSpec("prism", 1.0, NU_DEFAULT, cond, mu))
+    cyl = fem_response(FemSpec("cylinder", aspect, NU_DEFAULT, cond, mu))
     return getattr(cube, measure) / getattr(cyl, measure)
 
 

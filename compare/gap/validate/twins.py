@@ -51,19 +51,20 @@ from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 
 from atomicfiles import atomic_path, write_json
+from compare.gap import dem_tables
 from compare.gap import effects as fx
 from compare.gap.basemodels import CurveBase, ElasticBase
 from compare.gap.cases import Case
 from compare.gap.diagnose import analyse, public
 from compare.gap.features import Curve, features, misfit
+from compare.gap.fem_responses import FemSpec, fem_response
 from compare.paper import paper_value
+from plotting import pyplot
+
+plt = pyplot()
 
 NOISE = 0.002
 """Measurement noise (1): standard deviation of stress / peak and of strain / strain at peak per point."""
@@ -136,7 +137,7 @@ def dem_base_config(kind: str | None = None, size: str = "quick"):
 
     if size not in DEM_SIZES:
         raise ValueError(f"dem_size = {size!r} is not one of {', '.join(DEM_SIZES)}")
-    config = fx.diagnosis_config(base_config(size, seed=1))
+    config = dem_tables.diagnosis_config(base_config(size, seed=1))
     return config.model_copy(update={"platen": "frictionless"}) if kind == "dem_friction" else config
 
 
@@ -155,7 +156,7 @@ def noisy(curve: Curve, rng: np.random.Generator) -> Curve:
     return replace(curve, strain=strain - strain[0], stress_Pa=stress, pattern=pattern, label="twin")
 
 
-def _fem_base(spec: fx.FemSpec) -> ElasticBase:
+def _fem_base(spec: FemSpec) -> ElasticBase:
     side = FEM_CUBE["side_m"]
     meta = {"height_m": side, "area_m2": side * side if spec.kind != "square" else side * 1.0}
     return ElasticBase(spec, FEM_CUBE["E_Pa"], FEM_CUBE["ucs_Pa"], None, True, meta, label=f"FEM {spec.kind}")
@@ -177,9 +178,9 @@ class TwinMaker:
         if (config.platen, own) not in self._dem:
             from compare.runs import Backend
 
-            run = fx.dem_runs([config], self.folder, self.backend or Backend("serial"), self.progress)[0]
+            run = dem_tables.dem_runs([config], self.folder, self.backend or Backend("serial"), self.progress)[0]
             self._dem[config.platen, own] = CurveBase(
-                fx.run_curve(run, "DEM"), "dem", config, self.folder, self.backend, self.progress, own_packing=own,
+                dem_tables.run_curve(run, "DEM"), "dem", config, self.folder, self.backend, self.progress, own_packing=own,
                 label=f"DEM {self.dem_size} specimen, {config.platen} platens")
         return self._dem[config.platen, own]
 
@@ -187,13 +188,13 @@ class TwinMaker:
         from compare.runs import Backend
 
         config = dem_base_config(kind, self.dem_size).model_copy(update=overrides)
-        return fx.run_curve(fx.dem_runs([config], self.folder, self.backend or Backend("serial"),
+        return dem_tables.run_curve(dem_tables.dem_runs([config], self.folder, self.backend or Backend("serial"),
                                         lambda _: None)[0])
 
     def make(self, kind: str, i: int, u: np.ndarray) -> tuple[CurveBase | ElasticBase, Curve, dict]:
         """(base model, clean twin curve, true values {effect: {param: value}}) of twin ``i`` of ``kind``, its
         effect at the point ``u`` (two numbers in [0, 1)) of its range (``RANGES``)."""
-        cube = fx.FemSpec("prism", 1.0, 0.2)
+        cube = FemSpec("prism", 1.0, 0.2)
         if kind in ON_DEM:
             base = self.dem_base() if i % 2 == 0 else _fem_base(cube)
             clean = base.curve([])
@@ -212,7 +213,7 @@ class TwinMaker:
             v = {"platen_mu": _between(u[0], 0.05, 0.2)}
             return base, base.curve([(fx.FRICTION, v)], exact=True), {"friction": v}
         if kind == "dimension":
-            square = fx.FemSpec("square", 1.0, 0.2, "fixed", mode="plane-stress")
+            square = FemSpec("square", 1.0, 0.2, "fixed", mode="plane-stress")
             base = _fem_base(square)
             v = {"dimension": 1.0 if u[0] < 0.5 else 2.0}
             twin = replace(base.curve([(fx.DIMENSION, v)], exact=True), meta=dict(base.meta))
@@ -256,15 +257,15 @@ class TwinMaker:
             elif kind == "dem_packing":
                 base = dem_base_config(None, self.dem_size)
                 configs += [base.model_copy(update={"seed": PACKING_SEED + i}) for i in range(len(draws[kind]))]
-                configs += fx.packing_configs(base)  # its packing scatter
+                configs += dem_tables.packing_configs(base)  # its packing scatter
                 bases.add(None)
         for kind in bases:  # each base and its response tables (which also give its realisation scatter)
             base = dem_base_config(kind, self.dem_size)
             configs.append(base)
-            for name, grid in fx.DEM_GRIDS.items():
+            for name, grid in dem_tables.DEM_GRIDS.items():
                 configs += [base.model_copy(update=fx.EFFECTS[name].dem_overrides(v)) for v in grid]
         if configs:
-            fx.dem_runs(configs, self.folder, self.backend or Backend("serial"), self.progress)
+            dem_tables.dem_runs(configs, self.folder, self.backend or Backend("serial"), self.progress)
 
 
 def bracket(effect: fx.Effect, value: float) -> tuple[float, ...]:
@@ -286,11 +287,11 @@ def _dem_twin(kind: str, u: np.ndarray) -> tuple[fx.Effect, dict]:
     return fx.LOADING_RATE, {"platen_speed_m_s": _between(u[0], 0.1, 0.4)}
 
 
-def _series_specimen(shape: str) -> tuple[fx.FemSpec, dict]:
+def _series_specimen(shape: str) -> tuple[FemSpec, dict]:
     """The FEM specimen and geometry of a 150 mm cube or a 100 x 200 mm cylinder (nu 0.2, frictionless)."""
     if shape == "cylinder":
-        return fx.FemSpec("cylinder", 2.0, 0.2), {"height_m": 0.2, "area_m2": np.pi * 0.05**2}
-    return fx.FemSpec("prism", 1.0, 0.2), {"height_m": 0.15, "area_m2": 0.15**2}
+        return FemSpec("cylinder", 2.0, 0.2), {"height_m": 0.2, "area_m2": np.pi * 0.05**2}
+    return FemSpec("prism", 1.0, 0.2), {"height_m": 0.15, "area_m2": 0.15**2}
 
 
 def series_cases(kind: str, i: int, u: np.ndarray, rng: np.random.Generator) -> tuple[list[Case], dict, dict]:
@@ -342,9 +343,9 @@ def series_cases(kind: str, i: int, u: np.ndarray, rng: np.random.Generator) -> 
     return cases, truth, moduli
 
 
-def spec_modulus_ratio(spec: fx.FemSpec) -> float:
+def spec_modulus_ratio(spec: FemSpec) -> float:
     """Apparent modulus / E of the FEM specimen ``spec``."""
-    return fx.fem_response(spec).E_ratio
+    return fem_response(spec).E_ratio
 
 
 def points(kinds: list[str], n: int, seed: int) -> dict:

@@ -1,0 +1,185 @@
+"""Response tables of the DEM for the re-simulated effects: cached DEM runs over an effect's parameter
+(``DEM_GRIDS``), interpolated between their curves (``CurveTable``), and the DEM's own scatter: how far a run lies
+from its neighbours (``table_scatter``) and how far two packings of the specimen differ (``packing_scatter``)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from compare.gap.features import BY_NAME, Curve, features, residuals
+
+DEM_GRIDS = {
+    "friction": (0.0, 0.025, 0.05, 0.075, 0.1, 0.125, 0.15, 0.2, 0.25, 0.35, 0.5, 1.0),
+    "heterogeneity": (0.0, 0.075, 0.15, 0.225, 0.3, 0.375, 0.45, 0.525, 0.6),
+    "loading_rate": (0.025, 0.035, 0.05, 0.07, 0.1, 0.14, 0.2, 0.28, 0.4),
+}
+"""Parameter values of the DEM response tables (the base run itself is the effect switched off)."""
+DIAGNOSIS_STOP_FRACTION = 0.05
+"""The DEM runs of a diagnosis (response tables and twins) go on until the stress falls below this fraction of the
+peak (``DemConfig.stop_fraction``), as a lab record's curve ends where its load has fallen to 5 % of the peak
+(``compare.gap.features.record_curve``): a run stopped at half the peak often ends before the residual strength's
+strain (``compare.gap.features.RESIDUAL_AT`` x the strain at peak)."""
+SHAPE_POINTS = 1000
+"""Points of the normalised curve shape interpolated between the runs of a DEM table."""
+
+
+def dem_curve(config_json: str) -> dict:
+    """One DEM test in memory (genesis and loading, no files): its curve, crack shares and geometry (SI)."""
+    from dem.compression import compress, start_loading
+    from dem.genesis import make_specimen
+    from dem.params import DemConfig
+    from dem.regions import REGIONS, damage_distribution
+    from dem.run import crack_boxes
+
+    config = DemConfig.model_validate_json(config_json)
+    spec, _ = make_specimen(config)
+    loading = start_loading(spec)
+    reason = compress(spec, loading)
+    curve = loading.curve
+    cracks = spec.cracks[: spec.n_cracks]
+    regions = damage_distribution(cracks[:, 1], cracks[:, 2], crack_boxes(cracks, loading))
+    return {"strain": curve[:, 3].tolist(), "stress_Pa": curve[:, 4].tolist(), "stop_reason": reason,
+            "pattern": {r: regions[r]["share"] for r in REGIONS}, "height_m": loading.height0_m,
+            "area_m2": loading.width0_m * config.thickness_m}
+
+
+def diagnosis_config(config):
+    """``config`` as the diagnosis runs it: the same test, continued to ``DIAGNOSIS_STOP_FRACTION`` of the peak."""
+    return config.model_copy(update={"stop_fraction": min(config.stop_fraction, DIAGNOSIS_STOP_FRACTION)})
+
+
+def dem_runs(configs: list, folder: Path, backend, progress: Callable[[str], None] = print) -> list[dict]:
+    """``dem_curve`` of each configuration, cached in ``folder`` by ``compare.runs.run_key`` (config and DEM
+    version), computed on ``backend`` (``compare.runs.Backend``: serial or dask) by ``compare.runs.execute``."""
+    from compare.runs import ResultCache, execute
+
+    results, _ = execute(configs, ResultCache(folder), backend, progress, task=dem_curve)
+    return results
+
+
+def from_zero(strain: np.ndarray, stress: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A DEM curve from zero load: it starts at the seating stress its genesis leaves (0.1-0.3 MPa), so the
+    point (0, 0) is put before it, as a lab record starts from zero load (a seating gap then shows)."""
+    strain, stress = np.asarray(strain, float), np.asarray(stress, float)
+    if stress[0] <= 0:
+        return strain, stress
+    return np.concatenate([[0.0], strain]), np.concatenate([[0.0], stress])
+
+
+def run_curve(run: dict, label: str = "") -> Curve:
+    """A ``dem_curve`` result as a Curve (from zero load, ``from_zero``)."""
+    strain, stress = from_zero(run["strain"], run["stress_Pa"])
+    return Curve(strain, stress, pattern=run.get("pattern"), label=label,
+                 meta={"height_m": run["height_m"], "area_m2": run["area_m2"]})
+
+
+@dataclass
+class CurveTable:
+    """DEM curves at parameter values, interpolated in normalised shape (strain / strain at peak, stress / peak)
+    with the peak point and the crack shares interpolated linearly in the parameter (log for log parameters);
+    an interpolated curve ends where the shorter of its two neighbours does.
+
+    Two other tables were measured on the 20 DEM twins per effect (within 10 % / right effect named, against
+    this table's 85 / 90 % heterogeneity, 45 / 90 % friction, 60 / 65 % loading rate) and not kept: a local-linear
+    smoothing over the 5 nearest runs (tricube weights, through the effect-off run), 80 / 90, 15 / 95, 50 / 65 %
+    (a twin shares the steps of the runs next to it, which smoothing removes); and a grid twice as dense
+    (``DEM_GRIDS`` with midpoints, 57 runs per specimen against 30), 85 / 95, 45 / 90, 65 / 80 %, part of whose
+    gain comes from ``table_scatter``, which sees smaller steps between closer runs."""
+
+    values: np.ndarray
+    curves: list[Curve]
+    log: bool = False
+
+    def __post_init__(self):
+        order = np.argsort(self.values)
+        self.values = np.asarray(self.values, float)[order]
+        self.curves = [self.curves[i] for i in order]
+        peaks = [c.peak_index for c in self.curves]
+        self.peak = np.array([[c.strain[k], c.stress_Pa[k]] for c, k in zip(self.curves, peaks)])
+        self.x = np.linspace(0.0, max(c.strain[-1] / c.strain[k] for c, k in zip(self.curves, peaks)), SHAPE_POINTS)
+        self.y = np.array([np.interp(self.x * c.strain[k], c.strain, c.stress_Pa, right=np.nan) / c.stress_Pa[k]
+                           for c, k in zip(self.curves, peaks)])
+
+    def _axis(self, v):
+        return np.log(v) if self.log else v
+
+    def __call__(self, value: float) -> Curve:
+        t = self._axis(np.clip(value, self.values[0], self.values[-1]))
+        axis = self._axis(self.values)
+        weights = np.interp(t, axis, np.arange(len(axis)))
+        i = min(int(weights), len(axis) - 2)
+        w = weights - i
+        mix = lambda a: (1 - w) * a[i] + w * a[i + 1]
+        strain_peak, stress_peak = mix(self.peak)
+        pattern = None
+        if all(c.pattern for c in self.curves):
+            pattern = {r: mix(np.array([c.pattern[r] for c in self.curves])) for r in self.curves[0].pattern}
+        base = self.curves[i]
+        y = self.y[i] if w == 0 else self.y[i + 1] if w == 1 else mix(self.y)
+        keep = np.isfinite(y)  # up to the end of the shorter of the two curves
+        return Curve(self.x[keep] * strain_peak, y[keep] * stress_peak, pattern=pattern, meta=dict(base.meta),
+                     label=base.label)
+
+
+def table_scatter(tables: list[CurveTable]) -> dict[str, float]:
+    """The scatter (1, a standard deviation in units of each feature's reference) of one DEM run about a locally
+    linear trend of its response ``tables``: each interior run's pseudo-residual, its departure from the line
+    through its two neighbours on the table's axis, normalised to unit variance for independent scatter (Gasser,
+    Sroka & Jennen-Steinmetz 1986, Biometrika 73: 625), pooled over the tables and estimated robustly,
+    ``MAD_TO_SD`` x the median absolute pseudo-residual.
+
+    A small DEM specimen's response moves in small steps as single bonds and platen contacts change state; this
+    is their typical size. The median leaves out the few large jumps (where cracking before the peak sets in,
+    say): a record beside such a jump still shows as misfit. A table interpolated between two runs, compared
+    with a third, differs by 1.2-1.4 times this (not counted)."""
+    pseudo = {}
+    for table in tables:
+        x = table._axis(table.values)
+        f = [features(c) for c in table.curves]
+        for j in range(1, len(x) - 1):
+            a = (x[j + 1] - x[j]) / (x[j + 1] - x[j - 1])
+            b = 1.0 - a
+            after = residuals(f[j + 1], f[j])
+            for name, r_before in residuals(f[j - 1], f[j]).items():
+                if name in after:
+                    d = (a * r_before + b * after[name]) * BY_NAME[name].scale / math.sqrt(a * a + b * b + 1.0)
+                    pseudo.setdefault(name, []).append(abs(d))
+    return {name: MAD_TO_SD * float(np.median(d)) for name, d in pseudo.items()}
+
+
+PACKINGS = 6
+"""Other packings of a DEM specimen (seeds ``PACKING_SEED_OFFSET`` + k) whose spread gives its packing scatter."""
+PACKING_SEED_OFFSET = 1000
+"""Seed offset of those packings from the specimen's own."""
+
+
+def packing_configs(config) -> list:
+    """The DEM specimen ``config`` as the diagnosis runs it and its ``PACKINGS`` re-packings (other seeds)."""
+    base = diagnosis_config(config)
+    return [base] + [base.model_copy(update={"seed": (base.seed + PACKING_SEED_OFFSET + k) % 2**31})
+                     for k in range(PACKINGS)]
+
+
+def packing_scatter(config, folder: Path, backend, progress: Callable[[str], None] = print) -> dict[str, float]:
+    """The difference (1, in units of each feature's reference) between two packings of the DEM specimen
+    ``config``: the root mean square, over every pair of the specimen and ``PACKINGS`` re-packings of it (the same
+    material and size, other seeds), of their feature difference as the misfit measures it (``compare.gap.features.
+    residuals`` times the resolution): sqrt(2) times one packing's standard deviation, the spread of a record
+    about the model if a lab specimen scatters like a packing. A lab record is never the model's own packing
+    (cached runs in ``folder``)."""
+    f = [features(run_curve(r)) for r in dem_runs(packing_configs(config), folder, backend, progress)]
+    squares = {}
+    for i in range(len(f)):
+        for j in range(i + 1, len(f)):
+            for name, r in residuals(f[i], f[j]).items():
+                squares.setdefault(name, []).append((r * BY_NAME[name].scale) ** 2)
+    return {name: math.sqrt(float(np.mean(d))) for name, d in squares.items()}
+
+
+MAD_TO_SD = 1.4826
+"""Standard deviation of a normal distribution over its median absolute deviation."""
