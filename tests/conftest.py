@@ -1,4 +1,3 @@
-import numpy as np
 import pytest
 
 from fem.params import FemConfig
@@ -15,11 +14,6 @@ def cache():
 def paper():
     """The paper's material and loading: E = 3.269 GPa, nu = 0.2, strain 1e-3, L = 0.05 m."""
     return FemConfig()
-
-
-def lattice(result, name):
-    """Nodal field ``name`` of a result as an [i, j, k] array."""
-    return result.system.cube.to_lattice(np.asarray(result.fields[name]).T)
 
 
 @pytest.fixture(scope="session")

@@ -1,11 +1,10 @@
 """`cubestudy diagnose` on the command line: its modes, its files and its one-line errors."""
 
 import json
-from pathlib import Path
+
+from shared_data import BAM, needs_bam
 
 from compare.cli import main
-
-BAM = Path(__file__).resolve().parents[2] / "shared" / "data" / "bam-7188"
 
 
 def test_paper_mode_writes_the_bounds_and_the_diagnosis(tmp_path):
@@ -17,6 +16,7 @@ def test_paper_mode_writes_the_bounds_and_the_diagnosis(tmp_path):
     assert {"diagnosis.html", "diagnosis.json", "paper-modulus.png"} <= {f.name for f in tmp_path.iterdir()}
 
 
+@needs_bam
 def test_lab_mode_fits_the_compliance_on_one_run_and_recovers_the_other(tmp_path):
     files = [BAM / "M01" / f for f in ("emod-run03.csv", "emod-run05.csv", "emod-Z04.xml", "emod-Z05.xml")]
     assert main(["diagnose", "--lab", *map(str, files), "--train", "M01/emod-run03*", "--no-bootstrap",

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from conftest import lattice
+from fem_helpers import lattice
 from skfem import Basis, ElementHex1
 
 from fem.elasticity import assemble, assemble_reference, nodal_stress

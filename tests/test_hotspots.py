@@ -22,9 +22,13 @@ def test_frictionless_platen_index_is_uniform():
 def test_hot_spots_beside_the_early_cracks_of_a_small_run(small_dem_run, tmp_path):
     r = compare_hotspots(small_dem_run, tmp_path)
     assert r["platen_fem"] == "fixed" and r["early_cracks"] > 0
+    # the early cracks are the bonds the DEM's own recorder counts as broken at the peak row of its curve
+    curve = np.genfromtxt(small_dem_run / "curve.csv", delimiter=",", names=True)
+    peak = int(np.argmax(curve["axial_stress_Pa"]))
+    assert r["early_cracks"] == curve["bonds_broken_tensile"][peak] + curve["bonds_broken_shear"][peak]
+    # the hot spots are the top 10 % of the 41 x 41 nodes of the plane FEM's index: 169 nodes (ties aside)
+    index = plane_failure_index(40, "fixed")
+    assert (index >= np.quantile(index, 1 - HOT_SHARE)).sum() == 169
     assert 0 <= r["early_cracks_in_hot_spots"] <= 1
-    for side in ("fem_hot_spots_by_region", "early_cracks_by_region"):
-        assert abs(sum(r[side].values()) - 1) < 1e-12
-    assert r["hot_share_of_area"] == HOT_SHARE
     assert json.loads((tmp_path / "hotspots.json").read_text())["early_cracks"] == r["early_cracks"]
     assert (tmp_path / "hotspots.png").stat().st_size > 10_000

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from shared_data import BAM, needs_bam
 
 from compare.lab.processing import attach_lab_summaries, process, read_all, run_lab
 from compare.lab.readers import (
@@ -24,10 +25,11 @@ from compare.lab.readers import (
 )
 from curves import last_cycle, secant_modulus, toe_corrected_strain, toe_length
 
-DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "bam-7188"
+DATA = BAM
 MIXES = ("M01", "M02", "M03")
 
 
+@needs_bam
 @pytest.fixture(scope="module")
 def bam(tmp_path_factory):
     """run_lab over the three mixes, once: (summary, output folder)."""
@@ -51,6 +53,7 @@ def raw_rows(path: Path, column: str) -> list[float]:
 # ---------------------------------------------------------------- (a) units and sign of each file type
 
 
+@needs_bam
 def test_mts_cube_in_newtons_and_metres_compression_positive():
     path = DATA / "M01" / "cube-7d-W01.dat"
     r = read_mts_dat(path)
@@ -71,6 +74,7 @@ def test_mts_cube_in_newtons_and_metres_compression_positive():
     ("M01/cylinder-28d-Z02.dat", "Ch 1 Kraft", 98.9, 299.5, 387.02505),  # unit-less header; Sollwert, Kraft, Weg
     ("M03/cylinder-28d-Z01.dat", "Ch 1 Prüfkraft", 98.9, 299.9, 362.93188),  # "[mm]" header; Laufzeit first
 ])
+@needs_bam
 def test_mts_cylinders_both_layouts(name, force, diameter, height, peak_kN):
     r = read_mts_dat(DATA / name)
     assert (r.kind, r.shape, r.age_days) == ("cylinder", "cylinder", 28.0)
@@ -83,6 +87,7 @@ def test_mts_cylinders_both_layouts(name, force, diameter, height, peak_kN):
     assert np.all(np.diff(r.time_s) > 0)
 
 
+@needs_bam
 def test_emod_csv_extensometers_in_metres_compression_positive():
     r = read_emod_csv(DATA / "M01" / "emod-run03.csv")
     assert (r.kind, r.test_run, r.tested_at) == ("emod", "Test Run 3", "19.03.2024 10:08:34")
@@ -97,6 +102,7 @@ def test_emod_csv_extensometers_in_metres_compression_positive():
     assert r.area_m2 is None and r.gauge_length_m is None  # geometry comes with the lab XML
 
 
+@needs_bam
 def test_lab_xml_in_si_compression_positive():
     x = read_lab_xml(DATA / "M01" / "emod-Z04.xml")
     assert (x["test_run"], x["tested_at"], x["specimen_id"], x["mix"], x["age_days"]) == (
@@ -113,6 +119,7 @@ def test_lab_xml_in_si_compression_positive():
 # ---------------------------------------------------------------- (b) strength by hand
 
 
+@needs_bam
 @pytest.mark.parametrize("name", ["M01/cube-28d-W04.dat", "M02/cube-7d-W02.dat"])
 def test_cube_strength_equals_hand_recomputation(bam, name):
     """Peak of -'Ch 1 Prüfkraft' [kN] over the nominal 150 mm x 150 mm (the header's Breite, which the reader uses)."""
@@ -175,6 +182,7 @@ RUNS = {  # run file -> the lab XML of the same run (same "Test Run N" and date)
 }
 
 
+@needs_bam
 def test_runs_match_their_xml_by_run_name_and_date(bam):
     summary, _ = bam
     matched = {str(Path(c["file"]).relative_to(DATA)): str(Path(c["lab_xml"]).relative_to(DATA))
@@ -185,6 +193,7 @@ def test_runs_match_their_xml_by_run_name_and_date(bam):
     assert "geometry_missing" in run12["flags"] and "extensometer_unstable" in run12["flags"]
 
 
+@needs_bam
 def test_en12390_13_modulus_from_extensometers_matches_xml_and_crosshead_is_lower(bam):
     summary, _ = bam
     checks = summary["e_modulus_check"]
@@ -196,6 +205,7 @@ def test_en12390_13_modulus_from_extensometers_matches_xml_and_crosshead_is_lowe
         assert 0.4 < c["crosshead_over_extensometer"] < 0.6  # "about half" (README)
 
 
+@needs_bam
 def test_last_cycle_holds_are_the_lab_forces():
     """The detected holds of the last cycle carry the lab's upper and lower forces (within 0.3 %)."""
     rec = read_emod_csv(DATA / "M02" / "emod-run08.csv")
@@ -262,6 +272,7 @@ DAT_CASES = ["empty", "truncated_row", "truncated_before_peak", "truncated_heade
              "missing_column", "non_monotonic_time", "unknown_unit", "header_unit", "header_number"]
 
 
+@needs_bam
 @pytest.mark.parametrize("kind", DAT_CASES)
 def test_bad_dat_names_file_and_line(tmp_path, kind):
     content, line = bad_dat(kind)
@@ -280,6 +291,7 @@ def emod_text() -> str:
     ("wrong_encoding", 1), ("utf16", 1), ("unknown_unit", 8), ("missing_column", 7), ("truncated_row", 40),
     ("non_monotonic_time", 21),
 ])
+@needs_bam
 def test_bad_emod_csv_names_file_and_line(tmp_path, kind, line):
     lines = emod_text().splitlines()
     if kind == "unknown_unit":
@@ -302,6 +314,7 @@ def test_bad_emod_csv_names_file_and_line(tmp_path, kind, line):
     assert e.value.line == line and str(path) in str(e.value), str(e.value)
 
 
+@needs_bam
 def test_bad_xml_names_file_and_line(tmp_path):
     text = (DATA / "M01" / "emod-Z04.xml").read_text(encoding="utf-8")
     unit = tmp_path / "unit.xml"
@@ -314,6 +327,7 @@ def test_bad_xml_names_file_and_line(tmp_path):
         read_lab_xml(cut)
 
 
+@needs_bam
 def test_batch_goes_on_and_lists_bad_files(tmp_path):
     bad = {}
     for kind in ("empty", "wrong_encoding", "unknown_unit"):
@@ -408,6 +422,7 @@ def test_plain_csv_bad_rows(tmp_path):
 # ---------------------------------------------------------------- (g) duplicate / aborted M01 Z0, outputs
 
 
+@needs_bam
 def test_m01_z0_duplicate_and_aborted_z01_are_flagged_and_left_out(bam):
     summary, out = bam
     z0 = by_file(summary["specimens"], "M01/cylinder-28d-Z0.dat")
@@ -422,6 +437,7 @@ def test_m01_z0_duplicate_and_aborted_z01_are_flagged_and_left_out(bam):
     assert set(Path(f).name for f in cyl["excluded"]) == {"cylinder-28d-Z0.dat", "cylinder-28d-Z01.dat"}
 
 
+@needs_bam
 def test_outputs_one_row_per_file_and_a_plot_per_mix(bam):
     summary, out = bam
     rows = list(csv.DictReader((out / "specimens.csv").open()))
@@ -438,6 +454,7 @@ def test_outputs_one_row_per_file_and_a_plot_per_mix(bam):
     assert summary["bad_files"] == []
 
 
+@needs_bam
 def test_read_all_reads_a_folder(tmp_path):
     records, summaries, bad = read_all([DATA / "M03"])
     assert (len(records), len(summaries), bad) == (12, 3, [])
@@ -445,6 +462,7 @@ def test_read_all_reads_a_folder(tmp_path):
     assert [s["test_run"] for s in unmatched] == ["Test Run 15"]
 
 
+@needs_bam
 def test_cli_lab_runs_a_mix_and_refuses_bad_input(tmp_path, capsys):
     from compare.cli import main
 

@@ -4,12 +4,12 @@ self-contained, and a real browser (headless Chromium) loads every picture witho
 import html
 import re
 import shutil
-from pathlib import Path
 
 import numpy as np
 import pytest
 from browser import load_page
 from PIL import Image
+from shared_data import BAM, needs_bam
 
 from compare.cli import main
 from compare.paper import PAPER_NUMBERS, comparison_rows, format_value
@@ -20,8 +20,6 @@ from compare.studies.reconcile import reconcile
 from dem.params import DemConfig
 from dem.run import run_test
 from reports.main import build_report
-
-BAM = Path(__file__).resolve().parents[2] / "shared" / "data" / "bam-7188"
 
 
 @pytest.fixture(scope="module")
@@ -43,7 +41,8 @@ def results(tmp_path_factory, damage_variants):
     assert main(["fem", "--material", "plastic", "--cells", "4", "--slices", "3", "--out",
                  str(folder / "fem-plastic")]) == 0
     assert main(["diagnose", "--paper", "--out", str(folder / "diagnosis" / "paper")]) == 0
-    assert main(["report", "--out", str(folder), "--lab", str(BAM / "M01")]) == 0
+    lab = ["--lab", str(BAM / "M01")] if BAM.exists() else []  # the measured records where they are at hand
+    assert main(["report", "--out", str(folder), *lab]) == 0
     return folder
 
 
@@ -82,8 +81,8 @@ def test_report_leads_with_the_conditions_the_cracks_the_curves_and_five_headlin
 def test_report_is_self_contained_and_names_what_is_missing(results):
     page = (results / "index.html").read_text()
     sources = re.findall(r"<img src=\"([^\"]+)\"", page)
-    assert len(sources) >= 3 * 3 + 3 + 2 + 2 + 1 + 1 + 6 + 7 + 1  # FEM 9, DEM 3, curves 2, 2-D 2, sweep, lab,
-    # limit loads 6, damage 7, the paper's diagnosis 1
+    assert len(sources) >= 3 * 3 + 3 + 2 + 2 + 1 + BAM.exists() + 6 + 7 + 1  # FEM 9, DEM 3, curves 2, 2-D 2,
+    # sweep, lab (with the BAM records), limit loads 6, damage 7, the paper's diagnosis 1
     assert "fem-damage/brittle/slices-damage-end.png" in sources
     assert {f"fem-plastic/{bc}/{name}" for bc in ("fixed", "top-frictionless", "both-frictionless")
             for name in ("curve.png", "slices-plastic_strain.png")} <= set(sources)
@@ -96,6 +95,7 @@ def test_report_is_self_contained_and_names_what_is_missing(results):
     assert "diagnosis/paper/diagnosis.html" in page and "The real-data checks not found" in page
 
 
+@needs_bam
 def test_names_are_url_encoded_and_a_run_without_early_cracks_is_reported(results, tmp_path):
     import json
 

@@ -45,14 +45,16 @@ def plane_failure_index(cells: int, platen: str, mode: str = "stress", criterion
 
 
 def early_cracks(dem_folder: Path) -> tuple[np.ndarray, np.ndarray]:
-    """Normalised positions (xi, eta) of the bonds that broke before the peak stress of a DEM run."""
+    """Normalised positions (xi, eta) of the bonds that broke before the peak stress of a DEM run: in the steps
+    before the curve's peak row (a row of step R is recorded after R steps, so it holds the bonds broken in steps
+    0 to R - 1)."""
     dem_folder = Path(dem_folder)
     curve = np.loadtxt(dem_folder / "curve.csv", delimiter=",", skiprows=1, ndmin=2)
     peak_step = curve[int(np.argmax(curve[:, 4])), 0]
     rows = [line.split(",") for line in (dem_folder / "cracks.csv").read_text().splitlines()[1:]]
     steps = np.array([float(r[0]) for r in rows])
     xy = np.array([[float(r[1]), float(r[2])] for r in rows]).reshape(-1, 2)
-    before = steps <= peak_step
+    before = steps < peak_step
     x0, x1, y0, y1 = load_loading(dem_folder / "checkpoint-loading.npz").box_m
     closed = np.interp(steps[before], curve[:, 0], curve[:, 2])  # the platens' travel at each crack
     xi = (xy[before, 0] - x0) / (x1 - x0)
