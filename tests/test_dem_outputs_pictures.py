@@ -22,6 +22,7 @@ from dem.particles_vtk import (
 from dem.pictures import plot_cracks, plot_force_chains
 from dem.specimen import Specimen
 from pictures import read_rgb
+from tolerances import solved
 
 
 @pytest.fixture(scope="module")
@@ -119,7 +120,9 @@ def test_relaxed_specimen_averages_to_the_platen_stress(genesis):
     """In equilibrium the particle stresses add up to the boundary term sum_c x_c (x) f_c over the wall
     contacts (internal contacts cancel: both disks share the contact point); for the platens
     sum V_i sigma_yy,i = -F H, i.e. the mean over the W x H box is -F / (W t). After genesis the
-    unbalanced ratio is below 1e-3 and the left-over sum_i x_i (x) F_i is ~0.2 % of F H here: 1 % tolerance."""
+    unbalanced ratio is below 1e-3 and the left-over sum_i x_i (x) F_i is ~0.12 % of F H here (the mean stress
+    0.08 % off): 5-11 times the ratio the relaxation reached (1.3e-4). It only guarantees its unbalanced_ratio,
+    so both are compared within solved(unbalanced_ratio) = 10 %."""
     spec = genesis
     assert spec.unbalanced_ratio() < 1e-3
     sigma = particle_stress(spec)
@@ -127,13 +130,14 @@ def test_relaxed_specimen_averages_to_the_platen_stress(genesis):
     total = (V[:, None, None] * sigma).sum(axis=0)
     w = wall_forces(spec)
     wall = (w["point"][:, :, None] * w["force_on_particle_N"][:, None, :]).sum(axis=0)
-    assert np.abs(total - wall).max() < 1e-2 * abs(wall[1, 1])
+    relaxed = solved(spec.config.unbalanced_ratio)
+    assert np.abs(total - wall).max() < relaxed * abs(wall[1, 1])
     c = spec.config
     H = spec.wall_pos[K.TOP] - spec.wall_pos[K.BOTTOM]
     F = w["force_on_particle_N"][w["wall"] == K.BOTTOM, 1].sum()
     assert F > 0
     mean_yy = total[1, 1] / (c.width_m * H * c.thickness_m)
-    assert mean_yy == pytest.approx(-F / (c.width_m * c.thickness_m), rel=2e-3)
+    assert mean_yy == pytest.approx(-F / (c.width_m * c.thickness_m), rel=relaxed)
     assert abs(total[0, 0]) < 0.01 * abs(total[1, 1])  # free side faces: no lateral load
 
 

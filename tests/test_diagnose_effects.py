@@ -7,6 +7,8 @@ import pytest
 
 from compare import effects as fx
 from compare.features import Curve, features, misfit, phase_shares, resample, residuals
+from fem.params import FemConfig
+from tolerances import ELASTIC, solved
 
 H, A = 0.05, 0.0025
 E = 3.0e9
@@ -83,22 +85,25 @@ def test_friction_limits_equal_frictionless_and_fixed():
     free = fx.fem_response(fx.FemSpec("prism", 1.0, 0.2, "both-frictionless"), exact=True)
     zero = fx.fem_response(fx.FemSpec("prism", 1.0, 0.2, "coulomb", 0.0), exact=True)
     assert fx._solve.cache_info().currsize >= 2  # two distinct solves, not one cached object compared with itself
-    assert zero.capacity_ratio == pytest.approx(free.capacity_ratio, rel=1e-8)
+    # the Coulomb runs are ADMM to solve_specimen's default contact_tol (FemConfig's): measured 5.8e-10 at mu = 0;
+    # the others SuperLU
+    contact = solved(FemConfig().contact_tol)
+    assert zero.capacity_ratio == pytest.approx(free.capacity_ratio, rel=contact)
     stuck = fx.fem_response(fx.FemSpec("prism", 1.0, 0.2, "coulomb", 1e3), exact=True)
     fixed = fx.fem_response(fx.FemSpec("prism", 1.0, 0.2, "fixed"), exact=True)
-    assert zero.E_ratio == pytest.approx(free.E_ratio, rel=1e-8)
-    assert free.E_ratio == pytest.approx(1.0, rel=1e-9) and free.capacity_ratio == pytest.approx(1.0, rel=1e-9)
-    assert stuck.E_ratio == pytest.approx(fixed.E_ratio, rel=1e-8)
-    assert stuck.capacity_ratio == pytest.approx(fixed.capacity_ratio, rel=1e-8)
+    assert zero.E_ratio == pytest.approx(free.E_ratio, rel=contact)
+    assert free.E_ratio == pytest.approx(1.0, rel=ELASTIC) and free.capacity_ratio == pytest.approx(1.0, rel=ELASTIC)
+    assert stuck.E_ratio == pytest.approx(fixed.E_ratio, rel=contact)
+    assert stuck.capacity_ratio == pytest.approx(fixed.capacity_ratio, rel=contact)
     assert 1.0 < fx.fem_response(fx.FemSpec("prism", 1.0, 0.2, "coulomb", 0.1)).E_ratio < fixed.E_ratio
 
 
 def test_plane_strain_frictionless_is_e_over_one_minus_nu_squared():
     nu = 0.2
     r = fx.fem_response(fx.FemSpec("square", 1.0, nu, "both-frictionless", mode="plane-strain"))
-    assert r.E_ratio == pytest.approx(1 / (1 - nu**2), rel=1e-9)
+    assert r.E_ratio == pytest.approx(1 / (1 - nu**2), rel=ELASTIC)  # fem.plane: a direct solve
     assert fx.fem_response(fx.FemSpec("square", 1.0, nu, "both-frictionless", mode="plane-stress")).E_ratio == \
-        pytest.approx(1.0, rel=1e-9)
+        pytest.approx(1.0, rel=ELASTIC)
 
 
 def test_parameters_are_bounded_with_clear_errors():

@@ -6,17 +6,18 @@ import numpy as np
 import pytest
 
 from compare.dimension import compare_dimensions, fem_cells
+from tolerances import ELASTIC  # fem.plane solves directly (spsolve)
 
 
 def test_frictionless_plane_model_gives_a_uniform_normalised_field():
     for mode in ("stress", "strain"):
-        np.testing.assert_allclose(fem_cells(0.05, 24, 1e9, 0.2, mode, "frictionless", 4), 1.0, rtol=1e-9)
+        np.testing.assert_allclose(fem_cells(0.05, 24, 1e9, 0.2, mode, "frictionless", 4), 1.0, rtol=ELASTIC)
 
 
 def test_fixed_plane_model_concentrates_stress_at_the_platen_corners():
     field = fem_cells(0.05, 36, 1e9, 0.2, "stress", "fixed", 6)
     assert field[0, 0] > field[0, 2] and field[-1, -1] > field[-1, 3]
-    np.testing.assert_allclose(field, field[:, ::-1], rtol=1e-9)  # symmetric about the vertical mid-line
+    np.testing.assert_allclose(field, field[:, ::-1], rtol=ELASTIC)  # symmetric about the vertical mid-line
 
 
 def test_comparison_of_a_small_dem_run(small_dem_run, tmp_path):

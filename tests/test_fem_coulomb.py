@@ -6,20 +6,24 @@ import pytest
 from fem.params import FemConfig
 from fem.platens import ContactNotConverged, reactions
 from fem.study import run_condition
+from tolerances import solved
 
 CELLS = 8
+CONTACT_TOL = 1e-11
 
 
 def coulomb(mu, cache, **kw):
-    return run_condition(FemConfig(bc="coulomb", mu=mu, cells=CELLS, contact_tol=1e-11, **kw), cache)
+    return run_condition(FemConfig(bc="coulomb", mu=mu, cells=CELLS, contact_tol=CONTACT_TOL, **kw), cache)
 
 
 def test_mu_zero_reproduces_both_frictionless(cache):
     c = coulomb(0.0, cache)
     f = run_condition(FemConfig(bc="both-frictionless", cells=CELLS), cache)
     scale = abs(f.fields["sigma_zz_Pa"]).max()
-    np.testing.assert_allclose(c.fields["sigma_zz_Pa"], f.fields["sigma_zz_Pa"], atol=1e-7 * scale)
-    assert reactions(c.system, c.solution.u)["top_z_N"] == pytest.approx(reactions(f.system, f.solution.u)["top_z_N"], rel=1e-8)
+    # ADMM to CONTACT_TOL against SuperLU: measured 3.8e-11
+    np.testing.assert_allclose(c.fields["sigma_zz_Pa"], f.fields["sigma_zz_Pa"], atol=solved(CONTACT_TOL) * scale)
+    assert reactions(c.system, c.solution.u)["top_z_N"] == pytest.approx(reactions(f.system, f.solution.u)["top_z_N"],
+                                                                         rel=solved(CONTACT_TOL))
     assert not c.solution.contact["stick"].any()  # without friction nothing is held
 
 
@@ -27,9 +31,10 @@ def test_large_mu_reproduces_fixed(cache):
     c = coulomb(10.0, cache)
     f = run_condition(FemConfig(bc="fixed", cells=CELLS), cache)
     scale = abs(f.fields["sigma_zz_Pa"]).max()
-    np.testing.assert_allclose(c.fields["sigma_zz_Pa"], f.fields["sigma_zz_Pa"], atol=1e-7 * scale)
-    np.testing.assert_allclose(c.fields["von_mises_Pa"], f.fields["von_mises_Pa"], atol=1e-7 * scale)
-    assert reactions(c.system, c.solution.u)["top_z_N"] == pytest.approx(reactions(f.system, f.solution.u)["top_z_N"], rel=1e-8)
+    np.testing.assert_allclose(c.fields["sigma_zz_Pa"], f.fields["sigma_zz_Pa"], atol=solved(CONTACT_TOL) * scale)
+    np.testing.assert_allclose(c.fields["von_mises_Pa"], f.fields["von_mises_Pa"], atol=solved(CONTACT_TOL) * scale)
+    assert reactions(c.system, c.solution.u)["top_z_N"] == pytest.approx(reactions(f.system, f.solution.u)["top_z_N"],
+                                                                         rel=solved(CONTACT_TOL))
     assert c.solution.contact["stick"].all()
 
 
@@ -38,7 +43,7 @@ def test_reaction_grows_and_slip_zone_shrinks_with_mu(cache):
     runs = [coulomb(mu, cache) for mu in mus]
     force = np.array([-reactions(r.system, r.solution.u)["top_z_N"] for r in runs])
     slip = np.array([r.solution.contact["slip_fraction_top"] for r in runs])
-    assert np.all(np.diff(force) >= -1e-9 * force[-1])
+    assert np.all(np.diff(force) >= -solved(CONTACT_TOL) * force[-1])  # mu = 0.5 and 1.0 both stick everywhere
     assert np.all(np.diff(force)[slip[:-1] > 0] > 0)  # strictly while anything still slips
     assert np.all(np.diff(slip) <= 0)
     assert slip[0] > 0.9 and slip[-1] == 0.0
@@ -56,21 +61,21 @@ def test_every_contact_point_obeys_coulombs_law(mu, cache):
     c = r.solution.contact
     g = r.system.K @ r.solution.u
     t_body = g[np.vstack([r.system.dofs_on_plane(2, 0.0).T, r.system.dofs_on_plane(2, 0.05).T])[:, :2]]
-    np.testing.assert_allclose(t_body, c["tangential_force_N"], atol=1e-8 * c["normal_force_N"].max())
+    np.testing.assert_allclose(t_body, c["tangential_force_N"], atol=solved(CONTACT_TOL) * c["normal_force_N"].max())
     size = np.linalg.norm(t_body, axis=1)
     limit = mu * c["normal_force_N"]
     assert np.all(c["normal_force_N"] > 0)
-    assert np.all(size <= limit * (1 + 1e-6) + 1e-9)
+    assert np.all(size <= limit * (1 + solved(CONTACT_TOL)) + 1e-9)
     slip = ~c["stick"]
     assert slip.any() and c["stick"].any()
-    np.testing.assert_allclose(size[slip], limit[slip], rtol=1e-6)
+    np.testing.assert_allclose(size[slip], limit[slip], rtol=solved(CONTACT_TOL))
     # friction opposes slip: force and slip anti-parallel
     s = c["slip_m"][slip]
     cosine = np.sum(t_body[slip] * s, axis=1) / (size[slip] * np.linalg.norm(s, axis=1))
     assert np.all(cosine < -0.999)
     # stick points do not move laterally
     dofs = np.vstack([r.system.dofs_on_plane(2, 0.0).T, r.system.dofs_on_plane(2, 0.05).T])
-    assert np.abs(r.solution.u[dofs[c["stick"], :2]]).max() <= 1e-9 * r.config.platen_displacement_m
+    assert np.abs(r.solution.u[dofs[c["stick"], :2]]).max() <= solved(CONTACT_TOL) * r.config.platen_displacement_m
 
 
 def test_friction_is_symmetric_about_the_mid_planes(cache):
@@ -94,16 +99,16 @@ def test_one_load_step_equals_the_incremental_path(cache):
     one = coulomb(0.15, cache)
     five = coulomb(0.15, cache, contact_load_steps=5)
     delta = one.config.platen_displacement_m
-    assert np.abs(one.solution.u - five.solution.u).max() < 1e-8 * delta
+    assert np.abs(one.solution.u - five.solution.u).max() < solved(CONTACT_TOL) * delta  # measured 3.8e-11
     assert np.array_equal(one.solution.contact["stick"], five.solution.contact["stick"])
     assert five.solution.contact["load_steps"] == 5 and len(five.solution.contact["iterations_per_load_step"]) == 5
 
 
 def test_iterative_inner_solver_reaches_the_contact_tolerance(cache):
     direct = coulomb(0.15, cache)
-    cg = run_condition(FemConfig(bc="coulomb", mu=0.15, cells=CELLS, solver="cg", contact_tol=1e-11), cache)
+    cg = run_condition(FemConfig(bc="coulomb", mu=0.15, cells=CELLS, solver="cg", contact_tol=CONTACT_TOL), cache)
     assert cg.solution.solves[0].method == "cg"
-    assert np.abs(cg.solution.u - direct.solution.u).max() < 1e-8 * direct.config.platen_displacement_m
+    assert np.abs(cg.solution.u - direct.solution.u).max() < solved(CONTACT_TOL) * direct.config.platen_displacement_m
 
 
 def test_frictional_contact_edges_are_labelled_singular(cache):

@@ -32,6 +32,7 @@ from fem.mesh import cube_mesh
 from fem.params import FemConfig
 from fem.platens import reactions, solve_condition
 from fem.specimens import prism_mesh
+from tolerances import ELASTIC, solved
 
 E, NU = 3.269e9, 0.2
 QUIET = {"progress": lambda _: None}
@@ -55,6 +56,8 @@ def test_one_element_tension_peaks_at_tensile_limit_and_dissipates_fracture_ener
     g = np.exp(-(kappa - 1) / kf)
     dissipation = ft**2 / E * (0.5 + kf * (1 - g) - g * kappa / 2) * h**3
     assert ft**2 / E * (0.5 + kf) * h == pytest.approx(material.fracture_energy_J_per_m2, rel=1e-12)  # kappa -> inf
+    # one element in uniaxial stress: the secant iteration ends at a residual of 1e-15, so the tolerance is that of
+    # the load steps (measured 1.4e-3 at most)
     assert run.dissipated_J == pytest.approx(dissipation, rel=5e-3)  # work - stored
     assert run.material_dissipation_J == pytest.approx(dissipation, rel=5e-3)  # sum w Y dd
     assert abs(run.balance_residual_J) < 5e-3 * dissipation
@@ -70,10 +73,12 @@ def test_below_the_first_damage_threshold_the_result_is_the_elastic_solution(bc)
     assert run.stop_reason == "max_strain"
     assert not run.final_state.d.any()
     elastic = solve_condition(system, bc, delta)
-    assert np.allclose(run.final_state.u, elastic.u, rtol=0, atol=1e-9 * np.abs(elastic.u).max())
-    assert run.records[-1].force_N == pytest.approx(-reactions(system, elastic.u)["top_z_N"], rel=1e-9)
+    # below the onset the secant iteration is linear: one SuperLU correction (375 free dofs) leaves a residual of
+    # 1e-15, far below DamageConfig.tol, so both sides are direct elastic solves
+    assert np.allclose(run.final_state.u, elastic.u, rtol=0, atol=ELASTIC * np.abs(elastic.u).max())
+    assert run.records[-1].force_N == pytest.approx(-reactions(system, elastic.u)["top_z_N"], rel=ELASTIC)
     # and the onset is where the loading index of that elastic field reaches 1
-    assert solver.loading_index_of(elastic.u * onset / delta).max() == pytest.approx(1.0, rel=1e-9)
+    assert solver.loading_index_of(elastic.u * onset / delta).max() == pytest.approx(1.0, rel=ELASTIC)
 
 
 def _imperfect_bar_energy(h_m: float, regularise: bool) -> tuple[float, list[int]]:
@@ -104,7 +109,8 @@ def test_crack_band_makes_the_dissipated_energy_mesh_independent():
     # without regularisation the band's softening law is that of a 5 mm element: the finer band dissipates half
     plain_coarse, _ = _imperfect_bar_energy(5e-3, regularise=False)
     plain_fine, _ = _imperfect_bar_energy(2.5e-3, regularise=False)
-    assert plain_coarse == pytest.approx(coarse, rel=1e-6)  # same band width on the 5 mm mesh
+    # same band width on the 5 mm mesh: the same secant iterations (equal to 2e-13 here), so within their tol
+    assert plain_coarse == pytest.approx(coarse, rel=solved(DamageConfig().tol))
     assert plain_fine / plain_coarse < 0.7
 
 
@@ -115,8 +121,11 @@ def test_coulomb_platens_match_the_elastic_contact_solution_below_the_onset():
     run = solver.run(max_displacement_m=delta, **QUIET)
     assert not run.nonconverged_steps
     admm = solve_condition(system, "coulomb", delta, mu=0.3, contact_tol=1e-10)
-    # penalty stick (1000 x the matrix diagonal) against the ADMM solution: the force to 0.1 %
+    # penalty stick (1000 x the matrix diagonal) against the ADMM solution: the force to 0.1 % (measured 8.8e-5, of
+    # which the secant tol makes 6e-6)
     assert run.records[-1].force_N == pytest.approx(-reactions(system, admm.u)["top_z_N"], rel=1e-3)
+    # the secant iteration stops at residual 9e-5 < tol = 1e-4, which leaves 3.7e-7 of the work unbalanced (3e-12
+    # at tol 1e-9); solved(tol) = 1e-2 would not see the friction work, 3.2e-4 of the work: kept at 1e-4
     assert abs(run.balance_residual_J) < 1e-4 * run.records[-1].work_J  # work = stored + springs + friction
 
 

@@ -8,6 +8,7 @@ from fem import damage_solve
 from fem.damage import DamageConfig
 from fem.elasticity import assemble
 from fem.specimens import SpecimenShape, specimen_mesh
+from tolerances import solved
 
 QUIET = lambda _: None  # noqa: E731
 
@@ -25,8 +26,10 @@ def test_per_element_operators_equal_the_shared_ones_on_a_uniform_mesh(monkeypat
     integrity = np.random.default_rng(1).uniform(0.1, 1.0, (own.op.nelems, own.op.npoints))
     assert abs(own.op.assemble(integrity) - shared.op.assemble(integrity)).max() <= 1e-9 * abs(shared.op.K).max()
     a, b = own.run(progress=QUIET), shared.run(progress=QUIET)
-    assert a.peak.force_N == pytest.approx(b.peak.force_N, rel=1e-9)
-    assert np.allclose(a.final_state.d, b.final_state.d, atol=1e-9)
+    # two runs of the secant iteration on operators equal to round-off: equal to 2e-15 (peak) and 7e-12 (d) while
+    # they take the same steps, within the iteration's tol should one accept a step the other cuts back
+    assert a.peak.force_N == pytest.approx(b.peak.force_N, rel=solved(config.tol))
+    assert np.allclose(a.final_state.d, b.final_state.d, atol=solved(config.tol))
 
 
 def test_frictionless_cylinder_peaks_at_twice_the_shear_limit():

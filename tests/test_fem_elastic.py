@@ -12,6 +12,7 @@ from fem.platens import reactions
 from fem.study import run_condition, summary
 
 from conftest import lattice
+from tolerances import ELASTIC
 
 
 @pytest.mark.parametrize("order", [1, 2])
@@ -27,14 +28,15 @@ def test_both_frictionless_is_uniform_uniaxial_stress(cells, order, solver, cach
     cfg = FemConfig(bc="both-frictionless", cells=cells, order=order, solver=solver)
     r = run_condition(cfg, cache)
     expected = -cfg.E_Pa * cfg.strain
-    np.testing.assert_allclose(r.fields["sigma_zz_Pa"], expected, rtol=1e-8)
+    np.testing.assert_allclose(r.fields["sigma_zz_Pa"], expected, rtol=ELASTIC)
     for other in ("sigma_xx_Pa", "sigma_yy_Pa", "sigma_xy_Pa", "sigma_xz_Pa", "sigma_yz_Pa"):
-        assert np.abs(r.fields[other]).max() <= 1e-8 * abs(expected)
-    assert summary(r)["reaction_force_N"] == pytest.approx(expected * cfg.side_m**2, rel=1e-8)
-    # lateral expansion nu*strain about the supported bottom centre
+        assert np.abs(r.fields[other]).max() <= ELASTIC * abs(expected)
+    assert summary(r)["reaction_force_N"] == pytest.approx(expected * cfg.side_m**2, rel=ELASTIC)
+    # lateral expansion nu*strain about the supported bottom centre (CG: 2e-9 of its largest value)
     u = r.fields["displacement_m"]
     x = r.system.cube.mesh.p[0]
-    np.testing.assert_allclose(u[:, 0], cfg.nu * cfg.strain * (x - cfg.side_m / 2), atol=1e-10 * cfg.side_m)
+    np.testing.assert_allclose(u[:, 0], cfg.nu * cfg.strain * (x - cfg.side_m / 2),
+                               atol=ELASTIC * cfg.nu * cfg.strain * cfg.side_m / 2)
 
 
 def test_patch_test_affine_boundary_displacement_gives_exact_uniform_stress():
@@ -48,14 +50,16 @@ def test_patch_test_affine_boundary_displacement_gives_exact_uniform_stress():
     on_boundary = np.any((p < 1e-12) | (p > 0.05 - 1e-12), axis=0)
     assert (~on_boundary).sum() == 4**3  # the 4^3 interior vertices of the 5^3 mesh are free
     dofs = components[:, on_boundary]
+    # SuperLU (its tol is unused): compared within the elastic solve's tolerance
     u, _ = solve_with_prescribed(system.K, np.zeros(system.K.shape[0]), dofs.ravel(), exact[:, on_boundary].ravel(), "direct", 1e-12)
     inside = components[:, ~on_boundary]
-    np.testing.assert_allclose(u[inside], exact[:, ~on_boundary], rtol=0, atol=1e-12 * 0.05)
+    np.testing.assert_allclose(u[inside], exact[:, ~on_boundary], rtol=0, atol=ELASTIC * np.abs(exact).max())
     eps = 0.5 * (grad + grad.T)
     lam, mu = E * nu / ((1 + nu) * (1 - 2 * nu)), E / (2 * (1 + nu))
     sigma = 2 * mu * eps + lam * np.trace(eps) * np.eye(3)
     s = nodal_stress(system, u)
-    np.testing.assert_allclose(s, np.broadcast_to(sigma[:, :, None], s.shape), rtol=0, atol=1e-8 * np.abs(sigma).max())
+    np.testing.assert_allclose(s, np.broadcast_to(sigma[:, :, None], s.shape), rtol=0,
+                               atol=ELASTIC * np.abs(sigma).max())
 
 
 def test_nodal_stress_equals_gauss_point_extrapolation_average(cache):
@@ -85,10 +89,10 @@ def test_fixed_case_is_symmetric_about_both_vertical_mid_planes(cache):
     vm = lattice(r, "von_mises_Pa")
     ux = lattice(r, "displacement_m")[0]
     scale = np.abs(szz).max()
-    for field in (szz, vm):
-        np.testing.assert_allclose(field, field[::-1, :, :], atol=1e-9 * scale)
-        np.testing.assert_allclose(field, field[:, ::-1, :], atol=1e-9 * scale)
-        np.testing.assert_allclose(field, field.transpose(1, 0, 2), atol=1e-9 * scale)
+    for field in (szz, vm):  # SuperLU (1701 free dofs)
+        np.testing.assert_allclose(field, field[::-1, :, :], atol=ELASTIC * scale)
+        np.testing.assert_allclose(field, field[:, ::-1, :], atol=ELASTIC * scale)
+        np.testing.assert_allclose(field, field.transpose(1, 0, 2), atol=ELASTIC * scale)
     np.testing.assert_allclose(ux, -ux[::-1, :, :], atol=1e-12)
     # and it is not symmetric about the horizontal mid-plane when only the top slides
     t = run_condition(FemConfig(bc="top-frictionless", cells=8), cache)
@@ -109,8 +113,9 @@ def test_volume_integral_of_sigma_zz_equals_reaction_times_height(bc, cache):
     szz = 2 * mu * grad[2, 2] + lam * (grad[0, 0] + grad[1, 1] + grad[2, 2])
     integral = float((szz * basis.dx).sum())
     react = reactions(r.system, r.solution.u)
-    assert integral == pytest.approx(react["top_z_N"] * r.config.side_m, rel=1e-9)
-    assert react["top_z_N"] + react["bottom_z_N"] == pytest.approx(0.0, abs=1e-9 * abs(react["top_z_N"]))
+    # both identities hold up to the solve's residual on the free dofs
+    assert integral == pytest.approx(react["top_z_N"] * r.config.side_m, rel=ELASTIC)
+    assert react["top_z_N"] + react["bottom_z_N"] == pytest.approx(0.0, abs=ELASTIC * abs(react["top_z_N"]))
 
 
 def test_restraint_stiffens_the_cube_in_the_paper_order(cache):

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from fem.plane import solve_plane
+from tolerances import ELASTIC  # fem.plane solves directly (spsolve)
 
 E, NU, L, STRAIN = 3.269e9, 0.2, 0.05, 1e-3
 
@@ -12,9 +13,9 @@ E, NU, L, STRAIN = 3.269e9, 0.2, 0.05, 1e-3
 def test_frictionless_square_is_uniform_uniaxial(mode, modulus):
     """Free sides: sigma_yy = -E' strain with E' = E (plane stress) or E / (1 - nu^2) (plane strain)."""
     r = solve_plane(L, 8, E, NU, mode, "frictionless", STRAIN)
-    np.testing.assert_allclose(r.stress_Pa[1, 1], -modulus * STRAIN, rtol=1e-9)
+    np.testing.assert_allclose(r.stress_Pa[1, 1], -modulus * STRAIN, rtol=ELASTIC)
     assert np.abs(r.stress_Pa[0, 0]).max() < 1e-6 * modulus * STRAIN
-    assert r.reaction_force_N == pytest.approx(-modulus * STRAIN * L, rel=1e-9)
+    assert r.reaction_force_N == pytest.approx(-modulus * STRAIN * L, rel=ELASTIC)
     expected_zz = -NU * modulus * STRAIN if mode == "strain" else 0.0
     np.testing.assert_allclose(r.stress_Pa[2, 2], expected_zz, atol=1e-6 * modulus * STRAIN)
 
@@ -24,7 +25,7 @@ def test_fixed_platens_stiffen_and_plane_strain_is_stiffer_than_plane_stress():
     stress_fixed = solve_plane(L, 16, E, NU, "stress", "fixed", STRAIN).apparent_modulus_Pa
     strain_fixed = solve_plane(L, 16, E, NU, "strain", "fixed", STRAIN).apparent_modulus_Pa
     assert stress_free < stress_fixed < strain_fixed
-    assert stress_free == pytest.approx(E, rel=1e-9)
+    assert stress_free == pytest.approx(E, rel=ELASTIC)
 
 
 def test_fixed_square_is_symmetric_about_its_vertical_mid_line():
@@ -32,7 +33,7 @@ def test_fixed_square_is_symmetric_about_its_vertical_mid_line():
     x, y = r.points_m
     order = np.lexsort((y, x))
     mirror = np.lexsort((y, L - x))
-    np.testing.assert_allclose(r.stress_Pa[1, 1][order], r.stress_Pa[1, 1][mirror], rtol=1e-9)
+    np.testing.assert_allclose(r.stress_Pa[1, 1][order], r.stress_Pa[1, 1][mirror], rtol=ELASTIC)
 
 
 def test_bad_mode_or_platen_is_refused():

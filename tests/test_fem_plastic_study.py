@@ -11,28 +11,30 @@ from compare.cli import main
 from fem.params import FemConfig
 from fem.plastic_study import CURVE_COLUMNS, run_plastic_study
 from fem.plasticity import PlasticConfig
+from tolerances import solved
 
 F_C = 40e6
+NEWTON = solved(PlasticConfig().tol)  # the limit load and its fields are Newton-solved
 
 
 def test_frictionless_limit_is_the_uniaxial_strength_with_a_uniform_field(tmp_path):
     s = run_plastic_study(FemConfig(cells=3, bc="both-frictionless"), PlasticConfig(compressive_strength_Pa=F_C),
                           tmp_path, progress=lambda _: None, render=False)
     assert s["reached_plateau"] and s["stop_reason"] == "plateau"
-    assert s["limit_stress_Pa"] == pytest.approx(F_C, rel=1e-6)
-    assert s["limit_force_N"] == pytest.approx(F_C * 0.05**2, rel=1e-6)
+    assert s["limit_stress_Pa"] == pytest.approx(F_C, rel=NEWTON)
+    assert s["limit_force_N"] == pytest.approx(F_C * 0.05**2, rel=NEWTON)
     lines = (tmp_path / "curve.csv").read_text().splitlines()
     assert lines[0].split(",") == CURVE_COLUMNS and len(lines) == s["steps"] + 3  # header, unloaded, first yield
     cell = meshio.read(tmp_path / "plastic.vtu").cell_data
     stress = cell["stress_Pa"][0].reshape(-1, 3, 3)
     uniaxial = np.zeros((3, 3))
     uniaxial[2, 2] = -F_C
-    assert np.allclose(stress, uniaxial, atol=1e-4 * F_C)  # float32 in the file
-    assert np.allclose(cell["von_mises_Pa"][0], F_C, rtol=1e-4)
+    assert np.allclose(stress, uniaxial, atol=NEWTON * F_C)  # float32 in the file (6e-8) adds nothing of note
+    assert np.allclose(cell["von_mises_Pa"][0], F_C, rtol=NEWTON)
     assert np.allclose(cell["cone_point_fraction"][0], 1.0)
     delta = s["end"]["displacement_m"]
     plastic = delta / 0.05 - F_C / 3.269e9  # the axial strain past first yield is all plastic, deviatoric at psi = 0
-    assert np.allclose(cell["equivalent_plastic_strain"][0], plastic, rtol=1e-5)
+    assert np.allclose(cell["equivalent_plastic_strain"][0], plastic, rtol=NEWTON)
     assert np.allclose(cell["volumetric_plastic_strain"][0], 0.0, atol=1e-9)  # psi = 0: no plastic volume change
 
 
@@ -46,7 +48,9 @@ def test_coulomb_platens_lie_between_frictionless_and_fixed_and_the_faces_slip_o
         limits[mu] = s["limit_over_f_c"]
         force = float(np.genfromtxt(out / "curve.csv", delimiter=",", names=True)["force_N"][-1])
         sigma_zz = meshio.read(out / "plastic.vtu").cell_data["sigma_zz_Pa"][0]
-        assert -sigma_zz.mean() * 0.05**2 == pytest.approx(force, rel=1e-5)  # the field is the last step's
+        # the field is the last step's: equal up to the Newton residual and float32 (measured 1.2e-7 at most); the
+        # last two steps' forces differ by 2.6e-5 (mu = 0.05), 3.9e-4 (mu = 0.2) and 1.5e-3 (fixed)
+        assert -sigma_zz.mean() * 0.05**2 == pytest.approx(force, rel=NEWTON)
     assert 1.0 < limits[0.05] < limits[0.2] < limits[0.0]
     vtu = meshio.read(tmp_path / "coulomb0.2" / "plastic.vtu")
     z = vtu.points[:, 2]
@@ -164,7 +168,7 @@ def test_a_plastic_config_needs_the_plastic_material(tmp_path, capsys):
     assert main(["fem", "--material", "plastic", "--no-render", "--config", str(config), "--compressive-strength",
                  "3e7", "--out", str(out)]) == 0
     s = json.loads((out / "both-frictionless" / "summary.json").read_text())
-    assert s["limit_stress_Pa"] == pytest.approx(3e7, rel=1e-6)
+    assert s["limit_stress_Pa"] == pytest.approx(3e7, rel=NEWTON)
     config.write_text("plastic = 3\n")
     assert main(["fem", "--material", "plastic", "--config", str(config), "--out", str(tmp_path / "c")]) == 2
     assert "plastic must be a table" in capsys.readouterr().err

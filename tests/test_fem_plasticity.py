@@ -7,8 +7,11 @@ import pytest
 
 from fem.elasticity import assemble
 from fem.plastic_solve import PlasticSolver
-from fem.plasticity import DruckerPrager, elastic_moduli, return_map, tangent_apply, tangent_coefficients
+from fem.plasticity import DruckerPrager, PlasticConfig, elastic_moduli, return_map, tangent_apply, tangent_coefficients
 from fem.specimens import SpecimenShape, specimen_mesh
+from tolerances import solved
+
+NEWTON = solved(PlasticConfig().tol)  # the limit loads are Newton-solved (PlasticSolver's default tol, 1e-6)
 
 E, NU, FC = 30e9, 0.2, 50e6
 
@@ -134,16 +137,16 @@ def test_frictionless_platens_reach_the_uniaxial_strength_with_a_uniform_stress(
     sys, area = system(CUBE, 4)
     solver = PlasticSolver(sys, "both-frictionless", material(), bbar=bbar)
     run = solver.run(progress=lambda _: None)
-    assert run.limit_force_N / area == pytest.approx(FC, rel=1e-9)
+    assert run.limit_force_N / area == pytest.approx(FC, rel=NEWTON)  # measured 4e-16
     assert run.reached_plateau
     stress = solver._map(run.u, np.zeros_like(run.plastic_strain))["stress"]  # trial stress: uniform strain
-    assert np.allclose(stress, stress[0, 0], rtol=1e-9, atol=1e-6 * FC)
+    assert np.allclose(stress, stress[0, 0], rtol=0, atol=NEWTON * FC)
 
 
 def test_the_cylinder_mesh_reaches_the_uniaxial_strength_between_frictionless_platens():
     sys, area = system(SpecimenShape.cylinder(0.1, 0.2), 4)
     run = PlasticSolver(sys, "both-frictionless", material()).run(progress=lambda _: None)
-    assert run.limit_force_N / area == pytest.approx(FC, rel=1e-6)
+    assert run.limit_force_N / area == pytest.approx(FC, rel=NEWTON)
 
 
 @pytest.fixture(scope="module")

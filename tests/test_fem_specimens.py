@@ -22,10 +22,12 @@ from fem.specimens import (
     solve_specimen,
 )
 from fem.study import run_condition
+from tolerances import ELASTIC, ROUND_OFF, solved
 
 E, NU, STRAIN = 30e9, 0.2, 1e-3
 CUBE = SpecimenShape.cube(0.15)
 CYLINDER = SpecimenShape.cylinder(0.1, 0.3)
+CONTACT_TOL = 1e-11
 
 
 def test_cylinder_mesh_is_valid_and_its_volume_is_the_inscribed_polygon_prism():
@@ -37,11 +39,11 @@ def test_cylinder_mesh_is_valid_and_its_volume_is_the_inscribed_polygon_prism():
         N, R = 4 * core, D / 2
         polygon = N / 2 * R**2 * math.sin(2 * math.pi / N) * H
         volume = Basis(m.mesh, ElementHex1()).dx.sum()
-        assert volume == pytest.approx(polygon, rel=1e-12)
-        assert m.volume_m3 == pytest.approx(polygon, rel=1e-12)
+        assert volume == pytest.approx(polygon, rel=ROUND_OFF)
+        assert m.volume_m3 == pytest.approx(polygon, rel=ROUND_OFF)
         assert 1 - volume / (math.pi * R**2 * H) == pytest.approx(error, abs=0.05e-3)
         side = lateral_vertices(m)
-        np.testing.assert_allclose(np.hypot(*m.mesh.p[:2, side]), R, rtol=1e-12)  # side nodes on the circle
+        np.testing.assert_allclose(np.hypot(*m.mesh.p[:2, side]), R, rtol=ROUND_OFF)  # side nodes on the circle
         assert side.sum() == N * (m.cells["height"] + 1)
 
 
@@ -49,32 +51,34 @@ def test_prism_mesh_of_the_paper_cube_reproduces_the_cube_study(cache):
     cube = run_condition(FemConfig(bc="fixed", cells=6), cache)
     system = assemble(prism_mesh(0.05, 0.05, 0.05, 6, 6, 6), FemConfig().E_Pa, 0.2)
     u = solve_condition(system, "fixed", 0.05e-3).u
-    np.testing.assert_allclose(u, cube.solution.u, rtol=0, atol=1e-12 * 0.05e-3)
+    np.testing.assert_allclose(u, cube.solution.u, rtol=0, atol=ELASTIC * 0.05e-3)  # two direct solves
 
 
 @pytest.mark.parametrize("shape,cells", [(SpecimenShape.prism(0.1, 0.08, 0.2), 4), (SpecimenShape.cylinder(0.1, 0.05), 16)],
                          ids=["prism", "cylinder"])
 def test_frictionless_platens_give_uniform_uniaxial_stress(shape, cells):
+    # the prism (927 free dofs) is solved by SuperLU, the cylinder (5222) by Jacobi-CG to solver_tol
     r = solve_specimen(shape, E, NU, "both-frictionless", cells_across=cells, strain=STRAIN)
     sigma = -E * STRAIN
-    np.testing.assert_allclose(r.stress_Pa[2, 2], sigma, rtol=1e-9)
+    np.testing.assert_allclose(r.stress_Pa[2, 2], sigma, rtol=ELASTIC)
     off = r.stress_Pa.reshape(9, -1)[[0, 1, 3, 4, 5, 6, 7]]
-    assert np.abs(off).max() <= 1e-9 * E * STRAIN
-    assert r.reaction_N == pytest.approx(E * STRAIN * r.area_m2, rel=1e-9)
-    assert -reactions(r.system, r.solution.u)["bottom_z_N"] == pytest.approx(-r.reaction_N, rel=1e-9)
-    assert r.apparent_modulus_Pa == pytest.approx(E, rel=1e-9)
+    assert np.abs(off).max() <= ELASTIC * E * STRAIN
+    assert r.reaction_N == pytest.approx(E * STRAIN * r.area_m2, rel=ELASTIC)
+    assert -reactions(r.system, r.solution.u)["bottom_z_N"] == pytest.approx(-r.reaction_N, rel=ELASTIC)
+    assert r.apparent_modulus_Pa == pytest.approx(E, rel=ELASTIC)
     # lateral expansion nu * strain * (x, y), up to the rigid shift the three-dof support leaves
     p = r.system.cube.mesh.p[:2]
     u = r.system.nodal_displacement(r.solution.u)[:2]
     expected = NU * STRAIN * (p - p.mean(axis=1, keepdims=True))
-    np.testing.assert_allclose(u - u.mean(axis=1, keepdims=True), expected, rtol=0, atol=1e-9 * np.abs(expected).max())
-    assert r.onset_stress_Pa == pytest.approx(r.mid_height_onset_stress_Pa, rel=1e-9)
-    assert r.onset_stress_Pa == pytest.approx(FemConfig().failure.uniaxial_compressive_strength_Pa, rel=1e-9)
-    assert json.loads(json.dumps(r.summary()))["apparent_modulus_over_E"] == pytest.approx(1, rel=1e-9)
+    np.testing.assert_allclose(u - u.mean(axis=1, keepdims=True), expected, rtol=0,
+                               atol=ELASTIC * np.abs(expected).max())
+    assert r.onset_stress_Pa == pytest.approx(r.mid_height_onset_stress_Pa, rel=ELASTIC)
+    assert r.onset_stress_Pa == pytest.approx(FemConfig().failure.uniaxial_compressive_strength_Pa, rel=ELASTIC)
+    assert json.loads(json.dumps(r.summary()))["apparent_modulus_over_E"] == pytest.approx(1, rel=ELASTIC)
     if shape.kind == "cylinder":
         assert r.area_m2 / shape.nominal_area_m2 == pytest.approx(1 - 6.4e-3, abs=0.05e-3)  # within 1 %: 32 sides
     else:
-        assert r.area_m2 == pytest.approx(0.1 * 0.08, rel=1e-12)
+        assert r.area_m2 == pytest.approx(0.1 * 0.08, rel=ROUND_OFF)
 
 
 def test_cylinder_stiffness_has_the_rigid_modes_as_null_space_and_passes_the_patch_test():
@@ -90,12 +94,12 @@ def test_cylinder_stiffness_has_the_rigid_modes_as_null_space_and_passes_the_pat
     boundary = vertex_dofs[:, system.cube.mesh.boundary_nodes()].ravel()
     assert boundary.size < 0.6 * K.shape[0]  # a genuine interior
     u, _ = solve_with_prescribed(K, np.zeros(K.shape[0]), boundary, u_exact[boundary], "direct", 1e-12)
-    np.testing.assert_allclose(u, u_exact, rtol=0, atol=1e-10 * np.abs(u_exact).max())
+    np.testing.assert_allclose(u, u_exact, rtol=0, atol=ELASTIC * np.abs(u_exact).max())  # SuperLU: tol unused
     lam, mu = E * NU / ((1 + NU) * (1 - 2 * NU)), E / (2 * (1 + NU))
     strain = 0.5 * (G + G.T)
     expected = 2 * mu * strain + lam * np.trace(strain) * np.eye(3)
     np.testing.assert_allclose(nodal_stress(system, u), np.broadcast_to(expected[:, :, None], (3, 3, p.shape[1])),
-                               atol=1e-9 * np.abs(expected).max())
+                               atol=ELASTIC * np.abs(expected).max())
 
 
 @pytest.mark.parametrize("shape", [CUBE, CYLINDER], ids=["cube", "cylinder"])
@@ -103,10 +107,11 @@ def test_coulomb_mu_zero_is_frictionless_and_large_mu_is_fixed(shape):
     frictionless = solve_specimen(shape, E, NU, "both-frictionless")
     fixed = solve_specimen(shape, E, NU, "fixed")
     for mu, ref in [(0.0, frictionless), (10.0, fixed)]:
-        c = solve_specimen(shape, E, NU, "coulomb", mu, contact_tol=1e-11)
+        c = solve_specimen(shape, E, NU, "coulomb", mu, contact_tol=CONTACT_TOL)
         scale = np.abs(ref.stress_Pa).max()
-        np.testing.assert_allclose(c.stress_Pa, ref.stress_Pa, atol=1e-7 * scale)
-        assert c.reaction_N == pytest.approx(ref.reaction_N, rel=1e-8)
+        # ADMM to CONTACT_TOL against SuperLU (cube 2022, cylinder 4158 free dofs): measured 1.8e-10 at most
+        np.testing.assert_allclose(c.stress_Pa, ref.stress_Pa, atol=solved(CONTACT_TOL) * scale)
+        assert c.reaction_N == pytest.approx(ref.reaction_N, rel=solved(CONTACT_TOL))
         stick = c.solution.contact["stick"]
         assert stick.all() if mu > 0 else not stick.any()
         assert c.contact_iterations > 1
@@ -120,7 +125,10 @@ def test_end_restraint_stiffens_the_cube_more_than_the_slender_cylinder():
         runs = [solve_specimen(shape, E, NU, "coulomb", mu) for mu in (0.1, 0.2, 0.5)]
         fixed = solve_specimen(shape, E, NU, "fixed")
         ratio[name] = np.array([r.apparent_modulus_Pa for r in runs] + [fixed.apparent_modulus_Pa]) / E
-        assert np.all(np.diff(ratio[name]) >= -1e-9) and ratio[name][0] > 1  # more friction, stiffer
+        # ADMM at the default contact_tol: mu = 0.5 already sticks everywhere, so its step to fixed is the ADMM
+        # error alone (+5e-12 cube, +3e-11 cylinder here), of either sign
+        stiffer = np.diff(ratio[name]) >= -solved(FemConfig().contact_tol)
+        assert np.all(stiffer) and ratio[name][0] > 1  # more friction, stiffer
         assert fixed.singular.sum() == 2 * (16 if name == "cylinder" else 32)  # vertices on both contact perimeters
     assert ratio["cube"][-1] == pytest.approx(1.0295, abs=5e-4)
     assert ratio["cylinder"][-1] == pytest.approx(1.0082, abs=5e-4)

@@ -9,8 +9,9 @@ from scipy.optimize import minimize
 from fem import tension_cutoff as tc
 from fem.elasticity import assemble
 from fem.plastic_solve import PlasticSolver
-from fem.plasticity import DruckerPrager, elastic_moduli, return_map, tangent_apply, tangent_coefficients
+from fem.plasticity import DruckerPrager, PlasticConfig, elastic_moduli, return_map, tangent_apply, tangent_coefficients
 from fem.specimens import SpecimenShape, specimen_mesh
+from tolerances import solved
 
 E, NU, FC, FT = 30e9, 0.2, 50e6, 4e6
 G, K = elastic_moduli(E, NU)
@@ -117,7 +118,8 @@ def test_the_return_obeys_the_flow_rule_and_complementarity(phi, psi, share, sca
         assert mode != tc.NO_RETURN, t
         modes.add(mode)
         f_t = m.tensile_strength_Pa
-        assert np.all(dgamma >= 0) and sig.max() <= f_t * (1 + 1e-9)
+        window = tc.YIELD_TOL * max(m.xi_c, abs(t[0]), abs(t[2]))  # the return accepts a surface within this (Pa)
+        assert np.all(dgamma >= 0) and sig.max() <= f_t + window
         p = sig.mean()
         q = math.sqrt(0.5 * np.sum((sig - p) ** 2))
         cone = q + m.eta * p - m.xi_c
@@ -277,14 +279,16 @@ def test_a_step_whose_iterate_has_no_return_is_cut_back_not_fatal(monkeypatch):
 
 def test_frictionless_platens_still_reach_f_c_with_no_point_in_tension():
     limit, run = _limit("both-frictionless", FT)
-    assert limit == pytest.approx(FC, rel=1e-9)
+    assert limit == pytest.approx(FC, rel=solved(PlasticConfig().tol))  # Newton-solved; measured 1.8e-13
     assert not np.any(run.mode >= tc.TENSION)
 
 
 def test_a_lower_tensile_strength_never_raises_the_fixed_platen_limit():
     limits = {f: _limit("fixed", f) for f in (None, 0.2 * FC, 0.05 * FC, 0.01 * FC)}
     values = [v[0] for v in limits.values()]
-    assert all(a >= b * (1 - 1e-6) for a, b in zip(values, values[1:])), values
+    # Newton-solved limits (measured 1.5e-9 from a run at tol 1e-10); None and 0.2 f_c agree to 3e-13, the lower
+    # cut-offs fall by 1.8e-3 and 8e-3
+    assert all(a >= b * (1 - solved(PlasticConfig().tol)) for a, b in zip(values, values[1:])), values
     assert values[-1] < values[0]
     assert np.any(limits[0.01 * FC][1].mode >= tc.TENSION)
     assert values[-1] > FC  # the confined core still carries more than the uniaxial strength

@@ -5,18 +5,19 @@ import json
 import numpy as np
 
 from compare.hotspots import HOT_SHARE, compare_hotspots, plane_failure_index
+from tolerances import ELASTIC  # fem.plane solves directly (spsolve)
 
 
 def test_fixed_platen_index_is_hottest_at_the_platen_corners_and_symmetric():
     index = plane_failure_index(20, "fixed")
     assert index.max() in (index[0, 0], index[-1, -1], index[0, -1], index[-1, 0])
-    np.testing.assert_allclose(index, index[::-1, :], rtol=1e-9)
-    np.testing.assert_allclose(index, index[:, ::-1], rtol=1e-9)
+    np.testing.assert_allclose(index, index[::-1, :], rtol=ELASTIC)
+    np.testing.assert_allclose(index, index[:, ::-1], rtol=ELASTIC)
 
 
 def test_frictionless_platen_index_is_uniform():
     index = plane_failure_index(10, "frictionless")
-    np.testing.assert_allclose(index, index.mean(), rtol=1e-9)
+    np.testing.assert_allclose(index, index.mean(), rtol=ELASTIC)
 
 
 def test_hot_spots_beside_the_early_cracks_of_a_small_run(small_dem_run, tmp_path):

@@ -22,6 +22,9 @@ from compare.lab_checks import (
 )
 from compare.paper import paper_value
 from fem.damage import SHEAR, TENSION, DamageConfig, loading_index
+from fem.params import FemConfig
+from fem.plasticity import PlasticConfig
+from tolerances import solved
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "bam-7188"
 lab = pytest.mark.skipif(not DATA.exists(), reason=f"lab data not found at {DATA}")
@@ -110,14 +113,17 @@ def test_one_mix_folder_and_renamed_files_give_the_ratio(tmp_path, small_grid):
     assert a["n_cubes"] == 3 and a["n_cylinders"] >= 2
     assert 1.0 < a["measured_ratio"] < 1.3
     assert b["measured_ratio"] == pytest.approx(a["measured_ratio"], rel=1e-12)
-    assert b["predicted_ratio"] == pytest.approx(a["predicted_ratio"], rel=1e-9)
+    # mu is fitted by the diagnosis' least_squares (scipy's default ftol = xtol = 1e-8); equal bit for bit here
+    assert b["predicted_ratio"] == pytest.approx(a["predicted_ratio"], rel=solved(1e-8))
     assert {r["age_days"] for r in renamed["records"].values()} == {28.0}
     assert not one["leave_one_mix_out"] and one["leave_one_mix_out_note"]
     s = one["sensitivity"]
     assert s["cells"] == [8] and s["nu"] == [0.15, 0.2]
     assert set(s["ceiling_ratio"]) == {"cells_8"} and set(s["ceiling_ratio"]["cells_8"]) == {"nu_0.15", "nu_0.2"}
     assert s["ceiling_ratio"]["cells_8"]["nu_0.15"] < s["ceiling_ratio"]["cells_8"]["nu_0.2"]
-    assert 1.0 < s["ratio_at_fitted_mu"]["cells_8"]["nu_0.2"] <= s["ceiling_ratio"]["cells_8"]["nu_0.2"] + 1e-9
+    # the ratio at the fitted mu is ADMM-solved (default contact_tol), the ceiling fixed; both ratios are about 1
+    contact = solved(FemConfig().contact_tol)
+    assert 1.0 < s["ratio_at_fitted_mu"]["cells_8"]["nu_0.2"] <= s["ceiling_ratio"]["cells_8"]["nu_0.2"] + contact
     assert s["ratio_at_fitted_mu"]["cells_8"]["nu_0.2"] == pytest.approx(a["predicted_ratio"], rel=0.01)
     assert "heuristic" in one["caveat"] and "heuristic" in one["method"]
     assert one["caveat"] in one["all_mixes"]["verdict"]
@@ -147,7 +153,7 @@ def test_one_mix_folder_and_renamed_files_give_the_ratio(tmp_path, small_grid):
     assert limit["summary"] in one["caveat"] and renamed["damage_limit_loads"] is None
     plastic = one["plastic_limit_loads"]  # mu fitted on perfectly plastic limit loads of the same specimens
     assert plastic["f_c_Pa"] == limit["f_cm_Pa"] and plastic["cells"] == 4
-    assert plastic["ratio_curve"][0]["ratio"] == pytest.approx(1.0, abs=1e-6)
+    assert plastic["ratio_curve"][0]["ratio"] == pytest.approx(1.0, abs=solved(PlasticConfig().tol))  # Newton-solved
     assert plastic["fixed_ratio"] > 1.3 > a["measured_ratio"]  # unlike the damage model, it can reach the ratio
     assert 0.05 < plastic["all_mixes"]["platen_mu"] < 0.2
     assert plastic["checks"]["ratio_run_at_fitted_mu"] == pytest.approx(a["measured_ratio"], rel=5e-3)

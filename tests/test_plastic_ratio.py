@@ -3,9 +3,12 @@
 import pytest
 
 from compare import plastic_ratio as pr
+from fem.plasticity import PlasticConfig
+from tolerances import solved
 
 SIZES = {"cube_side_m": 0.15, "cylinder_diameter_m": 0.1, "cylinder_height_m": 0.3}
 F_C = 50e6
+NEWTON = solved(PlasticConfig().tol)  # the limit loads are Newton-solved (PlasticSolver's default tol)
 
 
 def test_mu_is_read_off_the_rising_curve_and_none_above_it():
@@ -28,9 +31,9 @@ def coarse():
 
 
 def test_frictionless_platens_give_f_c_in_both_shapes_and_friction_raises_the_cube_more(coarse):
-    assert coarse.stress("cube", 0.0)["limit_Pa"] == pytest.approx(F_C, rel=1e-9)
-    assert coarse.stress("cylinder", 0.0)["limit_Pa"] == pytest.approx(F_C, rel=1e-9)
-    assert coarse.ratio(0.0) == pytest.approx(1.0, rel=1e-9)
+    assert coarse.stress("cube", 0.0)["limit_Pa"] == pytest.approx(F_C, rel=NEWTON)
+    assert coarse.stress("cylinder", 0.0)["limit_Pa"] == pytest.approx(F_C, rel=NEWTON)
+    assert coarse.ratio(0.0) == pytest.approx(1.0, rel=NEWTON)
     assert 1.0 < coarse.ratio(0.1) < coarse.ratio(0.2) < coarse.ratio(None)
 
 
@@ -48,8 +51,9 @@ def test_a_mu_hidden_in_synthetic_ratios_is_recovered_and_one_mu_predicts_the_ot
         others = [measured[x] for x in hidden if x != m]
         assert row["predicted_ratio"] == pytest.approx(sum(others) / 2, rel=1e-9)
     assert out["B"]["error_pct"] < 0 < out["A"]["error_pct"]  # B's mu is the largest, A's the smallest
-    assert result["ratio_curve"][0] == {"mu": 0.0, "ratio": pytest.approx(1.0), "cube_limit_Pa": pytest.approx(F_C),
-                                        "cylinder_limit_Pa": pytest.approx(F_C)}
+    assert result["ratio_curve"][0] == {"mu": 0.0, "ratio": pytest.approx(1.0, rel=NEWTON),
+                                        "cube_limit_Pa": pytest.approx(F_C, rel=NEWTON),
+                                        "cylinder_limit_Pa": pytest.approx(F_C, rel=NEWTON)}
     other = result["checks"]["ratio_at_fitted_mu_other"]
     assert set(other) == {"psi_10", "phi_37", "nu_0.15", "nu_0.25", "plateau_0.0003"}
     assert other["phi_37"] > result["checks"]["ratio_run_at_fitted_mu"]  # more pressure-sensitive: more confinement
