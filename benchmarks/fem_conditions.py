@@ -19,7 +19,8 @@ from pathlib import Path
 
 def run_one(cells: int, out: Path) -> None:
     """Child process: run the study and print one JSON line of figures."""
-    from compare.cli import build_parser, fem_configs, run_fem
+    from compare.cli import build_parser
+    from compare.cli.fem import fem_configs, run_fem
 
     args = build_parser().parse_args(["fem", "--bc", "all", "--cells", str(cells), "--out", str(out)])
     start = time.perf_counter()

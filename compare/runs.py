@@ -1,14 +1,9 @@
-"""Model runs as independent, cached tasks on a serial loop or a dask cluster.
+"""The execution layer: model runs as independent, cached tasks on a serial loop or a dask cluster.
 
-A run is a ``DemConfig``; its result is the dict of ``dem.run.measure_test``.
-Results are cached on disk under the hash of the full configuration and of
-the DEM source code (``MODEL_VERSION``), one JSON file per run written
-atomically as soon as the run returns, so a repeated sweep runs nothing new,
-a sweep killed halfway computes only what is missing, and a changed parameter
-invalidates only the runs that use it. On dask every run is one task with a
-key derived from its hash (a resubmitted run is the same task) and
-``retries``, so a task whose worker dies is run again; numba kernels are
-compiled once per worker process (and cached on disk), not once per task.
+A run is a ``DemConfig``; its result is cached on disk under the hash of the configuration and of the DEM code
+(``MODEL_VERSION``), written atomically as soon as the run returns, so a repeated or resumed study computes only
+what is missing; on dask each run is one task keyed by that hash, retried where its worker dies. Also the
+specimens the studies run on (``base_config``) and where a measurement was made (``provenance``).
 """
 
 from __future__ import annotations
@@ -16,6 +11,9 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
+import os
+import platform
+import subprocess
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,6 +28,26 @@ QUICK = {"width_m": 0.03, "height_m": 0.03, "r_min_m": 0.45e-3}
 """Quick specimen: 3 cm square, about 670 disks, a few seconds per run (the paper's is 5 cm)."""
 SIZES = ("quick", "paper")
 """The DEM specimens that studies and twins run on: ``quick`` (``QUICK``) or ``paper`` (``DemConfig``'s defaults)."""
+
+
+def provenance() -> dict:
+    """Where and from what a measurement was made: machine, cores, Python, the git commit of the code (with
+    ``+changes`` where the checkout differs from it; None outside a checkout) and the date (UTC)."""
+    here = Path(__file__).resolve().parent
+
+    def git(*words) -> str | None:
+        try:
+            done = subprocess.run(["git", *words], cwd=here, capture_output=True, text=True, timeout=10)
+        except (OSError, subprocess.TimeoutExpired):
+            return None
+        return done.stdout.strip() if done.returncode == 0 else None
+
+    commit = git("rev-parse", "--short=12", "HEAD")
+    if commit and git("status", "--porcelain", "--untracked-files=no"):
+        commit += "+changes"
+    return {"machine": f"{platform.system()} {platform.machine()}", "processor": platform.processor() or None,
+            "cores": os.cpu_count(), "python": platform.python_version(), "commit": commit,
+            "date_utc": time.strftime("%Y-%m-%d %H:%M", time.gmtime())}
 
 
 def base_config(size: str, **overrides) -> DemConfig:

@@ -29,7 +29,6 @@ DATA = BAM
 MIXES = ("M01", "M02", "M03")
 
 
-@needs_bam
 @pytest.fixture(scope="module")
 def bam(tmp_path_factory):
     """run_lab over the three mixes, once: (summary, output folder)."""

@@ -1,20 +1,9 @@
 """The simulation side of a diagnosis: what a model predicts for one lab record, with effects switched on.
 
-- ``ElasticBase``: the linear-elastic FEM specimen (``compare.gap.effects.FemSpec``)
-  of modulus E and material strength (uniaxial compressive strength) UCS.
-  It replays the lab record's stress history (cycles included) as strain =
-  stress / E_app, E_app = E x the FEM's apparent-modulus ratio, and fails
-  at UCS x the FEM's capacity ratio (a strength test's curve runs on to that
-  stress if the record failed below it). Without a record it loads a ramp.
-  E and UCS are the specimen's own (fitted with the effects, ``None``) or a
-  simulation's (a FEM result folder).
-- ``CurveBase``: a fixed curve: a DEM run (re-simulated for its effects from
-  its configuration, ``compare.gap.effects.dem_runs``), a bare curve CSV, or the
-  specimen's own strain measured by its extensometers (``measured``).
-
-``load_sim`` reads a FEM or DEM result folder (``config.toml`` +
-``summary.json``) or a curve CSV (``strain`` and ``stress_Pa`` or
-``stress_MPa`` columns).
+``ElasticBase`` is the linear-elastic FEM specimen (``compare.gap.fem_responses``) of a modulus and a strength,
+replaying the record's stress history; ``CurveBase`` is a fixed curve (a DEM run, re-simulated for its effects
+through ``compare.gap.dem_tables``; a curve CSV; or the specimen's strain measured by extensometers).
+``load_sim`` reads a FEM or DEM result folder or a curve CSV (docs/diagnosis.md).
 """
 
 from __future__ import annotations

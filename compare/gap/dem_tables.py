@@ -82,14 +82,8 @@ def run_curve(run: dict, label: str = "") -> Curve:
 class CurveTable:
     """DEM curves at parameter values, interpolated in normalised shape (strain / strain at peak, stress / peak)
     with the peak point and the crack shares interpolated linearly in the parameter (log for log parameters);
-    an interpolated curve ends where the shorter of its two neighbours does.
-
-    Two other tables were measured on the 20 DEM twins per effect (within 10 % / right effect named, against
-    this table's 85 / 90 % heterogeneity, 45 / 90 % friction, 60 / 65 % loading rate) and not kept: a local-linear
-    smoothing over the 5 nearest runs (tricube weights, through the effect-off run), 80 / 90, 15 / 95, 50 / 65 %
-    (a twin shares the steps of the runs next to it, which smoothing removes); and a grid twice as dense
-    (``DEM_GRIDS`` with midpoints, 57 runs per specimen against 30), 85 / 95, 45 / 90, 65 / 80 %, part of whose
-    gain comes from ``table_scatter``, which sees smaller steps between closer runs."""
+    an interpolated curve ends where the shorter of its two neighbours does (other tables that were tried:
+    docs/diagnosis.md)."""
 
     values: np.ndarray
     curves: list[Curve]

@@ -1,46 +1,9 @@
 """Candidate effects of the sim-to-real gap: physical models with named, bounded parameters and a signature.
 
-Each effect (``EFFECTS``) says which features it can move (``signature``),
-on which models it acts (``bases``: ``fem`` the linear-elastic specimen,
-``dem`` a DEM run, ``curve`` a bare curve, ``measured`` a specimen strain
-measured by extensometers) and what data tell it apart from the others
-(``separating``). Two kinds:
-
-- transforms of a curve, in closed form (cheap): ``seating`` and
-  ``compliance`` add a displacement to the specimen's shortening;
-- re-simulations (expensive), evaluated on small response tables:
-  ``friction`` and ``dimension`` on the FEM specimen (``fem.specimens``,
-  ``fem.plane``; dimensionless responses, so one table serves every
-  specimen of the same shape and slenderness), ``friction``,
-  ``heterogeneity`` and ``loading_rate`` on the DEM (a table of cached DEM
-  runs, interpolated between its curves; the runs go on to 5 % of the peak,
-  ``diagnosis_config``; how far a run departs from its neighbours,
-  ``table_scatter``, and how far two packings of the specimen differ,
-  ``packing_scatter``, are the DEM's own scatter, which the misfit adds to
-  the features' resolutions).
-
-Models:
-
-- seating: a soft layer / gap at the platens that closes irreversibly with
-  the largest stress so far, delta = g (1 - exp(-sigma_max / sigma_s)); for
-  sigma_s -> 0 a gap g that closes before any load (the toe of ISRM);
-- compliance: a linear spring in series with the specimen, delta = C F: the
-  crosshead sees 1 / k = h / (E A) + C;
-- friction: Coulomb mu of both platens (FEM: ``coulomb`` stick/slip, mu = 0
-  frictionless, mu -> inf fixed; DEM: ``frictional`` platens);
-- dimension: the 2-D plane-stress model against plane strain or the 3-D
-  specimen (FEM of the same square / cube and platen condition);
-- heterogeneity: Weibull scatter of the DEM's bond strengths, coefficient of
-  variation c (``dem.genesis.bond_multipliers``);
-- loading_rate: the DEM's platen speed (inertial rate dependence).
-
-The FEM strength of a specimen (``Response.capacity_ratio``) is the platen
-stress at which the volume-averaged Mohr-Coulomb/Rankine index
-(``fem.failure``) reaches 1, over the material's uniaxial strength: a crude
-global capacity in which the confined platen zones carry more, so that end
-restraint raises it. The local onset off the singular edges
-(``Response.onset_ratio``, as ``compare.studies.reconcile``) falls with friction
-instead (stress concentrations at the platen edges) and is reported beside it.
+Each effect (``EFFECTS``: seating, compliance, friction, dimension, heterogeneity, loading_rate) says which
+features it can move, on which models it acts and what data tell it apart from the others; seating and
+compliance transform a curve in closed form, the others re-simulate the FEM (``compare.gap.fem_responses``) or
+the DEM (``compare.gap.dem_tables``). The models and their references: docs/diagnosis.md.
 """
 
 from __future__ import annotations

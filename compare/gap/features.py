@@ -1,54 +1,9 @@
 """Features of a compression curve and the one misfit measure of the sim-to-real diagnosis.
 
-A curve is stress (Pa, compression positive) against strain (1, shortening
-over height, zero at the start of loading), in time order: a monotone test,
-a test past its peak, or the load cycles of an E-modulus test.
-
-Features (``FEATURES``), each measured the same way on the simulation and on
-the lab record:
-
-- ``toe_strain`` (1): where the tangent at 50 % of the peak (``curves``,
-  the ISRM tangent line) meets zero stress; the seating ("toe") over height;
-- ``E_tan50_Pa``: the ISRM tangent modulus at 50 % of the peak (``curves``);
-- ``E_sec50_Pa``: the secant from the origin to 50 % of the peak;
-- ``E_cycle_Pa``: the EN 12390-13 stabilised secant of the last load cycle
-  (``curves.last_cycle``; E-modulus tests only);
-- ``peak_stress_Pa``, ``strain_at_peak`` (1);
-- ``energy_to_peak_J_m3``: the area under the curve up to the peak;
-- ``post_peak_slope_Pa``: the secant from the peak to the first post-peak
-  point at ``POST_PEAK_LEVEL`` of the peak (negative);
-- ``residual_strength_Pa``: the stress on the post-peak branch at
-  ``RESIDUAL_AT`` x the strain at peak;
-- ``damage_cones``, ``damage_skins``, ``damage_core`` (1): the share of the
-  cracks (DEM) or damage in each region of ``dem.regions``, where known.
-
-A feature that a curve does not have is None (no cycles, a record that
-starts loaded has no toe or secant from the origin, a load-controlled test
-has no post-peak branch, an E-modulus test has no peak: its largest stress is
-an upper load).
-
-Misfit (``misfit``): the sum of squared residuals r_i = (f_sim - f_lab) /
-(s_i x ref_i) over the features that both sides have, where s_i is the
-feature's declared resolution (``Feature.scale``) and ref_i its reference
-magnitude taken from the lab side: the feature itself for moduli, the peak
-stress and the energy, the lab's peak stress for the residual strength (a
-residual stress near zero is compared as a share of the peak), the lab's
-strain at peak for strains and for the post-peak slope's strain span, 1 for
-the damage shares.
-A residual of 1 is a difference of one declared resolution; the misfit is a
-chi-square in those units. The post-peak slope enters through its inverse
-(the strain from the peak to ``POST_PEAK_LEVEL``), so that a vertical drop
-is a finite difference. Each feature belongs to one phase of the curve
-(``PHASES``), so the misfit splits into the phases' shares.
-
-Why it does not depend on sampling rate or curve length: band fits and the
-secant are taken on the curve up to its peak (the first loading of cycles) resampled at ``CANONICAL_POINTS``
-points of equal arc length in (strain / strain at peak, stress / peak), which a denser
-sampling of the same polyline reproduces; the area and the interpolations
-are exact on the polyline; every feature is defined on a window relative to
-the peak, so a record that runs on past that window (or stops after it)
-gives the same numbers; and the misfit is a sum over a fixed set of
-features, not over curve points.
+The same features on simulation and lab (toe, Etan50, secant and cycle moduli, peak, strain at peak, energy,
+post-peak slope, residual strength, where the damage sits; measured with ``curves``), the residuals in units of
+each feature's declared resolution, their sum of squares (the misfit) and its share per phase of the curve.
+Definitions and why they do not depend on sampling: docs/diagnosis.md.
 """
 
 from __future__ import annotations

@@ -143,12 +143,8 @@ def dem_check(cases: list[Case], f: Fit, base: Fit) -> Fit | list[str] | None:
     itself. None where the candidate has no DEM effect; the names of the compared features the run does not
     have (it stopped early, say) where it lost some. The tables are left as they were.
 
-    Between its runs a DEM table is an interpolation, and a small specimen's response moves in steps there, so
-    the run can fit worse than the table promised. The fit itself stays on the table: refitting on tables grown
-    by such runs at the fitted values (a secant search on the DEM itself, up to 4 runs) was tried on the 20
-    twins per DEM effect and gave no consistent gain for three times the runs: heterogeneity recovered within
-    10 % in 75 % against 85 %, platen friction 50 % against 45 %, loading rate 65 % against 60 % (one packing's
-    rugged response traps such a search where the interpolation smooths it)."""
+    The fit itself stays on the table; refitting on tables grown by such runs gave no consistent gain
+    (docs/diagnosis.md)."""
     dem = [(e, dem_bases(cases, e)) for e in f.candidate.effects]
     dem = [(e, b) for e, b in dem if b]
     if not dem:

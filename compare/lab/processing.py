@@ -1,30 +1,9 @@
 """Lab records processed as ISRM / EN 12390 practice: one result per specimen, means per mix.
 
-- Strength (EN 12390-3): the largest sampled load / the loaded area. E-modulus
-  runs are cycles to about a third of the strength, not strength tests.
-- Etan50 (ISRM suggested method for uniaxial compression): the slope of a
-  least-squares line through the points of the first rising branch whose load
-  lies within 50 +- 10 % of the peak (the band of ``curves.tangent_modulus``),
-  from crosshead strain (displacement / height) and, where present, from the
-  mean of the extensometers (shortening / gauge length). In an E-modulus run
-  the peak is the upper cycle load, so its Etan50 is taken on the first loading.
-- Toe (seating): the tangent-line construction; that tangent at 50 % of the
-  peak extended to zero load meets the displacement axis at the toe length
-  (m); toe-corrected strain = (displacement - toe) / height.
-- E-modulus runs (EN 12390-13, stabilised secant modulus): the cycles are found
-  from the load (holds within 1 % of the load range at the upper load and at
-  the bottom of each unloading); E = (mean load of the last upper hold - mean
-  load of the lower hold before it) / area, divided by the strain difference
-  of the same holds: from the extensometers (gauge length) and from the
-  crosshead (specimen length). The lab XML of the run, matched by its run name
-  and date, gives geometry, gauge length and the lab's own E.
-- Flags (a specimen with any is left out of the mix means): ``aborted`` (an MTS
-  strength test whose load never drops below 20 % of its peak: in load
-  control the load falls to zero at failure), ``duplicate`` (one specimen in
-  several files), ``header_inconsistent`` (header density implausible, or the
-  header names another specimen than the file name), ``geometry_missing``,
-  ``extensometer_unstable`` (a step of a tenth of the channels' range between
-  two samples), ``cycles_not_found``.
+Strength (EN 12390-3), Etan50 from crosshead and extensometers and the toe (ISRM, ``curves``), the stabilised
+secant modulus of E-modulus runs (EN 12390-13) checked against the lab's XML, and the flags that keep a record
+out of the means (aborted, duplicate, inconsistent header, missing geometry, unstable extensometer, no cycles).
+Definitions: docs/lab.md.
 """
 
 from __future__ import annotations

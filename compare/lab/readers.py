@@ -1,34 +1,8 @@
 """Readers of lab compression records into one ``LabRecord`` (SI units, compression positive).
 
-Formats (the BAM series 7188 in ../shared/data/bam-7188/ are real examples):
-
-- MTS793 text export (``.dat``): Latin-1, tab-separated, decimal separator
-  given in the signature line (a comma), a header block of specimen fields
-  between ``Bediener Information`` and ``Bediener Information Ende``, then
-  ``Datenerfassung`` blocks, each with a names line and a units line: a
-  two-row block of the machine's peak detector (maximum, minimum of each
-  channel) and the sampled data (``Laufzeit`` [s], ``Ch 1 Weg`` [mm],
-  ``Ch 1 Prüfkraft``/``Ch 1 Kraft`` [kN], set-point, date columns [d]).
-- E-modulus run (``.csv``): UTF-8 with byte-order mark, semicolon separated,
-  quoted, decimal comma; a preamble of ``"key: value"`` lines (file path,
-  test, ``Testlauf`` = run name, ``Datum``), a names line and a units line;
-  the clip-on extensometers are the channels named by a serial number.
-- Lab summary of an E-modulus test (``.xml``): ``read_lab_xml`` returns a dict
-  in SI (strength, E, geometry, gauge length, the forces and strain of the
-  cycle it evaluated), compression positive.
-- Plain CSV: ``displacement_m,force_N[,time_s]`` (any of the units below in
-  the name suffix, e.g. ``displacement_mm``), decimal point, with a sidecar
-  of the same stem (``.toml`` or ``.json``) giving ``shape`` (cube, cylinder,
-  prism with a square section), ``side_m`` or ``diameter_m``, ``height_m``,
-  and optionally ``age_days``, ``platen`` (platen condition), ``mix``,
-  ``specimen``.
-
-Every numeric column is converted from the unit in its units line (UNITS);
-an unknown unit on a column the record needs is an error. The sign is found
-from the data: where the largest load is negative (the BAM convention) force,
-crosshead and extensometers are all negated, so force and shortening are
-positive in compression. A bad file raises ``LabFileError`` naming the file
-and the line.
+Formats: the MTS793 text export (``.dat``), the E-modulus run (``.csv``) and its lab summary (``.xml``) of the
+BAM series 7188, and a plain CSV with a TOML or JSON sidecar. Every column is converted from the unit its file
+states; a bad file raises ``LabFileError`` naming the file and the line. The formats in detail: docs/lab.md.
 """
 
 from __future__ import annotations

@@ -1,14 +1,7 @@
 """Inverse calibration of kn and the bond strength to a target E and strength (paper section 5).
 
-At a fixed friction angle: (1) the E-kn relation measured by the model
-(two stiffnesses, ks proportional to kn) gives kn for the target E, since E
-is linear in kn and does not depend on the bond strength before cracking;
-(2) from there a fixed-point iteration on the means over the seeds scales the
-bond strength (normal = shear) by target / achieved strength and kn by
-target / achieved E until both are within the tolerance; (3) the
-found pair is reported with its achieved E and strength and their seed
-scatter, and the number of model runs spent. Every run goes through the
-cache and the backend of ``compare.runs``.
+kn from the model's measured E-kn line, then a fixed-point iteration on the means over the seeds until E and
+strength are within the tolerance; every run through ``compare.runs`` (docs/studies.md).
 """
 
 from __future__ import annotations

@@ -95,9 +95,7 @@ DAMAGE_CELLS = (4, 8, 12)
 DAMAGE_MATERIALS = {"paper": (0.0, 30.0), "mix": (30.0,)}
 """Materials of those limit loads and their shear-onset friction angles (deg): the paper's strengths and fracture
 energy (``DamageConfig`` defaults), Tresca (the paper's reading) and Mohr-Coulomb; and a normal concrete of the
-mixes' mean cylinder strength (``concrete_like``), Mohr-Coulomb (with Tresca its fixed-platen ratio was 1.014 /
-1.004 / 1.004 at 4 / 8 / 12 elements on the BAM mixes, and those runs took about 9 min on 2 cores; the
-Mohr-Coulomb ones take about 1.5 min)."""
+mixes' mean cylinder strength (``concrete_like``), Mohr-Coulomb (Tresca there: docs/diagnosis.md)."""
 DAMAGE_STRENGTHS = ("tensile_limit_Pa", "shear_limit_Pa", "shear_retention_Pa", "fracture_energy_J_per_m2")
 """The material fields of a damage run reported with each limit load."""
 

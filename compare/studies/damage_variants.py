@@ -1,23 +1,8 @@
-"""The paper's brittle-damage re-run, and why its platen layers flatten (paper section 4.1; issue 7).
+"""The paper's brittle-damage re-run, and why its platen layers flatten (paper section 4.1).
 
-The paper re-ran its FEM cube with LS-DYNA's brittle damage material and found
-that damage starts at the eight edges and corners but that afterwards "the
-first layers adjacent to the contact surfaces are flattened", matching neither
-the elastic FEM nor the lab. This module runs the damage model of fem.damage
-in three variants on the fixed-platen cube and sets them beside the elastic
-FEM and the DEM:
-
-- ``paper``: the paper's four numbers as read in fem.damage (its mesh, 20^3);
-- ``brittle``: a concrete-like fracture energy (100 J/m^2) and a small shear
-  retention, with a pressure-insensitive shear onset (the workbench's shear
-  mode: LS-DYNA's MAT_096 starts cracks in tension only);
-- ``brittle-confined``: the same with a 30 deg friction angle in the shear
-  onset, so that confinement raises the shear strength, as it does in concrete.
-
-The flattening is measured, not assumed (fem.damage_study's rule: the two
-platen layers take more than twice their uniform share of the shortening at
-the end); the paragraph of the report is assembled from those measures.
-Writes ``damage.json`` and ``damage-curves.png`` beside the variants' folders.
+The damage model of ``fem.damage`` in three variants on the fixed-platen cube (the paper's numbers, a brittle
+concrete, the same with a pressure-dependent shear onset) beside the elastic FEM and the DEM; the flattening is
+measured by ``fem.damage_study``'s rule. Writes ``damage.json`` and ``damage-curves.png`` (docs/damage.md).
 """
 
 from __future__ import annotations

@@ -1,13 +1,6 @@
 """The paper's "dimension simplification", made visible: the DEM's stresses before the first crack beside a
-2-D plane-stress and a plane-strain FEM model of the same square with the same platen condition.
-
-Both sides are compared as the vertical stress field sigma_yy on a grid of
-cells, each normalised by its own mean (the DEM's modulus differs from the
-FEM material, so the shapes of the fields are compared, not their levels).
-The misfit of a model is the RMS over cells of the difference of the
-normalised fields; the DEM's own cell-to-cell scatter (the coefficient of
-variation of its normalised field, from the packing's randomness) is
-reported beside it as the noise floor.
+2-D plane-stress and a plane-strain FEM of the same square and platens, compared as shapes of sigma_yy on a grid
+of cells, with the DEM's own cell-to-cell scatter as the noise floor (docs/studies.md).
 """
 
 from __future__ import annotations

@@ -1,14 +1,8 @@
 """The FEM failure-index hot spots beside the DEM's first cracks (paper sections 4.1 and 5).
 
-The paper argues that the Mohr-Coulomb index, not sigma_zz or von Mises,
-explains where the damage starts. Here the 2-D plane model of the DEM's
-square (same platen condition) gives the failure index max(Mohr-Coulomb,
-Rankine) at every node; the DEM gives the positions of the bonds that broke
-before the peak. Both are placed in the specimen's normalised coordinates
-and compared: the share of the early cracks inside the FEM's hottest 10 % of
-the area (10 % if the index said nothing), the mean index at the cracks over
-the mean index, and the region (platen cones, lateral skins, core;
-``dem.regions``) where each side puts its damage.
+The plane FEM of the DEM's square gives the Mohr-Coulomb / Rankine index at every node, the DEM the bonds broken
+before the peak; the share of those cracks in the hottest 10 % of the area, and the regions (``dem.regions``)
+where each side puts its damage (docs/studies.md).
 """
 
 from __future__ import annotations

@@ -1,26 +1,7 @@
-"""The cube / cylinder strength ratio from limit loads of a perfectly plastic concrete: platen friction fitted on
-some mixes, the ratio predicted for the others.
-
-The damage model (``fem.damage``) softens from the onset, and even fully fixed platens leave its cube /
-cylinder ratio below the measured one (``compare.studies.cube_cylinder.damage_ceiling``), so no friction can be fitted
-with it. Here the other extreme: ``fem.plasticity``'s Drucker-Prager concrete, strengthened by confinement and
-never softening, on the records' cube and cylinder (``fem.plastic_solve``, B-bar hexahedra) between Coulomb
-platens (``coulomb``, a penalty stick spring and slip at mu N per contact point). Its limit load is the plateau
-of the platen force. The cube / cylinder ratio rises with mu from 1 (frictionless: both reach f_c) to the
-fixed-platen ceiling; mu is read off that curve (``MU_GRID``, interpolated linearly) at the mean measured ratio of
-the mixes it is fitted on, and the held-out mix's ratio is the curve's at that mu. The limit loads scale with
-f_c, so the ratio, and mu, do not depend on it (one f_c, the mixes' mean cylinder strength, serves all), and
-every mix is modelled by the same specimens: the held-out prediction is the other mixes' mean ratio, so that
-check says whether one mu serves all mixes.
-
-The result carries the ratio at the fitted mu on other meshes and with other phi, psi, nu and plateau, and with a
-Rankine tension cut-off at the concrete's tensile strength (``fem.tension_cutoff``; the cone alone carries
-0.43 f_c in uniaxial tension at phi = 30 deg). A tension limit that does not soften hardly moves the limit
-loads of a compression test (under 0.01 % on the ratio at mu = 0.125 on 8 elements, with f_t = 3.76 MPa and
-f_c = 52.3 MPa): a model that softens in its unconfined skins (real concrete, between this one and the damage
-model) would need more end restraint for the same ratio, so the mu found here is argued to be a lower estimate,
-conditional on the friction angle phi (a larger phi lowers it) and the dilation angle psi (a larger psi raises
-it).
+"""The cube / cylinder strength ratio from limit loads of a perfectly plastic concrete (``fem.plasticity``,
+Drucker-Prager): platen friction mu read off the ratio's curve over mu (``MU_GRID``) at the measured ratio of some
+mixes and the ratio predicted for the others, with the ratio's sensitivity to the mesh, phi, psi, nu, the plateau
+test and a tension cut-off. Why the mu found is argued to be a lower estimate: docs/plasticity.md.
 """
 
 from __future__ import annotations

@@ -1,16 +1,6 @@
-"""FEM, DEM and lab side by side on the same measures (paper sections 3-5).
-
-- lab: the paper's record (E = 3.269 GPa from the crosshead, F_u = 82 kN,
-  33 MPa on the 5 cm cube), built in;
-- FEM: the linear-elastic cube with fixed platens (the paper's choice): its
-  apparent modulus from the platen reaction, and the nominal stress at which
-  the failure index first reaches 1 away from the singular edges (the onset
-  of failure the elastic model can predict);
-- DEM: Etan50, peak, strain at peak, the post-peak secant slope from the peak
-  to the end of the test, and where its cracks sit.
-
-Writes ``reconciliation.json`` (the table) and ``curves.png`` (stress-strain
-curves on common axes).
+"""FEM, DEM and lab side by side on the same measures (paper sections 3-5): E, strength (the FEM's onset of
+failure off the singular edges), strain at peak, post-peak slope and the failure pattern. Writes
+``reconciliation.json`` and ``curves.png`` (stress-strain on common axes; docs/studies.md).
 """
 
 from __future__ import annotations

@@ -16,6 +16,7 @@ from atomicfiles import write_json
 from compare.gap.diagnose import diagnose, public
 from compare.gap.records import EXCLUDED_FLAGS, read_lab, record_keys
 from compare.lab.processing import lab_files, process
+from compare.runs import provenance
 
 
 def emod_runs(paths: list[Path]) -> tuple[list, list[Path]]:
@@ -95,6 +96,7 @@ def emod_check(paths: list[Path], out: Path, train: list[str] | None = None,
                   "and seating fitted on the training runs; E_specimen = EN 12390-13 secant of the corrected curve; "
                   "compared with the lab XML's extensometer modulus",
         "run_time_s": time.perf_counter() - start,
+        "provenance": provenance(),
     }
     result = public(result)
     write_json(out / "emod_check.json", result)

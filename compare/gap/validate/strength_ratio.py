@@ -17,6 +17,7 @@ from compare.gap.diagnose import diagnose, public
 from compare.gap.fem_responses import FEM_CELLS, FemSpec, fem_response
 from compare.gap.records import NU_DEFAULT, read_lab, record_keys
 from compare.gap.validate.emod import fitted_effect
+from compare.runs import provenance
 
 STRENGTH_AGE_DAYS = 28.0
 """Age of the strength tests compared (d); a mix without both shapes at this age uses the latest age that has both."""
@@ -103,6 +104,7 @@ def strength_ratio_check(paths: list[Path], out: Path, progress: Callable[[str],
         "damage_limit_loads": limit,
         "plastic_limit_loads": plastic,
         "run_time_s": time.perf_counter() - start,
+        "provenance": provenance(),
     })
     write_json(out / "strength_ratio_check.json", result)
     return result

@@ -1,47 +1,8 @@
 """Synthetic twins: lab-like records made by the workbench's own models with one effect switched on at a random
 value (plus measurement noise and resampling), diagnosed blind; the confusion matrix and parameter recovery.
 
-Each twin is one record (or a series of records) against the model it came
-from (the same specimen: a DEM twin shares the base run's packing, so the
-only differences are the effect, the noise and the DEM's own steps between
-nearby parameter values; a FEM twin of the first five kinds is diagnosed
-against the FEM of known modulus and strength, as ``--sim`` diagnoses a
-simulation, the series twins as records with those unknown). Twins per
-effect (``TWINS``):
-
-- ``none``, ``seating``, ``compliance``: alternately on the quick DEM run and
-  on the linear-elastic FEM cube (frictionless platens); the effect's
-  closed form at a random value;
-- ``friction``: the FEM cube re-solved with Coulomb platens at a random mu
-  (``exact``, not from the table the diagnosis interpolates in);
-- ``dimension``: the 2-D plane-stress square (fixed platens) re-solved as
-  plane strain or as the 3-D cube;
-- ``dem_friction``, ``heterogeneity``, ``loading_rate``: the DEM re-run with
-  frictional platens (on the DEM with frictionless platens, the model that
-  leaves friction out), Weibull bond strengths or another platen speed (on
-  the DEM with the paper's bonded platens) at a random value (again not from
-  the table). Whether the DEM itself can resolve the value to ``RECOVERY``
-  is measured too (``TwinMaker.resolvability``): the quick specimen's
-  response moves in steps as single bonds and platen contacts change state;
-- ``series_none``, ``series_seating``, ``series_compliance``,
-  ``series_friction``: a lab's test series diagnosed as real records are,
-  without a simulation: the linear-elastic FEM of each specimen with its own
-  random modulus, the series' random strength and the effect, modelled with
-  every modulus and the strength unknown (``series_cases``). Each series
-  holds what separates its effect from those unknowns: one specimen with
-  extensometers (seating, compliance), cubes and cylinders (friction);
-- ``dem_packing``: the quick DEM specimen packed anew (another seed), no
-  effect, against the model's packing: the other DEM twins share the model's
-  packing (an "inverse crime"), this one measures how often a specimen's own
-  packing is taken for an effect.
-
-Noise: Gaussian, ``NOISE`` x the peak on every stress and x the strain at
-peak on every strain; resampling: between 0.3 and 3 times the points, at
-random positions along the record. Ranges of the random values (``RANGES``)
-are stated with the results; they are where each effect moves its features
-beyond the noise (e.g. the FEM cube's response to mu saturates near 0.3: at mu = 0.2 its apparent
-modulus is 0.3 % and its capacity 2.5 % below fixed platens, at 0.3 both are within 0.2 %, so mu above 0.2 is
-hardly told from fixed platens).
+The kinds of twin (``TWINS``: on the FEM, on the DEM, lab series with every modulus unknown, another DEM
+packing), their ranges (``RANGES``) and noise (``NOISE``), and what they found: docs/diagnosis.md.
 """
 
 from __future__ import annotations
@@ -62,6 +23,7 @@ from compare.gap.diagnose import analyse, public
 from compare.gap.features import Curve, features, misfit
 from compare.gap.fem_responses import FemSpec, fem_response
 from compare.paper import paper_value
+from compare.runs import provenance
 from plotting import pyplot
 
 plt = pyplot()
@@ -404,7 +366,8 @@ def validate(cases_per_effect: int = 20, seed: int = 0, out: Path | None = None,
     summary = summarise(rows, kinds)
     summary.update({"cases_per_effect": cases_per_effect, "seed": seed, "dem_size": dem_size, "noise": NOISE,
                     "ranges": RANGES,
-                    "recovery_tolerance": RECOVERY, "run_time_s": time.perf_counter() - start, "cases": rows})
+                    "recovery_tolerance": RECOVERY, "run_time_s": time.perf_counter() - start,
+                    "provenance": provenance(), "cases": rows})
     summary = public(summary)
     if out is not None:
         write_json(Path(out) / "twins.json", summary)
