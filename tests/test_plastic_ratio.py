@@ -57,7 +57,7 @@ def test_a_mu_hidden_in_synthetic_ratios_is_recovered_and_one_mu_predicts_the_ot
     other = result["checks"]["ratio_at_fitted_mu_other"]
     assert set(other) == {"psi_10", "phi_37", "nu_0.15", "nu_0.25", "plateau_0.0003"}
     assert other["phi_37"] > result["checks"]["ratio_run_at_fitted_mu"]  # more pressure-sensitive: more confinement
-    assert f"mu = {fit['platen_mu']:.3f}" in result["summary"] and "lower estimate" in result["summary"]
+    assert f"mu = {fit['platen_mu']:.3f}" in result["summary"] and "docs/plasticity.md" in result["summary"]
     assert not result["left_out"]
 
 

@@ -218,18 +218,13 @@ def fit_and_check(limits: Limits, measured: dict[str, float], progress: Callable
         summary = (f"{head}, so the mixes' mean measured ratio {together['target_ratio']:.3f} is reached at mu = "
                    f"{mu:.3f} (a run there gives {_fmt(check['ratio_run_at_fitted_mu'])})"
                    + (f"; fitted on all mixes but one, the held-out mix's ratio is within {max(errors):.1f} % "
-                      + (f"for {len(errors)} of {len(held_out)} held-out mixes (the others: no mu) "
-                         if len(errors) < len(held_out) else "")
-                      + "(the model's ratio is the same for every mix, so this measures how far one mu serves "
-                        "them all)" if errors else "")
+                      + (f"for {len(errors)} of {len(held_out)} held-out mixes (the others: no mu)"
+                         if len(errors) < len(held_out) else "") if errors else "")
                    + ". At that mu the ratio is " + ", ".join(map(_fmt, check["ratio_at_fitted_mu_by_mesh"].values()))
                    + f" at {meshes} elements; "
                    + ", ".join(f"{_fmt(v)} with {_case(k)}" for k, v in other.items() if not k.startswith("tension_"))
                    + ". " + _tension_note(limits, check)
-                   + "A model that softens in its unconfined skins would need more end restraint for the same ratio "
-                     "(the damage model, which softens from the onset, does not reach it on the finer meshes even "
-                     "with fixed platens), so this mu is argued to be a lower estimate for the phi assumed (a larger "
-                     "phi lowers it; a larger psi or a stricter plateau raises it).")
+                   + "What this says of the mu of a softening concrete: docs/plasticity.md.")
     return {"method": "fem.plastic_solve (Drucker-Prager, perfect plasticity, B-bar trilinear hexahedra) on the "
                       f"records' cube and cylinder (mean sizes), E = {E_PA:g} Pa, f_c the mixes' mean cylinder "
                       "strength (the ratio does not depend on f_c or E); limit load: the platen force once a step's "
@@ -251,8 +246,7 @@ def _tension_note(limits: Limits, check: dict) -> str:
     if with_cutoff is None or without is None:
         return f"With {_case(key)} a run reached no plateau. "
     return (f"With {_case(key)} the ratio there is {with_cutoff:.5f} against {without:.5f} "
-            f"({100 * (with_cutoff / without - 1):+.3f} %): a tension limit that does not soften hardly moves the "
-            "limit loads of a compression test. ")
+            f"({100 * (with_cutoff / without - 1):+.3f} %). ")
 
 
 def plastic_ratio_check(sizes: dict[str, float], f_c_Pa: float, measured: dict[str, float],
