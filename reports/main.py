@@ -35,6 +35,7 @@ SWEEP_FIGURES = {
     "sweep-surface": ("peak_surface.png", "Fig. 15: peak stress over friction angle and bond strength"),
 }
 def paper_section(folder: Path) -> str:
+    """Every number of the paper beside the workbench's, with the difference and the reason (compare.paper); also writes paper_vs_workbench.csv."""
     rows = []
     write_comparison_csv(folder)
     for r in comparison_rows(folder):
@@ -50,6 +51,7 @@ def paper_section(folder: Path) -> str:
 
 
 def fem_section(folder: Path) -> str:
+    """The elastic cube under the three platen conditions: reactions, apparent moduli and every field's slices side by side."""
     summaries = {bc: read_json(folder / "fem" / bc / "summary.json") for bc in FEM_CONDITIONS}
     if not any(summaries.values()):
         return missing("The FEM platen study (fem/)", command("cubestudy", "fem", "--out", folder / "fem"))
@@ -77,6 +79,7 @@ def fem_section(folder: Path) -> str:
 
 
 def dem_section(folder: Path) -> str:
+    """The DEM test: its measures, the crack profile and the force chains."""
     s = read_json(folder / "dem" / "summary.json")
     if s is None:
         return missing("The DEM test (dem/)", command("cubestudy", "dem", "--out", folder / "dem"))
@@ -111,6 +114,7 @@ def dem_section(folder: Path) -> str:
 
 
 def curves_section(folder: Path) -> str:
+    """Lab, FEM and DEM on the same measures and on common axes (compare/reconciliation.json), with measured lab curves where drawn."""
     rec = read_json(folder / "compare" / "reconciliation.json")
     if rec is None:
         return missing("The reconciliation (compare/reconciliation.json)", command("cubestudy", "reproduce", "--out",
@@ -143,6 +147,7 @@ def curves_section(folder: Path) -> str:
 
 
 def lab_section(folder: Path) -> str | None:
+    """The measured lab records of the folder (lab/lab_summary.json): means per mix and their curves; None where none were processed."""
     s = read_json(folder / "lab" / "lab_summary.json")
     if s is None:
         return None
@@ -170,6 +175,7 @@ def lab_section(folder: Path) -> str | None:
 
 
 def dimension_section(folder: Path) -> str:
+    """The 2-D plane FEM beside the DEM's stresses before the first crack, and the FEM hot spots beside the DEM's first cracks."""
     d = read_json(folder / "compare" / "dimension.json")
     h = read_json(folder / "compare" / "hotspots.json")
     if d is None and h is None:
@@ -200,6 +206,7 @@ def _specimen(specimen) -> str:
 
 
 def sweeps_section(folder: Path) -> str:
+    """The paper's parametric studies (Figs. 12-15) and the calibration, each where it was run."""
     fits = {name: read_json(folder / name / "fit.json") for name in SWEEP_FIGURES}
     calibration = read_json(folder / "calibrate" / "calibration.json")
     if not any(fits.values()) and calibration is None:
@@ -244,6 +251,7 @@ def sweeps_section(folder: Path) -> str:
 
 
 def damage_section(folder: Path) -> str:
+    """The FEM past the peak: the damage variants and whether the platen layers flatten."""
     d = read_json(folder / "compare" / "damage.json")
     if d is None:
         return missing("The brittle-damage study (compare/damage.json)",
@@ -273,6 +281,7 @@ def damage_section(folder: Path) -> str:
 
 
 def plastic_section(folder: Path) -> str:
+    """The FEM limit loads of a perfectly plastic concrete under the three conditions."""
     runs = {bc: read_json(folder / "fem-plastic" / bc / "summary.json") for bc in PAPER_CONDITIONS}
     if not any(runs.values()):
         return missing("The limit loads of a perfectly plastic concrete (fem-plastic/)",
@@ -390,6 +399,7 @@ def _plastic_ratio(folder: Path, plastic: dict | None) -> str:
 
 
 def diagnosis_section(folder: Path) -> str:
+    """The sim-to-real diagnosis: the paper's record, the real-data checks and the twins, where run."""
     twins = read_json(folder / "diagnosis" / "twins" / "twins.json")
     twin_text = ""
     if twins is not None:
@@ -405,6 +415,7 @@ def diagnosis_section(folder: Path) -> str:
 
 
 def files_section(folder: Path) -> str:
+    """Every CSV, JSON, VTU, PVD and TOML file of the folder, linked."""
     kinds = (".csv", ".json", ".vtu", ".pvd", ".toml")
     files = sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*")
                    if p.is_file() and p.suffix in kinds and "cache" not in p.relative_to(folder).parts)

@@ -68,7 +68,7 @@ PLASTIC_FLAGS = {
 
 PLASTIC_CELLS = 12
 """Elements per edge of ``reproduce``'s limit loads (``fem.plastic_study``); 8 gives limits 0.7 % (fixed) and 0.3 %
-(top-frictionless) above it (README)."""
+(top-frictionless) above it (docs/plasticity.md)."""
 
 
 PLASTIC_UNUSED_FEM_FLAGS = ("--strain", "--solver", "--cohesion", "--friction-angle", "--tensile-strength")

@@ -129,7 +129,7 @@ def canonical(strain: np.ndarray, stress: np.ndarray, points: int = CANONICAL_PO
 
 
 def features(curve: Curve) -> dict[str, float | None]:
-    """Every feature of ``curve`` (SI, see the module docstring); None where the curve does not have it."""
+    """Every feature of ``curve`` (SI, docs/diagnosis.md); None where the curve does not have it."""
     e, s = curve.strain - curve.strain[0], curve.stress_Pa
     out: dict[str, float | None] = dict.fromkeys(NAMES)
     k = curve.peak_index

@@ -70,7 +70,7 @@ def _pairable(a: fx.Effect, b: fx.Effect, cases: list[Case]) -> bool:
 
 
 def rank(cases: list[Case], effects: list[fx.Effect], progress: Callable[[str], None] = print) -> dict:
-    """Fit the model alone, each effect, and (where needed) pairs; scores by BIC (see the module docstring)."""
+    """Fit the model alone, each effect, and (where needed) pairs; scores by BIC with an over-dispersion (docs/diagnosis.md)."""
     base = fit(cases, Candidate(()))
     fits = {"none": base}
     for e in effects:
@@ -93,7 +93,7 @@ def rank(cases: list[Case], effects: list[fx.Effect], progress: Callable[[str], 
 
 
 def criterion(fits: dict) -> dict:
-    """Scores of the candidates ``fits`` (the BIC of the module docstring, with its over-dispersion c); the
+    """Scores of the candidates ``fits`` (BIC = chi2 / c + k ln n with the over-dispersion c, docs/diagnosis.md); the
     parameters' standard errors are scaled by sqrt(c) once the fits are final (``scale_uncertainty``)."""
     base = fits["none"]
     n = base.n

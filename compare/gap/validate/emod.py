@@ -59,7 +59,7 @@ def fitted_effect(result: dict) -> dict | None:
 
 def emod_check(paths: list[Path], out: Path, train: list[str] | None = None,
                progress: Callable[[str], None] = print) -> dict:
-    """E_specimen from the crosshead curve (extensometers hidden) against the lab XML (see the module docstring).
+    """E_specimen from the crosshead curve (extensometers hidden) against the lab XML (docs/diagnosis.md).
 
     ``train``: patterns of the training runs (default: the first usable run
     of each mix, ``LabRecord.mix`` from the lab XML, by key). The runs are
