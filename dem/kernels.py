@@ -1,24 +1,15 @@
 """numba kernels of the 2-D bonded-particle model (Cundall & Strack 1979; Potyondy & Cundall 2004).
 
-One call of :func:`run_steps` advances the specimen ``nsteps`` explicit steps.
-Each step is the ordered pipeline
-
-    neighbour list (rebuilt by a displacement criterion) -> particle-particle
-    contact and bond laws -> particle-wall laws -> integration with local
-    damping -> platen motion -> recorder
-
-over flat arrays, serial and in a fixed order, so a run is bit-reproducible.
-Nothing is allocated inside the step loop: every buffer is passed in.
-
-Sign conventions: the unit normal n points from particle i to particle j; the
-normal force Fn is positive in compression; the shear force Fs is the force
-on j along t = (-n_y, n_x), kept as a scalar in the rotating contact frame
-(the 2-D form of PFC's incremental shear update with frame rotation).
-Forces and stiffnesses are per metre of thickness times the thickness, i.e.
-plain N and N/m for the 1 m thick specimen.
+:func:`run_steps` advances a specimen, held in the groups defined here
+(``Particles``, ``Pairs``, ``Neighbours``, ``Walls``, ``ContactLaw``,
+``BondLaw``, ``Recorders``), by explicit steps: neighbours -> contact and
+bond laws -> walls and platens -> integration -> platen control ->
+recorders. Sign conventions and the step are set out in ``docs/dem.md``.
 """
 
 from __future__ import annotations
+
+from collections import namedtuple
 
 import numpy as np
 from numba import njit
@@ -34,15 +25,84 @@ WALL_NORMALS = np.array([[0.0, 1.0], [0.0, -1.0], [1.0, 0.0], [-1.0, 0.0]])
 REC_STEP, REC_TIME, REC_BOTTOM, REC_TOP, REC_FBOTTOM, REC_FTOP, REC_WIDTH, REC_TENSILE, REC_SHEAR = range(9)
 N_REC = 9
 
+# ---------------------------------------------------------------------- the groups the step reads and writes
+# Plain namedtuples of arrays and numbers (numba compiles them); fields are named, so a swapped pair of
+# arrays is a typing error, not a silent one. Arrays are shared with the caller and updated in place.
 
+Stepping = namedtuple("Stepping", ["dt", "first_step", "n_steps", "rebuild_first"])
+"""dt (s); number of the first step; steps to take; rebuild the neighbour list before the first one (bool)."""
+
+Particles = namedtuple("Particles", ["pos", "vel", "omega", "radius", "mass", "inertia", "fixed", "force",
+                                     "moment", "strength"])
+"""Per disk: pos (n, 2) m, vel (n, 2) m/s, omega (n,) rad/s, radius m, mass kg, inertia kg m^2, fixed (bool:
+held still), force (n, 2) N and moment N m (accumulated each step), strength (bond-strength multiplier, 1)."""
+
+Pairs = namedtuple("Pairs", ["i", "j", "state", "shear", "normal", "pb"])
+"""Per pair of the list, i < j (capacity-sized; the first n_pairs are used): state UNBONDED / BONDED (int8),
+shear N (shear force on j along t, kept across steps), normal N (normal force of the last step, compression
+positive), pb (capacity, 3) parallel-bond normal force N, shear force N, moment N m."""
+
+Neighbours = namedtuple("Neighbours", ["skin", "ref_pos", "cell_head", "cell_next", "cand_i", "cand_j",
+                                       "merged"])
+"""The Verlet list's bookkeeping: skin m; ref_pos (n, 2) m, the positions at the last build; the cell grid
+(cell_head, cell_next); the candidate pairs (cand_i, cand_j); merged, a ``Pairs`` of scratch the merge
+writes before copying back (its ``normal`` is not used: the laws rewrite it every step)."""
+
+Walls = namedtuple("Walls", ["pos", "vel", "active", "shear", "bonded", "normal_force", "force"])
+"""Bottom, top, left, right: pos (4,) m (y, y, x, x), vel (4,) m/s (rate of pos), active (bool); per particle
+and wall (n, 4): shear N, bonded (int8: stuck to a platen), normal_force N; force (4, 2) N, the reaction on
+each wall."""
+
+ContactLaw = namedtuple("ContactLaw", ["kn", "ks", "friction", "local_damping", "viscous_damping", "wall_kn",
+                                       "wall_ks", "platen_friction"])
+"""kn, ks N/m (per-metre values times the thickness); friction (Coulomb coefficient, 1); local_damping
+(PFC alpha, 1); viscous_damping (critical-damping ratio of the dashpots, 1); wall_kn, wall_ks N/m;
+platen_friction (Coulomb coefficient on the platens, 1; side walls are frictionless)."""
+
+BondLaw = namedtuple("BondLaw", ["model", "normal_strength", "shear_strength", "pb_radius_multiplier", "pb_kn",
+                                 "pb_ks", "pb_tensile", "pb_shear", "thickness"])
+"""model 0 contact bond, 1 parallel bond; contact bond: normal_strength, shear_strength N; parallel bond:
+pb_radius_multiplier (1), pb_kn, pb_ks Pa/m, pb_tensile, pb_shear Pa; thickness m."""
+
+Recorders = namedtuple("Recorders", ["every", "band", "rows", "cracks", "broken"])
+"""every: steps between rows; band (2,) m, the y range of the lateral-width measure; rows (k, N_REC), the
+REC_* columns; cracks (capacity, 5): step, x m, y m, mode, normal angle rad per bond break; broken (2,)
+int64, tensile and shear breaks so far."""
+
+Progress = namedtuple("Progress", ["n_pairs", "n_cracks", "n_records", "rebuilds"])
+"""What :func:`run_steps` returns: pair and crack counts after the steps, rows written, list rebuilds
+(n_pairs negative: the pair list overflowed)."""
+
+OVERFLOW = -2
+
+
+# ---------------------------------------------------------------------- 1. neighbours
 @njit(cache=True, error_model="numpy", fastmath=True)
-def build_pairs(pos, radius, skin, cell_head, cell_next, out_i, out_j):
-    """Candidate pairs i < j with centre distance < ri + rj + skin, sorted by (i, j); returns the count.
+def build_pairs(particles, neighbours):
+    """Candidate pairs i < j with centre distance < ri + rj + skin, sorted by (i, j).
 
     Cell list with cell size 2 r_max + skin over the particles' bounding box,
-    coarsened if that needs more cells than ``cell_head`` holds; returns -2
-    if the pairs overflow ``out_i``.
+    coarsened if that needs more cells than ``cell_head`` holds.
+
+    Parameters
+    ----------
+    particles : Particles
+        Reads pos (m) and radius (m).
+    neighbours : Neighbours
+        Uses skin (m) and the cell grid; writes the candidates to cand_i, cand_j.
+
+    Returns
+    -------
+    int
+        Number of candidates, or OVERFLOW if they do not fit in cand_i.
     """
+    pos = particles.pos
+    radius = particles.radius
+    skin = neighbours.skin
+    cell_head = neighbours.cell_head
+    cell_next = neighbours.cell_next
+    out_i = neighbours.cand_i
+    out_j = neighbours.cand_j
     n = pos.shape[0]
     rmax = 0.0
     xmin, ymin, xmax, ymax = pos[0, 0], pos[0, 1], pos[0, 0], pos[0, 1]
@@ -90,7 +150,7 @@ def build_pairs(pos, radius, skin, cell_head, cell_next, out_i, out_j):
                         reach = radius[i] + radius[j] + skin
                         if ddx * ddx + ddy * ddy < reach * reach:
                             if count >= capacity:
-                                return -2
+                                return OVERFLOW
                             out_i[count] = i
                             out_j[count] = j
                             count += 1
@@ -107,13 +167,39 @@ def build_pairs(pos, radius, skin, cell_head, cell_next, out_i, out_j):
 
 
 @njit(cache=True, error_model="numpy", fastmath=True)
-def merge_pairs(n_old, pi, pj, state, shear, pb, n_new, ci, cj, ti, tj, tstate, tshear, tpb):
-    """Merge the new candidates (ci, cj) with the old list, keeping old per-pair state.
+def merge_pairs(pairs, n_old, neighbours, n_new):
+    """Merge the candidates with the pair list, keeping the old pairs' state.
 
-    Old bonded pairs are always kept, even if they left the candidate range.
-    The result is written to the t* buffers and copied back into the pair
-    arrays; returns the new pair count (or -2 on overflow).
+    Old bonded pairs are always kept, even if they left the candidate range;
+    a new pair starts unbonded with zero forces.
+
+    Parameters
+    ----------
+    pairs : Pairs
+        The list (its first ``n_old`` entries), rewritten in place.
+    n_old : int
+        Pairs in the list before the merge.
+    neighbours : Neighbours
+        Reads the first ``n_new`` candidates (cand_i, cand_j); ``merged`` is the scratch list.
+    n_new : int
+        Number of candidates.
+
+    Returns
+    -------
+    int
+        The new pair count, or OVERFLOW if it exceeds the capacity.
     """
+    ci = neighbours.cand_i
+    cj = neighbours.cand_j
+    merged = neighbours.merged
+    pi = pairs.i
+    pj = pairs.j
+    state = pairs.state
+    ti = merged.i
+    tj = merged.j
+    tstate = merged.state
+    tshear = merged.shear
+    tpb = merged.pb
     a = 0
     b = 0
     count = 0
@@ -123,7 +209,7 @@ def merge_pairs(n_old, pi, pj, state, shear, pb, n_new, ci, cj, ti, tj, tstate, 
         key_old = pi[a] * npart + pj[a] if a < n_old else -1
         key_new = ci[b] * npart + cj[b] if b < n_new else -1
         if count >= capacity:
-            return -2
+            return OVERFLOW
         if b < n_new and (a >= n_old or key_new < key_old):
             ti[count] = ci[b]
             tj[count] = cj[b]
@@ -135,37 +221,143 @@ def merge_pairs(n_old, pi, pj, state, shear, pb, n_new, ci, cj, ti, tj, tstate, 
             count += 1
         elif a < n_old and (b >= n_new or key_old < key_new):
             if state[a] == BONDED:  # a bonded pair outside the candidate range stays
-                _copy_pair(a, count, pi, pj, state, shear, pb, ti, tj, tstate, tshear, tpb)
+                _copy_pair(a, count, pairs, merged)
                 count += 1
             a += 1
         else:  # same pair: carry its state over
-            _copy_pair(a, count, pi, pj, state, shear, pb, ti, tj, tstate, tshear, tpb)
+            _copy_pair(a, count, pairs, merged)
             a += 1
             b += 1
             count += 1
     for c in range(count):
-        _copy_pair(c, c, ti, tj, tstate, tshear, tpb, pi, pj, state, shear, pb)
+        _copy_pair(c, c, merged, pairs)
     return count
 
 
 @njit(cache=True, error_model="numpy", fastmath=True)
-def _copy_pair(src, dst, pi, pj, state, shear, pb, qi, qj, qstate, qshear, qpb):
-    """Copy pair ``src`` of the first set of arrays to slot ``dst`` of the second."""
-    qi[dst] = pi[src]
-    qj[dst] = pj[src]
-    qstate[dst] = state[src]
-    qshear[dst] = shear[src]
+def _copy_pair(src, dst, source, target):
+    """Copy pair ``src`` of ``source`` to slot ``dst`` of ``target`` (both Pairs; ``normal`` is not carried)."""
+    target.i[dst] = source.i[src]
+    target.j[dst] = source.j[src]
+    target.state[dst] = source.state[src]
+    target.shear[dst] = source.shear[src]
     for k in range(3):
-        qpb[dst, k] = pb[src, k]
+        target.pb[dst, k] = source.pb[src, k]
 
 
 @njit(cache=True, error_model="numpy", fastmath=True)
-def pair_forces(step, dt, pos, vel, omega, radius, mass, force, moment, n_pairs, pi, pj, state, shear, normal, pb,
-                kn, ks, mu, beta, bond_model, bond_n, bond_s, pb_rmul, pb_kn, pb_ks, pb_ten, pb_shr, thickness,
-                cracks, n_cracks, strength):
-    """Contact and bond laws on every pair; accumulates force and moment; returns the new crack count.
+def update_neighbours(particles, pairs, n_pairs, neighbours, force_rebuild):
+    """Stage 1: rebuild the pair list when a particle moved more than skin / 2 since the last build.
 
-    A bond's strengths are the configured ones times min(strength[i], strength[j]) (1 without scatter)."""
+    Parameters
+    ----------
+    particles : Particles
+        Reads pos and radius (m).
+    pairs : Pairs
+        The list, merged in place.
+    n_pairs : int
+        Pairs in the list.
+    neighbours : Neighbours
+        The Verlet bookkeeping; ref_pos (m) is reset at a rebuild.
+    force_rebuild : bool
+        Rebuild whatever the displacements.
+
+    Returns
+    -------
+    n_pairs : int
+        The pair count after the stage (OVERFLOW if the list overflowed).
+    rebuilt : bool
+        Whether the list was rebuilt.
+    """
+    pos = particles.pos
+    ref_pos = neighbours.ref_pos
+    skin = neighbours.skin
+    n = pos.shape[0]
+    half_skin2 = 0.25 * skin * skin
+    moved = False
+    for i in range(n):
+        ddx = pos[i, 0] - ref_pos[i, 0]
+        ddy = pos[i, 1] - ref_pos[i, 1]
+        if ddx * ddx + ddy * ddy > half_skin2:
+            moved = True
+            break
+    if not (moved or force_rebuild):
+        return n_pairs, False
+    m = build_pairs(particles, neighbours)
+    if m < 0:
+        return m, False
+    n_pairs = merge_pairs(pairs, n_pairs, neighbours, m)
+    if n_pairs < 0:
+        return n_pairs, False
+    for i in range(n):
+        ref_pos[i, 0] = pos[i, 0]
+        ref_pos[i, 1] = pos[i, 1]
+    return n_pairs, True
+
+
+# ---------------------------------------------------------------------- 2. contact and bond laws
+@njit(cache=True, error_model="numpy", fastmath=True)
+def pair_forces(step, dt, particles, pairs, n_pairs, law, bond, recorders, n_cracks):
+    """Contact and bond laws on every pair; accumulates the particles' force and moment.
+
+    A bond's strengths are the configured ones times min(strength[i],
+    strength[j]) (1 without scatter). A bond that breaks is logged in
+    ``recorders.cracks``.
+
+    Parameters
+    ----------
+    step : int
+        Number of this step (logged with each break).
+    dt : float
+        Time step (s).
+    particles : Particles
+        Reads the kinematics, radius, mass and strength; adds to force (N) and moment (N m).
+    pairs : Pairs
+        Updates state, shear, normal and pb of the first ``n_pairs``.
+    n_pairs : int
+        Pairs in the list.
+    law : ContactLaw
+        Stiffnesses (N/m), friction and damping.
+    bond : BondLaw
+        Bond model, strengths and parallel-bond stiffnesses.
+    recorders : Recorders
+        The crack log.
+    n_cracks : int
+        Breaks logged so far.
+
+    Returns
+    -------
+    int
+        Breaks logged after this step.
+    """
+    pos = particles.pos
+    vel = particles.vel
+    omega = particles.omega
+    radius = particles.radius
+    mass = particles.mass
+    force = particles.force
+    moment = particles.moment
+    strength = particles.strength
+    pi = pairs.i
+    pj = pairs.j
+    state = pairs.state
+    shear = pairs.shear
+    normal = pairs.normal
+    pb = pairs.pb
+    kn = law.kn
+    ks = law.ks
+    mu = law.friction
+    beta = law.viscous_damping
+    bond_model = bond.model
+    bond_n = bond.normal_strength
+    bond_s = bond.shear_strength
+    pb_rmul = bond.pb_radius_multiplier
+    pb_kn = bond.pb_kn
+    pb_ks = bond.pb_ks
+    pb_ten = bond.pb_tensile
+    pb_shr = bond.pb_shear
+    thickness = bond.thickness
+    cracks = recorders.cracks
     for c in range(n_pairs):
         i = pi[c]
         j = pj[c]
@@ -279,10 +471,63 @@ def _record_crack(cracks, n_cracks, step, pos, radius, i, j, nx, ny, mode):
 
 
 @njit(cache=True, error_model="numpy", fastmath=True)
-def wall_forces(dt, pos, vel, omega, radius, force, moment, wall_pos, wall_vel, wall_active, wall_shear,
-                wall_bonded, wall_normal_force, kn, ks, mu_platen, wall_force):
-    """Particle-wall contacts: linear springs, Coulomb friction ``mu_platen`` on the platens (frictionless
-    side walls), stick and tension for particles bonded to a platen; accumulates the wall reactions."""
+def contact_and_bond_laws(step, dt, particles, pairs, n_pairs, law, bond, recorders, n_cracks):
+    """Stage 2: clear the particles' force and moment, apply the pair laws, count the breaks by mode.
+
+    Parameters and return as :func:`pair_forces`; the new breaks are also
+    added to ``recorders.broken`` (tensile, shear).
+    """
+    force = particles.force
+    moment = particles.moment
+    cracks = recorders.cracks
+    broken = recorders.broken
+    for i in range(force.shape[0]):
+        force[i, 0] = 0.0
+        force[i, 1] = 0.0
+        moment[i] = 0.0
+    before = n_cracks
+    n_cracks = pair_forces(step, dt, particles, pairs, n_pairs, law, bond, recorders, n_cracks)
+    for k in range(before, min(n_cracks, cracks.shape[0])):
+        broken[int(cracks[k, 3]) - 1] += 1
+    return n_cracks
+
+
+# ---------------------------------------------------------------------- 3. walls and platens
+@njit(cache=True, error_model="numpy", fastmath=True)
+def wall_forces(dt, particles, walls, law):
+    """Stage 3: particle-wall contacts; accumulates the particles' force and moment and the wall reactions.
+
+    Linear springs (wall_kn, wall_ks), Coulomb friction ``platen_friction``
+    on the platens, frictionless side walls, stick and tension for particles
+    bonded to a platen.
+
+    Parameters
+    ----------
+    dt : float
+        Time step (s).
+    particles : Particles
+        Reads the kinematics and radius; adds to force (N) and moment (N m).
+    walls : Walls
+        Updates shear and normal_force (N) per particle and wall; writes force (N), the reactions.
+    law : ContactLaw
+        wall_kn, wall_ks (N/m) and platen_friction.
+    """
+    pos = particles.pos
+    vel = particles.vel
+    omega = particles.omega
+    radius = particles.radius
+    force = particles.force
+    moment = particles.moment
+    wall_pos = walls.pos
+    wall_vel = walls.vel
+    wall_active = walls.active
+    wall_shear = walls.shear
+    wall_bonded = walls.bonded
+    wall_normal_force = walls.normal_force
+    wall_force = walls.force
+    kn = law.wall_kn
+    ks = law.wall_ks
+    mu_platen = law.platen_friction
     n = pos.shape[0]
     for w in range(4):
         wall_force[w, 0] = 0.0
@@ -337,9 +582,28 @@ def wall_forces(dt, pos, vel, omega, radius, force, moment, wall_pos, wall_vel, 
             wall_force[w, 1] -= fy
 
 
+# ---------------------------------------------------------------------- 4. integration
 @njit(cache=True, error_model="numpy", fastmath=True)
-def integrate(dt, pos, vel, omega, force, moment, mass, inertia, alpha, fixed):
-    """Central-difference update with PFC local damping F - alpha |F| sign(v), per component."""
+def integrate(dt, particles, alpha):
+    """Stage 4: central-difference update with PFC local damping F - alpha |F| sign(v), per component.
+
+    Parameters
+    ----------
+    dt : float
+        Time step (s).
+    particles : Particles
+        Updates pos (m), vel (m/s) and omega (rad/s) from force and moment; fixed particles are held still.
+    alpha : float
+        Local damping coefficient (1).
+    """
+    pos = particles.pos
+    vel = particles.vel
+    omega = particles.omega
+    force = particles.force
+    moment = particles.moment
+    mass = particles.mass
+    inertia = particles.inertia
+    fixed = particles.fixed
     n = pos.shape[0]
     for i in range(n):
         if fixed[i]:
@@ -364,9 +628,35 @@ def integrate(dt, pos, vel, omega, force, moment, mass, inertia, alpha, fixed):
         omega[i] += m / inertia[i] * dt
 
 
+# ---------------------------------------------------------------------- 5. platen control
+@njit(cache=True, error_model="numpy", fastmath=True)
+def move_walls(dt, walls):
+    """Stage 5: every wall moves at its constant speed ``walls.vel`` (m/s) for one step of ``dt`` (s)."""
+    wall_pos = walls.pos
+    wall_vel = walls.vel
+    for w in range(4):
+        wall_pos[w] += wall_vel[w] * dt
+
+
+# ---------------------------------------------------------------------- 6. recorders
 @njit(cache=True, error_model="numpy", fastmath=True)
 def middle_width(pos, radius, y_low, y_high):
-    """Lateral extent (m) of the particles whose centres lie in the band y_low <= y <= y_high."""
+    """Lateral extent of the particles whose centres lie in a band.
+
+    Parameters
+    ----------
+    pos : ndarray, shape (n, 2)
+        Centres (m).
+    radius : ndarray, shape (n,)
+        Radii (m).
+    y_low, y_high : float
+        The band y_low <= y <= y_high (m).
+
+    Returns
+    -------
+    float
+        Width (m) from the leftmost to the rightmost disk edge in the band.
+    """
     lo = 1e300
     hi = -1e300
     for i in range(pos.shape[0]):
@@ -377,77 +667,114 @@ def middle_width(pos, radius, y_low, y_high):
 
 
 @njit(cache=True, error_model="numpy", fastmath=True)
-def run_steps(nsteps, step0, rebuild_first, dt, pos, vel, omega, radius, mass, inertia, fixed, force, moment,
-              n_pairs, pi, pj, state, shear, normal, pb, ref_pos, skin, cell_head, cell_next,
-              ci, cj, ti, tj, tstate, tshear, tpb,
-              wall_pos, wall_vel, wall_active, wall_shear, wall_bonded, wall_normal_force, wall_force,
-              kn, ks, mu, alpha, beta, wall_kn, wall_ks, mu_platen,
-              bond_model, bond_n, bond_s, pb_rmul, pb_kn, pb_ks, pb_ten, pb_shr, thickness,
-              cracks, n_cracks, record_every, records, broken, band, strength):
-    """Advance ``nsteps`` steps; returns (n_pairs, n_cracks, n_records, rebuilds) or negative on overflow."""
-    n = pos.shape[0]
+def record(step, dt, particles, walls, recorders, n_records):
+    """Stage 6: after every ``recorders.every``-th step, one row of the REC_* columns while rows are left.
+
+    Parameters
+    ----------
+    step : int
+        Number of the step just taken (the row records step + 1).
+    dt : float
+        Time step (s).
+    particles, walls : Particles, Walls
+        Read: positions, radii, platen positions (m) and reactions (N).
+    recorders : Recorders
+        Writes ``rows``; reads ``broken`` and ``band``.
+    n_records : int
+        Rows written so far.
+
+    Returns
+    -------
+    int
+        Rows written after this step.
+    """
+    rows = recorders.rows
+    if (step + 1) % recorders.every == 0 and n_records < rows.shape[0]:
+        wall_pos = walls.pos
+        wall_force = walls.force
+        broken = recorders.broken
+        band = recorders.band
+        r = rows[n_records]
+        r[REC_STEP] = step + 1
+        r[REC_TIME] = (step + 1) * dt
+        r[REC_BOTTOM] = wall_pos[BOTTOM]
+        r[REC_TOP] = wall_pos[TOP]
+        r[REC_FBOTTOM] = wall_force[BOTTOM, 1]
+        r[REC_FTOP] = wall_force[TOP, 1]
+        r[REC_WIDTH] = middle_width(particles.pos, particles.radius, band[0], band[1])
+        r[REC_TENSILE] = broken[0]
+        r[REC_SHEAR] = broken[1]
+        n_records += 1
+    return n_records
+
+
+# ---------------------------------------------------------------------- the step
+@njit(cache=True, error_model="numpy", fastmath=True)
+def run_steps(stepping, particles, pairs, n_pairs, neighbours, walls, contact_law, bond_law, recorders, n_cracks):
+    """Advance ``stepping.n_steps`` explicit steps, serial and in a fixed order (bit-reproducible).
+
+    Nothing is allocated: every array is one of the groups', updated in place.
+
+    Parameters
+    ----------
+    stepping : Stepping
+        dt (s), first step number, number of steps, whether to rebuild the neighbour list first.
+    particles : Particles
+    pairs : Pairs
+    n_pairs : int
+        Pairs in the list before the steps.
+    neighbours : Neighbours
+    walls : Walls
+    contact_law : ContactLaw
+    bond_law : BondLaw
+    recorders : Recorders
+    n_cracks : int
+        Breaks logged before the steps.
+
+    Returns
+    -------
+    Progress
+        n_pairs, n_cracks, n_records, rebuilds after the steps; on a pair-list overflow it returns at
+        once with n_pairs = OVERFLOW.
+    """
+    dt = stepping.dt
     n_records = 0
     rebuilds = 0
-    half_skin2 = 0.25 * skin * skin
-    for s in range(nsteps):
-        step = step0 + s
-        # 1. neighbour list, rebuilt when a particle moved more than skin / 2 since the last build
-        moved = False
-        for i in range(n):
-            ddx = pos[i, 0] - ref_pos[i, 0]
-            ddy = pos[i, 1] - ref_pos[i, 1]
-            if ddx * ddx + ddy * ddy > half_skin2:
-                moved = True
-                break
-        if moved or (rebuild_first and s == 0):
-            m = build_pairs(pos, radius, skin, cell_head, cell_next, ci, cj)
-            if m < 0:
-                return m, n_cracks, n_records, rebuilds
-            n_pairs = merge_pairs(n_pairs, pi, pj, state, shear, pb, m, ci, cj, ti, tj, tstate, tshear, tpb)
-            if n_pairs < 0:
-                return n_pairs, n_cracks, n_records, rebuilds
-            for i in range(n):
-                ref_pos[i, 0] = pos[i, 0]
-                ref_pos[i, 1] = pos[i, 1]
+    for s in range(stepping.n_steps):
+        step = stepping.first_step + s
+        n_pairs, rebuilt = update_neighbours(particles, pairs, n_pairs, neighbours,
+                                             stepping.rebuild_first and s == 0)
+        if n_pairs < 0:
+            return Progress(n_pairs, n_cracks, n_records, rebuilds)
+        if rebuilt:
             rebuilds += 1
-        # 2. contact and bond laws
-        for i in range(n):
-            force[i, 0] = 0.0
-            force[i, 1] = 0.0
-            moment[i] = 0.0
-        before = n_cracks
-        n_cracks = pair_forces(step, dt, pos, vel, omega, radius, mass, force, moment, n_pairs, pi, pj, state, shear,
-                               normal, pb, kn, ks, mu, beta, bond_model, bond_n, bond_s, pb_rmul, pb_kn, pb_ks,
-                               pb_ten, pb_shr, thickness, cracks, n_cracks, strength)
-        for k in range(before, min(n_cracks, cracks.shape[0])):
-            broken[int(cracks[k, 3]) - 1] += 1
-        # 3. walls and platens
-        wall_forces(dt, pos, vel, omega, radius, force, moment, wall_pos, wall_vel, wall_active, wall_shear,
-                    wall_bonded, wall_normal_force, wall_kn, wall_ks, mu_platen, wall_force)
-        # 4. integration with local damping
-        integrate(dt, pos, vel, omega, force, moment, mass, inertia, alpha, fixed)
-        # 5. platen control: constant speed
-        for w in range(4):
-            wall_pos[w] += wall_vel[w] * dt
-        # 6. recorder
-        if (step + 1) % record_every == 0 and n_records < records.shape[0]:
-            r = records[n_records]
-            r[REC_STEP] = step + 1
-            r[REC_TIME] = (step + 1) * dt
-            r[REC_BOTTOM] = wall_pos[BOTTOM]
-            r[REC_TOP] = wall_pos[TOP]
-            r[REC_FBOTTOM] = wall_force[BOTTOM, 1]
-            r[REC_FTOP] = wall_force[TOP, 1]
-            r[REC_WIDTH] = middle_width(pos, radius, band[0], band[1])
-            r[REC_TENSILE] = broken[0]
-            r[REC_SHEAR] = broken[1]
-            n_records += 1
-    return n_pairs, n_cracks, n_records, rebuilds
+        n_cracks = contact_and_bond_laws(step, dt, particles, pairs, n_pairs, contact_law, bond_law, recorders,
+                                         n_cracks)
+        wall_forces(dt, particles, walls, contact_law)
+        integrate(dt, particles, contact_law.local_damping)
+        move_walls(dt, walls)
+        n_records = record(step, dt, particles, walls, recorders, n_records)
+    return Progress(n_pairs, n_cracks, n_records, rebuilds)
 
 
 @njit(cache=True, error_model="numpy", fastmath=True)
 def unbalanced_ratio(force, n_pairs, normal):
-    """Mean particle unbalanced force over mean contact force (1); PFC's equilibrium measure."""
+    """PFC's equilibrium measure: mean particle unbalanced force over mean contact force.
+
+    Parameters
+    ----------
+    force : ndarray, shape (n, 2)
+        Particle forces of the last step (N).
+    n_pairs : int
+        Pairs in the list.
+    normal : ndarray
+        Normal forces of the pairs (N); zeros are not contacts.
+
+    Returns
+    -------
+    float
+        The ratio (1); 0 with no force at all, 1 with forces but no contact.
+    """
     total = 0.0
     for i in range(force.shape[0]):
         total += np.sqrt(force[i, 0] ** 2 + force[i, 1] ** 2)

@@ -123,11 +123,12 @@ class Specimen:
         self.fixed = np.zeros(n, dtype=np.bool_)
         self.force = np.zeros((n, 2))
         self.moment = np.zeros(n)
-        self._buffers = {
+        self._scratch = {  # the neighbour search's working arrays (kernels.Neighbours)
             "cell_head": np.zeros(4 * n + 64, dtype=np.int64), "cell_next": np.zeros(n, dtype=np.int64),
-            "ci": np.zeros(cap, dtype=np.int64), "cj": np.zeros(cap, dtype=np.int64),
-            "ti": np.zeros(cap, dtype=np.int64), "tj": np.zeros(cap, dtype=np.int64),
-            "tstate": np.zeros(cap, dtype=np.int8), "tshear": np.zeros(cap), "tpb": np.zeros((cap, 3)),
+            "cand_i": np.zeros(cap, dtype=np.int64), "cand_j": np.zeros(cap, dtype=np.int64),
+            "merged": K.Pairs(i=np.zeros(cap, dtype=np.int64), j=np.zeros(cap, dtype=np.int64),
+                              state=np.zeros(cap, dtype=np.int8), shear=np.zeros(cap), normal=np.zeros(cap),
+                              pb=np.zeros((cap, 3))),
         }
         self.wall_force = np.zeros((4, 2))
 
@@ -163,33 +164,77 @@ class Specimen:
     # ------------------------------------------------------------------ stepping
     def run(self, nsteps: int, record_every: int, band: tuple[float, float] | None = None,
             rebuild_first: bool = True) -> np.ndarray:
-        """Advance ``nsteps`` steps; return the recorder rows (see ``kernels.REC_*``)."""
-        c = self.config
-        t = c.thickness_m  # stiffnesses and bond strengths are per metre of thickness
-        b = self._buffers
+        """Advance the specimen by explicit steps (:func:`dem.kernels.run_steps`).
+
+        Parameters
+        ----------
+        nsteps : int
+            Steps to take.
+        record_every : int
+            Steps between recorder rows.
+        band : (float, float), optional
+            y range (m) of the lateral-width measure; default: all particles.
+        rebuild_first : bool
+            Rebuild the neighbour list before the first step.
+
+        Returns
+        -------
+        ndarray, shape (k, kernels.N_REC)
+            The recorder rows (columns ``kernels.REC_*``: step, time s, platen positions m, platen
+            reactions N, width m, tensile and shear breaks).
+        """
         records = np.zeros((nsteps // record_every + 1, K.N_REC))
         band = np.array(band if band is not None else (-np.inf, np.inf), dtype=float)
-        bond_model = 1 if c.bond_model == "parallel" else 0
         out = K.run_steps(
-            nsteps, self.step, rebuild_first, self.dt, self.pos, self.vel, self.omega, self.radius, self.mass,
-            self.inertia, self.fixed, self.force, self.moment,
-            self.n_pairs, self.pi, self.pj, self.state, self.shear, self.normal, self.pb, self.ref_pos, self.skin,
-            b["cell_head"], b["cell_next"], b["ci"], b["cj"], b["ti"], b["tj"], b["tstate"], b["tshear"], b["tpb"],
-            self.wall_pos, self.wall_vel, self.wall_active, self.wall_shear, self.wall_bonded,
-            self.wall_normal_force, self.wall_force,
-            c.kn_N_m * t, c.ks_N_m * t, self.friction, c.local_damping, c.viscous_damping, c.wall_kn_N_m * t,
-            c.wall_ks_N_m * t, self.platen_friction, bond_model, c.bond_normal_N * t, c.bond_shear_N * t,
-            c.pb_radius_multiplier,
-            c.pb_kn_Pa_m, c.pb_ks_Pa_m, c.pb_tensile_Pa, c.pb_shear_Pa, c.thickness_m,
-            self.cracks, self.n_cracks, record_every, records, self.broken, band, self.strength,
+            stepping=K.Stepping(dt=float(self.dt), first_step=int(self.step), n_steps=int(nsteps),
+                                rebuild_first=bool(rebuild_first)),
+            particles=self._particles(), pairs=self._pairs(), n_pairs=int(self.n_pairs),
+            neighbours=self._neighbours(), walls=self._walls(), contact_law=self._contact_law(),
+            bond_law=self._bond_law(),
+            recorders=K.Recorders(every=int(record_every), band=band, rows=records, cracks=self.cracks,
+                                  broken=self.broken),
+            n_cracks=int(self.n_cracks),
         )
-        n_pairs, n_cracks, n_records, rebuilds = out
-        self.rebuilds += int(rebuilds)
-        if n_pairs < 0:
+        self.rebuilds += int(out.rebuilds)
+        if out.n_pairs < 0:
             raise RuntimeError(f"pair list overflow: more than {PAIRS_PER_PARTICLE} pairs per particle")
-        self.n_pairs, self.n_cracks = int(n_pairs), int(n_cracks)
+        self.n_pairs, self.n_cracks = int(out.n_pairs), int(out.n_cracks)
         self.step += nsteps
-        return records[:n_records]
+        return records[: out.n_records]
+
+    # the kernels' groups, built from the current arrays at every run (views, nothing copied), so that an
+    # array replaced on the specimen (update_mass, a test's edit) is the one the kernels see
+    def _particles(self) -> K.Particles:
+        return K.Particles(pos=self.pos, vel=self.vel, omega=self.omega, radius=self.radius, mass=self.mass,
+                           inertia=self.inertia, fixed=self.fixed, force=self.force, moment=self.moment,
+                           strength=self.strength)
+
+    def _pairs(self) -> K.Pairs:
+        return K.Pairs(i=self.pi, j=self.pj, state=self.state, shear=self.shear, normal=self.normal, pb=self.pb)
+
+    def _neighbours(self) -> K.Neighbours:
+        return K.Neighbours(skin=self.skin, ref_pos=self.ref_pos, **self._scratch)
+
+    def _walls(self) -> K.Walls:
+        return K.Walls(pos=self.wall_pos, vel=self.wall_vel, active=self.wall_active, shear=self.wall_shear,
+                       bonded=self.wall_bonded, normal_force=self.wall_normal_force, force=self.wall_force)
+
+    def _contact_law(self) -> K.ContactLaw:
+        c = self.config
+        t = c.thickness_m  # stiffnesses are per metre of thickness
+        return K.ContactLaw(kn=float(c.kn_N_m * t), ks=float(c.ks_N_m * t), friction=float(self.friction),
+                            local_damping=float(c.local_damping), viscous_damping=float(c.viscous_damping),
+                            wall_kn=float(c.wall_kn_N_m * t), wall_ks=float(c.wall_ks_N_m * t),
+                            platen_friction=float(self.platen_friction))
+
+    def _bond_law(self) -> K.BondLaw:
+        c = self.config
+        t = c.thickness_m  # contact-bond strengths are per metre of thickness
+        return K.BondLaw(model=1 if c.bond_model == "parallel" else 0, normal_strength=float(c.bond_normal_N * t),
+                         shear_strength=float(c.bond_shear_N * t),
+                         pb_radius_multiplier=float(c.pb_radius_multiplier), pb_kn=float(c.pb_kn_Pa_m),
+                         pb_ks=float(c.pb_ks_Pa_m), pb_tensile=float(c.pb_tensile_Pa),
+                         pb_shear=float(c.pb_shear_Pa), thickness=float(c.thickness_m))
 
     def unbalanced_ratio(self) -> float:
         return float(K.unbalanced_ratio(self.force, self.n_pairs, self.normal[: self.n_pairs]))
