@@ -21,17 +21,16 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.collections import EllipseCollection, LineCollection
+from matplotlib.lines import Line2D
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.collections import EllipseCollection, LineCollection  # noqa: E402
-from matplotlib.lines import Line2D  # noqa: E402
+from atomicfiles import atomic_path
+from plotting import pyplot
 
-from atomicfiles import atomic_path  # noqa: E402
+from . import kernels as K
 
-from . import kernels as K  # noqa: E402
+plt = pyplot()
 
 TENSILE_COLOR = "#d62728"
 SHEAR_COLOR = "#1f5fd0"
