@@ -1,0 +1,5 @@
+"""The 2-D bonded-particle (DEM) model of the concrete cube: genesis, kernels, the platen test, its files.
+
+Yu, Tung & Weng (2008), section 4.2, modelled as PFC2D does (Cundall & Strack
+1979; Potyondy & Cundall 2004); the user guide is ``docs/dem.md``.
+"""

@@ -1,10 +1,7 @@
-"""Step (7): the platens move toward each other at constant speed until past the peak.
+"""Step (7), the platen test: both platens move toward each other at constant speed until past the peak.
 
-The curve is recorded every ``record_every`` steps; the run proceeds in
-chunks of ``CHUNK`` steps (the neighbour list is rebuilt at each chunk start,
-so a run resumed from a checkpoint at a chunk boundary repeats the
-uninterrupted run bit for bit), and a checkpoint is written every
-``checkpoint_every`` steps.
+Yu, Tung & Weng (2008), section 4.2. Chunks, checkpoints and the curve's
+measures are described in ``docs/dem.md``, "The test".
 """
 
 from __future__ import annotations
@@ -40,6 +37,7 @@ class Loading:
 
     @property
     def curve(self) -> np.ndarray:
+        """The curve so far, (rows, len(CURVE_COLUMNS)), SI."""
         return np.array(self.rows, dtype=float).reshape(-1, len(CURVE_COLUMNS))
 
     def peak(self) -> tuple[float, int]:
@@ -51,7 +49,18 @@ class Loading:
 
 
 def start_loading(spec: Specimen) -> Loading:
-    """Set the platen speeds and take the reference height and width (m)."""
+    """Start the test: set the platen speeds and take the reference geometry.
+
+    Parameters
+    ----------
+    spec : Specimen
+        A specimen from genesis; its wall speeds are set.
+
+    Returns
+    -------
+    Loading
+        Start step, height and middle-band width (m) and the specimen box (m).
+    """
     c = spec.config
     spec.wall_vel[K.BOTTOM] = c.platen_speed_m_s
     spec.wall_vel[K.TOP] = -c.platen_speed_m_s
@@ -64,13 +73,40 @@ def start_loading(spec: Specimen) -> Loading:
 
 
 def middle_band(spec: Specimen, height: float) -> tuple[float, float]:
-    """The band of the middle half of the height (m), where the lateral strain is measured."""
+    """The band of the middle half of the height, where the lateral strain is measured.
+
+    Parameters
+    ----------
+    spec : Specimen
+    height : float
+        Reference height (m).
+
+    Returns
+    -------
+    (float, float)
+        y_low, y_high (m), centred between the platens.
+    """
     centre = 0.5 * (spec.wall_pos[K.BOTTOM] + spec.wall_pos[K.TOP])
     return centre - height / 4, centre + height / 4
 
 
 def curve_rows(records: np.ndarray, loading: Loading, spec: Specimen) -> list[list[float]]:
-    """Recorder rows -> curve rows (SI; compression positive)."""
+    """Curve rows from recorder rows.
+
+    Parameters
+    ----------
+    records : ndarray
+        Rows of ``kernels.REC_*`` columns.
+    loading : Loading
+        The reference geometry.
+    spec : Specimen
+        For the time step and the thickness.
+
+    Returns
+    -------
+    list of list of float
+        Rows in ``CURVE_COLUMNS`` order (SI, compression positive).
+    """
     c = spec.config
     rows = []
     for r in records:
@@ -86,7 +122,22 @@ def curve_rows(records: np.ndarray, loading: Loading, spec: Specimen) -> list[li
 
 
 def finished(loading: Loading, stop_fraction: float, max_strain: float) -> str | None:
-    """Why the test is over, or None: past the peak below stop_fraction x peak, or at max_strain."""
+    """Why the test is over, if it is.
+
+    Parameters
+    ----------
+    loading : Loading
+        The curve so far.
+    stop_fraction : float
+        Past the peak, stop below this fraction of it (1).
+    max_strain : float
+        Stop at this axial strain (1).
+
+    Returns
+    -------
+    str or None
+        The reason, or None while the test goes on.
+    """
     curve = loading.curve
     if not len(curve):
         return None
@@ -102,11 +153,28 @@ def compress(spec: Specimen, loading: Loading, checkpoint: Callable[[Specimen, L
              progress: Callable[[str], None] = lambda _: None,
              on_peak: Callable[[Specimen], None] | None = None,
              after_chunk: Callable[[Specimen], None] | None = None) -> str:
-    """Run the platen test until ``finished``; returns the reason it stopped.
+    """Run the platen test until ``finished``, in chunks of ``CHUNK`` steps.
 
-    ``on_peak(spec)`` is called after every chunk that ends at a new highest
-    stress, so the caller can keep the state at (within one chunk of) the peak;
-    ``after_chunk(spec)`` after every chunk.
+    Parameters
+    ----------
+    spec : Specimen
+        Stepped in place.
+    loading : Loading
+        Its curve is extended.
+    checkpoint : callable, optional
+        ``checkpoint(spec, loading)`` every ``checkpoint_every`` steps and at the end.
+    progress : callable
+        Called with a line of text after each chunk.
+    on_peak : callable, optional
+        ``on_peak(spec)`` after every chunk that ends at a new highest stress, so the
+        caller can keep the state at (within one chunk of) the peak.
+    after_chunk : callable, optional
+        ``after_chunk(spec)`` after every chunk.
+
+    Returns
+    -------
+    str
+        Why the test stopped.
     """
     c = spec.config
     since_checkpoint = 0
@@ -137,7 +205,14 @@ def compress(spec: Specimen, loading: Loading, checkpoint: Callable[[Specimen, L
 
 
 def save_loading(path: Path, loading: Loading) -> None:
-    """The loading record as .npz (atomic), beside the specimen checkpoint."""
+    """Write the loading record atomically, beside the specimen checkpoint.
+
+    Parameters
+    ----------
+    path : Path
+        The ``.npz`` file.
+    loading : Loading
+    """
     tmp = Path(path).with_name(f".{Path(path).stem}.partial.npz")
     np.savez(tmp, start_step=loading.start_step, height0_m=loading.height0_m, width0_m=loading.width0_m,
              box_m=np.array(loading.box_m), curve=loading.curve)
@@ -145,6 +220,7 @@ def save_loading(path: Path, loading: Loading) -> None:
 
 
 def load_loading(path: Path) -> Loading:
+    """Read a loading record written by :func:`save_loading` (``path``: the ``.npz``)."""
     with np.load(path) as d:
         return Loading(int(d["start_step"]), float(d["height0_m"]), float(d["width0_m"]),
                        tuple(float(v) for v in d["box_m"]), d["curve"].tolist())

@@ -1,19 +1,8 @@
-"""Specimen genesis: the paper's steps (1)-(6) (Yu, Tung & Weng 2008, section 4.2).
+"""Specimen genesis: the paper's steps (1)-(6), from an empty box to a bonded specimen between platens.
 
-(1) fill the walled box with disks, (2) expand their radii to the target
-porosity, (3) relax to the stated unbalanced-force ratio, (4) install bonds on
-the contacts (gap below ``bond_gap_tol`` x mean radius), (5) remove the side
-walls, (6) relax again. Before step (4) the stress locked in by the radius
-expansion is released by servoing all four walls to a small isotropic stress
-(``seating_stress_Pa``), and after step (6) the platens are servoed to that
-stress again, so the test curve starts near zero as a lab curve does.
-Steps (1)-(4) run with the paper's stiffnesses
-(``PACKING_STIFFNESS``) whatever the configured ones, so that a seed defines
-one packing and one bond network for every kn, ks and bond strength, as the
-paper's parametric studies and the calibration need; the configured
-stiffnesses, damping and time step apply from step (5) on. Step (7), the
-platen test, is in ``compression``.
-Every random draw comes from ``numpy.random.default_rng(config.seed)``.
+Yu, Tung & Weng (2008), section 4.2; the locked-in stress released before
+bonding as Potyondy & Cundall (2004) do. The steps, the seating servo and the
+bond-strength scatter are described in ``docs/dem.md``, "Genesis".
 """
 
 from __future__ import annotations
@@ -45,6 +34,8 @@ FREE_RELAX_STEPS = 50_000
 
 @dataclass
 class GenesisReport:
+    """What genesis made and how it got there (SI units)."""
+
     n_particles: int
     n_bonds: int  # installed in step (4); genesis_cracks of them broke before the test
     porosity: float  # after radius expansion and relaxation, at the locked-in stress
@@ -61,7 +52,20 @@ class GenesisReport:
 
 
 def sample_radii(config: DemConfig, rng: np.random.Generator) -> np.ndarray:
-    """Uniform radii in [r_min, r_max] whose disk area fills (1 - porosity) of the box, exactly."""
+    """Radii for the box: uniform in [r_min, r_max], scaled so that the disks fill (1 - porosity) of it exactly.
+
+    Parameters
+    ----------
+    config : DemConfig
+        Box size, radii and porosity.
+    rng : numpy.random.Generator
+        The packing's generator.
+
+    Returns
+    -------
+    ndarray
+        Radii (m).
+    """
     target = (1.0 - config.porosity) * config.width_m * config.height_m
     mean_area = math.pi * config.r_min_m**2 * (1 + config.radius_ratio + config.radius_ratio**2) / 3
     radii = rng.uniform(config.r_min_m, config.r_max_m, size=int(1.5 * target / mean_area) + 10)
@@ -71,7 +75,20 @@ def sample_radii(config: DemConfig, rng: np.random.Generator) -> np.ndarray:
 
 
 def new_specimen(config: DemConfig) -> Specimen:
-    """Step (1): random centres in the box, radii shrunk to EXPANSION_START of their final value."""
+    """Step (1): disks at random centres in the walled box.
+
+    Parameters
+    ----------
+    config : DemConfig
+        The specimen; its seed gives the draws.
+
+    Returns
+    -------
+    Specimen
+        Radii at their final value, centres at least ``EXPANSION_START`` x radius from the
+        walls (``make_specimen`` grows the radii from that fraction), all four walls
+        active, frictionless disks, the time step set.
+    """
     rng = np.random.default_rng(config.seed)
     radii = sample_radii(config, rng)
     W, H = config.width_m, config.height_m
@@ -88,8 +105,28 @@ def new_specimen(config: DemConfig) -> Specimen:
 def relax(spec: Specimen, config: DemConfig, max_steps: int | None = None, required: bool = True) -> tuple[int, bool]:
     """Cycle until the unbalanced-force ratio is below ``config.unbalanced_ratio``.
 
-    Returns the steps taken and whether it got there; without it, a required
-    relaxation raises RelaxationNotConverged.
+    Parameters
+    ----------
+    spec : Specimen
+        Stepped in place, in chunks of ``RELAX_CHUNK`` steps.
+    config : DemConfig
+        The target ratio and ``relax_max_steps``.
+    max_steps : int, optional
+        Step limit instead of ``config.relax_max_steps``.
+    required : bool
+        Raise if the limit is reached first.
+
+    Returns
+    -------
+    steps : int
+        Steps taken.
+    converged : bool
+        Whether the ratio was reached.
+
+    Raises
+    ------
+    RelaxationNotConverged
+        A required relaxation that reached its limit.
     """
     limit = config.relax_max_steps if max_steps is None else max_steps
     steps = 0
@@ -107,7 +144,21 @@ def relax(spec: Specimen, config: DemConfig, max_steps: int | None = None, requi
 
 
 def make_specimen(config: DemConfig, progress: Callable[[str], None] = lambda _: None) -> tuple[Specimen, GenesisReport]:
-    """Steps (1)-(6): a relaxed, bonded specimen standing between the platens."""
+    """Steps (1)-(6): a relaxed, bonded specimen standing between the seated platens.
+
+    Parameters
+    ----------
+    config : DemConfig
+        The specimen, its contact and bond laws and its genesis controls.
+    progress : callable
+        Called with a line of text after each stage.
+
+    Returns
+    -------
+    spec : Specimen
+        Ready for the platen test (crack counts reset).
+    report : GenesisReport
+    """
     packing = config.model_copy(update=PACKING_STIFFNESS)
     spec = new_specimen(packing)
     final = spec.radius.copy()
@@ -168,8 +219,18 @@ def make_specimen(config: DemConfig, progress: Callable[[str], None] = lambda _:
 
 
 def weibull_modulus(cov: float) -> float:
-    """The Weibull modulus k (1) whose coefficient of variation sqrt(G(1 + 2/k) / G(1 + 1/k)^2 - 1) is ``cov``
-    (bisection on log k; 0 < cov <= 1)."""
+    """The Weibull modulus with a given coefficient of variation (bisection on log k).
+
+    Parameters
+    ----------
+    cov : float
+        Coefficient of variation sqrt(G(1 + 2/k) / G(1 + 1/k)^2 - 1) (1), 0 < cov <= 1.
+
+    Returns
+    -------
+    float
+        The modulus k (1).
+    """
     def cv(k: float) -> float:
         return math.sqrt(math.gamma(1 + 2 / k) / math.gamma(1 + 1 / k) ** 2 - 1)
 
@@ -181,17 +242,23 @@ def weibull_modulus(cov: float) -> float:
 
 
 def bond_multipliers(config: DemConfig, n: int) -> np.ndarray:
-    """Bond-strength multipliers of the n disks (1); a bond takes the smaller of its two disks'.
+    """Bond-strength multipliers of the disks; a bond takes the smaller of its two disks'.
 
-    Without scatter (``bond_strength_cov`` = 0) all are 1, so the run is the
-    one without this feature bit for bit. Otherwise the disks' multipliers are
-    Weibull with modulus k (``weibull_modulus``) and scale
-    2^(1/k) / G(1 + 1/k): the minimum of two is Weibull with the same k and
-    mean 1, so the bonds' strengths scatter with the configured coefficient
-    of variation about the configured strength. The draws come from their own
-    generator (seed, 1), leaving the packing's unchanged, as quantiles u of a
-    fixed uniform field: a larger scatter widens the same pattern of weak and
-    strong disks (Weibull 1951; Potyondy & Cundall 2004 on strength scatter).
+    Weibull, so that the minimum of two has mean 1 and the configured
+    coefficient of variation; all 1 without scatter (``docs/dem.md``,
+    "Bond-strength scatter"; Weibull 1951).
+
+    Parameters
+    ----------
+    config : DemConfig
+        ``bond_strength_cov`` and ``seed`` (the draws use the generator (seed, 1)).
+    n : int
+        Number of disks.
+
+    Returns
+    -------
+    ndarray
+        Multipliers (1), one per disk.
     """
     if config.bond_strength_cov == 0:
         return np.ones(n)
@@ -201,10 +268,21 @@ def bond_multipliers(config: DemConfig, n: int) -> np.ndarray:
 
 
 def wall_stress(spec: Specimen, axis: int) -> float:
-    """Mean stress (Pa) of the wall pair normal to ``axis`` (1: platens, 0: side walls), compression positive.
+    """Mean stress on a pair of walls, compression positive.
 
-    The platen stress is taken on the side-wall gap while the side walls stand, else on the nominal width;
-    the side-wall stress on the platen gap.
+    The platen stress is taken on the side-wall gap while the side walls
+    stand, else on the nominal width; the side-wall stress on the platen gap.
+
+    Parameters
+    ----------
+    spec : Specimen
+    axis : int
+        1: the platens, 0: the side walls.
+
+    Returns
+    -------
+    float
+        Stress (Pa).
     """
     low, high = (K.BOTTOM, K.TOP) if axis == 1 else (K.LEFT, K.RIGHT)
     force = 0.5 * (spec.wall_force[high, axis] - spec.wall_force[low, axis])
@@ -218,19 +296,32 @@ def wall_stress(spec: Specimen, axis: int) -> float:
 
 
 def platen_stress(spec: Specimen) -> float:
-    """Mean vertical stress (Pa) of the two platens, compression positive (see ``wall_stress``)."""
+    """Mean vertical stress (Pa) on the two platens, compression positive (``wall_stress`` with axis 1)."""
     return wall_stress(spec, 1)
 
 
 def servo_walls(spec: Specimen, config: DemConfig, axes: tuple[int, ...]) -> tuple[int, bool]:
-    """Move the wall pairs normal to ``axes`` until each carries ``seating_stress_Pa`` within 20 %.
+    """Servo wall pairs to ``seating_stress_Pa`` (within 20 %, three chunks running, in equilibrium).
 
     Each chunk a pair moves at the speed that would close half of its stress
-    error in that chunk, with the stiffness estimated as kn / t (of the order
-    of the packing's modulus, 0.6-0.8 kn here, so the gain stays below one). A
-    specimen that cannot carry the stress (weak or no bonds: it slumps once the
-    side walls are gone) ends after SEATING_CHUNKS chunks unsettled. Returns
-    the steps taken and whether it settled.
+    error in that chunk (``docs/dem.md``, "Genesis"); a specimen that cannot
+    carry the stress ends unsettled after ``SEATING_CHUNKS`` chunks.
+
+    Parameters
+    ----------
+    spec : Specimen
+        Stepped in place; its wall speeds are zero again at the end.
+    config : DemConfig
+        The target stress, kn and the equilibrium ratio.
+    axes : tuple of int
+        1: the platens, 0: the side walls.
+
+    Returns
+    -------
+    steps : int
+        Steps taken.
+    settled : bool
+        Whether the stress settled.
     """
     target = config.seating_stress_Pa
     modulus = config.kn_N_m
@@ -254,8 +345,16 @@ def servo_walls(spec: Specimen, config: DemConfig, axes: tuple[int, ...]) -> tup
 
 
 def install_platens(spec: Specimen, config: DemConfig) -> None:
-    """Platen condition: bonded (touching particles stick; others rub with the particle friction),
-    frictional (Coulomb platen_friction) or frictionless."""
+    """Install the platen condition of ``config.platen`` on the specimen.
+
+    Parameters
+    ----------
+    spec : Specimen
+        Changed in place: ``bonded`` sticks the particles touching a platen
+        (the others rub with the particle friction), ``frictional`` sets
+        Coulomb ``platen_friction``, ``frictionless`` none.
+    config : DemConfig
+    """
     if config.platen == "bonded":
         touching = spec.wall_normal_force[:, (K.BOTTOM, K.TOP)] > 0.0
         spec.wall_bonded[:, K.BOTTOM] = touching[:, 0]

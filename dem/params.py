@@ -1,12 +1,8 @@
-"""Typed, validated parameters of the 2-D bonded-particle compression test.
+"""Typed, validated parameters of the 2-D bonded-particle compression test, with their units.
 
-Defaults are the paper's (Yu, Tung & Weng 2008, section 4.2): a 0.05 m x
-0.05 m x 1 m specimen, kn = 1e6 kN/m, ks = 2.083e5 kN/m, porosity ("cavity
-ratio") 0.15, friction 20 deg, density 3.5 g/cm3, and the bond strength
-"sigma_b = 32 kPa/m" read as a contact-bond force of 32 kN per metre of
-thickness (``BOND_UNIT_READING``; the README records why). Stiffnesses and
-bond forces are per metre of thickness, as PFC2D's are for unit-thickness
-disks; the specimen thickness is 1 m, so they are also plain N/m and N.
+Defaults are the paper's (Yu, Tung & Weng 2008, section 4.2); stiffnesses and
+bond forces are per metre of thickness, as PFC2D's. The defaults and the
+reading of the paper's bond-strength unit are in ``docs/dem.md``.
 """
 
 from __future__ import annotations
@@ -103,14 +99,16 @@ class DemConfig(BaseModel):
 
     @property
     def estimated_particles(self) -> float:
-        """Number of disks the packing will hold (uniform radii in [r_min, r_max])."""
+        """Number of disks the packing will hold (uniform radii in [r_min, r_max]), before genesis."""
         mean_area = math.pi * self.r_min_m**2 * (1 + self.radius_ratio + self.radius_ratio**2) / 3
         return (1 - self.porosity) * self.width_m * self.height_m / mean_area
 
     @property
     def r_max_m(self) -> float:
+        """Largest disk radius (m)."""
         return self.r_min_m * self.radius_ratio
 
     @property
     def friction(self) -> float:
+        """Inter-particle Coulomb coefficient tan(friction_deg) (1)."""
         return math.tan(math.radians(self.friction_deg))

@@ -1,37 +1,9 @@
-"""Particle states of a DEM specimen as VTU files (ParaView) and the per-particle average stress.
+"""Particles and contacts of a DEM specimen as VTU files (ParaView), and the per-particle average stress.
 
 Contact forces are rebuilt from the stored pair state with the kernels' sign
-conventions (``dem.kernels``): the unit normal n points from particle i to
-particle j, the normal force Fn (``spec.normal``) is positive in compression,
-and the shear force Fs is the force on j along t = (-n_y, n_x). The force on
-j is therefore ``Fn n + Fs t`` and the force on i its opposite. Both act at
-the contact point ``x_i + l_i n = x_j - l_j n`` with the kernels' lever arms
-``l = r - overlap / 2`` (so l_i + l_j is the centre distance and the two
-particles share the point exactly).
-
-The per-particle stress is the Love-Weber average over the particle,
-
-    sigma_i = (1 / V_i) sum_c (x_c - x_i) (x) f_c,      sigma_ab = (1 / V_i) sum_c b_a f_b,
-
-with f_c the force that contact c exerts *on* particle i (particle-particle
-contacts and wall/platen contacts alike) and b = x_c - x_i the branch vector.
-With forces acting on the particle this is tension positive, compression
-negative, which is the continuum convention of the project (DESIGN.md).
-(Written with the force the particle exerts on its neighbour, the same tensor
-carries a leading minus sign.)
-
-Choice of volume: V_i = pi r_i^2 t, the particle's own volume (t the
-thickness). The void space is *not* shared out (no 1 / (1 - porosity)
-factor), so a particle's value is the mean stress inside the solid disk;
-the stress over a region of solid plus voids is sum_i V_i sigma_i / V_region.
-
-Left out, and said here: pure couples (parallel-bond moments) are not
-forces at a point and do not enter; the shear part of the optional viscous
-dashpots (``viscous_damping`` > 0) is not stored by the kernels and is
-missing (their normal part is in ``spec.normal``). The tensor is returned
-as summed (not symmetrised); its antisymmetric part is the net moment of the
-contact forces over 2 V_i, zero for a particle in rotational equilibrium
-without bond moments.
+conventions; the particle stress is the Love-Weber average (Love 1927; Weber
+1966) over each disk's own volume. Conventions, the choice of volume and what
+is left out are in ``docs/dem.md``, "Outputs".
 """
 
 from __future__ import annotations
@@ -47,12 +19,23 @@ from . import kernels as K
 
 
 def pair_forces(spec) -> dict:
-    """Forces of every pair in the list (``spec.n_pairs``), SI.
+    """Forces of every pair in the list (the first ``spec.n_pairs``).
 
-    Returns i, j (indices), normal (m, 2) unit i -> j, arm_i / arm_j (m) lever
-    arms, point (m, 2) contact point, normal_N (compression positive),
-    shear_N (total shear on j along t, parallel-bond part included) and
-    force_on_j_N (m, 2). Pairs that neither touch nor are bonded carry zero force.
+    The force on j is Fn n + Fs t, on i its opposite, both at the contact
+    point x_i + l_i n with lever arm l = r - overlap / 2 (the kernels'
+    conventions). Pairs that neither touch nor are bonded carry zero force.
+
+    Parameters
+    ----------
+    spec : Specimen
+
+    Returns
+    -------
+    dict
+        i, j (indices); normal (m, 2), unit i -> j; arm_i, arm_j (m), lever
+        arms; point (m, 2), contact point (m); normal_N (compression
+        positive); shear_N (total shear on j along t = (-n_y, n_x),
+        parallel-bond part included); force_on_j_N (m, 2); bonded (bool).
     """
     m = spec.n_pairs
     i = np.asarray(spec.pi[:m], dtype=np.int64)
@@ -78,12 +61,21 @@ def pair_forces(spec) -> dict:
 
 
 def wall_forces(spec) -> dict:
-    """Forces of the particle-wall contacts of the active walls, SI.
+    """Forces of the particle-wall contacts of the active walls.
 
-    Returns particle (indices), wall (kernels.BOTTOM/TOP/LEFT/RIGHT), point
-    (k, 2) contact point on the wall, normal_N (compression positive) and
-    force_on_particle_N (k, 2). Values of walls that are no longer active
-    (the genesis side walls) are stale in ``spec.wall_normal_force`` and are skipped.
+    Walls no longer active (the genesis side walls) hold stale values in
+    ``spec.wall_normal_force`` and are skipped.
+
+    Parameters
+    ----------
+    spec : Specimen
+
+    Returns
+    -------
+    dict
+        particle (indices); wall (kernels.BOTTOM/TOP/LEFT/RIGHT); point (k, 2),
+        contact point on the wall (m); normal_N (compression positive);
+        force_on_particle_N (k, 2) (N).
     """
     parts, walls, points, fns, forces = [], [], [], [], []
     for w in range(4):
@@ -112,17 +104,37 @@ def wall_forces(spec) -> dict:
 
 
 def particle_volume(spec) -> np.ndarray:
-    """V_i = pi r_i^2 t (m^3): each particle's own volume, voids not shared out."""
+    """Each particle's own volume V_i = pi r_i^2 t (m^3), voids not shared out.
+
+    Parameters
+    ----------
+    spec : Specimen
+
+    Returns
+    -------
+    ndarray
+        Volumes (m^3).
+    """
     return np.pi * spec.radius**2 * spec.config.thickness_m
 
 
 def particle_stress(spec, symmetric: bool = False) -> np.ndarray:
-    """Love-Weber average stress of every particle, (n, 2, 2) in Pa, compression negative.
+    """Love-Weber average stress of every particle, compression negative.
 
     sigma_i[a, b] = (1 / V_i) sum_c (x_c - x_i)[a] f_c[b] over the particle's
     contacts with particles and active walls, f_c the force on particle i and
-    V_i = pi r_i^2 t (see the module notes). ``symmetric=True`` returns the
-    symmetric part.
+    V_i = pi r_i^2 t.
+
+    Parameters
+    ----------
+    spec : Specimen
+    symmetric : bool
+        Return the symmetric part instead of the tensor as summed.
+
+    Returns
+    -------
+    ndarray, shape (n, 2, 2)
+        Stresses (Pa).
     """
     s = np.zeros((spec.n, 2, 2))
     p = pair_forces(spec)
@@ -142,11 +154,24 @@ def particle_stress(spec, symmetric: bool = False) -> np.ndarray:
 
 
 def cell_stress(spec, box: tuple[float, float, float, float], nx: int, ny: int) -> np.ndarray:
-    """(ny, nx, 2, 2) continuum stress (Pa) averaged over a grid of cells of ``box`` = (x0, x1, y0, y1) in m.
+    """Continuum stress averaged over a grid of cells.
 
     sigma_cell = (1 / (A_cell t)) sum_i V_i sigma_i over the particles whose
-    centres lie in the cell (Love-Weber; the voids count in the cell area, so
-    a uniformly loaded packing gives the applied stress).
+    centres lie in the cell (the voids count in the cell area, so a uniformly
+    loaded packing gives the applied stress).
+
+    Parameters
+    ----------
+    spec : Specimen
+    box : (float, float, float, float)
+        x0, x1, y0, y1 (m) of the grid.
+    nx, ny : int
+        Cells across and up.
+
+    Returns
+    -------
+    ndarray, shape (ny, nx, 2, 2)
+        Symmetric stresses (Pa).
     """
     x0, x1, y0, y1 = box
     weighted = particle_stress(spec, symmetric=True) * particle_volume(spec)[:, None, None]
@@ -158,7 +183,16 @@ def cell_stress(spec, box: tuple[float, float, float, float], nx: int, ny: int) 
 
 
 def bonds_per_particle(spec) -> np.ndarray:
-    """Number of intact particle-particle bonds of each particle."""
+    """Number of intact particle-particle bonds of each particle.
+
+    Parameters
+    ----------
+    spec : Specimen
+
+    Returns
+    -------
+    ndarray of int32
+    """
     m = spec.n_pairs
     bonded = spec.state[:m] == K.BONDED
     return (np.bincount(spec.pi[:m][bonded], minlength=spec.n)
@@ -170,13 +204,19 @@ def _points3(pos: np.ndarray) -> np.ndarray:
 
 
 def write_particles_vtu(spec, path) -> None:
-    """One VTK_VERTEX cell per particle at (x, y, 0) m with its state as point data (SI).
+    """Write the particles as VTU: one VTK_VERTEX cell per particle at (x, y, 0) m, its state as point data.
 
     Fields: radius_m, velocity_m_s (n, 3), angular_velocity_rad_s, stress_Pa
     (n, 9: the full 3 x 3 Love-Weber tensor, row-major, z row and column zero),
     sigma_xx_Pa, sigma_yy_Pa, sigma_xy_Pa (symmetric part), n_bonds (intact
     particle-particle bonds) and n_contacts (touching or bonded pairs).
     In ParaView, glyph the points with spheres scaled by radius_m.
+
+    Parameters
+    ----------
+    spec : Specimen
+    path : Path
+        The ``.vtu`` file, written atomically.
     """
     n = spec.n
     stress2 = particle_stress(spec)
@@ -201,11 +241,17 @@ def write_particles_vtu(spec, path) -> None:
 
 
 def write_bonds_vtu(spec, path) -> None:
-    """One line cell per contact (touching or bonded pair) between the two particle centres (SI).
+    """Write the contacts as VTU: one line cell per touching or bonded pair, between the two centres.
 
     Cell data: normal_force_N (compression positive), shear_force_N (on j
     along t = (-n_y, n_x)), bonded (1 intact bond, 0 frictional contact).
     Point data: radius_m.
+
+    Parameters
+    ----------
+    spec : Specimen
+    path : Path
+        The ``.vtu`` file, written atomically.
     """
     c = spec.contacts()
     p = pair_forces(spec)

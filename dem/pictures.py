@@ -1,20 +1,7 @@
-"""Pictures of a DEM specimen (matplotlib, Agg): the crack profile and the contact-force chains.
+"""Pictures of a DEM specimen: the crack profile and the contact-force chains, as PNG.
 
-``plot_cracks`` is the paper's Figure 10b (Yu, Tung & Weng 2008): the final
-particles as light grey disks, the platens as thick grey lines, and every
-broken bond as a short segment along the crack face (perpendicular to the
-bond normal), red for tensile and blue for shear breaks. As PFC's crack
-monitor does, a crack is drawn where and how the bond broke (the position
-and normal recorded at the break, ``spec.cracks``); the disks are drawn
-where they are now, so after large post-peak motion a segment may sit a
-little off the pair that broke.
-
-``plot_force_chains`` is the paper's Figure 11: contact normal forces as
-lines between the centres of the two particles, compression black, tension
-red, line width proportional to |force|; ``window`` zooms to a local area.
-
-Both draw with collections (one artist per kind, not one per disk) and write
-the PNG atomically. Axes are in mm; the data stay SI.
+The paper's Figures 10b and 11 (Yu, Tung & Weng 2008), drawn with
+matplotlib; what they show is described in ``docs/dem.md``, "Outputs".
 """
 
 from __future__ import annotations
@@ -118,8 +105,20 @@ def _save(fig, ax, path) -> tuple[str, list[int]]:
 
 
 def crack_segments(spec, length: float | None = None) -> np.ndarray:
-    """(k, 2, 2) end points (m) of the crack segments: centred on each break, along the crack face
-    (perpendicular to the recorded bond normal), ``length`` (default: mean particle diameter) long."""
+    """End points of the crack segments: centred on each break, along the crack face.
+
+    Parameters
+    ----------
+    spec : Specimen
+        Its crack log.
+    length : float, optional
+        Segment length (m); default the mean particle diameter.
+
+    Returns
+    -------
+    ndarray, shape (k, 2, 2)
+        Two end points (m) per break, perpendicular to the recorded bond normal.
+    """
     cracks = spec.cracks[: min(spec.n_cracks, len(spec.cracks))]
     if length is None:
         length = 2.0 * float(spec.radius.mean())
@@ -130,11 +129,22 @@ def crack_segments(spec, length: float | None = None) -> np.ndarray:
 
 
 def plot_cracks(spec, path, *, title: str = "") -> dict:
-    """Crack profile (the paper's Fig. 10b) as PNG.
+    """Crack profile (the paper's Fig. 10b) as PNG: disks, platens, a segment per broken bond.
 
-    Returns {"path", "tensile", "shear"} (counts drawn), "axes_px", the
-    plot area in the PNG as [row0, row1, col0, col1] pixels, and "view_m",
-    the (x0, x1, y0, y1) it shows in m.
+    Parameters
+    ----------
+    spec : Specimen
+    path : Path
+        The PNG, written atomically.
+    title : str
+        Default: the number of breaks and the step.
+
+    Returns
+    -------
+    dict
+        "path"; "tensile", "shear" (counts drawn); "axes_px", the plot area in
+        the PNG as [row0, row1, col0, col1] pixels; "view_m", the (x0, x1, y0,
+        y1) it shows (m).
     """
     cracks = spec.cracks[: min(spec.n_cracks, len(spec.cracks))]
     mode = cracks[:, 3].astype(int)
@@ -180,12 +190,32 @@ def plot_force_chains(spec, path, *, title: str = "", window: tuple[float, float
 
     Every contact (touching or bonded pair) whose midpoint lies in the view
     is a line between the two centres: compression black, tension red, width
-    proportional to |normal force| with ``max_width_px`` for the largest
-    force drawn. ``window = (x0, x1, y0, y1)`` in m zooms to a local area.
-    Returns {"path", "compression_max_N", "tension_max_N", "n_compression",
-    "n_tension"} for the contacts drawn (maxima as positive magnitudes, 0 if none)
-    and "axes_px", the plot area in the PNG as [row0, row1, col0, col1] pixels,
-    and "view_m", the (x0, x1, y0, y1) it shows in m.
+    proportional to |normal force|.
+
+    Parameters
+    ----------
+    spec : Specimen
+    path : Path
+        The PNG, written atomically.
+    title : str
+        Default: the step and the counts drawn.
+    window : (float, float, float, float), optional
+        x0, x1, y0, y1 (m) of a local area to zoom to; default the whole specimen.
+    max_width_px : float
+        Line width (px) of the largest force drawn.
+
+    Returns
+    -------
+    dict
+        "path"; "compression_max_N", "tension_max_N" (positive magnitudes, 0
+        if none), "n_compression", "n_tension" for the contacts drawn;
+        "axes_px", the plot area as [row0, row1, col0, col1] pixels;
+        "view_m", the (x0, x1, y0, y1) shown (m).
+
+    Raises
+    ------
+    ValueError
+        If ``window`` is not a box with x1 > x0 and y1 > y0.
     """
     c = spec.contacts()
     i, j = spec.pi[c], spec.pj[c]

@@ -25,18 +25,43 @@ AREA_FRACTION = {"cones": 0.5, "skins": 0.375, "core": 0.125}
 
 
 def classify(xi: np.ndarray, eta: np.ndarray) -> np.ndarray:
-    """Region name of each point given in normalised coordinates."""
+    """Region of each point.
+
+    Parameters
+    ----------
+    xi, eta : ndarray
+        Coordinates normalised by the specimen box (1), in [0, 1].
+
+    Returns
+    -------
+    ndarray of str
+        "cones", "skins" or "core" per point.
+    """
     dx = np.abs(np.asarray(xi) - 0.5)
     dy = np.abs(np.asarray(eta) - 0.5)
     return np.where(dy > dx, "cones", np.where(dx > 0.25, "skins", "core"))
 
 
 def damage_distribution(x_m: np.ndarray, y_m: np.ndarray, box: tuple) -> dict:
-    """Count, share, density (1/m^2 of face) and relative density (share / area share) per region.
+    """How the cracks are shared among the regions.
 
-    ``box`` = (x0, x1, y0, y1) in m; each entry may be an array, one value per
-    point (the box when that point cracked). A relative density of 1 means
-    damage as uniform as the region's size; above 1, concentrated there.
+    A relative density of 1 means damage as uniform as the region's size;
+    above 1, concentrated there.
+
+    Parameters
+    ----------
+    x_m, y_m : ndarray
+        Crack positions (m).
+    box : tuple
+        x0, x1, y0, y1 (m); each entry may be an array, one value per point
+        (the box when that point cracked).
+
+    Returns
+    -------
+    dict
+        total, mean_box_area_m2, the definition and the paper's description, and
+        per region: count, share (1), density_per_m2 (1/m^2 of face),
+        relative_density (share / area share).
     """
     x0, x1, y0, y1 = (np.asarray(b, dtype=float) for b in box)
     region = classify((np.asarray(x_m) - x0) / (x1 - x0), (np.asarray(y_m) - y0) / (y1 - y0))

@@ -1,12 +1,7 @@
-"""A complete DEM compression test and its files, resumable (paper section 4.2, Figs. 10-11).
+"""A complete DEM compression test and its files, resumable: genesis, the platen test, curve, cracks, pictures.
 
-``run_test(config, out)`` makes the specimen (or reloads ``genesis.npz``),
-compresses it (or resumes from ``checkpoint.npz``), and writes
-``config.toml``, ``curve.csv``, ``cracks.csv``, ``summary.json``,
-``cracks.png``, ``force_chains.png`` (at the peak), ``force_chains-end.png``,
-``particles.vtu`` and ``contacts.vtu`` (contact forces as lines); ``genesis.npz``, ``checkpoint.npz``,
-``before_first_crack.npz`` and ``peak.npz``
-hold the states to resume from.
+The paper's DEM test (Yu, Tung & Weng 2008, section 4.2, Figs. 10-11); the
+files it writes are listed in ``docs/dem.md``, "Outputs".
 """
 
 from __future__ import annotations
@@ -42,7 +37,22 @@ class RunConflict(RuntimeError):
 
 
 def check_time_step(config: DemConfig) -> float:
-    """Refuse, before genesis, a user step above the critical step of the smallest disk; return dt_critical (s)."""
+    """Refuse, before genesis, a user step above the critical step of the smallest disk.
+
+    Parameters
+    ----------
+    config : DemConfig
+
+    Returns
+    -------
+    float
+        The critical step (s) of a disk of radius ``r_min_m``.
+
+    Raises
+    ------
+    TimeStepError
+        If ``config.dt_s`` is above it.
+    """
     critical = critical_time_step(config, config.r_min_m)
     if config.dt_s is not None and config.dt_s > critical:
         raise time_step_error(config.dt_s, critical)
@@ -63,7 +73,21 @@ def _conflict(path: Path, config: DemConfig) -> str | None:
 
 
 def check_resumable(config: DemConfig, out: Path, restart: bool = False) -> None:
-    """Raise RunConflict, before any computation, if ``out`` holds a state of another configuration or code."""
+    """Refuse, before any computation, a folder holding a state of another configuration or code.
+
+    Parameters
+    ----------
+    config : DemConfig
+    out : Path
+        The output folder.
+    restart : bool
+        The run starts over: nothing in ``out`` is resumed.
+
+    Raises
+    ------
+    RunConflict
+        If ``genesis.npz`` or ``checkpoint.npz`` in ``out`` cannot be resumed.
+    """
     for f in (Path(out) / "genesis.npz", Path(out) / "checkpoint.npz"):
         why = _conflict(f, config) if f.exists() and not restart else None
         if why:
@@ -72,7 +96,25 @@ def check_resumable(config: DemConfig, out: Path, restart: bool = False) -> None
 
 def run_test(config: DemConfig, out: Path, progress: Callable[[str], None] = print, restart: bool = False,
              render: bool = True) -> dict:
-    """Genesis, compression and all files in ``out``; resumes a run stopped part-way."""
+    """Genesis, platen test and all files in ``out``; resumes a run stopped part-way.
+
+    Parameters
+    ----------
+    config : DemConfig
+    out : Path
+        The output folder (made if missing).
+    progress : callable
+        Called with a line of text at each stage and chunk.
+    restart : bool
+        Start over instead of resuming from the states in ``out``.
+    render : bool
+        Draw the pictures and write the VTU files.
+
+    Returns
+    -------
+    dict
+        The summary, as written to ``summary.json`` (SI units).
+    """
     out = Path(out)
     check_time_step(config)
     genesis_file, checkpoint_file, loading_file = out / "genesis.npz", out / "checkpoint.npz", out / "checkpoint-loading.npz"
@@ -127,7 +169,20 @@ def run_test(config: DemConfig, out: Path, progress: Callable[[str], None] = pri
 
 
 def crack_boxes(cracks: np.ndarray, loading: Loading) -> tuple:
-    """The specimen box (x0, x1, y0, y1) in m at each crack's step: the platens close in symmetrically."""
+    """The specimen box at each crack's step: the platens close in symmetrically.
+
+    Parameters
+    ----------
+    cracks : ndarray
+        Crack rows (step first).
+    loading : Loading
+        The reference box and the curve.
+
+    Returns
+    -------
+    tuple
+        x0, x1 (m, floats) and y0, y1 (m, one per crack).
+    """
     x0, x1, y0, y1 = loading.box_m
     curve = loading.curve
     closed = np.interp(cracks[:, 0] - loading.start_step, curve[:, 0], curve[:, 2]) if len(cracks) else np.zeros(0)
@@ -135,7 +190,18 @@ def crack_boxes(cracks: np.ndarray, loading: Loading) -> tuple:
 
 
 def modulus_or_none(strain: np.ndarray, stress: np.ndarray) -> float | None:
-    """Etan50 (Pa), or None where the curve has none (no positive slope near half the peak)."""
+    """ISRM Etan50, or None where the curve has none.
+
+    Parameters
+    ----------
+    strain, stress : ndarray
+        The curve (1, Pa).
+
+    Returns
+    -------
+    float or None
+        The modulus (Pa); None where there is no positive slope near half the peak.
+    """
     try:
         E = tangent_modulus(strain, stress)
     except ValueError:
@@ -153,9 +219,11 @@ class KeptState:
         self.saved = True
 
     def keep(self, spec: Specimen) -> None:
+        """Keep a copy of ``spec`` (written at the next ``save``)."""
         self.state, self.saved = copy.deepcopy(spec), False
 
     def save(self) -> None:
+        """Write the kept copy to ``path`` if it changed since the last save."""
         if not self.saved and self.state is not None:
             self.state.save(self.path)
             self.saved = True
@@ -171,10 +239,31 @@ def _genesis_report(path: Path) -> dict:
 
 def write_results(spec: Specimen, loading: Loading, genesis: GenesisReport, reason: str, out: Path,
                   render: bool, at_peak: Specimen) -> dict:
-    """Curve, cracks, pictures, particles and the summary (returned, written by the caller).
+    """Write the curve, the cracks and (with ``render``) the pictures and VTU files; build the summary.
 
-    Force chains are drawn at the peak (before failure, as the paper's Figs. 10a and 11) and at the
-    end; the crack profile and particles.vtu at the end (Fig. 10b).
+    Force chains are drawn at the peak (before failure, as the paper's Figs.
+    10a and 11) and at the end; the crack profile and particles.vtu at the end
+    (Fig. 10b).
+
+    Parameters
+    ----------
+    spec : Specimen
+        The specimen at the end of the test.
+    loading : Loading
+    genesis : GenesisReport
+    reason : str
+        Why the test stopped.
+    out : Path
+        The output folder.
+    render : bool
+        Draw pictures and write VTU files.
+    at_peak : Specimen
+        The state kept at the peak.
+
+    Returns
+    -------
+    dict
+        The summary (SI units); the caller adds timings and writes it.
     """
     c = spec.config
     curve = loading.curve
@@ -239,7 +328,18 @@ def write_results(spec: Specimen, loading: Loading, genesis: GenesisReport, reas
 
 
 def measure_test(config: DemConfig) -> dict:
-    """Genesis and platen test in memory, no files: the numbers one sweep run reports (SI units)."""
+    """Genesis and platen test in memory, no files: the numbers one sweep run reports.
+
+    Parameters
+    ----------
+    config : DemConfig
+
+    Returns
+    -------
+    dict
+        n_particles, n_bonds, porosity, E_Pa, peak_stress_Pa, strain_at_peak, crack counts,
+        steps, stop_reason, wall_time_s (SI units).
+    """
     check_time_step(config)
     start = time.perf_counter()
     spec, genesis = make_specimen(config)

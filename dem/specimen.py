@@ -1,9 +1,9 @@
-"""The particle specimen: flat state arrays, the material constants, and stepping.
+"""The particle specimen: its state arrays, its critical time step, stepping, and its file.
 
-``Specimen`` owns every array the kernels read or write (allocated once) and
-advances them with :func:`dem.kernels.run_steps`. Its whole state saves to
-and loads from one ``.npz`` file, so genesis and loading can stop and resume
-with the same result.
+``Specimen`` holds every array of one run of the bonded-particle model
+(Cundall & Strack 1979; Potyondy & Cundall 2004), advances it with
+:func:`dem.kernels.run_steps`, and saves it to one ``.npz`` to resume from
+(``docs/dem.md``).
 """
 
 from __future__ import annotations
@@ -24,15 +24,22 @@ PAIRS_PER_PARTICLE = 8
 
 
 def critical_time_step(config: DemConfig, r_min: float) -> float:
-    """Critical step (s) of the damped explicit scheme for the lightest disk.
+    """Critical step of the damped explicit scheme for the lightest disk.
 
-    A mass m on a spring k is stable for dt < 2 sqrt(m / k); PFC local
-    damping scales the braking force by (1 + alpha), which lowers the limit
-    to 2 sqrt(m / ((1 + alpha) k)). A disk carries about six contacts. Per
-    contact, its translation sees kn (+ the parallel-bond beam kn_pb A) or a
-    wall's kn, and its rotation (I = m r^2 / 2) sees 2 ks (+ 2 ks_pb A) and
-    the beam's bending 2 kn_pb I / r^2. Stiffnesses per metre of thickness
-    are multiplied by the thickness t.
+    2 sqrt(m / ((1 + alpha) k)) with k six times the stiffest contact term
+    (the derivation is in ``docs/dem.md``, "The time step").
+
+    Parameters
+    ----------
+    config : DemConfig
+        Stiffnesses, density, thickness, bond model and local damping.
+    r_min : float
+        Radius of the smallest disk (m).
+
+    Returns
+    -------
+    float
+        The critical time step (s).
     """
     c = config
     t = c.thickness_m
@@ -48,7 +55,18 @@ def critical_time_step(config: DemConfig, r_min: float) -> float:
 
 
 def time_step_error(dt: float, critical: float) -> TimeStepError:
-    """The refusal of a step above critical, with both numbers."""
+    """The refusal of a step above critical, with both numbers.
+
+    Parameters
+    ----------
+    dt, critical : float
+        The step asked for and the critical step (s).
+
+    Returns
+    -------
+    TimeStepError
+        The error to raise; its message names the paper's step where that was the one asked for.
+    """
     paper = (" (the paper's 1e-5 s is above critical for its own stiffness and mm-size disks)"
              if dt == PAPER_TIME_STEP_S else "")
     return TimeStepError(f"dt_s = {dt:g} s is above the critical time step {critical:.4g} s{paper}; "
@@ -57,7 +75,7 @@ def time_step_error(dt: float, critical: float) -> TimeStepError:
 
 @dataclass
 class Specimen:
-    """All state of one DEM run (SI units)."""
+    """All state of one DEM run (SI units); the kernels' groups are built from these arrays."""
 
     pos: np.ndarray  # (n, 2) m
     radius: np.ndarray  # (n,) m
@@ -141,6 +159,7 @@ class Specimen:
     # ------------------------------------------------------------------ geometry
     @property
     def n(self) -> int:
+        """Number of disks."""
         return len(self.radius)
 
     @property
@@ -150,10 +169,22 @@ class Specimen:
 
     @property
     def dt_critical(self) -> float:
+        """Critical time step (s) of the current disks (:func:`critical_time_step`)."""
         return critical_time_step(self.config, float(self.radius.min()))
 
     def set_time_step(self, dt: float | None) -> None:
-        """Use ``dt`` (s) or, if None, dt_safety x critical; a step above critical is refused."""
+        """Set the time step.
+
+        Parameters
+        ----------
+        dt : float or None
+            The step (s); None: ``dt_safety`` x the critical step.
+
+        Raises
+        ------
+        TimeStepError
+            If ``dt`` is above the critical step.
+        """
         critical = self.dt_critical
         if dt is None:
             dt = self.config.dt_safety * critical
@@ -237,22 +268,40 @@ class Specimen:
                          pb_shear=float(c.pb_shear_Pa), thickness=float(c.thickness_m))
 
     def unbalanced_ratio(self) -> float:
+        """Mean unbalanced force over mean contact force after the last step (1), PFC's equilibrium measure."""
         return float(K.unbalanced_ratio(self.force, self.n_pairs, self.normal[: self.n_pairs]))
 
     # ------------------------------------------------------------------ derived quantities
     @property
     def n_bonds(self) -> int:
+        """Number of intact bonds."""
         return int((self.state[: self.n_pairs] == K.BONDED).sum())
 
     def contacts(self) -> np.ndarray:
-        """Indices of the pairs that touch or are bonded."""
+        """Indices (into the pair list) of the pairs that touch or are bonded.
+
+        Returns
+        -------
+        ndarray of int
+        """
         i, j = self.pi[: self.n_pairs], self.pj[: self.n_pairs]
         d = np.linalg.norm(self.pos[j] - self.pos[i], axis=1)
         touching = d < self.radius[i] + self.radius[j]
         return np.flatnonzero(touching | (self.state[: self.n_pairs] == K.BONDED))
 
     def porosity(self, box: tuple[float, float, float, float]) -> float:
-        """1 - (disk area - contact lens overlaps) / box area, box = (x0, x1, y0, y1) in m."""
+        """Porosity 1 - (disk area - contact lens overlaps) / box area.
+
+        Parameters
+        ----------
+        box : (float, float, float, float)
+            x0, x1, y0, y1 (m).
+
+        Returns
+        -------
+        float
+            The porosity (1).
+        """
         x0, x1, y0, y1 = box
         area = math.pi * float((self.radius**2).sum())
         c = self.contacts()
@@ -263,7 +312,13 @@ class Specimen:
 
     # ------------------------------------------------------------------ files
     def save(self, path: Path) -> None:
-        """Write the whole state atomically to ``path`` (.npz)."""
+        """Write the whole state atomically, with the configuration and the model version.
+
+        Parameters
+        ----------
+        path : Path
+            The ``.npz`` file.
+        """
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(f".{path.stem}.partial.npz")
@@ -276,6 +331,17 @@ class Specimen:
 
     @classmethod
     def load(cls, path: Path) -> "Specimen":
+        """Read a state written by :meth:`save`.
+
+        Parameters
+        ----------
+        path : Path
+            The ``.npz`` file.
+
+        Returns
+        -------
+        Specimen
+        """
         with np.load(path) as data:
             config = DemConfig.model_validate_json(str(data["config_json"]))
             kwargs = {name: data[name].copy() for name in cls.SAVED if name in data}  # states without scatter
@@ -284,7 +350,20 @@ class Specimen:
 
 
 def lens_area(r1: np.ndarray, r2: np.ndarray, d: np.ndarray) -> np.ndarray:
-    """Area (m^2 per m of thickness) common to two overlapping disks at centre distance d."""
+    """Area common to two overlapping disks.
+
+    Parameters
+    ----------
+    r1, r2 : ndarray
+        Radii (m).
+    d : ndarray
+        Centre distances (m).
+
+    Returns
+    -------
+    ndarray
+        Lens areas (m^2 per m of thickness); 0 where the disks do not overlap.
+    """
     d = np.maximum(d, np.abs(r1 - r2) + 1e-300)
     a1 = r1**2 * np.arccos(np.clip((d**2 + r1**2 - r2**2) / (2 * d * r1), -1, 1))
     a2 = r2**2 * np.arccos(np.clip((d**2 + r2**2 - r1**2) / (2 * d * r2), -1, 1))
