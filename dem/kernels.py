@@ -246,8 +246,35 @@ def _copy_pair(src, dst, source, target):
 
 
 @njit(cache=True, error_model="numpy", fastmath=True)
-def update_neighbours(particles, pairs, n_pairs, neighbours, force_rebuild):
-    """Stage 1: rebuild the pair list when a particle moved more than skin / 2 since the last build.
+def moved_beyond_skin(particles, neighbours):
+    """Stage 1, the test: has a particle moved more than skin / 2 since the last build?
+
+    Parameters
+    ----------
+    particles : Particles
+        Reads pos (m).
+    neighbours : Neighbours
+        Reads skin and ref_pos (m).
+
+    Returns
+    -------
+    bool
+    """
+    pos = particles.pos
+    ref_pos = neighbours.ref_pos
+    skin = neighbours.skin
+    half_skin2 = 0.25 * skin * skin
+    for i in range(pos.shape[0]):
+        ddx = pos[i, 0] - ref_pos[i, 0]
+        ddy = pos[i, 1] - ref_pos[i, 1]
+        if ddx * ddx + ddy * ddy > half_skin2:
+            return True
+    return False
+
+
+@njit(cache=True, error_model="numpy", fastmath=True)
+def rebuild_neighbours(particles, pairs, n_pairs, neighbours):
+    """Stage 1, the rebuild: new candidates merged into the pair list, ref_pos reset.
 
     Parameters
     ----------
@@ -258,51 +285,36 @@ def update_neighbours(particles, pairs, n_pairs, neighbours, force_rebuild):
     n_pairs : int
         Pairs in the list.
     neighbours : Neighbours
-        The Verlet bookkeeping; ref_pos (m) is reset at a rebuild.
-    force_rebuild : bool
-        Rebuild whatever the displacements.
+        The Verlet bookkeeping; ref_pos (m) becomes the current positions.
 
     Returns
     -------
-    n_pairs : int
-        The pair count after the stage (OVERFLOW if the list overflowed).
-    rebuilt : bool
-        Whether the list was rebuilt.
+    int
+        The new pair count, or OVERFLOW if the candidates or the list overflowed.
     """
-    pos = particles.pos
-    ref_pos = neighbours.ref_pos
-    skin = neighbours.skin
-    n = pos.shape[0]
-    half_skin2 = 0.25 * skin * skin
-    moved = False
-    for i in range(n):
-        ddx = pos[i, 0] - ref_pos[i, 0]
-        ddy = pos[i, 1] - ref_pos[i, 1]
-        if ddx * ddx + ddy * ddy > half_skin2:
-            moved = True
-            break
-    if not (moved or force_rebuild):
-        return n_pairs, False
     m = build_pairs(particles, neighbours)
     if m < 0:
-        return m, False
+        return m
     n_pairs = merge_pairs(pairs, n_pairs, neighbours, m)
     if n_pairs < 0:
-        return n_pairs, False
-    for i in range(n):
+        return n_pairs
+    pos = particles.pos
+    ref_pos = neighbours.ref_pos
+    for i in range(pos.shape[0]):
         ref_pos[i, 0] = pos[i, 0]
         ref_pos[i, 1] = pos[i, 1]
-    return n_pairs, True
+    return n_pairs
 
 
 # ---------------------------------------------------------------------- 2. contact and bond laws
 @njit(cache=True, error_model="numpy", fastmath=True)
-def pair_forces(step, dt, particles, pairs, n_pairs, law, bond, recorders, n_cracks):
-    """Contact and bond laws on every pair; accumulates the particles' force and moment.
+def contact_and_bond_laws(step, dt, particles, pairs, n_pairs, law, bond, recorders, n_cracks):
+    """Stage 2: the particles' force and moment from the contact and bond laws of every pair.
 
-    A bond's strengths are the configured ones times min(strength[i],
-    strength[j]) (1 without scatter). A bond that breaks is logged in
-    ``recorders.cracks``.
+    Force and moment are cleared, then accumulated pair by pair. A bond's
+    strengths are the configured ones times min(strength[i], strength[j]) (1
+    without scatter). A bond that breaks is logged in ``recorders.cracks`` and
+    counted by mode in ``recorders.broken``.
 
     Parameters
     ----------
@@ -311,7 +323,7 @@ def pair_forces(step, dt, particles, pairs, n_pairs, law, bond, recorders, n_cra
     dt : float
         Time step (s).
     particles : Particles
-        Reads the kinematics, radius, mass and strength; adds to force (N) and moment (N m).
+        Reads the kinematics, radius, mass and strength; writes force (N) and moment (N m).
     pairs : Pairs
         Updates state, shear, normal and pb of the first ``n_pairs``.
     n_pairs : int
@@ -321,7 +333,7 @@ def pair_forces(step, dt, particles, pairs, n_pairs, law, bond, recorders, n_cra
     bond : BondLaw
         Bond model, strengths and parallel-bond stiffnesses.
     recorders : Recorders
-        The crack log.
+        The crack log and the counts by mode.
     n_cracks : int
         Breaks logged so far.
 
@@ -358,6 +370,12 @@ def pair_forces(step, dt, particles, pairs, n_pairs, law, bond, recorders, n_cra
     pb_shr = bond.pb_shear
     thickness = bond.thickness
     cracks = recorders.cracks
+    broken = recorders.broken
+    for i in range(force.shape[0]):
+        force[i, 0] = 0.0
+        force[i, 1] = 0.0
+        moment[i] = 0.0
+    before = n_cracks
     for c in range(n_pairs):
         i = pi[c]
         j = pj[c]
@@ -454,6 +472,8 @@ def pair_forces(step, dt, particles, pairs, n_pairs, law, bond, recorders, n_cra
         force[i, 1] -= fy
         moment[i] += -ri * fs_total - m_pb
         moment[j] += -rj * fs_total + m_pb
+    for k in range(before, min(n_cracks, cracks.shape[0])):
+        broken[int(cracks[k, 3]) - 1] += 1
     return n_cracks
 
 
@@ -468,28 +488,6 @@ def _record_crack(cracks, n_cracks, step, pos, radius, i, j, nx, ny, mode):
         cracks[n_cracks, 3] = mode
         cracks[n_cracks, 4] = np.arctan2(ny, nx)
     return n_cracks + 1
-
-
-@njit(cache=True, error_model="numpy", fastmath=True)
-def contact_and_bond_laws(step, dt, particles, pairs, n_pairs, law, bond, recorders, n_cracks):
-    """Stage 2: clear the particles' force and moment, apply the pair laws, count the breaks by mode.
-
-    Parameters and return as :func:`pair_forces`; the new breaks are also
-    added to ``recorders.broken`` (tensile, shear).
-    """
-    force = particles.force
-    moment = particles.moment
-    cracks = recorders.cracks
-    broken = recorders.broken
-    for i in range(force.shape[0]):
-        force[i, 0] = 0.0
-        force[i, 1] = 0.0
-        moment[i] = 0.0
-    before = n_cracks
-    n_cracks = pair_forces(step, dt, particles, pairs, n_pairs, law, bond, recorders, n_cracks)
-    for k in range(before, min(n_cracks, cracks.shape[0])):
-        broken[int(cracks[k, 3]) - 1] += 1
-    return n_cracks
 
 
 # ---------------------------------------------------------------------- 3. walls and platens
@@ -667,8 +665,8 @@ def middle_width(pos, radius, y_low, y_high):
 
 
 @njit(cache=True, error_model="numpy", fastmath=True)
-def record(step, dt, particles, walls, recorders, n_records):
-    """Stage 6: after every ``recorders.every``-th step, one row of the REC_* columns while rows are left.
+def record(step, dt, particles, walls, recorders, row):
+    """Stage 6: one recorder row of the REC_* columns (``run_steps`` calls it every ``recorders.every`` steps).
 
     Parameters
     ----------
@@ -679,33 +677,24 @@ def record(step, dt, particles, walls, recorders, n_records):
     particles, walls : Particles, Walls
         Read: positions, radii, platen positions (m) and reactions (N).
     recorders : Recorders
-        Writes ``rows``; reads ``broken`` and ``band``.
-    n_records : int
-        Rows written so far.
-
-    Returns
-    -------
-    int
-        Rows written after this step.
+        Writes ``rows[row]``; reads ``broken`` and ``band``.
+    row : int
+        The row to write.
     """
-    rows = recorders.rows
-    if (step + 1) % recorders.every == 0 and n_records < rows.shape[0]:
-        wall_pos = walls.pos
-        wall_force = walls.force
-        broken = recorders.broken
-        band = recorders.band
-        r = rows[n_records]
-        r[REC_STEP] = step + 1
-        r[REC_TIME] = (step + 1) * dt
-        r[REC_BOTTOM] = wall_pos[BOTTOM]
-        r[REC_TOP] = wall_pos[TOP]
-        r[REC_FBOTTOM] = wall_force[BOTTOM, 1]
-        r[REC_FTOP] = wall_force[TOP, 1]
-        r[REC_WIDTH] = middle_width(particles.pos, particles.radius, band[0], band[1])
-        r[REC_TENSILE] = broken[0]
-        r[REC_SHEAR] = broken[1]
-        n_records += 1
-    return n_records
+    wall_pos = walls.pos
+    wall_force = walls.force
+    broken = recorders.broken
+    band = recorders.band
+    r = recorders.rows[row]
+    r[REC_STEP] = step + 1
+    r[REC_TIME] = (step + 1) * dt
+    r[REC_BOTTOM] = wall_pos[BOTTOM]
+    r[REC_TOP] = wall_pos[TOP]
+    r[REC_FBOTTOM] = wall_force[BOTTOM, 1]
+    r[REC_FTOP] = wall_force[TOP, 1]
+    r[REC_WIDTH] = middle_width(particles.pos, particles.radius, band[0], band[1])
+    r[REC_TENSILE] = broken[0]
+    r[REC_SHEAR] = broken[1]
 
 
 # ---------------------------------------------------------------------- the step
@@ -738,22 +727,32 @@ def run_steps(stepping, particles, pairs, n_pairs, neighbours, walls, contact_la
         once with n_pairs = OVERFLOW.
     """
     dt = stepping.dt
+    alpha = contact_law.local_damping
+    every = recorders.every
+    max_records = recorders.rows.shape[0]
     n_records = 0
     rebuilds = 0
     for s in range(stepping.n_steps):
         step = stepping.first_step + s
-        n_pairs, rebuilt = update_neighbours(particles, pairs, n_pairs, neighbours,
-                                             stepping.rebuild_first and s == 0)
-        if n_pairs < 0:
-            return Progress(n_pairs, n_cracks, n_records, rebuilds)
-        if rebuilt:
+        # 1. neighbours
+        if (stepping.rebuild_first and s == 0) or moved_beyond_skin(particles, neighbours):
+            n_pairs = rebuild_neighbours(particles, pairs, n_pairs, neighbours)
+            if n_pairs < 0:
+                return Progress(n_pairs, n_cracks, n_records, rebuilds)
             rebuilds += 1
+        # 2. contact and bond laws
         n_cracks = contact_and_bond_laws(step, dt, particles, pairs, n_pairs, contact_law, bond_law, recorders,
                                          n_cracks)
+        # 3. walls and platens
         wall_forces(dt, particles, walls, contact_law)
-        integrate(dt, particles, contact_law.local_damping)
+        # 4. integration
+        integrate(dt, particles, alpha)
+        # 5. platen control
         move_walls(dt, walls)
-        n_records = record(step, dt, particles, walls, recorders, n_records)
+        # 6. recorders
+        if (step + 1) % every == 0 and n_records < max_records:
+            record(step, dt, particles, walls, recorders, n_records)
+            n_records += 1
     return Progress(n_pairs, n_cracks, n_records, rebuilds)
 
 

@@ -50,7 +50,7 @@ def pair_forces(spec) -> dict:
     fn = np.array(spec.normal[:m], dtype=float)
     fs = np.array(spec.shear[:m], dtype=float)
     bonded = spec.state[:m] == K.BONDED
-    if spec.config.bond_model == "parallel":  # the beam's shear is kept beside the contact's (kernels.pair_forces)
+    if spec.config.bond_model == "parallel":  # the beam's shear is kept beside the contact's (kernels.contact_and_bond_laws)
         fs = fs + np.where(bonded, spec.pb[:m, 1], 0.0)
     t = np.column_stack([-n[:, 1], n[:, 0]])
     force = fn[:, None] * n + fs[:, None] * t
