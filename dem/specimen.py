@@ -1,9 +1,9 @@
-"""The particle specimen: flat state arrays, the material constants, and stepping.
+"""The particle specimen: its state arrays, its critical time step, stepping, and its file.
 
-``Specimen`` owns every array the kernels read or write (allocated once) and
-advances them with :func:`dem.kernels.run_steps`. Its whole state saves to
-and loads from one ``.npz`` file, so genesis and loading can stop and resume
-with the same result.
+``Specimen`` holds every array of one run of the bonded-particle model
+(Cundall & Strack 1979; Potyondy & Cundall 2004), advances it with
+:func:`dem.kernels.run_steps`, and saves it to one ``.npz`` to resume from
+(``docs/dem.md``).
 """
 
 from __future__ import annotations
@@ -24,15 +24,22 @@ PAIRS_PER_PARTICLE = 8
 
 
 def critical_time_step(config: DemConfig, r_min: float) -> float:
-    """Critical step (s) of the damped explicit scheme for the lightest disk.
+    """Critical step of the damped explicit scheme for the lightest disk.
 
-    A mass m on a spring k is stable for dt < 2 sqrt(m / k); PFC local
-    damping scales the braking force by (1 + alpha), which lowers the limit
-    to 2 sqrt(m / ((1 + alpha) k)). A disk carries about six contacts. Per
-    contact, its translation sees kn (+ the parallel-bond beam kn_pb A) or a
-    wall's kn, and its rotation (I = m r^2 / 2) sees 2 ks (+ 2 ks_pb A) and
-    the beam's bending 2 kn_pb I / r^2. Stiffnesses per metre of thickness
-    are multiplied by the thickness t.
+    2 sqrt(m / ((1 + alpha) k)) with k six times the stiffest contact term
+    (the derivation is in ``docs/dem.md``, "The time step").
+
+    Parameters
+    ----------
+    config : DemConfig
+        Stiffnesses, density, thickness, bond model and local damping.
+    r_min : float
+        Radius of the smallest disk (m).
+
+    Returns
+    -------
+    float
+        The critical time step (s).
     """
     c = config
     t = c.thickness_m
@@ -48,7 +55,18 @@ def critical_time_step(config: DemConfig, r_min: float) -> float:
 
 
 def time_step_error(dt: float, critical: float) -> TimeStepError:
-    """The refusal of a step above critical, with both numbers."""
+    """The refusal of a step above critical, with both numbers.
+
+    Parameters
+    ----------
+    dt, critical : float
+        The step asked for and the critical step (s).
+
+    Returns
+    -------
+    TimeStepError
+        The error to raise; its message names the paper's step where that was the one asked for.
+    """
     paper = (" (the paper's 1e-5 s is above critical for its own stiffness and mm-size disks)"
              if dt == PAPER_TIME_STEP_S else "")
     return TimeStepError(f"dt_s = {dt:g} s is above the critical time step {critical:.4g} s{paper}; "
@@ -57,7 +75,7 @@ def time_step_error(dt: float, critical: float) -> TimeStepError:
 
 @dataclass
 class Specimen:
-    """All state of one DEM run (SI units)."""
+    """All state of one DEM run (SI units); the kernels' groups are built from these arrays."""
 
     pos: np.ndarray  # (n, 2) m
     radius: np.ndarray  # (n,) m
@@ -123,11 +141,12 @@ class Specimen:
         self.fixed = np.zeros(n, dtype=np.bool_)
         self.force = np.zeros((n, 2))
         self.moment = np.zeros(n)
-        self._buffers = {
+        self._scratch = {  # the neighbour search's working arrays (kernels.Neighbours)
             "cell_head": np.zeros(4 * n + 64, dtype=np.int64), "cell_next": np.zeros(n, dtype=np.int64),
-            "ci": np.zeros(cap, dtype=np.int64), "cj": np.zeros(cap, dtype=np.int64),
-            "ti": np.zeros(cap, dtype=np.int64), "tj": np.zeros(cap, dtype=np.int64),
-            "tstate": np.zeros(cap, dtype=np.int8), "tshear": np.zeros(cap), "tpb": np.zeros((cap, 3)),
+            "cand_i": np.zeros(cap, dtype=np.int64), "cand_j": np.zeros(cap, dtype=np.int64),
+            "merged": K.Pairs(i=np.zeros(cap, dtype=np.int64), j=np.zeros(cap, dtype=np.int64),
+                              state=np.zeros(cap, dtype=np.int8), shear=np.zeros(cap), normal=np.zeros(cap),
+                              pb=np.zeros((cap, 3))),
         }
         self.wall_force = np.zeros((4, 2))
 
@@ -140,6 +159,7 @@ class Specimen:
     # ------------------------------------------------------------------ geometry
     @property
     def n(self) -> int:
+        """Number of disks."""
         return len(self.radius)
 
     @property
@@ -149,10 +169,22 @@ class Specimen:
 
     @property
     def dt_critical(self) -> float:
+        """Critical time step (s) of the current disks (:func:`critical_time_step`)."""
         return critical_time_step(self.config, float(self.radius.min()))
 
     def set_time_step(self, dt: float | None) -> None:
-        """Use ``dt`` (s) or, if None, dt_safety x critical; a step above critical is refused."""
+        """Set the time step.
+
+        Parameters
+        ----------
+        dt : float or None
+            The step (s); None: ``dt_safety`` x the critical step.
+
+        Raises
+        ------
+        TimeStepError
+            If ``dt`` is above the critical step.
+        """
         critical = self.dt_critical
         if dt is None:
             dt = self.config.dt_safety * critical
@@ -163,51 +195,113 @@ class Specimen:
     # ------------------------------------------------------------------ stepping
     def run(self, nsteps: int, record_every: int, band: tuple[float, float] | None = None,
             rebuild_first: bool = True) -> np.ndarray:
-        """Advance ``nsteps`` steps; return the recorder rows (see ``kernels.REC_*``)."""
-        c = self.config
-        t = c.thickness_m  # stiffnesses and bond strengths are per metre of thickness
-        b = self._buffers
+        """Advance the specimen by explicit steps (:func:`dem.kernels.run_steps`).
+
+        Parameters
+        ----------
+        nsteps : int
+            Steps to take.
+        record_every : int
+            Steps between recorder rows.
+        band : (float, float), optional
+            y range (m) of the lateral-width measure; default: all particles.
+        rebuild_first : bool
+            Rebuild the neighbour list before the first step.
+
+        Returns
+        -------
+        ndarray, shape (k, kernels.N_REC)
+            The recorder rows (columns ``kernels.REC_*``: step, time s, platen positions m, platen
+            reactions N, width m, tensile and shear breaks).
+        """
         records = np.zeros((nsteps // record_every + 1, K.N_REC))
         band = np.array(band if band is not None else (-np.inf, np.inf), dtype=float)
-        bond_model = 1 if c.bond_model == "parallel" else 0
         out = K.run_steps(
-            nsteps, self.step, rebuild_first, self.dt, self.pos, self.vel, self.omega, self.radius, self.mass,
-            self.inertia, self.fixed, self.force, self.moment,
-            self.n_pairs, self.pi, self.pj, self.state, self.shear, self.normal, self.pb, self.ref_pos, self.skin,
-            b["cell_head"], b["cell_next"], b["ci"], b["cj"], b["ti"], b["tj"], b["tstate"], b["tshear"], b["tpb"],
-            self.wall_pos, self.wall_vel, self.wall_active, self.wall_shear, self.wall_bonded,
-            self.wall_normal_force, self.wall_force,
-            c.kn_N_m * t, c.ks_N_m * t, self.friction, c.local_damping, c.viscous_damping, c.wall_kn_N_m * t,
-            c.wall_ks_N_m * t, self.platen_friction, bond_model, c.bond_normal_N * t, c.bond_shear_N * t,
-            c.pb_radius_multiplier,
-            c.pb_kn_Pa_m, c.pb_ks_Pa_m, c.pb_tensile_Pa, c.pb_shear_Pa, c.thickness_m,
-            self.cracks, self.n_cracks, record_every, records, self.broken, band, self.strength,
+            stepping=K.Stepping(dt=float(self.dt), first_step=int(self.step), n_steps=int(nsteps),
+                                rebuild_first=bool(rebuild_first)),
+            particles=self._particles(), pairs=self._pairs(), n_pairs=int(self.n_pairs),
+            neighbours=self._neighbours(), walls=self._walls(), contact_law=self._contact_law(),
+            bond_law=self._bond_law(),
+            recorders=K.Recorders(every=int(record_every), band=band, rows=records, cracks=self.cracks,
+                                  broken=self.broken),
+            n_cracks=int(self.n_cracks),
         )
-        n_pairs, n_cracks, n_records, rebuilds = out
-        self.rebuilds += int(rebuilds)
-        if n_pairs < 0:
+        self.rebuilds += int(out.rebuilds)
+        if out.n_pairs < 0:
             raise RuntimeError(f"pair list overflow: more than {PAIRS_PER_PARTICLE} pairs per particle")
-        self.n_pairs, self.n_cracks = int(n_pairs), int(n_cracks)
+        self.n_pairs, self.n_cracks = int(out.n_pairs), int(out.n_cracks)
         self.step += nsteps
-        return records[:n_records]
+        return records[: out.n_records]
+
+    # the kernels' groups, built from the current arrays at every run (views, nothing copied), so that an
+    # array replaced on the specimen (update_mass, a test's edit) is the one the kernels see
+    def _particles(self) -> K.Particles:
+        return K.Particles(pos=self.pos, vel=self.vel, omega=self.omega, radius=self.radius, mass=self.mass,
+                           inertia=self.inertia, fixed=self.fixed, force=self.force, moment=self.moment,
+                           strength=self.strength)
+
+    def _pairs(self) -> K.Pairs:
+        return K.Pairs(i=self.pi, j=self.pj, state=self.state, shear=self.shear, normal=self.normal, pb=self.pb)
+
+    def _neighbours(self) -> K.Neighbours:
+        return K.Neighbours(skin=self.skin, ref_pos=self.ref_pos, **self._scratch)
+
+    def _walls(self) -> K.Walls:
+        return K.Walls(pos=self.wall_pos, vel=self.wall_vel, active=self.wall_active, shear=self.wall_shear,
+                       bonded=self.wall_bonded, normal_force=self.wall_normal_force, force=self.wall_force)
+
+    def _contact_law(self) -> K.ContactLaw:
+        c = self.config
+        t = c.thickness_m  # stiffnesses are per metre of thickness
+        return K.ContactLaw(kn=float(c.kn_N_m * t), ks=float(c.ks_N_m * t), friction=float(self.friction),
+                            local_damping=float(c.local_damping), viscous_damping=float(c.viscous_damping),
+                            wall_kn=float(c.wall_kn_N_m * t), wall_ks=float(c.wall_ks_N_m * t),
+                            platen_friction=float(self.platen_friction))
+
+    def _bond_law(self) -> K.BondLaw:
+        c = self.config
+        t = c.thickness_m  # contact-bond strengths are per metre of thickness
+        return K.BondLaw(model=1 if c.bond_model == "parallel" else 0, normal_strength=float(c.bond_normal_N * t),
+                         shear_strength=float(c.bond_shear_N * t),
+                         pb_radius_multiplier=float(c.pb_radius_multiplier), pb_kn=float(c.pb_kn_Pa_m),
+                         pb_ks=float(c.pb_ks_Pa_m), pb_tensile=float(c.pb_tensile_Pa),
+                         pb_shear=float(c.pb_shear_Pa), thickness=float(c.thickness_m))
 
     def unbalanced_ratio(self) -> float:
+        """Mean unbalanced force over mean contact force after the last step (1), PFC's equilibrium measure."""
         return float(K.unbalanced_ratio(self.force, self.n_pairs, self.normal[: self.n_pairs]))
 
     # ------------------------------------------------------------------ derived quantities
     @property
     def n_bonds(self) -> int:
+        """Number of intact bonds."""
         return int((self.state[: self.n_pairs] == K.BONDED).sum())
 
     def contacts(self) -> np.ndarray:
-        """Indices of the pairs that touch or are bonded."""
+        """Indices (into the pair list) of the pairs that touch or are bonded.
+
+        Returns
+        -------
+        ndarray of int
+        """
         i, j = self.pi[: self.n_pairs], self.pj[: self.n_pairs]
         d = np.linalg.norm(self.pos[j] - self.pos[i], axis=1)
         touching = d < self.radius[i] + self.radius[j]
         return np.flatnonzero(touching | (self.state[: self.n_pairs] == K.BONDED))
 
     def porosity(self, box: tuple[float, float, float, float]) -> float:
-        """1 - (disk area - contact lens overlaps) / box area, box = (x0, x1, y0, y1) in m."""
+        """Porosity 1 - (disk area - contact lens overlaps) / box area.
+
+        Parameters
+        ----------
+        box : (float, float, float, float)
+            x0, x1, y0, y1 (m).
+
+        Returns
+        -------
+        float
+            The porosity (1).
+        """
         x0, x1, y0, y1 = box
         area = math.pi * float((self.radius**2).sum())
         c = self.contacts()
@@ -218,7 +312,13 @@ class Specimen:
 
     # ------------------------------------------------------------------ files
     def save(self, path: Path) -> None:
-        """Write the whole state atomically to ``path`` (.npz)."""
+        """Write the whole state atomically, with the configuration and the model version.
+
+        Parameters
+        ----------
+        path : Path
+            The ``.npz`` file.
+        """
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(f".{path.stem}.partial.npz")
@@ -231,6 +331,17 @@ class Specimen:
 
     @classmethod
     def load(cls, path: Path) -> "Specimen":
+        """Read a state written by :meth:`save`.
+
+        Parameters
+        ----------
+        path : Path
+            The ``.npz`` file.
+
+        Returns
+        -------
+        Specimen
+        """
         with np.load(path) as data:
             config = DemConfig.model_validate_json(str(data["config_json"]))
             kwargs = {name: data[name].copy() for name in cls.SAVED if name in data}  # states without scatter
@@ -239,7 +350,20 @@ class Specimen:
 
 
 def lens_area(r1: np.ndarray, r2: np.ndarray, d: np.ndarray) -> np.ndarray:
-    """Area (m^2 per m of thickness) common to two overlapping disks at centre distance d."""
+    """Area common to two overlapping disks.
+
+    Parameters
+    ----------
+    r1, r2 : ndarray
+        Radii (m).
+    d : ndarray
+        Centre distances (m).
+
+    Returns
+    -------
+    ndarray
+        Lens areas (m^2 per m of thickness); 0 where the disks do not overlap.
+    """
     d = np.maximum(d, np.abs(r1 - r2) + 1e-300)
     a1 = r1**2 * np.arccos(np.clip((d**2 + r1**2 - r2**2) / (2 * d * r1), -1, 1))
     a2 = r2**2 * np.arccos(np.clip((d**2 + r2**2 - r1**2) / (2 * d * r2), -1, 1))
