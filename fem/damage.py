@@ -207,14 +207,6 @@ class DamageConfig(BaseModel):
         return out
 
 
-def effective_stress(strain: np.ndarray, E_Pa: float, nu: float) -> np.ndarray:
-    """(..., 3, 3) effective stress C : eps (Pa) of a (..., 3, 3) small-strain tensor (1)."""
-    lam = E_Pa * nu / ((1 + nu) * (1 - 2 * nu))
-    mu = E_Pa / (2 * (1 + nu))
-    trace = np.trace(strain, axis1=-2, axis2=-1)[..., None, None]
-    return 2 * mu * strain + lam * trace * np.eye(3)
-
-
 def principal_extremes(stress: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Largest and smallest principal values of symmetric (..., 3, 3) tensors, in closed form (Smith 1961)."""
     a = stress

@@ -72,7 +72,6 @@ import numpy as np
 import pyamg
 from scipy import sparse
 from scipy.sparse.linalg import LinearOperator, cg, splu
-from skfem import Basis
 
 from .damage import (
     SHEAR,
@@ -80,178 +79,16 @@ from .damage import (
     DamageConfig,
     DamageInputError,
     damage,
-    effective_stress,
     loading_index,
 )
-from .elasticity import ElasticSystem, _translates_of_first
+from .elasticity import ElasticSystem, elastic_stress
+from .gauss_points import ElementOrderError, GaussPointOperator
 from .linsolve import SolverError, resolve_method
-from .params import PLATEN_CONDITIONS
-from .platens import ContactFaces, normal_prescription, rigid_mode_support
+from .supports import supports
 
 
 class DamageNotConverged(RuntimeError):
     """A load step did not reach equilibrium after all cutbacks (``on_nonconverged = 'raise'``)."""
-
-
-@dataclass
-class GaussPointOperator:
-    """Strain and secant-stiffness operators of a hexahedral mesh at its Gauss points.
-
-    On a uniform tensor mesh (every element a translate of element 0) the operators of element 0 serve all
-    (``strain_of_dof`` (24, nq, 3, 3), ``point_stiffness`` (nq, 576), ``weights`` (nq,)); on any other mesh (the
-    O-grid cylinder of ``fem.specimens``) each element has its own, with a leading element axis.
-    """
-
-    system: ElasticSystem
-    strain_of_dof: np.ndarray  # ([nelems,] 24, nq, 3, 3): strain at each Gauss point of a unit value of each dof
-    point_stiffness: np.ndarray  # ([nelems,] nq, 24 * 24): elastic stiffness contribution of each Gauss point (N/m)
-    dofs: np.ndarray  # (24, nelems) global dofs of each element
-    slot: np.ndarray  # csr data slot of each (local entry, element) pair
-    K: sparse.csr_matrix  # the secant matrix, data overwritten by assemble
-    weights: np.ndarray  # ([nelems,] nq) Gauss weight x det J of each point (m^3)
-
-    @classmethod
-    def of(cls, system: ElasticSystem) -> GaussPointOperator:
-        basis = system.basis
-        if basis.Nbfun != 24:
-            raise DamageInputError(f"the damage solver needs trilinear hexahedra (order = 1, 24 dofs per element); "
-                             f"got {basis.Nbfun} dofs per element")
-        uniform = _translates(system)
-        elements = np.array([0]) if uniform else np.arange(system.cube.mesh.t.shape[1])
-        own = Basis(system.cube.mesh, basis.elem, quadrature=(basis.X, basis.W), elements=elements)
-        grads = np.stack([own.basis[a][0].grad for a in range(len(own.basis))])  # (24, 3, 3, nel, nq)
-        strain = 0.5 * (grads + grads.transpose(0, 2, 1, 3, 4))
-        strain = strain.transpose(3, 0, 4, 1, 2)  # (nel, 24, nq, 3, 3)
-        dx = np.asarray(own.dx, dtype=float)  # (nel, nq) weight x det J (m^3)
-        stress = effective_stress(strain, system.E_Pa, system.nu)
-        point_stiffness = np.einsum("eaqij,ebqij,eq->eqab", stress, strain, dx).reshape(*dx.shape, -1)
-        dofs = basis.element_dofs
-        n = dofs.shape[0]
-        N = basis.N
-        rows = np.repeat(dofs, n, axis=0).ravel()
-        cols = np.tile(dofs, (n, 1)).ravel()
-        keys, slot = np.unique(rows * N + cols, return_inverse=True)
-        indptr = np.concatenate([[0], np.cumsum(np.bincount(keys // N, minlength=N))])
-        K = sparse.csr_matrix((np.zeros(keys.size), (keys % N).astype(np.int32), indptr), shape=(N, N))
-        if uniform:
-            strain, point_stiffness, dx = strain[0], point_stiffness[0], dx[0]
-        return cls(system, strain, point_stiffness, dofs, slot.reshape(rows.size), K, dx)
-
-    @property
-    def uniform(self) -> bool:
-        return self.strain_of_dof.ndim == 4
-
-    @property
-    def element_size_m(self) -> float | np.ndarray:
-        """Crack-band element size (m): the cube root of the element volume; on a non-uniform mesh (nelems, 1)."""
-        volume = self.weights.sum(axis=-1)
-        return float(volume) ** (1 / 3) if self.uniform else (volume ** (1 / 3))[:, None]
-
-    @property
-    def nelems(self) -> int:
-        return self.dofs.shape[1]
-
-    @property
-    def npoints(self) -> int:
-        return self.point_stiffness.shape[-2]
-
-    def strain(self, u: np.ndarray) -> np.ndarray:
-        """(nelems, nq, 3, 3) small strain (1) at every Gauss point of displacement u (m)."""
-        return point_strains(self.strain_of_dof, self.dofs, u)
-
-    def assemble(self, integrity: np.ndarray) -> sparse.csr_matrix:
-        """Secant stiffness (N/m) for integrity 1 - d of shape (nelems, nq); overwrites and returns ``K``."""
-        if self.uniform:
-            values = self.point_stiffness.T @ integrity.T  # (24*24, nelems), the layout of ``slot``
-        else:
-            values = np.einsum("eqk,eq->ke", self.point_stiffness, integrity, optimize=True)
-        return self.scatter(values)
-
-    def scatter(self, values: np.ndarray) -> sparse.csr_matrix:
-        """Element matrix entries (576, nelems) (N/m, the layout of ``slot``) summed into ``K``; returns it."""
-        self.K.data[:] = np.bincount(self.slot, weights=values.ravel(), minlength=self.K.data.size)
-        return self.K
-
-
-def point_strains(strain_of_dof: np.ndarray, dofs: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """(nelems, nq, 3, 3) strain (1) at the Gauss points of displacement u (m), from the strain of each element dof
-    (``(24, nq, 3, 3)`` shared by every element of a uniform mesh, or ``(nelems, 24, nq, 3, 3)``) and the elements'
-    dofs ``(24, nelems)``."""
-    if strain_of_dof.ndim == 5:
-        return np.einsum("eaqij,ae->eqij", strain_of_dof, u[dofs], optimize=True)
-    n, nq = strain_of_dof.shape[:2]
-    eps = strain_of_dof.reshape(n, -1).T @ u[dofs]  # (nq*9, nelems)
-    return eps.T.reshape(-1, nq, 3, 3)
-
-
-def _translates(system: ElasticSystem) -> bool:
-    """Whether every element of the mesh is a translate of element 0 (a uniform tensor mesh)."""
-    return _translates_of_first(system.cube.mesh)
-
-
-@dataclass
-class Supports:
-    """Prescribed dofs of a platen condition, the free-dof part of K, and the Coulomb contact points."""
-
-    prescribed: np.ndarray
-    top_z: np.ndarray
-    bottom_z: np.ndarray
-    free: np.ndarray
-    Kff: sparse.csr_matrix
-    ff_slots: np.ndarray  # slots of K.data that make Kff.data
-    faces: ContactFaces
-    friction_dofs: np.ndarray | None = None  # (npts, 2) tangential dofs with a stick spring (coulomb)
-    friction_normal_dofs: np.ndarray | None = None  # (npts,) their z dofs
-    friction_diag: np.ndarray | None = None  # (npts, 2) position of the tangential dofs' diagonal in Kff.data
-    normal_sign: np.ndarray | None = None  # +1 bottom, -1 top: compressive normal force = sign * reaction_z
-
-    def values(self, delta_m: float) -> np.ndarray:
-        """Prescribed values (m) for a platen shortening ``delta_m`` (negative: extension)."""
-        _, vz = normal_prescription(self.faces, delta_m)
-        return np.concatenate([vz, np.zeros(self.prescribed.size - vz.size)])
-
-
-def supports(op: GaussPointOperator, bc: str) -> Supports:
-    """Dof sets of platen condition ``bc`` as in :func:`fem.platens.solve_condition`."""
-    system = op.system
-    faces = ContactFaces.of(system)
-    if bc == "fixed":
-        lateral = np.concatenate([faces.bottom[:, :2].ravel(), faces.top[:, :2].ravel()])
-    elif bc == "top-frictionless":
-        lateral = faces.bottom[:, :2].ravel()
-    elif bc in ("both-frictionless", "coulomb"):
-        lateral = rigid_mode_support(system)
-    else:
-        raise DamageInputError(f"bc = '{bc}' is not one of {', '.join(PLATEN_CONDITIONS)}")
-    nz, _ = normal_prescription(faces, 0.0)
-    prescribed = np.concatenate([nz, lateral])
-    N = op.K.shape[0]
-    is_free = np.ones(N, dtype=bool)
-    is_free[prescribed] = False
-    free = np.flatnonzero(is_free)
-    position = np.full(N, -1)
-    position[free] = np.arange(free.size)
-    rows = np.repeat(np.arange(N), np.diff(op.K.indptr))
-    cols = op.K.indices
-    ff = is_free[rows] & is_free[cols]
-    indptr = np.concatenate([[0], np.cumsum(np.bincount(position[rows[ff]], minlength=free.size))])
-    Kff = sparse.csr_matrix((np.zeros(ff.sum()), position[cols[ff]].astype(np.int32), indptr),
-                            shape=(free.size, free.size))
-    out = Supports(prescribed, faces.top[:, 2], faces.bottom[:, 2], free, Kff, np.flatnonzero(ff), faces)
-    if bc == "coulomb":
-        pts = faces.both
-        keep = np.all(is_free[pts[:, :2]], axis=1)  # the support's points are held anyway
-        out.friction_dofs = pts[keep][:, :2]
-        p = position[out.friction_dofs]
-        diag = np.empty(p.shape, dtype=np.int64)
-        for idx in np.ndindex(p.shape):
-            r = p[idx]
-            start, stop = Kff.indptr[r], Kff.indptr[r + 1]
-            diag[idx] = start + np.flatnonzero(Kff.indices[start:stop] == r)[0]
-        out.friction_diag = diag
-        out.normal_sign = np.where(np.arange(len(pts))[keep] < len(faces.bottom), 1.0, -1.0)
-        out.friction_normal_dofs = pts[keep][:, 2]
-    return out
 
 
 @dataclass
@@ -390,9 +227,15 @@ class DamageSolver:
         if bc == "coulomb" and mu <= 0:
             raise DamageInputError(f"mu = {mu} must be > 0 for bc = 'coulomb' in the damage solver (unit: "
                              "dimensionless); use bc = 'both-frictionless' for mu = 0")
-        self.op = GaussPointOperator.of(system)
+        try:
+            self.op = GaussPointOperator.of(system)
+        except ElementOrderError as e:
+            raise DamageInputError(f"the damage solver {e}") from e
         self.system, self.bc, self.material, self.mu = system, bc, material, mu
-        self.sup = supports(self.op, bc)
+        try:
+            self.sup = supports(self.op, bc)
+        except ValueError as e:  # an unknown platen condition
+            raise DamageInputError(str(e)) from e
         shape = (self.op.nelems, self.op.npoints)
         self.scale = np.broadcast_to(np.asarray(strength_scale, dtype=float).reshape(-1, 1)
                                      if np.ndim(strength_scale) == 1 else strength_scale, shape)
@@ -401,8 +244,7 @@ class DamageSolver:
         near_null = system.rigid_body_modes[self.sup.free] if method == "amg" else None
         self.solve_linear = _LinearSolver(method, self.sup.free.size, material.linear_rtol, near_null)
         if bc == "coulomb":
-            diag = system.K.diagonal()[self.sup.friction_dofs]
-            self.penalty = material.friction_penalty * float(diag.mean())
+            self.penalty = self.sup.stick_stiffness(system, material.friction_penalty)
 
     @property
     def height_m(self) -> float:
@@ -419,7 +261,7 @@ class DamageSolver:
     def trial(self, u: np.ndarray, conv: DamageState) -> DamageState:
         """History, mode and damage of displacement u, loading from the converged state ``conv``."""
         strain = self.op.strain(u)
-        stress = effective_stress(strain, self.system.E_Pa, self.system.nu)
+        stress = elastic_stress(strain, self.system.E_Pa, self.system.nu)
         F, mode = loading_index(stress, self.material, self.scale)
         grow = F > conv.kappa
         kappa = np.where(grow, F, conv.kappa)
@@ -431,7 +273,7 @@ class DamageSolver:
     def element_fields(self, state: DamageState) -> dict[str, np.ndarray]:
         """Per-element means over the Gauss points: strain (1), nominal stress (Pa), damage; and the largest damage."""
         strain = self.op.strain(state.u)
-        stress = (1.0 - state.d)[..., None, None] * effective_stress(strain, self.system.E_Pa, self.system.nu)
+        stress = (1.0 - state.d)[..., None, None] * elastic_stress(strain, self.system.E_Pa, self.system.nu)
         return {
             "damage": state.d.mean(axis=1),
             "damage_max": state.d.max(axis=1),
@@ -442,7 +284,7 @@ class DamageSolver:
 
     def loading_index_of(self, u: np.ndarray) -> np.ndarray:
         """(nelems, nq) loading index F of the undamaged material at displacement u."""
-        stress = effective_stress(self.op.strain(u), self.system.E_Pa, self.system.nu)
+        stress = elastic_stress(self.op.strain(u), self.system.E_Pa, self.system.nu)
         return loading_index(stress, self.material, self.scale)[0]
 
     def _forces(self, state: DamageState) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:

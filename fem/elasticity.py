@@ -1,13 +1,8 @@
-"""Isotropic linear elasticity on the cube (or any hexahedral specimen): stiffness assembly and nodal stresses.
+"""Isotropic linear elasticity: the moduli, the deviator, stiffness assembly and nodal stresses.
 
-Assembly is scikit-fem's (``linear_elasticity`` bilinear form on an
-``ElementVector`` of ``ElementHex1`` or ``ElementHex2``). Nodal stresses follow
-the convention of CalculiX/Abaqus nodal output: each element's stress is
-evaluated at its own corner vertices and the values of all elements sharing a
-vertex are averaged. For trilinear elements on this rectangular mesh that is
-exactly the extrapolation from the 2x2x2 Gauss points that those codes do.
-The functions take any :class:`~fem.mesh.SpecimenGeometry` (the field keeps
-its historical name ``cube``).
+The one place for the elastic constants of E and nu (Lame, shear and bulk moduli, C : eps) and the deviator,
+which the damage and plasticity laws build on; stiffness assembly by scikit-fem on any
+:class:`~fem.mesh.SpecimenGeometry`; nodal stresses as CalculiX/Abaqus average them (docs/fem.md).
 """
 
 from __future__ import annotations
@@ -67,6 +62,80 @@ class ElasticSystem:
         return u[self.basis.nodal_dofs]
 
 
+def lame_constants(E_Pa: float, nu: float) -> tuple[float, float]:
+    """Lame constants of an isotropic material (scikit-fem's ``lame_parameters``).
+
+    Parameters
+    ----------
+    E_Pa : float
+        Young's modulus (Pa).
+    nu : float
+        Poisson's ratio (1).
+
+    Returns
+    -------
+    lam, mu : float
+        lambda = E nu / ((1 + nu)(1 - 2 nu)) and the shear modulus mu = E / (2 (1 + nu)) (Pa).
+    """
+    return lame_parameters(E_Pa, nu)
+
+
+def elastic_moduli(E_Pa: float, nu: float) -> tuple[float, float]:
+    """Shear and bulk modulus of an isotropic material.
+
+    Parameters
+    ----------
+    E_Pa : float
+        Young's modulus (Pa).
+    nu : float
+        Poisson's ratio (1).
+
+    Returns
+    -------
+    G, K : float
+        G = E / (2 (1 + nu)) and K = E / (3 (1 - 2 nu)) (Pa).
+    """
+    return E_Pa / (2.0 * (1.0 + nu)), E_Pa / (3.0 * (1.0 - 2.0 * nu))
+
+
+def deviator(t: np.ndarray) -> np.ndarray:
+    """Deviatoric part t - tr(t) I / 3 of tensors.
+
+    Parameters
+    ----------
+    t : ndarray (..., 3, 3)
+        Tensors, in any unit.
+
+    Returns
+    -------
+    ndarray (..., 3, 3)
+        Their deviators, in the unit of ``t``.
+    """
+    return t - (np.trace(t, axis1=-2, axis2=-1) / 3.0)[..., None, None] * np.eye(3)
+
+
+def elastic_stress(strain: np.ndarray, E_Pa: float, nu: float) -> np.ndarray:
+    """Stress C : eps of the isotropic elasticity C of E and nu.
+
+    Parameters
+    ----------
+    strain : ndarray (..., 3, 3)
+        Small-strain tensors (1).
+    E_Pa : float
+        Young's modulus (Pa).
+    nu : float
+        Poisson's ratio (1).
+
+    Returns
+    -------
+    ndarray (..., 3, 3)
+        2 mu eps + lambda tr(eps) I (Pa).
+    """
+    lam, mu = lame_constants(E_Pa, nu)
+    trace = np.trace(strain, axis1=-2, axis2=-1)[..., None, None]
+    return 2 * mu * strain + lam * trace * np.eye(3)
+
+
 def assemble(cube: SpecimenGeometry, E_Pa: float, nu: float, order: int = 1) -> ElasticSystem:
     """Assemble the stiffness matrix of the specimen (N/m) for Young's modulus E (Pa) and nu.
 
@@ -77,9 +146,9 @@ def assemble(cube: SpecimenGeometry, E_Pa: float, nu: float, order: int = 1) -> 
     cylinder) get the full ``asm``.
     """
     basis = _basis(cube, order)
-    lam, mu = lame_parameters(E_Pa, nu)
+    lam, mu = lame_constants(E_Pa, nu)
     form = linear_elasticity(lam, mu)
-    if not _translates_of_first(cube.mesh):
+    if not translates_of_first(cube.mesh):
         return ElasticSystem(cube, basis, asm(form, basis).tocsr(), E_Pa, nu)
     dofs = basis.element_dofs  # (ndofs per element, nelems)
     Ke = asm(form, Basis(cube.mesh, basis.elem, intorder=2 * order, elements=np.array([0])))
@@ -91,8 +160,19 @@ def assemble(cube: SpecimenGeometry, E_Pa: float, nu: float, order: int = 1) -> 
     return ElasticSystem(cube, basis, K, E_Pa, nu)
 
 
-def _translates_of_first(mesh) -> bool:
-    """Whether every element's vertices are those of element 0 shifted by one vector."""
+def translates_of_first(mesh) -> bool:
+    """Whether every element of ``mesh`` is element 0 shifted by one vector (a uniform tensor mesh).
+
+    Parameters
+    ----------
+    mesh : skfem.MeshHex
+        The hexahedral mesh (vertex coordinates in m).
+
+    Returns
+    -------
+    bool
+        True where each element's vertices are those of element 0 plus one offset (to 1e-9 of the mesh size).
+    """
     corners = mesh.p[:, mesh.t]  # (3, 8, nelems)
     offsets = corners - corners[:, :1]
     return bool(np.allclose(offsets, offsets[:, :, :1], rtol=0.0, atol=1e-9 * float(np.ptp(mesh.p))))
@@ -100,7 +180,7 @@ def _translates_of_first(mesh) -> bool:
 
 def assemble_reference(cube: SpecimenGeometry, E_Pa: float, nu: float, order: int = 1) -> sparse.csr_matrix:
     """Plain scikit-fem assembly over all elements (N/m): the check on :func:`assemble`."""
-    lam, mu = lame_parameters(E_Pa, nu)
+    lam, mu = lame_constants(E_Pa, nu)
     return asm(linear_elasticity(lam, mu), _basis(cube, order)).tocsr()
 
 
@@ -116,7 +196,7 @@ def nodal_stress(system: ElasticSystem, u: np.ndarray) -> np.ndarray:
     corner_basis = Basis(mesh, system.basis.elem, quadrature=(corners, np.ones(corners.shape[1])))
     grad = corner_basis.interpolate(u).grad  # (3, 3, nelems, 8): du_i/dx_j at each element corner
     strain = 0.5 * (grad + grad.transpose(1, 0, 2, 3))
-    lam, mu = lame_parameters(system.E_Pa, system.nu)
+    lam, mu = lame_constants(system.E_Pa, system.nu)
     trace = np.einsum("ii...->...", strain)
     stress = 2 * mu * strain + lam * trace * np.eye(3)[:, :, None, None]
     vertex = mesh.t.T  # (nelems, 8) vertex of each corner, same order as the quadrature points

@@ -37,9 +37,10 @@ import numpy as np
 from scipy import sparse
 from scipy.sparse.linalg import splu
 
-from .damage_solve import GaussPointOperator, point_strains, supports
-from .elasticity import ElasticSystem
-from .plasticity import DruckerPrager, PlasticityInputError, deviator, return_map, tangent_coefficients
+from .elasticity import ElasticSystem, deviator
+from .gauss_points import ElementOrderError, GaussPointOperator, point_strains
+from .plasticity import DruckerPrager, PlasticityInputError, return_map, tangent_coefficients
+from .supports import STICK_PENALTY_PLASTIC, supports
 from .tension_cutoff import VOIGT, NoReturn, cutoff_return_map, first_yield_scale
 
 
@@ -133,20 +134,50 @@ class PlasticSolver:
 
     def __init__(self, system: ElasticSystem, bc: str, material: DruckerPrager, *, mu: float = 0.0,
                  bbar: bool = True, tol: float = 1e-6, max_iter: int = 30, max_cutbacks: int = 6,
-                 friction_penalty: float = 10.0):
-        """``mu`` (1): Coulomb coefficient of ``bc = 'coulomb'``; ``tol`` (1): out-of-balance norm over the
-        reactions' norm; ``friction_penalty`` (1): the stick spring's stiffness over the mean diagonal of K at the
-        contact dofs."""
+                 friction_penalty: float = STICK_PENALTY_PLASTIC):
+        """Set up the operators and dof sets.
+
+        Parameters
+        ----------
+        system : ElasticSystem
+            The assembled specimen (trilinear hexahedra).
+        bc : str
+            Platen condition, one of ``fem.params.PLATEN_CONDITIONS``.
+        material : DruckerPrager
+            The material.
+        mu : float
+            Coulomb coefficient of ``bc = 'coulomb'`` (1), > 0 there.
+        bbar : bool
+            B-bar strains (True) or plain ones.
+        tol : float
+            Newton's out-of-balance norm over the reactions' norm (1).
+        max_iter, max_cutbacks : int
+            Newton iterations per attempt; halvings of a step.
+        friction_penalty : float
+            The stick spring's stiffness over the mean diagonal of K at the contact dofs (1;
+            ``fem.supports.STICK_PENALTY_PLASTIC``).
+
+        Raises
+        ------
+        PlasticityInputError
+            For mu <= 0 with Coulomb platens, elements that are not trilinear or an unknown ``bc``.
+        """
         if bc == "coulomb" and not mu > 0:
             raise PlasticityInputError(f"mu = {mu} must be > 0 for bc = 'coulomb' (unit: dimensionless); use "
                                        "bc = 'both-frictionless' for mu = 0")
-        self.op = GaussPointOperator.of(system)
+        try:
+            self.op = GaussPointOperator.of(system)
+        except ElementOrderError as e:
+            raise PlasticityInputError(f"the plastic solver {e}") from e
         self.system, self.bc, self.material, self.mu = system, bc, material, mu
         self.bar = BarStrain(self.op, bbar)
-        self.sup = supports(self.op, bc)
+        try:
+            self.sup = supports(self.op, bc)
+        except ValueError as e:  # an unknown platen condition
+            raise PlasticityInputError(str(e)) from e
         self.tol, self.max_iter, self.max_cutbacks = tol, max_iter, max_cutbacks
         if bc == "coulomb":
-            self.penalty = friction_penalty * float(system.K.diagonal()[self.sup.friction_dofs].mean())
+            self.penalty = self.sup.stick_stiffness(system, friction_penalty)
             self._free_position = np.full(system.K.shape[0], -1)
             self._free_position[self.sup.free] = np.arange(self.sup.free.size)
 

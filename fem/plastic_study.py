@@ -36,12 +36,12 @@ from atomicfiles import atomic_path, write_csv, write_json, write_toml
 from plotting.offscreen import rendering_record
 
 from .damage_study import nodal_average
-from .elasticity import assemble
+from .elasticity import assemble, deviator
 from .failure import von_mises
 from .mesh import cube_mesh
 from .params import FemConfig
 from .plastic_solve import PlasticRun, PlasticSolver
-from .plasticity import PlasticConfig, deviator
+from .plasticity import PlasticConfig
 from .tension_cutoff import APEX, CONE, CONE_TENSION, TENSION
 
 CURVE_COLUMNS = ["step", "displacement_m", "force_N", "strain", "stress_Pa", "stress_over_f_c", "iterations",

@@ -39,6 +39,7 @@ import math
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from .elasticity import deviator, elastic_moduli
 from .params import _param
 
 SQRT2 = math.sqrt(2.0)
@@ -117,7 +118,7 @@ class DruckerPrager(BaseModel):
     def yield_function(self, stress: np.ndarray) -> np.ndarray:
         """Phi (Pa) of stresses (..., 3, 3) (Pa): negative inside the elastic domain."""
         p = np.trace(stress, axis1=-2, axis2=-1) / 3.0
-        s = stress - p[..., None, None] * np.eye(3)
+        s = deviator(stress)
         return np.sqrt(0.5 * np.einsum("...ij,...ij->...", s, s)) + self.eta * p - self.xi_c
 
 
@@ -165,16 +166,6 @@ class PlasticConfig(BaseModel):
         return DruckerPrager(compressive_strength_Pa=self.compressive_strength_Pa,
                              friction_angle_deg=self.friction_angle_deg, dilation_angle_deg=self.dilation_angle_deg,
                              tensile_strength_Pa=self.tensile_strength_Pa)
-
-
-def elastic_moduli(E_Pa: float, nu: float) -> tuple[float, float]:
-    """Shear and bulk modulus G, K (Pa)."""
-    return E_Pa / (2.0 * (1.0 + nu)), E_Pa / (3.0 * (1.0 - 2.0 * nu))
-
-
-def deviator(t: np.ndarray) -> np.ndarray:
-    """Deviatoric part of tensors (..., 3, 3), in their own unit."""
-    return t - (np.trace(t, axis1=-2, axis2=-1) / 3.0)[..., None, None] * np.eye(3)
 
 
 def return_map(strain: np.ndarray, plastic_strain: np.ndarray, material: DruckerPrager, E_Pa: float,

@@ -25,7 +25,7 @@ from scipy import sparse
 
 from .elasticity import ElasticSystem
 from .linsolve import SolveInfo, make_solver, relative_residual, solve_with_prescribed
-from .params import PLATEN_CONDITIONS
+from .supports import ContactFaces, HeldDofs, held_dofs
 
 
 class ContactNotConverged(RuntimeError):
@@ -42,45 +42,6 @@ class PlatenSolution:
     contact: dict = field(default_factory=dict)
 
 
-@dataclass(frozen=True)
-class ContactFaces:
-    """Displacement points on the two contact faces and their dofs (columns x, y, z)."""
-
-    bottom: np.ndarray  # (npts, 3) dofs
-    top: np.ndarray
-
-    @classmethod
-    def of(cls, system: ElasticSystem) -> ContactFaces:
-        return cls(system.dofs_on_plane(2, 0.0).T, system.dofs_on_plane(2, system.cube.height_m).T)
-
-    @property
-    def both(self) -> np.ndarray:
-        return np.vstack([self.bottom, self.top])
-
-
-def normal_prescription(faces: ContactFaces, delta_m: float) -> tuple[np.ndarray, np.ndarray]:
-    """z-dofs of both faces and their values: 0 at the bottom, -delta at the top (m)."""
-    dofs = np.concatenate([faces.bottom[:, 2], faces.top[:, 2]])
-    values = np.concatenate([np.zeros(len(faces.bottom)), np.full(len(faces.top), -delta_m)])
-    return dofs, values
-
-
-def rigid_mode_support(system: ElasticSystem) -> np.ndarray:
-    """Three dofs that remove the in-plane rigid modes: x, y at the bottom point nearest the loading axis, y at
-    its nearest +x neighbour on the same line y = const. The support is statically determinate, so it carries no
-    load on any mesh."""
-    L = system.cube.height_m
-    pts = system.locations
-    on_bottom = np.flatnonzero(np.isclose(pts[2], 0.0, atol=1e-9 * L))
-    centre = np.array([*system.cube.axis_m, 0.0])
-    d = np.linalg.norm(pts[:, on_bottom] - centre[:, None], axis=0)
-    a = on_bottom[np.argmin(d)]
-    along_x = on_bottom[(np.abs(pts[1, on_bottom] - pts[1, a]) < 1e-9 * L) & (pts[0, on_bottom] > pts[0, a] + 1e-9 * L)]
-    b = along_x[np.argmin(pts[0, along_x])]
-    dofs = system.component_dofs
-    return np.array([dofs[0, a], dofs[1, a], dofs[1, b]])
-
-
 def solve_condition(
     system: ElasticSystem,
     bc: str,
@@ -94,29 +55,18 @@ def solve_condition(
     load_steps: int = 1,
 ) -> PlatenSolution:
     """Displacement of the cube under platen condition ``bc`` for a platen travel of ``delta_m`` (m)."""
-    faces = ContactFaces.of(system)
+    held = held_dofs(system, bc)
     if bc == "coulomb":
-        return solve_coulomb(system, faces, delta_m, mu, method, tol, contact_tol, contact_max_iter, load_steps)
-    if bc == "fixed":
-        lateral = np.concatenate([faces.bottom[:, :2].ravel(), faces.top[:, :2].ravel()])
-    elif bc == "top-frictionless":
-        lateral = faces.bottom[:, :2].ravel()
-    elif bc == "both-frictionless":
-        lateral = rigid_mode_support(system)
-    else:
-        raise ValueError(f"bc = '{bc}' is not one of {', '.join(PLATEN_CONDITIONS)}")
-    nz, vz = normal_prescription(faces, delta_m)
-    prescribed = np.concatenate([nz, lateral])
-    values = np.concatenate([vz, np.zeros(lateral.size)])
+        return solve_coulomb(system, held, delta_m, mu, method, tol, contact_tol, contact_max_iter, load_steps)
     f = np.zeros(system.K.shape[0])
     near_null = system.rigid_body_modes if method == "amg" else None
-    u, info = solve_with_prescribed(system.K, f, prescribed, values, method, tol, near_null=near_null)
+    u, info = solve_with_prescribed(system.K, f, held.dofs, held.values(delta_m), method, tol, near_null=near_null)
     return PlatenSolution(bc, u, [info])
 
 
 def solve_coulomb(
     system: ElasticSystem,
-    faces: ContactFaces,
+    held: HeldDofs,
     delta_m: float,
     mu: float,
     method: str,
@@ -148,12 +98,13 @@ def solve_coulomb(
     mu N_p change by less than ``contact_tol`` x max N_p. The inner linear
     solves are kept 100 times tighter than that.
     """
+    faces = held.faces
     pts = faces.both
     nb = len(faces.bottom)
     tdofs = pts[:, :2]
     K = system.K
     n = K.shape[0]
-    nz, _ = normal_prescription(faces, delta_m)
+    nz = held.normal  # the tangential dofs are the ADMM's: ``held.lateral`` is not used
     free = np.setdiff1d(np.arange(n), nz)
     position = np.full(n, -1)
     position[free] = np.arange(free.size)
@@ -173,7 +124,7 @@ def solve_coulomb(
     x = None
     iterations, cg_iterations, history = [], 0, []
     for load_step in range(1, load_steps + 1):
-        _, vz = normal_prescription(faces, delta_m * load_step / load_steps)
+        vz = held.normal_values(delta_m * load_step / load_steps)
         u[nz] = vz
         rhs_dirichlet = -(Kf[:, nz] @ vz)
         start = u[tdofs].copy()  # tangential displacement at the end of the previous step

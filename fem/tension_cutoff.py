@@ -38,6 +38,8 @@ import math
 import numpy as np
 from numba import njit
 
+from .elasticity import deviator, elastic_moduli
+
 ELASTIC, CONE, APEX, TENSION, CONE_TENSION, NO_RETURN = 0, 1, 2, 3, 4, -1
 """Modes of a point: elastic, on the cone, at its apex (never with a cut-off), on the Rankine planes only, on
 the cone and a Rankine plane; ``NO_RETURN``: no active set was consistent (an error)."""
@@ -248,8 +250,6 @@ def cutoff_return_map(strain: np.ndarray, plastic_strain: np.ndarray, material, 
     """:func:`fem.plasticity.return_map` with the material's tension cut-off: ``stress`` (Pa), ``plastic_strain``
     (1), ``mode`` and, with ``tangent``, the consistent tangent ``tangent`` (..., 6, 6) (Pa, Voigt); raises
     ``NoReturn`` where a point has none."""
-    from .plasticity import elastic_moduli
-
     G, K = elastic_moduli(E_Pa, nu)
     shape = strain.shape[:-2]
     elastic = np.ascontiguousarray((strain - plastic_strain).reshape(-1, 3, 3), dtype=float)
@@ -265,7 +265,7 @@ def cutoff_return_map(strain: np.ndarray, plastic_strain: np.ndarray, material, 
         raise NoReturn(f"the tension cut-off return found no consistent active set at point {k} "
                        f"(elastic trial strain {elastic[k].tolist()})")
     p = np.trace(stress, axis1=-2, axis2=-1) / 3.0
-    new_elastic = (stress - p[:, None, None] * np.eye(3)) / (2.0 * G) + (p / (3.0 * K))[:, None, None] * np.eye(3)
+    new_elastic = deviator(stress) / (2.0 * G) + (p / (3.0 * K))[:, None, None] * np.eye(3)
     out = {"stress": stress.reshape(*shape, 3, 3),
            "plastic_strain": strain - new_elastic.reshape(*shape, 3, 3),
            "mode": mode.reshape(shape)}
@@ -278,7 +278,7 @@ def first_yield_scale(stress: np.ndarray, material) -> np.ndarray:
     """Factor (1) by which each stress (..., 3, 3) (Pa) of a proportional load must be scaled to reach the cone or
     the cut-off (inf where it reaches neither)."""
     p = np.trace(stress, axis1=-2, axis2=-1) / 3.0
-    s = stress - p[..., None, None] * np.eye(3)
+    s = deviator(stress)
     cone = np.sqrt(0.5 * np.einsum("...ij,...ij->...", s, s)) + material.eta * p
     scale = np.where(cone > 0.0, material.xi_c / np.where(cone > 0.0, cone, 1.0), np.inf)
     if material.tensile_strength_Pa is not None:

@@ -4,7 +4,7 @@ per-element operators equal the shared ones on a uniform mesh, and uniform stres
 import numpy as np
 import pytest
 
-from fem import damage_solve
+from fem import damage_solve, gauss_points
 from fem.damage import DamageConfig
 from fem.elasticity import assemble
 from fem.specimens import SpecimenShape, specimen_mesh
@@ -17,7 +17,7 @@ def test_per_element_operators_equal_the_shared_ones_on_a_uniform_mesh(monkeypat
     config = DamageConfig(stop_fraction=0.8)
     shared = damage_solve.DamageSolver(system, "fixed", config)
     assert shared.op.uniform
-    monkeypatch.setattr(damage_solve, "_translates", lambda _: False)
+    monkeypatch.setattr(gauss_points, "translates_of_first", lambda _: False)
     own = damage_solve.DamageSolver(system, "fixed", config)
     assert not own.op.uniform
     u = np.random.default_rng(0).normal(size=system.K.shape[0]) * 1e-5

@@ -7,9 +7,9 @@ import pytest
 from scipy.optimize import minimize
 
 from fem import tension_cutoff as tc
-from fem.elasticity import assemble
+from fem.elasticity import assemble, elastic_moduli
 from fem.plastic_solve import PlasticSolver
-from fem.plasticity import DruckerPrager, elastic_moduli, return_map, tangent_apply, tangent_coefficients
+from fem.plasticity import DruckerPrager, return_map, tangent_apply, tangent_coefficients
 from fem.specimens import SpecimenShape, specimen_mesh
 
 E, NU, FC, FT = 30e9, 0.2, 50e6, 4e6
