@@ -63,15 +63,13 @@ points whose return mapping is active (k_eff < penalty) in the last step.
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-import pyamg
-from scipy import sparse
-from scipy.sparse.linalg import LinearOperator, cg, splu
 
 from .damage import (
     SHEAR,
@@ -83,8 +81,14 @@ from .damage import (
 )
 from .elasticity import ElasticSystem, elastic_stress
 from .gauss_points import ElementOrderError, GaussPointOperator
-from .linsolve import SolverError, resolve_method
+from .linsolve import SolverError, resolve_method, solve_once
 from .supports import supports
+
+
+def cg_max_iterations(n: int) -> int:
+    """CG iteration limit of one secant correction with ``n`` free dofs: 50 sqrt(n) + 500 (the damage solver's
+    own; ``fem.linsolve.default_max_iterations``, 20 n^(1/3) + 200, serves the elastic solves)."""
+    return 50 * int(math.sqrt(n)) + 500
 
 
 class DamageNotConverged(RuntimeError):
@@ -190,35 +194,6 @@ class DamageRun:
         return self.records[-1].balance_residual_J
 
 
-class _LinearSolver:
-    """Solves with the current K_ff: SuperLU, Jacobi-CG or pyamg-CG (by :func:`fem.linsolve.resolve_method`)."""
-
-    def __init__(self, method: str, n: int, rtol: float, near_null: np.ndarray | None):
-        self.method = resolve_method(method, n)
-        self.rtol = rtol
-        self.near_null = near_null
-
-    def __call__(self, A: sparse.csr_matrix, b: np.ndarray) -> tuple[np.ndarray, int]:
-        if self.method == "direct":
-            return splu(A.tocsc()).solve(b), 1
-        if self.method == "cg":
-            inv_diag = 1.0 / A.diagonal()
-            M = LinearOperator(A.shape, matvec=lambda r: inv_diag * r, dtype=float)
-        else:
-            M = pyamg.smoothed_aggregation_solver(A, B=self.near_null, symmetry="symmetric", max_coarse=500,
-                                                  coarse_solver="splu").aspreconditioner()
-        count = [0]
-
-        def tick(_):
-            count[0] += 1
-
-        maxiter = 50 * int(math.sqrt(A.shape[0])) + 500
-        x, status = cg(A, b, rtol=self.rtol, atol=0.0, M=M, maxiter=maxiter, callback=tick)
-        if status != 0:
-            raise SolverError(f"{self.method} did not reach relative residual {self.rtol:g} in {count[0]} iterations")
-        return x, count[0]
-
-
 class DamageSolver:
     """Incremental secant solution of one specimen, platen condition and damage law."""
 
@@ -242,7 +217,11 @@ class DamageSolver:
         self.band_m = material.band_width_m(self.op.element_size_m)
         self.kappa_f = material.softening_length(system.E_Pa, self.band_m, self.scale)
         near_null = system.rigid_body_modes[self.sup.free] if method == "amg" else None
-        self.solve_linear = _LinearSolver(method, self.sup.free.size, material.linear_rtol, near_null)
+        self.linear_method = resolve_method(method, self.sup.free.size)
+        # solve_linear(K_ff, b) -> (x, iterations): one solve with the current secant matrix
+        self.solve_linear = functools.partial(solve_once, method=self.linear_method, tol=material.linear_rtol,
+                                              near_null=near_null,
+                                              max_iterations=cg_max_iterations(self.sup.free.size))
         if bc == "coulomb":
             self.penalty = self.sup.stick_stiffness(system, material.friction_penalty)
 

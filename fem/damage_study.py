@@ -321,7 +321,7 @@ def summary(run: DamageRun, solver: DamageSolver, config: FemConfig, damage: Dam
                           "curve.csv",
         "tolerance": {"tol": damage.tol, "criterion": "|out-of-balance force on free dofs| <= tol |reactions|"},
         "solver_wall_s": end.wall_s,
-        "linear_solver": solver.solve_linear.method,
+        "linear_solver": solver.linear_method,
     }
     if first is not None:
         data["first_damage"]["elements_by_class"] = _class_counts(classes, run.first_damage_state.d.max(axis=1) > 0)

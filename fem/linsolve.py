@@ -70,9 +70,38 @@ def resolve_method(method: str, n: int) -> str:
     return method
 
 
-def make_solver(A: sparse.csr_matrix, method: str, tol: float, near_null: np.ndarray | None = None) -> tuple[Solve, str]:
-    """Prepare repeated solves with the SPD matrix A; returns ``solve(b, x0) -> (x, iterations)``."""
+def default_max_iterations(n: int) -> int:
+    """CG iteration limit of :func:`make_solver` for ``n`` unknowns: 20 n^(1/3) + 200."""
+    return int(20 * n ** (1 / 3)) + 200
+
+
+def make_solver(A: sparse.csr_matrix, method: str, tol: float, near_null: np.ndarray | None = None,
+                max_iterations: int | None = None) -> tuple[Solve, str]:
+    """Prepare repeated solves with the SPD matrix A.
+
+    Parameters
+    ----------
+    A : scipy.sparse.csr_matrix (n, n)
+        The matrix (N/m).
+    method : str
+        One of ``METHODS`` (``auto`` picks by size, :func:`resolve_method`).
+    tol : float
+        Relative residual of the iterative methods (1).
+    near_null : ndarray (n, 6), optional
+        Rigid-body modes for ``amg``.
+    max_iterations : int, optional
+        CG iteration limit; default :func:`default_max_iterations`.
+
+    Returns
+    -------
+    solve : callable
+        ``solve(b, x0) -> (x, iterations)`` (x in m for b in N; 1 iteration per direct solve); raises
+        :class:`SolverError` where CG does not reach ``tol``.
+    method : str
+        The method used.
+    """
     method = resolve_method(method, A.shape[0])
+    maxiter = default_max_iterations(A.shape[0]) if max_iterations is None else max_iterations
     if method == "direct":
         lu = splu(A.tocsc())
         return (lambda b, x0=None: (lu.solve(b), 1)), method
@@ -89,12 +118,34 @@ def make_solver(A: sparse.csr_matrix, method: str, tol: float, near_null: np.nda
         def tick(_):
             count[0] += 1
 
-        x, status = cg(A, b, x0=x0, rtol=tol, atol=0.0, M=M, maxiter=int(20 * A.shape[0] ** (1 / 3)) + 200, callback=tick)
+        x, status = cg(A, b, x0=x0, rtol=tol, atol=0.0, M=M, maxiter=maxiter, callback=tick)
         if status != 0:
             raise SolverError(f"{method} did not reach relative residual {tol:g} in {count[0]} iterations")
         return x, count[0]
 
     return solve, method
+
+
+def solve_once(A: sparse.csr_matrix, b: np.ndarray, method: str, tol: float, near_null: np.ndarray | None = None,
+               max_iterations: int | None = None) -> tuple[np.ndarray, int]:
+    """One solve A x = b with a fresh :func:`make_solver` (for a matrix that changes between solves).
+
+    Parameters
+    ----------
+    A, method, tol, near_null, max_iterations
+        As for :func:`make_solver`.
+    b : ndarray (n,)
+        Right-hand side (N).
+
+    Returns
+    -------
+    x : ndarray (n,)
+        The solution (m).
+    iterations : int
+        CG iterations (1 for a direct solve).
+    """
+    solve, _ = make_solver(A, method, tol, near_null, max_iterations)
+    return solve(b, None)
 
 
 def solve_with_prescribed(
