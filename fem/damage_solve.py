@@ -82,6 +82,7 @@ from .damage import (
 from .elasticity import ElasticSystem, elastic_stress
 from .gauss_points import ElementOrderError, GaussPointOperator
 from .linsolve import SolverError, resolve_method, solve_once
+from .load_steps import LoadSteps, onset_step
 from .supports import supports
 
 
@@ -399,37 +400,34 @@ class DamageSolver:
         progress(f"step 1: elastic to {first * 1e3:.4g} mm (onset of damage at {onset * 1e3:.4g} mm), "
                  f"force {records[0].force_N / 1e3:.4g} kN")
         prev_u, prev_delta, delta = np.zeros_like(conv.u), 0.0, first
-        step = cfg.step_strain * H
-        min_step = step / 2**cfg.max_cutbacks
+        first_step = cfg.step_strain * H
+        steps = LoadSteps(first_step, cfg.max_cutbacks, growth=1.5, fast_iterations=cfg.max_iter // 6,
+                          max_size=cfg.max_step_strain * H, min_size=first_step / 2**cfg.max_cutbacks,
+                          slow_iterations=cfg.max_iter // 2, shrink=0.7, sliver=1.25)
         failed = None
         if not stop_reason and abs(first) >= abs(target) * (1 - 1e-12):
             stop_reason = "max_strain"
         while not stop_reason:
-            remaining = abs(target - delta)
-            size = remaining if remaining < 1.25 * step else step  # no sliver of a last step
-            cutbacks, spent, spent_linear, jump_cut = 0, 0, 0, False
             peak_force = (peak or records[0]).force_N
-            jumped = None  # the smallest converged attempt that jumped
-            while True:
+
+            def solve(size: float, cutbacks: int):
                 new = delta + sign * size
                 guess = conv.u + (new - delta) / (delta - prev_delta) * (conv.u - prev_u)
                 state, info = self.equilibrate(conv, guess, new)
-                spent += info["iterations"]
-                spent_linear += info["linear_iterations"]
                 energy = self._step_energy(conv, state, info, records[-1], new - delta, peak_force)
-                if info["converged"] and not energy["jump"]:
-                    break
-                if info["converged"]:
-                    jumped = (new, size, cutbacks, state, info, energy)
-                if cutbacks >= cfg.max_cutbacks or size / 2 < min_step * (1 - 1e-12):
-                    if not info["converged"] and jumped is not None:
-                        # the smaller steps find no equilibrium near the path: the jump stands (a snap-back)
-                        new, size, cutbacks, state, info, energy = jumped
-                    break
-                jump_cut = jump_cut or info["converged"]
-                cutbacks += 1
-                size /= 2
-            info = {**info, "iterations_all_attempts": spent, "linear_iterations": spent_linear}
+                return (new, state, info, energy), info["converged"] and not energy["jump"]
+
+            attempts = steps.attempt(steps.next_size(abs(target - delta)), solve)
+            chosen = attempts[-1]
+            if not chosen.accepted and not chosen.result[2]["converged"]:
+                jumped = [a for a in attempts if a.result[2]["converged"]]  # converged, but a jump
+                if jumped:  # the smaller steps find no equilibrium near the path: the jump stands (a snap-back)
+                    chosen = jumped[-1]
+            new, state, info, energy = chosen.result
+            size, cutbacks = chosen.size, chosen.cutbacks
+            jump_cut = any(a.result[2]["converged"] for a in attempts[:-1])  # halved for a jump
+            info = {**info, "iterations_all_attempts": sum(a.result[2]["iterations"] for a in attempts),
+                    "linear_iterations": sum(a.result[2]["linear_iterations"] for a in attempts)}
             number = len(records) + 1
             snap = bool(info["converged"] and energy["jump"])
             if not info["converged"]:
@@ -477,13 +475,9 @@ class DamageSolver:
             elif len(records) >= cfg.max_steps:
                 stop_reason = "max_steps"
             if jump_cut:  # the step was halved for a jump: do not grow it straight back
-                step = size
-            elif record.converged and record.iterations <= cfg.max_iter // 6:
-                step = min(1.5 * size, cfg.max_step_strain * H)
-            elif record.iterations > cfg.max_iter // 2:
-                step = max(0.7 * size, min_step)
+                steps.hold(size)
             else:
-                step = size
+                steps.grow(size, record.iterations, record.converged)
         if peak is None:  # no step converged: the first one stands in (flagged converged = false)
             peak, peak_state = records[0], elastic_state.copy()
         return DamageRun(records, peak, peak_state, conv, elastic_state, first_damage, float(onset), onset_point,
@@ -506,8 +500,7 @@ class DamageSolver:
         onset = probe / peak_index if peak_index > 0 else math.inf
         if peak_index >= 1.0:  # already damaging at the probe: keep it as the first step
             return state, probe, info, onset, (int(point[0]), int(point[1]))
-        first = onset if abs(onset) < abs(target) else target
-        factor = first / probe
+        first, factor = onset_step(probe, onset, target)
         def scaled(a, power=1):
             return None if a is None else a * factor**power
         state = DamageState(state.u * factor, np.maximum(1.0, index * factor), zero.mode, zero.d,

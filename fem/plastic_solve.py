@@ -39,6 +39,7 @@ from scipy.sparse.linalg import splu
 
 from .elasticity import ElasticSystem, deviator
 from .gauss_points import ElementOrderError, GaussPointOperator, point_strains
+from .load_steps import LoadSteps, onset_step
 from .plasticity import DruckerPrager, PlasticityInputError, return_map, tangent_coefficients
 from .supports import STICK_PENALTY_PLASTIC, supports
 from .tension_cutoff import VOIGT, NoReturn, cutoff_return_map, first_yield_scale
@@ -316,9 +317,9 @@ class PlasticSolver:
         if not math.isfinite(scale):
             raise RuntimeError("the platen shortening loads no point towards the yield surface")
         yield_delta = probe_delta * scale
-        first_delta = min(yield_delta, max_strain * H)  # a travel cap before first yield ends the run elastic
+        # a travel cap before first yield ends the run elastic
+        first_delta, factor = onset_step(probe_delta, yield_delta, max_strain * H)
         stiffness = probe["force_N"] / probe_delta
-        factor = first_delta / probe_delta
         u = probe["u"] * factor
         slip = None if zero_slip is None else probe["slip"] * factor
         plastic = zero_p
@@ -326,18 +327,21 @@ class PlasticSolver:
                 "sliding": probe["sliding"]}
         steps = [PlasticStep(0, first_delta, probe["force_N"] * factor, probe["iterations"], probe["residual"], 0.0,
                              probe["sliding_fraction"], 1.0)]
-        delta, increment = first_delta, first_increment * yield_delta
+        delta = first_delta
+        increments = LoadSteps(first_increment * yield_delta, self.max_cutbacks, growth=growth, fast_iterations=6)
         limit = steps[0].force_N
         stop_reason, plateau = "max_strain", False
         while delta < max_strain * H:
-            for cutback in range(self.max_cutbacks + 1):
-                target = min(delta + increment, max_strain * H)
+
+            def solve(size: float, cutbacks: int):
+                target = min(delta + size, max_strain * H)
                 guess = u.copy()
                 guess[self.sup.free] += (u[self.sup.free] / max(delta, 1e-300)) * (target - delta)
                 result = self.equilibrate(guess, plastic, slip, target)
-                if result["converged"]:
-                    break
-                increment *= 0.5
+                return (target, result), result["converged"]
+
+            attempt = increments.attempt(increments.size, solve)[-1]
+            target, result = attempt.result
             if not result["converged"]:
                 stop_reason = "not_converged"
                 why = f"; {result['error']}" if "error" in result else ""
@@ -355,7 +359,6 @@ class PlasticSolver:
             if abs(ratio) < plateau_fraction:
                 stop_reason, plateau = "plateau", True
                 break
-            if result["iterations"] <= 6:
-                increment *= growth
+            increments.grow(attempt.size, result["iterations"], True)
         return PlasticRun(steps, limit, plateau, stop_reason, time.perf_counter() - start, plastic, u, slip,
                           last["stress"], last["mode"], last["sliding"])
