@@ -65,7 +65,7 @@ from typing import Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, model_validator
 
-from .params import _param
+from .params import STICK_PENALTY_DAMAGE, nest_flat_settings, param, settings_table
 
 
 class DamageInputError(ValueError):
@@ -103,57 +103,74 @@ PAPER_READINGS = {
 }
 
 
-class DamageConfig(BaseModel):
-    """Material and load-stepping parameters of a damage run (SI; see the module docstring for the law)."""
+class DamageSolverSettings(BaseModel):
+    """How a damage run is solved: load steps, the secant iteration and its cut-backs, the linear solves, the
+    Coulomb platens' stick spring and what a step that does not converge does (:mod:`fem.damage_solve`)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    tensile_limit_Pa: float = _param(12e6, "Pa", "f_t: effective principal tension at damage onset (paper 12 MPa)",
-                                     gt=0, le=1e10)
-    shear_limit_Pa: float = _param(10.5e6, "Pa", "f_s: effective shear stress (Tresca/Mohr-Coulomb) at damage onset "
-                                   "(paper 10.5 MPa)", gt=0, le=1e10)
-    fracture_energy_J_per_m2: float = _param(8000.0, "J/m^2", "G_f: energy dissipated per unit crack area in tension "
-                                             "(paper 'fracture toughness 8 MPa', read as 8 N/mm)", gt=0, le=1e7)
-    shear_retention_Pa: float = _param(4.5e6, "Pa", "tau_r = beta f_s: shear strength kept by fully damaged material "
-                                       "(paper 4.5 MPa)", ge=0, le=1e10)
-    friction_angle_deg: float = _param(0.0, "deg", "phi of the workbench's shear-onset criterion (not in MAT_096, "
-                                       "which starts cracks in tension only): 0 Tresca (pressure-insensitive), > 0 "
-                                       "Mohr-Coulomb", ge=0, lt=90)
-    regularise: bool = _param(True, "-", "crack-band regularisation: h = element size (True) or reference_length_m")
-    reference_length_m: float = _param(2.5e-3, "m", "band width h of the unregularised law (regularise = False); "
-                                       "default: the paper's element, 50 mm / 20", gt=0, le=10)
-    max_damage: float = _param(0.9999, "1", "cap on d: the residual stiffness (1 - d) E keeps the secant matrix "
-                               "positive definite", gt=0, lt=1)
-    step_strain: float = _param(2.5e-4, "1", "first platen increment after the onset of damage, as nominal strain",
+    step_strain: float = param(2.5e-4, "1", "first platen increment after the onset of damage, as nominal strain",
                                 gt=0, le=0.01)
-    max_step_strain: float = _param(1e-3, "1", "largest platen increment (nominal strain)", gt=0, le=0.05)
-    max_strain: float = _param(0.05, "1", "stop at this nominal strain (platen travel / height) if not earlier",
+    max_step_strain: float = param(1e-3, "1", "largest platen increment (nominal strain)", gt=0, le=0.05)
+    max_strain: float = param(0.05, "1", "stop at this nominal strain (platen travel / height) if not earlier",
                                gt=0, le=0.5)
-    stop_fraction: float = _param(0.5, "1", "stop once the force is below this fraction of the peak after the peak "
+    stop_fraction: float = param(0.5, "1", "stop once the force is below this fraction of the peak after the peak "
                                   "(0.5: 50 % post-peak)", gt=0, lt=1)
-    tol: float = _param(1e-4, "1", "secant iteration converged when |out-of-balance force| <= tol |reactions|",
+    tol: float = param(1e-4, "1", "secant iteration converged when |out-of-balance force| <= tol |reactions|",
                         gt=0, lt=0.1)
-    max_iter: int = _param(60, "1", "secant iterations per step before a cutback", ge=2, le=10000, strict=True)
-    max_cutbacks: int = _param(5, "1", "halvings of a step that does not converge before it is recorded as not "
+    max_iter: int = param(60, "1", "secant iterations per step before a cutback", ge=2, le=10000, strict=True)
+    max_cutbacks: int = param(5, "1", "halvings of a step that does not converge before it is recorded as not "
                                "converged (no step becomes smaller than step_strain / 2^max_cutbacks)",
                                ge=0, le=30, strict=True)
-    max_steps: int = _param(1000, "1", "stop after this many load steps", ge=2, le=100000, strict=True)
-    linear_rtol: float = _param(1e-2, "1", "relative tolerance of each iterative linear solve (of the correction)",
+    max_steps: int = param(1000, "1", "stop after this many load steps", ge=2, le=100000, strict=True)
+    linear_rtol: float = param(1e-2, "1", "relative tolerance of each iterative linear solve (of the correction)",
                                 gt=0, lt=1)
-    friction_penalty: float = _param(1e3, "1", "Coulomb platens: tangential stick stiffness per contact point, in "
+    friction_penalty: float = param(STICK_PENALTY_DAMAGE, "1", "Coulomb platens: tangential stick stiffness per contact point, in "
                                      "units of the mean stiffness-matrix diagonal there", gt=0, le=1e8)
-    on_nonconverged: Literal["stop", "record", "raise"] = _param(
+    on_nonconverged: Literal["stop", "record", "raise"] = param(
         "stop", "-", "a step that does not converge even after all cutbacks: stop the run there (stop_reason "
         "'not_converged'; the last converged step is the end), record it and go on from its unbalanced state "
         "(every later step flagged after_nonconverged), or raise")
-    jump_force_drop: float = _param(0.10, "1", "a converged step whose force falls by more than this fraction of "
+    jump_force_drop: float = param(0.10, "1", "a converged step whose force falls by more than this fraction of "
                                     "the peak is a jump: cut back, and a snap-back if it persists at the smallest "
                                     "step", gt=0, le=1)
-    jump_energy_tol: float = _param(0.02, "1", "a converged step whose energy balance (work - stored - material "
+    jump_energy_tol: float = param(0.02, "1", "a converged step whose energy balance (work - stored - material "
                                     "dissipation - friction work) is off by more than this fraction of the work so "
                                     "far is a jump (cut back; a snap-back at the smallest step)", gt=0, le=1)
-    vtu_every: int = _param(1, "1", "write the damage field every this many steps (peak and last always)",
+
+
+class DamageConfig(BaseModel):
+    """Parameters of a damage run (SI): the material law (the module docstring), the files' ``vtu_every``, and the
+    solver's settings in ``solver``."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    tensile_limit_Pa: float = param(12e6, "Pa", "f_t: effective principal tension at damage onset (paper 12 MPa)",
+                                     gt=0, le=1e10)
+    shear_limit_Pa: float = param(10.5e6, "Pa", "f_s: effective shear stress (Tresca/Mohr-Coulomb) at damage onset "
+                                   "(paper 10.5 MPa)", gt=0, le=1e10)
+    fracture_energy_J_per_m2: float = param(8000.0, "J/m^2", "G_f: energy dissipated per unit crack area in tension "
+                                             "(paper 'fracture toughness 8 MPa', read as 8 N/mm)", gt=0, le=1e7)
+    shear_retention_Pa: float = param(4.5e6, "Pa", "tau_r = beta f_s: shear strength kept by fully damaged material "
+                                       "(paper 4.5 MPa)", ge=0, le=1e10)
+    friction_angle_deg: float = param(0.0, "deg", "phi of the workbench's shear-onset criterion (not in MAT_096, "
+                                       "which starts cracks in tension only): 0 Tresca (pressure-insensitive), > 0 "
+                                       "Mohr-Coulomb", ge=0, lt=90)
+    regularise: bool = param(True, "-", "crack-band regularisation: h = element size (True) or reference_length_m")
+    reference_length_m: float = param(2.5e-3, "m", "band width h of the unregularised law (regularise = False); "
+                                       "default: the paper's element, 50 mm / 20", gt=0, le=10)
+    max_damage: float = param(0.9999, "1", "cap on d: the residual stiffness (1 - d) E keeps the secant matrix "
+                               "positive definite", gt=0, lt=1)
+    solver: DamageSolverSettings = settings_table("load stepping, secant iteration and Coulomb platens of the damage "
+                                                  "solver", DamageSolverSettings)
+    vtu_every: int = param(1, "1", "write the damage field every this many steps (peak and last always)",
                             ge=1, le=100000, strict=True)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _flat_solver_settings(cls, data):
+        """Solver settings at the top level (the flat layout of earlier config.toml files) go into ``solver``."""
+        return nest_flat_settings(data, "solver", DamageSolverSettings.model_fields)
 
     @model_validator(mode="after")
     def _check(self) -> DamageConfig:
@@ -162,9 +179,9 @@ class DamageConfig(BaseModel):
                 f"shear_retention_Pa = {self.shear_retention_Pa:g} must be below shear_limit_Pa = "
                 f"{self.shear_limit_Pa:g} (range [0, shear_limit_Pa), unit Pa): it is the strength a fully damaged "
                 "point keeps")
-        if self.step_strain > self.max_step_strain:
-            raise ValueError(f"step_strain = {self.step_strain:g} must not exceed max_step_strain = "
-                             f"{self.max_step_strain:g} (unit: dimensionless strain)")
+        if self.solver.step_strain > self.solver.max_step_strain:
+            raise ValueError(f"solver.step_strain = {self.solver.step_strain:g} must not exceed solver.max_step_strain "
+                             f"= {self.solver.max_step_strain:g} (unit: dimensionless strain)")
         return self
 
     @property
@@ -198,6 +215,11 @@ class DamageConfig(BaseModel):
         """Every parameter with its value, unit and description, plus the readings of the paper's numbers."""
         out = {}
         for name, field in type(self).model_fields.items():
+            if name == "solver":  # the solver's settings, flat among the material's (their names differ)
+                for key, setting in DamageSolverSettings.model_fields.items():
+                    out[key] = {"value": getattr(self.solver, key), "unit": setting.json_schema_extra["unit"],
+                                "description": setting.description}
+                continue
             out[name] = {"value": getattr(self, name), "unit": field.json_schema_extra["unit"],
                          "description": field.description}
             if name in PAPER_READINGS:

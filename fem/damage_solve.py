@@ -220,11 +220,11 @@ class DamageSolver:
         near_null = system.rigid_body_modes[self.sup.free] if method == "amg" else None
         self.linear_method = resolve_method(method, self.sup.free.size)
         # solve_linear(K_ff, b) -> (x, iterations): one solve with the current secant matrix
-        self.solve_linear = functools.partial(solve_once, method=self.linear_method, tol=material.linear_rtol,
+        self.solve_linear = functools.partial(solve_once, method=self.linear_method, tol=material.solver.linear_rtol,
                                               near_null=near_null,
                                               max_iterations=cg_max_iterations(self.sup.free.size))
         if bc == "coulomb":
-            self.penalty = self.sup.stick_stiffness(system, material.friction_penalty)
+            self.penalty = self.sup.stick_stiffness(system, material.solver.friction_penalty)
 
     @property
     def height_m(self) -> float:
@@ -283,7 +283,7 @@ class DamageSolver:
 
     def equilibrate(self, conv: DamageState, guess: np.ndarray, delta_m: float) -> tuple[DamageState, dict]:
         """Secant iterations at platen shortening ``delta_m`` (m) from converged state ``conv``."""
-        sup, cfg = self.sup, self.material
+        sup, cfg = self.sup, self.material.solver
         u = guess.copy()
         u[sup.prescribed] = sup.values(delta_m)
         linear = 0
@@ -341,7 +341,7 @@ class DamageSolver:
         spring = self._spring_J(state)
         residual = work - (info["stored_J"] + spring - last.stored_J - last.penalty_stored_J) - dissipation - friction
         drop = (abs(last.force_N) - abs(info["force_N"])) / max(abs(peak_force), 1e-300)
-        cfg = self.material
+        cfg = self.material.solver
         scale = max(abs(last.work_J + work), 1e-300)
         jump = bool(drop > cfg.jump_force_drop or abs(residual) > cfg.jump_energy_tol * scale)
         return {"work": work, "dissipation": dissipation, "friction": friction, "spring": spring,
@@ -349,7 +349,7 @@ class DamageSolver:
 
     def _nonconverged(self, step: int, delta: float, info: dict, cutbacks: int, progress) -> str:
         """Warn about (or raise for) a step that did not converge; returns the message."""
-        cfg = self.material
+        cfg = self.material.solver
         message = (f"step {step} at {delta * 1e3:.4g} mm did NOT converge after {cutbacks} cutbacks "
                    f"({info['iterations']} iterations, residual {info['residual']:.2e} > tol {cfg.tol:g}"
                    + (f"; linear solver: {info['error']}" if info.get("error") else "") + ")")
@@ -369,7 +369,7 @@ class DamageSolver:
 
         ``max_displacement_m`` defaults to ``max_strain`` x height. ``on_step`` sees every recorded step.
         """
-        cfg = self.material
+        cfg = self.material.solver
         H = self.height_m
         target = cfg.max_strain * H if max_displacement_m is None else max_displacement_m
         sign = 1.0 if target > 0 else -1.0
@@ -490,7 +490,7 @@ class DamageSolver:
         proportional loading), so scaling is exact. Returns the state, its travel (m), its solve info, the
         onset travel (m) and the (element, Gauss point) that reaches the loading index 1 first.
         """
-        cfg = self.material
+        cfg = self.material.solver
         probe = math.copysign(min(cfg.step_strain * self.height_m, abs(target)), target)
         zero = self.initial_state()
         state, info = self.equilibrate(zero, zero.u, probe)

@@ -171,7 +171,7 @@ def run_damage_study(config: FemConfig, damage: DamageConfig, out: Path, progres
     """Run the damage study of ``config`` (mesh, material, platen condition) with law ``damage``; write ``out``.
 
     ``config.strain`` is not used: the platen travels until the force falls below
-    ``damage.stop_fraction`` x peak after the peak, or to ``damage.max_strain``. Returns the summary.
+    ``damage.solver.stop_fraction`` x peak after the peak, or to ``damage.solver.max_strain``. Returns the summary.
     """
     if config.order != 1:
         raise ValueError(f"order = {config.order}: the damage study needs trilinear elements, order = 1")
@@ -183,8 +183,8 @@ def run_damage_study(config: FemConfig, damage: DamageConfig, out: Path, progres
     start = time.perf_counter()
     cube = cube_mesh(config.side_m, config.cells)
     system = assemble(cube, config.E_Pa, config.nu)
-    solver = DamageSolver(system, config.bc, damage, mu=config.mu, method=config.solver)
-    write_toml(out / "config.toml", {"fem": config.model_dump(), "damage": damage.model_dump()})
+    solver = DamageSolver(system, config.bc, damage, mu=config.mu, method=config.solver.method)
+    write_toml(out / "config.toml", {**config.model_dump(), "damage": damage.model_dump()})
     t_setup = time.perf_counter() - start
     writer = SeriesWriter(out, solver, damage.vtu_every)
     start = time.perf_counter()
@@ -305,7 +305,7 @@ def summary(run: DamageRun, solver: DamageSolver, config: FemConfig, damage: Dam
                              "curve.csv. on_nonconverged 'stop' ends the run at the first one (stop_reason "
                              "'not_converged'; the attempt is the last curve.csv row, accepted = false); 'record' "
                              "carries its unbalanced state on and flags every later step after_nonconverged",
-        "on_nonconverged": damage.on_nonconverged,
+        "on_nonconverged": damage.solver.on_nonconverged,
         "first_nonconverged_step": run.first_nonconverged_step,
         "reliable_after_step": run.reliable_after_step,
         "reliable_note": "reliable_after_step: the last step reached through converged steps only; the results of "
@@ -315,11 +315,11 @@ def summary(run: DamageRun, solver: DamageSolver, config: FemConfig, damage: Dam
             "residual": run.failed.residual, "cutbacks": run.failed.cutbacks, "linear_solver_error": run.failed.error},
         "snap_back_steps": run.snap_back_steps,
         "snap_back_note": "converged steps reached by a jump that did not go away at the smallest step (force drop "
-                          f"above {damage.jump_force_drop:g} x peak in one step, or an energy residual of the step "
-                          f"above {damage.jump_energy_tol:g} x the work so far): equilibrium states reached by an "
+                          f"above {damage.solver.jump_force_drop:g} x peak in one step, or an energy residual of the step "
+                          f"above {damage.solver.jump_energy_tol:g} x the work so far): equilibrium states reached by an "
                           "untraced jump (a snap-back displacement control cannot follow); snap_back = true in "
                           "curve.csv",
-        "tolerance": {"tol": damage.tol, "criterion": "|out-of-balance force on free dofs| <= tol |reactions|"},
+        "tolerance": {"tol": damage.solver.tol, "criterion": "|out-of-balance force on free dofs| <= tol |reactions|"},
         "solver_wall_s": end.wall_s,
         "linear_solver": solver.linear_method,
     }

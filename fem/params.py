@@ -1,10 +1,9 @@
-"""Typed, validated parameters of the FEM cube study.
+"""Typed, validated parameters of the FEM cube study: the elastic cube's ``FemConfig`` and the failure criterion.
 
-Every parameter carries its unit and allowed range in its field metadata, so a
-bad value is reported as "parameter, value, allowed range, unit" before any
-computation starts (see ``compare.cli``). Defaults are the paper's
-(Yu, Tung & Weng 2008, section 4.1): 5 cm cube, 20^3 = 8000 eight-node
-elements, E = 3.269 GPa from the lab test.
+Every parameter records its unit and range, so a bad value is reported as "parameter, value, allowed range,
+unit" before any computation (``compare.cli.inputs.describe``); solver settings sit in a ``solver`` table apart from
+the material's. Defaults are the paper's (Yu, Tung & Weng 2008, section 4.1): 5 cm cube, 20^3 elements,
+E = 3.269 GPa from the lab test.
 """
 
 from __future__ import annotations
@@ -26,9 +25,87 @@ NU_NOT_IN_PAPER = (
 )
 
 
-def _param(default, unit: str, description: str, **bounds):
-    """A model field that records its unit for error messages and docs."""
+# The Coulomb platens' stick spring (fem.supports.Supports.stick_stiffness): one definition, a default per solver.
+
+STICK_PENALTY_DAMAGE = 1e3
+"""Stick-spring stiffness of the damage solver's Coulomb platens, in units of the mean stiffness-matrix diagonal at
+the contact dofs (``DamageSolverSettings.friction_penalty``). Its secant iteration needs a stiff spring for a stuck
+point to stay put: below the onset of damage (4^3 cube, mu = 0.3) the platen force is 9e-5 below the ADMM solution
+of ``fem.platens.solve_coulomb`` at 1e3, 1.7e-3 below at 10 (where the test suite asks for 1e-3)."""
+
+STICK_PENALTY_PLASTIC = 10.0
+"""Stick-spring stiffness of the plastic solver's Coulomb platens, in the same units (``PlasticSolver``,
+``PlasticSolverSettings.friction_penalty``). Its Newton iteration, with the slip's exact tangent, needs fewer
+iterations with a softer spring, and the limit load hardly depends on it: 4^3 cube, mu = 0.1, limit 1.1234659 f_c
+at 10 against 1.1234666 f_c at 1e3, 17 against 21 Newton iterations."""
+
+
+def param(default, unit: str, description: str, **bounds):
+    """A pydantic field that records its unit for error messages and docs.
+
+    Parameters
+    ----------
+    default
+        The default value (``...``: required).
+    unit : str
+        The unit, ``"1"`` for dimensionless, ``"-"`` for none.
+    description : str
+        What the parameter is.
+    **bounds
+        pydantic constraints (``gt``, ``ge``, ``lt``, ``le``, ``strict``).
+
+    Returns
+    -------
+    pydantic.fields.FieldInfo
+        The field.
+    """
     return Field(default, description=description, json_schema_extra={"unit": unit}, **bounds)
+
+
+def settings_table(description: str, factory):
+    """A pydantic field holding a nested settings model (a TOML table), built by ``factory`` by default."""
+    return Field(default_factory=factory, description=description)
+
+
+def nest_flat_settings(data, table: str, names, renames: dict | None = None):
+    """Move solver settings given at the top level (the layout before the ``solver`` table) into that table.
+
+    Parameters
+    ----------
+    data
+        The raw input of a config model (a dict; anything else is returned as it is).
+    table : str
+        The nested table's field name (``"solver"``).
+    names : iterable of str
+        Field names of the nested model.
+    renames : dict, optional
+        Old top-level name -> field name in the table (e.g. ``solver_tol`` -> ``tol``).
+
+    Returns
+    -------
+    The input with those keys moved; where a setting is given in both places, the table's value stands (a
+    command-line flag writes into the table, over a config file of the flat layout).
+    """
+    if not isinstance(data, dict):
+        return data
+    renames = renames or {}
+    moved = {renames.get(k, k): k for k in data if k in renames or (k in names and k != table)}
+    if not moved:
+        return data
+    nested = data.get(table, {})
+    if not isinstance(nested, dict):
+        return data  # not a table: the model reports it
+    rest = {k: v for k, v in data.items() if k not in moved.values()}
+    return {**rest, table: {**{new: data[old] for new, old in moved.items()}, **nested}}
+
+
+def nest_fem_solver_settings(data):
+    """:func:`nest_flat_settings` for ``FemConfig``: a string ``solver`` (the flat layout's linear solver) becomes
+    ``solver.method``, ``solver_tol`` ``solver.tol``, and the ``contact_*`` settings move into ``solver``."""
+    if isinstance(data, dict) and isinstance(data.get("solver"), str):
+        data = {**{k: v for k, v in data.items() if k != "solver"}, "solver": {"method": data["solver"]}}
+    return nest_flat_settings(data, "solver", ("contact_tol", "contact_max_iter", "contact_load_steps"),
+                              FEM_SOLVER_RENAMES)
 
 
 class FailureCriterion(BaseModel):
@@ -43,9 +120,9 @@ class FailureCriterion(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    cohesion_Pa: float = _param(9.526e6, "Pa", "Mohr-Coulomb cohesion c", gt=0, le=1e10)
-    friction_angle_deg: float = _param(30.0, "deg", "Mohr-Coulomb internal friction angle phi", ge=0, lt=90)
-    tensile_strength_Pa: float = _param(3.3e6, "Pa", "Rankine tension cut-off T", gt=0, le=1e10)
+    cohesion_Pa: float = param(9.526e6, "Pa", "Mohr-Coulomb cohesion c", gt=0, le=1e10)
+    friction_angle_deg: float = param(30.0, "deg", "Mohr-Coulomb internal friction angle phi", ge=0, lt=90)
+    tensile_strength_Pa: float = param(3.3e6, "Pa", "Rankine tension cut-off T", gt=0, le=1e10)
 
     @property
     def uniaxial_compressive_strength_Pa(self) -> float:
@@ -53,31 +130,51 @@ class FailureCriterion(BaseModel):
         return 2 * self.cohesion_Pa * math.cos(phi) / (1 - math.sin(phi))
 
 
-class FemConfig(BaseModel):
-    """Inputs of one FEM cube run (one platen condition)."""
+class FemSolverSettings(BaseModel):
+    """How the elastic cube is solved: the linear solver and the Coulomb contact iteration (``fem.platens``)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    side_m: float = _param(0.05, "m", "cube side L", gt=0, le=10)
-    cells: int = _param(20, "1", "elements along each edge (cells^3 hexahedra; 64^3 needs about 8 GB)", ge=2, le=64, strict=True)
-    order: Literal[1, 2] = _param(1, "1", "element order: 1 trilinear Hex8, 2 triquadratic Hex27")
-    E_Pa: float = _param(3.269e9, "Pa", "Young's modulus (paper's lab value)", gt=0, le=1e13)
-    nu: float = _param(0.2, "1", "Poisson's ratio (not given by the paper)", gt=-1, lt=0.5)
-    strain: float = _param(1e-3, "1", "nominal axial strain: top platen moves down by strain*L", gt=0, le=0.05)
-    bc: PlatenCondition = _param("fixed", "-", "platen condition")
-    mu: float = _param(0.0, "1", "Coulomb friction coefficient of both platens (bc = coulomb)", ge=0, le=1e6)
-    contact_tol: float = _param(1e-9, "1", "relative tolerance of the Coulomb contact iteration", gt=0, lt=1e-2)
-    contact_max_iter: int = _param(2000, "1", "iteration limit of the Coulomb contact iteration per load step", ge=1, le=100000)
-    contact_load_steps: int = _param(1, "1", "equal increments of the platen travel for Coulomb friction", ge=1, le=1000)
-    solver: Literal["auto", "direct", "cg", "amg"] = _param(
+    method: Literal["auto", "direct", "cg", "amg"] = param(
         "auto", "-", "linear solver: direct (SuperLU), cg (Jacobi-CG), amg (pyamg-CG); auto picks by size"
     )
-    solver_tol: float = _param(1e-10, "1", "relative residual of the iterative solver", gt=0, lt=1e-3)
-    slices: int = _param(5, "1", "number of slices from the outer face to the centre", ge=2, le=32)
-    palette: Literal["continuous", "paper"] = _param(
+    tol: float = param(1e-10, "1", "relative residual of the iterative solver", gt=0, lt=1e-3)
+    contact_tol: float = param(1e-9, "1", "relative tolerance of the Coulomb contact iteration", gt=0, lt=1e-2)
+    contact_max_iter: int = param(2000, "1", "iteration limit of the Coulomb contact iteration per load step", ge=1, le=100000)
+    contact_load_steps: int = param(1, "1", "equal increments of the platen travel for Coulomb friction", ge=1, le=1000)
+
+
+FEM_SOLVER_RENAMES = {"solver_tol": "tol"}
+"""Top-level names of the flat layout (before the ``[solver]`` table) that have another name in it; a string
+``solver`` there is ``solver.method``."""
+
+
+class FemConfig(BaseModel):
+    """Inputs of one FEM cube run (one platen condition): specimen, material, loading, pictures, and the solver's
+    settings in ``solver``."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    side_m: float = param(0.05, "m", "cube side L", gt=0, le=10)
+    cells: int = param(20, "1", "elements along each edge (cells^3 hexahedra; 64^3 needs about 8 GB)", ge=2, le=64, strict=True)
+    order: Literal[1, 2] = param(1, "1", "element order: 1 trilinear Hex8, 2 triquadratic Hex27")
+    E_Pa: float = param(3.269e9, "Pa", "Young's modulus (paper's lab value)", gt=0, le=1e13)
+    nu: float = param(0.2, "1", "Poisson's ratio (not given by the paper)", gt=-1, lt=0.5)
+    strain: float = param(1e-3, "1", "nominal axial strain: top platen moves down by strain*L", gt=0, le=0.05)
+    bc: PlatenCondition = param("fixed", "-", "platen condition")
+    mu: float = param(0.0, "1", "Coulomb friction coefficient of both platens (bc = coulomb)", ge=0, le=1e6)
+    slices: int = param(5, "1", "number of slices from the outer face to the centre", ge=2, le=32)
+    palette: Literal["continuous", "paper"] = param(
         "continuous", "-", "colour map: continuous, or the paper's 7 discrete colours"
     )
     failure: FailureCriterion = Field(default_factory=FailureCriterion)
+    solver: FemSolverSettings = settings_table("linear solver and Coulomb contact iteration", FemSolverSettings)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _flat_solver_settings(cls, data):
+        """Solver settings at the top level (the flat layout of earlier config.toml files) go into ``solver``."""
+        return nest_fem_solver_settings(data)
 
     @model_validator(mode="before")
     @classmethod

@@ -41,7 +41,8 @@ from .elasticity import ElasticSystem, deviator
 from .gauss_points import ElementOrderError, GaussPointOperator, point_strains
 from .load_steps import LoadSteps, onset_step
 from .plasticity import DruckerPrager, PlasticityInputError, return_map, tangent_coefficients
-from .supports import STICK_PENALTY_PLASTIC, supports
+from .params import STICK_PENALTY_PLASTIC
+from .supports import supports
 from .tension_cutoff import VOIGT, NoReturn, cutoff_return_map, first_yield_scale
 
 
@@ -156,7 +157,7 @@ class PlasticSolver:
             Newton iterations per attempt; halvings of a step.
         friction_penalty : float
             The stick spring's stiffness over the mean diagonal of K at the contact dofs (1;
-            ``fem.supports.STICK_PENALTY_PLASTIC``).
+            ``fem.params.STICK_PENALTY_PLASTIC``).
 
         Raises
         ------

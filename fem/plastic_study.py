@@ -58,7 +58,7 @@ def run_plastic_study(config: FemConfig, plastic: PlasticConfig, out: Path, prog
                       render: bool = True) -> dict:
     """Load the cube of ``config`` (mesh, E, nu, platen condition) to its limit with ``plastic``; write ``out``.
 
-    ``config.strain`` is not used: the platen travels to the plateau or to ``plastic.max_strain``. Returns the
+    ``config.strain`` is not used: the platen travels to the plateau or to ``plastic.solver.max_strain``. Returns the
     summary.
     """
     if config.order != 1:
@@ -69,13 +69,14 @@ def run_plastic_study(config: FemConfig, plastic: PlasticConfig, out: Path, prog
         (out / stale).unlink(missing_ok=True)
     start = time.perf_counter()
     system = assemble(cube_mesh(config.side_m, config.cells), config.E_Pa, config.nu)
-    solver = PlasticSolver(system, config.bc, plastic.material(), mu=config.mu, bbar=plastic.bbar, tol=plastic.tol,
-                           max_iter=plastic.max_iter, max_cutbacks=plastic.max_cutbacks,
-                           friction_penalty=plastic.friction_penalty)
+    settings = plastic.solver
+    solver = PlasticSolver(system, config.bc, plastic.material(), mu=config.mu, bbar=settings.bbar, tol=settings.tol,
+                           max_iter=settings.max_iter, max_cutbacks=settings.max_cutbacks,
+                           friction_penalty=settings.friction_penalty)
     write_toml(out / "config.toml", {**config.model_dump(), "plastic": plastic.model_dump()})
     t_setup = time.perf_counter() - start
-    run = solver.run(max_strain=plastic.max_strain, growth=plastic.growth, first_increment=plastic.first_increment,
-                     plateau_fraction=plastic.plateau_fraction, progress=progress)
+    run = solver.run(max_strain=settings.max_strain, growth=settings.growth, first_increment=settings.first_increment,
+                     plateau_fraction=settings.plateau_fraction, progress=progress)
     start = time.perf_counter()
     write_curve(run, config, plastic, out / "curve.csv")
     fields = element_fields(run)
@@ -160,7 +161,7 @@ def summary(run: PlasticRun, solver: PlasticSolver, config: FemConfig, plastic: 
         "material": {**material.model_dump(), "cohesion_Pa": material.cohesion_Pa, "eta": material.eta,
                      "eta_bar": material.eta_bar, "xi_c_Pa": material.xi_c,
                      "cone_tensile_strength_Pa": material.cone_tensile_strength_Pa},
-        "solver": {k: v for k, v in plastic.model_dump().items() if k not in material.model_dump()},
+        "solver": plastic.solver.model_dump(),
         "limit_force_N": run.limit_force_N if run.reached_plateau else None,
         "limit_stress_Pa": limit_stress if run.reached_plateau else None,
         "limit_over_f_c": limit_stress / f_c if run.reached_plateau else None,

@@ -40,7 +40,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from .elasticity import deviator, elastic_moduli
-from .params import _param
+from .params import STICK_PENALTY_PLASTIC, nest_flat_settings, param, settings_table
 
 SQRT2 = math.sqrt(2.0)
 APEX_STIFFNESS = 1e-6
@@ -122,36 +122,52 @@ class DruckerPrager(BaseModel):
         return np.sqrt(0.5 * np.einsum("...ij,...ij->...", s, s)) + self.eta * p - self.xi_c
 
 
-class PlasticConfig(BaseModel):
-    """Material and load-stepping parameters of a limit-load run (SI; the solver: :mod:`fem.plastic_solve`)."""
+class PlasticSolverSettings(BaseModel):
+    """How a limit-load run is solved (:mod:`fem.plastic_solve`): B-bar strains, load steps to the plateau,
+    Newton's iteration and its cut-backs, the Coulomb platens' stick spring."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    compressive_strength_Pa: float = _param(33e6, "Pa", "f_c: uniaxial compressive strength (the paper's lab "
+    bbar: bool = param(True, "-", "B-bar strains (Hughes 1980): no volumetric locking of the trilinear element")
+    max_strain: float = param(0.5, "1", "stop at this nominal strain (platen travel / height) without a plateau "
+                               "(with a platen face held, the 5 cm cube meets it at 20-35 % strain)", gt=0, le=1.0)
+    plateau_fraction: float = param(0.001, "1", "the limit is reached when a step's secant stiffness falls "
+                                     "below this fraction of the elastic one", gt=0, lt=0.5)
+    first_increment: float = param(0.2, "1", "first platen increment past first yield, in units of the "
+                                    "travel to first yield", gt=0, le=10)
+    growth: float = param(1.5, "1", "each increment this times the last while Newton converges in at most 6 "
+                           "iterations", ge=1, le=10)
+    tol: float = param(1e-6, "1", "Newton converged when |out-of-balance force| <= tol |reactions|",
+                        gt=0, lt=0.01)
+    max_iter: int = param(30, "1", "Newton iterations per step before a cutback", ge=2, le=1000, strict=True)
+    max_cutbacks: int = param(6, "1", "halvings of a step that does not converge before the run stops",
+                               ge=0, le=30, strict=True)
+    friction_penalty: float = param(STICK_PENALTY_PLASTIC, "1", "Coulomb platens: tangential stick stiffness per contact point, "
+                                     "in units of the mean stiffness-matrix diagonal there", gt=0, le=1e8)
+
+
+class PlasticConfig(BaseModel):
+    """Parameters of a limit-load run (SI): the Drucker-Prager material, and the solver's settings in ``solver``."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    compressive_strength_Pa: float = param(33e6, "Pa", "f_c: uniaxial compressive strength (the paper's lab "
                                             "cube strength, 33 MPa)", gt=0, le=1e10)
-    friction_angle_deg: float = _param(30.0, "deg", "phi of the Drucker-Prager cone through Mohr-Coulomb's "
+    friction_angle_deg: float = param(30.0, "deg", "phi of the Drucker-Prager cone through Mohr-Coulomb's "
                                        "compressive meridian", gt=0, lt=60)
-    dilation_angle_deg: float = _param(0.0, "deg", "psi of the plastic potential: 0 (no plastic volume change) "
+    dilation_angle_deg: float = param(0.0, "deg", "psi of the plastic potential: 0 (no plastic volume change) "
                                        "up to phi (associated flow)", ge=0, lt=60)
-    tensile_strength_Pa: float | None = _param(None, "Pa", "Rankine tension cut-off f_t (fem.tension_cutoff), below "
+    tensile_strength_Pa: float | None = param(None, "Pa", "Rankine tension cut-off f_t (fem.tension_cutoff), below "
                                                "the cone's own uniaxial tensile strength and its apex mean stress; "
                                                "None: none", gt=0, le=1e10)
-    bbar: bool = _param(True, "-", "B-bar strains (Hughes 1980): no volumetric locking of the trilinear element")
-    max_strain: float = _param(0.5, "1", "stop at this nominal strain (platen travel / height) without a plateau "
-                               "(with a platen face held, the 5 cm cube meets it at 20-35 % strain)", gt=0, le=1.0)
-    plateau_fraction: float = _param(0.001, "1", "the limit is reached when a step's secant stiffness falls "
-                                     "below this fraction of the elastic one", gt=0, lt=0.5)
-    first_increment: float = _param(0.2, "1", "first platen increment past first yield, in units of the "
-                                    "travel to first yield", gt=0, le=10)
-    growth: float = _param(1.5, "1", "each increment this times the last while Newton converges in at most 6 "
-                           "iterations", ge=1, le=10)
-    tol: float = _param(1e-6, "1", "Newton converged when |out-of-balance force| <= tol |reactions|",
-                        gt=0, lt=0.01)
-    max_iter: int = _param(30, "1", "Newton iterations per step before a cutback", ge=2, le=1000, strict=True)
-    max_cutbacks: int = _param(6, "1", "halvings of a step that does not converge before the run stops",
-                               ge=0, le=30, strict=True)
-    friction_penalty: float = _param(10.0, "1", "Coulomb platens: tangential stick stiffness per contact point, "
-                                     "in units of the mean stiffness-matrix diagonal there", gt=0, le=1e8)
+    solver: PlasticSolverSettings = settings_table("element strains, load stepping, Newton iteration and Coulomb "
+                                                   "platens of the plastic solver", PlasticSolverSettings)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _flat_solver_settings(cls, data):
+        """Solver settings at the top level (the flat layout of earlier config.toml files) go into ``solver``."""
+        return nest_flat_settings(data, "solver", PlasticSolverSettings.model_fields)
 
     @model_validator(mode="after")
     def _check(self) -> PlasticConfig:

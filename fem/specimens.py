@@ -36,7 +36,7 @@ from skfem import ElementHex1, MeshHex
 
 from .elasticity import ElasticSystem, assemble, nodal_stress
 from .failure import failure_index, principal_stresses
-from .params import PLATEN_CONDITIONS, FailureCriterion, _param
+from .params import PLATEN_CONDITIONS, FailureCriterion, param
 from .platens import PlatenSolution, reactions, solve_condition
 
 CORE_HALF_WIDTH = 0.5
@@ -48,11 +48,11 @@ class SpecimenShape(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    kind: Literal["prism", "cylinder"] = _param(..., "-", "specimen shape")
-    height_m: float = _param(..., "m", "height H along the loading axis z", gt=0, le=10)
-    width_m: float | None = _param(None, "m", "prism side W along x", gt=0, le=10)
-    depth_m: float | None = _param(None, "m", "prism side D along y", gt=0, le=10)
-    diameter_m: float | None = _param(None, "m", "cylinder diameter D", gt=0, le=10)
+    kind: Literal["prism", "cylinder"] = param(..., "-", "specimen shape")
+    height_m: float = param(..., "m", "height H along the loading axis z", gt=0, le=10)
+    width_m: float | None = param(None, "m", "prism side W along x", gt=0, le=10)
+    depth_m: float | None = param(None, "m", "prism side D along y", gt=0, le=10)
+    diameter_m: float | None = param(None, "m", "cylinder diameter D", gt=0, le=10)
 
     @model_validator(mode="after")
     def _dimensions_of_the_kind(self) -> SpecimenShape:

@@ -84,9 +84,9 @@ def run_condition(config: FemConfig, cache: SystemCache | None = None) -> Condit
     system, t_assembly, reused = cache.get(config)
     start = time.perf_counter()
     solution = solve_condition(
-        system, config.bc, config.platen_displacement_m, mu=config.mu, method=config.solver,
-        tol=config.solver_tol, contact_tol=config.contact_tol, contact_max_iter=config.contact_max_iter,
-        load_steps=config.contact_load_steps,
+        system, config.bc, config.platen_displacement_m, mu=config.mu, method=config.solver.method,
+        tol=config.solver.tol, contact_tol=config.solver.contact_tol, contact_max_iter=config.solver.contact_max_iter,
+        load_steps=config.solver.contact_load_steps,
     )
     t_solve = time.perf_counter() - start
     start = time.perf_counter()

@@ -17,19 +17,6 @@ from .elasticity import ElasticSystem
 from .gauss_points import GaussPointOperator
 from .params import PLATEN_CONDITIONS
 
-STICK_PENALTY_DAMAGE = 1e3
-"""Stick-spring stiffness of the damage solver's Coulomb platens, in units of the mean stiffness-matrix diagonal at
-the contact dofs (``DamageSolverSettings.friction_penalty``). Its secant iteration needs a stiff spring for a stuck
-point to stay put: below the onset of damage (4^3 cube, mu = 0.3) the platen force is 9e-5 below the ADMM solution
-of :func:`fem.platens.solve_coulomb` at 1e3, 1.7e-3 below at 10 (where the test suite asks for 1e-3)."""
-
-STICK_PENALTY_PLASTIC = 10.0
-"""Stick-spring stiffness of the plastic solver's Coulomb platens, in the same units (``PlasticSolver``,
-``PlasticSolverSettings.friction_penalty``). Its Newton iteration, with the slip's exact tangent, needs fewer
-iterations with a softer spring, and the limit load hardly depends on it: 4^3 cube, mu = 0.1, limit 1.1234659 f_c
-at 10 against 1.1234666 f_c at 1e3, 17 against 21 Newton iterations."""
-
-
 @dataclass(frozen=True)
 class ContactFaces:
     """Displacement points on the two contact faces and their dofs (columns x, y, z)."""
@@ -189,7 +176,7 @@ class Supports:
             The assembled specimen (its elastic K).
         factor : float
             Stiffness in units of the mean diagonal of K at the tangential contact dofs (1):
-            ``STICK_PENALTY_DAMAGE`` or ``STICK_PENALTY_PLASTIC`` by default.
+            ``fem.params.STICK_PENALTY_DAMAGE`` or ``STICK_PENALTY_PLASTIC`` by default.
 
         Returns
         -------

@@ -192,8 +192,8 @@ def test_a_snap_back_is_cut_back_then_flagged():
     run = DamageSolver(system, "fixed", material).run(progress=messages.append)
     assert run.snap_back_steps
     jump = next(r for r in run.records if r.snap_back)
-    assert jump.converged and jump.force_drop > material.jump_force_drop
-    assert abs(jump.step_balance_residual_J) > material.jump_energy_tol * jump.work_J  # energy lost in the jump
+    assert jump.converged and jump.force_drop > material.solver.jump_force_drop
+    assert abs(jump.step_balance_residual_J) > material.solver.jump_energy_tol * jump.work_J  # energy lost in the jump
     assert any(m.startswith("WARNING") and "SNAP-BACK" in m for m in messages)
     assert run.peak.step < jump.step
 

@@ -13,7 +13,7 @@ from pydantic import ValidationError
 
 from atomicfiles import write_json
 from fem.damage import DamageConfig
-from fem.params import PAPER_CONDITIONS, PLATEN_CONDITIONS, FemConfig
+from fem.params import PAPER_CONDITIONS, PLATEN_CONDITIONS, FemConfig, nest_fem_solver_settings
 from fem.plasticity import PlasticConfig
 
 from .inputs import BadInput, NotConverged, check_output_folder, config_data, describe, given_flags
@@ -27,7 +27,7 @@ FEM_FLAGS = {
     "nu": "--nu",
     "strain": "--strain",
     "mu": "--mu",
-    "solver": "--solver",
+    "solver.method": "--solver",
     "slices": "--slices",
     "palette": "--palette",
     "failure.cohesion_Pa": "--cohesion",
@@ -43,17 +43,18 @@ DAMAGE_FLAGS = {
     "shear_retention_Pa": "--shear-retention",
     "friction_angle_deg": "--damage-friction-angle",
     "reference_length_m": "--reference-length",
-    "step_strain": "--step-strain",
-    "max_step_strain": "--max-step-strain",
-    "max_strain": "--max-strain",
-    "stop_fraction": "--stop-fraction",
-    "tol": "--tol",
-    "max_iter": "--max-iter",
-    "max_steps": "--max-steps",
-    "on_nonconverged": "--on-nonconverged",
+    "solver.step_strain": "--step-strain",
+    "solver.max_step_strain": "--max-step-strain",
+    "solver.max_strain": "--max-strain",
+    "solver.stop_fraction": "--stop-fraction",
+    "solver.tol": "--tol",
+    "solver.max_iter": "--max-iter",
+    "solver.max_steps": "--max-steps",
+    "solver.on_nonconverged": "--on-nonconverged",
     "vtu_every": "--vtu-every",
 }
-"""DamageConfig fields (fem.damage) and their flags with ``cubestudy fem --material damage``."""
+"""DamageConfig fields (fem.damage; ``solver.``: its DamageSolverSettings) and their flags with ``cubestudy fem
+--material damage``."""
 
 
 PLASTIC_FLAGS = {
@@ -61,10 +62,11 @@ PLASTIC_FLAGS = {
     "friction_angle_deg": "--dp-friction-angle",
     "dilation_angle_deg": "--dilation-angle",
     "tensile_strength_Pa": "--tension-cutoff",
-    "plateau_fraction": "--plateau-fraction",
-    "max_strain": "--max-strain",
+    "solver.plateau_fraction": "--plateau-fraction",
+    "solver.max_strain": "--max-strain",
 }
-"""PlasticConfig fields (fem.plasticity) and their flags with ``cubestudy fem --material plastic``."""
+"""PlasticConfig fields (fem.plasticity; ``solver.``: its PlasticSolverSettings) and their flags with ``cubestudy fem
+--material plastic``."""
 
 
 PLASTIC_CELLS = 12
@@ -115,14 +117,14 @@ def add_fem_arguments(p: argparse.ArgumentParser) -> None:
                    "pressure-insensitive; LS-DYNA's MAT_096 has no shear onset)")
     g.add_argument("--no-regularise", action="store_true", help="softening without the crack band (mesh-dependent; to show the effect)")
     g.add_argument("--reference-length", type=float, help=f"band width of the unregularised law, m (default {dd.reference_length_m:g})")
-    g.add_argument("--step-strain", type=float, help=f"first increment after the onset, nominal strain (default {dd.step_strain:g})")
-    g.add_argument("--max-step-strain", type=float, help=f"largest increment, nominal strain (default {dd.max_step_strain:g})")
-    g.add_argument("--max-strain", type=float, help=f"stop at this nominal strain (default {dd.max_strain:g}; "
-                   f"with --material plastic {PlasticConfig().max_strain:g})")
-    g.add_argument("--stop-fraction", type=float, help=f"stop below this fraction of the peak after it (default {dd.stop_fraction:g})")
-    g.add_argument("--tol", type=float, help=f"secant tolerance on the out-of-balance force / reactions (default {dd.tol:g})")
-    g.add_argument("--max-iter", type=int, help=f"secant iterations per step before a cutback (default {dd.max_iter})")
-    g.add_argument("--max-steps", type=int, help=f"load steps at most (default {dd.max_steps})")
+    g.add_argument("--step-strain", type=float, help=f"first increment after the onset, nominal strain (default {dd.solver.step_strain:g})")
+    g.add_argument("--max-step-strain", type=float, help=f"largest increment, nominal strain (default {dd.solver.max_step_strain:g})")
+    g.add_argument("--max-strain", type=float, help=f"stop at this nominal strain (default {dd.solver.max_strain:g}; "
+                   f"with --material plastic {PlasticConfig().solver.max_strain:g})")
+    g.add_argument("--stop-fraction", type=float, help=f"stop below this fraction of the peak after it (default {dd.solver.stop_fraction:g})")
+    g.add_argument("--tol", type=float, help=f"secant tolerance on the out-of-balance force / reactions (default {dd.solver.tol:g})")
+    g.add_argument("--max-iter", type=int, help=f"secant iterations per step before a cutback (default {dd.solver.max_iter})")
+    g.add_argument("--max-steps", type=int, help=f"load steps at most (default {dd.solver.max_steps})")
     g.add_argument("--on-nonconverged", help="a step that does not converge after all cutbacks: stop (default: end the "
                    "run at the last converged step) | record (flag it and every later step, go on) | raise (an error)")
     g.add_argument("--vtu-every", type=int, help=f"write the damage field every N steps (default {dd.vtu_every}; peak and last always)")
@@ -144,7 +146,7 @@ def add_fem_arguments(p: argparse.ArgumentParser) -> None:
                    "uniaxial tensile strength (0.43 f_c at phi = 30 deg) and its apex mean stress (the lower above "
                    "phi = 36.87 deg; default: none)")
     g.add_argument("--plateau-fraction", type=float, help="the limit: a step's secant stiffness below this "
-                   f"fraction of the elastic one (default {pd.plateau_fraction:g})")
+                   f"fraction of the elastic one (default {pd.solver.plateau_fraction:g})")
     g.add_argument("--no-bbar", action="store_true", help="plain strains instead of B-bar (locks; to show the effect)")
 
 
@@ -166,7 +168,8 @@ def add_parser(sub) -> None:
 
 def fem_configs(args: argparse.Namespace) -> list[FemConfig]:
     """Validated configurations for every requested condition (raises BadInput)."""
-    data = config_data(args, FEM_FLAGS)
+    # a config.toml of the flat layout (solver settings at the top level) too, the flags over it
+    data = with_flags(nest_fem_solver_settings(config_data(args, {})), args, FEM_FLAGS)
     data.pop("damage", None)
     data.pop("plastic", None)
     requested = args.bc or data.pop("bc", "all")
@@ -239,18 +242,28 @@ def run_fem(configs: list[FemConfig], out: Path, render: bool = True) -> dict:
     return study
 
 
+def with_flags(data: dict, args: argparse.Namespace, flags: dict[str, str], switches: dict | None = None) -> dict:
+    """``data`` with the values of the ``flags`` given and the ``switches`` {field: value}; a dotted field
+    (``solver.tol``) goes into its nested table."""
+    data = dict(data)
+    given = {key: getattr(args, flag.lstrip("-").replace("-", "_")) for key, flag in flags.items()}
+    for key, value in [*((k, v) for k, v in given.items() if v is not None), *(switches or {}).items()]:
+        if "." in key:
+            inner, name = key.split(".", 1)
+            nested = data.get(inner, {})
+            data[inner] = {**nested, name: value} if isinstance(nested, dict) else nested
+        else:
+            data[key] = value
+    return data
+
+
 def material_config(args: argparse.Namespace, table: str, model, flags: dict[str, str], switches: dict):
     """``model`` validated from the [``table``] table of --config, overridden by ``flags`` and the set boolean
-    ``switches`` {field: value} (raises BadInput)."""
+    ``switches`` {field: value}; a dotted field (``solver.tol``) is one of a nested table (raises BadInput)."""
     data = config_data(args, {}).get(table, {})
     if not isinstance(data, dict):
         raise BadInput(f"--config {args.config}: {table} must be a table ([{table}]), got {data!r}")
-    data = dict(data)
-    for key, flag in flags.items():
-        value = getattr(args, flag.lstrip("-").replace("-", "_"))
-        if value is not None:
-            data[key] = value
-    data.update(switches)
+    data = with_flags(data, args, flags, switches)
     try:
         return model(**data)
     except ValidationError as e:
@@ -265,7 +278,7 @@ def damage_config(args: argparse.Namespace) -> DamageConfig:
 
 def plastic_config(args: argparse.Namespace) -> PlasticConfig:
     """The validated plastic parameters: the [plastic] table of --config, overridden by the flags (raises BadInput)."""
-    return material_config(args, "plastic", PlasticConfig, PLASTIC_FLAGS, {"bbar": False} if args.no_bbar else {})
+    return material_config(args, "plastic", PlasticConfig, PLASTIC_FLAGS, {"solver.bbar": False} if args.no_bbar else {})
 
 
 def cmd_fem(args: argparse.Namespace) -> int:
