@@ -4,17 +4,30 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from atomicfiles import atomic_path  # noqa: E402
+from atomicfiles import atomic_path
+from plotting import pyplot
 
 
 def plot_stick_slip(contact: dict, path: Path, title: str = "") -> dict:
-    """Plot stick (grey) and slip (red, arrow = slip direction) points of both faces; return a record."""
+    """Plot stick (grey) and slip (red, arrow = slip direction) points of both faces as a PNG.
+
+    Parameters
+    ----------
+    contact : dict
+        ``PlatenSolution.contact`` of :func:`fem.platens.solve_coulomb` (points in m, slip in m).
+    path : Path
+        The PNG file (written atomically).
+    title : str
+        The run's description for the title.
+
+    Returns
+    -------
+    dict
+        ``path`` and the slip fractions of both faces (1).
+    """
+    plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(10, 5.4), constrained_layout=True)
     for ax, face in zip(axes, ("bottom", "top")):
         on = contact["face"] == face

@@ -33,6 +33,7 @@ import numpy as np
 from skfem.io.meshio import to_meshio
 
 from atomicfiles import atomic_path, write_csv, write_json, write_text, write_toml
+from plotting import pyplot
 from plotting.offscreen import rendering_record
 
 from .damage import DamageConfig
@@ -372,11 +373,7 @@ def render_damage(run: DamageRun, solver: DamageSolver, config: FemConfig, damag
 
 def plot_curve(run: DamageRun, path: Path, title: str) -> dict:
     """Force against platen shortening (kN, mm) with the elastic line and the non-converged steps marked."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     delta = np.array([0.0] + [r.displacement_m for r in run.records]) * 1e3
     force = np.array([0.0] + [r.force_N for r in run.records]) / 1e3
     fig, ax = plt.subplots(figsize=(7, 4.5), constrained_layout=True)

@@ -33,6 +33,7 @@ import numpy as np
 from skfem.io.meshio import to_meshio
 
 from atomicfiles import atomic_path, write_csv, write_json, write_toml
+from plotting import pyplot
 from plotting.offscreen import rendering_record
 
 from .damage_study import nodal_average
@@ -217,11 +218,7 @@ def render_plastic(run: PlasticRun, solver: PlasticSolver, fields: dict[str, np.
 
 def plot_curve(run: PlasticRun, config: FemConfig, plastic: PlasticConfig, path: Path, title: str) -> dict:
     """Nominal stress against nominal strain (MPa, %) with f_c and, if reached, the limit."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     area, H = config.side_m**2, config.side_m
     strain = np.array([0.0] + [s.delta_m / H for s in run.steps]) * 100
     stress = np.array([0.0] + [s.force_N / area for s in run.steps]) / 1e6
