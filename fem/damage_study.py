@@ -39,7 +39,7 @@ from plotting.offscreen import rendering_record
 from .damage import DamageConfig
 from .damage_solve import DamageRun, DamageSolver, DamageState, StepRecord
 from .elasticity import assemble
-from .mesh import CubeMesh, cube_mesh
+from .mesh import CubeMesh, cube_mesh, nodal_average
 from .params import NU_NOT_IN_PAPER, FemConfig
 
 CURVE_COLUMNS = ["step", "displacement_m", "force_N", "strain", "stress_Pa", "iterations", "converged", "residual",
@@ -159,12 +159,6 @@ class SeriesWriter:
         write_text(self.out / "damage.pvd", '<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1" '
                    f'byte_order="LittleEndian">\n  <Collection>\n{datasets}\n  </Collection>\n</VTKFile>\n')
         self.seconds += time.perf_counter() - start
-
-
-def nodal_average(vertex: np.ndarray, cell_values: np.ndarray, nvertices: int) -> np.ndarray:
-    """(nvertices,) mean of the cell values of the elements sharing each vertex (``vertex``: (8, nelems))."""
-    total = np.bincount(vertex.ravel(), weights=np.tile(cell_values, vertex.shape[0]), minlength=nvertices)
-    return total / np.bincount(vertex.ravel(), minlength=nvertices)
 
 
 def run_damage_study(config: FemConfig, damage: DamageConfig, out: Path, progress: Callable[[str], None] = print,

@@ -78,3 +78,24 @@ def cube_mesh(side_m: float, cells: int) -> CubeMesh:
         raise ValueError(f"cells = {cells} must be >= 1")
     x = np.linspace(0.0, side_m, cells + 1)
     return CubeMesh(MeshHex.init_tensor(x, x, x), side_m, cells)
+
+
+def nodal_average(vertex: np.ndarray, cell_values: np.ndarray, nvertices: int) -> np.ndarray:
+    """Mean of the values of the elements sharing each vertex.
+
+    Parameters
+    ----------
+    vertex : ndarray of int (8, nelems)
+        Vertices of each element (``mesh.t``).
+    cell_values : ndarray (nelems,)
+        One value per element, in any unit.
+    nvertices : int
+        Number of mesh vertices.
+
+    Returns
+    -------
+    ndarray (nvertices,)
+        The nodal means, in the unit of ``cell_values``.
+    """
+    total = np.bincount(vertex.ravel(), weights=np.tile(cell_values, vertex.shape[0]), minlength=nvertices)
+    return total / np.bincount(vertex.ravel(), minlength=nvertices)

@@ -36,10 +36,9 @@ from atomicfiles import atomic_path, write_csv, write_json, write_toml
 from plotting import pyplot
 from plotting.offscreen import rendering_record
 
-from .damage_study import nodal_average
 from .elasticity import assemble, deviator
 from .failure import von_mises
-from .mesh import cube_mesh
+from .mesh import cube_mesh, nodal_average
 from .params import FemConfig
 from .plastic_solve import PlasticRun, PlasticSolver
 from .plasticity import PlasticConfig
