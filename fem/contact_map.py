@@ -1,4 +1,4 @@
-"""Stick/slip map of the two platen faces under Coulomb friction (matplotlib)."""
+"""Stick/slip map of the two platen faces under Coulomb friction (matplotlib; docs/fem.md, "Coulomb friction")."""
 
 from __future__ import annotations
 

@@ -1,60 +1,9 @@
-"""Continuum damage for the concrete cube past its peak (the paper's "Brittle-Damage Model" re-run).
+"""Continuum damage for the cube past its peak: the law, its parameters and the readings of the paper's numbers.
 
-Yu, Tung & Weng (2008, section 4.1) re-ran their cube with LS-DYNA's
-MAT_BRITTLE_DAMAGE (MAT_096), the anisotropic smeared-crack damage model of
-Govindjee, Kay & Simo (1995): a crack starts where the principal tension
-reaches f_n, its normal and shear stiffness then degrade with one crack
-intensity variable, the shear traction across it decays from f_s to
-beta * f_s, and a fracture toughness g_c sets the softening modulus through
-the element's characteristic length (Oliver 1989). This module is this
-workbench's own, simpler model in that spirit (not a re-implementation):
-
-*Effective stress* ``s = C : eps`` (Pa), with C the isotropic elasticity of E, nu.
-
-*Loading index* (1) of the effective principal stresses s1 >= s2 >= s3 (tension positive)::
-
-    F = max( <s1> / f_t ,  tau_eq / f_s ),
-    tau_eq = [ (s1 - s3)/2 + (s1 + s3)/2 sin(phi) ] / cos(phi)
-
-a Rankine tension criterion and a shear criterion; phi = 0 (default) is the
-pressure-insensitive Tresca limit, phi > 0 makes it Mohr–Coulomb with
-cohesion f_s. Damage starts where F reaches 1. The history variable
-kappa = max(1, max over the past of F) never decreases, and the point's
-*mode* is the criterion that governed when kappa last grew.
-
-*Strength left* ``g(kappa) = r + (1 - r) exp(-(kappa - 1) / kappa_f)``: the
-fraction of the onset strength still carried; r = 0 in the tension mode and
-r = beta = tau_r / f_s in the shear mode (the shear retention).
-
-*Damage* ``d = 1 - g(kappa) / kappa`` (at most ``max_damage``, never
-decreasing), nominal stress ``sigma = (1 - d) s``: on a loading path the
-governing index of sigma is exactly g(kappa).
-
-*Regularisation* (crack band, Bazant & Oh 1983): in uniaxial tension the law
-dissipates (f_t^2 / E) (1/2 + kappa_f) per unit volume; setting that to
-G_f / h gives ``kappa_f = E G_f / (h f_t^2) - 1/2``, so a band one element
-wide (h = element volume^(1/3)) dissipates G_f per unit crack area in
-uniaxial *stress*. A band held laterally by its undamaged neighbours is
-strained nearly uniaxially instead and dissipates about (E / M) G_f
-= 0.87 G_f at nu = 0.2 (M the constrained modulus); and h = volume^(1/3)
-ignores inclined bands (a band across the element diagonal is wider). ``regularise = False`` fixes h at ``reference_length_m`` instead: a
-plain stress-strain law whose dissipation grows with the element size. The
-shear mode softens with the same kappa_f (as MAT_096 degrades the shear
-traction with the same crack variable), i.e. it dissipates
-(1 - beta) (f_s^2 / G) kappa_f per unit volume above the retained strength.
-A band wider than 2 E G_f / f_t^2 would snap back locally; that is refused.
-
-What the paper's four numbers mean here (its units are ambiguous for two of
-them; :data:`PAPER_READINGS` says so in every summary):
-
-- tensile limit 12 MPa -> ``tensile_limit_Pa`` f_t (MAT_096 TLIMIT f_n);
-- shear limit 10.5 MPa -> ``shear_limit_Pa`` f_s (MAT_096 SLIMIT: there it
-  limits the shear traction across a crack, and MAT_096 starts cracks in
-  tension only, compression being a separate J2 yield; the shear *onset*
-  criterion here is this workbench's addition, and the paper variant's peak
-  of about 21 MPa = 2 f_s comes from it);
-- fracture toughness "8 MPa" -> ``fracture_energy_J_per_m2`` G_f = 8000 J/m^2;
-- shear retention "4.5 MPa" -> ``shear_retention_Pa`` tau_r = beta f_s.
+An isotropic damage model in the spirit of LS-DYNA's MAT_BRITTLE_DAMAGE (MAT_096; Govindjee, Kay & Simo 1995), the
+paper's "Brittle-Damage Model" re-run (Yu, Tung & Weng 2008, section 4.1): Rankine tension and Tresca/Mohr-Coulomb
+shear onsets, exponential softening to the shear retention, crack-band regularised (Bazant & Oh 1983). The law, and
+how the paper's four numbers are read, are in docs/damage.md.
 """
 
 from __future__ import annotations
@@ -125,8 +74,8 @@ class DamageSolverSettings(BaseModel):
     max_steps: int = param(1000, "1", "stop after this many load steps", ge=2, le=100000, strict=True)
     linear_rtol: float = param(1e-2, "1", "relative tolerance of each iterative linear solve (of the correction)",
                                 gt=0, lt=1)
-    friction_penalty: float = param(STICK_PENALTY_DAMAGE, "1", "Coulomb platens: tangential stick stiffness per contact point, in "
-                                     "units of the mean stiffness-matrix diagonal there", gt=0, le=1e8)
+    friction_penalty: float = param(STICK_PENALTY_DAMAGE, "1", "Coulomb platens: tangential stick stiffness per "
+                                    "contact point, in units of the mean stiffness-matrix diagonal there", gt=0, le=1e8)
     on_nonconverged: Literal["stop", "record", "raise"] = param(
         "stop", "-", "a step that does not converge even after all cutbacks: stop the run there (stop_reason "
         "'not_converged'; the last converged step is the end), record it and go on from its unbalanced state "
@@ -140,7 +89,7 @@ class DamageSolverSettings(BaseModel):
 
 
 class DamageConfig(BaseModel):
-    """Parameters of a damage run (SI): the material law (the module docstring), the files' ``vtu_every``, and the
+    """Parameters of a damage run (SI): the material law (docs/damage.md), the files' ``vtu_every``, and the
     solver's settings in ``solver``."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
@@ -190,16 +139,59 @@ class DamageConfig(BaseModel):
         return self.shear_retention_Pa / self.shear_limit_Pa
 
     def band_width_m(self, element_size_m: float | np.ndarray) -> float | np.ndarray:
-        """Crack-band width h (m): the element size (per element on a non-uniform mesh) if regularised, else the
-        fixed reference length."""
+        """Crack-band width h: the element size if regularised, else the fixed reference length.
+
+        Parameters
+        ----------
+        element_size_m : float or ndarray (nelems, 1)
+            Element size (m), per element on a non-uniform mesh.
+
+        Returns
+        -------
+        float or ndarray
+            h (m).
+        """
         return element_size_m if self.regularise else self.reference_length_m
 
     def max_band_width_m(self, E_Pa: float, strength_scale: float = 1.0) -> float:
-        """Widest band 2 E G_f / f_t^2 (m) whose softening does not snap back."""
+        """Widest band 2 E G_f / f_t^2 whose softening does not snap back.
+
+        Parameters
+        ----------
+        E_Pa : float
+            Young's modulus (Pa).
+        strength_scale : float
+            Factor on f_t (1).
+
+        Returns
+        -------
+        float
+            The band width (m).
+        """
         return 2 * E_Pa * self.fracture_energy_J_per_m2 / (strength_scale * self.tensile_limit_Pa) ** 2
 
     def softening_length(self, E_Pa: float, band_m: float | np.ndarray, strength_scale=1.0) -> np.ndarray:
-        """kappa_f (1) = E G_f / (h f_t^2) - 1/2 per point, f_t scaled by ``strength_scale``."""
+        """Softening length kappa_f = E G_f / (h f_t^2) - 1/2 per point.
+
+        Parameters
+        ----------
+        E_Pa : float
+            Young's modulus (Pa).
+        band_m : float or ndarray
+            Crack-band width h (m), per element on a non-uniform mesh.
+        strength_scale : float or ndarray
+            Factor on f_t per point (1).
+
+        Returns
+        -------
+        ndarray
+            kappa_f (1).
+
+        Raises
+        ------
+        DamageInputError
+            Where a band is too wide (kappa_f <= 0: the softening would snap back).
+        """
         ft = self.tensile_limit_Pa * np.asarray(strength_scale, dtype=float)
         kf = E_Pa * self.fracture_energy_J_per_m2 / (band_m * ft**2) - 0.5
         if np.any(kf <= 0):
@@ -212,7 +204,14 @@ class DamageConfig(BaseModel):
         return kf
 
     def meanings(self) -> dict:
-        """Every parameter with its value, unit and description, plus the readings of the paper's numbers."""
+        """Every parameter with its value, unit and description, plus the readings of the paper's numbers.
+
+        Returns
+        -------
+        dict
+            ``{name: {"value", "unit", "description"[, "paper_reading"]}}``, the material's and the solver's settings in
+            one flat table, and ``shear_retention_factor``.
+        """
         out = {}
         for name, field in type(self).model_fields.items():
             if name == "solver":  # the solver's settings, flat among the material's (their names differ)
@@ -230,7 +229,18 @@ class DamageConfig(BaseModel):
 
 
 def principal_extremes(stress: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Largest and smallest principal values of symmetric (..., 3, 3) tensors, in closed form (Smith 1961)."""
+    """Largest and smallest principal values of symmetric tensors, in closed form (Smith 1961).
+
+    Parameters
+    ----------
+    stress : ndarray (..., 3, 3)
+        Symmetric tensors (Pa, or any unit).
+
+    Returns
+    -------
+    s1, s3 : ndarray (...)
+        The largest and the smallest principal value, in the unit of ``stress``.
+    """
     a = stress
     q = np.trace(a, axis1=-2, axis2=-1) / 3
     off = a[..., 0, 1] ** 2 + a[..., 0, 2] ** 2 + a[..., 1, 2] ** 2
@@ -245,9 +255,23 @@ def principal_extremes(stress: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def loading_index(stress: np.ndarray, config: DamageConfig, strength_scale=1.0) -> tuple[np.ndarray, np.ndarray]:
-    """Loading index F (1) and governing mode (TENSION or SHEAR) of (..., 3, 3) effective stresses (Pa).
+    """Loading index F and governing mode of effective stresses.
 
-    ``strength_scale`` (broadcast to the points) multiplies f_t, f_s and tau_r: a weaker or stronger point.
+    Parameters
+    ----------
+    stress : ndarray (..., 3, 3)
+        Effective stresses C : eps (Pa).
+    config : DamageConfig
+        f_t, f_s and the friction angle of the shear onset.
+    strength_scale : float or ndarray
+        Factor on f_t, f_s and tau_r per point (1): a weaker or stronger point.
+
+    Returns
+    -------
+    F : ndarray (...)
+        max(<s1> / f_t, tau_eq / f_s) (1).
+    mode : ndarray of int8 (...)
+        TENSION or SHEAR: which criterion governs.
     """
     s1, s3 = principal_extremes(stress)
     phi = math.radians(config.friction_angle_deg)
@@ -259,7 +283,24 @@ def loading_index(stress: np.ndarray, config: DamageConfig, strength_scale=1.0) 
 
 
 def damage(kappa: np.ndarray, mode: np.ndarray, kappa_f: np.ndarray, config: DamageConfig) -> np.ndarray:
-    """Damage d (1) of history kappa (1) in ``mode`` with softening length kappa_f (1): 1 - g(kappa)/kappa, capped."""
+    """Damage d = 1 - g(kappa) / kappa, capped at ``max_damage``.
+
+    Parameters
+    ----------
+    kappa : ndarray
+        History of the loading index (1, >= 1).
+    mode : ndarray
+        TENSION or SHEAR per point.
+    kappa_f : ndarray
+        Softening length (1).
+    config : DamageConfig
+        The shear retention and the cap.
+
+    Returns
+    -------
+    ndarray
+        d (1), in [0, max_damage].
+    """
     r = np.where(mode == SHEAR, config.shear_retention_factor, 0.0)
     g = r + (1 - r) * np.exp(-(kappa - 1.0) / kappa_f)
     return np.clip(1.0 - g / kappa, 0.0, config.max_damage)

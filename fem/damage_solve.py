@@ -1,64 +1,8 @@
 """Displacement-controlled damage analysis of a specimen between platens, past the peak.
 
-Discretisation: the trilinear hexahedra of :func:`fem.elasticity.assemble`
-with their 2x2x2 Gauss points. scikit-fem gives, once, the strain of each
-element dof at each Gauss point and the elastic stiffness contribution K_q of
-each point q (on a uniform tensor mesh, where every element is a translate of
-element 0, those of element 0 only); the secant stiffness of a damage state is
-then ``K_e = sum_q (1 - d_eq) K_q``, scattered by a precomputed sparse pattern
-(no per-iteration assembly loop). The crack band is each element's own size.
-
-Equilibrium: the platen travel is applied in steps; each step is solved by
-secant (fixed-point) iterations: damage from the current strains (history
-never decreasing), secant matrix K(d), correction K_ff du = -r on the free
-dofs, relaxed by Aitken's dynamic factor (Irons & Tuck 1969; Kuettler & Wall
-2008; clipped to [0.2, 5]), which needs about half the iterations of the
-plain secant scheme here. A step has converged when the out-of-balance force
-on the free dofs is at most ``tol`` times the norm of the reactions on the
-prescribed dofs. A step
-that does not converge in ``max_iter`` iterations is halved, up to
-``max_cutbacks`` times (a linear-solver failure counts as a failed attempt
-too); one that still fails warns through ``progress`` and, as
-``DamageConfig.on_nonconverged`` says, stops the run (``'stop'``, the default:
-stop_reason ``'not_converged'``, the last converged step is the end and the
-failed attempt is kept as ``DamageRun.failed``), is recorded and carried on
-(``'record'``: ``converged = False``, every later record
-``after_nonconverged``), or raises. The first step (the onset solve) goes
-through the same path. A non-converged record is never the peak.
-
-Energy: besides the work (trapezoidal in the steps) and the stored energy,
-each step accumulates the material dissipation sum_q w_q Y_q dd_q, with the
-damage energy release rate Y = 1/2 eps : C : eps of the secant law
-(trapezoidal in the step), and the Coulomb friction work t . d(slip); the
-balance residual work - stored - dissipation - friction is the step
-discretisation error on a traced path.
-
-Snap-back: a global snap-back (brittle softening that releases more elastic
-energy than the band dissipates) cannot be followed by displacement control.
-A converged step is a *jump* when its force falls by more than
-``jump_force_drop`` x peak, or its energy residual exceeds ``jump_energy_tol``
-x the work so far; it is cut back, and if the jump persists (or the smaller
-steps find no equilibrium) it is recorded with ``snap_back = True`` and a
-WARNING: an equilibrium state reached by an untraced jump (an arc-length
-method would trace the path; its material dissipation by the trapezoidal Y is
-then meaningless, the residual says how much the jump loses).
-
-The first step goes straight to the onset of damage: below it the problem is
-linear, so the elastic solution is scaled to where the loading index first
-reaches 1.
-
-Platen conditions are those of :mod:`fem.platens` (``fixed``,
-``top-frictionless``, ``both-frictionless``) with the same dof sets, plus
-``coulomb``: a penalty stick spring per contact point (stiffness
-``friction_penalty`` x the mean matrix diagonal there) with a Coulomb slip
-limit |t| <= mu N from the current normal reaction N, integrated by return
-mapping inside the same secant iteration (the statically determinate support
-of ``both-frictionless`` removes the in-plane rigid modes). It matches the
-ADMM solution of :func:`fem.platens.solve_coulomb` below the onset of damage;
-past it, the fixed point converges slowly for small mu (mu < about 0.5 on
-coarse meshes; even the onset solve at mu = 0.3 on 4^3 needs about 200
-iterations), and such steps are not converged. The slip fraction counts the
-points whose return mapping is active (k_eff < penalty) in the last step.
+Secant iterations with Aitken relaxation (Irons & Tuck 1969) per load step, cut-backs, snap-back detection and the
+energy balance, on the shared Gauss-point operators, supports and load-step driver; platens fixed, frictionless or
+Coulomb (a penalty stick spring). The method and its limits are in docs/damage.md, "The solver".
 """
 
 from __future__ import annotations
@@ -87,8 +31,20 @@ from .supports import supports
 
 
 def cg_max_iterations(n: int) -> int:
-    """CG iteration limit of one secant correction with ``n`` free dofs: 50 sqrt(n) + 500 (the damage solver's
-    own; ``fem.linsolve.default_max_iterations``, 20 n^(1/3) + 200, serves the elastic solves)."""
+    """CG iteration limit of one secant correction: 50 sqrt(n) + 500.
+
+    The damage solver's own; ``fem.linsolve.default_max_iterations`` (20 n^(1/3) + 200) serves the elastic solves.
+
+    Parameters
+    ----------
+    n : int
+        Free dofs.
+
+    Returns
+    -------
+    int
+        The limit.
+    """
     return 50 * int(math.sqrt(n)) + 500
 
 
@@ -110,6 +66,13 @@ class DamageState:
     sliding: np.ndarray | None = None  # (npts,) the point slid in the step that reached this state
 
     def copy(self) -> DamageState:
+        """A deep copy.
+
+        Returns
+        -------
+        DamageState
+            The copy (every array copied).
+        """
         def c(a):
             return None if a is None else a.copy()
         return DamageState(self.u.copy(), self.kappa.copy(), self.mode.copy(), self.d.copy(), c(self.slip),
@@ -196,7 +159,29 @@ class DamageRun:
 
 
 class DamageSolver:
-    """Incremental secant solution of one specimen, platen condition and damage law."""
+    """Incremental secant solution of one specimen, platen condition and damage law.
+
+    Parameters
+    ----------
+    system : ElasticSystem
+        The assembled specimen (trilinear hexahedra).
+    bc : str
+        Platen condition, one of ``fem.params.PLATEN_CONDITIONS``.
+    material : DamageConfig
+        The damage law and the solver's settings (``material.solver``).
+    mu : float
+        Coulomb coefficient of ``bc = 'coulomb'`` (1), > 0 there.
+    method : str
+        Linear solver of ``fem.linsolve`` (``auto``, ``direct``, ``cg``, ``amg``).
+    strength_scale : float or ndarray
+        Factor on the strengths, per element (nelems,) or per point (nelems, nq) (1).
+
+    Raises
+    ------
+    DamageInputError
+        For mu <= 0 with Coulomb platens, elements that are not trilinear, an unknown ``bc`` or a band that would
+        snap back.
+    """
 
     def __init__(self, system: ElasticSystem, bc: str, material: DamageConfig, *, mu: float = 0.0,
                  method: str = "auto", strength_scale: np.ndarray | float = 1.0):
@@ -232,6 +217,13 @@ class DamageSolver:
         return float(self.system.cube.height_m)
 
     def initial_state(self) -> DamageState:
+        """The unloaded state.
+
+        Returns
+        -------
+        DamageState
+            Zero displacement, kappa = 1, no damage (and no slip between Coulomb platens).
+        """
         shape = (self.op.nelems, self.op.npoints)
         slip = None if self.sup.friction_dofs is None else np.zeros(self.sup.friction_dofs.shape)
         traction = None if slip is None else np.zeros_like(slip)
@@ -239,7 +231,20 @@ class DamageSolver:
                            np.zeros(shape), slip, np.zeros(shape), traction)
 
     def trial(self, u: np.ndarray, conv: DamageState) -> DamageState:
-        """History, mode and damage of displacement u, loading from the converged state ``conv``."""
+        """History, mode and damage of a displacement, loading from a converged state.
+
+        Parameters
+        ----------
+        u : ndarray (ndofs,)
+            Displacement (m).
+        conv : DamageState
+            The last converged state (its history never decreases).
+
+        Returns
+        -------
+        DamageState
+            The trial state, with the energy release rate Y (J/m^3) at every point.
+        """
         strain = self.op.strain(u)
         stress = elastic_stress(strain, self.system.E_Pa, self.system.nu)
         F, mode = loading_index(stress, self.material, self.scale)
@@ -251,7 +256,19 @@ class DamageSolver:
         return DamageState(u, kappa, mode, d, conv.slip, release)
 
     def element_fields(self, state: DamageState) -> dict[str, np.ndarray]:
-        """Per-element means over the Gauss points: strain (1), nominal stress (Pa), damage; and the largest damage."""
+        """Per-element means over the Gauss points.
+
+        Parameters
+        ----------
+        state : DamageState
+            The state.
+
+        Returns
+        -------
+        dict
+            ``damage`` and ``damage_max`` (1), ``shear_mode_fraction`` (1), ``strain`` (nelems, 3, 3) (1) and
+            ``stress_Pa`` (nelems, 3, 3), the nominal stress (Pa).
+        """
         strain = self.op.strain(state.u)
         stress = (1.0 - state.d)[..., None, None] * elastic_stress(strain, self.system.E_Pa, self.system.nu)
         return {
@@ -263,7 +280,18 @@ class DamageSolver:
         }
 
     def loading_index_of(self, u: np.ndarray) -> np.ndarray:
-        """(nelems, nq) loading index F of the undamaged material at displacement u."""
+        """Loading index of the undamaged material.
+
+        Parameters
+        ----------
+        u : ndarray (ndofs,)
+            Displacement (m).
+
+        Returns
+        -------
+        ndarray (nelems, nq)
+            F (1).
+        """
         stress = elastic_stress(self.op.strain(u), self.system.E_Pa, self.system.nu)
         return loading_index(stress, self.material, self.scale)[0]
 
@@ -282,7 +310,25 @@ class DamageSolver:
         return f, t, k_eff
 
     def equilibrate(self, conv: DamageState, guess: np.ndarray, delta_m: float) -> tuple[DamageState, dict]:
-        """Secant iterations at platen shortening ``delta_m`` (m) from converged state ``conv``."""
+        """Secant iterations at one platen shortening.
+
+        Parameters
+        ----------
+        conv : DamageState
+            The last converged state.
+        guess : ndarray (ndofs,)
+            Starting displacement (m).
+        delta_m : float
+            Platen shortening (m; negative: extension).
+
+        Returns
+        -------
+        state : DamageState
+            The last iterate.
+        info : dict
+            ``iterations``, ``converged``, ``residual`` (1), ``linear_iterations``, ``force_N`` (compression positive),
+            ``stored_J`` and ``error`` (a linear-solver failure, or "").
+        """
         sup, cfg = self.sup, self.material.solver
         u = guess.copy()
         u[sup.prescribed] = sup.values(delta_m)
@@ -365,9 +411,26 @@ class DamageSolver:
 
     def run(self, max_displacement_m: float | None = None, progress: Callable[[str], None] = print,
             on_step: Callable[[StepRecord, DamageState], None] | None = None) -> DamageRun:
-        """Load by platen shortening (negative: extension) until ``stop_fraction`` post-peak or the largest travel.
+        """Load by platen shortening until ``stop_fraction`` post-peak or the largest travel.
 
-        ``max_displacement_m`` defaults to ``max_strain`` x height. ``on_step`` sees every recorded step.
+        Parameters
+        ----------
+        max_displacement_m : float, optional
+            Largest platen shortening (m; negative: extension); default ``solver.max_strain`` x height.
+        progress : callable
+            Receives one line per step and every warning.
+        on_step : callable, optional
+            ``on_step(record, state)`` for every recorded step.
+
+        Returns
+        -------
+        DamageRun
+            The steps, the peak, the states at the peak, first damage and the end, and why the run stopped.
+
+        Raises
+        ------
+        DamageNotConverged
+            With ``on_nonconverged = 'raise'``, for a step that does not converge.
         """
         cfg = self.material.solver
         H = self.height_m

@@ -1,25 +1,8 @@
-"""The damage study of the cube past its peak (paper section 4.1, the "Brittle-Damage Model" re-run) and its files.
+"""The damage study of the cube past its peak (Yu, Tung & Weng 2008, section 4.1) and its files.
 
-:func:`run_damage_study` solves one platen condition with :mod:`fem.damage`
-and :mod:`fem.damage_solve` and writes into one folder:
-
-- ``curve.csv``: platen shortening, force (compression positive), nominal
-  strain and stress, and how each step was solved (iterations, converged, ...);
-- ``damage.pvd`` with ``damage-NNNN.vtu`` (cell data: damage, stress, strain;
-  point data: displacement, nodal damage): a ParaView time series whose time
-  value is the platen shortening (m);
-- ``slices-damage-peak.png`` and ``slices-damage-end.png`` (damage on the
-  slices of :func:`fem.slices.render_slices`) and ``curve.png``;
-- ``summary.json``: peak, where damage starts (edge / corner / face /
-  interior), how much of the damage and of the shortening sits in the element
-  layers next to the platens against the middle, at the peak and at the end
-  (the paper's "flattened" first layers), energies, iterations, steps that
-  did not converge, timings and what every parameter means;
-- ``config.toml``: the FEM and damage parameters (written once the parameters passed the solver's checks).
-
-A run first removes the ``damage.pvd``, ``summary.json``, ``damage-*.vtu`` and
-pictures of an earlier run in the folder, so nothing stale survives a failed run.
-Paths in ``summary['files']`` are relative to the folder.
+:func:`run_damage_study` runs :class:`fem.damage_solve.DamageSolver` on one platen condition and writes
+``curve.csv``, the ParaView series ``damage.pvd``, the damage slices, ``curve.png``, ``summary.json`` and a
+``config.toml`` that reruns it (docs/damage.md, "Running it").
 """
 
 from __future__ import annotations
@@ -60,10 +43,22 @@ multiple of the share 2/cells they would take in a uniform cube."""
 
 
 def element_classes(cells: int) -> tuple[np.ndarray, np.ndarray]:
-    """(nelems,) class of each element of a cells^3 cube in :func:`cube_mesh` order, and its layer index k.
+    """Class and layer of each element of a cells^3 cube, in :func:`cube_mesh` order.
 
-    Classes: ``corner`` (touches three faces), ``contact-face edge`` / ``vertical edge`` (two),
-    ``contact face`` / ``side face`` (one), ``interior``.
+    Classes: ``corner`` (touches three faces), ``contact-face edge`` / ``vertical edge`` (two), ``contact face`` /
+    ``side face`` (one), ``interior``.
+
+    Parameters
+    ----------
+    cells : int
+        Elements per edge.
+
+    Returns
+    -------
+    classes : ndarray of str (nelems,)
+        The class of each element.
+    layer : ndarray of int (nelems,)
+        Its layer index k, 0 at the bottom platen.
     """
     cube = cube_mesh(1.0, cells)
     centre = cube.mesh.p[:, cube.mesh.t].mean(axis=1)
@@ -89,7 +84,25 @@ def _layer_shortening(cube: CubeMesh, solver: DamageSolver, u: np.ndarray) -> np
 
 def zone_report(cube: CubeMesh, solver: DamageSolver, state: DamageState, classes: np.ndarray,
                 layer: np.ndarray) -> dict:
-    """Damage and shortening in the element layers next to the platens against the middle layer(s)."""
+    """Damage and shortening in the element layers next to the platens against the middle layer(s).
+
+    Parameters
+    ----------
+    cube : CubeMesh
+        The mesh.
+    solver : DamageSolver
+        The solver of the run.
+    state : DamageState
+        The state reported (the peak's or the end's).
+    classes, layer : ndarray (nelems,)
+        :func:`element_classes` of the mesh.
+
+    Returns
+    -------
+    dict
+        Damaged and heavily damaged fractions (1), mean damage (1) of the platen and middle layers and per layer,
+        the layers' shares of the shortening (1), and the damaged elements by class.
+    """
     n = cube.cells
     d = state.d.mean(axis=1)
     platen = (layer == 0) | (layer == n - 1)
@@ -131,6 +144,15 @@ class SeriesWriter:
             self.write(record, state)
 
     def write(self, record: StepRecord, state: DamageState) -> None:
+        """Write one step's ``damage-NNNN.vtu`` (once per step) and rewrite ``damage.pvd``.
+
+        Parameters
+        ----------
+        record : StepRecord
+            The step (its number and platen shortening, m, the series' time value).
+        state : DamageState
+            Its state.
+        """
         if any(step == record.step for step, _ in self.written):
             return
         start = time.perf_counter()
@@ -163,10 +185,28 @@ class SeriesWriter:
 
 def run_damage_study(config: FemConfig, damage: DamageConfig, out: Path, progress: Callable[[str], None] = print,
                      render: bool = True) -> dict:
-    """Run the damage study of ``config`` (mesh, material, platen condition) with law ``damage``; write ``out``.
+    """Run the damage study of one configuration and write its folder.
 
-    ``config.strain`` is not used: the platen travels until the force falls below
-    ``damage.solver.stop_fraction`` x peak after the peak, or to ``damage.solver.max_strain``. Returns the summary.
+    ``config.strain`` is not used: the platen travels until the force falls below ``damage.solver.stop_fraction`` x
+    the peak after the peak, or to ``damage.solver.max_strain``.
+
+    Parameters
+    ----------
+    config : FemConfig
+        Mesh (order 1), material and platen condition.
+    damage : DamageConfig
+        The damage law and the solver's settings.
+    out : Path
+        The folder (created; an earlier run's files are removed first).
+    progress : callable
+        Receives the solver's lines.
+    render : bool
+        Draw the PNG pictures.
+
+    Returns
+    -------
+    dict
+        The summary written to ``summary.json``.
     """
     if config.order != 1:
         raise ValueError(f"order = {config.order}: the damage study needs trilinear elements, order = 1")
@@ -205,7 +245,17 @@ def run_damage_study(config: FemConfig, damage: DamageConfig, out: Path, progres
 
 
 def write_curve(run: DamageRun, config: FemConfig, path: Path) -> None:
-    """curve.csv: a zero row, every recorded step, and the failed attempt of a run stopped by it (accepted false)."""
+    """``curve.csv``: a zero row, every recorded step, and the failed attempt of a run stopped by it (accepted false).
+
+    Parameters
+    ----------
+    run : DamageRun
+        The run.
+    config : FemConfig
+        Its configuration (the side, m, for strain and stress).
+    path : Path
+        The CSV file.
+    """
     H, A = config.side_m, config.side_m**2
 
     def yes(flag: bool) -> str:
@@ -223,7 +273,24 @@ def write_curve(run: DamageRun, config: FemConfig, path: Path) -> None:
 
 
 def summary(run: DamageRun, solver: DamageSolver, config: FemConfig, damage: DamageConfig) -> dict:
-    """The study's ``summary.json`` content (SI units; keys carry their unit)."""
+    """The study's ``summary.json`` content (SI units; keys carry their unit).
+
+    Parameters
+    ----------
+    run : DamageRun
+        The run.
+    solver : DamageSolver
+        Its solver.
+    config : FemConfig
+        Its configuration.
+    damage : DamageConfig
+        Its damage parameters.
+
+    Returns
+    -------
+    dict
+        The summary (without timings, files and rendering, which :func:`run_damage_study` adds).
+    """
     cube = solver.system.cube
     classes, layer = element_classes(config.cells)
     H, A = config.side_m, config.side_m**2
@@ -326,7 +393,23 @@ def summary(run: DamageRun, solver: DamageSolver, config: FemConfig, damage: Dam
 
 
 def flattening(run: DamageRun, solver: DamageSolver, cube: CubeMesh) -> dict:
-    """Share of the platen shortening taken by the two element layers next to the platens, elastic to end."""
+    """Share of the platen shortening taken by the two element layers next to the platens, elastic to end.
+
+    Parameters
+    ----------
+    run : DamageRun
+        The run.
+    solver : DamageSolver
+        Its solver.
+    cube : CubeMesh
+        The mesh.
+
+    Returns
+    -------
+    dict
+        The shares (1) in the elastic step, at the peak and at the end, the uniform share 2/cells and whether the
+        platen layers flatten (``FLATTENING``).
+    """
     def share(state: DamageState) -> float:
         shortening = _layer_shortening(cube, solver, state.u)
         return float((shortening[0] + shortening[-1]) / shortening.sum())
@@ -345,7 +428,26 @@ def flattening(run: DamageRun, solver: DamageSolver, cube: CubeMesh) -> dict:
 
 
 def render_damage(run: DamageRun, solver: DamageSolver, config: FemConfig, damage: DamageConfig, out: Path) -> dict:
-    """Damage slices at the peak and at the end, and the force-displacement curve, as PNG."""
+    """Damage slices at the peak and at the end, and the force-displacement curve, as PNG.
+
+    Parameters
+    ----------
+    run : DamageRun
+        The run.
+    solver : DamageSolver
+        Its solver.
+    config : FemConfig
+        Its configuration (slices, palette).
+    damage : DamageConfig
+        Its damage parameters (for the titles).
+    out : Path
+        The folder.
+
+    Returns
+    -------
+    dict
+        One record per picture, paths relative to ``out``.
+    """
     from .slices import render_slices
 
     cube = solver.system.cube
@@ -366,7 +468,22 @@ def render_damage(run: DamageRun, solver: DamageSolver, config: FemConfig, damag
 
 
 def plot_curve(run: DamageRun, path: Path, title: str) -> dict:
-    """Force against platen shortening (kN, mm) with the elastic line and the non-converged steps marked."""
+    """Force against platen shortening (kN, mm) with the elastic line and the non-converged steps marked.
+
+    Parameters
+    ----------
+    run : DamageRun
+        The run.
+    path : Path
+        The PNG file.
+    title : str
+        The title.
+
+    Returns
+    -------
+    dict
+        ``path``.
+    """
     plt = pyplot()
     delta = np.array([0.0] + [r.displacement_m for r in run.records]) * 1e3
     force = np.array([0.0] + [r.force_N for r in run.records]) / 1e3

@@ -53,12 +53,36 @@ class ElasticSystem:
         return rigid_body_modes(locs[:, 0], components, self.K.shape[0])
 
     def dofs_on_plane(self, axis: int, value_m: float) -> np.ndarray:
-        """(3, n) dofs of the displacement points lying on the plane x_axis = value_m."""
+        """Dofs of the displacement points on a coordinate plane.
+
+        Parameters
+        ----------
+        axis : int
+            0, 1 or 2 (x, y, z).
+        value_m : float
+            The plane x_axis = value_m (m).
+
+        Returns
+        -------
+        ndarray of int (3, n)
+            Their u_x, u_y and u_z dofs.
+        """
         on = np.isclose(self.locations[axis], value_m, atol=1e-9 * self.cube.height_m)
         return self.component_dofs[:, on]
 
     def nodal_displacement(self, u: np.ndarray) -> np.ndarray:
-        """(3, nvertices) displacement (m) at the mesh vertices."""
+        """Displacement at the mesh vertices.
+
+        Parameters
+        ----------
+        u : ndarray (ndofs,)
+            Displacement dofs (m).
+
+        Returns
+        -------
+        ndarray (3, nvertices)
+            Displacement (m).
+        """
         return u[self.basis.nodal_dofs]
 
 
@@ -137,13 +161,27 @@ def elastic_stress(strain: np.ndarray, E_Pa: float, nu: float) -> np.ndarray:
 
 
 def assemble(cube: SpecimenGeometry, E_Pa: float, nu: float, order: int = 1) -> ElasticSystem:
-    """Assemble the stiffness matrix of the specimen (N/m) for Young's modulus E (Pa) and nu.
+    """Assemble the stiffness matrix of a specimen.
 
-    Where every element is a translate of element 0 (a uniform tensor mesh:
-    the cube, a prism), scikit-fem assembles element 0 and its matrix is
-    scattered to all elements (about 20x faster than a full ``asm`` at 20^3;
-    the test suite checks both agree to round-off). Other meshes (the
-    cylinder) get the full ``asm``.
+    Where every element is a translate of element 0 (a uniform tensor mesh: the cube, a prism), element 0 is
+    assembled and its matrix scattered to all elements (about 20x faster than a full ``asm`` at 20^3; the tests check
+    that both agree to round-off). Other meshes (the cylinder) get the full ``asm``.
+
+    Parameters
+    ----------
+    cube : SpecimenGeometry
+        The mesh.
+    E_Pa : float
+        Young's modulus (Pa).
+    nu : float
+        Poisson's ratio (1).
+    order : int
+        1 trilinear Hex8, 2 triquadratic Hex27.
+
+    Returns
+    -------
+    ElasticSystem
+        The basis and K (N/m).
     """
     basis = _basis(cube, order)
     lam, mu = lame_constants(E_Pa, nu)
@@ -179,7 +217,24 @@ def translates_of_first(mesh) -> bool:
 
 
 def assemble_reference(cube: SpecimenGeometry, E_Pa: float, nu: float, order: int = 1) -> sparse.csr_matrix:
-    """Plain scikit-fem assembly over all elements (N/m): the check on :func:`assemble`."""
+    """Plain scikit-fem assembly over all elements: the check on :func:`assemble`.
+
+    Parameters
+    ----------
+    cube : SpecimenGeometry
+        The mesh.
+    E_Pa : float
+        Young's modulus (Pa).
+    nu : float
+        Poisson's ratio (1).
+    order : int
+        Element order.
+
+    Returns
+    -------
+    scipy.sparse.csr_matrix
+        K (N/m).
+    """
     lam, mu = lame_constants(E_Pa, nu)
     return asm(linear_elasticity(lam, mu), _basis(cube, order)).tocsr()
 
@@ -190,7 +245,20 @@ def _basis(cube: SpecimenGeometry, order: int) -> Basis:
 
 
 def nodal_stress(system: ElasticSystem, u: np.ndarray) -> np.ndarray:
-    """(3, 3, nvertices) Cauchy stress (Pa), element corner values averaged at each vertex."""
+    """Cauchy stress at the vertices: element corner values averaged over the elements sharing each vertex.
+
+    Parameters
+    ----------
+    system : ElasticSystem
+        The assembled specimen.
+    u : ndarray (ndofs,)
+        Displacement (m).
+
+    Returns
+    -------
+    ndarray (3, 3, nvertices)
+        Stress (Pa).
+    """
     mesh = system.cube.mesh
     corners = ElementHex1().doflocs.T  # reference coordinates of the 8 vertices, in mesh.t order
     corner_basis = Basis(mesh, system.basis.elem, quadrature=(corners, np.ones(corners.shape[1])))

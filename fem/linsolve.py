@@ -1,19 +1,7 @@
-"""Linear solves of K u = f with prescribed displacements.
+"""Linear solves of K u = f with prescribed displacements: SuperLU, Jacobi-CG or pyamg-CG.
 
-Three methods, chosen by ``method``:
-
-- ``direct``: SciPy's SuperLU, factorised once and reused for every right-hand side;
-- ``cg``: conjugate gradients with a Jacobi (diagonal) preconditioner;
-- ``amg``: conjugate gradients preconditioned by pyamg smoothed aggregation
-  with the six rigid-body modes as near-null space.
-
-Measured on the 2-core development machine for the fixed cube
-(``python benchmarks/fem_solvers.py``): SuperLU takes 6.3 s at 20^3 and does
-not finish at 40^3 (over 6 GB); Jacobi-CG solves 20^3 in 0.15 s (98
-iterations) and 40^3 in 3.0 s (197 iterations); pyamg-CG takes 0.9 s and
-10 s (its setup and Python-level cycles dominate at these sizes). ``auto``
-therefore takes ``direct`` for small systems (exact, and factorised once for
-the Coulomb iteration) and ``cg`` otherwise.
+One factory (:func:`make_solver`) for the elastic, contact and damage solvers; ``auto`` picks the direct solver for
+small systems. The methods and the measurements behind ``auto`` are in docs/fem.md, "Linear solvers".
 """
 
 from __future__ import annotations
@@ -48,7 +36,22 @@ Solve = Callable[[np.ndarray, "np.ndarray | None"], tuple[np.ndarray, int]]
 
 
 def rigid_body_modes(points_m: np.ndarray, component_dofs: np.ndarray, ndofs: int) -> np.ndarray:
-    """(ndofs, 6) translations and rotations of the displacement points (m)."""
+    """Translations and rotations of the displacement points: the near-null space for AMG.
+
+    Parameters
+    ----------
+    points_m : ndarray (3, npoints)
+        Coordinates of the displacement points (m).
+    component_dofs : ndarray of int (3, npoints)
+        Their u_x, u_y, u_z dofs.
+    ndofs : int
+        Number of dofs.
+
+    Returns
+    -------
+    ndarray (ndofs, 6)
+        Three translations (1) and three rotations about the centroid (m).
+    """
     x, y, z = points_m - points_m.mean(axis=1, keepdims=True)
     ones, zeros = np.ones_like(x), np.zeros_like(x)
     modes = [
@@ -63,6 +66,25 @@ def rigid_body_modes(points_m: np.ndarray, component_dofs: np.ndarray, ndofs: in
 
 
 def resolve_method(method: str, n: int) -> str:
+    """The method ``auto`` stands for, or ``method`` itself.
+
+    Parameters
+    ----------
+    method : str
+        One of ``METHODS``.
+    n : int
+        Unknowns of the system.
+
+    Returns
+    -------
+    str
+        ``direct`` up to ``DIRECT_MAX_DOFS`` unknowns, else ``cg`` (for ``auto``).
+
+    Raises
+    ------
+    ValueError
+        For an unknown method.
+    """
     if method not in METHODS:
         raise ValueError(f"solver = '{method}' is not one of {', '.join(METHODS)}")
     if method == "auto":
@@ -71,7 +93,18 @@ def resolve_method(method: str, n: int) -> str:
 
 
 def default_max_iterations(n: int) -> int:
-    """CG iteration limit of :func:`make_solver` for ``n`` unknowns: 20 n^(1/3) + 200."""
+    """CG iteration limit of :func:`make_solver`: 20 n^(1/3) + 200.
+
+    Parameters
+    ----------
+    n : int
+        Unknowns.
+
+    Returns
+    -------
+    int
+        The limit.
+    """
     return int(20 * n ** (1 / 3)) + 200
 
 
@@ -157,7 +190,28 @@ def solve_with_prescribed(
     tol: float,
     near_null: np.ndarray | None = None,
 ) -> tuple[np.ndarray, SolveInfo]:
-    """Solve K u = f + reactions with u[prescribed] = values (m); return u and solver info."""
+    """Solve K u = f + reactions with u[prescribed] = values.
+
+    Parameters
+    ----------
+    K : scipy.sparse.csr_matrix
+        Stiffness (N/m).
+    f : ndarray (ndofs,)
+        External forces (N).
+    prescribed : ndarray of int
+        Held dofs.
+    values : ndarray
+        Their displacements (m).
+    method, tol, near_null
+        As for :func:`make_solver` (``near_null`` for all dofs).
+
+    Returns
+    -------
+    u : ndarray (ndofs,)
+        Displacement (m).
+    info : SolveInfo
+        Method, free dofs, iterations and relative residual.
+    """
     n = K.shape[0]
     u = np.zeros(n)
     u[prescribed] = values
@@ -171,4 +225,20 @@ def solve_with_prescribed(
 
 
 def relative_residual(A: sparse.csr_matrix, x: np.ndarray, b: np.ndarray) -> float:
+    """|A x - b| / |b| (1 where b = 0).
+
+    Parameters
+    ----------
+    A : scipy.sparse matrix
+        The matrix (N/m).
+    x : ndarray
+        A solution (m).
+    b : ndarray
+        The right-hand side (N).
+
+    Returns
+    -------
+    float
+        The relative residual (1).
+    """
     return float(np.linalg.norm(A @ x - b) / (np.linalg.norm(b) or 1.0))

@@ -70,7 +70,18 @@ class LoadSteps:
     sliver: float | None = None
 
     def next_size(self, remaining_m: float) -> float:
-        """The next step's increment (m) with ``remaining_m`` (m, >= 0) of travel left."""
+        """The next step's increment.
+
+        Parameters
+        ----------
+        remaining_m : float
+            Travel left (m, >= 0).
+
+        Returns
+        -------
+        float
+            ``size``, or all that is left where it is below ``sliver`` x ``size`` (m).
+        """
         if self.sliver is not None and remaining_m < self.sliver * self.size:
             return remaining_m
         return self.size
@@ -103,7 +114,17 @@ class LoadSteps:
             size /= 2
 
     def grow(self, size: float, iterations: int, converged: bool) -> None:
-        """Set the next increment from a step of ``size`` (m) that took ``iterations`` and ``converged``."""
+        """Set the next increment from a step.
+
+        Parameters
+        ----------
+        size : float
+            The step's increment (m).
+        iterations : int
+            Its iterations.
+        converged : bool
+            Whether it converged.
+        """
         if converged and iterations <= self.fast_iterations:
             self.size = min(self.growth * size, self.max_size)
         elif self.slow_iterations is not None and iterations > self.slow_iterations:
@@ -112,5 +133,11 @@ class LoadSteps:
             self.size = size
 
     def hold(self, size: float) -> None:
-        """Keep the next increment at ``size`` (m), as after a step that had to be cut back for a jump."""
+        """Keep the next increment, as after a step that had to be cut back for a jump.
+
+        Parameters
+        ----------
+        size : float
+            The increment (m).
+        """
         self.size = size

@@ -55,16 +55,51 @@ class CubeMesh:
         return np.rint(self.mesh.p / self.spacing_m).astype(np.int64)
 
     def nodes_on_plane(self, axis: int, index: int) -> np.ndarray:
-        """Vertices on the lattice plane ``x_axis = index * h``."""
+        """Vertices on a lattice plane.
+
+        Parameters
+        ----------
+        axis : int
+            0, 1 or 2 (x, y, z).
+        index : int
+            The plane x_axis = index h.
+
+        Returns
+        -------
+        ndarray of int
+            Vertex numbers.
+        """
         return np.flatnonzero(self.grid_index[axis] == index)
 
     def nearest_node(self, point_m) -> int:
-        """Index of the vertex nearest to ``point_m`` (m)."""
+        """The vertex nearest to a point.
+
+        Parameters
+        ----------
+        point_m : array_like (3,)
+            The point (m).
+
+        Returns
+        -------
+        int
+            Its vertex number.
+        """
         d = np.linalg.norm(self.mesh.p - np.asarray(point_m, dtype=float)[:, None], axis=0)
         return int(np.argmin(d))
 
     def to_lattice(self, nodal: np.ndarray) -> np.ndarray:
-        """Rearrange a nodal array (..., nnodes) into (..., n+1, n+1, n+1) indexed [i, j, k]."""
+        """Rearrange a nodal array onto the lattice.
+
+        Parameters
+        ----------
+        nodal : ndarray (..., nnodes)
+            Values at the vertices, in any unit.
+
+        Returns
+        -------
+        ndarray (..., n+1, n+1, n+1)
+            The values indexed [i, j, k].
+        """
         n1 = self.cells + 1
         i, j, k = self.grid_index
         out = np.empty(nodal.shape[:-1] + (n1, n1, n1), dtype=nodal.dtype)
@@ -73,7 +108,20 @@ class CubeMesh:
 
 
 def cube_mesh(side_m: float, cells: int) -> CubeMesh:
-    """Uniform ``cells``^3 hexahedral mesh of [0, side_m]^3."""
+    """Uniform hexahedral mesh of [0, side_m]^3.
+
+    Parameters
+    ----------
+    side_m : float
+        Cube side (m).
+    cells : int
+        Elements per edge (>= 1).
+
+    Returns
+    -------
+    CubeMesh
+        The mesh, cells^3 elements.
+    """
     if cells < 1:
         raise ValueError(f"cells = {cells} must be >= 1")
     x = np.linspace(0.0, side_m, cells + 1)

@@ -26,7 +26,6 @@ NU_NOT_IN_PAPER = (
 
 
 # The Coulomb platens' stick spring (fem.supports.Supports.stick_stiffness): one definition, a default per solver.
-
 STICK_PENALTY_DAMAGE = 1e3
 """Stick-spring stiffness of the damage solver's Coulomb platens, in units of the mean stiffness-matrix diagonal at
 the contact dofs (``DamageSolverSettings.friction_penalty``). Its secant iteration needs a stiff spring for a stuck
@@ -63,7 +62,20 @@ def param(default, unit: str, description: str, **bounds):
 
 
 def settings_table(description: str, factory):
-    """A pydantic field holding a nested settings model (a TOML table), built by ``factory`` by default."""
+    """A pydantic field holding a nested settings model (a TOML table).
+
+    Parameters
+    ----------
+    description : str
+        What the settings are.
+    factory : type
+        The settings model, built with its defaults where the table is not given.
+
+    Returns
+    -------
+    pydantic.fields.FieldInfo
+        The field.
+    """
     return Field(default_factory=factory, description=description)
 
 
@@ -100,8 +112,20 @@ def nest_flat_settings(data, table: str, names, renames: dict | None = None):
 
 
 def nest_fem_solver_settings(data):
-    """:func:`nest_flat_settings` for ``FemConfig``: a string ``solver`` (the flat layout's linear solver) becomes
-    ``solver.method``, ``solver_tol`` ``solver.tol``, and the ``contact_*`` settings move into ``solver``."""
+    """:func:`nest_flat_settings` for ``FemConfig``'s flat layout.
+
+    A string ``solver`` becomes ``solver.method``, ``solver_tol`` ``solver.tol``, and the ``contact_*`` settings
+    move into ``solver``.
+
+    Parameters
+    ----------
+    data
+        Raw ``FemConfig`` input (a dict; anything else is returned as it is).
+
+    Returns
+    -------
+    The input in the layout with the ``solver`` table.
+    """
     if isinstance(data, dict) and isinstance(data.get("solver"), str):
         data = {**{k: v for k, v in data.items() if k != "solver"}, "solver": {"method": data["solver"]}}
     return nest_flat_settings(data, "solver", ("contact_tol", "contact_max_iter", "contact_load_steps"),
@@ -140,8 +164,10 @@ class FemSolverSettings(BaseModel):
     )
     tol: float = param(1e-10, "1", "relative residual of the iterative solver", gt=0, lt=1e-3)
     contact_tol: float = param(1e-9, "1", "relative tolerance of the Coulomb contact iteration", gt=0, lt=1e-2)
-    contact_max_iter: int = param(2000, "1", "iteration limit of the Coulomb contact iteration per load step", ge=1, le=100000)
-    contact_load_steps: int = param(1, "1", "equal increments of the platen travel for Coulomb friction", ge=1, le=1000)
+    contact_max_iter: int = param(2000, "1", "iteration limit of the Coulomb contact iteration per load step",
+                                  ge=1, le=100000)
+    contact_load_steps: int = param(1, "1", "equal increments of the platen travel for Coulomb friction",
+                                    ge=1, le=1000)
 
 
 FEM_SOLVER_RENAMES = {"solver_tol": "tol"}

@@ -1,12 +1,8 @@
 """2-D plane-stress and plane-strain model of a square specimen (the DEM's geometry).
 
-The paper's DEM is 2-D, its FEM and lab are 3-D; this model isolates that
-"dimension simplification" (Yu, Tung & Weng 2008, section 4): the same
-square, platens and material in plane stress (a thin plate, sigma_zz = 0) and
-plane strain (an infinitely thick slab, eps_zz = 0). y is the loading axis,
-the bottom platen is held in y and the top one moves down by strain x L.
-Platens: ``fixed`` (held in x: the DEM's bonded platens) or ``frictionless``
-(x free; one node held in x removes the rigid mode).
+It isolates the paper's "dimension simplification" (Yu, Tung & Weng 2008, section 4): the same square, platens and
+material as a thin plate (sigma_zz = 0) or an infinitely thick slab (eps_zz = 0), y the loading axis, platens fixed or
+frictionless (docs/fem.md, "The 2-D plane model").
 """
 
 from __future__ import annotations
@@ -43,8 +39,22 @@ class PlaneResult:
 
 
 def plane_lame(E: float, nu: float, mode: str) -> tuple[float, float]:
-    """Lame parameters (Pa) of the 2-D problem: plane strain uses the 3-D ones, plane stress
-    lambda* = 2 lambda mu / (lambda + 2 mu)."""
+    """Lame parameters of the 2-D problem.
+
+    Parameters
+    ----------
+    E : float
+        Young's modulus (Pa).
+    nu : float
+        Poisson's ratio (1).
+    mode : str
+        ``strain`` (the 3-D constants) or ``stress`` (lambda* = 2 lambda mu / (lambda + 2 mu)).
+
+    Returns
+    -------
+    lam, mu : float
+        The constants (Pa).
+    """
     lam, mu = lame_parameters(E, nu)
     if mode == "stress":
         lam = 2 * lam * mu / (lam + 2 * mu)
@@ -55,7 +65,33 @@ def plane_lame(E: float, nu: float, mode: str) -> tuple[float, float]:
 
 def solve_plane(side_m: float, cells: int, E_Pa: float, nu: float, mode: str, platen: str,
                 strain: float = 1e-3, thickness_m: float = 1.0) -> PlaneResult:
-    """Solve the square under displacement control; stresses averaged at the vertices from element corners."""
+    """Solve the square under displacement control.
+
+    Parameters
+    ----------
+    side_m : float
+        Side L of the square (m).
+    cells : int
+        Elements per side.
+    E_Pa : float
+        Young's modulus (Pa).
+    nu : float
+        Poisson's ratio (1).
+    mode : str
+        ``stress`` or ``strain`` (``PLANE_MODES``).
+    platen : str
+        ``fixed`` or ``frictionless`` (``PLANE_PLATENS``).
+    strain : float
+        Nominal strain: the top platen moves down by strain x L (1).
+    thickness_m : float
+        Thickness (m).
+
+    Returns
+    -------
+    PlaneResult
+        Nodal displacement (m), stress (Pa, element corners averaged at the vertices) and the top platen's
+        reaction (N).
+    """
     if platen not in PLANE_PLATENS:
         raise ValueError(f"platen = {platen!r} is not one of {PLANE_PLATENS}")
     x = np.linspace(0.0, side_m, cells + 1)
@@ -80,7 +116,22 @@ def solve_plane(side_m: float, cells: int, E_Pa: float, nu: float, mode: str, pl
 
 
 def solve_condensed(K, u: np.ndarray, D: np.ndarray) -> np.ndarray:
-    """u with the free dofs solved for the prescribed u[D] (direct: the 2-D systems are small)."""
+    """The displacement with the free dofs solved for the prescribed ones (direct: the 2-D systems are small).
+
+    Parameters
+    ----------
+    K : scipy.sparse matrix
+        Stiffness (N/m).
+    u : ndarray
+        Displacement with the prescribed values set (m).
+    D : ndarray of int
+        Prescribed dofs.
+
+    Returns
+    -------
+    ndarray
+        The solved displacement (m).
+    """
     A, b, x, I = condense(K, np.zeros(K.shape[0]), x=u, D=D)
     out = u.copy()
     out[I] = spsolve(A.tocsc(), b)
@@ -88,7 +139,24 @@ def solve_condensed(K, u: np.ndarray, D: np.ndarray) -> np.ndarray:
 
 
 def corner_stress(basis: Basis, u: np.ndarray, lam: float, mu: float, nu_zz: float) -> np.ndarray:
-    """(3, 3, nvertices) stress (Pa): element corner values averaged at each vertex; sigma_zz = nu (sxx + syy)."""
+    """Stress at the vertices: element corner values averaged; sigma_zz = nu_zz (sxx + syy).
+
+    Parameters
+    ----------
+    basis : skfem.Basis
+        The 2-D vector basis.
+    u : ndarray
+        Displacement (m).
+    lam, mu : float
+        Lame constants of the 2-D problem (Pa).
+    nu_zz : float
+        nu in plane strain, 0 in plane stress (1).
+
+    Returns
+    -------
+    ndarray (3, 3, nvertices)
+        Stress (Pa).
+    """
     mesh = basis.mesh
     corners = ElementQuad1().doflocs.T
     grad = Basis(mesh, basis.elem, quadrature=(corners, np.ones(corners.shape[1]))).interpolate(u).grad

@@ -1,29 +1,8 @@
 """Limit load of a specimen between platens with the Drucker-Prager perfectly plastic law (:mod:`fem.plasticity`).
 
-Discretisation: the trilinear hexahedra and Gauss points of :class:`fem.damage_solve.GaussPointOperator`, with
-the B-bar strain (Hughes 1980): the volumetric strain of each point replaced by the element's mean, so that
-plastic flow at a fixed dilatancy does not lock the fully integrated element (``bbar = False`` keeps the plain
-strain). The element stiffness is sum_q w_q eps_a : D_q : eps_b with D_q the consistent tangent, written
-through ``fem.plasticity.tangent_coefficients`` and the precomputed dev eps_a : dev eps_b, tr eps_a of the
-element dofs.
-
-Equilibrium: the platen travel is applied in steps, each solved by Newton's method with the consistent tangent
-(SuperLU: the tangent is not symmetric when psi < phi); a step that does not converge in ``max_iter`` is
-halved, up to ``max_cutbacks`` times. Convergence: out-of-balance force on the free dofs at most ``tol`` times
-the norm of the reactions. The first step is the elastic solution scaled to first yield (below it the problem
-is linear). Platen conditions are those of :mod:`fem.damage_solve` (``fixed``, ``top-frictionless``,
-``both-frictionless``) and ``coulomb``: a penalty stick spring per contact point with the slip limit
-|t| <= mu N (N its current compressive normal reaction), by return mapping, with the exact tangent of the
-slip (including mu e dN/du through the normal dof's row of the material tangent). The stick / slip switch makes
-the residual non-smooth: each Newton correction is halved until the out-of-balance norm falls (up to
-``LINE_SEARCH`` times; if none does, the full correction is taken and the iteration count decides).
-
-Limit load: perfect plasticity has no peak, the force approaches the limit from below. The run stops at the
-plateau, when a step's secant stiffness (its force rise over its travel) has fallen below ``plateau_fraction``
-of the elastic stiffness (every step is tested, the last one too, even where it was shortened to end at
-``max_strain``); or at ``max_strain`` without it (``stop_reason`` 'max_strain', ``reached_plateau`` False); or
-when a step finds no equilibrium after all cutbacks ('not_converged'). Only a run that reached the plateau
-gives a limit load; the caller must check ``reached_plateau``; ``steps[-1].delta_m`` says where it was met.
+B-bar trilinear hexahedra (Hughes 1980) on the shared Gauss-point operators, Newton's method with the consistent
+tangent and a line search per load step (the shared load-step driver), platens fixed, frictionless or Coulomb (a
+penalty stick spring with the slip's exact tangent), stopped at the plateau. See docs/plasticity.md, "The solver".
 """
 
 from __future__ import annotations
@@ -96,11 +75,35 @@ class BarStrain:
         self.voigt = np.stack([eps[..., i, j] * (1.0 if i == j else 2.0) for i, j in VOIGT], axis=-1)
 
     def strain(self, u: np.ndarray) -> np.ndarray:
-        """(nelems, nq, 3, 3) strain (1) of displacement u (m)."""
+        """Strain at every Gauss point (B-bar where set).
+
+        Parameters
+        ----------
+        u : ndarray (ndofs,)
+            Displacement (m).
+
+        Returns
+        -------
+        ndarray (nelems, nq, 3, 3)
+            Strain (1).
+        """
         return point_strains(self.eps, self.op.dofs, u)
 
     def internal_force(self, stress: np.ndarray, N: int) -> np.ndarray:
-        """sum over points of w eps_a : sigma, scattered to the dofs (N)."""
+        """Internal force sum over points of w eps_a : sigma, scattered to the dofs.
+
+        Parameters
+        ----------
+        stress : ndarray (nelems, nq, 3, 3)
+            Stress (Pa).
+        N : int
+            Number of dofs.
+
+        Returns
+        -------
+        ndarray (N,)
+            Force (N).
+        """
         if self.op.uniform:
             fe = np.einsum("aqij,eqij,q->ae", self.eps, stress, self.w, optimize=True)
         else:
@@ -108,7 +111,20 @@ class BarStrain:
         return np.bincount(self.op.dofs.ravel(), weights=fe.ravel(), minlength=N)
 
     def stiffness_values(self, c: dict[str, np.ndarray], n: np.ndarray) -> np.ndarray:
-        """(576, nelems) element tangent entries (N/m) in the layout of ``GaussPointOperator.slot``."""
+        """Element tangent entries from the coefficients of ``fem.plasticity.tangent_coefficients``.
+
+        Parameters
+        ----------
+        c : dict
+            ``dev``, ``nn``, ``nt``, ``tn``, ``tt`` per point (Pa).
+        n : ndarray (nelems, nq, 3, 3)
+            The unit deviatoric trial direction (1).
+
+        Returns
+        -------
+        ndarray (576, nelems)
+            Entries (N/m) in the layout of ``GaussPointOperator.slot``.
+        """
         sub = "aq" if self.op.uniform else "eaq"
         N_a = np.einsum(f"{sub}ij,eqij->eqa", self.eps, n, optimize=True)  # n : eps_a
         T = self.tr.transpose(1, 0) if self.op.uniform else self.tr.transpose(0, 2, 1)  # ([ne,] nq, 24)
@@ -123,8 +139,18 @@ class BarStrain:
         return Ke.reshape(len(Ke), -1).T
 
     def stiffness_values_voigt(self, D: np.ndarray) -> np.ndarray:
-        """(576, nelems) element tangent entries (N/m) of a general tangent D (nelems, nq, 6, 6) (Pa, Voigt with
-        engineering shear strains), in the layout of ``GaussPointOperator.slot``."""
+        """Element tangent entries of a general tangent.
+
+        Parameters
+        ----------
+        D : ndarray (nelems, nq, 6, 6)
+            Tangent (Pa, Voigt with engineering shear strains).
+
+        Returns
+        -------
+        ndarray (576, nelems)
+            Entries (N/m) in the layout of ``GaussPointOperator.slot``.
+        """
         wD = self.w[..., None, None] * D
         a, b = ("aqi", "bqj") if self.op.uniform else ("eaqi", "ebqj")
         Ke = np.einsum(f"{a},eqij,{b}->eab", self.voigt, wD, self.voigt, optimize=True)
@@ -267,8 +293,28 @@ class PlasticSolver:
         return tried[0]
 
     def equilibrate(self, u0: np.ndarray, plastic: np.ndarray, slip: np.ndarray | None, delta_m: float) -> dict:
-        """Newton iterations at platen shortening ``delta_m`` (m) from the converged plastic strain and slip; an
-        iterate with no return at some point (``fem.tension_cutoff.NoReturn``) is a failed attempt (cut back)."""
+        """Newton iterations at one platen shortening from the converged plastic strain and slip.
+
+        An iterate with no return at some point (``fem.tension_cutoff.NoReturn``) is a failed attempt (cut back).
+
+        Parameters
+        ----------
+        u0 : ndarray (ndofs,)
+            Starting displacement (m).
+        plastic : ndarray (nelems, nq, 3, 3)
+            Converged plastic strain (1).
+        slip : ndarray (npts, 2) or None
+            Converged Coulomb slip (m).
+        delta_m : float
+            Platen shortening (m).
+
+        Returns
+        -------
+        dict
+            ``converged``, ``residual`` (1) and, where a solve was made, ``u`` (m), ``plastic`` (1), ``slip`` (m),
+            ``stress`` (Pa), ``mode``, ``sliding``, ``force_N`` (compression positive), ``iterations``,
+            ``plastic_fraction`` and ``sliding_fraction`` (1); ``error`` where a point had no return.
+        """
         try:
             return self._newton(u0, plastic, slip, delta_m)
         except NoReturn as e:
@@ -300,10 +346,37 @@ class PlasticSolver:
 
     def run(self, max_strain: float = 0.02, growth: float = 1.5, first_increment: float = 0.2,
             plateau_fraction: float = 0.001, progress: Callable[[str], None] = print) -> PlasticRun:
-        """Load to the limit: first yield (step 0; the elastic state at ``max_strain`` if that comes first), then
-        increments of ``first_increment`` (1) x the travel to first yield, each ``growth`` (1) times the last while
-        Newton converges in at most 6 iterations; stop at the plateau (a step's secant stiffness below
-        ``plateau_fraction`` (1) of the elastic stiffness) or at a travel of ``max_strain`` (1) x the height."""
+        """Load to the limit.
+
+        First yield is step 0 (the elastic state at ``max_strain`` if that comes first); then increments of
+        ``first_increment`` x the travel to first yield, each ``growth`` times the last while Newton converges in at
+        most 6 iterations (``fem.load_steps``); the run stops at the plateau (a step's secant stiffness below
+        ``plateau_fraction`` of the elastic stiffness), at a travel of ``max_strain`` x the height, or where a step
+        finds no equilibrium.
+
+        Parameters
+        ----------
+        max_strain : float
+            Largest nominal strain (1).
+        growth : float
+            Growth of the increment (1).
+        first_increment : float
+            First increment past first yield, over the travel to first yield (1).
+        plateau_fraction : float
+            The plateau's secant stiffness over the elastic one (1).
+        progress : callable
+            Receives one line per step.
+
+        Returns
+        -------
+        PlasticRun
+            The steps, the largest force (N), whether the plateau was reached and the last converged state.
+
+        Raises
+        ------
+        RuntimeError
+            Where the elastic probe does not converge or loads no point towards the yield surface.
+        """
         start = time.perf_counter()
         H = self.height_m
         zero_p = np.zeros((self.op.nelems, self.op.npoints, 3, 3))

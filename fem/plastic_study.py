@@ -1,25 +1,8 @@
 """The limit load of the cube with the Drucker-Prager perfectly plastic law, and its files.
 
-:func:`run_plastic_study` loads one platen condition to its limit with
-:class:`fem.plastic_solve.PlasticSolver` (material :class:`fem.plasticity.DruckerPrager`, parameters in
-:class:`fem.plasticity.PlasticConfig`) and writes into one folder:
-
-- ``curve.csv``: every converged step (platen shortening, force and nominal stress, compression positive;
-  the stress over f_c, Newton iterations, residual, the share of Gauss points on the yield surface and of
-  the Coulomb contact points sliding, and the step's secant stiffness over the elastic one);
-- ``plastic.vtu`` at the last converged step, for ParaView (cell data: the element's mean stress tensor,
-  sigma_zz, von Mises and mean stress, equivalent and volumetric plastic strain, the share of its Gauss
-  points on the cone, at the apex and on the tension cut-off; point data: displacement and, between Coulomb platens, the slip of
-  every contact point and whether it slides);
-- ``slices-plastic_strain.png`` (equivalent plastic strain on the slices of :func:`fem.slices.render_slices`)
-  and ``curve.png``;
-- ``summary.json``: the limit force and stress, their ratio to f_c (1 exactly between frictionless
-  platens: a uniform uniaxial stress), whether the plateau was reached and where, the material's
-  Drucker-Prager constants, iterations, timings and what every field means;
-- ``config.toml``: the FEM parameters and a ``[plastic]`` table (``cubestudy fem --material plastic --config``
-  on it reruns it).
-
-A run first removes the files of an earlier run in the folder, so nothing stale survives a failed run.
+:func:`run_plastic_study` loads one platen condition to its limit with :class:`fem.plastic_solve.PlasticSolver` and
+writes ``curve.csv``, ``plastic.vtu``, the plastic-strain slices, ``curve.png``, ``summary.json`` and a
+``config.toml`` that reruns it (docs/plasticity.md, "Running it").
 """
 
 from __future__ import annotations
@@ -56,10 +39,27 @@ FILES = ("summary.json", "config.toml", "curve.csv", "plastic.vtu", "curve.png",
 
 def run_plastic_study(config: FemConfig, plastic: PlasticConfig, out: Path, progress: Callable[[str], None] = print,
                       render: bool = True) -> dict:
-    """Load the cube of ``config`` (mesh, E, nu, platen condition) to its limit with ``plastic``; write ``out``.
+    """Load the cube of one configuration to its limit and write its folder.
 
-    ``config.strain`` is not used: the platen travels to the plateau or to ``plastic.solver.max_strain``. Returns the
-    summary.
+    ``config.strain`` is not used: the platen travels to the plateau or to ``plastic.solver.max_strain``.
+
+    Parameters
+    ----------
+    config : FemConfig
+        Mesh (order 1), E, nu and platen condition.
+    plastic : PlasticConfig
+        The material and the solver's settings.
+    out : Path
+        The folder (created; an earlier run's files are removed first).
+    progress : callable
+        Receives the solver's lines.
+    render : bool
+        Draw the PNG pictures.
+
+    Returns
+    -------
+    dict
+        The summary written to ``summary.json``.
     """
     if config.order != 1:
         raise ValueError(f"order = {config.order}: the plastic study needs trilinear elements, order = 1")
@@ -95,7 +95,19 @@ def run_plastic_study(config: FemConfig, plastic: PlasticConfig, out: Path, prog
 
 
 def write_curve(run: PlasticRun, config: FemConfig, plastic: PlasticConfig, path: Path) -> None:
-    """curve.csv: the unloaded specimen and every converged step."""
+    """``curve.csv``: the unloaded specimen and every converged step.
+
+    Parameters
+    ----------
+    run : PlasticRun
+        The run.
+    config : FemConfig
+        Its configuration (the side, m).
+    plastic : PlasticConfig
+        Its parameters (f_c, Pa).
+    path : Path
+        The CSV file.
+    """
     H, A, f_c = config.side_m, config.side_m**2, plastic.compressive_strength_Pa
     rows = [["", 0.0, 0.0, 0.0, 0.0, 0.0, "", "", 0.0, "", ""]]
     rows += [[s.step, s.delta_m, s.force_N, s.delta_m / H, s.force_N / A, s.force_N / A / f_c, s.iterations,
@@ -105,10 +117,23 @@ def write_curve(run: PlasticRun, config: FemConfig, plastic: PlasticConfig, path
 
 
 def element_fields(run: PlasticRun) -> dict[str, np.ndarray]:
-    """Per element (SI): the Gauss-point mean stress tensor, its sigma_zz, von Mises and mean stress; the
-    Gauss-point means of the equivalent plastic strain sqrt(2/3 e_p : e_p) (e_p the deviatoric plastic strain)
-    and of the volumetric plastic strain tr eps_p; the shares of its Gauss points on the cone, at its apex and on
-    the tension cut-off (``fem.tension_cutoff``; a point on the cone and the cut-off counts in both)."""
+    """Per-element fields of the last converged step.
+
+    The Gauss-point mean stress tensor, its sigma_zz, von Mises and mean stress; the Gauss-point means of the
+    equivalent plastic strain sqrt(2/3 e_p : e_p) (e_p the deviatoric plastic strain) and of the volumetric plastic
+    strain tr eps_p; the shares of its Gauss points on the cone, at its apex and on the tension cut-off
+    (``fem.tension_cutoff``; a point on the cone and the cut-off counts in both).
+
+    Parameters
+    ----------
+    run : PlasticRun
+        The run.
+
+    Returns
+    -------
+    dict
+        Arrays per element (Pa for stresses, 1 for strains and shares).
+    """
     stress = run.stress.mean(axis=1)
     e_p = deviator(run.plastic_strain)
     return {
@@ -125,7 +150,21 @@ def element_fields(run: PlasticRun) -> dict[str, np.ndarray]:
 
 
 def contact_point_data(run: PlasticRun, solver: PlasticSolver) -> dict[str, np.ndarray]:
-    """Nodal slip (m, in-plane components, zero off the contact points) and sliding flag of Coulomb platens."""
+    """Nodal slip and sliding flag of Coulomb platens.
+
+    Parameters
+    ----------
+    run : PlasticRun
+        The run.
+    solver : PlasticSolver
+        Its solver.
+
+    Returns
+    -------
+    dict
+        ``platen_slip_m`` (nvertices, 3) (m, in-plane components, zero off the contact points) and
+        ``platen_sliding`` (nvertices,); empty without friction.
+    """
     if run.slip is None:
         return {}
     components = np.array(solver.system.basis.split_indices())  # (3, nvertices) dofs of u_x, u_y, u_z
@@ -140,7 +179,19 @@ def contact_point_data(run: PlasticRun, solver: PlasticSolver) -> dict[str, np.n
 
 
 def write_field(run: PlasticRun, solver: PlasticSolver, fields: dict[str, np.ndarray], path: Path) -> None:
-    """``plastic.vtu``: the last converged step's element fields and nodal displacement (and platen slip)."""
+    """``plastic.vtu``: the last converged step's element fields and nodal displacement (and platen slip).
+
+    Parameters
+    ----------
+    run : PlasticRun
+        The run.
+    solver : PlasticSolver
+        Its solver.
+    fields : dict
+        :func:`element_fields` of the run.
+    path : Path
+        The VTU file.
+    """
     mesh = to_meshio(solver.system.cube.mesh)
     point = {"displacement_m": solver.system.nodal_displacement(run.u).T, **contact_point_data(run, solver)}
     out = meshio.Mesh(mesh.points, mesh.cells, point_data={k: v.astype(np.float32) for k, v in point.items()},
@@ -150,7 +201,24 @@ def write_field(run: PlasticRun, solver: PlasticSolver, fields: dict[str, np.nda
 
 
 def summary(run: PlasticRun, solver: PlasticSolver, config: FemConfig, plastic: PlasticConfig) -> dict:
-    """The study's ``summary.json`` content (SI units; keys carry their unit)."""
+    """The study's ``summary.json`` content (SI units; keys carry their unit).
+
+    Parameters
+    ----------
+    run : PlasticRun
+        The run.
+    solver : PlasticSolver
+        Its solver.
+    config : FemConfig
+        Its configuration.
+    plastic : PlasticConfig
+        Its parameters.
+
+    Returns
+    -------
+    dict
+        The summary (without timings, files and rendering, which :func:`run_plastic_study` adds).
+    """
     area, f_c = config.side_m**2, plastic.compressive_strength_Pa
     material = solver.material
     limit_stress = run.limit_force_N / area
@@ -195,7 +263,28 @@ def summary(run: PlasticRun, solver: PlasticSolver, config: FemConfig, plastic: 
 
 def render_plastic(run: PlasticRun, solver: PlasticSolver, fields: dict[str, np.ndarray], config: FemConfig,
                    plastic: PlasticConfig, out: Path) -> dict:
-    """Equivalent plastic strain on the slices at the end, and the stress-strain curve, as PNG."""
+    """Equivalent plastic strain on the slices at the end, and the stress-strain curve, as PNG.
+
+    Parameters
+    ----------
+    run : PlasticRun
+        The run.
+    solver : PlasticSolver
+        Its solver.
+    fields : dict
+        :func:`element_fields` of the run.
+    config : FemConfig
+        Its configuration (slices, palette).
+    plastic : PlasticConfig
+        Its parameters (for the titles).
+    out : Path
+        The folder.
+
+    Returns
+    -------
+    dict
+        One record per picture, paths relative to ``out``.
+    """
     from .slices import render_slices
 
     cube = solver.system.cube
@@ -216,7 +305,26 @@ def render_plastic(run: PlasticRun, solver: PlasticSolver, fields: dict[str, np.
 
 
 def plot_curve(run: PlasticRun, config: FemConfig, plastic: PlasticConfig, path: Path, title: str) -> dict:
-    """Nominal stress against nominal strain (MPa, %) with f_c and, if reached, the limit."""
+    """Nominal stress against nominal strain (MPa, %) with f_c and, if reached, the limit.
+
+    Parameters
+    ----------
+    run : PlasticRun
+        The run.
+    config : FemConfig
+        Its configuration.
+    plastic : PlasticConfig
+        Its parameters.
+    path : Path
+        The PNG file.
+    title : str
+        The title.
+
+    Returns
+    -------
+    dict
+        ``path``.
+    """
     plt = pyplot()
     area, H = config.side_m**2, config.side_m
     strain = np.array([0.0] + [s.delta_m / H for s in run.steps]) * 100

@@ -1,35 +1,8 @@
-"""Drucker-Prager elastic-perfectly plastic material: return mapping and consistent tangent at Gauss points.
+"""Drucker-Prager elastic-perfectly plastic concrete: material, parameters, return mapping and consistent tangent.
 
-The yield function (stress positive in tension, p = tr(sigma) / 3, s = dev(sigma), J2 = s:s / 2)
-
-    Phi = sqrt(J2) + eta p - xi c,
-
-and the flow potential sqrt(J2) + eta_bar p (non-associated where the dilation angle psi differs from the
-friction angle phi). The cone passes through the compressive meridian of Mohr-Coulomb (de Souza Neto, Peric &
-Owen 2008, *Computational Methods for Plasticity*, section 6.4.4, eq. 6.121 "outer edges"):
-
-    eta = 6 sin(phi) / (sqrt(3) (3 - sin(phi))),   xi = 6 cos(phi) / (sqrt(3) (3 - sin(phi))),
-
-so uniaxial compression yields at f_c = 2 c cos(phi) / (1 - sin(phi)) and a triaxial compression at lateral
-pressure sigma_3 at f_c + sigma_3 (1 + sin(phi)) / (1 - sin(phi)), as Mohr-Coulomb. Uniaxial tension yields at
-3 f_c (1 - sin phi) / (3 + sin phi), unless ``tensile_strength_Pa`` adds a Rankine cut-off (:mod:`fem.tension_cutoff`).
-There is no softening: it is the confinement-strengthened, never-softening counterpart of :mod:`fem.damage`, for
-limit loads in compression.
-
-Return mapping (de Souza Neto et al. 2008, Box 8.9, perfect plasticity): the return to the cone,
-Delta gamma = Phi_trial / (G + K eta eta_bar), s = (1 - G Delta gamma / sqrt(J2_trial)) s_trial,
-p = p_trial - K eta_bar Delta gamma; where that overshoots the apex (G Delta gamma > sqrt(J2_trial)), the
-return to the apex, sigma = (xi c / eta) I.
-
-The consistent tangent of a cone return, with n = s_trial / |s_trial| and
-A = d(Delta gamma)/d(eps) = (sqrt(2) G n + eta K I) / (G + K eta eta_bar):
-
-    D = 2G (1 - a) I_dev + 2G a n x n - sqrt(2) G n x A + K I x I - K eta_bar I x A,
-    a = sqrt(2) G Delta gamma / |s_trial|;
-
-it is applied here through the strains of the element dofs (``tangent_coefficients``), never as a 4th-order
-array. An apex return has a zero tangent (perfect plasticity); the solver keeps ``APEX_STIFFNESS`` of the
-elastic one there so that K stays regular, which changes the Newton path, not the equilibrium.
+The cone through Mohr-Coulomb's compressive meridian, non-associated flow, return to the cone or its apex and the
+consistent tangent of de Souza Neto, Peric & Owen (2008, *Computational Methods for Plasticity*, section 6.4.4 and
+Box 8.9); a Rankine tension cut-off is :mod:`fem.tension_cutoff`'s. The formulas are in docs/plasticity.md.
 """
 
 from __future__ import annotations
@@ -116,7 +89,18 @@ class DruckerPrager(BaseModel):
         return min(self.cone_tensile_strength_Pa, self.xi_c / self.eta)
 
     def yield_function(self, stress: np.ndarray) -> np.ndarray:
-        """Phi (Pa) of stresses (..., 3, 3) (Pa): negative inside the elastic domain."""
+        """Phi = sqrt(J2) + eta p - xi c: negative inside the elastic domain.
+
+        Parameters
+        ----------
+        stress : ndarray (..., 3, 3)
+            Stress (Pa).
+
+        Returns
+        -------
+        ndarray (...)
+            Phi (Pa).
+        """
         p = np.trace(stress, axis1=-2, axis2=-1) / 3.0
         s = deviator(stress)
         return np.sqrt(0.5 * np.einsum("...ij,...ij->...", s, s)) + self.eta * p - self.xi_c
@@ -142,8 +126,8 @@ class PlasticSolverSettings(BaseModel):
     max_iter: int = param(30, "1", "Newton iterations per step before a cutback", ge=2, le=1000, strict=True)
     max_cutbacks: int = param(6, "1", "halvings of a step that does not converge before the run stops",
                                ge=0, le=30, strict=True)
-    friction_penalty: float = param(STICK_PENALTY_PLASTIC, "1", "Coulomb platens: tangential stick stiffness per contact point, "
-                                     "in units of the mean stiffness-matrix diagonal there", gt=0, le=1e8)
+    friction_penalty: float = param(STICK_PENALTY_PLASTIC, "1", "Coulomb platens: tangential stick stiffness per "
+                                    "contact point, in units of the mean stiffness-matrix diagonal there", gt=0, le=1e8)
 
 
 class PlasticConfig(BaseModel):
@@ -178,7 +162,13 @@ class PlasticConfig(BaseModel):
         return self
 
     def material(self) -> DruckerPrager:
-        """The Drucker-Prager material of these parameters."""
+        """The Drucker-Prager material of these parameters.
+
+        Returns
+        -------
+        DruckerPrager
+            The material.
+        """
         return DruckerPrager(compressive_strength_Pa=self.compressive_strength_Pa,
                              friction_angle_deg=self.friction_angle_deg, dilation_angle_deg=self.dilation_angle_deg,
                              tensile_strength_Pa=self.tensile_strength_Pa)
@@ -186,12 +176,30 @@ class PlasticConfig(BaseModel):
 
 def return_map(strain: np.ndarray, plastic_strain: np.ndarray, material: DruckerPrager, E_Pa: float,
                nu: float) -> dict[str, np.ndarray]:
-    """Stress of total strains (..., 3, 3) (1) from the converged plastic strains, by the return mapping.
+    """Stress of total strains from the converged plastic strains, by the return mapping.
 
-    Returns ``stress`` (Pa), ``plastic_strain`` (1), ``mode`` (0 elastic, 1 cone, 2 apex) and what the tangent
-    needs: ``n`` (the unit deviatoric trial direction) and ``dgamma`` (the plastic multiplier, 1). A material with
-    a tension cut-off is mapped by :func:`fem.tension_cutoff.cutoff_return_map` (modes 3 and 4 too; its tangent
-    comes from that function with ``tangent=True``)."""
+    A material with a tension cut-off is mapped by :func:`fem.tension_cutoff.cutoff_return_map` (modes 3 and 4 too;
+    its tangent comes from that function with ``tangent=True``).
+
+    Parameters
+    ----------
+    strain : ndarray (..., 3, 3)
+        Total strain (1).
+    plastic_strain : ndarray (..., 3, 3)
+        Converged plastic strain (1).
+    material : DruckerPrager
+        The material.
+    E_Pa : float
+        Young's modulus (Pa).
+    nu : float
+        Poisson's ratio (1).
+
+    Returns
+    -------
+    dict
+        ``stress`` (Pa), ``plastic_strain`` (1), ``mode`` (0 elastic, 1 cone, 2 apex) and what the tangent needs:
+        ``n`` (the unit deviatoric trial direction), ``dgamma`` (the plastic multiplier, 1) and ``s_norm`` (Pa).
+    """
     if material.tensile_strength_Pa is not None:
         from .tension_cutoff import cutoff_return_map
 
@@ -220,12 +228,28 @@ def return_map(strain: np.ndarray, plastic_strain: np.ndarray, material: Drucker
 
 def tangent_coefficients(mapped: dict[str, np.ndarray], material: DruckerPrager, E_Pa: float,
                          nu: float) -> dict[str, np.ndarray]:
-    """Coefficients of the consistent tangent D at each point, for ``ddot(eps_a, D, eps_b)`` written as
+    """Coefficients of the consistent tangent D at each point.
 
-        c_dev (dev eps_a : dev eps_b) + c_nn (n:eps_a)(n:eps_b) + c_nt (n:eps_a) tr eps_b
-        + c_tn tr eps_a (n:eps_b) + c_tt tr eps_a tr eps_b
+    ``eps_a : D : eps_b`` is written as c_dev (dev eps_a : dev eps_b) + c_nn (n:eps_a)(n:eps_b)
+    + c_nt (n:eps_a) tr eps_b + c_tn tr eps_a (n:eps_b) + c_tt tr eps_a tr eps_b (docs/plasticity.md gives D).
+    Elastic points: c_dev = 2G, c_tt = K, the rest 0.
 
-    (Pa each; the module docstring gives D). Elastic points: c_dev = 2G, c_tt = K, the rest 0."""
+    Parameters
+    ----------
+    mapped : dict
+        :func:`return_map` of the points.
+    material : DruckerPrager
+        The material.
+    E_Pa : float
+        Young's modulus (Pa).
+    nu : float
+        Poisson's ratio (1).
+
+    Returns
+    -------
+    dict
+        ``dev``, ``nn``, ``nt``, ``tn``, ``tt`` per point (Pa).
+    """
     G, K = elastic_moduli(E_Pa, nu)
     eta, eta_bar = material.eta, material.eta_bar
     mode, dgamma = mapped["mode"], mapped["dgamma"]
@@ -245,7 +269,22 @@ def tangent_coefficients(mapped: dict[str, np.ndarray], material: DruckerPrager,
 
 
 def tangent_apply(coefficients: dict[str, np.ndarray], n: np.ndarray, strain: np.ndarray) -> np.ndarray:
-    """D : strain (Pa) at each point from ``tangent_coefficients`` and the direction n (..., 3, 3)."""
+    """D : strain at each point from :func:`tangent_coefficients`.
+
+    Parameters
+    ----------
+    coefficients : dict
+        :func:`tangent_coefficients` (Pa).
+    n : ndarray (..., 3, 3)
+        The unit deviatoric trial direction (1).
+    strain : ndarray (..., 3, 3)
+        A strain (1).
+
+    Returns
+    -------
+    ndarray (..., 3, 3)
+        The stress (Pa).
+    """
     c = coefficients
     n_eps = np.einsum("...ij,...ij->...", n, strain)
     tr = np.trace(strain, axis1=-2, axis2=-1)

@@ -1,19 +1,7 @@
-"""Platen conditions of the compression test (Yu, Tung & Weng 2008, section 4.1).
+"""The elastic cube under a platen condition (Yu, Tung & Weng 2008, section 4.1): one linear solve, or Coulomb friction.
 
-Both platens are rigid; the top one moves down by ``delta`` (m), the bottom one
-is held in z. Laterally:
-
-- ``fixed``: both contact faces held in x and y (full adhesion);
-- ``top-frictionless``: bottom held in x, y; top free to slide;
-- ``both-frictionless``: both free to slide; the three in-plane rigid-body
-  modes (two translations, rotation about z) are removed by a statically
-  determinate support of three dofs at the bottom-face centre, which carries
-  no load, so the exact answer sigma_zz = -E * strain is uniform;
-- ``coulomb``: Coulomb friction mu on both platens, solved per contact point
-  (see :func:`solve_coulomb`); mu = 0 is both-frictionless, large mu fixed.
-
-The reaction force is the z-component of K u summed over the top contact
-points: negative in compression (the platen pushes the specimen down).
+The held dofs come from :func:`fem.supports.held_dofs`; Coulomb friction on both platens is solved by ADMM (Glowinski
+1984; Boyd et al. 2011, section 6.3). The conditions and the method are in docs/fem.md, "Platen conditions".
 """
 
 from __future__ import annotations
@@ -54,7 +42,34 @@ def solve_condition(
     contact_max_iter: int = 2000,
     load_steps: int = 1,
 ) -> PlatenSolution:
-    """Displacement of the cube under platen condition ``bc`` for a platen travel of ``delta_m`` (m)."""
+    """Displacement of the specimen under one platen condition.
+
+    Parameters
+    ----------
+    system : ElasticSystem
+        The assembled specimen.
+    bc : str
+        One of ``fem.params.PLATEN_CONDITIONS``; ``coulomb`` goes to :func:`solve_coulomb`.
+    delta_m : float
+        Platen travel (m).
+    mu : float
+        Coulomb coefficient (1), ``coulomb`` only.
+    method : str
+        Linear solver (``fem.linsolve.METHODS``).
+    tol : float
+        Relative residual of the iterative solvers (1).
+    contact_tol : float
+        Relative tolerance of the Coulomb iteration (1).
+    contact_max_iter : int
+        Its iteration limit per load step.
+    load_steps : int
+        Equal increments of the travel for Coulomb friction.
+
+    Returns
+    -------
+    PlatenSolution
+        Displacement (m), the solves and, for ``coulomb``, the contact record.
+    """
     held = held_dofs(system, bc)
     if bc == "coulomb":
         return solve_coulomb(system, held, delta_m, mu, method, tol, contact_tol, contact_max_iter, load_steps)
@@ -77,26 +92,40 @@ def solve_coulomb(
 ) -> PlatenSolution:
     """Coulomb friction mu on both platens, by the alternating direction method of multipliers.
 
-    Per contact point p the platen's tangential force t_p (N) obeys
-    Coulomb's law against the normal force N_p (N): stick while
-    |t_p| <= mu N_p, else slip with t_p opposite to the slip increment and
-    |t_p| = mu N_p. Within a load step, for given bounds g_p = mu N_p
-    (Tresca friction), the displacement minimises
-    1/2 u'Ku + sum_p g_p |u_t,p - u_t,p(previous step)|, a convex problem
-    that ADMM splits into a linear solve with the fixed matrix K + rho P'P
-    (factorised or preconditioned once) and a closed-form shrinkage per
-    point (Glowinski 1984; Boyd et al. 2011, section 6.3). The bounds follow
-    N_p from the current iterate (the usual fixed point from Tresca to
-    Coulomb). The platen travel is applied in ``load_steps`` equal
-    increments. Because the normal displacement is prescribed (no lift-off),
-    the platens do not move sideways and the law is positively homogeneous,
-    the proportional answer of one step is also the incremental one (given
-    uniqueness); the test suite checks one step against five.
+    Per load step, Tresca shrinkage per contact point with the bound mu N from the current normal force, against one
+    linear solve with the fixed matrix K + rho P'P (docs/fem.md, "Coulomb friction").
 
-    A step has converged when the consensus gap |u_t - z| and the change of
-    z per iteration are below ``contact_tol`` x delta and the friction bounds
-    mu N_p change by less than ``contact_tol`` x max N_p. The inner linear
-    solves are kept 100 times tighter than that.
+    Parameters
+    ----------
+    system : ElasticSystem
+        The assembled specimen.
+    held : HeldDofs
+        Its held dofs (``supports.held_dofs(system, 'coulomb')``; only ``normal`` is held here).
+    delta_m : float
+        Platen travel (m).
+    mu : float
+        Friction coefficient (1).
+    method : str
+        Linear solver (``fem.linsolve.METHODS``).
+    tol : float
+        Relative residual of the iterative solvers (1); the inner solves use at most 1e-2 x ``contact_tol``.
+    contact_tol : float
+        Consensus gap, change of the slip and of the friction bounds per iteration, relative to delta and max N (1).
+    max_iter : int
+        Iteration limit per load step.
+    load_steps : int
+        Equal increments of the travel.
+
+    Returns
+    -------
+    PlatenSolution
+        Displacement (m), the solve record and ``contact``: stick/slip, slip (m), tangential and normal forces (N)
+        of every contact point, iterations and the convergence history.
+
+    Raises
+    ------
+    ContactNotConverged
+        Where a load step does not converge in ``max_iter`` iterations.
     """
     faces = held.faces
     pts = faces.both
@@ -192,7 +221,21 @@ def _point_index(system: ElasticSystem, zdofs: np.ndarray) -> np.ndarray:
 
 
 def reactions(system: ElasticSystem, u: np.ndarray) -> dict[str, float]:
-    """Platen reaction forces (N): z at top and bottom, and the lateral resultants."""
+    """Platen reaction forces.
+
+    Parameters
+    ----------
+    system : ElasticSystem
+        The assembled specimen.
+    u : ndarray (ndofs,)
+        Displacement (m).
+
+    Returns
+    -------
+    dict
+        ``top_z_N`` and ``bottom_z_N`` (N; the top one negative in compression) and the top face's lateral resultants
+        ``top_x_N``, ``top_y_N`` (N).
+    """
     g = system.K @ u
     faces = ContactFaces.of(system)
     return {

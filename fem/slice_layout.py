@@ -70,7 +70,25 @@ class Label:
 
 
 def layout(n_panels: int, window_size: tuple[int, int] | None) -> Layout:
-    """Place ``n_panels`` equal square panels in one row of the window (px)."""
+    """Place equal square panels in one row of the window.
+
+    Parameters
+    ----------
+    n_panels : int
+        Number of panels.
+    window_size : tuple of int or None
+        (width, height) of the picture (px); default ``PANEL_WIDTH_PX`` per panel by ``WINDOW_HEIGHT_PX``.
+
+    Returns
+    -------
+    Layout
+        The window, the panels' side and their lower-left corners (px).
+
+    Raises
+    ------
+    ValueError
+        Where a panel would be smaller than ``MIN_PANEL_PX``.
+    """
     width, height = window_size or (PANEL_WIDTH_PX * n_panels, WINDOW_HEIGHT_PX)
     column = width / n_panels
     side = int(min(column - SIDE_MARGIN_PX, height - BOTTOM_MARGIN_PX - TOP_MARGIN_PX))
@@ -85,7 +103,18 @@ def layout(n_panels: int, window_size: tuple[int, int] | None) -> Layout:
 
 
 def colour_limits(fields: np.ndarray) -> tuple[float, float]:
-    """Range drawn by the colour scale: the fields' min/max, widened slightly if (nearly) uniform."""
+    """Range drawn by the colour scale: the fields' min/max, widened slightly if (nearly) uniform.
+
+    Parameters
+    ----------
+    fields : ndarray
+        The displayed values (their display unit).
+
+    Returns
+    -------
+    tuple of float
+        (low, high), in the unit of ``fields``.
+    """
     lo, hi = float(fields.min()), float(fields.max())
     if hi - lo <= UNIFORM_RTOL * max(abs(lo), abs(hi)):
         pad = max(abs(lo), abs(hi), 1.0) * 1e-3
@@ -94,7 +123,20 @@ def colour_limits(fields: np.ndarray) -> tuple[float, float]:
 
 
 def colour_map(palette: str) -> tuple[object, int | None]:
-    """(cmap, number of colours) for ``palette``; the paper's has 7 bands, black lowest."""
+    """The colour map of a palette.
+
+    Parameters
+    ----------
+    palette : str
+        ``continuous`` or ``paper`` (the paper's 7 bands, black lowest).
+
+    Returns
+    -------
+    cmap : str or matplotlib colormap
+        The map.
+    n_colours : int or None
+        Its bands (None: continuous).
+    """
     if palette == "paper":
         return ListedColormap(list(PAPER_COLOURS.values())[::-1], name="paper"), len(PAPER_COLOURS)
     if palette == "continuous":
@@ -103,18 +145,53 @@ def colour_map(palette: str) -> tuple[object, int | None]:
 
 
 def colour_bar_labels(n_colours: int | None) -> int:
-    """Number of labels on the colour bar: one per band edge of a banded palette, else 5."""
+    """Number of labels on the colour bar: one per band edge of a banded palette, else 5.
+
+    Parameters
+    ----------
+    n_colours : int or None
+        Bands of the palette (None: continuous).
+
+    Returns
+    -------
+    int
+        The number of labels.
+    """
     return (n_colours + 1) if n_colours else 5
 
 
 def colour_bar_box(width: int) -> tuple[float, float, float, float]:
-    """(x, y, width, height) in px of the horizontal colour bar with its labels and title, centred."""
+    """The horizontal colour bar's box, with its labels and title, centred.
+
+    Parameters
+    ----------
+    width : int
+        Window width (px).
+
+    Returns
+    -------
+    tuple of float
+        (x, y, width, height) (px).
+    """
     frac = min(0.9, max(0.4, COLOUR_BAR_MIN_WIDTH_PX / width))
     return (1 - frac) / 2 * width, COLOUR_BAR_BOTTOM_PX, frac * width, COLOUR_BAR_HEIGHT_PX
 
 
 def platen_bars(corner: tuple[int, int], side: int) -> list[tuple[float, float, float, float]]:
-    """(x0, x1, y0, y1) in px of the grey bars just below and above a panel: the bottom and top platens."""
+    """The grey bars just below and above a panel: the bottom and top platens.
+
+    Parameters
+    ----------
+    corner : tuple of int
+        The panel's lower-left corner (px).
+    side : int
+        Its side (px).
+
+    Returns
+    -------
+    list of tuple
+        (x0, x1, y0, y1) of each bar (px).
+    """
     x, y = corner
     below = y - PLATEN_GAP_PX - PLATEN_THICK_PX
     above = y + side + PLATEN_GAP_PX
@@ -122,7 +199,22 @@ def platen_bars(corner: tuple[int, int], side: int) -> list[tuple[float, float, 
 
 
 def tick_labels(corner: tuple[int, int], side: int, side_m: float) -> list[Label]:
-    """x tick labels (mm) under a panel and z tick labels to its left."""
+    """x tick labels (mm) under a panel and z tick labels to its left.
+
+    Parameters
+    ----------
+    corner : tuple of int
+        The panel's lower-left corner (px).
+    side : int
+        Its side (px).
+    side_m : float
+        The cube side (m).
+
+    Returns
+    -------
+    list of Label
+        The labels.
+    """
     x, y = corner
     labels = []
     for frac in (0.0, 0.5, 1.0):
@@ -133,7 +225,24 @@ def tick_labels(corner: tuple[int, int], side: int, side_m: float) -> list[Label
 
 
 def texts(lay: Layout, titles: list[str], title: str, note: str | None) -> list[Label]:
-    """Overall title, optional note, panel titles and the axes caption."""
+    """Overall title, optional note, panel titles and the axes caption.
+
+    Parameters
+    ----------
+    lay : Layout
+        The layout.
+    titles : list of str
+        One title per panel.
+    title : str
+        The picture's title ("" for none).
+    note : str or None
+        A line under it.
+
+    Returns
+    -------
+    list of Label
+        The labels.
+    """
     labels = []
     if title:
         labels.append(Label(title, (lay.width / 2, lay.height - 28), TITLE_SIZE))

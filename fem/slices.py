@@ -1,17 +1,8 @@
-"""Contour pictures of a nodal field on slices parallel to the vertical face y = 0.
+"""Contour pictures of a nodal field on slices parallel to the vertical face y = 0 (Yu, Tung & Weng 2008, Figs. 5-6).
 
-The paper (Yu, Tung & Weng 2008, Figs. 5-6) cuts the cube into slices "from
-the outer face to the central inner layer" and shows each as a contour image.
-Here each slice is a lattice plane y = j*h, so the field is taken exactly at
-that plane's nodes. The slices are drawn side by side (outer on the left,
-centre on the right), x horizontal and z (loading axis) vertical, with one
-colour scale shared by all panels and grey bars marking the platens
-(``fem.slice_layout``).
-
-VTK draws the picture where it can render off screen; elsewhere matplotlib
-draws the same picture (``fem.slices_mpl``), so a machine without the GL
-libraries still gets every slice. The renderer is named in the returned
-record and in the PNG's Software field.
+Lattice planes from the outer face to the centre side by side with one colour scale; VTK draws them where it can
+render off screen, matplotlib (:mod:`fem.slices_mpl`) elsewhere, the same layout (:mod:`fem.slice_layout`; docs/fem.md,
+"Outputs").
 """
 
 from __future__ import annotations
@@ -30,7 +21,20 @@ RENDERERS = ("auto", "vtk", "matplotlib")
 
 
 def slice_positions(cells: int, n_slices: int) -> np.ndarray:
-    """Lattice indices j of ``n_slices`` evenly spaced planes y = j*h, outer face (j = 0) to centre."""
+    """Lattice indices j of evenly spaced planes y = j h, outer face (j = 0) to centre.
+
+    Parameters
+    ----------
+    cells : int
+        Elements per edge.
+    n_slices : int
+        Number of planes, 2 to cells // 2 + 1.
+
+    Returns
+    -------
+    ndarray of int
+        The indices.
+    """
     centre = cells // 2
     if not 2 <= n_slices <= centre + 1:
         raise ValueError(
@@ -41,7 +45,20 @@ def slice_positions(cells: int, n_slices: int) -> np.ndarray:
 
 
 def slice_titles(cube: CubeMesh, js: np.ndarray) -> list[str]:
-    """Panel titles "y = ... mm", the first marked (outer), the last (centre) or (inner)."""
+    """Panel titles "y = ... mm", the first marked (outer), the last (centre) or (inner).
+
+    Parameters
+    ----------
+    cube : CubeMesh
+        The mesh.
+    js : ndarray of int
+        Lattice indices of the slices.
+
+    Returns
+    -------
+    list of str
+        The titles.
+    """
     titles = [f"y = {j * cube.spacing_m * 1e3:.1f} mm" for j in js]
     titles[0] += " (outer)"
     titles[-1] += " (centre)" if 2 * js[-1] == cube.cells else " (inner)"
@@ -49,7 +66,22 @@ def slice_titles(cube: CubeMesh, js: np.ndarray) -> list[str]:
 
 
 def slice_fields(cube: CubeMesh, nodal_values: np.ndarray, js: np.ndarray) -> np.ndarray:
-    """(n_slices, n+1, n+1) field on the planes y = j*h, indexed [slice, i (x), k (z)]."""
+    """A nodal field on the planes y = j h.
+
+    Parameters
+    ----------
+    cube : CubeMesh
+        The mesh.
+    nodal_values : ndarray (nvertices,)
+        One finite value per vertex, in any unit.
+    js : ndarray of int
+        Lattice indices of the slices.
+
+    Returns
+    -------
+    ndarray (n_slices, n+1, n+1)
+        The field indexed [slice, i (x), k (z)].
+    """
     values = np.asarray(nodal_values, dtype=float)
     nverts = cube.mesh.p.shape[1]
     if values.shape != (nverts,):
@@ -60,7 +92,23 @@ def slice_fields(cube: CubeMesh, nodal_values: np.ndarray, js: np.ndarray) -> np
 
 
 def choose_renderer(renderer: str) -> str:
-    """``vtk`` or ``matplotlib``: ``auto`` takes VTK where it renders off screen here (asked once, safely)."""
+    """The renderer to use: ``auto`` takes VTK where it renders off screen here (asked once, safely).
+
+    Parameters
+    ----------
+    renderer : str
+        ``auto``, ``vtk`` or ``matplotlib``.
+
+    Returns
+    -------
+    str
+        ``vtk`` or ``matplotlib``.
+
+    Raises
+    ------
+    RuntimeError
+        For ``vtk`` where VTK cannot render off screen.
+    """
     if renderer not in RENDERERS:
         raise ValueError(f"renderer = {renderer!r} must be one of {RENDERERS}")
     if renderer == "auto":
@@ -71,7 +119,17 @@ def choose_renderer(renderer: str) -> str:
 
 
 def write_png(image: np.ndarray, path: Path, software: str) -> None:
-    """Write an RGB(A) array as PNG to ``path``, atomically, with ``software`` in its Software field."""
+    """Write an RGB(A) array as PNG, atomically, with ``software`` in its Software field.
+
+    Parameters
+    ----------
+    image : ndarray (rows, columns, 3 or 4)
+        The picture.
+    path : Path
+        The PNG file.
+    software : str
+        What drew it.
+    """
     info = PngImagePlugin.PngInfo()
     info.add_text("Software", software)
     with atomic_path(path) as tmp:
@@ -81,13 +139,36 @@ def write_png(image: np.ndarray, path: Path, software: str) -> None:
 def render_slices(cube: CubeMesh, nodal_values: np.ndarray, path, *, label: str, n_slices: int = 5,
                   palette: str = "continuous", title: str = "", scale: float = 1.0, note: str | None = None,
                   window_size: tuple[int, int] | None = None, renderer: str = "auto") -> dict:
-    """Draw ``n_slices`` planes y = j*h (outer face to centre) of a nodal field side by side into one PNG.
+    """Draw planes y = j h (outer face to centre) of a nodal field side by side into one PNG.
 
-    ``nodal_values`` (one per vertex, SI) are multiplied by ``scale`` for display (e.g. 1e-6: Pa -> MPa);
-    ``label`` titles the shared colour bar and should carry the displayed unit. ``renderer``: ``auto``
-    (VTK where it can render off screen, else matplotlib), ``vtk`` or ``matplotlib``. Returns the path, the
-    slice positions (m), the colour range of the shown (scaled) values, the number of panels and the
-    renderer used.
+    Parameters
+    ----------
+    cube : CubeMesh
+        The mesh.
+    nodal_values : ndarray (nvertices,)
+        The field, one value per vertex (SI).
+    path : Path
+        The PNG file.
+    label : str
+        Title of the shared colour bar, with the displayed unit.
+    n_slices : int
+        Number of planes.
+    palette : str
+        ``continuous`` or ``paper``.
+    title, note : str
+        The picture's title and a line under it.
+    scale : float
+        Display factor on the values (e.g. 1e-6: Pa -> MPa).
+    window_size : tuple of int, optional
+        Picture size (px).
+    renderer : str
+        ``auto`` (VTK where it can render off screen, else matplotlib), ``vtk`` or ``matplotlib``.
+
+    Returns
+    -------
+    dict
+        The path, the slice positions (m) and indices, the colour range of the shown (scaled) values, the palette,
+        the label, the number of panels and the renderer used.
     """
     js = slice_positions(cube.cells, n_slices)
     fields = slice_fields(cube, nodal_values, js) * scale

@@ -26,8 +26,20 @@ FONT_SCALE = 1.6
 
 
 def pixel_values(field: np.ndarray, side: int) -> np.ndarray:
-    """Field [i (x), k (z)] on the nodes of a square, bilinearly interpolated at the centres of ``side`` x ``side``
-    pixels; returned as [row (z, bottom first), column (x)]."""
+    """A field on the nodes of a square, bilinearly interpolated at the centres of ``side`` x ``side`` pixels.
+
+    Parameters
+    ----------
+    field : ndarray (n+1, n+1)
+        Values [i (x), k (z)].
+    side : int
+        Pixels per side.
+
+    Returns
+    -------
+    ndarray (side, side)
+        Values [row (z, bottom first), column (x)], in the unit of ``field``.
+    """
     n1 = field.shape[0]
     centres = (np.arange(side) + 0.5) * (n1 - 1) / side
     k, i = np.meshgrid(centres, centres, indexing="ij")
@@ -35,7 +47,21 @@ def pixel_values(field: np.ndarray, side: int) -> np.ndarray:
 
 
 def colour_bar(fig, cmap, norm: Normalize, label: str, n_colours: int | None) -> None:
-    """The horizontal colour bar in the colour-bar box: the bar on top, its labels, then its title."""
+    """The horizontal colour bar in the colour-bar box: the bar on top, its labels, then its title.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    cmap : matplotlib colormap
+        The map.
+    norm : Normalize
+        The colour range.
+    label : str
+        The bar's title.
+    n_colours : int or None
+        Bands of the palette.
+    """
     width, height = fig.canvas.get_width_height()
     x, y, w, h = sl.colour_bar_box(width)
     bar_px = 0.33 * h
@@ -50,7 +76,24 @@ def colour_bar(fig, cmap, norm: Normalize, label: str, n_colours: int | None) ->
 
 def draw(fields: np.ndarray, titles: list[str], side_m: float, *, label: str, palette: str,
          title: str, note: str | None, window_size: tuple[int, int] | None) -> np.ndarray:
-    """Draw the slice panels with matplotlib; return the RGB picture (rows top to bottom)."""
+    """Draw the slice panels with matplotlib.
+
+    Parameters
+    ----------
+    fields : ndarray (n_slices, n+1, n+1)
+        Displayed values per slice.
+    titles : list of str
+        Panel titles.
+    side_m : float
+        Cube side (m), for the ticks.
+    label, palette, title, note, window_size
+        As for :func:`fem.slices.render_slices`.
+
+    Returns
+    -------
+    ndarray (rows, columns, 3)
+        The RGB picture, rows top to bottom.
+    """
     plt = pyplot()
     lay = sl.layout(len(fields), window_size)
     cmap, n_colours = sl.colour_map(palette)
@@ -78,5 +121,11 @@ def draw(fields: np.ndarray, titles: list[str], side_m: float, *, label: str, pa
 
 
 def version() -> str:
-    """What drew the picture, for the PNG's Software field."""
+    """What drew the picture, for the PNG's Software field.
+
+    Returns
+    -------
+    str
+        ``matplotlib`` and its version.
+    """
     return f"matplotlib {mpl.__version__}"

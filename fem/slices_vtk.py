@@ -19,7 +19,22 @@ import pyvista as pv  # noqa: E402  (after configure_vtk: the window type is rea
 
 
 def panel_image(field: np.ndarray, corner: tuple[int, int], side: int) -> pv.ImageData:
-    """Field [i (x), k (z)] as an image of ``side`` px square with its lower-left at ``corner``."""
+    """A field as an image of ``side`` px square with its lower-left at ``corner``.
+
+    Parameters
+    ----------
+    field : ndarray (n+1, n+1)
+        Values [i (x), k (z)].
+    corner : tuple of int
+        Lower-left corner (px).
+    side : int
+        Side (px).
+
+    Returns
+    -------
+    pyvista.ImageData
+        The image, values in ``value``.
+    """
     n1 = field.shape[0]
     step = side / (n1 - 1)
     image = pv.ImageData(dimensions=(n1, n1, 1), spacing=(step, step, 1.0), origin=(*corner, 0.0))
@@ -28,13 +43,34 @@ def panel_image(field: np.ndarray, corner: tuple[int, int], side: int) -> pv.Ima
 
 
 def add_label(plotter: pv.Plotter, label: sl.Label) -> None:
+    """Add a text of :mod:`fem.slice_layout` to the plotter.
+
+    Parameters
+    ----------
+    plotter : pyvista.Plotter
+        The plotter.
+    label : Label
+        The text, its position (px), size and alignment.
+    """
     actor = plotter.add_text(label.text, position=(float(label.xy[0]), float(label.xy[1])), font_size=label.size,
                              color=sl.TEXT_COLOUR)
     actor.prop.justification_horizontal = label.align
 
 
 def add_colour_bar(plotter: pv.Plotter, mapper, label: str, n_colours: int | None) -> None:
-    """One horizontal colour bar of ``mapper``'s scale titled ``label``, centred under the panels."""
+    """One horizontal colour bar of ``mapper``'s scale titled ``label``, centred under the panels.
+
+    Parameters
+    ----------
+    plotter : pyvista.Plotter
+        The plotter.
+    mapper
+        The panels' mapper.
+    label : str
+        The bar's title.
+    n_colours : int or None
+        Bands of the palette.
+    """
     width, height = plotter.window_size
     x, y, w, h = sl.colour_bar_box(width)
     bar = plotter.add_scalar_bar(
@@ -48,7 +84,24 @@ def add_colour_bar(plotter: pv.Plotter, mapper, label: str, n_colours: int | Non
 
 def draw(fields: np.ndarray, titles: list[str], side_m: float, *, label: str, palette: str,
          title: str, note: str | None, window_size: tuple[int, int] | None) -> np.ndarray:
-    """Render the slice panels off screen; return the RGB picture (rows top to bottom)."""
+    """Render the slice panels off screen.
+
+    Parameters
+    ----------
+    fields : ndarray (n_slices, n+1, n+1)
+        Displayed values per slice.
+    titles : list of str
+        Panel titles.
+    side_m : float
+        Cube side (m), for the ticks.
+    label, palette, title, note, window_size
+        As for :func:`fem.slices.render_slices`.
+
+    Returns
+    -------
+    ndarray (rows, columns, 3)
+        The RGB picture, rows top to bottom.
+    """
     lay = sl.layout(len(fields), window_size)
     cmap, n_colours = sl.colour_map(palette)
     clim = sl.colour_limits(fields)
@@ -81,5 +134,11 @@ def draw(fields: np.ndarray, titles: list[str], side_m: float, *, label: str, pa
 
 
 def version() -> str:
-    """What drew the picture, for the PNG's Software field."""
+    """What drew the picture, for the PNG's Software field.
+
+    Returns
+    -------
+    str
+        VTK's and pyvista's versions.
+    """
     return f"VTK {pv.vtk_version_info.major}.{pv.vtk_version_info.minor} (pyvista {pv.__version__}, off screen)"

@@ -1,24 +1,8 @@
-"""Specimens of real labs: prisms (cubes) and cylinders of any size, linear elastic, under the platen conditions.
+"""Specimens of real labs: prisms (cubes) and O-grid cylinders of any size, linear elastic, under the platen conditions.
 
-The 5 cm cube of the paper (``fem.mesh``) is one case; lab records use other
-specimens, e.g. BAM series 7188: 150 mm cubes and about 99 mm x 300 mm
-cylinders (EN 12390-3). Geometry, z the loading axis, bottom platen at z = 0:
-
-- prism: [0, W] x [0, D] x [0, H], a uniform tensor mesh (``MeshHex``);
-- cylinder: axis x = y = 0, radius R = D/2; the disk is an O-grid
-  ("butterfly") of quadrilaterals, a square core of half-width R/2 and four
-  ring blocks whose outer nodes lie on the circle, extruded into hexahedra.
-  The straight-edged section is the inscribed polygon of 4 ``cells_core``
-  sides, of area N R^2 sin(2 pi / N) / 2 with N = 4 cells_core (-0.64 % at
-  N = 32); :attr:`SpecimenMesh.section_area_m2` is that area.
-
-:func:`solve_specimen` assembles (``fem.elasticity``), solves one platen
-condition (``fem.platens``: fixed, top-/both-frictionless, Coulomb friction
-mu by ADMM) and reports the platen force, the apparent modulus
-(force / area) / (travel / height) and the platen stress at which the
-Mohr-Coulomb/Rankine failure index (``fem.failure``) first reaches 1 off the
-singular contact-face edges (as ``compare.studies.reconcile`` does for the cube), over
-the whole specimen and on its mid-height section.
+Meshes of the lab's specimens (e.g. BAM series 7188, EN 12390-3) and :func:`solve_specimen`, which reports the platen
+force, the apparent modulus and the platen stress at which the failure index first reaches 1 (docs/fem.md, "Lab
+specimens").
 """
 
 from __future__ import annotations
@@ -68,20 +52,69 @@ class SpecimenShape(BaseModel):
 
     @classmethod
     def cube(cls, side_m: float) -> SpecimenShape:
+        """A cube.
+
+        Parameters
+        ----------
+        side_m : float
+            Side (m).
+
+        Returns
+        -------
+        SpecimenShape
+            The prism W = D = H = side.
+        """
         return cls(kind="prism", width_m=side_m, depth_m=side_m, height_m=side_m)
 
     @classmethod
     def prism(cls, width_m: float, depth_m: float, height_m: float) -> SpecimenShape:
+        """A prism W x D x H.
+
+        Parameters
+        ----------
+        width_m, depth_m, height_m : float
+            Sides along x, y and z (m).
+
+        Returns
+        -------
+        SpecimenShape
+            The prism.
+        """
         return cls(kind="prism", width_m=width_m, depth_m=depth_m, height_m=height_m)
 
     @classmethod
     def cylinder(cls, diameter_m: float, height_m: float) -> SpecimenShape:
+        """A cylinder.
+
+        Parameters
+        ----------
+        diameter_m, height_m : float
+            Diameter and height (m).
+
+        Returns
+        -------
+        SpecimenShape
+            The cylinder.
+        """
         return cls(kind="cylinder", diameter_m=diameter_m, height_m=height_m)
 
     @classmethod
     def from_lab(cls, shape: str, *, side_m: float | None = None, diameter_m: float | None = None,
                  height_m: float | None = None) -> SpecimenShape:
-        """From a lab record's fields: ``cube`` (side), ``prism`` (square side, height), ``cylinder`` (m)."""
+        """The shape of a lab record's fields.
+
+        Parameters
+        ----------
+        shape : str
+            ``cube`` (side; height defaults to it), ``prism`` (square side, height) or ``cylinder``.
+        side_m, diameter_m, height_m : float, optional
+            Dimensions (m).
+
+        Returns
+        -------
+        SpecimenShape
+            The shape.
+        """
         if shape == "cube":
             return cls.prism(side_m, side_m, height_m or side_m)
         if shape == "prism":
@@ -138,8 +171,19 @@ _OFFSETS, _TENSOR_SIGN = _tensor_vertex_offsets()
 
 
 def element_jacobians(mesh: MeshHex) -> np.ndarray:
-    """(nelems, 16) det(dx/dxi) at the 8 corners and the 2x2x2 Gauss points of every element (m3 per unit
-    reference volume), signed so that a valid element of ``MeshHex.init_tensor`` is positive."""
+    """det(dx/dxi) at the 8 corners and the 2x2x2 Gauss points of every element.
+
+    Parameters
+    ----------
+    mesh : skfem.MeshHex
+        The mesh (m).
+
+    Returns
+    -------
+    ndarray (nelems, 16)
+        Jacobians (m^3 per unit reference volume), signed so that a valid element of ``MeshHex.init_tensor`` is
+        positive.
+    """
     g = 0.5 + 0.5 / math.sqrt(3) * np.array([-1.0, 1.0])
     gauss = np.array(np.meshgrid(g, g, g, indexing="ij")).reshape(3, -1)
     points = np.hstack([ElementHex1().doflocs.T, gauss])
@@ -154,7 +198,20 @@ def _checked(mesh: MeshHex) -> MeshHex:
 
 
 def prism_mesh(width_m: float, depth_m: float, height_m: float, cells_x: int, cells_y: int, cells_z: int) -> SpecimenMesh:
-    """Uniform tensor mesh of the prism [0, W] x [0, D] x [0, H] (m), cells_x x cells_y x cells_z hexahedra."""
+    """Uniform tensor mesh of the prism [0, W] x [0, D] x [0, H].
+
+    Parameters
+    ----------
+    width_m, depth_m, height_m : float
+        Sides (m).
+    cells_x, cells_y, cells_z : int
+        Elements along each side (>= 1).
+
+    Returns
+    -------
+    SpecimenMesh
+        The mesh and its section area W D (m^2).
+    """
     shape = SpecimenShape.prism(width_m, depth_m, height_m)
     for name, value in (("cells_x", cells_x), ("cells_y", cells_y), ("cells_z", cells_z)):
         if not isinstance(value, (int, np.integer)) or value < 1:
@@ -166,11 +223,26 @@ def prism_mesh(width_m: float, depth_m: float, height_m: float, cells_x: int, ce
 
 
 def disk_quads(radius_m: float, cells_core: int, cells_ring: int) -> tuple[np.ndarray, np.ndarray]:
-    """O-grid of the disk: points (2, n) in m and counter-clockwise quadrilaterals (nquads, 4).
+    """O-grid of the disk: a square core and four ring blocks whose outer nodes lie on the circle.
 
-    A square core [-s, s]^2, s = ``CORE_HALF_WIDTH`` R, of cells_core^2 cells;
-    four ring blocks join each core edge to a quarter of the circle with
-    cells_ring radial cells, the outer nodes at equal angles on the circle.
+    The core [-s, s]^2, s = ``CORE_HALF_WIDTH`` R, has cells_core^2 cells; each ring block joins a core edge to a
+    quarter of the circle with cells_ring radial cells, the outer nodes at equal angles.
+
+    Parameters
+    ----------
+    radius_m : float
+        Radius R (m).
+    cells_core : int
+        Cells per side of the core.
+    cells_ring : int
+        Radial cells of the ring.
+
+    Returns
+    -------
+    points : ndarray (2, n)
+        Node coordinates (m).
+    quads : ndarray of int (nquads, 4)
+        Counter-clockwise quadrilaterals.
     """
     s = CORE_HALF_WIDTH * radius_m
     g = np.linspace(-s, s, cells_core + 1)
@@ -198,19 +270,43 @@ def disk_quads(radius_m: float, cells_core: int, cells_ring: int) -> tuple[np.nd
 
 
 def quad_areas(points: np.ndarray, quads: np.ndarray) -> np.ndarray:
-    """Signed areas (m2) of straight-edged quadrilaterals (shoelace); positive when counter-clockwise."""
+    """Signed areas of straight-edged quadrilaterals (shoelace); positive when counter-clockwise.
+
+    Parameters
+    ----------
+    points : ndarray (2, n)
+        Node coordinates (m).
+    quads : ndarray of int (nquads, 4)
+        The quadrilaterals.
+
+    Returns
+    -------
+    ndarray (nquads,)
+        Areas (m^2).
+    """
     x, y = points[0, quads], points[1, quads]
     return 0.5 * np.sum(x * np.roll(y, -1, axis=1) - np.roll(x, -1, axis=1) * y, axis=1)
 
 
 def cylinder_mesh(diameter_m: float, height_m: float, cells_core: int = 8, cells_ring: int | None = None,
                   cells_height: int | None = None) -> SpecimenMesh:
-    """Hexahedral cylinder of diameter D and height H (m), axis x = y = 0, bottom at z = 0.
+    """Hexahedral cylinder, axis x = y = 0, bottom at z = 0.
 
-    ``cells_core`` (even, >= 2) cells per side of the square core, 4 cells_core
-    around the circumference; ``cells_ring`` radial cells of the ring
-    (default cells_core / 2, cells of the core's size); ``cells_height``
-    layers (default: elements as tall as a core cell is wide, R / cells_core).
+    Parameters
+    ----------
+    diameter_m, height_m : float
+        Diameter D and height H (m).
+    cells_core : int
+        Cells per side of the square core (even, >= 2); 4 cells_core around the circumference.
+    cells_ring : int, optional
+        Radial cells of the ring (default cells_core / 2: cells of the core's size).
+    cells_height : int, optional
+        Layers (default: elements as tall as a core cell is wide, R / cells_core).
+
+    Returns
+    -------
+    SpecimenMesh
+        The mesh and the area of its inscribed polygon section (m^2).
     """
     shape = SpecimenShape.cylinder(diameter_m, height_m)
     if not isinstance(cells_core, (int, np.integer)) or cells_core < 2 or cells_core % 2:
@@ -241,11 +337,22 @@ def cylinder_mesh(diameter_m: float, height_m: float, cells_core: int = 8, cells
 
 
 def specimen_mesh(shape: SpecimenShape, cells_across: int = 8) -> SpecimenMesh:
-    """Mesh of ``shape`` with ``cells_across`` elements of size h across its smallest lateral dimension.
+    """Mesh of a shape with ``cells_across`` elements of size h across its smallest lateral dimension.
 
-    Prism: cells along each side = round(side / h), at least 1. Cylinder:
-    cells_core = 2 ceil(cells_across / 4), ring cells_core / 2, so the
-    diameter has 4 ceil(cells_across / 4) cells; layers of height h.
+    Prism: cells along each side = round(side / h), at least 1. Cylinder: cells_core = 2 ceil(cells_across / 4),
+    ring cells_core / 2, so the diameter has 4 ceil(cells_across / 4) cells; layers of height h.
+
+    Parameters
+    ----------
+    shape : SpecimenShape
+        The specimen.
+    cells_across : int
+        Elements across (>= 1).
+
+    Returns
+    -------
+    SpecimenMesh
+        The mesh.
     """
     if not isinstance(cells_across, (int, np.integer)) or cells_across < 1:
         raise ValueError(f"cells_across = {cells_across!r} is not allowed: an integer >= 1 [unit: dimensionless]")
@@ -259,7 +366,18 @@ def specimen_mesh(shape: SpecimenShape, cells_across: int = 8) -> SpecimenMesh:
 
 
 def lateral_vertices(specimen: SpecimenMesh) -> np.ndarray:
-    """(nvertices,) bool: vertices on the side surface (boundary facets that are not in a contact plane)."""
+    """Vertices on the side surface (boundary facets that are not in a contact plane).
+
+    Parameters
+    ----------
+    specimen : SpecimenMesh
+        The mesh.
+
+    Returns
+    -------
+    ndarray of bool (nvertices,)
+        True on the side surface.
+    """
     mesh = specimen.mesh
     facets = mesh.facets[:, mesh.boundary_facets()]
     z = mesh.p[2, facets]
@@ -270,8 +388,24 @@ def lateral_vertices(specimen: SpecimenMesh) -> np.ndarray:
 
 
 def singular_vertices(specimen: SpecimenMesh, condition: str, mu: float | None) -> np.ndarray:
-    """(nvertices,) bool: contact-face perimeter vertices of a laterally restrained face (fixed, or Coulomb with
-    mu > 0), where the elastic stress is singular (as ``fem.study.singular_vertices`` for the cube)."""
+    """Contact-face perimeter vertices of a laterally restrained face, where the elastic stress is singular.
+
+    As ``fem.study.singular_vertices`` for the cube: fixed faces, and Coulomb faces with mu > 0.
+
+    Parameters
+    ----------
+    specimen : SpecimenMesh
+        The mesh.
+    condition : str
+        The platen condition.
+    mu : float or None
+        The Coulomb coefficient (1).
+
+    Returns
+    -------
+    ndarray of bool (nvertices,)
+        True where singular.
+    """
     z = specimen.mesh.p[2]
     bottom = np.isclose(z, 0.0, atol=1e-9 * specimen.height_m)
     top = np.isclose(z, specimen.height_m, atol=1e-9 * specimen.height_m)
@@ -328,7 +462,14 @@ class SpecimenSolution:
         return self.platen_stress_Pa / self.strain
 
     def summary(self) -> dict:
-        """Scalars of the run, keys with units (JSON-ready)."""
+        """Scalars of the run, keys with units (JSON-ready).
+
+        Returns
+        -------
+        dict
+            Shape, condition, material, platen force (N), areas (m^2), stresses (Pa), the apparent modulus (Pa) and
+            its ratio to E, iterations and timings (s).
+        """
         return {
             "shape": self.shape.model_dump(), "condition": self.condition, "mu": self.mu,
             "E_Pa": self.system.E_Pa, "nu": self.system.nu, "strain": self.strain,
@@ -365,14 +506,40 @@ def solve_specimen(
     contact_tol: float = 1e-9,
     contact_max_iter: int = 2000,
 ) -> SpecimenSolution:
-    """Solve ``shape`` (linear elastic, E in Pa, nu) for a platen travel strain x H under ``condition``.
+    """Solve a linear-elastic specimen for a platen travel strain x H under one platen condition.
 
-    ``condition`` is one of ``fem.params.PLATEN_CONDITIONS``; ``mu`` (1) is
-    required for and only used by ``coulomb``. The stiffness of the last
-    four (shape, cells_across, E, nu) is kept, so sweeps over conditions and
-    mu assemble once. ``failure`` defaults to ``FailureCriterion()``
-    (UCS 33 MPa, phi 30 deg). ``method`` is ``fem.linsolve``'s (``direct``
-    pays off for Coulomb friction: factorised once for all iterations).
+    The stiffness of the last four (shape, cells_across, E, nu) is kept, so sweeps over conditions and mu assemble
+    once.
+
+    Parameters
+    ----------
+    shape : SpecimenShape
+        The specimen.
+    E_Pa : float
+        Young's modulus (Pa).
+    nu : float
+        Poisson's ratio (1).
+    condition : str
+        One of ``fem.params.PLATEN_CONDITIONS``.
+    mu : float, optional
+        Coulomb coefficient (1), required for and only used by ``coulomb``.
+    cells_across : int
+        Elements across (:func:`specimen_mesh`).
+    strain : float
+        Platen travel over the height (1).
+    failure : FailureCriterion, optional
+        Default ``FailureCriterion()`` (UCS 33 MPa, phi 30 deg).
+    method : str
+        Linear solver (``direct`` pays off for Coulomb friction: factorised once for all iterations).
+    contact_tol : float
+        Relative tolerance of the Coulomb iteration (1).
+    contact_max_iter : int
+        Its iteration limit.
+
+    Returns
+    -------
+    SpecimenSolution
+        Stresses (Pa), the platen force (N), the failure index and the onset stresses (Pa).
     """
     if condition not in PLATEN_CONDITIONS:
         raise ValueError(f"condition = '{condition}' is not one of {', '.join(PLATEN_CONDITIONS)}")

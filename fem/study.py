@@ -1,9 +1,8 @@
-"""One FEM platen-condition run and its files (paper section 4.1, Figures 5-6).
+"""One FEM platen-condition run of the elastic cube and its files (Yu, Tung & Weng 2008, section 4.1, Figures 5-6).
 
-``run_condition`` solves one configuration; ``write_condition`` writes
-``config.toml``, ``field.vtu``, ``summary.json``, the slice pictures and, for
-Coulomb friction, the stick/slip map. ``SystemCache`` assembles the stiffness
-once per mesh and material, so ``--bc all`` reuses it across conditions.
+``run_condition`` solves one configuration; ``write_condition`` writes ``config.toml``, ``field.vtu``,
+``summary.json``, the slice pictures and, for Coulomb friction, the stick/slip map (docs/fem.md, "Outputs").
+``SystemCache`` assembles the stiffness once per mesh and material.
 """
 
 from __future__ import annotations
@@ -57,7 +56,22 @@ class SystemCache:
         self._systems: dict[tuple, tuple[ElasticSystem, float]] = {}
 
     def get(self, config: FemConfig) -> tuple[ElasticSystem, float, bool]:
-        """The system for ``config``, its assembly time (s) and whether it was reused."""
+        """The assembled system of a configuration.
+
+        Parameters
+        ----------
+        config : FemConfig
+            The configuration (side, cells, order, E, nu).
+
+        Returns
+        -------
+        system : ElasticSystem
+            The system.
+        seconds : float
+            The time its assembly took (s).
+        reused : bool
+            Whether it came from the cache.
+        """
         key = (config.side_m, config.cells, config.order, config.E_Pa, config.nu)
         reused = key in self._systems
         if not reused:
@@ -79,7 +93,20 @@ class ConditionResult:
 
 
 def run_condition(config: FemConfig, cache: SystemCache | None = None) -> ConditionResult:
-    """Solve the cube for one platen condition and compute all nodal fields."""
+    """Solve the cube for one platen condition and compute all nodal fields.
+
+    Parameters
+    ----------
+    config : FemConfig
+        The configuration.
+    cache : SystemCache, optional
+        Assembled systems to reuse.
+
+    Returns
+    -------
+    ConditionResult
+        The system, the solution, the nodal fields and the timings (s).
+    """
     cache = cache or SystemCache()
     system, t_assembly, reused = cache.get(config)
     start = time.perf_counter()
@@ -97,7 +124,22 @@ def run_condition(config: FemConfig, cache: SystemCache | None = None) -> Condit
 
 
 def nodal_fields(system: ElasticSystem, solution: PlatenSolution, config: FemConfig) -> dict[str, np.ndarray]:
-    """All nodal output fields at the mesh vertices, keyed by name with unit suffix."""
+    """All nodal output fields at the mesh vertices.
+
+    Parameters
+    ----------
+    system : ElasticSystem
+        The system.
+    solution : PlatenSolution
+        Its solution.
+    config : FemConfig
+        The configuration (the failure criterion).
+
+    Returns
+    -------
+    dict
+        Fields keyed by name with unit suffix (``displacement_m``, ``stress_Pa``, ``failure_index``, ...).
+    """
     stress = nodal_stress(system, solution.u)
     principal = principal_stresses(stress)
     index, mode = failure_index(principal, config.failure)
@@ -125,8 +167,20 @@ def nodal_fields(system: ElasticSystem, solution: PlatenSolution, config: FemCon
 def singular_vertices(system: ElasticSystem, solution: PlatenSolution) -> np.ndarray:
     """Vertices on a contact-face edge where that face is restrained laterally: the stress is singular there.
 
-    Held faces (fixed) and frictional faces (coulomb, mu > 0: a friction
-    traction ends abruptly at the free side face, stuck or slipping) count.
+    Held faces (fixed) and frictional faces (coulomb, mu > 0: a friction traction ends abruptly at the free side
+    face, stuck or slipping) count.
+
+    Parameters
+    ----------
+    system : ElasticSystem
+        The cube's system.
+    solution : PlatenSolution
+        Its solution (the condition).
+
+    Returns
+    -------
+    ndarray of bool (nvertices,)
+        True where singular.
     """
     cube = system.cube
     i, j, k = cube.grid_index
@@ -142,14 +196,42 @@ def singular_vertices(system: ElasticSystem, solution: PlatenSolution) -> np.nda
 
 
 def point_values(system: ElasticSystem, fields: dict[str, np.ndarray], name: str, points_m: np.ndarray) -> np.ndarray:
-    """Trilinear interpolation of nodal field ``name`` on the lattice at points (3, m) in m."""
+    """Trilinear interpolation of a nodal field on the lattice.
+
+    Parameters
+    ----------
+    system : ElasticSystem
+        The cube's system.
+    fields : dict
+        Nodal fields.
+    name : str
+        The field.
+    points_m : ndarray (3, m)
+        Points (m).
+
+    Returns
+    -------
+    ndarray (m,)
+        Values, in the field's unit.
+    """
     axis = np.linspace(0.0, system.cube.side_m, system.cube.cells + 1)
     values = system.cube.to_lattice(np.asarray(fields[name]))
     return RegularGridInterpolator((axis, axis, axis), values)(points_m.T)
 
 
 def summary(result: ConditionResult) -> dict:
-    """The condition's ``summary.json`` content (SI units; keys carry their unit)."""
+    """The condition's ``summary.json`` content (SI units; keys carry their unit).
+
+    Parameters
+    ----------
+    result : ConditionResult
+        The run.
+
+    Returns
+    -------
+    dict
+        The summary.
+    """
     config, system, fields = result.config, result.system, result.fields
     L = config.side_m
     u_z = {"u_z_m": fields["displacement_m"][:, 2]}
@@ -221,7 +303,22 @@ def summary(result: ConditionResult) -> dict:
 
 
 def write_condition(result: ConditionResult, out_dir: Path, render: bool = True) -> dict:
-    """Write all files of one condition into ``out_dir`` and return its summary."""
+    """Write all files of one condition and return its summary.
+
+    Parameters
+    ----------
+    result : ConditionResult
+        The run.
+    out_dir : Path
+        The folder (created).
+    render : bool
+        Draw the PNG pictures (else stale ones are removed).
+
+    Returns
+    -------
+    dict
+        The summary written to ``summary.json``.
+    """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     write_toml(out_dir / "config.toml", result.config.model_dump())
@@ -248,7 +345,15 @@ def write_condition(result: ConditionResult, out_dir: Path, render: bool = True)
 
 
 def write_vtu(result: ConditionResult, path: Path) -> None:
-    """All nodal fields on the hexahedral mesh as a VTU file (ParaView)."""
+    """All nodal fields on the hexahedral mesh as a VTU file (ParaView).
+
+    Parameters
+    ----------
+    result : ConditionResult
+        The run.
+    path : Path
+        The VTU file.
+    """
     mesh = result.system.cube.mesh
     cells = to_meshio(mesh).cells_dict["hexahedron"]  # scikit-fem's vertex order -> VTK's
     data = {name: np.asarray(value, dtype=float) for name, value in result.fields.items()}
@@ -258,7 +363,15 @@ def write_vtu(result: ConditionResult, path: Path) -> None:
 
 
 def write_contact_csv(contact: dict, path: Path) -> None:
-    """The stick/slip state of every platen contact point (SI units)."""
+    """The stick/slip state of every platen contact point (SI units).
+
+    Parameters
+    ----------
+    contact : dict
+        ``PlatenSolution.contact``.
+    path : Path
+        The CSV file.
+    """
     columns = ["face", "x_m", "y_m", "z_m", "state", "slip_x_m", "slip_y_m", "tangential_force_on_specimen_x_N",
                "tangential_force_on_specimen_y_N", "normal_force_compression_positive_N"]
     rows = [
@@ -270,7 +383,20 @@ def write_contact_csv(contact: dict, path: Path) -> None:
 
 
 def render_condition(result: ConditionResult, out_dir: Path) -> dict:
-    """The three slice pictures (and the stick/slip map for Coulomb friction)."""
+    """The three slice pictures (and the stick/slip map for Coulomb friction).
+
+    Parameters
+    ----------
+    result : ConditionResult
+        The run.
+    out_dir : Path
+        The folder.
+
+    Returns
+    -------
+    dict
+        One record per picture.
+    """
     from .slices import render_slices
 
     config = result.config

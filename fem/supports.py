@@ -26,7 +26,18 @@ class ContactFaces:
 
     @classmethod
     def of(cls, system: ElasticSystem) -> ContactFaces:
-        """The points of ``system`` on the planes z = 0 and z = height."""
+        """The displacement points of a system on the planes z = 0 and z = height.
+
+        Parameters
+        ----------
+        system : ElasticSystem
+            The assembled specimen.
+
+        Returns
+        -------
+        ContactFaces
+            Their dofs (npts, 3) per face.
+        """
         return cls(system.dofs_on_plane(2, 0.0).T, system.dofs_on_plane(2, system.cube.height_m).T)
 
     @property
@@ -100,11 +111,33 @@ class HeldDofs:
         return np.concatenate([self.normal, self.lateral])
 
     def normal_values(self, delta_m: float) -> np.ndarray:
-        """Values (m) of ``normal`` for a platen shortening ``delta_m`` (m; negative: extension)."""
+        """Values of ``normal``: 0 at the bottom, -delta at the top.
+
+        Parameters
+        ----------
+        delta_m : float
+            Platen shortening (m; negative: extension).
+
+        Returns
+        -------
+        ndarray
+            Displacements (m).
+        """
         return normal_prescription(self.faces, delta_m)[1]
 
     def values(self, delta_m: float) -> np.ndarray:
-        """Values (m) of ``dofs`` for a platen shortening ``delta_m`` (m; negative: extension)."""
+        """Values of ``dofs``: the normal ones, then zeros for the lateral ones.
+
+        Parameters
+        ----------
+        delta_m : float
+            Platen shortening (m; negative: extension).
+
+        Returns
+        -------
+        ndarray
+            Displacements (m).
+        """
         return np.concatenate([self.normal_values(delta_m), np.zeros(self.lateral.size)])
 
 
@@ -164,7 +197,18 @@ class Supports:
     normal_sign: np.ndarray | None = None  # +1 bottom, -1 top: compressive normal force = sign * reaction_z
 
     def values(self, delta_m: float) -> np.ndarray:
-        """Prescribed values (m) of ``prescribed`` for a platen shortening ``delta_m`` (m; negative: extension)."""
+        """Values of ``prescribed`` (:meth:`HeldDofs.values`).
+
+        Parameters
+        ----------
+        delta_m : float
+            Platen shortening (m; negative: extension).
+
+        Returns
+        -------
+        ndarray
+            Displacements (m).
+        """
         return self.held.values(delta_m)
 
     def stick_stiffness(self, system: ElasticSystem, factor: float) -> float:

@@ -1,34 +1,8 @@
-"""Drucker-Prager cone with a Rankine tension cut-off: return mapping in principal stresses and its tangent.
+"""The Drucker-Prager cone with a Rankine tension cut-off: the multisurface return in principal stresses.
 
-The admissible stresses (positive in tension, principal stresses sigma_1 >= sigma_2 >= sigma_3) are those of
-the cone of :mod:`fem.plasticity`, Phi_D = sqrt(J2) + eta p - xi c <= 0 (flow potential sqrt(J2) + eta_bar p),
-and of the three Rankine planes Phi_i = sigma_i - f_t <= 0 (associated flow): a perfectly plastic concrete that
-still gains strength under confinement but carries at most f_t in tension, where the cone alone would carry
-3 f_c (1 - sin phi) / (3 + sin phi) (0.43 f_c at phi = 30 deg).
-
-Both surfaces are isotropic, so the return keeps the trial stress's principal directions and is solved on its
-principal values (de Souza Neto, Peric & Owen 2008, *Computational Methods for Plasticity*, section 8.1: the
-multisurface return in principal stresses, Box 8.5 for Mohr-Coulomb). With the elastic law in principal
-stresses, D = lambda 1 1' + 2G I, the return is sigma = sigma_trial - D sum_k dgamma_k n_k (n_k the flow
-directions, dgamma_k >= 0) onto the surfaces k of one active set, tried in turn until one is consistent (every
-dgamma_k >= 0, every surface satisfied):
-
-- ``CONE``: the cone alone, the closed form of :func:`fem.plasticity.return_map`;
-- ``TENSION``: plane 1, planes 1 and 2, or all three (sigma = f_t I): linear, closed form;
-- ``CONE_TENSION``: the cone and plane 1, one scalar equation in dgamma_1 (dgamma of the cone eliminated by its
-  own consistency), bracketed along its path and bisected; the cone and planes 1 and 2, where sigma = (f_t, f_t, f_t - 3a) with
-  a = (xi c - eta f_t) / (sqrt(3) - eta) is fixed by the two surfaces and the multipliers by a 3 x 3 system.
-
-The cone's apex (mean stress xi c / eta) lies beyond the Rankine planes when f_t < xi c / eta (required, with
-f_t below the cone's own uniaxial tensile strength: ``DruckerPrager.tensile_strength_limit_Pa``; the apex is the
-tighter bound above phi = 36.87 deg), so the cone is only ever active where its deviator is not zero. Where the
-cone alone would return past its apex, the cone-and-plane-1 equation is not monotone; its roots are bracketed
-along the path first (``_cone_and_plane1_root``).
-
-Tangent: the consistent tangent is the derivative of this map, taken by forward differences of the whole return
-(``FD_STEP`` x the yield strain f_c / E per engineering strain component), as a 6 x 6 Voigt matrix (engineering
-shear strains, stresses 11, 22, 33, 23, 13, 12). On the cone alone it equals the closed form of
-:func:`fem.plasticity.tangent_coefficients` to about 1e-6 (``tests/test_fem_tension_cutoff.py``).
+The cone and the three planes sigma_i <= f_t, returned per point in numba onto the first consistent active set (de
+Souza Neto, Peric & Owen 2008, section 8.1, Box 8.5), with the consistent tangent by forward differences of the whole
+return. The active sets and why the cone-and-plane-1 root is bracketed are in docs/plasticity.md.
 """
 
 from __future__ import annotations
@@ -135,8 +109,30 @@ def _solve3(a00, a01, a02, a10, a11, a12, a20, a21, a22, r0, r1, r2):
 
 @njit(cache=True)
 def principal_return(t, G, K, eta, eta_bar, xi_c, f_t, sig, dgamma):
-    """Return of the trial principal stresses ``t`` (Pa, descending) into ``sig`` (Pa); ``dgamma`` (1) gets the
-    multipliers of planes 1-3 and the cone. Returns the mode (``ELASTIC`` ... ``NO_RETURN``)."""
+    """Return of trial principal stresses onto the cone and the Rankine planes.
+
+    Parameters
+    ----------
+    t : ndarray (3,)
+        Trial principal stresses, descending (Pa).
+    G, K : float
+        Shear and bulk moduli (Pa).
+    eta, eta_bar : float
+        Pressure coefficients of the yield function and the flow potential (1).
+    xi_c : float
+        xi c (Pa).
+    f_t : float
+        Tension cut-off (Pa).
+    sig : ndarray (3,)
+        Output: the returned principal stresses (Pa).
+    dgamma : ndarray (4,)
+        Output: the multipliers of planes 1-3 and the cone (1).
+
+    Returns
+    -------
+    int
+        The mode (``ELASTIC`` ... ``NO_RETURN``).
+    """
     lam = K - 2.0 * G / 3.0
     a = lam + 2.0 * G
     tol = YIELD_TOL * max(xi_c, abs(t[0]), abs(t[2]))
@@ -216,9 +212,32 @@ def _point_stress(elastic, G, K, eta, eta_bar, xi_c, f_t, stress, trial, t, sig,
 
 @njit(cache=True)
 def map_points(elastic, G, K, eta, eta_bar, xi_c, f_t, strain_step, stress, mode, tangent, with_tangent):
-    """Stress (Pa) and mode of each point's elastic trial strain (n, 3, 3) (1); with ``with_tangent`` also the
-    forward-difference tangent (n, 6, 6) (Pa) at steps of ``strain_step`` (1) per Voigt component (a point whose
-    perturbed return fails is marked ``NO_RETURN``). Work arrays are allocated once, not per point."""
+    """Stress and mode of each point's elastic trial strain, and optionally the forward-difference tangent.
+
+    Work arrays are allocated once, not per point; a point whose perturbed return fails is marked ``NO_RETURN``.
+
+    Parameters
+    ----------
+    elastic : ndarray (n, 3, 3)
+        Elastic trial strains (1).
+    G, K, eta, eta_bar, xi_c, f_t
+        As for :func:`principal_return`.
+    strain_step : float
+        Difference step per Voigt component (1).
+    stress : ndarray (n, 3, 3)
+        Output: stresses (Pa).
+    mode : ndarray of int8 (n,)
+        Output: modes.
+    tangent : ndarray (n, 6, 6)
+        Output: tangents (Pa, Voigt), with ``with_tangent``.
+    with_tangent : bool
+        Whether to compute the tangent.
+
+    Returns
+    -------
+    None
+        The outputs are written in place.
+    """
     pairs = ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))
     moved, out, trial = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
     t, sig, dgamma = np.empty(3), np.empty(3), np.empty(4)
@@ -247,9 +266,34 @@ class NoReturn(RuntimeError):
 
 def cutoff_return_map(strain: np.ndarray, plastic_strain: np.ndarray, material, E_Pa: float, nu: float,
                       tangent: bool = False) -> dict[str, np.ndarray]:
-    """:func:`fem.plasticity.return_map` with the material's tension cut-off: ``stress`` (Pa), ``plastic_strain``
-    (1), ``mode`` and, with ``tangent``, the consistent tangent ``tangent`` (..., 6, 6) (Pa, Voigt); raises
-    ``NoReturn`` where a point has none."""
+    """:func:`fem.plasticity.return_map` with the material's tension cut-off.
+
+    Parameters
+    ----------
+    strain : ndarray (..., 3, 3)
+        Total strain (1).
+    plastic_strain : ndarray (..., 3, 3)
+        Converged plastic strain (1).
+    material : DruckerPrager
+        The material, with ``tensile_strength_Pa``.
+    E_Pa : float
+        Young's modulus (Pa).
+    nu : float
+        Poisson's ratio (1).
+    tangent : bool
+        Also return the consistent tangent.
+
+    Returns
+    -------
+    dict
+        ``stress`` (Pa), ``plastic_strain`` (1), ``mode`` and, with ``tangent``, ``tangent`` (..., 6, 6) (Pa,
+        Voigt).
+
+    Raises
+    ------
+    NoReturn
+        Where a point has no consistent return.
+    """
     G, K = elastic_moduli(E_Pa, nu)
     shape = strain.shape[:-2]
     elastic = np.ascontiguousarray((strain - plastic_strain).reshape(-1, 3, 3), dtype=float)
@@ -275,8 +319,20 @@ def cutoff_return_map(strain: np.ndarray, plastic_strain: np.ndarray, material, 
 
 
 def first_yield_scale(stress: np.ndarray, material) -> np.ndarray:
-    """Factor (1) by which each stress (..., 3, 3) (Pa) of a proportional load must be scaled to reach the cone or
-    the cut-off (inf where it reaches neither)."""
+    """Factor by which each stress of a proportional load must be scaled to reach the cone or the cut-off.
+
+    Parameters
+    ----------
+    stress : ndarray (..., 3, 3)
+        Stress (Pa).
+    material : DruckerPrager
+        The material.
+
+    Returns
+    -------
+    ndarray (...)
+        The factor (1); inf where it reaches neither.
+    """
     p = np.trace(stress, axis1=-2, axis2=-1) / 3.0
     s = deviator(stress)
     cone = np.sqrt(0.5 * np.einsum("...ij,...ij->...", s, s)) + material.eta * p
