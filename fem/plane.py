@@ -12,7 +12,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.sparse.linalg import spsolve
 from skfem import Basis, ElementQuad1, ElementVector, MeshQuad, asm, condense
-from skfem.models.elasticity import lame_parameters, linear_elasticity
+from skfem.models.elasticity import linear_elasticity
+
+from .elasticity import lame_constants
 
 PLANE_MODES = ("stress", "strain")
 PLANE_PLATENS = ("fixed", "frictionless")
@@ -55,7 +57,7 @@ def plane_lame(E: float, nu: float, mode: str) -> tuple[float, float]:
     lam, mu : float
         The constants (Pa).
     """
-    lam, mu = lame_parameters(E, nu)
+    lam, mu = lame_constants(E, nu)
     if mode == "stress":
         lam = 2 * lam * mu / (lam + 2 * mu)
     elif mode != "strain":
