@@ -1,60 +1,9 @@
-"""Continuum damage for the concrete cube past its peak (the paper's "Brittle-Damage Model" re-run).
+"""Continuum damage for the cube past its peak: the law, its parameters and the readings of the paper's numbers.
 
-Yu, Tung & Weng (2008, section 4.1) re-ran their cube with LS-DYNA's
-MAT_BRITTLE_DAMAGE (MAT_096), the anisotropic smeared-crack damage model of
-Govindjee, Kay & Simo (1995): a crack starts where the principal tension
-reaches f_n, its normal and shear stiffness then degrade with one crack
-intensity variable, the shear traction across it decays from f_s to
-beta * f_s, and a fracture toughness g_c sets the softening modulus through
-the element's characteristic length (Oliver 1989). This module is this
-workbench's own, simpler model in that spirit (not a re-implementation):
-
-*Effective stress* ``s = C : eps`` (Pa), with C the isotropic elasticity of E, nu.
-
-*Loading index* (1) of the effective principal stresses s1 >= s2 >= s3 (tension positive)::
-
-    F = max( <s1> / f_t ,  tau_eq / f_s ),
-    tau_eq = [ (s1 - s3)/2 + (s1 + s3)/2 sin(phi) ] / cos(phi)
-
-a Rankine tension criterion and a shear criterion; phi = 0 (default) is the
-pressure-insensitive Tresca limit, phi > 0 makes it Mohr–Coulomb with
-cohesion f_s. Damage starts where F reaches 1. The history variable
-kappa = max(1, max over the past of F) never decreases, and the point's
-*mode* is the criterion that governed when kappa last grew.
-
-*Strength left* ``g(kappa) = r + (1 - r) exp(-(kappa - 1) / kappa_f)``: the
-fraction of the onset strength still carried; r = 0 in the tension mode and
-r = beta = tau_r / f_s in the shear mode (the shear retention).
-
-*Damage* ``d = 1 - g(kappa) / kappa`` (at most ``max_damage``, never
-decreasing), nominal stress ``sigma = (1 - d) s``: on a loading path the
-governing index of sigma is exactly g(kappa).
-
-*Regularisation* (crack band, Bazant & Oh 1983): in uniaxial tension the law
-dissipates (f_t^2 / E) (1/2 + kappa_f) per unit volume; setting that to
-G_f / h gives ``kappa_f = E G_f / (h f_t^2) - 1/2``, so a band one element
-wide (h = element volume^(1/3)) dissipates G_f per unit crack area in
-uniaxial *stress*. A band held laterally by its undamaged neighbours is
-strained nearly uniaxially instead and dissipates about (E / M) G_f
-= 0.87 G_f at nu = 0.2 (M the constrained modulus); and h = volume^(1/3)
-ignores inclined bands (a band across the element diagonal is wider). ``regularise = False`` fixes h at ``reference_length_m`` instead: a
-plain stress-strain law whose dissipation grows with the element size. The
-shear mode softens with the same kappa_f (as MAT_096 degrades the shear
-traction with the same crack variable), i.e. it dissipates
-(1 - beta) (f_s^2 / G) kappa_f per unit volume above the retained strength.
-A band wider than 2 E G_f / f_t^2 would snap back locally; that is refused.
-
-What the paper's four numbers mean here (its units are ambiguous for two of
-them; :data:`PAPER_READINGS` says so in every summary):
-
-- tensile limit 12 MPa -> ``tensile_limit_Pa`` f_t (MAT_096 TLIMIT f_n);
-- shear limit 10.5 MPa -> ``shear_limit_Pa`` f_s (MAT_096 SLIMIT: there it
-  limits the shear traction across a crack, and MAT_096 starts cracks in
-  tension only, compression being a separate J2 yield; the shear *onset*
-  criterion here is this workbench's addition, and the paper variant's peak
-  of about 21 MPa = 2 f_s comes from it);
-- fracture toughness "8 MPa" -> ``fracture_energy_J_per_m2`` G_f = 8000 J/m^2;
-- shear retention "4.5 MPa" -> ``shear_retention_Pa`` tau_r = beta f_s.
+An isotropic damage model in the spirit of LS-DYNA's MAT_BRITTLE_DAMAGE (MAT_096; Govindjee, Kay & Simo 1995), the
+paper's "Brittle-Damage Model" re-run (Yu, Tung & Weng 2008, section 4.1): Rankine tension and Tresca/Mohr-Coulomb
+shear onsets, exponential softening to the shear retention, crack-band regularised (Bazant & Oh 1983). The law, and
+how the paper's four numbers are read, are in docs/damage.md.
 """
 
 from __future__ import annotations
@@ -65,7 +14,7 @@ from typing import Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, model_validator
 
-from .params import _param
+from .params import STICK_PENALTY_DAMAGE, nest_flat_settings, param, settings_table
 
 
 class DamageInputError(ValueError):
@@ -103,57 +52,74 @@ PAPER_READINGS = {
 }
 
 
-class DamageConfig(BaseModel):
-    """Material and load-stepping parameters of a damage run (SI; see the module docstring for the law)."""
+class DamageSolverSettings(BaseModel):
+    """How a damage run is solved: load steps, the secant iteration and its cut-backs, the linear solves, the
+    Coulomb platens' stick spring and what a step that does not converge does (:mod:`fem.damage_solve`)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    tensile_limit_Pa: float = _param(12e6, "Pa", "f_t: effective principal tension at damage onset (paper 12 MPa)",
-                                     gt=0, le=1e10)
-    shear_limit_Pa: float = _param(10.5e6, "Pa", "f_s: effective shear stress (Tresca/Mohr-Coulomb) at damage onset "
-                                   "(paper 10.5 MPa)", gt=0, le=1e10)
-    fracture_energy_J_per_m2: float = _param(8000.0, "J/m^2", "G_f: energy dissipated per unit crack area in tension "
-                                             "(paper 'fracture toughness 8 MPa', read as 8 N/mm)", gt=0, le=1e7)
-    shear_retention_Pa: float = _param(4.5e6, "Pa", "tau_r = beta f_s: shear strength kept by fully damaged material "
-                                       "(paper 4.5 MPa)", ge=0, le=1e10)
-    friction_angle_deg: float = _param(0.0, "deg", "phi of the workbench's shear-onset criterion (not in MAT_096, "
-                                       "which starts cracks in tension only): 0 Tresca (pressure-insensitive), > 0 "
-                                       "Mohr-Coulomb", ge=0, lt=90)
-    regularise: bool = _param(True, "-", "crack-band regularisation: h = element size (True) or reference_length_m")
-    reference_length_m: float = _param(2.5e-3, "m", "band width h of the unregularised law (regularise = False); "
-                                       "default: the paper's element, 50 mm / 20", gt=0, le=10)
-    max_damage: float = _param(0.9999, "1", "cap on d: the residual stiffness (1 - d) E keeps the secant matrix "
-                               "positive definite", gt=0, lt=1)
-    step_strain: float = _param(2.5e-4, "1", "first platen increment after the onset of damage, as nominal strain",
+    step_strain: float = param(2.5e-4, "1", "first platen increment after the onset of damage, as nominal strain",
                                 gt=0, le=0.01)
-    max_step_strain: float = _param(1e-3, "1", "largest platen increment (nominal strain)", gt=0, le=0.05)
-    max_strain: float = _param(0.05, "1", "stop at this nominal strain (platen travel / height) if not earlier",
+    max_step_strain: float = param(1e-3, "1", "largest platen increment (nominal strain)", gt=0, le=0.05)
+    max_strain: float = param(0.05, "1", "stop at this nominal strain (platen travel / height) if not earlier",
                                gt=0, le=0.5)
-    stop_fraction: float = _param(0.5, "1", "stop once the force is below this fraction of the peak after the peak "
+    stop_fraction: float = param(0.5, "1", "stop once the force is below this fraction of the peak after the peak "
                                   "(0.5: 50 % post-peak)", gt=0, lt=1)
-    tol: float = _param(1e-4, "1", "secant iteration converged when |out-of-balance force| <= tol |reactions|",
+    tol: float = param(1e-4, "1", "secant iteration converged when |out-of-balance force| <= tol |reactions|",
                         gt=0, lt=0.1)
-    max_iter: int = _param(60, "1", "secant iterations per step before a cutback", ge=2, le=10000, strict=True)
-    max_cutbacks: int = _param(5, "1", "halvings of a step that does not converge before it is recorded as not "
+    max_iter: int = param(60, "1", "secant iterations per step before a cutback", ge=2, le=10000, strict=True)
+    max_cutbacks: int = param(5, "1", "halvings of a step that does not converge before it is recorded as not "
                                "converged (no step becomes smaller than step_strain / 2^max_cutbacks)",
                                ge=0, le=30, strict=True)
-    max_steps: int = _param(1000, "1", "stop after this many load steps", ge=2, le=100000, strict=True)
-    linear_rtol: float = _param(1e-2, "1", "relative tolerance of each iterative linear solve (of the correction)",
+    max_steps: int = param(1000, "1", "stop after this many load steps", ge=2, le=100000, strict=True)
+    linear_rtol: float = param(1e-2, "1", "relative tolerance of each iterative linear solve (of the correction)",
                                 gt=0, lt=1)
-    friction_penalty: float = _param(1e3, "1", "Coulomb platens: tangential stick stiffness per contact point, in "
-                                     "units of the mean stiffness-matrix diagonal there", gt=0, le=1e8)
-    on_nonconverged: Literal["stop", "record", "raise"] = _param(
+    friction_penalty: float = param(STICK_PENALTY_DAMAGE, "1", "Coulomb platens: tangential stick stiffness per "
+                                    "contact point, in units of the mean stiffness-matrix diagonal there", gt=0, le=1e8)
+    on_nonconverged: Literal["stop", "record", "raise"] = param(
         "stop", "-", "a step that does not converge even after all cutbacks: stop the run there (stop_reason "
         "'not_converged'; the last converged step is the end), record it and go on from its unbalanced state "
         "(every later step flagged after_nonconverged), or raise")
-    jump_force_drop: float = _param(0.10, "1", "a converged step whose force falls by more than this fraction of "
+    jump_force_drop: float = param(0.10, "1", "a converged step whose force falls by more than this fraction of "
                                     "the peak is a jump: cut back, and a snap-back if it persists at the smallest "
                                     "step", gt=0, le=1)
-    jump_energy_tol: float = _param(0.02, "1", "a converged step whose energy balance (work - stored - material "
+    jump_energy_tol: float = param(0.02, "1", "a converged step whose energy balance (work - stored - material "
                                     "dissipation - friction work) is off by more than this fraction of the work so "
                                     "far is a jump (cut back; a snap-back at the smallest step)", gt=0, le=1)
-    vtu_every: int = _param(1, "1", "write the damage field every this many steps (peak and last always)",
+
+
+class DamageConfig(BaseModel):
+    """Parameters of a damage run (SI): the material law (docs/damage.md), the files' ``vtu_every``, and the
+    solver's settings in ``solver``."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    tensile_limit_Pa: float = param(12e6, "Pa", "f_t: effective principal tension at damage onset (paper 12 MPa)",
+                                     gt=0, le=1e10)
+    shear_limit_Pa: float = param(10.5e6, "Pa", "f_s: effective shear stress (Tresca/Mohr-Coulomb) at damage onset "
+                                   "(paper 10.5 MPa)", gt=0, le=1e10)
+    fracture_energy_J_per_m2: float = param(8000.0, "J/m^2", "G_f: energy dissipated per unit crack area in tension "
+                                             "(paper 'fracture toughness 8 MPa', read as 8 N/mm)", gt=0, le=1e7)
+    shear_retention_Pa: float = param(4.5e6, "Pa", "tau_r = beta f_s: shear strength kept by fully damaged material "
+                                       "(paper 4.5 MPa)", ge=0, le=1e10)
+    friction_angle_deg: float = param(0.0, "deg", "phi of the workbench's shear-onset criterion (not in MAT_096, "
+                                       "which starts cracks in tension only): 0 Tresca (pressure-insensitive), > 0 "
+                                       "Mohr-Coulomb", ge=0, lt=90)
+    regularise: bool = param(True, "-", "crack-band regularisation: h = element size (True) or reference_length_m")
+    reference_length_m: float = param(2.5e-3, "m", "band width h of the unregularised law (regularise = False); "
+                                       "default: the paper's element, 50 mm / 20", gt=0, le=10)
+    max_damage: float = param(0.9999, "1", "cap on d: the residual stiffness (1 - d) E keeps the secant matrix "
+                               "positive definite", gt=0, lt=1)
+    solver: DamageSolverSettings = settings_table("load stepping, secant iteration and Coulomb platens of the damage "
+                                                  "solver", DamageSolverSettings)
+    vtu_every: int = param(1, "1", "write the damage field every this many steps (peak and last always)",
                             ge=1, le=100000, strict=True)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _flat_solver_settings(cls, data):
+        """Solver settings at the top level (the flat layout of earlier config.toml files) go into ``solver``."""
+        return nest_flat_settings(data, "solver", DamageSolverSettings.model_fields)
 
     @model_validator(mode="after")
     def _check(self) -> DamageConfig:
@@ -162,9 +128,9 @@ class DamageConfig(BaseModel):
                 f"shear_retention_Pa = {self.shear_retention_Pa:g} must be below shear_limit_Pa = "
                 f"{self.shear_limit_Pa:g} (range [0, shear_limit_Pa), unit Pa): it is the strength a fully damaged "
                 "point keeps")
-        if self.step_strain > self.max_step_strain:
-            raise ValueError(f"step_strain = {self.step_strain:g} must not exceed max_step_strain = "
-                             f"{self.max_step_strain:g} (unit: dimensionless strain)")
+        if self.solver.step_strain > self.solver.max_step_strain:
+            raise ValueError(f"solver.step_strain = {self.solver.step_strain:g} must not exceed solver.max_step_strain "
+                             f"= {self.solver.max_step_strain:g} (unit: dimensionless strain)")
         return self
 
     @property
@@ -173,16 +139,59 @@ class DamageConfig(BaseModel):
         return self.shear_retention_Pa / self.shear_limit_Pa
 
     def band_width_m(self, element_size_m: float | np.ndarray) -> float | np.ndarray:
-        """Crack-band width h (m): the element size (per element on a non-uniform mesh) if regularised, else the
-        fixed reference length."""
+        """Crack-band width h: the element size if regularised, else the fixed reference length.
+
+        Parameters
+        ----------
+        element_size_m : float or ndarray (nelems, 1)
+            Element size (m), per element on a non-uniform mesh.
+
+        Returns
+        -------
+        float or ndarray
+            h (m).
+        """
         return element_size_m if self.regularise else self.reference_length_m
 
     def max_band_width_m(self, E_Pa: float, strength_scale: float = 1.0) -> float:
-        """Widest band 2 E G_f / f_t^2 (m) whose softening does not snap back."""
+        """Widest band 2 E G_f / f_t^2 whose softening does not snap back.
+
+        Parameters
+        ----------
+        E_Pa : float
+            Young's modulus (Pa).
+        strength_scale : float
+            Factor on f_t (1).
+
+        Returns
+        -------
+        float
+            The band width (m).
+        """
         return 2 * E_Pa * self.fracture_energy_J_per_m2 / (strength_scale * self.tensile_limit_Pa) ** 2
 
     def softening_length(self, E_Pa: float, band_m: float | np.ndarray, strength_scale=1.0) -> np.ndarray:
-        """kappa_f (1) = E G_f / (h f_t^2) - 1/2 per point, f_t scaled by ``strength_scale``."""
+        """Softening length kappa_f = E G_f / (h f_t^2) - 1/2 per point.
+
+        Parameters
+        ----------
+        E_Pa : float
+            Young's modulus (Pa).
+        band_m : float or ndarray
+            Crack-band width h (m), per element on a non-uniform mesh.
+        strength_scale : float or ndarray
+            Factor on f_t per point (1).
+
+        Returns
+        -------
+        ndarray
+            kappa_f (1).
+
+        Raises
+        ------
+        DamageInputError
+            Where a band is too wide (kappa_f <= 0: the softening would snap back).
+        """
         ft = self.tensile_limit_Pa * np.asarray(strength_scale, dtype=float)
         kf = E_Pa * self.fracture_energy_J_per_m2 / (band_m * ft**2) - 0.5
         if np.any(kf <= 0):
@@ -195,9 +204,21 @@ class DamageConfig(BaseModel):
         return kf
 
     def meanings(self) -> dict:
-        """Every parameter with its value, unit and description, plus the readings of the paper's numbers."""
+        """Every parameter with its value, unit and description, plus the readings of the paper's numbers.
+
+        Returns
+        -------
+        dict
+            ``{name: {"value", "unit", "description"[, "paper_reading"]}}``, the material's and the solver's settings in
+            one flat table, and ``shear_retention_factor``.
+        """
         out = {}
         for name, field in type(self).model_fields.items():
+            if name == "solver":  # the solver's settings, flat among the material's (their names differ)
+                for key, setting in DamageSolverSettings.model_fields.items():
+                    out[key] = {"value": getattr(self.solver, key), "unit": setting.json_schema_extra["unit"],
+                                "description": setting.description}
+                continue
             out[name] = {"value": getattr(self, name), "unit": field.json_schema_extra["unit"],
                          "description": field.description}
             if name in PAPER_READINGS:
@@ -207,16 +228,19 @@ class DamageConfig(BaseModel):
         return out
 
 
-def effective_stress(strain: np.ndarray, E_Pa: float, nu: float) -> np.ndarray:
-    """(..., 3, 3) effective stress C : eps (Pa) of a (..., 3, 3) small-strain tensor (1)."""
-    lam = E_Pa * nu / ((1 + nu) * (1 - 2 * nu))
-    mu = E_Pa / (2 * (1 + nu))
-    trace = np.trace(strain, axis1=-2, axis2=-1)[..., None, None]
-    return 2 * mu * strain + lam * trace * np.eye(3)
-
-
 def principal_extremes(stress: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Largest and smallest principal values of symmetric (..., 3, 3) tensors, in closed form (Smith 1961)."""
+    """Largest and smallest principal values of symmetric tensors, in closed form (Smith 1961).
+
+    Parameters
+    ----------
+    stress : ndarray (..., 3, 3)
+        Symmetric tensors (Pa, or any unit).
+
+    Returns
+    -------
+    s1, s3 : ndarray (...)
+        The largest and the smallest principal value, in the unit of ``stress``.
+    """
     a = stress
     q = np.trace(a, axis1=-2, axis2=-1) / 3
     off = a[..., 0, 1] ** 2 + a[..., 0, 2] ** 2 + a[..., 1, 2] ** 2
@@ -231,9 +255,23 @@ def principal_extremes(stress: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def loading_index(stress: np.ndarray, config: DamageConfig, strength_scale=1.0) -> tuple[np.ndarray, np.ndarray]:
-    """Loading index F (1) and governing mode (TENSION or SHEAR) of (..., 3, 3) effective stresses (Pa).
+    """Loading index F and governing mode of effective stresses.
 
-    ``strength_scale`` (broadcast to the points) multiplies f_t, f_s and tau_r: a weaker or stronger point.
+    Parameters
+    ----------
+    stress : ndarray (..., 3, 3)
+        Effective stresses C : eps (Pa).
+    config : DamageConfig
+        f_t, f_s and the friction angle of the shear onset.
+    strength_scale : float or ndarray
+        Factor on f_t, f_s and tau_r per point (1): a weaker or stronger point.
+
+    Returns
+    -------
+    F : ndarray (...)
+        max(<s1> / f_t, tau_eq / f_s) (1).
+    mode : ndarray of int8 (...)
+        TENSION or SHEAR: which criterion governs.
     """
     s1, s3 = principal_extremes(stress)
     phi = math.radians(config.friction_angle_deg)
@@ -245,7 +283,24 @@ def loading_index(stress: np.ndarray, config: DamageConfig, strength_scale=1.0) 
 
 
 def damage(kappa: np.ndarray, mode: np.ndarray, kappa_f: np.ndarray, config: DamageConfig) -> np.ndarray:
-    """Damage d (1) of history kappa (1) in ``mode`` with softening length kappa_f (1): 1 - g(kappa)/kappa, capped."""
+    """Damage d = 1 - g(kappa) / kappa, capped at ``max_damage``.
+
+    Parameters
+    ----------
+    kappa : ndarray
+        History of the loading index (1, >= 1).
+    mode : ndarray
+        TENSION or SHEAR per point.
+    kappa_f : ndarray
+        Softening length (1).
+    config : DamageConfig
+        The shear retention and the cap.
+
+    Returns
+    -------
+    ndarray
+        d (1), in [0, max_damage].
+    """
     r = np.where(mode == SHEAR, config.shear_retention_factor, 0.0)
     g = r + (1 - r) * np.exp(-(kappa - 1.0) / kappa_f)
     return np.clip(1.0 - g / kappa, 0.0, config.max_damage)

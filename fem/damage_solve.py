@@ -1,78 +1,19 @@
 """Displacement-controlled damage analysis of a specimen between platens, past the peak.
 
-Discretisation: the trilinear hexahedra of :func:`fem.elasticity.assemble`
-with their 2x2x2 Gauss points. scikit-fem gives, once, the strain of each
-element dof at each Gauss point and the elastic stiffness contribution K_q of
-each point q (on a uniform tensor mesh, where every element is a translate of
-element 0, those of element 0 only); the secant stiffness of a damage state is
-then ``K_e = sum_q (1 - d_eq) K_q``, scattered by a precomputed sparse pattern
-(no per-iteration assembly loop). The crack band is each element's own size.
-
-Equilibrium: the platen travel is applied in steps; each step is solved by
-secant (fixed-point) iterations: damage from the current strains (history
-never decreasing), secant matrix K(d), correction K_ff du = -r on the free
-dofs, relaxed by Aitken's dynamic factor (Irons & Tuck 1969; Kuettler & Wall
-2008; clipped to [0.2, 5]), which needs about half the iterations of the
-plain secant scheme here. A step has converged when the out-of-balance force
-on the free dofs is at most ``tol`` times the norm of the reactions on the
-prescribed dofs. A step
-that does not converge in ``max_iter`` iterations is halved, up to
-``max_cutbacks`` times (a linear-solver failure counts as a failed attempt
-too); one that still fails warns through ``progress`` and, as
-``DamageConfig.on_nonconverged`` says, stops the run (``'stop'``, the default:
-stop_reason ``'not_converged'``, the last converged step is the end and the
-failed attempt is kept as ``DamageRun.failed``), is recorded and carried on
-(``'record'``: ``converged = False``, every later record
-``after_nonconverged``), or raises. The first step (the onset solve) goes
-through the same path. A non-converged record is never the peak.
-
-Energy: besides the work (trapezoidal in the steps) and the stored energy,
-each step accumulates the material dissipation sum_q w_q Y_q dd_q, with the
-damage energy release rate Y = 1/2 eps : C : eps of the secant law
-(trapezoidal in the step), and the Coulomb friction work t . d(slip); the
-balance residual work - stored - dissipation - friction is the step
-discretisation error on a traced path.
-
-Snap-back: a global snap-back (brittle softening that releases more elastic
-energy than the band dissipates) cannot be followed by displacement control.
-A converged step is a *jump* when its force falls by more than
-``jump_force_drop`` x peak, or its energy residual exceeds ``jump_energy_tol``
-x the work so far; it is cut back, and if the jump persists (or the smaller
-steps find no equilibrium) it is recorded with ``snap_back = True`` and a
-WARNING: an equilibrium state reached by an untraced jump (an arc-length
-method would trace the path; its material dissipation by the trapezoidal Y is
-then meaningless, the residual says how much the jump loses).
-
-The first step goes straight to the onset of damage: below it the problem is
-linear, so the elastic solution is scaled to where the loading index first
-reaches 1.
-
-Platen conditions are those of :mod:`fem.platens` (``fixed``,
-``top-frictionless``, ``both-frictionless``) with the same dof sets, plus
-``coulomb``: a penalty stick spring per contact point (stiffness
-``friction_penalty`` x the mean matrix diagonal there) with a Coulomb slip
-limit |t| <= mu N from the current normal reaction N, integrated by return
-mapping inside the same secant iteration (the statically determinate support
-of ``both-frictionless`` removes the in-plane rigid modes). It matches the
-ADMM solution of :func:`fem.platens.solve_coulomb` below the onset of damage;
-past it, the fixed point converges slowly for small mu (mu < about 0.5 on
-coarse meshes; even the onset solve at mu = 0.3 on 4^3 needs about 200
-iterations), and such steps are not converged. The slip fraction counts the
-points whose return mapping is active (k_eff < penalty) in the last step.
+Secant iterations with Aitken relaxation (Irons & Tuck 1969) per load step, cut-backs, snap-back detection and the
+energy balance, on the shared Gauss-point operators, supports and load-step driver; platens fixed, frictionless or
+Coulomb (a penalty stick spring). The method and its limits are in docs/damage.md, "The solver".
 """
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-import pyamg
-from scipy import sparse
-from scipy.sparse.linalg import LinearOperator, cg, splu
-from skfem import Basis
 
 from .damage import (
     SHEAR,
@@ -80,178 +21,35 @@ from .damage import (
     DamageConfig,
     DamageInputError,
     damage,
-    effective_stress,
     loading_index,
 )
-from .elasticity import ElasticSystem, _translates_of_first
-from .linsolve import SolverError, resolve_method
-from .params import PLATEN_CONDITIONS
-from .platens import ContactFaces, normal_prescription, rigid_mode_support
+from .elasticity import ElasticSystem, elastic_stress
+from .gauss_points import ElementOrderError, GaussPointOperator
+from .linsolve import SolverError, resolve_method, solve_once
+from .load_steps import LoadSteps, onset_step
+from .supports import supports
+
+
+def cg_max_iterations(n: int) -> int:
+    """CG iteration limit of one secant correction: 50 sqrt(n) + 500.
+
+    The damage solver's own; ``fem.linsolve.default_max_iterations`` (20 n^(1/3) + 200) serves the elastic solves.
+
+    Parameters
+    ----------
+    n : int
+        Free dofs.
+
+    Returns
+    -------
+    int
+        The limit.
+    """
+    return 50 * int(math.sqrt(n)) + 500
 
 
 class DamageNotConverged(RuntimeError):
     """A load step did not reach equilibrium after all cutbacks (``on_nonconverged = 'raise'``)."""
-
-
-@dataclass
-class GaussPointOperator:
-    """Strain and secant-stiffness operators of a hexahedral mesh at its Gauss points.
-
-    On a uniform tensor mesh (every element a translate of element 0) the operators of element 0 serve all
-    (``strain_of_dof`` (24, nq, 3, 3), ``point_stiffness`` (nq, 576), ``weights`` (nq,)); on any other mesh (the
-    O-grid cylinder of ``fem.specimens``) each element has its own, with a leading element axis.
-    """
-
-    system: ElasticSystem
-    strain_of_dof: np.ndarray  # ([nelems,] 24, nq, 3, 3): strain at each Gauss point of a unit value of each dof
-    point_stiffness: np.ndarray  # ([nelems,] nq, 24 * 24): elastic stiffness contribution of each Gauss point (N/m)
-    dofs: np.ndarray  # (24, nelems) global dofs of each element
-    slot: np.ndarray  # csr data slot of each (local entry, element) pair
-    K: sparse.csr_matrix  # the secant matrix, data overwritten by assemble
-    weights: np.ndarray  # ([nelems,] nq) Gauss weight x det J of each point (m^3)
-
-    @classmethod
-    def of(cls, system: ElasticSystem) -> GaussPointOperator:
-        basis = system.basis
-        if basis.Nbfun != 24:
-            raise DamageInputError(f"the damage solver needs trilinear hexahedra (order = 1, 24 dofs per element); "
-                             f"got {basis.Nbfun} dofs per element")
-        uniform = _translates(system)
-        elements = np.array([0]) if uniform else np.arange(system.cube.mesh.t.shape[1])
-        own = Basis(system.cube.mesh, basis.elem, quadrature=(basis.X, basis.W), elements=elements)
-        grads = np.stack([own.basis[a][0].grad for a in range(len(own.basis))])  # (24, 3, 3, nel, nq)
-        strain = 0.5 * (grads + grads.transpose(0, 2, 1, 3, 4))
-        strain = strain.transpose(3, 0, 4, 1, 2)  # (nel, 24, nq, 3, 3)
-        dx = np.asarray(own.dx, dtype=float)  # (nel, nq) weight x det J (m^3)
-        stress = effective_stress(strain, system.E_Pa, system.nu)
-        point_stiffness = np.einsum("eaqij,ebqij,eq->eqab", stress, strain, dx).reshape(*dx.shape, -1)
-        dofs = basis.element_dofs
-        n = dofs.shape[0]
-        N = basis.N
-        rows = np.repeat(dofs, n, axis=0).ravel()
-        cols = np.tile(dofs, (n, 1)).ravel()
-        keys, slot = np.unique(rows * N + cols, return_inverse=True)
-        indptr = np.concatenate([[0], np.cumsum(np.bincount(keys // N, minlength=N))])
-        K = sparse.csr_matrix((np.zeros(keys.size), (keys % N).astype(np.int32), indptr), shape=(N, N))
-        if uniform:
-            strain, point_stiffness, dx = strain[0], point_stiffness[0], dx[0]
-        return cls(system, strain, point_stiffness, dofs, slot.reshape(rows.size), K, dx)
-
-    @property
-    def uniform(self) -> bool:
-        return self.strain_of_dof.ndim == 4
-
-    @property
-    def element_size_m(self) -> float | np.ndarray:
-        """Crack-band element size (m): the cube root of the element volume; on a non-uniform mesh (nelems, 1)."""
-        volume = self.weights.sum(axis=-1)
-        return float(volume) ** (1 / 3) if self.uniform else (volume ** (1 / 3))[:, None]
-
-    @property
-    def nelems(self) -> int:
-        return self.dofs.shape[1]
-
-    @property
-    def npoints(self) -> int:
-        return self.point_stiffness.shape[-2]
-
-    def strain(self, u: np.ndarray) -> np.ndarray:
-        """(nelems, nq, 3, 3) small strain (1) at every Gauss point of displacement u (m)."""
-        return point_strains(self.strain_of_dof, self.dofs, u)
-
-    def assemble(self, integrity: np.ndarray) -> sparse.csr_matrix:
-        """Secant stiffness (N/m) for integrity 1 - d of shape (nelems, nq); overwrites and returns ``K``."""
-        if self.uniform:
-            values = self.point_stiffness.T @ integrity.T  # (24*24, nelems), the layout of ``slot``
-        else:
-            values = np.einsum("eqk,eq->ke", self.point_stiffness, integrity, optimize=True)
-        return self.scatter(values)
-
-    def scatter(self, values: np.ndarray) -> sparse.csr_matrix:
-        """Element matrix entries (576, nelems) (N/m, the layout of ``slot``) summed into ``K``; returns it."""
-        self.K.data[:] = np.bincount(self.slot, weights=values.ravel(), minlength=self.K.data.size)
-        return self.K
-
-
-def point_strains(strain_of_dof: np.ndarray, dofs: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """(nelems, nq, 3, 3) strain (1) at the Gauss points of displacement u (m), from the strain of each element dof
-    (``(24, nq, 3, 3)`` shared by every element of a uniform mesh, or ``(nelems, 24, nq, 3, 3)``) and the elements'
-    dofs ``(24, nelems)``."""
-    if strain_of_dof.ndim == 5:
-        return np.einsum("eaqij,ae->eqij", strain_of_dof, u[dofs], optimize=True)
-    n, nq = strain_of_dof.shape[:2]
-    eps = strain_of_dof.reshape(n, -1).T @ u[dofs]  # (nq*9, nelems)
-    return eps.T.reshape(-1, nq, 3, 3)
-
-
-def _translates(system: ElasticSystem) -> bool:
-    """Whether every element of the mesh is a translate of element 0 (a uniform tensor mesh)."""
-    return _translates_of_first(system.cube.mesh)
-
-
-@dataclass
-class Supports:
-    """Prescribed dofs of a platen condition, the free-dof part of K, and the Coulomb contact points."""
-
-    prescribed: np.ndarray
-    top_z: np.ndarray
-    bottom_z: np.ndarray
-    free: np.ndarray
-    Kff: sparse.csr_matrix
-    ff_slots: np.ndarray  # slots of K.data that make Kff.data
-    faces: ContactFaces
-    friction_dofs: np.ndarray | None = None  # (npts, 2) tangential dofs with a stick spring (coulomb)
-    friction_normal_dofs: np.ndarray | None = None  # (npts,) their z dofs
-    friction_diag: np.ndarray | None = None  # (npts, 2) position of the tangential dofs' diagonal in Kff.data
-    normal_sign: np.ndarray | None = None  # +1 bottom, -1 top: compressive normal force = sign * reaction_z
-
-    def values(self, delta_m: float) -> np.ndarray:
-        """Prescribed values (m) for a platen shortening ``delta_m`` (negative: extension)."""
-        _, vz = normal_prescription(self.faces, delta_m)
-        return np.concatenate([vz, np.zeros(self.prescribed.size - vz.size)])
-
-
-def supports(op: GaussPointOperator, bc: str) -> Supports:
-    """Dof sets of platen condition ``bc`` as in :func:`fem.platens.solve_condition`."""
-    system = op.system
-    faces = ContactFaces.of(system)
-    if bc == "fixed":
-        lateral = np.concatenate([faces.bottom[:, :2].ravel(), faces.top[:, :2].ravel()])
-    elif bc == "top-frictionless":
-        lateral = faces.bottom[:, :2].ravel()
-    elif bc in ("both-frictionless", "coulomb"):
-        lateral = rigid_mode_support(system)
-    else:
-        raise DamageInputError(f"bc = '{bc}' is not one of {', '.join(PLATEN_CONDITIONS)}")
-    nz, _ = normal_prescription(faces, 0.0)
-    prescribed = np.concatenate([nz, lateral])
-    N = op.K.shape[0]
-    is_free = np.ones(N, dtype=bool)
-    is_free[prescribed] = False
-    free = np.flatnonzero(is_free)
-    position = np.full(N, -1)
-    position[free] = np.arange(free.size)
-    rows = np.repeat(np.arange(N), np.diff(op.K.indptr))
-    cols = op.K.indices
-    ff = is_free[rows] & is_free[cols]
-    indptr = np.concatenate([[0], np.cumsum(np.bincount(position[rows[ff]], minlength=free.size))])
-    Kff = sparse.csr_matrix((np.zeros(ff.sum()), position[cols[ff]].astype(np.int32), indptr),
-                            shape=(free.size, free.size))
-    out = Supports(prescribed, faces.top[:, 2], faces.bottom[:, 2], free, Kff, np.flatnonzero(ff), faces)
-    if bc == "coulomb":
-        pts = faces.both
-        keep = np.all(is_free[pts[:, :2]], axis=1)  # the support's points are held anyway
-        out.friction_dofs = pts[keep][:, :2]
-        p = position[out.friction_dofs]
-        diag = np.empty(p.shape, dtype=np.int64)
-        for idx in np.ndindex(p.shape):
-            r = p[idx]
-            start, stop = Kff.indptr[r], Kff.indptr[r + 1]
-            diag[idx] = start + np.flatnonzero(Kff.indices[start:stop] == r)[0]
-        out.friction_diag = diag
-        out.normal_sign = np.where(np.arange(len(pts))[keep] < len(faces.bottom), 1.0, -1.0)
-        out.friction_normal_dofs = pts[keep][:, 2]
-    return out
 
 
 @dataclass
@@ -268,6 +66,13 @@ class DamageState:
     sliding: np.ndarray | None = None  # (npts,) the point slid in the step that reached this state
 
     def copy(self) -> DamageState:
+        """A deep copy.
+
+        Returns
+        -------
+        DamageState
+            The copy (every array copied).
+        """
         def c(a):
             return None if a is None else a.copy()
         return DamageState(self.u.copy(), self.kappa.copy(), self.mode.copy(), self.d.copy(), c(self.slip),
@@ -353,56 +158,58 @@ class DamageRun:
         return self.records[-1].balance_residual_J
 
 
-class _LinearSolver:
-    """Solves with the current K_ff: SuperLU, Jacobi-CG or pyamg-CG (by :func:`fem.linsolve.resolve_method`)."""
-
-    def __init__(self, method: str, n: int, rtol: float, near_null: np.ndarray | None):
-        self.method = resolve_method(method, n)
-        self.rtol = rtol
-        self.near_null = near_null
-
-    def __call__(self, A: sparse.csr_matrix, b: np.ndarray) -> tuple[np.ndarray, int]:
-        if self.method == "direct":
-            return splu(A.tocsc()).solve(b), 1
-        if self.method == "cg":
-            inv_diag = 1.0 / A.diagonal()
-            M = LinearOperator(A.shape, matvec=lambda r: inv_diag * r, dtype=float)
-        else:
-            M = pyamg.smoothed_aggregation_solver(A, B=self.near_null, symmetry="symmetric", max_coarse=500,
-                                                  coarse_solver="splu").aspreconditioner()
-        count = [0]
-
-        def tick(_):
-            count[0] += 1
-
-        maxiter = 50 * int(math.sqrt(A.shape[0])) + 500
-        x, status = cg(A, b, rtol=self.rtol, atol=0.0, M=M, maxiter=maxiter, callback=tick)
-        if status != 0:
-            raise SolverError(f"{self.method} did not reach relative residual {self.rtol:g} in {count[0]} iterations")
-        return x, count[0]
-
-
 class DamageSolver:
-    """Incremental secant solution of one specimen, platen condition and damage law."""
+    """Incremental secant solution of one specimen, platen condition and damage law.
+
+    Parameters
+    ----------
+    system : ElasticSystem
+        The assembled specimen (trilinear hexahedra).
+    bc : str
+        Platen condition, one of ``fem.params.PLATEN_CONDITIONS``.
+    material : DamageConfig
+        The damage law and the solver's settings (``material.solver``).
+    mu : float
+        Coulomb coefficient of ``bc = 'coulomb'`` (1), > 0 there.
+    method : str
+        Linear solver of ``fem.linsolve`` (``auto``, ``direct``, ``cg``, ``amg``).
+    strength_scale : float or ndarray
+        Factor on the strengths, per element (nelems,) or per point (nelems, nq) (1).
+
+    Raises
+    ------
+    DamageInputError
+        For mu <= 0 with Coulomb platens, elements that are not trilinear, an unknown ``bc`` or a band that would
+        snap back.
+    """
 
     def __init__(self, system: ElasticSystem, bc: str, material: DamageConfig, *, mu: float = 0.0,
                  method: str = "auto", strength_scale: np.ndarray | float = 1.0):
         if bc == "coulomb" and mu <= 0:
             raise DamageInputError(f"mu = {mu} must be > 0 for bc = 'coulomb' in the damage solver (unit: "
                              "dimensionless); use bc = 'both-frictionless' for mu = 0")
-        self.op = GaussPointOperator.of(system)
+        try:
+            self.op = GaussPointOperator.of(system)
+        except ElementOrderError as e:
+            raise DamageInputError(f"the damage solver {e}") from e
         self.system, self.bc, self.material, self.mu = system, bc, material, mu
-        self.sup = supports(self.op, bc)
+        try:
+            self.sup = supports(self.op, bc)
+        except ValueError as e:  # an unknown platen condition
+            raise DamageInputError(str(e)) from e
         shape = (self.op.nelems, self.op.npoints)
         self.scale = np.broadcast_to(np.asarray(strength_scale, dtype=float).reshape(-1, 1)
                                      if np.ndim(strength_scale) == 1 else strength_scale, shape)
         self.band_m = material.band_width_m(self.op.element_size_m)
         self.kappa_f = material.softening_length(system.E_Pa, self.band_m, self.scale)
         near_null = system.rigid_body_modes[self.sup.free] if method == "amg" else None
-        self.solve_linear = _LinearSolver(method, self.sup.free.size, material.linear_rtol, near_null)
+        self.linear_method = resolve_method(method, self.sup.free.size)
+        # solve_linear(K_ff, b) -> (x, iterations): one solve with the current secant matrix
+        self.solve_linear = functools.partial(solve_once, method=self.linear_method, tol=material.solver.linear_rtol,
+                                              near_null=near_null,
+                                              max_iterations=cg_max_iterations(self.sup.free.size))
         if bc == "coulomb":
-            diag = system.K.diagonal()[self.sup.friction_dofs]
-            self.penalty = material.friction_penalty * float(diag.mean())
+            self.penalty = self.sup.stick_stiffness(system, material.solver.friction_penalty)
 
     @property
     def height_m(self) -> float:
@@ -410,6 +217,13 @@ class DamageSolver:
         return float(self.system.cube.height_m)
 
     def initial_state(self) -> DamageState:
+        """The unloaded state.
+
+        Returns
+        -------
+        DamageState
+            Zero displacement, kappa = 1, no damage (and no slip between Coulomb platens).
+        """
         shape = (self.op.nelems, self.op.npoints)
         slip = None if self.sup.friction_dofs is None else np.zeros(self.sup.friction_dofs.shape)
         traction = None if slip is None else np.zeros_like(slip)
@@ -417,9 +231,22 @@ class DamageSolver:
                            np.zeros(shape), slip, np.zeros(shape), traction)
 
     def trial(self, u: np.ndarray, conv: DamageState) -> DamageState:
-        """History, mode and damage of displacement u, loading from the converged state ``conv``."""
+        """History, mode and damage of a displacement, loading from a converged state.
+
+        Parameters
+        ----------
+        u : ndarray (ndofs,)
+            Displacement (m).
+        conv : DamageState
+            The last converged state (its history never decreases).
+
+        Returns
+        -------
+        DamageState
+            The trial state, with the energy release rate Y (J/m^3) at every point.
+        """
         strain = self.op.strain(u)
-        stress = effective_stress(strain, self.system.E_Pa, self.system.nu)
+        stress = elastic_stress(strain, self.system.E_Pa, self.system.nu)
         F, mode = loading_index(stress, self.material, self.scale)
         grow = F > conv.kappa
         kappa = np.where(grow, F, conv.kappa)
@@ -429,9 +256,21 @@ class DamageSolver:
         return DamageState(u, kappa, mode, d, conv.slip, release)
 
     def element_fields(self, state: DamageState) -> dict[str, np.ndarray]:
-        """Per-element means over the Gauss points: strain (1), nominal stress (Pa), damage; and the largest damage."""
+        """Per-element means over the Gauss points.
+
+        Parameters
+        ----------
+        state : DamageState
+            The state.
+
+        Returns
+        -------
+        dict
+            ``damage`` and ``damage_max`` (1), ``shear_mode_fraction`` (1), ``strain`` (nelems, 3, 3) (1) and
+            ``stress_Pa`` (nelems, 3, 3), the nominal stress (Pa).
+        """
         strain = self.op.strain(state.u)
-        stress = (1.0 - state.d)[..., None, None] * effective_stress(strain, self.system.E_Pa, self.system.nu)
+        stress = (1.0 - state.d)[..., None, None] * elastic_stress(strain, self.system.E_Pa, self.system.nu)
         return {
             "damage": state.d.mean(axis=1),
             "damage_max": state.d.max(axis=1),
@@ -441,8 +280,19 @@ class DamageSolver:
         }
 
     def loading_index_of(self, u: np.ndarray) -> np.ndarray:
-        """(nelems, nq) loading index F of the undamaged material at displacement u."""
-        stress = effective_stress(self.op.strain(u), self.system.E_Pa, self.system.nu)
+        """Loading index of the undamaged material.
+
+        Parameters
+        ----------
+        u : ndarray (ndofs,)
+            Displacement (m).
+
+        Returns
+        -------
+        ndarray (nelems, nq)
+            F (1).
+        """
+        stress = elastic_stress(self.op.strain(u), self.system.E_Pa, self.system.nu)
         return loading_index(stress, self.material, self.scale)[0]
 
     def _forces(self, state: DamageState) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
@@ -460,8 +310,26 @@ class DamageSolver:
         return f, t, k_eff
 
     def equilibrate(self, conv: DamageState, guess: np.ndarray, delta_m: float) -> tuple[DamageState, dict]:
-        """Secant iterations at platen shortening ``delta_m`` (m) from converged state ``conv``."""
-        sup, cfg = self.sup, self.material
+        """Secant iterations at one platen shortening.
+
+        Parameters
+        ----------
+        conv : DamageState
+            The last converged state.
+        guess : ndarray (ndofs,)
+            Starting displacement (m).
+        delta_m : float
+            Platen shortening (m; negative: extension).
+
+        Returns
+        -------
+        state : DamageState
+            The last iterate.
+        info : dict
+            ``iterations``, ``converged``, ``residual`` (1), ``linear_iterations``, ``force_N`` (compression positive),
+            ``stored_J`` and ``error`` (a linear-solver failure, or "").
+        """
+        sup, cfg = self.sup, self.material.solver
         u = guess.copy()
         u[sup.prescribed] = sup.values(delta_m)
         linear = 0
@@ -519,7 +387,7 @@ class DamageSolver:
         spring = self._spring_J(state)
         residual = work - (info["stored_J"] + spring - last.stored_J - last.penalty_stored_J) - dissipation - friction
         drop = (abs(last.force_N) - abs(info["force_N"])) / max(abs(peak_force), 1e-300)
-        cfg = self.material
+        cfg = self.material.solver
         scale = max(abs(last.work_J + work), 1e-300)
         jump = bool(drop > cfg.jump_force_drop or abs(residual) > cfg.jump_energy_tol * scale)
         return {"work": work, "dissipation": dissipation, "friction": friction, "spring": spring,
@@ -527,7 +395,7 @@ class DamageSolver:
 
     def _nonconverged(self, step: int, delta: float, info: dict, cutbacks: int, progress) -> str:
         """Warn about (or raise for) a step that did not converge; returns the message."""
-        cfg = self.material
+        cfg = self.material.solver
         message = (f"step {step} at {delta * 1e3:.4g} mm did NOT converge after {cutbacks} cutbacks "
                    f"({info['iterations']} iterations, residual {info['residual']:.2e} > tol {cfg.tol:g}"
                    + (f"; linear solver: {info['error']}" if info.get("error") else "") + ")")
@@ -543,11 +411,28 @@ class DamageSolver:
 
     def run(self, max_displacement_m: float | None = None, progress: Callable[[str], None] = print,
             on_step: Callable[[StepRecord, DamageState], None] | None = None) -> DamageRun:
-        """Load by platen shortening (negative: extension) until ``stop_fraction`` post-peak or the largest travel.
+        """Load by platen shortening until ``stop_fraction`` post-peak or the largest travel.
 
-        ``max_displacement_m`` defaults to ``max_strain`` x height. ``on_step`` sees every recorded step.
+        Parameters
+        ----------
+        max_displacement_m : float, optional
+            Largest platen shortening (m; negative: extension); default ``solver.max_strain`` x height.
+        progress : callable
+            Receives one line per step and every warning.
+        on_step : callable, optional
+            ``on_step(record, state)`` for every recorded step.
+
+        Returns
+        -------
+        DamageRun
+            The steps, the peak, the states at the peak, first damage and the end, and why the run stopped.
+
+        Raises
+        ------
+        DamageNotConverged
+            With ``on_nonconverged = 'raise'``, for a step that does not converge.
         """
-        cfg = self.material
+        cfg = self.material.solver
         H = self.height_m
         target = cfg.max_strain * H if max_displacement_m is None else max_displacement_m
         sign = 1.0 if target > 0 else -1.0
@@ -578,37 +463,34 @@ class DamageSolver:
         progress(f"step 1: elastic to {first * 1e3:.4g} mm (onset of damage at {onset * 1e3:.4g} mm), "
                  f"force {records[0].force_N / 1e3:.4g} kN")
         prev_u, prev_delta, delta = np.zeros_like(conv.u), 0.0, first
-        step = cfg.step_strain * H
-        min_step = step / 2**cfg.max_cutbacks
+        first_step = cfg.step_strain * H
+        steps = LoadSteps(first_step, cfg.max_cutbacks, growth=1.5, fast_iterations=cfg.max_iter // 6,
+                          max_size=cfg.max_step_strain * H, min_size=first_step / 2**cfg.max_cutbacks,
+                          slow_iterations=cfg.max_iter // 2, shrink=0.7, sliver=1.25)
         failed = None
         if not stop_reason and abs(first) >= abs(target) * (1 - 1e-12):
             stop_reason = "max_strain"
         while not stop_reason:
-            remaining = abs(target - delta)
-            size = remaining if remaining < 1.25 * step else step  # no sliver of a last step
-            cutbacks, spent, spent_linear, jump_cut = 0, 0, 0, False
             peak_force = (peak or records[0]).force_N
-            jumped = None  # the smallest converged attempt that jumped
-            while True:
+
+            def solve(size: float, cutbacks: int):
                 new = delta + sign * size
                 guess = conv.u + (new - delta) / (delta - prev_delta) * (conv.u - prev_u)
                 state, info = self.equilibrate(conv, guess, new)
-                spent += info["iterations"]
-                spent_linear += info["linear_iterations"]
                 energy = self._step_energy(conv, state, info, records[-1], new - delta, peak_force)
-                if info["converged"] and not energy["jump"]:
-                    break
-                if info["converged"]:
-                    jumped = (new, size, cutbacks, state, info, energy)
-                if cutbacks >= cfg.max_cutbacks or size / 2 < min_step * (1 - 1e-12):
-                    if not info["converged"] and jumped is not None:
-                        # the smaller steps find no equilibrium near the path: the jump stands (a snap-back)
-                        new, size, cutbacks, state, info, energy = jumped
-                    break
-                jump_cut = jump_cut or info["converged"]
-                cutbacks += 1
-                size /= 2
-            info = {**info, "iterations_all_attempts": spent, "linear_iterations": spent_linear}
+                return (new, state, info, energy), info["converged"] and not energy["jump"]
+
+            attempts = steps.attempt(steps.next_size(abs(target - delta)), solve)
+            chosen = attempts[-1]
+            if not chosen.accepted and not chosen.result[2]["converged"]:
+                jumped = [a for a in attempts if a.result[2]["converged"]]  # converged, but a jump
+                if jumped:  # the smaller steps find no equilibrium near the path: the jump stands (a snap-back)
+                    chosen = jumped[-1]
+            new, state, info, energy = chosen.result
+            size, cutbacks = chosen.size, chosen.cutbacks
+            jump_cut = any(a.result[2]["converged"] for a in attempts[:-1])  # halved for a jump
+            info = {**info, "iterations_all_attempts": sum(a.result[2]["iterations"] for a in attempts),
+                    "linear_iterations": sum(a.result[2]["linear_iterations"] for a in attempts)}
             number = len(records) + 1
             snap = bool(info["converged"] and energy["jump"])
             if not info["converged"]:
@@ -656,13 +538,9 @@ class DamageSolver:
             elif len(records) >= cfg.max_steps:
                 stop_reason = "max_steps"
             if jump_cut:  # the step was halved for a jump: do not grow it straight back
-                step = size
-            elif record.converged and record.iterations <= cfg.max_iter // 6:
-                step = min(1.5 * size, cfg.max_step_strain * H)
-            elif record.iterations > cfg.max_iter // 2:
-                step = max(0.7 * size, min_step)
+                steps.hold(size)
             else:
-                step = size
+                steps.grow(size, record.iterations, record.converged)
         if peak is None:  # no step converged: the first one stands in (flagged converged = false)
             peak, peak_state = records[0], elastic_state.copy()
         return DamageRun(records, peak, peak_state, conv, elastic_state, first_damage, float(onset), onset_point,
@@ -675,7 +553,7 @@ class DamageSolver:
         proportional loading), so scaling is exact. Returns the state, its travel (m), its solve info, the
         onset travel (m) and the (element, Gauss point) that reaches the loading index 1 first.
         """
-        cfg = self.material
+        cfg = self.material.solver
         probe = math.copysign(min(cfg.step_strain * self.height_m, abs(target)), target)
         zero = self.initial_state()
         state, info = self.equilibrate(zero, zero.u, probe)
@@ -685,8 +563,7 @@ class DamageSolver:
         onset = probe / peak_index if peak_index > 0 else math.inf
         if peak_index >= 1.0:  # already damaging at the probe: keep it as the first step
             return state, probe, info, onset, (int(point[0]), int(point[1]))
-        first = onset if abs(onset) < abs(target) else target
-        factor = first / probe
+        first, factor = onset_step(probe, onset, target)
         def scaled(a, power=1):
             return None if a is None else a * factor**power
         state = DamageState(state.u * factor, np.maximum(1.0, index * factor), zero.mode, zero.d,

@@ -1,35 +1,8 @@
-"""Drucker-Prager elastic-perfectly plastic material: return mapping and consistent tangent at Gauss points.
+"""Drucker-Prager elastic-perfectly plastic concrete: material, parameters, return mapping and consistent tangent.
 
-The yield function (stress positive in tension, p = tr(sigma) / 3, s = dev(sigma), J2 = s:s / 2)
-
-    Phi = sqrt(J2) + eta p - xi c,
-
-and the flow potential sqrt(J2) + eta_bar p (non-associated where the dilation angle psi differs from the
-friction angle phi). The cone passes through the compressive meridian of Mohr-Coulomb (de Souza Neto, Peric &
-Owen 2008, *Computational Methods for Plasticity*, section 6.4.4, eq. 6.121 "outer edges"):
-
-    eta = 6 sin(phi) / (sqrt(3) (3 - sin(phi))),   xi = 6 cos(phi) / (sqrt(3) (3 - sin(phi))),
-
-so uniaxial compression yields at f_c = 2 c cos(phi) / (1 - sin(phi)) and a triaxial compression at lateral
-pressure sigma_3 at f_c + sigma_3 (1 + sin(phi)) / (1 - sin(phi)), as Mohr-Coulomb. Uniaxial tension yields at
-3 f_c (1 - sin phi) / (3 + sin phi), unless ``tensile_strength_Pa`` adds a Rankine cut-off (:mod:`fem.tension_cutoff`).
-There is no softening: it is the confinement-strengthened, never-softening counterpart of :mod:`fem.damage`, for
-limit loads in compression.
-
-Return mapping (de Souza Neto et al. 2008, Box 8.9, perfect plasticity): the return to the cone,
-Delta gamma = Phi_trial / (G + K eta eta_bar), s = (1 - G Delta gamma / sqrt(J2_trial)) s_trial,
-p = p_trial - K eta_bar Delta gamma; where that overshoots the apex (G Delta gamma > sqrt(J2_trial)), the
-return to the apex, sigma = (xi c / eta) I.
-
-The consistent tangent of a cone return, with n = s_trial / |s_trial| and
-A = d(Delta gamma)/d(eps) = (sqrt(2) G n + eta K I) / (G + K eta eta_bar):
-
-    D = 2G (1 - a) I_dev + 2G a n x n - sqrt(2) G n x A + K I x I - K eta_bar I x A,
-    a = sqrt(2) G Delta gamma / |s_trial|;
-
-it is applied here through the strains of the element dofs (``tangent_coefficients``), never as a 4th-order
-array. An apex return has a zero tangent (perfect plasticity); the solver keeps ``APEX_STIFFNESS`` of the
-elastic one there so that K stays regular, which changes the Newton path, not the equilibrium.
+The cone through Mohr-Coulomb's compressive meridian, non-associated flow, return to the cone or its apex and the
+consistent tangent of de Souza Neto, Peric & Owen (2008, *Computational Methods for Plasticity*, section 6.4.4 and
+Box 8.9); a Rankine tension cut-off is :mod:`fem.tension_cutoff`'s. The formulas are in docs/plasticity.md.
 """
 
 from __future__ import annotations
@@ -39,7 +12,8 @@ import math
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from .params import _param
+from .elasticity import deviator, elastic_moduli
+from .params import STICK_PENALTY_PLASTIC, nest_flat_settings, param, settings_table
 
 SQRT2 = math.sqrt(2.0)
 APEX_STIFFNESS = 1e-6
@@ -115,42 +89,69 @@ class DruckerPrager(BaseModel):
         return min(self.cone_tensile_strength_Pa, self.xi_c / self.eta)
 
     def yield_function(self, stress: np.ndarray) -> np.ndarray:
-        """Phi (Pa) of stresses (..., 3, 3) (Pa): negative inside the elastic domain."""
+        """Phi = sqrt(J2) + eta p - xi c: negative inside the elastic domain.
+
+        Parameters
+        ----------
+        stress : ndarray (..., 3, 3)
+            Stress (Pa).
+
+        Returns
+        -------
+        ndarray (...)
+            Phi (Pa).
+        """
         p = np.trace(stress, axis1=-2, axis2=-1) / 3.0
-        s = stress - p[..., None, None] * np.eye(3)
+        s = deviator(stress)
         return np.sqrt(0.5 * np.einsum("...ij,...ij->...", s, s)) + self.eta * p - self.xi_c
 
 
-class PlasticConfig(BaseModel):
-    """Material and load-stepping parameters of a limit-load run (SI; the solver: :mod:`fem.plastic_solve`)."""
+class PlasticSolverSettings(BaseModel):
+    """How a limit-load run is solved (:mod:`fem.plastic_solve`): B-bar strains, load steps to the plateau,
+    Newton's iteration and its cut-backs, the Coulomb platens' stick spring."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    compressive_strength_Pa: float = _param(33e6, "Pa", "f_c: uniaxial compressive strength (the paper's lab "
+    bbar: bool = param(True, "-", "B-bar strains (Hughes 1980): no volumetric locking of the trilinear element")
+    max_strain: float = param(0.5, "1", "stop at this nominal strain (platen travel / height) without a plateau "
+                               "(with a platen face held, the 5 cm cube meets it at 20-35 % strain)", gt=0, le=1.0)
+    plateau_fraction: float = param(0.001, "1", "the limit is reached when a step's secant stiffness falls "
+                                     "below this fraction of the elastic one", gt=0, lt=0.5)
+    first_increment: float = param(0.2, "1", "first platen increment past first yield, in units of the "
+                                    "travel to first yield", gt=0, le=10)
+    growth: float = param(1.5, "1", "each increment this times the last while Newton converges in at most 6 "
+                           "iterations", ge=1, le=10)
+    tol: float = param(1e-6, "1", "Newton converged when |out-of-balance force| <= tol |reactions|",
+                        gt=0, lt=0.01)
+    max_iter: int = param(30, "1", "Newton iterations per step before a cutback", ge=2, le=1000, strict=True)
+    max_cutbacks: int = param(6, "1", "halvings of a step that does not converge before the run stops",
+                               ge=0, le=30, strict=True)
+    friction_penalty: float = param(STICK_PENALTY_PLASTIC, "1", "Coulomb platens: tangential stick stiffness per "
+                                    "contact point, in units of the mean stiffness-matrix diagonal there", gt=0, le=1e8)
+
+
+class PlasticConfig(BaseModel):
+    """Parameters of a limit-load run (SI): the Drucker-Prager material, and the solver's settings in ``solver``."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    compressive_strength_Pa: float = param(33e6, "Pa", "f_c: uniaxial compressive strength (the paper's lab "
                                             "cube strength, 33 MPa)", gt=0, le=1e10)
-    friction_angle_deg: float = _param(30.0, "deg", "phi of the Drucker-Prager cone through Mohr-Coulomb's "
+    friction_angle_deg: float = param(30.0, "deg", "phi of the Drucker-Prager cone through Mohr-Coulomb's "
                                        "compressive meridian", gt=0, lt=60)
-    dilation_angle_deg: float = _param(0.0, "deg", "psi of the plastic potential: 0 (no plastic volume change) "
+    dilation_angle_deg: float = param(0.0, "deg", "psi of the plastic potential: 0 (no plastic volume change) "
                                        "up to phi (associated flow)", ge=0, lt=60)
-    tensile_strength_Pa: float | None = _param(None, "Pa", "Rankine tension cut-off f_t (fem.tension_cutoff), below "
+    tensile_strength_Pa: float | None = param(None, "Pa", "Rankine tension cut-off f_t (fem.tension_cutoff), below "
                                                "the cone's own uniaxial tensile strength and its apex mean stress; "
                                                "None: none", gt=0, le=1e10)
-    bbar: bool = _param(True, "-", "B-bar strains (Hughes 1980): no volumetric locking of the trilinear element")
-    max_strain: float = _param(0.5, "1", "stop at this nominal strain (platen travel / height) without a plateau "
-                               "(with a platen face held, the 5 cm cube meets it at 20-35 % strain)", gt=0, le=1.0)
-    plateau_fraction: float = _param(0.001, "1", "the limit is reached when a step's secant stiffness falls "
-                                     "below this fraction of the elastic one", gt=0, lt=0.5)
-    first_increment: float = _param(0.2, "1", "first platen increment past first yield, in units of the "
-                                    "travel to first yield", gt=0, le=10)
-    growth: float = _param(1.5, "1", "each increment this times the last while Newton converges in at most 6 "
-                           "iterations", ge=1, le=10)
-    tol: float = _param(1e-6, "1", "Newton converged when |out-of-balance force| <= tol |reactions|",
-                        gt=0, lt=0.01)
-    max_iter: int = _param(30, "1", "Newton iterations per step before a cutback", ge=2, le=1000, strict=True)
-    max_cutbacks: int = _param(6, "1", "halvings of a step that does not converge before the run stops",
-                               ge=0, le=30, strict=True)
-    friction_penalty: float = _param(10.0, "1", "Coulomb platens: tangential stick stiffness per contact point, "
-                                     "in units of the mean stiffness-matrix diagonal there", gt=0, le=1e8)
+    solver: PlasticSolverSettings = settings_table("element strains, load stepping, Newton iteration and Coulomb "
+                                                   "platens of the plastic solver", PlasticSolverSettings)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _flat_solver_settings(cls, data):
+        """Solver settings at the top level (the flat layout of earlier config.toml files) go into ``solver``."""
+        return nest_flat_settings(data, "solver", PlasticSolverSettings.model_fields)
 
     @model_validator(mode="after")
     def _check(self) -> PlasticConfig:
@@ -161,30 +162,44 @@ class PlasticConfig(BaseModel):
         return self
 
     def material(self) -> DruckerPrager:
-        """The Drucker-Prager material of these parameters."""
+        """The Drucker-Prager material of these parameters.
+
+        Returns
+        -------
+        DruckerPrager
+            The material.
+        """
         return DruckerPrager(compressive_strength_Pa=self.compressive_strength_Pa,
                              friction_angle_deg=self.friction_angle_deg, dilation_angle_deg=self.dilation_angle_deg,
                              tensile_strength_Pa=self.tensile_strength_Pa)
 
 
-def elastic_moduli(E_Pa: float, nu: float) -> tuple[float, float]:
-    """Shear and bulk modulus G, K (Pa)."""
-    return E_Pa / (2.0 * (1.0 + nu)), E_Pa / (3.0 * (1.0 - 2.0 * nu))
-
-
-def deviator(t: np.ndarray) -> np.ndarray:
-    """Deviatoric part of tensors (..., 3, 3), in their own unit."""
-    return t - (np.trace(t, axis1=-2, axis2=-1) / 3.0)[..., None, None] * np.eye(3)
-
-
 def return_map(strain: np.ndarray, plastic_strain: np.ndarray, material: DruckerPrager, E_Pa: float,
                nu: float) -> dict[str, np.ndarray]:
-    """Stress of total strains (..., 3, 3) (1) from the converged plastic strains, by the return mapping.
+    """Stress of total strains from the converged plastic strains, by the return mapping.
 
-    Returns ``stress`` (Pa), ``plastic_strain`` (1), ``mode`` (0 elastic, 1 cone, 2 apex) and what the tangent
-    needs: ``n`` (the unit deviatoric trial direction) and ``dgamma`` (the plastic multiplier, 1). A material with
-    a tension cut-off is mapped by :func:`fem.tension_cutoff.cutoff_return_map` (modes 3 and 4 too; its tangent
-    comes from that function with ``tangent=True``)."""
+    A material with a tension cut-off is mapped by :func:`fem.tension_cutoff.cutoff_return_map` (modes 3 and 4 too;
+    its tangent comes from that function with ``tangent=True``).
+
+    Parameters
+    ----------
+    strain : ndarray (..., 3, 3)
+        Total strain (1).
+    plastic_strain : ndarray (..., 3, 3)
+        Converged plastic strain (1).
+    material : DruckerPrager
+        The material.
+    E_Pa : float
+        Young's modulus (Pa).
+    nu : float
+        Poisson's ratio (1).
+
+    Returns
+    -------
+    dict
+        ``stress`` (Pa), ``plastic_strain`` (1), ``mode`` (0 elastic, 1 cone, 2 apex) and what the tangent needs:
+        ``n`` (the unit deviatoric trial direction), ``dgamma`` (the plastic multiplier, 1) and ``s_norm`` (Pa).
+    """
     if material.tensile_strength_Pa is not None:
         from .tension_cutoff import cutoff_return_map
 
@@ -213,12 +228,28 @@ def return_map(strain: np.ndarray, plastic_strain: np.ndarray, material: Drucker
 
 def tangent_coefficients(mapped: dict[str, np.ndarray], material: DruckerPrager, E_Pa: float,
                          nu: float) -> dict[str, np.ndarray]:
-    """Coefficients of the consistent tangent D at each point, for ``ddot(eps_a, D, eps_b)`` written as
+    """Coefficients of the consistent tangent D at each point.
 
-        c_dev (dev eps_a : dev eps_b) + c_nn (n:eps_a)(n:eps_b) + c_nt (n:eps_a) tr eps_b
-        + c_tn tr eps_a (n:eps_b) + c_tt tr eps_a tr eps_b
+    ``eps_a : D : eps_b`` is written as c_dev (dev eps_a : dev eps_b) + c_nn (n:eps_a)(n:eps_b)
+    + c_nt (n:eps_a) tr eps_b + c_tn tr eps_a (n:eps_b) + c_tt tr eps_a tr eps_b (docs/plasticity.md gives D).
+    Elastic points: c_dev = 2G, c_tt = K, the rest 0.
 
-    (Pa each; the module docstring gives D). Elastic points: c_dev = 2G, c_tt = K, the rest 0."""
+    Parameters
+    ----------
+    mapped : dict
+        :func:`return_map` of the points.
+    material : DruckerPrager
+        The material.
+    E_Pa : float
+        Young's modulus (Pa).
+    nu : float
+        Poisson's ratio (1).
+
+    Returns
+    -------
+    dict
+        ``dev``, ``nn``, ``nt``, ``tn``, ``tt`` per point (Pa).
+    """
     G, K = elastic_moduli(E_Pa, nu)
     eta, eta_bar = material.eta, material.eta_bar
     mode, dgamma = mapped["mode"], mapped["dgamma"]
@@ -238,7 +269,22 @@ def tangent_coefficients(mapped: dict[str, np.ndarray], material: DruckerPrager,
 
 
 def tangent_apply(coefficients: dict[str, np.ndarray], n: np.ndarray, strain: np.ndarray) -> np.ndarray:
-    """D : strain (Pa) at each point from ``tangent_coefficients`` and the direction n (..., 3, 3)."""
+    """D : strain at each point from :func:`tangent_coefficients`.
+
+    Parameters
+    ----------
+    coefficients : dict
+        :func:`tangent_coefficients` (Pa).
+    n : ndarray (..., 3, 3)
+        The unit deviatoric trial direction (1).
+    strain : ndarray (..., 3, 3)
+        A strain (1).
+
+    Returns
+    -------
+    ndarray (..., 3, 3)
+        The stress (Pa).
+    """
     c = coefficients
     n_eps = np.einsum("...ij,...ij->...", n, strain)
     tr = np.trace(strain, axis1=-2, axis2=-1)

@@ -89,7 +89,7 @@ def test_friction_limits_equal_frictionless_and_fixed():
     assert solve_spec.cache_info().currsize >= 2  # two distinct solves, not one cached object compared with itself
     # the Coulomb runs are ADMM to solve_specimen's default contact_tol (FemConfig's): measured 5.8e-10 at mu = 0;
     # the others SuperLU
-    contact = solved(FemConfig().contact_tol)
+    contact = solved(FemConfig().solver.contact_tol)
     assert zero.capacity_ratio == pytest.approx(free.capacity_ratio, rel=contact)
     stuck = fem_response(FemSpec("prism", 1.0, 0.2, "coulomb", 1e3), exact=True)
     fixed = fem_response(FemSpec("prism", 1.0, 0.2, "fixed"), exact=True)

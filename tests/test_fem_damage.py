@@ -110,7 +110,7 @@ def test_crack_band_makes_the_dissipated_energy_mesh_independent():
     plain_coarse, _ = _imperfect_bar_energy(5e-3, regularise=False)
     plain_fine, _ = _imperfect_bar_energy(2.5e-3, regularise=False)
     # same band width on the 5 mm mesh: the same secant iterations (equal to 2e-13 here), so within their tol
-    assert plain_coarse == pytest.approx(coarse, rel=solved(DamageConfig().tol))
+    assert plain_coarse == pytest.approx(coarse, rel=solved(DamageConfig().solver.tol))
     assert plain_fine / plain_coarse < 0.7
 
 
@@ -201,8 +201,8 @@ def test_a_snap_back_is_cut_back_then_flagged():
     run = DamageSolver(system, "fixed", material).run(progress=messages.append)
     assert run.snap_back_steps
     jump = next(r for r in run.records if r.snap_back)
-    assert jump.converged and jump.force_drop > material.jump_force_drop
-    assert abs(jump.step_balance_residual_J) > material.jump_energy_tol * jump.work_J  # energy lost in the jump
+    assert jump.converged and jump.force_drop > material.solver.jump_force_drop
+    assert abs(jump.step_balance_residual_J) > material.solver.jump_energy_tol * jump.work_J  # energy lost in the jump
     assert any(m.startswith("WARNING") and "SNAP-BACK" in m for m in messages)
     assert run.peak.step < jump.step
 

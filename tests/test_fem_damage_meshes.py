@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from tolerances import solved
 
-from fem import damage_solve
+from fem import damage_solve, gauss_points
 from fem.damage import DamageConfig
 from fem.elasticity import assemble
 from fem.specimens import SpecimenShape, specimen_mesh
@@ -18,7 +18,7 @@ def test_per_element_operators_equal_the_shared_ones_on_a_uniform_mesh(monkeypat
     config = DamageConfig(stop_fraction=0.8)
     shared = damage_solve.DamageSolver(system, "fixed", config)
     assert shared.op.uniform
-    monkeypatch.setattr(damage_solve, "_translates", lambda _: False)
+    monkeypatch.setattr(gauss_points, "translates_of_first", lambda _: False)
     own = damage_solve.DamageSolver(system, "fixed", config)
     assert not own.op.uniform
     u = np.random.default_rng(0).normal(size=system.K.shape[0]) * 1e-5
@@ -28,8 +28,8 @@ def test_per_element_operators_equal_the_shared_ones_on_a_uniform_mesh(monkeypat
     a, b = own.run(progress=QUIET), shared.run(progress=QUIET)
     # two runs of the secant iteration on operators equal to round-off: equal to 2e-15 (peak) and 7e-12 (d) while
     # they take the same steps, within the iteration's tol should one accept a step the other cuts back
-    assert a.peak.force_N == pytest.approx(b.peak.force_N, rel=solved(config.tol))
-    assert np.allclose(a.final_state.d, b.final_state.d, atol=solved(config.tol))
+    assert a.peak.force_N == pytest.approx(b.peak.force_N, rel=solved(config.solver.tol))
+    assert np.allclose(a.final_state.d, b.final_state.d, atol=solved(config.solver.tol))
 
 
 def test_frictionless_cylinder_peaks_at_twice_the_shear_limit():

@@ -14,7 +14,7 @@ from fem.plastic_study import CURVE_COLUMNS, run_plastic_study
 from fem.plasticity import PlasticConfig
 
 F_C = 40e6
-NEWTON = solved(PlasticConfig().tol)  # the limit load and its fields are Newton-solved
+NEWTON = solved(PlasticConfig().solver.tol)  # the limit load and its fields are Newton-solved
 
 
 def test_frictionless_limit_is_the_uniaxial_strength_with_a_uniform_field(tmp_path):

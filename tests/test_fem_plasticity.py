@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 from tolerances import solved
 
-from fem.elasticity import assemble
+from fem.elasticity import assemble, elastic_moduli
 from fem.plastic_solve import PlasticSolver
-from fem.plasticity import DruckerPrager, PlasticConfig, elastic_moduli, return_map, tangent_apply, tangent_coefficients
+from fem.plasticity import DruckerPrager, PlasticConfig, return_map, tangent_apply, tangent_coefficients
 from fem.specimens import SpecimenShape, specimen_mesh
 
-NEWTON = solved(PlasticConfig().tol)  # the limit loads are Newton-solved (PlasticSolver's default tol, 1e-6)
+NEWTON = solved(PlasticConfig().solver.tol)  # the limit loads are Newton-solved (PlasticSolver's default tol, 1e-6)
 
 E, NU, FC = 30e9, 0.2, 50e6
 

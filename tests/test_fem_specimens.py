@@ -127,7 +127,7 @@ def test_end_restraint_stiffens_the_cube_more_than_the_slender_cylinder():
         ratio[name] = np.array([r.apparent_modulus_Pa for r in runs] + [fixed.apparent_modulus_Pa]) / E
         # ADMM at the default contact_tol: mu = 0.5 already sticks everywhere, so its step to fixed is the ADMM
         # error alone (+5e-12 cube, +3e-11 cylinder here), of either sign
-        stiffer = np.diff(ratio[name]) >= -solved(FemConfig().contact_tol)
+        stiffer = np.diff(ratio[name]) >= -solved(FemConfig().solver.contact_tol)
         assert np.all(stiffer) and ratio[name][0] > 1  # more friction, stiffer
         assert fixed.singular.sum() == 2 * (16 if name == "cylinder" else 32)  # vertices on both contact perimeters
     assert ratio["cube"][-1] == pytest.approx(1.0295, abs=5e-4)

@@ -118,7 +118,7 @@ def test_one_mix_folder_and_renamed_files_give_the_ratio(tmp_path, small_grid):
     assert set(s["ceiling_ratio"]) == {"cells_8"} and set(s["ceiling_ratio"]["cells_8"]) == {"nu_0.15", "nu_0.2"}
     assert s["ceiling_ratio"]["cells_8"]["nu_0.15"] < s["ceiling_ratio"]["cells_8"]["nu_0.2"]
     # the ratio at the fitted mu is ADMM-solved (default contact_tol), the ceiling fixed; both ratios are about 1
-    contact = solved(FemConfig().contact_tol)
+    contact = solved(FemConfig().solver.contact_tol)
     assert 1.0 < s["ratio_at_fitted_mu"]["cells_8"]["nu_0.2"] <= s["ceiling_ratio"]["cells_8"]["nu_0.2"] + contact
     assert s["ratio_at_fitted_mu"]["cells_8"]["nu_0.2"] == pytest.approx(a["predicted_ratio"], rel=0.01)
     assert "heuristic" in one["caveat"] and "heuristic" in one["method"]
@@ -149,7 +149,7 @@ def test_one_mix_folder_and_renamed_files_give_the_ratio(tmp_path, small_grid):
     assert limit["summary"] in one["caveat"] and renamed["damage_limit_loads"] is None
     plastic = one["plastic_limit_loads"]  # mu fitted on perfectly plastic limit loads of the same specimens
     assert plastic["f_c_Pa"] == limit["f_cm_Pa"] and plastic["cells"] == 4
-    assert plastic["ratio_curve"][0]["ratio"] == pytest.approx(1.0, abs=solved(PlasticConfig().tol))  # Newton-solved
+    assert plastic["ratio_curve"][0]["ratio"] == pytest.approx(1.0, abs=solved(PlasticConfig().solver.tol))  # Newton-solved
     assert plastic["fixed_ratio"] > 1.3 > a["measured_ratio"]  # unlike the damage model, it can reach the ratio
     assert 0.05 < plastic["all_mixes"]["platen_mu"] < 0.2
     assert plastic["checks"]["ratio_run_at_fitted_mu"] == pytest.approx(a["measured_ratio"], rel=5e-3)

@@ -8,7 +8,7 @@ from fem.plasticity import PlasticConfig
 
 SIZES = {"cube_side_m": 0.15, "cylinder_diameter_m": 0.1, "cylinder_height_m": 0.3}
 F_C = 50e6
-NEWTON = solved(PlasticConfig().tol)  # the limit loads are Newton-solved (PlasticSolver's default tol)
+NEWTON = solved(PlasticConfig().solver.tol)  # the limit loads are Newton-solved (PlasticSolver's default tol)
 
 
 def test_mu_is_read_off_the_rising_curve_and_none_above_it():

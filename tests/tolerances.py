@@ -3,7 +3,7 @@
 Rule: a number from an iterative solve is compared within ``solved(tol)``, ``tol`` the stopping tolerance that
 solve was run with; a closed form, or a finite sequence of float64 operations, within ``ROUND_OFF``. Nested
 iterations use their own tolerance: the Coulomb ADMM ``solved(contact_tol)``, the damage secant iteration
-``solved(DamageConfig().tol)``, the plastic Newton iteration ``solved(PlasticConfig().tol)`` (the default ``tol``
+``solved(DamageConfig().solver.tol)``, the plastic Newton iteration ``solved(PlasticConfig().solver.tol)`` (the default ``tol``
 of ``PlasticSolver`` is the same 1e-6), the DEM relaxation ``solved(DemConfig().unbalanced_ratio)``, a fit by
 ``scipy.optimize.least_squares`` ``solved(1e-8)`` (its default ftol = xtol). Where ``solved`` would no longer
 tell apart the effect an assert tests, the assert is left as it was and its comment says why.
@@ -46,6 +46,6 @@ def solved(tol: float) -> float:
     return SOLVE_FACTOR * tol
 
 
-ELASTIC = solved(FemConfig().solver_tol)
+ELASTIC = solved(FemConfig().solver.tol)
 """1e-8: quantities of a linear elastic FEM solve, whichever solver ``auto`` picked (CG at solver_tol = 1e-10
 above DIRECT_MAX_DOFS free dofs, SuperLU below), and of the direct 2-D plane solves."""
