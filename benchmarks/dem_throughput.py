@@ -11,12 +11,13 @@ one JSON line. Reference figures quoted by the issue for this machine: Yade
 
 from __future__ import annotations
 
-import json
 import sys
 import tempfile
 import time
 
 import numpy as np
+
+from record import emit
 
 from dem.compression import start_loading
 from dem.genesis import make_specimen
@@ -63,6 +64,6 @@ def full_paper_test() -> dict:
 
 
 if __name__ == "__main__":
-    print(json.dumps(throughput()), flush=True)
+    emit(**throughput())
     if "--skip-full" not in sys.argv:
-        print(json.dumps(full_paper_test()), flush=True)
+        emit(**full_paper_test())

@@ -16,6 +16,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from record import emit
+
 
 def run_one(cells: int, out: Path) -> None:
     """Child process: run the study and print one JSON line of figures."""
@@ -27,7 +29,7 @@ def run_one(cells: int, out: Path) -> None:
     study = run_fem(fem_configs(args), out)
     wall = time.perf_counter() - start
     peak_gib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
-    print("BENCH " + json.dumps({"cells": cells, "wall_s": wall, "peak_rss_GiB": peak_gib, "timings_s": {bc: c["timings_s"] for bc, c in study["conditions"].items()}}))
+    print("CHILD " + json.dumps({"cells": cells, "wall_s": wall, "peak_rss_GiB": peak_gib, "timings_s": {bc: c["timings_s"] for bc, c in study["conditions"].items()}}))
 
 
 def main(sizes: list[int]) -> None:
@@ -38,10 +40,12 @@ def main(sizes: list[int]) -> None:
                 [sys.executable, __file__, "--child", str(cells), tmp], capture_output=True, text=True, check=True
             )
             process_wall = time.perf_counter() - start
-        line = next(l for l in proc.stdout.splitlines() if l.startswith("BENCH "))
+        line = next(l for l in proc.stdout.splitlines() if l.startswith("CHILD "))
         fig = json.loads(line[6:])
         print(f"--bc all at {cells}^3: {fig['wall_s']:.2f} s in the study, {process_wall:.2f} s with interpreter start "
               f"and imports, peak memory {fig['peak_rss_GiB']:.2f} GiB")
+        emit("fem_conditions", cells=cells, wall_s=fig["wall_s"], process_wall_s=process_wall,
+             peak_rss_GiB=fig["peak_rss_GiB"])
         for bc, t in fig["timings_s"].items():
             print(f"    {bc:18s} " + "  ".join(f"{k} {v:6.2f} s" for k, v in t.items()))
 

@@ -23,6 +23,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from record import emit
+
 from fem.damage import DamageConfig
 from fem.damage_study import run_damage_study
 from fem.params import FemConfig
@@ -58,6 +60,9 @@ def run_case(name: str, cells: int) -> dict:
     print(f"{'':8s} peak {data['peak']['force_N'] / 1e3:.2f} kN = {data['peak']['nominal_stress_Pa'] / 1e6:.2f} MPa "
           f"at {data['peak']['displacement_m'] * 1e3:.3f} mm; end {end['fraction_of_peak']:.0%} of the peak at "
           f"{end['displacement_m'] * 1e3:.3f} mm ({end['stop_reason']})")
+    emit("fem_damage", case=name, cells=cells, wall_s=wall, solve_s=data["timings_s"]["solve"], steps=data["steps"],
+         secant_iterations=data["iterations"], peak_force_N=data["peak"]["force_N"],
+         end_fraction_of_peak=end["fraction_of_peak"], stop_reason=end["stop_reason"])
     return data
 
 

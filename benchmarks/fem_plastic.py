@@ -15,6 +15,8 @@ from __future__ import annotations
 import sys
 from itertools import product
 
+from record import emit
+
 from fem.elasticity import assemble
 from fem.plastic_solve import PlasticSolver
 from fem.plasticity import DruckerPrager
@@ -44,6 +46,10 @@ def main(cells_list: list[int]) -> None:
                 print(f"{name:22s} {cells:5d} {system.K.shape[0]:6d} {label:>12s} {cut:>9s} {run.run_time_s:9.2f} "
                       f"{len(run.steps):5d} {sum(s.iterations for s in run.steps):10d} "
                       f"{run.limit_force_N / area / F_C:11.4f} {run.stop_reason:>9s}")
+                emit("fem_plastic", specimen=name, cells=cells, dofs=int(system.K.shape[0]), platens=label,
+                     tension_cutoff_Pa=f_t, wall_s=run.run_time_s, steps=len(run.steps),
+                     newton_iterations=sum(s.iterations for s in run.steps), limit_over_f_c=run.limit_force_N / area / F_C,
+                     stop_reason=run.stop_reason)
 
 
 if __name__ == "__main__":

@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import time
 
+from record import emit
+
 from fem.elasticity import assemble
 from fem.mesh import cube_mesh
 from fem.platens import solve_condition
@@ -23,8 +25,11 @@ def main() -> None:
             print(f"{cells}^3: assembly {time.perf_counter() - start:.2f} s, {systems[cells].K.shape[0]} dofs")
         start = time.perf_counter()
         info = solve_condition(systems[cells], "fixed", 5e-5, method=method).solves[0]
-        print(f"    {method:6s} {time.perf_counter() - start:6.2f} s, {info.iterations:4d} iterations, "
+        wall = time.perf_counter() - start
+        print(f"    {method:6s} {wall:6.2f} s, {info.iterations:4d} iterations, "
               f"relative residual {info.relative_residual:.1e}")
+        emit("fem_solvers", cells=cells, method=method, dofs=int(systems[cells].K.shape[0]), wall_s=wall,
+             iterations=info.iterations, relative_residual=info.relative_residual)
 
 
 if __name__ == "__main__":

@@ -7,10 +7,11 @@ The sweep: the friction study on the quick specimen, 8 angles x 2 seeds.
 
 from __future__ import annotations
 
-import json
 import tempfile
 import time
 from pathlib import Path
+
+from record import emit
 
 from compare.runs import Backend
 from compare.studies.sweeps import build_sweep, run_sweep
@@ -29,9 +30,8 @@ def main() -> None:
         one = timed(Path(a), 1)
         two = timed(Path(b), 2)
         cached = timed(Path(b), 2)
-    print(json.dumps({"benchmark": "sweep_speedup", "runs": 2 * len(ANGLES), "one_worker_s": one,
-                      "two_workers_s": two, "speedup": one / two, "cached_rerun_s": cached,
-                      "cached_over_first": cached / two}))
+    emit("sweep_speedup", runs=2 * len(ANGLES), one_worker_s=one, two_workers_s=two, speedup=one / two,
+         cached_rerun_s=cached, cached_over_first=cached / two)
 
 
 if __name__ == "__main__":
