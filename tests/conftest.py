@@ -3,6 +3,18 @@ import pytest
 from fem.params import FemConfig
 from fem.study import SystemCache
 
+HEAVY_FIXTURES = {
+    "damage_variants": "the three damage variants of the report (about 20 s on 2 cores)",
+    "results": "a results folder as reproduce writes it, at small sizes (about 20 s)",
+}
+"""Session and module fixtures whose tests belong to the full suite only: a test that uses one is marked slow."""
+
+
+def pytest_collection_modifyitems(items):
+    for item in items:
+        if HEAVY_FIXTURES.keys() & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.slow)
+
 
 @pytest.fixture(scope="session")
 def cache():

@@ -91,6 +91,7 @@ def test_a_step_above_critical_is_refused_with_both_numbers():
         check_time_step(DemConfig(dt_s=1e-5))
 
 
+@pytest.mark.slow
 def test_resumed_run_repeats_the_uninterrupted_run(tmp_path):
     cfg = small(checkpoint_every=4000)
     whole = run_test(cfg, tmp_path / "whole", progress=lambda _: None, render=False)
@@ -122,6 +123,7 @@ def test_resumed_run_repeats_the_uninterrupted_run(tmp_path):
     assert resumed["peak_stress_Pa"] == whole["peak_stress_Pa"]
 
 
+@pytest.mark.slow
 def test_a_state_from_another_configuration_or_code_version_is_not_resumed(tmp_path):
     from dem.run import RunConflict
 

@@ -75,6 +75,7 @@ def test_crosshead_alone_cannot_separate_compliance_from_modulus():
         assert "do not determine" in v or "cannot tell" in v, v
 
 
+@pytest.mark.slow
 def test_platen_friction_explains_the_cube_cylinder_ratio_of_a_held_out_mix():
     files = [p for m in ("M01", "M02", "M03") for p in sorted((DATA / m).glob("*-28d-*.dat"))]
     result = diagnose(files, train=["M01/*", "M02/*"], effects=["friction"], features_used=["peak_stress_Pa"],

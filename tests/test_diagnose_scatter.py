@@ -117,6 +117,7 @@ def test_diagnosis_config_changes_only_where_the_run_stops():
     assert d.model_dump() == {**c.model_dump(), "stop_fraction": dem_tables.DIAGNOSIS_STOP_FRACTION}
 
 
+@pytest.mark.slow
 def test_packing_twin_is_another_specimen_without_an_effect(tmp_path):
     maker = twins.TwinMaker(tmp_path, progress=lambda _: None)
     base, twin, truth = maker.make("dem_packing", 0, np.zeros(2))
@@ -255,6 +256,7 @@ def test_records_of_one_packing_are_whitened_by_their_shared_offset(monkeypatch)
     assert penalised[0]["residual_strength_Pa"] == pytest.approx(alone, rel=1e-9)
 
 
+@pytest.mark.slow
 def test_bootstrap_over_records_of_one_packing_says_what_it_cannot_see(monkeypatch):
     """Three records with machine compliance against one DEM packing share its error, which resampling them does
     not vary: the bootstrap's spread carries a note; records of three packings (seeds) share nothing and get none."""

@@ -42,6 +42,7 @@ def test_seating_twin_is_seating_not_compliance(i):
     assert fitted == pytest.approx(truth["seating"]["seating_gap_m"], rel=0.1)
 
 
+@pytest.mark.slow
 def test_dem_twins_of_the_closed_form_effects(tmp_path):
     """On the DEM base (one cached run): none, compliance and seating twins named right among the cheap effects."""
     maker = twins.TwinMaker(tmp_path)

@@ -97,6 +97,7 @@ def _imperfect_bar_energy(h_m: float, regularise: bool) -> tuple[float, list[int
     return run.dissipated_J, run.nonconverged_steps
 
 
+@pytest.mark.slow
 def test_crack_band_makes_the_dissipated_energy_mesh_independent():
     area = 0.01**2
     G_f = DamageConfig().fracture_energy_J_per_m2

@@ -130,6 +130,7 @@ def test_bad_plastic_input_fails_before_computing(argv, words, tmp_path, capsys)
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_the_tension_cut_off_is_written_marked_in_the_vtu_and_rerun_from_the_config(tmp_path):
     out = tmp_path / "cut"
     assert main(["fem", "--material", "plastic", "--bc", "fixed", "--cells", "4", "--no-render",

@@ -99,6 +99,7 @@ def small_grid():
     mp.undo()
 
 
+@pytest.mark.slow
 @lab
 def test_one_mix_folder_and_renamed_files_give_the_ratio(tmp_path, small_grid):
     quiet = {"progress": lambda _: None, "uncertainty": False}

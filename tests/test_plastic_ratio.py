@@ -37,6 +37,7 @@ def test_frictionless_platens_give_f_c_in_both_shapes_and_friction_raises_the_cu
     assert 1.0 < coarse.ratio(0.1) < coarse.ratio(0.2) < coarse.ratio(None)
 
 
+@pytest.mark.slow
 def test_a_mu_hidden_in_synthetic_ratios_is_recovered_and_one_mu_predicts_the_others_mean(coarse):
     hidden = {"A": 0.08, "B": 0.12, "C": 0.1}  # each mix's ratio made by a run at its own mu, off the grid
     measured = {m: coarse.ratio(mu) for m, mu in hidden.items()}
@@ -87,6 +88,7 @@ class _NoPlateauAt(pr.Limits):
         return out
 
 
+@pytest.mark.slow
 def test_a_run_without_a_plateau_is_left_out_of_the_curve_and_named(coarse):
     limits = _NoPlateauAt(SIZES, F_C)
     limits._limits, limits._systems = coarse._limits, coarse._systems  # reuse the coarse runs
@@ -96,6 +98,7 @@ def test_a_run_without_a_plateau_is_left_out_of_the_curve_and_named(coarse):
     assert "left out: mu = 0.1" in result["summary"]
 
 
+@pytest.mark.slow
 def test_the_tension_cut_off_case_runs_at_the_fitted_mu_and_says_how_far_it_moves_the_ratio(coarse):
     limits = pr.Limits(SIZES, F_C, tensile_strength_Pa=4e6)
     limits._limits, limits._systems = coarse._limits, coarse._systems  # the runs without the cut-off are shared

@@ -26,6 +26,7 @@ def serial_sweep(tmp_path_factory):
     return out, fit
 
 
+@pytest.mark.slow
 def test_serial_and_local_cluster_give_identical_rows(serial_sweep, tmp_path):
     out, fit = serial_sweep
     assert fit["computed_now"] == 2
@@ -35,6 +36,7 @@ def test_serial_and_local_cluster_give_identical_rows(serial_sweep, tmp_path):
     assert fit_cluster["slope"] == fit["slope"]
 
 
+@pytest.mark.slow
 def test_cache_reruns_nothing_recomputes_a_deleted_run_and_only_changed_runs(serial_sweep):
     out, _ = serial_sweep
     before = rows(out)
@@ -56,6 +58,7 @@ def test_fit_and_plots_are_written(serial_sweep):
     assert (out / "peak_vs_friction.png").stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_calibration_recovers_the_stiffness_and_bond_of_a_synthetic_target(tmp_path):
     kn, bond = 1.5e9, 2.5e4
     target = measure_test(base_config("quick", seed=1, **stiffness(kn), bond_normal_N=bond, bond_shear_N=bond))
