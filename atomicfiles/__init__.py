@@ -20,7 +20,18 @@ import tomli_w
 
 @contextmanager
 def atomic_path(path: Path):
-    """Yield a temporary path with the same suffix; on success move it onto ``path``."""
+    """Yield a temporary path with the same suffix; on success move it onto ``path``.
+
+    Parameters
+    ----------
+    path : Path
+        The target file; its folder is created.
+
+    Yields
+    ------
+    Path
+        The temporary file to write (hidden, beside ``path``); removed if the block raises.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.stem}.partial-{os.getpid()}{path.suffix}")
@@ -33,13 +44,38 @@ def atomic_path(path: Path):
 
 
 def write_text(path: Path, text: str) -> Path:
+    """Write ``text`` to ``path`` atomically (UTF-8).
+
+    Parameters
+    ----------
+    path : Path
+        The target file.
+    text : str
+        The content.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     with atomic_path(path) as tmp:
         tmp.write_text(text, encoding="utf-8")
     return Path(path)
 
 
 def json_ready(value):
-    """``value`` as JSON can hold it, recursively: NaN and infinities as None, numpy scalars as Python's."""
+    """``value`` as JSON can hold it, recursively: NaN and infinities as None, numpy scalars as Python's.
+
+    Parameters
+    ----------
+    value : object
+        A dict, list, tuple or scalar.
+
+    Returns
+    -------
+    object
+        The converted copy (dicts and lists rebuilt).
+    """
     if isinstance(value, dict):
         return {k: json_ready(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
@@ -52,11 +88,43 @@ def json_ready(value):
 
 
 def write_json(path: Path, data) -> Path:
+    """Write ``data`` as indented JSON atomically.
+
+    Parameters
+    ----------
+    path : Path
+        The target file.
+    data : object
+        JSON-serialisable data without NaN or infinities (see ``json_ready``).
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    ValueError
+        ``data`` holds NaN or an infinity.
+    """
     return write_text(path, json.dumps(data, indent=2, allow_nan=False) + "\n")
 
 
 def write_toml(path: Path, data: dict) -> Path:
-    """TOML of ``data``; None values (unset optional parameters), in its tables too, are left out."""
+    """TOML of ``data``; None values (unset optional parameters), in its tables too, are left out.
+
+    Parameters
+    ----------
+    path : Path
+        The target file (written atomically).
+    data : dict
+        The tables and values.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     def kept(table: dict) -> dict:
         return {k: kept(v) if isinstance(v, dict) else v for k, v in table.items() if v is not None}
 
@@ -65,7 +133,24 @@ def write_toml(path: Path, data: dict) -> Path:
 
 def write_csv(path: Path, columns, rows, fmt: str = "{:.10g}") -> Path:
     """CSV with a header line; numbers formatted with ``fmt``, strings as they are (quoted where they hold a
-    comma, a quote or a line break, as RFC 4180 and spreadsheets expect)."""
+    comma, a quote or a line break, as RFC 4180 and spreadsheets expect).
+
+    Parameters
+    ----------
+    path : Path
+        The target file (written atomically).
+    columns : sequence of str
+        Header names.
+    rows : iterable of sequences
+        One sequence of numbers or strings per line.
+    fmt : str
+        Format of the numbers.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     text = io.StringIO()
     writer = csv.writer(text, lineterminator="\n")
     writer.writerow(columns)

@@ -10,7 +10,13 @@ from __future__ import annotations
 
 
 def pyplot():
-    """``matplotlib.pyplot`` drawing on the Agg canvas (PNG without a display)."""
+    """``matplotlib.pyplot`` drawing on the Agg canvas (PNG without a display).
+
+    Returns
+    -------
+    module
+        ``matplotlib.pyplot``.
+    """
     import matplotlib
 
     matplotlib.use("Agg")

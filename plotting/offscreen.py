@@ -52,7 +52,18 @@ def configure_vtk() -> None:
 
 
 def switch() -> str:
-    """The value of ``CUBESTUDY_VTK`` (``auto`` when unset); a ValueError for any other value."""
+    """The value of ``CUBESTUDY_VTK`` (``auto`` when unset).
+
+    Returns
+    -------
+    str
+        ``auto`` or ``off`` (``SWITCH_VALUES``).
+
+    Raises
+    ------
+    ValueError
+        ``CUBESTUDY_VTK`` holds any other value.
+    """
     value = os.environ.get(ENV_SWITCH, "auto").strip().lower() or "auto"
     if value not in SWITCH_VALUES:
         raise ValueError(f"{ENV_SWITCH} = {value!r} is not allowed: one of {', '.join(SWITCH_VALUES)}")
@@ -61,7 +72,20 @@ def switch() -> str:
 
 def probe(script: str | None = None, timeout_s: float = PROBE_TIMEOUT_S) -> OffscreenSupport:
     """Run ``script`` (default ``PROBE_SCRIPT``: render one tiny scene) in a child Python; any failure of the
-    child, a crash included, is a "no"."""
+    child, a crash included, is a "no".
+
+    Parameters
+    ----------
+    script : str or None
+        Python source for the child; None for ``PROBE_SCRIPT``.
+    timeout_s : float
+        Time allowed to the child (s); past it, the answer is "no".
+
+    Returns
+    -------
+    OffscreenSupport
+        ``available``, or the one-line reason the child failed.
+    """
     configure_vtk()
     try:
         child = subprocess.run([sys.executable, "-c", PROBE_SCRIPT if script is None else script],
@@ -78,7 +102,18 @@ def probe(script: str | None = None, timeout_s: float = PROBE_TIMEOUT_S) -> Offs
 
 
 def first_complaint(stderr: str) -> str:
-    """The first sentence of the first warning or error VTK printed (else Python's last line); 'no message'."""
+    """The first sentence of the first warning or error VTK printed (else Python's last line); 'no message'.
+
+    Parameters
+    ----------
+    stderr : str
+        The child's standard error.
+
+    Returns
+    -------
+    str
+        One line.
+    """
     lines = [line.replace("\x1b[0m", "").strip() for line in stderr.splitlines() if line.strip()]
     for line in lines:
         for mark in ("WARN|", "ERR|"):
@@ -90,7 +125,18 @@ def first_complaint(stderr: str) -> str:
 
 @cache
 def vtk_offscreen() -> OffscreenSupport:
-    """Whether VTK renders off screen in this process: ``CUBESTUDY_VTK=off``, or the child's answer (asked once)."""
+    """Whether VTK renders off screen in this process: ``CUBESTUDY_VTK=off``, or the child's answer (asked once).
+
+    Returns
+    -------
+    OffscreenSupport
+        The answer, cached for the process.
+
+    Raises
+    ------
+    ValueError
+        ``CUBESTUDY_VTK`` holds a value other than ``auto`` or ``off``.
+    """
     if switch() == "off":
         return OffscreenSupport(False, f"{ENV_SWITCH}=off")
     return probe()
@@ -102,7 +148,14 @@ slice picture is drawn by matplotlib instead)."""
 
 
 def rendering_record() -> dict:
-    """What a summary says of its pictures: whether VTK rendered, why not, what was left out, and the fix."""
+    """What a summary says of its pictures: whether VTK rendered, why not, what was left out, and the fix.
+
+    Returns
+    -------
+    dict
+        ``vtk_offscreen``, ``vtk_unavailable_reason``, ``slices_drawn_by``, ``pictures_left_out`` and
+        ``install_for_vtk`` (None where VTK renders).
+    """
     support = vtk_offscreen()
     return {
         "vtk_offscreen": support.available,
@@ -115,7 +168,13 @@ def rendering_record() -> dict:
 
 def fallback_line() -> str | None:
     """The one terminal line where VTK cannot render (what matplotlib draws instead, what is left out, the
-    command that brings the libraries); None where it can."""
+    command that brings the libraries); None where it can.
+
+    Returns
+    -------
+    str or None
+        The line.
+    """
     support = vtk_offscreen()
     if support.available:
         return None
