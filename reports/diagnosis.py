@@ -11,7 +11,18 @@ from .html import escape, number, page, table
 
 
 def diagnosis_page(data: dict) -> str:
-    """The HTML page of a diagnosis from its JSON ``data`` (pictures named by ``data['files']``)."""
+    """The HTML page of a diagnosis from its JSON ``data`` (pictures named by ``data['files']``).
+
+    Parameters
+    ----------
+    data : dict
+        The content of ``diagnosis.json`` (written by ``compare.gap.diagnose.write_diagnosis``).
+
+    Returns
+    -------
+    str
+        The HTML document.
+    """
     files = data["files"]
     v = data["verdict"]
     cands = [[escape(c["effect"]),
@@ -78,7 +89,18 @@ over-dispersion c = {number(crit['overdispersion_c'])}; diagnosed from {number(c
 
 
 def write_pages(folder: Path) -> list[Path]:
-    """Write ``diagnosis.html`` beside every ``diagnosis.json`` in ``folder`` and below it; returns the pages."""
+    """Write ``diagnosis.html`` beside every ``diagnosis.json`` in ``folder`` and below it.
+
+    Parameters
+    ----------
+    folder : Path
+        Where to look (recursively).
+
+    Returns
+    -------
+    list of Path
+        The pages written, in path order.
+    """
     pages = []
     for path in sorted(Path(folder).rglob("diagnosis.json")):
         data = json.loads(path.read_text())

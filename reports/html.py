@@ -35,42 +35,132 @@ code{background:#f4f4f4;padding:0 .2em} body>img,section>img{max-width:100%}
 
 
 def escape(text) -> str:
-    """``text`` as HTML text."""
+    """``text`` as HTML text.
+
+    Parameters
+    ----------
+    text : object
+        Anything; its ``str`` is escaped.
+
+    Returns
+    -------
+    str
+        The escaped text.
+    """
     return html.escape(str(text))
 
 
 def href(rel: str) -> str:
-    """A relative path as an attribute value: URL-encoded (#, ?, % and spaces in names), then HTML-escaped."""
+    """A relative path as an attribute value: URL-encoded (#, ?, % and spaces in names), then HTML-escaped.
+
+    Parameters
+    ----------
+    rel : str
+        A path relative to the page's folder.
+
+    Returns
+    -------
+    str
+        The attribute value.
+    """
     return escape(quote(rel))
 
 
 def command(*words) -> str:
-    """A shell command line of ``words``, quoted where needed."""
+    """A shell command line of ``words``, quoted where needed.
+
+    Parameters
+    ----------
+    *words : object
+        The program and its arguments; each is converted with ``str``.
+
+    Returns
+    -------
+    str
+        The command line.
+    """
     return shlex.join(str(w) for w in words)
 
 
 def read_json(path: Path) -> dict | None:
-    """The JSON file at ``path``, or None where it does not exist."""
+    """The JSON file at ``path``, or None where it does not exist.
+
+    Parameters
+    ----------
+    path : Path
+        The file.
+
+    Returns
+    -------
+    dict or None
+        The parsed data.
+    """
     return json.loads(path.read_text()) if path.exists() else None
 
 
 def read_toml(path: Path) -> dict:
-    """The TOML file at ``path``, or {} where it does not exist."""
+    """The TOML file at ``path``, or {} where it does not exist.
+
+    Parameters
+    ----------
+    path : Path
+        The file.
+
+    Returns
+    -------
+    dict
+        The parsed tables.
+    """
     return tomllib.loads(path.read_text()) if path.exists() else {}
 
 
 def missing(what: str, command_line: str) -> str:
-    """A note that ``what`` is not in the folder and the command that makes it."""
+    """A note that ``what`` is not in the folder and the command that makes it.
+
+    Parameters
+    ----------
+    what : str
+        What is missing.
+    command_line : str
+        The command that makes it.
+
+    Returns
+    -------
+    str
+        The HTML paragraph.
+    """
     return f'<p class="missing">{escape(what)} not found in this folder: run <code>{escape(command_line)}</code>.</p>'
 
 
 def note(text: str) -> str:
-    """A highlighted note."""
+    """A highlighted note.
+
+    Parameters
+    ----------
+    text : str
+        Plain text (escaped here).
+
+    Returns
+    -------
+    str
+        The HTML paragraph.
+    """
     return f'<p class="missing">{escape(text)}</p>'
 
 
 def drawn_by(path: Path) -> str | None:
-    """Which program drew a PNG, from its Software field: 'VTK', 'matplotlib', the field as written, or None."""
+    """Which program drew a PNG, from its Software field: 'VTK', 'matplotlib', the field as written, or None.
+
+    Parameters
+    ----------
+    path : Path
+        The PNG file.
+
+    Returns
+    -------
+    str or None
+        The program's name; None where the field is empty or the file cannot be opened.
+    """
     try:
         with Image.open(path) as image:
             software = str(image.info.get("Software", "")).strip()
@@ -83,7 +173,22 @@ def drawn_by(path: Path) -> str | None:
 
 
 def figure(folder: Path, rel: str, caption: str) -> str:
-    """An image inside ``folder`` by its relative path, captioned with what drew it, or a note that it is missing."""
+    """An image inside ``folder`` by its relative path, captioned with what drew it, or a note that it is missing.
+
+    Parameters
+    ----------
+    folder : Path
+        The page's folder.
+    rel : str
+        The image's path relative to ``folder``.
+    caption : str
+        Plain text (escaped here).
+
+    Returns
+    -------
+    str
+        The HTML ``figure`` element.
+    """
     if not (folder / rel).exists():
         return f'<figure><p class="missing">{escape(rel)} is missing</p><figcaption>{escape(caption)}</figcaption></figure>'
     renderer = drawn_by(folder / rel)
@@ -93,14 +198,42 @@ def figure(folder: Path, rel: str, caption: str) -> str:
 
 
 def figure_rows(figures: list[str], per_row: int) -> str:
-    """Figures in rows of ``per_row`` equal columns (a short last row keeps the column width)."""
+    """Figures in rows of ``per_row`` equal columns (a short last row keeps the column width).
+
+    Parameters
+    ----------
+    figures : list of str
+        HTML ``figure`` elements.
+    per_row : int
+        Columns per row.
+
+    Returns
+    -------
+    str
+        The HTML rows.
+    """
     figures = figures + ["<figure></figure>"] * (-len(figures) % per_row)
     return "".join("<div class='row'>" + "".join(figures[i:i + per_row]) + "</div>"
                    for i in range(0, len(figures), per_row))
 
 
 def table(header: list[str], rows: list[list[str]], numeric: set[int] = frozenset()) -> str:
-    """A table of HTML cells (already escaped); the columns in ``numeric`` right-aligned."""
+    """A table of HTML cells (already escaped); the columns in ``numeric`` right-aligned.
+
+    Parameters
+    ----------
+    header : list of str
+        Column titles (plain text, escaped here).
+    rows : list of list of str
+        HTML cells, one list per row.
+    numeric : set of int
+        Indices of the right-aligned columns.
+
+    Returns
+    -------
+    str
+        The HTML table.
+    """
     head = "".join(f"<th>{escape(h)}</th>" for h in header)
     body = "".join(
         "<tr>" + "".join(f'<td class="num">{c}</td>' if i in numeric else f"<td>{c}</td>" for i, c in enumerate(r))
@@ -109,14 +242,44 @@ def table(header: list[str], rows: list[list[str]], numeric: set[int] = frozense
 
 
 def si(value, unit: str, scale: float = 1.0, digits: int = 4) -> str:
-    """``value`` (SI) divided by ``scale`` with ``digits`` significant digits and ``unit``; '-' for None."""
+    """``value`` (SI) divided by ``scale`` with ``digits`` significant digits and ``unit``; '-' for None.
+
+    Parameters
+    ----------
+    value : float or None
+        The value in SI units.
+    unit : str
+        The shown unit, e.g. ``MPa``.
+    scale : float
+        The shown unit in SI units, e.g. 1e6 for MPa.
+    digits : int
+        Significant digits.
+
+    Returns
+    -------
+    str
+        The text, e.g. ``31.2 MPa``.
+    """
     if value is None:
         return "-"
     return f"{value / scale:.{digits}g} {unit}"
 
 
 def number(value, unit: str = "") -> str:
-    """A value as a table cell: 4 significant digits and ``unit`` for numbers, yes / no, '-' for None."""
+    """A value as a table cell: 4 significant digits and ``unit`` for numbers, yes / no, '-' for None.
+
+    Parameters
+    ----------
+    value : float, int, bool, str or None
+        The value; other types are escaped as text.
+    unit : str
+        Appended to numbers.
+
+    Returns
+    -------
+    str
+        The HTML cell content.
+    """
     if value is None:
         return "-"
     if isinstance(value, bool):
@@ -127,7 +290,22 @@ def number(value, unit: str = "") -> str:
 
 
 def page(title: str, body: str, meta: str = "") -> str:
-    """A whole HTML document: ``title`` as its title and heading, an optional ``meta`` line, then ``body``."""
+    """A whole HTML document: ``title`` as its title and heading, an optional ``meta`` line, then ``body``.
+
+    Parameters
+    ----------
+    title : str
+        Plain text (escaped here).
+    body : str
+        HTML.
+    meta : str
+        HTML of the line under the heading ('' for none).
+
+    Returns
+    -------
+    str
+        The document.
+    """
     return (f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{escape(title)}</title>"
             f"<meta name='viewport' content='width=device-width, initial-scale=1'>"
             f"<link rel='icon' href='data:,'><style>{STYLE}</style></head><body><h1>{escape(title)}</h1>"

@@ -35,7 +35,19 @@ SWEEP_FIGURES = {
     "sweep-surface": ("peak_surface.png", "Fig. 15: peak stress over friction angle and bond strength"),
 }
 def paper_section(folder: Path) -> str:
-    """Every number of the paper beside the workbench's, with the difference and the reason (compare.paper); also writes paper_vs_workbench.csv."""
+    """Every number of the paper beside the workbench's, with the difference and the reason (compare.paper); also writes
+    paper_vs_workbench.csv.
+
+    Parameters
+    ----------
+    folder : Path
+        The results folder.
+
+    Returns
+    -------
+    str
+        The section's HTML.
+    """
     rows = []
     write_comparison_csv(folder)
     for r in comparison_rows(folder):
@@ -51,7 +63,19 @@ def paper_section(folder: Path) -> str:
 
 
 def fem_section(folder: Path) -> str:
-    """The elastic cube under the three platen conditions: reactions, apparent moduli and every field's slices side by side."""
+    """The elastic cube under the three platen conditions: reactions, apparent moduli and every field's slices side by
+    side.
+
+    Parameters
+    ----------
+    folder : Path
+        The results folder.
+
+    Returns
+    -------
+    str
+        The section's HTML, or a note of the command that makes the results.
+    """
     summaries = {bc: read_json(folder / "fem" / bc / "summary.json") for bc in FEM_CONDITIONS}
     if not any(summaries.values()):
         return missing("The FEM platen study (fem/)", command("cubestudy", "fem", "--out", folder / "fem"))
@@ -79,7 +103,18 @@ def fem_section(folder: Path) -> str:
 
 
 def dem_section(folder: Path) -> str:
-    """The DEM test: its measures, the crack profile and the force chains."""
+    """The DEM test: its measures, the crack profile and the force chains.
+
+    Parameters
+    ----------
+    folder : Path
+        The results folder.
+
+    Returns
+    -------
+    str
+        The section's HTML, or a note of the command that makes the results.
+    """
     s = read_json(folder / "dem" / "summary.json")
     if s is None:
         return missing("The DEM test (dem/)", command("cubestudy", "dem", "--out", folder / "dem"))
@@ -114,7 +149,19 @@ def dem_section(folder: Path) -> str:
 
 
 def curves_section(folder: Path) -> str:
-    """Lab, FEM and DEM on the same measures and on common axes (compare/reconciliation.json), with measured lab curves where drawn."""
+    """Lab, FEM and DEM on the same measures and on common axes (compare/reconciliation.json), with measured lab curves
+    where drawn.
+
+    Parameters
+    ----------
+    folder : Path
+        The results folder.
+
+    Returns
+    -------
+    str
+        The section's HTML, or a note of the command that makes the results.
+    """
     rec = read_json(folder / "compare" / "reconciliation.json")
     if rec is None:
         return missing("The reconciliation (compare/reconciliation.json)", command("cubestudy", "reproduce", "--out",
@@ -147,7 +194,19 @@ def curves_section(folder: Path) -> str:
 
 
 def lab_section(folder: Path) -> str | None:
-    """The measured lab records of the folder (lab/lab_summary.json): means per mix and their curves; None where none were processed."""
+    """The measured lab records of the folder (lab/lab_summary.json): means per mix and their curves; None where none
+    were processed.
+
+    Parameters
+    ----------
+    folder : Path
+        The results folder.
+
+    Returns
+    -------
+    str or None
+        The section's HTML.
+    """
     s = read_json(folder / "lab" / "lab_summary.json")
     if s is None:
         return None
@@ -175,7 +234,19 @@ def lab_section(folder: Path) -> str | None:
 
 
 def dimension_section(folder: Path) -> str:
-    """The 2-D plane FEM beside the DEM's stresses before the first crack, and the FEM hot spots beside the DEM's first cracks."""
+    """The 2-D plane FEM beside the DEM's stresses before the first crack, and the FEM hot spots beside the DEM's first
+    cracks.
+
+    Parameters
+    ----------
+    folder : Path
+        The results folder.
+
+    Returns
+    -------
+    str
+        The section's HTML, or a note of the command that makes the results.
+    """
     d = read_json(folder / "compare" / "dimension.json")
     h = read_json(folder / "compare" / "hotspots.json")
     if d is None and h is None:
@@ -206,7 +277,18 @@ def _specimen(specimen) -> str:
 
 
 def sweeps_section(folder: Path) -> str:
-    """The paper's parametric studies (Figs. 12-15) and the calibration, each where it was run."""
+    """The paper's parametric studies (Figs. 12-15) and the calibration, each where it was run.
+
+    Parameters
+    ----------
+    folder : Path
+        The results folder.
+
+    Returns
+    -------
+    str
+        The section's HTML, or a note of the command that makes the results.
+    """
     fits = {name: read_json(folder / name / "fit.json") for name in SWEEP_FIGURES}
     calibration = read_json(folder / "calibrate" / "calibration.json")
     if not any(fits.values()) and calibration is None:
@@ -251,7 +333,18 @@ def sweeps_section(folder: Path) -> str:
 
 
 def damage_section(folder: Path) -> str:
-    """The FEM past the peak: the damage variants and whether the platen layers flatten."""
+    """The FEM past the peak: the damage variants and whether the platen layers flatten.
+
+    Parameters
+    ----------
+    folder : Path
+        The results folder.
+
+    Returns
+    -------
+    str
+        The section's HTML, or a note of the command that makes the results.
+    """
     d = read_json(folder / "compare" / "damage.json")
     if d is None:
         return missing("The brittle-damage study (compare/damage.json)",
@@ -281,7 +374,18 @@ def damage_section(folder: Path) -> str:
 
 
 def plastic_section(folder: Path) -> str:
-    """The FEM limit loads of a perfectly plastic concrete under the three conditions."""
+    """The FEM limit loads of a perfectly plastic concrete under the three conditions.
+
+    Parameters
+    ----------
+    folder : Path
+        The results folder.
+
+    Returns
+    -------
+    str
+        The section's HTML, or a note of the command that makes the results.
+    """
     runs = {bc: read_json(folder / "fem-plastic" / bc / "summary.json") for bc in PAPER_CONDITIONS}
     if not any(runs.values()):
         return missing("The limit loads of a perfectly plastic concrete (fem-plastic/)",
@@ -399,7 +503,18 @@ def _plastic_ratio(folder: Path, plastic: dict | None) -> str:
 
 
 def diagnosis_section(folder: Path) -> str:
-    """The sim-to-real diagnosis: the paper's record, the real-data checks and the twins, where run."""
+    """The sim-to-real diagnosis: the paper's record, the real-data checks and the twins, where run.
+
+    Parameters
+    ----------
+    folder : Path
+        The results folder.
+
+    Returns
+    -------
+    str
+        The section's HTML (notes of the commands for the parts not run).
+    """
     twins = read_json(folder / "diagnosis" / "twins" / "twins.json")
     twin_text = ""
     if twins is not None:
@@ -415,7 +530,18 @@ def diagnosis_section(folder: Path) -> str:
 
 
 def files_section(folder: Path) -> str:
-    """Every CSV, JSON, VTU, PVD and TOML file of the folder, linked."""
+    """Every CSV, JSON, VTU, PVD and TOML file of the folder, linked.
+
+    Parameters
+    ----------
+    folder : Path
+        The results folder.
+
+    Returns
+    -------
+    str
+        The section's HTML.
+    """
     kinds = (".csv", ".json", ".vtu", ".pvd", ".toml")
     files = sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*")
                    if p.is_file() and p.suffix in kinds and "cache" not in p.relative_to(folder).parts)
@@ -432,7 +558,18 @@ HEADLINE = ("lab_E", "lab_strength", "fem_uniform", "fig12_slope", "calibrated_k
 
 def glance_section(folder: Path) -> str:
     """The headline numbers, the three platen conditions' failure index side by side, the DEM crack profile and
-    the curves on common axes."""
+    the curves on common axes.
+
+    Parameters
+    ----------
+    folder : Path
+        The results folder.
+
+    Returns
+    -------
+    str
+        The section's HTML (missing pictures noted in place).
+    """
     rows = {r["key"]: r for r in comparison_rows(folder)}
     boxes = []
     for key in HEADLINE:
@@ -453,7 +590,27 @@ def glance_section(folder: Path) -> str:
 
 
 def build_report(folder: Path, title: str = "cubestudy: the failure of a concrete cube", command_line: str = "") -> Path:
-    """Write ``folder/index.html`` from the results in ``folder``; returns its path."""
+    """Write ``folder/index.html`` from the results in ``folder``; returns its path.
+
+    Parameters
+    ----------
+    folder : Path
+        The results folder.
+    title : str
+        The page's title and heading.
+    command_line : str
+        The command that made the report, shown in the meta line ('' for none).
+
+    Returns
+    -------
+    Path
+        ``folder/index.html``.
+
+    Raises
+    ------
+    FileNotFoundError
+        ``folder`` is not a folder.
+    """
     folder = Path(folder)
     if not folder.is_dir():
         raise FileNotFoundError(f"{folder}: no such results folder (run cubestudy reproduce --out {folder})")

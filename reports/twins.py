@@ -16,7 +16,18 @@ def _pct(v) -> str:
 
 
 def twins_page(summary: dict) -> str:
-    """The HTML page of a validation: the confusion matrix, recovery per kind, the ranges of the twins' values."""
+    """The HTML page of a validation: the confusion matrix, recovery per kind, the ranges of the twins' values.
+
+    Parameters
+    ----------
+    summary : dict
+        The content of ``twins.json`` (written by ``compare.gap.validate.twins.validate``).
+
+    Returns
+    -------
+    str
+        The HTML document.
+    """
     labels = summary["labels"]
     head = "".join(f"<th>{escape(lab)}</th>" for lab in labels)
     rows = "".join(f"<tr><th>{escape(k)}</th>" + "".join(f"<td>{summary['confusion'][k][lab]}</td>"
@@ -47,6 +58,17 @@ that model can recover the value to {tolerance:g} %.</p>
 
 
 def write_twins_page(folder: Path) -> Path:
-    """Write ``twins.html`` from the ``twins.json`` in ``folder``; returns its path."""
+    """Write ``twins.html`` from the ``twins.json`` in ``folder``.
+
+    Parameters
+    ----------
+    folder : Path
+        The folder of the validation.
+
+    Returns
+    -------
+    Path
+        The page written.
+    """
     summary = json.loads((Path(folder) / "twins.json").read_text())
     return write_text(Path(folder) / "twins.html", twins_page(summary))
