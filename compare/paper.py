@@ -127,7 +127,23 @@ PAPER_NUMBERS = (
 
 
 def paper_value(key: str) -> float:
-    """The paper's value (SI) of the number ``key`` of PAPER_NUMBERS: the one place the paper's numbers live."""
+    """The paper's value (SI) of the number ``key`` of PAPER_NUMBERS: the one place the paper's numbers live.
+
+    Parameters
+    ----------
+    key : str
+        ``PaperNumber.key``, e.g. ``lab_E``.
+
+    Returns
+    -------
+    float
+        The value in the entry's unit (SI; a text for a qualitative finding).
+
+    Raises
+    ------
+    KeyError
+        ``key`` is not one of ``PAPER_NUMBERS``.
+    """
     for p in PAPER_NUMBERS:
         if p.key == key:
             return p.value
@@ -139,7 +155,20 @@ MISSING = object()
 
 def lookup(folder: Path, source: str):
     """The value at ``file.json:dotted.key`` (or a .toml) under ``folder``; MISSING where the file or key is absent
-    (a null value is returned as None)."""
+    (a null value is returned as None).
+
+    Parameters
+    ----------
+    folder : Path
+        The results folder of ``cubestudy reproduce``.
+    source : str
+        ``file:dotted.key``, the file relative to ``folder``.
+
+    Returns
+    -------
+    object
+        The value as stored (in the unit its key names), None, or ``MISSING``.
+    """
     name, key = source.split(":")
     path = Path(folder) / name
     if not path.exists():
@@ -163,6 +192,17 @@ def comparison_rows(folder: Path) -> list[dict]:
     parameter), ``input changed`` (a parameter set to another value than the paper's), ``qualitative`` (a finding
     compared in words), ``reference`` (quoted by the paper, not computed here), ``no value`` (the result is
     null: its reason says why) or ``not run`` (the file or key is missing: the reason names the command).
+
+    Parameters
+    ----------
+    folder : Path
+        The results folder of ``cubestudy reproduce``.
+
+    Returns
+    -------
+    list of dict
+        Keys ``COLUMNS``: ``paper`` and ``workbench`` in ``unit`` (SI), ``relative_difference`` (1; None where not
+        both are numbers), ``status`` and ``reason``.
     """
     rows = []
     for p in PAPER_NUMBERS:
@@ -204,7 +244,18 @@ COLUMNS = ["key", "what", "where", "unit", "paper", "workbench", "relative_diffe
 
 
 def write_comparison_csv(folder: Path) -> list[dict]:
-    """Write ``folder/paper_vs_workbench.csv`` (one row per paper number, COLUMNS); returns the rows."""
+    """Write ``folder/paper_vs_workbench.csv`` (one row per paper number, COLUMNS); returns the rows.
+
+    Parameters
+    ----------
+    folder : Path
+        The results folder of ``cubestudy reproduce``.
+
+    Returns
+    -------
+    list of dict
+        The rows (``comparison_rows``).
+    """
     rows = comparison_rows(folder)
     write_csv(Path(folder) / "paper_vs_workbench.csv", COLUMNS,
               [[("" if r[c] is None else r[c]) for c in COLUMNS] for r in rows])
@@ -212,6 +263,20 @@ def write_comparison_csv(folder: Path) -> list[dict]:
 
 
 def format_value(value, unit: str) -> str:
+    """A paper or workbench value as text with its unit: 4 significant digits for large or small floats; '-' for None.
+
+    Parameters
+    ----------
+    value : float, int, str or None
+        The value in ``unit``.
+    unit : str
+        The unit, appended.
+
+    Returns
+    -------
+    str
+        The text.
+    """
     if value is None:
         return "-"
     if isinstance(value, float) and (abs(value) >= 1e4 or 0 < abs(value) < 1e-2):

@@ -32,7 +32,13 @@ SIZES = ("quick", "paper")
 
 def provenance() -> dict:
     """Where and from what a measurement was made: machine, cores, Python, the git commit of the code (with
-    ``+changes`` where the checkout differs from it; None outside a checkout) and the date (UTC)."""
+    ``+changes`` where the checkout differs from it; None outside a checkout) and the date (UTC).
+
+    Returns
+    -------
+    dict
+        ``machine``, ``processor``, ``cores``, ``python``, ``commit`` and ``date_utc``.
+    """
     here = Path(__file__).resolve().parent
 
     def git(*words) -> str | None:
@@ -51,18 +57,53 @@ def provenance() -> dict:
 
 
 def base_config(size: str, **overrides) -> DemConfig:
-    """The paper's DEM defaults on the quick or the paper-size specimen (``SIZES``), with ``overrides``."""
+    """The paper's DEM defaults on the quick or the paper-size specimen (``SIZES``), with ``overrides``.
+
+    Parameters
+    ----------
+    size : str
+        ``quick`` (``QUICK``: a 3 cm square) or any other value for the paper's 5 cm specimen.
+    **overrides
+        ``DemConfig`` fields (in their units: m, N, N/m, deg, ...).
+
+    Returns
+    -------
+    DemConfig
+        The configuration.
+    """
     return DemConfig(**({**QUICK} if size == "quick" else {}), **overrides)
 
 
 def run_key(config: DemConfig) -> str:
-    """Cache key of one run: its whole configuration and the model version."""
+    """Cache key of one run: its whole configuration and the model version.
+
+    Parameters
+    ----------
+    config : DemConfig
+        The run.
+
+    Returns
+    -------
+    str
+        24 hexadecimal digits of a SHA-256.
+    """
     text = json.dumps({"config": config.model_dump(), "model_version": MODEL_VERSION}, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
 def run_dem(config_json: str) -> dict:
-    """One model run (the task a worker executes)."""
+    """One model run (the task a worker executes).
+
+    Parameters
+    ----------
+    config_json : str
+        A ``DemConfig`` as JSON.
+
+    Returns
+    -------
+    dict
+        The test's measures (``dem.run.measure_test``; SI units).
+    """
     from dem.run import measure_test
 
     return measure_test(DemConfig.model_validate_json(config_json))
@@ -76,13 +117,48 @@ class ResultCache:
         self.folder.mkdir(parents=True, exist_ok=True)
 
     def path(self, key: str) -> Path:
+        """The cache file of the run ``key``.
+
+        Parameters
+        ----------
+        key : str
+            The run's key (``run_key``, with a task prefix where the task is not ``run_dem``).
+
+        Returns
+        -------
+        Path
+            ``folder/<key>.json``.
+        """
         return self.folder / f"{key}.json"
 
     def get(self, key: str) -> dict | None:
+        """The cached result of the run ``key``.
+
+        Parameters
+        ----------
+        key : str
+            The run's key.
+
+        Returns
+        -------
+        dict or None
+            The result; None where the run is not cached.
+        """
         p = self.path(key)
         return json.loads(p.read_text())["result"] if p.exists() else None
 
     def put(self, key: str, config: DemConfig, result: dict) -> None:
+        """Cache the ``result`` of the run ``key`` (written atomically with its configuration and the model version).
+
+        Parameters
+        ----------
+        key : str
+            The run's key.
+        config : DemConfig
+            The run's configuration.
+        result : dict
+            What the task returned.
+        """
         write_json(self.path(key), {"model_version": MODEL_VERSION, "config": config.model_dump(), "result": result})
 
 
@@ -96,6 +172,7 @@ class Backend:
     address: str | None = None
 
     def describe(self) -> str:
+        """The backend in words, for progress lines."""
         if self.kind == "serial":
             return "serial (this process)"
         if self.kind == "local":
@@ -111,6 +188,26 @@ def execute(configs: list[DemConfig], cache: ResultCache, backend: Backend,
     results of another task are cached under its name, so two tasks never read each other's results.
 
     Progress: runs done / to do, elapsed time and an ETA from the mean time per run so far.
+
+    Parameters
+    ----------
+    configs : list of DemConfig
+        The runs.
+    cache : ResultCache
+        Where results are read and written.
+    backend : Backend
+        Where missing runs execute.
+    progress : callable
+        Receives one-line progress messages.
+    task : callable
+        Computes one run's result from its ``DemConfig`` as JSON.
+
+    Returns
+    -------
+    results : list of dict
+        One result per configuration, in the order of ``configs``.
+    computed : int
+        How many runs were computed (not cached).
     """
     prefix = "" if task is run_dem else f"{task.__name__}-"  # another task's results never share a file name
     keys = [prefix + run_key(c) for c in configs]

@@ -45,7 +45,18 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run ``cubestudy`` with ``argv`` (default: the process's arguments); returns the exit status."""
+    """Run ``cubestudy`` with ``argv`` (default: the process's arguments); returns the exit status.
+
+    Parameters
+    ----------
+    argv : list of str or None
+        The arguments after the program name.
+
+    Returns
+    -------
+    int
+        0; 2 for bad input (``BadInput``, a refused time step); 3 for a solve that did not converge.
+    """
     parser = build_parser()
     argv = sys.argv[1:] if argv is None else list(argv)
     args = parser.parse_args(argv)

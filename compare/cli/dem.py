@@ -35,6 +35,13 @@ DEM_FLAGS = {
 
 
 def add_dem_arguments(p: argparse.ArgumentParser) -> None:
+    """Add the flags of ``cubestudy dem`` (``DEM_FLAGS``, in the units of ``DemConfig``; ``--out`` and the switches).
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The sub-command's parser.
+    """
     d = DemConfig()
     p.add_argument("--config", type=Path, help="TOML file with DemConfig parameters (CLI flags override it)")
     p.add_argument("--r-min", type=float, help=f"smallest disk radius in m (default {d.r_min_m:g}: about 2900 disks)")
@@ -61,7 +68,13 @@ def add_dem_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def add_parser(sub) -> None:
-    """The dem sub-command."""
+    """The dem sub-command.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The ``cubestudy`` sub-parsers.
+    """
     dem = sub.add_parser(
         "dem",
         help="2-D bonded-particle specimen (PFC2D-style contact or parallel bonds) crushed between platens",
@@ -78,7 +91,23 @@ def add_parser(sub) -> None:
 
 
 def dem_config(args: argparse.Namespace) -> DemConfig:
-    """The validated DEM configuration, time step checked against the critical step (raises BadInput)."""
+    """The validated DEM configuration, time step checked against the critical step (raises BadInput).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    DemConfig
+        The configuration (SI units).
+
+    Raises
+    ------
+    BadInput
+        A parameter is not allowed, or ``dt_s`` exceeds the critical time step.
+    """
     from dem.run import check_time_step
 
     try:
@@ -93,6 +122,18 @@ def dem_config(args: argparse.Namespace) -> DemConfig:
 
 
 def cmd_dem(args: argparse.Namespace) -> int:
+    """``cubestudy dem``: make and crush the specimen into ``--out`` and print its measures.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status: 0 (bad input raises ``BadInput``, turned into 2 by ``main``).
+    """
     from dem.run import RunConflict, run_test
 
     config = dem_config(args)

@@ -13,7 +13,13 @@ from .inputs import BadInput, check_lab_paths, check_output_folder
 
 
 def add_parser(sub) -> None:
-    """The diagnose sub-command."""
+    """The diagnose sub-command.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The ``cubestudy`` sub-parsers.
+    """
     dg = sub.add_parser(
         "diagnose",
         help="where simulation and lab disagree, which unmodelled effect causes it, how far the gap shrinks",
@@ -59,6 +65,18 @@ def add_parser(sub) -> None:
 
 
 def cmd_diagnose(args: argparse.Namespace) -> int:
+    """``cubestudy diagnose``: the diagnosis, the twins, the paper or the real-data checks into ``--out``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status: 0 (bad input raises ``BadInput``, turned into 2 by ``main``).
+    """
     import os
 
     from compare.gap import effects as fx
@@ -133,7 +151,22 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
 
 
 def run_lab_checks(data: list[Path], out: Path, say) -> dict:
-    """The real-data checks of the diagnosis and the paper diagnosed with the compliance they fitted."""
+    """The real-data checks of the diagnosis and the paper diagnosed with the compliance they fitted.
+
+    Parameters
+    ----------
+    data : list of Path
+        Folders or files of lab records (E-modulus runs and strength tests).
+    out : Path
+        The output folder: ``emod/``, ``ratio/`` and ``paper/`` below it.
+    say : callable
+        Receives one-line progress messages.
+
+    Returns
+    -------
+    dict
+        ``emod`` (``emod_check``), ``ratio`` (``strength_ratio_check``) and ``paper`` (``diagnose_paper``).
+    """
     from compare.gap.paper_record import diagnose_paper
     from compare.gap.validate.emod import emod_check
     from compare.gap.validate.strength_ratio import strength_ratio_check

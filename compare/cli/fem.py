@@ -78,6 +78,13 @@ PLASTIC_UNUSED_FEM_FLAGS = ("--strain", "--solver", "--cohesion", "--friction-an
 
 
 def add_fem_arguments(p: argparse.ArgumentParser) -> None:
+    """Add the flags of ``cubestudy fem`` (``FEM_FLAGS``, ``DAMAGE_FLAGS``, ``PLASTIC_FLAGS``, in their fields' units).
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The sub-command's parser.
+    """
     d = FemConfig()
     p.add_argument("--config", type=Path, help="TOML file with FemConfig parameters (CLI flags override it)")
     p.add_argument("--bc", help=(
@@ -150,7 +157,13 @@ def add_fem_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def add_parser(sub) -> None:
-    """The fem sub-command."""
+    """The fem sub-command.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The ``cubestudy`` sub-parsers.
+    """
     fem = sub.add_parser(
         "fem",
         help="3-D linear-elastic cube under platen conditions: fields (VTU), summary (JSON), slice pictures (PNG)",
@@ -166,7 +179,23 @@ def add_parser(sub) -> None:
 
 
 def fem_configs(args: argparse.Namespace) -> list[FemConfig]:
-    """Validated configurations for every requested condition (raises BadInput)."""
+    """Validated configurations for every requested condition (raises BadInput).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    list of FemConfig
+        One per condition: the paper's three for ``all``.
+
+    Raises
+    ------
+    BadInput
+        An unknown condition, ``mu`` missing with or given without ``coulomb``, or a parameter not allowed.
+    """
     # a config.toml of the flat layout (solver settings at the top level) too, the flags over it
     data = with_flags(nest_fem_solver_settings(config_data(args, {})), args, FEM_FLAGS)
     data.pop("damage", None)
@@ -200,7 +229,28 @@ def announce_pictures() -> None:
 
 
 def run_fem(configs: list[FemConfig], out: Path, render: bool = True) -> dict:
-    """Solve and write each configuration under ``out/<bc>/``; record them in ``out/study.json``."""
+    """Solve and write each configuration under ``out/<bc>/``; record them in ``out/study.json``.
+
+    Parameters
+    ----------
+    configs : list of FemConfig
+        The conditions to solve.
+    out : Path
+        The output folder.
+    render : bool
+        Draw the PNG pictures.
+
+    Returns
+    -------
+    dict
+        The content of ``study.json``: per condition ``reaction_force_N`` (N), ``timings_s`` and ``wall_time_s``
+        (s); ``last_wall_time_s`` (s).
+
+    Raises
+    ------
+    BadInput
+        ``out`` is not a folder and cannot be created.
+    """
     from fem.study import SystemCache, run_condition, write_condition
 
     check_output_folder(out)
@@ -243,7 +293,24 @@ def run_fem(configs: list[FemConfig], out: Path, render: bool = True) -> dict:
 
 def with_flags(data: dict, args: argparse.Namespace, flags: dict[str, str], switches: dict | None = None) -> dict:
     """``data`` with the values of the ``flags`` given and the ``switches`` {field: value}; a dotted field
-    (``solver.tol``) goes into its nested table."""
+    (``solver.tol``) goes into its nested table.
+
+    Parameters
+    ----------
+    data : dict
+        The parameters so far (not changed).
+    args : argparse.Namespace
+        The parsed command line.
+    flags : dict of str to str
+        Field name to flag.
+    switches : dict or None
+        Field name to value, set regardless of the flags.
+
+    Returns
+    -------
+    dict
+        A new dict.
+    """
     data = dict(data)
     given = {key: getattr(args, flag.lstrip("-").replace("-", "_")) for key, flag in flags.items()}
     for key, value in [*((k, v) for k, v in given.items() if v is not None), *(switches or {}).items()]:
@@ -258,7 +325,31 @@ def with_flags(data: dict, args: argparse.Namespace, flags: dict[str, str], swit
 
 def material_config(args: argparse.Namespace, table: str, model, flags: dict[str, str], switches: dict):
     """``model`` validated from the [``table``] table of --config, overridden by ``flags`` and the set boolean
-    ``switches`` {field: value}; a dotted field (``solver.tol``) is one of a nested table (raises BadInput)."""
+    ``switches`` {field: value}; a dotted field (``solver.tol``) is one of a nested table (raises BadInput).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+    table : str
+        The table of ``--config``: ``damage`` or ``plastic``.
+    model : type of pydantic.BaseModel
+        ``DamageConfig`` or ``PlasticConfig``.
+    flags : dict of str to str
+        Field name to flag.
+    switches : dict
+        Field name to value.
+
+    Returns
+    -------
+    pydantic.BaseModel
+        An instance of ``model``.
+
+    Raises
+    ------
+    BadInput
+        ``table`` is not a table, or a parameter is not allowed.
+    """
     data = config_data(args, {}).get(table, {})
     if not isinstance(data, dict):
         raise BadInput(f"--config {args.config}: {table} must be a table ([{table}]), got {data!r}")
@@ -270,17 +361,51 @@ def material_config(args: argparse.Namespace, table: str, model, flags: dict[str
 
 
 def damage_config(args: argparse.Namespace) -> DamageConfig:
-    """The validated damage parameters: the [damage] table of --config, overridden by the flags (raises BadInput)."""
+    """The validated damage parameters: the [damage] table of --config, overridden by the flags (raises BadInput).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    DamageConfig
+        The parameters (Pa, J/m^2, m, deg; strains 1).
+    """
     return material_config(args, "damage", DamageConfig, DAMAGE_FLAGS,
                             {"regularise": False} if args.no_regularise else {})
 
 
 def plastic_config(args: argparse.Namespace) -> PlasticConfig:
-    """The validated plastic parameters: the [plastic] table of --config, overridden by the flags (raises BadInput)."""
+    """The validated plastic parameters: the [plastic] table of --config, overridden by the flags (raises BadInput).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    PlasticConfig
+        The parameters (Pa, deg; strains 1).
+    """
     return material_config(args, "plastic", PlasticConfig, PLASTIC_FLAGS, {"solver.bbar": False} if args.no_bbar else {})
 
 
 def cmd_fem(args: argparse.Namespace) -> int:
+    """``cubestudy fem``: the elastic, damage or plastic study of each condition into ``--out``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status: 0 (bad input raises ``BadInput``, a solve that does not converge ``NotConverged``).
+    """
     configs = fem_configs(args)
     used = {"elastic": (), "damage": (*DAMAGE_FLAGS.values(), "--no-regularise"),
             "plastic": (*PLASTIC_FLAGS.values(), "--no-bbar")}
@@ -319,7 +444,31 @@ def cmd_fem(args: argparse.Namespace) -> int:
 
 
 def run_plastic(configs: list[FemConfig], plastic: PlasticConfig, out: Path, render: bool = True) -> list[dict]:
-    """The limit-load study of each condition into ``out/<bc>/``."""
+    """The limit-load study of each condition into ``out/<bc>/``.
+
+    Parameters
+    ----------
+    configs : list of FemConfig
+        The conditions.
+    plastic : PlasticConfig
+        The material and its solver.
+    out : Path
+        The output folder.
+    render : bool
+        Draw the PNG pictures.
+
+    Returns
+    -------
+    list of dict
+        Each condition's summary (``fem.plastic_study.run_plastic_study``: stresses in Pa, strains 1).
+
+    Raises
+    ------
+    NotConverged
+        The elastic probe found no equilibrium.
+    BadInput
+        ``out`` is not a folder and cannot be created.
+    """
     from fem.plastic_study import run_plastic_study
 
     check_output_folder(out)
@@ -342,7 +491,33 @@ def run_plastic(configs: list[FemConfig], plastic: PlasticConfig, out: Path, ren
 
 
 def run_damage(configs: list[FemConfig], damage: DamageConfig, out: Path, render: bool = True) -> list[dict]:
-    """The damage study of each condition into ``out/<bc>/``."""
+    """The damage study of each condition into ``out/<bc>/``.
+
+    Parameters
+    ----------
+    configs : list of FemConfig
+        The conditions.
+    damage : DamageConfig
+        The damage parameters and their solver.
+    out : Path
+        The output folder.
+    render : bool
+        Draw the PNG pictures.
+
+    Returns
+    -------
+    list of dict
+        Each condition's summary (``fem.damage_study.run_damage_study``: forces in N, stresses in Pa, displacements
+        in m).
+
+    Raises
+    ------
+    BadInput
+        The damage parameters cannot work with the mesh or condition (``DamageInputError``), or ``out`` cannot be
+        created.
+    NotConverged
+        A step did not converge with ``on_nonconverged = 'raise'``.
+    """
     from fem.damage import DamageInputError
     from fem.damage_solve import DamageNotConverged
     from fem.damage_study import run_damage_study

@@ -38,7 +38,20 @@ def _field(model: type[BaseModel], loc: tuple):
 
 
 def allowed_range(info, name: str) -> str:
-    """The field's bounds as text, e.g. ``-1 < nu < 0.5``."""
+    """The field's bounds as text, e.g. ``-1 < nu < 0.5``.
+
+    Parameters
+    ----------
+    info : pydantic.fields.FieldInfo
+        The field; its ``annotated_types`` bounds are read.
+    name : str
+        The name shown between the bounds.
+
+    Returns
+    -------
+    str
+        The bounds, or '' where the field has none.
+    """
     lower = upper = ""
     for m in info.metadata:
         if isinstance(m, at.Gt):
@@ -53,7 +66,22 @@ def allowed_range(info, name: str) -> str:
 
 
 def describe(error: ValidationError, model: type[BaseModel], flags: dict[str, str] | None = None) -> str:
-    """A single line naming every bad parameter with its value, allowed range and unit."""
+    """A single line naming every bad parameter with its value, allowed range and unit.
+
+    Parameters
+    ----------
+    error : pydantic.ValidationError
+        The failed validation.
+    model : type of pydantic.BaseModel
+        The validated model; its fields' ``json_schema_extra['unit']`` give the units.
+    flags : dict of str to str or None
+        Field name (dotted for nested tables) to its command-line flag, named beside the parameter.
+
+    Returns
+    -------
+    str
+        The message, the parameters separated by '; '.
+    """
     flags = flags or {}
     parts = []
     for e in error.errors():
@@ -84,7 +112,25 @@ def describe(error: ValidationError, model: type[BaseModel], flags: dict[str, st
 
 
 def config_data(args: argparse.Namespace, flags: dict[str, str]) -> dict:
-    """Parameters from ``--config`` (TOML) overridden by the flags given (raises BadInput)."""
+    """Parameters from ``--config`` (TOML) overridden by the flags given (raises BadInput).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line (``args.config``: a TOML path or None).
+    flags : dict of str to str
+        Field name (dotted: ``table.name`` for a nested table) to its flag.
+
+    Returns
+    -------
+    dict
+        The parameters, the flags given over the file's.
+
+    Raises
+    ------
+    BadInput
+        ``--config`` is missing, unreadable or not valid TOML.
+    """
     data: dict = {}
     if args.config is not None:
         try:
@@ -108,11 +154,43 @@ def config_data(args: argparse.Namespace, flags: dict[str, str]) -> dict:
 
 
 def given_flags(args: argparse.Namespace, flags: dict[str, str]) -> list[str]:
-    """The flags of ``flags`` given on the command line."""
+    """The flags of ``flags`` given on the command line.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+    flags : dict of str to str
+        Field name to flag.
+
+    Returns
+    -------
+    list of str
+        The flags whose value is not None.
+    """
     return [flag for flag in flags.values() if getattr(args, flag.lstrip("-").replace("-", "_")) is not None]
 
 
 def floats(text: str | None, flag: str) -> list[float] | None:
+    """Comma-separated numbers of the flag ``flag``.
+
+    Parameters
+    ----------
+    text : str or None
+        The flag's value, e.g. ``1e8,2e8``.
+    flag : str
+        The flag, named in the error.
+
+    Returns
+    -------
+    list of float or None
+        The values; None where ``text`` is None.
+
+    Raises
+    ------
+    BadInput
+        ``text`` holds no values or one that is not a number.
+    """
     if text is None:
         return None
     try:
@@ -125,7 +203,18 @@ def floats(text: str | None, flag: str) -> list[float] | None:
 
 
 def check_output_folder(out: Path) -> None:
-    """The output folder must be a folder, or creatable (raises BadInput before any computation)."""
+    """The output folder must be a folder, or creatable (raises BadInput before any computation).
+
+    Parameters
+    ----------
+    out : Path
+        The ``--out`` folder; created where missing.
+
+    Raises
+    ------
+    BadInput
+        ``out`` exists as a file or cannot be created.
+    """
     if out.exists() and not out.is_dir():
         raise BadInput(f"--out {out}: exists and is not a folder")
     try:
@@ -135,6 +224,18 @@ def check_output_folder(out: Path) -> None:
 
 
 def check_lab_paths(paths: list[Path] | None) -> None:
+    """Every ``--lab`` path must exist.
+
+    Parameters
+    ----------
+    paths : list of Path or None
+        The lab files or folders.
+
+    Raises
+    ------
+    BadInput
+        One or more paths do not exist.
+    """
     missing = [str(p) for p in paths or [] if not Path(p).exists()]
     if missing:
         raise BadInput(f"--lab: {', '.join(missing)}: no such file or folder")

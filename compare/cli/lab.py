@@ -9,7 +9,13 @@ from .inputs import BadInput, check_output_folder
 
 
 def add_parser(sub) -> None:
-    """The lab sub-command."""
+    """The lab sub-command.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The ``cubestudy`` sub-parsers.
+    """
     lab = sub.add_parser(
         "lab",
         help="read lab records (MTS793 .dat, E-modulus .csv + .xml, plain CSV + sidecar): strength, E, toe",
@@ -32,6 +38,18 @@ def add_parser(sub) -> None:
 
 
 def cmd_lab(args: argparse.Namespace) -> int:
+    """``cubestudy lab``: process the records into ``--out`` and print one line per mix and test.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status: 0 (bad input raises ``BadInput``, turned into 2 by ``main``).
+    """
     from compare.lab.processing import run_lab
 
     missing = [str(p) for p in args.paths if not p.exists()]

@@ -21,7 +21,13 @@ from .inputs import BadInput, check_lab_paths, check_output_folder, describe
 
 
 def add_parser(sub) -> None:
-    """The reproduce and report sub-commands."""
+    """The reproduce and report sub-commands.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The ``cubestudy`` sub-parsers.
+    """
     rep = sub.add_parser(
         "reproduce",
         help="the paper's study end to end with embedded defaults, and its report DIR/index.html",
@@ -68,6 +74,18 @@ def add_parser(sub) -> None:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
+    """``cubestudy reproduce``: the paper's study end to end into ``--out``, and its report.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status: 0 (bad input raises ``BadInput``, turned into 2 by ``main``).
+    """
     try:
         configs = [FemConfig(bc=bc, palette=args.palette) for bc in PAPER_CONDITIONS]
     except ValidationError as e:
@@ -122,7 +140,20 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def draw_lab_beside(paths: list[Path], out: Path) -> None:
-    """Process lab records into out/lab and draw their curves beside FEM and DEM (out/compare/curves-lab.png)."""
+    """Process lab records into out/lab and draw their curves beside FEM and DEM (out/compare/curves-lab.png).
+
+    Parameters
+    ----------
+    paths : list of Path
+        Lab files or folders.
+    out : Path
+        The results folder of ``cubestudy reproduce``.
+
+    Raises
+    ------
+    BadInput
+        A path is missing, or the FEM or DEM results it is drawn beside are.
+    """
     from compare.lab.processing import run_lab
     from compare.studies.reconcile import fem_measures, measured_strength_curves, plot_with_measured
 
@@ -138,6 +169,20 @@ def draw_lab_beside(paths: list[Path], out: Path) -> None:
 
 
 def write_report(out: Path, command: str) -> Path:
+    """Write ``out/index.html`` (``reports.main.build_report``) and print where it is.
+
+    Parameters
+    ----------
+    out : Path
+        The results folder.
+    command : str
+        The command line, recorded in the report.
+
+    Returns
+    -------
+    Path
+        The report.
+    """
     from reports.main import build_report
 
     path = build_report(out, command_line=command)
@@ -146,6 +191,18 @@ def write_report(out: Path, command: str) -> Path:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
+    """``cubestudy report``: write ``--out/index.html`` (with ``--lab``, the lab curves first).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status: 0 (bad input raises ``BadInput``, turned into 2 by ``main``).
+    """
     if not args.out.is_dir():
         raise BadInput(f"--out {args.out}: no such results folder (run cubestudy reproduce --out {args.out})")
     if args.lab:
@@ -156,7 +213,13 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 def reproduce_diagnosis(args: argparse.Namespace) -> None:
     """The paper's lab test diagnosed (what its crosshead E says about the specimen and kn); with --lab, the
-    real-data checks first, whose fitted machine compliance the paper's diagnosis then assumes."""
+    real-data checks first, whose fitted machine compliance the paper's diagnosis then assumes.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line (``out``, ``lab``).
+    """
     from compare.gap.paper_record import diagnose_paper
 
     say = lambda m: print(m, flush=True) if m.startswith(("[", "emod check", "strength ratio")) else None  # noqa: E731
@@ -172,7 +235,14 @@ def reproduce_diagnosis(args: argparse.Namespace) -> None:
 
 
 def reproduce_damage(args: argparse.Namespace) -> None:
-    """The paper's brittle-damage re-run and the two variants that explain its flattening (compare.studies.damage_variants)."""
+    """The paper's brittle-damage re-run and the two variants that explain its flattening
+    (compare.studies.damage_variants).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line (``out``).
+    """
     from compare.studies.damage_variants import compare_damage, run_variants
 
     start = time.perf_counter()
@@ -185,7 +255,18 @@ def reproduce_damage(args: argparse.Namespace) -> None:
 
 def reproduce_sweeps(args: argparse.Namespace) -> None:
     """The paper's four studies and its calibration (3 seeds; quick 3 cm specimen, or the paper's 5 cm with
-    --full), cached."""
+    --full), cached.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line (``out``, ``full``, ``workers``).
+
+    Raises
+    ------
+    BadInput
+        ``--workers`` below 1.
+    """
     import os
 
     from compare.runs import Backend
@@ -209,7 +290,13 @@ def reproduce_sweeps(args: argparse.Namespace) -> None:
 
 
 def write_paper_table(out: Path) -> None:
-    """The paper's numbers beside the workbench's: paper_vs_workbench.csv, and a summary on the terminal."""
+    """The paper's numbers beside the workbench's: paper_vs_workbench.csv, and a summary on the terminal.
+
+    Parameters
+    ----------
+    out : Path
+        The results folder of ``cubestudy reproduce``.
+    """
     from compare.paper import format_value, write_comparison_csv
 
     rows = write_comparison_csv(out)

@@ -17,6 +17,15 @@ from .inputs import BadInput, check_output_folder, describe, floats
 
 
 def add_run_arguments(p: argparse.ArgumentParser, default_out: str) -> None:
+    """Add the flags shared by ``sweep`` and ``calibrate``: the specimen, the seeds, the backend and ``--out``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The sub-command's parser.
+    default_out : str
+        The default of ``--out``.
+    """
     p.add_argument("--size", default="quick", help="specimen: quick (3 cm, about 670 disks, seconds per run; default) "
                    "| paper (the paper's 5 cm specimen, about 2900 disks, about 25 s per run)")
     p.add_argument("--seeds", type=int, default=3, help="seeds per point (default 3): the scatter shown as error bars")
@@ -27,7 +36,13 @@ def add_run_arguments(p: argparse.ArgumentParser, default_out: str) -> None:
 
 
 def add_parser(sub) -> None:
-    """The sweep and calibrate sub-commands."""
+    """The sweep and calibrate sub-commands.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The ``cubestudy`` sub-parsers.
+    """
     sw = sub.add_parser(
         "sweep",
         help="the paper's parametric studies: kn (Fig. 12), friction (13), bond (14), surface (15), on dask",
@@ -67,7 +82,23 @@ def add_parser(sub) -> None:
 
 
 def backend_of(args: argparse.Namespace):
-    """The run backend chosen on the command line (raises BadInput)."""
+    """The run backend chosen on the command line (raises BadInput).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line (``size``, ``seeds``, ``workers``, ``scheduler``, ``serial``).
+
+    Returns
+    -------
+    Backend
+        Serial, an existing scheduler, or a local cluster of ``--workers`` (default: the cores).
+
+    Raises
+    ------
+    BadInput
+        An unknown ``--size``, fewer than one seed or worker, or ``--serial`` with ``--scheduler``.
+    """
     import os
 
     from compare.runs import Backend
@@ -88,6 +119,18 @@ def backend_of(args: argparse.Namespace):
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
+    """``cubestudy sweep``: run one parametric study into ``--out`` and print its fit.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status: 0 (bad input raises ``BadInput``, turned into 2 by ``main``).
+    """
     from compare.studies.sweeps import STUDIES, build_sweep, run_sweep
 
     if args.study not in STUDIES:
@@ -116,6 +159,18 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
+    """``cubestudy calibrate``: find kn and bond strength into ``--out`` and print them.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status: 0 (bad input raises ``BadInput``, turned into 2 by ``main``).
+    """
     from compare.studies.calibration import calibrate
 
     backend = backend_of(args)
