@@ -19,7 +19,22 @@ plt = pyplot()
 
 def plot_mix(mix: str, results: list[SpecimenResult], path: Path) -> Path:
     """Stress (MPa) against strain of every record of a mix: strength tests to their peak (crosshead strain, toe
-    removed; the load drops to zero after it) and E-modulus runs (extensometers and crosshead)."""
+    removed; the load drops to zero after it) and E-modulus runs (extensometers and crosshead).
+
+    Parameters
+    ----------
+    mix : str
+        The mix label, for the titles.
+    results : list of SpecimenResult
+        The mix's records; flagged ones are drawn in grey.
+    path : Path
+        The PNG file (written atomically).
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     fig, (left, right) = plt.subplots(1, 2, figsize=(12, 5), constrained_layout=True)
     colours = plt.get_cmap("tab10")
     strength = [r for r in results if r.record.kind != "emod" and r.record.area_m2 and r.record.height_m]

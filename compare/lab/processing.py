@@ -47,6 +47,7 @@ class SpecimenResult:
 
     @property
     def file(self) -> str:
+        """The record's file, as text."""
         return str(self.record.source)
 
     @property
@@ -60,7 +61,25 @@ class SpecimenResult:
 
 
 def etan50(strain: np.ndarray, stress_Pa: np.ndarray) -> float:
-    """Tangent modulus at 50 % of the peak stress (Pa), the same measure as the DEM's (``curves``)."""
+    """Tangent modulus at 50 % of the peak stress (Pa), the same measure as the DEM's (``curves``).
+
+    Parameters
+    ----------
+    strain : ndarray
+        Strain, shortening positive (1).
+    stress_Pa : ndarray
+        Stress, compression positive (Pa).
+
+    Returns
+    -------
+    float
+        Etan50 (Pa).
+
+    Raises
+    ------
+    ValueError
+        Fewer than three points of the rising branch around 50 % of the peak.
+    """
     return tangent_modulus(strain, stress_Pa)
 
 
@@ -76,7 +95,20 @@ def _jumping_channels(record: LabRecord) -> list[str]:
 
 
 def specimen_checks(record: LabRecord) -> tuple[list[str], list[str]]:
-    """Flags and their reasons that one record shows by itself (aborted, header, extensometers)."""
+    """Flags and their reasons that one record shows by itself (aborted, header, extensometers).
+
+    Parameters
+    ----------
+    record : LabRecord
+        The record.
+
+    Returns
+    -------
+    flags : list of str
+        ``aborted``, ``header_inconsistent``, ``extensometer_unstable``.
+    remarks : list of str
+        One sentence per flag, with the numbers (kN, kg/m3).
+    """
     flags, remarks = [], []
     F = record.force_N
     if record.kind in ("cube", "cylinder") and not failed(F):
@@ -100,7 +132,18 @@ def specimen_checks(record: LabRecord) -> tuple[list[str], list[str]]:
 
 
 def duplicates(records: list[LabRecord]) -> dict[int, str]:
-    """Index -> reason for each record whose specimen (mix, test, header label) appears in several records."""
+    """Index -> reason for each record whose specimen (mix, test, header label) appears in several records.
+
+    Parameters
+    ----------
+    records : list of LabRecord
+        The batch.
+
+    Returns
+    -------
+    dict of int to str
+        Index into ``records`` to the reason, naming every file of the specimen.
+    """
     groups = defaultdict(list)
     for i, r in enumerate(records):
         if r.specimen:
@@ -120,7 +163,19 @@ def duplicates(records: list[LabRecord]) -> dict[int, str]:
 def attach_lab_summaries(records: list[LabRecord], summaries: list[dict]) -> tuple[list[LabRecord], list[dict]]:
     """E-modulus runs with their lab XML (same run name and date): geometry, gauge length, mix, age, lab E.
 
-    Returns the records and the summaries that no run matched.
+    Parameters
+    ----------
+    records : list of LabRecord
+        The records of the batch; those that are not E-modulus runs pass unchanged.
+    summaries : list of dict
+        ``read_lab_xml`` results.
+
+    Returns
+    -------
+    records : list of LabRecord
+        The records, the matched runs with their XML's fields where the run had none (m, kg, days).
+    unmatched : list of dict
+        The summaries that no run matched.
     """
     by_run = {(s["test_run"], s["tested_at"]): s for s in summaries}
     used, out = set(), []
@@ -144,7 +199,25 @@ def attach_lab_summaries(records: list[LabRecord], summaries: list[dict]) -> tup
 
 
 def fill_missing(record: LabRecord, overrides: dict) -> LabRecord:
-    """Fields the files did not give, from ``overrides`` (FILLABLE); the mix falls back to the folder's name."""
+    """Fields the files did not give, from ``overrides`` (FILLABLE); the mix falls back to the folder's name.
+
+    Parameters
+    ----------
+    record : LabRecord
+        The record.
+    overrides : dict
+        ``FILLABLE`` fields: lengths in m (> 0), ``age_days`` in days (> 0), texts.
+
+    Returns
+    -------
+    LabRecord
+        A copy with the missing fields filled.
+
+    Raises
+    ------
+    ValueError
+        An unknown override, or a length or age that is not a number > 0.
+    """
     unknown = set(overrides) - set(FILLABLE)
     if unknown:
         raise ValueError(f"unknown override(s) {sorted(unknown)} (known: {', '.join(FILLABLE)})")
@@ -158,7 +231,22 @@ def fill_missing(record: LabRecord, overrides: dict) -> LabRecord:
 
 
 def analyse(record: LabRecord, flags: list[str], remarks: list[str]) -> SpecimenResult:
-    """Strength, Etan50 (crosshead, extensometers), toe, EN 12390-13 secant moduli of one record."""
+    """Strength, Etan50 (crosshead, extensometers), toe, EN 12390-13 secant moduli of one record.
+
+    Parameters
+    ----------
+    record : LabRecord
+        The record (SI, compression positive).
+    flags : list of str
+        Its flags so far; ``geometry_missing`` and ``cycles_not_found`` are added here.
+    remarks : list of str
+        Their reasons.
+
+    Returns
+    -------
+    SpecimenResult
+        Stresses and moduli in Pa, the toe in m; None where a measure cannot be taken (the reason in ``remarks``).
+    """
     F, d, A, h = record.force_N, record.displacement_m, record.area_m2, record.height_m
     res = SpecimenResult(record=record, peak_force_N=float(F.max()), flags=flags, remarks=remarks + list(record.notes))
     if record.lab_summary:
@@ -200,7 +288,18 @@ def analyse(record: LabRecord, flags: list[str], remarks: list[str]) -> Specimen
 
 
 def process(records: list[LabRecord]) -> list[SpecimenResult]:
-    """One result per record, with the flags of each record and of duplicated specimens."""
+    """One result per record, with the flags of each record and of duplicated specimens.
+
+    Parameters
+    ----------
+    records : list of LabRecord
+        The batch.
+
+    Returns
+    -------
+    list of SpecimenResult
+        In the order of ``records``.
+    """
     dup = duplicates(records)
     results = []
     for i, r in enumerate(records):
@@ -224,7 +323,19 @@ def _mean(values: list) -> float | None:
 
 
 def mix_means(results: list[SpecimenResult]) -> dict:
-    """Per mix and group (test + age): means of each measure over the unflagged specimens."""
+    """Per mix and group (test + age): means of each measure over the unflagged specimens.
+
+    Parameters
+    ----------
+    results : list of SpecimenResult
+        The batch.
+
+    Returns
+    -------
+    dict
+        Mix to group to ``n``, ``n_used``, ``excluded``, ``mean_<measure>`` (Pa; toe m) and ``std_strength_Pa``
+        (Pa); per mix also ``cube_over_cylinder_strength_28d`` (1) where both were tested.
+    """
     mixes = defaultdict(lambda: defaultdict(list))
     for r in results:
         mixes[r.record.mix][r.group].append(r)
@@ -247,7 +358,21 @@ def mix_means(results: list[SpecimenResult]) -> dict:
 
 
 def e_modulus_check(results: list[SpecimenResult], tolerance: float = 0.03) -> list[dict]:
-    """EN 12390-13 modulus from the raw extensometers against the lab's XML, and the crosshead's beside it."""
+    """EN 12390-13 modulus from the raw extensometers against the lab's XML, and the crosshead's beside it.
+
+    Parameters
+    ----------
+    results : list of SpecimenResult
+        The batch; E-modulus runs with a lab XML are checked.
+    tolerance : float
+        Allowed relative difference from the XML's E (1).
+
+    Returns
+    -------
+    list of dict
+        Per run: the moduli (Pa), ``difference_percent`` (%), ``within_tolerance`` and ``crosshead_over_extensometer``
+        (1).
+    """
     rows = []
     for r in results:
         ext, lab, cross = r.E_secant_en12390_13_extensometer_Pa, r.E_lab_xml_Pa, r.E_secant_en12390_13_crosshead_Pa
@@ -277,7 +402,18 @@ def _cell(value) -> str:
 
 
 def specimen_row(r: SpecimenResult) -> list[str]:
-    """One specimens.csv row: measures from the result, the specimen from its record."""
+    """One specimens.csv row: measures from the result, the specimen from its record.
+
+    Parameters
+    ----------
+    r : SpecimenResult
+        The result.
+
+    Returns
+    -------
+    list of str
+        The cells in ``COLUMNS`` order (SI units; '' for None).
+    """
     def value(c: str):
         if c == "flags":
             return ";".join(r.flags)
@@ -287,7 +423,18 @@ def specimen_row(r: SpecimenResult) -> list[str]:
 
 
 def lab_files(paths: list[Path]) -> list[Path]:
-    """The files given, with each folder expanded to its .dat, .csv and .xml files (sorted)."""
+    """The files given, with each folder expanded to its .dat, .csv and .xml files (sorted).
+
+    Parameters
+    ----------
+    paths : list of Path
+        Files or folders (searched recursively).
+
+    Returns
+    -------
+    list of Path
+        The files.
+    """
     files = []
     for p in map(Path, paths):
         files += sorted(f for f in p.rglob("*") if f.suffix.lower() in LAB_SUFFIXES) if p.is_dir() else [p]
@@ -295,7 +442,22 @@ def lab_files(paths: list[Path]) -> list[Path]:
 
 
 def read_all(paths: list[Path]) -> tuple[list[LabRecord], list[dict], list[dict]]:
-    """Records, lab XML summaries and the bad files (file, line, error) of a batch: a bad file does not stop it."""
+    """Records, lab XML summaries and the bad files (file, line, error) of a batch: a bad file does not stop it.
+
+    Parameters
+    ----------
+    paths : list of Path
+        Files or folders.
+
+    Returns
+    -------
+    records : list of LabRecord
+        The ``.dat`` and ``.csv`` records read.
+    summaries : list of dict
+        The ``.xml`` summaries read (``read_lab_xml``).
+    bad : list of dict
+        ``file``, ``line`` (None for an OS error) and ``error`` of each file that could not be read.
+    """
     records, summaries, bad = [], [], []
     for p in lab_files(paths):
         try:
@@ -313,9 +475,26 @@ def read_all(paths: list[Path]) -> tuple[list[LabRecord], list[dict], list[dict]
 def run_lab(paths: list[Path], out: Path, overrides: dict | None = None, keep_results: bool = False):
     """Read, process and write a batch of lab files: specimens.csv, lab_summary.json, curves_<mix>.png.
 
-    ``overrides`` gives the fields (FILLABLE) that the files do not, as the
-    command line does. Returns the summary written to lab_summary.json (and the
-    per-specimen results with their records, with ``keep_results``).
+    Parameters
+    ----------
+    paths : list of Path
+        Lab files or folders.
+    out : Path
+        The output folder.
+    overrides : dict or None
+        The fields (``FILLABLE``: lengths in m, age in days) that the files do not give, as the command line does.
+    keep_results : bool
+        Also return the per-specimen results with their records.
+
+    Returns
+    -------
+    dict or (dict, list of SpecimenResult)
+        The summary written to lab_summary.json (SI units), and the results with ``keep_results``.
+
+    Raises
+    ------
+    ValueError
+        A bad override (``fill_missing``).
     """
     out = Path(out)
     records, summaries, bad = read_all(paths)

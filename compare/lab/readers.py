@@ -197,25 +197,71 @@ def _tokens(text: str) -> list[str]:
 
 
 def specimen_id(text: str) -> str | None:
-    """The specimen label in a name, leading zeros dropped: '20240220_7188_M01_Z04_E' -> 'Z4', 'cube-7d-W01' -> 'W1'."""
+    """The specimen label in a name, leading zeros dropped: '20240220_7188_M01_Z04_E' -> 'Z4', 'cube-7d-W01' -> 'W1'.
+
+    Parameters
+    ----------
+    text : str
+        A file stem or header label.
+
+    Returns
+    -------
+    str or None
+        The last label of a letter (not M) and digits; None where there is none.
+    """
     labels = [t for t in _tokens(text) if re.fullmatch(r"[A-LN-Z]\d+", t)]
     return f"{labels[-1][0]}{int(labels[-1][1:])}" if labels else None
 
 
 def mix_id(text: str) -> str | None:
-    """The mix label in a name ('..._M01_...' -> 'M01')."""
+    """The mix label in a name ('..._M01_...' -> 'M01').
+
+    Parameters
+    ----------
+    text : str
+        A file stem or header label.
+
+    Returns
+    -------
+    str or None
+        The first ``M<digits>`` token.
+    """
     hits = [t for t in _tokens(text) if re.fullmatch(r"M\d+", t)]
     return hits[0] if hits else None
 
 
 def age_in_name(text: str) -> float | None:
-    """The age tag of a file name ('cube-28d-W04' -> 28)."""
+    """The age tag of a file name ('cube-28d-W04' -> 28).
+
+    Parameters
+    ----------
+    text : str
+        A file stem.
+
+    Returns
+    -------
+    float or None
+        The age (days).
+    """
     hits = [t for t in _tokens(text) if re.fullmatch(r"\d+d", t)]
     return float(hits[0][:-1]) if hits else None
 
 
 def age_from_dates(specimen: str, tested: str) -> float | None:
-    """Days from the casting date that leads the specimen name (YYYYMMDD_...) to the test date (DD.MM.YYYY ...)."""
+    """Days from the casting date that leads the specimen name (YYYYMMDD_...) to the test date (DD.MM.YYYY ...).
+
+    Parameters
+    ----------
+    specimen : str
+        The specimen name, e.g. ``20240220_7188_M01_Z04_E``.
+    tested : str
+        The test date, e.g. ``19.03.2024 10:15``.
+
+    Returns
+    -------
+    float or None
+        The age (days); None where either date is missing.
+    """
     cast = re.match(r"(\d{4})(\d{2})(\d{2})_", specimen or "")
     test = re.search(r"(\d{2})\.(\d{2})\.(\d{4})", tested or "")
     if not (cast and test):
@@ -330,7 +376,24 @@ def _detector_peak(tables: list[_Table], force_name: str, path: Path, decimal: s
 
 
 def read_mts_dat(path: Path) -> LabRecord:
-    """An MTS793 text export: a cube or cylinder strength test (Laufzeit, Ch 1 Weg, Ch 1 Prüfkraft/Kraft)."""
+    """An MTS793 text export: a cube or cylinder strength test (Laufzeit, Ch 1 Weg, Ch 1 Prüfkraft/Kraft).
+
+    Parameters
+    ----------
+    path : Path
+        The ``.dat`` file (Latin-1).
+
+    Returns
+    -------
+    LabRecord
+        Kind ``cube`` or ``cylinder``; time (s), crosshead shortening (m), load (N), geometry (m) and mass (kg).
+
+    Raises
+    ------
+    LabFileError
+        The file is not an MTS793 export, is truncated or ends before the peak, or has an unknown unit, a bad
+        number or time not increasing (named with its line).
+    """
     path = Path(path)
     lines = _latin1_lines(path)
     if not lines[0].startswith("MTS793"):
@@ -385,7 +448,23 @@ def read_emod_csv(path: Path) -> LabRecord:
     optional).
 
     The file carries no geometry: it comes from the matching lab XML
-    (``lab_processing.attach_lab_summaries``) or from the command line.
+    (``compare.lab.processing.attach_lab_summaries``) or from the command line.
+
+    Parameters
+    ----------
+    path : Path
+        The ``.csv`` file (UTF-8, ``;``-separated, decimal comma).
+
+    Returns
+    -------
+    LabRecord
+        Kind ``emod``: time (s), crosshead shortening (m), load (N), the moving extensometers (m); no geometry.
+
+    Raises
+    ------
+    LabFileError
+        Missing names, units or rows, a missing or ambiguous column, an unknown unit, a bad number or time not
+        increasing.
     """
     path = Path(path)
     rows = list(csv.reader(_lines(path, "utf-8-sig"), delimiter=";", quotechar='"'))
@@ -440,6 +519,22 @@ def read_lab_xml(path: Path) -> dict:
     difference of the evaluated cycle), upper_force_N, lower_force_N,
     extensometers (serials of the clip-ons). The lab writes E, strain and
     forces negative in compression: their magnitudes are kept.
+
+    Parameters
+    ----------
+    path : Path
+        The ``.xml`` file.
+
+    Returns
+    -------
+    dict
+        The keys above: stresses and moduli in Pa, lengths in m, area in m^2, mass in kg, forces in N, age in days,
+        strain_delta in 1.
+
+    Raises
+    ------
+    LabFileError
+        An empty or malformed file, an unknown unit, a missing field or a bad number.
     """
     path = Path(path)
     raw = path.read_bytes()
@@ -509,7 +604,23 @@ class PlainSidecar(BaseModel):
 
 
 def read_sidecar(path: Path) -> PlainSidecar:
-    """The TOML or JSON sidecar of a plain CSV; errors name the file and the line of the bad key."""
+    """The TOML or JSON sidecar of a plain CSV; errors name the file and the line of the bad key.
+
+    Parameters
+    ----------
+    path : Path
+        The ``.toml`` or ``.json`` file.
+
+    Returns
+    -------
+    PlainSidecar
+        The specimen (m, days).
+
+    Raises
+    ------
+    LabFileError
+        Invalid TOML or JSON, or a key that is unknown, missing or out of range.
+    """
     text = Path(path).read_text(encoding="utf-8")
     try:
         data = tomllib.loads(text) if path.suffix == ".toml" else json.loads(text)
@@ -535,7 +646,23 @@ def _sidecar_path(path: Path) -> Path | None:
 
 
 def read_plain_csv(path: Path) -> LabRecord:
-    """A plain CSV ``displacement_<unit>,force_<unit>[,time_<unit>]`` with its sidecar (geometry, age, platen)."""
+    """A plain CSV ``displacement_<unit>,force_<unit>[,time_<unit>]`` with its sidecar (geometry, age, platen).
+
+    Parameters
+    ----------
+    path : Path
+        The ``.csv`` file; its sidecar is ``<stem>.toml`` or ``<stem>.json`` beside it.
+
+    Returns
+    -------
+    LabRecord
+        Kind ``plain``: shortening (m), load (N), time (s) where given, and the sidecar's specimen.
+
+    Raises
+    ------
+    LabFileError
+        No data rows, a missing column, an unknown unit, a bad number, time not increasing, two sidecars or a bad one.
+    """
     path = Path(path)
     rows = list(csv.reader(_lines(path, "utf-8-sig")))
     header = [n.strip() for n in rows[0]]
@@ -566,7 +693,23 @@ def read_plain_csv(path: Path) -> LabRecord:
 
 
 def read_record(path: Path) -> LabRecord:
-    """Any lab record by its form: ``.dat`` MTS793 export; ``.csv`` E-modulus run (quoted preamble) or plain CSV."""
+    """Any lab record by its form: ``.dat`` MTS793 export; ``.csv`` E-modulus run (quoted preamble) or plain CSV.
+
+    Parameters
+    ----------
+    path : Path
+        A ``.dat`` or ``.csv`` file.
+
+    Returns
+    -------
+    LabRecord
+        The record (SI, compression positive).
+
+    Raises
+    ------
+    LabFileError
+        Another suffix, or the reader's own errors.
+    """
     path = Path(path)
     if path.suffix.lower() == ".dat":
         return read_mts_dat(path)
