@@ -28,7 +28,41 @@ def calibrate(E_target: float, strength_target: float, friction_deg: float, seed
               out: Path, backend: Backend, tolerance: float = 0.02, max_iterations: int = 8,
               progress: Callable[[str], None] = print, kn_probe: tuple[float, float] = (1e9, 2e9),
               bond_start: float = 3.2e4) -> dict:
-    """Find kn (N/m) and bond strength (N per m of thickness); write calibration.json and a convergence plot."""
+    """Find kn (N/m) and bond strength (N per m of thickness); write calibration.json and a convergence plot.
+
+    Parameters
+    ----------
+    E_target : float
+        Target Young's modulus, Etan50 (Pa).
+    strength_target : float
+        Target peak stress (Pa).
+    friction_deg : float
+        Inter-particle friction angle, held fixed (deg).
+    seeds : list of int
+        Packing seeds; the measures are their means.
+    size : str
+        The specimen: ``quick`` or ``paper`` (``compare.runs.SIZES``).
+    out : Path
+        The output folder (the cache in ``out/cache``).
+    backend : Backend
+        Where the runs execute.
+    tolerance : float
+        Relative tolerance on E and on the strength (1).
+    max_iterations : int
+        Fixed-point iterations at most.
+    progress : callable
+        Receives one-line progress messages.
+    kn_probe : (float, float)
+        The two kn of the E-kn line (N/m per m of thickness).
+    bond_start : float
+        Bond strength of the probes and the first iterate (N per m of thickness).
+
+    Returns
+    -------
+    dict
+        The content of ``calibration.json``: ``found`` (``kn_N_m``, ``ks_N_m``, ``bond_N``), ``achieved`` (Pa, mean
+        and sd over the seeds), ``E_kn_line``, ``history``, ``converged`` and the run counts.
+    """
     out = Path(out)
     cache = ResultCache(out / "cache")
     runs = {"requested": 0, "computed": 0}

@@ -25,7 +25,28 @@ SENSITIVITY_NU = (0.15, 0.2, 0.25)
 
 def capacity(kind: str, aspect: float, nu: float, condition: str, mu: float | None, cells: int) -> float:
     """``Response.capacity_ratio`` of compare.gap.effects (the same measure, ``MEASURE``) on a mesh of ``cells``
-    elements across: compare.gap.effects fixes its mesh (FEM_CELLS), so the sensitivity solves here."""
+    elements across: compare.gap.effects fixes its mesh (FEM_CELLS), so the sensitivity solves here.
+
+    Parameters
+    ----------
+    kind : str
+        ``prism`` (square section) or ``cylinder``.
+    aspect : float
+        Height / lateral dimension (1).
+    nu : float
+        Poisson's ratio (1).
+    condition : str
+        The platen condition (``fixed``, ``both-frictionless``, ``coulomb``, ...).
+    mu : float or None
+        Coulomb friction coefficient of the platens (1); None unless ``coulomb``.
+    cells : int
+        Elements across the lateral dimension.
+
+    Returns
+    -------
+    float
+        Platen stress over the mean failure index, over the uniaxial compressive strength (1).
+    """
     from fem.failure import failure_index, principal_stresses
     from fem.params import FailureCriterion
     from fem.specimens import SpecimenShape, element_jacobians, solve_specimen
@@ -47,7 +68,27 @@ def mesh_sensitivity(aspect: float, mu: float, measured: dict[str, float], progr
     """The ceiling of the cube / cylinder ratio (both fixed platens: the ratio rises monotonically with mu from 1
     at mu = 0 to it) on each mesh and nu, the FEM ratio at the fitted ``mu`` (one parameter varied at a time about
     the diagnosis' mesh and nu, ``fitted_at`` {cells, nu, measure}) and the mixes whose measured ratio lies above the
-    ceiling."""
+    ceiling.
+
+    Parameters
+    ----------
+    aspect : float
+        The cylinders' height / diameter (1).
+    mu : float
+        The platen friction coefficient fitted by the diagnosis (1).
+    measured : dict of str to float
+        Mix to its measured cube / cylinder strength ratio (1).
+    progress : callable
+        Receives one-line progress messages.
+    fitted_at : dict
+        ``cells``, ``nu`` (1) and ``measure`` of the diagnosis' fit.
+
+    Returns
+    -------
+    dict
+        ``ceiling_ratio``, ``cube_capacity_fixed``, ``cylinder_capacity_fixed`` and ``ratio_at_fitted_mu`` by mesh and
+        nu (1), ``above_ceiling`` (mixes), ``summary`` and ``run_time_s`` (s).
+    """
     start = time.perf_counter()
     progress(f"strength ratio check: sensitivity to the mesh ({SENSITIVITY_CELLS}) and nu ({SENSITIVITY_NU})")
     cube, cyl, ceiling, unreachable = {}, {}, {}, {}
@@ -106,7 +147,26 @@ def concrete_like(f_cm_Pa: float, friction_angle_deg: float) -> dict:
     f_ctm = 0.30 (f_cm - 8 MPa)^(2/3) up to C50, 2.12 ln(1 + f_cm / 10 MPa) above (eq. 5.1-3a, b, MPa);
     fracture energy G_F = 73 f_cm^0.18 J/m^2 (eq. 5.1-9, f_cm in MPa); the shear-onset cohesion that gives f_cm in
     uniaxial compression, f_s = f_cm (1 - sin phi) / (2 cos phi) (``fem.damage``: Tresca f_cm / 2); and the paper's
-    shear retention ratio beta = tau_r / f_s (4.5 / 10.5)."""
+    shear retention ratio beta = tau_r / f_s (4.5 / 10.5).
+
+    Parameters
+    ----------
+    f_cm_Pa : float
+        Mean cylinder strength (Pa), 2e7 to 1.28e8.
+    friction_angle_deg : float
+        Friction angle of the shear onset (deg).
+
+    Returns
+    -------
+    dict
+        ``tensile_limit_Pa``, ``shear_limit_Pa``, ``shear_retention_Pa`` (Pa), ``fracture_energy_J_per_m2`` (J/m^2)
+        and ``friction_angle_deg`` (deg).
+
+    Raises
+    ------
+    ValueError
+        ``f_cm_Pa`` outside C12 to C120.
+    """
     f_cm = f_cm_Pa / 1e6
     if not 20.0 <= f_cm <= 128.0:
         raise ValueError(f"f_cm_Pa = {f_cm_Pa:g} is not allowed: the mean cylinder strength of a Model Code 2010 "
@@ -121,7 +181,23 @@ def concrete_like(f_cm_Pa: float, friction_angle_deg: float) -> dict:
 
 
 def specimen_sizes(records: list) -> dict[str, float]:
-    """Mean cube side and cylinder diameter and height (m) of the strength ``records`` (``LabRecord``)."""
+    """Mean cube side and cylinder diameter and height (m) of the strength ``records`` (``LabRecord``).
+
+    Parameters
+    ----------
+    records : list of LabRecord
+        Strength records with their geometry.
+
+    Returns
+    -------
+    dict of str to float
+        ``cube_side_m``, ``cylinder_diameter_m``, ``cylinder_height_m`` (m).
+
+    Raises
+    ------
+    ValueError
+        No cube or cylinder record gives the size.
+    """
     def mean(shape: str, name: str) -> float:
         values = [getattr(r, name) for r in records if r.shape == shape and getattr(r, name)]
         if not values:
@@ -140,7 +216,31 @@ def damage_ceiling(sizes: dict[str, float], f_cm_Pa: float, measured: dict[str, 
     end restraint: the ceiling that friction can reach) and frictionless ones (the floor), for each material and
     shear onset of ``DAMAGE_MATERIALS`` (the paper's strengths; a concrete of mean cylinder strength ``f_cm_Pa``,
     ``concrete_like``) and mesh of ``DAMAGE_CELLS``. The peak is
-    that of a converged step; a run that failed to converge before its peak is marked."""
+    that of a converged step; a run that failed to converge before its peak is marked.
+
+    Parameters
+    ----------
+    sizes : dict of str to float
+        ``specimen_sizes`` (m).
+    f_cm_Pa : float
+        The mixes' mean cylinder strength (Pa).
+    measured : dict of str to float
+        Mix to its measured cube / cylinder strength ratio (1).
+    progress : callable
+        Receives one-line progress messages.
+
+    Returns
+    -------
+    dict
+        ``rows`` (per material, friction angle and mesh: the peak platen stresses (Pa), ``ceiling_ratio`` and
+        ``floor_ratio`` (1), ``above_ceiling``), ``sizes_m``, ``f_cm_Pa``, ``summary``, ``method`` and
+        ``run_time_s`` (s).
+
+    Raises
+    ------
+    ValueError
+        ``f_cm_Pa`` is not finite, or outside what ``concrete_like`` allows.
+    """
     from fem.damage_solve import DamageSolver
     from fem.elasticity import assemble
     from fem.specimens import SpecimenShape, specimen_mesh
@@ -224,7 +324,32 @@ def limit_studies(aspect: float, mu: float, measured: dict[str, float], records:
     {mix: ratio}): the ratio's ceiling on finer meshes and other nu (``mesh_sensitivity``), the damage model's
     limit loads on the ``records``' specimens (``damage_ceiling``) and mu fitted again on a perfectly plastic
     concrete's (``compare.studies.plastic_ratio``, with a tension cut-off at the Model Code f_ctm of
-    ``concrete_like``; its plot ``out/plastic-ratio.png``). ``f_cm_Pa``: the mixes' mean cylinder strength."""
+    ``concrete_like``; its plot ``out/plastic-ratio.png``). ``f_cm_Pa``: the mixes' mean cylinder strength.
+
+    Parameters
+    ----------
+    aspect : float
+        The cylinders' height / diameter (1).
+    mu : float
+        The fitted platen friction coefficient (1).
+    measured : dict of str to float
+        Mix to its measured cube / cylinder strength ratio (1).
+    records : list of LabRecord
+        The strength records (their sizes, m).
+    f_cm_Pa : float
+        The mixes' mean cylinder strength (Pa).
+    out : Path
+        The folder of the plot.
+    progress : callable
+        Receives one-line progress messages.
+    fitted_at : dict
+        ``cells``, ``nu`` and ``measure`` of the diagnosis' fit.
+
+    Returns
+    -------
+    block, limit, plastic : dict
+        ``mesh_sensitivity``, ``damage_ceiling`` and ``plastic_ratio_check``.
+    """
     block = mesh_sensitivity(aspect, mu, measured, progress, fitted_at)
     sizes = specimen_sizes(records)
     limit = damage_ceiling(sizes, f_cm_Pa, measured, progress)
@@ -235,7 +360,18 @@ def limit_studies(aspect: float, mu: float, measured: dict[str, float], records:
 
 
 def mesh_trend(rows: list[dict]) -> str:
-    """How the fixed-platen ceiling moves with the mesh, per material and friction angle, as measured in ``rows``."""
+    """How the fixed-platen ceiling moves with the mesh, per material and friction angle, as measured in ``rows``.
+
+    Parameters
+    ----------
+    rows : list of dict
+        ``damage_ceiling`` rows.
+
+    Returns
+    -------
+    str
+        ': ' and the clauses; '' where no case has two meshes.
+    """
     parts = []
     for material, angles in DAMAGE_MATERIALS.items():
         for phi in angles:

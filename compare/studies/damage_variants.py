@@ -36,7 +36,24 @@ crack band of 100 J/m^2 still softens without snap-back and a run takes seconds.
 
 def run_variants(out: Path, progress: Callable[[str], None] = print, render: bool = True,
                  cells: dict[str, int] | None = None) -> dict[str, dict]:
-    """Run every variant into ``out/<variant>/`` (fixed platens); returns their summaries."""
+    """Run every variant into ``out/<variant>/`` (fixed platens); returns their summaries.
+
+    Parameters
+    ----------
+    out : Path
+        The output folder (``fem-damage`` in ``reproduce``).
+    progress : callable
+        Receives one-line progress messages.
+    render : bool
+        Draw the slice pictures.
+    cells : dict of str to int or None
+        Elements per edge by variant, over the defaults of ``VARIANTS``.
+
+    Returns
+    -------
+    dict of str to dict
+        Variant to its ``fem.damage_study.run_damage_study`` summary (N, Pa, m; strains 1).
+    """
     summaries = {}
     for name, (overrides, default_cells, what) in VARIANTS.items():
         n = (cells or {}).get(name, default_cells)
@@ -90,7 +107,18 @@ def _path_note(name: str, s: dict) -> str:
 
 def paragraph(summaries: dict[str, dict]) -> str:
     """The report's paragraph, assembled from the measures: where damage starts, how it spreads, whether the
-    platen layers flatten in each variant, and what the contrast of the variants says about why."""
+    platen layers flatten in each variant, and what the contrast of the variants says about why.
+
+    Parameters
+    ----------
+    summaries : dict of str to dict
+        Variant to its damage-study summary; ``paper`` is required.
+
+    Returns
+    -------
+    str
+        The paragraph (stresses in MPa, shares in %).
+    """
     paper = summaries["paper"]
     onset = paper["onset"]
     cut = [name for name, s in summaries.items() if s["end"]["stop_reason"] == "not_converged"]
@@ -139,7 +167,18 @@ def paragraph(summaries: dict[str, dict]) -> str:
 
 
 def verdict(summaries: dict[str, dict]) -> str:
-    """One line per variant: flattened or not, by the measured share of the shortening."""
+    """One line per variant: flattened or not, by the measured share of the shortening.
+
+    Parameters
+    ----------
+    summaries : dict of str to dict
+        Variant to its damage-study summary.
+
+    Returns
+    -------
+    str
+        The lines joined by '; '.
+    """
     return "; ".join(
         f"{name}: {'flattened' if s['flattening']['platen_layers_flatten'] else 'not flattened'} (platen layers "
         f"{s['flattening']['platen_layers_share_end']:.0%} of the shortening, uniform {s['flattening']['uniform_share']:.0%})"
@@ -147,7 +186,30 @@ def verdict(summaries: dict[str, dict]) -> str:
 
 
 def compare_damage(damage_folder: Path, fem_fixed: Path | None, dem_folder: Path | None, out: Path) -> dict:
-    """damage.json (variants' measures and the paragraph) and damage-curves.png beside the elastic FEM and DEM."""
+    """damage.json (variants' measures and the paragraph) and damage-curves.png beside the elastic FEM and DEM.
+
+    Parameters
+    ----------
+    damage_folder : Path
+        The folder of ``run_variants``.
+    fem_fixed : Path or None
+        The elastic fixed-platen FEM folder, drawn beside (None: not drawn).
+    dem_folder : Path or None
+        The DEM run's folder, drawn beside (None: not drawn).
+    out : Path
+        The output folder.
+
+    Returns
+    -------
+    dict
+        The content of ``damage.json``: per variant the onset and peak stress (Pa), strain at peak (1), end
+        fraction of the peak (1), flattening, problem steps and solver time (s); ``paragraph`` and ``verdict``.
+
+    Raises
+    ------
+    FileNotFoundError
+        The ``paper`` variant has not been run.
+    """
     damage_folder = Path(damage_folder)
     summaries = {name: json.loads((damage_folder / name / "summary.json").read_text())
                  for name in VARIANTS if (damage_folder / name / "summary.json").exists()}

@@ -25,7 +25,30 @@ here: the plane model has no Coulomb contact; said in the output)."""
 
 
 def fem_cells(side_m: float, cells: int, E: float, nu: float, mode: str, platen: str, grid: int) -> np.ndarray:
-    """(grid, grid) mean-normalised sigma_yy of the plane model at the cell centres."""
+    """(grid, grid) mean-normalised sigma_yy of the plane model at the cell centres.
+
+    Parameters
+    ----------
+    side_m : float
+        Side of the square (m).
+    cells : int
+        FEM elements per side.
+    E : float
+        Young's modulus (Pa); the normalised field does not depend on it.
+    nu : float
+        Poisson's ratio (1).
+    mode : str
+        ``stress`` or ``strain`` (plane).
+    platen : str
+        ``fixed`` or ``frictionless``.
+    grid : int
+        Cells per side of the comparison grid.
+
+    Returns
+    -------
+    ndarray (grid, grid)
+        sigma_yy / its mean (1), rows y, columns x.
+    """
     r = solve_plane(side_m, cells, E, nu, mode, platen)
     axis = np.linspace(0.0, side_m, cells + 1)
     order = np.lexsort((r.points_m[1], r.points_m[0]))  # x-major, as the lattice [i, j]
@@ -39,7 +62,34 @@ def fem_cells(side_m: float, cells: int, E: float, nu: float, mode: str, platen:
 
 def compare_dimensions(dem_folder: Path, out: Path, grid: int = 6, fem_cells_per_grid: int = 6,
                        nu: float = 0.2) -> dict:
-    """Compare the DEM's cell stresses before its first crack with the plane-stress and plane-strain models."""
+    """Compare the DEM's cell stresses before its first crack with the plane-stress and plane-strain models.
+
+    Writes ``dimension.json`` and ``dimension.png`` into ``out``.
+
+    Parameters
+    ----------
+    dem_folder : Path
+        The DEM run's folder (``before_first_crack.npz``).
+    out : Path
+        The output folder.
+    grid : int
+        Cells per side of the comparison grid.
+    fem_cells_per_grid : int
+        FEM elements per grid cell and side.
+    nu : float
+        Poisson's ratio of the plane models (1).
+
+    Returns
+    -------
+    dict
+        ``dem_mean_sigma_yy_Pa`` (Pa), ``dem_cell_scatter_cv`` (1), ``misfit_rms`` per plane model (1, of the
+        mean-normalised fields), the platens and ``note``.
+
+    Raises
+    ------
+    FileNotFoundError
+        The DEM folder holds no state before the first crack.
+    """
     dem_folder, out = Path(dem_folder), Path(out)
     state_file = dem_folder / "before_first_crack.npz"
     if not state_file.exists():

@@ -31,7 +31,26 @@ HOT_SHARE = 0.10
 
 
 def plane_failure_index(cells: int, platen: str, mode: str = "stress", criterion: FailureCriterion | None = None):
-    """(cells+1, cells+1) failure index on the unit-normalised square, indexed [i (x), j (y)]."""
+    """(cells+1, cells+1) failure index on the unit-normalised square, indexed [i (x), j (y)].
+
+    The plane model: side 1 m, the paper's lab E, nu = 0.2, nominal strain 1e-3.
+
+    Parameters
+    ----------
+    cells : int
+        Elements per side.
+    platen : str
+        ``fixed`` or ``frictionless``.
+    mode : str
+        ``stress`` or ``strain`` (plane).
+    criterion : FailureCriterion or None
+        Cohesion and tensile strength (Pa), friction angle (deg); None for the defaults.
+
+    Returns
+    -------
+    ndarray (cells + 1, cells + 1)
+        The failure index at the nodes (1).
+    """
     r = solve_plane(1.0, cells, paper_value("lab_E"), 0.2, mode, platen, strain=1e-3)
     index, _ = failure_index(principal_stresses(r.stress_Pa), criterion or FailureCriterion())
     order = np.lexsort((r.points_m[1], r.points_m[0]))
@@ -41,7 +60,18 @@ def plane_failure_index(cells: int, platen: str, mode: str = "stress", criterion
 def early_cracks(dem_folder: Path) -> tuple[np.ndarray, np.ndarray]:
     """Normalised positions (xi, eta) of the bonds that broke before the peak stress of a DEM run: in the steps
     before the curve's peak row (a row of step R is recorded after R steps, so it holds the bonds broken in steps
-    0 to R - 1)."""
+    0 to R - 1).
+
+    Parameters
+    ----------
+    dem_folder : Path
+        The DEM run's folder (``curve.csv``, ``cracks.csv``, ``checkpoint-loading.npz``).
+
+    Returns
+    -------
+    xi, eta : ndarray
+        Positions across and along the load, over the specimen's current width and height, clipped to [0, 1] (1).
+    """
     dem_folder = Path(dem_folder)
     curve = np.loadtxt(dem_folder / "curve.csv", delimiter=",", skiprows=1, ndmin=2)
     peak_step = curve[int(np.argmax(curve[:, 4])), 0]
@@ -57,7 +87,23 @@ def early_cracks(dem_folder: Path) -> tuple[np.ndarray, np.ndarray]:
 
 
 def compare_hotspots(dem_folder: Path, out: Path, cells: int = 40) -> dict:
-    """Where the FEM index is hot and where the DEM cracked first; writes hotspots.json and hotspots.png."""
+    """Where the FEM index is hot and where the DEM cracked first; writes hotspots.json and hotspots.png.
+
+    Parameters
+    ----------
+    dem_folder : Path
+        The DEM run's folder.
+    out : Path
+        The output folder.
+    cells : int
+        Elements per side of the plane FEM.
+
+    Returns
+    -------
+    dict
+        ``early_cracks`` (count), ``early_cracks_in_hot_spots`` and ``index_at_cracks_over_mean`` (1; None without
+        early cracks), the shares of hot spots and cracks by region (1) and the platens.
+    """
     config = DemConfig(**tomllib.loads((Path(dem_folder) / "config.toml").read_text()))
     platen = PLATEN_OF_DEM[config.platen]
     index = plane_failure_index(cells, platen)

@@ -48,7 +48,17 @@ class Limits:
     """Limit platen stress (Pa, force over the section's area) of the cube and the cylinder, cached per case."""
 
     def __init__(self, sizes: dict[str, float], f_c_Pa: float, tensile_strength_Pa: float | None = None):
-        """``tensile_strength_Pa``: the Rankine cut-off of the ``tension`` case (None: that case is not run)."""
+        """``tensile_strength_Pa``: the Rankine cut-off of the ``tension`` case (None: that case is not run).
+
+        Parameters
+        ----------
+        sizes : dict of str to float
+            ``cube_side_m``, ``cylinder_diameter_m``, ``cylinder_height_m`` (m).
+        f_c_Pa : float
+            Compressive strength of the Drucker-Prager concrete (Pa).
+        tensile_strength_Pa : float or None
+            The Rankine cut-off (Pa).
+        """
         side = sizes["cube_side_m"]
         self.shapes = {"cube": SpecimenShape.prism(side, side, side),
                        "cylinder": SpecimenShape.cylinder(sizes["cylinder_diameter_m"], sizes["cylinder_height_m"])}
@@ -67,7 +77,35 @@ class Limits:
         """The run of ``name`` at platen friction ``mu`` (0: frictionless, None: fixed): its largest platen stress
         ``limit_Pa``, a limit load only if ``reached_plateau``. ``cells``, ``phi``, ``psi``, ``nu``, ``plateau``
         default to CELLS, FRICTION_ANGLE_DEG, DILATION_ANGLE_DEG, NU and PLATEAU_FRACTION; ``tension`` adds the
-        tension cut-off at ``tensile_strength_Pa``."""
+        tension cut-off at ``tensile_strength_Pa``.
+
+        Parameters
+        ----------
+        name : str
+            ``cube`` or ``cylinder``.
+        mu : float or None
+            Platen friction coefficient (1).
+        cells : int or None
+            Elements across.
+        phi, psi : float or None
+            Friction and dilation angle (deg).
+        nu : float or None
+            Poisson's ratio (1).
+        plateau : float or None
+            The plateau test's fraction of the elastic stiffness (1).
+        tension : bool
+            Add the tension cut-off.
+
+        Returns
+        -------
+        dict
+            ``limit_Pa`` (Pa), ``reached_plateau``, ``stop_reason``, ``strain_at_end`` (1) and ``run_time_s`` (s).
+
+        Raises
+        ------
+        ValueError
+            ``tension`` without a ``tensile_strength_Pa``.
+        """
         if tension and self.tensile_strength_Pa is None:
             raise ValueError("tension = True needs Limits(..., tensile_strength_Pa) [unit: Pa]")
         key = (name, mu, CELLS if cells is None else cells, FRICTION_ANGLE_DEG if phi is None else phi,
@@ -94,7 +132,20 @@ class Limits:
                 + ("" if k[7] is None else f"|f_t={k[7]:g}"): v for k, v in self._limits.items()}
 
     def ratio(self, mu: float | None, **case) -> float | None:
-        """Cube / cylinder limit stress (1); None where either run did not reach its plateau."""
+        """Cube / cylinder limit stress (1); None where either run did not reach its plateau.
+
+        Parameters
+        ----------
+        mu : float or None
+            Platen friction coefficient (1); 0 frictionless, None fixed.
+        **case
+            ``cells``, ``phi``, ``psi``, ``nu``, ``plateau``, ``tension`` as for ``stress``.
+
+        Returns
+        -------
+        float or None
+            The ratio (1).
+        """
         cube, cylinder = self.stress("cube", mu, **case), self.stress("cylinder", mu, **case)
         if not (cube["reached_plateau"] and cylinder["reached_plateau"]):
             return None
@@ -103,7 +154,25 @@ class Limits:
 
 def mu_for(ratio: float, curve: list[dict]) -> float | None:
     """mu (1) at which the ratio curve (rows of ``mu`` and ``ratio``, rising from mu = 0) reaches ``ratio``; None
-    outside it (below the frictionless ratio or above the largest mu's)."""
+    outside it (below the frictionless ratio or above the largest mu's).
+
+    Parameters
+    ----------
+    ratio : float
+        Cube / cylinder strength ratio (1).
+    curve : list of dict
+        Rows with ``mu`` (1) and ``ratio`` (1), in rising mu.
+
+    Returns
+    -------
+    float or None
+        mu (1), linearly interpolated.
+
+    Raises
+    ------
+    RuntimeError
+        The ratio does not rise with mu on the curve.
+    """
     mus = np.array([r["mu"] for r in curve])
     ratios = np.array([r["ratio"] for r in curve])
     if not np.all(np.diff(ratios) > 0):
@@ -114,7 +183,20 @@ def mu_for(ratio: float, curve: list[dict]) -> float | None:
 
 
 def ratio_at(mu: float | None, curve: list[dict]) -> float | None:
-    """The ratio curve's (1) at ``mu``, linearly interpolated; None for None."""
+    """The ratio curve's (1) at ``mu``, linearly interpolated; None for None.
+
+    Parameters
+    ----------
+    mu : float or None
+        Platen friction coefficient (1).
+    curve : list of dict
+        Rows with ``mu`` (1) and ``ratio`` (1).
+
+    Returns
+    -------
+    float or None
+        The ratio (1).
+    """
     if mu is None:
         return None
     return float(np.interp(mu, [r["mu"] for r in curve], [r["ratio"] for r in curve]))
@@ -159,7 +241,24 @@ def fit_and_check(limits: Limits, measured: dict[str, float], progress: Callable
     Every mix is modelled by the same specimens (the records' mean sizes) and the ratio does not depend on f_c,
     so the model's ratio is the same for every mix: the held-out mix's prediction is the ratio at the mu of the
     other mixes' mean ratio, i.e. that mean. The check tests whether one mu serves every mix, not the model's
-    ability to tell mixes apart."""
+    ability to tell mixes apart.
+
+    Parameters
+    ----------
+    limits : Limits
+        The runs of the records' specimens.
+    measured : dict of str to float
+        Mix to its measured cube / cylinder strength ratio (1).
+    progress : callable
+        Receives one-line progress messages.
+
+    Returns
+    -------
+    dict
+        ``ratio_curve`` (mu and ratio, 1; limit stresses, Pa), ``fixed_ratio`` and ``ceiling_by_mesh`` (1),
+        ``all_mixes`` and ``leave_one_mix_out`` (``platen_mu``, 1; ``predicted_ratio``, 1; ``error_pct``, %),
+        ``checks``, ``runs``, ``summary``, ``method`` and ``run_time_s`` (s).
+    """
     start = time.perf_counter()
     curve, left_out = _curve(limits, progress)
     fixed = limits.ratio(None)
@@ -252,7 +351,31 @@ def _tension_note(limits: Limits, check: dict) -> str:
 def plastic_ratio_check(sizes: dict[str, float], f_c_Pa: float, measured: dict[str, float],
                         progress: Callable[[str], None] = print, tensile_strength_Pa: float | None = None) -> dict:
     """``fit_and_check`` on the records' specimens (``compare.studies.cube_cylinder.specimen_sizes``); with
-    ``tensile_strength_Pa`` (Pa) the ratio at the fitted mu is also run with that tension cut-off."""
+    ``tensile_strength_Pa`` (Pa) the ratio at the fitted mu is also run with that tension cut-off.
+
+    Parameters
+    ----------
+    sizes : dict of str to float
+        ``cube_side_m``, ``cylinder_diameter_m``, ``cylinder_height_m`` (m).
+    f_c_Pa : float
+        The mixes' mean cylinder strength (Pa).
+    measured : dict of str to float
+        Mix to its measured cube / cylinder strength ratio (1).
+    progress : callable
+        Receives one-line progress messages.
+    tensile_strength_Pa : float or None
+        The tension cut-off (Pa); None for none.
+
+    Returns
+    -------
+    dict
+        ``fit_and_check``.
+
+    Raises
+    ------
+    ValueError
+        ``f_c_Pa`` is not a positive finite number, or the material refuses ``tensile_strength_Pa``.
+    """
     if not (np.isfinite(f_c_Pa) and f_c_Pa > 0):
         raise ValueError(f"f_c_Pa = {f_c_Pa} is not allowed: the mixes' mean cylinder strength, a positive "
                          "finite number [unit: Pa]")
@@ -263,7 +386,15 @@ def plastic_ratio_check(sizes: dict[str, float], f_c_Pa: float, measured: dict[s
 
 
 def plot(result: dict, path) -> None:
-    """The ratio curve against mu, the fixed-platen ceiling, the measured ratios and the fitted mu, as a PNG."""
+    """The ratio curve against mu, the fixed-platen ceiling, the measured ratios and the fitted mu, as a PNG.
+
+    Parameters
+    ----------
+    result : dict
+        ``fit_and_check``.
+    path : Path
+        The PNG file (written atomically).
+    """
     curve = result["ratio_curve"]
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     ax.plot([r["mu"] for r in curve], [r["ratio"] for r in curve], "o-", label="plastic limit loads (Coulomb platens)")

@@ -23,7 +23,19 @@ PAPER_LAB = {"E_Pa": paper_value("lab_E"), "strength_Pa": paper_value("lab_stren
 
 
 def fem_measures(fem_folder: Path) -> dict:
-    """Apparent modulus (Pa) and the nominal stress at the first failure-index of 1 off the singular edges (Pa)."""
+    """Apparent modulus (Pa) and the nominal stress at the first failure-index of 1 off the singular edges (Pa).
+
+    Parameters
+    ----------
+    fem_folder : Path
+        An elastic FEM condition's folder (``summary.json``, ``field.vtu``).
+
+    Returns
+    -------
+    dict
+        ``E_Pa`` (Pa), ``first_failure_stress_Pa`` (Pa, compression positive), ``first_failure_strain`` (1),
+        ``failure_index_max_regular`` (1), ``hottest_regular_point_over_L`` (1), ``bc`` and ``note``.
+    """
     summary = json.loads((Path(fem_folder) / "summary.json").read_text())
     mesh = meshio.read(Path(fem_folder) / "field.vtu")
     field = mesh.point_data
@@ -45,7 +57,19 @@ def fem_measures(fem_folder: Path) -> dict:
 
 
 def dem_measures(dem_folder: Path) -> dict:
-    """Etan50, peak, strain at peak, post-peak secant slope (Pa) and crack regions of a DEM run."""
+    """Etan50, peak, strain at peak, post-peak secant slope (Pa) and crack regions of a DEM run.
+
+    Parameters
+    ----------
+    dem_folder : Path
+        A DEM run's folder (``summary.json``, ``curve.csv``).
+
+    Returns
+    -------
+    dict
+        ``E_Pa``, ``strength_Pa``, ``post_peak_slope_Pa`` (Pa; None where the curve ends at its peak),
+        ``strain_at_peak`` (1), ``crack_relative_density`` (1 per region) and ``n_particles``.
+    """
     s = json.loads((Path(dem_folder) / "summary.json").read_text())
     curve = np.loadtxt(Path(dem_folder) / "curve.csv", delimiter=",", skiprows=1, ndmin=2)
     k = int(np.argmax(curve[:, 4]))
@@ -59,7 +83,25 @@ def dem_measures(dem_folder: Path) -> dict:
 
 
 def reconcile(fem_folder: Path, dem_folder: Path, out: Path) -> dict:
-    """The table of E, strength, strain at peak, post-peak slope and failure pattern for lab, FEM and DEM."""
+    """The table of E, strength, strain at peak, post-peak slope and failure pattern for lab, FEM and DEM.
+
+    Writes ``reconciliation.json`` and ``curves.png`` into ``out``.
+
+    Parameters
+    ----------
+    fem_folder : Path
+        The elastic FEM condition's folder (fixed platens in ``reproduce``).
+    dem_folder : Path
+        The DEM run's folder.
+    out : Path
+        The output folder.
+
+    Returns
+    -------
+    dict
+        ``table`` (measure to ``lab``, ``fem``, ``dem``: Pa for E, strength and slope, 1 for strain; None where a
+        side has no such measure), ``lab``, ``fem``, ``dem`` and ``notes``.
+    """
     fem, dem = fem_measures(fem_folder), dem_measures(dem_folder)
     lab = dict(PAPER_LAB, strain_at_peak=None, post_peak_slope_Pa=None,
                strain_note="not given by the paper (33 MPa / 3.269 GPa = 0.010 if the curve were linear)")
@@ -105,8 +147,20 @@ def _plot(path: Path, dem_folder: Path, fem: dict, lab: dict) -> None:
 
 
 def measured_strength_curves(results) -> list[dict]:
-    """Stress-strain of each good strength test (lab_processing results) up to its peak: toe-corrected crosshead
-    strain (1) and stress (Pa), with its mix and a label naming mix, test and specimen."""
+    """Stress-strain of each good strength test (``compare.lab.processing`` results) up to its peak: toe-corrected
+    crosshead strain (1) and stress (Pa), with its mix and a label naming mix, test and specimen.
+
+    Parameters
+    ----------
+    results : list of SpecimenResult
+        ``compare.lab.processing`` results; flagged records, E-modulus runs and records without geometry are left
+        out.
+
+    Returns
+    -------
+    list of dict
+        ``mix``, ``label``, ``strain`` (1) and ``stress_Pa`` (Pa).
+    """
     from curves import loading_start, toe_corrected_strain
 
     curves = []
@@ -123,7 +177,24 @@ def measured_strength_curves(results) -> list[dict]:
 
 def plot_with_measured(path: Path, dem_folder: Path, fem: dict, curves: list[dict]) -> Path:
     """Measured lab curves beside the DEM and the FEM: on absolute axes, and normalised by each curve's peak
-    stress and strain at peak (the shapes compared whatever the specimen size and strength)."""
+    stress and strain at peak (the shapes compared whatever the specimen size and strength).
+
+    Parameters
+    ----------
+    path : Path
+        The PNG file (written atomically).
+    dem_folder : Path
+        The DEM run's folder (``curve.csv``).
+    fem : dict
+        ``fem_measures`` of the FEM condition.
+    curves : list of dict
+        ``measured_strength_curves``.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     dem = np.loadtxt(Path(dem_folder) / "curve.csv", delimiter=",", skiprows=1, ndmin=2)
     k = int(np.argmax(dem[:, 4]))
     dem_strain, dem_stress = dem[: k + 1, 3], dem[: k + 1, 4]

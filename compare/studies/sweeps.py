@@ -68,18 +68,58 @@ class Sweep:
 
     @property
     def input_columns(self) -> list[str]:
+        """The columns of ``sweep.csv`` that the study varies (``INPUT_COLUMNS``)."""
         return INPUT_COLUMNS[self.study]
 
 
 def stiffness(kn: float) -> dict:
     """Contact and wall stiffnesses for a given kn (N/m): ks in the paper's ratio, walls as stiff as contacts
-    (so that the platen springs in series do not bend the E-kn line)."""
+    (so that the platen springs in series do not bend the E-kn line).
+
+    Parameters
+    ----------
+    kn : float
+        Normal contact stiffness (N/m per m of thickness).
+
+    Returns
+    -------
+    dict
+        ``kn_N_m``, ``ks_N_m``, ``wall_kn_N_m``, ``wall_ks_N_m`` (N/m per m of thickness).
+    """
     return {"kn_N_m": kn, "ks_N_m": kn * KS_OVER_KN, "wall_kn_N_m": kn, "wall_ks_N_m": kn * KS_OVER_KN}
 
 
 def build_sweep(study: str, size: str, seeds: list[int], values: list[float] | None = None,
                 surface: dict | None = None) -> Sweep:
-    """Configurations of ``study`` over ``values`` (or the surface grid) and ``seeds``; validated up front."""
+    """Configurations of ``study`` over ``values`` (or the surface grid) and ``seeds``; validated up front.
+
+    Parameters
+    ----------
+    study : str
+        One of ``STUDIES``: ``kn``, ``friction``, ``bond``, ``surface``.
+    size : str
+        The specimen: ``quick`` or ``paper`` (``compare.runs.SIZES``).
+    seeds : list of int
+        Packing seeds per point.
+    values : list of float or None
+        The swept input: kn (N/m per m of thickness), friction angle (deg) or bond strength (N per m of
+        thickness); None for ``DEFAULT_VALUES``. Not used by ``surface``.
+    surface : dict or None
+        ``friction_deg`` (deg) and ``bond_N`` (N per m of thickness) lists of the grid; None for
+        ``DEFAULT_SURFACE``.
+
+    Returns
+    -------
+    Sweep
+        One configuration per point and seed.
+
+    Raises
+    ------
+    ValueError
+        An unknown ``study``.
+    pydantic.ValidationError
+        A value that ``DemConfig`` does not allow.
+    """
     if study not in STUDIES:
         raise ValueError(f"study = {study!r} is not one of {', '.join(STUDIES)}")
     points: list[dict] = []
@@ -100,7 +140,25 @@ def build_sweep(study: str, size: str, seeds: list[int], values: list[float] | N
 
 
 def run_sweep(sweep: Sweep, out: Path, backend: Backend, progress: Callable[[str], None] = print) -> dict:
-    """Run (or fetch from the cache) every run of the sweep; write sweep.csv, fit.json and the plots."""
+    """Run (or fetch from the cache) every run of the sweep; write sweep.csv, fit.json and the plots.
+
+    Parameters
+    ----------
+    sweep : Sweep
+        The runs.
+    out : Path
+        The study's folder (the cache in ``out/cache``).
+    backend : Backend
+        Where missing runs execute.
+    progress : callable
+        Receives one-line progress messages.
+
+    Returns
+    -------
+    dict
+        The content of ``fit.json``: the study's fit (``fit_kn``, ``fit_friction``, ``fit_bond``, ``fit_surface``),
+        the run counts, seeds, backend and specimen (m).
+    """
     out = Path(out)
     cache = ResultCache(out / "cache")
     results, computed = execute(sweep.configs, cache, backend, progress)
@@ -124,7 +182,19 @@ def run_sweep(sweep: Sweep, out: Path, backend: Backend, progress: Callable[[str
 
 # ---------------------------------------------------------------------------------------------- fits
 def linear_fit(x: np.ndarray, y: np.ndarray) -> dict:
-    """Least-squares line y = slope x + intercept with R2 and the standard error of the slope."""
+    """Least-squares line y = slope x + intercept with R2 and the standard error of the slope.
+
+    Parameters
+    ----------
+    x, y : ndarray
+        The points (any units).
+
+    Returns
+    -------
+    dict
+        ``slope`` (units of y / x), ``intercept`` (units of y), ``R2`` (1) and ``slope_standard_error`` (None for
+        two points).
+    """
     A = np.column_stack([x, np.ones_like(x)])
     (slope, intercept), *_ = np.linalg.lstsq(A, y, rcond=None)
     residual = y - (slope * x + intercept)
@@ -136,7 +206,18 @@ def linear_fit(x: np.ndarray, y: np.ndarray) -> dict:
 
 
 def by_value(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Distinct x with the mean and sample standard deviation of y over seeds."""
+    """Distinct x with the mean and sample standard deviation of y over seeds.
+
+    Parameters
+    ----------
+    x, y : ndarray
+        The runs (any units).
+
+    Returns
+    -------
+    xs, means, stds : ndarray
+        The distinct x, and the mean and standard deviation of y at each (0 for a single run; units of y).
+    """
     xs = np.unique(x)
     means = np.array([y[x == v].mean() for v in xs])
     stds = np.array([y[x == v].std(ddof=1) if (x == v).sum() > 1 else 0.0 for v in xs])
@@ -165,7 +246,22 @@ def _errorbar_plot(path, x, y, xlabel, ylabel, title, fit=None, extra=None, xsca
 
 
 def fit_kn(t: dict, out: Path) -> dict:
-    """Fig. 12: E = slope kn + intercept; the slope (per metre of thickness) beside the truss estimates."""
+    """Fig. 12: E = slope kn + intercept; the slope (per metre of thickness) beside the truss estimates.
+
+    Writes ``E_vs_kn.png``.
+
+    Parameters
+    ----------
+    t : dict
+        ``sweep.csv`` by column (``kn_N_m`` in N/m per m of thickness, ``E_Pa`` in Pa).
+    out : Path
+        The study's folder.
+
+    Returns
+    -------
+    dict
+        The line (``linear_fit``: slope dE/dkn, 1; intercept, Pa), the truss and lattice slopes (1) and their ratios.
+    """
     fit = linear_fit(t["kn_N_m"], t["E_Pa"])
     compact, loose = 2 / math.sqrt(3), 1.0
     hexagonal = 2 * math.sqrt(3) * (1 + KS_OVER_KN) / (3 + KS_OVER_KN)
@@ -192,6 +288,22 @@ def fit_kn(t: dict, out: Path) -> dict:
 
 
 def fit_friction(t: dict, out: Path) -> dict:
+    """Fig. 13: peak stress = slope friction angle + intercept, with the seed scatter per angle; writes
+    ``peak_vs_friction.png``.
+
+    Parameters
+    ----------
+    t : dict
+        ``sweep.csv`` by column (``friction_deg`` in deg, ``peak_stress_Pa`` in Pa).
+    out : Path
+        The study's folder.
+
+    Returns
+    -------
+    dict
+        The line (``linear_fit``: slope in Pa/deg, intercept in Pa), ``per_value`` (``mean_Pa``, ``sd_Pa``) and
+        ``seed_cv_mean`` (1).
+    """
     fit = linear_fit(t["friction_deg"], t["peak_stress_Pa"])
     fit.update(_scatter(t["friction_deg"], t["peak_stress_Pa"], "friction_deg"))
     _errorbar_plot(out / "peak_vs_friction.png", t["friction_deg"], t["peak_stress_Pa"],
@@ -201,6 +313,22 @@ def fit_friction(t: dict, out: Path) -> dict:
 
 
 def fit_bond(t: dict, out: Path) -> dict:
+    """Fig. 14: peak stress = slope bond strength + intercept, with the seed scatter per value; writes
+    ``peak_vs_bond.png``.
+
+    Parameters
+    ----------
+    t : dict
+        ``sweep.csv`` by column (``bond_normal_N`` in N per m of thickness, ``peak_stress_Pa`` in Pa).
+    out : Path
+        The study's folder.
+
+    Returns
+    -------
+    dict
+        The line (``linear_fit``: slope in Pa per N/m, intercept in Pa), ``per_value`` (``mean_Pa``, ``sd_Pa``) and
+        ``seed_cv_mean`` (1).
+    """
     fit = linear_fit(t["bond_normal_N"], t["peak_stress_Pa"])
     fit.update(_scatter(t["bond_normal_N"], t["peak_stress_Pa"], "bond_N"))
     _errorbar_plot(out / "peak_vs_bond.png", t["bond_normal_N"], t["peak_stress_Pa"],
@@ -217,7 +345,24 @@ def _scatter(x: np.ndarray, y: np.ndarray, name: str) -> dict:
 
 def fit_surface(t: dict, out: Path) -> dict:
     """Fig. 15: a plane through all runs; the paper's dent tested as the mean residual inside the region of
-    interest against its standard error (seed scatter): a dent needs residual < -2 standard errors."""
+    interest against its standard error (seed scatter): a dent needs residual < -2 standard errors.
+
+    Writes ``peak_surface.png``.
+
+    Parameters
+    ----------
+    t : dict
+        ``sweep.csv`` by column (``friction_deg`` in deg, ``bond_normal_N`` in N per m of thickness,
+        ``peak_stress_Pa`` in Pa).
+    out : Path
+        The study's folder.
+
+    Returns
+    -------
+    dict
+        ``plane`` (Pa/deg, Pa per N/m, Pa), ``plane_R2`` (1), ``seed_sd_Pa``, ``roi_mean_residual_Pa``,
+        ``roi_standard_error_Pa`` (Pa; None without several seeds), ``dent_found`` and ``verdict``.
+    """
     f, b, p = t["friction_deg"], t["bond_normal_N"], t["peak_stress_Pa"]
     A = np.column_stack([f, b, np.ones_like(f)])
     coef, *_ = np.linalg.lstsq(A, p, rcond=None)
