@@ -39,13 +39,47 @@ class ElasticBase:
     label: str = "linear-elastic FEM"
 
     def spec_with(self, resim: list) -> FemSpec:
+        """The FEM specimen with the re-simulation effects ``resim`` applied.
+
+        Parameters
+        ----------
+        resim : list of (Effect, dict)
+            Effects with their values (in the parameters' units).
+
+        Returns
+        -------
+        FemSpec
+            The specimen.
+        """
         spec = self.spec
         for effect, values in resim:
             spec = effect.fem_spec(spec, values)
         return spec
 
     def curve(self, resim: list, E_Pa: float | None = None, ucs_Pa: float | None = None, exact: bool = False) -> Curve:
-        """The model's curve with the re-simulation effects ``resim`` [(effect, values)] switched on."""
+        """The model's curve with the re-simulation effects ``resim`` [(effect, values)] switched on.
+
+        Parameters
+        ----------
+        resim : list of (Effect, dict)
+            Effects with their values (in the parameters' units).
+        E_Pa : float or None
+            Young's modulus (Pa); None for ``self.E_Pa``.
+        ucs_Pa : float or None
+            Uniaxial compressive strength (Pa); None for ``self.ucs_Pa`` (None there too: the specimen does not fail).
+        exact : bool
+            Solve Coulomb friction instead of interpolating its table.
+
+        Returns
+        -------
+        Curve
+            Strain (1) and stress (Pa): the record's stress history, or a ramp to the strength without one.
+
+        Raises
+        ------
+        ValueError
+            No lab history and no strength.
+        """
         r = fem_response(self.spec_with(resim), exact=exact)
         E = (E_Pa or self.E_Pa) * r.E_ratio
         ucs = ucs_Pa or self.ucs_Pa
@@ -71,12 +105,25 @@ class ElasticBase:
         return Curve(s / E, s, failed=failed, post_peak=False, meta=dict(self.meta), label=self.label)
 
     def factors(self, resim: list) -> Response:
+        """The FEM response (apparent modulus, capacity, onset over the uniaxial values) with ``resim`` applied.
+
+        Parameters
+        ----------
+        resim : list of (Effect, dict)
+            Effects with their values (in the parameters' units).
+
+        Returns
+        -------
+        Response
+            The three ratios (1).
+        """
         return fem_response(self.spec_with(resim))
 
     def scatter(self) -> None:
         """A linear-elastic FEM solution repeats itself exactly: no realisation scatter (None)."""
 
     def shared_scatter(self) -> dict:
+        """No scatter shared between records: {}."""
         return {}
 
 
@@ -100,10 +147,16 @@ class CurveBase:
 
     def scatter(self) -> dict | None:
         """The DEM's scatter per feature (computed once): the roughness of all its response tables
-        (``compare.gap.effects.table_scatter``) and, unless ``own_packing``, the difference between two packings of
-        the specimen (``compare.gap.effects.packing_scatter``; a lab record is never the model's own packing), added
+        (``compare.gap.dem_tables.table_scatter``) and, unless ``own_packing``, the difference between two packings of
+        the specimen (``compare.gap.dem_tables.packing_scatter``; a lab record is never the model's own packing), added
         in quadrature (the packing difference already holds some of the steps, so they count partly twice: on the
-        safe side); None for a fixed curve, whose repeatability is not known."""
+        safe side); None for a fixed curve, whose repeatability is not known.
+
+        Returns
+        -------
+        dict of str to float or None
+            Feature name to scatter (1).
+        """
         if self.kind != "dem" or self.config is None:
             return None
         if self._scatter is None:
@@ -122,12 +175,29 @@ class CurveBase:
         steps of its response tables (every record meets the same model curve) and the model packing's own
         departure from the material's mean, packing difference / sqrt(2) (a record's difference from the model
         is its own departure minus the model's, each of that spread), in quadrature. Records compared with one
-        packing are correlated through it (``compare.gap.cases.residual_maps``)."""
+        packing are correlated through it (``compare.gap.cases.residual_maps``).
+
+        Returns
+        -------
+        dict of str to float
+            Feature name to shared scatter (1); empty for a fixed curve.
+        """
         self.scatter()
         return self._shared
 
     def table(self, effect: fx.Effect) -> dem_tables.CurveTable:
-        """The DEM response table of ``effect`` (runs cached in ``table_folder``)."""
+        """The DEM response table of ``effect`` (runs cached in ``table_folder``).
+
+        Parameters
+        ----------
+        effect : Effect
+            A re-simulated effect of ``dem_tables.DEM_GRIDS``.
+
+        Returns
+        -------
+        CurveTable
+            The table over ``DEM_GRIDS[effect.name]`` (in the parameter's unit).
+        """
         if effect.name not in self.tables:
             grid = dem_tables.DEM_GRIDS[effect.name]
             curves = self.reruns(effect, grid, self.progress)
@@ -136,7 +206,22 @@ class CurveBase:
 
     def reruns(self, effect: fx.Effect, values, progress=None) -> list[Curve]:
         """The DEM re-run with ``effect`` at each of ``values`` (cached in ``table_folder``), as the diagnosis
-        runs it (``compare.gap.effects.diagnosis_config``)."""
+        runs it (``compare.gap.dem_tables.diagnosis_config``).
+
+        Parameters
+        ----------
+        effect : Effect
+            A re-simulated effect.
+        values : sequence of float
+            Values of its parameter (in its unit).
+        progress : callable or None
+            Receives one-line progress messages; None for none.
+
+        Returns
+        -------
+        list of Curve
+            Strain (1) and stress (Pa), with the ``meta`` of ``curve0``.
+        """
         from compare.runs import Backend
 
         configs = [dem_tables.diagnosis_config(self.config).model_copy(update=effect.dem_overrides(v)) for v in values]
@@ -146,9 +231,17 @@ class CurveBase:
 
     def resimulate(self, effect: fx.Effect, value: float) -> None:
         """Add the DEM run at ``value`` to the response table of ``effect``: there the table gives that run
-        (resampled on its shape grid, ``compare.gap.effects.SHAPE_POINTS``), not an interpolation between its
+        (resampled on its shape grid, ``compare.gap.dem_tables.SHAPE_POINTS``), not an interpolation between its
         neighbours (a small specimen's response moves in steps between them).
-        The scatter stays that of the table's grid (``scatter``, fixed before the table grows)."""
+        The scatter stays that of the table's grid (``scatter``, fixed before the table grows).
+
+        Parameters
+        ----------
+        effect : Effect
+            A re-simulated effect.
+        value : float
+            Its parameter's value (in its unit).
+        """
         self.scatter()
         table = self.table(effect)
         if np.any(np.isclose(table.values, value, rtol=1e-9, atol=0.0)):
@@ -158,6 +251,28 @@ class CurveBase:
                                                  log=table.log)
 
     def curve(self, resim: list, E_Pa: float | None = None, ucs_Pa: float | None = None, exact: bool = False) -> Curve:
+        """The model's curve: ``curve0``, or with one re-simulation effect switched on (its response table, or the FEM's
+        ratios for ``dimension``).
+
+        Parameters
+        ----------
+        resim : list of (Effect, dict)
+            At most one effect with its values (in the parameters' units).
+        E_Pa, ucs_Pa : float or None
+            Not used (a fixed curve has its own modulus and strength).
+        exact : bool
+            Not used.
+
+        Returns
+        -------
+        Curve
+            Strain (1) and stress (Pa).
+
+        Raises
+        ------
+        ValueError
+            More than one effect.
+        """
         if not resim:
             return self.curve0
         if len(resim) > 1:
@@ -169,7 +284,22 @@ class CurveBase:
 
 
 def dem_dimension(curve: Curve, values: dict, config) -> Curve:
-    """A 2-D DEM curve scaled to another dimension by the FEM's ratios (the DEM taken as plane stress)."""
+    """A 2-D DEM curve scaled to another dimension by the FEM's ratios (the DEM taken as plane stress).
+
+    Parameters
+    ----------
+    curve : Curve
+        The DEM curve (strain 1, stress Pa).
+    values : dict
+        ``dimension``: the index into ``compare.gap.fem_responses.MODES``.
+    config : DemConfig or None
+        The DEM run (frictionless platens map to frictionless FEM platens, any other to fixed).
+
+    Returns
+    -------
+    Curve
+        Strain and stress scaled by the FEM's capacity and modulus ratios.
+    """
     condition = "both-frictionless" if config is not None and config.platen == "frictionless" else "fixed"
     nu = 0.2
     square = FemSpec("square", 1.0, nu, condition, mode="plane-stress")
@@ -197,7 +327,23 @@ class Sim:
 
 
 def load_sim(path: Path) -> Sim:
-    """A FEM result folder, a DEM result folder, or a curve CSV."""
+    """A FEM result folder, a DEM result folder, or a curve CSV.
+
+    Parameters
+    ----------
+    path : Path
+        A ``cubestudy fem`` or ``cubestudy dem`` output folder, or a curve CSV (``read_curve_csv``).
+
+    Returns
+    -------
+    Sim
+        ``fem`` (FEM specimen, E and strength in Pa), ``dem`` (its curve: strain 1, stress Pa) or ``curve``.
+
+    Raises
+    ------
+    FileNotFoundError
+        A folder without ``config.toml`` and ``summary.json``.
+    """
     path = Path(path)
     if path.is_dir():
         config_file, summary_file = path / "config.toml", path / "summary.json"
@@ -226,7 +372,23 @@ def load_sim(path: Path) -> Sim:
 
 
 def read_curve_csv(path: Path) -> Curve:
-    """A curve CSV: a ``strain`` (or ``axial_strain``) column and ``stress_Pa`` / ``stress_MPa`` (or axial_...)."""
+    """A curve CSV: a ``strain`` (or ``axial_strain``) column and ``stress_Pa`` / ``stress_MPa`` (or axial_...).
+
+    Parameters
+    ----------
+    path : Path
+        The CSV file.
+
+    Returns
+    -------
+    Curve
+        Strain (1) and stress (Pa; MPa columns converted).
+
+    Raises
+    ------
+    ValueError
+        No strain or no stress column.
+    """
     with open(path, encoding="utf-8-sig") as f:
         rows = list(csv.reader(f))
     names = [n.strip() for n in rows[0]]

@@ -45,28 +45,54 @@ class Candidate:
 
     @property
     def name(self) -> str:
+        """The effects' names joined by '+'; ``none`` for the model alone."""
         return "+".join(e.name for e in self.effects) or "none"
 
     @property
     def signature(self) -> frozenset:
+        """The features any of the effects can move."""
         return frozenset().union(*(e.signature for e in self.effects)) if self.effects else frozenset()
 
     @property
     def continuous(self) -> list[tuple[fx.Effect, fx.Param]]:
+        """The (effect, parameter) pairs fitted continuously."""
         return [(e, p) for e in self.effects for p in e.params if p.choices is None]
 
     @property
     def discrete(self) -> list[tuple[fx.Effect, fx.Param]]:
+        """The (effect, parameter) pairs with ``choices``, tried one by one."""
         return [(e, p) for e in self.effects for p in e.params if p.choices is not None]
 
     @property
     def k(self) -> int:
+        """The number of parameters (the BIC's k)."""
         return sum(len(e.params) for e in self.effects)
 
 
 def predict(case: Case, candidate: Candidate, values: dict, E: float | None = None, ucs: float | None = None,
             exact: bool = False) -> Curve:
-    """The model's curve for ``case`` with the candidate's effects at ``values`` {effect: {param: value}}."""
+    """The model's curve for ``case`` with the candidate's effects at ``values`` {effect: {param: value}}.
+
+    Parameters
+    ----------
+    case : Case
+        The record and its model.
+    candidate : Candidate
+        The effects switched on.
+    values : dict
+        Effect name to parameter name to value (in the parameter's unit).
+    E : float or None
+        Young's modulus of an ``ElasticBase`` fitted per specimen (Pa).
+    ucs : float or None
+        Its uniaxial compressive strength (Pa).
+    exact : bool
+        Solve Coulomb friction instead of interpolating.
+
+    Returns
+    -------
+    Curve
+        Strain (1) and stress (Pa), with the record's ``meta``.
+    """
     resim = [(e, values[e.name]) for e in candidate.effects if e.resim]
     curve = case.base.curve(resim, E, ucs, exact=exact)
     curve = replace(curve, meta={**curve.meta, **case.lab.meta})
@@ -78,7 +104,22 @@ def predict(case: Case, candidate: Candidate, values: dict, E: float | None = No
 
 def case_residual_map(case: Case, model: Curve, scatter: dict | None = None) -> dict[str, float]:
     """Residual of each of the case's compared features (``PENALTY`` for one the model does not have), in the
-    features' resolutions with the model's own scatter (``residuals``; ``scatter``: in place of its own)."""
+    features' resolutions with the model's own scatter (``residuals``; ``scatter``: in place of its own).
+
+    Parameters
+    ----------
+    case : Case
+        The record and its model.
+    model : Curve
+        The model's curve (``predict``).
+    scatter : dict or None
+        Feature name to the model's scatter (1); None for ``case.base.scatter()``.
+
+    Returns
+    -------
+    dict of str to float
+        Feature name to residual (1).
+    """
     got = residuals(features(model), case.lab_features, case.use,
                     case.base.scatter() if scatter is None else scatter)
     return {name: got.get(name, PENALTY) for name in case.use}
@@ -92,7 +133,20 @@ def residual_maps(cases: list[Case], models: list[Curve]) -> list[dict[str, floa
     of one packing with residuals z_i (normalised by sqrt(a)) the whitened ones are z_i - k mean(z),
     k = 1 - sqrt(a / (a + n b)): their sum of squares is the generalised least-squares misfit
     z' (I + (b/a) 11')^-1 z, so n records are not counted as n independent looks at the model's own error.
-    One record gets z / sqrt(1 + b/a), the independent residual. A lost feature (``PENALTY``) is left out."""
+    One record gets z / sqrt(1 + b/a), the independent residual. A lost feature (``PENALTY``) is left out.
+
+    Parameters
+    ----------
+    cases : list of Case
+        The records and their models.
+    models : list of Curve
+        The model's curve for each case.
+
+    Returns
+    -------
+    list of dict of str to float
+        Feature name to residual (1), one dict per case.
+    """
     maps = [None] * len(cases)
     groups: dict[str, list[int]] = {}
     for i, c in enumerate(cases):

@@ -29,7 +29,19 @@ SHAPE_POINTS = 1000
 
 
 def dem_curve(config_json: str) -> dict:
-    """One DEM test in memory (genesis and loading, no files): its curve, crack shares and geometry (SI)."""
+    """One DEM test in memory (genesis and loading, no files): its curve, crack shares and geometry (SI).
+
+    Parameters
+    ----------
+    config_json : str
+        A ``DemConfig`` as JSON.
+
+    Returns
+    -------
+    dict
+        ``strain`` (1), ``stress_Pa`` (Pa), ``stop_reason``, ``pattern`` (crack share per region, 1), ``height_m`` (m)
+        and ``area_m2`` (width x thickness, m^2).
+    """
     from dem.compression import compress, start_loading
     from dem.genesis import make_specimen
     from dem.params import DemConfig
@@ -49,13 +61,41 @@ def dem_curve(config_json: str) -> dict:
 
 
 def diagnosis_config(config):
-    """``config`` as the diagnosis runs it: the same test, continued to ``DIAGNOSIS_STOP_FRACTION`` of the peak."""
+    """``config`` as the diagnosis runs it: the same test, continued to ``DIAGNOSIS_STOP_FRACTION`` of the peak.
+
+    Parameters
+    ----------
+    config : DemConfig
+        The test.
+
+    Returns
+    -------
+    DemConfig
+        A copy with ``stop_fraction`` at most ``DIAGNOSIS_STOP_FRACTION``.
+    """
     return config.model_copy(update={"stop_fraction": min(config.stop_fraction, DIAGNOSIS_STOP_FRACTION)})
 
 
 def dem_runs(configs: list, folder: Path, backend, progress: Callable[[str], None] = print) -> list[dict]:
     """``dem_curve`` of each configuration, cached in ``folder`` by ``compare.runs.run_key`` (config and DEM
-    version), computed on ``backend`` (``compare.runs.Backend``: serial or dask) by ``compare.runs.execute``."""
+    version), computed on ``backend`` (``compare.runs.Backend``: serial or dask) by ``compare.runs.execute``.
+
+    Parameters
+    ----------
+    configs : list of DemConfig
+        The runs.
+    folder : Path
+        The cache folder.
+    backend : Backend
+        Where missing runs execute.
+    progress : callable
+        Receives one-line progress messages.
+
+    Returns
+    -------
+    list of dict
+        ``dem_curve`` results, in the order of ``configs``.
+    """
     from compare.runs import ResultCache, execute
 
     results, _ = execute(configs, ResultCache(folder), backend, progress, task=dem_curve)
@@ -64,7 +104,20 @@ def dem_runs(configs: list, folder: Path, backend, progress: Callable[[str], Non
 
 def from_zero(strain: np.ndarray, stress: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """A DEM curve from zero load: it starts at the seating stress its genesis leaves (0.1-0.3 MPa), so the
-    point (0, 0) is put before it, as a lab record starts from zero load (a seating gap then shows)."""
+    point (0, 0) is put before it, as a lab record starts from zero load (a seating gap then shows).
+
+    Parameters
+    ----------
+    strain : array_like
+        Strain (1).
+    stress : array_like
+        Stress, compression positive (Pa).
+
+    Returns
+    -------
+    strain, stress : ndarray
+        The curve, with (0, 0) first where its first stress is positive.
+    """
     strain, stress = np.asarray(strain, float), np.asarray(stress, float)
     if stress[0] <= 0:
         return strain, stress
@@ -72,7 +125,20 @@ def from_zero(strain: np.ndarray, stress: np.ndarray) -> tuple[np.ndarray, np.nd
 
 
 def run_curve(run: dict, label: str = "") -> Curve:
-    """A ``dem_curve`` result as a Curve (from zero load, ``from_zero``)."""
+    """A ``dem_curve`` result as a Curve (from zero load, ``from_zero``).
+
+    Parameters
+    ----------
+    run : dict
+        A ``dem_curve`` result.
+    label : str
+        The curve's label.
+
+    Returns
+    -------
+    Curve
+        Strain (1), stress (Pa), crack shares; ``meta``: ``height_m`` (m), ``area_m2`` (m^2).
+    """
     strain, stress = from_zero(run["strain"], run["stress_Pa"])
     return Curve(strain, stress, pattern=run.get("pattern"), label=label,
                  meta={"height_m": run["height_m"], "area_m2": run["area_m2"]})
@@ -130,7 +196,18 @@ def table_scatter(tables: list[CurveTable]) -> dict[str, float]:
     A small DEM specimen's response moves in small steps as single bonds and platen contacts change state; this
     is their typical size. The median leaves out the few large jumps (where cracking before the peak sets in,
     say): a record beside such a jump still shows as misfit. A table interpolated between two runs, compared
-    with a third, differs by 1.2-1.4 times this (not counted)."""
+    with a third, differs by 1.2-1.4 times this (not counted).
+
+    Parameters
+    ----------
+    tables : list of CurveTable
+        The DEM's response tables.
+
+    Returns
+    -------
+    dict of str to float
+        Feature name to scatter (1); features without an interior run are missing.
+    """
     pseudo = {}
     for table in tables:
         x = table._axis(table.values)
@@ -153,7 +230,18 @@ PACKING_SEED_OFFSET = 1000
 
 
 def packing_configs(config) -> list:
-    """The DEM specimen ``config`` as the diagnosis runs it and its ``PACKINGS`` re-packings (other seeds)."""
+    """The DEM specimen ``config`` as the diagnosis runs it and its ``PACKINGS`` re-packings (other seeds).
+
+    Parameters
+    ----------
+    config : DemConfig
+        The specimen.
+
+    Returns
+    -------
+    list of DemConfig
+        ``diagnosis_config(config)`` first, then the re-packings.
+    """
     base = diagnosis_config(config)
     return [base] + [base.model_copy(update={"seed": (base.seed + PACKING_SEED_OFFSET + k) % 2**31})
                      for k in range(PACKINGS)]
@@ -165,7 +253,24 @@ def packing_scatter(config, folder: Path, backend, progress: Callable[[str], Non
     material and size, other seeds), of their feature difference as the misfit measures it (``compare.gap.features.
     residuals`` times the resolution): sqrt(2) times one packing's standard deviation, the spread of a record
     about the model if a lab specimen scatters like a packing. A lab record is never the model's own packing
-    (cached runs in ``folder``)."""
+    (cached runs in ``folder``).
+
+    Parameters
+    ----------
+    config : DemConfig
+        The specimen.
+    folder : Path
+        The cache folder.
+    backend : Backend
+        Where missing runs execute.
+    progress : callable
+        Receives one-line progress messages.
+
+    Returns
+    -------
+    dict of str to float
+        Feature name to packing difference (1).
+    """
     f = [features(run_curve(r)) for r in dem_runs(packing_configs(config), folder, backend, progress)]
     squares = {}
     for i in range(len(f)):

@@ -37,7 +37,36 @@ def analyse(cases: list[Case], train: list[str] | None = None, allowed: list[str
             progress: Callable[[str], None] = print, threshold: float = THRESHOLD, held: bool = True,
             uncertainty: bool = True) -> dict:
     """Where, which effect, how far it shrinks (train and held out); the verdict. Returns a JSON-ready dict
-    (``Fit`` objects under ``_fits`` for the report)."""
+    (``Fit`` objects under ``_fits`` for the report).
+
+    Parameters
+    ----------
+    cases : list of Case
+        The records and their models.
+    train : list of str or None
+        The keys of the records to fit; None: all, with cross-validation for the held-out numbers.
+    allowed : list of str or None
+        The candidate effects; None for all that apply.
+    progress : callable
+        Receives one-line progress messages.
+    threshold : float
+        Smallest score (BIC difference, 1) of a diagnosed effect.
+    held : bool
+        Compute the held-out numbers.
+    uncertainty : bool
+        Bootstrap the best candidate over the specimens.
+
+    Returns
+    -------
+    dict
+        ``where``, ``candidates``, ``verdict``, ``messages``, ``criterion`` and ``records``; misfits 1, shrinks %,
+        moduli and strengths Pa, parameters in their units.
+
+    Raises
+    ------
+    ValueError
+        An unknown effect in ``allowed``.
+    """
     keys = [c.key for c in cases]
     train_keys = keys if train is None else train
     train_cases = [c for c in cases if c.key in train_keys]
@@ -118,12 +147,45 @@ def diagnose(lab_paths: list[Path], sim: Path | None = None, train: list[str] | 
     """Diagnose the gap between a simulation (FEM/DEM result folder or curve CSV; None: the FEM of each record's
     specimen) and lab records; write diagnosis.json and its PNGs into ``out`` (``write_diagnosis``).
 
-    ``train``: patterns of the records to fit (the rest held out; default:
-    all fitted, 4-fold cross-validation for the held-out numbers);
-    ``effects``: candidates to try (default: all that apply);
-    ``features_used``: features compared (default: all both sides have);
-    ``extensometers``: False hides them on the training records too;
-    ``uncertainty``: False skips the bootstrap (the Jacobian's errors remain).
+    Parameters
+    ----------
+    lab_paths : list of Path
+        Lab files or folders.
+    sim : Path or None
+        A FEM or DEM result folder or a curve CSV (``load_sim``); None for the FEM of each record's specimen.
+    train : list of str or None
+        Patterns of the records to fit, the rest held out; None: all fitted, 4-fold cross-validation for the held-out
+        numbers.
+    out : Path or None
+        The output folder (DEM runs cached in ``out/dem-runs``); None writes nothing.
+    progress : callable
+        Receives one-line progress messages.
+    nu : float
+        Poisson's ratio of the FEM specimens (1).
+    effects : list of str or None
+        Candidates to try; None for all that apply.
+    features_used : list of str or None
+        Features compared; None for all both sides have.
+    backend : Backend or None
+        Where DEM runs execute.
+    threshold : float
+        Smallest score (BIC difference, 1) of a diagnosed effect.
+    extensometers : bool
+        False hides them on the training records too.
+    uncertainty : bool
+        False skips the bootstrap (the Jacobian's errors remain).
+
+    Returns
+    -------
+    dict
+        The JSON-ready result (``complete``).
+
+    Raises
+    ------
+    ValueError
+        An unknown feature or effect, no lab record, no usable record, or a ``train`` pattern that selects none.
+    FileNotFoundError
+        A ``sim`` folder without ``config.toml`` and ``summary.json``.
     """
     start = time.perf_counter()
     only = tuple(features_used) if features_used else None
@@ -150,7 +212,28 @@ def diagnose(lab_paths: list[Path], sim: Path | None = None, train: list[str] | 
 def complete(result: dict, cases: list[Case], sim_info: dict, skipped: list[dict], out: Path | None,
              start: float) -> dict:
     """Add the specimens, the simulation, the feature definitions and the run time; write the files into ``out``
-    (if given); return the JSON-ready result."""
+    (if given); return the JSON-ready result.
+
+    Parameters
+    ----------
+    result : dict
+        ``analyse``.
+    cases : list of Case
+        The records and their models.
+    sim_info : dict
+        ``kind`` and ``description`` of the simulation.
+    skipped : list of dict
+        ``record`` and ``reason`` of each record left out.
+    out : Path or None
+        The output folder; None writes nothing.
+    start : float
+        ``time.perf_counter()`` at the start (s).
+
+    Returns
+    -------
+    dict
+        ``public(result)``.
+    """
     result["specimens"] = specimen_entries(cases, result)
     result["skipped_records"] = skipped
     result["sim"] = sim_info
@@ -168,7 +251,22 @@ FILES = {"json": "diagnosis.json", "html": "diagnosis.html", "curves": "diagnosi
 
 
 def write_diagnosis(result: dict, cases: list[Case], out: Path) -> dict:
-    """Write ``diagnosis.json`` and the diagnosis's pictures into ``out``; returns the file names (``FILES``)."""
+    """Write ``diagnosis.json`` and the diagnosis's pictures into ``out``; returns the file names (``FILES``).
+
+    Parameters
+    ----------
+    result : dict
+        ``analyse`` with ``specimens`` etc. added (``complete``).
+    cases : list of Case
+        The records and their models.
+    out : Path
+        The output folder (created).
+
+    Returns
+    -------
+    dict of str to str
+        ``FILES``.
+    """
     out.mkdir(parents=True, exist_ok=True)
     plot_curves(result, cases, out / FILES["curves"])
     plot_features(result, out / FILES["features"])
@@ -180,5 +278,16 @@ def write_diagnosis(result: dict, cases: list[Case], out: Path) -> dict:
 
 
 def public(result: dict) -> dict:
-    """The JSON-ready part of a result (without the fit objects)."""
+    """The JSON-ready part of a result (without the fit objects).
+
+    Parameters
+    ----------
+    result : dict
+        A result with ``_``-keys.
+
+    Returns
+    -------
+    dict
+        The other keys, NaN and infinities as None (``json_ready``).
+    """
     return json_ready({k: v for k, v in result.items() if not k.startswith("_")})

@@ -34,7 +34,23 @@ class Param:
     labels: tuple[str, ...] | None = None
 
     def check(self, value) -> float:
-        """``value`` as a float, or ValueError naming the parameter, the value, the range and the unit."""
+        """``value`` as a float, or ValueError naming the parameter, the value, the range and the unit.
+
+        Parameters
+        ----------
+        value : float
+            The value (in ``unit``).
+
+        Returns
+        -------
+        float
+            ``value``.
+
+        Raises
+        ------
+        ValueError
+            ``value`` is outside [``lower``, ``upper``] or not one of ``choices``.
+        """
         if self.choices is not None:
             if value not in self.choices:
                 allowed = ", ".join(f"{c:g} ({lab})" for c, lab in zip(self.choices, self.labels or self.choices))
@@ -47,7 +63,18 @@ class Param:
     def to_unit(self, value: float) -> float:
         """The value mapped to [0, 1]: linearly, logarithmically (``log``), or for ``log`` with a lower bound of
         0 on the curve v = lower + (upper - lower) (e^(u L) - 1) / (e^L - 1), L = ln(SOFT_LOG_SPAN), which
-        resolves four decades above 0."""
+        resolves four decades above 0.
+
+        Parameters
+        ----------
+        value : float
+            The value (in ``unit``).
+
+        Returns
+        -------
+        float
+            The unit coordinate (1).
+        """
         if self.log and self.lower > 0:
             return math.log(value / self.lower) / math.log(self.upper / self.lower)
         if self.log:
@@ -56,6 +83,18 @@ class Param:
         return (value - self.lower) / (self.upper - self.lower)
 
     def from_unit(self, u: float) -> float:
+        """The inverse of ``to_unit``; ``u`` is clipped to [0, 1].
+
+        Parameters
+        ----------
+        u : float
+            The unit coordinate (1).
+
+        Returns
+        -------
+        float
+            The value (in ``unit``).
+        """
         u = min(max(float(u), 0.0), 1.0)
         if self.log and self.lower > 0:
             return self.lower * (self.upper / self.lower) ** u
@@ -65,6 +104,18 @@ class Param:
         return self.lower + u * (self.upper - self.lower)
 
     def label(self, value: float) -> str:
+        """The value as text: its choice's label, or 4 significant digits with the unit.
+
+        Parameters
+        ----------
+        value : float
+            The value (in ``unit``).
+
+        Returns
+        -------
+        str
+            The text.
+        """
         if self.choices is not None and self.labels:
             return self.labels[self.choices.index(value)]
         return f"{value:.4g}" if self.unit == "1" else f"{value:.4g} {self.unit}"
@@ -85,6 +136,23 @@ class Effect:
     resim: bool = False
 
     def param(self, name: str) -> Param:
+        """The parameter called ``name``.
+
+        Parameters
+        ----------
+        name : str
+            ``Param.name``.
+
+        Returns
+        -------
+        Param
+            The parameter.
+
+        Raises
+        ------
+        StopIteration
+            The effect has no such parameter.
+        """
         return next(p for p in self.params if p.name == name)
 
     @property
@@ -94,11 +162,45 @@ class Effect:
 
     def remove(self, curve: Curve, values: dict) -> Curve:
         """The measured ``curve`` with the effect at ``values`` taken out (the inverse of ``transform``, up to
-        the crosshead's monotone post-peak); only closed-form effects have one."""
+        the crosshead's monotone post-peak); only closed-form effects have one.
+
+        Parameters
+        ----------
+        curve : Curve
+            The measured curve (strain 1, stress Pa; ``meta``: ``height_m``, ``area_m2``).
+        values : dict
+            Parameter name to value (in the parameter's unit).
+
+        Returns
+        -------
+        Curve
+            The corrected curve.
+
+        Raises
+        ------
+        NotImplementedError
+            The effect is re-simulated.
+        """
         raise NotImplementedError(f"effect {self.name} has no closed-form inverse: it is re-simulated")
 
     def checked(self, values: dict) -> dict:
-        """``values`` checked against the parameters (all of them needed, no others)."""
+        """``values`` checked against the parameters (all of them needed, no others).
+
+        Parameters
+        ----------
+        values : dict
+            Parameter name to value (in the parameter's unit).
+
+        Returns
+        -------
+        dict of str to float
+            The checked values.
+
+        Raises
+        ------
+        ValueError
+            A parameter missing or unknown, or a value out of range (``Param.check``).
+        """
         names = {p.name for p in self.params}
         if set(values) != names:
             raise ValueError(f"effect {self.name} takes {sorted(names)}, got {sorted(values)}")
@@ -109,15 +211,56 @@ class Seating(Effect):
     """Platen seating: a soft layer of closure g that closes with the largest stress so far."""
 
     def closure_m(self, values: dict, stress_max_Pa: np.ndarray) -> np.ndarray:
-        """Closure (m) of the layer at the largest stress so far: g (1 - exp(-sigma_max / sigma_s))."""
+        """Closure (m) of the layer at the largest stress so far: g (1 - exp(-sigma_max / sigma_s)).
+
+        Parameters
+        ----------
+        values : dict
+            ``seating_gap_m`` (m) and ``seating_stress_Pa`` (Pa).
+        stress_max_Pa : ndarray
+            The largest stress so far (Pa).
+
+        Returns
+        -------
+        ndarray
+            The closure (m).
+        """
         return values["seating_gap_m"] * -np.expm1(-np.asarray(stress_max_Pa) / values["seating_stress_Pa"])
 
     def transform(self, curve: Curve, values: dict) -> Curve:
+        """The ``curve`` with the seating closure added to its strain (closure / height).
+
+        Parameters
+        ----------
+        curve : Curve
+            The model's curve (strain 1, stress Pa; ``meta['height_m']`` in m).
+        values : dict
+            ``seating_gap_m`` (m) and ``seating_stress_Pa`` (Pa).
+
+        Returns
+        -------
+        Curve
+            The curve as the crosshead would record it.
+        """
         h = curve.meta["height_m"]
         strain = curve.strain + self.closure_m(values, np.maximum.accumulate(curve.stress_Pa)) / h
         return curve.with_strain(_crosshead_monotone(curve, strain))
 
     def remove(self, curve: Curve, values: dict) -> Curve:
+        """The measured ``curve`` with the seating closure taken out of its strain.
+
+        Parameters
+        ----------
+        curve : Curve
+            The measured curve (strain 1, stress Pa; ``meta['height_m']`` in m).
+        values : dict
+            ``seating_gap_m`` (m) and ``seating_stress_Pa`` (Pa).
+
+        Returns
+        -------
+        Curve
+            The corrected curve.
+        """
         h = curve.meta["height_m"]
         return curve.with_strain(curve.strain - self.closure_m(values, np.maximum.accumulate(curve.stress_Pa)) / h)
 
@@ -126,11 +269,39 @@ class Compliance(Effect):
     """Testing-machine compliance: a linear spring C (m/N) in series with the specimen."""
 
     def transform(self, curve: Curve, values: dict) -> Curve:
+        """The ``curve`` with the machine's shortening C F added to its strain (C F / height).
+
+        Parameters
+        ----------
+        curve : Curve
+            The model's curve (strain 1, stress Pa; ``meta``: ``height_m`` in m, ``area_m2`` in m^2).
+        values : dict
+            ``machine_compliance_m_N`` (m/N).
+
+        Returns
+        -------
+        Curve
+            The curve as the crosshead would record it.
+        """
         h, area = curve.meta["height_m"], curve.meta["area_m2"]
         strain = curve.strain + values["machine_compliance_m_N"] * curve.stress_Pa * area / h
         return curve.with_strain(_crosshead_monotone(curve, strain))
 
     def remove(self, curve: Curve, values: dict) -> Curve:
+        """The measured ``curve`` with the machine's shortening C F taken out of its strain.
+
+        Parameters
+        ----------
+        curve : Curve
+            The measured curve (strain 1, stress Pa; ``meta``: ``height_m`` in m, ``area_m2`` in m^2).
+        values : dict
+            ``machine_compliance_m_N`` (m/N).
+
+        Returns
+        -------
+        Curve
+            The corrected curve.
+        """
         h, area = curve.meta["height_m"], curve.meta["area_m2"]
         return curve.with_strain(curve.strain - values["machine_compliance_m_N"] * curve.stress_Pa * area / h)
 
@@ -150,12 +321,43 @@ class Friction(Effect):
     """Platen friction (end restraint): Coulomb mu on both platens, re-simulated."""
 
     def fem_spec(self, spec: FemSpec, values: dict) -> FemSpec:
+        """The FEM specimen ``spec`` with Coulomb platens at ``platen_mu`` (frictionless at 0).
+
+        Parameters
+        ----------
+        spec : FemSpec
+            A 3-D specimen.
+        values : dict
+            ``platen_mu`` (1).
+
+        Returns
+        -------
+        FemSpec
+            The re-simulated specimen.
+
+        Raises
+        ------
+        ValueError
+            ``spec`` is the 2-D square.
+        """
         mu = values["platen_mu"]
         if spec.kind == "square":
             raise ValueError("the 2-D plane model has no Coulomb platens: friction applies to 3-D FEM specimens")
         return replace(spec, condition="coulomb" if mu > 0 else "both-frictionless", mu=mu)
 
     def dem_overrides(self, value: float) -> dict:
+        """The ``DemConfig`` fields of frictional platens with friction coefficient ``value``.
+
+        Parameters
+        ----------
+        value : float
+            ``platen_mu`` (1).
+
+        Returns
+        -------
+        dict
+            ``platen`` and ``platen_friction``.
+        """
         return {"platen": "frictional", "platen_friction": value}
 
 
@@ -163,6 +365,25 @@ class Dimension(Effect):
     """2-D plane stress against plane strain and the 3-D specimen (FEM of the same square / cube and platens)."""
 
     def fem_spec(self, spec: FemSpec, values: dict) -> FemSpec:
+        """The FEM specimen ``spec`` as the model ``dimension`` picks: plane stress, plane strain (the square) or 3-D.
+
+        Parameters
+        ----------
+        spec : FemSpec
+            A prism or square specimen.
+        values : dict
+            ``dimension``: the index into ``MODES`` (0, 1 or 2).
+
+        Returns
+        -------
+        FemSpec
+            The re-simulated specimen.
+
+        Raises
+        ------
+        ValueError
+            ``spec`` is a cylinder.
+        """
         mode = MODES[int(values["dimension"])]
         if spec.kind == "cylinder":
             raise ValueError("dimension applies to the square / cube: a cylinder has no 2-D model here")
@@ -175,6 +396,18 @@ class Heterogeneity(Effect):
     """Material heterogeneity: Weibull scatter of the DEM's bond strengths, re-simulated."""
 
     def dem_overrides(self, value: float) -> dict:
+        """The ``DemConfig`` field of a bond-strength scatter ``value``.
+
+        Parameters
+        ----------
+        value : float
+            ``bond_strength_cov`` (1).
+
+        Returns
+        -------
+        dict
+            ``bond_strength_cov``.
+        """
         return {"bond_strength_cov": value}
 
 
@@ -182,6 +415,18 @@ class LoadingRate(Effect):
     """Loading rate: the DEM's platen speed (inertial rate dependence), re-simulated."""
 
     def dem_overrides(self, value: float) -> dict:
+        """The ``DemConfig`` field of a platen speed ``value``.
+
+        Parameters
+        ----------
+        value : float
+            ``platen_speed_m_s`` (m/s).
+
+        Returns
+        -------
+        dict
+            ``platen_speed_m_s``.
+        """
         return {"platen_speed_m_s": value}
 
 
@@ -257,7 +502,20 @@ EFFECTS = {e.name: e for e in (SEATING, COMPLIANCE, FRICTION, DIMENSION, HETEROG
 
 
 def applicable(base_kind: str, spec: FemSpec | None = None) -> list[Effect]:
-    """The effects that act on a model of ``base_kind`` (and, for the FEM, its specimen)."""
+    """The effects that act on a model of ``base_kind`` (and, for the FEM, its specimen).
+
+    Parameters
+    ----------
+    base_kind : str
+        ``fem``, ``dem``, ``curve`` or ``measured``.
+    spec : FemSpec or None
+        The FEM specimen: friction is left out for the square, dimension for a cylinder.
+
+    Returns
+    -------
+    list of Effect
+        In the order of ``EFFECTS``.
+    """
     out = []
     for e in EFFECTS.values():
         if base_kind not in e.bases:

@@ -105,10 +105,23 @@ class Curve:
         object.__setattr__(self, "stress_Pa", stress)
 
     def with_strain(self, strain: np.ndarray) -> Curve:
+        """The same curve with another strain (1).
+
+        Parameters
+        ----------
+        strain : ndarray
+            The new strain, one per sample (1).
+
+        Returns
+        -------
+        Curve
+            A copy.
+        """
         return replace(self, strain=np.asarray(strain, float))
 
     @property
     def peak_index(self) -> int:
+        """Index of the largest stress."""
         return int(np.argmax(self.stress_Pa))
 
 
@@ -116,6 +129,20 @@ def canonical(strain: np.ndarray, stress: np.ndarray, points: int = CANONICAL_PO
     """The polyline resampled at ``points`` points of equal arc length in (strain / strain at peak, stress / peak).
 
     Strain at peak is replaced by the strain span where it is not positive.
+
+    Parameters
+    ----------
+    strain : ndarray
+        Strain (1).
+    stress : ndarray
+        Stress, compression positive (Pa).
+    points : int
+        Points of the resampling.
+
+    Returns
+    -------
+    strain, stress : ndarray
+        The resampled polyline (1, Pa).
     """
     k = int(np.argmax(stress))
     sx = strain[k] - strain[0] if strain[k] - strain[0] > 0 else max(float(np.ptp(strain)), 1e-300)
@@ -129,7 +156,18 @@ def canonical(strain: np.ndarray, stress: np.ndarray, points: int = CANONICAL_PO
 
 
 def features(curve: Curve) -> dict[str, float | None]:
-    """Every feature of ``curve`` (SI, docs/diagnosis.md); None where the curve does not have it."""
+    """Every feature of ``curve`` (SI, docs/diagnosis.md); None where the curve does not have it.
+
+    Parameters
+    ----------
+    curve : Curve
+        Strain (1) and stress (Pa), compression positive.
+
+    Returns
+    -------
+    dict of str to float or None
+        Feature name (``NAMES``) to value, in the unit of its ``Feature``: Pa, 1 or J/m3.
+    """
     e, s = curve.strain - curve.strain[0], curve.stress_Pa
     out: dict[str, float | None] = dict.fromkeys(NAMES)
     k = curve.peak_index
@@ -201,7 +239,22 @@ def residuals(sim: dict, lab: dict, use: tuple[str, ...] | None = None,
 
     s is the feature's declared resolution, or where the model's own scatter ``scatter`` {feature: spread /
     reference} is known (a DEM run: ``compare.gap.basemodels.CurveBase.scatter``), the two added in quadrature: a
-    model that is one realisation of a chaotic process cannot be compared more finely than it repeats itself."""
+    model that is one realisation of a chaotic process cannot be compared more finely than it repeats itself.
+
+    Parameters
+    ----------
+    sim, lab : dict
+        ``features`` of the simulation and of the lab record (SI).
+    use : tuple of str or None
+        The features compared; None for all.
+    scatter : dict of str to float or None
+        The model's own spread per feature, in units of the reference (1).
+
+    Returns
+    -------
+    dict of str to float
+        Feature name to residual (1).
+    """
     out = {}
     scatter = scatter or {}
     for f in FEATURES:
@@ -220,12 +273,38 @@ def residuals(sim: dict, lab: dict, use: tuple[str, ...] | None = None,
 
 
 def misfit(sim: dict, lab: dict, use: tuple[str, ...] | None = None, scatter: dict[str, float] | None = None) -> float:
-    """Sum of squared normalised residuals (chi-square in units of the resolutions, ``residuals``)."""
+    """Sum of squared normalised residuals (chi-square in units of the resolutions, ``residuals``).
+
+    Parameters
+    ----------
+    sim, lab : dict
+        ``features`` of the simulation and of the lab record (SI).
+    use : tuple of str or None
+        The features compared; None for all.
+    scatter : dict of str to float or None
+        The model's own spread per feature (1).
+
+    Returns
+    -------
+    float
+        The misfit (1).
+    """
     return float(sum(r * r for r in residuals(sim, lab, use, scatter).values()))
 
 
 def phase_shares(res: dict[str, float]) -> dict[str, float]:
-    """Share (1) of the misfit carried by each phase; zeros when the misfit is zero."""
+    """Share (1) of the misfit carried by each phase; zeros when the misfit is zero.
+
+    Parameters
+    ----------
+    res : dict of str to float
+        ``residuals`` (1).
+
+    Returns
+    -------
+    dict of str to float
+        Phase (``PHASES``) to share (1), summing to 1.
+    """
     total = sum(r * r for r in res.values())
     shares = dict.fromkeys(PHASES, 0.0)
     for name, r in res.items():
@@ -234,7 +313,20 @@ def phase_shares(res: dict[str, float]) -> dict[str, float]:
 
 
 def resample(curve: Curve, factor: float) -> Curve:
-    """The same polyline sampled ``factor`` times as densely (factor > 1) or more sparsely, keeping the ends."""
+    """The same polyline sampled ``factor`` times as densely (factor > 1) or more sparsely, keeping the ends.
+
+    Parameters
+    ----------
+    curve : Curve
+        The curve.
+    factor : float
+        Samples per original sample (1); at least 3 samples are kept.
+
+    Returns
+    -------
+    Curve
+        The resampled copy, linearly interpolated by sample index.
+    """
     n = len(curve.strain)
     t_old = np.arange(n)
     t_new = np.linspace(0, n - 1, max(3, round((n - 1) * factor) + 1))
@@ -248,6 +340,23 @@ def record_curve(record, channel: str = "crosshead") -> Curve:
     ``extensometers`` (their mean / gauge length). A strength test's softening
     branch counts as recorded only if at least ``MIN_POST_PEAK_SAMPLES``
     samples lie between the peak and the drop to ``POST_PEAK_LEVEL``.
+
+    Parameters
+    ----------
+    record : LabRecord
+        The record (SI, compression positive).
+    channel : str
+        ``crosshead`` or ``extensometers``.
+
+    Returns
+    -------
+    Curve
+        Strain (1) and stress (Pa); ``meta`` holds ``channel``, ``height_m`` (m) and ``area_m2`` (m^2).
+
+    Raises
+    ------
+    ValueError
+        No geometry, no extensometers or gauge length for ``extensometers``, or an unknown ``channel``.
     """
     F, A, h = record.force_N, record.area_m2, record.height_m
     if not (A and h):

@@ -64,6 +64,23 @@ def _element_mean(values: np.ndarray, cells: np.ndarray, weights: np.ndarray | N
 
 @lru_cache(maxsize=256)
 def solve_spec(spec: FemSpec) -> Response:
+    """The linear-elastic FEM of ``spec`` solved (cached): modulus, capacity and onset over the uniaxial values.
+
+    Parameters
+    ----------
+    spec : FemSpec
+        The specimen (solved at side or diameter 0.1 m, E = 1 GPa: the ratios do not depend on either).
+
+    Returns
+    -------
+    Response
+        The three ratios (1).
+
+    Raises
+    ------
+    ValueError
+        The 2-D square with Coulomb platens or an aspect other than 1.
+    """
     from fem.failure import failure_index, principal_stresses
     from fem.params import FailureCriterion
 
@@ -119,7 +136,20 @@ def _mu_table(base: FemSpec) -> tuple[PchipInterpolator, ...]:
 
 
 def fem_response(spec: FemSpec, exact: bool = False) -> Response:
-    """Response of ``spec``: solved (cached), or for Coulomb friction interpolated in the mu table unless ``exact``."""
+    """Response of ``spec``: solved (cached), or for Coulomb friction interpolated in the mu table unless ``exact``.
+
+    Parameters
+    ----------
+    spec : FemSpec
+        The specimen.
+    exact : bool
+        Solve Coulomb friction instead of interpolating (always solved for mu above ``MU_GRID[-1]``).
+
+    Returns
+    -------
+    Response
+        The three ratios (1).
+    """
     if spec.condition == "coulomb" and not exact and spec.mu <= MU_GRID[-1]:
         table = _mu_table(replace(spec, condition="both-frictionless", mu=0.0))
         return Response(*(float(t(spec.mu)) for t in table))

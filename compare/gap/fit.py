@@ -52,6 +52,18 @@ class Fit:
     cov: np.ndarray | None = None  # covariance (SI) of the continuous parameters (``Candidate.continuous`` order)
 
     def per_feature(self, fitted: bool = False) -> dict[str, float]:
+        """The misfit per feature, summed over the cases (1).
+
+        Parameters
+        ----------
+        fitted : bool
+            The fit's own residuals (before ``credit``) instead of the credited ones.
+
+        Returns
+        -------
+        dict of str to float
+            Feature name to sum of squared residuals (1).
+        """
         out = {}
         per_case = self.fitted_per_case if fitted and self.fitted_per_case is not None else self.per_case
         for res in per_case.values():
@@ -147,7 +159,18 @@ class _Problem:
 def grid_minima(cost: np.ndarray) -> list[int]:
     """Flat indices of the local minima of ``cost`` on its grid (no neighbour along an axis lower; a non-finite
     cost counts as infinite), lowest first; a flat run of equal minima (a plateau) counts once, at its point
-    nearest its centre."""
+    nearest its centre.
+
+    Parameters
+    ----------
+    cost : ndarray
+        The misfit on the scan's grid (1).
+
+    Returns
+    -------
+    list of int
+        Flat indices into ``cost``.
+    """
     from scipy import ndimage
 
     cost = np.where(np.isfinite(cost), cost, np.inf)
@@ -174,7 +197,26 @@ def _unit_start(candidate: Candidate, values: dict) -> np.ndarray:
 
 def fit(cases: list[Case], candidate: Candidate, theta: dict | None = None, hints: list[dict] | None = None,
         uncertainty: bool = True) -> Fit:
-    """Fit ``candidate`` on ``cases``: its parameters (unless ``theta`` fixes them) and the cases' nuisance."""
+    """Fit ``candidate`` on ``cases``: its parameters (unless ``theta`` fixes them) and the cases' nuisance.
+
+    Parameters
+    ----------
+    cases : list of Case
+        The records and their models.
+    candidate : Candidate
+        The effects.
+    theta : dict or None
+        Effect name to parameter name to a fixed value (in its unit); None to fit them.
+    hints : list of dict or None
+        Further starting values, as ``Fit.values``.
+    uncertainty : bool
+        Compute the standard errors from the Jacobian.
+
+    Returns
+    -------
+    Fit
+        Values in the parameters' units, misfit (1), per-case residuals (1), nuisance ``E_Pa`` and ``ucs_Pa`` (Pa).
+    """
     best = None
     choices = [dict(zip(candidate.discrete, combo))
                for combo in _product([p.choices for _, p in candidate.discrete])] if theta is None else [{}]
@@ -214,7 +256,20 @@ def credit(f: Fit, base: Fit) -> Fit:
     """Deny ``f`` the credit of features outside its candidate's signature: a residual there counts at its
     no-effect value (``base``, the model alone on the same cases) where the candidate's fit made it smaller (a
     larger one counts as it is: a worse fit is a worse fit). The fit's own numbers stay in ``fitted_chi2`` and
-    ``fitted_per_case``, what was denied per feature in ``denied``. Returns ``f`` (changed in place)."""
+    ``fitted_per_case``, what was denied per feature in ``denied``. Returns ``f`` (changed in place).
+
+    Parameters
+    ----------
+    f : Fit
+        The candidate's fit.
+    base : Fit
+        The model alone on the same cases.
+
+    Returns
+    -------
+    Fit
+        ``f``.
+    """
     if f.fitted_per_case is None:
         f.fitted_chi2, f.fitted_per_case = f.chi2, f.per_case
     signature = f.candidate.signature
@@ -277,7 +332,20 @@ AT_BOUND = 1e-6
 
 
 def at_bound(p: fx.Param, v: float) -> bool:
-    """Whether the continuous parameter ``p`` at ``v`` lies at a bound of its range (on its fitting scale)."""
+    """Whether the continuous parameter ``p`` at ``v`` lies at a bound of its range (on its fitting scale).
+
+    Parameters
+    ----------
+    p : Param
+        The parameter.
+    v : float
+        Its value (in its unit).
+
+    Returns
+    -------
+    bool
+        False for a discrete parameter.
+    """
     if p.choices is not None:
         return False
     u = p.to_unit(min(max(v, p.lower), p.upper))
@@ -292,7 +360,18 @@ SHARED_ERROR_NOTE = ("the bootstrap resamples the records, not the DEM packing t
 
 def shares_model_error(cases: list[Case]) -> bool:
     """Whether two or more of ``cases`` are compared with one DEM packing, whose own error they share
-    (``residual_maps``)."""
+    (``residual_maps``).
+
+    Parameters
+    ----------
+    cases : list of Case
+        The records and their models.
+
+    Returns
+    -------
+    bool
+        True where a bootstrap over them would miss the shared error (``SHARED_ERROR_NOTE``).
+    """
     seen = set()
     for c in cases:
         if any(v > 0 for v in c.base.shared_scatter().values()):
@@ -305,7 +384,26 @@ def shares_model_error(cases: list[Case]) -> bool:
 
 def bootstrap(cases: list[Case], candidate: Candidate, start: Fit, seed: int = 0,
               samples: int = BOOTSTRAP_SAMPLES) -> dict:
-    """Standard deviation of each effect parameter over refits on specimens drawn with replacement (SI)."""
+    """Standard deviation of each effect parameter over refits on specimens drawn with replacement (SI).
+
+    Parameters
+    ----------
+    cases : list of Case
+        The records and their models.
+    candidate : Candidate
+        The effects.
+    start : Fit
+        The fit on all cases, the refits' starting point.
+    seed : int
+        Seed of the resampling.
+    samples : int
+        Refits.
+
+    Returns
+    -------
+    dict
+        Effect name to continuous parameter name to standard deviation (in the parameter's unit).
+    """
     rng = np.random.default_rng(seed)
     draws = []
     for _ in range(samples):

@@ -34,7 +34,23 @@ def diagnose_paper(out: Path, compliance_reference_m_N: float | None = None,
     """The paper's lab test diagnosed: one crosshead record of a 5 cm cube (E, strength) against the FEM of
     the cube with its own modulus and strength. Writes the diagnosis into ``out`` and ``paper.json`` /
     ``paper-modulus.png``: the specimen modulus and the calibrated kn as functions of the machine compliance,
-    at ``compliance_reference_m_N`` (e.g. the BAM press's, from ``emod_check``) where given."""
+    at ``compliance_reference_m_N`` (e.g. the BAM press's, from ``emod_check``) where given.
+
+    Parameters
+    ----------
+    out : Path
+        The output folder.
+    compliance_reference_m_N : float or None
+        A machine compliance to assume (m/N); None for none.
+    progress : callable
+        Receives one-line progress messages.
+
+    Returns
+    -------
+    dict
+        The content of ``paper.json``: ``paper`` (the paper's numbers, SI), ``diagnosis`` (verdict, messages,
+        candidates) and ``conclusion`` (crosshead stiffness N/m, bounds of E_specimen Pa, compliances m/N, kn N/m).
+    """
     start = time.perf_counter()
     out = Path(out)
     p = PAPER_CUBE

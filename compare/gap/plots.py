@@ -36,6 +36,18 @@ def _model_curves(result: dict, case):
 
 
 def plot_curves(result: dict, cases: list, path: Path) -> None:
+    """Lab, model alone and model with the diagnosed effect of each record (the first ``MAX_PANELS``), stress (MPa)
+    against strain (mm/m), as a PNG.
+
+    Parameters
+    ----------
+    result : dict
+        ``analyse`` with its ``_fits``, ``_best`` and ``_cross``.
+    cases : list of Case
+        The records and their models.
+    path : Path
+        The PNG file (written atomically).
+    """
     shown = cases[:MAX_PANELS]
     cols = min(4, len(shown))
     rows = math.ceil(len(shown) / cols)
@@ -63,6 +75,16 @@ def plot_curves(result: dict, cases: list, path: Path) -> None:
 
 
 def plot_features(result: dict, path: Path) -> None:
+    """The misfit per feature (resolutions^2) and its share per phase (1), model alone and with the diagnosed effect,
+    as a PNG.
+
+    Parameters
+    ----------
+    result : dict
+        ``analyse``.
+    path : Path
+        The PNG file (written atomically).
+    """
     before = result["where"]["per_feature_misfit"]
     best = result["candidates"][0] if result["candidates"] and result["verdict"]["diagnosed"] else None
     after = best["per_feature_after"] if best else {}
@@ -94,6 +116,15 @@ def plot_features(result: dict, path: Path) -> None:
 
 
 def plot_scores(result: dict, path: Path) -> None:
+    """Every candidate's score (BIC difference, 1) against the threshold, as a PNG.
+
+    Parameters
+    ----------
+    result : dict
+        ``analyse``.
+    path : Path
+        The PNG file (written atomically).
+    """
     cands = result["candidates"]
     fig, ax = plt.subplots(figsize=(7, 0.45 * max(len(cands), 2) + 1.2), constrained_layout=True)
     y = np.arange(len(cands))

@@ -25,7 +25,25 @@ RESOLVED = 4.0
 
 
 def candidates_for(cases: list[Case], allowed: list[str] | None = None) -> list[fx.Effect]:
-    """Effects that act on every case's model (those named in ``allowed``, if given)."""
+    """Effects that act on every case's model (those named in ``allowed``, if given).
+
+    Parameters
+    ----------
+    cases : list of Case
+        The records and their models.
+    allowed : list of str or None
+        Effect names (``--effects``); None for all.
+
+    Returns
+    -------
+    list of Effect
+        In the order of ``EFFECTS``.
+
+    Raises
+    ------
+    ValueError
+        An unknown name in ``allowed``.
+    """
     out = None
     for c in cases:
         spec = getattr(c.base, "spec", None)
@@ -44,7 +62,15 @@ def candidates_for(cases: list[Case], allowed: list[str] | None = None) -> list[
 
 def common_features(cases: list[Case], effects: list[fx.Effect]) -> None:
     """Compare only the features that every run of a DEM case's response tables has (a run that stops early has
-    no residual strength, say), so that every candidate is measured on the same features."""
+    no residual strength, say), so that every candidate is measured on the same features.
+
+    Parameters
+    ----------
+    cases : list of Case
+        The records and their models; ``use`` of the DEM cases is narrowed in place.
+    effects : list of Effect
+        The candidate effects (their tables are made here where missing).
+    """
     for c in cases:
         if not isinstance(c.base, CurveBase) or c.base.kind != "dem":
             continue
@@ -70,7 +96,24 @@ def _pairable(a: fx.Effect, b: fx.Effect, cases: list[Case]) -> bool:
 
 
 def rank(cases: list[Case], effects: list[fx.Effect], progress: Callable[[str], None] = print) -> dict:
-    """Fit the model alone, each effect, and (where needed) pairs; scores by BIC with an over-dispersion (docs/diagnosis.md)."""
+    """Fit the model alone, each effect, and (where needed) pairs; scores by BIC with an over-dispersion
+    (docs/diagnosis.md).
+
+    Parameters
+    ----------
+    cases : list of Case
+        The records and their models.
+    effects : list of Effect
+        The candidate effects.
+    progress : callable
+        Receives one-line progress messages.
+
+    Returns
+    -------
+    dict
+        ``criterion`` (``scores``, ``bic``, ``dispersion``, ...) and ``fits`` (candidate name to ``Fit``; ``none``:
+        the model alone).
+    """
     base = fit(cases, Candidate(()))
     fits = {"none": base}
     for e in effects:
@@ -94,7 +137,19 @@ def rank(cases: list[Case], effects: list[fx.Effect], progress: Callable[[str], 
 
 def criterion(fits: dict) -> dict:
     """Scores of the candidates ``fits`` (BIC = chi2 / c + k ln n with the over-dispersion c, docs/diagnosis.md); the
-    parameters' standard errors are scaled by sqrt(c) once the fits are final (``scale_uncertainty``)."""
+    parameters' standard errors are scaled by sqrt(c) once the fits are final (``scale_uncertainty``).
+
+    Parameters
+    ----------
+    fits : dict of str to Fit
+        Candidate name to fit; ``none`` is the model alone.
+
+    Returns
+    -------
+    dict
+        ``scores`` and ``bic`` per candidate (1), ``dispersion`` c (1), ``n`` residuals, ``dof``, ``n_nuisance`` and
+        ``messages``.
+    """
     base = fits["none"]
     n = base.n
     k_max = max(f.candidate.k for f in fits.values())
@@ -115,7 +170,15 @@ def criterion(fits: dict) -> dict:
 
 
 def scale_uncertainty(fits: dict, dispersion: float) -> None:
-    """The standard errors and covariances of the final fits times the over-dispersion (c (J'J)^-1)."""
+    """The standard errors and covariances of the final fits times the over-dispersion (c (J'J)^-1).
+
+    Parameters
+    ----------
+    fits : dict of str to Fit
+        The fits, changed in place.
+    dispersion : float
+        The over-dispersion c (1).
+    """
     for f in fits.values():
         if f.cov is not None:
             f.cov = f.cov * dispersion
@@ -126,7 +189,20 @@ def scale_uncertainty(fits: dict, dispersion: float) -> None:
 
 
 def dem_bases(cases: list[Case], effect: fx.Effect) -> list[CurveBase]:
-    """The distinct DEM models of ``cases`` that re-simulate ``effect`` (a response table of DEM runs)."""
+    """The distinct DEM models of ``cases`` that re-simulate ``effect`` (a response table of DEM runs).
+
+    Parameters
+    ----------
+    cases : list of Case
+        The records and their models.
+    effect : Effect
+        The effect.
+
+    Returns
+    -------
+    list of CurveBase
+        Empty where ``effect`` has no DEM table.
+    """
     out = []
     if effect.name not in dem_tables.DEM_GRIDS:
         return out
@@ -144,7 +220,22 @@ def dem_check(cases: list[Case], f: Fit, base: Fit) -> Fit | list[str] | None:
     have (it stopped early, say) where it lost some. The tables are left as they were.
 
     The fit itself stays on the table; refitting on tables grown by such runs gave no consistent gain
-    (docs/diagnosis.md)."""
+    (docs/diagnosis.md).
+
+    Parameters
+    ----------
+    cases : list of Case
+        The records and their models.
+    f : Fit
+        The candidate's fit.
+    base : Fit
+        The model alone on the same cases (for ``credit``).
+
+    Returns
+    -------
+    Fit, list of str or None
+        The refit on the DEM runs, the features lost, or None.
+    """
     dem = [(e, dem_bases(cases, e)) for e in f.candidate.effects]
     dem = [(e, b) for e, b in dem if b]
     if not dem:
@@ -167,7 +258,25 @@ def dem_check(cases: list[Case], f: Fit, base: Fit) -> Fit | list[str] | None:
 
 
 def held_out(train: list[Case], test: list[Case], candidate: Candidate, train_fit: Fit) -> dict:
-    """Misfit of the test cases before and after, the effect's parameters fixed at the training fit."""
+    """Misfit of the test cases before and after, the effect's parameters fixed at the training fit.
+
+    Parameters
+    ----------
+    train : list of Case
+        The training cases (not used: the fit is given).
+    test : list of Case
+        The held-out cases.
+    candidate : Candidate
+        The effects.
+    train_fit : Fit
+        The fit on ``train``; its values are fixed.
+
+    Returns
+    -------
+    dict
+        ``misfit_before``, ``misfit_after`` (1), ``n``, per-feature misfits (1), ``per_case_after``, and the
+        nuisance moduli and strengths (Pa) before and after.
+    """
     before = fit(test, Candidate(()))
     after = credit(fit(test, candidate, theta=train_fit.values), before)
     return {"misfit_before": before.chi2, "misfit_after": after.chi2, "n": before.n,
@@ -176,13 +285,48 @@ def held_out(train: list[Case], test: list[Case], candidate: Candidate, train_fi
 
 
 def folds(keys: list[str], k: int) -> list[list[str]]:
-    """Deterministic k folds of the sorted keys (record i in fold i mod k)."""
+    """Deterministic k folds of the sorted keys (record i in fold i mod k).
+
+    Parameters
+    ----------
+    keys : list of str
+        Record keys.
+    k : int
+        Folds.
+
+    Returns
+    -------
+    list of list of str
+        The keys of each fold.
+    """
     keys = sorted(keys)
     return [keys[i::k] for i in range(k)]
 
 
 def held_out_all(cases, train, test_cases, train_cases, fits, ordered, progress) -> dict:
-    """Held-out misfits of every candidate: the --train split, or k-fold cross-validation without one."""
+    """Held-out misfits of every candidate: the --train split, or k-fold cross-validation without one.
+
+    Parameters
+    ----------
+    cases : list of Case
+        Every case.
+    train : list of str or None
+        The training keys of a ``--train`` split; None for cross-validation.
+    test_cases, train_cases : list of Case
+        The split (used with ``train``).
+    fits : dict of str to Fit
+        Candidate name to fit on the training cases.
+    ordered : list of str
+        The candidate names to evaluate.
+    progress : callable
+        Receives one-line progress messages.
+
+    Returns
+    -------
+    dict
+        Candidate name to ``held_out``'s numbers (misfits 1, nuisance Pa) with the fitted ``values`` per held-out
+        case; ``_folds`` the folds of a cross-validation. Empty with fewer than two cases or no test cases.
+    """
     out = {}
     if train is not None:
         if not test_cases:

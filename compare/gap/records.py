@@ -21,7 +21,18 @@ EXCLUDED_FLAGS = ("aborted", "duplicate", "geometry_missing", "cycles_not_found"
 
 
 def record_keys(paths: list[Path]) -> dict[Path, str]:
-    """Each record's key: its file name, or as many parent folders as make it unique ('M01/cube-28d-W04.dat')."""
+    """Each record's key: its file name, or as many parent folders as make it unique ('M01/cube-28d-W04.dat').
+
+    Parameters
+    ----------
+    paths : list of Path
+        The records' files.
+
+    Returns
+    -------
+    dict of Path to str
+        File to key.
+    """
     paths = [Path(p) for p in paths]
     depth = 1
     while depth < 8:
@@ -34,7 +45,25 @@ def record_keys(paths: list[Path]) -> dict[Path, str]:
 
 def select(paths: dict[str, str], patterns: list[str]) -> list[str]:
     """Keys of the records {key: path} whose key, file name or path (its end) matches any of ``patterns``
-    (fnmatch)."""
+    (fnmatch).
+
+    Parameters
+    ----------
+    paths : dict of str to str
+        Record key to file path.
+    patterns : list of str
+        ``--train`` patterns.
+
+    Returns
+    -------
+    list of str
+        The keys chosen.
+
+    Raises
+    ------
+    ValueError
+        No record matches.
+    """
     def hit(key: str, path: str, p: str) -> bool:
         return (fnmatch.fnmatch(key, p) or fnmatch.fnmatch(key.split("/")[-1], p)
                 or fnmatch.fnmatch(path, p) or fnmatch.fnmatch(path, f"*/{p}"))
@@ -46,7 +75,25 @@ def select(paths: dict[str, str], patterns: list[str]) -> list[str]:
 
 
 def fem_spec_of(record, nu: float) -> FemSpec:
-    """The frictionless FEM specimen of a record's geometry (cube/prism: square section; cylinder)."""
+    """The frictionless FEM specimen of a record's geometry (cube/prism: square section; cylinder).
+
+    Parameters
+    ----------
+    record : LabRecord
+        The record (geometry in m).
+    nu : float
+        Poisson's ratio (1).
+
+    Returns
+    -------
+    FemSpec
+        Aspect = height / side or diameter (1).
+
+    Raises
+    ------
+    ValueError
+        The shape or its dimensions are missing.
+    """
     if record.shape in ("cube", "prism") and record.side_m and record.height_m:
         return FemSpec("prism", record.height_m / record.side_m, nu)
     if record.shape == "cylinder" and record.diameter_m and record.height_m:
@@ -55,10 +102,36 @@ def fem_spec_of(record, nu: float) -> FemSpec:
 
 
 def lab_modulus(f: dict) -> float | None:
+    """The modulus a record gives: its cycle modulus (EN 12390-13), else its Etan50 (Pa; None for neither).
+
+    Parameters
+    ----------
+    f : dict
+        ``features`` of the record (SI).
+
+    Returns
+    -------
+    float or None
+        The modulus (Pa).
+    """
     return f.get("E_cycle_Pa") or f.get("E_tan50_Pa")
 
 
 def usable_features(case: Case, only: tuple[str, ...] | None) -> tuple[str, ...]:
+    """The features that the record and its model (at the starting guesses) both have.
+
+    Parameters
+    ----------
+    case : Case
+        The record and its model.
+    only : tuple of str or None
+        The features allowed (``--features``); None for all.
+
+    Returns
+    -------
+    tuple of str
+        Feature names, in the order of ``NAMES``.
+    """
     model = features(case.base.curve([], case.E_guess, case.ucs_guess))
     return tuple(n for n in NAMES if case.lab_features.get(n) is not None and model.get(n) is not None
                  and (only is None or n in only))
@@ -74,6 +147,41 @@ def lab_cases(records: list, sim: Sim | None, train: list[str] | None, nu: float
     measured strain; every other record by the frictionless FEM specimen of its
     geometry with its own modulus and its material's strength fitted.
     ``extensometers`` False hides them on every record.
+
+    Parameters
+    ----------
+    records : list of LabRecord
+        The records (SI, compression positive).
+    sim : Sim or None
+        The simulation given (``load_sim``); None for the FEM of each record's specimen.
+    train : list of str or None
+        ``--train`` patterns; None: every record is fitted (cross-validation for the held-out numbers).
+    nu : float
+        Poisson's ratio of the FEM specimens (1).
+    only : tuple of str or None
+        The features allowed; None for all.
+    table_folder : Path or None
+        The cache of a DEM's response tables.
+    backend : Backend or None
+        Where DEM runs execute.
+    progress : callable
+        Receives one-line progress messages.
+    extensometers : bool
+        Use the extensometers of the training records.
+
+    Returns
+    -------
+    cases : list of Case
+        The usable records.
+    skipped : list of dict
+        ``record`` and ``reason``.
+    train_keys : list of str or None
+        The training records' keys; None with ``train`` None.
+
+    Raises
+    ------
+    ValueError
+        ``train`` matches no record, or only records that were skipped.
     """
     from compare.lab.processing import process
 
@@ -138,7 +246,20 @@ def lab_cases(records: list, sim: Sim | None, train: list[str] | None, nu: float
 
 
 def read_lab(paths: list[Path]) -> tuple[list, list[dict]]:
-    """Records (with their lab XML attached) of the files and folders given, and the unreadable files."""
+    """Records (with their lab XML attached) of the files and folders given, and the unreadable files.
+
+    Parameters
+    ----------
+    paths : list of Path
+        Lab files or folders.
+
+    Returns
+    -------
+    records : list of LabRecord
+        The records (SI), the mix falling back to the folder's name.
+    bad : list of dict
+        ``file``, ``line`` and ``error`` of each unreadable file.
+    """
     from compare.lab.processing import attach_lab_summaries, fill_missing, read_all
 
     records, summaries, bad = read_all([Path(p) for p in paths])

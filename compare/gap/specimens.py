@@ -16,7 +16,22 @@ from compare.gap.records import lab_modulus
 
 def corrected(case: Case, candidate: Candidate, values: dict) -> dict:
     """The record with the candidate's machine effects removed from its curve and its end restraint from its
-    modulus and strength: E_specimen_Pa (EN 12390-13 secant where there are cycles, else Etan50), strength."""
+    modulus and strength: E_specimen_Pa (EN 12390-13 secant where there are cycles, else Etan50), strength.
+
+    Parameters
+    ----------
+    case : Case
+        The record and its model.
+    candidate : Candidate
+        The diagnosed effects.
+    values : dict
+        Effect name to parameter name to value (in the parameter's unit).
+
+    Returns
+    -------
+    dict
+        ``E_specimen_Pa`` and ``strength_uniaxial_Pa`` (Pa; None where the record has no such measure).
+    """
     lab = case.lab
     for e in reversed(candidate.effects):  # the closed-form effects taken out of the curve (``Effect.remove``)
         if not e.resim and e.invertible:
@@ -35,7 +50,24 @@ def E_specimen_error(case: Case, best: Fit, E0: float | None) -> tuple[float | N
     """Standard error of the corrected modulus: sqrt(g' Sigma g), g its gradient in the candidate's continuous
     parameters (central differences inside the bounds, one-sided away from a bound near one), Sigma their
     covariance (the Jacobian's, its variances raised to the bootstrap's where those are larger). None, with the
-    reason, for a parameter at a bound or without a standard error."""
+    reason, for a parameter at a bound or without a standard error.
+
+    Parameters
+    ----------
+    case : Case
+        The record and its model.
+    best : Fit
+        The diagnosed candidate's fit.
+    E0 : float or None
+        The corrected modulus (Pa).
+
+    Returns
+    -------
+    standard_error : float or None
+        Of the corrected modulus (Pa).
+    reason : str or None
+        Why there is none.
+    """
     if E0 is None:
         return None, "no corrected modulus"
     params = best.candidate.continuous
@@ -79,7 +111,22 @@ def E_specimen_error(case: Case, best: Fit, E0: float | None) -> tuple[float | N
 
 
 def specimen_entries(cases: list[Case], result: dict) -> dict:
-    """One entry per record: measured and corrected quantities, with uncertainty from the effect parameters."""
+    """One entry per record: measured and corrected quantities, with uncertainty from the effect parameters.
+
+    Parameters
+    ----------
+    cases : list of Case
+        The records and their models.
+    result : dict
+        ``analyse`` with its ``_best``, ``_fits`` and ``_cross``.
+
+    Returns
+    -------
+    dict
+        Record key to ``E_crosshead_Pa``, ``E_specimen_Pa``, its standard error, ``strength_Pa``,
+        ``strength_uniaxial_Pa``, the fitted model's ``E_fitted_model_Pa`` and ``ucs_fitted_model_Pa`` (Pa),
+        ``toe_m`` (m) and, with a lab XML, ``E_lab_xml_Pa`` (Pa) and ``E_specimen_vs_lab_xml_pct`` (%).
+    """
     best = result["_best"]
     fits, cross = result["_fits"], result["_cross"]
     out = {}

@@ -19,11 +19,43 @@ TIE = 2.0
 
 
 def shrink(before: float, after: float) -> float | None:
-    """Share of the misfit removed (%)."""
+    """Share of the misfit removed (%).
+
+    Parameters
+    ----------
+    before, after : float
+        Misfits (1).
+
+    Returns
+    -------
+    float or None
+        The share (%); None where ``before`` is not positive.
+    """
     return 100.0 * (1.0 - after / before) if before > 0 else None
 
 
 def candidate_entry(f: Fit, base: Fit, score: float, bic: float, cross: dict | None) -> dict:
+    """A candidate's entry of ``diagnosis.json``: its parameters, misfits, shrinks and score.
+
+    Parameters
+    ----------
+    f : Fit
+        The candidate's fit.
+    base : Fit
+        The model alone.
+    score : float
+        BIC(model alone) - BIC(model + candidate) (1).
+    bic : float
+        The candidate's BIC (1).
+    cross : dict or None
+        Its held-out numbers (``held_out_all``); None where there are none.
+
+    Returns
+    -------
+    dict
+        ``params`` (value, bounds and standard errors in the parameter's unit), misfits (1), shrinks (%), scores
+        and the held-out modulus check (Pa, %).
+    """
     before, after, fitted = base.per_feature(), f.per_feature(), f.per_feature(fitted=True)
     outside = sorted(n for n in before if n not in f.candidate.signature
                      and fitted.get(n, 0.0) < 0.9 * before[n] - 1.0)
@@ -68,7 +100,20 @@ STIFFNESS = frozenset({"E_tan50_Pa", "E_sec50_Pa", "E_cycle_Pa"})
 
 def reference_modulus(case: Case) -> tuple[float | None, str | None]:
     """An independent modulus of the record's specimen: its extensometers' (the same definition as the
-    crosshead's, ``lab_modulus``), else the lab XML's; (None, None) without either."""
+    crosshead's, ``lab_modulus``), else the lab XML's; (None, None) without either.
+
+    Parameters
+    ----------
+    case : Case
+        The record and its model.
+
+    Returns
+    -------
+    E : float or None
+        The modulus (Pa).
+    source : str or None
+        ``extensometer`` or ``lab XML``.
+    """
     r = case.record
     if r is not None and getattr(r, "extensometers_m", None) is not None and getattr(r, "gauge_length_m", None):
         try:
@@ -118,6 +163,29 @@ def _held_out_stiffness(candidate: Candidate, cross: dict | None) -> dict:
 
 
 def verdict_of(candidates: list[dict], fits: dict, scores: dict, threshold: float, cases: list[Case]) -> tuple[dict, list[str]]:
+    """The verdict: the best candidate if it scores ``threshold`` or more, with the ties, what the data cannot
+    determine and what would tell it.
+
+    Parameters
+    ----------
+    candidates : list of dict
+        ``candidate_entry`` of each candidate, best first.
+    fits : dict of str to Fit
+        Candidate name to fit; ``none`` is the model alone.
+    scores : dict of str to float
+        Candidate name to score (1; not used: the entries carry them).
+    threshold : float
+        Smallest score of a diagnosed effect (1).
+    cases : list of Case
+        The records and their models.
+
+    Returns
+    -------
+    verdict : dict
+        ``diagnosed``, ``effect``, ``text`` and, where diagnosed, ``tied_with``.
+    messages : list of str
+        What the data cannot tell, and what would.
+    """
     messages = []
     base = fits["none"]
     for c in candidates:
@@ -177,7 +245,21 @@ def _why_not(effect: fx.Effect, cases: list[Case]) -> str:
 
 
 def locate_gap(cases: list[Case], base: Fit) -> dict:
-    """Per record and overall: each feature on both sides, its residual, the misfit share of each phase."""
+    """Per record and overall: each feature on both sides, its residual, the misfit share of each phase.
+
+    Parameters
+    ----------
+    cases : list of Case
+        The records and their models.
+    base : Fit
+        The model alone on them.
+
+    Returns
+    -------
+    dict
+        ``misfit`` (1), ``per_feature_misfit`` (1), ``phase_shares`` (1), and per record each feature on both sides
+        (in its unit), its residual (1) and the fitted ``E_Pa`` and ``ucs_Pa`` (Pa).
+    """
     per_record = {}
     for c in cases:
         model = predict(c, Candidate(()), {}, base.nuisance[c.key]["E_Pa"], base.nuisance[c.key]["ucs_Pa"])

@@ -21,7 +21,20 @@ from compare.runs import provenance
 
 def emod_runs(paths: list[Path]) -> tuple[list, list[Path]]:
     """The E-modulus runs among the files (``kind == 'emod'``, whatever their names) with their lab XML attached,
-    and the files to diagnose: those runs and every lab XML (the summaries they are matched to)."""
+    and the files to diagnose: those runs and every lab XML (the summaries they are matched to).
+
+    Parameters
+    ----------
+    paths : list of Path
+        Lab files or folders.
+
+    Returns
+    -------
+    runs : list of LabRecord
+        The E-modulus runs (SI).
+    files : list of Path
+        The runs' files and every lab XML.
+    """
     records, _ = read_lab(paths)
     runs = [r for r in records if r.kind == "emod"]
     summaries = [p for p in lab_files(paths) if p.suffix.lower() == ".xml"]
@@ -29,7 +42,20 @@ def emod_runs(paths: list[Path]) -> tuple[list, list[Path]]:
 
 
 def first_of_each_mix(runs: list, keys: dict[Path, str]) -> list[str]:
-    """Keys of the first usable run (by key) of each mix (``LabRecord.mix``; runs without one count as one mix)."""
+    """Keys of the first usable run (by key) of each mix (``LabRecord.mix``; runs without one count as one mix).
+
+    Parameters
+    ----------
+    runs : list of LabRecord
+        The E-modulus runs.
+    keys : dict of Path to str
+        File to record key (``record_keys``).
+
+    Returns
+    -------
+    list of str
+        The keys, sorted.
+    """
     usable = [r for r, res in zip(runs, process(runs)) if not set(res.flags) & set(EXCLUDED_FLAGS)]
     first = {}
     for r in sorted(usable, key=lambda r: keys[r.source]):
@@ -52,7 +78,18 @@ def _errors(result: dict, keys: list[str]) -> dict:
 
 
 def fitted_effect(result: dict) -> dict | None:
-    """The diagnosed effect of a diagnosis result and its parameters, or None where none is diagnosed."""
+    """The diagnosed effect of a diagnosis result and its parameters, or None where none is diagnosed.
+
+    Parameters
+    ----------
+    result : dict
+        A ``diagnose`` result.
+
+    Returns
+    -------
+    dict or None
+        ``effect`` and ``params`` (values in the parameters' units).
+    """
     best = result["candidates"][0] if result["verdict"]["diagnosed"] else None
     return {"effect": best["effect"], "params": best["params"]} if best else None
 
@@ -65,6 +102,28 @@ def emod_check(paths: list[Path], out: Path, train: list[str] | None = None,
     of each mix, ``LabRecord.mix`` from the lab XML, by key). The runs are
     found by their content (``kind == 'emod'``), not their names. Writes
     ``emod_check.json`` and the diagnosis of the split into ``out/split``.
+
+    Parameters
+    ----------
+    paths : list of Path
+        Lab files or folders with the E-modulus runs and their XML.
+    out : Path
+        The output folder.
+    train : list of str or None
+        Patterns of the training runs; None for the first usable run of each mix.
+    progress : callable
+        Receives one-line progress messages.
+
+    Returns
+    -------
+    dict
+        The content of ``emod_check.json``: ``split``, ``leave_one_out`` (per record E_specimen and E_lab_xml in Pa,
+        errors in %) and ``all_extensometers_hidden``.
+
+    Raises
+    ------
+    ValueError
+        No usable record, or a ``train`` pattern that selects none (``diagnose``).
     """
     start = time.perf_counter()
     out = Path(out)

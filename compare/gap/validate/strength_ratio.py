@@ -60,7 +60,32 @@ def strength_ratio_check(paths: list[Path], out: Path, progress: Callable[[str],
     limit_studies``: the ratio's ceiling on finer meshes and other nu, the damage model's and the perfectly
     plastic concrete's limit loads; about 16 min on 2 cores), called as ``limit_studies(aspect, mu, measured,
     records, f_cm_Pa, out, progress, fitted_at)``; None leaves them out. ``uncertainty`` False skips the
-    bootstrap of the all-mixes fit."""
+    bootstrap of the all-mixes fit.
+
+    Parameters
+    ----------
+    paths : list of Path
+        Lab files or folders with cube and cylinder strength tests.
+    out : Path
+        The output folder.
+    progress : callable
+        Receives one-line progress messages.
+    limit_studies : callable or None
+        The FEM limit-load studies, as above.
+    uncertainty : bool
+        Bootstrap the all-mixes fit.
+
+    Returns
+    -------
+    dict
+        The content of ``strength_ratio_check.json``: ``all_mixes`` and ``leave_one_mix_out`` (``platen_mu``, 1;
+        measured and predicted ratios, 1; ``error_pct``, %), ``local_onset_ratio`` (1) and the limit-load blocks.
+
+    Raises
+    ------
+    ValueError
+        No mix with both cube and cylinder strength tests.
+    """
     start = time.perf_counter()
     out = Path(out)
     records, by_key, left_out = _strength_records(paths)

@@ -93,8 +93,26 @@ default) or the paper's (5 cm, about 2900 disks; about 40 s a run to 5 % of the 
 
 def dem_base_config(kind: str | None = None, size: str = "quick"):
     """The DEM specimen ``size`` of ``compare.runs.base_config`` (quick: 3 cm square, about 670 disks), seed 1, as the
-    diagnosis runs it (``compare.gap.effects.diagnosis_config``); for the platen-friction twins with frictionless
-    platens (the model that leaves the friction out), for the others with the paper's bonded platens."""
+    diagnosis runs it (``compare.gap.dem_tables.diagnosis_config``); for the platen-friction twins with frictionless
+    platens (the model that leaves the friction out), for the others with the paper's bonded platens.
+
+    Parameters
+    ----------
+    kind : str or None
+        The twin's kind; ``dem_friction`` gets frictionless platens.
+    size : str
+        ``quick`` or ``paper`` (``DEM_SIZES``).
+
+    Returns
+    -------
+    DemConfig
+        The specimen.
+
+    Raises
+    ------
+    ValueError
+        An unknown ``size``.
+    """
     from compare.runs import base_config
 
     if size not in DEM_SIZES:
@@ -104,7 +122,21 @@ def dem_base_config(kind: str | None = None, size: str = "quick"):
 
 
 def noisy(curve: Curve, rng: np.random.Generator) -> Curve:
-    """``curve`` resampled at 0.3-3 x its points (random positions along it) with Gaussian noise."""
+    """``curve`` resampled at 0.3-3 x its points (random positions along it) with Gaussian noise.
+
+    Parameters
+    ----------
+    curve : Curve
+        The clean twin (strain 1, stress Pa).
+    rng : numpy.random.Generator
+        The twin's generator (``noise_rng``).
+
+    Returns
+    -------
+    Curve
+        The noisy copy from zero strain: noise ``NOISE`` x the strain at peak (1) and x the peak (Pa); crack
+        shares +- 0.01.
+    """
     n = len(curve.strain)
     m = max(30, int(n * rng.uniform(0.3, 3.0)))
     t = np.sort(np.concatenate([[0.0, n - 1.0], rng.uniform(0, n - 1, m - 2)]))
@@ -134,7 +166,18 @@ class TwinMaker:
 
     def dem_base(self, kind: str | None = None) -> CurveBase:
         """The DEM model of a twin of ``kind``: its own packing for the twins made on it (``own_packing``: their
-        scatter is only the steps of its response tables), another specimen's for ``dem_packing``."""
+        scatter is only the steps of its response tables), another specimen's for ``dem_packing``.
+
+        Parameters
+        ----------
+        kind : str or None
+            The twin's kind.
+
+        Returns
+        -------
+        CurveBase
+            The model (cached per platen and packing).
+        """
         config = dem_base_config(kind, self.dem_size)
         own = kind != "dem_packing"
         if (config.platen, own) not in self._dem:
@@ -147,6 +190,20 @@ class TwinMaker:
         return self._dem[config.platen, own]
 
     def dem_rerun(self, kind: str | None, overrides: dict) -> Curve:
+        """The DEM base of ``kind`` re-run with ``overrides`` (cached).
+
+        Parameters
+        ----------
+        kind : str or None
+            The twin's kind (``dem_base_config``).
+        overrides : dict
+            ``DemConfig`` fields (in their units).
+
+        Returns
+        -------
+        Curve
+            Strain (1) and stress (Pa), from zero load.
+        """
         from compare.runs import Backend
 
         config = dem_base_config(kind, self.dem_size).model_copy(update=overrides)
@@ -155,7 +212,31 @@ class TwinMaker:
 
     def make(self, kind: str, i: int, u: np.ndarray) -> tuple[CurveBase | ElasticBase, Curve, dict]:
         """(base model, clean twin curve, true values {effect: {param: value}}) of twin ``i`` of ``kind``, its
-        effect at the point ``u`` (two numbers in [0, 1)) of its range (``RANGES``)."""
+        effect at the point ``u`` (two numbers in [0, 1)) of its range (``RANGES``).
+
+        Parameters
+        ----------
+        kind : str
+            One of ``TWINS`` but the series.
+        i : int
+            The twin's index: even ones of ``ON_DEM`` are made on the DEM, odd ones on the FEM cube.
+        u : ndarray
+            Its point in the unit square.
+
+        Returns
+        -------
+        base : CurveBase or ElasticBase
+            The model it is diagnosed with.
+        clean : Curve
+            The twin before noise (strain 1, stress Pa).
+        truth : dict
+            Effect name to parameter name to value (in the parameter's unit); empty for no effect.
+
+        Raises
+        ------
+        ValueError
+            An unknown ``kind``.
+        """
         cube = FemSpec("prism", 1.0, 0.2)
         if kind in ON_DEM:
             base = self.dem_base() if i % 2 == 0 else _fem_base(cube)
@@ -194,7 +275,22 @@ class TwinMaker:
     def resolvability(self, kind: str, u: np.ndarray, case: Case) -> dict:
         """Whether the DEM twin's effect parameter can be resolved within ``RECOVERY`` at all: the misfits of the
         re-runs at (1 -+ RECOVERY) x its value (``bracket``) against the clean twin on the case's features (in
-        the case's resolutions, its model's realisation scatter included)."""
+        the case's resolutions, its model's realisation scatter included).
+
+        Parameters
+        ----------
+        kind : str
+            One of ``DEM_TWINS``.
+        u : ndarray
+            The twin's point in the unit square.
+        case : Case
+            The twin's case.
+
+        Returns
+        -------
+        dict
+            ``bracket_chi2`` (misfits, 1) and ``resolvable``.
+        """
         effect, v = _dem_twin(kind, u)
         clean = features(self.dem_rerun(kind, effect.dem_overrides(v[effect.primary])))
         chi2 = [misfit(features(self.dem_rerun(kind, effect.dem_overrides(value))), clean, case.use,
@@ -202,7 +298,15 @@ class TwinMaker:
         return {"bracket_chi2": chi2, "resolvable": all(c >= RESOLVABLE_CHI2 for c in chi2)}
 
     def prefetch(self, kinds: list[str], draws: dict) -> None:
-        """Run every DEM run the twins need at once (so that a dask backend runs them in parallel)."""
+        """Run every DEM run the twins need at once (so that a dask backend runs them in parallel).
+
+        Parameters
+        ----------
+        kinds : list of str
+            The kinds of twin.
+        draws : dict
+            Kind to its points (``points``).
+        """
         from compare.runs import Backend
 
         configs, bases = [], set()
@@ -232,7 +336,20 @@ class TwinMaker:
 
 def bracket(effect: fx.Effect, value: float) -> tuple[float, ...]:
     """The parameter values (1 -+ RECOVERY) x ``value`` that lie within the parameter's range (beyond it no value
-    competes with the twin's)."""
+    competes with the twin's).
+
+    Parameters
+    ----------
+    effect : Effect
+        The twin's effect.
+    value : float
+        Its primary parameter's value (in its unit).
+
+    Returns
+    -------
+    tuple of float
+        Zero, one or two values (in the parameter's unit).
+    """
     p = effect.param(effect.primary)
     return tuple(x for x in ((1 - RECOVERY) * value, (1 + RECOVERY) * value) if p.lower <= x <= p.upper)
 
@@ -261,10 +378,31 @@ def series_cases(kind: str, i: int, u: np.ndarray, rng: np.random.Generator) -> 
     (``RANGES``), and the true values {effect: {param: value}} and specimen moduli {key: E (Pa)}.
 
     Each record is the linear-elastic FEM of its specimen with its own modulus, the series' strength and the
-    effect, plus noise and resampling (``noisy``); it is modelled as a real record is (``compare.gap.diagnose.
+    effect, plus noise and resampling (``noisy``); it is modelled as a real record is (``compare.gap.records.
     lab_cases``): by the frictionless FEM of its geometry with the modulus and the strength fitted, or for the
     first specimen of a seating or compliance series by its own strain as its extensometers measure it (with
-    noise)."""
+    noise).
+
+    Parameters
+    ----------
+    kind : str
+        One of ``SERIES_TWINS``.
+    i : int
+        The twin's index.
+    u : ndarray
+        Its point in the unit square.
+    rng : numpy.random.Generator
+        Its generator (``noise_rng``).
+
+    Returns
+    -------
+    cases : list of Case
+        One per specimen.
+    truth : dict
+        Effect name to parameter name to value (in the parameter's unit).
+    moduli : dict of str to float
+        Record key to the specimen's modulus (Pa).
+    """
     from compare.gap.records import lab_modulus, usable_features
 
     ucs = _between(rng.uniform(), *SERIES_UCS_PA)
@@ -306,21 +444,80 @@ def series_cases(kind: str, i: int, u: np.ndarray, rng: np.random.Generator) -> 
 
 
 def spec_modulus_ratio(spec: FemSpec) -> float:
-    """Apparent modulus / E of the FEM specimen ``spec``."""
+    """Apparent modulus / E of the FEM specimen ``spec``.
+
+    Parameters
+    ----------
+    spec : FemSpec
+        The specimen.
+
+    Returns
+    -------
+    float
+        The ratio (1).
+    """
     return fem_response(spec).E_ratio
 
 
 def points(kinds: list[str], n: int, seed: int) -> dict:
-    """The random points (n x 2 in [0, 1)) of each kind's twins: the effects' values, drawn apart from the noise."""
+    """The random points (n x 2 in [0, 1)) of each kind's twins: the effects' values, drawn apart from the noise.
+
+    Parameters
+    ----------
+    kinds : list of str
+        The kinds of twin.
+    n : int
+        Twins per kind.
+    seed : int
+        The validation's seed.
+
+    Returns
+    -------
+    dict of str to ndarray
+        Kind to its (n, 2) points.
+    """
     return {k: np.random.default_rng([seed, TWINS.index(k)]).uniform(size=(n, 2)) for k in kinds}
 
 
 def noise_rng(seed: int, kind: str, i: int) -> np.random.Generator:
-    """The generator of twin i's noise and resampling."""
+    """The generator of twin i's noise and resampling.
+
+    Parameters
+    ----------
+    seed : int
+        The validation's seed.
+    kind : str
+        The twin's kind.
+    i : int
+        The twin's index.
+
+    Returns
+    -------
+    numpy.random.Generator
+        The generator.
+    """
     return np.random.default_rng([seed, TWINS.index(kind), i, 1])
 
 
 def twin_case(base, clean: Curve, rng: np.random.Generator, key: str) -> Case:
+    """The case of a twin: ``clean`` with noise (``noisy``) against ``base``, on the features both have.
+
+    Parameters
+    ----------
+    base : CurveBase or ElasticBase
+        The model.
+    clean : Curve
+        The twin before noise (strain 1, stress Pa).
+    rng : numpy.random.Generator
+        Its generator (``noise_rng``).
+    key : str
+        The case's key.
+
+    Returns
+    -------
+    Case
+        The case.
+    """
     lab = noisy(clean, rng)
     lab = replace(lab, meta=dict(clean.meta))
     case = Case(key, lab, base, ())
@@ -332,10 +529,36 @@ def twin_case(base, clean: Curve, rng: np.random.Generator, key: str) -> Case:
 def validate(cases_per_effect: int = 20, seed: int = 0, out: Path | None = None, kinds: list[str] | None = None,
              backend=None, progress: Callable[[str], None] = print, dem_size: str = "quick") -> dict:
     """Diagnose ``cases_per_effect`` blind twins of each kind; the confusion matrix and parameter recovery.
-    ``dem_size``: the DEM specimen of the twins made on the DEM (``DEM_SIZES``).
 
     Writes ``twins.json`` and ``twins.png`` into ``out`` (the page: ``reports.twins``) (DEM runs cached in
-    ``out/dem-runs``). Returns the summary.
+    ``out/dem-runs``).
+
+    Parameters
+    ----------
+    cases_per_effect : int
+        Twins per kind.
+    seed : int
+        Seed of the effects' values and of the noise.
+    out : Path or None
+        The output folder; None writes nothing (FEM twins only).
+    kinds : list of str or None
+        The kinds of twin (``TWINS``); None for all.
+    backend : Backend or None
+        Where DEM runs execute.
+    progress : callable
+        Receives one-line progress messages.
+    dem_size : str
+        The DEM specimen of the twins made on the DEM (``DEM_SIZES``).
+
+    Returns
+    -------
+    dict
+        The summary (``summarise``) with the run's settings, ``run_time_s`` (s) and every case.
+
+    Raises
+    ------
+    ValueError
+        An unknown ``dem_size``, or DEM twins without ``out``.
     """
     start = time.perf_counter()
     kinds = list(kinds or TWINS)
@@ -408,7 +631,21 @@ def _modulus_errors(result: dict, cases: list[Case], moduli: dict) -> list[float
 
 
 def summarise(rows: list[dict], kinds: list[str]) -> dict:
-    """Confusion matrix (twin kind x named effect), the share named right, and parameter recovery per kind."""
+    """Confusion matrix (twin kind x named effect), the share named right, and parameter recovery per kind.
+
+    Parameters
+    ----------
+    rows : list of dict
+        One row per twin.
+    kinds : list of str
+        The kinds of twin.
+
+    Returns
+    -------
+    dict
+        ``labels``, ``confusion`` (kind to named effect to count), ``per_kind`` (shares in %, median relative errors
+        in 1) and ``target``.
+    """
     labels = sorted({r["named"] for r in rows} | {TRUE_EFFECT.get(k, k) for k in kinds})
     matrix = {k: {lab: 0 for lab in labels} for k in kinds}
     for r in rows:
@@ -436,6 +673,15 @@ def summarise(rows: list[dict], kinds: list[str]) -> dict:
 
 
 def plot(summary: dict, path: Path) -> None:
+    """The confusion matrix and the fitted / true value of each twin's parameter (1), as a PNG.
+
+    Parameters
+    ----------
+    summary : dict
+        ``validate``.
+    path : Path
+        The PNG file (written atomically).
+    """
     kinds, labels = list(summary["confusion"]), summary["labels"]
     M = np.array([[summary["confusion"][k][lab] for lab in labels] for k in kinds])
     fig, (left, right) = plt.subplots(1, 2, figsize=(13, 5), constrained_layout=True)
