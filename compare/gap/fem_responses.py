@@ -79,7 +79,7 @@ def solve_spec(spec: FemSpec) -> Response:
     Raises
     ------
     ValueError
-        The 2-D square with Coulomb platens or an aspect other than 1.
+        The 2-D square with platens other than fixed or frictionless, or an aspect other than 1.
     """
     from fem.failure import failure_index, principal_stresses
     from fem.params import FailureCriterion

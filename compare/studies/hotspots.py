@@ -70,7 +70,8 @@ def early_cracks(dem_folder: Path) -> tuple[np.ndarray, np.ndarray]:
     Returns
     -------
     xi, eta : ndarray
-        Positions across and along the load, over the specimen's current width and height, clipped to [0, 1] (1).
+        Positions across and along the load, over the loading box's width and the current height between the
+        platens, clipped to [0, 1] (1).
     """
     dem_folder = Path(dem_folder)
     curve = np.loadtxt(dem_folder / "curve.csv", delimiter=",", skiprows=1, ndmin=2)

@@ -326,8 +326,8 @@ def fit_bond(t: dict, out: Path) -> dict:
     Returns
     -------
     dict
-        The line (``linear_fit``: slope in Pa per N/m, intercept in Pa), ``per_value`` (``mean_Pa``, ``sd_Pa``) and
-        ``seed_cv_mean`` (1).
+        The line (``linear_fit``: slope in Pa/N, the bond in N per m of thickness; intercept in Pa),
+        ``per_value`` (``mean_Pa``, ``sd_Pa``) and ``seed_cv_mean`` (1).
     """
     fit = linear_fit(t["bond_normal_N"], t["peak_stress_Pa"])
     fit.update(_scatter(t["bond_normal_N"], t["peak_stress_Pa"], "bond_N"))
@@ -360,7 +360,7 @@ def fit_surface(t: dict, out: Path) -> dict:
     Returns
     -------
     dict
-        ``plane`` (Pa/deg, Pa per N/m, Pa), ``plane_R2`` (1), ``seed_sd_Pa``, ``roi_mean_residual_Pa``,
+        ``plane`` (Pa/deg, Pa/N, Pa), ``plane_R2`` (1), ``seed_sd_Pa``, ``roi_mean_residual_Pa``,
         ``roi_standard_error_Pa`` (Pa; None without several seeds), ``dent_found`` and ``verdict``.
     """
     f, b, p = t["friction_deg"], t["bond_normal_N"], t["peak_stress_Pa"]
