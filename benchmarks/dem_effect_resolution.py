@@ -30,7 +30,7 @@ import numpy as np
 import compare.gap.effects as fx
 from compare.gap import dem_tables
 from compare.gap.features import NAMES, features, misfit
-from compare.gap.validate.twins import RESOLVABLE_CHI2
+from compare.gap.validate.twin_makers import RESOLVABLE_CHI2
 from compare.runs import Backend, base_config
 
 SCANS = {"friction": np.round(np.linspace(0.05, 0.2, 16), 4),

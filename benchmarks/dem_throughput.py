@@ -16,7 +16,6 @@ import tempfile
 import time
 
 import numpy as np
-
 from record import emit
 
 from dem.compression import start_loading

@@ -6,7 +6,7 @@ import json
 from pathlib import Path
 
 from atomicfiles import write_text
-from compare.gap.validate.twins import RESOLVABLE_CHI2
+from compare.gap.validate.twin_makers import RESOLVABLE_CHI2
 
 from .html import escape, page
 

@@ -13,7 +13,7 @@ from compare.gap.cases import PENALTY, Candidate, Case, residual_maps
 from compare.gap.diagnose import analyse
 from compare.gap.features import BY_NAME, Curve, features, misfit, residuals
 from compare.gap.fit import fit, grid_minima
-from compare.gap.validate import twins
+from compare.gap.validate import twin_makers
 
 H, A = 0.05, 0.0025
 
@@ -75,8 +75,8 @@ def test_fit_finds_a_narrow_global_minimum_away_from_the_starts_of_a_local_fit()
 
 
 def series(kind: str, i: int, seed: int = 0):
-    u = twins.points([kind], i + 1, seed)[kind][i]
-    cases, truth, moduli = twins.series_cases(kind, i, u, twins.noise_rng(seed, kind, i))
+    u = twin_makers.points([kind], i + 1, seed)[kind][i]
+    cases, truth, moduli = twin_makers.series_cases(kind, i, u, twin_makers.noise_rng(seed, kind, i))
     return analyse(cases, None, None, lambda _: None, held=False, uncertainty=False), truth, cases, moduli
 
 
@@ -119,9 +119,9 @@ def test_diagnosis_config_changes_only_where_the_run_stops():
 
 @pytest.mark.slow
 def test_packing_twin_is_another_specimen_without_an_effect(tmp_path):
-    maker = twins.TwinMaker(tmp_path, progress=lambda _: None)
+    maker = twin_makers.TwinMaker(tmp_path, progress=lambda _: None)
     base, twin, truth = maker.make("dem_packing", 0, np.zeros(2))
-    assert truth == {} and twins.TRUE_EFFECT["dem_packing"] == "none"
+    assert truth == {} and twin_makers.TRUE_EFFECT["dem_packing"] == "none"
     assert base.config.seed == 1 and not base.own_packing  # its scatter holds the packing's
     a, b = features(base.curve0), features(twin)
     assert a["peak_stress_Pa"] != b["peak_stress_Pa"]  # another packing, another specimen
@@ -168,8 +168,8 @@ def test_a_dem_model_of_its_own_packing_leaves_the_packing_scatter_out(monkeypat
 
 
 def test_bracket_keeps_only_values_inside_the_range():
-    assert twins.bracket(fx.HETEROGENEITY, 0.3) == pytest.approx((0.27, 0.33))
-    assert twins.bracket(fx.HETEROGENEITY, 0.58) == pytest.approx((0.522,))  # 0.638 lies beyond the upper 0.6
+    assert twin_makers.bracket(fx.HETEROGENEITY, 0.3) == pytest.approx((0.27, 0.33))
+    assert twin_makers.bracket(fx.HETEROGENEITY, 0.58) == pytest.approx((0.522,))  # 0.638 lies beyond the upper 0.6
 
 
 def test_dem_check_replaces_the_tables_interpolation_by_the_dem_run(monkeypatch):

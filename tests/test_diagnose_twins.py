@@ -9,13 +9,13 @@ from compare.gap import effects as fx
 from compare.gap.diagnose import analyse
 from compare.gap.fem_responses import FemSpec
 from compare.gap.rank import THRESHOLD
-from compare.gap.validate import twins
+from compare.gap.validate import twin_makers, twins
 
 
 def diagnose_twin(kind: str, i: int = 1, seed: int = 0, maker=None):
-    maker = maker or twins.TwinMaker(None)
-    base, clean, truth = maker.make(kind, i, twins.points([kind], i + 1, seed)[kind][i])
-    case = twins.twin_case(base, clean, twins.noise_rng(seed, kind, i), f"{kind}-{i}")
+    maker = maker or twin_makers.TwinMaker(None)
+    base, clean, truth = maker.make(kind, i, twin_makers.points([kind], i + 1, seed)[kind][i])
+    case = twin_makers.twin_case(base, clean, twin_makers.noise_rng(seed, kind, i), f"{kind}-{i}")
     return analyse([case], None, None, lambda _: None, held=False, uncertainty=False), truth
 
 
@@ -45,10 +45,10 @@ def test_seating_twin_is_seating_not_compliance(i):
 @pytest.mark.slow
 def test_dem_twins_of_the_closed_form_effects(tmp_path):
     """On the DEM base (one cached run): none, compliance and seating twins named right among the cheap effects."""
-    maker = twins.TwinMaker(tmp_path)
+    maker = twin_makers.TwinMaker(tmp_path)
     for kind in ("none", "compliance", "seating"):
-        base, clean, _ = maker.make(kind, 0, twins.points([kind], 1, 7)[kind][0])
-        case = twins.twin_case(base, clean, twins.noise_rng(7, kind, 0), kind)
+        base, clean, _ = maker.make(kind, 0, twin_makers.points([kind], 1, 7)[kind][0])
+        case = twin_makers.twin_case(base, clean, twin_makers.noise_rng(7, kind, 0), kind)
         result = analyse([case], None, ["seating", "compliance"], lambda _: None, held=False, uncertainty=False)
         assert (result["verdict"]["effect"] or "none") == kind
 
@@ -62,8 +62,8 @@ def test_small_validation_on_fem_twins():
 
 
 def test_noise_and_resampling_keep_the_curve():
-    base, clean, _ = twins.TwinMaker(None).make("friction", 0, np.array([0.5, 0.5]))
-    lab = twins.noisy(clean, np.random.default_rng(1))
+    base, clean, _ = twin_makers.TwinMaker(None).make("friction", 0, np.array([0.5, 0.5]))
+    lab = twin_makers.noisy(clean, np.random.default_rng(1))
     assert len(lab.strain) != len(clean.strain)
     assert lab.stress_Pa.max() == pytest.approx(clean.stress_Pa.max(), rel=0.01)
     assert fx.FRICTION.name in {e.name for e in fx.applicable("fem", base.spec)}
@@ -200,13 +200,13 @@ def test_dem_twins_on_the_paper_specimen_run_only_that_specimen(tmp_path, monkey
 
     paper, quick = base_config("paper"), base_config("quick")
     assert paper.width_m != quick.width_m
-    config = twins.dem_base_config("dem_friction", "paper")
+    config = twin_makers.dem_base_config("dem_friction", "paper")
     assert (config.width_m, config.r_min_m, config.platen) == (paper.width_m, paper.r_min_m, "frictionless")
-    assert twins.dem_base_config("heterogeneity", "paper").platen == paper.platen
+    assert twin_makers.dem_base_config("heterogeneity", "paper").platen == paper.platen
     seen = []
     monkeypatch.setattr(dem_tables, "dem_runs", lambda configs, *a, **k: seen.extend(configs))
-    twins.TwinMaker(tmp_path, dem_size="paper").prefetch(["dem_friction", "dem_packing"],
-                                                         twins.points(["dem_friction", "dem_packing"], 2, 0))
+    twin_makers.TwinMaker(tmp_path, dem_size="paper").prefetch(["dem_friction", "dem_packing"],
+                                                         twin_makers.points(["dem_friction", "dem_packing"], 2, 0))
     assert len(seen) > 2 * 3 and {(c.width_m, c.r_min_m) for c in seen} == {(paper.width_m, paper.r_min_m)}
     with pytest.raises(ValueError, match="dem_size"):
-        twins.dem_base_config(None, "huge")
+        twin_makers.dem_base_config(None, "huge")

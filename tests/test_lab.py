@@ -13,16 +13,12 @@ import numpy as np
 import pytest
 from shared_data import BAM, needs_bam
 
+from compare.lab.emod_files import read_emod_csv, read_lab_xml
+from compare.lab.mts import read_mts_dat
+from compare.lab.plain_csv import read_plain_csv
 from compare.lab.processing import attach_lab_summaries, process, read_all, run_lab
-from compare.lab.readers import (
-    LabFileError,
-    LabRecord,
-    read_emod_csv,
-    read_lab_xml,
-    read_mts_dat,
-    read_plain_csv,
-    read_record,
-)
+from compare.lab.readers import read_record
+from compare.lab.records import LabFileError, LabRecord
 from curves import last_cycle, secant_modulus, toe_corrected_strain, toe_length
 
 DATA = BAM

@@ -109,7 +109,8 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
     say = lambda m: print(m, flush=True)  # noqa: E731
     try:
         if args.validate:
-            from compare.gap.validate.twins import TWINS, validate
+            from compare.gap.validate.twin_makers import TWINS
+            from compare.gap.validate.twins import validate
 
             unknown = sorted(set(args.twins or []) - set(TWINS))
             if unknown:

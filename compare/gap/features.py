@@ -334,7 +334,7 @@ def resample(curve: Curve, factor: float) -> Curve:
 
 
 def record_curve(record, channel: str = "crosshead") -> Curve:
-    """The curve of a lab record (``compare.lab.readers.LabRecord``) from the start of its loading.
+    """The curve of a lab record (``compare.lab.records.LabRecord``) from the start of its loading.
 
     ``channel``: ``crosshead`` (displacement / specimen height) or
     ``extensometers`` (their mean / gauge length). A strength test's softening

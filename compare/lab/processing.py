@@ -16,8 +16,10 @@ from pathlib import Path
 import numpy as np
 
 from atomicfiles import json_ready, write_csv, write_json
+from compare.lab.emod_files import read_lab_xml
 from compare.lab.plots import plot_mix
-from compare.lab.readers import LabFileError, LabRecord, read_lab_xml, read_record, specimen_id
+from compare.lab.readers import read_record
+from compare.lab.records import LabFileError, LabRecord, specimen_id
 from curves import BAND, HOLD_BAND, failed, last_cycle, loading_start, secant_modulus, tangent_line, tangent_modulus
 
 DENSITY_KG_M3 = (1800.0, 2800.0)
