@@ -18,6 +18,7 @@ from compare.lab.records import (
     age_from_dates,
     check_time,
     compression_positive,
+    line_of,
     mix_id,
     parse_number,
     read_lines,
@@ -95,11 +96,6 @@ def read_emod_csv(path: Path) -> LabRecord:
     )
 
 
-def _line_of(text: str, needle: str) -> int:
-    k = text.find(needle)
-    return text.count("\n", 0, k) + 1 if k >= 0 else 1
-
-
 def read_lab_xml(path: Path) -> dict:
     """The lab's summary of an E-modulus test, in SI with compression positive.
 
@@ -139,7 +135,7 @@ def read_lab_xml(path: Path) -> dict:
     values = {}
     for v in root.iter("VariableData"):
         name, value, unit = v.findtext("Name"), v.findtext("Values/Value"), v.findtext("Unit")
-        line = _line_of(text, f"<Name>{name}</Name>")
+        line = line_of(text, f"<Name>{name}</Name>")
         if unit is not None and unit not in XML_UNITS:
             raise LabFileError(path, line, f"unit {unit!r} of {name!r} not recognised (known: {', '.join(XML_UNITS)})")
         values[name] = (value, XML_UNITS.get(unit, 1.0), line)

@@ -12,8 +12,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, PositiveFloat, ValidationError, model_validator
 
-from compare.lab.emod_files import _line_of
-from compare.lab.records import LabFileError, LabRecord, Table, check_time, compression_positive, read_lines
+from compare.lab.records import LabFileError, LabRecord, Table, check_time, compression_positive, line_of, read_lines
 
 
 class PlainSidecar(BaseModel):
@@ -71,7 +70,7 @@ def read_sidecar(path: Path) -> PlainSidecar:
     except ValidationError as e:
         err = e.errors()[0]
         key = str(err["loc"][0]) if err["loc"] else ""
-        line = _line_of(text, key) if key else 1
+        line = line_of(text, key) if key else 1
         raise LabFileError(path, line, f"{key or 'sidecar'}: {err['msg']}") from None
 
 

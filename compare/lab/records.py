@@ -260,3 +260,8 @@ def record_age(path: Path, specimen: str | None, tested: str | None) -> tuple[fl
         notes.append(f"age {named:g} d in the file name, {dated:g} d from the header dates "
                      f"(specimen {specimen!r}, tested {tested!r}): the file name is used")
     return (named if named is not None else dated), notes
+
+
+def line_of(text: str, needle: str) -> int:
+    k = text.find(needle)
+    return text.count("\n", 0, k) + 1 if k >= 0 else 1
