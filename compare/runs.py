@@ -30,6 +30,17 @@ SIZES = ("quick", "paper")
 """The DEM specimens that studies and twins run on: ``quick`` (``QUICK``) or ``paper`` (``DemConfig``'s defaults)."""
 
 
+def processor_name() -> str | None:
+    """The processor's model name (Linux: /proc/cpuinfo), else what ``platform`` reports, else None."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or None
+
+
 def provenance() -> dict:
     """Where and from what a measurement was made: machine, cores, Python, the git commit of the code (with
     ``+changes`` where the checkout differs from it; None outside a checkout) and the date (UTC).
@@ -51,7 +62,7 @@ def provenance() -> dict:
     commit = git("rev-parse", "--short=12", "HEAD")
     if commit and git("status", "--porcelain", "--untracked-files=no"):
         commit += "+changes"
-    return {"machine": f"{platform.system()} {platform.machine()}", "processor": platform.processor() or None,
+    return {"machine": f"{platform.system()} {platform.machine()}", "processor": processor_name(),
             "cores": os.cpu_count(), "python": platform.python_version(), "commit": commit,
             "date_utc": time.strftime("%Y-%m-%d %H:%M", time.gmtime())}
 
