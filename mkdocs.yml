@@ -68,7 +68,11 @@ nav:
       - Command line: cli.md
       - Benchmarks: benchmarks.md
       - Design and import rules: design.md
-  - Measured results: measured/index.md
+  - Measured results:
+      - measured/index.md
+      - Blind twins: measured/twins.md
+      - Real-data checks: measured/bam-checks.md
+      - Benchmarks: measured/benchmarks.md
   - API reference:
       - fem: reference/fem.md
       - dem: reference/dem.md
