@@ -48,3 +48,22 @@ def damage_variants(tmp_path_factory):
     folder = tmp_path_factory.mktemp("damage") / "fem-damage"
     summaries = run_variants(folder, progress=lambda _: None, cells={"paper": 4})
     return folder, summaries
+
+
+def pytest_terminal_summary(terminalreporter):
+    """The fault-injection suite's tally (tests/faults.py): cases and the kind of each outcome."""
+    import json
+    import os
+
+    import faults
+
+    if not faults.TALLY:
+        return
+    tally = faults.counts()
+    terminalreporter.write_sep("-", "fault-injection cases")
+    terminalreporter.write_line("FAULTS " + json.dumps({k: v for k, v in tally.items() if k != "groups"}))
+    for group, row in tally["groups"].items():
+        terminalreporter.write_line(f"  {group}: " + ", ".join(f"{k} {v}" for k, v in row.items() if v))
+    if os.environ.get("CUBESTUDY_FAULTS_JSON"):
+        with open(os.environ["CUBESTUDY_FAULTS_JSON"], "w", encoding="utf-8") as f:
+            json.dump({**tally, "rows": faults.TALLY}, f, indent=1)
