@@ -5,6 +5,7 @@ the lab's ``.xml`` summary of the same run (strength, E, geometry, gauge length,
 from __future__ import annotations
 
 import csv
+import math
 import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -93,6 +94,7 @@ def read_emod_csv(path: Path) -> LabRecord:
         source=path, kind="emod", displacement_m=disp, force_N=force, time_s=time,
         extensometers_m=ext, extensometer_names=tuple(ext_names), test_run=header.get("Testlauf"),
         tested_at=header.get("Datum"), header=header, channels=channels, notes=tuple(notes + dropped),
+        sample_lines=table.lines,
     )
 
 
@@ -105,7 +107,10 @@ def read_lab_xml(path: Path) -> dict:
     length_m, mass_kg, area_m2, gauge_length_m, strain_delta (the strain
     difference of the evaluated cycle), upper_force_N, lower_force_N,
     extensometers (serials of the clip-ons). The lab writes E, strain and
-    forces negative in compression: their magnitudes are kept.
+    forces negative in compression: their magnitudes are kept. Only the run
+    name is required (it matches the summary to its run); a field that is
+    absent, empty or ``-`` is None (no E_Modul: a lab that measured or gave
+    no modulus). Numbers take a decimal point or a decimal comma.
 
     Parameters
     ----------
@@ -116,12 +121,12 @@ def read_lab_xml(path: Path) -> dict:
     -------
     dict
         The keys above: stresses and moduli in Pa, lengths in m, area in m^2, mass in kg, forces in N, age in days,
-        strain_delta in 1.
+        strain_delta in 1; None where the file does not give them.
 
     Raises
     ------
     LabFileError
-        An empty or malformed file, an unknown unit, a missing field or a bad number.
+        An empty or malformed file, an unknown unit, no run name, or a number that cannot be read or is not finite.
     """
     path = Path(path)
     raw = path.read_bytes()
@@ -140,24 +145,31 @@ def read_lab_xml(path: Path) -> dict:
             raise LabFileError(path, line, f"unit {unit!r} of {name!r} not recognised (known: {', '.join(XML_UNITS)})")
         values[name] = (value, XML_UNITS.get(unit, 1.0), line)
 
-    def get(name: str, number: bool = True):
-        if name not in values or values[name][0] is None:
-            raise LabFileError(path, len(text.splitlines()), f"missing field {name!r}")
-        value, factor, line = values[name]
-        return abs(parse_number(value, path, line, name)) * factor if number else value
+    def text_of(name: str) -> str | None:
+        value = values.get(name, (None,))[0]
+        return None if value is None or value.strip() in ("", "-") else value.strip()
 
-    def optional(name: str):
-        return get(name) if name in values else None
+    def number(name: str) -> float | None:
+        value = text_of(name)
+        if value is None:
+            return None
+        _, factor, line = values[name]
+        x = parse_number(value, path, line, name, "," if "," in value and "." not in value else ".")
+        if not math.isfinite(x):
+            raise LabFileError(path, line, f"{value!r} in field {name!r} is not a finite number")
+        return abs(x) * factor
 
-    specimen = get("Probenname", number=False)
-    tested = get("TestRunDate", number=False)
+    run = text_of("TestRunName")
+    if run is None:
+        raise LabFileError(path, len(text.splitlines()), "missing field 'TestRunName' (the run this summary is of)")
+    specimen, tested = text_of("Probenname"), text_of("TestRunDate")
     return {
-        "source": str(path), "specimen": specimen, "specimen_id": specimen_id(specimen), "mix": mix_id(specimen),
-        "test_name": values.get("TestName", (None,))[0], "test_run": get("TestRunName", number=False),
+        "source": str(path), "specimen": specimen, "specimen_id": specimen_id(specimen or ""),
+        "mix": mix_id(specimen or ""), "test_name": text_of("TestName"), "test_run": run,
         "tested_at": tested, "age_days": age_from_dates(specimen, tested),
-        "strength_Pa": get("Druckfestigkeit"), "E_Pa": get("E_Modul"), "diameter_m": get("Durchmesser"),
-        "length_m": get("Länge"), "mass_kg": optional("Masse"), "area_m2": optional("Grundfläche"),
-        "gauge_length_m": get("Messlänge"), "strain_delta": optional("Dehnung"),
-        "upper_force_N": optional("Ch1_obere_Prüfkraft"), "lower_force_N": optional("Ch1_untere_Prüfkraft"),
+        "strength_Pa": number("Druckfestigkeit"), "E_Pa": number("E_Modul"), "diameter_m": number("Durchmesser"),
+        "length_m": number("Länge"), "mass_kg": number("Masse"), "area_m2": number("Grundfläche"),
+        "gauge_length_m": number("Messlänge"), "strain_delta": number("Dehnung"),
+        "upper_force_N": number("Ch1_obere_Prüfkraft"), "lower_force_N": number("Ch1_untere_Prüfkraft"),
         "extensometers": sorted({m[1] for n in values if (m := re.match(r"ClipOn_(\d+)_", n))}),
     }

@@ -23,6 +23,9 @@ from compare.lab.records import (
     specimen_id,
 )
 
+NOT_GIVEN = ("", "-", "--", "—", "–")
+"""Header values that mean "not given" (the lab writes ``-`` for a field that does not apply)."""
+
 
 @dataclass
 class _HeaderFields:
@@ -32,12 +35,15 @@ class _HeaderFields:
     values: dict[str, str]
     lines: dict[str, int]
     unitless: list[str] = field(default_factory=list)
+    unread: dict[str, tuple[int, str]] = field(default_factory=dict)
 
     def si(self, key: str, unit: str) -> float | None:
-        """Field 'Key [unit]' (or a unit-less 'Key', read in ``unit`` and remembered) in SI, None if absent."""
+        """Field 'Key [unit]' (or a unit-less 'Key', read in ``unit`` and remembered) in SI; None where it is absent
+        or not given (``NOT_GIVEN``). A value that is not a number is kept in ``unread`` (the error naming its line)
+        and read as None: whether the record needs it is for the caller to say (``need``)."""
         for name, value in self.values.items():
             m = re.fullmatch(rf"{key}(?:\s*\[(.+)\])?", name)
-            if not (m and value):
+            if not m or value.strip() in NOT_GIVEN:
                 continue
             if not m[1]:
                 self.unitless.append(name)
@@ -47,9 +53,18 @@ class _HeaderFields:
             try:
                 return float(value.replace(",", ".")) * HEADER_UNITS[m[1] or unit]
             except ValueError:
-                raise LabFileError(self.path, self.lines[name],
-                                   f"header field {name!r}: cannot read {value!r} as a number") from None
+                self.unread[key] = (self.lines[name], f"header field {name!r}: cannot read {value!r} as a number")
+                return None
         return None
+
+    def need(self, keys: tuple[str, ...], shape: str | None) -> list[str]:
+        """Raise the error of the first of ``keys`` (the fields the record needs) that could not be read; a note for
+        each other field that could not be read (not needed by a ``shape``, so not used)."""
+        for key in keys:
+            if key in self.unread:
+                raise LabFileError(self.path, *self.unread[key])
+        needed_by = f" for a {shape}" if shape else ""
+        return [f"{message} (line {line}): not needed{needed_by}, not used" for line, message in self.unread.values()]
 
 
 def _mts_header(lines: list[str], path: Path) -> tuple[_HeaderFields, int]:
@@ -93,17 +108,19 @@ def _mts_tables(lines: list[str], start: int, path: Path) -> list[Table]:
 
 
 def _mts_geometry(header: _HeaderFields) -> tuple[dict, list[str]]:
-    """Shape, side/diameter, height (m) and mass (kg) from the header block, and notes on it."""
+    """Shape, side/diameter, height (m) and mass (kg) from the header block, and notes on it. Only the fields the
+    shape needs (a cylinder's diameter, a cube's width, the height) must be numbers where they are given."""
     diameter, side = header.si("Durchmesser", "mm"), header.si("Breite", "mm")
     height = header.si("Höhe", "mm") or header.si("Länge", "mm")
     mass, filling = header.si("Masse", "g"), header.si("Länge Einfüllseite", "mm")
-    notes = []
+    shape = "cylinder" if diameter else "cube" if side else None
+    section = {"cylinder": ("Durchmesser",), "cube": ("Breite",)}.get(shape, ("Durchmesser", "Breite"))
+    notes = header.need(section + (() if height else ("Höhe", "Länge")), shape)
     if header.unitless:
         notes.append(f"header fields without a unit ({', '.join(header.unitless)}): mm and g assumed")
     if side and filling and abs(filling / side - 1) > 0.01:
         notes.append(f"filling-side length {filling * 1e3:g} mm differs from the side {side * 1e3:g} mm by "
                      f"{100 * (filling / side - 1):+.1f} % (not used: area = Breite², height = Höhe)")
-    shape = "cylinder" if diameter else "cube" if side else None
     return {"shape": shape, "diameter_m": diameter, "side_m": side, "height_m": height, "mass_kg": mass}, notes
 
 
@@ -167,5 +184,5 @@ def read_mts_dat(path: Path) -> LabRecord:
         source=path, kind=kind, displacement_m=disp, force_N=force, time_s=time,
         mix=mix_id(name), specimen=specimen_id(name), age_days=age, tested_at=fields["started"],
         peak_force_detector_N=detector, header=fields, channels=channels,
-        notes=tuple(notes + age_notes + dropped), **geometry,
+        notes=tuple(notes + age_notes + dropped), sample_lines=data.lines, **geometry,
     )

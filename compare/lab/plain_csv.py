@@ -122,4 +122,5 @@ def read_plain_csv(path: Path) -> LabRecord:
     meta = read_sidecar(side).model_dump() if side else {}
     notes = () if side else (f"no sidecar {path.stem}.toml/.json: geometry from the command line",)
     return LabRecord(source=path, kind="plain", displacement_m=disp, force_N=force, time_s=time,
-                     header={"columns": header, "sidecar": str(side) if side else None}, notes=notes, **meta)
+                     header={"columns": header, "sidecar": str(side) if side else None}, notes=notes,
+                     sample_lines=table.lines, **meta)

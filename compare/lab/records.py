@@ -67,6 +67,8 @@ class LabRecord:
     header: dict = field(default_factory=dict)
     channels: dict = field(default_factory=dict)
     notes: tuple[str, ...] = ()
+    warnings: tuple[str, ...] = ()
+    sample_lines: np.ndarray | None = None
 
     @property
     def area_m2(self) -> float | None:
@@ -103,6 +105,7 @@ def latin1_lines(path: Path) -> list[str]:
 
 
 def parse_number(text: str, path: Path, line: int, column: str, decimal: str = ".") -> float:
+    """``text`` as a number, ``decimal`` its decimal separator; a bad number names the line and the column."""
     try:
         return float(text.strip().replace(decimal, "."))
     except ValueError:
@@ -136,8 +139,13 @@ class Table:
             raise LabFileError(path, self.names_line, f"missing column: {found} {what} column among {self.names}")
         return hits[0]
 
-    def column(self, path: Path, i: int, want: str, decimal: str) -> np.ndarray:
-        """Column ``i`` in SI unit ``want``; every row must have all fields."""
+    @property
+    def lines(self) -> np.ndarray:
+        """The (1-based) file line of each row."""
+        return np.array([line for line, _ in self.rows])
+
+    def column(self, path: Path, i: int, want: str, decimal: str, finite: bool = True) -> np.ndarray:
+        """Column ``i`` in SI unit ``want``; every row must have all fields and, with ``finite``, a finite value."""
         factor = si_factor(self.units[i], want, path, self.units_line, self.names[i])
         values = []
         for line, fields in self.rows:
@@ -145,7 +153,12 @@ class Table:
                 raise LabFileError(path, line, f"row has {len(fields)} fields, the names line {len(self.names)} "
                                                "(truncated?)")
             values.append(parse_number(fields[i], path, line, self.names[i], decimal))
-        return np.asarray(values) * factor
+        values = np.asarray(values) * factor
+        bad = np.flatnonzero(~np.isfinite(values)) if finite else []
+        if len(bad):
+            raise LabFileError(path, self.rows[bad[0]][0], f"{values[bad[0]]} in column {self.names[i]!r} is not a "
+                               f"finite number ({len(bad)} such row(s); every sample of a curve must be)")
+        return values
 
     def others(self, used: set[int], path: Path, decimal: str) -> tuple[dict, list[str]]:
         """Columns not in ``used`` whose unit is known, in SI; a note for each that is dropped."""
@@ -154,7 +167,7 @@ class Table:
             if i in used:
                 continue
             if unit in UNITS:
-                kept[name] = self.column(path, i, UNITS[unit][1], decimal)
+                kept[name] = self.column(path, i, UNITS[unit][1], decimal, finite=False)
             else:
                 notes.append(f"column {name!r} with unit {unit!r} not read")
         return kept, notes
