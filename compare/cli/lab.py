@@ -50,7 +50,7 @@ def cmd_lab(args: argparse.Namespace) -> int:
     int
         The exit status: 0 (bad input raises ``BadInput``, turned into 2 by ``main``).
     """
-    from compare.lab.processing import run_lab
+    from compare.lab.processing import flagged_lines, run_lab
 
     missing = [str(p) for p in args.paths if not p.exists()]
     if missing:
@@ -80,6 +80,8 @@ def cmd_lab(args: argparse.Namespace) -> int:
                 if g.get(key) is not None:
                     parts.append(f"{label} {g[key] * scale:.4g} {unit}")
             print(f"[lab] {mix} {group}: " + ", ".join(parts), flush=True)
+    for line in flagged_lines(s):
+        print(f"[lab] {line}", flush=True)
     for bad in s["bad_files"]:
         print(f"[lab] bad file: {bad['error']}", flush=True)
     print(f"[lab] {s['n_specimens']} specimens, {len(s['bad_files'])} bad files -> {args.out}", flush=True)

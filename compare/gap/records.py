@@ -16,7 +16,7 @@ from compare.gap.fem_responses import FemSpec
 NU_DEFAULT = 0.2
 """Poisson's ratio of the FEM specimens (the records do not give it)."""
 EXCLUDED_FLAGS = ("aborted", "duplicate", "geometry_missing", "cycles_not_found", "extensometer_unstable",
-                  "header_inconsistent")
+                  "header_inconsistent", "outlier", "implausible", "not_processed")
 """Lab records with any of these flags (``compare.lab.processing``) are left out, with the reason."""
 
 

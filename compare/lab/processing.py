@@ -2,7 +2,8 @@
 
 Strength (EN 12390-3), Etan50 from crosshead and extensometers and the toe (ISRM, ``curves``), the stabilised
 secant modulus of E-modulus runs (EN 12390-13) checked against the lab's XML, and the flags that keep a record
-out of the means (aborted, duplicate, inconsistent header, missing geometry, unstable extensometer, no cycles).
+out of the means (aborted, duplicate, inconsistent header, missing geometry, unstable extensometer, no cycles,
+outlier samples, implausible results, a record that could not be processed) and the warnings that do not.
 Definitions: docs/lab.md.
 """
 
@@ -16,16 +17,14 @@ from pathlib import Path
 import numpy as np
 
 from atomicfiles import json_ready, write_csv, write_json
+from compare.lab.checks import duplicates, specimen_checks
 from compare.lab.emod_files import read_lab_xml
+from compare.lab.plausibility import implausible
 from compare.lab.plots import plot_mix
 from compare.lab.readers import read_record
-from compare.lab.records import LabFileError, LabRecord, specimen_id
-from curves import BAND, HOLD_BAND, failed, last_cycle, loading_start, secant_modulus, tangent_line, tangent_modulus
+from compare.lab.records import LabFileError, LabRecord, age_from_dates
+from curves import BAND, HOLD_BAND, last_cycle, loading_start, secant_modulus, tangent_line, tangent_modulus
 
-DENSITY_KG_M3 = (1800.0, 2800.0)
-"""Plausible density of normal concrete; outside it the header's geometry or mass is wrong."""
-JUMP = 0.1
-"""An extensometer step between two samples larger than this fraction of the channels' median range."""
 FILLABLE = ("shape", "side_m", "diameter_m", "height_m", "age_days", "mix", "gauge_length_m", "platen")
 """Record fields that ``overrides`` (the command line) may give where the files do not."""
 LAB_SUFFIXES = (".dat", ".csv", ".xml")
@@ -46,6 +45,7 @@ class SpecimenResult:
     toe_m: float | None = None
     flags: list[str] = field(default_factory=list)
     remarks: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
 
     @property
     def file(self) -> str:
@@ -85,85 +85,28 @@ def etan50(strain: np.ndarray, stress_Pa: np.ndarray) -> float:
     return tangent_modulus(strain, stress_Pa)
 
 
-# ---------------------------------------------------------------- specimen checks
-
-
-def _jumping_channels(record: LabRecord) -> list[str]:
-    """Extensometers with a step of JUMP x the channels' median 5-95 % range between two samples."""
-    ext = record.extensometers_m[:, loading_start(record.force_N):]
-    spread = np.median(np.percentile(ext, 95, axis=1) - np.percentile(ext, 5, axis=1))
-    steps = np.abs(np.diff(ext, axis=1)).max(axis=1)
-    return [n for n, s in zip(record.extensometer_names, steps) if s > JUMP * spread]
-
-
-def specimen_checks(record: LabRecord) -> tuple[list[str], list[str]]:
-    """Flags and their reasons that one record shows by itself (aborted, header, extensometers).
-
-    Parameters
-    ----------
-    record : LabRecord
-        The record.
-
-    Returns
-    -------
-    flags : list of str
-        ``aborted``, ``header_inconsistent``, ``extensometer_unstable``.
-    remarks : list of str
-        One sentence per flag, with the numbers (kN, kg/m3).
-    """
-    flags, remarks = [], []
-    F = record.force_N
-    if record.kind in ("cube", "cylinder") and not failed(F):
-        flags.append("aborted")
-        remarks.append(f"aborted: the record ends at {100 * F[-1] / F.max():.0f} % of its peak load "
-                       f"{F.max() / 1e3:.1f} kN without failing")
-    area, h = record.area_m2, record.height_m
-    if record.mass_kg and area and h:
-        density = record.mass_kg / (area * h)
-        if not DENSITY_KG_M3[0] <= density <= DENSITY_KG_M3[1]:
-            flags.append("header_inconsistent")
-            remarks.append(f"header_inconsistent: density {density:.0f} kg/m3 from the header's mass and geometry")
-    named = specimen_id(record.source.stem)
-    if record.specimen and named and named != record.specimen:
-        flags.append("header_inconsistent")
-        remarks.append(f"header_inconsistent: the header names specimen {record.specimen}, the file name {named}")
-    if record.extensometers_m is not None and (jumps := _jumping_channels(record)):
-        flags.append("extensometer_unstable")
-        remarks.append(f"extensometer_unstable: steps between samples on channels {', '.join(jumps)}")
-    return flags, remarks
-
-
-def duplicates(records: list[LabRecord]) -> dict[int, str]:
-    """Index -> reason for each record whose specimen (mix, test, header label) appears in several records.
-
-    Parameters
-    ----------
-    records : list of LabRecord
-        The batch.
-
-    Returns
-    -------
-    dict of int to str
-        Index into ``records`` to the reason, naming every file of the specimen.
-    """
-    groups = defaultdict(list)
-    for i, r in enumerate(records):
-        if r.specimen:
-            groups[(r.mix, r.kind, r.specimen)].append(i)
-    reasons = {}
-    for (mix, kind, label), members in groups.items():
-        if len(members) > 1:
-            where = "; ".join(f"{records[i].source.name} ({records[i].tested_at})" for i in members)
-            for i in members:
-                reasons[i] = f"duplicate: {mix} {kind} {label} is in {len(members)} records: {where}"
-    return reasons
-
-
 # ---------------------------------------------------------------- records to results
 
 
+def _lab_summary_of(records: list[LabRecord], summaries: list[dict]) -> dict[int, tuple[dict, bool]]:
+    """Index of each E-modulus run to its summary and whether the dates agree: first by run name and date, then by
+    the run name alone where one summary of that name is left."""
+    free, match = list(summaries), {}
+    for dated in (True, False):
+        for i, r in enumerate(records):
+            if r.kind != "emod" or i in match:
+                continue
+            hits = [s for s in free if s["test_run"] == r.test_run and (not dated or s["tested_at"] == r.tested_at)]
+            if hits and (dated or len(hits) == 1):
+                match[i] = (hits[0], dated)
+                free = [s for s in free if s is not hits[0]]
+    return match
+
+
 def attach_lab_summaries(records: list[LabRecord], summaries: list[dict]) -> tuple[list[LabRecord], list[dict]]:
-    """E-modulus runs with their lab XML (same run name and date): geometry, gauge length, mix, age, lab E.
+    """E-modulus runs with their lab XML (same run name; the date where several share it): geometry, gauge length,
+    mix, age, lab E. A run matched by its name whose XML gives another date gets the warning ``xml_date_differs``
+    (its age is counted to the run's own date).
 
     Parameters
     ----------
@@ -179,25 +122,29 @@ def attach_lab_summaries(records: list[LabRecord], summaries: list[dict]) -> tup
     unmatched : list of dict
         The summaries that no run matched.
     """
-    by_run = {(s["test_run"], s["tested_at"]): s for s in summaries}
-    used, out = set(), []
-    for r in records:
-        s = by_run.get((r.test_run, r.tested_at)) if r.kind == "emod" else None
-        if s is None:
+    match, out = _lab_summary_of(records, summaries), []
+    for i, r in enumerate(records):
+        if i not in match:
             out.append(r)
             continue
-        used.add(id(s))
-        notes = r.notes
+        s, dated = match[i]
+        notes, warnings = r.notes, r.warnings
         if s["extensometers"] and set(s["extensometers"]) != set(r.extensometer_names):
             notes += (f"extensometers used {list(r.extensometer_names)}, the lab XML names {s['extensometers']}",)
+        if not dated and r.tested_at and s["tested_at"]:
+            warnings += ("xml_date_differs",)
+            differs = (f"xml_date_differs: the run {r.test_run!r} is dated {r.tested_at}, its lab XML "
+                       f"{Path(s['source']).name} {s['tested_at']} (matched by the run name; age from the run's date)")
+            notes += (differs,)
+        age = age_from_dates(s["specimen"], r.tested_at) if r.tested_at and s["specimen"] else s["age_days"]
         out.append(replace(
             r, lab_summary=s, shape=r.shape or "cylinder", diameter_m=r.diameter_m or s["diameter_m"],
             height_m=r.height_m or s["length_m"], mass_kg=r.mass_kg or s["mass_kg"],
             gauge_length_m=r.gauge_length_m or s["gauge_length_m"], mix=r.mix or s["mix"],
-            specimen=r.specimen or s["specimen_id"], age_days=r.age_days if r.age_days is not None else s["age_days"],
-            notes=notes,
+            specimen=r.specimen or s["specimen_id"], age_days=r.age_days if r.age_days is not None else age,
+            notes=notes, warnings=warnings,
         ))
-    return out, [s for s in summaries if id(s) not in used]
+    return out, [s for s in summaries if not any(s is m for m, _ in match.values())]
 
 
 def fill_missing(record: LabRecord, overrides: dict) -> LabRecord:
@@ -250,7 +197,8 @@ def analyse(record: LabRecord, flags: list[str], remarks: list[str]) -> Specimen
         Stresses and moduli in Pa, the toe in m; None where a measure cannot be taken (the reason in ``remarks``).
     """
     F, d, A, h = record.force_N, record.displacement_m, record.area_m2, record.height_m
-    res = SpecimenResult(record=record, peak_force_N=float(F.max()), flags=flags, remarks=remarks + list(record.notes))
+    res = SpecimenResult(record=record, peak_force_N=float(F.max()), flags=flags, remarks=remarks + list(record.notes),
+                         warnings=list(record.warnings))
     if record.lab_summary:
         res.E_lab_xml_Pa = record.lab_summary["E_Pa"]
     elif record.kind == "emod":
@@ -289,8 +237,44 @@ def analyse(record: LabRecord, flags: list[str], remarks: list[str]) -> Specimen
     return res
 
 
+def checked(record: LabRecord, flags: list[str], remarks: list[str]) -> SpecimenResult:
+    """``analyse`` of a record whose samples are all finite, with the ``implausible`` flag for results outside the
+    ranges of concrete and mortar (``compare.lab.plausibility``).
+
+    Parameters
+    ----------
+    record : LabRecord
+        The record (SI, compression positive).
+    flags : list of str
+        Its flags so far.
+    remarks : list of str
+        Their reasons.
+
+    Returns
+    -------
+    SpecimenResult
+        As ``analyse`` (Pa, m).
+
+    Raises
+    ------
+    ValueError
+        A NaN or inf load or crosshead sample.
+    """
+    for name, x in (("load", record.force_N), ("crosshead", record.displacement_m)):
+        if not np.isfinite(x).all():
+            raise ValueError(f"{name} not finite at sample {int(np.flatnonzero(~np.isfinite(x))[0]) + 1}")
+    res = analyse(record, flags, remarks)
+    k, h = int(np.argmax(record.force_N)), record.height_m
+    strain = record.displacement_m[k] / h if record.kind != "emod" and h else None
+    if odd := implausible({m: getattr(res, m) for m in MEASURES}, strain):
+        res.flags.append("implausible")
+        res.remarks.extend(odd)
+    return res
+
+
 def process(records: list[LabRecord]) -> list[SpecimenResult]:
-    """One result per record, with the flags of each record and of duplicated specimens.
+    """One result per record, with the flags of each record and of duplicated specimens. A record that cannot be
+    processed gets the flag ``not_processed`` with the error, and the batch goes on.
 
     Parameters
     ----------
@@ -305,11 +289,15 @@ def process(records: list[LabRecord]) -> list[SpecimenResult]:
     dup = duplicates(records)
     results = []
     for i, r in enumerate(records):
-        flags, remarks = specimen_checks(r)
-        if i in dup:
-            flags.append("duplicate")
-            remarks.append(dup[i])
-        results.append(analyse(r, flags, remarks))
+        try:
+            flags, remarks = specimen_checks(r)
+            if i in dup:
+                flags.append("duplicate")
+                remarks.append(dup[i])
+            results.append(checked(r, flags, remarks))
+        except Exception as e:  # noqa: BLE001 - one record that breaks the processing must not stop the batch
+            results.append(SpecimenResult(record=r, peak_force_N=math.nan, flags=["not_processed"],
+                                          remarks=[f"not_processed: {r.source}: {type(e).__name__}: {e}"]))
     return results
 
 
@@ -393,7 +381,7 @@ def e_modulus_check(results: list[SpecimenResult], tolerance: float = 0.03) -> l
 # ---------------------------------------------------------------- outputs
 
 COLUMNS = ("file", "mix", "specimen", "age_days", "kind", "shape", "side_m", "diameter_m", "height_m", "area_m2",
-           "peak_force_N", "peak_force_detector_N", *MEASURES, "flags")
+           "peak_force_N", "peak_force_detector_N", *MEASURES, "flags", "warnings")
 RESULT_COLUMNS = ("peak_force_N", *MEASURES)
 
 
@@ -417,8 +405,8 @@ def specimen_row(r: SpecimenResult) -> list[str]:
         The cells in ``COLUMNS`` order (SI units; '' for None).
     """
     def value(c: str):
-        if c == "flags":
-            return ";".join(r.flags)
+        if c in ("flags", "warnings"):
+            return ";".join(getattr(r, c))
         return r.file if c == "file" else getattr(r if c in RESULT_COLUMNS else r.record, c)
 
     return [_cell(value(c)) for c in COLUMNS]
@@ -458,7 +446,8 @@ def read_all(paths: list[Path]) -> tuple[list[LabRecord], list[dict], list[dict]
     summaries : list of dict
         The ``.xml`` summaries read (``read_lab_xml``).
     bad : list of dict
-        ``file``, ``line`` (None for an OS error) and ``error`` of each file that could not be read.
+        ``file``, ``line`` (None for an OS error), ``step`` ('reading') and ``error`` of each file that could not be
+        read.
     """
     records, summaries, bad = [], [], []
     for p in lab_files(paths):
@@ -468,9 +457,9 @@ def read_all(paths: list[Path]) -> tuple[list[LabRecord], list[dict], list[dict]
             else:
                 records.append(read_record(p))
         except LabFileError as e:
-            bad.append({"file": str(p), "line": e.line, "error": str(e)})
+            bad.append({"file": str(p), "line": e.line, "step": "reading", "error": str(e)})
         except OSError as e:
-            bad.append({"file": str(p), "line": None, "error": f"{p}: {e.strerror}"})
+            bad.append({"file": str(p), "line": None, "step": "reading", "error": f"{p}: {e.strerror}"})
     return records, summaries, bad
 
 
@@ -507,14 +496,19 @@ def run_lab(paths: list[Path], out: Path, overrides: dict | None = None, keep_re
     by_mix = defaultdict(list)
     for r in results:
         by_mix[r.record.mix].append(r)
-    plots = [plot_mix(mix, rs, out / f"curves_{mix}.png").name for mix, rs in sorted(by_mix.items())]
+    plots = []
+    for mix, rs in sorted(by_mix.items()):
+        png, failed = plot_mix(mix, rs, out / f"curves_{mix}.png")
+        plots.append(png.name)
+        bad += failed
     summary = {
         "n_files": len(records) + len(summaries) + len(bad), "n_specimens": len(results),
         "mixes": mix_means(results),
         "e_modulus_check": e_modulus_check(results),
         "unmatched_lab_xml": [{"file": s["source"], "test_run": s["test_run"], "tested_at": s["tested_at"]}
                               for s in unmatched],
-        "specimens": [{"file": r.file, "group": r.group, "flags": r.flags, "remarks": r.remarks} for r in results],
+        "specimens": [{"file": r.file, "group": r.group, "flags": r.flags, "warnings": r.warnings,
+                       "remarks": r.remarks} for r in results],
         "bad_files": bad,
         "files": {"specimens": "specimens.csv", "plots": plots},
         "methods": {
@@ -528,3 +522,25 @@ def run_lab(paths: list[Path], out: Path, overrides: dict | None = None, keep_re
     summary = json_ready(summary)
     write_json(out / "lab_summary.json", summary)
     return (summary, results) if keep_results else summary
+
+
+def flagged_lines(summary: dict) -> list[str]:
+    """One terminal line per specimen that is left out of the means (its flags) or has a warning, with the reasons.
+
+    Parameters
+    ----------
+    summary : dict
+        ``run_lab``'s summary.
+
+    Returns
+    -------
+    list of str
+        ``excluded FILE: reason; ...`` or ``warning FILE: reason``.
+    """
+    lines = []
+    for sp in summary["specimens"]:
+        names = sp["flags"] + sp.get("warnings", [])
+        if names:
+            why = [x for x in sp["remarks"] if x.split(":")[0] in names] or names
+            lines.append(f"{'excluded' if sp['flags'] else 'warning'} {sp['file']}: {'; '.join(why)}")
+    return lines
