@@ -469,3 +469,15 @@ def test_cli_lab_runs_a_mix_and_refuses_bad_input(tmp_path, capsys):
         err = capsys.readouterr().err
         assert all(w in err for w in words) and not (tmp_path / "bad").exists()
     assert main(["lab", str(tmp_path / "missing"), "--out", str(tmp_path / "bad")]) == 2
+
+
+@needs_bam
+def test_the_checks_of_issue_21_flag_nothing_new_on_the_bam_records(bam):
+    """No BAM record has an outlier sample, an implausible result or a date slip: the flagged ones are the three
+    known since the readers were written."""
+    summary, _ = bam
+    flagged = {Path(s["file"]).relative_to(DATA).as_posix(): s["flags"] + s["warnings"]
+               for s in summary["specimens"] if s["flags"] or s["warnings"]}
+    assert flagged == {"M01/cylinder-28d-Z0.dat": ["header_inconsistent", "duplicate"],
+                       "M01/cylinder-28d-Z01.dat": ["aborted", "duplicate"],
+                       "M03/emod-run12.csv": ["extensometer_unstable", "geometry_missing"]}
