@@ -330,12 +330,19 @@ def test_flagged_results_stay_out_of_the_means(tmp_path):
     path = damaged(tmp_path, CUBE, lambda ls: cell(ls, 150, 4, "-1e30"), name="cube-7d-W01.dat")
     good = BAM / "M01" / "cube-7d-W02.dat"
     lab = run_lab_cli(tmp_path, path, good)
-    group = lab.summary["mixes"]["M01"]["cube 7d"]
-    assert (group["n"], group["n_used"]) == (2, 1)
+    group = lab.summary.get("mixes", {}).get("M01", {}).get("cube 7d", {})
+    good_strength = float(lab.rows[str(good)]["strength_Pa"]) if str(good) in lab.rows else math.nan
+    if lab.outcome.traceback is not None or lab.outcome.status != 0:
+        kind = faults.TRACEBACK
+    elif (group.get("n"), group.get("n_used")) == (2, 1) and "[lab] M01 cube 7d: 1/2 used" in lab.outcome.out:
+        kind = faults.HANDLED
+    else:
+        kind = faults.SILENT
+    faults.record(GROUP, "lab: a force of 1e30 kN in one of two cubes of a mix", kind)
+    assert kind == faults.HANDLED, (lab.outcome.out, group)
     # specimens.csv writes 10 significant digits: a relative rounding of at most 5e-11
-    assert group["mean_strength_Pa"] == pytest.approx(float(lab.rows[str(good)]["strength_Pa"]), rel=1e-10)
+    assert group["mean_strength_Pa"] == pytest.approx(good_strength, rel=1e-10)
     assert float(lab.rows[str(path)]["strength_Pa"]) > 1e30  # kept, with its number, but flagged
-    assert "[lab] M01 cube 7d: 1/2 used" in lab.outcome.out
 
 
 # ---------------------------------------------------------------- every step: processing and plotting
