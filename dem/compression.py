@@ -204,23 +204,42 @@ def compress(spec: Specimen, loading: Loading, checkpoint: Callable[[Specimen, L
             return reason
 
 
-def save_loading(path: Path, loading: Loading) -> None:
-    """Write the loading record atomically, beside the specimen checkpoint.
+LOADING_PREFIX = "loading."
+"""Names of the loading record's arrays in a checkpoint (``dem.checkpoint``)."""
+
+
+def loading_arrays(loading: Loading) -> dict:
+    """The loading record as named arrays (``LOADING_PREFIX`` + name), to store with the specimen's state.
 
     Parameters
     ----------
-    path : Path
-        The ``.npz`` file.
     loading : Loading
+
+    Returns
+    -------
+    dict
+        Name -> ndarray: start step, reference height and width (m), box (m) and curve (SI).
     """
-    tmp = Path(path).with_name(f".{Path(path).stem}.partial.npz")
-    np.savez(tmp, start_step=loading.start_step, height0_m=loading.height0_m, width0_m=loading.width0_m,
-             box_m=np.array(loading.box_m), curve=loading.curve)
-    tmp.replace(path)
+    arrays = {"start_step": np.array(loading.start_step), "height0_m": np.array(loading.height0_m),
+              "width0_m": np.array(loading.width0_m), "box_m": np.array(loading.box_m), "curve": loading.curve}
+    return {LOADING_PREFIX + name: value for name, value in arrays.items()}
+
+
+def loading_from(data) -> Loading:
+    """The loading record stored by :func:`loading_arrays` in ``data`` (an open ``.npz`` or a dict).
+
+    Raises
+    ------
+    KeyError
+        ``data`` holds no loading record.
+    """
+    p = LOADING_PREFIX
+    curve = np.array(data[p + "curve"], dtype=float).reshape(-1, len(CURVE_COLUMNS))
+    return Loading(int(data[p + "start_step"]), float(data[p + "height0_m"]), float(data[p + "width0_m"]),
+                   tuple(float(v) for v in data[p + "box_m"]), curve.tolist())
 
 
 def load_loading(path: Path) -> Loading:
-    """Read a loading record written by :func:`save_loading` (``path``: the ``.npz``)."""
-    with np.load(path) as d:
-        return Loading(int(d["start_step"]), float(d["height0_m"]), float(d["width0_m"]),
-                       tuple(float(v) for v in d["box_m"]), d["curve"].tolist())
+    """The loading record of a DEM run's checkpoint (``path``: its ``checkpoint.npz``)."""
+    with np.load(path) as data:
+        return loading_from(data)

@@ -7,3 +7,13 @@ class TimeStepError(ValueError):
 
 class RelaxationNotConverged(RuntimeError):
     """A relaxation stage reached its step limit above the unbalanced-force ratio."""
+
+
+class Diverged(RuntimeError):
+    """The explicit scheme diverged: a position or velocity not finite, a disk far outside the specimen, or a
+    disk moving more than its own radius in one step."""
+
+
+class RunConflict(RuntimeError):
+    """The output folder holds a state that cannot be resumed: made with another configuration or by another
+    version of the code, damaged, or with parts that disagree."""

@@ -74,6 +74,9 @@ Progress = namedtuple("Progress", ["n_pairs", "n_cracks", "n_records", "rebuilds
 (n_pairs negative: the pair list overflowed)."""
 
 OVERFLOW = -2
+DIVERGED = -3
+POSITION_LIMIT = 1e150
+"""Largest coordinate (m) the neighbour search takes: beyond it (or NaN) the state has diverged."""
 
 
 # ---------------------------------------------------------------------- 1. neighbours
@@ -94,7 +97,8 @@ def build_pairs(particles, neighbours):
     Returns
     -------
     int
-        Number of candidates, or OVERFLOW if they do not fit in cand_i.
+        Number of candidates, OVERFLOW if they do not fit in cand_i, or DIVERGED if a position is not
+        finite or beyond ``POSITION_LIMIT``.
     """
     pos = particles.pos
     radius = particles.radius
@@ -104,6 +108,8 @@ def build_pairs(particles, neighbours):
     out_i = neighbours.cand_i
     out_j = neighbours.cand_j
     n = pos.shape[0]
+    if not positions_usable(pos):
+        return DIVERGED
     rmax = 0.0
     xmin, ymin, xmax, ymax = pos[0, 0], pos[0, 1], pos[0, 0], pos[0, 1]
     for i in range(n):
@@ -113,26 +119,29 @@ def build_pairs(particles, neighbours):
         ymin = min(ymin, pos[i, 1])
         ymax = max(ymax, pos[i, 1])
     size = 2.0 * rmax + skin
-    nx = int((xmax - xmin) / size) + 1
-    ny = int((ymax - ymin) / size) + 1
-    while nx * ny > cell_head.shape[0]:  # scattered debris: coarser cells rather than a bigger grid
+    # cell counts in floating point until they fit, so that no extent overflows an integer
+    fx = np.floor((xmax - xmin) / size) + 1.0
+    fy = np.floor((ymax - ymin) / size) + 1.0
+    while fx * fy > cell_head.shape[0]:  # scattered debris: coarser cells rather than a bigger grid
         size *= 1.5
-        nx = int((xmax - xmin) / size) + 1
-        ny = int((ymax - ymin) / size) + 1
+        fx = np.floor((xmax - xmin) / size) + 1.0
+        fy = np.floor((ymax - ymin) / size) + 1.0
+    nx = int(fx)
+    ny = int(fy)
     for c in range(nx * ny):
         cell_head[c] = -1
     # insert in reverse so that each cell's chain runs in ascending particle order
     for i in range(n - 1, -1, -1):
-        cx = int((pos[i, 0] - xmin) / size)
-        cy = int((pos[i, 1] - ymin) / size)
+        cx = _cell(pos[i, 0] - xmin, size, nx)
+        cy = _cell(pos[i, 1] - ymin, size, ny)
         c = cy * nx + cx
         cell_next[i] = cell_head[c]
         cell_head[c] = i
     count = 0
     capacity = out_i.shape[0]
     for i in range(n):
-        cx = int((pos[i, 0] - xmin) / size)
-        cy = int((pos[i, 1] - ymin) / size)
+        cx = _cell(pos[i, 0] - xmin, size, nx)
+        cy = _cell(pos[i, 1] - ymin, size, ny)
         start = count
         for dy in range(-1, 2):
             yy = cy + dy
@@ -164,6 +173,33 @@ def build_pairs(particles, neighbours):
                 b -= 1
             out_j[b + 1] = v
     return count
+
+
+@njit(cache=True, error_model="numpy", fastmath=True)
+def _cell(offset, size, count):
+    """The cell (0 to count - 1) of a coordinate ``offset`` (m) above the grid's origin, cells ``size`` (m) wide."""
+    return min(max(int(offset / size), 0), count - 1)
+
+
+@njit(cache=True, error_model="numpy")
+def positions_usable(pos):
+    """Whether every coordinate is finite and within ``POSITION_LIMIT`` (compiled without fastmath, so that a
+    NaN is seen).
+
+    Parameters
+    ----------
+    pos : ndarray, shape (n, 2)
+        Centres (m).
+
+    Returns
+    -------
+    bool
+    """
+    for i in range(pos.shape[0]):
+        for k in range(2):
+            if not abs(pos[i, k]) <= POSITION_LIMIT:
+                return False
+    return True
 
 
 @njit(cache=True, error_model="numpy", fastmath=True)
@@ -290,7 +326,7 @@ def rebuild_neighbours(particles, pairs, n_pairs, neighbours):
     Returns
     -------
     int
-        The new pair count, or OVERFLOW if the candidates or the list overflowed.
+        The new pair count, OVERFLOW if the candidates or the list overflowed, or DIVERGED (``build_pairs``).
     """
     m = build_pairs(particles, neighbours)
     if m < 0:
@@ -723,8 +759,8 @@ def run_steps(stepping, particles, pairs, n_pairs, neighbours, walls, contact_la
     Returns
     -------
     Progress
-        n_pairs, n_cracks, n_records, rebuilds after the steps; on a pair-list overflow it returns at
-        once with n_pairs = OVERFLOW.
+        n_pairs, n_cracks, n_records, rebuilds after the steps; on a pair-list overflow or a diverged
+        position it returns at once with n_pairs = OVERFLOW or DIVERGED.
     """
     dt = stepping.dt
     alpha = contact_law.local_damping

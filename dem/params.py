@@ -24,6 +24,11 @@ PAPER_TIME_STEP_S = 1e-5
 """The paper's time step (section 4.2): above the critical step of its own stiffness and disk size."""
 
 
+DEFAULT_DT_SAFETY = 0.4 * math.sqrt(2.0)
+"""The default dt_safety: the bound of ``critical_time_step`` is 1 / sqrt 2 of the earlier one where the normal
+stiffness dominates, so 0.4 sqrt 2 x it is the step every measured DEM result was made with."""
+
+
 def _param(default, unit: str, description: str, **bounds):
     """A model field that records its unit for error messages and docs."""
     return Field(default, description=description, json_schema_extra={"unit": unit}, **bounds)
@@ -75,7 +80,9 @@ class DemConfig(BaseModel):
     unbalanced_ratio: float = _param(1e-3, "1", "relaxation ends when mean unbalanced force / mean contact force is below this", gt=0, le=0.5)
     relax_max_steps: int = _param(200_000, "1", "step limit of each relaxation stage", ge=500, le=10**8)
     dt_s: float | None = _param(None, "s", "time step; default: safety x critical step", gt=0, le=1)
-    dt_safety: float = _param(0.4, "1", "time step = dt_safety x the critical step (dem.specimen.critical_time_step)", gt=0, le=1)
+    dt_safety: float = _param(DEFAULT_DT_SAFETY, "1", "time step = dt_safety x the critical step "
+                              "(dem.specimen.critical_time_step); the default 0.4 sqrt 2 keeps the step of the "
+                              "paper's configuration what it was, 0.4 x the earlier, too large bound", gt=0, le=1)
     stop_fraction: float = _param(0.5, "1", "stop when post-peak stress falls below this fraction of the peak", gt=0, lt=1)
     max_strain: float = _param(0.15, "1", "stop at this axial strain at the latest", gt=0, le=0.5)
     record_every: int = _param(100, "1", "steps between curve rows", ge=1, le=10**6)

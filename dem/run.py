@@ -8,19 +8,20 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import json
 import math
 import time
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
-from pydantic import ValidationError
 
 from atomicfiles import write_csv, write_json, write_toml
 
 from . import kernels as K
-from .compression import CURVE_COLUMNS, Loading, compress, load_loading, save_loading, start_loading
+from .checkpoint import KEPT, State, read_state, save_checkpoint, save_genesis
+from .compression import CURVE_COLUMNS, Loading, compress, start_loading
+from .errors import Diverged
+from .errors import RunConflict  # noqa: F401 - raised by resumable_states; callers catch it as dem.run.RunConflict
 from curves import peak, tangent_modulus
 from .genesis import GenesisReport, make_specimen
 from .params import BOND_UNIT_READING, DemConfig
@@ -30,10 +31,6 @@ from .version import MODEL_VERSION
 
 CRACK_COLUMNS = ("step", "x_m", "y_m", "mode", "normal_angle_deg")
 PAPER_STRENGTH_PA = 33e6
-
-
-class RunConflict(RuntimeError):
-    """The output folder holds a run with another configuration or made by another version of the code."""
 
 
 def check_time_step(config: DemConfig) -> float:
@@ -59,21 +56,33 @@ def check_time_step(config: DemConfig) -> float:
     return critical
 
 
-def _conflict(path: Path, config: DemConfig) -> str | None:
-    """Why the state in ``path`` cannot be resumed with ``config`` and this code, or None if it can."""
-    with np.load(path) as data:
-        made_by = str(data["model_version"]) if "model_version" in data else "an older version"
-        if made_by != MODEL_VERSION:
-            return f"was made by another version of the DEM code ({made_by}, this is {MODEL_VERSION})"
-        try:
-            saved = DemConfig.model_validate_json(str(data["config_json"]))
-        except ValidationError:
-            return "holds a configuration this version cannot read"
-    return "was made with another configuration" if saved != config else None
+def resumable_states(config: DemConfig, out: Path, restart: bool = False) -> tuple[State | None, State | None]:
+    """The genesis state and the checkpoint in ``out`` that a run with ``config`` resumes from, read and checked.
+
+    Parameters
+    ----------
+    config : DemConfig
+    out : Path
+        The output folder.
+    restart : bool
+        The run starts over: nothing in ``out`` is resumed.
+
+    Returns
+    -------
+    (State or None, State or None)
+        ``genesis.npz`` and ``checkpoint.npz`` (None where missing, or with ``restart``).
+
+    Raises
+    ------
+    RunConflict
+        One line naming a file that cannot be resumed and why (``dem.checkpoint.read_state``).
+    """
+    files = (Path(out) / "genesis.npz", Path(out) / "checkpoint.npz")
+    return tuple(read_state(f, config) if f.exists() and not restart else None for f in files)
 
 
 def check_resumable(config: DemConfig, out: Path, restart: bool = False) -> None:
-    """Refuse, before any computation, a folder holding a state of another configuration or code.
+    """Refuse, before any computation, a folder holding a state that cannot be resumed with ``config``.
 
     Parameters
     ----------
@@ -86,12 +95,10 @@ def check_resumable(config: DemConfig, out: Path, restart: bool = False) -> None
     Raises
     ------
     RunConflict
-        If ``genesis.npz`` or ``checkpoint.npz`` in ``out`` cannot be resumed.
+        If ``genesis.npz`` or ``checkpoint.npz`` in ``out`` is of another configuration or code, damaged or
+        inconsistent.
     """
-    for f in (Path(out) / "genesis.npz", Path(out) / "checkpoint.npz"):
-        why = _conflict(f, config) if f.exists() and not restart else None
-        if why:
-            raise RunConflict(f"{f} {why}; use another --out or --restart")
+    resumable_states(config, out, restart)
 
 
 def run_test(config: DemConfig, out: Path, progress: Callable[[str], None] = print, restart: bool = False,
@@ -117,47 +124,53 @@ def run_test(config: DemConfig, out: Path, progress: Callable[[str], None] = pri
     """
     out = Path(out)
     check_time_step(config)
-    genesis_file, checkpoint_file, loading_file = out / "genesis.npz", out / "checkpoint.npz", out / "checkpoint-loading.npz"
-    check_resumable(config, out, restart)
+    genesis_file, checkpoint_file = out / "genesis.npz", out / "checkpoint.npz"
+    from_genesis, from_checkpoint = resumable_states(config, out, restart)
     out.mkdir(parents=True, exist_ok=True)
     write_toml(out / "config.toml", config.model_dump())
     start = time.perf_counter()
     timings = {}
-    if checkpoint_file.exists() and loading_file.exists() and not restart:
-        spec, loading = Specimen.load(checkpoint_file), load_loading(loading_file)
-        genesis = GenesisReport(**_genesis_report(genesis_file))
+    if from_checkpoint is not None:
+        spec, loading, genesis = from_checkpoint.spec, from_checkpoint.loading, from_checkpoint.genesis
         progress(f"resuming from {checkpoint_file} at loading step {spec.step - loading.start_step}")
     else:
-        if genesis_file.exists() and not restart:
-            spec = Specimen.load(genesis_file)
-            genesis = GenesisReport(**_genesis_report(genesis_file))
+        if from_genesis is not None:
+            spec, genesis = from_genesis.spec, from_genesis.genesis
             progress(f"genesis: reloaded {genesis_file}")
         else:
             spec, genesis = make_specimen(config, progress)
-            spec.save(genesis_file)
-            _save_genesis_report(genesis_file, genesis)
+            save_genesis(genesis_file, spec, genesis)
         loading = start_loading(spec)
+    write_json(out / "genesis.json", dataclasses.asdict(genesis))
     timings["genesis_s"] = time.perf_counter() - start
     steps_before = spec.step - loading.start_step
 
-    kept = {name: KeptState(out / f"{name}.npz", steps_before > 0) for name in ("peak", "before_first_crack")}
+    kept = {name: KeptState(from_checkpoint.kept[name] if from_checkpoint else None) for name in KEPT}
+    saved = {"step": None}
 
     def after_chunk(s: Specimen) -> None:
         if s.n_cracks == 0:
             kept["before_first_crack"].keep(s)
 
     def checkpoint(s: Specimen, ld: Loading) -> None:
-        for state in kept.values():
-            state.save()
-        s.save(checkpoint_file)
-        save_loading(loading_file, ld)
+        save_checkpoint(checkpoint_file, s, ld, genesis, {name: state.state for name, state in kept.items()})
+        saved["step"] = s.step - ld.start_step
 
     t0 = time.perf_counter()
-    reason = compress(spec, loading, checkpoint, progress, on_peak=kept["peak"].keep, after_chunk=after_chunk)
+    try:
+        reason = compress(spec, loading, checkpoint, progress, on_peak=kept["peak"].keep, after_chunk=after_chunk)
+    except Diverged as e:
+        last = (f"the last good checkpoint {checkpoint_file} (loading step {saved['step']}) is kept"
+                if saved["step"] is not None else
+                f"{checkpoint_file} is kept as it was" if from_checkpoint else "no checkpoint was written")
+        raise Diverged(f"{e}; {last}") from None
     timings["loading_s"] = time.perf_counter() - t0
     steps = spec.step - loading.start_step
     timings["particle_steps_per_s"] = spec.n * (steps - steps_before) / max(timings["loading_s"], 1e-12)
     t0 = time.perf_counter()
+    for name, state in kept.items():
+        if state.state is not None:
+            state.state.save(out / f"{name}.npz")
     summary = write_results(spec, loading, genesis, reason, out, render, kept["peak"].state or spec)
     timings["files_s"] = time.perf_counter() - t0
     summary["wall_time_s"] = time.perf_counter() - start
@@ -211,30 +224,14 @@ def modulus_or_none(strain: np.ndarray, stress: np.ndarray) -> float | None:
 
 class KeptState:
     """A copy of the specimen at a moment of the test (the peak, the last chunk before the first crack),
-    saved to ``path`` with the checkpoints so a resumed run still has it."""
+    stored with every checkpoint so that a resumed run still has it, and written as ``NAME.npz`` at the end."""
 
-    def __init__(self, path: Path, resuming: bool):
-        self.path = path
-        self.state = Specimen.load(path) if resuming and path.exists() else None
-        self.saved = True
+    def __init__(self, state: Specimen | None = None):
+        self.state = state
 
     def keep(self, spec: Specimen) -> None:
-        """Keep a copy of ``spec`` (written at the next ``save``)."""
-        self.state, self.saved = copy.deepcopy(spec), False
-
-    def save(self) -> None:
-        """Write the kept copy to ``path`` if it changed since the last save."""
-        if not self.saved and self.state is not None:
-            self.state.save(self.path)
-            self.saved = True
-
-
-def _save_genesis_report(path: Path, report: GenesisReport) -> None:
-    write_json(path.with_suffix(".json"), dataclasses.asdict(report))
-
-
-def _genesis_report(path: Path) -> dict:
-    return json.loads(path.with_suffix(".json").read_text())
+        """Keep a copy of ``spec``."""
+        self.state = copy.deepcopy(spec)
 
 
 def write_results(spec: Specimen, loading: Loading, genesis: GenesisReport, reason: str, out: Path,

@@ -14,20 +14,31 @@ from pathlib import Path
 
 import numpy as np
 
+from atomicfiles import atomic_path
+
 from . import kernels as K
-from .errors import TimeStepError
+from .errors import Diverged, TimeStepError
 from .params import PAPER_TIME_STEP_S, DemConfig
 from .version import MODEL_VERSION
+
+SQRT2 = math.sqrt(2.0)
+MAX_CONTACTS = 6
+"""Contacts (disks and walls) of the lightest disk the critical step allows for (equal disks: six)."""
+
+BOX_MARGIN = 10.0
+"""A disk farther than this many specimen sizes (max of width and height) from the specimen has diverged."""
 
 PAIRS_PER_PARTICLE = 8
 """Capacity of the pair list per particle (2-D disks have at most about 6 neighbours within the skin)."""
 
 
 def critical_time_step(config: DemConfig, r_min: float) -> float:
-    """Critical step of the damped explicit scheme for the lightest disk.
+    """Critical step of the damped explicit scheme for the lightest disk: a bound, for any packing of at most
+    six contacts per disk, on both bond models and with walls.
 
-    2 sqrt(m / ((1 + alpha) k)) with k six times the stiffest contact term
-    (the derivation is in ``docs/dem.md``, "The time step").
+    2 sqrt(m / ((1 + alpha) k)) with k = 6 c, c the largest per-contact bound of the mass-scaled stiffness of
+    translation and rotation together (``contact_stiffness_bound``; the derivation is in ``docs/dem.md``,
+    "The time step").
 
     Parameters
     ----------
@@ -41,17 +52,73 @@ def critical_time_step(config: DemConfig, r_min: float) -> float:
     float
         The critical time step (s).
     """
+    return _root_two_critical(config, r_min) / SQRT2
+
+
+def default_time_step(config: DemConfig, r_min: float) -> float:
+    """The step used where none is given: ``dt_safety`` x :func:`critical_time_step`.
+
+    Computed as (dt_safety / sqrt 2) x (sqrt 2 x critical), so that with the default ``dt_safety`` (0.4 sqrt 2)
+    it is, to the last bit, the step 0.4 x 2 sqrt(m / ((1 + alpha) 6 K_n)) of the earlier bound wherever the
+    normal stiffness dominates, as in the paper's configuration: the measured DEM results stay valid.
+
+    Parameters
+    ----------
+    config : DemConfig
+    r_min : float
+        Radius of the smallest disk (m).
+
+    Returns
+    -------
+    float
+        The time step (s).
+    """
+    return config.dt_safety / SQRT2 * _root_two_critical(config, r_min)
+
+
+def _root_two_critical(config: DemConfig, r_min: float) -> float:
+    """sqrt 2 x the critical step (s): 2 sqrt(m / ((1 + alpha) 3 c)) with c the per-contact bound."""
+    m_min = config.density_kg_m3 * math.pi * r_min**2 * config.thickness_m
+    k_half = (MAX_CONTACTS / 2) * contact_stiffness_bound(config, r_min)
+    return 2.0 * math.sqrt(m_min / ((1.0 + config.local_damping) * k_half))
+
+
+def contact_stiffness_bound(config: DemConfig, r_min: float) -> float:
+    """The largest stiffness (N/m) one contact adds to a disk's share of the stiffness energy, in translation
+    or rotation (rotation measured by psi = r theta / sqrt 2, whose mass is the disk's mass m).
+
+    A disk-disk contact of normal, shear and bending stiffness K_n, K_s, K_b bounds at
+    max(2 K_n, min over gamma of max(K_s (2 + 4 / gamma), K_s (2 gamma + 4) + 4 K_b / r^2)), a wall
+    contact at max(W_n, 3 W_s) (Cauchy-Schwarz on the relative displacements, ``docs/dem.md``).
+
+    Parameters
+    ----------
+    config : DemConfig
+        Stiffnesses, thickness and bond model.
+    r_min : float
+        Radius of the smallest disk (m): the parallel bond's beam scales with it.
+
+    Returns
+    -------
+    float
+        The bound (N/m).
+    """
     c = config
     t = c.thickness_m
-    m_min = c.density_kg_m3 * math.pi * r_min**2 * t
-    beam_area = 2 * c.pb_radius_multiplier * r_min * t if c.bond_model == "parallel" else 0.0
-    beam_inertia = 2 / 3 * (c.pb_radius_multiplier * r_min) ** 3 * t if c.bond_model == "parallel" else 0.0
-    k = 6.0 * max(
-        c.kn_N_m * t + c.pb_kn_Pa_m * beam_area,
-        c.wall_kn_N_m * t,
-        2.0 * (c.ks_N_m * t + c.pb_ks_Pa_m * beam_area) + 2.0 * c.pb_kn_Pa_m * beam_inertia / r_min**2,
-    )
-    return 2.0 * math.sqrt(m_min / ((1.0 + c.local_damping) * k))
+    parallel = c.bond_model == "parallel"
+    beam_area = 2 * c.pb_radius_multiplier * r_min * t if parallel else 0.0
+    beam_inertia = 2 / 3 * (c.pb_radius_multiplier * r_min) ** 3 * t if parallel else 0.0
+    k_n = c.kn_N_m * t + c.pb_kn_Pa_m * beam_area
+    k_s = c.ks_N_m * t + c.pb_ks_Pa_m * beam_area
+    bending = 4.0 * c.pb_kn_Pa_m * beam_inertia / r_min**2
+    if k_s > 0.0:  # the weight gamma that balances the shear's translation and rotation shares
+        b = bending / k_s
+        gamma = (math.sqrt((2.0 + b) ** 2 + 32.0) - (2.0 + b)) / 4.0
+        shear = k_s * (2.0 + 4.0 / gamma)
+    else:
+        shear = bending
+    wall = max(c.wall_kn_N_m * t, 3.0 * c.wall_ks_N_m * t)
+    return max(2.0 * k_n, shear, wall)
 
 
 def time_step_error(dt: float, critical: float) -> TimeStepError:
@@ -187,7 +254,7 @@ class Specimen:
         """
         critical = self.dt_critical
         if dt is None:
-            dt = self.config.dt_safety * critical
+            dt = default_time_step(self.config, float(self.radius.min()))
         elif dt > critical:
             raise time_step_error(dt, critical)
         self.dt = float(dt)
@@ -227,11 +294,50 @@ class Specimen:
             n_cracks=int(self.n_cracks),
         )
         self.rebuilds += int(out.rebuilds)
+        if out.n_pairs == K.DIVERGED:
+            raise Diverged(f"the DEM state diverged within steps {self.step}-{self.step + nsteps}: a disk position is "
+                           f"not finite or beyond {K.POSITION_LIMIT:g} m (dt = {self.dt:.4g} s, critical "
+                           f"{self.dt_critical:.4g} s)")
         if out.n_pairs < 0:
             raise RuntimeError(f"pair list overflow: more than {PAIRS_PER_PARTICLE} pairs per particle")
         self.n_pairs, self.n_cracks = int(out.n_pairs), int(out.n_cracks)
         self.step += nsteps
+        why = self.divergence()
+        if why:
+            raise Diverged(f"the DEM state diverged by step {self.step}: {why} (dt = {self.dt:.4g} s, critical "
+                           f"{self.dt_critical:.4g} s)")
         return records[: out.n_records]
+
+    def divergence(self) -> str | None:
+        """What shows that the explicit scheme has diverged, or None: the cheap check after every run of steps.
+
+        A position, velocity or spin that is not finite; a disk outside the generous box of ``BOX_MARGIN``
+        specimen sizes around the specimen; a disk whose kinetic energy exceeds 1/2 m (r / dt)^2, the energy
+        of moving its own radius in one step (translation and rotation together).
+
+        Returns
+        -------
+        str or None
+            The reason, naming the first disk concerned.
+        """
+        bad = ~(np.isfinite(self.pos).all(axis=1) & np.isfinite(self.vel).all(axis=1) & np.isfinite(self.omega))
+        if bad.any():
+            return f"{int(bad.sum())} disks have a position or velocity that is not finite (disk {int(np.argmax(bad))})"
+        c = self.config
+        margin = BOX_MARGIN * max(c.width_m, c.height_m)
+        low, high = np.array([-margin, -margin]), np.array([c.width_m + margin, c.height_m + margin])
+        outside = ((self.pos < low) | (self.pos > high)).any(axis=1)
+        if outside.any():
+            k = int(np.argmax(outside))
+            return (f"disk {k} at ({self.pos[k, 0]:.3g}, {self.pos[k, 1]:.3g}) m is outside the box "
+                    f"[{low[0]:g}, {high[0]:g}] x [{low[1]:g}, {high[1]:g}] m around the specimen")
+        energy = self.vel[:, 0] ** 2 + self.vel[:, 1] ** 2 + (self.inertia / self.mass) * self.omega**2
+        fast = energy > (self.radius / self.dt) ** 2 if self.dt > 0 else np.zeros(self.n, dtype=bool)
+        if fast.any():
+            k = int(np.argmax(fast))
+            return (f"disk {k} moves {math.sqrt(energy[k]) * self.dt / self.radius[k]:.3g} x its radius per step "
+                    f"(kinetic energy {0.5 * self.mass[k] * energy[k]:.3g} J)")
+        return None
 
     # the kernels' groups, built from the current arrays at every run (views, nothing copied), so that an
     # array replaced on the specimen (update_mass, a test's edit) is the one the kernels see
@@ -311,23 +417,60 @@ class Specimen:
         return 1.0 - area / ((x1 - x0) * (y1 - y0))
 
     # ------------------------------------------------------------------ files
+    def arrays(self, prefix: str = "") -> dict:
+        """The whole state as named arrays, with the configuration and the model version.
+
+        Parameters
+        ----------
+        prefix : str
+            Put before every name (several states in one file).
+
+        Returns
+        -------
+        dict
+            Name -> ndarray, as :meth:`from_arrays` reads them.
+        """
+        arrays = {name: getattr(self, name) for name in self.SAVED}
+        arrays.update({name: np.array(getattr(self, name)) for name in self.SCALARS})
+        arrays["config_json"] = np.array(self.config.model_dump_json())
+        arrays["model_version"] = np.array(MODEL_VERSION)
+        return {prefix + name: value for name, value in arrays.items()}
+
+    @classmethod
+    def from_arrays(cls, data, prefix: str = "") -> Specimen:
+        """The state named ``prefix`` + name in ``data`` (an open ``.npz`` or a dict), as :meth:`arrays` wrote it.
+
+        Parameters
+        ----------
+        data : mapping
+            Name -> array.
+        prefix : str
+            The state's prefix.
+
+        Returns
+        -------
+        Specimen
+
+        Raises
+        ------
+        KeyError
+            A part of the state is missing.
+        """
+        config = DemConfig.model_validate_json(str(data[prefix + "config_json"]))
+        kwargs = {name: np.array(data[prefix + name]) for name in cls.SAVED
+                  if prefix + name in data}  # states without scatter
+        scalars = {name: np.array(data[prefix + name]).item() for name in cls.SCALARS}
+        return cls(config=config, **kwargs, **scalars)
+
     def save(self, path: Path) -> None:
-        """Write the whole state atomically, with the configuration and the model version.
+        """Write the whole state to one ``.npz``, atomically (``atomicfiles.atomic_path``).
 
         Parameters
         ----------
         path : Path
             The ``.npz`` file.
         """
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f".{path.stem}.partial.npz")
-        arrays = {name: getattr(self, name) for name in self.SAVED}
-        arrays.update({name: np.array(getattr(self, name)) for name in self.SCALARS})
-        arrays["config_json"] = np.array(self.config.model_dump_json())
-        arrays["model_version"] = np.array(MODEL_VERSION)
-        np.savez(tmp, **arrays)
-        tmp.replace(path)
+        save_arrays(path, self.arrays())
 
     @classmethod
     def load(cls, path: Path) -> "Specimen":
@@ -343,10 +486,21 @@ class Specimen:
         Specimen
         """
         with np.load(path) as data:
-            config = DemConfig.model_validate_json(str(data["config_json"]))
-            kwargs = {name: data[name].copy() for name in cls.SAVED if name in data}  # states without scatter
-            scalars = {name: data[name].item() for name in cls.SCALARS}
-        return cls(config=config, **kwargs, **scalars)
+            return cls.from_arrays(data)
+
+
+def save_arrays(path: Path, arrays: dict) -> None:
+    """Write named arrays to one ``.npz`` atomically: a killed write leaves the old file whole.
+
+    Parameters
+    ----------
+    path : Path
+        The ``.npz`` file (its folder is made).
+    arrays : dict
+        Name -> ndarray.
+    """
+    with atomic_path(Path(path)) as tmp, open(tmp, "wb") as f:
+        np.savez(f, **arrays)
 
 
 def lens_area(r1: np.ndarray, r2: np.ndarray, d: np.ndarray) -> np.ndarray:

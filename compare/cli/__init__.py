@@ -11,7 +11,7 @@
 
 Invalid parameters stop before any computation with one line naming the
 parameter, its value, the allowed range and the unit, and exit status 2
-(``inputs``); a solve that does not converge stops with exit status 3.
+(``inputs``); a solve that does not converge, or a DEM run that diverges, stops with exit status 3.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from dem.errors import RelaxationNotConverged, TimeStepError
+from dem.errors import Diverged, RelaxationNotConverged, TimeStepError
 from fem.linsolve import SolverError
 from fem.platens import ContactNotConverged
 
@@ -55,7 +55,8 @@ def main(argv: list[str] | None = None) -> int:
     Returns
     -------
     int
-        0; 2 for bad input (``BadInput``, a refused time step); 3 for a solve that did not converge.
+        0; 2 for bad input (``BadInput``, a refused time step); 3 for a solve that did not converge or a
+        DEM run that diverged.
     """
     parser = build_parser()
     argv = sys.argv[1:] if argv is None else list(argv)
@@ -69,6 +70,6 @@ def main(argv: list[str] | None = None) -> int:
     except TimeStepError as e:
         print(f"cubestudy {args.command}: error: dt_s (--dt): {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except (ContactNotConverged, SolverError, RelaxationNotConverged, NotConverged) as e:
+    except (ContactNotConverged, SolverError, RelaxationNotConverged, NotConverged, Diverged) as e:
         print(f"cubestudy {args.command}: error: {e}", file=sys.stderr)
         return EXIT_NOT_CONVERGED

@@ -65,7 +65,7 @@ def early_cracks(dem_folder: Path) -> tuple[np.ndarray, np.ndarray]:
     Parameters
     ----------
     dem_folder : Path
-        The DEM run's folder (``curve.csv``, ``cracks.csv``, ``checkpoint-loading.npz``).
+        The DEM run's folder (``curve.csv``, ``cracks.csv``, ``checkpoint.npz``).
 
     Returns
     -------
@@ -80,7 +80,7 @@ def early_cracks(dem_folder: Path) -> tuple[np.ndarray, np.ndarray]:
     steps = np.array([float(r[0]) for r in rows])
     xy = np.array([[float(r[1]), float(r[2])] for r in rows]).reshape(-1, 2)
     before = steps < peak_step
-    x0, x1, y0, y1 = load_loading(dem_folder / "checkpoint-loading.npz").box_m
+    x0, x1, y0, y1 = load_loading(dem_folder / "checkpoint.npz").box_m
     closed = np.interp(steps[before], curve[:, 0], curve[:, 2])  # the platens' travel at each crack
     xi = (xy[before, 0] - x0) / (x1 - x0)
     eta = (xy[before, 1] - (y0 + closed / 2)) / ((y1 - y0) - closed)
