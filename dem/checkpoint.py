@@ -142,7 +142,8 @@ def _conflict(arrays: dict, config: DemConfig) -> str | None:
 def inconsistency(state: State) -> str | None:
     """Where the parts of a resume point disagree, or None.
 
-    The time step is within the critical step and the crack log matches the break counts; for a checkpoint,
+    The state has not diverged (``Specimen.divergence``), the time step is within the critical step and the
+    crack log matches the break counts; for a checkpoint,
     the curve holds exactly one row per ``record_every`` steps from the start of the test to the specimen's
     step, and the kept states lie between the two.
 
@@ -155,6 +156,9 @@ def inconsistency(state: State) -> str | None:
     str or None
     """
     spec = state.spec
+    diverged = spec.divergence()
+    if diverged:
+        return f"its state has diverged: {diverged}"
     if not 0 < spec.dt <= spec.dt_critical:
         return f"its time step {spec.dt:.4g} s is outside (0, critical {spec.dt_critical:.4g} s]"
     if int(spec.broken.sum()) != min(spec.n_cracks, len(spec.cracks)):

@@ -16,13 +16,15 @@ from typing import Callable
 import numpy as np
 
 from atomicfiles import write_csv, write_json, write_toml
+from curves import peak, tangent_modulus
 
 from . import kernels as K
 from .checkpoint import KEPT, State, read_state, save_checkpoint, save_genesis
 from .compression import CURVE_COLUMNS, Loading, compress, start_loading
-from .errors import Diverged
-from .errors import RunConflict  # noqa: F401 - raised by resumable_states; callers catch it as dem.run.RunConflict
-from curves import peak, tangent_modulus
+from .errors import (
+    Diverged,
+    RunConflict,  # noqa: F401 - raised by resumable_states; callers catch it as dem.run.RunConflict
+)
 from .genesis import GenesisReport, make_specimen
 from .params import BOND_UNIT_READING, DemConfig
 from .regions import damage_distribution
