@@ -106,7 +106,7 @@ PAPER_NUMBERS = (
     PaperNumber("dem_size", "DEM specimen width (0.05 m x 0.05 m x 1 m)", "section 4.2", 0.05, "m",
                 "dem/config.toml:width_m", "the DEM square's side (--width, --height; thickness 1 m)", "input"),
     PaperNumber("dem_dt", "DEM time step", "section 4.2", 1e-5, "s", "dem/summary.json:dt_s",
-                "the paper's step is about 10 x the critical step of its own stiffness and mm-size disks: refused"),
+                "the paper's step is about 19 x the critical step (5.3e-7 s) of its own stiffness and mm-size disks: refused"),
     PaperNumber("fig12_slope", "dE/dkn (Fig. 12)", "section 5", 2.123, "1", "sweep-kn/fit.json:slope",
                 "above the perfect hexagonal lattice's 1.30, which no random packing can exceed", command=SWEEPS),
     PaperNumber("fig12_R2", "R2 of E vs kn (Fig. 12)", "section 5", 0.9969, "1", "sweep-kn/fit.json:R2",
