@@ -11,11 +11,82 @@ import io
 import json
 import math
 import os
+import re
 from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 import tomli_w
+
+PARTIAL_MARK = ".partial-"
+"""What names a temporary file of ``atomic_path``: ``.<stem>.partial-<pid><suffix>``, the pid of its writer."""
+
+PARTIAL_NAME = re.compile(r"^\..+\.partial-(\d+)(\.[^.]*)?$")
+
+
+def is_partial(path: Path) -> bool:
+    """Whether ``path`` is the temporary file of an atomic write (``atomic_path``), never a result.
+
+    Parameters
+    ----------
+    path : Path
+        Any file.
+
+    Returns
+    -------
+    bool
+        True for ``.<stem>.partial-<pid><suffix>``.
+    """
+    return PARTIAL_NAME.match(Path(path).name) is not None
+
+
+def writer_alive(pid: int) -> bool:
+    """Whether the process ``pid`` still runs on this machine (one that writes its partial file now).
+
+    Parameters
+    ----------
+    pid : int
+        A process id.
+
+    Returns
+    -------
+    bool
+        True where the process exists (also where it belongs to another user).
+    """
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def remove_stale_partials(folder: Path) -> list[Path]:
+    """Remove the partial files of atomic writes under ``folder`` whose writer is gone (a killed run's).
+
+    Parameters
+    ----------
+    folder : Path
+        The folder, searched with its sub-folders.
+
+    Returns
+    -------
+    list of Path
+        The files removed, sorted.
+    """
+    removed = []
+    for path in sorted(Path(folder).rglob(f".*{PARTIAL_MARK}*")):
+        m = PARTIAL_NAME.match(path.name)
+        if m and path.is_file() and not writer_alive(int(m[1])):
+            try:
+                path.unlink()
+            except FileNotFoundError:  # removed meanwhile by another run
+                continue
+            removed.append(path)
+    return removed
 
 
 @contextmanager
@@ -34,7 +105,7 @@ def atomic_path(path: Path):
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.stem}.partial-{os.getpid()}{path.suffix}")
+    tmp = path.with_name(f".{path.stem}{PARTIAL_MARK}{os.getpid()}{path.suffix}")
     try:
         yield tmp
         os.replace(tmp, path)

@@ -126,6 +126,8 @@ class ResultCache:
     def __init__(self, folder: Path):
         self.folder = Path(folder)
         self.folder.mkdir(parents=True, exist_ok=True)
+        self.damaged: set[Path] = set()
+        """Entries found damaged (truncated, not JSON, no result): read as missing, so computed again."""
 
     def path(self, key: str) -> Path:
         """The cache file of the run ``key``.
@@ -153,10 +155,16 @@ class ResultCache:
         Returns
         -------
         dict or None
-            The result; None where the run is not cached.
+            The result; None where the run is not cached, or its entry is damaged (then in ``damaged``).
         """
         p = self.path(key)
-        return json.loads(p.read_text())["result"] if p.exists() else None
+        if not p.exists():
+            return None
+        try:
+            return json.loads(p.read_text(encoding="utf-8"))["result"]
+        except (ValueError, KeyError, TypeError):  # a truncated or damaged entry (JSON, UTF-8, layout): a miss
+            self.damaged.add(p)
+            return None
 
     def put(self, key: str, config: DemConfig, result: dict) -> None:
         """Cache the ``result`` of the run ``key`` (written atomically with its configuration and the model version).
@@ -223,6 +231,10 @@ def execute(configs: list[DemConfig], cache: ResultCache, backend: Backend,
     prefix = "" if task is run_dem else f"{task.__name__}-"  # another task's results never share a file name
     keys = [prefix + run_key(c) for c in configs]
     todo = {k: c for k, c in zip(keys, configs) if cache.get(k) is None}
+    if cache.damaged:
+        names = ", ".join(sorted(p.name for p in cache.damaged))
+        progress(f"[cache] {len(cache.damaged)} damaged entries in {cache.folder} (truncated or not valid JSON) are "
+                 f"computed again: {names}")
     progress(f"{len(configs)} runs, {len(configs) - len(todo)} cached, {len(todo)} to compute on {backend.describe()}")
     start = time.perf_counter()
     for done, (key, result) in enumerate(_compute(todo, backend, progress, task), 1):

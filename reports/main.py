@@ -98,7 +98,8 @@ def paper_section(folder: Path) -> str:
 
 
 def files_section(folder: Path) -> str:
-    """Every CSV, JSON, VTU, PVD and TOML file of the folder, linked.
+    """Every CSV, JSON, VTU, PVD and TOML file of the folder, linked; hidden files (the partial files of atomic
+    writes, ``.<stem>.partial-<pid><suffix>``) and the caches left out.
 
     Parameters
     ----------
@@ -112,7 +113,8 @@ def files_section(folder: Path) -> str:
     """
     kinds = (".csv", ".json", ".vtu", ".pvd", ".toml")
     files = sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*")
-                   if p.is_file() and p.suffix in kinds and "cache" not in p.relative_to(folder).parts)
+                   if p.is_file() and p.suffix in kinds and not p.name.startswith(".")
+                   and "cache" not in p.relative_to(folder).parts)
     items = "".join(f"<li><a href='{href(f)}'>{escape(f)}</a></li>" for f in files)
     items = f"<ul class='files'>{items}</ul>"
     return (f"<p>Open these elsewhere: CSV in a spreadsheet, VTU/PVD in ParaView, JSON and TOML in any editor. "
