@@ -32,7 +32,7 @@ def _param(default, unit: str, description: str, **bounds):
 class DemConfig(BaseModel):
     """Inputs of one DEM specimen and its compression test."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False)
 
     # specimen and particles
     width_m: float = _param(0.05, "m", "specimen width W (x)", gt=0, le=10)

@@ -56,7 +56,7 @@ class DamageSolverSettings(BaseModel):
     """How a damage run is solved: load steps, the secant iteration and its cut-backs, the linear solves, the
     Coulomb platens' stick spring and what a step that does not converge does (:mod:`fem.damage_solve`)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False)
 
     step_strain: float = param(2.5e-4, "1", "first platen increment after the onset of damage, as nominal strain",
                                 gt=0, le=0.01)
@@ -92,7 +92,7 @@ class DamageConfig(BaseModel):
     """Parameters of a damage run (SI): the material law (docs/damage.md), the files' ``vtu_every``, and the
     solver's settings in ``solver``."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False)
 
     tensile_limit_Pa: float = param(12e6, "Pa", "f_t: effective principal tension at damage onset (paper 12 MPa)",
                                      gt=0, le=1e10)

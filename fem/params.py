@@ -2,7 +2,8 @@
 
 Every parameter records its unit and range, so a bad value is reported as "parameter, value, allowed range,
 unit" before any computation (``compare.cli.inputs.describe``); solver settings sit in a ``solver`` table apart from
-the material's. Defaults are the paper's (Yu, Tung & Weng 2008, section 4.1): 5 cm cube, 20^3 elements,
+the material's. Types are strict (a TOML ``true`` is no number, ``4.0`` no integer; an integer is a float) and
+numbers finite. Defaults are the paper's (Yu, Tung & Weng 2008, section 4.1): 5 cm cube, 20^3 elements,
 E = 3.269 GPa from the lab test.
 """
 
@@ -11,7 +12,8 @@ from __future__ import annotations
 import math
 from typing import Literal, get_args
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic_core import PydanticCustomError
 
 PlatenCondition = Literal["fixed", "top-frictionless", "both-frictionless", "coulomb"]
 PLATEN_CONDITIONS = get_args(PlatenCondition)
@@ -142,7 +144,7 @@ class FailureCriterion(BaseModel):
     tension/compression ratio of concrete). The paper gives none of the three.
     """
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False)
 
     cohesion_Pa: float = param(9.526e6, "Pa", "Mohr-Coulomb cohesion c", gt=0, le=1e10)
     friction_angle_deg: float = param(30.0, "deg", "Mohr-Coulomb internal friction angle phi", ge=0, lt=90)
@@ -157,7 +159,7 @@ class FailureCriterion(BaseModel):
 class FemSolverSettings(BaseModel):
     """How the elastic cube is solved: the linear solver and the Coulomb contact iteration (``fem.platens``)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False)
 
     method: Literal["auto", "direct", "cg", "amg"] = param(
         "auto", "-", "linear solver: direct (SuperLU), cg (Jacobi-CG), amg (pyamg-CG); auto picks by size"
@@ -179,7 +181,7 @@ class FemConfig(BaseModel):
     """Inputs of one FEM cube run (one platen condition): specimen, material, loading, pictures, and the solver's
     settings in ``solver``."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False)
 
     side_m: float = param(0.05, "m", "cube side L", gt=0, le=10)
     cells: int = param(20, "1", "elements along each edge (cells^3 hexahedra; 64^3 needs about 8 GB)", ge=2, le=64, strict=True)
@@ -195,6 +197,14 @@ class FemConfig(BaseModel):
     )
     failure: FailureCriterion = Field(default_factory=FailureCriterion)
     solver: FemSolverSettings = settings_table("linear solver and Coulomb contact iteration", FemSolverSettings)
+
+    @field_validator("order", mode="before")
+    @classmethod
+    def _order_is_an_integer(cls, value):
+        """A boolean is not an order (``True == 1`` would pass the literal otherwise)."""
+        if isinstance(value, bool):
+            raise PydanticCustomError("int_type", "Input should be a valid integer")
+        return value
 
     @model_validator(mode="before")
     @classmethod

@@ -110,7 +110,7 @@ class PlasticSolverSettings(BaseModel):
     """How a limit-load run is solved (:mod:`fem.plastic_solve`): B-bar strains, load steps to the plateau,
     Newton's iteration and its cut-backs, the Coulomb platens' stick spring."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False)
 
     bbar: bool = param(True, "-", "B-bar strains (Hughes 1980): no volumetric locking of the trilinear element")
     max_strain: float = param(0.5, "1", "stop at this nominal strain (platen travel / height) without a plateau "
@@ -133,7 +133,7 @@ class PlasticSolverSettings(BaseModel):
 class PlasticConfig(BaseModel):
     """Parameters of a limit-load run (SI): the Drucker-Prager material, and the solver's settings in ``solver``."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False)
 
     compressive_strength_Pa: float = param(33e6, "Pa", "f_c: uniaxial compressive strength (the paper's lab "
                                             "cube strength, 33 MPa)", gt=0, le=1e10)

@@ -18,7 +18,7 @@ from compare.lab.records import LabFileError, LabRecord, Table, check_time, comp
 class PlainSidecar(BaseModel):
     """Specimen of a plain CSV record (SI): shape, side or diameter, height, age, platen condition."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
     shape: Literal["cube", "cylinder", "prism"]
     side_m: PositiveFloat | None = None
     diameter_m: PositiveFloat | None = None
