@@ -33,7 +33,7 @@ def test_lab_mode_fits_the_compliance_on_one_run_and_recovers_the_other(tmp_path
 def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys):
     assert main(["diagnose", "--lab", str(tmp_path / "none.dat"), "--out", str(tmp_path / "o")]) == 2
     assert "no such file" in capsys.readouterr().err
-    assert main(["diagnose", "--paper", "--effects", "magic", "--out", str(tmp_path / "o")]) == 2
+    assert main(["diagnose", "--lab", str(tmp_path), "--effects", "magic", "--out", str(tmp_path / "o")]) == 2
     assert "effects (--effects) = magic is not allowed" in capsys.readouterr().err
     assert main(["diagnose", "--validate", "--twins", "ghost", "--out", str(tmp_path / "o")]) == 2
     assert "twins (--twins) = ghost" in capsys.readouterr().err
@@ -41,4 +41,4 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys):
     assert "--cases, --dem-size: options of --validate" in capsys.readouterr().err
     assert main(["diagnose", "--validate", "--cases", "0", "--out", str(tmp_path / "o")]) == 2
     assert "cases (--cases) = 0 is not allowed" in capsys.readouterr().err
-    assert main(["diagnose", "--paper", "--nu", "0.7", "--out", str(tmp_path / "o")]) == 2
+    assert main(["diagnose", "--lab", str(tmp_path), "--nu", "0.7", "--out", str(tmp_path / "o")]) == 2

@@ -76,7 +76,7 @@ def test_calibration_recovers_the_stiffness_and_bond_of_a_synthetic_target(tmp_p
     (["sweep", "kn", "--seeds", "0"], ["seeds", "0", "1 <= seeds"]),
     (["sweep", "friction", "--values", "ten"], ["--values", "comma-separated numbers"]),
     (["sweep", "friction", "--values", "95"], ["friction_deg", "95", "< 90", "deg"]),
-    (["calibrate", "--E=-1"], ["E (--E)", "-1", "Pa"]),
+    (["calibrate", "--E=-1"], ["E_Pa (--E) = -1", "0 < E_Pa", "Pa"]),
 ])
 def test_bad_sweep_input_fails_before_computing(argv, words, tmp_path, capsys):
     out = tmp_path / "o"

@@ -11,7 +11,8 @@
 
 Invalid parameters stop before any computation with one line naming the
 parameter, its value, the allowed range and the unit, and exit status 2
-(``inputs``); a solve that does not converge stops with exit status 3.
+(``inputs``), before the output folder is created; a solve that does not
+converge stops with exit status 3.
 """
 
 from __future__ import annotations
@@ -24,14 +25,14 @@ from fem.linsolve import SolverError
 from fem.platens import ContactNotConverged
 
 from . import dem, diagnose, fem, lab, reproduce, studies
-from .inputs import EXIT_BAD_INPUT, EXIT_NOT_CONVERGED, BadInput, NotConverged
+from .inputs import EXIT_BAD_INPUT, EXIT_NOT_CONVERGED, BadInput, NotConverged, OneLineParser, join_negative_values
 
 SUBCOMMANDS = (fem, dem, studies, lab, reproduce, diagnose)
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every sub-command's own."""
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="cubestudy",
         description=(
             "FEM + DEM workbench for a concrete cube crushed between two steel platens "
@@ -59,7 +60,10 @@ def main(argv: list[str] | None = None) -> int:
     """
     parser = build_parser()
     argv = sys.argv[1:] if argv is None else list(argv)
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(join_negative_values(argv))
+    except SystemExit as e:  # a parse error (its one line printed) or --help: the status, as for every bad input
+        return e.code if isinstance(e.code, int) else EXIT_BAD_INPUT
     args.argv = argv  # the command as typed, recorded in the report
     try:
         return args.handler(args)

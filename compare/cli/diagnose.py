@@ -6,10 +6,33 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from compare.paper import paper_value
 from reports.diagnosis import write_pages
 from reports.twins import write_twins_page
 
-from .inputs import BadInput, check_lab_paths, check_output_folder
+from .inputs import (
+    GEOMETRY_FLAGS,
+    BadInput,
+    add_geometry_arguments,
+    check_lab_paths,
+    check_output_folder,
+    geometry_overrides,
+    number,
+)
+
+PAPER_CROSSHEAD_COMPLIANCE_M_N = 1 / (paper_value("lab_E") * paper_value("cube_side"))
+"""1 / k of the paper's crosshead record, k = E A / L of its 5 cm cube (m/N): a machine compliance this large would
+take all of the record's deflection (``compare.gap.paper_record``: E_specimen -> infinity)."""
+
+MODE_OPTIONS = {
+    **dict.fromkeys(("--sim", "--train", "--effects", "--features", "--nu", "--threshold", "--hide-extensometers",
+                     "--no-bootstrap", *GEOMETRY_FLAGS.values()), ("lab",)),
+    **dict.fromkeys(("--cases", "--seed", "--twins", "--dem-size"), ("validate",)),
+    "--compliance": ("paper",),
+    "--workers": ("lab", "validate"),
+}
+"""The options that apply to some modes only (``--lab``, ``--validate``, ``--paper``, ``--lab-checks``), and those
+modes: given with another mode, they are refused, not ignored."""
 
 
 def add_parser(sub) -> None:
@@ -46,20 +69,26 @@ def add_parser(sub) -> None:
                          "(default: all fitted, 4-fold cross-validation for the held-out numbers)")
     dg.add_argument("--effects", nargs="+", metavar="NAME", help="candidate effects to try (default: all that apply)")
     dg.add_argument("--features", nargs="+", metavar="NAME", help="features to compare (default: all on both sides)")
-    dg.add_argument("--nu", type=float, default=0.2, help="Poisson's ratio of the FEM specimens, 1 (default 0.2)")
-    dg.add_argument("--threshold", type=float, default=10.0,
+    dg.add_argument("--nu", type=number("nu", "dimensionless", ge=0, lt=0.5),
+                    help="Poisson's ratio of the FEM specimens, 1 (default 0.2)")
+    dg.add_argument("--threshold", type=number("threshold", "dimensionless BIC difference", ge=0, le=1e6),
                     help="BIC score from which an effect is diagnosed (default 10: 'very strong')")
     dg.add_argument("--hide-extensometers", action="store_true", help="hide the extensometers of every record")
     dg.add_argument("--no-bootstrap", action="store_true", help="skip the bootstrap over specimens")
-    dg.add_argument("--cases", type=int, help="--validate: twins per effect (default 20)")
-    dg.add_argument("--seed", type=int, help="--validate: seed of the twins (default 0)")
+    dg.add_argument("--cases", type=number("cases", "count", ge=1, le=10000, integer=True),
+                    help="--validate: twins per effect (default 20)")
+    dg.add_argument("--seed", type=number("seed", "dimensionless", ge=0, le=2**31 - 1, integer=True),
+                    help="--validate: seed of the twins (default 0)")
     dg.add_argument("--twins", nargs="+", metavar="KIND", help="--validate: the kinds of twin (default all)")
     dg.add_argument("--dem-size", choices=("quick", "paper"),
                     help="--validate: the DEM specimen of the twins made on the DEM: quick (3 cm, about 670 disks; "
                          "default) or paper (5 cm, about 2900 disks, about 40 s a run)")
-    dg.add_argument("--compliance", type=float, metavar="M_PER_N",
-                    help="--paper: a machine compliance to assume (m/N), e.g. one fitted by --lab-checks")
-    dg.add_argument("--workers", type=int, help="dask worker processes for DEM re-simulations (default: cores)")
+    dg.add_argument("--compliance", type=number("compliance_m_N", "m/N", ge=0, lt=PAPER_CROSSHEAD_COMPLIANCE_M_N),
+                    metavar="M_PER_N", help="--paper: a machine compliance to assume (m/N), e.g. one fitted by "
+                    f"--lab-checks; below the paper's crosshead compliance 1/k = {PAPER_CROSSHEAD_COMPLIANCE_M_N:.4g} m/N")
+    dg.add_argument("--workers", type=number("workers", "count", ge=1, le=1024, integer=True),
+                    help="--lab, --validate: dask worker processes for DEM re-simulations (default: cores)")
+    add_geometry_arguments(dg)
     dg.add_argument("--out", type=Path, default=Path("results/diagnosis"), help="output folder (default results/diagnosis)")
     dg.set_defaults(handler=cmd_diagnose)
 
@@ -79,43 +108,18 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
     """
     import os
 
-    from compare.gap import effects as fx
-    from compare.gap.features import NAMES
     from compare.runs import Backend
 
-    twin_options = [f"--{name.replace('_', '-')}" for name in ("cases", "seed", "twins", "dem_size")
-                    if getattr(args, name) is not None]
-    if twin_options and not args.validate:
-        raise BadInput(f"{', '.join(twin_options)}: options of --validate (the synthetic twins), not used here")
-    cases = 20 if args.cases is None else args.cases
-    for name, value, allowed in (("nu (--nu)", args.nu, 0 <= args.nu < 0.5), ("cases (--cases)", cases,
-                                                                            cases >= 1)):
-        if not allowed:
-            raise BadInput(f"{name} = {value} is not allowed: " + ("0 <= nu < 0.5 [unit: dimensionless]"
-                                                                   if "nu" in name else "cases >= 1 [unit: count]"))
-    unknown = sorted(set(args.effects or []) - set(fx.EFFECTS))
-    if unknown:
-        raise BadInput(f"effects (--effects) = {', '.join(unknown)} is not allowed: one of {', '.join(fx.EFFECTS)}")
-    unknown = sorted(set(args.features or []) - set(NAMES))
-    if unknown:
-        raise BadInput(f"features (--features) = {', '.join(unknown)} is not allowed: one of {', '.join(NAMES)}")
-    if args.sim is not None and not args.sim.exists():
-        raise BadInput(f"--sim {args.sim}: no such result folder or curve file")
-    check_lab_paths(args.lab or ([args.lab_checks] if args.lab_checks else None))
-    if args.workers is not None and args.workers < 1:
-        raise BadInput(f"workers (--workers) = {args.workers} is not allowed: 1 <= workers [unit: dimensionless]")
+    check_diagnose_input(args)
     check_output_folder(args.out)
     backend = Backend("local", workers=args.workers or os.cpu_count() or 1)
     say = lambda m: print(m, flush=True)  # noqa: E731
     try:
         if args.validate:
-            from compare.gap.validate.twin_makers import TWINS
             from compare.gap.validate.twins import validate
 
-            unknown = sorted(set(args.twins or []) - set(TWINS))
-            if unknown:
-                raise BadInput(f"twins (--twins) = {', '.join(unknown)} is not allowed: one of {', '.join(TWINS)}")
-            r = validate(cases, args.seed or 0, args.out, args.twins, backend, say, dem_size=args.dem_size or "quick")
+            r = validate(20 if args.cases is None else args.cases, args.seed or 0, args.out, args.twins, backend, say,
+                         dem_size=args.dem_size or "quick")
             for kind, k in r["per_kind"].items():
                 rec = "" if k["recovered_pct"] is None else f", parameter within 10 % in {k['recovered_pct']:.0f} %"
                 if k.get("resolvable_pct") is not None:
@@ -139,9 +143,10 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
             return 0
         from compare.gap.diagnose import diagnose
 
-        r = diagnose(args.lab, sim=args.sim, train=args.train, out=args.out, progress=say, nu=args.nu,
-                     effects=args.effects, features_used=args.features, backend=backend, threshold=args.threshold,
-                     extensometers=not args.hide_extensometers, uncertainty=not args.no_bootstrap)
+        given = {k: v for k, v in (("nu", args.nu), ("threshold", args.threshold)) if v is not None}
+        r = diagnose(args.lab, sim=args.sim, train=args.train, out=args.out, progress=say, effects=args.effects,
+                     features_used=args.features, backend=backend, extensometers=not args.hide_extensometers,
+                     uncertainty=not args.no_bootstrap, overrides=geometry_overrides(args), **given)
     except ValueError as e:  # the diagnosis's own input checks (no usable record, an unknown pattern, ...)
         raise BadInput(str(e))
     write_pages(args.out)
@@ -149,6 +154,76 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
     for m in r.get("messages", []):
         print(f"  note: {m}", flush=True)
     return 0
+
+
+def check_diagnose_input(args: argparse.Namespace) -> None:
+    """Every option of ``cubestudy diagnose`` checked before the output folder is made (raises BadInput): the
+    options of another mode, the effects, features, twin kinds and ``--train`` patterns, the paths.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Raises
+    ------
+    BadInput
+        An option given where it has no effect, an unknown name, a pattern that matches no file, a missing path,
+        or ``--lab-checks`` that is not a folder.
+    """
+    from compare.gap import effects as fx
+    from compare.gap.features import NAMES
+    from compare.gap.validate.twin_makers import TWINS
+
+    mode = next(m for m in ("lab", "validate", "paper", "lab_checks") if getattr(args, m))
+    stray: dict[tuple, list[str]] = {}
+    for flag, modes in MODE_OPTIONS.items():
+        value = getattr(args, flag[2:].replace("-", "_"))
+        if value not in (None, False) and mode not in modes:
+            stray.setdefault(modes, []).append(flag)
+    if stray:
+        raise BadInput("; ".join(f"{', '.join(flags)}: options of {' and '.join('--' + m for m in modes)}, not used "
+                                 f"with --{mode.replace('_', '-')}" for modes, flags in stray.items()))
+    for name, given, known in (("effects", args.effects, fx.EFFECTS), ("features", args.features, NAMES),
+                               ("twins", args.twins, TWINS)):
+        unknown = sorted(set(given or []) - set(known))
+        if unknown:
+            raise BadInput(f"{name} (--{name}) = {', '.join(unknown)} is not allowed: one of {', '.join(known)}")
+    if args.sim is not None and not args.sim.exists():
+        raise BadInput(f"--sim {args.sim}: no such result folder or curve file")
+    check_lab_paths(args.lab or ([args.lab_checks] if args.lab_checks else None))
+    if args.lab_checks is not None and not args.lab_checks.is_dir():
+        raise BadInput(f"--lab-checks {args.lab_checks}: not a folder (a folder of lab records, e.g. "
+                       "../shared/data/bam-7188)")
+    if args.train:
+        check_train_patterns(args.train, args.lab)
+
+
+def check_train_patterns(patterns: list[str], paths: list[Path]) -> None:
+    """Every ``--train`` pattern must match a file of the ``--lab`` paths (raises BadInput).
+
+    Parameters
+    ----------
+    patterns : list of str
+        File names or glob patterns (``compare.gap.records.select``).
+    paths : list of Path
+        The lab files and folders.
+
+    Raises
+    ------
+    BadInput
+        A pattern that matches none of the files.
+    """
+    from compare.gap.records import record_keys, select
+
+    files = [f for p in paths for f in ([p] if p.is_file() else sorted(p.rglob("*"))) if f.is_file()]
+    keys = {key: str(path) for path, key in record_keys(files).items()}
+    for pattern in patterns:
+        try:
+            select(keys, [pattern])
+        except ValueError:
+            raise BadInput(f"train (--train) = {pattern!r} is not allowed: it matches none of the {len(files)} files "
+                           "of --lab (a file name or glob pattern, e.g. 'M01/*') [unit: no unit]")
 
 
 def run_lab_checks(data: list[Path], out: Path, say) -> dict:

@@ -73,8 +73,19 @@ PLASTIC_CELLS = 12
 (top-frictionless) above it (docs/plasticity.md)."""
 
 
-PLASTIC_UNUSED_FEM_FLAGS = ("--strain", "--solver", "--cohesion", "--friction-angle", "--tensile-strength")
-"""Flags of the elastic cube that ``--material plastic`` does not use (refused, not ignored)."""
+UNUSED_FEM_FLAGS = {
+    "damage": ("--strain", "--cohesion", "--friction-angle", "--tensile-strength"),
+    "plastic": ("--strain", "--solver", "--cohesion", "--friction-angle", "--tensile-strength"),
+}
+"""Flags of the elastic cube that ``--material damage`` or ``plastic`` does not use (refused, not ignored): the
+strain of the one elastic solve, the failure index's criterion, and (plastic) the linear solver."""
+
+UNUSED_HINT = {
+    "damage": "the damage onset is --tensile-limit, --shear-limit, --damage-friction-angle; the run ends at "
+              "--stop-fraction or --max-strain",
+    "plastic": "the cone's strength and angles are --compressive-strength, --dp-friction-angle, --dilation-angle, "
+               "its tension cut-off --tension-cutoff",
+}
 
 
 def add_fem_arguments(p: argparse.ArgumentParser) -> None:
@@ -415,15 +426,13 @@ def cmd_fem(args: argparse.Namespace) -> int:
     if stray:
         need = " or ".join(m for m in ("damage", "plastic") if any(f in used[m] for f in stray))
         raise BadInput(f"{', '.join(stray)}: not used with --material {args.material} (need --material {need})")
-    if args.material == "plastic":
-        elastic_only = [f for f in given_flags(args, FEM_FLAGS) if f in PLASTIC_UNUSED_FEM_FLAGS]
-        if elastic_only:
-            raise BadInput(f"{', '.join(elastic_only)}: not used with --material plastic (the elastic cube's failure "
-                           "index, strain and solver; the cone's strength and angles are --compressive-strength, "
-                           "--dp-friction-angle, --dilation-angle, its tension cut-off --tension-cutoff)")
-        if any(c.bc == "coulomb" and c.mu == 0 for c in configs):
-            raise BadInput("mu (--mu) = 0 is not allowed with --material plastic and bc = 'coulomb': mu > 0 (use "
-                           "--bc both-frictionless for mu = 0) [unit: dimensionless]")
+    elastic_only = [f for f in given_flags(args, FEM_FLAGS) if f in UNUSED_FEM_FLAGS.get(args.material, ())]
+    if elastic_only:
+        raise BadInput(f"{', '.join(elastic_only)}: not used with --material {args.material} (the elastic cube's "
+                       f"strain and failure index; {UNUSED_HINT[args.material]})")
+    if args.material == "plastic" and any(c.bc == "coulomb" and c.mu == 0 for c in configs):
+        raise BadInput("mu (--mu) = 0 is not allowed with --material plastic and bc = 'coulomb': mu > 0 (use "
+                       "--bc both-frictionless for mu = 0) [unit: dimensionless]")
     tables = [t for t in ("damage", "plastic") if t in config_data(args, {})]
     for table in tables:
         if table != args.material:

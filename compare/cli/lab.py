@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .inputs import BadInput, check_output_folder
+from .inputs import BadInput, add_geometry_arguments, check_output_folder, geometry_overrides
 
 
 def add_parser(sub) -> None:
@@ -28,11 +28,7 @@ def add_parser(sub) -> None:
         ),
     )
     lab.add_argument("paths", nargs="+", type=Path, help="lab files or folders")
-    lab.add_argument("--shape", help="specimen shape where the files give none: cube | cylinder | prism")
-    lab.add_argument("--side", type=float, help="cube or prism side in m where the files give none")
-    lab.add_argument("--diameter", type=float, help="cylinder diameter in m where the files give none")
-    lab.add_argument("--height", type=float, help="specimen height in m where the files give none")
-    lab.add_argument("--age", type=float, help="age at test in days where the files give none")
+    add_geometry_arguments(lab)
     lab.add_argument("--out", type=Path, default=Path("results/lab"), help="output folder (default results/lab)")
     lab.set_defaults(handler=cmd_lab)
 
@@ -55,14 +51,7 @@ def cmd_lab(args: argparse.Namespace) -> int:
     missing = [str(p) for p in args.paths if not p.exists()]
     if missing:
         raise BadInput(f"paths: not found: {', '.join(missing)}")
-    overrides = {key: value for key, value in (("shape", args.shape), ("side_m", args.side),
-                 ("diameter_m", args.diameter), ("height_m", args.height), ("age_days", args.age)) if value is not None}
-    for key, value in overrides.items():
-        if key == "shape" and value not in ("cube", "cylinder", "prism"):
-            raise BadInput(f"shape (--shape) = {value!r} is not allowed: one of cube, cylinder, prism [unit: no unit]")
-        if key != "shape" and not value > 0:
-            unit = "d" if key == "age_days" else "m"
-            raise BadInput(f"{key} (--{key.split('_')[0]}) = {value} is not allowed: 0 < {key} [unit: {unit}]")
+    overrides = geometry_overrides(args)
     check_output_folder(args.out)
     try:
         s = run_lab(args.paths, args.out, overrides)

@@ -17,7 +17,7 @@ from reports.diagnosis import write_pages
 
 from .diagnose import run_lab_checks
 from .fem import PLASTIC_CELLS, run_fem, run_plastic
-from .inputs import BadInput, check_lab_paths, check_output_folder, describe
+from .inputs import BadInput, check_lab_paths, check_output_folder, describe, number
 
 
 def add_parser(sub) -> None:
@@ -54,7 +54,8 @@ def add_parser(sub) -> None:
                           "about 30 s)")
     rep.add_argument("--skip-damage", action="store_true",
                      help="leave out the FEM brittle-damage study past the peak (about 1-2 min)")
-    rep.add_argument("--workers", type=int, help="dask worker processes for the sweeps (default: cores)")
+    rep.add_argument("--workers", type=number("workers", "count", ge=1, le=1024, integer=True),
+                     help="dask worker processes for the sweeps (default: cores)")
     rep.set_defaults(handler=cmd_reproduce)
     rp = sub.add_parser(
         "report",
@@ -92,7 +93,12 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         raise BadInput(describe(e, FemConfig, {"palette": "--palette"}))
     from dem.run import RunConflict, check_resumable, run_test
 
+    if args.skip_sweeps:
+        stray = ["--workers"] * (args.workers is not None) + ["--full"] * args.full
+        if stray:
+            raise BadInput(f"{', '.join(stray)}: options of the sweeps and the calibration, not used with --skip-sweeps")
     check_lab_paths(args.lab)
+    check_output_folder(args.out)
     check_output_folder(args.out / "dem")
     try:
         check_resumable(DemConfig(), args.out / "dem", args.restart)
@@ -205,6 +211,8 @@ def cmd_report(args: argparse.Namespace) -> int:
     """
     if not args.out.is_dir():
         raise BadInput(f"--out {args.out}: no such results folder (run cubestudy reproduce --out {args.out})")
+    check_lab_paths(args.lab)
+    check_output_folder(args.out)
     if args.lab:
         draw_lab_beside(args.lab, args.out)
     write_report(args.out, shlex.join(["cubestudy", *args.argv]))
@@ -260,12 +268,7 @@ def reproduce_sweeps(args: argparse.Namespace) -> None:
     Parameters
     ----------
     args : argparse.Namespace
-        The parsed command line (``out``, ``full``, ``workers``).
-
-    Raises
-    ------
-    BadInput
-        ``--workers`` below 1.
+        The parsed command line (``out``, ``full``, ``workers``: at least 1, checked by the parser).
     """
     import os
 
@@ -273,8 +276,6 @@ def reproduce_sweeps(args: argparse.Namespace) -> None:
     from compare.studies.calibration import LAB, calibrate
     from compare.studies.sweeps import STUDIES, build_sweep, run_sweep
 
-    if args.workers is not None and args.workers < 1:
-        raise BadInput(f"workers (--workers) = {args.workers} is not allowed: 1 <= workers [unit: dimensionless]")
     backend = Backend("local", workers=args.workers or os.cpu_count() or 1)
     seeds = [1, 2, 3]
     quiet = lambda m: print(m, flush=True) if m.startswith(("[", "calibrate")) or "runs," in m else None  # noqa: E731

@@ -13,7 +13,15 @@ from compare.paper import paper_value
 from dem.params import DemConfig
 
 from .dem import DEM_FLAGS
-from .inputs import BadInput, check_output_folder, describe, floats
+from .inputs import BadInput, check_output_folder, check_scheduler, describe, floats, number
+
+SWEPT_FLAGS = {
+    "kn": dict.fromkeys(("kn_N_m", "ks_N_m", "wall_kn_N_m", "wall_ks_N_m"), "--values"),
+    "friction": {"friction_deg": "--values"},
+    "bond": dict.fromkeys(("bond_normal_N", "bond_shear_N"), "--values"),
+    "surface": {"friction_deg": "--friction-values", "bond_normal_N": "--bond-values", "bond_shear_N": "--bond-values"},
+}
+"""Each study's swept DemConfig fields and the flag that gives them (named in a message about their values)."""
 
 
 def add_run_arguments(p: argparse.ArgumentParser, default_out: str) -> None:
@@ -28,9 +36,12 @@ def add_run_arguments(p: argparse.ArgumentParser, default_out: str) -> None:
     """
     p.add_argument("--size", default="quick", help="specimen: quick (3 cm, about 670 disks, seconds per run; default) "
                    "| paper (the paper's 5 cm specimen, about 2900 disks, about 25 s per run)")
-    p.add_argument("--seeds", type=int, default=3, help="seeds per point (default 3): the scatter shown as error bars")
-    p.add_argument("--workers", type=int, help="worker processes of the embedded dask LocalCluster (default: cores)")
-    p.add_argument("--scheduler", help="address of an existing dask scheduler (tcp://host:8786) instead of a local cluster")
+    p.add_argument("--seeds", type=number("seeds", "count", ge=1, le=1000, integer=True), default=3,
+                   help="seeds per point (default 3): the scatter shown as error bars")
+    p.add_argument("--workers", type=number("workers", "count", ge=1, le=1024, integer=True),
+                   help="worker processes of the embedded dask LocalCluster (default: cores)")
+    p.add_argument("--scheduler", help="address of an existing dask scheduler (tcp://host:8786) instead of a local "
+                   "cluster; it must accept a connection within a few seconds")
     p.add_argument("--serial", action="store_true", help="run in this process, one run after another (debugging)")
     p.add_argument("--out", type=Path, default=Path(default_out), help=f"output folder (default {default_out})")
 
@@ -69,14 +80,16 @@ def add_parser(sub) -> None:
             "DIR/calibration.png."
         ),
     )
-    cal.add_argument("--E", type=float, default=paper_value("lab_E"),
+    cal.add_argument("--E", type=number("E_Pa", "Pa", gt=0, le=1e13), default=paper_value("lab_E"),
                      help=f"target Young's modulus in Pa (default {paper_value('lab_E'):g}, the paper's lab)")
-    cal.add_argument("--strength", type=float, default=paper_value("lab_strength"),
+    cal.add_argument("--strength", type=number("strength_Pa", "Pa", gt=0, le=1e10), default=paper_value("lab_strength"),
                      help=f"target strength in Pa (default {paper_value('lab_strength'):g}, the paper's lab)")
     cal.add_argument("--friction-angle", type=float, default=paper_value("dem_friction"),
                      help=f"inter-particle friction in deg (default {paper_value('dem_friction'):g}, the paper's)")
-    cal.add_argument("--tolerance", type=float, default=0.02, help="relative tolerance on the strength, 1 (default 0.02)")
-    cal.add_argument("--max-iterations", type=int, default=8, help="secant iterations at most (default 8)")
+    cal.add_argument("--tolerance", type=number("tolerance", "dimensionless", gt=0, le=0.5), default=0.02,
+                     help="relative tolerance on the strength, 1 (default 0.02)")
+    cal.add_argument("--max-iterations", type=number("max_iterations", "count", ge=1, le=1000, integer=True), default=8,
+                     help="secant iterations at most (default 8)")
     add_run_arguments(cal, default_out="results/calibrate")
     cal.set_defaults(handler=cmd_calibrate)
 
@@ -97,7 +110,8 @@ def backend_of(args: argparse.Namespace):
     Raises
     ------
     BadInput
-        An unknown ``--size``, fewer than one seed or worker, or ``--serial`` with ``--scheduler``.
+        An unknown ``--size``; ``--serial`` with ``--scheduler``, ``--workers`` with either; a scheduler that does
+        not answer.
     """
     import os
 
@@ -105,15 +119,15 @@ def backend_of(args: argparse.Namespace):
 
     if args.size not in ("quick", "paper"):
         raise BadInput(f"size (--size) = {args.size!r} is not allowed: one of quick, paper [unit: no unit]")
-    if args.seeds < 1:
-        raise BadInput(f"seeds (--seeds) = {args.seeds} is not allowed: 1 <= seeds [unit: dimensionless]")
-    if args.workers is not None and args.workers < 1:
-        raise BadInput(f"workers (--workers) = {args.workers} is not allowed: 1 <= workers [unit: dimensionless]")
     if args.serial and args.scheduler:
         raise BadInput("--serial and --scheduler exclude each other")
+    if args.workers is not None and (args.serial or args.scheduler):
+        raise BadInput(f"--workers: not used with {'--serial' if args.serial else '--scheduler'} (the local "
+                       "cluster's worker processes)")
     if args.serial:
         return Backend("serial")
     if args.scheduler:
+        check_scheduler(args.scheduler)
         return Backend("scheduler", address=args.scheduler)
     return Backend("local", workers=args.workers or os.cpu_count() or 1)
 
@@ -135,6 +149,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     if args.study not in STUDIES:
         raise BadInput(f"study = {args.study!r} is not allowed: one of {', '.join(STUDIES)} [unit: no unit]")
+    if args.study != "surface":
+        stray = [flag for flag in ("--friction-values", "--bond-values") if getattr(args, flag[2:].replace("-", "_"))]
+        if stray:
+            raise BadInput(f"{', '.join(stray)}: options of the surface study, not used by sweep {args.study} "
+                           "(its values are --values)")
     backend = backend_of(args)
     surface = None
     if args.study == "surface":
@@ -147,7 +166,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     try:
         sweep = build_sweep(args.study, args.size, list(range(1, args.seeds + 1)), floats(args.values, "--values"), surface)
     except ValidationError as e:
-        raise BadInput(describe(e, DemConfig, DEM_FLAGS))
+        raise BadInput(describe(e, DemConfig, SWEPT_FLAGS[args.study]))
     check_output_folder(args.out)
     start = time.perf_counter()
     fit = run_sweep(sweep, args.out, backend, progress=lambda m: print(m, flush=True))
@@ -174,12 +193,6 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     from compare.studies.calibration import calibrate
 
     backend = backend_of(args)
-    for name, value, low, high, unit in (("E (--E)", args.E, 0, 1e13, "Pa"), ("strength (--strength)", args.strength, 0, 1e10, "Pa"),
-                                         ("tolerance (--tolerance)", args.tolerance, 0, 0.5, "dimensionless")):
-        if not low < value <= high:
-            raise BadInput(f"{name} = {value} is not allowed: {low:g} < value <= {high:g} [unit: {unit}]")
-    if args.max_iterations < 1:
-        raise BadInput(f"max_iterations (--max-iterations) = {args.max_iterations} is not allowed: 1 <= value")
     try:
         DemConfig(friction_deg=args.friction_angle)
     except ValidationError as e:

@@ -143,7 +143,7 @@ def analyse(cases: list[Case], train: list[str] | None = None, allowed: list[str
 def diagnose(lab_paths: list[Path], sim: Path | None = None, train: list[str] | None = None, out: Path | None = None,
              progress: Callable[[str], None] = print, nu: float = NU_DEFAULT, effects: list[str] | None = None,
              features_used: list[str] | None = None, backend=None, threshold: float = THRESHOLD,
-             extensometers: bool = True, uncertainty: bool = True) -> dict:
+             extensometers: bool = True, uncertainty: bool = True, overrides: dict | None = None) -> dict:
     """Diagnose the gap between a simulation (FEM/DEM result folder or curve CSV; None: the FEM of each record's
     specimen) and lab records; write diagnosis.json and its PNGs into ``out`` (``write_diagnosis``).
 
@@ -174,6 +174,8 @@ def diagnose(lab_paths: list[Path], sim: Path | None = None, train: list[str] | 
         False hides them on the training records too.
     uncertainty : bool
         False skips the bootstrap (the Jacobian's errors remain).
+    overrides : dict or None
+        Specimen fields where the files give none (``read_lab``: shape, lengths in m, age in days).
 
     Returns
     -------
@@ -193,7 +195,7 @@ def diagnose(lab_paths: list[Path], sim: Path | None = None, train: list[str] | 
         unknown = set(only) - set(NAMES)
         if unknown:
             raise ValueError(f"unknown feature(s) {sorted(unknown)} (known: {', '.join(NAMES)})")
-    records, bad = read_lab(lab_paths)
+    records, bad = read_lab(lab_paths, overrides)
     if not records:
         raise ValueError(f"no lab record in {', '.join(map(str, lab_paths))}")
     model = load_sim(sim) if sim is not None else None

@@ -245,13 +245,15 @@ def lab_cases(records: list, sim: Sim | None, train: list[str] | None, nu: float
     return cases, skipped, train_keys
 
 
-def read_lab(paths: list[Path]) -> tuple[list, list[dict]]:
+def read_lab(paths: list[Path], overrides: dict | None = None) -> tuple[list, list[dict]]:
     """Records (with their lab XML attached) of the files and folders given, and the unreadable files.
 
     Parameters
     ----------
     paths : list of Path
         Lab files or folders.
+    overrides : dict or None
+        Fields the files do not give (``compare.lab.processing.fill_missing``: shape, lengths in m, age in days).
 
     Returns
     -------
@@ -264,4 +266,4 @@ def read_lab(paths: list[Path]) -> tuple[list, list[dict]]:
 
     records, summaries, bad = read_all([Path(p) for p in paths])
     records, _ = attach_lab_summaries(records, summaries)
-    return [fill_missing(r, {}) for r in records], bad
+    return [fill_missing(r, overrides or {}) for r in records], bad
