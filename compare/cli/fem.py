@@ -420,8 +420,8 @@ def cmd_fem(args: argparse.Namespace) -> int:
     configs = fem_configs(args)
     used = {"elastic": (), "damage": (*DAMAGE_FLAGS.values(), "--no-regularise"),
             "plastic": (*PLASTIC_FLAGS.values(), "--no-bbar")}
-    given = given_flags(args, {**DAMAGE_FLAGS, **PLASTIC_FLAGS}) + ["--no-regularise"] * args.no_regularise \
-        + ["--no-bbar"] * args.no_bbar
+    given = list(dict.fromkeys(given_flags(args, DAMAGE_FLAGS) + given_flags(args, PLASTIC_FLAGS))) \
+        + ["--no-regularise"] * args.no_regularise + ["--no-bbar"] * args.no_bbar  # both tables: a field in each
     stray = [flag for flag in given if flag not in used[args.material]]
     if stray:
         need = " or ".join(m for m in ("damage", "plastic") if any(f in used[m] for f in stray))
