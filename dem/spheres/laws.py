@@ -1,0 +1,366 @@
+"""Stage 2 of the 3-D step: the contact and bond laws, per pair into the ``Contacts`` arrays.
+
+Each pair reads the spheres and writes only its own slots, so the pairs can be computed in any order and on
+any number of threads with the same result; a bond that breaks is flagged in ``Contacts.broke`` and logged
+afterwards, in pair order, by :func:`log_cracks` (``docs/dem3d.md``, "Contact and bond laws").
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from .groups import (BONDED, CRACK_MODE, CRACK_NX, CRACK_NY, CRACK_NZ, CRACK_STEP, CRACK_X, CRACK_Y, CRACK_Z,
+                     PARALLEL_BOND, SHEAR, TENSILE, UNBONDED, Bond, Contacts, Law, Pairs, Spheres)
+
+
+@njit(cache=True, error_model="numpy")
+def rotate_with_frame(v, c, old0, old1, old2, n0, n1, n2, twist):
+    """Rotate the tangential vector ``v[c]`` with its contact frame, in place.
+
+    First by the rotation that takes the old unit normal onto the new one about their common perpendicular
+    (Rodrigues: v cos phi + k x v + (k . v) k / (1 + cos phi), k = old x new), then about the new normal by
+    the angle ``twist`` (rad); the normal component left by round-off is removed. Both rotations are exact,
+    so the magnitude is kept.
+
+    Parameters
+    ----------
+    v : ndarray, shape (cap, 3)
+        The vectors (N or N m); row ``c`` is rotated.
+    c : int
+        The row.
+    old0, old1, old2 : float
+        The normal of the last step (unit).
+    n0, n1, n2 : float
+        The normal of this step (unit).
+    twist : float
+        The rotation about the new normal (rad), right-handed.
+    """
+    x, y, z = v[c, 0], v[c, 1], v[c, 2]
+    k0 = old1 * n2 - old2 * n1
+    k1 = old2 * n0 - old0 * n2
+    k2 = old0 * n1 - old1 * n0
+    cos_phi = old0 * n0 + old1 * n1 + old2 * n2
+    kv = (k0 * x + k1 * y + k2 * z) / (1.0 + cos_phi)
+    rx = cos_phi * x + (k1 * z - k2 * y) + kv * k0
+    ry = cos_phi * y + (k2 * x - k0 * z) + kv * k1
+    rz = cos_phi * z + (k0 * y - k1 * x) + kv * k2
+    vn = rx * n0 + ry * n1 + rz * n2
+    rx -= vn * n0
+    ry -= vn * n1
+    rz -= vn * n2
+    ct = math.cos(twist)
+    st = math.sin(twist)
+    v[c, 0] = ct * rx + st * (n1 * rz - n2 * ry)
+    v[c, 1] = ct * ry + st * (n2 * rx - n0 * rz)
+    v[c, 2] = ct * rz + st * (n0 * ry - n1 * rx)
+
+
+@njit(cache=True, error_model="numpy")
+def coulomb(f0, f1, f2, limit):
+    """The shear force (N) capped at ``limit`` (N) in magnitude, its direction kept."""
+    size = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
+    if size > limit:
+        scale = limit / size
+        return f0 * scale, f1 * scale, f2 * scale
+    return f0, f1, f2
+
+
+@njit(cache=True, error_model="numpy")
+def clear_contact(c, pairs, contacts):
+    """Pair ``c`` carries nothing (unbonded and apart): its shear, frame and contact outputs are zeroed."""
+    pairs.normal[c] = 0.0
+    for k in range(3):
+        pairs.shear[c, k] = 0.0
+        pairs.normal_dir[c, k] = 0.0
+        contacts.force[c, k] = 0.0
+        contacts.moment_i[c, k] = 0.0
+        contacts.moment_j[c, k] = 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def clear_parallel_bond(c, pairs):
+    """The parallel bond of pair ``c`` is gone: its forces and moments are zeroed."""
+    pairs.pb_normal[c] = 0.0
+    pairs.pb_twist[c] = 0.0
+    for k in range(3):
+        pairs.pb_shear[c, k] = 0.0
+        pairs.pb_bend[c, k] = 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def contact_range(first, last, dt, spheres, pairs, contacts, law, bond):
+    """The laws of pairs ``first`` to ``last - 1``: linear contact, Coulomb friction, contact or parallel bond.
+
+    Per pair: the stored shear vectors are rotated with the contact frame (:func:`rotate_with_frame`, the
+    twist being the mean spin's normal component times dt), incremented by -k v_t dt from the relative
+    velocity at the contact point, and the bond is checked against its strengths (a contact bond: tensile
+    normal force above ``normal_strength`` or |shear| above ``shear_strength``; a parallel bond:
+    -F_n / A + |M_b| R / I >= ``pb_tensile`` or |F_s| / A + |M_t| R / J >= ``pb_shear``). An unbonded
+    contact slides at |F_s| = mu F_n and carries nothing once apart.
+
+    Parameters
+    ----------
+    first, last : int
+        The range of pairs.
+    dt : float
+        Time step (s).
+    spheres : Spheres
+        Reads pos, vel, omega and radius.
+    pairs : Pairs
+        Updates state, normal_dir, shear, normal and the parallel-bond fields.
+    contacts : Contacts
+        Writes force, moment_i, moment_j (N, N m) and broke.
+    law : Law
+        kn, ks (N/m) and friction.
+    bond : Bond
+        Bond model, strengths and parallel-bond stiffnesses.
+    """
+    pos = spheres.pos
+    vel = spheres.vel
+    omega = spheres.omega
+    radius = spheres.radius
+    state = pairs.state
+    ndir = pairs.normal_dir
+    shear = pairs.shear
+    pbs = pairs.pb_shear
+    pbb = pairs.pb_bend
+    kn = law.kn
+    ks = law.ks
+    mu = law.friction
+    parallel_bond = bond.model == PARALLEL_BOND
+    for c in range(first, last):
+        contacts.broke[c] = 0
+        i = pairs.i[c]
+        j = pairs.j[c]
+        d0 = pos[j, 0] - pos[i, 0]
+        d1 = pos[j, 1] - pos[i, 1]
+        d2 = pos[j, 2] - pos[i, 2]
+        dist = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        overlap = radius[i] + radius[j] - dist
+        bonded = state[c] == BONDED
+        if not bonded and overlap <= 0.0:
+            clear_contact(c, pairs, contacts)
+            continue
+        n0 = d0 / dist
+        n1 = d1 / dist
+        n2 = d2 / dist
+        li = radius[i] - 0.5 * overlap
+        lj = radius[j] - 0.5 * overlap
+        # 1. the stored vectors follow the frame: the normal's rotation, then the twist about it
+        if ndir[c, 0] != 0.0 or ndir[c, 1] != 0.0 or ndir[c, 2] != 0.0:
+            twist = 0.5 * dt * ((omega[i, 0] + omega[j, 0]) * n0 + (omega[i, 1] + omega[j, 1]) * n1
+                                + (omega[i, 2] + omega[j, 2]) * n2)
+            o0, o1, o2 = ndir[c, 0], ndir[c, 1], ndir[c, 2]
+            rotate_with_frame(shear, c, o0, o1, o2, n0, n1, n2, twist)
+            if bonded and parallel_bond:
+                rotate_with_frame(pbs, c, o0, o1, o2, n0, n1, n2, twist)
+                rotate_with_frame(pbb, c, o0, o1, o2, n0, n1, n2, twist)
+        ndir[c, 0] = n0
+        ndir[c, 1] = n1
+        ndir[c, 2] = n2
+        # 2. relative velocity of j's contact point over i's: v_j - v_i - (l_i w_i + l_j w_j) x n
+        w0 = li * omega[i, 0] + lj * omega[j, 0]
+        w1 = li * omega[i, 1] + lj * omega[j, 1]
+        w2 = li * omega[i, 2] + lj * omega[j, 2]
+        vr0 = vel[j, 0] - vel[i, 0] - (w1 * n2 - w2 * n1)
+        vr1 = vel[j, 1] - vel[i, 1] - (w2 * n0 - w0 * n2)
+        vr2 = vel[j, 2] - vel[i, 2] - (w0 * n1 - w1 * n0)
+        vn = vr0 * n0 + vr1 * n1 + vr2 * n2
+        vt0 = vr0 - vn * n0
+        vt1 = vr1 - vn * n1
+        vt2 = vr2 - vn * n2
+        fs0 = shear[c, 0] - ks * vt0 * dt
+        fs1 = shear[c, 1] - ks * vt1 * dt
+        fs2 = shear[c, 2] - ks * vt2 * dt
+        fn = kn * overlap
+        # 3. the bond
+        mb0 = 0.0
+        mb1 = 0.0
+        mb2 = 0.0
+        pn = 0.0
+        ps0 = 0.0
+        ps1 = 0.0
+        ps2 = 0.0
+        mode = 0
+        if bonded and parallel_bond:  # a cement cylinder in parallel with the linear contact
+            rb = bond.pb_radius_multiplier * min(radius[i], radius[j])
+            area = math.pi * rb * rb
+            inertia = 0.25 * math.pi * rb ** 4
+            polar = 2.0 * inertia
+            wr0 = omega[j, 0] - omega[i, 0]
+            wr1 = omega[j, 1] - omega[i, 1]
+            wr2 = omega[j, 2] - omega[i, 2]
+            wn = wr0 * n0 + wr1 * n1 + wr2 * n2
+            pairs.pb_normal[c] -= bond.pb_kn * area * vn * dt
+            pairs.pb_twist[c] -= bond.pb_ks * polar * wn * dt
+            kt = bond.pb_ks * area * dt
+            kb = bond.pb_kn * inertia * dt
+            pbs[c, 0] -= kt * vt0
+            pbs[c, 1] -= kt * vt1
+            pbs[c, 2] -= kt * vt2
+            pbb[c, 0] -= kb * (wr0 - wn * n0)
+            pbb[c, 1] -= kb * (wr1 - wn * n1)
+            pbb[c, 2] -= kb * (wr2 - wn * n2)
+            bend = math.sqrt(pbb[c, 0] ** 2 + pbb[c, 1] ** 2 + pbb[c, 2] ** 2)
+            sheared = math.sqrt(pbs[c, 0] ** 2 + pbs[c, 1] ** 2 + pbs[c, 2] ** 2)
+            sigma = -pairs.pb_normal[c] / area + bend * rb / inertia
+            tau = sheared / area + abs(pairs.pb_twist[c]) * rb / polar
+            if sigma >= bond.pb_tensile:
+                mode = TENSILE
+            elif tau >= bond.pb_shear:
+                mode = SHEAR
+            if mode != 0:
+                clear_parallel_bond(c, pairs)
+            else:
+                pn = pairs.pb_normal[c]
+                ps0, ps1, ps2 = pbs[c, 0], pbs[c, 1], pbs[c, 2]
+                tw = pairs.pb_twist[c]
+                mb0 = pbb[c, 0] + tw * n0
+                mb1 = pbb[c, 1] + tw * n1
+                mb2 = pbb[c, 2] + tw * n2
+            bonded = False  # the linear contact part follows the unbonded rules throughout
+        elif bonded:  # a contact bond: tension and shear up to the strengths, no slip
+            if -fn > bond.normal_strength:
+                mode = TENSILE
+            elif math.sqrt(fs0 * fs0 + fs1 * fs1 + fs2 * fs2) > bond.shear_strength:
+                mode = SHEAR
+            if mode != 0:
+                bonded = False
+        if mode != 0:
+            state[c] = UNBONDED
+            contacts.broke[c] = mode
+        if not bonded:
+            if overlap <= 0.0:
+                fn = 0.0
+                fs0 = 0.0
+                fs1 = 0.0
+                fs2 = 0.0
+            else:
+                fs0, fs1, fs2 = coulomb(fs0, fs1, fs2, mu * fn)
+        shear[c, 0] = fs0
+        shear[c, 1] = fs1
+        shear[c, 2] = fs2
+        # 4. the totals on j, and the moments about both centres: -l n x F_s, and the bond's couple
+        fn += pn
+        fs0 += ps0
+        fs1 += ps1
+        fs2 += ps2
+        pairs.normal[c] = fn
+        contacts.force[c, 0] = fn * n0 + fs0
+        contacts.force[c, 1] = fn * n1 + fs1
+        contacts.force[c, 2] = fn * n2 + fs2
+        x0 = n1 * fs2 - n2 * fs1
+        x1 = n2 * fs0 - n0 * fs2
+        x2 = n0 * fs1 - n1 * fs0
+        contacts.moment_i[c, 0] = -li * x0 - mb0
+        contacts.moment_i[c, 1] = -li * x1 - mb1
+        contacts.moment_i[c, 2] = -li * x2 - mb2
+        contacts.moment_j[c, 0] = -lj * x0 + mb0
+        contacts.moment_j[c, 1] = -lj * x1 + mb1
+        contacts.moment_j[c, 2] = -lj * x2 + mb2
+
+
+@njit(cache=True, error_model="numpy", parallel=True)
+def contact_laws_parallel(n_pairs, dt, spheres, pairs, contacts, law, bond, chunks):
+    """:func:`contact_range` over all pairs, split into ``chunks`` ranges computed on numba's threads.
+
+    A parallel loop takes arrays and numbers, not groups: the groups are taken apart before it and put
+    together again (no copy) inside it.
+    """
+    s0, s1, s2, s3, s4, s5, s6, s7, s8 = spheres
+    p0, p1, p2, p3, p4, p5, p6, p7, p8, p9 = pairs
+    c0, c1, c2, c3 = contacts
+    l0, l1, l2, l3 = law
+    b0, b1, b2, b3, b4, b5, b6, b7 = bond
+    for k in prange(chunks):
+        contact_range(k * n_pairs // chunks, (k + 1) * n_pairs // chunks, dt,
+                      Spheres(s0, s1, s2, s3, s4, s5, s6, s7, s8), Pairs(p0, p1, p2, p3, p4, p5, p6, p7, p8, p9),
+                      Contacts(c0, c1, c2, c3), Law(l0, l1, l2, l3), Bond(b0, b1, b2, b3, b4, b5, b6, b7))
+
+
+@njit(cache=True, error_model="numpy")
+def log_cracks(step, n_pairs, spheres, pairs, contacts, recorders, n_cracks):
+    """Log this step's bond breaks in pair order: step, contact point, mode, unit normal; count them by mode.
+
+    The point divides the line of centres in the ratio of the radii (i's share r_i / (r_i + r_j)). Breaks
+    beyond the log's capacity are counted but not logged.
+
+    Parameters
+    ----------
+    step : int
+        Number of this step.
+    n_pairs : int
+        Pairs in the list.
+    spheres : Spheres
+        Reads pos and radius (m).
+    pairs : Pairs
+        Reads i, j and normal_dir.
+    contacts : Contacts
+        Reads broke.
+    recorders : Recorders
+        Appends to cracks; adds to broken.
+    n_cracks : int
+        Breaks logged before this step.
+
+    Returns
+    -------
+    int
+        Breaks after this step.
+    """
+    pos = spheres.pos
+    radius = spheres.radius
+    cracks = recorders.cracks
+    for c in range(n_pairs):
+        mode = contacts.broke[c]
+        if mode == 0:
+            continue
+        recorders.broken[mode - 1] += 1
+        if n_cracks < cracks.shape[0]:
+            i = pairs.i[c]
+            j = pairs.j[c]
+            w = radius[i] / (radius[i] + radius[j])
+            cracks[n_cracks, CRACK_STEP] = step
+            cracks[n_cracks, CRACK_X] = pos[i, 0] + w * (pos[j, 0] - pos[i, 0])
+            cracks[n_cracks, CRACK_Y] = pos[i, 1] + w * (pos[j, 1] - pos[i, 1])
+            cracks[n_cracks, CRACK_Z] = pos[i, 2] + w * (pos[j, 2] - pos[i, 2])
+            cracks[n_cracks, CRACK_MODE] = mode
+            cracks[n_cracks, CRACK_NX] = pairs.normal_dir[c, 0]
+            cracks[n_cracks, CRACK_NY] = pairs.normal_dir[c, 1]
+            cracks[n_cracks, CRACK_NZ] = pairs.normal_dir[c, 2]
+        n_cracks += 1
+    return n_cracks
+
+
+@njit(cache=True, error_model="numpy")
+def unbalanced_ratio(force, n_pairs, normal):
+    """PFC's equilibrium measure: mean sphere unbalanced force over mean contact force.
+
+    Parameters
+    ----------
+    force : ndarray, shape (n, 3)
+        Sphere forces of the last step (N).
+    n_pairs : int
+        Pairs in the list.
+    normal : ndarray
+        Normal forces of the pairs (N); zeros are not contacts.
+
+    Returns
+    -------
+    float
+        The ratio (1); 0 with no force at all, 1 with forces but no contact.
+    """
+    total = 0.0
+    for i in range(force.shape[0]):
+        total += np.sqrt(force[i, 0] ** 2 + force[i, 1] ** 2 + force[i, 2] ** 2)
+    contact = 0.0
+    count = 0
+    for c in range(n_pairs):
+        if normal[c] != 0.0:
+            contact += abs(normal[c])
+            count += 1
+    if count == 0 or contact == 0.0:
+        return 1.0 if total > 0.0 else 0.0
+    return (total / force.shape[0]) / (contact / count)

@@ -1,0 +1,140 @@
+"""Stages 2b-4 of the 3-D step per sphere: the gather of the contact forces through the CSR adjacency, the
+walls, and the integration with local damping.
+
+Each sphere reads the contact arrays and writes only its own force, moment and kinematics, summing its
+pairs in the adjacency's fixed order: no scatter-add, so the serial and the parallel paths give the same
+bits (``docs/dem3d.md``, "The step").
+"""
+
+from __future__ import annotations
+
+from numba import njit, prange
+
+from .groups import Contacts, Neighbours, Pairs, Spheres, Walls
+from .walls import wall_range
+
+
+@njit(cache=True, error_model="numpy")
+def gather_range(first, last, spheres, pairs, neighbours, contacts):
+    """Force (N) and moment (N m) of spheres ``first`` to ``last - 1``: the sum over their pairs, in
+    ascending pair order, of the force on j (or its opposite on i) and the moment about their centre.
+
+    Parameters
+    ----------
+    first, last : int
+        The range of spheres.
+    spheres : Spheres
+        Writes force and moment.
+    pairs : Pairs
+        Reads i (which end of each pair the sphere is).
+    neighbours : Neighbours
+        Reads the adjacency (adj_start, adj_pair).
+    contacts : Contacts
+        Reads force, moment_i, moment_j.
+    """
+    force = spheres.force
+    moment = spheres.moment
+    start = neighbours.adj_start
+    entry = neighbours.adj_pair
+    cf = contacts.force
+    for s in range(first, last):
+        f0 = 0.0
+        f1 = 0.0
+        f2 = 0.0
+        m0 = 0.0
+        m1 = 0.0
+        m2 = 0.0
+        for e in range(start[s], start[s + 1]):
+            c = entry[e]
+            if pairs.i[c] == s:
+                f0 -= cf[c, 0]
+                f1 -= cf[c, 1]
+                f2 -= cf[c, 2]
+                m0 += contacts.moment_i[c, 0]
+                m1 += contacts.moment_i[c, 1]
+                m2 += contacts.moment_i[c, 2]
+            else:
+                f0 += cf[c, 0]
+                f1 += cf[c, 1]
+                f2 += cf[c, 2]
+                m0 += contacts.moment_j[c, 0]
+                m1 += contacts.moment_j[c, 1]
+                m2 += contacts.moment_j[c, 2]
+        force[s, 0] = f0
+        force[s, 1] = f1
+        force[s, 2] = f2
+        moment[s, 0] = m0
+        moment[s, 1] = m1
+        moment[s, 2] = m2
+
+
+@njit(cache=True, error_model="numpy")
+def damped(f, v, alpha):
+    """PFC local damping of one component: f - alpha |f| sign(v)."""
+    if v > 0.0:
+        return f - alpha * abs(f)
+    if v < 0.0:
+        return f + alpha * abs(f)
+    return f
+
+
+@njit(cache=True, error_model="numpy")
+def integrate_range(first, last, dt, spheres, alpha):
+    """Central differences (velocity Verlet) for spheres ``first`` to ``last - 1``, with PFC local damping
+    per component of force and moment; spherical inertia, so the spin needs no gyroscopic term.
+
+    A fixed sphere keeps its prescribed velocity and spin and moves with them.
+
+    Parameters
+    ----------
+    first, last : int
+        The range of spheres.
+    dt : float
+        Time step (s).
+    spheres : Spheres
+        Updates pos (m), vel (m/s) and omega (rad/s) from force and moment.
+    alpha : float
+        Local damping coefficient (1).
+    """
+    pos = spheres.pos
+    vel = spheres.vel
+    omega = spheres.omega
+    for i in range(first, last):
+        if not spheres.fixed[i]:
+            step_v = dt / spheres.mass[i]
+            step_w = dt / spheres.inertia[i]
+            for k in range(3):
+                vel[i, k] += damped(spheres.force[i, k], vel[i, k], alpha) * step_v
+                omega[i, k] += damped(spheres.moment[i, k], omega[i, k], alpha) * step_w
+        for k in range(3):
+            pos[i, k] += vel[i, k] * dt
+
+
+@njit(cache=True, error_model="numpy")
+def sphere_range(first, last, dt, spheres, pairs, neighbours, contacts, walls, alpha):
+    """Spheres ``first`` to ``last - 1`` through the per-sphere stages in order: gather, walls, integration."""
+    gather_range(first, last, spheres, pairs, neighbours, contacts)
+    wall_range(first, last, dt, spheres, walls)
+    integrate_range(first, last, dt, spheres, alpha)
+
+
+@njit(cache=True, error_model="numpy", parallel=True)
+def sphere_stages_parallel(dt, spheres, pairs, neighbours, contacts, walls, alpha, chunks):
+    """:func:`sphere_range` over all spheres, split into ``chunks`` ranges computed on numba's threads.
+
+    A parallel loop takes arrays and numbers, not groups: the groups are taken apart before it and put
+    together again (no copy) inside it.
+    """
+    n = spheres.pos.shape[0]
+    s0, s1, s2, s3, s4, s5, s6, s7, s8 = spheres
+    p0, p1, p2, p3, p4, p5, p6, p7, p8, p9 = pairs
+    skin, ref_pos, cell_head, cell_next, cand_i, cand_j, merged, adj_start, adj_pair = neighbours
+    m0, m1, m2, m3, m4, m5, m6, m7, m8, m9 = merged
+    c0, c1, c2, c3 = contacts
+    w0, w1, w2, w3, w4, w5, w6, w7, w8, w9 = walls
+    for k in prange(chunks):
+        sphere_range(k * n // chunks, (k + 1) * n // chunks, dt, Spheres(s0, s1, s2, s3, s4, s5, s6, s7, s8),
+                     Pairs(p0, p1, p2, p3, p4, p5, p6, p7, p8, p9),
+                     Neighbours(skin, ref_pos, cell_head, cell_next, cand_i, cand_j,
+                                Pairs(m0, m1, m2, m3, m4, m5, m6, m7, m8, m9), adj_start, adj_pair),
+                     Contacts(c0, c1, c2, c3), Walls(w0, w1, w2, w3, w4, w5, w6, w7, w8, w9), alpha)

@@ -1,0 +1,139 @@
+"""Stage 3 of the 3-D step: the six rigid axis-aligned planes (platens and side walls), per sphere.
+
+A sphere's wall contacts touch only its own slots of ``Walls``, so spheres can be computed on any number of
+threads with the same result; the walls' reactions are summed afterwards in sphere order
+(:func:`wall_reactions`). Platen conditions: ``bonded`` (a sphere flagged in ``Walls.bonded`` sticks to the
+wall: no slip, tension carried), ``frictional`` (Coulomb, the wall's ``friction``), ``frictionless``
+(friction 0). The wall's tangent plane does not turn, so its shear force is not rotated.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from .groups import N_WALLS, WALL_AXIS, WALL_SIGN
+from .laws import coulomb
+
+
+@njit(cache=True, error_model="numpy")
+def wall_range(first, last, dt, spheres, walls):
+    """Wall contacts of spheres ``first`` to ``last - 1``: adds their forces (N) and moments (N m) to the
+    spheres'.
+
+    Linear springs (the wall's kn, ks) with the overlap r - gap, the shear force incremented by -ks v_t dt
+    from the velocity of the sphere's contact point relative to the wall; unbonded contacts slide at
+    |F_s| = friction F_n and carry nothing once apart.
+
+    Parameters
+    ----------
+    first, last : int
+        The range of spheres.
+    dt : float
+        Time step (s).
+    spheres : Spheres
+        Reads the kinematics and radius; adds to force and moment.
+    walls : Walls
+        Updates shear and normal_force of these spheres.
+    """
+    pos = spheres.pos
+    vel = spheres.vel
+    omega = spheres.omega
+    radius = spheres.radius
+    force = spheres.force
+    moment = spheres.moment
+    shear = walls.shear
+    for i in range(first, last):
+        for w in range(N_WALLS):
+            a = WALL_AXIS[w]
+            sign = WALL_SIGN[w]
+            overlap = radius[i] - sign * (pos[i, a] - walls.pos[w])
+            bonded = walls.bonded[i, w] != 0
+            if not walls.active[w] or (not bonded and overlap <= 0.0):
+                walls.normal_force[i, w] = 0.0
+                shear[i, w, 0] = 0.0
+                shear[i, w, 1] = 0.0
+                shear[i, w, 2] = 0.0
+                continue
+            lever = radius[i] - overlap
+            # the contact point's velocity v + w x (-l n) relative to the wall, its tangential part
+            vt0 = vel[i, 0]
+            vt1 = vel[i, 1]
+            vt2 = vel[i, 2]
+            if a == 0:  # n = sign e_x; w x (-l n) = -l sign (0, w_z, -w_y)
+                vt1 -= lever * sign * omega[i, 2]
+                vt2 += lever * sign * omega[i, 1]
+                vt0 = 0.0
+            elif a == 1:  # n = sign e_y; w x (-l n) = -l sign (-w_z, 0, w_x)
+                vt0 += lever * sign * omega[i, 2]
+                vt2 -= lever * sign * omega[i, 0]
+                vt1 = 0.0
+            else:  # n = sign e_z; w x (-l n) = -l sign (w_y, -w_x, 0)
+                vt0 -= lever * sign * omega[i, 1]
+                vt1 += lever * sign * omega[i, 0]
+                vt2 = 0.0
+            k = walls.ks[w] * dt
+            fs0 = shear[i, w, 0] - k * vt0
+            fs1 = shear[i, w, 1] - k * vt1
+            fs2 = shear[i, w, 2] - k * vt2
+            fn = walls.kn[w] * overlap
+            if not bonded:
+                fs0, fs1, fs2 = coulomb(fs0, fs1, fs2, walls.friction[w] * fn)
+            shear[i, w, 0] = fs0
+            shear[i, w, 1] = fs1
+            shear[i, w, 2] = fs2
+            walls.normal_force[i, w] = fn
+            force[i, 0] += fs0
+            force[i, 1] += fs1
+            force[i, 2] += fs2
+            force[i, a] += sign * fn
+            # moment (-l n) x F_s
+            if a == 0:
+                moment[i, 1] += lever * sign * fs2
+                moment[i, 2] -= lever * sign * fs1
+            elif a == 1:
+                moment[i, 0] -= lever * sign * fs2
+                moment[i, 2] += lever * sign * fs0
+            else:
+                moment[i, 0] += lever * sign * fs1
+                moment[i, 1] -= lever * sign * fs0
+
+
+@njit(cache=True, error_model="numpy")
+def wall_reactions(n_spheres, walls):
+    """The force (N) on each wall: minus the sum, in sphere order, of its contacts' forces on the spheres.
+
+    Parameters
+    ----------
+    n_spheres : int
+        Number of spheres.
+    walls : Walls
+        Reads normal_force and shear; writes force (6, 3).
+    """
+    out = walls.force
+    for w in range(N_WALLS):
+        a = WALL_AXIS[w]
+        sign = WALL_SIGN[w]
+        f0 = 0.0
+        f1 = 0.0
+        f2 = 0.0
+        if walls.active[w]:
+            for i in range(n_spheres):
+                f0 += walls.shear[i, w, 0]
+                f1 += walls.shear[i, w, 1]
+                f2 += walls.shear[i, w, 2]
+                if a == 0:
+                    f0 += sign * walls.normal_force[i, w]
+                elif a == 1:
+                    f1 += sign * walls.normal_force[i, w]
+                else:
+                    f2 += sign * walls.normal_force[i, w]
+        out[w, 0] = -f0
+        out[w, 1] = -f1
+        out[w, 2] = -f2
+
+
+@njit(cache=True, error_model="numpy")
+def move_walls(dt, walls):
+    """Stage 5, platen control: every wall moves at its constant speed ``walls.vel`` (m/s) for ``dt`` (s)."""
+    for w in range(N_WALLS):
+        walls.pos[w] += walls.vel[w] * dt
