@@ -253,7 +253,8 @@ class Assembly:
         c = slice(0, self.n_pairs)
         i, j = p.i[c], p.j[c]
         overlap = s.radius[i] + s.radius[j] - np.linalg.norm(pos[j] - pos[i], axis=1)
-        carried = (p.state[c] == G.BONDED) | (overlap > 0)
+        # the linear spring carries tension only under a contact bond (a parallel bond carries it itself)
+        carried = ((p.state[c] == G.BONDED) & (bond.model == G.CONTACT_BOND)) | (overlap > 0)
         energy = 0.5 * law.kn * float((overlap[carried] ** 2).sum())
         if law.ks > 0:
             energy += 0.5 / law.ks * float((p.shear[c] ** 2).sum())
