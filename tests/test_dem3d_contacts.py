@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 import pytest
-from dem3d_helpers import BINORMAL, DIRECTION, KN, R, TANGENT, contact_bond, law, one_step, two_spheres
+from dem3d_helpers import BINORMAL, DIRECTION, KN, TANGENT, R, contact_bond, law, one_step, two_spheres
 from scipy.spatial.transform import Rotation
 from tolerances import ROUND_OFF
 

@@ -14,6 +14,7 @@ import numpy as np
 
 from ..errors import Diverged, TimeStepError
 from . import groups as G
+from .laws import unbalanced_ratio
 from .neighbours import rebuild_neighbours
 from .step import run_steps
 from .timestep import critical_time_step
@@ -232,7 +233,6 @@ class Assembly:
 
     def unbalanced_ratio(self) -> float:
         """Mean unbalanced force over mean contact force after the last step (1), PFC's equilibrium measure."""
-        from .laws import unbalanced_ratio
         return float(unbalanced_ratio(self.spheres.force, self.n_pairs, self.pairs.normal[: self.n_pairs]))
 
     # ------------------------------------------------------------------ energies

@@ -12,8 +12,26 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .groups import (BONDED, CRACK_MODE, CRACK_NX, CRACK_NY, CRACK_NZ, CRACK_STEP, CRACK_X, CRACK_Y, CRACK_Z,
-                     PARALLEL_BOND, SHEAR, TENSILE, UNBONDED, Bond, Contacts, Law, Pairs, Spheres)
+from .groups import (
+    BONDED,
+    CRACK_MODE,
+    CRACK_NX,
+    CRACK_NY,
+    CRACK_NZ,
+    CRACK_STEP,
+    CRACK_X,
+    CRACK_Y,
+    CRACK_Z,
+    PARALLEL_BOND,
+    SHEAR,
+    TENSILE,
+    UNBONDED,
+    Bond,
+    Contacts,
+    Law,
+    Pairs,
+    Spheres,
+)
 
 
 @njit(cache=True, error_model="numpy")

@@ -6,8 +6,19 @@ from __future__ import annotations
 
 from numba import njit
 
-from .groups import BOTTOM, REC_BOTTOM, REC_FBOTTOM, REC_FTOP, REC_SHEAR, REC_STEP, REC_TENSILE, REC_TIME, \
-    REC_TOP, TOP, Progress
+from .groups import (
+    BOTTOM,
+    REC_BOTTOM,
+    REC_FBOTTOM,
+    REC_FTOP,
+    REC_SHEAR,
+    REC_STEP,
+    REC_TENSILE,
+    REC_TIME,
+    REC_TOP,
+    TOP,
+    Progress,
+)
 from .laws import contact_laws_parallel, contact_range, log_cracks
 from .motion import sphere_range, sphere_stages_parallel
 from .neighbours import moved_beyond_skin, rebuild_neighbours
