@@ -61,6 +61,7 @@ nav:
       - Damage past the peak: damage.md
       - Plastic limit loads: plasticity.md
       - The 2-D DEM: dem.md
+      - The 3-D DEM kernels: dem3d.md
       - Studies and calibration: studies.md
       - Lab data: lab.md
       - The sim-to-real diagnosis: diagnosis.md
