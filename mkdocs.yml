@@ -74,6 +74,7 @@ nav:
       - Blind twins: measured/twins.md
       - Real-data checks: measured/bam-checks.md
       - Benchmarks: measured/benchmarks.md
+      - Fault-injection suite: measured/faults.md
   - API reference:
       - fem: reference/fem.md
       - dem: reference/dem.md

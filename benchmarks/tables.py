@@ -5,7 +5,9 @@ Run by hand, after the runs:
     python benchmarks/dem_throughput.py > bench.log        (and any other benchmark: they print BENCH lines)
     cubestudy diagnose --validate --out results/twins
     cubestudy diagnose --lab-checks ../shared/data/bam-7188 --out results/lab-checks
-    python benchmarks/tables.py --bench bench.log --twins results/twins/twins.json --lab-checks results/lab-checks
+    CUBESTUDY_FAULTS_JSON=faults.json python -m pytest      (the fault-injection suite's tally, tests/faults.py)
+    python benchmarks/tables.py --bench bench.log --twins results/twins/twins.json --lab-checks results/lab-checks \
+        --faults faults.json
 
 Each table is written only from what it is given (a page not asked for is left as it is); the numbers are the
 runs' own, rounded for reading, with the machine, cores, Python, commit and date of the run.
@@ -149,11 +151,28 @@ def lab_checks_page(folder: Path) -> str:
     return "\n".join(parts)
 
 
+def faults_page(path: Path) -> str:
+    s = json.loads(path.read_text())
+    kinds = ["clear error", "handled", "traceback", "silent result"]
+    rows = [[g, v["cases"], *(v[k] for k in kinds)] for g, v in s["groups"].items()]
+    rows.append(["all", s["cases"], *(s[k] for k in kinds)])
+    return "\n".join([
+        "# Fault-injection suite, measured\n",
+        ("The tally `python -m pytest` prints at its end (`tests/faults.py`): bad command lines and TOML values (`cli`), "
+        "damaged lab files (`lab`), damaged, inconsistent or killed DEM runs (`dem`), damaged caches and partial files "
+        "of killed writes (`files`). Each case's outcome is a clear error (exit 2 or 3 with one line naming what was "
+        "wrong), handled (the run goes on, does the right thing and says so), a traceback, or a silent result "
+        "(exit 0 as if nothing were wrong); each test asserts its case's expected kind.\n"),
+        table(["group", "cases", *kinds], rows),
+        where(s.get("provenance"))])
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--bench", nargs="+", type=Path, default=[], help="logs of benchmark scripts (BENCH lines)")
     parser.add_argument("--twins", type=Path, help="twins.json of cubestudy diagnose --validate")
     parser.add_argument("--lab-checks", type=Path, help="the --out folder of cubestudy diagnose --lab-checks")
+    parser.add_argument("--faults", type=Path, help="the JSON of CUBESTUDY_FAULTS_JSON=FILE python -m pytest")
     parser.add_argument("--out", type=Path, default=OUT, help=f"folder of the pages (default {OUT})")
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
@@ -163,7 +182,9 @@ def main() -> None:
         (args.out / "twins.md").write_text(twins_page(args.twins))
     if args.lab_checks:
         (args.out / "bam-checks.md").write_text(lab_checks_page(args.lab_checks))
-    for name in ("benchmarks.md", "twins.md", "bam-checks.md"):
+    if args.faults:
+        (args.out / "faults.md").write_text(faults_page(args.faults))
+    for name in ("benchmarks.md", "twins.md", "bam-checks.md", "faults.md"):
         if (args.out / name).exists():
             print(f"{args.out / name}")
 

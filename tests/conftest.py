@@ -65,5 +65,7 @@ def pytest_terminal_summary(terminalreporter):
     for group, row in tally["groups"].items():
         terminalreporter.write_line(f"  {group}: " + ", ".join(f"{k} {v}" for k, v in row.items() if v))
     if os.environ.get("CUBESTUDY_FAULTS_JSON"):
+        from compare.runs import provenance
+
         with open(os.environ["CUBESTUDY_FAULTS_JSON"], "w", encoding="utf-8") as f:
-            json.dump({**tally, "rows": faults.TALLY}, f, indent=1)
+            json.dump({**tally, "rows": faults.TALLY, "provenance": provenance()}, f, indent=1)
