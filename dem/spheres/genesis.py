@@ -1,0 +1,263 @@
+"""Genesis of the 3-D cube: the paper's seven steps in a box, from an empty box to a bonded cube between seated
+platens, seeded and deterministic.
+
+Yu, Tung & Weng (2008), section 4.2, in 3-D; the locked-in stress released by an isotropic servo before
+bonding as Potyondy & Cundall (2004) do. The steps and their controls are in ``docs/dem3d.md``, "Genesis".
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import RelaxationNotConverged
+from . import groups as G
+from .assembly import Assembly
+from .packing import PLACEMENT_TRIES, porosity_in_box, random_fill, sample_radii
+from .params import CubeConfig
+
+FILL_FRACTION = 0.5
+"""Spheres are placed at this fraction of their radius (step 1) and grown to it (step 2)."""
+EXPANSION_STEPS = 3000
+EXPANSION_STAGES = 20
+RELAX_CHUNK = 500
+PACKED_RELAX_STEPS = 5000
+"""Step limit of the relaxation after the expansion (step 3)."""
+SERVO_CHUNK = 200
+SERVO_GAIN = 0.5
+"""Fraction of a wall pair's stress error closed per servo chunk (with the modulus estimate kn / 2 r_mean)."""
+SERVO_MAX_MOVE = 0.02
+"""Largest move of a servo wall per chunk, over the smallest radius (a loose packing is closed at this pace)."""
+SERVO_TOL = 0.1
+"""A wall pair has settled when its stress is within this fraction of the target, three chunks running."""
+SERVO_MAX_CHUNKS = 400
+PAIRS = ((G.X_LOW, G.X_HIGH), (G.Y_LOW, G.Y_HIGH), (G.BOTTOM, G.TOP))
+"""The wall pairs along x, y and z."""
+
+
+@dataclass
+class GenesisReport:
+    """What genesis made and how it got there (SI units)."""
+
+    n_spheres: int
+    n_bonds: int  # installed in step (5); genesis_cracks of them broke before the test
+    r_min_m: float
+    r_max_m: float
+    porosity_target: float
+    porosity: float  # in the box of the six walls after the isotropic servo, when the bonds are installed
+    porosity_expanded: float  # in the original box after the expansion and the relaxation (step 3)
+    isotropic_stress_Pa: list  # the servo's final stress on the x, y and z wall pairs
+    isotropic_settled: bool
+    box_m: list  # the walls' box at bonding, [[x0, x1], [y0, y1], [z0, z1]]
+    coordination: float  # mean contacts per sphere at bonding (2 bonds / spheres)
+    seating_stress_Pa: float
+    seating_settled: bool
+    standing_after_side_walls: bool
+    unbalanced_ratio: float
+    steps: int
+    genesis_cracks: int
+    dt_s: float
+    dt_critical_s: float
+
+
+def relax(a: Assembly, config: CubeConfig, max_steps: int | None = None, required: bool = True) -> tuple[int, bool]:
+    """Cycle in chunks of ``RELAX_CHUNK`` until the unbalanced-force ratio is below ``config.unbalanced_ratio``.
+
+    Parameters
+    ----------
+    a : Assembly
+        Stepped in place.
+    config : CubeConfig
+        The target ratio, ``relax_max_steps`` and the threads.
+    max_steps : int, optional
+        Step limit instead of ``config.relax_max_steps``.
+    required : bool
+        Raise if the limit is reached first.
+
+    Returns
+    -------
+    steps : int
+    converged : bool
+
+    Raises
+    ------
+    RelaxationNotConverged
+        A required relaxation that reached its limit.
+    """
+    limit = config.relax_max_steps if max_steps is None else max_steps
+    steps = 0
+    while steps < limit:
+        a.run(RELAX_CHUNK, threads=config.threads)
+        steps += RELAX_CHUNK
+        if a.unbalanced_ratio() < config.unbalanced_ratio:
+            return steps, True
+    if required:
+        raise RelaxationNotConverged(
+            f"relaxation did not reach unbalanced ratio {config.unbalanced_ratio:g} in {steps} steps (now "
+            f"{a.unbalanced_ratio():.3g}); raise relax_max_steps or unbalanced_ratio")
+    return steps, False
+
+
+def extent(a: Assembly) -> np.ndarray:
+    """The spheres' bounding box, [[x0, x1], [y0, y1], [z0, z1]] (m)."""
+    s = a.spheres
+    return np.column_stack([(s.pos - s.radius[:, None]).min(axis=0), (s.pos + s.radius[:, None]).max(axis=0)])
+
+
+def wall_box(a: Assembly) -> np.ndarray:
+    """The box of the walls, [[x0, x1], [y0, y1], [z0, z1]] (m); an inactive pair by the spheres' extent."""
+    box = extent(a)
+    for axis, (low, high) in enumerate(PAIRS):
+        if a.walls.active[low]:
+            box[axis] = a.walls.pos[low], a.walls.pos[high]
+    return box
+
+
+def wall_stress(a: Assembly, axis: int) -> float:
+    """Mean stress (Pa, compression positive) on the wall pair along ``axis`` (0 x, 1 y, 2 z), over the cross
+    section of the walls' box (``wall_box``)."""
+    low, high = PAIRS[axis]
+    box = wall_box(a)
+    spans = box[:, 1] - box[:, 0]
+    area = float(np.prod(np.delete(spans, axis)))
+    return float(0.5 * (a.walls.force[high, axis] - a.walls.force[low, axis]) / area)
+
+
+def servo(a: Assembly, config: CubeConfig, target: float, axes: tuple[int, ...]) -> tuple[int, bool]:
+    """Servo the wall pairs along ``axes`` to the stress ``target`` (Pa), both walls of a pair symmetrically.
+
+    Each chunk of ``SERVO_CHUNK`` steps a pair moves at the speed that closes ``SERVO_GAIN`` of its stress error
+    in the chunk, with the modulus estimate kn / (2 r_mean), at most ``SERVO_MAX_MOVE`` r_min per chunk. Settled:
+    every pair within ``SERVO_TOL`` of the target three chunks running (the relaxation after bonding brings
+    the cube to equilibrium); unsettled after ``SERVO_MAX_CHUNKS`` chunks.
+
+    Returns
+    -------
+    steps : int
+    settled : bool
+    """
+    w = a.walls
+    modulus = config.kn_N_m / (2.0 * float(a.spheres.radius.mean()))
+    chunk_time = SERVO_CHUNK * a.dt
+    max_speed = SERVO_MAX_MOVE * float(a.spheres.radius.min()) / chunk_time
+    calm = 0
+    chunk = 0
+    for chunk in range(1, SERVO_MAX_CHUNKS + 1):
+        within = True
+        for axis in axes:
+            low, high = PAIRS[axis]
+            error = wall_stress(a, axis) - target
+            span = w.pos[high] - w.pos[low]
+            speed = float(np.clip(SERVO_GAIN * error / modulus * (span / 2) / chunk_time, -max_speed, max_speed))
+            w.vel[low], w.vel[high] = -G.WALL_SIGN[low] * speed, -G.WALL_SIGN[high] * speed
+            within &= abs(error) <= SERVO_TOL * target
+        a.run(SERVO_CHUNK, threads=config.threads)
+        calm = calm + 1 if within else 0
+        if calm >= 3:
+            break
+    w.vel[:] = 0.0
+    return chunk * SERVO_CHUNK, calm >= 3
+
+
+def new_assembly(config: CubeConfig) -> tuple[Assembly, np.ndarray]:
+    """Step (1): spheres at random non-overlapping centres in the box of six frictionless walls, placed at
+    ``FILL_FRACTION`` of their radius.
+
+    Returns
+    -------
+    Assembly
+        Radii at ``FILL_FRACTION`` of their final value, masses and inertias at the final ones (so that the
+        step of the final spheres holds throughout), the time step set.
+    ndarray
+        The final radii (m).
+    """
+    rng = np.random.default_rng(config.seed)
+    L = config.cube_side_m
+    final = sample_radii(L, config.porosity, config.r_min, config.radius_ratio, rng)
+    pos = random_fill(FILL_FRACTION * final, L, int(rng.integers(2**31 - 1)), PLACEMENT_TRIES)
+    if np.isnan(pos).any():
+        raise RuntimeError(f"random fill found no room for sphere {int(np.isnan(pos[:, 0]).argmax())} of {len(final)}")
+    a = Assembly(pos, final, config.density_kg_m3, config.law(friction=0.0), config.bond())
+    for wall, position in zip(range(G.N_WALLS), (0.0, L, 0.0, L, 0.0, L)):
+        a.set_wall(wall, position, config.wall_kn_N_m, config.wall_ks_N_m, friction=0.0)
+    a.set_time_step(config.dt_s, config.dt_safety)  # of the final spheres
+    a.spheres.radius[:] = FILL_FRACTION * final
+    return a, final
+
+
+def make_cube(config: CubeConfig, progress: Callable[[str], None] = lambda _: None) -> tuple[Assembly, GenesisReport]:
+    """The seven steps: fill, expand, relax, isotropic servo, bond, remove the side walls and relax, seat the
+    platens (and install the platen condition).
+
+    Parameters
+    ----------
+    config : CubeConfig
+    progress : callable
+        Called with a line of text after each stage.
+
+    Returns
+    -------
+    Assembly
+        The bonded cube between the seated platens, crack counts reset, step counter running on.
+    GenesisReport
+    """
+    a, final = new_assembly(config)
+    progress(f"genesis: {a.n} spheres, r = {final.min() * 1e3:.3f}-{final.max() * 1e3:.3f} mm, dt = {a.dt:.3g} s")
+    # (2) expand the radii to the target porosity
+    for k in range(1, EXPANSION_STAGES + 1):
+        a.spheres.radius[:] = final * (FILL_FRACTION + (1 - FILL_FRACTION) * k / EXPANSION_STAGES)
+        a.run(EXPANSION_STEPS // EXPANSION_STAGES, threads=config.threads)
+    # (3) relax (bounded: a packing at its jamming point creeps on; the servo brings it to rest)
+    steps = EXPANSION_STEPS + relax(a, config, max_steps=min(config.relax_max_steps, PACKED_RELAX_STEPS),
+                                    required=False)[0]
+    expanded = porosity(a)
+    progress(f"genesis: expanded and relaxed, porosity {expanded:.4f} (target {config.porosity}), {steps} steps")
+    # (4) isotropic servo on the six walls to release the locked-in stress
+    servo_steps, settled = servo(a, config, config.isotropic_stress_Pa, axes=(0, 1, 2))
+    steps += servo_steps
+    stresses = [wall_stress(a, axis) for axis in range(3)]
+    reached = porosity(a)
+    box = wall_box(a)
+    # (5) bond the contacts; the spheres' friction from here on
+    n_bonds = a.bond_touching(config.bond_gap_tol)
+    a.law = config.law()
+    progress(f"genesis: isotropic {np.mean(stresses) / 1e6:.3f} MPa, porosity {reached:.4f}, {n_bonds} bonds")
+    # (6) remove the four side walls and relax (bounded: a weak cube may slump)
+    for wall in (G.X_LOW, G.X_HIGH, G.Y_LOW, G.Y_HIGH):
+        a.walls.active[wall] = False
+    free_steps, standing = relax(a, config, max_steps=config.relax_max_steps, required=False)
+    steps += free_steps
+    # (7) seat the platens, install the platen condition
+    seated_steps, seated = servo(a, config, config.seating_stress_Pa, axes=(2,))
+    steps += seated_steps
+    install_platens(a, config)
+    report = GenesisReport(
+        n_spheres=a.n, n_bonds=n_bonds, r_min_m=float(final.min()), r_max_m=float(final.max()),
+        porosity_target=config.porosity, porosity=reached, porosity_expanded=expanded,
+        isotropic_stress_Pa=stresses, isotropic_settled=settled, box_m=box.tolist(),
+        coordination=2.0 * n_bonds / a.n, seating_stress_Pa=wall_stress(a, 2), seating_settled=seated,
+        standing_after_side_walls=standing, unbalanced_ratio=a.unbalanced_ratio(), steps=steps,
+        genesis_cracks=a.n_cracks, dt_s=a.dt, dt_critical_s=a.dt_critical)
+    progress(f"genesis: {report.genesis_cracks} bonds broke while the side walls came off; platens seated at "
+             f"{report.seating_stress_Pa / 1e6:.3f} MPa, {steps} steps")
+    a.n_cracks = 0
+    a.broken[:] = 0
+    return a, report
+
+
+def porosity(a: Assembly) -> float:
+    """Porosity (1) of the spheres in the box of the walls (``packing.porosity_in_box``)."""
+    c = slice(0, a.n_pairs)
+    return porosity_in_box(a.spheres.pos, a.spheres.radius, a.pairs.i[c], a.pairs.j[c], wall_box(a))
+
+
+def install_platens(a: Assembly, config: CubeConfig) -> None:
+    """The platen condition of ``config.platen`` on both platens: ``bonded`` sticks the spheres touching them
+    (the others rub with the spheres' friction), ``frictional`` and ``frictionless`` set the platens' Coulomb
+    coefficient (``CubeConfig.wall_friction``)."""
+    for wall in (G.BOTTOM, G.TOP):
+        a.walls.friction[wall] = config.wall_friction
+        if config.platen == "bonded":
+            a.bond_to_wall(wall)

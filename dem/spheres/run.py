@@ -1,0 +1,160 @@
+"""The 3-D cube test and its files, resumable: genesis, the platen test, ``curve.csv``, ``cracks.csv``,
+``summary.json``, and one checkpoint file rewritten every ``checkpoint_every`` steps.
+
+The files are listed in ``docs/dem3d.md``, "Files and resume".
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from atomicfiles import write_csv, write_json, write_toml
+from curves import peak, rising_end, tangent_modulus
+
+from . import groups as G
+from .assembly import Assembly
+from .checkpoint import read_state, save_state
+from .compression import CURVE_COLUMNS, Loading, compress, start_loading
+from .genesis import GenesisReport, make_cube
+from .params import CubeConfig
+
+CRACK_COLUMNS = ("step", "x_m", "y_m", "z_m", "mode", "normal_x", "normal_y", "normal_z")
+"""Columns of ``cracks.csv``: loading step of the break (negative: during genesis, none are kept), the contact
+point (m), mode (tensile or shear), the unit normal of the contact."""
+POISSON_BAND = (0.4, 0.6)
+"""Poisson's ratio is fitted on the rising branch where the stress lies within this fraction of the peak (the
+band of ISRM Etan50)."""
+
+
+def poisson_ratio(curve: np.ndarray, band: tuple = POISSON_BAND) -> float | None:
+    """Poisson's ratio (1): minus the least-squares slope of the mean lateral strain against the axial strain
+    (shortening positive, so plus the slope of the lateral extension), on the rising branch within ``band``
+    of the peak stress; None with fewer than three points there.
+
+    Parameters
+    ----------
+    curve : ndarray
+        Rows of ``CURVE_COLUMNS``.
+    band : tuple of float
+        Stress band as fractions of the peak (1).
+
+    Returns
+    -------
+    float or None
+    """
+    axial, stress = curve[:, 3], curve[:, 4]
+    lateral = 0.5 * (curve[:, 6] + curve[:, 7])
+    n, top = rising_end(stress), stress.max()
+    rows = (stress[:n] >= band[0] * top) & (stress[:n] <= band[1] * top)
+    if rows.sum() < 3:
+        return None
+    return float(np.polyfit(axial[:n][rows], lateral[:n][rows], 1)[0])
+
+
+def modulus_or_none(strain: np.ndarray, stress: np.ndarray) -> float | None:
+    """ISRM Etan50 (Pa) through ``curves.tangent_modulus``, or None where the curve has no positive slope there."""
+    try:
+        E = tangent_modulus(strain, stress)
+    except ValueError:
+        return None
+    return E if E > 0 else None
+
+
+def run_cube(config: CubeConfig, out: Path, progress: Callable[[str], None] = print, restart: bool = False) -> dict:
+    """Genesis, the platen test and its files in ``out``; resumes from ``checkpoint.npz`` or ``genesis.npz``.
+
+    Parameters
+    ----------
+    config : CubeConfig
+        Validated before this is called (bad input is refused there, before anything runs).
+    out : Path
+        The output folder (made if missing).
+    progress : callable
+        Called with a line of text at each stage and checkpoint.
+    restart : bool
+        Start over instead of resuming.
+
+    Returns
+    -------
+    dict
+        The summary, as written to ``summary.json`` (SI units).
+
+    Raises
+    ------
+    RunConflict
+        A state in ``out`` that cannot be resumed (damaged, another configuration or format).
+    """
+    out = Path(out)
+    genesis_file, checkpoint_file = out / "genesis.npz", out / "checkpoint.npz"
+    from_checkpoint = read_state(checkpoint_file, config) if checkpoint_file.exists() and not restart else None
+    from_genesis = read_state(genesis_file, config) if genesis_file.exists() and not restart else None
+    out.mkdir(parents=True, exist_ok=True)
+    write_toml(out / "config.toml", config.model_dump())
+    start = time.perf_counter()
+    if from_checkpoint is not None and from_checkpoint.loading is not None:
+        a, genesis, loading = from_checkpoint.assembly, from_checkpoint.genesis, from_checkpoint.loading
+        progress(f"resuming from {checkpoint_file} at loading step {a.step - loading.start_step}")
+    else:
+        if from_genesis is not None:
+            a, genesis = from_genesis.assembly, from_genesis.genesis
+            progress(f"genesis: reloaded {genesis_file}")
+        else:
+            a, genesis = make_cube(config, progress)
+            save_state(genesis_file, a, config, genesis)
+        loading = start_loading(a, config)
+    write_json(out / "genesis.json", dataclasses.asdict(genesis))
+    genesis_s = time.perf_counter() - start
+    t0, steps_before = time.perf_counter(), a.step
+
+    def checkpoint(assembly: Assembly, ld: Loading) -> None:
+        save_state(checkpoint_file, assembly, config, genesis, ld)
+
+    reason = compress(a, loading, config, checkpoint, progress)
+    loading_s = time.perf_counter() - t0
+    summary = write_results(a, loading, genesis, config, reason, out)
+    summary["timings_s"] = {"genesis_s": genesis_s, "loading_s": loading_s,
+                            "particle_steps_per_s": a.n * (a.step - steps_before) / max(loading_s, 1e-12)}
+    write_json(out / "summary.json", summary)
+    return summary
+
+
+def write_results(a: Assembly, loading: Loading, genesis: GenesisReport, config: CubeConfig, reason: str,
+                  out: Path) -> dict:
+    """Write ``curve.csv`` and ``cracks.csv`` and build the summary (SI units; the caller adds timings)."""
+    curve = loading.curve
+    write_csv(out / "curve.csv", CURVE_COLUMNS, curve.tolist())
+    cracks = a.cracks[: min(a.n_cracks, len(a.cracks))]
+    mode = {G.TENSILE: "tensile", G.SHEAR: "shear"}
+    write_csv(out / "cracks.csv", CRACK_COLUMNS,
+              [[row[G.CRACK_STEP] - loading.start_step, row[G.CRACK_X], row[G.CRACK_Y], row[G.CRACK_Z],
+                mode[int(row[G.CRACK_MODE])], row[G.CRACK_NX], row[G.CRACK_NY], row[G.CRACK_NZ]] for row in cracks])
+    strain, stress = curve[:, 3], curve[:, 4]
+    top, strain_top, _ = peak(strain, stress)
+    return {
+        "n_spheres": a.n,
+        "n_bonds": genesis.n_bonds,
+        "porosity": genesis.porosity,
+        "porosity_target": genesis.porosity_target,
+        "dt_s": a.dt,
+        "dt_critical_s": a.dt_critical,
+        "steps": int(curve[-1, 0]),
+        "stop_reason": reason,
+        "E_Pa": modulus_or_none(strain, stress),
+        "E_method": "ISRM Etan50 (curves.tangent_modulus): least-squares slope of the pre-peak points within "
+                    "50 +- 10 % of the peak stress; null where there is no positive slope there",
+        "peak_stress_Pa": top,
+        "strain_at_peak": strain_top,
+        "final_stress_Pa": float(stress[-1]),
+        "poisson_ratio": poisson_ratio(curve),
+        "poisson_method": "least-squares slope of the mean of the lateral strains in x and y (the side skins' "
+                          "mean displacements, extension positive) against the axial strain, on the pre-peak "
+                          f"points within {POISSON_BAND[0]:g}-{POISSON_BAND[1]:g} of the peak stress",
+        "cracks": {"tensile": int(a.broken[0]), "shear": int(a.broken[1]), "total": int(a.n_cracks)},
+        "platen": config.platen,
+        "genesis": dataclasses.asdict(genesis),
+    }
