@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_serializer, model_validator
 
 from .groups import CONTACT_BOND, PARALLEL_BOND, Bond, Law
 from .timestep import critical_time_step
@@ -122,6 +122,15 @@ class CubeConfig(BaseModel):
             raise ValueError(f"dt_s = {self.dt_s:g} is above the critical time step {self.dt_critical_s:.4g} s of "
                              f"these spheres and contacts: 0 < dt_s <= {self.dt_critical_s:.4g} [unit: s]")
         return self
+
+    @model_serializer(mode="wrap")
+    def _dump_used(self, handler) -> dict:
+        # platen_friction only where it is used: a dump of a bonded or frictionless cube (config.toml, the
+        # checkpoint's configuration) validates again, to an equal configuration
+        data = handler(self)
+        if self.platen != "frictional":
+            data.pop("platen_friction", None)
+        return data
 
     @property
     def r_min(self) -> float:
