@@ -10,10 +10,12 @@ from typing import get_args
 import faults
 import pytest
 
-from compare.cli.dem import DEM_FLAGS
+from compare.cli.dem import CUBE_ONLY_FLAGS, DEM_FLAGS, TWO_D_ONLY_FLAGS
+from compare.cli.dem3d import CUBE_FLAGS
 from compare.cli.diagnose import MODE_OPTIONS
 from compare.cli.fem import DAMAGE_FLAGS, FEM_FLAGS, PLASTIC_FLAGS, UNUSED_FEM_FLAGS
 from dem.params import DemConfig
+from dem.spheres.params import CubeConfig
 from fem.damage import DamageConfig
 from fem.params import FemConfig
 from fem.plasticity import PlasticConfig
@@ -40,7 +42,8 @@ def kind_of_field(info) -> str:
 def flag_cases():
     """One bad value per flag of every flags table (and more per number): the message shows that flag."""
     cases = []
-    tables = [(["fem", *MATERIAL[m]], *TABLES[m]) for m in TABLES] + [(["dem"], DEM_FLAGS, DemConfig)]
+    tables = [(["fem", *MATERIAL[m]], *TABLES[m]) for m in TABLES] + [(["dem"], DEM_FLAGS, DemConfig),
+                                                                      (["dem", "--dim", "3"], CUBE_FLAGS, CubeConfig)]
     for prefix, flags, model in tables:
         for field, flag in flags.items():
             kind = kind_of_field(field_of(model, field))
@@ -82,6 +85,10 @@ def unused_flag_cases():
         for mode, mode_argv in mode_args.items():
             if mode not in modes:
                 cases.append((["diagnose", *mode_argv, flag, *values[flag]], (flag, "not used with")))
+    for field, flag in CUBE_ONLY_FLAGS.items():  # the 3-D cube's own flags with the 2-D model
+        value = "quick" if field == "size" else "1"
+        cases.append((["dem", "--dim", "2", flag, value], (flag, "not used with --dim 2")))
+    cases += [(["dem", "--dim", "3", flag], (flag, "not used with --dim 3")) for flag in TWO_D_ONLY_FLAGS]
     for study in ("kn", "friction", "bond"):
         cases += [(["sweep", study, "--friction-values", "10,20"], ("--friction-values", f"sweep {study}")),
                   (["sweep", study, "--bond-values", "1e4"], ("--bond-values", f"sweep {study}"))]
@@ -153,6 +160,20 @@ NUMBER_CASES = [
     (["fem", "--material", "damage", "--shear-retention", "2e7"], ("shear_retention_Pa (--shear-retention)",)),
     (["dem", "--platen", "bonded", "--platen-friction", "0.3"], ("platen_friction (--platen-friction)",)),
     (["dem", "--r-min", "1e-6"], ("r_min_m (--r-min)",)),
+    *[(["dem", "--dim", v], (f"dim (--dim) = {v} is not allowed", "one of 2, 3")) for v in ("4", "1", "x", "2.5", "nan")],
+    (["dem", "--dim", "3", "--dt", "1e-3"], ("dt_s (--dt) = 0.001", "above the critical time step", "s")),
+    (["dem", "--dim", "3", "--size", "quick", "--dt", "7e-7"], ("dt_s (--dt) = 7e-07", "6.066e-07 s", "<= 6.066e-07")),
+    (["dem", "--dim", "3", "--platen", "bonded", "--platen-friction", "0.3"],
+     ("platen_friction (--platen-friction) = 0.3", "platen (--platen) = 'frictional'")),
+    (["dem", "--dim", "3", "--platen", "frictionless", "--platen-friction", "0.1"], ("platen_friction (--platen-friction)",)),
+    (["dem", "--dim", "3", "--r-min", "0.01"], ("r_min_m (--r-min) = 0.01", "cube_side_m (--side) = 0.05", "m")),
+    (["dem", "--dim", "3", "--side", "0.005", "--size", "quick", "--r-min", "1e-3"], ("r_min_m (--r-min)", "8")),
+    (["dem", "--dim", "3", "--checkpoint-every", "77"], ("checkpoint_every (--checkpoint-every) = 77",
+                                                         "record_every (--record-every) = 50")),
+    (["dem", "--dim", "3", "--porosity", "0.36"], ("porosity (--porosity) = 0.36", "0.39 <= porosity <= 0.41")),
+    (["dem", "--dim", "3", "--radius-ratio", "0.9"], ("radius_ratio (--radius-ratio) = 0.9", "1 <= radius_ratio")),
+    (["dem", "--dim", "3", "--threads", "200"], ("threads (--threads) = 200", "numba")),
+    (["dem", "--dim", "3", "--size", "huge"], ("size (--size) = 'huge'", "'quick' or 'default'")),
 ]
 
 PATH_CASES = [
@@ -160,6 +181,9 @@ PATH_CASES = [
     (["fem", "--config", "{missing}"], ("--config", "not found")),
     (["fem", "--config", "{dir}"], ("--config", "cannot be read")),
     (["dem", "--config", "{missing}"], ("--config", "not found")),
+    (["dem", "--dim", "3", "--config", "{missing}"], ("--config", "not found")),
+    (["dem", "--dim", "3", "--config", "{dir}"], ("--config", "cannot be read")),
+    (["dem", "--dim", "3", "--config", "{file}"], ("--config", "not valid TOML")),
     (["fem", "--material", "damage", "--config", "{missing}"], ("--config", "not found")),
     (["lab", "{missing}"], ("paths", "not found")),
     (["diagnose", "--lab", "{missing}"], ("--lab", "no such file")),
@@ -176,6 +200,7 @@ COMMANDS = {
     "fem damage": ["fem", "--material", "damage", "--cells", "4", "--slices", "3", "--no-render"],
     "fem plastic": ["fem", "--material", "plastic", "--cells", "4", "--slices", "3", "--no-render"],
     "dem": ["dem", "--no-render"],
+    "dem --dim 3": ["dem", "--dim", "3", "--size", "quick"],
     "lab": ["lab", "{dir}"],
     "sweep": ["sweep", "kn", "--serial"],
     "calibrate": ["calibrate", "--serial"],
@@ -242,6 +267,15 @@ TOML_CASES = [
     ("dem", "seed = 1.5\n", ("seed (--seed) = 1.5", "expected an integer")),
     ("dem", "dt_s = false\n", ("dt_s (--dt) = False", "expected a number")),
     ("dem", "porosity = nan\n", ("porosity (--porosity) = nan", "finite")),
+    ("dem3", "kn_N_m = true\n", ("kn_N_m (--kn) = True", "expected a number", "N/m")),
+    ("dem3", "checkpoint_every = 5000.0\n", ("checkpoint_every (--checkpoint-every) = 5000.0", "expected an integer")),
+    ("dem3", "size = 1\n", ("size (--size) = 1",)),
+    ("dem3", "isotropic_stress_Pa = '1e5'\n", ("isotropic_stress_Pa (--isotropic-stress) = '1e5'", "expected a number")),
+    ("dem3", "porosity = inf\n", ("porosity (--porosity) = inf", "finite")),
+    ("dem3", "dt_s = nan\n", ("dt_s (--dt) = nan", "finite")),
+    ("dem3", "platen = 'bonded'\nplaten_friction = 0.2\n", ("platen_friction (--platen-friction) = 0.2",)),
+    ("dem3", "mesh = 4\n", ("unknown parameter 'mesh'", "cube_side_m")),
+    ("dem", "size = 'quick'\n", ("unknown parameter 'size'",)),
 ]
 
 
@@ -249,7 +283,7 @@ TOML_CASES = [
 def test_toml_value_of_the_wrong_type_is_a_type_error(mode, text, words, tmp_path):
     config = tmp_path / "c.toml"
     config.write_text(text)
-    prefix = ["dem"] if mode == "dem" else ["fem", *MATERIAL[mode]]
+    prefix = {"dem": ["dem"], "dem3": ["dem", "--dim", "3"]}.get(mode) or ["fem", *MATERIAL[mode]]
     outcome = faults.expect_clear_error(GROUP, [*prefix, "--config", str(config), "--out", str(tmp_path / "o")], words)
     assert len(outcome.err.strip().splitlines()) == 1
     assert not (tmp_path / "o").exists()

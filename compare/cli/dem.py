@@ -1,4 +1,6 @@
-"""``cubestudy dem``: the 2-D bonded-particle specimen made and crushed between platens."""
+"""``cubestudy dem``: the bonded-particle specimen made and crushed between platens, in 2-D (``dem``, the default)
+or with ``--dim 3`` as the 3-D cube (``dem.spheres``, ``compare.cli.dem3d``); the flags of one dimension only are
+refused with the other."""
 
 from __future__ import annotations
 
@@ -10,7 +12,8 @@ from pydantic import ValidationError
 from dem.errors import TimeStepError
 from dem.params import DemConfig
 
-from .inputs import BadInput, check_output_folder, config_data, describe
+from .dem3d import CUBE_FLAGS, add_cube_arguments, cmd_dem3d
+from .inputs import BadInput, check_output_folder, config_data, describe, given_flags
 
 DEM_FLAGS = {
     "r_min_m": "--r-min",
@@ -33,6 +36,36 @@ DEM_FLAGS = {
     "max_strain": "--max-strain",
 }
 
+CUBE_ONLY_FLAGS = {name: flag for name, flag in CUBE_FLAGS.items() if flag not in DEM_FLAGS.values()}
+"""The flags of the 3-D cube that the 2-D model does not have (refused with ``--dim 2``)."""
+TWO_D_ONLY_FLAGS = ("--no-render",)
+"""The flags of the 2-D model that the 3-D cube does not have (refused with ``--dim 3``): it draws no pictures."""
+
+DEFAULT_OUT = Path("results/dem")
+"""The output folder of the 2-D model where ``--out`` is not given."""
+
+
+def dimension(text: str) -> int:
+    """The argparse ``type=`` of ``--dim``: 2 or 3.
+
+    Parameters
+    ----------
+    text : str
+        The flag's value.
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    argparse.ArgumentTypeError
+        Another value, in the one-line form of bad input.
+    """
+    if text.strip() not in ("2", "3"):
+        raise argparse.ArgumentTypeError(f"dim = {text} is not allowed: one of 2, 3 [unit: no unit]")
+    return int(text)
+
 
 def add_dem_arguments(p: argparse.ArgumentParser) -> None:
     """Add the flags of ``cubestudy dem`` (``DEM_FLAGS``, in the units of ``DemConfig``; ``--out`` and the switches).
@@ -43,7 +76,11 @@ def add_dem_arguments(p: argparse.ArgumentParser) -> None:
         The sub-command's parser.
     """
     d = DemConfig()
-    p.add_argument("--config", type=Path, help="TOML file with DemConfig parameters (CLI flags override it)")
+    p.add_argument("--dim", type=dimension, default=2,
+                   help="2 (default): the 2-D disk specimen; 3: the 3-D sphere cube, whose shared flags take its "
+                        "units (kn, ks in N/m per contact, bond strengths in N) and the flags marked 3-D")
+    p.add_argument("--config", type=Path, help="TOML file with DemConfig parameters, CubeConfig with --dim 3 "
+                                                "(CLI flags override it)")
     p.add_argument("--r-min", type=float, help=f"smallest disk radius in m (default {d.r_min_m:g}: about 2900 disks)")
     p.add_argument("--radius-ratio", type=float, help=f"r_max / r_min, 1 (default {d.radius_ratio})")
     p.add_argument("--density", type=float, help=f"disk density in kg/m3 (default {d.density_kg_m3:g}: the paper's 3.5 g/cm3)")
@@ -64,7 +101,8 @@ def add_dem_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-strain", type=float, help=f"stop at this axial strain at the latest, 1 (default {d.max_strain})")
     p.add_argument("--restart", action="store_true", help="ignore genesis and checkpoint files already in DIR")
     p.add_argument("--no-render", action="store_true", help="skip the PNG pictures and the VTU file")
-    p.add_argument("--out", type=Path, default=Path("results/dem"), help="output folder (default results/dem)")
+    p.add_argument("--out", type=Path, help="output folder (default results/dem; results/dem3d with --dim 3)")
+    add_cube_arguments(p)
 
 
 def add_parser(sub) -> None:
@@ -77,13 +115,16 @@ def add_parser(sub) -> None:
     """
     dem = sub.add_parser(
         "dem",
-        help="2-D bonded-particle specimen (PFC2D-style contact or parallel bonds) crushed between platens",
+        help="2-D bonded-particle specimen (PFC2D-style contact or parallel bonds) crushed between platens; "
+             "--dim 3: the 3-D sphere cube",
         description=(
             "Make a seeded bonded-disk specimen (paper's genesis steps 1-6) and compress it between platens "
             "at constant speed until the stress falls below stop_fraction x peak. Writes to DIR: config.toml, "
             "genesis.npz, curve.csv (strain, stress Pa, force N, cracks), cracks.csv, summary.json (E_Pa Etan50, "
             "peak_stress_Pa, crack regions, quasi-static measures), cracks.png, force_chains.png, particles.vtu. "
-            "Rerunning the same command resumes from the last checkpoint."
+            "Rerunning the same command resumes from the last checkpoint. --dim 3: the 3-D bonded-sphere cube "
+            "(seven genesis steps, the platen test; config.toml, genesis.json, curve.csv with the lateral strains, "
+            "cracks.csv, summary.json with Poisson's ratio, genesis.npz, checkpoint.npz), default out results/dem3d."
         ),
     )
     add_dem_arguments(dem)
@@ -121,6 +162,30 @@ def dem_config(args: argparse.Namespace) -> DemConfig:
     return config
 
 
+def check_dimension_flags(args: argparse.Namespace) -> None:
+    """Refuse the flags of the other dimension: the 3-D cube's with ``--dim 2``, the 2-D model's with ``--dim 3``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Raises
+    ------
+    BadInput
+        A flag given that the model of ``--dim`` does not use, named with the dimension.
+    """
+    if args.dim == 2:
+        stray = given_flags(args, CUBE_ONLY_FLAGS)
+        if stray:
+            raise BadInput(f"{', '.join(stray)}: not used with --dim 2 (options of the 3-D cube: need --dim 3)")
+    else:
+        stray = [flag for flag in TWO_D_ONLY_FLAGS if getattr(args, flag.lstrip("-").replace("-", "_"))]
+        if stray:
+            raise BadInput(f"{', '.join(stray)}: not used with --dim 3 (the 3-D cube writes no pictures or VTU "
+                           f"file; its files are in docs/cli.md)")
+
+
 def cmd_dem(args: argparse.Namespace) -> int:
     """``cubestudy dem``: make and crush the specimen into ``--out`` and print its measures.
 
@@ -134,9 +199,13 @@ def cmd_dem(args: argparse.Namespace) -> int:
     int
         The exit status: 0 (bad input raises ``BadInput``, turned into 2 by ``main``).
     """
+    check_dimension_flags(args)
+    if args.dim == 3:
+        return cmd_dem3d(args)
     from dem.run import RunConflict, run_test
 
     config = dem_config(args)
+    args.out = args.out or DEFAULT_OUT
     check_output_folder(args.out)
     try:
         s = run_test(config, args.out, progress=lambda m: print(m, flush=True), restart=args.restart,
