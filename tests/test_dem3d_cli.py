@@ -11,9 +11,9 @@ import pytest
 
 from compare.cli.dem import CUBE_ONLY_FLAGS, DEM_FLAGS, TWO_D_ONLY_FLAGS
 from compare.cli.dem3d import CUBE_FLAGS, CUBE_HELP
+from dem.spheres.compression import CURVE_COLUMNS
 from dem.spheres.params import CubeConfig
 from dem.spheres.run import CRACK_COLUMNS
-from dem.spheres.compression import CURVE_COLUMNS
 
 GROUP = "cli"
 

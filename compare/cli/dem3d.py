@@ -59,7 +59,8 @@ CUBE_FLAGS = {
 CUBE_HELP = {
     "--size": "3-D: specimen preset quick (about {quick} spheres) | default (about {default}); sets r_min",
     "--side": "3-D: side of the cube in m (default {cube_side_m:g})",
-    "--bond-gap": "3-D: bond the pairs whose gap is below this fraction of the smaller radius, 1 (default {bond_gap_tol:g})",
+    "--bond-gap": "3-D: bond the pairs whose gap is below this fraction of the smaller radius, 1 "
+                  "(default {bond_gap_tol:g})",
     "--pb-radius": "3-D: parallel-bond radius / min(ri, rj), 1 (default {pb_radius_multiplier:g})",
     "--pb-kn": "3-D: parallel-bond normal stiffness per area in Pa/m (default {pb_kn_Pa_m:g})",
     "--pb-ks": "3-D: parallel-bond shear stiffness per area in Pa/m (default {pb_ks_Pa_m:g})",
@@ -73,7 +74,8 @@ CUBE_HELP = {
     "--relax-steps": "3-D: step limit of each relaxation stage (default {relax_max_steps})",
     "--dt-safety": "3-D: time step = this x the critical step, 1 (default {dt_safety:g})",
     "--record-every": "3-D: steps between curve rows (default {record_every})",
-    "--checkpoint-every": "3-D: loading steps between checkpoints, a multiple of --record-every (default {checkpoint_every})",
+    "--checkpoint-every": "3-D: loading steps between checkpoints, a multiple of --record-every "
+                          "(default {checkpoint_every})",
     "--threads": "3-D: numba threads of the step, the same bits on any number (default {threads})",
 }
 """Help of the flags the 2-D model does not have (formatted with ``CubeConfig``'s defaults)."""
@@ -156,7 +158,7 @@ def summary_line(s: dict, out: Path) -> str:
 
 
 def cmd_dem3d(args: argparse.Namespace) -> int:
-    """``cubestudy dem --dim 3``: make and crush the cube into ``--out``, resuming what is there, and print its measures.
+    """``cubestudy dem --dim 3``: make and crush the cube into ``--out``, resuming what is there; print its measures.
 
     Parameters
     ----------
