@@ -25,7 +25,8 @@ from .compression import Loading, loading_arrays, loading_from
 from .genesis import GenesisReport
 from .params import CubeConfig
 
-FORMAT = 1
+FORMAT = 2
+"""2: the loading record holds the centres and the bonds at its start (``Loading.pos0_m``, ``bonded0``)."""
 RESTART = "restart=True starts over (or use another folder)"
 COUNTERS = ("n_pairs", "n_cracks", "step", "rebuilds", "dt")
 

@@ -38,6 +38,8 @@ class Loading:
     width0_m: tuple  # the spheres' extent along x and y when loading starts
     skins: dict  # name (SKINS) -> indices of the spheres of that face's skin
     skin_ref_m: tuple  # their mean x (x skins) or y (y skins) when loading starts
+    pos0_m: np.ndarray  # (n, 3) sphere centres when loading starts (the displacements of particles.vtu)
+    bonded0: np.ndarray  # pair keys i n + j (i < j) of the bonds intact when loading starts (broken ones later)
     rows: list = field(default_factory=list)
 
     @property
@@ -87,8 +89,15 @@ def start_loading(a: Assembly, config: CubeConfig) -> Loading:
     for axis, (low, high) in enumerate((("x_low", "x_high"), ("y_low", "y_high"))):
         skins[low] = np.flatnonzero(middle & (pos[:, axis] - r <= box[axis, 0] + reach))
         skins[high] = np.flatnonzero(middle & (pos[:, axis] + r >= box[axis, 1] - reach))
+    p = a.pairs
+    bonded = p.state[: a.n_pairs] == G.BONDED
     return Loading(a.step, height, (float(box[0, 1] - box[0, 0]), float(box[1, 1] - box[1, 0])), skins,
-                   skin_means(a, skins))
+                   skin_means(a, skins), pos.copy(), pair_keys(p.i[: a.n_pairs][bonded], p.j[: a.n_pairs][bonded], a.n))
+
+
+def pair_keys(i: np.ndarray, j: np.ndarray, n: int) -> np.ndarray:
+    """One int64 key per pair, i n + j, for ``n`` spheres (i < j: ascending in the pair list's (i, j) order)."""
+    return np.asarray(i, dtype=np.int64) * n + np.asarray(j, dtype=np.int64)
 
 
 def curve_row(record: np.ndarray, loading: Loading, a: Assembly) -> list:
@@ -158,7 +167,7 @@ def loading_arrays(loading: Loading) -> dict:
     """The loading record as named arrays (prefix ``loading.``), stored with the assembly in a checkpoint."""
     arrays = {"start_step": np.array(loading.start_step), "height0_m": np.array(loading.height0_m),
               "width0_m": np.array(loading.width0_m), "skin_ref_m": np.array(loading.skin_ref_m),
-              "curve": loading.curve}
+              "pos0_m": loading.pos0_m, "bonded0": loading.bonded0, "curve": loading.curve}
     arrays.update({f"skin.{name}": loading.skins[name] for name in SKINS})
     return {f"loading.{name}": value for name, value in arrays.items()}
 
@@ -176,4 +185,5 @@ def loading_from(data) -> Loading:
     return Loading(int(data[p + "start_step"]), float(data[p + "height0_m"]),
                    tuple(float(v) for v in data[p + "width0_m"]),
                    {name: np.array(data[f"{p}skin.{name}"]) for name in SKINS},
-                   tuple(float(v) for v in data[p + "skin_ref_m"]), curve.tolist())
+                   tuple(float(v) for v in data[p + "skin_ref_m"]), np.array(data[p + "pos0_m"], dtype=float),
+                   np.array(data[p + "bonded0"], dtype=np.int64), curve.tolist())

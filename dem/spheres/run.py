@@ -1,5 +1,6 @@
 """The 3-D cube test and its files, resumable: genesis, the platen test, ``curve.csv``, ``cracks.csv``,
-``summary.json``, and one checkpoint file rewritten every ``checkpoint_every`` steps.
+``summary.json``, ``clusters.csv``, ``particles.vtu`` and ``contacts.vtu``, and one checkpoint file rewritten
+every ``checkpoint_every`` steps.
 
 The files are listed in ``docs/dem3d.md``, "Files and resume".
 """
@@ -19,9 +20,11 @@ from curves import peak, rising_end, tangent_modulus
 from . import groups as G
 from .assembly import Assembly
 from .checkpoint import read_state, save_state
+from .clusters import measure_clusters, write_clusters_csv
 from .compression import CURVE_COLUMNS, Loading, compress, start_loading
 from .genesis import GenesisReport, make_cube
 from .params import CubeConfig
+from .vtu import write_contacts_vtu, write_particles_vtu
 
 CRACK_COLUMNS = ("step", "x_m", "y_m", "z_m", "mode", "normal_x", "normal_y", "normal_z")
 """Columns of ``cracks.csv``: loading step of the break (negative: during genesis, none are kept), the contact
@@ -125,7 +128,8 @@ def run_cube(config: CubeConfig, out: Path, progress: Callable[[str], None] = pr
 
 def write_results(a: Assembly, loading: Loading, genesis: GenesisReport, config: CubeConfig, reason: str,
                   out: Path) -> dict:
-    """Write ``curve.csv`` and ``cracks.csv`` and build the summary (SI units; the caller adds timings)."""
+    """Write ``curve.csv``, ``cracks.csv``, ``clusters.csv``, ``particles.vtu`` and ``contacts.vtu`` and build the
+    summary (SI units; the caller adds timings)."""
     curve = loading.curve
     write_csv(out / "curve.csv", CURVE_COLUMNS, curve.tolist())
     cracks = a.cracks[: min(a.n_cracks, len(a.cracks))]
@@ -133,6 +137,10 @@ def write_results(a: Assembly, loading: Loading, genesis: GenesisReport, config:
     write_csv(out / "cracks.csv", CRACK_COLUMNS,
               [[row[G.CRACK_STEP] - loading.start_step, row[G.CRACK_X], row[G.CRACK_Y], row[G.CRACK_Z],
                 mode[int(row[G.CRACK_MODE])], row[G.CRACK_NX], row[G.CRACK_NY], row[G.CRACK_NZ]] for row in cracks])
+    labels, clusters, shapes = measure_clusters(a, loading.pos0_m, loading.bonded0)
+    write_clusters_csv(out / "clusters.csv", shapes[: clusters["n_clusters_listed"]])
+    write_particles_vtu(a, loading.pos0_m, labels, out / "particles.vtu")
+    write_contacts_vtu(a, loading.bonded0, out / "contacts.vtu")
     strain, stress = curve[:, 3], curve[:, 4]
     top, strain_top, _ = peak(strain, stress)
     return {
@@ -156,5 +164,7 @@ def write_results(a: Assembly, loading: Loading, genesis: GenesisReport, config:
                           f"points within {POISSON_BAND[0]:g}-{POISSON_BAND[1]:g} of the peak stress",
         "cracks": {"tensile": int(a.broken[0]), "shear": int(a.broken[1]), "total": int(a.n_cracks)},
         "platen": config.platen,
+        "bonds_at_loading_start": len(loading.bonded0),
+        "clusters": clusters,
         "genesis": dataclasses.asdict(genesis),
     }
