@@ -182,7 +182,8 @@ def cmd_dem3d(args: argparse.Namespace) -> int:
     except RunConflict as e:
         raise BadInput(str(e).replace(RESTART, "--restart starts over (or use another --out)"))
     files = ", ".join(n for n in ("config.toml", "genesis.json", "curve.csv", "cracks.csv", "summary.json",
-                                  "genesis.npz", "checkpoint.npz") if (out / n).exists())
+                                  "clusters.csv", "particles.vtu", "contacts.vtu", "genesis.npz",
+                                  "checkpoint.npz") if (out / n).exists())
     print(f"[dem --dim 3] files in {out}: {files}", flush=True)
     print(summary_line(s, out), flush=True)
     return 0
