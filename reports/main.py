@@ -17,6 +17,7 @@ from pathlib import Path
 from atomicfiles import write_text
 from compare.paper import comparison_rows, format_value, write_comparison_csv
 from dem.version import MODEL_VERSION
+from reports.dem3d import dem3d_section
 from reports.html import escape, figure, figure_rows, href, page, table
 from reports.sections import (
     FEM_CONDITIONS,
@@ -151,6 +152,7 @@ def build_report(folder: Path, title: str = "cubestudy: the failure of a concret
         ("glance", "At a glance", glance_section(folder)),
         ("fem", "FEM: three platen conditions side by side", fem_section(folder)),
         ("dem", "DEM: crack profile and force chains", dem_section(folder)),
+        ("dem3d", "3-D DEM: the bonded-sphere cube", dem3d_section(folder)),
         ("curves", "Lab, FEM and DEM on common axes", curves_section(folder)),
         ("lab", "Measured lab records", lab_section(folder)),
         ("dimension", "2-D against 3-D: the dimension simplification", dimension_section(folder)),

@@ -135,11 +135,15 @@ def curves_section(folder: Path) -> str:
                 "strength_Pa": ("strength: lab and DEM peak, FEM onset of failure", 1e6, "MPa"),
                 "strain_at_peak": ("strain at peak (FEM: at the onset)", 1, "(1)"),
                 "post_peak_slope_Pa": ("post-peak secant slope", 1e9, "GPa")}
+    heads = {"lab": "lab", "fem": "FEM", "dem": "DEM 2-D, as published", "dem_calibrated": "DEM 2-D, calibrated",
+             "dem3d": "DEM 3-D"}
+    sides = [side for side in heads if side in t.get("E_Pa", {})]
     rows = []
     for key, (name, k, unit) in measures.items():
-        rows.append([escape(name)] + [si(t.get(key, {}).get(side), unit, k) for side in ("lab", "fem", "dem")])
+        rows.append([escape(name)] + [si(t.get(key, {}).get(side), unit, k) for side in sides])
     notes = "".join(f"<li>{escape(v)}</li>" for v in rec.get("notes", {}).values())
-    figures = figure_rows([figure(folder, "compare/curves.png", "Stress-strain: lab (paper record), FEM, DEM")], 2)
+    figures = figure_rows([figure(folder, "compare/curves.png", "Stress-strain: lab (paper record), FEM and the "
+                                  "DEM runs")], 2)
     lab_png, dem_curve = folder / "compare" / "curves-lab.png", folder / "dem" / "curve.csv"
     if lab_png.exists() and dem_curve.exists() and lab_png.stat().st_mtime < dem_curve.stat().st_mtime:
         figures += note("compare/curves-lab.png is older than the DEM curve: not shown; redraw it with "
@@ -148,9 +152,11 @@ def curves_section(folder: Path) -> str:
         figures += "<div class='row'>" + figure(folder, "compare/curves-lab.png", "Measured lab curves (cubestudy "
                                                  "report --lab) beside FEM and DEM: absolute and normalised by each "
                                                  "peak") + "</div>"
-    return ("<p>The same measures for the lab (the paper's record), the FEM (fixed platens) and the DEM. Table: "
+    return ("<p>The same measures for the lab (the paper's record), the FEM (fixed platens) and the DEM: the "
+            "paper's 2-D specimen and parameters as published, and, where they ran, the 2-D DEM calibrated to the "
+            "lab's E and strength and the 3-D bonded-sphere cube. Table: "
             "<code>compare/reconciliation.json</code>.</p>"
-            + table(["measure", "lab", "FEM", "DEM"], rows, {1, 2, 3})
+            + table(["measure", *(heads[side] for side in sides)], rows, set(range(1, len(sides) + 1)))
             + "<p>Failure pattern:</p><ul>" + "".join(
                 f"<li><b>{side.upper()}</b>: {escape(t.get('failure_pattern', {}).get(side, '-'))}</li>"
                 for side in ("lab", "fem", "dem")) + "</ul>"

@@ -238,3 +238,19 @@ def test_clusters_in_summary_and_csv(quick):
     assert stored["n_clusters"] == len(sizes) and big["n_spheres"] == sizes[0]
     skin = stored["skin"]
     assert 0 <= skin["n_detached"] <= skin["n_skin"] and skin["n_skin"] > 0
+
+
+@pytest.mark.slow
+def test_the_report_section_shows_the_cubes_measures_and_clusters(quick, tmp_path):
+    from reports.dem3d import dem3d_section
+
+    out, summary, _ = quick
+    (tmp_path / "dem3d").symlink_to(out, target_is_directory=True)
+    page = dem3d_section(tmp_path)
+    assert f"<td class=\"num\">{summary['n_spheres']}</td>" in page
+    assert f"{summary['peak_stress_Pa'] / 1e6:.4g} MPa" in page and f"{summary['E_Pa'] / 1e9:.4g} GPa" in page
+    first = summary["clusters"]["largest"][0]
+    assert f"<td>cluster 1</td><td class=\"num\">{first['n_spheres']}</td>" in page
+    skin = summary["clusters"]["skin"]
+    assert f"{skin['n_detached']} of {skin['n_skin']}" in page
+    assert "cubestudy dem --dim 3" in dem3d_section(tmp_path / "elsewhere")  # missing: the command that makes it

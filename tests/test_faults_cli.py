@@ -98,7 +98,7 @@ def unused_flag_cases():
               (["calibrate", "--serial", "--workers", "2"], ("--workers", "--serial")),
               (["sweep", "kn", "--serial", "--scheduler", "tcp://127.0.0.1:1"], ("--serial", "--scheduler")),
               (["reproduce", "--skip-sweeps", "--workers", "2"], ("--workers", "--skip-sweeps")),
-              (["reproduce", "--skip-sweeps", "--full"], ("--full", "--skip-sweeps"))]
+              (["reproduce", "--skip-sweeps", "--skip-dem3d", "--full"], ("--full", "--skip-sweeps", "--skip-dem3d"))]
     return cases
 
 
@@ -361,3 +361,12 @@ def test_report_lists_no_partial_file_even_when_one_is_there(tmp_path):
     (tmp_path / f".summary.partial-{os.getpid()}.json").write_text("{")
     section = files_section(tmp_path)
     assert "summary.json" in section and ".partial-" not in section
+
+
+@pytest.mark.parametrize("name", ["genesis.npz", "checkpoint.npz"])
+def test_reproduce_refuses_a_damaged_3d_cube_before_anything_runs(name, tmp_path):
+    (tmp_path / "dem3d").mkdir()
+    (tmp_path / "dem3d" / name).write_bytes(b"PK\x03\x04 not a whole zip file")
+    faults.expect_clear_error("cli", ["reproduce", "--skip-sweeps", "--out", str(tmp_path)],
+                              words=(f"dem3d/{name}", "damaged"))
+    assert [p for p in tmp_path.rglob("*") if p.is_file()] == [tmp_path / "dem3d" / name]  # nothing ran

@@ -2,6 +2,7 @@
 
 import json
 
+import numpy as np
 import pytest
 from tolerances import ELASTIC, ROUND_OFF
 
@@ -31,3 +32,30 @@ def test_reconciliation_table_of_small_runs(small_dem_run, tmp_path):
     assert "cones" in t["failure_pattern"]["dem"] and "/ L =" in t["failure_pattern"]["fem"]
     assert json.loads((tmp_path / "cmp" / "reconciliation.json").read_text())["table"]["E_Pa"]["lab"] == 3.269e9
     assert (tmp_path / "cmp" / "curves.png").stat().st_size > 10_000
+
+
+def test_the_calibrated_and_the_3d_runs_join_the_table_and_the_axes(small_dem_run, tmp_path):
+    """A 3-D run (its own columns, in another order than 2-D) joins the table with the measures of its curve;
+    a DEM run asked for but absent is left out and named."""
+    from atomicfiles import write_csv, write_json
+    from dem.spheres.compression import CURVE_COLUMNS
+
+    assert main(["fem", "--bc", "fixed", "--cells", "6", "--no-render", "--out", str(tmp_path / "fem")]) == 0
+    cube = tmp_path / "dem3d"
+    cube.mkdir()
+    strain = np.array([0.0, 1e-3, 2e-3, 3e-3, 4e-3])
+    stress = np.array([0.0, 1e6, 2e6, 1.5e6, 1.0e6])  # peak 2 MPa at 0.2 %, then -5e8 Pa of slope
+    rows = [[i, 0, 0, e, s, 0, 0, 0, 0, 0] for i, (e, s) in enumerate(zip(strain, stress))]
+    write_csv(cube / "curve.csv", CURVE_COLUMNS, rows)
+    write_json(cube / "summary.json", {"E_Pa": 1e9, "peak_stress_Pa": 2e6, "strain_at_peak": 2e-3, "n_spheres": 7})
+    r = reconcile(tmp_path / "fem" / "fixed", small_dem_run, tmp_path / "cmp",
+                  others={"dem3d": cube, "dem_calibrated": tmp_path / "absent"})
+    t = r["table"]
+    assert set(t["E_Pa"]) == {"lab", "fem", "dem", "dem3d"}  # the absent run left out of the table
+    assert t["E_Pa"]["dem3d"] == 1e9 and t["strength_Pa"]["dem3d"] == 2e6 and t["strain_at_peak"]["dem3d"] == 2e-3
+    assert t["post_peak_slope_Pa"]["dem3d"] == pytest.approx((1.0e6 - 2e6) / (4e-3 - 2e-3), rel=ROUND_OFF)
+    assert r["others"]["dem3d"]["n_particles"] == 7 and r["others"]["dem3d"]["crack_relative_density"] is None
+    assert "absent" in r["notes"]["dem_calibrated_missing"] and "3-D calibration" in r["notes"]["dem3d_calibration"]
+    assert t["E_Pa"]["dem"] == json.loads((small_dem_run / "summary.json").read_text())["E_Pa"]  # the 2-D run kept
+    with pytest.raises(ValueError, match="unknown DEM run"):
+        reconcile(tmp_path / "fem" / "fixed", small_dem_run, tmp_path / "c3", others={"dem4d": cube})

@@ -7,7 +7,7 @@ import pytest
 
 from compare.cli import main
 from compare.runs import Backend, base_config
-from compare.studies.calibration import calibrate
+from compare.studies.calibration import calibrate, calibrated_config
 from compare.studies.sweeps import build_sweep, run_sweep, stiffness
 from dem.run import measure_test
 
@@ -68,6 +68,8 @@ def test_calibration_recovers_the_stiffness_and_bond_of_a_synthetic_target(tmp_p
     assert r["found"]["bond_N"] == pytest.approx(bond, rel=0.05)
     assert r["converged"] and r["model_runs"] <= 10
     assert (tmp_path / "calibration.json").exists() and (tmp_path / "calibration.png").exists()
+    again = measure_test(calibrated_config(r))  # the run drawn beside the lab is the calibration's last run
+    assert (again["E_Pa"], again["peak_stress_Pa"]) == (r["history"][-1]["E_Pa"], r["history"][-1]["strength_Pa"])
 
 
 @pytest.mark.parametrize("argv,words", [

@@ -11,6 +11,7 @@ from pathlib import Path
 from pydantic import ValidationError
 
 from dem.params import DemConfig
+from dem.spheres.params import CubeConfig
 from fem.params import PAPER_CONDITIONS, FemConfig
 from fem.plasticity import PlasticConfig
 from reports.diagnosis import write_pages
@@ -35,15 +36,17 @@ def add_parser(sub) -> None:
             "Run the paper's study with its defaults and write everything under --out: the FEM study of "
             "section 4.1 (fixed, top-frictionless, both-frictionless at 20^3) in DIR/fem, the DEM compression "
             "test of section 4.2 in DIR/dem, lab/FEM/DEM on common axes and the 2-D FEM beside the DEM in "
-            "DIR/compare, the four parametric studies and the calibration (quick 3 cm specimen; --full for the "
-            "paper's 5 cm), paper_vs_workbench.csv, and the self-contained report DIR/index.html. Rerunning "
-            "resumes: finished runs are reused."
+            "DIR/compare, the 3-D bonded-sphere cube in DIR/dem3d (about 2000 spheres; --full for the default "
+            "8000), the four parametric studies and the calibration (quick 3 cm specimen; --full for the "
+            "paper's 5 cm) with the calibrated DEM in DIR/dem-calibrated, paper_vs_workbench.csv, and the "
+            "self-contained report DIR/index.html. Rerunning resumes: finished runs are reused."
         ),
     )
     rep.add_argument("--out", type=Path, default=Path("results/reproduce"), help="output folder (default results/reproduce)")
     rep.add_argument("--full", action="store_true",
                      help="sweeps and calibration on the paper's 5 cm specimen instead of the quick 3 cm one "
-                          "(171 runs, about 17 s each on 2 workers: 43 min end to end on 2 cores instead of 8)")
+                          "(171 runs, about 17 s each on 2 workers: 43 min end to end on 2 cores instead of 8), "
+                          "and the default 3-D cube (about 8000 spheres) instead of the quick one")
     rep.add_argument("--lab", nargs="+", type=Path,
                      help="measured lab records (files or folders) to draw beside FEM and DEM in the report")
     rep.add_argument("--palette", default="paper", help="slice colours: paper (default) | continuous")
@@ -52,6 +55,8 @@ def add_parser(sub) -> None:
     rep.add_argument("--skip-plastic", action="store_true",
                      help=f"leave out the FEM limit loads of a perfectly plastic concrete ({PLASTIC_CELLS}^3, "
                           "about 30 s)")
+    rep.add_argument("--skip-dem3d", action="store_true",
+                     help="leave out the 3-D bonded-sphere cube (quick: about 30 s)")
     rep.add_argument("--skip-damage", action="store_true",
                      help="leave out the FEM brittle-damage study past the peak (about 1-2 min)")
     rep.add_argument("--workers", type=number("workers", "count", ge=1, le=1024, integer=True),
@@ -93,15 +98,20 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         raise BadInput(describe(e, FemConfig, {"palette": "--palette"}))
     from dem.run import RunConflict, check_resumable, run_test
 
-    if args.skip_sweeps:
-        stray = ["--workers"] * (args.workers is not None) + ["--full"] * args.full
-        if stray:
-            raise BadInput(f"{', '.join(stray)}: options of the sweeps and the calibration, not used with --skip-sweeps")
+    if args.skip_sweeps and args.workers is not None:
+        raise BadInput("--workers: an option of the sweeps and the calibration, not used with --skip-sweeps")
+    if args.full and args.skip_sweeps and args.skip_dem3d:
+        raise BadInput("--full: sizes the sweeps, the calibration and the 3-D cube, all left out here "
+                       "(--skip-sweeps, --skip-dem3d)")
+    cube = CubeConfig(size="default" if args.full else "quick")
     check_lab_paths(args.lab)
     check_output_folder(args.out)
     check_output_folder(args.out / "dem")
     try:
         check_resumable(DemConfig(), args.out / "dem", args.restart)
+        if not args.skip_dem3d:
+            check_output_folder(args.out / "dem3d")
+            check_cube_resumable(cube, args.out / "dem3d", args.restart)
     except RunConflict as e:
         raise BadInput(str(e))
     print("cubestudy reproduce: Yu, Tung & Weng (2008) with embedded defaults", flush=True)
@@ -113,15 +123,11 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         f"{s['wall_time_s']:.1f} s -> {args.out / 'dem'}",
         flush=True,
     )
+    if not args.skip_dem3d:
+        reproduce_dem3d(cube, args.out / "dem3d", args.restart)
     from compare.studies.dimension import compare_dimensions
     from compare.studies.hotspots import compare_hotspots
-    from compare.studies.reconcile import reconcile
 
-    rec = reconcile(args.out / "fem" / "fixed", args.out / "dem", args.out / "compare")["table"]
-    print(f"[compare] E lab / FEM fixed / DEM: {rec['E_Pa']['lab'] / 1e9:.3f} / {rec['E_Pa']['fem'] / 1e9:.3f} / "
-          f"{rec['E_Pa']['dem'] / 1e9:.3f} GPa; strength lab / FEM onset / DEM peak: "
-          f"{rec['strength_Pa']['lab'] / 1e6:.1f} / {rec['strength_Pa']['fem'] / 1e6:.1f} / "
-          f"{rec['strength_Pa']['dem'] / 1e6:.1f} MPa", flush=True)
     d = compare_dimensions(args.out / "dem", args.out / "compare")
     h = compare_hotspots(args.out / "dem", args.out / "compare")
     print(f"[compare] sigma_yy shape misfit, plane stress {d['misfit_rms']['plane_stress']:.3f} / plane strain "
@@ -137,6 +143,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         reproduce_damage(args)
     if not args.skip_sweeps:
         reproduce_sweeps(args)
+    reproduce_reconciliation(args.out)
     reproduce_diagnosis(args)
     write_paper_table(args.out)
     if args.lab:
@@ -230,7 +237,7 @@ def reproduce_diagnosis(args: argparse.Namespace) -> None:
     """
     from compare.gap.paper_record import diagnose_paper
 
-    say = lambda m: print(m, flush=True) if m.startswith(("[", "emod check", "strength ratio")) else None  # noqa: E731
+    say = lambda m: print(m, flush=True) if m.startswith(("[", "emod check", "strength ratio")) else None
     start = time.perf_counter()
     if args.lab:
         run_lab_checks(args.lab, args.out / "diagnosis", lambda m: print(m, flush=True))
@@ -278,7 +285,7 @@ def reproduce_sweeps(args: argparse.Namespace) -> None:
 
     backend = Backend("local", workers=args.workers or os.cpu_count() or 1)
     seeds = [1, 2, 3]
-    quiet = lambda m: print(m, flush=True) if m.startswith(("[", "calibrate")) or "runs," in m else None  # noqa: E731
+    quiet = lambda m: print(m, flush=True) if m.startswith(("[", "calibrate")) or "runs," in m else None
     size = "paper" if args.full else "quick"
     for study in STUDIES:
         start = time.perf_counter()
@@ -288,6 +295,90 @@ def reproduce_sweeps(args: argparse.Namespace) -> None:
     r = calibrate(LAB["E_Pa"], LAB["strength_Pa"], 20.0, seeds, size, args.out / "calibrate", backend, progress=quiet)
     print(f"[calibrate] kn {r['found']['kn_N_m']:.4g} N/m, bond {r['found']['bond_N']:.4g} N per m in "
           f"{time.perf_counter() - start:.1f} s", flush=True)
+    reproduce_calibrated(r, args.out / "dem-calibrated")
+
+
+def reproduce_calibrated(calibration: dict, out: Path) -> None:
+    """The calibrated 2-D DEM as a full run with its files (its curve drawn beside the lab; the calibration
+    itself keeps only measures): ``calibrated_config`` of the calibration, resumed where it is there.
+
+    Parameters
+    ----------
+    calibration : dict
+        The content of ``calibration.json``.
+    out : Path
+        Its folder (``DIR/dem-calibrated``); a run there of another configuration (an older calibration) is
+        redone, and said so.
+    """
+    from compare.studies.calibration import calibrated_config
+    from dem.run import RunConflict, check_resumable, run_test
+
+    config = calibrated_config(calibration)
+    restart = False
+    try:
+        check_resumable(config, out)
+    except RunConflict as e:
+        print(f"[dem calibrated] {e}: redone with the calibration's kn and bond", flush=True)
+        restart = True
+    s = run_test(config, out, progress=lambda _: None, restart=restart)
+    print(f"[dem calibrated] E (Etan50) {s['E_Pa'] / 1e9:.3f} GPa (target 3.269), peak "
+          f"{s['peak_stress_Pa'] / 1e6:.1f} MPa (target 33), seed {config.seed}; {s['wall_time_s']:.1f} s -> {out}",
+          flush=True)
+
+
+def check_cube_resumable(config: CubeConfig, out: Path, restart: bool) -> None:
+    """Refuse, before anything runs, a 3-D cube folder whose resume points cannot be resumed with ``config``.
+
+    Raises
+    ------
+    RunConflict
+        From ``dem.spheres.checkpoint.read_state``: damaged, of another format or configuration.
+    """
+    from dem.spheres.checkpoint import read_state
+
+    for name in ("checkpoint.npz", "genesis.npz"):
+        if not restart and (out / name).exists():
+            read_state(out / name, config)
+
+
+def reproduce_dem3d(config: CubeConfig, out: Path, restart: bool) -> None:
+    """The 3-D bonded-sphere cube (``dem.spheres.run.run_cube``), resumed where it is there; one summary line.
+
+    Parameters
+    ----------
+    config : CubeConfig
+        The quick cube, or the default one with ``--full``.
+    out : Path
+        ``DIR/dem3d``.
+    restart : bool
+        Start over instead of resuming.
+    """
+    from dem.spheres.run import run_cube
+
+    from .dem3d import summary_line
+
+    s = run_cube(config, out, progress=lambda m: print(m, flush=True) if m.startswith("genesis: ") else None,
+                 restart=restart)
+    print(summary_line(s, out).replace("[dem --dim 3]", "[dem3d]", 1), flush=True)
+
+
+def reproduce_reconciliation(out: Path) -> None:
+    """Lab, FEM and DEM on common axes: the paper's 2-D DEM, the calibrated one and the 3-D cube where they ran.
+
+    Parameters
+    ----------
+    out : Path
+        The results folder.
+    """
+    from compare.studies.reconcile import reconcile
+
+    r = reconcile(out / "fem" / "fixed", out / "dem", out / "compare",
+                  others={"dem_calibrated": out / "dem-calibrated", "dem3d": out / "dem3d"})
+    t = r["table"]
+    gpa = " / ".join(f"{side} {t['E_Pa'][side] / 1e9:.3f}" for side in t["E_Pa"] if t["E_Pa"][side] is not None)
+    mpa = " / ".join(f"{side} {t['strength_Pa'][side] / 1e6:.1f}" for side in t["strength_Pa"]
+                     if t["strength_Pa"][side] is not None)
+    print(f"[compare] E (GPa): {gpa}; strength (MPa; FEM: onset): {mpa}", flush=True)
 
 
 def write_paper_table(out: Path) -> None:

@@ -6,8 +6,8 @@ strength are within the tolerance; every run through ``compare.runs`` (docs/stud
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 from matplotlib.ticker import MaxNLocator
@@ -16,6 +16,7 @@ from atomicfiles import atomic_path, write_json
 from compare.paper import paper_value
 from compare.runs import Backend, ResultCache, base_config, execute
 from compare.studies.sweeps import KS_OVER_KN, PAPER, stiffness
+from dem.params import DemConfig
 from plotting import pyplot
 
 plt = pyplot()
@@ -102,7 +103,7 @@ def calibrate(E_target: float, strength_target: float, friction_deg: float, seed
                  and abs(last["E_Pa"] - E_target) <= tolerance * E_target)
     E_final = np.array([r["E_Pa"] for r in results])  # the runs of the last iterate
     s_final = np.array([r["peak_stress_Pa"] for r in results])
-    scatter = lambda a: float(a.std(ddof=1)) if len(a) > 1 else 0.0  # noqa: E731
+    scatter = lambda a: float(a.std(ddof=1)) if len(a) > 1 else 0.0
     report = {
         "targets": {"E_Pa": E_target, "strength_Pa": strength_target, "friction_deg": friction_deg},
         "found": {"kn_N_m": last["kn_N_m"], "ks_N_m": last["kn_N_m"] * KS_OVER_KN, "bond_N": last["bond_N"]},
@@ -123,6 +124,25 @@ def calibrate(E_target: float, strength_target: float, friction_deg: float, seed
     write_json(out / "calibration.json", report)
     _convergence_plot(out / "calibration.png", history, strength_target)
     return report
+
+
+def calibrated_config(report: dict) -> DemConfig:
+    """The DEM of a calibration's result: its specimen, its first seed, the found kn (ks, walls in proportion)
+    and bond strength, the friction it held fixed.
+
+    Parameters
+    ----------
+    report : dict
+        The content of ``calibration.json`` (``calibrate``).
+
+    Returns
+    -------
+    DemConfig
+        The calibrated run (kn in N/m per m of thickness, bond in N per m).
+    """
+    found, bond = report["found"], report["found"]["bond_N"]
+    return base_config(report["specimen"], seed=report["seeds"][0], **stiffness(found["kn_N_m"]),
+                       friction_deg=report["targets"]["friction_deg"], bond_normal_N=bond, bond_shear_N=bond)
 
 
 def _convergence_plot(path: Path, history: list[dict], target: float) -> None:

@@ -56,8 +56,16 @@ def fem_measures(fem_folder: Path) -> dict:
     }
 
 
+def dem_curve(dem_folder: Path) -> tuple[np.ndarray, np.ndarray]:
+    """Axial strain (1) and stress (Pa) of a DEM run's ``curve.csv``, 2-D or 3-D, read by column name."""
+    path = Path(dem_folder) / "curve.csv"
+    header = path.read_text().split("\n", 1)[0].split(",")
+    curve = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    return curve[:, header.index("axial_strain")], curve[:, header.index("axial_stress_Pa")]
+
+
 def dem_measures(dem_folder: Path) -> dict:
-    """Etan50, peak, strain at peak, post-peak secant slope (Pa) and crack regions of a DEM run.
+    """Etan50, peak, strain at peak, post-peak secant slope (Pa) and crack regions of a DEM run, 2-D or 3-D.
 
     Parameters
     ----------
@@ -68,21 +76,31 @@ def dem_measures(dem_folder: Path) -> dict:
     -------
     dict
         ``E_Pa``, ``strength_Pa``, ``post_peak_slope_Pa`` (Pa; None where the curve ends at its peak),
-        ``strain_at_peak`` (1), ``crack_relative_density`` (1 per region) and ``n_particles``.
+        ``strain_at_peak`` (1), ``crack_relative_density`` (1 per region; None for the 3-D cube, which has no
+        such regions yet) and ``n_particles`` (disks or spheres).
     """
     s = json.loads((Path(dem_folder) / "summary.json").read_text())
-    curve = np.loadtxt(Path(dem_folder) / "curve.csv", delimiter=",", skiprows=1, ndmin=2)
-    k = int(np.argmax(curve[:, 4]))
-    post = (curve[-1, 4] - curve[k, 4]) / (curve[-1, 3] - curve[k, 3]) if k < len(curve) - 1 else None
+    strain, stress = dem_curve(dem_folder)
+    k = int(np.argmax(stress))
+    post = (stress[-1] - stress[k]) / (strain[-1] - strain[k]) if k < len(stress) - 1 else None
+    regions = s.get("crack_regions")
     return {
         "E_Pa": s["E_Pa"], "strength_Pa": s["peak_stress_Pa"], "strain_at_peak": s["strain_at_peak"],
         "post_peak_slope_Pa": post,
-        "crack_relative_density": {r: s["crack_regions"][r]["relative_density"] for r in ("cones", "skins", "core")},
-        "n_particles": s["n_particles"],
+        "crack_relative_density": None if regions is None else {
+            r: regions[r]["relative_density"] for r in ("cones", "skins", "core")},
+        "n_particles": s.get("n_particles", s.get("n_spheres")),
     }
 
 
-def reconcile(fem_folder: Path, dem_folder: Path, out: Path) -> dict:
+OTHER_DEM = {
+    "dem_calibrated": "DEM 2-D calibrated to the lab's E and strength (cubestudy calibrate)",
+    "dem3d": "DEM 3-D bonded spheres, the issue's benchmark parameters (not calibrated)",
+}
+"""The DEM runs beside the paper's 2-D run (``dem``), by key: what each is."""
+
+
+def reconcile(fem_folder: Path, dem_folder: Path, out: Path, others: dict[str, Path] | None = None) -> dict:
     """The table of E, strength, strain at peak, post-peak slope and failure pattern for lab, FEM and DEM.
 
     Writes ``reconciliation.json`` and ``curves.png`` into ``out``.
@@ -92,45 +110,67 @@ def reconcile(fem_folder: Path, dem_folder: Path, out: Path) -> dict:
     fem_folder : Path
         The elastic FEM condition's folder (fixed platens in ``reproduce``).
     dem_folder : Path
-        The DEM run's folder.
+        The DEM run's folder: the paper's 2-D specimen and parameters, as published.
     out : Path
         The output folder.
+    others : dict of str to Path, optional
+        More DEM runs on the same axes and in the table, by a key of ``OTHER_DEM`` (the calibrated 2-D run, the
+        3-D cube); a key whose folder holds no ``summary.json`` is left out and named in the notes.
 
     Returns
     -------
     dict
-        ``table`` (measure to ``lab``, ``fem``, ``dem``: Pa for E, strength and slope, 1 for strain; None where a
-        side has no such measure), ``lab``, ``fem``, ``dem`` and ``notes``.
+        ``table`` (measure to ``lab``, ``fem``, ``dem`` and each of ``others``: Pa for E, strength and slope, 1
+        for strain; None where a side has no such measure), ``lab``, ``fem``, ``dem``, ``others`` (key to
+        ``label``, ``folder`` and its measures) and ``notes``.
     """
+    unknown = set(others or {}) - set(OTHER_DEM)
+    if unknown:
+        raise ValueError(f"others: unknown DEM run(s) {sorted(unknown)}; allowed {sorted(OTHER_DEM)}")
     fem, dem = fem_measures(fem_folder), dem_measures(dem_folder)
+    present = {k: Path(f) for k, f in (others or {}).items() if (Path(f) / "summary.json").exists()}
+    extra = {k: dict(label=OTHER_DEM[k], folder=str(f), **dem_measures(f)) for k, f in present.items()}
     lab = dict(PAPER_LAB, strain_at_peak=None, post_peak_slope_Pa=None,
                strain_note="not given by the paper (33 MPa / 3.269 GPa = 0.010 if the curve were linear)")
-    table = {
-        "E_Pa": {"lab": lab["E_Pa"], "fem": fem["E_Pa"], "dem": dem["E_Pa"]},
-        "strength_Pa": {"lab": lab["strength_Pa"], "fem": fem["first_failure_stress_Pa"], "dem": dem["strength_Pa"]},
-        "strain_at_peak": {"lab": None, "fem": fem["first_failure_strain"], "dem": dem["strain_at_peak"]},
-        "post_peak_slope_Pa": {"lab": None, "fem": None, "dem": dem["post_peak_slope_Pa"]},
-        "failure_pattern": {
-            "lab": "intact cones at the platens, wedges peeling off the lateral faces, intact core (paper, Fig. 4)",
-            "fem": "failure index, off the singular edges, highest at (x, y, z) / L = "
-                   + ", ".join(f"{v:g}" for v in fem["hottest_regular_point_over_L"]),
-            "dem": "crack relative density (1 = uniform): " + ", ".join(
-                f"{r} {v:.2f}" for r, v in dem["crack_relative_density"].items()),
-        },
+    sides = {"lab": lab, "fem": dict(fem, strength_Pa=fem["first_failure_stress_Pa"],
+                                     strain_at_peak=fem["first_failure_strain"], post_peak_slope_Pa=None),
+             "dem": dem, **extra}
+    table = {key: {side: m.get(key) for side, m in sides.items()}
+             for key in ("E_Pa", "strength_Pa", "strain_at_peak", "post_peak_slope_Pa")}
+    table["failure_pattern"] = {
+        "lab": "intact cones at the platens, wedges peeling off the lateral faces, intact core (paper, Fig. 4)",
+        "fem": "failure index, off the singular edges, highest at (x, y, z) / L = "
+               + ", ".join(f"{v:g}" for v in fem["hottest_regular_point_over_L"]),
+        "dem": "crack relative density (1 = uniform): " + ", ".join(
+            f"{r} {v:.2f}" for r, v in dem["crack_relative_density"].items()),
     }
-    result = {"table": table, "lab": lab, "fem": fem, "dem": dem,
-              "notes": {"fem_strength": "the FEM is elastic: its 'strength' is the onset of failure, not a peak",
-                        "lab_post_peak": "the paper reports no post-peak slope"}}
+    notes = {"fem_strength": "the FEM is elastic: its 'strength' is the onset of failure, not a peak",
+             "lab_post_peak": "the paper reports no post-peak slope"}
+    for key in sorted(set(others or {}) - set(present)):
+        notes[f"{key}_missing"] = f"{OTHER_DEM[key]}: no run in {others[key]}"
+    if "dem3d" in present:
+        notes["dem3d_calibration"] = ("the 3-D cube is drawn with its default (benchmark) parameters: the paper's "
+                                      "kn and bond are per metre of a 2-D disk and have no 3-D counterpart, and a "
+                                      "3-D calibration to the lab is not built yet")
+    result = {"table": table, "lab": lab, "fem": fem, "dem": dem, "others": extra, "notes": notes}
     Path(out).mkdir(parents=True, exist_ok=True)
     write_json(Path(out) / "reconciliation.json", result)
-    _plot(Path(out) / "curves.png", dem_folder, fem, lab)
+    _plot(Path(out) / "curves.png", {"dem": Path(dem_folder), **present}, fem, lab)
     return result
 
 
-def _plot(path: Path, dem_folder: Path, fem: dict, lab: dict) -> None:
-    curve = np.loadtxt(Path(dem_folder) / "curve.csv", delimiter=",", skiprows=1, ndmin=2)
+DEM_STYLE = {"dem": ("tab:blue", "-", "DEM 2-D as published (the paper's kn and bond)"),
+             "dem_calibrated": ("tab:green", "-", "DEM 2-D calibrated to the lab"),
+             "dem3d": ("tab:purple", "-", "DEM 3-D bonded spheres (benchmark parameters)")}
+"""Colour, line style and legend label of each DEM run on the common axes."""
+
+
+def _plot(path: Path, dem_folders: dict[str, Path], fem: dict, lab: dict) -> None:
     fig, ax = plt.subplots(figsize=(7, 4.6), constrained_layout=True)
-    ax.plot(curve[:, 3] * 1e3, curve[:, 4] / 1e6, color="tab:blue", label="DEM (2-D bonded disks)")
+    for key, folder in dem_folders.items():
+        colour, style, label = DEM_STYLE[key]
+        strain, stress = dem_curve(folder)
+        ax.plot(strain * 1e3, stress / 1e6, style, color=colour, label=label, lw=1.0 if key == "dem" else 1.8)
     e = fem["first_failure_strain"]
     ax.plot([0, e * 1e3], [0, fem["first_failure_stress_Pa"] / 1e6], color="tab:red",
             label=f"FEM {fem['bc']} (elastic, to the first failure index of 1)")
@@ -195,9 +235,9 @@ def plot_with_measured(path: Path, dem_folder: Path, fem: dict, curves: list[dic
     Path
         ``path``.
     """
-    dem = np.loadtxt(Path(dem_folder) / "curve.csv", delimiter=",", skiprows=1, ndmin=2)
-    k = int(np.argmax(dem[:, 4]))
-    dem_strain, dem_stress = dem[: k + 1, 3], dem[: k + 1, 4]
+    strain, stress = dem_curve(dem_folder)
+    k = int(np.argmax(stress))
+    dem_strain, dem_stress = strain[: k + 1], stress[: k + 1]
     fig, (left, right) = plt.subplots(1, 2, figsize=(12, 4.8), constrained_layout=True)
     mixes = sorted({c["mix"] for c in curves})
     shades = {m: plt.get_cmap("Greys")(0.4 + 0.5 * i / max(len(mixes) - 1, 1)) for i, m in enumerate(mixes)}
