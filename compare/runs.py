@@ -1,9 +1,10 @@
 """The execution layer: model runs as independent, cached tasks on a serial loop or a dask cluster.
 
-A run is a ``DemConfig``; its result is cached on disk under the hash of the configuration and of the DEM code
-(``MODEL_VERSION``), written atomically as soon as the run returns, so a repeated or resumed study computes only
-what is missing; on dask each run is one task keyed by that hash, retried where its worker dies. Also the
-specimens the studies run on (``base_config``) and where a measurement was made (``provenance``).
+A run is a ``DemConfig`` (2-D) or a ``CubeConfig`` (3-D); its result is cached on disk under the hash of the
+configuration and of its model's code (``MODEL_VERSION``, ``CUBE_MODEL_VERSION``), written atomically as soon as
+the run returns, so a repeated or resumed study computes only what is missing; on dask each run is one task keyed
+by that hash, retried where its worker dies. Also the specimens the studies run on (``base_config``) and where a
+measurement was made (``provenance``).
 """
 
 from __future__ import annotations
@@ -15,12 +16,14 @@ import os
 import platform
 import subprocess
 import time
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Iterable
 
 from atomicfiles import write_json
 from dem.params import DemConfig
+from dem.spheres.params import CubeConfig
+from dem.spheres.version import CUBE_MODEL_VERSION
 from dem.version import MODEL_VERSION
 
 RETRIES = 2
@@ -54,7 +57,7 @@ def provenance() -> dict:
 
     def git(*words) -> str | None:
         try:
-            done = subprocess.run(["git", *words], cwd=here, capture_output=True, text=True, timeout=10)
+            done = subprocess.run(["git", *words], check=False, cwd=here, capture_output=True, text=True, timeout=10)
         except (OSError, subprocess.TimeoutExpired):
             return None
         return done.stdout.strip() if done.returncode == 0 else None
@@ -85,20 +88,26 @@ def base_config(size: str, **overrides) -> DemConfig:
     return DemConfig(**({**QUICK} if size == "quick" else {}), **overrides)
 
 
-def run_key(config: DemConfig) -> str:
-    """Cache key of one run: its whole configuration and the model version.
+def model_version(config: DemConfig | CubeConfig) -> str:
+    """The version of the model a configuration runs on: ``dem.version.MODEL_VERSION`` for the 2-D disks,
+    ``dem.spheres.version.CUBE_MODEL_VERSION`` for the 3-D cube."""
+    return CUBE_MODEL_VERSION if isinstance(config, CubeConfig) else MODEL_VERSION
+
+
+def run_key(config: DemConfig | CubeConfig) -> str:
+    """Cache key of one run: its whole configuration and the version of its model.
 
     Parameters
     ----------
-    config : DemConfig
-        The run.
+    config : DemConfig or CubeConfig
+        The run (2-D or 3-D).
 
     Returns
     -------
     str
         24 hexadecimal digits of a SHA-256.
     """
-    text = json.dumps({"config": config.model_dump(), "model_version": MODEL_VERSION}, sort_keys=True)
+    text = json.dumps({"config": config.model_dump(), "model_version": model_version(config)}, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
@@ -118,6 +127,24 @@ def run_dem(config_json: str) -> dict:
     from dem.run import measure_test
 
     return measure_test(DemConfig.model_validate_json(config_json))
+
+
+def run_cube(config_json: str) -> dict:
+    """One run of the 3-D cube (the task a worker executes).
+
+    Parameters
+    ----------
+    config_json : str
+        A ``CubeConfig`` as JSON.
+
+    Returns
+    -------
+    dict
+        The test's measures (``dem.spheres.measure.measure_cube``; SI units).
+    """
+    from dem.spheres.measure import measure_cube
+
+    return measure_cube(CubeConfig.model_validate_json(config_json))
 
 
 class ResultCache:
@@ -166,19 +193,20 @@ class ResultCache:
             self.damaged.add(p)
             return None
 
-    def put(self, key: str, config: DemConfig, result: dict) -> None:
+    def put(self, key: str, config: DemConfig | CubeConfig, result: dict) -> None:
         """Cache the ``result`` of the run ``key`` (written atomically with its configuration and the model version).
 
         Parameters
         ----------
         key : str
             The run's key.
-        config : DemConfig
+        config : DemConfig or CubeConfig
             The run's configuration.
         result : dict
             What the task returned.
         """
-        write_json(self.path(key), {"model_version": MODEL_VERSION, "config": config.model_dump(), "result": result})
+        write_json(self.path(key), {"model_version": model_version(config), "config": config.model_dump(),
+                                    "result": result})
 
 
 @dataclass
@@ -210,8 +238,8 @@ def execute(configs: list[DemConfig], cache: ResultCache, backend: Backend,
 
     Parameters
     ----------
-    configs : list of DemConfig
-        The runs.
+    configs : list of DemConfig or CubeConfig
+        The runs (of the model ``task`` runs).
     cache : ResultCache
         Where results are read and written.
     backend : Backend
@@ -219,7 +247,7 @@ def execute(configs: list[DemConfig], cache: ResultCache, backend: Backend,
     progress : callable
         Receives one-line progress messages.
     task : callable
-        Computes one run's result from its ``DemConfig`` as JSON.
+        Computes one run's result from its configuration as JSON (``run_dem``, ``run_cube``).
 
     Returns
     -------

@@ -11,8 +11,10 @@ from pydantic import ValidationError
 
 from compare.paper import paper_value
 from dem.params import DemConfig
+from dem.spheres.params import CubeConfig
 
 from .dem import DEM_FLAGS
+from .dem3d import CUBE_FLAGS
 from .inputs import BadInput, check_output_folder, check_scheduler, describe, floats, number
 
 SWEPT_FLAGS = {
@@ -80,6 +82,9 @@ def add_parser(sub) -> None:
             "DIR/calibration.png."
         ),
     )
+    cal.add_argument("--dim", type=int, choices=(2, 3), default=2,
+                     help="2: the 2-D disks (default); 3: the 3-D bonded-sphere cube (--size quick, about 2000 "
+                          "spheres, or default, about 8000; kn per contact in N/m, bond in N)")
     cal.add_argument("--E", type=number("E_Pa", "Pa", gt=0, le=1e13), default=paper_value("lab_E"),
                      help=f"target Young's modulus in Pa (default {paper_value('lab_E'):g}, the paper's lab)")
     cal.add_argument("--strength", type=number("strength_Pa", "Pa", gt=0, le=1e10), default=paper_value("lab_strength"),
@@ -117,8 +122,9 @@ def backend_of(args: argparse.Namespace):
 
     from compare.runs import Backend
 
-    if args.size not in ("quick", "paper"):
-        raise BadInput(f"size (--size) = {args.size!r} is not allowed: one of quick, paper [unit: no unit]")
+    sizes = ("quick", "default") if getattr(args, "dim", 2) == 3 else ("quick", "paper")
+    if args.size not in sizes:
+        raise BadInput(f"size (--size) = {args.size!r} is not allowed: one of {', '.join(sizes)} [unit: no unit]")
     if args.serial and args.scheduler:
         raise BadInput("--serial and --scheduler exclude each other")
     if args.workers is not None and (args.serial or args.scheduler):
@@ -190,19 +196,22 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     int
         The exit status: 0 (bad input raises ``BadInput``, turned into 2 by ``main``).
     """
-    from compare.studies.calibration import calibrate
+    from compare.studies.calibration import Model, calibrate
 
     backend = backend_of(args)
+    kind, flags = (CubeConfig, CUBE_FLAGS) if args.dim == 3 else (DemConfig, DEM_FLAGS)
     try:
-        DemConfig(friction_deg=args.friction_angle)
+        kind(friction_deg=args.friction_angle)
     except ValidationError as e:
-        raise BadInput(describe(e, DemConfig, DEM_FLAGS))
+        raise BadInput(describe(e, kind, flags))
     check_output_folder(args.out)
-    r = calibrate(args.E, args.strength, args.friction_angle, list(range(1, args.seeds + 1)), args.size, args.out,
-                  backend, tolerance=args.tolerance, max_iterations=args.max_iterations,
-                  progress=lambda m: print(m, flush=True))
+    r = calibrate(args.E, args.strength, args.friction_angle, list(range(1, args.seeds + 1)),
+                  Model(dim=args.dim, size=args.size), args.out, backend, tolerance=args.tolerance,
+                  max_iterations=args.max_iterations, progress=lambda m: print(m, flush=True))
     f, a = r["found"], r["achieved"]
-    print(f"[calibrate] kn = {f['kn_N_m']:.4g} N/m, bond = {f['bond_N']:.4g} N/m (paper: 9e8, 2.2e4): E "
+    found = (f"kn = {f['kn_N_m']:.4g} N/m, bond = {f['bond_N']:.4g} N/m (paper: 9e8, 2.2e4)" if args.dim == 2 else
+             f"kn = {f['kn_N_m']:.4g} N/m per contact, bond = {f['bond_N']:.4g} N (3-D cube, {args.size})")
+    print(f"[calibrate] {found}: E "
           f"{a['E_Pa'] / 1e9:.3f} +- {a['E_sd_Pa'] / 1e9:.3f} GPa, strength {a['strength_Pa'] / 1e6:.2f} +- "
           f"{a['strength_sd_Pa'] / 1e6:.2f} MPa; {r['model_runs']} runs; converged {r['converged']} -> {args.out}",
           flush=True)

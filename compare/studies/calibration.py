@@ -1,4 +1,5 @@
-"""Inverse calibration of kn and the bond strength to a target E and strength (paper section 5).
+"""Inverse calibration of kn and the bond strength to a target E and strength (paper section 5), of the 2-D disks
+or of the 3-D cube.
 
 kn from the model's measured E-kn line, then a fixed-point iteration on the means over the seeds until E and
 strength are within the tolerance; every run through ``compare.runs`` (docs/studies.md).
@@ -7,6 +8,7 @@ strength are within the tolerance; every run through ``compare.runs`` (docs/stud
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -14,9 +16,10 @@ from matplotlib.ticker import MaxNLocator
 
 from atomicfiles import atomic_path, write_json
 from compare.paper import paper_value
-from compare.runs import Backend, ResultCache, base_config, execute
+from compare.runs import Backend, ResultCache, base_config, execute, run_cube, run_dem
 from compare.studies.sweeps import KS_OVER_KN, PAPER, stiffness
 from dem.params import DemConfig
+from dem.spheres.params import CubeConfig
 from plotting import pyplot
 
 plt = pyplot()
@@ -24,12 +27,47 @@ plt = pyplot()
 LAB = {"E_Pa": paper_value("lab_E"), "strength_Pa": paper_value("lab_strength")}
 """The paper's lab values (section 3)."""
 
+START = {2: ((1e9, 2e9), 3.2e4), 3: ((1e7, 2e7), 40.0)}
+"""Per dimension: the two kn of the E-kn line (N/m; per m of thickness in 2-D) and the bond strength of the probes
+and the first iterate (N; per m in 2-D): the paper's values in 2-D, the issue's benchmark cube's in 3-D."""
+SIZES = {2: ("quick", "paper"), 3: ("quick", "default")}
+"""The specimens each dimension calibrates on (``compare.runs.SIZES``; ``dem.spheres.params.SIZES``)."""
 
-def calibrate(E_target: float, strength_target: float, friction_deg: float, seeds: list[int], size: str,
+
+@dataclass(frozen=True)
+class Model:
+    """The DEM a calibration runs: the 2-D disks (``dim`` 2, ``size`` quick or paper) or the 3-D cube (``dim`` 3,
+    ``size`` quick or default), with more fields of its configuration in ``overrides`` (SI units)."""
+
+    dim: int = 2
+    size: str = "quick"
+    overrides: tuple = ()
+
+    def __post_init__(self):
+        if self.dim not in SIZES:
+            raise ValueError(f"dim = {self.dim} is not allowed: 2 or 3 [unit: no unit]")
+        if self.size not in SIZES[self.dim]:
+            raise ValueError(f"size = {self.size!r} is not allowed with dim = {self.dim}: one of "
+                             f"{', '.join(SIZES[self.dim])} [unit: no unit]")
+
+    def config(self, kn: float, bond: float, seed: int, friction_deg: float) -> DemConfig | CubeConfig:
+        """One run: kn (ks and the walls in proportion, ``sweeps.stiffness``) and the bond strength in tension and
+        in shear (N; per m of thickness in 2-D), the packing ``seed``, the friction angle (deg)."""
+        fields = dict(seed=seed, **stiffness(kn), friction_deg=friction_deg, bond_normal_N=bond, bond_shear_N=bond,
+                      **dict(self.overrides))
+        return base_config(self.size, **fields) if self.dim == 2 else CubeConfig(size=self.size, **fields)
+
+    @property
+    def task(self) -> Callable[[str], dict]:
+        """The run of ``compare.runs`` that measures one configuration."""
+        return run_dem if self.dim == 2 else run_cube
+
+
+def calibrate(E_target: float, strength_target: float, friction_deg: float, seeds: list[int], model: Model | str,
               out: Path, backend: Backend, tolerance: float = 0.02, max_iterations: int = 8,
-              progress: Callable[[str], None] = print, kn_probe: tuple[float, float] = (1e9, 2e9),
-              bond_start: float = 3.2e4) -> dict:
-    """Find kn (N/m) and bond strength (N per m of thickness); write calibration.json and a convergence plot.
+              progress: Callable[[str], None] = print, kn_probe: tuple[float, float] | None = None,
+              bond_start: float | None = None) -> dict:
+    """Find kn (N/m) and bond strength (N); write calibration.json and a convergence plot.
 
     Parameters
     ----------
@@ -41,8 +79,8 @@ def calibrate(E_target: float, strength_target: float, friction_deg: float, seed
         Inter-particle friction angle, held fixed (deg).
     seeds : list of int
         Packing seeds; the measures are their means.
-    size : str
-        The specimen: ``quick`` or ``paper`` (``compare.runs.SIZES``).
+    model : Model or str
+        The DEM calibrated; a string is the 2-D specimen (``quick`` or ``paper``, ``compare.runs.SIZES``).
     out : Path
         The output folder (the cache in ``out/cache``).
     backend : Backend
@@ -53,25 +91,28 @@ def calibrate(E_target: float, strength_target: float, friction_deg: float, seed
         Fixed-point iterations at most.
     progress : callable
         Receives one-line progress messages.
-    kn_probe : (float, float)
-        The two kn of the E-kn line (N/m per m of thickness).
-    bond_start : float
-        Bond strength of the probes and the first iterate (N per m of thickness).
+    kn_probe : (float, float), optional
+        The two kn of the E-kn line (N/m; per m of thickness in 2-D); default ``START``.
+    bond_start : float, optional
+        Bond strength of the probes and the first iterate (N; per m of thickness in 2-D); default ``START``.
 
     Returns
     -------
     dict
         The content of ``calibration.json``: ``found`` (``kn_N_m``, ``ks_N_m``, ``bond_N``), ``achieved`` (Pa, mean
-        and sd over the seeds), ``E_kn_line``, ``history``, ``converged`` and the run counts.
+        and sd over the seeds), ``E_kn_line``, ``history``, ``converged``, the run counts, ``dim`` and the
+        specimen.
     """
+    model = Model(size=model) if isinstance(model, str) else model
+    kn_probe = START[model.dim][0] if kn_probe is None else kn_probe
+    bond_start = START[model.dim][1] if bond_start is None else bond_start
     out = Path(out)
     cache = ResultCache(out / "cache")
     runs = {"requested": 0, "computed": 0}
 
     def measure(kn: float, bond: float) -> list[dict]:
-        configs = [base_config(size, seed=s, **stiffness(kn), friction_deg=friction_deg,
-                               bond_normal_N=bond, bond_shear_N=bond) for s in seeds]
-        results, computed = execute(configs, cache, backend, progress)
+        configs = [model.config(kn, bond, s, friction_deg) for s in seeds]
+        results, computed = execute(configs, cache, backend, progress, task=model.task)
         runs["requested"] += len(configs)
         runs["computed"] += computed
         return results
@@ -116,19 +157,26 @@ def calibrate(E_target: float, strength_target: float, friction_deg: float, seed
         "model_runs": runs["requested"],
         "model_runs_computed_now": runs["computed"],
         "seeds": seeds,
-        "specimen": size,
+        "dim": model.dim,
+        "specimen": model.size,
+        "overrides": dict(model.overrides),
         "paper": PAPER["calibration"],
         "found_over_paper": {"kn": last["kn_N_m"] / PAPER["calibration"]["kn_N_m"],
-                             "bond": last["bond_N"] / PAPER["calibration"]["bond_N"]},
+                             "bond": last["bond_N"] / PAPER["calibration"]["bond_N"]} if model.dim == 2 else None,
+        "units": {"kn_N_m": "N/m per m of thickness" if model.dim == 2 else "N/m per contact",
+                  "bond_N": "N per m of thickness" if model.dim == 2 else "N per contact bond"},
     }
+    if model.dim == 3:
+        report["paper_note"] = ("the paper's kn and bond are of 2-D disks per metre of thickness: no 3-D value to "
+                                "compare with")
     write_json(out / "calibration.json", report)
-    _convergence_plot(out / "calibration.png", history, strength_target)
+    _convergence_plot(out / "calibration.png", history, strength_target, model.dim)
     return report
 
 
-def calibrated_config(report: dict) -> DemConfig:
-    """The DEM of a calibration's result: its specimen, its first seed, the found kn (ks, walls in proportion)
-    and bond strength, the friction it held fixed.
+def calibrated_config(report: dict) -> DemConfig | CubeConfig:
+    """The DEM of a calibration's result: its model and specimen, its first seed, the found kn (ks, walls in
+    proportion) and bond strength, the friction it held fixed.
 
     Parameters
     ----------
@@ -137,15 +185,16 @@ def calibrated_config(report: dict) -> DemConfig:
 
     Returns
     -------
-    DemConfig
-        The calibrated run (kn in N/m per m of thickness, bond in N per m).
+    DemConfig or CubeConfig
+        The calibrated run (2-D: kn in N/m per m of thickness, bond in N per m; 3-D: per contact).
     """
-    found, bond = report["found"], report["found"]["bond_N"]
-    return base_config(report["specimen"], seed=report["seeds"][0], **stiffness(found["kn_N_m"]),
-                       friction_deg=report["targets"]["friction_deg"], bond_normal_N=bond, bond_shear_N=bond)
+    model = Model(dim=report.get("dim", 2), size=report["specimen"],
+                  overrides=tuple(sorted(report.get("overrides", {}).items())))
+    found = report["found"]
+    return model.config(found["kn_N_m"], found["bond_N"], report["seeds"][0], report["targets"]["friction_deg"])
 
 
-def _convergence_plot(path: Path, history: list[dict], target: float) -> None:
+def _convergence_plot(path: Path, history: list[dict], target: float, dim: int) -> None:
     fig, (a, b) = plt.subplots(1, 2, figsize=(9.5, 3.8), constrained_layout=True)
     it = np.arange(1, len(history) + 1)
     a.plot(it, [h["strength_Pa"] / 1e6 for h in history], "o-", color="black", label="mean strength over seeds")
@@ -153,12 +202,16 @@ def _convergence_plot(path: Path, history: list[dict], target: float) -> None:
     a.set_xlabel("iteration")
     a.set_ylabel("peak stress (MPa)")
     a.legend(fontsize=8)
-    b.plot(it, [h["bond_N"] / 1e3 for h in history], "s-", color="tab:blue")
+    if dim == 2:
+        b.plot(it, [h["bond_N"] / 1e3 for h in history], "s-", color="tab:blue")
+        b.set_ylabel("bond strength (kN per m of thickness)")
+    else:
+        b.plot(it, [h["bond_N"] for h in history], "s-", color="tab:blue")
+        b.set_ylabel("contact-bond strength (N)")
     b.set_xlabel("iteration")
-    b.set_ylabel("bond strength (kN per m of thickness)")
     for axis in (a, b):
         axis.xaxis.set_major_locator(MaxNLocator(integer=True))  # iterations are whole numbers
-    fig.suptitle("Calibration: strength and bond strength per iteration", fontsize=10)
+    fig.suptitle(f"Calibration of the {dim}-D DEM: strength and bond strength per iteration", fontsize=10)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=110)
     plt.close(fig)
