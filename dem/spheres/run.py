@@ -68,7 +68,8 @@ def modulus_or_none(strain: np.ndarray, stress: np.ndarray) -> float | None:
     return E if E > 0 else None
 
 
-def run_cube(config: CubeConfig, out: Path, progress: Callable[[str], None] = print, restart: bool = False) -> dict:
+def run_cube(config: CubeConfig, out: Path, progress: Callable[[str], None] = print, restart: bool = False,
+             render: bool = True) -> dict:
     """Genesis, the platen test and its files in ``out``; resumes from ``checkpoint.npz`` or ``genesis.npz``.
 
     Parameters
@@ -81,6 +82,8 @@ def run_cube(config: CubeConfig, out: Path, progress: Callable[[str], None] = pr
         Called with a line of text at each stage and checkpoint.
     restart : bool
         Start over instead of resuming.
+    render : bool
+        Draw the pictures (``dem.spheres.pictures``; ``docs/dem3d.md``, "Pictures").
 
     Returns
     -------
@@ -119,7 +122,7 @@ def run_cube(config: CubeConfig, out: Path, progress: Callable[[str], None] = pr
 
     reason = compress(a, loading, config, checkpoint, progress)
     loading_s = time.perf_counter() - t0
-    summary = write_results(a, loading, genesis, config, reason, out)
+    summary = write_results(a, loading, genesis, config, reason, out, render)
     summary["timings_s"] = {"genesis_s": genesis_s, "loading_s": loading_s,
                             "particle_steps_per_s": a.n * (a.step - steps_before) / max(loading_s, 1e-12)}
     write_json(out / "summary.json", summary)
@@ -127,9 +130,10 @@ def run_cube(config: CubeConfig, out: Path, progress: Callable[[str], None] = pr
 
 
 def write_results(a: Assembly, loading: Loading, genesis: GenesisReport, config: CubeConfig, reason: str,
-                  out: Path) -> dict:
-    """Write ``curve.csv``, ``cracks.csv``, ``clusters.csv``, ``particles.vtu`` and ``contacts.vtu`` and build the
-    summary (SI units; the caller adds timings)."""
+                  out: Path, render: bool = True) -> dict:
+    """Write ``curve.csv``, ``cracks.csv``, ``clusters.csv``, ``particles.vtu`` and ``contacts.vtu`` (and with
+    ``render`` the pictures, listed under ``pictures``) and build the summary (SI units; the caller adds
+    timings)."""
     curve = loading.curve
     write_csv(out / "curve.csv", CURVE_COLUMNS, curve.tolist())
     cracks = a.cracks[: min(a.n_cracks, len(a.cracks))]
@@ -143,7 +147,7 @@ def write_results(a: Assembly, loading: Loading, genesis: GenesisReport, config:
     write_contacts_vtu(a, loading.bonded0, out / "contacts.vtu")
     strain, stress = curve[:, 3], curve[:, 4]
     top, strain_top, _ = peak(strain, stress)
-    return {
+    summary = {
         "n_spheres": a.n,
         "n_bonds": genesis.n_bonds,
         "porosity": genesis.porosity,
@@ -168,3 +172,8 @@ def write_results(a: Assembly, loading: Loading, genesis: GenesisReport, config:
         "clusters": clusters,
         "genesis": dataclasses.asdict(genesis),
     }
+    if render:
+        from .pictures import write_pictures
+
+        summary["pictures"] = write_pictures(a, loading, labels, out, f"{a.n} spheres, platens {config.platen}")
+    return summary
