@@ -53,7 +53,8 @@ def test_quick_cube_writes_its_files_and_the_summary_line(quick_cube):
     lines = outcome.out.strip().splitlines()
     assert any(line.startswith("genesis") for line in lines) and any(line.startswith("loading:") for line in lines)
     assert lines[-2] == f"[dem --dim 3] files in {out}: config.toml, genesis.json, curve.csv, cracks.csv, " \
-                        "summary.json, clusters.csv, particles.vtu, contacts.vtu, genesis.npz, checkpoint.npz"
+                        "summary.json, clusters.csv, particles.vtu, contacts.vtu, slices-broken-bonds.png, " \
+                        "clusters-3d.png, force-chains-mid.png, genesis.npz, checkpoint.npz"
     last = lines[-1]
     for words in (f"{s['n_spheres']} spheres", f"E (Etan50) {s['E_Pa'] / 1e9:.3f} GPa",
                   f"peak {s['peak_stress_Pa'] / 1e6:.2f} MPa", f"Poisson's ratio {s['poisson_ratio']:.3f}",

@@ -182,8 +182,9 @@ def cmd_dem3d(args: argparse.Namespace) -> int:
     except RunConflict as e:
         raise BadInput(str(e).replace(RESTART, "--restart starts over (or use another --out)"))
     files = ", ".join(n for n in ("config.toml", "genesis.json", "curve.csv", "cracks.csv", "summary.json",
-                                  "clusters.csv", "particles.vtu", "contacts.vtu", "genesis.npz",
-                                  "checkpoint.npz") if (out / n).exists())
+                                  "clusters.csv", "particles.vtu", "contacts.vtu", "slices-broken-bonds.png",
+                                  "clusters-3d.png", "force-chains-mid.png", "genesis.npz", "checkpoint.npz")
+                      if (out / n).exists())
     print(f"[dem --dim 3] files in {out}: {files}", flush=True)
     print(summary_line(s, out), flush=True)
     return 0
