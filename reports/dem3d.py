@@ -7,6 +7,16 @@ from pathlib import Path
 
 from reports.html import command, escape, figure, missing, read_json, read_toml, si, table
 
+CAPTIONS = {
+    "broken_bond_slices": "Share of the bonds broken at the end of the test, in slices from the outer face to the "
+                          "centre (the FEM slices' layout)",
+    "clusters_3d": "The spheres coloured by bonded cluster (intact fragments) at the end of the test: the whole "
+                   "cube and its half cut at mid-depth",
+    "force_chains_mid": "Normal contact forces in the mid slice at the end of the test (compression blue, "
+                        "tension red)",
+}
+"""The 3-D cube's pictures (``dem.spheres.pictures.FILES``) and their captions in the report."""
+
 
 def cluster_rows(clusters: dict) -> list[list[str]]:
     """Rows of the two largest bonded clusters: spheres, share of the solid volume, the platens touched, the cone
@@ -57,9 +67,9 @@ def dem3d_section(folder: Path) -> str:
         ["stopped", escape(str(s.get("stop_reason", "-")))],
         ["time step (critical)", f"{si(s.get('dt_s'), 's')} ({si(s.get('dt_critical_s'), 's')})"],
     ]
-    pictures = s.get("pictures", {})
-    files = pictures.get("files", {}) if isinstance(pictures, dict) else {}
-    figures = "".join(figure(folder, f"dem3d/{name}", caption) for name, caption in files.items())
+    pictures = s.get("pictures") or {}
+    figures = "".join(figure(folder, f"dem3d/{pictures[key]['file']}", caption) for key, caption in CAPTIONS.items()
+                      if isinstance(pictures.get(key), dict) and "file" in pictures[key])
     return (f"<p>The 3-D bonded-sphere cube of side {100 * config.get('cube_side_m', float('nan')):g} cm crushed "
             f"between {escape(str(s.get('platen', '?')))} platens at {config.get('platen_speed_m_s', float('nan')):g} "
             "m/s each, to half its peak past it (<code>docs/dem3d.md</code>). Its contact parameters are the issue's "
