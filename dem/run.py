@@ -10,8 +10,8 @@ import copy
 import dataclasses
 import math
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -25,6 +25,7 @@ from .errors import (
     Diverged,
     RunConflict,  # noqa: F401 - raised by resumable_states; callers catch it as dem.run.RunConflict
 )
+from .events import linking_wave_speed, write_events
 from .genesis import GenesisReport, make_specimen
 from .params import BOND_UNIT_READING, DemConfig
 from .regions import damage_distribution
@@ -238,7 +239,8 @@ class KeptState:
 
 def write_results(spec: Specimen, loading: Loading, genesis: GenesisReport, reason: str, out: Path,
                   render: bool, at_peak: Specimen) -> dict:
-    """Write the curve, the cracks and (with ``render``) the pictures and VTU files; build the summary.
+    """Write the curve, the cracks, the crack events and (with ``render``) the pictures and VTU files; build the
+    summary.
 
     Force chains are drawn at the peak (before failure, as the paper's Figs.
     10a and 11) and at the end; the crack profile and particles.vtu at the end
@@ -307,6 +309,11 @@ def write_results(spec: Specimen, loading: Loading, genesis: GenesisReport, reas
         "paper_strength_Pa": PAPER_STRENGTH_PA,
         "strength_over_paper": top / PAPER_STRENGTH_PA,
     }
+    D = 2 * float(spec.radius.mean())
+    summary["events"] = write_events(  # events.csv: the breaks clustered in space and time (dem/events.py)
+        out / "events.csv", cracks[:, 1:3], cracks[:, 0] - loading.start_step,
+        [mode_name[int(m)] for m in cracks[:, 3]], D, spec.dt,
+        linking_wave_speed(E, bulk_density, c.kn_N_m * c.thickness_m, float(spec.mass.mean()), D))
     if render:
         from .particles_vtk import write_bonds_vtu, write_particles_vtu
         from .pictures import plot_cracks, plot_force_chains

@@ -17,6 +17,7 @@ import numpy as np
 from atomicfiles import write_csv, write_json, write_toml
 from curves import peak, rising_end, tangent_modulus
 
+from ..events import linking_wave_speed, write_events
 from . import groups as G
 from .assembly import Assembly
 from .checkpoint import read_state, save_state
@@ -128,8 +129,8 @@ def run_cube(config: CubeConfig, out: Path, progress: Callable[[str], None] = pr
 
 def write_results(a: Assembly, loading: Loading, genesis: GenesisReport, config: CubeConfig, reason: str,
                   out: Path) -> dict:
-    """Write ``curve.csv``, ``cracks.csv``, ``clusters.csv``, ``particles.vtu`` and ``contacts.vtu`` and build the
-    summary (SI units; the caller adds timings)."""
+    """Write ``curve.csv``, ``cracks.csv``, ``events.csv``, ``clusters.csv``, ``particles.vtu`` and ``contacts.vtu``
+    and build the summary (SI units; the caller adds timings)."""
     curve = loading.curve
     write_csv(out / "curve.csv", CURVE_COLUMNS, curve.tolist())
     cracks = a.cracks[: min(a.n_cracks, len(a.cracks))]
@@ -143,6 +144,12 @@ def write_results(a: Assembly, loading: Loading, genesis: GenesisReport, config:
     write_contacts_vtu(a, loading.bonded0, out / "contacts.vtu")
     strain, stress = curve[:, 3], curve[:, 4]
     top, strain_top, _ = peak(strain, stress)
+    E, D = modulus_or_none(strain, stress), 2 * float(a.spheres.radius.mean())
+    wave = linking_wave_speed(E, config.density_kg_m3 * (1 - genesis.porosity), config.kn_N_m,
+                              float(a.spheres.mass.mean()), D)
+    events = write_events(  # events.csv: the breaks clustered in space and time (dem/events.py)
+        out / "events.csv", cracks[:, [G.CRACK_X, G.CRACK_Y, G.CRACK_Z]],
+        cracks[:, G.CRACK_STEP] - loading.start_step, [mode[int(m)] for m in cracks[:, G.CRACK_MODE]], D, a.dt, wave)
     return {
         "n_spheres": a.n,
         "n_bonds": genesis.n_bonds,
@@ -152,7 +159,7 @@ def write_results(a: Assembly, loading: Loading, genesis: GenesisReport, config:
         "dt_critical_s": a.dt_critical,
         "steps": int(curve[-1, 0]),
         "stop_reason": reason,
-        "E_Pa": modulus_or_none(strain, stress),
+        "E_Pa": E,
         "E_method": "ISRM Etan50 (curves.tangent_modulus): least-squares slope of the pre-peak points within "
                     "50 +- 10 % of the peak stress; null where there is no positive slope there",
         "peak_stress_Pa": top,
@@ -167,4 +174,5 @@ def write_results(a: Assembly, loading: Loading, genesis: GenesisReport, config:
         "bonds_at_loading_start": len(loading.bonded0),
         "clusters": clusters,
         "genesis": dataclasses.asdict(genesis),
+        "events": events,
     }
