@@ -62,6 +62,7 @@ nav:
       - Plastic limit loads: plasticity.md
       - The 2-D DEM: dem.md
       - The 3-D DEM kernels: dem3d.md
+      - Crack events: events.md
       - Studies and calibration: studies.md
       - Lab data: lab.md
       - The sim-to-real diagnosis: diagnosis.md
