@@ -76,6 +76,20 @@ def test_a_break_just_outside_the_distance_or_the_window_is_its_own_event(dim):
     assert len(crack_events(*late, D, W)) == 2
 
 
+@pytest.mark.parametrize("flat", [False, True])
+def test_the_extent_of_a_large_event_is_its_largest_pair_distance(flat):
+    """Above EXTENT_PAIRS_MAX breaks the extent is taken on the convex hull (or, for a flat event, on every
+    pair): the same as the largest distance over all pairs."""
+    from scipy.spatial.distance import pdist
+
+    rng = np.random.default_rng(5)
+    xyz = rng.uniform(0, 0.01, (2500, 3))
+    if flat:
+        xyz[:, 2] = 0.0  # coplanar: no 3-D hull
+    ev = crack_events(xyz, np.zeros(2500, dtype=int), np.full(2500, "shear"), 2e-3, 1)
+    assert len(ev) == 1 and ev.extent_m[0] == pdist(xyz).max()
+
+
 def test_events_are_numbered_by_first_break_whatever_the_log_order():
     rng = np.random.default_rng(3)
     xyz = rng.uniform(0, 0.05, (400, 3))
