@@ -181,8 +181,8 @@ def cmd_dem3d(args: argparse.Namespace) -> int:
         s = run_cube(config, out, progress=lambda m: print(m, flush=True), restart=args.restart)
     except RunConflict as e:
         raise BadInput(str(e).replace(RESTART, "--restart starts over (or use another --out)"))
-    files = ", ".join(n for n in ("config.toml", "genesis.json", "curve.csv", "cracks.csv", "summary.json",
-                                  "clusters.csv", "particles.vtu", "contacts.vtu", "slices-broken-bonds.png",
+    files = ", ".join(n for n in ("config.toml", "genesis.json", "curve.csv", "cracks.csv", "events.csv",
+                                  "summary.json", "clusters.csv", "particles.vtu", "contacts.vtu", "slices-broken-bonds.png",
                                   "clusters-3d.png", "force-chains-mid.png", "genesis.npz", "checkpoint.npz")
                       if (out / n).exists())
     print(f"[dem --dim 3] files in {out}: {files}", flush=True)
