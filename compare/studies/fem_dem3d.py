@@ -182,7 +182,8 @@ def dem_cells(a: Assembly, grid: int) -> dict:
     Returns
     -------
     dict
-        ``sigma_zz_Pa`` and ``std_error_Pa`` (grid, grid, grid) indexed [x, y, z], ``count``, the ``box_m``,
+        ``sigma_zz_Pa`` and ``std_error_Pa`` (grid, grid, grid) indexed [x, y, z], ``count``, ``solid_share``
+        (the cell's solid volume over the mean cell's, 1: its V_p over the cell's volume), the ``box_m``,
         and the box means ``volume``, ``boundary``, ``unbalanced`` of sigma_zz (Pa; ``stress.BoxStress``).
     """
     box = specimen_box(a)
@@ -191,6 +192,7 @@ def dem_cells(a: Assembly, grid: int) -> dict:
     cells = cell_average(sigma, volume, a.spheres.pos, box, (grid,) * 3)
     mean = box_stress(a, box)
     return {"sigma_zz_Pa": cells.mean, "std_error_Pa": cells.std_error, "count": cells.count, "box_m": box,
+            "solid_share": cells.weight_m3 / (float(np.prod(box[:, 1] - box[:, 0])) / grid**3),
             "volume_Pa": float(mean.volume[2, 2]), "boundary_Pa": float(mean.boundary[2, 2]),
             "unbalanced_Pa": float(mean.unbalanced[2, 2])}
 
@@ -328,7 +330,8 @@ def hotspot_record(index: np.ndarray, cracks: dict, bonds: np.ndarray) -> dict:
     points = cracks["points"]
     first = points[: max(1, round(FIRST_SHARE * len(points)))] if len(points) else points
     record = {"hot_share_of_volume": HOT_SHARE, "early_cracks": len(points), "first_cracks": len(first),
-              "peak_loading_step": cracks["peak_step"]}
+              "peak_loading_step": cracks["peak_step"],
+              "early_cracks_in_lower_half": float((points[:, 2] < 0.5).mean()) if len(points) else None}
     if hot is None:
         return {**record, "hot_spots": None, "note": "the FEM failure index is uniform: no hot spots"}
     share = share_in(points, hot)
@@ -418,7 +421,10 @@ def compare_condition(test: DemTest, fem: ConditionResult, grid: int, fem_cells_
             "dem_spread": float(np.std(d / d.mean())),
             "fem_radial_profile": radial_profile(f),
             "dem_radial_profile": radial_profile(d),
+            "dem_radial_solid_share": radial_profile(dem["solid_share"]),
         },
+        "fem_slip_share": ({face: fem.solution.contact[f"slip_fraction_{face}"] for face in ("bottom", "top")}
+                           if fem.solution.contact else None),
         "hot_spots": hotspot_record(index, cracks, bond_points(test)),
         "curve": curve_measures(test),
     }
