@@ -422,6 +422,7 @@ def compare_condition(test: DemTest, fem: ConditionResult, grid: int, fem_cells_
             "fem_radial_profile": radial_profile(f),
             "dem_radial_profile": radial_profile(d),
             "dem_radial_solid_share": radial_profile(dem["solid_share"]),
+            "dem_vertical_solid_share": (dem["solid_share"].mean(axis=(0, 1)) / dem["solid_share"].mean()).tolist(),
         },
         "fem_slip_share": ({face: fem.solution.contact[f"slip_fraction_{face}"] for face in ("bottom", "top")}
                            if fem.solution.contact else None),

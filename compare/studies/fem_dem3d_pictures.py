@@ -99,8 +99,8 @@ def plot_condition(path: Path, arrays: dict, record: dict, side_m: float, title:
             ax.contour(centres, centres, hot[:, k0:k1, :].mean(axis=1).T, levels=[0.5], colors="white",
                        linewidths=1.0)
         ax.plot(cracks[near, 0] * side_mm, cracks[near, 2] * side_mm, "o", ms=2.5, mfc="none", mec="cyan")
-        ax.set_title(f"FEM failure index (white: hottest 10 %),\nDEM early cracks (cyan), "
-                     f"{layer_title(j, grid, side_mm)} and its mirror", fontsize=8)
+        ax.set_title(f"FEM failure index, DEM early cracks\n{layer_title(j, grid, side_mm)} and its mirror",
+                     fontsize=8)
         draw_platens(ax, side_mm)
     fig.colorbar(im2, ax=axes[2, :].ravel().tolist(), label=INDEX_LABEL, shrink=0.8)
     for ax in axes.ravel():
@@ -115,7 +115,9 @@ def plot_condition(path: Path, arrays: dict, record: dict, side_m: float, title:
                  f"{field['noise_floor']:.3f}); symmetrised {field['shape_difference_symmetrised']:.3f} "
                  f"({field['noise_floor_symmetrised']:.3f}); early cracks in the hottest 10 %: "
                  + ("no hot spots" if hs.get("hot_spots", 0) is None else
-                    f"{100 * share:.0f} %" if share is not None else "none"), fontsize=9)
+                    f"{100 * share:.0f} %" if share is not None else "none")
+                 + "\nbottom row: white line, the FEM's hottest 10 % of the volume; cyan, the DEM's bonds broken "
+                   "before the peak", fontsize=9)
     with atomic_path(Path(path)) as tmp:
         fig.savefig(tmp, dpi=110)
     plt.close(fig)
