@@ -218,3 +218,12 @@ def test_small_cube_with_the_2d_comparison(tmp_path):
     assert row["E_2d_over_3d_plane_strain"] == pytest.approx(row["E_2d_over_3d"] * (1 - nu**2))
     assert row["config_2d"]["platen"] == "frictionless"
     assert list((tmp_path / "cache").glob("*.json"))  # the 2-D run went through the execution layer's cache
+
+
+@pytest.mark.parametrize("kwargs, word", [({"conditions": ("glued",)}, "conditions"), ({"grid": 1}, "grid"),
+                                          ({"grid": 12, "fem_cells_per_edge": 10}, "grid"),
+                                          ({"stop_fraction": 1.0}, "stop_fraction")])
+def test_bad_input_is_refused_before_anything_runs(tmp_path, kwargs, word):
+    with pytest.raises(ValueError, match=word):
+        compare_fem_dem3d(tmp_path / "out", **kwargs)
+    assert not (tmp_path / "out").exists()

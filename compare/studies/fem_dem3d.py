@@ -45,6 +45,8 @@ UNIFORM_RTOL = 1e-6
 """A failure index whose spread is below this fraction of its largest value has no hot spots."""
 SAMPLES = 4
 """FEM points per comparison cell and axis (the cell mean of the FEM field is their mean)."""
+UNIT_BOX = np.array([[0.0, 1.0]] * 3)
+"""The cube as fractions of its box."""
 
 
 def fem_config(dem: CubeConfig, cells: int, nu: float) -> FemConfig:
@@ -315,12 +317,16 @@ def hot_cells(index: np.ndarray) -> np.ndarray | None:
     return index >= np.quantile(index, 1 - HOT_SHARE)
 
 
+def at_points(field: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """The values of a cell field (any shape (nx, ny, nz)) in the cells holding the points (fractions of the
+    box; beyond it: the nearest cell)."""
+    k = cell_index(points, UNIT_BOX, field.shape)
+    return field[k[:, 0], k[:, 1], k[:, 2]]
+
+
 def share_in(points: np.ndarray, hot: np.ndarray) -> float | None:
     """Share of the points (fractions of the box) in the hot cells (1); None without points."""
-    if not len(points):
-        return None
-    k = cell_index(points, np.array([[0.0, 1.0]] * 3), hot.shape)
-    return float(hot[k[:, 0], k[:, 1], k[:, 2]].mean())
+    return float(at_points(hot, points).mean()) if len(points) else None
 
 
 def hotspot_record(index: np.ndarray, cracks: dict, bonds: np.ndarray) -> dict:
@@ -341,8 +347,7 @@ def hotspot_record(index: np.ndarray, cracks: dict, bonds: np.ndarray) -> dict:
             "first_cracks_in_hot_spots": share_in(first, hot),
             "bonds_in_hot_spots": share_in(bonds, hot),
             "binomial_std_error_at_random": float(np.sqrt(HOT_SHARE * (1 - HOT_SHARE) / max(len(points), 1))),
-            "index_at_early_cracks_over_mean": (float(index[tuple(cell_index(points, np.array([[0.0, 1.0]] * 3),
-                                                                             index.shape).T)].mean() / index.mean())
+            "index_at_early_cracks_over_mean": (float(at_points(index, points).mean() / index.mean())
                                                 if len(points) else None)}
 
 
@@ -484,18 +489,28 @@ def compare_fem_dem3d(out: Path, size: str = "quick", seed: int = 1, conditions:
     dict
         As written to ``fem_dem3d.json`` (SI units): per condition ``before_first_crack``, ``field`` (the shape
         differences and noise floors), ``hot_spots``, ``curve``, ``picture`` and timings; ``dimension``.
+
+    Raises
+    ------
+    ValueError
+        A condition not in ``CONDITIONS``, a grid outside [2, fem_cells_per_edge], a stop fraction outside
+        (0, 1), before anything runs (the cube's parameters are checked by ``CubeConfig``).
     """
     from compare.studies.dimension3d import compare_dimensions_3d
     from compare.studies.fem_dem3d_pictures import plot_condition
 
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     for platen in conditions:
         if platen not in CONDITIONS:
-            raise ValueError(f"conditions: {platen!r} is not one of {CONDITIONS}")
+            raise ValueError(f"conditions = {platen!r} must be among {CONDITIONS} [unit: -]")
+    if not 2 <= grid <= fem_cells_per_edge:
+        raise ValueError(f"grid = {grid} must be in [2, fem_cells_per_edge = {fem_cells_per_edge}] [unit: 1]")
+    if not 0.0 < stop_fraction < 1.0:
+        raise ValueError(f"stop_fraction = {stop_fraction} must be in (0, 1) [unit: 1]")
     ordered = sorted(conditions, key=lambda p: p != "frictionless")  # the Poisson's ratio comes from it
     base = CubeConfig(**{"size": size, "seed": seed, "threads": threads, **(cube_overrides or {})})
     configs = {p: condition_config(base, p) for p in ordered}
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     cube, genesis = make_cube(configs[ordered[0]], progress)
     genesis_s = time.perf_counter() - start
