@@ -70,6 +70,52 @@ def dem3d_section(folder: Path) -> str:
     pictures = s.get("pictures") or {}
     figures = "".join(figure(folder, f"dem3d/{pictures[key]['file']}", caption) for key, caption in CAPTIONS.items()
                       if isinstance(pictures.get(key), dict) and "file" in pictures[key])
+    return (dem3d_measures(s, config, rows, clusters, figures) + fem_dem3d_part(folder))
+
+
+def fem_dem3d_part(folder: Path) -> str:
+    """The 3-D DEM beside the 3-D FEM (``compare3d/fem_dem3d.json``): per platen condition the shape difference of
+    sigma_zz before the first crack with its noise floor, the early cracks in the FEM's hot spots, the pictures;
+    and the 2-D DEM beside the 3-D one."""
+    r = read_json(folder / "compare3d" / "fem_dem3d.json")
+    if r is None:
+        return missing("The 3-D DEM beside the FEM (compare3d/fem_dem3d.json)",
+                       command("cubestudy", "reproduce", "--out", folder))
+    rows, figures = [], []
+    for platen, c in r.get("conditions", {}).items():
+        field, hot = c.get("field") or {}, c.get("hot_spots") or {}
+        rows.append([escape(platen), escape(FEM_NAME.get(platen, "?")), si(field.get("shape_difference"), "", 1, 3),
+                     si(field.get("noise_floor"), "", 1, 3),
+                     si(None if hot.get("early_cracks_in_hot_spots") is None else 100 * hot["early_cracks_in_hot_spots"],
+                        "%", 1, 3),
+                     si(None if hot.get("bonds_in_hot_spots") is None else 100 * hot["bonds_in_hot_spots"], "%", 1, 3)])
+        if c.get("picture"):
+            figures.append(figure(folder, f"compare3d/fem_dem3d-{platen}.png",
+                                  f"sigma_zz before the first crack, DEM ({platen}) beside FEM "
+                                  f"({FEM_NAME.get(platen, '?')}), and the early cracks on the FEM hot spots"))
+    dim_rows = [[escape(platen), si(d.get("E_2d_over_3d"), "", 1, 3), si(d.get("E_2d_over_3d_plane_strain"), "", 1, 3),
+                 si(d.get("peak_2d_over_3d"), "", 1, 3)]
+                for platen, d in (r.get("dimension") or {}).get("conditions", {}).items()]
+    return ("<h3>Beside the 3-D FEM</h3><p>The same cube and platen conditions: the DEM's sigma_zz before its "
+            "first crack (Love-Weber, over cells) against the FEM's, as a shape difference (each field over its "
+            "mean; RMS over the cells) with the DEM's own sampling error as the noise floor, and the share of the "
+            "early cracks in the FEM's hottest 10 % of the volume beside the share of the bonds there (what random "
+            "cracks would give). <code>compare3d/fem_dem3d.json</code>.</p>"
+            + table(["DEM platens", "FEM condition", "shape difference", "noise floor", "early cracks in hot spots",
+                     "bonds in hot spots"], rows, {2, 3, 4, 5})
+            + (f"<div class='row'>{''.join(figures)}</div>" if figures else "")
+            + ("<p>The 2-D DEM with the cube's contact parameters per layer of spheres (the paper's dimension "
+               "simplification): its E and peak over the 3-D cube's, and E after the plane-strain correction "
+               "1 / (1 - nu^2).</p>" + table(["platens", "E 2-D / 3-D", "after plane strain", "peak 2-D / 3-D"],
+                                              dim_rows, {1, 2, 3}) if dim_rows else ""))
+
+
+FEM_NAME = {"bonded": "fixed", "frictional": "Coulomb mu", "frictionless": "both-frictionless"}
+"""The FEM condition set beside each DEM platen condition (``compare.studies.fem_dem3d.FEM_OF_DEM``)."""
+
+
+def dem3d_measures(s: dict, config: dict, rows: list, clusters: dict, figures: str) -> str:
+    """The cube's own part of the section: what it is, its measures, its clusters and pictures."""
     return (f"<p>The 3-D bonded-sphere cube of side {100 * config.get('cube_side_m', float('nan')):g} cm crushed "
             f"between {escape(str(s.get('platen', '?')))} platens at {config.get('platen_speed_m_s', float('nan')):g} "
             "m/s each, to half its peak past it (<code>docs/dem3d.md</code>). Its contact parameters are the issue's "

@@ -201,6 +201,16 @@ def test_small_cube_end_to_end(tmp_path):
     assert h["hot_cells_share"] == pytest.approx(0.10, abs=0.01)
     assert (tmp_path / "fem_dem3d-bonded.png").stat().st_size > 10_000
     assert c["curve"]["peak_stress_Pa"] > 0
+    from reports.dem3d import fem_dem3d_part  # the report shows these figures and the picture
+
+    results = tmp_path / "results"
+    results.mkdir()
+    (results / "compare3d").symlink_to(tmp_path, target_is_directory=True)
+    part = fem_dem3d_part(results)
+    assert (f"<td>bonded</td><td>fixed</td><td class=\"num\">{f['shape_difference']:.3g} </td>"
+            f"<td class=\"num\">{f['noise_floor']:.3g} </td><td class=\"num\">"
+            f"{100 * h['early_cracks_in_hot_spots']:.3g} %</td>") in part
+    assert '<img src="compare3d/fem_dem3d-bonded.png"' in part
 
 
 @pytest.mark.slow

@@ -125,6 +125,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     )
     if not args.skip_dem3d:
         reproduce_dem3d(cube, args.out / "dem3d", args.restart)
+        reproduce_fem_dem3d(cube, args.out / "compare3d")
     from compare.studies.dimension import compare_dimensions
     from compare.studies.hotspots import compare_hotspots
 
@@ -360,6 +361,33 @@ def reproduce_dem3d(config: CubeConfig, out: Path, restart: bool) -> None:
     s = run_cube(config, out, progress=lambda m: print(m, flush=True) if m.startswith("genesis: ") else None,
                  restart=restart)
     print(summary_line(s, out).replace("[dem --dim 3]", "[dem3d]", 1), flush=True)
+
+
+def reproduce_fem_dem3d(cube: CubeConfig, out: Path) -> None:
+    """The 3-D DEM beside the 3-D FEM under the three platen conditions, and the 2-D DEM beside the 3-D one
+    (``compare.studies.fem_dem3d``); one summary line.
+
+    Parameters
+    ----------
+    cube : CubeConfig
+        The cube of ``reproduce_dem3d`` (its size preset; the study makes its own genesis of it).
+    out : Path
+        ``DIR/compare3d``.
+    """
+    from compare.studies.fem_dem3d import compare_fem_dem3d
+
+    start = time.perf_counter()
+    r = compare_fem_dem3d(out, size=cube.size, progress=lambda _: None)
+    parts = []
+    for platen, c in r["conditions"].items():
+        if "field" not in c:
+            parts.append(f"{platen}: {c.get('note', 'no field')}")
+            continue
+        hot = (c.get("hot_spots") or {}).get("early_cracks_in_hot_spots")
+        parts.append(f"{platen} shape difference {c['field']['shape_difference']:.3f} (noise "
+                     f"{c['field']['noise_floor']:.3f})" + ("" if hot is None else f", {100 * hot:.0f} % of the "
+                                                                                   "early cracks in the FEM's hottest 10 %"))
+    print(f"[compare 3-D] {'; '.join(parts)}; {time.perf_counter() - start:.1f} s -> {out}", flush=True)
 
 
 def reproduce_reconciliation(out: Path) -> None:
