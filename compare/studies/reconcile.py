@@ -150,8 +150,10 @@ def reconcile(fem_folder: Path, dem_folder: Path, out: Path, others: dict[str, P
         notes[f"{key}_missing"] = f"{OTHER_DEM[key]}: no run in {others[key]}"
     if "dem3d" in present:
         notes["dem3d_calibration"] = ("the 3-D cube is drawn with its default (benchmark) parameters: the paper's "
-                                      "kn and bond are per metre of a 2-D disk and have no 3-D counterpart, and a "
-                                      "3-D calibration to the lab is not built yet")
+                                      "kn and bond are per metre of a 2-D disk and have no 3-D counterpart, and the "
+                                      "3-D calibration (cubestudy calibrate --dim 3) is not run by reproduce: each "
+                                      "kn makes its own packing, whose scatter keeps it from converging "
+                                      "(docs/studies.md)")
     result = {"table": table, "lab": lab, "fem": fem, "dem": dem, "others": extra, "notes": notes}
     Path(out).mkdir(parents=True, exist_ok=True)
     write_json(Path(out) / "reconciliation.json", result)
