@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from reports.html import command, escape, figure, missing, read_json, read_toml, si, table
+from reports.interactive import dem3d_scene
 
 
 def cluster_rows(clusters: dict) -> list[list[str]]:
@@ -71,4 +72,4 @@ def dem3d_section(folder: Path) -> str:
               "test; the paper's picture is two cones held by the platens with the lateral skin spalled off:</p>"
             + table(["cluster", "spheres", "volume share", "touches", "cone half-angle bottom / top (deg)",
                      "height / base"], cluster_rows(clusters), {1, 2, 4, 5})
-            + (f"<div class='row'>{figures}</div>" if figures else ""))
+            + (f"<div class='row'>{figures}</div>" if figures else "") + dem3d_scene(folder))

@@ -11,6 +11,7 @@ from compare.paper import format_value
 from dem.version import MODEL_VERSION
 from fem.params import PAPER_CONDITIONS
 from reports.html import command, escape, figure, figure_rows, missing, note, read_json, read_toml, si, table
+from reports.interactive import fem_scenes
 
 FEM_CONDITIONS = ("fixed", "top-frictionless", "both-frictionless")
 FEM_FIELDS = {
@@ -60,6 +61,7 @@ def fem_section(folder: Path) -> str:
                      f"{s.get('elements', '-')}"])
     parts.append(table(["condition", "top platen reaction", "apparent modulus", "sigma_zz at the centre",
                          "elements"], rows, {1, 2, 3, 4}))
+    parts.append(fem_scenes(folder, FEM_CONDITIONS))
     for key, label in FEM_FIELDS.items():
         parts.append(f"<h3>{escape(label)}</h3><div class='row'>" + "".join(
             figure(folder, f"fem/{bc}/slices-{key}.png", f"{bc}: {label}") for bc in FEM_CONDITIONS) + "</div>")
