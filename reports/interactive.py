@@ -334,7 +334,7 @@ def read_scene(page: Path) -> dict:
     Returns
     -------
     dict
-        The state, with each array's content decoded to bytes.
+        The state, with each array's content decoded to a flat numpy array of its ``dataType``.
     """
     text = Path(page).read_text(encoding="utf-8")
     start = text.rindex(SCENE_MARK) + len(SCENE_MARK)
@@ -342,10 +342,15 @@ def read_scene(page: Path) -> dict:
     with zipfile.ZipFile(io.BytesIO(payload)) as zf:
         state = json.loads(zf.read("index.json"))
     for entry in state["hashes"].values():
-        entry["content"] = base64.b64decode(entry["content"])
+        dtype = JS_ARRAY_TYPES[entry["type"]]
+        entry["content"] = np.frombuffer(base64.b64decode(entry["content"]), dtype=dtype)
     return state
 
 
+JS_ARRAY_TYPES = {"Int8Array": np.int8, "Uint8Array": np.uint8, "Int16Array": np.int16, "Uint16Array": np.uint16,
+                  "Int32Array": np.int32, "Uint32Array": np.uint32, "Float32Array": np.float32,
+                  "Float64Array": np.float64}
+"""numpy type of each JavaScript typed array a scene's arrays are stored as."""
 SCENE_MARK = 'const base64Str = "'
 PAGE_STYLE = """
 #about{position:absolute;top:0;left:0;right:0;height:8.5em;overflow:auto;padding:.4em 1em;box-sizing:border-box;
@@ -403,7 +408,8 @@ def write_page(path: Path, title: str, about: str, state: dict) -> Path:
                "pan, ctrl-drag to spin. Drawn in this browser by vtk.js (WebGL), from files in this folder; "
                "nothing is fetched from the network.</p></div><div id='nowebgl'>This browser offers no WebGL, "
                "so the 3-D scene cannot be drawn here. The static pictures of the report show the same fields; "
-               "the VTU files open in ParaView.</div><div id='view'></div>")
+               "the VTU files open in ParaView.</div><div id='view'></div>"
+               "<div class='content' style='display:none !important'></div>")  # where the viewer's own file-drop page goes, unseen
     head = re.sub(r"<title>.*?</title>", lambda _: f"<title>{escape(title)}</title>", head, count=1, flags=re.DOTALL)
     page = (head.replace("</head>", f"<style>{PAGE_STYLE}</style></head>", 1) + caption
             + LOADER % (SCENE_MARK, payload) + "</body>" + tail)
@@ -529,14 +535,14 @@ def dem_page(folder: Path) -> Path | None:
     lo, hi = centres.min(axis=0), centres.max(axis=0)
     centre, side = (lo + hi) / 2, float(np.max(hi - lo))
     state = scene_state([actor(data)], centre, centre + side * np.array([1.6, -2.6, 1.3]))
-    counts = np.bincount(cluster[cluster >= 0]) if (cluster >= 0).any() else np.zeros(0, dtype=int)
+    ids, counts = np.unique(cluster[(cluster >= 0) & (cluster < DISTINCT_CLUSTERS)], return_counts=True)
+    others = cluster[(cluster < 0) | (cluster >= DISTINCT_CLUSTERS)]
     swatches = "".join(
         f"<span class='legend'><span class='bar' style='width:1.2em;background:rgb{tuple(int(c) for c in colour)}'>"
-        f"</span>cluster {i} ({counts[i]} spheres)</span>"
-        for i, colour in enumerate(cluster_colours(np.arange(min(DISTINCT_CLUSTERS, len(counts))))))
+        f"</span>cluster {i} ({n} spheres)</span>" for i, n, colour in zip(ids, counts, cluster_colours(ids)))
     about = (f"<p>The {len(centres)} spheres of the 3-D DEM cube after the test, at their centres and radii, "
-             "coloured by bonded cluster (connected components of the intact bonds; 0 the largest). The ten largest "
-             f"in colour, the {max(len(counts) - DISTINCT_CLUSTERS, 0)} others grey. From "
+             "coloured by bonded cluster (connected components of the intact bonds; 0 the largest): the ten largest "
+             f"in colour, the {len(others)} spheres of the {len(np.unique(others))} other clusters light grey. From "
              f"<code>dem3d/particles.vtu</code>.</p><p>{swatches}</p>")
     return write_page(folder / SCENE_FOLDER / "dem3d.html", "3-D DEM cube after the test: bonded clusters", about,
                       state)
