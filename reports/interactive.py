@@ -42,9 +42,11 @@ VIEWER_FILE = ("tools", "static_viewer.html")
 FAVICON_URL = "https://kitware.github.io/vtk-js/icon/favicon-${t}x${t}.png"
 """The one network address the viewer loads (its favicons): replaced by an empty data URL on copying."""
 
-FEM_FIELDS = {"sigma_zz_Pa": ("axial stress sigma_zz", 1e6, "MPa"),
+FEM_FIELDS = {"sigma_zz_Pa": ("-sigma_zz, compression positive", -1e6, "MPa"),
               "failure_index": ("Mohr-Coulomb / Rankine failure index", 1.0, "(1)")}
-"""Point arrays of ``field.vtu`` drawn side by side (left to right): label, display scale, display unit."""
+"""Point arrays of ``field.vtu`` drawn side by side (left to right on the screen): label, display scale (the
+display unit in SI units; negative: the sign turned, as the static slice pictures draw -sigma_zz), display unit.
+The scene stores the VTU's values as they are; a turned sign reverses the colour map instead."""
 FEM_GAP = 0.5
 """Gap between the two half cubes, in cube sides (1)."""
 COLOUR_NODES = 32
@@ -134,7 +136,7 @@ def half_cube(mesh: meshio.Mesh) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return mesh.points[nodes], local.reshape(quads.shape), nodes
 
 
-def colour_nodes(cmap: str, low: float, high: float) -> list[tuple[float, float, float, float]]:
+def colour_nodes(cmap: str, low: float, high: float, reverse: bool = False) -> list[tuple[float, float, float, float]]:
     """``COLOUR_NODES`` samples of the matplotlib map ``cmap`` over [low, high]: (value, r, g, b), rgb in [0, 1].
 
     Parameters
@@ -142,26 +144,28 @@ def colour_nodes(cmap: str, low: float, high: float) -> list[tuple[float, float,
     cmap : str
         A matplotlib colour map's name.
     low, high : float
-        The range the map spans (the data's unit).
+        The range the map spans (the data's unit), low < high.
+    reverse : bool
+        Run the map from ``high`` down to ``low`` (for a field shown with its sign turned).
 
     Returns
     -------
     list of tuple
-        The nodes.
+        The nodes, by increasing value.
     """
-    colours = mpl.colormaps[cmap](np.linspace(0.0, 1.0, COLOUR_NODES))
+    colours = mpl.colormaps[cmap](np.linspace(1.0, 0.0, COLOUR_NODES) if reverse else np.linspace(0.0, 1.0, COLOUR_NODES))
     return [(float(v), *map(float, c[:3])) for v, c in zip(np.linspace(low, high, COLOUR_NODES), colours)]
 
 
 def legend(label: str, unit: str, scale: float, nodes: list[tuple]) -> str:
-    """A colour bar in HTML: the map as a CSS gradient, the range in the display unit.
+    """A colour bar in HTML: the map as a CSS gradient from the lowest displayed value to the highest.
 
     Parameters
     ----------
     label, unit : str
         What is drawn and its display unit.
     scale : float
-        The display unit in SI units.
+        The display unit in SI units (negative: the displayed value is the field's with its sign turned).
     nodes : list of tuple
         ``colour_nodes`` of the scene.
 
@@ -170,10 +174,11 @@ def legend(label: str, unit: str, scale: float, nodes: list[tuple]) -> str:
     str
         The HTML.
     """
-    stops = ",".join(f"rgb({255 * r:.0f},{255 * g:.0f},{255 * b:.0f})" for _, r, g, b in nodes)
-    return (f"<div class='legend'><span>{escape(label)}, {escape(unit)}:</span><span>{nodes[0][0] / scale:.4g}"
+    shown = nodes if scale > 0 else nodes[::-1]
+    stops = ",".join(f"rgb({255 * r:.0f},{255 * g:.0f},{255 * b:.0f})" for _, r, g, b in shown)
+    return (f"<div class='legend'><span>{escape(label)}, {escape(unit)}:</span><span>{shown[0][0] / scale:.4g}"
             f"</span><span class='bar' style='background:linear-gradient(to right,{stops})'></span>"
-            f"<span>{nodes[-1][0] / scale:.4g}</span></div>")
+            f"<span>{shown[-1][0] / scale:.4g}</span></div>")
 
 
 def polydata(points: np.ndarray, polys: np.ndarray, arrays: dict[str, np.ndarray], normals: np.ndarray | None = None):
@@ -353,9 +358,9 @@ JS_ARRAY_TYPES = {"Int8Array": np.int8, "Uint8Array": np.uint8, "Int16Array": np
 """numpy type of each JavaScript typed array a scene's arrays are stored as."""
 SCENE_MARK = 'const base64Str = "'
 PAGE_STYLE = """
-#about{position:absolute;top:0;left:0;right:0;height:8.5em;overflow:auto;padding:.4em 1em;box-sizing:border-box;
+#about{position:absolute;top:0;left:0;right:0;height:10em;overflow:auto;padding:.4em 1em;box-sizing:border-box;
 font:14px system-ui,sans-serif;color:#222;border-bottom:1px solid #ccc}
-#view{position:absolute;top:8.5em;left:0;right:0;bottom:0}
+#view{position:absolute;top:10em;left:0;right:0;bottom:0}
 #about h1{font-size:1.1em;margin:.1em 0} #about p{margin:.2em 0}
 .legend{display:inline-flex;gap:.5em;align-items:center;margin-right:2em}
 .legend .bar{display:inline-block;width:14em;height:.9em;border:1px solid #888}
@@ -439,19 +444,22 @@ def fem_pages(folder: Path, conditions: tuple[str, ...]) -> dict[str, Path]:
     if missing_fields:
         raise SceneUnavailable(f"field.vtu lacks the point arrays {', '.join(missing_fields)}")
     nodes = {key: colour_nodes(CONTINUOUS_CMAP, *colour_limits(np.concatenate(
-        [m.point_data[key].ravel() for m in meshes.values()]))) for key in FEM_FIELDS}
+        [m.point_data[key].ravel() for m in meshes.values()])), reverse=scale < 0)
+        for key, (_, scale, _) in FEM_FIELDS.items()}
     pages = {}
     for bc, mesh in meshes.items():
         points, quads, used = half_cube(mesh)
         side = float(np.ptp(points[:, 0]))
         actors = [actor(polydata(points, quads, {key: mesh.point_data[key][used].ravel()}), nodes[key],
-                        (i * (1 + FEM_GAP) * side, 0.0, 0.0)) for i, key in enumerate(FEM_FIELDS)]
+                        (-i * (1 + FEM_GAP) * side, 0.0, 0.0)) for i, key in enumerate(FEM_FIELDS)]
+        # seen from +y (the cut face) with z up, +x runs to the left of the screen: the next field at lower x
         lo, hi = points.min(axis=0), points.max(axis=0)
-        centre = np.array([(lo[0] + hi[0] + (1 + FEM_GAP) * side) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2])
-        state = scene_state(actors, centre, centre + side * np.array([0.8, 3.0, 1.3]))
+        centre = np.array([(lo[0] + hi[0] - (1 + FEM_GAP) * side) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2])
+        state = scene_state(actors, centre, centre + side * np.array([-0.8, 3.0, 1.3]))
         about = ("<p>The elastic cube under <b>" + escape(bc) + "</b> platens, cut at its mid-plane y = L/2: the "
                  "outer face y = 0 and the centre slice (the paper's outer and inner slices) with the four other "
-                 "faces. Left: " + escape(FEM_FIELDS["sigma_zz_Pa"][0]) + ", right: "
+                 "faces; facing you the centre slice, behind it the outer face. Left: "
+                 + escape(FEM_FIELDS["sigma_zz_Pa"][0]) + ", right: "
                  + escape(FEM_FIELDS["failure_index"][0]) + "; each on one colour scale for the three platen "
                  "conditions. From <code>fem/" + escape(bc) + "/field.vtu</code>.</p><p>"
                  + "".join(legend(label, unit, scale, nodes[key]) for key, (label, scale, unit) in FEM_FIELDS.items())

@@ -99,6 +99,10 @@ def test_fem_scenes_hold_the_half_cube_with_the_vtus_own_values(folder):
             np.testing.assert_allclose(fields[key], mesh.point_data[key][index].astype(np.float32), rtol=0, atol=0)
         luts = nodes_of(state, "vtkColorTransferFunction") + nodes_of(state, "vtkLookupTable")
         assert len(luts) == len(interactive.FEM_FIELDS)
+        viridis = interactive.mpl.colormaps["viridis"]
+        for lut, top in zip(luts, (0.0, 1.0)):  # -sigma_zz as the slice pictures draw it: most compressive yellow
+            first = lut["properties"]["nodes"][0]
+            np.testing.assert_allclose(first[1:4], viridis(1.0 - top)[:3], atol=1e-6)
     for key, mapper_range in zip(interactive.FEM_FIELDS, zip(*[
             [m["properties"]["scalarRange"] for m in nodes_of(interactive.read_scene(p), "vtkMapper")]
             for p in pages.values()])):
