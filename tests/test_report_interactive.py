@@ -1,7 +1,8 @@
-"""The report's interactive 3-D scenes (reports/interactive.py): the FEM fields of the three platen conditions and
+"""The report's interactive 3-D scenes (reports/interactive.py, reports/vtkjs.py): the FEM fields of the three platen conditions and
 the 3-D DEM cube as vtk.js pages beside the report, holding the VTU's own values, fetching nothing from the
 network, written without OpenGL, and drawn by a real browser (headless Chromium with software WebGL)."""
 
+import importlib.util
 import os
 import re
 import subprocess
@@ -9,6 +10,7 @@ import sys
 import time
 from pathlib import Path
 
+import matplotlib as mpl
 import meshio
 import numpy as np
 import pytest
@@ -17,7 +19,7 @@ from PIL import Image
 from system_libs import chromium_binaries
 
 from compare.cli import main
-from reports import interactive
+from reports import interactive, vtkjs
 from reports.main import build_report
 from reports.sections import FEM_CONDITIONS
 
@@ -81,7 +83,7 @@ def test_fem_scenes_hold_the_half_cube_with_the_vtus_own_values(folder):
     meshes = {bc: meshio.read(folder / "fem" / bc / "field.vtu") for bc in FEM_CONDITIONS}
     for bc, page in pages.items():
         assert page == folder / "interactive" / f"fem-{bc}.html"
-        state = interactive.read_scene(page)
+        state = vtkjs.read_scene(page)
         polys = nodes_of(state, "vtkPolyData")
         assert len(polys) == len(interactive.FEM_FIELDS)
         mesh = meshes[bc]
@@ -99,12 +101,12 @@ def test_fem_scenes_hold_the_half_cube_with_the_vtus_own_values(folder):
             np.testing.assert_allclose(fields[key], mesh.point_data[key][index].astype(np.float32), rtol=0, atol=0)
         luts = nodes_of(state, "vtkColorTransferFunction") + nodes_of(state, "vtkLookupTable")
         assert len(luts) == len(interactive.FEM_FIELDS)
-        viridis = interactive.mpl.colormaps["viridis"]
+        viridis = mpl.colormaps["viridis"]
         for lut, top in zip(luts, (0.0, 1.0)):  # -sigma_zz as the slice pictures draw it: most compressive yellow
             first = lut["properties"]["nodes"][0]
             np.testing.assert_allclose(first[1:4], viridis(1.0 - top)[:3], atol=1e-6)
     for key, mapper_range in zip(interactive.FEM_FIELDS, zip(*[
-            [m["properties"]["scalarRange"] for m in nodes_of(interactive.read_scene(p), "vtkMapper")]
+            [m["properties"]["scalarRange"] for m in nodes_of(vtkjs.read_scene(p), "vtkMapper")]
             for p in pages.values()])):
         every = np.concatenate([m.point_data[key] for m in meshes.values()])
         for low, high in mapper_range:  # one colour scale for the three conditions: their common min and max
@@ -120,7 +122,7 @@ def nearest(nodes: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarr
 def test_dem_scene_draws_each_sphere_at_its_centre_and_radius_in_its_clusters_colour(folder):
     page = interactive.dem_page(folder)
     assert page == folder / "interactive" / "dem3d.html"
-    state = interactive.read_scene(page)
+    state = vtkjs.read_scene(page)
     (poly,) = nodes_of(state, "vtkPolyData")
     points, triangles, fields = polydata_arrays(state, poly)
     n = len(SPHERES["points"])
@@ -134,7 +136,7 @@ def test_dem_scene_draws_each_sphere_at_its_centre_and_radius_in_its_clusters_co
     np.testing.assert_allclose(radii, np.repeat(np.array(SPHERES["radius_m"])[:, None], per, axis=1), rtol=1e-5)
     colours = fields["cluster_colour"].reshape(n, per, 3)
     assert (colours == colours[:, :1]).all()  # one colour per sphere
-    tab10 = np.round(255 * np.array(interactive.mpl.colormaps["tab10"].colors)).astype(np.uint8)
+    tab10 = np.round(255 * np.array(mpl.colormaps["tab10"].colors)).astype(np.uint8)
     expected = [tab10[0], tab10[0], tab10[1], interactive.OTHER_CLUSTER_RGB, tab10[9]]
     np.testing.assert_array_equal(colours[:, 0], np.array(expected, dtype=np.uint8))
     (mapper,) = nodes_of(state, "vtkMapper")
@@ -157,9 +159,9 @@ def test_scene_pages_and_report_are_self_contained(folder):
 
 
 def test_without_the_viewer_the_report_says_why_in_place(folder, monkeypatch, tmp_path):
-    real = interactive.importlib.util.find_spec
-    monkeypatch.setattr(interactive.importlib.util, "find_spec",
-                        lambda name, *a: None if name == interactive.VIEWER_PACKAGE else real(name, *a))
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == vtkjs.VIEWER_PACKAGE else real(name, *a))
     text = interactive.fem_scenes(folder, FEM_CONDITIONS)
     assert "The interactive 3-D scenes of the FEM fields could not be made" in text
     assert "pip install trame-vtk" in text
@@ -184,8 +186,8 @@ def test_scenes_are_written_without_opengl_and_with_vtk_off(folder, tmp_path):
                            cwd=Path(__file__).parents[1], env={**os.environ, "CUBESTUDY_VTK": "off"})
     assert child.returncode == 0, child.stderr
     assert "fem-fixed.html" in child.stdout and "dem3d.html" in child.stdout
-    here = interactive.read_scene(folder / "interactive" / "fem-fixed.html")
-    there = interactive.read_scene(out / "interactive" / "fem-fixed.html")
+    here = vtkjs.read_scene(folder / "interactive" / "fem-fixed.html")
+    there = vtkjs.read_scene(out / "interactive" / "fem-fixed.html")
     assert sorted(here["hashes"]) == sorted(there["hashes"])  # the same arrays, to the bit (hashes of content)
 
 
@@ -255,7 +257,7 @@ def test_scene_of_a_real_quick_cube(tmp_path):
     """The quick 3-D cube (about 2000 spheres): its particles.vtu, as the DEM writes it, makes a scene."""
     assert main(["dem", "--dim", "3", "--size", "quick", "--out", str(tmp_path / "dem3d")]) == 0
     particles = meshio.read(tmp_path / "dem3d" / "particles.vtu")
-    state = interactive.read_scene(interactive.dem_page(tmp_path))
+    state = vtkjs.read_scene(interactive.dem_page(tmp_path))
     (poly,) = nodes_of(state, "vtkPolyData")
     points, _, fields = polydata_arrays(state, poly)
     n = len(particles.points)
