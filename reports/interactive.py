@@ -311,7 +311,7 @@ def fem_scenes(folder: Path, conditions: tuple[str, ...]) -> str:
         pages = fem_pages(folder, conditions)
     except (SceneUnavailable, OSError, ValueError, KeyError) as error:
         return note(f"The interactive 3-D scenes of the FEM fields could not be made: {error}")
-    return scene_links(folder, pages, "sigma_zz and the failure index") if pages else ""
+    return scene_links(folder, pages, "-sigma_zz and the failure index, one page per condition") if pages else ""
 
 
 def dem3d_scene(folder: Path) -> str:

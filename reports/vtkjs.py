@@ -238,9 +238,9 @@ JS_ARRAY_TYPES = {"Int8Array": np.int8, "Uint8Array": np.uint8, "Int16Array": np
 """numpy type of each JavaScript typed array a scene's arrays are stored as."""
 SCENE_MARK = 'const base64Str = "'
 PAGE_STYLE = """
-#about{position:absolute;top:0;left:0;right:0;height:10em;overflow:auto;padding:.4em 1em;box-sizing:border-box;
+#about{position:absolute;top:0;left:0;right:0;height:10.5em;overflow:auto;padding:.4em 1em;box-sizing:border-box;
 font:14px system-ui,sans-serif;color:#222;border-bottom:1px solid #ccc}
-#view{position:absolute;top:10em;left:0;right:0;bottom:0}
+#view{position:absolute;top:10.5em;left:0;right:0;bottom:0}
 #about h1{font-size:1.1em;margin:.1em 0} #about p{margin:.2em 0}
 .legend{display:inline-flex;gap:.5em;align-items:center;margin-right:2em}
 .legend .bar{display:inline-block;width:14em;height:.9em;border:1px solid #888}
@@ -290,8 +290,8 @@ def write_page(path: Path, title: str, about: str, state: dict) -> Path:
         raise SceneUnavailable("the vtk.js viewer page has no <title> or </body> to add the scene to")
     head, tail = html.rsplit("</body>", 1)
     caption = (f"<div id='about'><h1>{escape(title)}</h1>{about}<p>Drag to rotate, wheel to zoom, shift-drag to "
-               "pan, ctrl-drag to spin. Drawn in this browser by vtk.js (WebGL), from files in this folder; "
-               "nothing is fetched from the network.</p></div><div id='nowebgl'>This browser offers no WebGL, "
+               "pan, ctrl-drag to spin. Drawn here by vtk.js (WebGL) from this page alone: nothing is fetched "
+               "from the network.</p></div><div id='nowebgl'>This browser offers no WebGL, "
                "so the 3-D scene cannot be drawn here. The static pictures of the report show the same fields; "
                "the VTU files open in ParaView.</div><div id='view'></div>"
                "<div class='content' style='display:none !important'></div>")  # where the viewer's own file-drop page goes, unseen

@@ -191,6 +191,21 @@ def test_scenes_are_written_without_opengl_and_with_vtk_off(folder, tmp_path):
     assert sorted(here["hashes"]) == sorted(there["hashes"])  # the same arrays, to the bit (hashes of content)
 
 
+DRAG = """
+const done = arguments[arguments.length - 1];
+const canvas = document.querySelector('#view canvas'), box = canvas.getBoundingClientRect();
+let x = box.left + box.width / 2, y = box.top + box.height / 2, k = 0;
+const fire = (type, buttons) => canvas.dispatchEvent(new PointerEvent(type, {clientX: x, clientY: y, button: 0,
+  buttons, pointerId: 1, pointerType: 'mouse', isPrimary: true, bubbles: true, cancelable: true}));
+const step = () => { if (k++ < 20) { x -= 10; y += 5; fire('pointermove', 1); setTimeout(step, 30); }
+                     else { fire('pointerup', 0); setTimeout(done, 300); } };
+fire('pointerdown', 1);
+setTimeout(step, 50);
+"""
+"""A mouse drag of 200 x 100 px from the canvas's centre in 20 steps, as DOM pointer events (WebDriver's own
+pointer actions reach vtk.js's interactor only now and then in headless Chromium)."""
+
+
 def open_scene(page: Path, screenshot: Path, flags=WEBGL_FLAGS) -> dict:
     """Load a scene page in headless Chromium, wait for the scene, and report what the page shows."""
     from selenium import webdriver
@@ -219,6 +234,12 @@ def open_scene(page: Path, screenshot: Path, flags=WEBGL_FLAGS) -> dict:
             "...Array.from(document.querySelectorAll('img, script, link, iframe')).map(e => e.src || e.href)]"
             ".filter(u => u && !u.startsWith('data:'))};")
         driver.save_screenshot(str(screenshot))
+        if seen["scene"] == "loaded":  # drag across the canvas: the scene's camera turns (rotatable)
+            camera = ("return window.global.renderWindow.getRenderers().filter(r => r.getActors().length)"
+                      ".map(r => r.getActiveCamera().getPosition())")
+            seen["camera_before"] = driver.execute_script(camera)
+            driver.execute_async_script(DRAG)
+            seen["camera_after"] = driver.execute_script(camera)
         seen["console"] = [{"level": e["level"], "message": e["message"]} for e in driver.get_log("browser")]
         return seen
     finally:
@@ -236,6 +257,8 @@ def test_scene_opens_in_headless_chromium_and_draws(folder, tmp_path, name, colo
     assert len(seen["canvases"]) == 1 and min(seen["canvases"][0]) > 300
     assert [c for c in seen["console"] if c["level"] in ("SEVERE", "WARNING")] == []
     assert seen["resources"] == []  # nothing fetched: the viewer and the scene are inside the page
+    (before,), (after,) = seen["camera_before"], seen["camera_after"]  # one renderer holds the scene
+    assert np.linalg.norm(np.subtract(after, before)) > 0.1 * np.linalg.norm(before)  # the drag turned it
     rgb = np.asarray(Image.open(shot).convert("RGB"), dtype=float)
     view = rgb[int(0.3 * rgb.shape[0]):, :, :]  # below the caption bar: the canvas
     chroma = view.max(axis=2) - view.min(axis=2)
