@@ -90,6 +90,7 @@ def half_cube(mesh: meshio.Mesh) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     nodes, local = np.unique(quads, return_inverse=True)
     return mesh.points[nodes], local.reshape(quads.shape), nodes
 
+
 def colour_nodes(cmap: str, low: float, high: float, reverse: bool = False) -> list[tuple[float, float, float, float]]:
     """``COLOUR_NODES`` samples of the matplotlib map ``cmap`` over [low, high]: (value, r, g, b), rgb in [0, 1].
 
@@ -107,7 +108,8 @@ def colour_nodes(cmap: str, low: float, high: float, reverse: bool = False) -> l
     list of tuple
         The nodes, by increasing value.
     """
-    colours = mpl.colormaps[cmap](np.linspace(1.0, 0.0, COLOUR_NODES) if reverse else np.linspace(0.0, 1.0, COLOUR_NODES))
+    t = np.linspace(0.0, 1.0, COLOUR_NODES)
+    colours = mpl.colormaps[cmap](1.0 - t if reverse else t)
     return [(float(v), *map(float, c[:3])) for v, c in zip(np.linspace(low, high, COLOUR_NODES), colours)]
 
 
@@ -133,6 +135,7 @@ def legend(label: str, unit: str, scale: float, nodes: list[tuple]) -> str:
     return (f"<div class='legend'><span>{escape(label)}, {escape(unit)}:</span><span>{shown[0][0] / scale:.4g}"
             f"</span><span class='bar' style='background:linear-gradient(to right,{stops})'></span>"
             f"<span>{shown[-1][0] / scale:.4g}</span></div>")
+
 
 def fem_pages(folder: Path, conditions: tuple[str, ...]) -> dict[str, Path]:
     """One scene page per platen condition whose ``fem/<bc>/field.vtu`` exists: ``interactive/fem-<bc>.html``.
@@ -183,7 +186,8 @@ def fem_pages(folder: Path, conditions: tuple[str, ...]) -> dict[str, Path]:
 
 
 def cluster_colours(cluster_id: np.ndarray) -> np.ndarray:
-    """RGB (uint8) of each sphere by its cluster: the ten largest (ids 0 .. 9) in the palette, the others grey.
+    """RGB (uint8) of each sphere by its cluster: the ten largest (ids 0 .. 9) in the palette, the others light
+    grey.
 
     Parameters
     ----------

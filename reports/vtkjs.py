@@ -294,7 +294,7 @@ def write_page(path: Path, title: str, about: str, state: dict) -> Path:
                "from the network.</p></div><div id='nowebgl'>This browser offers no WebGL, "
                "so the 3-D scene cannot be drawn here. The static pictures of the report show the same fields; "
                "the VTU files open in ParaView.</div><div id='view'></div>"
-               "<div class='content' style='display:none !important'></div>")  # where the viewer's own file-drop page goes, unseen
+               "<div class='content' style='display:none !important'></div>")  # the viewer's file-drop page, unseen
     head = re.sub(r"<title>.*?</title>", lambda _: f"<title>{escape(title)}</title>", head, count=1, flags=re.DOTALL)
     page = (head.replace("</head>", f"<style>{PAGE_STYLE}</style></head>", 1) + caption
             + LOADER % (SCENE_MARK, payload) + "</body>" + tail)

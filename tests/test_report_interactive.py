@@ -1,6 +1,7 @@
-"""The report's interactive 3-D scenes (reports/interactive.py, reports/vtkjs.py): the FEM fields of the three platen conditions and
-the 3-D DEM cube as vtk.js pages beside the report, holding the VTU's own values, fetching nothing from the
-network, written without OpenGL, and drawn by a real browser (headless Chromium with software WebGL)."""
+"""The report's interactive 3-D scenes (reports/interactive.py, reports/vtkjs.py): the FEM fields of the three
+platen conditions and the 3-D DEM cube as vtk.js pages beside the report, holding the VTU's own values, fetching
+nothing from the network, written without OpenGL, drawn and turned by a real browser (headless Chromium with
+software WebGL)."""
 
 import importlib.util
 import os
