@@ -7,6 +7,7 @@ bonding as Potyondy & Cundall (2004) do. The steps and their controls are in ``d
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -25,14 +26,28 @@ EXPANSION_STAGES = 20
 RELAX_CHUNK = 500
 PACKED_RELAX_STEPS = 5000
 """Step limit of the relaxation after the expansion (step 3)."""
-SERVO_CHUNK = 200
-SERVO_GAIN = 0.5
-"""Fraction of a wall pair's stress error closed per servo chunk (with the modulus estimate kn / 2 r_mean)."""
-SERVO_MAX_MOVE = 0.02
-"""Largest move of a servo wall per chunk, over the smallest radius (a loose packing is closed at this pace)."""
-SERVO_TOL = 0.1
-"""A wall pair has settled when its stress is within this fraction of the target, three chunks running."""
-SERVO_MAX_CHUNKS = 400
+SERVO_CHUNK = 10
+"""Steps between two updates of the servo's wall speeds."""
+SERVO_GAIN = 1.0
+"""PFC's servo factor alpha: per chunk a wall moves by alpha x its stress error over the stiffness of its own
+contacts (their number x the wall's kn, over the area), the move that would close the whole error if those
+springs were the only compliance; the packing behind them makes the real closure smaller (measured 0.1-0.15 of
+it). 2 oscillates (measured on the quick cube)."""
+SERVO_INTEGRAL_CROSSINGS = 1.5
+"""Integral time of the servo, in wave crossings of the specimen (``crossing_steps``): the error summed over
+it is added to the error, so a packing that creeps under the walls (frictionless spheres compact on) is held at
+the target instead of an offset below it (11 % on the default cube without it)."""
+SERVO_INTEGRAL_BAND = 0.5
+"""The error is summed only while within this fraction of the target, and the sum is bounded by it (no wind-up
+while a locked-in stress many times the target is released)."""
+SERVO_MAX_MOVE = 0.01
+"""Largest move of a servo wall per chunk, over the smallest radius."""
+SERVO_TOL = 0.05
+"""A wall pair is within target when its stress is within this fraction of it."""
+SERVO_SETTLE_CROSSINGS = 5
+"""Settled: every pair within target for this many wave crossings of the specimen running."""
+SERVO_MAX_CROSSINGS = 150
+"""Unsettled after this many wave crossings."""
 PAIRS = ((G.X_LOW, G.X_HIGH), (G.Y_LOW, G.Y_HIGH), (G.BOTTOM, G.TOP))
 """The wall pairs along x, y and z."""
 
@@ -57,6 +72,7 @@ class GenesisReport:
     standing_after_side_walls: bool
     unbalanced_ratio: float
     steps: int
+    stage_steps: dict  # steps of each stage: expansion, relax, isotropic, side_walls_removed, seating
     genesis_cracks: int
     dt_s: float
     dt_critical_s: float
@@ -125,13 +141,41 @@ def wall_stress(a: Assembly, axis: int) -> float:
     return float(0.5 * (a.walls.force[high, axis] - a.walls.force[low, axis]) / area)
 
 
+def crossing_steps(a: Assembly, side: float) -> int:
+    """Steps (1) a compression wave takes to cross ``side`` (m): a chain of mean spheres, spacing 2 r_mean, mass
+    m_mean and springs kn, carries it at 2 r_mean sqrt(kn / m_mean) (the long-wave speed of a mass-spring chain).
+    The time scale of the servo's settle window and limits, so that they grow with the specimen."""
+    s = a.spheres
+    speed = 2.0 * float(s.radius.mean()) * np.sqrt(a.law.kn / float(s.mass.mean()))
+    return max(1, int(np.ceil(side / (speed * a.dt))))
+
+
+def wall_stiffness(a: Assembly, axis: int) -> float:
+    """Normal stiffness per area (Pa/m) of the contacts of one wall of the pair along ``axis``: the mean number
+    of spheres touching the two walls (at least one) x the wall's kn, over the cross section of ``wall_stress``.
+    PFC's servo gain (Itasca, PFC3D manual, "servo-control of walls") divides by it."""
+    low, high = PAIRS[axis]
+    w = a.walls
+    contacts = 0.5 * float(np.count_nonzero(w.normal_force[:, low] > 0) + np.count_nonzero(w.normal_force[:, high] > 0))
+    spans = np.diff(wall_box(a), axis=1)[:, 0]
+    return max(contacts, 1.0) * float(w.kn[low]) / float(np.prod(np.delete(spans, axis)))
+
+
+def mean_stress(a: Assembly) -> float:
+    """Mean of the active wall pairs' stresses (Pa, ``wall_stress``)."""
+    return float(np.mean([wall_stress(a, axis) for axis, (low, _) in enumerate(PAIRS) if a.walls.active[low]]))
+
+
 def servo(a: Assembly, config: CubeConfig, target: float, axes: tuple[int, ...]) -> tuple[int, bool]:
     """Servo the wall pairs along ``axes`` to the stress ``target`` (Pa), both walls of a pair symmetrically.
 
-    Each chunk of ``SERVO_CHUNK`` steps a pair moves at the speed that closes ``SERVO_GAIN`` of its stress error
-    in the chunk, with the modulus estimate kn / (2 r_mean), at most ``SERVO_MAX_MOVE`` r_min per chunk. Settled:
-    every pair within ``SERVO_TOL`` of the target three chunks running (the relaxation after bonding brings
-    the cube to equilibrium); unsettled after ``SERVO_MAX_CHUNKS`` chunks.
+    A PFC-style servo with an integral term: every ``SERVO_CHUNK`` steps each pair gets the speed
+    alpha (e + I) / (k_w chunk dt), e its stress error, k_w its walls' contact stiffness per area
+    (``wall_stiffness``, measured each chunk), alpha = ``SERVO_GAIN``, I the error summed over the integral time
+    (``SERVO_INTEGRAL_CROSSINGS`` wave crossings, within ``SERVO_INTEGRAL_BAND``), at most ``SERVO_MAX_MOVE`` r_min
+    per chunk. Settled: every pair within ``SERVO_TOL`` of the target for ``SERVO_SETTLE_CROSSINGS`` wave
+    crossings of the specimen running (``crossing_steps``; the relaxation after bonding brings the cube to
+    equilibrium); unsettled after ``SERVO_MAX_CROSSINGS``.
 
     Returns
     -------
@@ -139,26 +183,31 @@ def servo(a: Assembly, config: CubeConfig, target: float, axes: tuple[int, ...])
     settled : bool
     """
     w = a.walls
-    modulus = config.kn_N_m / (2.0 * float(a.spheres.radius.mean()))
-    chunk_time = SERVO_CHUNK * a.dt
-    max_speed = SERVO_MAX_MOVE * float(a.spheres.radius.min()) / chunk_time
-    calm = 0
-    chunk = 0
-    for chunk in range(1, SERVO_MAX_CHUNKS + 1):
+    cross = crossing_steps(a, config.cube_side_m)
+    settle, limit = SERVO_SETTLE_CROSSINGS * cross, SERVO_MAX_CROSSINGS * cross
+    integral_chunks = max(1.0, SERVO_INTEGRAL_CROSSINGS * cross / SERVO_CHUNK)
+    band = SERVO_INTEGRAL_BAND * abs(target)
+    max_speed = SERVO_MAX_MOVE * float(a.spheres.radius.min()) / (SERVO_CHUNK * a.dt)
+    integral = np.zeros(3)
+    steps, since = 0, None
+    while True:
         within = True
         for axis in axes:
             low, high = PAIRS[axis]
             error = wall_stress(a, axis) - target
-            span = w.pos[high] - w.pos[low]
-            speed = float(np.clip(SERVO_GAIN * error / modulus * (span / 2) / chunk_time, -max_speed, max_speed))
+            if abs(error) < band:
+                integral[axis] = np.clip(integral[axis] + error / integral_chunks, -band, band)
+            speed = SERVO_GAIN * (error + integral[axis]) / (wall_stiffness(a, axis) * SERVO_CHUNK * a.dt)
+            speed = float(np.clip(speed, -max_speed, max_speed))
             w.vel[low], w.vel[high] = -G.WALL_SIGN[low] * speed, -G.WALL_SIGN[high] * speed
-            within &= abs(error) <= SERVO_TOL * target
-        a.run(SERVO_CHUNK, threads=config.threads)
-        calm = calm + 1 if within else 0
-        if calm >= 3:
+            within &= abs(error) <= SERVO_TOL * abs(target)
+        since = (steps if since is None else since) if within else None
+        if (since is not None and steps - since >= settle) or steps >= limit:
             break
+        a.run(SERVO_CHUNK, threads=config.threads)
+        steps += SERVO_CHUNK
     w.vel[:] = 0.0
-    return chunk * SERVO_CHUNK, calm >= 3
+    return steps, since is not None and steps - since >= settle
 
 
 def new_assembly(config: CubeConfig) -> tuple[Assembly, np.ndarray]:
@@ -203,45 +252,55 @@ def make_cube(config: CubeConfig, progress: Callable[[str], None] = lambda _: No
         The bonded cube between the seated platens, crack counts reset, step counter running on.
     GenesisReport
     """
+    start = time.perf_counter()
+    stage = {}  # steps of each stage
+
+    def done(name: str, n: int, line: str) -> None:
+        stage[name] = n
+        progress(f"genesis: {line}, {n} steps ({time.perf_counter() - start:.1f} s so far)")
+
     a, final = new_assembly(config)
     progress(f"genesis: {a.n} spheres, r = {final.min() * 1e3:.3f}-{final.max() * 1e3:.3f} mm, dt = {a.dt:.3g} s")
     # (2) expand the radii to the target porosity
     for k in range(1, EXPANSION_STAGES + 1):
         a.spheres.radius[:] = final * (FILL_FRACTION + (1 - FILL_FRACTION) * k / EXPANSION_STAGES)
         a.run(EXPANSION_STEPS // EXPANSION_STAGES, threads=config.threads)
+    done("expansion", EXPANSION_STEPS, f"radii expanded, locked-in stress {mean_stress(a) / 1e6:.3g} MPa, a wave "
+         f"crosses the cube in {crossing_steps(a, config.cube_side_m)} steps")
     # (3) relax (bounded: a packing at its jamming point creeps on; the servo brings it to rest)
-    steps = EXPANSION_STEPS + relax(a, config, max_steps=min(config.relax_max_steps, PACKED_RELAX_STEPS),
-                                    required=False)[0]
+    n = relax(a, config, max_steps=min(config.relax_max_steps, PACKED_RELAX_STEPS), required=False)[0]
     expanded = porosity(a)
-    progress(f"genesis: expanded and relaxed, porosity {expanded:.4f} (target {config.porosity}), {steps} steps")
+    done("relax", n, f"relaxed, porosity {expanded:.4f} (target {config.porosity}), stress "
+         f"{mean_stress(a) / 1e6:.3g} MPa, unbalanced ratio {a.unbalanced_ratio():.3g}")
     # (4) isotropic servo on the six walls to release the locked-in stress
-    servo_steps, settled = servo(a, config, config.isotropic_stress_Pa, axes=(0, 1, 2))
-    steps += servo_steps
+    n, settled = servo(a, config, config.isotropic_stress_Pa, axes=(0, 1, 2))
     stresses = [wall_stress(a, axis) for axis in range(3)]
     reached = porosity(a)
     box = wall_box(a)
+    done("isotropic", n, f"isotropic {np.mean(stresses) / 1e6:.3f} MPa ({'settled' if settled else 'NOT settled'}), "
+         f"porosity {reached:.4f}")
     # (5) bond the contacts; the spheres' friction from here on
     n_bonds = a.bond_touching(config.bond_gap_tol)
     a.law = config.law()
-    progress(f"genesis: isotropic {np.mean(stresses) / 1e6:.3f} MPa, porosity {reached:.4f}, {n_bonds} bonds")
+    progress(f"genesis: {n_bonds} bonds")
     # (6) remove the four side walls and relax (bounded: a weak cube may slump)
     for wall in (G.X_LOW, G.X_HIGH, G.Y_LOW, G.Y_HIGH):
         a.walls.active[wall] = False
-    free_steps, standing = relax(a, config, max_steps=config.relax_max_steps, required=False)
-    steps += free_steps
+    n, standing = relax(a, config, max_steps=config.relax_max_steps, required=False)
+    done("side_walls_removed", n, f"side walls removed and relaxed ({'standing' if standing else 'NOT relaxed'}), "
+         f"{a.n_cracks} bonds broke")
     # (7) seat the platens, install the platen condition
-    seated_steps, seated = servo(a, config, config.seating_stress_Pa, axes=(2,))
-    steps += seated_steps
+    n, seated = servo(a, config, config.seating_stress_Pa, axes=(2,))
     install_platens(a, config)
+    done("seating", n, f"platens seated at {wall_stress(a, 2) / 1e6:.3f} MPa ({'settled' if seated else 'NOT settled'})")
     report = GenesisReport(
         n_spheres=a.n, n_bonds=n_bonds, r_min_m=float(final.min()), r_max_m=float(final.max()),
         porosity_target=config.porosity, porosity=reached, porosity_expanded=expanded,
         isotropic_stress_Pa=stresses, isotropic_settled=settled, box_m=box.tolist(),
         coordination=2.0 * n_bonds / a.n, seating_stress_Pa=wall_stress(a, 2), seating_settled=seated,
-        standing_after_side_walls=standing, unbalanced_ratio=a.unbalanced_ratio(), steps=steps,
-        genesis_cracks=a.n_cracks, dt_s=a.dt, dt_critical_s=a.dt_critical)
-    progress(f"genesis: {report.genesis_cracks} bonds broke while the side walls came off; platens seated at "
-             f"{report.seating_stress_Pa / 1e6:.3f} MPa, {steps} steps")
+        standing_after_side_walls=standing, unbalanced_ratio=a.unbalanced_ratio(), steps=sum(stage.values()),
+        stage_steps=stage, genesis_cracks=a.n_cracks, dt_s=a.dt, dt_critical_s=a.dt_critical)
+    progress(f"genesis: {report.genesis_cracks} bonds broke before the test, {report.steps} steps")
     a.n_cracks = 0
     a.broken[:] = 0
     return a, report
