@@ -1,0 +1,95 @@
+"""Benchmark: particle-steps per second of the 3-D cube's loading phase (dem.spheres), 1 and 2 threads.
+
+Run by hand:  python benchmarks/dem3d_throughput.py [--steps N] [--cache DIR]
+
+The specimen is the issue's (issue 18, "Speed"), which is ``CubeConfig()``'s defaults: a 5 cm cube of about 8000
+spheres (radii uniform with r_max / r_min = 1.66, sized for a porosity of 0.40 in the box), 2500 kg/m3,
+kn = 1e7 N/m and ks = 0.2083 kn per contact (walls too), friction 20 deg between spheres and on the platens,
+local damping 0.7, contact bonds of 40 N in tension and in shear on the touching pairs after an isotropic stress
+of 0.1 MPa, each platen at 0.02 m/s. Genesis runs once and is kept in ``--cache`` as the run's own resume point
+(``dem.spheres.checkpoint``, ``genesis.npz``); later runs reload it and time the loading only. From that state the
+loading runs ``--steps`` steps on 1 thread and again on 2 (the same bits, checked), after a few untimed steps that
+load the compiled kernels. Prints one ``BENCH {...}`` JSON line. ``benchmarks/yade_cube.py`` runs the same
+specimen's loading in Yade.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import tempfile
+import time
+from pathlib import Path
+
+import numba
+import numpy as np
+from record import emit
+
+from dem.spheres import groups as G
+from dem.spheres.assembly import Assembly
+from dem.spheres.checkpoint import read_state, save_state
+from dem.spheres.compression import start_loading
+from dem.spheres.genesis import GenesisReport, make_cube
+from dem.spheres.params import CubeConfig
+
+STEPS = 2000
+WARM_STEPS = 10
+CACHE = Path(tempfile.gettempdir()) / "cubestudy-dem3d-throughput"
+
+
+def specimen(cache: Path, config: CubeConfig) -> tuple[Assembly, GenesisReport, float | None]:
+    """The genesis state of ``config`` from ``cache/genesis.npz``, made (and stored) if missing.
+
+    Returns
+    -------
+    Assembly, GenesisReport, float or None
+        The cube between its seated platens, its genesis report, and the genesis wall time (s) where it was made
+        now (None where reloaded).
+    """
+    path = cache / "genesis.npz"
+    if path.exists():
+        state = read_state(path, config)
+        return state.assembly, state.genesis, None
+    start = time.perf_counter()
+    a, report = make_cube(config, progress=print)
+    seconds = time.perf_counter() - start
+    cache.mkdir(parents=True, exist_ok=True)
+    save_state(path, a, config, report)
+    return a, report, seconds
+
+
+def loading_throughput(base: Assembly, config: CubeConfig, threads: int, steps: int) -> tuple[float, Assembly]:
+    """Particle-steps per second (1/s) of ``steps`` loading steps from a copy of ``base`` on ``threads``."""
+    a = copy.deepcopy(base)
+    start_loading(a, config)
+    a.run(WARM_STEPS, threads=threads)
+    start = time.perf_counter()
+    a.run(steps, threads=threads)
+    return a.n * steps / (time.perf_counter() - start), a
+
+
+def main() -> dict:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--steps", type=int, default=STEPS, help=f"timed loading steps (default {STEPS})")
+    parser.add_argument("--cache", type=Path, default=CACHE, help=f"folder of the genesis state (default {CACHE})")
+    args = parser.parse_args()
+    config = CubeConfig()
+    base, report, genesis_s = specimen(args.cache, config)
+    one, a1 = loading_throughput(base, config, 1, args.steps)
+    two, a2 = loading_throughput(base, config, 2, args.steps)
+    k = slice(0, a1.n_pairs)
+    identical = all(np.array_equal(x, y) for x, y in ((a1.spheres.pos, a2.spheres.pos),
+                                                       (a1.spheres.vel, a2.spheres.vel),
+                                                       (a1.pairs.shear[k], a2.pairs.shear[: a2.n_pairs])))
+    return emit("dem3d_throughput", n_particles=a1.n, n_bonds=report.n_bonds,
+                bonds_intact=int((base.pairs.state[: base.n_pairs] == G.BONDED).sum()), pairs_in_list=a1.n_pairs,
+                contacts_at_end=int((a1.pairs.normal[k] != 0.0).sum()), steps=args.steps, dt_s=a1.dt,
+                axial_strain_at_end=2 * config.platen_speed_m_s * (WARM_STEPS + args.steps) * a1.dt / config.cube_side_m,
+                bonds_broken=int(a1.broken.sum()), rebuilds=a1.rebuilds - base.rebuilds,
+                genesis_s=genesis_s, genesis_steps=report.steps,
+                particle_steps_per_s_1_thread=one, particle_steps_per_s_2_threads=two, speedup=two / one,
+                bit_identical=bool(identical), numba_threads=numba.config.NUMBA_NUM_THREADS)
+
+
+if __name__ == "__main__":
+    main()
