@@ -1,6 +1,6 @@
 """The issue's benchmark specimen (issue 18, "Speed") is settable from ``cubestudy dem --dim 3`` flags and from its
 TOML config: every parameter named there given explicitly reaches its ``CubeConfig`` field, and a changed value of
-each reaches it too (a flag that were ignored would leave the default and fail here) (group cli)."""
+each reaches it too (a flag that were ignored would leave the default and fail here)."""
 
 import math
 
@@ -9,8 +9,6 @@ import pytest
 from compare.cli import build_parser
 from compare.cli.dem3d import CUBE_FLAGS, cube_config
 from dem.spheres.params import CubeConfig
-
-GROUP = "cli"
 
 SPECIMEN = {
     # the issue's words -> field, value (SI)
