@@ -45,7 +45,12 @@ SERVO_MAX_MOVE = 0.01
 SERVO_TOL = 0.05
 """A wall pair is within target when its stress is within this fraction of it."""
 SERVO_SETTLE_CROSSINGS = 5
-"""Settled: every pair within target for this many wave crossings of the specimen running."""
+"""Settled: every pair within target for this many wave crossings of the specimen running, and the contacts steady
+over them (``SERVO_CONTACT_CHANGE``)."""
+SERVO_CONTACT_CHANGE = 0.01
+"""The contact network is steady when the number of contacts changed by less than this fraction over the settle
+window: the frictionless packing goes on making contacts at the target stress (the quick cube's coordination rose
+from 3.7 to 4.5 in the 3000 steps after its stress first came within 5 %), and the bonds are installed on them."""
 SERVO_MAX_CROSSINGS = 150
 """Unsettled after this many wave crossings."""
 PAIRS = ((G.X_LOW, G.X_HIGH), (G.Y_LOW, G.Y_HIGH), (G.BOTTOM, G.TOP))
@@ -174,8 +179,8 @@ def servo(a: Assembly, config: CubeConfig, target: float, axes: tuple[int, ...])
     (``wall_stiffness``, measured each chunk), alpha = ``SERVO_GAIN``, I the error summed over the integral time
     (``SERVO_INTEGRAL_CROSSINGS`` wave crossings, within ``SERVO_INTEGRAL_BAND``), at most ``SERVO_MAX_MOVE`` r_min
     per chunk. Settled: every pair within ``SERVO_TOL`` of the target for ``SERVO_SETTLE_CROSSINGS`` wave
-    crossings of the specimen running (``crossing_steps``; the relaxation after bonding brings the cube to
-    equilibrium); unsettled after ``SERVO_MAX_CROSSINGS``.
+    crossings of the specimen running (``crossing_steps``) and the number of contacts (pairs in compression)
+    changed by less than ``SERVO_CONTACT_CHANGE`` over them; unsettled after ``SERVO_MAX_CROSSINGS``.
 
     Returns
     -------
@@ -189,8 +194,8 @@ def servo(a: Assembly, config: CubeConfig, target: float, axes: tuple[int, ...])
     band = SERVO_INTEGRAL_BAND * abs(target)
     max_speed = SERVO_MAX_MOVE * float(a.spheres.radius.min()) / (SERVO_CHUNK * a.dt)
     integral = np.zeros(3)
-    steps, since = 0, None
-    while True:
+    steps, since, window_contacts, settled = 0, None, 0, False
+    while steps < limit:
         within = True
         for axis in axes:
             low, high = PAIRS[axis]
@@ -201,13 +206,20 @@ def servo(a: Assembly, config: CubeConfig, target: float, axes: tuple[int, ...])
             speed = float(np.clip(speed, -max_speed, max_speed))
             w.vel[low], w.vel[high] = -G.WALL_SIGN[low] * speed, -G.WALL_SIGN[high] * speed
             within &= abs(error) <= SERVO_TOL * abs(target)
-        since = (steps if since is None else since) if within else None
-        if (since is not None and steps - since >= settle) or steps >= limit:
-            break
+        contacts = int(np.count_nonzero(a.pairs.normal[: a.n_pairs] > 0.0))
+        if not within:
+            since = None
+        elif since is None:
+            since, window_contacts = steps, contacts
+        elif steps - since >= settle:
+            if abs(contacts - window_contacts) <= SERVO_CONTACT_CHANGE * window_contacts:
+                settled = True
+                break
+            since, window_contacts = steps, contacts  # the network still changing: a new window
         a.run(SERVO_CHUNK, threads=config.threads)
         steps += SERVO_CHUNK
     w.vel[:] = 0.0
-    return steps, since is not None and steps - since >= settle
+    return steps, settled
 
 
 def new_assembly(config: CubeConfig) -> tuple[Assembly, np.ndarray]:
