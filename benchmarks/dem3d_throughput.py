@@ -9,7 +9,9 @@ local damping 0.7, contact bonds of 40 N in tension and in shear on the touching
 of 0.1 MPa, each platen at 0.02 m/s. Genesis runs once and is kept in ``--cache`` as the run's own resume point
 (``dem.spheres.checkpoint``, ``genesis.npz``); later runs reload it and time the loading only. From that state the
 loading runs ``--steps`` steps on 1 thread and again on 2 (the same bits, checked), after a few untimed steps that
-load the compiled kernels. Prints one ``BENCH {...}`` JSON line. ``benchmarks/yade_cube.py`` runs the same
+load the compiled kernels. Prints one ``BENCH {...}`` JSON line: particle-steps per second of wall time on 1 and 2
+threads, the single-thread one also per second of CPU time (the figure a machine shared with other jobs does not
+change much), and the load average. ``benchmarks/yade_cube.py`` runs the same
 specimen's loading in Yade.
 """
 
@@ -17,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import copy
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -58,14 +61,17 @@ def specimen(cache: Path, config: CubeConfig) -> tuple[Assembly, GenesisReport, 
     return a, report, seconds
 
 
-def loading_throughput(base: Assembly, config: CubeConfig, threads: int, steps: int) -> tuple[float, Assembly]:
-    """Particle-steps per second (1/s) of ``steps`` loading steps from a copy of ``base`` on ``threads``."""
+def loading_throughput(base: Assembly, config: CubeConfig, threads: int, steps: int) -> tuple[float, float, Assembly]:
+    """Particle-steps per second (1/s) of ``steps`` loading steps from a copy of ``base`` on ``threads``: per second
+    of wall time and per second of this process's CPU time (all its threads; on a machine shared with other jobs
+    the single-thread CPU figure is the one that does not depend on the load)."""
     a = copy.deepcopy(base)
     start_loading(a, config)
     a.run(WARM_STEPS, threads=threads)
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     a.run(steps, threads=threads)
-    return a.n * steps / (time.perf_counter() - start), a
+    work = a.n * steps
+    return work / (time.perf_counter() - start), work / (time.process_time() - cpu), a
 
 
 def main() -> dict:
@@ -75,8 +81,8 @@ def main() -> dict:
     args = parser.parse_args()
     config = CubeConfig()
     base, report, genesis_s = specimen(args.cache, config)
-    one, a1 = loading_throughput(base, config, 1, args.steps)
-    two, a2 = loading_throughput(base, config, 2, args.steps)
+    one, one_cpu, a1 = loading_throughput(base, config, 1, args.steps)
+    two, _, a2 = loading_throughput(base, config, 2, args.steps)
     k = slice(0, a1.n_pairs)
     identical = all(np.array_equal(x, y) for x, y in ((a1.spheres.pos, a2.spheres.pos),
                                                        (a1.spheres.vel, a2.spheres.vel),
@@ -88,7 +94,7 @@ def main() -> dict:
                 bonds_broken=int(a1.broken.sum()), rebuilds=a1.rebuilds - base.rebuilds,
                 genesis_s=genesis_s, genesis_steps=report.steps,
                 particle_steps_per_s_1_thread=one, particle_steps_per_s_2_threads=two, speedup=two / one,
-                bit_identical=bool(identical), numba_threads=numba.config.NUMBA_NUM_THREADS)
+                particle_steps_per_cpu_s_1_thread=one_cpu, load_average_1_min=os.getloadavg()[0], bit_identical=bool(identical), numba_threads=numba.config.NUMBA_NUM_THREADS)
 
 
 if __name__ == "__main__":

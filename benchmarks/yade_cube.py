@@ -9,13 +9,16 @@ kept in ``--cache``). Its state when loading starts is exported to ``DIR/yade_sp
 intact bonded pairs, the platens' positions and speeds, the contact, bond and damping parameters and the time step,
 SI); ``yade -j1`` and ``yade -j2`` run ``benchmarks/yade_loading.py`` on it for ``--steps`` steps, and cubestudy
 runs the same steps from the same state on 1 and 2 threads in this process, just before, so that both see the same
-machine. Prints one ``BENCH {...}`` JSON line: particle-steps per second of each, and the ratios.
+machine. Prints one ``BENCH {...}`` JSON line: particle-steps per second of wall time of each, the single-thread
+ones also per CPU second (the comparison a machine shared with other jobs does not change much), the ratios and the
+load average.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import time
 from pathlib import Path
@@ -68,12 +71,13 @@ def main() -> dict:
     args = parser.parse_args()
     config = CubeConfig()
     base = specimen(args.cache, config)[0]
-    ours = {threads: loading_throughput(base, config, threads, args.steps)[0] for threads in (1, 2)}
+    ours = {threads: loading_throughput(base, config, threads, args.steps)[:2] for threads in (1, 2)}
     specimen_file = args.cache / "yade_specimen.npz"
     n_bonds = export(base, config, specimen_file)
     yade = {threads: run_yade(args.yade, threads, specimen_file, args.steps, args.cache / f"yade_j{threads}.json")
             for threads in (1, 2)}
     rate = {t: r["n_spheres"] * r["steps"] / r["seconds"] for t, r in yade.items()}
+    rate_cpu = yade[1]["n_spheres"] * yade[1]["steps"] / yade[1]["cpu_seconds"]
     version = subprocess.run([args.yade, "--version"], check=False, capture_output=True,
                              text=True).stdout.strip().splitlines()
     return emit("yade_cube", n_particles=base.n, bonds_at_start=n_bonds, steps=args.steps, dt_s=base.dt,
@@ -82,8 +86,11 @@ def main() -> dict:
                 yade_speedup=rate[2] / rate[1], yade_interactions_at_end=yade[1]["interactions_at_end"],
                 yade_bonds_intact_at_end=yade[1]["bonds_intact_at_end"],
                 yade_omp_threads=[yade[1]["omp_threads"], yade[2]["omp_threads"]],
-                particle_steps_per_s_1_thread=ours[1], particle_steps_per_s_2_threads=ours[2],
-                speedup=ours[2] / ours[1], ratio_1_thread=ours[1] / rate[1], ratio_2_threads=ours[2] / rate[2])
+                yade_particle_steps_per_cpu_s_1_thread=rate_cpu,
+                particle_steps_per_s_1_thread=ours[1][0], particle_steps_per_s_2_threads=ours[2][0],
+                speedup=ours[2][0] / ours[1][0], particle_steps_per_cpu_s_1_thread=ours[1][1],
+                ratio_1_thread=ours[1][0] / rate[1], ratio_2_threads=ours[2][0] / rate[2],
+                ratio_1_thread_cpu=ours[1][1] / rate_cpu, load_average_1_min=os.getloadavg()[0])
 
 
 if __name__ == "__main__":

@@ -20,7 +20,7 @@ come (the differences are listed in ``docs/dem3d.md``, "Throughput"):
 - ``InsertionSortCollider`` with ``verletDist`` = skin / 2 of the cube's Verlet list, ``NewtonIntegrator`` with
   ``damping`` (Cundall's local damping, as PFC's), no gravity, the cube's time step.
 
-Writes RESULT.json: spheres, steps, wall seconds of the timed steps, OpenMP threads, interactions and intact bonds
+Writes RESULT.json: spheres, steps, wall and CPU seconds (all threads) of the timed steps, OpenMP threads, interactions and intact bonds
 at the end, and the platens' forces (N) at the end.
 """
 
@@ -102,13 +102,13 @@ def main() -> None:
     O.step()
     set_stiffnesses(d, platens)
     O.run(WARM_STEPS, True)
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     O.run(steps, True)
-    seconds = time.perf_counter() - start
+    seconds, cpu_seconds = time.perf_counter() - start, time.process_time() - cpu
     bonds = sum(1 for inter in O.interactions
                 if isinstance(inter.phys, CohFrictPhys) and not inter.phys.cohesionBroken)
     with open(result, "w") as f:
-        json.dump({"n_spheres": len(d["radius_m"]), "steps": steps, "seconds": seconds,
+        json.dump({"n_spheres": len(d["radius_m"]), "steps": steps, "seconds": seconds, "cpu_seconds": cpu_seconds,
                    "omp_threads": int(O.numThreads), "interactions_at_end": O.interactions.countReal(),
                    "bonds_intact_at_end": bonds, "bonds_at_start": len(d["bonds"]),
                    "platen_force_bottom_N": float(O.forces.f(platens[0])[2]),
