@@ -100,6 +100,21 @@ def pair_keys(i: np.ndarray, j: np.ndarray, n: int) -> np.ndarray:
     return np.asarray(i, dtype=np.int64) * n + np.asarray(j, dtype=np.int64)
 
 
+def record_now(a: Assembly) -> np.ndarray:
+    """The recorder row (``groups.REC_*``, as ``step.record`` writes it) of the state after the last step.
+
+    The kernels' recorder writes at global steps that are multiples of its interval; a row taken here belongs to
+    the end of each chunk wherever the loading started (a genesis of 13 540 steps put the kernels' rows 40 steps
+    before each chunk's end, so the curve's last row missed the last breaks)."""
+    w = a.walls
+    row = np.zeros(G.N_REC)
+    row[G.REC_STEP], row[G.REC_TIME] = a.step, a.step * a.dt
+    row[G.REC_BOTTOM], row[G.REC_TOP] = w.pos[G.BOTTOM], w.pos[G.TOP]
+    row[G.REC_FBOTTOM], row[G.REC_FTOP] = w.force[G.BOTTOM, 2], w.force[G.TOP, 2]
+    row[G.REC_TENSILE], row[G.REC_SHEAR] = a.broken
+    return row
+
+
 def curve_row(record: np.ndarray, loading: Loading, a: Assembly) -> list:
     """The curve row (``CURVE_COLUMNS``) of a recorder row (``groups.REC_*``) taken now."""
     step = record[G.REC_STEP] - loading.start_step
@@ -150,7 +165,8 @@ def compress(a: Assembly, loading: Loading, config: CubeConfig,
     """
     reason = finished(loading, config)
     while reason is None:
-        record = a.run(config.record_every, threads=config.threads, record_every=config.record_every)[-1]
+        a.run(config.record_every, threads=config.threads)
+        record = record_now(a)
         loading.rows.append(curve_row(record, loading, a))
         reason = finished(loading, config)
         steps = a.step - loading.start_step
