@@ -71,7 +71,7 @@ def dem3d_section(folder: Path) -> str:
     pictures = s.get("pictures") or {}
     figures = "".join(figure(folder, f"dem3d/{pictures[key]['file']}", caption) for key, caption in CAPTIONS.items()
                       if isinstance(pictures.get(key), dict) and "file" in pictures[key])
-    return (dem3d_measures(s, config, rows, clusters, figures) + fem_dem3d_part(folder))
+    return dem3d_measures(s, config, rows, clusters, figures) + dem3d_scene(folder) + fem_dem3d_part(folder)
 
 
 def fem_dem3d_part(folder: Path) -> str:
@@ -128,4 +128,4 @@ def dem3d_measures(s: dict, config: dict, rows: list, clusters: dict, figures: s
               "test; the paper's picture is two cones held by the platens with the lateral skin spalled off:</p>"
             + table(["cluster", "spheres", "volume share", "touches", "cone half-angle bottom / top (deg)",
                      "height / base"], cluster_rows(clusters), {1, 2, 4, 5})
-            + (f"<div class='row'>{figures}</div>" if figures else "") + dem3d_scene(folder))
+            + (f"<div class='row'>{figures}</div>" if figures else ""))
