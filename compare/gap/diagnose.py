@@ -15,6 +15,7 @@ from compare.gap import dem_tables
 from compare.gap.basemodels import load_sim
 from compare.gap.cases import Case
 from compare.gap.features import BY_NAME, NAMES
+from compare.gap.intervals import profile_intervals
 from compare.gap.fit import BOOTSTRAP_MIN, SHARED_ERROR_NOTE, bootstrap, shares_model_error
 from compare.gap.plots import plot_curves, plot_features, plot_scores
 from compare.gap.rank import (
@@ -79,6 +80,9 @@ def analyse(cases: list[Case], train: list[str] | None = None, allowed: list[str
     fits, scores = ranking["fits"], ranking["scores"]
     scale_uncertainty(fits, ranking["dispersion"])
     base = fits["none"]
+    for k, f in fits.items():
+        if k != "none":
+            profile_intervals(train_cases, f)
     ordered = sorted((k for k in fits if k != "none"), key=lambda k: -scores[k])
     if uncertainty and len(train_cases) >= BOOTSTRAP_MIN and ordered and scores[ordered[0]] >= threshold:
         top = fits[ordered[0]]

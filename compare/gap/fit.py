@@ -50,6 +50,9 @@ class Fit:
     denied: dict = field(default_factory=dict)  # feature -> misfit reduction outside the signature, not credited
     n_nuisance: int = 0  # free specimen moduli and material strengths of the fit
     cov: np.ndarray | None = None  # covariance (SI) of the continuous parameters (``Candidate.continuous`` order)
+    u: np.ndarray | None = None  # the solution on the fitting scale (``Problem``: effect parameters, then nuisance)
+    discrete: dict = field(default_factory=dict)  # (effect, param) -> the choice of the fit
+    intervals: dict = field(default_factory=dict)  # effect -> param -> ``compare.gap.intervals.profile_interval``
 
     def per_feature(self, fitted: bool = False) -> dict[str, float]:
         """The misfit per feature, summed over the cases (1).
@@ -72,7 +75,7 @@ class Fit:
         return out
 
 
-class _Problem:
+class Problem:
     """The vector of unknowns of one fit (effect parameters in [0, 1], nuisance on a log scale) and its residuals."""
 
     def __init__(self, cases: list[Case], candidate: Candidate, discrete: dict, theta: dict | None):
@@ -221,7 +224,7 @@ def fit(cases: list[Case], candidate: Candidate, theta: dict | None = None, hint
     choices = [dict(zip(candidate.discrete, combo))
                for combo in _product([p.choices for _, p in candidate.discrete])] if theta is None else [{}]
     for discrete in choices:
-        problem = _Problem(cases, candidate, discrete, theta)
+        problem = Problem(cases, candidate, discrete, theta)
         hint_u = [_unit_start(candidate, h) for h in (hints or []) if all(e.name in h for e in candidate.effects)]
         for u0 in problem.starts(hint_u):
             if problem.size == 0:
@@ -240,7 +243,7 @@ def fit(cases: list[Case], candidate: Candidate, theta: dict | None = None, hint
     models = [predict(c, candidate, values, nuisance[c.key]["E_Pa"], nuisance[c.key]["ucs_Pa"]) for c in cases]
     per_case = {c.key: m for c, m in zip(cases, residual_maps(cases, models))}
     out = Fit(candidate, values, cost, int(sum(problem.rows)), per_case, nuisance,
-              n_nuisance=problem.size - len(problem.theta))
+              n_nuisance=problem.size - len(problem.theta), u=np.asarray(u, float), discrete=dict(problem.discrete))
     if uncertainty and theta is None and problem.theta and sol is not None:
         _jacobian_sigma(out, problem, sol)
     return out
@@ -288,7 +291,7 @@ def credit(f: Fit, base: Fit) -> Fit:
     return f
 
 
-def _jacobian_sigma(result: Fit, problem: _Problem, sol) -> None:
+def _jacobian_sigma(result: Fit, problem: Problem, sol) -> None:
     """Standard errors (SI) of the effect parameters from the Jacobian at the fit, the nuisance parameters
     profiled out (the effect columns projected off the nuisance columns); not identifiable where the projected
     normal matrix is singular, a standard error spans half the parameter's [0, 1] range, or the nuisance

@@ -74,6 +74,7 @@ def candidate_entry(f: Fit, base: Fit, score: float, bic: float, cross: dict | N
                 "relative_standard_error": (f.sigma.get(e.name, {}).get(p.name) / abs(v)
                                             if p.log and v and f.sigma.get(e.name, {}).get(p.name) is not None
                                             else None),
+                "interval_90": _interval_entry(f.intervals.get(e.name, {}).get(p.name)),
             }
     return {
         "effect": f.candidate.name,
@@ -93,6 +94,14 @@ def candidate_entry(f: Fit, base: Fit, score: float, bic: float, cross: dict | N
         "credit_denied_outside_signature": dict(f.denied),
         **_held_out_stiffness(f.candidate, cross),
     }
+
+
+def _interval_entry(iv: dict | None) -> dict | None:
+    """The JSON entry of a parameter's 90 % interval (``compare.gap.intervals.profile_intervals``), without the
+    parameter values at its ends."""
+    if iv is None:
+        return None
+    return {k: v for k, v in iv.items() if not k.startswith("values_at")}
 
 
 STIFFNESS = frozenset({"E_tan50_Pa", "E_sec50_Pa", "E_cycle_Pa"})

@@ -1,0 +1,259 @@
+"""The 90 % intervals of a fitted candidate's parameters: a profile likelihood of the misfit in declared
+resolutions, the noise scaled by the scatter the fit leaves (docs/diagnosis.md#how-sure-intervals).
+
+For parameter j the profile is P(t) = min chi2 over every other unknown (the candidate's other parameters and the
+nuisance moduli and strengths) with parameter j held at t; chi2 is the fit's own misfit (before ``credit``), with
+the model's measured scatter (a DEM's table steps and packing difference) in its resolutions and records of one
+packing whitened (``compare.gap.cases.residual_maps``). The 90 % set is P(t) <= chi2_min + c q with
+
+    c = chi2_min / (n - k - m),      q = F^-1(0.90; 1, n - k - m)
+
+the residuals' scatter about the fit (n residuals, k effect and m nuisance parameters) and the F quantile that
+makes the interval exact for a response linear in its parameters with Gaussian noise of unknown size (Seber &
+Wild 1989, ch. 5: the profile interval of one parameter equals the t interval); with no degree of freedom left, c = 1
+(the declared resolutions are the noise) and q = chi2^-1(0.90; 1) = 2.706."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import stats
+from scipy.optimize import least_squares
+
+from compare.gap.cases import Case
+from compare.gap.fit import NUISANCE_SPAN, Fit, Problem
+
+LEVEL = 0.90
+"""Confidence level of the stated intervals."""
+STEPS = (1 / 256, 1 / 64, 1 / 16, 1 / 4, 1.0)
+"""Distances (in the parameter's [0, 1] fitting scale) stepped out from the fit until the profile leaves the set."""
+BISECTIONS = 8
+"""Bisections of the step that left the set (the end found to 1/340 of that step)."""
+MIN_DISPERSION = 1e-12
+"""Smallest scatter c used (a noise-free fit would give a zero-width interval)."""
+
+
+def noise_scale(chi2_min: float, dof: int) -> tuple[float, float, str]:
+    """The scatter c and the quantile q of the 90 % set chi2 <= chi2_min + c q.
+
+    Parameters
+    ----------
+    chi2_min : float
+        The fit's misfit (1).
+    dof : int
+        Residuals less the fitted parameters.
+
+    Returns
+    -------
+    c : float
+        chi2_min / dof, or 1 without a degree of freedom (1).
+    q : float
+        F^-1(LEVEL; 1, dof), or chi2^-1(LEVEL; 1) (1).
+    basis : str
+        Which (for the JSON).
+    """
+    if dof >= 1:
+        return (max(chi2_min / dof, MIN_DISPERSION), float(stats.f.ppf(LEVEL, 1, dof)),
+                f"scatter about the fit (chi2_min / {dof} dof), F(1, {dof}) quantile")
+    return 1.0, float(stats.chi2.ppf(LEVEL, 1)), "declared resolutions as the noise (no degree of freedom left)"
+
+
+def initial_unit(cases: list[Case], f: Fit) -> np.ndarray:
+    """The fit's solution on the fitting scale (``Fit.u``; rebuilt from its values where missing).
+
+    Parameters
+    ----------
+    cases : list of Case
+        The cases fitted.
+    f : Fit
+        The fit.
+
+    Returns
+    -------
+    ndarray
+        Effect parameters then nuisance, each in [0, 1].
+    """
+    if f.u is not None:
+        return np.asarray(f.u, float)
+    problem = Problem(cases, f.candidate, f.discrete, None)
+    u = np.full(problem.size, 0.5)
+    for j, (e, p) in enumerate(problem.theta):
+        u[j] = p.to_unit(f.values[e.name][p.name])
+    for c in cases:
+        E, ucs = f.nuisance[c.key]["E_Pa"], f.nuisance[c.key]["ucs_Pa"]
+        if c.free_E and E:
+            u[problem.E_cols[c.key]] = 0.5 + math.log(E / c.E_guess) / (2 * math.log(NUISANCE_SPAN))
+        if c.free_ucs and ucs:
+            u[problem.ucs_cols[c.group]] = 0.5 + math.log(ucs / problem.ucs_guess[c.group]) / (2 * math.log(NUISANCE_SPAN))
+    return np.clip(u, 0.0, 1.0)
+
+
+class Profile:
+    """The profile P(t) of the continuous parameter ``j`` of a fit: the misfit minimised over every other unknown."""
+
+    def __init__(self, cases: list[Case], f: Fit, j: int, discrete: dict | None = None):
+        self.problem = Problem(cases, f.candidate, f.discrete if discrete is None else discrete, None)
+        self.j = j
+        self.u0 = initial_unit(cases, f)
+        self.free = [i for i in range(self.problem.size) if i != j]
+        self.sparsity = None
+        if len(self.free) >= 8:
+            self.sparsity = self.problem.sparsity().tocsc()[:, self.free]
+
+    def full(self, t: float, v: np.ndarray) -> np.ndarray:
+        """The full unknown vector with parameter j at ``t`` and the others at ``v``."""
+        u = self.u0.copy()
+        if self.j is not None:
+            u[self.j] = t
+        u[self.free] = v
+        return u
+
+    def __call__(self, t: float, start: np.ndarray) -> tuple[float, np.ndarray]:
+        """(P(t), the other unknowns at its minimum) from the other unknowns ``start``."""
+        if not self.free:
+            r = self.problem.residuals(self.full(t, start))
+            return float(r @ r), start
+        sol = least_squares(lambda v: self.problem.residuals(self.full(t, v)), np.clip(start, 0, 1), bounds=(0.0, 1.0),
+                            method="trf", diff_step=1e-3, jac_sparsity=self.sparsity, max_nfev=100)
+        return 2 * float(sol.cost), sol.x
+
+
+def profile_end(prof, u_star: float, v_star: np.ndarray, chi2_min: float, top: float,
+                sign: int) -> tuple[float, bool, np.ndarray]:
+    """The end of the set P(t) <= ``top`` on one side of the fit: stepped out by ``STEPS``, the step that leaves
+    it bisected ``BISECTIONS`` times, the crossing interpolated linearly in that last bracket.
+
+    Parameters
+    ----------
+    prof : callable
+        (t, start) -> (P(t), the other unknowns at its minimum); ``Profile``.
+    u_star : float
+        The fit's value on the fitting scale (1).
+    v_star : ndarray
+        The other unknowns at the fit.
+    chi2_min : float
+        P(u_star) (1).
+    top : float
+        The bound of the set (1).
+    sign : int
+        -1 for the lower end, +1 for the upper.
+
+    Returns
+    -------
+    end : float
+        On the fitting scale (1).
+    at_bound : bool
+        The set reaches the range's bound (0 or 1).
+    others : ndarray
+        The other unknowns at the end.
+    """
+    inside, v_in, p_in = u_star, v_star, chi2_min
+    outside = p_out = None
+    for d in STEPS:
+        t = min(max(u_star + sign * d, 0.0), 1.0)
+        if t == inside:
+            break
+        p, v = prof(t, v_in)
+        if p > top:
+            outside, p_out = t, p
+            break
+        inside, v_in, p_in = t, v, p
+        if t in (0.0, 1.0):
+            break
+    if outside is None:
+        return inside, True, v_in
+    for _ in range(BISECTIONS):
+        mid = 0.5 * (inside + outside)
+        p, v = prof(mid, v_in)
+        if p > top:
+            outside, p_out = mid, p
+        else:
+            inside, v_in, p_in = mid, v, p
+    w = (top - p_in) / (p_out - p_in) if p_out > p_in else 0.0
+    return inside + w * (outside - inside), False, v_in
+
+
+def profile_intervals(cases: list[Case], f: Fit) -> dict:
+    """The 90 % profile interval of each parameter of the fit ``f`` (a discrete one: the set of its choices whose
+    profile is within the bound). Stores them in ``f.intervals`` and returns them.
+
+    Parameters
+    ----------
+    cases : list of Case
+        The cases fitted.
+    f : Fit
+        The candidate's fit (``compare.gap.fit.fit``).
+
+    Returns
+    -------
+    dict
+        Effect name to parameter name to ``value``, ``lower``, ``upper`` (in the parameter's unit; a discrete one:
+        ``set``), ``lower_at_bound``, ``upper_at_bound``, ``level``, ``dispersion`` c (1), ``quantile`` q (1),
+        ``dof``, ``basis``, ``unit_value``/``unit_lower``/``unit_upper`` (the fitting scale, 1) and the full
+        parameter values at each end (``values_at_lower``, ``values_at_upper``).
+    """
+    chi2_min = f.fitted_chi2 if f.fitted_chi2 is not None else f.chi2
+    dof = f.n - f.candidate.k - f.n_nuisance
+    c, q, basis = noise_scale(chi2_min, dof)
+    top = chi2_min + c * q
+    common = {"level": LEVEL, "dispersion": c, "quantile": q, "dof": dof, "basis": basis,
+              "method": "profile likelihood of the misfit", "misfit_min": chi2_min, "misfit_bound": top}
+    out = {e.name: {} for e in f.candidate.effects}
+    u = initial_unit(cases, f)
+    for j, (e, p) in enumerate(f.candidate.continuous):
+        prof = Profile(cases, f, j)
+        ends = {}
+        for sign, name in ((-1, "lower"), (1, "upper")):
+            t, at_bound, v = profile_end(prof, float(u[j]), u[prof.free], chi2_min, top, sign)
+            ends[name] = (t, at_bound, prof.problem.values(prof.full(t, v)))
+        out[e.name][p.name] = {
+            "value": f.values[e.name][p.name], "unit": p.unit,
+            "lower": p.from_unit(ends["lower"][0]), "upper": p.from_unit(ends["upper"][0]),
+            "lower_at_bound": ends["lower"][1], "upper_at_bound": ends["upper"][1],
+            "unit_value": float(u[j]), "unit_lower": ends["lower"][0], "unit_upper": ends["upper"][0],
+            "values_at_lower": ends["lower"][2], "values_at_upper": ends["upper"][2], **common}
+    for e, p in f.candidate.discrete:
+        inside = []
+        for choice in p.choices:
+            chosen = {**f.discrete, (e, p): choice}
+            prof = Profile(cases, f, None, chosen)
+            prof.u0 = u.copy()
+            chi2, _ = prof(0.0, u[prof.free]) if prof.free else prof(0.0, np.zeros(0))
+            if chi2 <= top or choice == f.values[e.name][p.name]:
+                inside.append(choice)
+        out[e.name][p.name] = {"value": f.values[e.name][p.name], "unit": p.unit, "set": inside,
+                               "set_labels": [p.label(x) for x in inside], **common}
+    f.intervals = out
+    return out
+
+
+def draws_rank(interval: dict, truth_unit: float, rng: np.random.Generator, draws: int) -> int:
+    """The rank of a true value among ``draws`` draws from the stated uncertainty (simulation-based calibration,
+    Talts et al. 2018): a split normal on the fitting scale with its mode at the fit and its 5 % / 95 % quantiles
+    at the interval's ends, clipped to [0, 1].
+
+    Parameters
+    ----------
+    interval : dict
+        A continuous parameter's entry of ``profile_intervals``.
+    truth_unit : float
+        The true value on the fitting scale (1).
+    rng : numpy.random.Generator
+        The draws' generator.
+    draws : int
+        Draws per twin.
+
+    Returns
+    -------
+    int
+        How many draws lie below the truth (0 to ``draws``).
+    """
+    z = stats.norm.ppf(0.5 + LEVEL / 2)
+    centre = interval["unit_value"]
+    lo = max(centre - interval["unit_lower"], 0.0) / z
+    hi = max(interval["unit_upper"] - centre, 0.0) / z
+    side = rng.uniform(size=draws) < (lo / (lo + hi) if lo + hi > 0 else 0.5)
+    x = np.abs(rng.standard_normal(draws))
+    sample = np.clip(np.where(side, centre - lo * x, centre + hi * x), 0.0, 1.0)
+    return int(np.sum(sample < truth_unit))

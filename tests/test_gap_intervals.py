@@ -1,0 +1,91 @@
+"""The 90 % profile intervals of the diagnosis (compare.gap.intervals): on a response linear in its parameters with
+Gaussian noise the profile interval is the analytic one (t interval with the scatter estimated, z interval with it
+known); on a twin the interval's ends lie where the misfit, refitted there, reaches its stated bound."""
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from compare.gap.cases import Candidate
+from compare.gap.fit import fit
+from compare.gap.intervals import LEVEL, draws_rank, noise_scale, profile_end, profile_intervals
+from compare.gap.validate import twin_makers
+
+LO, HI = -5.0, 5.0  # the slope's range, mapped to [0, 1]
+
+
+def _line(seed, n=12, sigma=0.3):
+    rng = np.random.default_rng(seed)
+    x = np.linspace(0.0, 2.0, n)
+    y = 1.0 + 0.7 * x + rng.normal(0.0, sigma, n)
+    return x, y
+
+
+def _profile(x, y):
+    """P(t) of the slope b = LO + t (HI - LO), the intercept minimised in closed form (chi2 in units of 1)."""
+    def prof(t, start):
+        b = LO + t * (HI - LO)
+        a = np.mean(y - b * x)
+        r = y - a - b * x
+        return float(r @ r), start
+    return prof
+
+
+def _interval(x, y, dof):
+    prof = _profile(x, y)
+    X = np.column_stack([np.ones_like(x), x])
+    coef, rss, *_ = np.linalg.lstsq(X, y, rcond=None)
+    u_star = (coef[1] - LO) / (HI - LO)
+    chi2_min = prof(u_star, None)[0]
+    c, q, _ = noise_scale(chi2_min, dof)
+    top = chi2_min + c * q
+    ends = [profile_end(prof, u_star, np.zeros(0), chi2_min, top, s)[0] for s in (-1, 1)]
+    return coef, np.array([LO + e * (HI - LO) for e in ends]), np.linalg.inv(X.T @ X)[1, 1], chi2_min
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_profile_interval_of_a_line_is_the_t_interval(seed):
+    x, y = _line(seed)
+    dof = len(x) - 2
+    coef, ends, v, rss = _interval(x, y, dof)
+    half = stats.t.ppf(0.5 + LEVEL / 2, dof) * np.sqrt(rss / dof * v)
+    assert ends == pytest.approx([coef[1] - half, coef[1] + half], rel=1e-4)
+
+
+def test_profile_interval_with_known_noise_is_the_z_interval():
+    x, y = _line(3, sigma=1.0)  # residuals in units of the known sigma = 1
+    coef, ends, v, _ = _interval(x, y, 0)  # no degree of freedom: the declared noise, q = chi2(1) quantile
+    half = stats.norm.ppf(0.5 + LEVEL / 2) * np.sqrt(v)
+    assert ends == pytest.approx([coef[1] - half, coef[1] + half], rel=1e-4)
+
+
+def test_profile_interval_covers_90_percent_of_lines():
+    inside = 0
+    for seed in range(400):
+        x, y = _line(100 + seed, n=8)
+        _, ends, _, _ = _interval(x, y, len(x) - 2)
+        inside += ends[0] <= 0.7 <= ends[1]
+    assert 0.86 <= inside / 400 <= 0.94  # binomial 99 % band around 0.9 for 400 draws: 0.861-0.939
+
+
+def test_interval_ends_on_a_twin_lie_on_the_stated_bound():
+    maker = twin_makers.TwinMaker(None)
+    base, clean, truth = maker.make("compliance", 1, twin_makers.points(["compliance"], 2, 0)["compliance"][1])
+    case = twin_makers.twin_case(base, clean, twin_makers.noise_rng(0, "compliance", 1), "c")
+    candidate = Candidate((twin_makers.fx.COMPLIANCE,))
+    f = fit([case], candidate)
+    iv = profile_intervals([case], f)["compliance"]["machine_compliance_m_N"]
+    assert iv["lower"] < f.values["compliance"]["machine_compliance_m_N"] < iv["upper"]
+    for end in ("lower", "upper"):
+        refit = fit([case], candidate, theta={"compliance": {"machine_compliance_m_N": iv[end]}})
+        assert refit.chi2 == pytest.approx(iv["misfit_bound"], rel=2e-3)
+
+
+def test_rank_of_the_truth_among_draws():
+    iv = {"unit_value": 0.5, "unit_lower": 0.4, "unit_upper": 0.7}
+    rng = np.random.default_rng(0)
+    assert draws_rank(iv, 0.0, rng, 99) == 0
+    assert draws_rank(iv, 1.0, rng, 99) == 99
+    ranks = [draws_rank(iv, 0.5, rng, 999) for _ in range(20)]
+    share_left = np.mean(ranks) / 999  # the split normal puts 0.1 / (0.1 + 0.2) of its mass below the mode
+    assert share_left == pytest.approx(1 / 3, abs=0.02)
