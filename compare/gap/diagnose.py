@@ -30,6 +30,7 @@ from compare.gap.rank import (
     scale_uncertainty,
 )
 from compare.gap.records import NU_DEFAULT, lab_cases, read_lab
+from compare.gap.resolvability import resolvability
 from compare.gap.specimens import specimen_entries
 from compare.gap.verdict import TIE, candidate_entry, locate_gap, verdict_of
 
@@ -95,7 +96,8 @@ def analyse(cases: list[Case], train: list[str] | None = None, allowed: list[str
     for k in ordered:
         f = fits[k]
         candidates.append(candidate_entry(f, base, scores[k], ranking["bic"][k], cross.get(k)))
-    verdict, messages = verdict_of(candidates, fits, scores, threshold, train_cases)
+    resolvable = resolvability(train_cases, effects, base, threshold)
+    verdict, messages = verdict_of(candidates, fits, scores, threshold, train_cases, resolvable)
     messages = ranking["messages"] + messages
     checked = dem_check(train_cases, fits[ordered[0]], base) if ordered and scores[ordered[0]] > 0 else None
     if isinstance(checked, list):
@@ -119,6 +121,7 @@ def analyse(cases: list[Case], train: list[str] | None = None, allowed: list[str
     where = locate_gap(train_cases, base)
     return {
         "where": where,
+        "resolvability": resolvable,
         "candidates": candidates,
         "verdict": verdict,
         "messages": messages,

@@ -171,9 +171,13 @@ def _held_out_stiffness(candidate: Candidate, cross: dict | None) -> dict:
             "held_out_extensometers_hidden": sorted(cross.get("extensometers_hidden", []))}
 
 
-def verdict_of(candidates: list[dict], fits: dict, scores: dict, threshold: float, cases: list[Case]) -> tuple[dict, list[str]]:
-    """The verdict: the best candidate if it scores ``threshold`` or more, with the ties, what the data cannot
-    determine and what would tell it.
+def verdict_of(candidates: list[dict], fits: dict, scores: dict, threshold: float, cases: list[Case],
+               resolvable: dict | None = None) -> tuple[dict, list[str]]:
+    """The verdict: the best candidate if it scores ``threshold`` or more and each of its effects is resolvable
+    (its fitted change at least the smallest resolvable one, ``compare.gap.resolvability``, and its 90 % interval
+    without the no-change value), with the ties, what the data cannot determine and what would tell it. A best
+    candidate that scores but is not resolvable is "present but not resolvable with this record" (``status``
+    ``not_resolvable``), never another effect.
 
     Parameters
     ----------
@@ -187,11 +191,14 @@ def verdict_of(candidates: list[dict], fits: dict, scores: dict, threshold: floa
         Smallest score of a diagnosed effect (1).
     cases : list of Case
         The records and their models.
+    resolvable : dict or None
+        ``compare.gap.resolvability.resolvability`` of the records; None: not judged.
 
     Returns
     -------
     verdict : dict
-        ``diagnosed``, ``effect``, ``text`` and, where diagnosed, ``tied_with``.
+        ``diagnosed``, ``status`` (``diagnosed``, ``not_resolvable`` or ``none``), ``effect``, ``text``, where
+        diagnosed ``tied_with``, where not resolvable ``suspected`` (the best candidate).
     messages : list of str
         What the data cannot tell, and what would.
     """
@@ -216,8 +223,15 @@ def verdict_of(candidates: list[dict], fits: dict, scores: dict, threshold: floa
             worst = sorted(base.per_feature().items(), key=lambda x: -x[1])[:3]
             text += (f"; the gap (misfit {base.chi2:.3g}, most in {', '.join(n for n, _ in worst)}) is not explained "
                      "by any candidate: the model itself differs from the specimens (its calibration or physics)")
-        return {"diagnosed": False, "effect": None, "text": text}, messages
+        text += _smallest(resolvable)
+        return {"diagnosed": False, "status": "none", "effect": None, "text": text}, messages
     best = candidates[0]
+    unresolved = _unresolved(best, resolvable)
+    if unresolved:
+        text = (f"present but not resolvable with this record: {best['effect']} scores {best['score']:.3g}, but "
+                + "; ".join(unresolved) + _smallest(resolvable))
+        return {"diagnosed": False, "status": "not_resolvable", "effect": None, "suspected": best["effect"],
+                "text": text}, messages
     tied = [c for c in candidates[1:] if best["score"] - c["score"] < TIE
             and not set(c["effect"].split("+")) <= set(best["effect"].split("+"))
             and not set(best["effect"].split("+")) <= set(c["effect"].split("+"))]
@@ -242,7 +256,49 @@ def verdict_of(candidates: list[dict], fits: dict, scores: dict, threshold: floa
     if tied:
         text += (f"; {', '.join(c['effect'] for c in tied)} explain the records equally well: the data cannot tell "
                  "them apart (see the messages for what would)")
-    return {"diagnosed": True, "effect": best["effect"], "text": text, "tied_with": [c["effect"] for c in tied]}, messages
+    return {"diagnosed": True, "status": "diagnosed", "effect": best["effect"], "text": text,
+            "tied_with": [c["effect"] for c in tied]}, messages
+
+
+def _unresolved(best: dict, resolvable: dict | None) -> list[str]:
+    """Why each effect of the best candidate is not resolvable (empty: all are): its fitted change below the
+    smallest resolvable one, or its 90 % interval holding the no-change value."""
+    from compare.gap.resolvability import is_resolvable
+
+    out = []
+    for name in best["effect"].split("+"):
+        entry = (resolvable or {}).get(name)
+        if entry is None:
+            continue
+        p = best["params"][entry["param"]]
+        v0 = entry["no_change"]
+        iv = p.get("interval_90") or {}
+        if not is_resolvable(entry, p["value"]):
+            out.append(f"its fitted change of {entry['param']} ({p['label']} from {_fmt(v0)}) is below the "
+                       "smallest change these records resolve")
+        elif "set" in iv and v0 in iv["set"] or "lower" in iv and iv["lower"] <= v0 <= iv["upper"]:
+            out.append(f"the 90 % interval of {entry['param']} holds its no-change value {_fmt(v0)}")
+    return out
+
+
+def _fmt(v) -> str:
+    return f"{v:.4g}" if isinstance(v, float) else str(v)
+
+
+def _smallest(resolvable: dict | None) -> str:
+    """The smallest resolvable change of each effect, as text."""
+    if not resolvable:
+        return ""
+    parts = []
+    for name, r in resolvable.items():
+        if "resolvable_choices" in r:
+            parts.append(f"{name}: {', '.join(map(_fmt, r['resolvable_choices'])) or 'no choice'} told from "
+                         f"{_fmt(r['no_change'])}")
+        else:
+            ch = [f"{sign}{_fmt(r[side])}" for side, sign in (("up", "+"), ("down", "-")) if r[side] is not None]
+            parts.append(f"{name}: {r['param']} {' / '.join(ch) if ch else 'no change in its range'} from "
+                         f"{_fmt(r['no_change'])} {r['unit']}")
+    return "; smallest changes these records resolve (an effect below them is not resolvable): " + "; ".join(parts)
 
 
 def _why_not(effect: fx.Effect, cases: list[Case]) -> str:

@@ -283,7 +283,7 @@ class TwinMaker:
                        case.base.scatter()) for value in bracket(effect, v[effect.primary])]
         return {"bracket_chi2": chi2, "resolvable": all(c >= RESOLVABLE_CHI2 for c in chi2)}
 
-    def prefetch(self, kinds: list[str], draws: dict) -> None:
+    def prefetch(self, kinds: list[str], draws: dict, brackets: bool = False) -> None:
         """Run every DEM run the twins need at once (so that a dask backend runs them in parallel).
 
         Parameters
@@ -292,6 +292,8 @@ class TwinMaker:
             The kinds of twin.
         draws : dict
             Kind to its points (``points``).
+        brackets : bool
+            Also the re-runs of each DEM twin at (1 -+ RECOVERY) x its value (``resolvability``).
         """
         from compare.runs import Backend
 
@@ -300,7 +302,7 @@ class TwinMaker:
             if kind in DEM_TWINS:
                 for u in draws[kind]:
                     effect, v = _dem_twin(kind, u)
-                    for value in (v[effect.primary], *bracket(effect, v[effect.primary])):
+                    for value in (v[effect.primary], *(bracket(effect, v[effect.primary]) if brackets else ())):
                         configs.append(dem_base_config(kind, self.dem_size).model_copy(
                             update=effect.dem_overrides(value)))
                 bases.add(kind)
