@@ -34,7 +34,7 @@ def _profile(x, y):
 def _interval(x, y, dof):
     prof = _profile(x, y)
     X = np.column_stack([np.ones_like(x), x])
-    coef, rss, *_ = np.linalg.lstsq(X, y, rcond=None)
+    coef = np.linalg.lstsq(X, y, rcond=None)[0]
     u_star = (coef[1] - LO) / (HI - LO)
     chi2_min = prof(u_star, None)[0]
     c, q, _ = noise_scale(chi2_min, dof)
@@ -70,7 +70,7 @@ def test_profile_interval_covers_90_percent_of_lines():
 
 def test_interval_ends_on_a_twin_lie_on_the_stated_bound():
     maker = twin_makers.TwinMaker(None)
-    base, clean, truth = maker.make("compliance", 1, twin_makers.points(["compliance"], 2, 0)["compliance"][1])
+    base, clean, _ = maker.make("compliance", 1, twin_makers.points(["compliance"], 2, 0)["compliance"][1])
     case = twin_makers.twin_case(base, clean, twin_makers.noise_rng(0, "compliance", 1), "c")
     candidate = Candidate((twin_makers.fx.COMPLIANCE,))
     f = fit([case], candidate)

@@ -28,7 +28,7 @@ def test_smallest_change_is_where_the_misfit_reaches_the_bound(effect):
     r = resolvability([case], [effect], base, THRESHOLD)[effect.name]
     assert r["no_change"] == 0.0 and r["up"] is not None
     ref = reference_cases([case], base)
-    m = lambda v: fit(ref, Candidate((effect,)), theta=_values(effect, v)).chi2  # noqa: E731
+    m = lambda v: fit(ref, Candidate((effect,)), theta=_values(effect, v)).chi2
     p = effect.param(effect.primary)
     u_up = p.to_unit(r["up"])
     assert m(r["up"]) >= r["bound_misfit"]
@@ -54,8 +54,7 @@ def test_compliance_absorbed_by_free_moduli_is_not_resolvable():
 
 
 def test_friction_below_its_resolvable_change_is_not_named_as_another_effect():
-    case, truth = _case("friction", 1, np.array([0.0, 0.5]))  # mu = 0.05, the bottom of the twins' range
-    small = dict(truth)
+    case, _ = _case("friction", 1, np.array([0.0, 0.5]))  # mu = 0.05, the bottom of the twins' range
     maker = twin_makers.TwinMaker(None)
     base, _, _ = maker.make("friction", 1, np.array([0.0, 0.5]))
     result = analyse([case], None, None, lambda _: None, held=False, uncertainty=False)

@@ -27,7 +27,7 @@ take all of the record's deflection (``compare.gap.paper_record``: E_specimen ->
 MODE_OPTIONS = {
     **dict.fromkeys(("--sim", "--train", "--effects", "--features", "--nu", "--threshold", "--hide-extensometers",
                      "--no-bootstrap", *GEOMETRY_FLAGS.values()), ("lab",)),
-    **dict.fromkeys(("--cases", "--seed", "--twins", "--dem-size"), ("validate",)),
+    **dict.fromkeys(("--cases", "--costly-cases", "--brackets", "--seed", "--twins", "--dem-size"), ("validate",)),
     "--compliance": ("paper",),
     "--workers": ("lab", "validate"),
 }
@@ -76,7 +76,13 @@ def add_parser(sub) -> None:
     dg.add_argument("--hide-extensometers", action="store_true", help="hide the extensometers of every record")
     dg.add_argument("--no-bootstrap", action="store_true", help="skip the bootstrap over specimens")
     dg.add_argument("--cases", type=number("cases", "count", ge=1, le=10000, integer=True),
-                    help="--validate: twins per effect (default 20)")
+                    help="--validate: twins per kind (default 50: enough to tell a coverage of 90 %% from 80 %% or 97 %%)")
+    dg.add_argument("--costly-cases", type=number("costly_cases", "count", ge=1, le=10000, integer=True),
+                    help="--validate: twins per kind re-run on the DEM (dem_friction, heterogeneity, loading_rate, "
+                         "dem_packing; default: --cases)")
+    dg.add_argument("--brackets", action="store_true",
+                    help="--validate: also re-run each DEM twin at -+10 %% of its value (whether the DEM itself "
+                         "resolves it within 10 %%)")
     dg.add_argument("--seed", type=number("seed", "dimensionless", ge=0, le=2**31 - 1, integer=True),
                     help="--validate: seed of the twins (default 0)")
     dg.add_argument("--twins", nargs="+", metavar="KIND", help="--validate: the kinds of twin (default all)")
@@ -113,21 +119,23 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
     check_diagnose_input(args)
     check_output_folder(args.out)
     backend = Backend("local", workers=args.workers or os.cpu_count() or 1)
-    say = lambda m: print(m, flush=True)  # noqa: E731
+    say = lambda m: print(m, flush=True)
     try:
         if args.validate:
-            from compare.gap.validate.twins import validate
+            from compare.gap.validate.twins import CASES, validate
 
-            r = validate(20 if args.cases is None else args.cases, args.seed or 0, args.out, args.twins, backend, say,
-                         dem_size=args.dem_size or "quick")
+            r = validate(CASES if args.cases is None else args.cases, args.seed or 0, args.out, args.twins, backend,
+                         say, dem_size=args.dem_size or "quick", costly_cases=args.costly_cases, brackets=args.brackets)
             for kind, k in r["per_kind"].items():
-                rec = "" if k["recovered_pct"] is None else f", parameter within 10 % in {k['recovered_pct']:.0f} %"
-                if k.get("resolvable_pct") is not None:
-                    within = k["recovered_when_resolvable_pct"]
-                    rec += (f" (resolvable within 10 % by the model itself in {k['resolvable_pct']:.0f} %; of those "
-                            f"recovered {'-' if within is None else format(within, '.0f') + ' %'})")
-                print(f"[diagnose] twins {kind}: right effect named in {k['named_right_pct']:.0f} % of {k['n']}{rec}",
-                      flush=True)
+                cov = k["coverage"].get(k["primary"]) if k["primary"] else None
+                text = ("" if cov is None else f"coverage of the 90 % interval ({k['primary']}) {cov['inside']}/"
+                        f"{cov['n']} (Clopper-Pearson 90 % {cov['clopper_pearson_pct'][0]:.0f}-"
+                        f"{cov['clopper_pearson_pct'][1]:.0f} %); ")
+                right = k["named_right_when_resolvable_pct"]
+                text += (f"right effect named in {k['named_right_when_resolvable_count']}/{k['resolvable_count']} "
+                         "resolvable" + ("" if right is None else f" ({right:.0f} %)") + "; ")
+                text += f"wrong effect in {k['wrong_effect_count']}/{k['n']}"
+                print(f"[diagnose] twins {kind}: {text}", flush=True)
             print(f"[diagnose] confusion matrix and recovery -> {write_twins_page(args.out)}", flush=True)
             return 0
         if args.paper:

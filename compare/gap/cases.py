@@ -30,7 +30,7 @@ class Case:
     ucs_guess: float | None = None
     record: object | None = None
     lab_features: dict = field(default_factory=dict)
-    held_variant: "Case | None" = None
+    held_variant: Case | None = None
     """The case as modelled when held out in cross-validation (a record with extensometers: by its crosshead,
     its extensometers hidden), where it differs."""
 

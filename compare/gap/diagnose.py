@@ -15,8 +15,8 @@ from compare.gap import dem_tables
 from compare.gap.basemodels import load_sim
 from compare.gap.cases import Case
 from compare.gap.features import BY_NAME, NAMES
-from compare.gap.intervals import profile_intervals
 from compare.gap.fit import BOOTSTRAP_MIN, SHARED_ERROR_NOTE, bootstrap, shares_model_error
+from compare.gap.intervals import profile_intervals
 from compare.gap.plots import plot_curves, plot_features, plot_scores
 from compare.gap.rank import (
     MOST,

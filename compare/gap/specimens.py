@@ -110,6 +110,35 @@ def E_specimen_error(case: Case, best: Fit, E0: float | None) -> tuple[float | N
     return float(math.sqrt(max(float(grad @ sigma @ grad), 0.0))), None
 
 
+def E_specimen_interval(case: Case, best: Fit) -> tuple[float | None, float | None]:
+    """The 90 % interval of the corrected modulus: its range over the fit and the ends of each parameter's profile
+    interval (``compare.gap.intervals``; each end with the other parameters at their profiled values). For one
+    parameter on which the modulus is monotone (the compliance, say) this is the profile interval of the modulus.
+
+    Parameters
+    ----------
+    case : Case
+        The record and its model.
+    best : Fit
+        The diagnosed candidate's fit, with its ``intervals``.
+
+    Returns
+    -------
+    lower, upper : float or None
+        Pa; None where the fit has no intervals or the modulus is undefined at an end.
+    """
+    points = [best.values]
+    for params in best.intervals.values():
+        for iv in params.values():
+            points += [iv[k] for k in ("values_at_lower", "values_at_upper") if k in iv]
+    if len(points) == 1 and best.candidate.continuous:
+        return None, None
+    E = [corrected(case, best.candidate, v)["E_specimen_Pa"] for v in points]
+    if any(x is None for x in E):
+        return None, None
+    return float(min(E)), float(max(E))
+
+
 def specimen_entries(cases: list[Case], result: dict) -> dict:
     """One entry per record: measured and corrected quantities, with uncertainty from the effect parameters.
 
@@ -123,7 +152,8 @@ def specimen_entries(cases: list[Case], result: dict) -> dict:
     Returns
     -------
     dict
-        Record key to ``E_crosshead_Pa``, ``E_specimen_Pa``, its standard error, ``strength_Pa``,
+        Record key to ``E_crosshead_Pa``, ``E_specimen_Pa``, its standard error and 90 % interval
+        (``E_specimen_interval_90_Pa``, ``E_specimen_interval``), ``strength_Pa``,
         ``strength_uniaxial_Pa``, the fitted model's ``E_fitted_model_Pa`` and ``ucs_fitted_model_Pa`` (Pa),
         ``toe_m`` (m) and, with a lab XML, ``E_lab_xml_Pa`` (Pa) and ``E_specimen_vs_lab_xml_pct`` (%).
     """
@@ -149,11 +179,14 @@ def specimen_entries(cases: list[Case], result: dict) -> dict:
             entry.update(fixed)
             se, why = E_specimen_error(c, best, fixed["E_specimen_Pa"])
             entry["E_specimen_standard_error_Pa"] = se
+            lo, hi = E_specimen_interval(c, best) if fixed["E_specimen_Pa"] else (None, None)
+            entry["E_specimen_interval_90_Pa"] = [lo, hi] if lo is not None else None
             if why:
                 entry["E_specimen_standard_error_note"] = why
             entry["corrected_for"] = name
         else:
             entry.update({"E_specimen_Pa": entry["E_crosshead_Pa"], "E_specimen_standard_error_Pa": None,
+                          "E_specimen_interval_90_Pa": None,
                           "strength_uniaxial_Pa": entry["strength_Pa"], "corrected_for": None})
         if best is None or "compliance" not in best.candidate.name:
             entry["E_note"] = ("machine compliance not separated: E_specimen_Pa is the crosshead modulus, a lower "

@@ -67,14 +67,46 @@ def _errors(result: dict, keys: list[str]) -> dict:
     rows = {k: result["specimens"][k] for k in keys if result["specimens"][k].get("E_specimen_vs_lab_xml_pct")
             is not None}
     err = np.array([r["E_specimen_vs_lab_xml_pct"] for r in rows.values()])
+    per = {k: {"E_specimen_Pa": r["E_specimen_Pa"], "standard_error_Pa": r["E_specimen_standard_error_Pa"],
+               "E_specimen_interval_90_Pa": r.get("E_specimen_interval_90_Pa"),
+               "inside_interval_90": _inside(r.get("E_specimen_interval_90_Pa"), r["E_lab_xml_Pa"]),
+               "E_lab_xml_Pa": r["E_lab_xml_Pa"], "error_pct": r["E_specimen_vs_lab_xml_pct"],
+               "E_crosshead_Pa": r["E_crosshead_Pa"]} for k, r in rows.items()}
     return {
-        "per_record": {k: {"E_specimen_Pa": r["E_specimen_Pa"], "standard_error_Pa": r["E_specimen_standard_error_Pa"],
-                           "E_lab_xml_Pa": r["E_lab_xml_Pa"], "error_pct": r["E_specimen_vs_lab_xml_pct"],
-                           "E_crosshead_Pa": r["E_crosshead_Pa"]} for k, r in rows.items()},
+        "per_record": per, **coverage(per),
         "mean_error_pct": float(err.mean()) if len(err) else None,
         "rms_error_pct": float(np.sqrt(np.mean(err**2))) if len(err) else None,
         "max_abs_error_pct": float(np.abs(err).max()) if len(err) else None,
     }
+
+
+def _inside(interval: list | None, E: float) -> bool | None:
+    return None if not interval else bool(interval[0] <= E <= interval[1])
+
+
+def coverage(per_record: dict) -> dict:
+    """The share of records whose extensometer modulus lies inside the stated 90 % interval of their specimen
+    modulus, with the count and its Clopper-Pearson 90 % interval.
+
+    Parameters
+    ----------
+    per_record : dict
+        Record key to ``inside_interval_90`` (None: no interval stated).
+
+    Returns
+    -------
+    dict
+        ``inside_90_count``, ``with_interval_count``, ``records``, ``inside_90_pct`` (%) and
+        ``inside_90_clopper_pearson_pct`` (%).
+    """
+    from compare.gap.validate.coverage import clopper_pearson
+
+    judged = [v["inside_interval_90"] for v in per_record.values() if v.get("inside_interval_90") is not None]
+    k, n = sum(judged), len(judged)
+    lo, hi = clopper_pearson(k, n) if n else (None, None)
+    return {"inside_90_count": k, "with_interval_count": n, "records": len(per_record),
+            "inside_90_pct": 100 * k / n if n else None,
+            "inside_90_clopper_pearson_pct": [100 * lo, 100 * hi] if n else None}
 
 
 def fitted_effect(result: dict) -> dict | None:
@@ -141,6 +173,7 @@ def emod_check(paths: list[Path], out: Path, train: list[str] | None = None,
         r = diagnose(files, train=[x for x in usable if x != k], progress=lambda _: None, uncertainty=False)
         loo[k] = {"fit": fitted_effect(r), **_errors(r, [k])["per_record"].get(k, {})}
     errs = np.array([v["error_pct"] for v in loo.values() if "error_pct" in v])
+    loo_coverage = coverage({k: v for k, v in loo.items() if "error_pct" in v})
     hidden = diagnose(files, train=None, progress=lambda _: None, extensometers=False)
     result = {
         "split": {"train": split["records"]["train"], "held_out": held, "fit": fitted_effect(split),
@@ -148,7 +181,8 @@ def emod_check(paths: list[Path], out: Path, train: list[str] | None = None,
                   "held_out_shrink_pct": split["candidates"][0]["held_out_shrink_pct"] if split["candidates"] else None},
         "leave_one_out": {"per_record": loo, "mean_error_pct": float(errs.mean()) if len(errs) else None,
                           "rms_error_pct": float(np.sqrt(np.mean(errs**2))) if len(errs) else None,
-                          "max_abs_error_pct": float(np.abs(errs).max()) if len(errs) else None},
+                          "max_abs_error_pct": float(np.abs(errs).max()) if len(errs) else None,
+                          **loo_coverage},
         "all_extensometers_hidden": {"verdict": hidden["verdict"]["text"], "messages": hidden["messages"]},
         "skipped_records": split["skipped_records"],
         "method": "crosshead curve of each held-out run (extensometers hidden) corrected for the machine compliance "

@@ -16,6 +16,17 @@ from atomicfiles import atomic_path, write_json
 from compare.gap import effects as fx
 from compare.gap.cases import Case
 from compare.gap.diagnose import analyse, public
+from compare.gap.intervals import draws_rank
+from compare.gap.resolvability import is_resolvable
+from compare.gap.validate.coverage import (
+    CONFIDENCE,
+    SBC_DRAWS,
+    TARGET,
+    TELL_APART,
+    coverage_summary,
+    rank_histogram,
+    twins_needed,
+)
 from compare.gap.validate.twin_makers import (
     DEM_SIZES,
     DEM_TWINS,
@@ -36,16 +47,24 @@ from compare.runs import provenance
 from plotting import pyplot
 
 plt = pyplot()
+CASES = 50
+"""Twins per kind by default: with 45 of 50 inside, the Clopper-Pearson 90 % interval of a coverage is 80.1-96.0 %,
+so 90 % is told from 80 % and 97 % (``compare.gap.validate.coverage.twins_needed``: 44 with 40 inside)."""
+COSTLY = (*SERIES_TWINS, *DEM_TWINS, "dem_packing")
+"""The kinds whose twins cost most (``costly_cases``): a lab series fits every specimen's modulus, a DEM twin is
+a DEM run."""
 RATIO_SHOWN = (0.25, 4.0)
 """Range of fitted / true values drawn as dots in the recovery plot; those beyond are drawn at its edge."""
 
 
-def validate(cases_per_effect: int = 20, seed: int = 0, out: Path | None = None, kinds: list[str] | None = None,
-             backend=None, progress: Callable[[str], None] = print, dem_size: str = "quick") -> dict:
-    """Diagnose ``cases_per_effect`` blind twins of each kind; the confusion matrix and parameter recovery.
+def validate(cases_per_effect: int = CASES, seed: int = 0, out: Path | None = None, kinds: list[str] | None = None,
+             backend=None, progress: Callable[[str], None] = print, dem_size: str = "quick",
+             costly_cases: int | None = None, brackets: bool = False) -> dict:
+    """Diagnose ``cases_per_effect`` blind twins of each kind; the coverage of their 90 % intervals, the rank
+    histograms, the confusion matrix and parameter recovery.
 
-    Writes ``twins.json`` and ``twins.png`` into ``out`` (the page: ``reports.twins``) (DEM runs cached in
-    ``out/dem-runs``).
+    Writes ``twins.json``, ``twins.png`` and ``twins-sbc.png`` into ``out`` (the page: ``reports.twins``) (DEM runs
+    cached in ``out/dem-runs``).
 
     Parameters
     ----------
@@ -63,6 +82,12 @@ def validate(cases_per_effect: int = 20, seed: int = 0, out: Path | None = None,
         Receives one-line progress messages.
     dem_size : str
         The DEM specimen of the twins made on the DEM (``DEM_SIZES``).
+    costly_cases : int or None
+        Twins per costly kind: the lab series (every modulus fitted, ``SERIES_TWINS``) and those re-run on the DEM
+        (``DEM_TWINS``, ``dem_packing``); None: ``cases_per_effect``.
+    brackets : bool
+        Re-run each DEM twin at (1 -+ RECOVERY) x its value too (``TwinMaker.resolvability``: whether the DEM
+        resolves it within 10 %).
 
     Returns
     -------
@@ -81,44 +106,52 @@ def validate(cases_per_effect: int = 20, seed: int = 0, out: Path | None = None,
     maker = TwinMaker(Path(out) / "dem-runs" if out is not None else None, backend, progress, dem_size)
     if out is None and any(k in ON_DEM or k in DEM_TWINS or k == "dem_packing" for k in kinds):
         raise ValueError("DEM twins need an output folder for their cached runs (out)")
-    draws = points(kinds, cases_per_effect, seed)
-    maker.prefetch(kinds, draws)
+    counts = {k: (costly_cases or cases_per_effect) if k in COSTLY else cases_per_effect for k in kinds}
+    draws = {k: points([k], counts[k], seed)[k] for k in kinds}
+    maker.prefetch(kinds, draws, brackets)
     rows = []
     for kind in kinds:
         t0 = time.perf_counter()
-        for i in range(cases_per_effect):
+        for i in range(counts[kind]):
             if kind in SERIES_TWINS:
                 cases, truth, moduli = series_cases(kind, i, draws[kind][i], noise_rng(seed, kind, i))
                 result = analyse(cases, None, None, lambda _: None, held=False, uncertainty=False)
-                rows.append(_row(kind, i, truth, result, cases[-1].base))
+                rows.append(_row(kind, i, truth, result, cases[-1].base, seed))
                 rows[-1]["E_relative_errors"] = _modulus_errors(result, cases, moduli)
                 continue
             base, clean, truth = maker.make(kind, i, draws[kind][i])
             case = twin_case(base, clean, noise_rng(seed, kind, i), f"{kind}-{i}")
             result = analyse([case], None, None, lambda _: None, held=False, uncertainty=False)
-            rows.append(_row(kind, i, truth, result, base))
-            if kind in DEM_TWINS:
+            rows.append(_row(kind, i, truth, result, base, seed))
+            if kind in DEM_TWINS and brackets:
                 rows[-1].update(maker.resolvability(kind, draws[kind][i], case))
-        progress(f"twins {kind}: {cases_per_effect} diagnosed in {time.perf_counter() - t0:.1f} s")
+        progress(f"twins {kind}: {counts[kind]} diagnosed in {time.perf_counter() - t0:.1f} s")
     summary = summarise(rows, kinds)
-    summary.update({"cases_per_effect": cases_per_effect, "seed": seed, "dem_size": dem_size, "noise": NOISE,
-                    "ranges": RANGES,
+    summary.update({"cases_per_effect": cases_per_effect, "cases_per_kind": counts, "seed": seed,
+                    "dem_size": dem_size, "noise": NOISE, "ranges": RANGES,
+                    "twins_needed": twins_needed(), "coverage_target_pct": [100 * x for x in TARGET],
+                    "coverage_tell_apart_pct": [100 * x for x in TELL_APART],
+                    "coverage_confidence": CONFIDENCE, "sbc_draws": SBC_DRAWS,
                     "recovery_tolerance": RECOVERY, "run_time_s": time.perf_counter() - start,
                     "provenance": provenance(), "cases": rows})
     summary = public(summary)
     if out is not None:
         write_json(Path(out) / "twins.json", summary)
         plot(summary, Path(out) / "twins.png")
+        plot_ranks(summary, Path(out) / "twins-sbc.png")
     return summary
 
 
-def _row(kind: str, i: int, truth: dict, result: dict, base) -> dict:
+def _row(kind: str, i: int, truth: dict, result: dict, base, seed: int = 0) -> dict:
     verdict = result["verdict"]
     named = verdict["effect"] if verdict["diagnosed"] else "none"
     true_effect = TRUE_EFFECT.get(kind, kind)
     row = {"twin": kind, "i": i, "base": base.label, "true_effect": true_effect, "named": named,
+           "status": verdict.get("status"), "suspected": verdict.get("suspected"),
+           "wrong": named not in ("none", true_effect),
            "top_score": result["candidates"][0]["score"] if result["candidates"] else None,
            "truth": truth, "recovered": None, "fitted": None}
+    row.update(_interval_row(kind, i, truth, result, true_effect, seed))
     if true_effect != "none":
         effect = fx.EFFECTS[true_effect]
         fitted = result["_fits"][true_effect].values[true_effect][effect.primary]
@@ -129,6 +162,38 @@ def _row(kind: str, i: int, truth: dict, result: dict, base) -> dict:
         row["recovered"] = (fitted == actual if effect.param(effect.primary).choices is not None
                             else abs(fitted / actual - 1) <= RECOVERY)
     return row
+
+
+def _interval_row(kind: str, i: int, truth: dict, result: dict, true_effect: str, seed: int) -> dict:
+    """The twin's 90 % intervals against the truth: for an effect twin, per parameter of the true effect's fit
+    whether the true value is inside, the interval's width relative to it and the SBC rank of the truth
+    (``draws_rank``), and whether the truth is a change the records resolve (``is_resolvable``); for a no-effect
+    twin, per candidate effect whether its interval holds the no-change value."""
+    res = result.get("resolvability", {})
+    if true_effect == "none":
+        held = {}
+        for name, entry in res.items():
+            iv = result["_fits"][name].intervals.get(name, {}).get(entry["param"]) if name in result["_fits"] else None
+            if iv is not None:
+                v0 = entry["no_change"]
+                held[name] = bool(v0 in iv["set"]) if "set" in iv else bool(iv["lower"] <= v0 <= iv["upper"])
+        return {"no_change_inside": held, "resolvable": None}
+    effect = fx.EFFECTS[true_effect]
+    ivs = result["_fits"][true_effect].intervals.get(true_effect, {})
+    rng = np.random.default_rng([seed, TWINS.index(kind), i, 2])
+    out = {"intervals": {}, "resolvable": (is_resolvable(res[true_effect], truth[true_effect][effect.primary])
+                                           if true_effect in res else None)}
+    for name, iv in ivs.items():
+        p, actual = effect.param(name), truth[true_effect][name]
+        if "set" in iv:
+            out["intervals"][name] = {"inside": actual in iv["set"], "set": iv["set"], "true": actual}
+            continue
+        out["intervals"][name] = {
+            "inside": bool(iv["lower"] <= actual <= iv["upper"]), "lower": iv["lower"], "upper": iv["upper"],
+            "value": iv["value"], "true": actual,
+            "relative_width": (iv["upper"] - iv["lower"]) / abs(actual) if actual else None,
+            "rank": draws_rank(iv, p.to_unit(min(max(actual, p.lower), p.upper)), rng, SBC_DRAWS)}
+    return out
 
 
 def _modulus_errors(result: dict, cases: list[Case], moduli: dict) -> list[float]:
@@ -173,6 +238,7 @@ def summarise(rows: list[dict], kinds: list[str]) -> dict:
         resolvable = [r for r in mine if r.get("resolvable")]
         judged = [r for r in mine if r.get("resolvable") is not None]
         per[k] = {"n": len(mine), "named_right_pct": 100 * len(right) / len(mine) if mine else None,
+                  **_calibration(mine),
                   "recovered_pct": 100 * sum(r["recovered"] for r in rec) / len(rec) if rec else None,
                   "recovered_when_named_pct": (100 * sum(r["recovered"] for r in right if r["recovered"] is not None)
                                                / len(right) if right and rec else None),
@@ -183,7 +249,38 @@ def summarise(rows: list[dict], kinds: list[str]) -> dict:
                   "recovered_when_resolvable_pct": (100 * sum(bool(r["recovered"]) for r in resolvable)
                                                     / len(resolvable) if resolvable else None)}
     return {"labels": labels, "confusion": matrix, "per_kind": per,
-            "target": "the right effect named in >= 90 % of the twins; its parameter within 10 %"}
+            "target": ("coverage of the stated 90 % interval within 85-95 % per kind; the right effect named in "
+                       ">= 90 % of the twins whose effect the records resolve; a wrong effect named in <= 5 % of all"),
+            "earlier_target": "the right effect named in >= 90 % of the twins; its parameter within 10 %"}
+
+
+def _calibration(mine: list[dict]) -> dict:
+    """A kind's coverage (per parameter; the primary one first), rank histograms, right effect among the
+    resolvable twins, wrong effect among all, and the median relative interval width."""
+    out = {"coverage": {}, "sbc": {}}
+    params = list(dict.fromkeys(name for r in mine for name in r.get("intervals", {})))
+    for name in params:
+        rows = [r["intervals"][name] for r in mine if name in r.get("intervals", {})]
+        out["coverage"][name] = coverage_summary([x["inside"] for x in rows])
+        ranks = [x["rank"] for x in rows if x.get("rank") is not None]
+        if ranks:
+            out["sbc"][name] = {**rank_histogram(ranks), "ranks": ranks}
+        widths = [x["relative_width"] for x in rows if x.get("relative_width") is not None]
+        out["coverage"][name]["median_relative_width"] = float(np.median(widths)) if widths else None
+    held = [v for r in mine for v in r.get("no_change_inside", {}).values()]
+    if held:
+        out["coverage"]["no_change (every candidate)"] = coverage_summary(held)
+    resolvable = [r for r in mine if r.get("resolvable")]
+    wrong = [r for r in mine if r["wrong"]]
+    out.update({
+        "primary": params[0] if params else ("no_change (every candidate)" if held else None),
+        "resolvable_count": len(resolvable),
+        "named_right_when_resolvable_pct": (100 * sum(r["named"] == r["true_effect"] for r in resolvable)
+                                            / len(resolvable) if resolvable else None),
+        "named_right_when_resolvable_count": sum(r["named"] == r["true_effect"] for r in resolvable),
+        "wrong_effect_pct": 100 * len(wrong) / len(mine) if mine else None, "wrong_effect_count": len(wrong),
+        "not_resolvable_count": sum(r.get("status") == "not_resolvable" for r in mine)})
+    return out
 
 
 def plot(summary: dict, path: Path) -> None:
@@ -229,6 +326,54 @@ def plot(summary: dict, path: Path) -> None:
     right.set_ylabel("fitted / true value of the effect's parameter")
     right.set_title(f"parameter recovery (band: +- {100 * RECOVERY:g} %;\ntriangles: beyond {RATIO_SHOWN[0]:g} or "
                     f"{RATIO_SHOWN[1]:g}; dimension: the mode)", fontsize=9)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=100)
+    plt.close(fig)
+
+
+def plot_ranks(summary: dict, path: Path) -> None:
+    """The SBC rank histogram of each kind's primary parameter (Talts et al. 2018), one panel per kind (a kind
+    without a continuous true value says so), as a PNG:
+    flat within its binomial band when the stated uncertainty is right, a U when it is too narrow, a hump when
+    too wide, a slope when biased.
+
+    Parameters
+    ----------
+    summary : dict
+        ``validate``.
+    path : Path
+        The PNG file (written atomically).
+    """
+    from scipy import stats
+
+    kinds = list(summary["per_kind"])
+    cols = 4
+    rows = max(1, -(-len(kinds) // cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.6 * rows), constrained_layout=True, squeeze=False)
+    for ax in axes.ravel()[len(kinds):]:
+        ax.axis("off")
+    for ax, k in zip(axes.ravel(), kinds):
+        v = summary["per_kind"][k]
+        name = next((n for n in v["coverage"] if n in v["sbc"]), None)
+        if name is None:  # no continuous true value: no rank (a discrete one, or no effect)
+            cov = v["coverage"].get(v["primary"]) if v["primary"] else None
+            ax.text(0.5, 0.5, f"{k}\nno continuous true value: no rank" + (
+                f"\ncoverage {cov['inside']}/{cov['n']} ({v['primary']})" if cov else ""),
+                ha="center", va="center", fontsize=8, transform=ax.transAxes)
+            ax.axis("off")
+            continue
+        h = v["sbc"][name]
+        edges = np.asarray(h["edges"])
+        ax.bar(edges[:-1], h["counts"], width=np.diff(edges), align="edge", color="C0", edgecolor="white")
+        n = sum(h["counts"])
+        band = stats.binom.ppf([0.05, 0.95], n, 1 / len(h["counts"]))
+        ax.axhspan(band[0], band[1], color="0.85", zorder=0)
+        ax.axhline(h["expected"], color="0.4", lw=0.8)
+        cov = v["coverage"][name]
+        ax.set_title(f"{k}: {name}\ncoverage {cov['inside']}/{cov['n']}", fontsize=8)
+        ax.set_xlabel(f"rank of the truth among {h['draws']} draws (1)", fontsize=7)
+        ax.set_ylabel("twins (1)", fontsize=7)
+        ax.tick_params(labelsize=7)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=100)
     plt.close(fig)
