@@ -64,25 +64,58 @@ def benchmarks_page(logs: list[Path]) -> str:
     return "\n".join(parts)
 
 
+def _coverage(c: dict | None) -> str:
+    if not c or not c["n"]:
+        return "-"
+    lo, hi = c["clopper_pearson_pct"]
+    return f"{c['inside']}/{c['n']} = {c['coverage_pct']:.0f} % ({lo:.0f}-{hi:.0f} %)"
+
+
+def _share(k, n) -> str:
+    return "-" if not n else f"{k}/{n} = {100 * k / n:.0f} %"
+
+
 def twins_page(path: Path) -> str:
     s = json.loads(path.read_text())
     per = s["per_kind"]
-    rows = [[k, v["n"], pct(v["named_right_pct"]), pct(v["recovered_pct"]), pct(v["recovered_when_named_pct"]),
-             "-" if v["median_abs_relative_error"] is None else f"{100 * v['median_abs_relative_error']:.1f} %",
-             pct(v.get("resolvable_pct")), pct(v.get("recovered_when_resolvable_pct")),
-             "-" if v.get("median_abs_E_error") is None else f"{100 * v['median_abs_E_error']:.1f} %"]
-            for k, v in per.items()]
+    lo_t, hi_t = s["coverage_target_pct"]
+    cal = []
+    for k, v in per.items():
+        c = v["coverage"].get(v["primary"]) if v.get("primary") else None
+        sbc = v["sbc"].get(v["primary"]) if v.get("primary") in v.get("sbc", {}) else None
+        verdict = "-" if c is None else ("meets" if c["meets_target"] else "misses") + (
+            "" if c["tells_apart"] else "; too few twins to tell 90 % from "
+            f"{s['coverage_tell_apart_pct'][0]:g} / {s['coverage_tell_apart_pct'][1]:g} %")
+        cal.append([k, v["n"], v.get("primary") or "-", _coverage(c), verdict,
+                    "-" if sbc is None or sbc["p_value"] is None else f"{sbc['p_value']:.2g}",
+                    "-" if not c or c.get("median_relative_width") is None else f"{100 * c['median_relative_width']:.1f} %",
+                    pct(v["recovered_pct"]),
+                    _share(v["named_right_when_resolvable_count"], v["resolvable_count"]),
+                    _share(v["wrong_effect_count"], v["n"]), v["not_resolvable_count"]])
+    others = [[k, n, _coverage(c)] for k, v in per.items() for n, c in v["coverage"].items() if n != v.get("primary")]
     labels = s["labels"]
     confusion = [[k] + [s["confusion"][k][lab] for lab in labels] for k in s["confusion"]]
+    counts = ", ".join(f"{k} {n}" for k, n in s["cases_per_kind"].items())
+    load = s.get("load_average")
     return "\n".join([
         "# Blind synthetic twins, measured\n",
-        f"`cubestudy diagnose --validate`: {s['cases_per_effect']} twins per kind, seed {s['seed']}, DEM twins on "
-        f"the {s['dem_size']} specimen, noise {100 * s['noise']:g} % per point; {s['run_time_s'] / 60:.1f} min. "
-        f"Target: {s['target']}. How the twins are made and what they say: "
-        "[the diagnosis](../diagnosis.md#blind-synthetic-twins).\n",
-        table(["twin", "n", "right effect named", f"parameter within {100 * s['recovery_tolerance']:g} %",
-               "within, when named", "median abs. error", "resolvable by the DEM itself", "within, when resolvable",
-               "median abs. specimen-modulus error"], rows),
+        f"`cubestudy diagnose --validate`: twins per kind {counts}; seed {s['seed']}, DEM twins on the "
+        f"{s['dem_size']} specimen, noise {100 * s['noise']:g} % per point; {s['run_time_s'] / 60:.1f} min"
+        + (f" (load average {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} at its end)" if load else "")
+        + f". Target: {s['target']}. {s['twins_needed']} twins per kind are the fewest whose observed 90 % has a "
+        f"Clopper-Pearson {100 * s['coverage_confidence']:g} % interval that excludes "
+        f"{s['coverage_tell_apart_pct'][0]:g} % and {s['coverage_tell_apart_pct'][1]:g} %. How the twins are made "
+        "and what they say: [the diagnosis](../diagnosis.md#blind-synthetic-twins).\n",
+        "## Coverage of the stated 90 % intervals, and the verdicts\n",
+        table(["twin", "n", "parameter", "coverage (Clopper-Pearson 90 %)", f"target {lo_t:g}-{hi_t:g} %",
+               "SBC flatness p", "median width / true value", "within 10 % (earlier target)",
+               "right effect, of the resolvable (target >= 90 %)", "wrong effect, of all (target <= 5 %)",
+               "'not resolvable'"], cal),
+        "No-effect twins: the coverage is the share of every candidate's interval that holds its no-change value. "
+        "SBC flatness p: the chi-square test of a flat rank histogram (5 bins of the ranks among "
+        f"{s.get('sbc_draws', 19)} draws); the histograms are in `twins-sbc.png` and `twins.html`.\n",
+        "## The other parameters' coverage\n",
+        table(["twin", "parameter", "coverage (Clopper-Pearson 90 %)"], others) if others else "none\n",
         "## Confusion matrix (rows: the effect switched on; columns: the effect named)\n",
         table(["twin"] + labels, confusion),
         where(s.get("provenance"))])

@@ -79,7 +79,7 @@ def unused_flag_cases():
     values = {"--sim": ["{dir}"], "--train": ["x*"], "--effects": ["compliance"], "--features": ["E_tan50_Pa"],
               "--nu": ["0.2"], "--threshold": ["5"], "--hide-extensometers": [], "--no-bootstrap": [],
               "--shape": ["cube"], "--side": ["0.1"], "--diameter": ["0.1"], "--height": ["0.1"], "--age": ["28"],
-              "--cases": ["2"], "--seed": ["1"], "--twins": ["none"], "--dem-size": ["quick"],
+              "--cases": ["2"], "--costly-cases": ["2"], "--brackets": [], "--seed": ["1"], "--twins": ["none"], "--dem-size": ["quick"],
               "--compliance": ["1e-9"], "--workers": ["2"]}
     for flag, modes in MODE_OPTIONS.items():
         for mode, mode_argv in mode_args.items():
@@ -130,6 +130,7 @@ NUMBER_CASES = [
     *[(["diagnose", "--lab", "{dir}", "--threshold", v], ("threshold (--threshold)",)) for v in ("nan", "-1", "inf")],
     *[(["diagnose", "--lab", "{dir}", "--nu", v], ("nu (--nu)", "dimensionless")) for v in ("0.5", "-0.1", "nan")],
     *[(["diagnose", "--validate", "--cases", v], ("cases (--cases)",)) for v in ("0", "2.5", "-1")],
+    *[(["diagnose", "--validate", "--costly-cases", v], ("costly_cases (--costly-cases)",)) for v in ("0", "2.5")],
     *[(["diagnose", "--validate", "--seed", v], ("seed (--seed)",)) for v in ("-1", "1.5")],
     *[(["diagnose", "--validate", "--workers", v], ("workers (--workers)",)) for v in ("0", "-2", "nan")],
     (["diagnose", "--validate", "--twins", "foo"], ("twins (--twins) = foo",)),

@@ -30,6 +30,8 @@ GRID = 11
 """Points of the scan of the primary parameter over its [0, 1] fitting scale."""
 BISECTIONS = 6
 """Bisections of the scan step where m first reaches the bound."""
+OTHERS = (0.5, 0.75, 1.0)
+"""Points of the fitting scale at which an effect's other parameters are set (the largest misfit of them counts)."""
 FLAT = 1e-6
 """Scan points within this share of the bound of the least misfit are all "no change"; the lowest of them is the
 no-change value (an effect the nuisance absorbs is no change over a whole valley, from its switched-off value)."""
@@ -72,9 +74,18 @@ def _misfit(cases: list[Case], candidate: Candidate, values: dict, start: np.nda
     return 2 * float(sol.cost), sol.x
 
 
-def _values(effect: fx.Effect, v: float) -> dict:
-    """The effect at ``v`` of its primary parameter, its others at the middle of their fitting scale."""
-    return {effect.name: {p.name: (v if p.name == effect.primary else p.from_unit(0.5)) for p in effect.params}}
+def _values(effect: fx.Effect, v: float, at: float = 0.5) -> dict:
+    """The effect at ``v`` of its primary parameter, its others at ``at`` of their fitting scale."""
+    return {effect.name: {p.name: (v if p.name == effect.primary else p.from_unit(at)) for p in effect.params}}
+
+
+def _settings(effect: fx.Effect, v: float) -> list[dict]:
+    """The effect at ``v`` with its other parameters at each of ``OTHERS`` (one setting for a one-parameter
+    effect): a change is resolvable where any of them shows it (a seating layer that closes below the record's
+    first stress shows only where its closing stress lies inside the record's range)."""
+    if len(effect.params) == 1:
+        return [_values(effect, v)]
+    return [_values(effect, v, at) for at in OTHERS]
 
 
 def resolvability(cases: list[Case], effects: list[fx.Effect], base: Fit, threshold: float) -> dict:
@@ -107,8 +118,9 @@ def resolvability(cases: list[Case], effects: list[fx.Effect], base: Fit, thresh
         bound = threshold + len(e.params) * math.log(max(n, 1))
         candidate = Candidate((e,))
 
-        def m(v, start=None, e=e, candidate=candidate):
-            return _misfit(ref, candidate, _values(e, v), start)
+        def m(v, start=None, e=e, candidate=candidate):  # the largest over the other parameters' values
+            got = [_misfit(ref, candidate, x, start) for x in _settings(e, v)]
+            return max(got, key=lambda g: g[0])
 
         entry = {"param": p.name, "unit": p.unit, "bound_misfit": bound,
                  "criterion": "misfit of the model with the effect against the model alone, nuisance refitted, "

@@ -6,6 +6,7 @@ packing), their ranges (``RANGES``) and noise (``NOISE``), and what they found: 
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -133,6 +134,7 @@ def validate(cases_per_effect: int = CASES, seed: int = 0, out: Path | None = No
                     "coverage_tell_apart_pct": [100 * x for x in TELL_APART],
                     "coverage_confidence": CONFIDENCE, "sbc_draws": SBC_DRAWS,
                     "recovery_tolerance": RECOVERY, "run_time_s": time.perf_counter() - start,
+                    "load_average": list(os.getloadavg()),
                     "provenance": provenance(), "cases": rows})
     summary = public(summary)
     if out is not None:
