@@ -111,9 +111,9 @@ def twins_page(path: Path) -> str:
                "SBC flatness p", "median width / true value", "within 10 % (earlier target)",
                "right effect, of the resolvable (target >= 90 %)", "wrong effect, of all (target <= 5 %)",
                "'not resolvable'"], cal),
-        "No-effect twins: the coverage is the share of every candidate's interval that holds its no-change value. "
-        "SBC flatness p: the chi-square test of a flat rank histogram (5 bins of the ranks among "
-        f"{s.get('sbc_draws', 19)} draws); the histograms are in `twins-sbc.png` and `twins.html`.\n",
+        ("No-effect twins: the coverage is the share of every candidate's interval that holds its no-change value. "
+         "SBC flatness p: the chi-square test of a flat rank histogram (5 bins of the ranks among "
+         f"{s.get('sbc_draws', 19)} draws); the histograms are in `twins-sbc.png` and `twins.html`.\n"),
         "## The other parameters' coverage\n",
         table(["twin", "parameter", "coverage (Clopper-Pearson 90 %)"], others) if others else "none\n",
         "## Confusion matrix (rows: the effect switched on; columns: the effect named)\n",
