@@ -10,6 +10,15 @@ from atomicfiles import write_text
 from .html import escape, number, page, table
 
 
+def _interval(iv: dict | None, unit: str) -> str:
+    """A parameter's 90 % interval as text (a discrete one: its set of choices)."""
+    if not iv:
+        return ""
+    if "set" in iv:
+        return f" (90 %: {escape(', '.join(iv['set_labels']))})"
+    return f" (90 %: {number(iv['lower'], unit)} to {number(iv['upper'], unit)})"
+
+
 def diagnosis_page(data: dict) -> str:
     """The HTML page of a diagnosis from its JSON ``data`` (pictures named by ``data['files']``).
 
@@ -28,6 +37,7 @@ def diagnosis_page(data: dict) -> str:
     cands = [[escape(c["effect"]),
               "<br>".join(f"{escape(k)} = {number(p['value'], p['unit'])}"
                           + (f" &plusmn; {number(p['standard_error'])}" if p["standard_error"] is not None else "")
+                          + _interval(p.get("interval_90"), p["unit"])
                           + ("" if p["identifiable"] else " (not identifiable)") for k, p in c["params"].items()),
               number(c["misfit_before"]), number(c["misfit_after"]), number(c["shrink_pct"], "%"),
               number(c["held_out_shrink_pct"], "%"),
@@ -43,7 +53,10 @@ def diagnosis_page(data: dict) -> str:
              for n, m in sorted(where["per_feature_misfit"].items(), key=lambda x: -x[1])]
     phases = [[escape(p), number(100 * s, "%")] for p, s in where["phase_shares"].items()]
     spec_rows = [[escape(k), number(s.get("E_crosshead_Pa"), "Pa"), number(s.get("E_specimen_Pa"), "Pa"),
-                  number(s.get("E_specimen_standard_error_Pa"), "Pa"), number(s.get("E_lab_xml_Pa"), "Pa"),
+                  number(s.get("E_specimen_standard_error_Pa"), "Pa"),
+                  ("-" if not s.get("E_specimen_interval_90_Pa") else
+                   " to ".join(number(x, "Pa") for x in s["E_specimen_interval_90_Pa"])),
+                  number(s.get("E_lab_xml_Pa"), "Pa"),
                   number(s.get("E_specimen_vs_lab_xml_pct"), "%"), number(s.get("strength_Pa"), "Pa"),
                   number(s.get("strength_uniaxial_Pa"), "Pa"), number(s.get("in_training_set"))]
                  for k, s in data["specimens"].items()]
@@ -81,7 +94,7 @@ over-dispersion c = {number(crit['overdispersion_c'])}; diagnosed from {number(c
 <h2>3. How far it shrinks: curves before and after</h2>
 <img src="{files['curves']}" alt="curves before and after">
 <h2>Specimens: corrected quantities</h2>
-{table(['record', 'E crosshead', 'E specimen', 'standard error', 'E lab XML', 'E specimen vs XML',
+{table(['record', 'E crosshead', 'E specimen', 'standard error', '90 % interval', 'E lab XML', 'E specimen vs XML',
         'strength', 'strength without end restraint', 'fitted'], spec_rows)}
 <h2>Skipped records</h2><ul>{skipped}</ul>
 """
