@@ -10,6 +10,7 @@ from collections.abc import Callable
 from itertools import combinations
 
 from compare.gap import dem_tables
+from dem.errors import Diverged
 from compare.gap import effects as fx
 from compare.gap.basemodels import CurveBase
 from compare.gap.cases import Candidate, Case
@@ -246,7 +247,10 @@ def dem_check(cases: list[Case], f: Fit, base: Fit) -> Fit | list[str] | None:
         for e, bases in dem:
             value = f.values[e.name][e.params[0].name]
             for b in bases:
-                b.resimulate(e, value)
+                try:
+                    b.resimulate(e, value)
+                except Diverged as err:  # the DEM's own instability at that value: the check cannot be made
+                    return [f"any feature (the DEM run diverged: {err})"]
                 got = features(b.table(e)(value))
                 lost |= {n for c in cases if c.base is b for n in c.use if got.get(n) is None}
         if lost:
