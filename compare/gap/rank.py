@@ -10,12 +10,12 @@ from collections.abc import Callable
 from itertools import combinations
 
 from compare.gap import dem_tables
-from dem.errors import Diverged
 from compare.gap import effects as fx
 from compare.gap.basemodels import CurveBase
 from compare.gap.cases import Candidate, Case
 from compare.gap.features import features
 from compare.gap.fit import Fit, credit, fit
+from dem.errors import Diverged
 
 THRESHOLD = 10.0
 """Smallest score (BIC difference) of a diagnosed effect."""
