@@ -84,7 +84,7 @@ def twins_page(path: Path) -> str:
         c = v["coverage"].get(v["primary"]) if v.get("primary") else None
         sbc = v["sbc"].get(v["primary"]) if v.get("primary") in v.get("sbc", {}) else None
         verdict = "-" if c is None else ("meets" if c["meets_target"] else "misses") + (
-            "" if c["tells_apart"] else "; too few twins to tell 90 % from "
+            "" if c["n"] >= s["twins_needed"] else f"; {c['n']} < {s['twins_needed']}: too few to tell 90 % from "
             f"{s['coverage_tell_apart_pct'][0]:g} / {s['coverage_tell_apart_pct'][1]:g} %")
         cal.append([k, v["n"], v.get("primary") or "-", _coverage(c), verdict,
                     "-" if sbc is None or sbc["p_value"] is None else f"{sbc['p_value']:.2g}",
