@@ -16,6 +16,7 @@ from compare.gap.basemodels import load_sim
 from compare.gap.cases import Case
 from compare.gap.features import BY_NAME, NAMES
 from compare.gap.fit import BOOTSTRAP_MIN, SHARED_ERROR_NOTE, bootstrap, shares_model_error
+from compare.gap.intervals import profile_intervals
 from compare.gap.plots import plot_curves, plot_features, plot_scores
 from compare.gap.rank import (
     MOST,
@@ -29,6 +30,7 @@ from compare.gap.rank import (
     scale_uncertainty,
 )
 from compare.gap.records import NU_DEFAULT, lab_cases, read_lab
+from compare.gap.resolvability import resolvability
 from compare.gap.specimens import specimen_entries
 from compare.gap.verdict import TIE, candidate_entry, locate_gap, verdict_of
 
@@ -79,6 +81,9 @@ def analyse(cases: list[Case], train: list[str] | None = None, allowed: list[str
     fits, scores = ranking["fits"], ranking["scores"]
     scale_uncertainty(fits, ranking["dispersion"])
     base = fits["none"]
+    for k, f in fits.items():
+        if k != "none":
+            profile_intervals(train_cases, f)
     ordered = sorted((k for k in fits if k != "none"), key=lambda k: -scores[k])
     if uncertainty and len(train_cases) >= BOOTSTRAP_MIN and ordered and scores[ordered[0]] >= threshold:
         top = fits[ordered[0]]
@@ -91,7 +96,8 @@ def analyse(cases: list[Case], train: list[str] | None = None, allowed: list[str
     for k in ordered:
         f = fits[k]
         candidates.append(candidate_entry(f, base, scores[k], ranking["bic"][k], cross.get(k)))
-    verdict, messages = verdict_of(candidates, fits, scores, threshold, train_cases)
+    resolvable = resolvability(train_cases, effects, base, threshold)
+    verdict, messages = verdict_of(candidates, fits, scores, threshold, train_cases, resolvable)
     messages = ranking["messages"] + messages
     checked = dem_check(train_cases, fits[ordered[0]], base) if ordered and scores[ordered[0]] > 0 else None
     if isinstance(checked, list):
@@ -115,6 +121,7 @@ def analyse(cases: list[Case], train: list[str] | None = None, allowed: list[str
     where = locate_gap(train_cases, base)
     return {
         "where": where,
+        "resolvability": resolvable,
         "candidates": candidates,
         "verdict": verdict,
         "messages": messages,
