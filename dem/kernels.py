@@ -343,14 +343,150 @@ def rebuild_neighbours(particles, pairs, n_pairs, neighbours):
 
 
 # ---------------------------------------------------------------------- 2. contact and bond laws
+@njit(cache=True, error_model="numpy", fastmath=True, inline="always")
+def pair_law(c, dt, particles, pairs, law, bond):
+    """The contact and bond laws of pair ``c``: its state, shear, normal and pb updated, its force returned.
+
+    A bond's strengths are the configured ones times min(strength[i], strength[j]) (1 without scatter). Inlined
+    (numba IR) into the serial stage and the parallel one (``dem.kernels_parallel``), so both compute the same
+    bits.
+
+    Parameters
+    ----------
+    c : int
+        The pair.
+    dt : float
+        Time step (s).
+    particles : Particles
+        Reads the kinematics, radius, mass and strength.
+    pairs : Pairs
+        Updates state, shear, normal and pb of pair ``c``.
+    law : ContactLaw
+        Stiffnesses (N/m), friction and damping.
+    bond : BondLaw
+        Bond model, strengths and parallel-bond stiffnesses.
+
+    Returns
+    -------
+    touching : bool
+        False for an unbonded pair apart (it carries nothing; the rest is zero).
+    fx, fy : float
+        The force on j (N); the force on i is its opposite.
+    m_i, m_j : float
+        The moments on i and j (N m).
+    mode : int
+        0, or TENSILE / SHEAR for a bond that broke in this step.
+    nx, ny : float
+        The unit normal from i to j.
+    """
+    pos = particles.pos
+    vel = particles.vel
+    omega = particles.omega
+    radius = particles.radius
+    mass = particles.mass
+    strength = particles.strength
+    state = pairs.state
+    shear = pairs.shear
+    pb = pairs.pb
+    kn = law.kn
+    ks = law.ks
+    mu = law.friction
+    beta = law.viscous_damping
+    i = pairs.i[c]
+    j = pairs.j[c]
+    dx = pos[j, 0] - pos[i, 0]
+    dy = pos[j, 1] - pos[i, 1]
+    d = np.sqrt(dx * dx + dy * dy)
+    overlap = radius[i] + radius[j] - d
+    bonded = state[c] == BONDED
+    if not bonded and overlap <= 0.0:
+        shear[c] = 0.0
+        pairs.normal[c] = 0.0
+        return False, 0.0, 0.0, 0.0, 0.0, 0, 0.0, 0.0
+    nx = dx / d
+    ny = dy / d
+    tx = -ny
+    ty = nx
+    ri = radius[i] - 0.5 * overlap
+    rj = radius[j] - 0.5 * overlap
+    vrx = vel[j, 0] - omega[j] * rj * tx - vel[i, 0] - omega[i] * ri * tx
+    vry = vel[j, 1] - omega[j] * rj * ty - vel[i, 1] - omega[i] * ri * ty
+    vn = vrx * nx + vry * ny
+    vt = vrx * tx + vry * ty
+    fs = shear[c] - ks * vt * dt
+    fn = kn * overlap
+    m_pb = 0.0
+    mode = 0
+    if bonded and bond.model == 1:  # parallel bond: beam in parallel with the linear contact
+        rb = bond.pb_radius_multiplier * min(radius[i], radius[j])
+        area = 2.0 * rb * bond.thickness
+        inertia = 2.0 / 3.0 * rb * rb * rb * bond.thickness
+        pb[c, 0] -= bond.pb_kn * area * vn * dt
+        pb[c, 1] -= bond.pb_ks * area * vt * dt
+        pb[c, 2] -= bond.pb_kn * inertia * (omega[j] - omega[i]) * dt
+        sigma = -pb[c, 0] / area + abs(pb[c, 2]) * rb / inertia
+        tau = abs(pb[c, 1]) / area
+        scale = min(strength[i], strength[j])
+        if sigma >= bond.pb_tensile * scale:
+            mode = TENSILE
+        elif tau >= bond.pb_shear * scale:
+            mode = SHEAR
+        if mode != 0:
+            state[c] = UNBONDED
+            bonded = False
+            pb[c, 0] = 0.0
+            pb[c, 1] = 0.0
+            pb[c, 2] = 0.0
+        # the linear contact part follows the unbonded rules
+        if overlap <= 0.0:
+            fn = 0.0
+            fs = 0.0
+        elif abs(fs) > mu * fn:
+            fs = mu * fn if fs > 0.0 else -mu * fn
+        if state[c] == BONDED:
+            fn_total = fn + pb[c, 0]
+            fs_total = fs + pb[c, 1]
+            m_pb = pb[c, 2]
+        else:
+            fn_total = fn
+            fs_total = fs
+    else:
+        if bonded:  # contact bond: tension and shear up to the strengths, no slip
+            scale = min(strength[i], strength[j])
+            if -fn > bond.normal_strength * scale:
+                mode = TENSILE
+            elif abs(fs) > bond.shear_strength * scale:
+                mode = SHEAR
+            if mode != 0:
+                state[c] = UNBONDED
+                bonded = False
+        if not bonded:
+            if overlap <= 0.0:
+                fn = 0.0
+                fs = 0.0
+            elif abs(fs) > mu * fn:
+                fs = mu * fn if fs > 0.0 else -mu * fn
+        fn_total = fn
+        fs_total = fs
+    shear[c] = fs
+    if beta > 0.0:  # viscous dashpots (critical-damping ratio beta)
+        meff = mass[i] * mass[j] / (mass[i] + mass[j])
+        fn_total -= 2.0 * beta * np.sqrt(meff * kn) * vn
+        fs_total -= 2.0 * beta * np.sqrt(meff * ks) * vt
+        if state[c] != BONDED and fn_total < 0.0:
+            fn_total = 0.0
+    pairs.normal[c] = fn_total
+    fx = fn_total * nx + fs_total * tx
+    fy = fn_total * ny + fs_total * ty
+    return True, fx, fy, -ri * fs_total - m_pb, -rj * fs_total + m_pb, mode, nx, ny
+
+
 @njit(cache=True, error_model="numpy", fastmath=True)
 def contact_and_bond_laws(step, dt, particles, pairs, n_pairs, law, bond, recorders, n_cracks):
-    """Stage 2: the particles' force and moment from the contact and bond laws of every pair.
+    """Stage 2 (serial path): the particles' force and moment from the contact and bond laws of every pair.
 
-    Force and moment are cleared, then accumulated pair by pair. A bond's
-    strengths are the configured ones times min(strength[i], strength[j]) (1
-    without scatter). A bond that breaks is logged in ``recorders.cracks`` and
-    counted by mode in ``recorders.broken``.
+    Force and moment are cleared, then accumulated pair by pair (:func:`pair_law`). A bond that breaks is
+    logged in ``recorders.cracks`` and counted by mode in ``recorders.broken``.
 
     Parameters
     ----------
@@ -379,142 +515,43 @@ def contact_and_bond_laws(step, dt, particles, pairs, n_pairs, law, bond, record
         Breaks logged after this step.
     """
     pos = particles.pos
-    vel = particles.vel
-    omega = particles.omega
     radius = particles.radius
-    mass = particles.mass
     force = particles.force
     moment = particles.moment
-    strength = particles.strength
-    pi = pairs.i
-    pj = pairs.j
-    state = pairs.state
-    shear = pairs.shear
-    normal = pairs.normal
-    pb = pairs.pb
-    kn = law.kn
-    ks = law.ks
-    mu = law.friction
-    beta = law.viscous_damping
-    bond_model = bond.model
-    bond_n = bond.normal_strength
-    bond_s = bond.shear_strength
-    pb_rmul = bond.pb_radius_multiplier
-    pb_kn = bond.pb_kn
-    pb_ks = bond.pb_ks
-    pb_ten = bond.pb_tensile
-    pb_shr = bond.pb_shear
-    thickness = bond.thickness
     cracks = recorders.cracks
-    broken = recorders.broken
     for i in range(force.shape[0]):
         force[i, 0] = 0.0
         force[i, 1] = 0.0
         moment[i] = 0.0
     before = n_cracks
     for c in range(n_pairs):
-        i = pi[c]
-        j = pj[c]
-        dx = pos[j, 0] - pos[i, 0]
-        dy = pos[j, 1] - pos[i, 1]
-        d = np.sqrt(dx * dx + dy * dy)
-        overlap = radius[i] + radius[j] - d
-        bonded = state[c] == BONDED
-        if not bonded and overlap <= 0.0:
-            shear[c] = 0.0
-            normal[c] = 0.0
+        touching, fx, fy, m_i, m_j, mode, nx, ny = pair_law(c, dt, particles, pairs, law, bond)
+        if not touching:
             continue
-        nx = dx / d
-        ny = dy / d
-        tx = -ny
-        ty = nx
-        ri = radius[i] - 0.5 * overlap
-        rj = radius[j] - 0.5 * overlap
-        vrx = vel[j, 0] - omega[j] * rj * tx - vel[i, 0] - omega[i] * ri * tx
-        vry = vel[j, 1] - omega[j] * rj * ty - vel[i, 1] - omega[i] * ri * ty
-        vn = vrx * nx + vry * ny
-        vt = vrx * tx + vry * ty
-        fs = shear[c] - ks * vt * dt
-        fn = kn * overlap
-        m_pb = 0.0
-        if bonded and bond_model == 1:  # parallel bond: beam in parallel with the linear contact
-            rb = pb_rmul * min(radius[i], radius[j])
-            area = 2.0 * rb * thickness
-            inertia = 2.0 / 3.0 * rb * rb * rb * thickness
-            pb[c, 0] -= pb_kn * area * vn * dt
-            pb[c, 1] -= pb_ks * area * vt * dt
-            pb[c, 2] -= pb_kn * inertia * (omega[j] - omega[i]) * dt
-            sigma = -pb[c, 0] / area + abs(pb[c, 2]) * rb / inertia
-            tau = abs(pb[c, 1]) / area
-            mode = 0
-            scale = min(strength[i], strength[j])
-            if sigma >= pb_ten * scale:
-                mode = TENSILE
-            elif tau >= pb_shr * scale:
-                mode = SHEAR
-            if mode != 0:
-                state[c] = UNBONDED
-                bonded = False
-                n_cracks = _record_crack(cracks, n_cracks, step, pos, radius, i, j, nx, ny, mode)
-                pb[c, 0] = 0.0
-                pb[c, 1] = 0.0
-                pb[c, 2] = 0.0
-            # the linear contact part follows the unbonded rules
-            if overlap <= 0.0:
-                fn = 0.0
-                fs = 0.0
-            elif abs(fs) > mu * fn:
-                fs = mu * fn if fs > 0.0 else -mu * fn
-            if state[c] == BONDED:
-                fn_total = fn + pb[c, 0]
-                fs_total = fs + pb[c, 1]
-                m_pb = pb[c, 2]
-            else:
-                fn_total = fn
-                fs_total = fs
-        else:
-            if bonded:  # contact bond: tension and shear up to the strengths, no slip
-                mode = 0
-                scale = min(strength[i], strength[j])
-                if -fn > bond_n * scale:
-                    mode = TENSILE
-                elif abs(fs) > bond_s * scale:
-                    mode = SHEAR
-                if mode != 0:
-                    state[c] = UNBONDED
-                    bonded = False
-                    n_cracks = _record_crack(cracks, n_cracks, step, pos, radius, i, j, nx, ny, mode)
-            if not bonded:
-                if overlap <= 0.0:
-                    fn = 0.0
-                    fs = 0.0
-                elif abs(fs) > mu * fn:
-                    fs = mu * fn if fs > 0.0 else -mu * fn
-            fn_total = fn
-            fs_total = fs
-        shear[c] = fs
-        if beta > 0.0:  # viscous dashpots (critical-damping ratio beta)
-            meff = mass[i] * mass[j] / (mass[i] + mass[j])
-            fn_total -= 2.0 * beta * np.sqrt(meff * kn) * vn
-            fs_total -= 2.0 * beta * np.sqrt(meff * ks) * vt
-            if state[c] != BONDED and fn_total < 0.0:
-                fn_total = 0.0
-        normal[c] = fn_total
-        fx = fn_total * nx + fs_total * tx
-        fy = fn_total * ny + fs_total * ty
+        i = pairs.i[c]
+        j = pairs.j[c]
+        if mode != 0:
+            n_cracks = record_crack(cracks, n_cracks, step, pos, radius, i, j, nx, ny, mode)
         force[j, 0] += fx
         force[j, 1] += fy
         force[i, 0] -= fx
         force[i, 1] -= fy
-        moment[i] += -ri * fs_total - m_pb
-        moment[j] += -rj * fs_total + m_pb
-    for k in range(before, min(n_cracks, cracks.shape[0])):
-        broken[int(cracks[k, 3]) - 1] += 1
+        moment[i] += m_i
+        moment[j] += m_j
+    count_breaks(recorders, before, n_cracks)
     return n_cracks
 
 
 @njit(cache=True, error_model="numpy", fastmath=True)
-def _record_crack(cracks, n_cracks, step, pos, radius, i, j, nx, ny, mode):
+def count_breaks(recorders, before, n_cracks):
+    """Add the breaks logged from row ``before`` to row ``n_cracks`` (those within the log) to ``broken``."""
+    cracks = recorders.cracks
+    for k in range(before, min(n_cracks, cracks.shape[0])):
+        recorders.broken[int(cracks[k, 3]) - 1] += 1
+
+
+@njit(cache=True, error_model="numpy", fastmath=True)
+def record_crack(cracks, n_cracks, step, pos, radius, i, j, nx, ny, mode):
     """Append a bond break (step, x, y, mode, angle of the normal in rad) to ``cracks``."""
     if n_cracks < cracks.shape[0]:
         w = radius[i] / (radius[i] + radius[j])
@@ -527,13 +564,75 @@ def _record_crack(cracks, n_cracks, step, pos, radius, i, j, nx, ny, mode):
 
 
 # ---------------------------------------------------------------------- 3. walls and platens
+@njit(cache=True, error_model="numpy", fastmath=True, inline="always")
+def wall_contact(i, w, dt, particles, walls, law):
+    """The contact of particle ``i`` with wall ``w``: its shear and normal force updated, its force returned.
+
+    Linear springs (wall_kn, wall_ks), Coulomb friction ``platen_friction`` on the platens, frictionless side
+    walls, stick and tension for particles bonded to a platen. Inlined into the serial and parallel stages.
+
+    Returns
+    -------
+    touching : bool
+        False for an inactive wall or an unbonded particle apart from it (the rest is zero).
+    fx, fy : float
+        The force on the particle (N); the wall takes its opposite.
+    m : float
+        The moment on the particle (N m).
+    """
+    pos = particles.pos
+    vel = particles.vel
+    omega = particles.omega
+    radius = particles.radius
+    wall_pos = walls.pos
+    wall_vel = walls.vel
+    wall_shear = walls.shear
+    if not walls.active[w]:
+        walls.normal_force[i, w] = 0.0
+        wall_shear[i, w] = 0.0
+        return False, 0.0, 0.0, 0.0
+    nx = WALL_NORMALS[w, 0]
+    ny = WALL_NORMALS[w, 1]
+    if w == BOTTOM:
+        gap = pos[i, 1] - wall_pos[w]
+    elif w == TOP:
+        gap = wall_pos[w] - pos[i, 1]
+    elif w == LEFT:
+        gap = pos[i, 0] - wall_pos[w]
+    else:
+        gap = wall_pos[w] - pos[i, 0]
+    overlap = radius[i] - gap
+    bonded = walls.bonded[i, w] != 0
+    if not bonded and overlap <= 0.0:
+        wall_shear[i, w] = 0.0
+        walls.normal_force[i, w] = 0.0
+        return False, 0.0, 0.0, 0.0
+    tx = -ny
+    ty = nx
+    r = radius[i] - overlap
+    wvx = wall_vel[w] if w >= LEFT else 0.0  # wall_vel: rate of wall_pos along its axis
+    wvy = wall_vel[w] if w <= TOP else 0.0
+    vrx = vel[i, 0] - omega[i] * r * tx - wvx
+    vry = vel[i, 1] - omega[i] * r * ty - wvy
+    vt = vrx * tx + vry * ty
+    fn = law.wall_kn * overlap
+    fs = wall_shear[i, w] - law.wall_ks * vt * dt
+    if not bonded:
+        if w <= TOP:
+            limit = law.platen_friction * fn
+        else:
+            limit = 0.0  # side walls of the genesis box are frictionless
+        if abs(fs) > limit:
+            fs = limit if fs > 0.0 else -limit
+    wall_shear[i, w] = fs
+    walls.normal_force[i, w] = fn
+    return True, fn * nx + fs * tx, fn * ny + fs * ty, -r * fs
+
+
 @njit(cache=True, error_model="numpy", fastmath=True)
 def wall_forces(dt, particles, walls, law):
-    """Stage 3: particle-wall contacts; accumulates the particles' force and moment and the wall reactions.
-
-    Linear springs (wall_kn, wall_ks), Coulomb friction ``platen_friction``
-    on the platens, frictionless side walls, stick and tension for particles
-    bonded to a platen.
+    """Stage 3 (serial path): particle-wall contacts (:func:`wall_contact`); accumulates the particles' force
+    and moment and the wall reactions.
 
     Parameters
     ----------
@@ -546,83 +645,34 @@ def wall_forces(dt, particles, walls, law):
     law : ContactLaw
         wall_kn, wall_ks (N/m) and platen_friction.
     """
-    pos = particles.pos
-    vel = particles.vel
-    omega = particles.omega
-    radius = particles.radius
     force = particles.force
     moment = particles.moment
-    wall_pos = walls.pos
-    wall_vel = walls.vel
-    wall_active = walls.active
-    wall_shear = walls.shear
-    wall_bonded = walls.bonded
-    wall_normal_force = walls.normal_force
     wall_force = walls.force
-    kn = law.wall_kn
-    ks = law.wall_ks
-    mu_platen = law.platen_friction
-    n = pos.shape[0]
     for w in range(4):
         wall_force[w, 0] = 0.0
         wall_force[w, 1] = 0.0
-    for i in range(n):
+    for i in range(particles.pos.shape[0]):
         for w in range(4):
-            if not wall_active[w]:
-                wall_normal_force[i, w] = 0.0
-                wall_shear[i, w] = 0.0
+            touching, fx, fy, m = wall_contact(i, w, dt, particles, walls, law)
+            if not touching:
                 continue
-            nx = WALL_NORMALS[w, 0]
-            ny = WALL_NORMALS[w, 1]
-            if w == BOTTOM:
-                gap = pos[i, 1] - wall_pos[w]
-            elif w == TOP:
-                gap = wall_pos[w] - pos[i, 1]
-            elif w == LEFT:
-                gap = pos[i, 0] - wall_pos[w]
-            else:
-                gap = wall_pos[w] - pos[i, 0]
-            overlap = radius[i] - gap
-            bonded = wall_bonded[i, w] != 0
-            if not bonded and overlap <= 0.0:
-                wall_shear[i, w] = 0.0
-                wall_normal_force[i, w] = 0.0
-                continue
-            tx = -ny
-            ty = nx
-            r = radius[i] - overlap
-            wvx = wall_vel[w] if w >= LEFT else 0.0  # wall_vel: rate of wall_pos along its axis
-            wvy = wall_vel[w] if w <= TOP else 0.0
-            vrx = vel[i, 0] - omega[i] * r * tx - wvx
-            vry = vel[i, 1] - omega[i] * r * ty - wvy
-            vt = vrx * tx + vry * ty
-            fn = kn * overlap
-            fs = wall_shear[i, w] - ks * vt * dt
-            if not bonded:
-                if w <= TOP:
-                    limit = mu_platen * fn
-                else:
-                    limit = 0.0  # side walls of the genesis box are frictionless
-                if abs(fs) > limit:
-                    fs = limit if fs > 0.0 else -limit
-            wall_shear[i, w] = fs
-            wall_normal_force[i, w] = fn
-            fx = fn * nx + fs * tx
-            fy = fn * ny + fs * ty
             force[i, 0] += fx
             force[i, 1] += fy
-            moment[i] += -r * fs
+            moment[i] += m
             wall_force[w, 0] -= fx
             wall_force[w, 1] -= fy
 
 
 # ---------------------------------------------------------------------- 4. integration
 @njit(cache=True, error_model="numpy", fastmath=True)
-def integrate(dt, particles, alpha):
-    """Stage 4: central-difference update with PFC local damping F - alpha |F| sign(v), per component.
+def integrate_range(first, last, dt, particles, alpha):
+    """Stage 4 for particles ``first`` to ``last - 1``: central differences with PFC local damping
+    F - alpha |F| sign(v), per component.
 
     Parameters
     ----------
+    first, last : int
+        The range of particles.
     dt : float
         Time step (s).
     particles : Particles
@@ -638,8 +688,7 @@ def integrate(dt, particles, alpha):
     mass = particles.mass
     inertia = particles.inertia
     fixed = particles.fixed
-    n = pos.shape[0]
-    for i in range(n):
+    for i in range(first, last):
         if fixed[i]:
             vel[i, 0] = 0.0
             vel[i, 1] = 0.0
@@ -782,7 +831,7 @@ def run_steps(stepping, particles, pairs, n_pairs, neighbours, walls, contact_la
         # 3. walls and platens
         wall_forces(dt, particles, walls, contact_law)
         # 4. integration
-        integrate(dt, particles, alpha)
+        integrate_range(0, particles.pos.shape[0], dt, particles, alpha)
         # 5. platen control
         move_walls(dt, walls)
         # 6. recorders

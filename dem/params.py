@@ -87,6 +87,7 @@ class DemConfig(BaseModel):
     max_strain: float = _param(0.15, "1", "stop at this axial strain at the latest", gt=0, le=0.5)
     record_every: int = _param(100, "1", "steps between curve rows", ge=1, le=10**6)
     checkpoint_every: int = _param(20_000, "1", "loading steps between checkpoints (resume points)", ge=100, le=10**8)
+    threads: int = _param(1, "1", "numba threads of the step (1: the serial path; more: the parallel path, the same bits)", ge=1, le=256)
 
     @model_validator(mode="after")
     def _check_combinations(self) -> "DemConfig":

@@ -12,11 +12,13 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numba
 import numpy as np
 
 from atomicfiles import atomic_path
 
 from . import kernels as K
+from . import kernels_parallel as KP
 from .errors import Diverged, TimeStepError
 from .params import PAPER_TIME_STEP_S, DemConfig
 from .version import MODEL_VERSION
@@ -216,6 +218,7 @@ class Specimen:
                               pb=np.zeros((cap, 3))),
         }
         self.wall_force = np.zeros((4, 2))
+        self._gather = None  # the parallel path's scratch (kernels_parallel.Gather), made at its first use
 
     def update_mass(self) -> None:
         """Masses (kg) and moments of inertia (kg m^2) of the disks from their current radii."""
@@ -283,7 +286,7 @@ class Specimen:
         """
         records = np.zeros((nsteps // record_every + 1, K.N_REC))
         band = np.array(band if band is not None else (-np.inf, np.inf), dtype=float)
-        out = K.run_steps(
+        groups = dict(
             stepping=K.Stepping(dt=float(self.dt), first_step=int(self.step), n_steps=int(nsteps),
                                 rebuild_first=bool(rebuild_first)),
             particles=self._particles(), pairs=self._pairs(), n_pairs=int(self.n_pairs),
@@ -293,6 +296,16 @@ class Specimen:
                                   broken=self.broken),
             n_cracks=int(self.n_cracks),
         )
+        threads = self.config.threads
+        if threads == 1:
+            out = K.run_steps(**groups)
+        else:  # the parallel path (dem.kernels_parallel): the same bits on numba's threads
+            if threads > numba.config.NUMBA_NUM_THREADS:
+                raise ValueError(f"threads = {threads}: numba has {numba.config.NUMBA_NUM_THREADS} threads")
+            numba.set_num_threads(threads)
+            if self._gather is None or self._gather.force.shape[0] != len(self.pi) or len(self._gather.adj_start) != self.n + 1:
+                self._gather = KP.make_gather(self.n, len(self.pi))
+            out = KP.run_steps(**groups, gather=self._gather, chunks=KP.CHUNKS)
         self.rebuilds += int(out.rebuilds)
         if out.n_pairs == K.DIVERGED:
             raise Diverged(f"the DEM state diverged within steps {self.step}-{self.step + nsteps}: a disk position is "
