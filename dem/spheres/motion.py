@@ -8,6 +8,8 @@ bits (``docs/dem3d.md``, "The step").
 
 from __future__ import annotations
 
+import math
+
 from numba import njit, prange
 
 from .groups import Contacts, Neighbours, Pairs, Spheres, Walls
@@ -70,12 +72,13 @@ def gather_range(first, last, spheres, pairs, neighbours, contacts):
 
 @njit(cache=True, error_model="numpy")
 def damped(f, v, alpha):
-    """PFC local damping of one component: f - alpha |f| sign(v)."""
-    if v > 0.0:
-        return f - alpha * abs(f)
-    if v < 0.0:
-        return f + alpha * abs(f)
-    return f
+    """PFC local damping of one component: f - alpha |f| sign(v).
+
+    Without a branch on the sign of v (a velocity component's sign is a coin toss to the branch predictor):
+    f - copysign(alpha |f|, v) is f - alpha |f| or f + alpha |f| exactly, and v = 0 selects f.
+    """
+    g = f - math.copysign(alpha * abs(f), v)
+    return g if v != 0.0 else f
 
 
 @njit(cache=True, error_model="numpy")

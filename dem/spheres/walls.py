@@ -102,6 +102,10 @@ def wall_range(first, last, dt, spheres, walls):
 def wall_reactions(n_spheres, walls):
     """The force (N) on each wall: minus the sum, in sphere order, of its contacts' forces on the spheres.
 
+    One pass over the spheres with the six walls' sums side by side (each wall's sum still runs in sphere
+    order), reading the (n, 6) and (n, 6, 3) arrays in their memory order; a sphere touching no wall (all
+    its wall forces zero) adds nothing and is passed over (adding zeros leaves these sums' bits alone).
+
     Parameters
     ----------
     n_spheres : int
@@ -109,27 +113,30 @@ def wall_reactions(n_spheres, walls):
     walls : Walls
         Reads normal_force and shear; writes force (6, 3).
     """
-    out = walls.force
+    acc = walls.force
     for w in range(N_WALLS):
-        a = WALL_AXIS[w]
-        sign = WALL_SIGN[w]
-        f0 = 0.0
-        f1 = 0.0
-        f2 = 0.0
-        if walls.active[w]:
-            for i in range(n_spheres):
-                f0 += walls.shear[i, w, 0]
-                f1 += walls.shear[i, w, 1]
-                f2 += walls.shear[i, w, 2]
-                if a == 0:
-                    f0 += sign * walls.normal_force[i, w]
-                elif a == 1:
-                    f1 += sign * walls.normal_force[i, w]
-                else:
-                    f2 += sign * walls.normal_force[i, w]
-        out[w, 0] = -f0
-        out[w, 1] = -f1
-        out[w, 2] = -f2
+        acc[w, 0] = 0.0
+        acc[w, 1] = 0.0
+        acc[w, 2] = 0.0
+    nf = walls.normal_force
+    shear = walls.shear
+    for i in range(n_spheres):
+        touching = False
+        for w in range(N_WALLS):
+            if nf[i, w] != 0.0 or shear[i, w, 0] != 0.0 or shear[i, w, 1] != 0.0 or shear[i, w, 2] != 0.0:
+                touching = True
+        if not touching:
+            continue
+        for w in range(N_WALLS):
+            if walls.active[w]:
+                acc[w, 0] += shear[i, w, 0]
+                acc[w, 1] += shear[i, w, 1]
+                acc[w, 2] += shear[i, w, 2]
+                acc[w, WALL_AXIS[w]] += WALL_SIGN[w] * nf[i, w]
+    for w in range(N_WALLS):
+        acc[w, 0] = -acc[w, 0]
+        acc[w, 1] = -acc[w, 1]
+        acc[w, 2] = -acc[w, 2]
 
 
 @njit(cache=True, error_model="numpy")
