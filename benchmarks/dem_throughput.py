@@ -4,17 +4,22 @@ Run by hand:  python benchmarks/dem_throughput.py [--skip-full]
 
 Throughput specimen (issue 3): radii 0.306-0.508 mm, kn = 1e9 N/m, ks = 2.083e8 N/m,
 density 2500 kg/m3, bonds 1e4 N normal and shear, friction 20 deg, damping 0.7,
-each platen at 0.02 m/s; measured over 5000 loading steps, single thread. Prints
+each platen at 0.02 m/s; measured over 5000 loading steps on the serial path (1
+thread) and, from the same state, on the parallel path (2 threads,
+dem.kernels_parallel), whose end state must be the serial one bit for bit. Prints
 one JSON line. Reference figures quoted by the issue for this machine: Yade
-2023.02a 1.2e6 particle-steps/s (1.7e6 with two threads); target >= 1.2e7.
+2023.02a 1.2e6 particle-steps/s (1.7e6 with two threads); target >= 1.2e7 on one
+thread (issue 3), 3e7 on two (issue 18).
 """
 
 from __future__ import annotations
 
+import copy
 import sys
 import tempfile
 import time
 
+import numba
 import numpy as np
 from record import emit
 
@@ -35,19 +40,33 @@ def throughput() -> dict:
     genesis_s = time.perf_counter() - start
     start_loading(spec)
     spec.run(100, 100)  # warm (compiled already by genesis)
+    two = copy.deepcopy(spec)
+    two.config = config.model_copy(update={"threads": 2})
+    two.run(100, 100)  # compiled (or loaded from the cache) and warm
+    two = copy.deepcopy(spec)
+    two.config = config.model_copy(update={"threads": 2})
+    seconds, contacts = timed(spec)
+    seconds_2, _ = timed(two)
+    mean_contacts = float(np.mean(contacts))
+    same = all(np.array_equal(getattr(spec, name), getattr(two, name)) for name in spec.SAVED)
+    return {
+        "benchmark": "dem_throughput", "n_particles": spec.n, "n_bonds": report.n_bonds,
+        "mean_contacts": mean_contacts, "pairs_in_list": spec.n_pairs, "steps": STEPS, "seconds": seconds,
+        "particle_steps_per_s": spec.n * STEPS / seconds, "contact_steps_per_s": mean_contacts * STEPS / seconds,
+        "genesis_s": genesis_s, "threads": 1, "seconds_2_threads": seconds_2,
+        "particle_steps_per_s_2_threads": spec.n * STEPS / seconds_2, "speedup": seconds / seconds_2,
+        "bit_identical": same, "numba_threads": numba.config.NUMBA_NUM_THREADS,
+    }
+
+
+def timed(spec) -> tuple[float, list[int]]:
+    """Seconds of STEPS loading steps of ``spec`` (on its config's threads), and its contacts every 500."""
     contacts = []
     start = time.perf_counter()
     for _ in range(STEPS // 500):
         spec.run(500, 500, rebuild_first=False)
         contacts.append(len(spec.contacts()))
-    seconds = time.perf_counter() - start
-    mean_contacts = float(np.mean(contacts))
-    return {
-        "benchmark": "dem_throughput", "n_particles": spec.n, "n_bonds": report.n_bonds,
-        "mean_contacts": mean_contacts, "pairs_in_list": spec.n_pairs, "steps": STEPS, "seconds": seconds,
-        "particle_steps_per_s": spec.n * STEPS / seconds, "contact_steps_per_s": mean_contacts * STEPS / seconds,
-        "genesis_s": genesis_s, "threads": 1,
-    }
+    return time.perf_counter() - start, contacts
 
 
 def full_paper_test() -> dict:

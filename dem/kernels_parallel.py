@@ -65,7 +65,7 @@ def build_adjacency(n, pairs, n_pairs, gather):
 def pair_range(first, last, dt, particles, pairs, law, bond, gather):
     """Stage 2 for pairs ``first`` to ``last - 1`` (:func:`dem.kernels.pair_law`) into their ``gather`` slots."""
     for c in range(first, last):
-        touching, fx, fy, m_i, m_j, mode, nx, ny = K.pair_law(c, dt, particles, pairs, law, bond)
+        _, fx, fy, m_i, m_j, mode, nx, ny = K.pair_law(c, dt, particles, pairs, law, bond)
         gather.force[c, 0] = fx
         gather.force[c, 1] = fy
         gather.moment_i[c] = m_i

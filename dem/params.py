@@ -90,7 +90,7 @@ class DemConfig(BaseModel):
     threads: int = _param(1, "1", "numba threads of the step (1: the serial path; more: the parallel path, the same bits)", ge=1, le=256)
 
     @model_validator(mode="after")
-    def _check_combinations(self) -> "DemConfig":
+    def _check_combinations(self) -> DemConfig:
         if self.platen != "frictional" and self.platen_friction != 0.0:
             raise ValueError(f"platen_friction = {self.platen_friction} is only used with platen = 'frictional' "
                              f"(got '{self.platen}') [unit: dimensionless]")

@@ -265,7 +265,8 @@ class Specimen:
     # ------------------------------------------------------------------ stepping
     def run(self, nsteps: int, record_every: int, band: tuple[float, float] | None = None,
             rebuild_first: bool = True) -> np.ndarray:
-        """Advance the specimen by explicit steps (:func:`dem.kernels.run_steps`).
+        """Advance the specimen by explicit steps: :func:`dem.kernels.run_steps`, or with ``config.threads`` > 1
+        :func:`dem.kernels_parallel.run_steps` on that many numba threads (the same bits).
 
         Parameters
         ----------
@@ -286,16 +287,16 @@ class Specimen:
         """
         records = np.zeros((nsteps // record_every + 1, K.N_REC))
         band = np.array(band if band is not None else (-np.inf, np.inf), dtype=float)
-        groups = dict(
-            stepping=K.Stepping(dt=float(self.dt), first_step=int(self.step), n_steps=int(nsteps),
-                                rebuild_first=bool(rebuild_first)),
-            particles=self._particles(), pairs=self._pairs(), n_pairs=int(self.n_pairs),
-            neighbours=self._neighbours(), walls=self._walls(), contact_law=self._contact_law(),
-            bond_law=self._bond_law(),
-            recorders=K.Recorders(every=int(record_every), band=band, rows=records, cracks=self.cracks,
-                                  broken=self.broken),
-            n_cracks=int(self.n_cracks),
-        )
+        groups = {
+            "stepping": K.Stepping(dt=float(self.dt), first_step=int(self.step), n_steps=int(nsteps),
+                                   rebuild_first=bool(rebuild_first)),
+            "particles": self._particles(), "pairs": self._pairs(), "n_pairs": int(self.n_pairs),
+            "neighbours": self._neighbours(), "walls": self._walls(), "contact_law": self._contact_law(),
+            "bond_law": self._bond_law(),
+            "recorders": K.Recorders(every=int(record_every), band=band, rows=records, cracks=self.cracks,
+                                     broken=self.broken),
+            "n_cracks": int(self.n_cracks),
+        }
         threads = self.config.threads
         if threads == 1:
             out = K.run_steps(**groups)
@@ -486,7 +487,7 @@ class Specimen:
         save_arrays(path, self.arrays())
 
     @classmethod
-    def load(cls, path: Path) -> "Specimen":
+    def load(cls, path: Path) -> Specimen:
         """Read a state written by :meth:`save`.
 
         Parameters
