@@ -115,25 +115,28 @@ def particle_range(first, last, dt, particles, pairs, gather, walls, law, alpha)
     entry = gather.adj_pair
     cf = gather.force
     for p in range(first, last):
-        force[p, 0] = 0.0
-        force[p, 1] = 0.0
-        moment[p] = 0.0
+        f0 = 0.0
+        f1 = 0.0
+        m0 = 0.0
         for e in range(start[p], start[p + 1]):
             c = entry[e]
             if pairs.i[c] == p:
-                force[p, 0] -= cf[c, 0]
-                force[p, 1] -= cf[c, 1]
-                moment[p] += gather.moment_i[c]
+                f0 -= cf[c, 0]
+                f1 -= cf[c, 1]
+                m0 += gather.moment_i[c]
             else:
-                force[p, 0] += cf[c, 0]
-                force[p, 1] += cf[c, 1]
-                moment[p] += gather.moment_j[c]
+                f0 += cf[c, 0]
+                f1 += cf[c, 1]
+                m0 += gather.moment_j[c]
         for w in range(4):
             touching, fx, fy, m = K.wall_contact(p, w, dt, particles, walls, law)
             if touching:
-                force[p, 0] += fx
-                force[p, 1] += fy
-                moment[p] += m
+                f0 += fx
+                f1 += fy
+                m0 += m
+        force[p, 0] = f0
+        force[p, 1] = f1
+        moment[p] = m0
     K.integrate_range(first, last, dt, particles, alpha)
 
 
