@@ -2,6 +2,7 @@
 a jittered bonded hexagonal lattice crushed between platens until bonds break in tension and shear and the
 pair list is rebuilt, with both bond models and the viscous dashpots."""
 
+import faults
 import numba
 import numpy as np
 import pytest
@@ -38,3 +39,14 @@ def test_two_threads_give_the_serial_bits(bond_model, viscous_damping):
     assert np.array_equal(rows1, rows2)
     assert (serial.n_pairs, serial.n_cracks, serial.rebuilds) == (parallel.n_pairs, parallel.n_cracks,
                                                                    parallel.rebuilds)
+
+
+@pytest.mark.parametrize("threads, words", [(200, ("threads = 200", "1 <= threads <=", "numba's threads")),
+                                            (0, ("threads = 0", "1 <= threads <= 256"))])
+def test_threads_beyond_numbas_or_below_one_are_refused_before_anything_runs(threads, words, tmp_path):
+    config = tmp_path / "c.toml"
+    config.write_text(f"threads = {threads}\n")
+    outcome = faults.expect_clear_error("dem threads", ["dem", "--config", str(config), "--out", str(tmp_path / "o")],
+                                        words)
+    assert len(outcome.err.strip().splitlines()) == 1
+    assert not (tmp_path / "o").exists()

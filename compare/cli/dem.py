@@ -147,7 +147,7 @@ def dem_config(args: argparse.Namespace) -> DemConfig:
     Raises
     ------
     BadInput
-        A parameter is not allowed, or ``dt_s`` exceeds the critical time step.
+        A parameter is not allowed, ``dt_s`` exceeds the critical time step, or ``threads`` numba's threads.
     """
     from dem.run import check_time_step
 
@@ -159,6 +159,12 @@ def dem_config(args: argparse.Namespace) -> DemConfig:
         check_time_step(config)
     except TimeStepError as e:
         raise BadInput(f"dt_s (--dt): {e}")
+    if config.threads > 1:  # set in the TOML config (the 2-D model has no --threads flag)
+        import numba
+
+        if config.threads > numba.config.NUMBA_NUM_THREADS:
+            raise BadInput(f"threads = {config.threads} is not allowed: 1 <= threads <= "
+                           f"{numba.config.NUMBA_NUM_THREADS} (numba's threads on this machine) [unit: dimensionless]")
     return config
 
 
