@@ -87,9 +87,10 @@ class DemConfig(BaseModel):
     max_strain: float = _param(0.15, "1", "stop at this axial strain at the latest", gt=0, le=0.5)
     record_every: int = _param(100, "1", "steps between curve rows", ge=1, le=10**6)
     checkpoint_every: int = _param(20_000, "1", "loading steps between checkpoints (resume points)", ge=100, le=10**8)
+    threads: int = _param(1, "1", "numba threads of the step (1: the serial path; more: the parallel path, the same bits)", ge=1, le=256)
 
     @model_validator(mode="after")
-    def _check_combinations(self) -> "DemConfig":
+    def _check_combinations(self) -> DemConfig:
         if self.platen != "frictional" and self.platen_friction != 0.0:
             raise ValueError(f"platen_friction = {self.platen_friction} is only used with platen = 'frictional' "
                              f"(got '{self.platen}') [unit: dimensionless]")
