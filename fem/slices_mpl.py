@@ -17,12 +17,11 @@ from matplotlib.patches import Rectangle
 from scipy.ndimage import map_coordinates
 
 from plotting import pyplot
+from plotting.slice_panels import FONT_SCALE, colour_bar
 
 from . import slice_layout as sl
 
 DPI = 72
-FONT_SCALE = 1.6
-"""Matplotlib's font size (pt = px at 72 dpi) per pyvista font_size: DejaVu Sans this large is as wide as VTK's text."""
 
 
 def pixel_values(field: np.ndarray, side: int) -> np.ndarray:
@@ -44,34 +43,6 @@ def pixel_values(field: np.ndarray, side: int) -> np.ndarray:
     centres = (np.arange(side) + 0.5) * (n1 - 1) / side
     k, i = np.meshgrid(centres, centres, indexing="ij")
     return map_coordinates(field, [i, k], order=1, mode="nearest")
-
-
-def colour_bar(fig, cmap, norm: Normalize, label: str, n_colours: int | None) -> None:
-    """The horizontal colour bar in the colour-bar box: the bar on top, its labels, then its title.
-
-    Parameters
-    ----------
-    fig : matplotlib.figure.Figure
-        The figure.
-    cmap : matplotlib colormap
-        The map.
-    norm : Normalize
-        The colour range.
-    label : str
-        The bar's title.
-    n_colours : int or None
-        Bands of the palette.
-    """
-    width, height = fig.canvas.get_width_height()
-    x, y, w, h = sl.colour_bar_box(width)
-    bar_px = 0.33 * h
-    cax = fig.add_axes((x / width, (y + h - bar_px) / height, w / width, bar_px / height))
-    bar = fig.colorbar(mpl.cm.ScalarMappable(norm=norm, cmap=cmap), cax=cax, orientation="horizontal")
-    ticks = np.linspace(norm.vmin, norm.vmax, sl.colour_bar_labels(n_colours))
-    bar.set_ticks(ticks, labels=[sl.COLOUR_BAR_FORMAT % t for t in ticks])
-    bar.ax.tick_params(labelsize=FONT_SCALE * sl.TICK_SIZE, length=3, pad=2)
-    bar.outline.set_visible(False)
-    bar.set_label(label, size=FONT_SCALE * sl.TICK_SIZE, labelpad=1)
 
 
 def draw(fields: np.ndarray, titles: list[str], side_m: float, *, label: str, palette: str,
