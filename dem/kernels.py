@@ -2,7 +2,7 @@
 
 :func:`run_steps` advances a specimen, held in the groups defined here
 (``Particles``, ``Pairs``, ``Neighbours``, ``Walls``, ``ContactLaw``,
-``BondLaw``, ``Recorders``), by explicit steps: neighbours -> contact and
+``BondLaw``, ``Recorders``, ``Gather``), by explicit steps: neighbours -> contact and
 bond laws -> walls and platens -> integration -> platen control ->
 recorders. Sign conventions and the step are set out in ``docs/dem.md``.
 """
@@ -68,6 +68,21 @@ Recorders = namedtuple("Recorders", ["every", "band", "rows", "cracks", "broken"
 """every: steps between rows; band (2,) m, the y range of the lateral-width measure; rows (k, N_REC), the
 REC_* columns; cracks (capacity, 5): step, x m, y m, mode, normal angle rad per bond break; broken (2,)
 int64, tensile and shear breaks so far."""
+
+Gather = namedtuple("Gather", ["adj_start", "adj_pair", "force", "moment_i", "moment_j", "normal_dir", "broke"])
+"""What stage 2 writes per pair (:func:`pair_range`) and the sums read: force (cap, 2) N, the force on j;
+moment_i, moment_j (cap,) N m; normal_dir (cap, 2), the unit normal; broke (cap,) int8, 0 or the mode of a bond
+that broke in this step. The parallel path's per-particle gather also reads the CSR adjacency of the pair list
+(particle k's pairs are adj_pair[adj_start[k]:adj_start[k + 1]], ascending; adj_start (n + 1,), adj_pair
+(2 cap,))."""
+
+
+def make_gather(n: int, capacity: int) -> Gather:
+    """Empty ``Gather`` arrays for ``n`` particles and a pair list of ``capacity`` entries."""
+    return Gather(adj_start=np.zeros(n + 1, np.int64), adj_pair=np.zeros(2 * capacity, np.int64),
+                  force=np.zeros((capacity, 2)), moment_i=np.zeros(capacity), moment_j=np.zeros(capacity),
+                  normal_dir=np.zeros((capacity, 2)), broke=np.zeros(capacity, np.int8))
+
 
 Progress = namedtuple("Progress", ["n_pairs", "n_cracks", "n_records", "rebuilds"])
 """What :func:`run_steps` returns: pair and crack counts after the steps, rows written, list rebuilds
@@ -343,41 +358,35 @@ def rebuild_neighbours(particles, pairs, n_pairs, neighbours):
 
 
 # ---------------------------------------------------------------------- 2. contact and bond laws
-@njit(cache=True, error_model="numpy", fastmath=True, inline="always")
-def pair_law(c, dt, particles, pairs, law, bond):
-    """The contact and bond laws of pair ``c``: its state, shear, normal and pb updated, its force returned.
+@njit(cache=True, error_model="numpy", fastmath=True)
+def pair_range(first, last, dt, particles, pairs, law, bond, gather):
+    """Stage 2 for pairs ``first`` to ``last - 1``: their contact and bond laws, each pair's force into its own
+    ``gather`` slots (so that ranges can run on any thread), its state, shear, normal and pb updated.
 
-    A bond's strengths are the configured ones times min(strength[i], strength[j]) (1 without scatter). Inlined
-    (numba IR) into the serial stage and the parallel one (``dem.kernels_parallel``), so both compute the same
-    bits.
+    A bond's strengths are the configured ones times min(strength[i], strength[j]) (1 without scatter). The
+    serial path runs one range over all pairs, the parallel path (``dem.kernels_parallel``) many: the same
+    code, the same bits. The arrays are taken out of their groups once, before the loop: an array read out of
+    a group, or passed to a function, per pair costs numba a reference count each time (measured: 25 x the
+    step's time).
 
     Parameters
     ----------
-    c : int
-        The pair.
+    first, last : int
+        The range of pairs.
     dt : float
         Time step (s).
     particles : Particles
         Reads the kinematics, radius, mass and strength.
     pairs : Pairs
-        Updates state, shear, normal and pb of pair ``c``.
+        Updates state, shear, normal and pb.
     law : ContactLaw
         Stiffnesses (N/m), friction and damping.
     bond : BondLaw
         Bond model, strengths and parallel-bond stiffnesses.
-
-    Returns
-    -------
-    touching : bool
-        False for an unbonded pair apart (it carries nothing; the rest is zero).
-    fx, fy : float
-        The force on j (N); the force on i is its opposite.
-    m_i, m_j : float
-        The moments on i and j (N m).
-    mode : int
-        0, or TENSILE / SHEAR for a bond that broke in this step.
-    nx, ny : float
-        The unit normal from i to j.
+    gather : Gather
+        Writes per pair: force (N, on j; i takes its opposite), moment_i and moment_j (N m), normal_dir (the
+        unit normal from i to j) and broke (0, or TENSILE / SHEAR for a bond that broke in this step). A pair
+        apart carries nothing: zeros.
     """
     pos = particles.pos
     vel = particles.vel
@@ -385,161 +394,167 @@ def pair_law(c, dt, particles, pairs, law, bond):
     radius = particles.radius
     mass = particles.mass
     strength = particles.strength
+    pi = pairs.i
+    pj = pairs.j
     state = pairs.state
     shear = pairs.shear
+    normal = pairs.normal
     pb = pairs.pb
+    out_force = gather.force
+    out_mi = gather.moment_i
+    out_mj = gather.moment_j
+    out_normal = gather.normal_dir
+    broke = gather.broke
     kn = law.kn
     ks = law.ks
     mu = law.friction
     beta = law.viscous_damping
-    i = pairs.i[c]
-    j = pairs.j[c]
-    dx = pos[j, 0] - pos[i, 0]
-    dy = pos[j, 1] - pos[i, 1]
-    d = np.sqrt(dx * dx + dy * dy)
-    overlap = radius[i] + radius[j] - d
-    bonded = state[c] == BONDED
-    if not bonded and overlap <= 0.0:
-        shear[c] = 0.0
-        pairs.normal[c] = 0.0
-        return False, 0.0, 0.0, 0.0, 0.0, 0, 0.0, 0.0
-    nx = dx / d
-    ny = dy / d
-    tx = -ny
-    ty = nx
-    ri = radius[i] - 0.5 * overlap
-    rj = radius[j] - 0.5 * overlap
-    vrx = vel[j, 0] - omega[j] * rj * tx - vel[i, 0] - omega[i] * ri * tx
-    vry = vel[j, 1] - omega[j] * rj * ty - vel[i, 1] - omega[i] * ri * ty
-    vn = vrx * nx + vry * ny
-    vt = vrx * tx + vry * ty
-    fs = shear[c] - ks * vt * dt
-    fn = kn * overlap
-    m_pb = 0.0
-    mode = 0
-    if bonded and bond.model == 1:  # parallel bond: beam in parallel with the linear contact
-        rb = bond.pb_radius_multiplier * min(radius[i], radius[j])
-        area = 2.0 * rb * bond.thickness
-        inertia = 2.0 / 3.0 * rb * rb * rb * bond.thickness
-        pb[c, 0] -= bond.pb_kn * area * vn * dt
-        pb[c, 1] -= bond.pb_ks * area * vt * dt
-        pb[c, 2] -= bond.pb_kn * inertia * (omega[j] - omega[i]) * dt
-        sigma = -pb[c, 0] / area + abs(pb[c, 2]) * rb / inertia
-        tau = abs(pb[c, 1]) / area
-        scale = min(strength[i], strength[j])
-        if sigma >= bond.pb_tensile * scale:
-            mode = TENSILE
-        elif tau >= bond.pb_shear * scale:
-            mode = SHEAR
-        if mode != 0:
-            state[c] = UNBONDED
-            bonded = False
-            pb[c, 0] = 0.0
-            pb[c, 1] = 0.0
-            pb[c, 2] = 0.0
-        # the linear contact part follows the unbonded rules
-        if overlap <= 0.0:
-            fn = 0.0
-            fs = 0.0
-        elif abs(fs) > mu * fn:
-            fs = mu * fn if fs > 0.0 else -mu * fn
-        if state[c] == BONDED:
-            fn_total = fn + pb[c, 0]
-            fs_total = fs + pb[c, 1]
-            m_pb = pb[c, 2]
-        else:
-            fn_total = fn
-            fs_total = fs
-    else:
-        if bonded:  # contact bond: tension and shear up to the strengths, no slip
+    parallel_bond = bond.model == 1
+    for c in range(first, last):
+        i = pi[c]
+        j = pj[c]
+        dx = pos[j, 0] - pos[i, 0]
+        dy = pos[j, 1] - pos[i, 1]
+        d = np.sqrt(dx * dx + dy * dy)
+        overlap = radius[i] + radius[j] - d
+        bonded = state[c] == BONDED
+        if not bonded and overlap <= 0.0:
+            shear[c] = 0.0
+            normal[c] = 0.0
+            out_force[c, 0] = 0.0
+            out_force[c, 1] = 0.0
+            out_mi[c] = 0.0
+            out_mj[c] = 0.0
+            out_normal[c, 0] = 0.0
+            out_normal[c, 1] = 0.0
+            broke[c] = 0
+            continue
+        nx = dx / d
+        ny = dy / d
+        tx = -ny
+        ty = nx
+        ri = radius[i] - 0.5 * overlap
+        rj = radius[j] - 0.5 * overlap
+        vrx = vel[j, 0] - omega[j] * rj * tx - vel[i, 0] - omega[i] * ri * tx
+        vry = vel[j, 1] - omega[j] * rj * ty - vel[i, 1] - omega[i] * ri * ty
+        vn = vrx * nx + vry * ny
+        vt = vrx * tx + vry * ty
+        fs = shear[c] - ks * vt * dt
+        fn = kn * overlap
+        m_pb = 0.0
+        mode = 0
+        if bonded and parallel_bond:  # parallel bond: beam in parallel with the linear contact
+            rb = bond.pb_radius_multiplier * min(radius[i], radius[j])
+            area = 2.0 * rb * bond.thickness
+            inertia = 2.0 / 3.0 * rb * rb * rb * bond.thickness
+            pb[c, 0] -= bond.pb_kn * area * vn * dt
+            pb[c, 1] -= bond.pb_ks * area * vt * dt
+            pb[c, 2] -= bond.pb_kn * inertia * (omega[j] - omega[i]) * dt
+            sigma = -pb[c, 0] / area + abs(pb[c, 2]) * rb / inertia
+            tau = abs(pb[c, 1]) / area
             scale = min(strength[i], strength[j])
-            if -fn > bond.normal_strength * scale:
+            if sigma >= bond.pb_tensile * scale:
                 mode = TENSILE
-            elif abs(fs) > bond.shear_strength * scale:
+            elif tau >= bond.pb_shear * scale:
                 mode = SHEAR
             if mode != 0:
                 state[c] = UNBONDED
                 bonded = False
-        if not bonded:
+                pb[c, 0] = 0.0
+                pb[c, 1] = 0.0
+                pb[c, 2] = 0.0
+            # the linear contact part follows the unbonded rules
             if overlap <= 0.0:
                 fn = 0.0
                 fs = 0.0
             elif abs(fs) > mu * fn:
                 fs = mu * fn if fs > 0.0 else -mu * fn
-        fn_total = fn
-        fs_total = fs
-    shear[c] = fs
-    if beta > 0.0:  # viscous dashpots (critical-damping ratio beta)
-        meff = mass[i] * mass[j] / (mass[i] + mass[j])
-        fn_total -= 2.0 * beta * np.sqrt(meff * kn) * vn
-        fs_total -= 2.0 * beta * np.sqrt(meff * ks) * vt
-        if state[c] != BONDED and fn_total < 0.0:
-            fn_total = 0.0
-    pairs.normal[c] = fn_total
-    fx = fn_total * nx + fs_total * tx
-    fy = fn_total * ny + fs_total * ty
-    return True, fx, fy, -ri * fs_total - m_pb, -rj * fs_total + m_pb, mode, nx, ny
+            if state[c] == BONDED:
+                fn_total = fn + pb[c, 0]
+                fs_total = fs + pb[c, 1]
+                m_pb = pb[c, 2]
+            else:
+                fn_total = fn
+                fs_total = fs
+        else:
+            if bonded:  # contact bond: tension and shear up to the strengths, no slip
+                scale = min(strength[i], strength[j])
+                if -fn > bond.normal_strength * scale:
+                    mode = TENSILE
+                elif abs(fs) > bond.shear_strength * scale:
+                    mode = SHEAR
+                if mode != 0:
+                    state[c] = UNBONDED
+                    bonded = False
+            if not bonded:
+                if overlap <= 0.0:
+                    fn = 0.0
+                    fs = 0.0
+                elif abs(fs) > mu * fn:
+                    fs = mu * fn if fs > 0.0 else -mu * fn
+            fn_total = fn
+            fs_total = fs
+        shear[c] = fs
+        if beta > 0.0:  # viscous dashpots (critical-damping ratio beta)
+            meff = mass[i] * mass[j] / (mass[i] + mass[j])
+            fn_total -= 2.0 * beta * np.sqrt(meff * kn) * vn
+            fs_total -= 2.0 * beta * np.sqrt(meff * ks) * vt
+            if state[c] != BONDED and fn_total < 0.0:
+                fn_total = 0.0
+        normal[c] = fn_total
+        out_force[c, 0] = fn_total * nx + fs_total * tx
+        out_force[c, 1] = fn_total * ny + fs_total * ty
+        out_mi[c] = -ri * fs_total - m_pb
+        out_mj[c] = -rj * fs_total + m_pb
+        out_normal[c, 0] = nx
+        out_normal[c, 1] = ny
+        broke[c] = mode
 
 
 @njit(cache=True, error_model="numpy", fastmath=True)
-def contact_and_bond_laws(step, dt, particles, pairs, n_pairs, law, bond, recorders, n_cracks):
-    """Stage 2 (serial path): the particles' force and moment from the contact and bond laws of every pair.
-
-    Force and moment are cleared, then accumulated pair by pair (:func:`pair_law`). A bond that breaks is
-    logged in ``recorders.cracks`` and counted by mode in ``recorders.broken``.
-
-    Parameters
-    ----------
-    step : int
-        Number of this step (logged with each break).
-    dt : float
-        Time step (s).
-    particles : Particles
-        Reads the kinematics, radius, mass and strength; writes force (N) and moment (N m).
-    pairs : Pairs
-        Updates state, shear, normal and pb of the first ``n_pairs``.
-    n_pairs : int
-        Pairs in the list.
-    law : ContactLaw
-        Stiffnesses (N/m), friction and damping.
-    bond : BondLaw
-        Bond model, strengths and parallel-bond stiffnesses.
-    recorders : Recorders
-        The crack log and the counts by mode.
-    n_cracks : int
-        Breaks logged so far.
-
-    Returns
-    -------
-    int
-        Breaks logged after this step.
-    """
+def log_breaks(step, n_pairs, particles, pairs, gather, recorders, n_cracks):
+    """This step's bond breaks (``gather.broke``) logged in pair order in ``recorders.cracks`` and counted by
+    mode in ``recorders.broken``; returns the breaks logged after this step."""
     pos = particles.pos
     radius = particles.radius
+    pi = pairs.i
+    pj = pairs.j
+    broke = gather.broke
+    normal_dir = gather.normal_dir
+    before = n_cracks
+    for c in range(n_pairs):
+        mode = broke[c]
+        if mode != 0:
+            n_cracks = record_crack(recorders.cracks, n_cracks, step, pos, radius, pi[c], pj[c], normal_dir[c, 0],
+                                    normal_dir[c, 1], mode)
+    count_breaks(recorders, before, n_cracks)
+    return n_cracks
+
+
+@njit(cache=True, error_model="numpy", fastmath=True)
+def add_pair_forces(n_pairs, particles, pairs, gather):
+    """Stage 2's sum (serial path): the particles' force and moment, cleared, then each pair's force added to
+    j and taken from i in pair order (the order the parallel path's per-particle gather also sums in)."""
     force = particles.force
     moment = particles.moment
-    cracks = recorders.cracks
+    pi = pairs.i
+    pj = pairs.j
+    pair_force = gather.force
+    moment_i = gather.moment_i
+    moment_j = gather.moment_j
     for i in range(force.shape[0]):
         force[i, 0] = 0.0
         force[i, 1] = 0.0
         moment[i] = 0.0
-    before = n_cracks
     for c in range(n_pairs):
-        touching, fx, fy, m_i, m_j, mode, nx, ny = pair_law(c, dt, particles, pairs, law, bond)
-        if not touching:
-            continue
-        i = pairs.i[c]
-        j = pairs.j[c]
-        if mode != 0:
-            n_cracks = record_crack(cracks, n_cracks, step, pos, radius, i, j, nx, ny, mode)
-        force[j, 0] += fx
-        force[j, 1] += fy
-        force[i, 0] -= fx
-        force[i, 1] -= fy
-        moment[i] += m_i
-        moment[j] += m_j
-    count_breaks(recorders, before, n_cracks)
-    return n_cracks
+        i = pi[c]
+        j = pj[c]
+        force[j, 0] += pair_force[c, 0]
+        force[j, 1] += pair_force[c, 1]
+        force[i, 0] -= pair_force[c, 0]
+        force[i, 1] -= pair_force[c, 1]
+        moment[i] += moment_i[c]
+        moment[j] += moment_j[c]
 
 
 @njit(cache=True, error_model="numpy", fastmath=True)
@@ -564,59 +579,67 @@ def record_crack(cracks, n_cracks, step, pos, radius, i, j, nx, ny, mode):
 
 
 # ---------------------------------------------------------------------- 3. walls and platens
-@njit(cache=True, error_model="numpy", fastmath=True, inline="always")
-def wall_contact(i, w, dt, particles, walls, law):
-    """The contact of particle ``i`` with wall ``w``: its shear and normal force updated, its force returned.
+@njit(cache=True, error_model="numpy", fastmath=True)
+def wall_law(w, x, y, radius, vx, vy, omega, wall_pos, wall_speed, shear, bonded, law, dt):
+    """The contact of one particle with wall ``w``, from numbers only: the per-particle loops of the serial and
+    the parallel path call it without the reference counts that arrays passed per call cost numba.
 
     Linear springs (wall_kn, wall_ks), Coulomb friction ``platen_friction`` on the platens, frictionless side
-    walls, stick and tension for particles bonded to a platen. Inlined into the serial and parallel stages.
+    walls, stick and tension for a particle bonded to a platen.
+
+    Parameters
+    ----------
+    w : int
+        BOTTOM, TOP, LEFT or RIGHT.
+    x, y, radius : float
+        The particle's centre and radius (m).
+    vx, vy, omega : float
+        Its velocity (m/s) and spin (rad/s).
+    wall_pos, wall_speed : float
+        The wall's position (its y or x, m) and speed along its axis (m/s).
+    shear : float
+        The contact's shear force of the last step (N).
+    bonded : bool
+        Stuck to the platen.
+    law : ContactLaw
+        wall_kn, wall_ks (N/m) and platen_friction.
+    dt : float
+        Time step (s).
 
     Returns
     -------
     touching : bool
-        False for an inactive wall or an unbonded particle apart from it (the rest is zero).
+        False for an unbonded particle apart from the wall (the rest is zero).
+    fn, fs : float
+        The contact's normal and shear force (N).
     fx, fy : float
         The force on the particle (N); the wall takes its opposite.
     m : float
         The moment on the particle (N m).
     """
-    pos = particles.pos
-    vel = particles.vel
-    omega = particles.omega
-    radius = particles.radius
-    wall_pos = walls.pos
-    wall_vel = walls.vel
-    wall_shear = walls.shear
-    if not walls.active[w]:
-        walls.normal_force[i, w] = 0.0
-        wall_shear[i, w] = 0.0
-        return False, 0.0, 0.0, 0.0
+    if w == BOTTOM:
+        gap = y - wall_pos
+    elif w == TOP:
+        gap = wall_pos - y
+    elif w == LEFT:
+        gap = x - wall_pos
+    else:
+        gap = wall_pos - x
+    overlap = radius - gap
+    if not bonded and overlap <= 0.0:
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0
     nx = WALL_NORMALS[w, 0]
     ny = WALL_NORMALS[w, 1]
-    if w == BOTTOM:
-        gap = pos[i, 1] - wall_pos[w]
-    elif w == TOP:
-        gap = wall_pos[w] - pos[i, 1]
-    elif w == LEFT:
-        gap = pos[i, 0] - wall_pos[w]
-    else:
-        gap = wall_pos[w] - pos[i, 0]
-    overlap = radius[i] - gap
-    bonded = walls.bonded[i, w] != 0
-    if not bonded and overlap <= 0.0:
-        wall_shear[i, w] = 0.0
-        walls.normal_force[i, w] = 0.0
-        return False, 0.0, 0.0, 0.0
     tx = -ny
     ty = nx
-    r = radius[i] - overlap
-    wvx = wall_vel[w] if w >= LEFT else 0.0  # wall_vel: rate of wall_pos along its axis
-    wvy = wall_vel[w] if w <= TOP else 0.0
-    vrx = vel[i, 0] - omega[i] * r * tx - wvx
-    vry = vel[i, 1] - omega[i] * r * ty - wvy
+    r = radius - overlap
+    wvx = wall_speed if w >= LEFT else 0.0
+    wvy = wall_speed if w <= TOP else 0.0
+    vrx = vx - omega * r * tx - wvx
+    vry = vy - omega * r * ty - wvy
     vt = vrx * tx + vry * ty
     fn = law.wall_kn * overlap
-    fs = wall_shear[i, w] - law.wall_ks * vt * dt
+    fs = shear - law.wall_ks * vt * dt
     if not bonded:
         if w <= TOP:
             limit = law.platen_friction * fn
@@ -624,14 +647,12 @@ def wall_contact(i, w, dt, particles, walls, law):
             limit = 0.0  # side walls of the genesis box are frictionless
         if abs(fs) > limit:
             fs = limit if fs > 0.0 else -limit
-    wall_shear[i, w] = fs
-    walls.normal_force[i, w] = fn
-    return True, fn * nx + fs * tx, fn * ny + fs * ty, -r * fs
+    return True, fn, fs, fn * nx + fs * tx, fn * ny + fs * ty, -r * fs
 
 
 @njit(cache=True, error_model="numpy", fastmath=True)
 def wall_forces(dt, particles, walls, law):
-    """Stage 3 (serial path): particle-wall contacts (:func:`wall_contact`); accumulates the particles' force
+    """Stage 3 (serial path): particle-wall contacts (:func:`wall_law`); accumulates the particles' force
     and moment and the wall reactions.
 
     Parameters
@@ -645,15 +666,33 @@ def wall_forces(dt, particles, walls, law):
     law : ContactLaw
         wall_kn, wall_ks (N/m) and platen_friction.
     """
+    pos = particles.pos
+    vel = particles.vel
+    omega = particles.omega
+    radius = particles.radius
     force = particles.force
     moment = particles.moment
+    wall_pos = walls.pos
+    wall_vel = walls.vel
+    active = walls.active
+    shear = walls.shear
+    bonded = walls.bonded
+    normal_force = walls.normal_force
     wall_force = walls.force
     for w in range(4):
         wall_force[w, 0] = 0.0
         wall_force[w, 1] = 0.0
-    for i in range(particles.pos.shape[0]):
+    for i in range(pos.shape[0]):
         for w in range(4):
-            touching, fx, fy, m = wall_contact(i, w, dt, particles, walls, law)
+            if not active[w]:
+                normal_force[i, w] = 0.0
+                shear[i, w] = 0.0
+                continue
+            touching, fn, fs, fx, fy, m = wall_law(w, pos[i, 0], pos[i, 1], radius[i], vel[i, 0], vel[i, 1],
+                                                   omega[i], wall_pos[w], wall_vel[w], shear[i, w],
+                                                   bonded[i, w] != 0, law, dt)
+            shear[i, w] = fs
+            normal_force[i, w] = fn
             if not touching:
                 continue
             force[i, 0] += fx
@@ -784,7 +823,8 @@ def record(step, dt, particles, walls, recorders, row):
 
 # ---------------------------------------------------------------------- the step
 @njit(cache=True, error_model="numpy", fastmath=True)
-def run_steps(stepping, particles, pairs, n_pairs, neighbours, walls, contact_law, bond_law, recorders, n_cracks):
+def run_steps(stepping, particles, pairs, n_pairs, neighbours, walls, contact_law, bond_law, recorders, n_cracks,
+              gather):
     """Advance ``stepping.n_steps`` explicit steps, serial and in a fixed order (bit-reproducible).
 
     Nothing is allocated: every array is one of the groups', updated in place.
@@ -804,6 +844,8 @@ def run_steps(stepping, particles, pairs, n_pairs, neighbours, walls, contact_la
     recorders : Recorders
     n_cracks : int
         Breaks logged before the steps.
+    gather : Gather
+        The per-pair scratch of stage 2 (its adjacency is not used here).
 
     Returns
     -------
@@ -826,8 +868,9 @@ def run_steps(stepping, particles, pairs, n_pairs, neighbours, walls, contact_la
                 return Progress(n_pairs, n_cracks, n_records, rebuilds)
             rebuilds += 1
         # 2. contact and bond laws
-        n_cracks = contact_and_bond_laws(step, dt, particles, pairs, n_pairs, contact_law, bond_law, recorders,
-                                         n_cracks)
+        pair_range(0, n_pairs, dt, particles, pairs, contact_law, bond_law, gather)
+        n_cracks = log_breaks(step, n_pairs, particles, pairs, gather, recorders, n_cracks)
+        add_pair_forces(n_pairs, particles, pairs, gather)
         # 3. walls and platens
         wall_forces(dt, particles, walls, contact_law)
         # 4. integration

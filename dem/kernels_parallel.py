@@ -1,20 +1,17 @@
 """The parallel path of the 2-D step (:func:`run_steps`), on numba's threads and bit-identical to the serial
 :func:`dem.kernels.run_steps`.
 
-The serial stage 2 adds each pair's force to both of its particles as it goes (a scatter-add, which threads
-cannot share without races). Here the pairs are computed in ranges on the threads, each into its own slots of
-the ``Gather`` arrays (:func:`dem.kernels.pair_law`, the same inlined code as the serial path); each particle
-then sums its pairs through a CSR adjacency in ascending pair order, which is the order the serial
-scatter-add reaches it in, so every sum has the same terms in the same order and the same bits; the walls and
+Both paths compute the pairs into their own slots of the ``Gather`` arrays (:func:`dem.kernels.pair_range`):
+the serial one over all pairs, then adding each pair's force to both of its particles in pair order (a
+scatter-add, which threads cannot share without races); here the pairs are computed in ranges on the threads
+and each particle then sums its pairs through a CSR adjacency in ascending pair order, which is the order the
+serial scatter-add reaches it in, so every sum has the same terms in the same order and the same bits; the walls and
 the integration follow per particle, the wall reactions per wall in particle order, the breaks in pair order
 (``docs/dem.md``, "Threads").
 """
 
 from __future__ import annotations
 
-from collections import namedtuple
-
-import numpy as np
 from numba import njit, prange
 
 from . import kernels as K
@@ -23,35 +20,23 @@ CHUNKS = 64
 """Ranges the parallel path splits the pairs and the particles into (each computed whole by one thread; the
 result does not depend on the split)."""
 
-Gather = namedtuple("Gather", ["adj_start", "adj_pair", "force", "moment_i", "moment_j", "normal_dir", "broke"])
-"""What the parallel stage 2 writes per pair and the gather reads: the CSR adjacency of the pair list (particle
-k's pairs are adj_pair[adj_start[k]:adj_start[k + 1]], ascending; adj_start (n + 1,), adj_pair (2 cap,));
-force (cap, 2) N, the force on j; moment_i, moment_j (cap,) N m; normal_dir (cap, 2), the unit normal; broke
-(cap,) int8, 0 or the mode of a bond that broke in this step."""
-
-
-def make_gather(n: int, capacity: int) -> Gather:
-    """Empty ``Gather`` arrays for ``n`` particles and a pair list of ``capacity`` entries."""
-    return Gather(adj_start=np.zeros(n + 1, np.int64), adj_pair=np.zeros(2 * capacity, np.int64),
-                  force=np.zeros((capacity, 2)), moment_i=np.zeros(capacity), moment_j=np.zeros(capacity),
-                  normal_dir=np.zeros((capacity, 2)), broke=np.zeros(capacity, np.int8))
-
-
 @njit(cache=True, error_model="numpy")
 def build_adjacency(n, pairs, n_pairs, gather):
     """The CSR adjacency of the first ``n_pairs`` pairs: for each of the ``n`` particles its pairs, ascending."""
     start = gather.adj_start
     entry = gather.adj_pair
+    pi = pairs.i
+    pj = pairs.j
     for k in range(n + 1):
         start[k] = 0
     for c in range(n_pairs):
-        start[pairs.i[c] + 1] += 1
-        start[pairs.j[c] + 1] += 1
+        start[pi[c] + 1] += 1
+        start[pj[c] + 1] += 1
     for k in range(n):
         start[k + 1] += start[k]
     for c in range(n_pairs):  # start[k] serves as particle k's cursor, then is shifted back
-        i = pairs.i[c]
-        j = pairs.j[c]
+        i = pi[c]
+        j = pj[c]
         entry[start[i]] = c
         start[i] += 1
         entry[start[j]] = c
@@ -61,23 +46,9 @@ def build_adjacency(n, pairs, n_pairs, gather):
     start[0] = 0
 
 
-@njit(cache=True, error_model="numpy", fastmath=True)
-def pair_range(first, last, dt, particles, pairs, law, bond, gather):
-    """Stage 2 for pairs ``first`` to ``last - 1`` (:func:`dem.kernels.pair_law`) into their ``gather`` slots."""
-    for c in range(first, last):
-        _, fx, fy, m_i, m_j, mode, nx, ny = K.pair_law(c, dt, particles, pairs, law, bond)
-        gather.force[c, 0] = fx
-        gather.force[c, 1] = fy
-        gather.moment_i[c] = m_i
-        gather.moment_j[c] = m_j
-        gather.normal_dir[c, 0] = nx
-        gather.normal_dir[c, 1] = ny
-        gather.broke[c] = mode
-
-
 @njit(cache=True, error_model="numpy", fastmath=True, parallel=True)
 def pair_laws_parallel(n_pairs, dt, particles, pairs, law, bond, gather, chunks):
-    """:func:`pair_range` over all pairs in ``chunks`` ranges on numba's threads (the groups are taken apart
+    """:func:`dem.kernels.pair_range` over all pairs in ``chunks`` ranges on numba's threads (the groups are taken apart
     before the parallel loop, which takes arrays and numbers, and put together again inside it)."""
     p0, p1, p2, p3, p4, p5, p6, p7, p8, p9 = particles
     q0, q1, q2, q3, q4, q5 = pairs
@@ -85,51 +56,59 @@ def pair_laws_parallel(n_pairs, dt, particles, pairs, law, bond, gather, chunks)
     b0, b1, b2, b3, b4, b5, b6, b7, b8 = bond
     g0, g1, g2, g3, g4, g5, g6 = gather
     for k in prange(chunks):
-        pair_range(k * n_pairs // chunks, (k + 1) * n_pairs // chunks, dt,
+        K.pair_range(k * n_pairs // chunks, (k + 1) * n_pairs // chunks, dt,
                    K.Particles(p0, p1, p2, p3, p4, p5, p6, p7, p8, p9), K.Pairs(q0, q1, q2, q3, q4, q5),
                    K.ContactLaw(l0, l1, l2, l3, l4, l5, l6, l7), K.BondLaw(b0, b1, b2, b3, b4, b5, b6, b7, b8),
-                   Gather(g0, g1, g2, g3, g4, g5, g6))
-
-
-@njit(cache=True, error_model="numpy", fastmath=True)
-def log_breaks(step, n_pairs, particles, pairs, gather, recorders, n_cracks):
-    """This step's bond breaks logged in pair order and counted by mode, as the serial stage 2 does."""
-    before = n_cracks
-    for c in range(n_pairs):
-        mode = gather.broke[c]
-        if mode != 0:
-            n_cracks = K.record_crack(recorders.cracks, n_cracks, step, particles.pos, particles.radius,
-                                      pairs.i[c], pairs.j[c], gather.normal_dir[c, 0], gather.normal_dir[c, 1],
-                                      mode)
-    K.count_breaks(recorders, before, n_cracks)
-    return n_cracks
+                   K.Gather(g0, g1, g2, g3, g4, g5, g6))
 
 
 @njit(cache=True, error_model="numpy", fastmath=True)
 def particle_range(first, last, dt, particles, pairs, gather, walls, law, alpha):
     """Particles ``first`` to ``last - 1``: the gather of their pairs' forces (ascending pair order, as the
-    serial scatter-add adds them), their wall contacts (:func:`dem.kernels.wall_contact`), the integration."""
+    serial sum adds them), their wall contacts (:func:`dem.kernels.wall_law`), the integration. The arrays are
+    taken out of their groups once, before the loop (see :func:`dem.kernels.pair_range`)."""
+    pos = particles.pos
+    vel = particles.vel
+    omega = particles.omega
+    radius = particles.radius
     force = particles.force
     moment = particles.moment
+    pi = pairs.i
     start = gather.adj_start
     entry = gather.adj_pair
     cf = gather.force
+    moment_i = gather.moment_i
+    moment_j = gather.moment_j
+    wall_pos = walls.pos
+    wall_vel = walls.vel
+    active = walls.active
+    shear = walls.shear
+    bonded = walls.bonded
+    normal_force = walls.normal_force
     for p in range(first, last):
         f0 = 0.0
         f1 = 0.0
         m0 = 0.0
         for e in range(start[p], start[p + 1]):
             c = entry[e]
-            if pairs.i[c] == p:
+            if pi[c] == p:
                 f0 -= cf[c, 0]
                 f1 -= cf[c, 1]
-                m0 += gather.moment_i[c]
+                m0 += moment_i[c]
             else:
                 f0 += cf[c, 0]
                 f1 += cf[c, 1]
-                m0 += gather.moment_j[c]
+                m0 += moment_j[c]
         for w in range(4):
-            touching, fx, fy, m = K.wall_contact(p, w, dt, particles, walls, law)
+            if not active[w]:
+                normal_force[p, w] = 0.0
+                shear[p, w] = 0.0
+                continue
+            touching, fn, fs, fx, fy, m = K.wall_law(w, pos[p, 0], pos[p, 1], radius[p], vel[p, 0], vel[p, 1],
+                                                     omega[p], wall_pos[w], wall_vel[w], shear[p, w],
+                                                     bonded[p, w] != 0, law, dt)
+            shear[p, w] = fs
+            normal_force[p, w] = fn
             if touching:
                 f0 += fx
                 f1 += fy
@@ -151,7 +130,7 @@ def particle_stages_parallel(dt, particles, pairs, gather, walls, law, alpha, ch
     l0, l1, l2, l3, l4, l5, l6, l7 = law
     for k in prange(chunks):
         particle_range(k * n // chunks, (k + 1) * n // chunks, dt, K.Particles(p0, p1, p2, p3, p4, p5, p6, p7, p8, p9),
-                       K.Pairs(q0, q1, q2, q3, q4, q5), Gather(g0, g1, g2, g3, g4, g5, g6),
+                       K.Pairs(q0, q1, q2, q3, q4, q5), K.Gather(g0, g1, g2, g3, g4, g5, g6),
                        K.Walls(w0, w1, w2, w3, w4, w5, w6), K.ContactLaw(l0, l1, l2, l3, l4, l5, l6, l7), alpha)
 
 
@@ -159,19 +138,22 @@ def particle_stages_parallel(dt, particles, pairs, gather, walls, law, alpha, ch
 def wall_reactions(n, walls):
     """The force on each wall (N): minus its contacts' forces on the particles, summed in particle order (the
     serial stage 3's order) from the stored normal and shear forces."""
+    wall_force = walls.force
+    normal_force = walls.normal_force
+    shear = walls.shear
     for w in range(4):
-        walls.force[w, 0] = 0.0
-        walls.force[w, 1] = 0.0
+        wall_force[w, 0] = 0.0
+        wall_force[w, 1] = 0.0
         if not walls.active[w]:
             continue
         nx = K.WALL_NORMALS[w, 0]
         ny = K.WALL_NORMALS[w, 1]
         for i in range(n):
-            fn = walls.normal_force[i, w]
-            fs = walls.shear[i, w]
+            fn = normal_force[i, w]
+            fs = shear[i, w]
             if fn != 0.0 or fs != 0.0:
-                walls.force[w, 0] -= fn * nx + fs * -ny
-                walls.force[w, 1] -= fn * ny + fs * nx
+                wall_force[w, 0] -= fn * nx + fs * -ny
+                wall_force[w, 1] -= fn * ny + fs * nx
 
 
 @njit(cache=True, error_model="numpy", fastmath=True)
@@ -217,7 +199,7 @@ def run_steps(stepping, particles, pairs, n_pairs, neighbours, walls, contact_la
             build_adjacency(n, pairs, n_pairs, gather)
         # 2. contact and bond laws
         pair_laws_parallel(n_pairs, dt, particles, pairs, contact_law, bond_law, gather, chunks)
-        n_cracks = log_breaks(step, n_pairs, particles, pairs, gather, recorders, n_cracks)
+        n_cracks = K.log_breaks(step, n_pairs, particles, pairs, gather, recorders, n_cracks)
         # 3. walls and platens, 4. integration (per particle, after its gather)
         particle_stages_parallel(dt, particles, pairs, gather, walls, contact_law, alpha, chunks)
         wall_reactions(n, walls)

@@ -218,7 +218,7 @@ class Specimen:
                               pb=np.zeros((cap, 3))),
         }
         self.wall_force = np.zeros((4, 2))
-        self._gather = None  # the parallel path's scratch (kernels_parallel.Gather), made at its first use
+        self._gather = None  # stage 2's per-pair scratch (kernels.Gather), made at the first run
 
     def update_mass(self) -> None:
         """Masses (kg) and moments of inertia (kg m^2) of the disks from their current radii."""
@@ -297,15 +297,15 @@ class Specimen:
                                      broken=self.broken),
             "n_cracks": int(self.n_cracks),
         }
+        if self._gather is None or self._gather.force.shape[0] != len(self.pi) or len(self._gather.adj_start) != self.n + 1:
+            self._gather = K.make_gather(self.n, len(self.pi))
         threads = self.config.threads
         if threads == 1:
-            out = K.run_steps(**groups)
+            out = K.run_steps(**groups, gather=self._gather)
         else:  # the parallel path (dem.kernels_parallel): the same bits on numba's threads
             if threads > numba.config.NUMBA_NUM_THREADS:
                 raise ValueError(f"threads = {threads}: numba has {numba.config.NUMBA_NUM_THREADS} threads")
             numba.set_num_threads(threads)
-            if self._gather is None or self._gather.force.shape[0] != len(self.pi) or len(self._gather.adj_start) != self.n + 1:
-                self._gather = KP.make_gather(self.n, len(self.pi))
             out = KP.run_steps(**groups, gather=self._gather, chunks=KP.CHUNKS)
         self.rebuilds += int(out.rebuilds)
         if out.n_pairs == K.DIVERGED:
