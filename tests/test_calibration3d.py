@@ -49,23 +49,27 @@ def test_the_in_memory_measures_are_those_of_the_run_with_files(tmp_path):
 
 
 @pytest.mark.slow
-def test_a_3d_calibration_runs_the_line_and_the_iteration_and_reports_what_it_reached(tmp_path):
-    """The mechanics on the cube: the E-kn line through its two probes, one run per iterate, ``converged`` as the
-    last iterate's distance to the targets says, and the calibrated configuration giving back that iterate.
+def test_a_3d_calibration_finds_the_kn_and_bond_of_a_synthetic_target(tmp_path):
+    """A target made by the cube itself (kn = 1.5e7 N/m, bond 60 N, seed 1) is found: kn within 1 % and the bond
+    within 3 %, ``converged`` as the last iterate's distance to the targets says; the E-kn line passes through its
+    two probes, one run per iterate, and the calibrated configuration gives back the last iterate.
 
-    Recovery of a synthetic target's kn and bond is tested in 2-D (tests/test_sweeps.py); on the cube each kn
-    makes its own packing (genesis runs with it), whose E and strength scatter by several per cent for a 0.2 %
-    change of kn (docs/studies.md), so a fixed point to 1 % is not expected here."""
+    The genesis makes one packing per seed whatever the kn (``dem.spheres.genesis.PACKING_STIFFNESS``), so the
+    iterates differ by their parameters only; measured: kn to 0.01 % and the bond to 1 % in 4 iterates
+    (docs/studies.md)."""
     target = measure_cube(SMALL.config(1.5e7, 60.0, 1, 20.0))
     tolerance = 0.01
     r = calibrate(target["E_Pa"], target["peak_stress_Pa"], 20.0, [1], SMALL, tmp_path, Backend("serial"),
-                  tolerance=tolerance, max_iterations=2, progress=QUIET)
+                  tolerance=tolerance, max_iterations=6, progress=QUIET)
+    assert r["converged"]
+    assert r["found"]["kn_N_m"] == pytest.approx(1.5e7, rel=0.01)
+    assert r["found"]["bond_N"] == pytest.approx(60.0, rel=0.03)
     assert r["dim"] == 3 and r["found_over_paper"] is None and r["units"]["bond_N"] == "N per contact bond"
     line = r["E_kn_line"]
     for kn, E in zip(line["probes_kn_N_m"], line["E_Pa"]):
         probe = measure_cube(SMALL.config(kn, 40.0, 1, 20.0))  # the probes at the first bond, 40 N
         assert probe["E_Pa"] == E and line["slope"] * kn + line["intercept_Pa"] == pytest.approx(E, rel=1e-12)
-    assert r["model_runs"] == 2 + len(r["history"]) <= 4
+    assert r["model_runs"] == 2 + len(r["history"]) <= 8
     last = r["history"][-1]
     within = (abs(last["E_Pa"] - target["E_Pa"]) <= tolerance * target["E_Pa"]
               and abs(last["strength_Pa"] - target["peak_stress_Pa"]) <= tolerance * target["peak_stress_Pa"])

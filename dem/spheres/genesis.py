@@ -55,6 +55,11 @@ SERVO_MAX_CROSSINGS = 150
 """Unsettled after this many wave crossings."""
 PAIRS = ((G.X_LOW, G.X_HIGH), (G.Y_LOW, G.Y_HIGH), (G.BOTTOM, G.TOP))
 """The wall pairs along x, y and z."""
+PACKING_STIFFNESS = {"kn_N_m": 1e7, "ks_N_m": 2.083e6, "wall_kn_N_m": 1e7, "wall_ks_N_m": 2.083e6, "dt_s": None}
+"""Contact law of genesis steps (1)-(4), whatever the cube's own (the defaults: issue 18's kn = 1e7 N/m,
+ks = 0.2083 kn, walls alike; the step dt_safety x its critical one), as the 2-D genesis's: one seed makes one
+packing for every kn, so that the runs of a calibration or a sweep differ by their parameters, not by their
+packings. The cube's own law, walls and step hold from the bonding (5) on."""
 
 
 @dataclass
@@ -271,7 +276,8 @@ def make_cube(config: CubeConfig, progress: Callable[[str], None] = lambda _: No
         stage[name] = n
         progress(f"genesis: {line}, {n} steps ({time.perf_counter() - start:.1f} s so far)")
 
-    a, final = new_assembly(config)
+    packing = config.model_copy(update=PACKING_STIFFNESS)
+    a, final = new_assembly(packing)
     progress(f"genesis: {a.n} spheres, r = {final.min() * 1e3:.3f}-{final.max() * 1e3:.3f} mm, dt = {a.dt:.3g} s")
     # (2) expand the radii to the target porosity
     for k in range(1, EXPANSION_STAGES + 1):
@@ -280,20 +286,23 @@ def make_cube(config: CubeConfig, progress: Callable[[str], None] = lambda _: No
     done("expansion", EXPANSION_STEPS, f"radii expanded, locked-in stress {mean_stress(a) / 1e6:.3g} MPa, a wave "
          f"crosses the cube in {crossing_steps(a, config.cube_side_m)} steps")
     # (3) relax (bounded: a packing at its jamming point creeps on; the servo brings it to rest)
-    n = relax(a, config, max_steps=min(config.relax_max_steps, PACKED_RELAX_STEPS), required=False)[0]
+    n = relax(a, packing, max_steps=min(config.relax_max_steps, PACKED_RELAX_STEPS), required=False)[0]
     expanded = porosity(a)
     done("relax", n, f"relaxed, porosity {expanded:.4f} (target {config.porosity}), stress "
          f"{mean_stress(a) / 1e6:.3g} MPa, unbalanced ratio {a.unbalanced_ratio():.3g}")
     # (4) isotropic servo on the six walls to release the locked-in stress
-    n, settled = servo(a, config, config.isotropic_stress_Pa, axes=(0, 1, 2))
+    n, settled = servo(a, packing, config.isotropic_stress_Pa, axes=(0, 1, 2))
     stresses = [wall_stress(a, axis) for axis in range(3)]
     reached = porosity(a)
     box = wall_box(a)
     done("isotropic", n, f"isotropic {np.mean(stresses) / 1e6:.3f} MPa ({'settled' if settled else 'NOT settled'}), "
          f"porosity {reached:.4f}")
-    # (5) bond the contacts; the spheres' friction from here on
+    # (5) bond the contacts; the cube's own law (with the spheres' friction), walls and step from here on
     n_bonds = a.bond_touching(config.bond_gap_tol)
     a.law = config.law()
+    a.walls.kn[:] = config.wall_kn_N_m
+    a.walls.ks[:] = config.wall_ks_N_m
+    a.set_time_step(config.dt_s, config.dt_safety)
     progress(f"genesis: {n_bonds} bonds")
     # (6) remove the four side walls and relax (bounded: a weak cube may slump)
     for wall in (G.X_LOW, G.X_HIGH, G.Y_LOW, G.Y_HIGH):
