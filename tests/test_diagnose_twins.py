@@ -44,8 +44,12 @@ def test_seating_twin_is_seating_not_compliance(i):
 
 @pytest.mark.slow
 def test_dem_twins_of_the_closed_form_effects(tmp_path):
-    """On the DEM base (one cached run): none, compliance and seating twins named right among the cheap effects."""
-    maker = twin_makers.TwinMaker(tmp_path)
+    """On the DEM base (one cached run): none, compliance and seating twins named right among the cheap effects.
+
+    The DEM's scatter comes from its three response tables (29 runs), computed on two dask workers."""
+    from compare.runs import Backend
+
+    maker = twin_makers.TwinMaker(tmp_path, backend=Backend("local", workers=2), progress=lambda _: None)
     for kind in ("none", "compliance", "seating"):
         base, clean, _ = maker.make(kind, 0, twin_makers.points([kind], 1, 7)[kind][0])
         case = twin_makers.twin_case(base, clean, twin_makers.noise_rng(7, kind, 0), kind)
