@@ -138,7 +138,7 @@ def curves_section(folder: Path) -> str:
                 "strain_at_peak": ("strain at peak (FEM: at the onset)", 1, "(1)"),
                 "post_peak_slope_Pa": ("post-peak secant slope", 1e9, "GPa")}
     heads = {"lab": "lab", "fem": "FEM", "dem": "DEM 2-D, as published", "dem_calibrated": "DEM 2-D, calibrated",
-             "dem3d": "DEM 3-D"}
+             "dem3d": "DEM 3-D, benchmark parameters", "dem3d_calibrated": "DEM 3-D, calibrated"}
     sides = [side for side in heads if side in t.get("E_Pa", {})]
     rows = []
     for key, (name, k, unit) in measures.items():
@@ -156,7 +156,8 @@ def curves_section(folder: Path) -> str:
                                                  "peak") + "</div>"
     return ("<p>The same measures for the lab (the paper's record), the FEM (fixed platens) and the DEM: the "
             "paper's 2-D specimen and parameters as published, and, where they ran, the 2-D DEM calibrated to the "
-            "lab's E and strength and the 3-D bonded-sphere cube. Table: "
+            "lab's E and strength and the 3-D bonded-sphere cube with the issue's benchmark parameters and calibrated to "
+            "the lab. Table: "
             "<code>compare/reconciliation.json</code>.</p>"
             + table(["measure", *(heads[side] for side in sides)], rows, set(range(1, len(sides) + 1)))
             + "<p>Failure pattern:</p><ul>" + "".join(

@@ -5,6 +5,7 @@ import json
 import pytest
 
 from compare.cli import main
+from compare.cli.reproduce import reproduce_calibrated_cube
 from compare.runs import Backend, ResultCache, execute, run_cube, run_key
 from compare.studies.calibration import Model, calibrate, calibrated_config
 from dem.spheres.measure import measure_cube
@@ -52,7 +53,8 @@ def test_the_in_memory_measures_are_those_of_the_run_with_files(tmp_path):
 def test_a_3d_calibration_finds_the_kn_and_bond_of_a_synthetic_target(tmp_path):
     """A target made by the cube itself (kn = 1.5e7 N/m, bond 60 N, seed 1) is found: kn within 1 % and the bond
     within 3 %, ``converged`` as the last iterate's distance to the targets says; the E-kn line passes through its
-    two probes, one run per iterate, and the calibrated configuration gives back the last iterate.
+    two probes, one run per iterate, and the calibrated cube that reproduce runs with its files gives back the last
+    iterate.
 
     The genesis makes one packing per seed whatever the kn (``dem.spheres.genesis.PACKING_STIFFNESS``), so the
     iterates differ by their parameters only; measured: kn to 0.01 % and the bond to 1 % in 4 iterates
@@ -75,7 +77,10 @@ def test_a_3d_calibration_finds_the_kn_and_bond_of_a_synthetic_target(tmp_path):
               and abs(last["strength_Pa"] - target["peak_stress_Pa"]) <= tolerance * target["peak_stress_Pa"])
     assert r["converged"] == within
     assert r["found"]["kn_N_m"] == last["kn_N_m"] and r["found"]["ks_N_m"] == pytest.approx(0.2083 * last["kn_N_m"])
-    again = measure_cube(calibrated_config(json.loads((tmp_path / "calibration.json").read_text())))
+    report = json.loads((tmp_path / "calibration.json").read_text())
+    assert calibrated_config(report).kn_N_m == last["kn_N_m"]
+    reproduce_calibrated_cube(report, tmp_path / "dem3d-calibrated")  # as reproduce draws it beside the lab
+    again = json.loads((tmp_path / "dem3d-calibrated" / "summary.json").read_text())
     assert (again["E_Pa"], again["peak_stress_Pa"]) == (last["E_Pa"], last["strength_Pa"])
 
 

@@ -55,7 +55,7 @@ def test_the_calibrated_and_the_3d_runs_join_the_table_and_the_axes(small_dem_ru
     assert t["E_Pa"]["dem3d"] == 1e9 and t["strength_Pa"]["dem3d"] == 2e6 and t["strain_at_peak"]["dem3d"] == 2e-3
     assert t["post_peak_slope_Pa"]["dem3d"] == pytest.approx((1.0e6 - 2e6) / (4e-3 - 2e-3), rel=ROUND_OFF)
     assert r["others"]["dem3d"]["n_particles"] == 7 and r["others"]["dem3d"]["crack_relative_density"] is None
-    assert "absent" in r["notes"]["dem_calibrated_missing"] and "calibrate --dim 3" in r["notes"]["dem3d_calibration"]
+    assert "absent" in r["notes"]["dem_calibrated_missing"] and "calibrate --dim 3" in r["notes"]["dem3d_parameters"]
     assert t["E_Pa"]["dem"] == json.loads((small_dem_run / "summary.json").read_text())["E_Pa"]  # the 2-D run kept
     with pytest.raises(ValueError, match="unknown DEM run"):
         reconcile(tmp_path / "fem" / "fixed", small_dem_run, tmp_path / "c3", others={"dem4d": cube})

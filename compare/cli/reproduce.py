@@ -38,7 +38,8 @@ def add_parser(sub) -> None:
             "test of section 4.2 in DIR/dem, lab/FEM/DEM on common axes and the 2-D FEM beside the DEM in "
             "DIR/compare, the 3-D bonded-sphere cube in DIR/dem3d (about 2000 spheres; --full for the default "
             "8000), the four parametric studies and the calibration (quick 3 cm specimen; --full for the "
-            "paper's 5 cm) with the calibrated DEM in DIR/dem-calibrated, paper_vs_workbench.csv, and the "
+            "paper's 5 cm) with the calibrated DEM in DIR/dem-calibrated, the 3-D calibration of the cube in "
+            "DIR/calibrate3d with the calibrated cube in DIR/dem3d-calibrated, paper_vs_workbench.csv, and the "
             "self-contained report DIR/index.html. Rerunning resumes: finished runs are reused."
         ),
     )
@@ -269,6 +270,10 @@ def reproduce_damage(args: argparse.Namespace) -> None:
           f"{time.perf_counter() - start:.1f} s -> {args.out / 'fem-damage'}", flush=True)
 
 
+CUBE_SEEDS = [1, 2]
+"""Seeds of the 3-D calibration in reproduce: two packings, run side by side on the two cores."""
+
+
 def reproduce_sweeps(args: argparse.Namespace) -> None:
     """The paper's four studies and its calibration (3 seeds; quick 3 cm specimen, or the paper's 5 cm with
     --full), cached.
@@ -281,7 +286,7 @@ def reproduce_sweeps(args: argparse.Namespace) -> None:
     import os
 
     from compare.runs import Backend
-    from compare.studies.calibration import LAB, calibrate
+    from compare.studies.calibration import LAB, Model, calibrate
     from compare.studies.sweeps import STUDIES, build_sweep, run_sweep
 
     backend = Backend("local", workers=args.workers or os.cpu_count() or 1)
@@ -297,6 +302,44 @@ def reproduce_sweeps(args: argparse.Namespace) -> None:
     print(f"[calibrate] kn {r['found']['kn_N_m']:.4g} N/m, bond {r['found']['bond_N']:.4g} N per m in "
           f"{time.perf_counter() - start:.1f} s", flush=True)
     reproduce_calibrated(r, args.out / "dem-calibrated")
+    if not args.skip_dem3d:
+        start = time.perf_counter()
+        model = Model(dim=3, size="default" if args.full else "quick")
+        r = calibrate(LAB["E_Pa"], LAB["strength_Pa"], 20.0, CUBE_SEEDS, model, args.out / "calibrate3d", backend,
+                      progress=quiet)
+        print(f"[calibrate 3-D] kn {r['found']['kn_N_m']:.4g} N/m, bond {r['found']['bond_N']:.4g} N per contact "
+              f"({'converged' if r['converged'] else 'NOT converged'}) in {time.perf_counter() - start:.1f} s",
+              flush=True)
+        reproduce_calibrated_cube(r, args.out / "dem3d-calibrated")
+
+
+def reproduce_calibrated_cube(calibration: dict, out: Path) -> None:
+    """The calibrated 3-D cube as a run with its files (its curve drawn beside the lab), resumed where it is
+    there; a run there of another configuration (an older calibration) is redone, and said so.
+
+    Parameters
+    ----------
+    calibration : dict
+        The content of the 3-D ``calibration.json``.
+    out : Path
+        Its folder (``DIR/dem3d-calibrated``).
+    """
+    from compare.studies.calibration import calibrated_config
+    from dem.run import RunConflict
+    from dem.spheres.run import run_cube
+
+    config = calibrated_config(calibration)
+    restart = False
+    try:
+        check_cube_resumable(config, out, restart=False)
+    except RunConflict as e:
+        print(f"[dem3d calibrated] {e}: redone with the calibration's kn and bond", flush=True)
+        restart = True
+    start = time.perf_counter()
+    s = run_cube(config, out, progress=lambda _: None, restart=restart)
+    E = f"{s['E_Pa'] / 1e9:.3f} GPa" if s["E_Pa"] else "none"
+    print(f"[dem3d calibrated] E (Etan50) {E} (target 3.269), peak {s['peak_stress_Pa'] / 1e6:.1f} MPa (target 33), "
+          f"seed {config.seed}; {time.perf_counter() - start:.1f} s -> {out}", flush=True)
 
 
 def reproduce_calibrated(calibration: dict, out: Path) -> None:
@@ -401,7 +444,8 @@ def reproduce_reconciliation(out: Path) -> None:
     from compare.studies.reconcile import reconcile
 
     r = reconcile(out / "fem" / "fixed", out / "dem", out / "compare",
-                  others={"dem_calibrated": out / "dem-calibrated", "dem3d": out / "dem3d"})
+                  others={"dem_calibrated": out / "dem-calibrated", "dem3d": out / "dem3d",
+                          "dem3d_calibrated": out / "dem3d-calibrated"})
     t = r["table"]
     gpa = " / ".join(f"{side} {t['E_Pa'][side] / 1e9:.3f}" for side in t["E_Pa"] if t["E_Pa"][side] is not None)
     mpa = " / ".join(f"{side} {t['strength_Pa'][side] / 1e6:.1f}" for side in t["strength_Pa"]

@@ -96,6 +96,7 @@ def dem_measures(dem_folder: Path) -> dict:
 OTHER_DEM = {
     "dem_calibrated": "DEM 2-D calibrated to the lab's E and strength (cubestudy calibrate)",
     "dem3d": "DEM 3-D bonded spheres, the issue's benchmark parameters (not calibrated)",
+    "dem3d_calibrated": "DEM 3-D bonded spheres calibrated to the lab's E and strength (cubestudy calibrate --dim 3)",
 }
 """The DEM runs beside the paper's 2-D run (``dem``), by key: what each is."""
 
@@ -149,11 +150,9 @@ def reconcile(fem_folder: Path, dem_folder: Path, out: Path, others: dict[str, P
     for key in sorted(set(others or {}) - set(present)):
         notes[f"{key}_missing"] = f"{OTHER_DEM[key]}: no run in {others[key]}"
     if "dem3d" in present:
-        notes["dem3d_calibration"] = ("the 3-D cube is drawn with its default (benchmark) parameters: the paper's "
-                                      "kn and bond are per metre of a 2-D disk and have no 3-D counterpart, and the "
-                                      "3-D calibration (cubestudy calibrate --dim 3) is not run by reproduce: each "
-                                      "kn makes its own packing, whose scatter keeps it from converging "
-                                      "(docs/studies.md)")
+        notes["dem3d_parameters"] = ("the 3-D cube 'dem3d' has the issue's benchmark parameters: the paper's kn and "
+                                     "bond are per metre of a 2-D disk and have no 3-D counterpart; 'dem3d_calibrated' "
+                                     "is the cube calibrated to the lab (cubestudy calibrate --dim 3)")
     result = {"table": table, "lab": lab, "fem": fem, "dem": dem, "others": extra, "notes": notes}
     Path(out).mkdir(parents=True, exist_ok=True)
     write_json(Path(out) / "reconciliation.json", result)
@@ -163,7 +162,8 @@ def reconcile(fem_folder: Path, dem_folder: Path, out: Path, others: dict[str, P
 
 DEM_STYLE = {"dem": ("tab:blue", "-", "DEM 2-D as published (the paper's kn and bond)"),
              "dem_calibrated": ("tab:green", "-", "DEM 2-D calibrated to the lab"),
-             "dem3d": ("tab:purple", "-", "DEM 3-D bonded spheres (benchmark parameters)")}
+             "dem3d": ("tab:purple", "-", "DEM 3-D bonded spheres (benchmark parameters)"),
+             "dem3d_calibrated": ("tab:orange", "-", "DEM 3-D bonded spheres calibrated to the lab")}
 """Colour, line style and legend label of each DEM run on the common axes."""
 
 
