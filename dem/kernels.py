@@ -365,9 +365,9 @@ def pair_range(first, last, dt, particles, pairs, law, bond, gather):
 
     A bond's strengths are the configured ones times min(strength[i], strength[j]) (1 without scatter). The
     serial path runs one range over all pairs, the parallel path (``dem.kernels_parallel``) many: the same
-    code, the same bits. The arrays are taken out of their groups once, before the loop: an array read out of
-    a group, or passed to a function, per pair costs numba a reference count each time (measured: 25 x the
-    step's time).
+    code, the same bits. The arrays are taken out of their groups once, before the loop: reading them out of
+    a group, or passing them to a function, per pair made the step 9 x slower (measured, ``docs/dem.md``,
+    "Threads"; numba's reference counting per array and call is the likely cost).
 
     Parameters
     ----------
