@@ -16,8 +16,10 @@ import os
 import platform
 import subprocess
 import time
-from collections.abc import Callable, Iterable
-from dataclasses import dataclass
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import Future
+from contextlib import contextmanager
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from atomicfiles import write_json
@@ -212,11 +214,17 @@ class ResultCache:
 @dataclass
 class Backend:
     """Where runs execute: ``serial`` in this process, ``local`` on an embedded dask LocalCluster of
-    ``workers`` processes, or an existing dask scheduler at ``address`` (tcp://host:port)."""
+    ``workers`` processes, or an existing dask scheduler at ``address`` (tcp://host:port).
+
+    Each ``execute`` opens and closes its own cluster, except inside ``with backend.session()``, where every
+    ``execute`` (and ``submit``) shares one. ``priority`` orders its runs among the others on a shared cluster
+    (higher first; dask's task priority)."""
 
     kind: str = "local"
     workers: int = 2
     address: str | None = None
+    priority: int = 0
+    client: object | None = field(default=None, repr=False, compare=False)
 
     def describe(self) -> str:
         """The backend in words, for progress lines."""
@@ -225,6 +233,51 @@ class Backend:
         if self.kind == "local":
             return f"dask LocalCluster, {self.workers} worker processes x 1 thread"
         return f"dask scheduler {self.address}"
+
+    def connect(self):
+        """A new dask client (and the cluster it owns, None for a scheduler at ``address``)."""
+        from dask.distributed import Client, LocalCluster
+
+        if self.kind == "local":
+            cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=":0", silence_logs=logging.ERROR)
+            return Client(cluster), cluster
+        return Client(self.address), None
+
+    @contextmanager
+    def session(self) -> Iterator[Backend]:
+        """This backend with one cluster kept open for everything run through it inside the ``with``.
+
+        Yields
+        ------
+        Backend
+            A copy holding the open client (itself for ``serial``); ``dataclasses.replace`` of it (another
+            ``priority``) shares the client.
+        """
+        if self.kind == "serial" or self.client is not None:
+            yield self
+            return
+        client, cluster = self.connect()
+        try:
+            yield replace(self, client=client)
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+
+    def submit(self, function: Callable, *args, **kwargs):
+        """Run ``function(*args, **kwargs)`` as one task on the session's cluster (a dask future; ``.result()``
+        returns it or raises its error), or at once in this process for ``serial``, with the same interface."""
+        if self.client is None:
+            if self.kind != "serial":
+                raise RuntimeError("Backend.submit needs an open session: with backend.session() as b: b.submit(...)")
+            future: Future = Future()
+            try:
+                future.set_result(function(*args, **kwargs))
+            except Exception as e:  # noqa: BLE001 - handed to whoever asks for the result, as dask does
+                future.set_exception(e)
+            return future
+        return self.client.submit(function, *args, pure=False, priority=self.priority, **kwargs)
 
 
 def execute(configs: list[DemConfig], cache: ResultCache, backend: Backend,
@@ -279,25 +332,21 @@ def _compute(todo: dict[str, DemConfig], backend: Backend, progress, task) -> It
         for key, config in todo.items():
             yield key, task(config.model_dump_json())
         return
-    from dask.distributed import Client, LocalCluster, as_completed
+    from dask.distributed import as_completed
 
-    if backend.kind == "local":
-        cluster = LocalCluster(n_workers=backend.workers, threads_per_worker=1, processes=True,
-                               dashboard_address=":0", silence_logs=logging.ERROR)
-        client = Client(cluster)
-    else:
-        cluster, client = None, Client(backend.address)
+    client, cluster = (backend.client, None) if backend.client is not None else backend.connect()
     try:
         link = getattr(client, "dashboard_link", None)
         progress(f"  dask dashboard: {link}" if link else "  dask dashboard: not available")
         futures = {
             client.submit(task, config.model_dump_json(), key=f"{task.__name__}-{key}", pure=False,
-                          retries=RETRIES): key
+                          retries=RETRIES, priority=backend.priority): key
             for key, config in todo.items()
         }
         for future in as_completed(futures):
             yield futures[future], future.result()
     finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        if client is not backend.client:
+            client.close()
+            if cluster is not None:
+                cluster.close()

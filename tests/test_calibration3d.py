@@ -5,7 +5,7 @@ import json
 import pytest
 
 from compare.cli import main
-from compare.cli.reproduce import reproduce_calibrated_cube
+from compare.cli.reproduce_steps import calibrated_cube_run
 from compare.runs import Backend, ResultCache, execute, run_cube, run_key
 from compare.studies.calibration import Model, calibrate, calibrated_config
 from dem.spheres.measure import measure_cube
@@ -79,9 +79,16 @@ def test_a_3d_calibration_finds_the_kn_and_bond_of_a_synthetic_target(tmp_path):
     assert r["found"]["kn_N_m"] == last["kn_N_m"] and r["found"]["ks_N_m"] == pytest.approx(0.2083 * last["kn_N_m"])
     report = json.loads((tmp_path / "calibration.json").read_text())
     assert calibrated_config(report).kn_N_m == last["kn_N_m"]
-    reproduce_calibrated_cube(report, tmp_path / "dem3d-calibrated")  # as reproduce draws it beside the lab
+    calibrated_cube_run(report, tmp_path / "dem3d-calibrated")  # as reproduce draws it beside the lab
     again = json.loads((tmp_path / "dem3d-calibrated" / "summary.json").read_text())
     assert (again["E_Pa"], again["peak_stress_Pa"]) == (last["E_Pa"], last["strength_Pa"])
+    # a warm start at the found values (as reproduce calibrates again from a recorded calibration): no probes, one
+    # iterate, its run read from the cache
+    warm = calibrate(target["E_Pa"], target["peak_stress_Pa"], 20.0, [1], SMALL, tmp_path, Backend("serial"),
+                     tolerance=tolerance, progress=QUIET, start=(last["kn_N_m"], last["bond_N"]))
+    assert warm["converged"] and warm["E_kn_line"] is None and len(warm["history"]) == 1
+    assert (warm["model_runs"], warm["model_runs_computed_now"]) == (1, 0)
+    assert warm["found"] == r["found"] and warm["warm_start"] == {"kn_N_m": last["kn_N_m"], "bond_N": last["bond_N"]}
 
 
 @pytest.mark.parametrize("argv,words", [

@@ -97,7 +97,6 @@ def unused_flag_cases():
               (["sweep", "kn", "--scheduler", "tcp://127.0.0.1:1", "--workers", "2"], ("--workers", "--scheduler")),
               (["calibrate", "--serial", "--workers", "2"], ("--workers", "--serial")),
               (["sweep", "kn", "--serial", "--scheduler", "tcp://127.0.0.1:1"], ("--serial", "--scheduler")),
-              (["reproduce", "--skip-sweeps", "--workers", "2"], ("--workers", "--skip-sweeps")),
               (["reproduce", "--skip-sweeps", "--skip-dem3d", "--full"], ("--full", "--skip-sweeps", "--skip-dem3d"))]
     return cases
 

@@ -2,6 +2,7 @@
 
 import csv
 import json
+from dataclasses import replace
 
 import pytest
 
@@ -34,6 +35,30 @@ def test_serial_and_local_cluster_give_identical_rows(serial_sweep, tmp_path):
     assert fit_cluster["computed_now"] == 2
     assert rows(tmp_path) == rows(out)
     assert fit_cluster["slope"] == fit["slope"]
+
+
+@pytest.mark.slow
+def test_one_session_runs_sweeps_and_whole_steps_on_one_cluster_with_the_serial_rows(serial_sweep, tmp_path):
+    """As reproduce arranges its steps: a sweep at a priority and a whole step (a task) on one open cluster; the
+    rows are those of the serial sweep and the cluster stays open for the next."""
+    out, _ = serial_sweep
+    with Backend("local", workers=2).session() as pool:
+        client = pool.client
+        step = pool.submit(measure_test, base_config("quick", seed=2, friction_deg=10.0))
+        fit = run_sweep(build_sweep("friction", "quick", [1], [10.0, 30.0]), tmp_path, replace(pool, priority=1), QUIET)
+        assert fit["computed_now"] == 2 and rows(tmp_path) == rows(out)
+        assert step.result()["E_Pa"] > 0 and pool.client is client and client.status == "running"
+        assert len(client.scheduler_info()["workers"]) == 2
+    assert client.status == "closed"
+
+
+def test_a_serial_backend_runs_a_step_at_once_and_keeps_its_error_for_the_result():
+    serial = Backend("serial")
+    assert serial.submit(sum, [1, 2, 3]).result() == 6
+    with pytest.raises(ZeroDivisionError):
+        serial.submit(lambda: 1 / 0).result()
+    with pytest.raises(RuntimeError, match="session"):
+        Backend("local").submit(sum, [1])
 
 
 @pytest.mark.slow

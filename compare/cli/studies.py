@@ -95,6 +95,9 @@ def add_parser(sub) -> None:
                      help="relative tolerance on the strength, 1 (default 0.02)")
     cal.add_argument("--max-iterations", type=number("max_iterations", "count", ge=1, le=1000, integer=True), default=8,
                      help="secant iterations at most (default 8)")
+    cal.add_argument("--start", nargs=2, metavar=("KN", "BOND"), type=number("start", "N/m, N", gt=0, le=1e13),
+                     help="warm start from an earlier calibration: kn in N/m and bond strength in N (per m of "
+                          "thickness in 2-D) of the first iterate, without the E-kn probes (default: the probes)")
     add_run_arguments(cal, default_out="results/calibrate")
     cal.set_defaults(handler=cmd_calibrate)
 
@@ -200,14 +203,22 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 
     backend = backend_of(args)
     kind, flags = (CubeConfig, CUBE_FLAGS) if args.dim == 3 else (DemConfig, DEM_FLAGS)
+    model = Model(dim=args.dim, size=args.size)
     try:
         kind(friction_deg=args.friction_angle)
     except ValidationError as e:
         raise BadInput(describe(e, kind, flags))
+    try:
+        if args.start:
+            model.config(*args.start, seed=1, friction_deg=args.friction_angle)
+    except ValidationError as e:
+        at_start = {name: f"--start {'BOND' if name.startswith('bond') else 'KN'}" for name in
+                    ("kn_N_m", "ks_N_m", "wall_kn_N_m", "wall_ks_N_m", "bond_normal_N", "bond_shear_N")}
+        raise BadInput(describe(e, kind, {**flags, **at_start}))
     check_output_folder(args.out)
-    r = calibrate(args.E, args.strength, args.friction_angle, list(range(1, args.seeds + 1)),
-                  Model(dim=args.dim, size=args.size), args.out, backend, tolerance=args.tolerance,
-                  max_iterations=args.max_iterations, progress=lambda m: print(m, flush=True))
+    r = calibrate(args.E, args.strength, args.friction_angle, list(range(1, args.seeds + 1)), model, args.out,
+                  backend, tolerance=args.tolerance, max_iterations=args.max_iterations,
+                  progress=lambda m: print(m, flush=True), start=tuple(args.start) if args.start else None)
     f, a = r["found"], r["achieved"]
     found = (f"kn = {f['kn_N_m']:.4g} N/m, bond = {f['bond_N']:.4g} N/m (paper: 9e8, 2.2e4)" if args.dim == 2 else
              f"kn = {f['kn_N_m']:.4g} N/m per contact, bond = {f['bond_N']:.4g} N (3-D cube, {args.size})")

@@ -30,6 +30,15 @@ LAB = {"E_Pa": paper_value("lab_E"), "strength_Pa": paper_value("lab_strength")}
 START = {2: ((1e9, 2e9), 3.2e4), 3: ((1e7, 2e7), 40.0)}
 """Per dimension: the two kn of the E-kn line (N/m; per m of thickness in 2-D) and the bond strength of the probes
 and the first iterate (N; per m in 2-D): the paper's values in 2-D, the issue's benchmark cube's in 3-D."""
+RECORDED_3D = {
+    "quick": {"kn_N_m": 37274653.82661614, "bond_N": 469.6749010991293, "seed": 1, "friction_deg": 20.0,
+              "E_Pa": 3266826525.0338507, "strength_Pa": 32814569.12344034,
+              "source": "cubestudy calibrate --dim 3 --seeds 1 --start 3.662e7 458.8, converged in 2 iterates at "
+                        "7097b6a (the code of the cube as at 9a62721)"},
+}
+"""The 3-D cube calibrated to the lab (``LAB``, friction 20 deg) earlier, by specimen: kn (N/m per contact), bond
+strength (N), the seed it was found on, the E (Pa) and strength (Pa) it gave, and the command. ``cubestudy reproduce``
+runs it and checks it against the lab, and calibrates again from it where it misses (the model changed since)."""
 SIZES = {2: ("quick", "paper"), 3: ("quick", "default")}
 """The specimens each dimension calibrates on (``compare.runs.SIZES``; ``dem.spheres.params.SIZES``)."""
 
@@ -66,7 +75,7 @@ class Model:
 def calibrate(E_target: float, strength_target: float, friction_deg: float, seeds: list[int], model: Model | str,
               out: Path, backend: Backend, tolerance: float = 0.02, max_iterations: int = 8,
               progress: Callable[[str], None] = print, kn_probe: tuple[float, float] | None = None,
-              bond_start: float | None = None) -> dict:
+              bond_start: float | None = None, start: tuple[float, float] | None = None) -> dict:
     """Find kn (N/m) and bond strength (N); write calibration.json and a convergence plot.
 
     Parameters
@@ -95,12 +104,15 @@ def calibrate(E_target: float, strength_target: float, friction_deg: float, seed
         The two kn of the E-kn line (N/m; per m of thickness in 2-D); default ``START``.
     bond_start : float, optional
         Bond strength of the probes and the first iterate (N; per m of thickness in 2-D); default ``START``.
+    start : (float, float), optional
+        A warm start: kn (N/m) and bond strength (N; per m of thickness in 2-D) of the first iterate, from an
+        earlier calibration; no probes are run and ``E_kn_line`` is None.
 
     Returns
     -------
     dict
         The content of ``calibration.json``: ``found`` (``kn_N_m``, ``ks_N_m``, ``bond_N``), ``achieved`` (Pa, mean
-        and sd over the seeds), ``E_kn_line``, ``history``, ``converged``, the run counts, ``dim`` and the
+        and sd over the seeds), ``E_kn_line`` (None from a warm start), ``warm_start``, ``history``, ``converged``, the run counts, ``dim`` and the
         specimen.
     """
     model = Model(size=model) if isinstance(model, str) else model
@@ -117,17 +129,22 @@ def calibrate(E_target: float, strength_target: float, friction_deg: float, seed
         runs["computed"] += computed
         return results
 
-    # (1) E is linear in kn: two probes give the line, the target gives kn
-    probes = [measure(kn, bond_start) for kn in kn_probe]
-    E_probe = [float(np.mean([r["E_Pa"] for r in p])) for p in probes]
-    slope = (E_probe[1] - E_probe[0]) / (kn_probe[1] - kn_probe[0])
-    intercept = E_probe[0] - slope * kn_probe[0]
-    kn = (E_target - intercept) / slope
-    progress(f"calibrate: E = {slope:.4f} kn + {intercept / 1e9:.4f} GPa -> kn = {kn:.4g} N/m for E = {E_target:.4g} Pa")
+    if start is None:
+        # (1) E is linear in kn: two probes give the line, the target gives kn
+        probes = [measure(kn, bond_start) for kn in kn_probe]
+        E_probe = [float(np.mean([r["E_Pa"] for r in p])) for p in probes]
+        slope = (E_probe[1] - E_probe[0]) / (kn_probe[1] - kn_probe[0])
+        intercept = E_probe[0] - slope * kn_probe[0]
+        kn, bond = (E_target - intercept) / slope, bond_start
+        line = {"slope": slope, "intercept_Pa": intercept, "probes_kn_N_m": list(kn_probe), "E_Pa": E_probe}
+        progress(f"calibrate: E = {slope:.4f} kn + {intercept / 1e9:.4f} GPa -> kn = {kn:.4g} N/m for E = "
+                 f"{E_target:.4g} Pa")
+    else:
+        (kn, bond), line = start, None
+        progress(f"calibrate: warm start at kn {kn:.4g} N/m, bond {bond:.4g} N")
     # (2) fixed point on both: strength is nearly proportional to the bond strength and E to kn (E at 50 %
     # of the peak also moves a little with the bond strength, so kn is corrected along the way)
     history = []
-    bond = bond_start
     for _ in range(max_iterations):
         results = measure(kn, bond)
         E = float(np.mean([r["E_Pa"] for r in results]))
@@ -150,7 +167,8 @@ def calibrate(E_target: float, strength_target: float, friction_deg: float, seed
         "found": {"kn_N_m": last["kn_N_m"], "ks_N_m": last["kn_N_m"] * KS_OVER_KN, "bond_N": last["bond_N"]},
         "achieved": {"E_Pa": float(E_final.mean()), "E_sd_Pa": scatter(E_final),
                      "strength_Pa": float(s_final.mean()), "strength_sd_Pa": scatter(s_final)},
-        "E_kn_line": {"slope": slope, "intercept_Pa": intercept, "probes_kn_N_m": list(kn_probe), "E_Pa": E_probe},
+        "E_kn_line": line,
+        "warm_start": None if start is None else {"kn_N_m": start[0], "bond_N": start[1]},
         "history": history,
         "converged": converged,
         "tolerance": tolerance,
