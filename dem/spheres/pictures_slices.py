@@ -163,7 +163,7 @@ def render_bond_slices(points: np.ndarray, broken: np.ndarray, box: np.ndarray, 
     -------
     dict
         path; slices_y_m (the planes from y0, m), fractions, slab_thickness_m, cells; bonds_per_slice and
-        broken_per_slice (counts); bonds_per_cell, broken_per_cell (lists [slice][kx][kz]); clim (%, the
+        broken_per_slice (counts); bonds_per_cell, broken_per_cell (lists ``[slice][kx][kz]``); clim (%, the
         colour range: the min and max of the cells shown, as the FEM's range is its fields'); label, palette, renderer (matplotlib) and software (the PNG's Software).
     """
     fractions = sl.plane_fractions(FEM_CELLS, FEM_SLICES) if fractions is None else np.asarray(fractions, float)
