@@ -1,14 +1,24 @@
 """The 90 % profile intervals of the diagnosis (compare.gap.intervals): on a response linear in its parameters with
-Gaussian noise the profile interval is the analytic one (t interval with the scatter estimated, z interval with it
-known); on a twin the interval's ends lie where the misfit, refitted there, reaches its stated bound."""
+Gaussian noise the profile interval is the analytic one (z interval where the noise explains the misfit, t interval
+with the scatter estimated where it does not); on a twin the interval's ends lie where the whitened misfit,
+refitted there, reaches its stated bound, and the whitening makes each record's residual noise white."""
 
 import numpy as np
 import pytest
 from scipy import stats
 
 from compare.gap.cases import Candidate
-from compare.gap.fit import fit
-from compare.gap.intervals import LEVEL, draws_rank, noise_scale, profile_end, profile_intervals
+from compare.gap.fit import Problem, fit
+from compare.gap.intervals import (
+    EXPLAINED,
+    LEVEL,
+    case_noise,
+    draws_rank,
+    noise_scale,
+    profile_end,
+    profile_intervals,
+    whitening,
+)
 from compare.gap.validate import twin_makers
 
 LO, HI = -5.0, 5.0  # the slope's range, mapped to [0, 1]
@@ -44,25 +54,31 @@ def _interval(x, y, dof):
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_profile_interval_of_a_line_is_the_t_interval(seed):
-    x, y = _line(seed)
+def test_profile_interval_of_a_line_beyond_its_noise_is_the_t_interval(seed):
+    x, y = _line(seed, sigma=3.0)  # residuals in units of a noise 3 x smaller than theirs: the misfit is not explained
     dof = len(x) - 2
     coef, ends, v, rss = _interval(x, y, dof)
+    assert rss > stats.chi2.ppf(EXPLAINED, dof)
     half = stats.t.ppf(0.5 + LEVEL / 2, dof) * np.sqrt(rss / dof * v)
     assert ends == pytest.approx([coef[1] - half, coef[1] + half], rel=1e-4)
 
 
-def test_profile_interval_with_known_noise_is_the_z_interval():
-    x, y = _line(3, sigma=1.0)  # residuals in units of the known sigma = 1
-    coef, ends, v, _ = _interval(x, y, 0)  # no degree of freedom: the declared noise, q = chi2(1) quantile
+@pytest.mark.parametrize("dof", [0, 10])
+def test_profile_interval_with_known_noise_is_the_z_interval(dof):
+    x, y = _line(0, sigma=1.0)  # residuals in units of the known sigma = 1
+    coef, ends, v, rss = _interval(x, y, dof)  # the noise explains the misfit (or no dof): q = chi2(1) quantile
+    assert rss <= stats.chi2.ppf(EXPLAINED, 10)
     half = stats.norm.ppf(0.5 + LEVEL / 2) * np.sqrt(v)
     assert ends == pytest.approx([coef[1] - half, coef[1] + half], rel=1e-4)
 
 
-def test_profile_interval_covers_90_percent_of_lines():
+@pytest.mark.parametrize("sigma", [1.0, 3.0])
+def test_profile_interval_covers_90_percent_of_lines(sigma):
+    """With the noise right (sigma 1: the z interval, the t interval in the 5 % whose misfit exceeds its 95 %
+    quantile) and with it 3 x too small (the t interval): 90 % of the lines' slopes inside."""
     inside = 0
     for seed in range(400):
-        x, y = _line(100 + seed, n=8)
+        x, y = _line(100 + seed, n=8, sigma=sigma)
         _, ends, _, _ = _interval(x, y, len(x) - 2)
         inside += ends[0] <= 0.7 <= ends[1]
     assert 0.86 <= inside / 400 <= 0.94  # binomial 99 % band around 0.9 for 400 draws: 0.861-0.939
@@ -76,9 +92,23 @@ def test_interval_ends_on_a_twin_lie_on_the_stated_bound():
     f = fit([case], candidate)
     iv = profile_intervals([case], f)["compliance"]["machine_compliance_m_N"]
     assert iv["lower"] < f.values["compliance"]["machine_compliance_m_N"] < iv["upper"]
-    for end in ("lower", "upper"):
-        refit = fit([case], candidate, theta={"compliance": {"machine_compliance_m_N": iv[end]}})
-        assert refit.chi2 == pytest.approx(iv["misfit_bound"], rel=2e-3)
+    W = whitening([case])
+    for end in ("lower", "upper"):  # the FEM cube has no nuisance: the residuals at the end, whitened
+        r = W @ Problem([case], candidate, {}, {"compliance": {"machine_compliance_m_N": iv[end]}}).residuals([])
+        assert float(r @ r) == pytest.approx(iv["misfit_bound"], rel=2e-3)
+
+
+def test_whitening_makes_a_records_residuals_white():
+    """W C W' = I for the case's residual covariance C, and the covariance is the record's (the same on a second
+    call: computed once)."""
+    maker = twin_makers.TwinMaker(None)
+    base, clean, _ = maker.make("seating", 1, twin_makers.points(["seating"], 2, 0)["seating"][1])
+    case = twin_makers.twin_case(base, clean, twin_makers.noise_rng(0, "seating", 1), "s")
+    C, sigma = case_noise(case)
+    W = whitening([case])
+    assert W @ C @ W.T == pytest.approx(np.eye(len(case.use)), abs=1e-6)
+    assert case_noise(case)[0] is C
+    assert sigma == pytest.approx(twin_makers.NOISE, rel=0.25)
 
 
 def test_rank_of_the_truth_among_draws():

@@ -33,6 +33,9 @@ class Case:
     held_variant: Case | None = None
     """The case as modelled when held out in cross-validation (a record with extensometers: by its crosshead,
     its extensometers hidden), where it differs."""
+    noise: tuple | None = None
+    """(use, covariance of its residuals from its record's noise, the noise), once computed
+    (``compare.gap.intervals.case_noise``)."""
 
     def __post_init__(self):
         if not self.lab_features:

@@ -1,17 +1,23 @@
-"""The 90 % intervals of a fitted candidate's parameters: a profile likelihood of the misfit in declared
-resolutions, the noise scaled by the scatter the fit leaves (docs/diagnosis.md#how-sure-intervals).
+"""The 90 % intervals of a fitted candidate's parameters: a profile likelihood of the misfit whitened by each
+record's own noise (docs/diagnosis.md#how-sure-intervals).
 
-For parameter j the profile is P(t) = min chi2 over every other unknown (the candidate's other parameters and the
-nuisance moduli and strengths) with parameter j held at t; chi2 is the fit's own misfit (before ``credit``), with
-the model's measured scatter (a DEM's table steps and packing difference) in its resolutions and records of one
-packing whitened (``compare.gap.cases.residual_maps``). The 90 % set is P(t) <= chi2_min + c q with
+The residuals are the fit's (``compare.gap.cases.residual_maps``: features in declared resolutions with the model's
+measured scatter, records of one packing whitened), each record's block whitened by the covariance of its features
+under its own noise, estimated from the record (``compare.gap.noise.feature_covariance``), plus the model's scatter.
+For parameter j the profile is P(t) = min chi2_w over every other unknown (the candidate's other parameters and
+the nuisance moduli and strengths) with parameter j held at t. The 90 % set is P(t) <= chi2_min + c q with, where
+the misfit is what that noise explains (chi2_min <= chi2^-1(0.95; n - k - m)),
+
+    c = 1,      q = chi2^-1(0.90; 1) = 2.706
+
+(the noise known: the z interval), and otherwise (a misfit the noise does not explain: the model's own error)
 
     c = chi2_min / (n - k - m),      q = F^-1(0.90; 1, n - k - m)
 
 the residuals' scatter about the fit (n residuals, k effect and m nuisance parameters) and the F quantile that
-makes the interval exact for a response linear in its parameters with Gaussian noise of unknown size (Seber &
-Wild 1989, ch. 5: the profile interval of one parameter equals the t interval); with no degree of freedom left, c = 1
-(the declared resolutions are the noise) and q = chi2^-1(0.90; 1) = 2.706."""
+makes the interval exact for a response linear in its parameters with Gaussian errors of that covariance shape and
+unknown size (Seber & Wild 1989, ch. 5: the profile interval of one parameter equals the t interval); with no
+degree of freedom left c = 1."""
 
 from __future__ import annotations
 
@@ -21,8 +27,11 @@ import numpy as np
 from scipy import stats
 from scipy.optimize import least_squares
 
+from scipy.linalg import block_diag
+
 from compare.gap.cases import Case
 from compare.gap.fit import NUISANCE_SPAN, Fit, Problem
+from compare.gap.noise import feature_covariance, whitener
 
 LEVEL = 0.90
 """Confidence level of the stated intervals."""
@@ -30,33 +39,77 @@ STEPS = (1 / 256, 1 / 64, 1 / 16, 1 / 4, 1.0)
 """Distances (in the parameter's [0, 1] fitting scale) stepped out from the fit until the profile leaves the set."""
 BISECTIONS = 8
 """Bisections of the step that left the set (the end found to 1/340 of that step)."""
-MIN_DISPERSION = 1e-12
-"""Smallest scatter c used (a noise-free fit would give a zero-width interval)."""
+EXPLAINED = 0.95
+"""The misfit is what the records' measured noise explains when below this quantile of chi2(dof); beyond it the
+noise is scaled by the misfit (``noise_scale``)."""
 
 
 def noise_scale(chi2_min: float, dof: int) -> tuple[float, float, str]:
-    """The scatter c and the quantile q of the 90 % set chi2 <= chi2_min + c q.
+    """The scatter c and the quantile q of the 90 % set chi2_w <= chi2_min + c q.
 
     Parameters
     ----------
     chi2_min : float
-        The fit's misfit (1).
+        The fit's misfit, whitened by the records' measured noise (1).
     dof : int
         Residuals less the fitted parameters.
 
     Returns
     -------
     c : float
-        chi2_min / dof, or 1 without a degree of freedom (1).
+        1 where the measured noise explains the misfit (or no degree of freedom is left), else chi2_min / dof (1).
     q : float
-        F^-1(LEVEL; 1, dof), or chi2^-1(LEVEL; 1) (1).
+        chi2^-1(LEVEL; 1), or F^-1(LEVEL; 1, dof) with c from the misfit (1).
     basis : str
         Which (for the JSON).
     """
-    if dof >= 1:
-        return (max(chi2_min / dof, MIN_DISPERSION), float(stats.f.ppf(LEVEL, 1, dof)),
-                f"scatter about the fit (chi2_min / {dof} dof), F(1, {dof}) quantile")
-    return 1.0, float(stats.chi2.ppf(LEVEL, 1)), "declared resolutions as the noise (no degree of freedom left)"
+    if dof >= 1 and chi2_min > stats.chi2.ppf(EXPLAINED, dof):
+        return (chi2_min / dof, float(stats.f.ppf(LEVEL, 1, dof)),
+                f"misfit beyond the measured noise: scatter about the fit (chi2_min / {dof} dof), F(1, {dof}) quantile")
+    return 1.0, float(stats.chi2.ppf(LEVEL, 1)), "the records' measured noise (c = 1), chi2(1) quantile"
+
+
+def case_noise(case: Case) -> tuple[np.ndarray, float]:
+    """The covariance of a case's residuals (``case.use`` order) from its record's noise and the model's scatter
+    (``compare.gap.noise.feature_covariance``; a model that is itself a measured curve adds its own noise), computed
+    once per case.
+
+    Parameters
+    ----------
+    case : Case
+        The record and its model.
+
+    Returns
+    -------
+    cov : ndarray
+        Covariance (1).
+    sigma : float
+        The record's noise (1, in its normalised coordinates).
+    """
+    if case.noise is None or case.noise[0] != case.use:
+        cov, sigma = feature_covariance(case.lab, case.use, case.base.scatter())
+        if case.base.kind == "measured":
+            own, _ = feature_covariance(case.base.curve0, case.use)
+            cov = cov + own - np.diag(np.diag(own) * (np.diag(own) == 1.0))  # an unseen feature counts once
+        case.noise = (case.use, cov, sigma)
+    return case.noise[1], case.noise[2]
+
+
+def whitening(cases: list[Case]) -> np.ndarray:
+    """The block-diagonal matrix that whitens the residual vector of ``cases`` (``Problem.residuals``) by each
+    record's noise (``case_noise``).
+
+    Parameters
+    ----------
+    cases : list of Case
+        The cases fitted.
+
+    Returns
+    -------
+    ndarray
+        W (1), W C W' = I for each case's covariance C.
+    """
+    return block_diag(*[whitener(case_noise(c)[0]) for c in cases])
 
 
 def initial_unit(cases: list[Case], f: Fit) -> np.ndarray:
@@ -92,10 +145,12 @@ def initial_unit(cases: list[Case], f: Fit) -> np.ndarray:
 class Profile:
     """The profile P(t) of the continuous parameter ``j`` of a fit: the misfit minimised over every other unknown."""
 
-    def __init__(self, cases: list[Case], f: Fit, j: int, discrete: dict | None = None):
+    def __init__(self, cases: list[Case], f: Fit, j: int | None, discrete: dict | None = None,
+                 weights: np.ndarray | None = None, u0: np.ndarray | None = None):
         self.problem = Problem(cases, f.candidate, f.discrete if discrete is None else discrete, None)
         self.j = j
-        self.u0 = initial_unit(cases, f)
+        self.weights = weights
+        self.u0 = initial_unit(cases, f) if u0 is None else np.asarray(u0, float).copy()
         self.free = [i for i in range(self.problem.size) if i != j]
         self.sparsity = None
         if len(self.free) >= 8:
@@ -109,12 +164,17 @@ class Profile:
         u[self.free] = v
         return u
 
+    def residuals(self, u: np.ndarray) -> np.ndarray:
+        """The residuals at ``u``, whitened by ``weights`` where given (1)."""
+        r = self.problem.residuals(u)
+        return r if self.weights is None else self.weights @ r
+
     def __call__(self, t: float, start: np.ndarray) -> tuple[float, np.ndarray]:
         """(P(t), the other unknowns at its minimum) from the other unknowns ``start``."""
         if not self.free:
-            r = self.problem.residuals(self.full(t, start))
+            r = self.residuals(self.full(t, start))
             return float(r @ r), start
-        sol = least_squares(lambda v: self.problem.residuals(self.full(t, v)), np.clip(start, 0, 1), bounds=(0.0, 1.0),
+        sol = least_squares(lambda v: self.residuals(self.full(t, v)), np.clip(start, 0, 1), bounds=(0.0, 1.0),
                             method="trf", diff_step=1e-3, jac_sparsity=self.sparsity, max_nfev=100)
         return 2 * float(sol.cost), sol.x
 
@@ -188,27 +248,32 @@ def profile_intervals(cases: list[Case], f: Fit) -> dict:
     Returns
     -------
     dict
-        Effect name to parameter name to ``value``, ``lower``, ``upper`` (in the parameter's unit; a discrete one:
-        ``set``), ``lower_at_bound``, ``upper_at_bound``, ``level``, ``dispersion`` c (1), ``quantile`` q (1),
+        Effect name to parameter name to ``value`` (the fit's), ``centre`` (the whitened misfit's minimum),
+        ``lower``, ``upper`` (in the parameter's unit; a discrete one: ``set``), ``record_noise`` (each record's,
+        1), ``lower_at_bound``, ``upper_at_bound``, ``level``, ``dispersion`` c (1), ``quantile`` q (1),
         ``dof``, ``basis``, ``unit_value``/``unit_lower``/``unit_upper`` (the fitting scale, 1) and the full
         parameter values at each end (``values_at_lower``, ``values_at_upper``).
     """
-    chi2_min = f.fitted_chi2 if f.fitted_chi2 is not None else f.chi2
+    W = whitening(cases)
+    start = initial_unit(cases, f)
+    centre = Profile(cases, f, None, weights=W, u0=start)  # the whitened misfit's minimum, from the fit
+    chi2_min, u = centre(0.0, start)
     dof = f.n - f.candidate.k - f.n_nuisance
     c, q, basis = noise_scale(chi2_min, dof)
     top = chi2_min + c * q
+    sigmas = [case_noise(cs)[1] for cs in cases]
     common = {"level": LEVEL, "dispersion": c, "quantile": q, "dof": dof, "basis": basis,
-              "method": "profile likelihood of the misfit", "misfit_min": chi2_min, "misfit_bound": top}
+              "method": "profile likelihood of the misfit whitened by each record's measured noise",
+              "misfit_min": chi2_min, "misfit_bound": top, "record_noise": sigmas}
     out = {e.name: {} for e in f.candidate.effects}
-    u = initial_unit(cases, f)
     for j, (e, p) in enumerate(f.candidate.continuous):
-        prof = Profile(cases, f, j)
+        prof = Profile(cases, f, j, weights=W, u0=u)
         ends = {}
         for sign, name in ((-1, "lower"), (1, "upper")):
             t, at_bound, v = profile_end(prof, float(u[j]), u[prof.free], chi2_min, top, sign)
             ends[name] = (t, at_bound, prof.problem.values(prof.full(t, v)))
         out[e.name][p.name] = {
-            "value": f.values[e.name][p.name], "unit": p.unit,
+            "value": f.values[e.name][p.name], "centre": p.from_unit(float(u[j])), "unit": p.unit,
             "lower": p.from_unit(ends["lower"][0]), "upper": p.from_unit(ends["upper"][0]),
             "lower_at_bound": ends["lower"][1], "upper_at_bound": ends["upper"][1],
             "unit_value": float(u[j]), "unit_lower": ends["lower"][0], "unit_upper": ends["upper"][0],
@@ -217,8 +282,7 @@ def profile_intervals(cases: list[Case], f: Fit) -> dict:
         inside = []
         for choice in p.choices:
             chosen = {**f.discrete, (e, p): choice}
-            prof = Profile(cases, f, None, chosen)
-            prof.u0 = u.copy()
+            prof = Profile(cases, f, None, chosen, weights=W, u0=u)
             chi2, _ = prof(0.0, u[prof.free]) if prof.free else prof(0.0, np.zeros(0))
             if chi2 <= top or choice == f.values[e.name][p.name]:
                 inside.append(choice)

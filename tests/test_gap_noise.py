@@ -1,0 +1,91 @@
+"""A record's noise estimated from the record itself (compare.gap.noise): a curve with known Gaussian noise gives that
+noise back, however densely or unevenly it is sampled; the bootstrap covariance of its features is the one found by
+re-noising the clean curve many times at the same samples; the whitener whitens."""
+
+import numpy as np
+import pytest
+
+from compare.gap.features import Curve, features, residuals
+from compare.gap.noise import curve_noise, feature_covariance, whitener
+
+USE = ("toe_strain", "E_tan50_Pa", "E_sec50_Pa", "strain_at_peak")
+
+
+def _clean(m, seed):
+    """A rising branch (strain 0 to 2e-3, a parabola to a 40 MPa peak at 2e-3) at m uneven samples."""
+    t = np.sort(np.concatenate([[0.0, 1.0], np.random.default_rng(seed).uniform(0, 1, m - 2)]))
+    strain = 2e-3 * t
+    return strain, 40e6 * (2 * t - t * t)
+
+
+def _noisy(strain, stress, sigma, rng):
+    k = int(np.argmax(stress))
+    e = strain + rng.normal(0, sigma * strain[k], len(strain))
+    return Curve(e - e[0], stress + rng.normal(0, sigma * stress[k], len(strain)), failed=True, post_peak=False)
+
+
+@pytest.mark.parametrize("m", [200, 2000, 8000])
+def test_noise_of_a_curve_with_known_gaussian_noise(m):
+    """sigma = 0.2 % (as the twins) and 1 % of the peak and strain at peak, sparse to denser than the noise."""
+    for sigma in (0.002, 0.01):
+        strain, stress = _clean(m, m)
+        got = [curve_noise(_noisy(strain, stress, sigma, np.random.default_rng([m, r]))) for r in range(10)]
+        assert np.mean(got) == pytest.approx(sigma, rel=0.06 if m >= 2000 else 0.12)
+
+
+def test_noise_of_a_clean_curve_is_small():
+    strain, stress = _clean(2000, 1)
+    assert curve_noise(Curve(strain, stress)) < 1e-5
+
+
+def test_feature_covariance_is_the_renoised_one():
+    """The bootstrap about one noisy record against 400 re-noisings of its clean curve at the same samples (an
+    independent answer): the standard deviations of the features within 20 % (bootstrap 200 draws: 5 %; the
+    record's own noise shifts the features' slopes a little), the correlations of the linear branch's features
+    (toe, Etan50, Esec50) within 0.15. Those with the strain at peak are not held to it: near the peak the
+    bootstrap adds noise to samples that already have it, so which ones reach 98 % of the peak differs (measured:
+    -0.16 against -0.33 with Esec50)."""
+    strain, stress = _clean(400, 7)
+    sigma = 0.002
+    record = _noisy(strain, stress, sigma, np.random.default_rng(0))
+    cov, got_sigma = feature_covariance(record, USE)
+    assert got_sigma == pytest.approx(sigma, rel=0.15)
+    clean_f = features(Curve(strain, stress, failed=True, post_peak=False))
+    z = []
+    for r in range(400):
+        res = residuals(features(_noisy(strain, stress, sigma, np.random.default_rng([1, r]))), clean_f, USE)
+        z.append([res[n] for n in USE])
+    true = np.cov(np.array(z), rowvar=False)
+    sd, sd_true = np.sqrt(np.diag(cov)), np.sqrt(np.diag(true))
+    assert sd == pytest.approx(sd_true, rel=0.2)
+    linear = slice(0, 3)
+    assert (cov / np.outer(sd, sd))[linear, linear] == pytest.approx(
+        (true / np.outer(sd_true, sd_true))[linear, linear], abs=0.15)
+
+
+def test_features_outside_the_curve_keep_their_declared_resolution():
+    strain, stress = _clean(400, 3)
+    record = Curve(strain, stress, pattern={"cones": 0.5, "skins": 0.3, "core": 0.2})
+    cov, _ = feature_covariance(record, ("E_tan50_Pa", "damage_cones"), sigma=0.002)
+    assert cov[1, 1] == 1.0 and cov[0, 1] == 0.0 and cov[1, 0] == 0.0
+    assert 0.5 < cov[0, 0] < 2.0 and cov[0, 0] != 1.0  # measured, about one resolution at 400 samples
+
+
+def test_model_scatter_is_added_on_the_diagonal():
+    """A model scatter s beside the resolution r: the noise part shrinks by r^2 / (r^2 + s^2), the scatter adds
+    s^2 / (r^2 + s^2) (both in the residuals' units)."""
+    strain, stress = _clean(400, 3)
+    record = _noisy(strain, stress, 0.002, np.random.default_rng(5))
+    alone, _ = feature_covariance(record, USE, sigma=0.002)
+    s = 0.02  # twice the declared resolution of 1 %
+    with_scatter, _ = feature_covariance(record, USE, {"E_tan50_Pa": s}, sigma=0.002)
+    f = 0.01**2 / (0.01**2 + s * s)
+    assert with_scatter[1, 1] == pytest.approx(alone[1, 1] * f + s * s / (0.01**2 + s * s), rel=1e-9)
+    assert with_scatter[0, 0] == pytest.approx(alone[0, 0], rel=1e-9)
+
+
+def test_whitener_whitens():
+    a = np.random.default_rng(0).normal(size=(5, 5))
+    cov = a @ a.T + 0.1 * np.eye(5)
+    W = whitener(cov)
+    assert W @ cov @ W.T == pytest.approx(np.eye(5), abs=1e-6)
