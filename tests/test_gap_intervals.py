@@ -92,9 +92,10 @@ def test_interval_ends_on_a_twin_lie_on_the_stated_bound():
     f = fit([case], candidate)
     iv = profile_intervals([case], f)["compliance"]["machine_compliance_m_N"]
     assert iv["lower"] < f.values["compliance"]["machine_compliance_m_N"] < iv["upper"]
-    W = whitening([case])
+    W, bias = whitening([case], candidate)
     for end in ("lower", "upper"):  # the FEM cube has no nuisance: the residuals at the end, whitened
-        r = W @ Problem([case], candidate, {}, {"compliance": {"machine_compliance_m_N": iv[end]}}).residuals([])
+        r = W @ (Problem([case], candidate, {}, {"compliance": {"machine_compliance_m_N": iv[end]}}).residuals([])
+                 + bias)
         assert float(r @ r) == pytest.approx(iv["misfit_bound"], rel=2e-3)
 
 
@@ -104,11 +105,12 @@ def test_whitening_makes_a_records_residuals_white():
     maker = twin_makers.TwinMaker(None)
     base, clean, _ = maker.make("seating", 1, twin_makers.points(["seating"], 2, 0)["seating"][1])
     case = twin_makers.twin_case(base, clean, twin_makers.noise_rng(0, "seating", 1), "s")
-    C, sigma = case_noise(case)
-    W = whitening([case])
-    assert W @ C @ W.T == pytest.approx(np.eye(len(case.use)), abs=1e-6)
-    assert case_noise(case)[0] is C
-    assert sigma == pytest.approx(twin_makers.NOISE, rel=0.25)
+    noise = case_noise(case)
+    W, bias = whitening([case], candidate)
+    assert W @ noise.total() @ W.T == pytest.approx(np.eye(len(case.use)), abs=1e-6)
+    assert list(bias) == list(noise.bias)
+    assert case_noise(case) is noise
+    assert noise.sigma == pytest.approx(twin_makers.NOISE, rel=0.25)
 
 
 def test_rank_of_the_truth_among_draws():

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from compare.gap.features import Curve, features, residuals
-from compare.gap.noise import curve_noise, feature_covariance, whitener
+from compare.gap.noise import curve_noise, feature_noise, whitener
 
 USE = ("toe_strain", "E_tan50_Pa", "E_sec50_Pa", "strain_at_peak")
 
@@ -48,7 +48,8 @@ def test_feature_covariance_is_the_renoised_one():
     strain, stress = _clean(400, 7)
     sigma = 0.002
     record = _noisy(strain, stress, sigma, np.random.default_rng(0))
-    cov, got_sigma = feature_covariance(record, USE)
+    got = feature_noise(record, USE)
+    cov, got_sigma = got.cov, got.sigma
     assert got_sigma == pytest.approx(sigma, rel=0.15)
     clean_f = features(Curve(strain, stress, failed=True, post_peak=False))
     z = []
@@ -66,7 +67,9 @@ def test_feature_covariance_is_the_renoised_one():
 def test_features_outside_the_curve_keep_their_declared_resolution():
     strain, stress = _clean(400, 3)
     record = Curve(strain, stress, pattern={"cones": 0.5, "skins": 0.3, "core": 0.2})
-    cov, _ = feature_covariance(record, ("E_tan50_Pa", "damage_cones"), sigma=0.002)
+    got = feature_noise(record, ("E_tan50_Pa", "damage_cones"), sigma=0.002)
+    cov = got.total()
+    assert got.bias[1] == 0.0
     assert cov[1, 1] == 1.0 and cov[0, 1] == 0.0 and cov[1, 0] == 0.0
     assert 0.5 < cov[0, 0] < 2.0 and cov[0, 0] != 1.0  # measured, about one resolution at 400 samples
 
@@ -76,9 +79,9 @@ def test_model_scatter_is_added_on_the_diagonal():
     s^2 / (r^2 + s^2) (both in the residuals' units)."""
     strain, stress = _clean(400, 3)
     record = _noisy(strain, stress, 0.002, np.random.default_rng(5))
-    alone, _ = feature_covariance(record, USE, sigma=0.002)
+    alone = feature_noise(record, USE, sigma=0.002).total()
     s = 0.02  # twice the declared resolution of 1 %
-    with_scatter, _ = feature_covariance(record, USE, {"E_tan50_Pa": s}, sigma=0.002)
+    with_scatter = feature_noise(record, USE, {"E_tan50_Pa": s}, sigma=0.002).total()
     f = 0.01**2 / (0.01**2 + s * s)
     assert with_scatter[1, 1] == pytest.approx(alone[1, 1] * f + s * s / (0.01**2 + s * s), rel=1e-9)
     assert with_scatter[0, 0] == pytest.approx(alone[0, 0], rel=1e-9)

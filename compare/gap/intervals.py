@@ -29,9 +29,9 @@ from scipy.optimize import least_squares
 
 from scipy.linalg import block_diag
 
-from compare.gap.cases import Case
+from compare.gap.cases import Candidate, Case
 from compare.gap.fit import NUISANCE_SPAN, Fit, Problem
-from compare.gap.noise import feature_covariance, whitener
+from compare.gap.noise import FeatureNoise, feature_noise, whitener
 
 LEVEL = 0.90
 """Confidence level of the stated intervals."""
@@ -69,9 +69,10 @@ def noise_scale(chi2_min: float, dof: int) -> tuple[float, float, str]:
     return 1.0, float(stats.chi2.ppf(LEVEL, 1)), "the records' measured noise (c = 1), chi2(1) quantile"
 
 
-def case_noise(case: Case) -> tuple[np.ndarray, float]:
-    """The covariance of a case's residuals (``case.use`` order) from its record's noise and the model's scatter
-    (``compare.gap.noise.feature_covariance``; a model that is itself a measured curve adds its own noise), computed
+def case_noise(case: Case) -> FeatureNoise:
+    """What the record's noise does to a case's residuals (``case.use`` order; ``compare.gap.noise.feature_noise``,
+    the model's scatter on the diagonal): their covariance, the bias by which the model is moved to be compared
+    as the record measures it, and the noise; a model that is itself a measured curve adds its own noise. Computed
     once per case.
 
     Parameters
@@ -81,35 +82,64 @@ def case_noise(case: Case) -> tuple[np.ndarray, float]:
 
     Returns
     -------
-    cov : ndarray
-        Covariance (1).
-    sigma : float
-        The record's noise (1, in its normalised coordinates).
+    FeatureNoise
+        ``cov`` (1), ``bias`` (1, added to the residuals) and ``sigma`` (1, the record's noise in its normalised
+        coordinates).
     """
     if case.noise is None or case.noise[0] != case.use:
-        cov, sigma = feature_covariance(case.lab, case.use, case.base.scatter())
+        noise = feature_noise(case.lab, case.use, case.base.scatter())  # residual = model - record: bias added
         if case.base.kind == "measured":
-            own, _ = feature_covariance(case.base.curve0, case.use)
-            cov = cov + own - np.diag(np.diag(own) * (np.diag(own) == 1.0))  # an unseen feature counts once
-        case.noise = (case.use, cov, sigma)
-    return case.noise[1], case.noise[2]
+            own = feature_noise(case.base.curve0, case.use)
+            unseen = np.diag(own.cov) == 1.0  # declared resolution, already counted once
+            noise = FeatureNoise(noise.cov + own.cov - np.diag(unseen.astype(float)), noise.model,
+                                 noise.bias - own.bias, noise.sigma)
+        case.noise = (case.use, noise)
+    return case.noise[1]
 
 
-def whitening(cases: list[Case]) -> np.ndarray:
+def model_scatter_applies(case: Case, candidate: Candidate | None) -> bool:
+    """Whether the model's measured scatter is part of the case's residuals for ``candidate``: always, but for a
+    DEM run's own packing (a synthetic twin made on it) with no effect re-simulated from its response tables: its
+    curve is then the twin's own, exactly, and neither the tables' steps nor a packing difference enters.
+
+    Parameters
+    ----------
+    case : Case
+        The record and its model.
+    candidate : Candidate or None
+        The effects fitted; None: the scatter applies.
+
+    Returns
+    -------
+    bool
+        True where it applies.
+    """
+    own = getattr(case.base, "own_packing", False)
+    return not (own and candidate is not None and not any(e.resim for e in candidate.effects))
+
+
+def whitening(cases: list[Case], candidate: Candidate | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The block-diagonal matrix that whitens the residual vector of ``cases`` (``Problem.residuals``) by each
-    record's noise (``case_noise``).
+    record's noise and the model's scatter where it applies (``model_scatter_applies``), and the bias added to it
+    first (``case_noise``).
 
     Parameters
     ----------
     cases : list of Case
         The cases fitted.
+    candidate : Candidate or None
+        The effects fitted.
 
     Returns
     -------
-    ndarray
-        W (1), W C W' = I for each case's covariance C.
+    W : ndarray
+        W C W' = I for each case's covariance C (1).
+    bias : ndarray
+        The residuals' bias (1).
     """
-    return block_diag(*[whitener(case_noise(c)[0]) for c in cases])
+    noise = [case_noise(c) for c in cases]
+    return (block_diag(*[whitener(n.total(model_scatter_applies(c, candidate))) for c, n in zip(cases, noise)]),
+            np.concatenate([n.bias for n in noise]) if noise else np.zeros(0))
 
 
 def initial_unit(cases: list[Case], f: Fit) -> np.ndarray:
@@ -146,7 +176,7 @@ class Profile:
     """The profile P(t) of the continuous parameter ``j`` of a fit: the misfit minimised over every other unknown."""
 
     def __init__(self, cases: list[Case], f: Fit, j: int | None, discrete: dict | None = None,
-                 weights: np.ndarray | None = None, u0: np.ndarray | None = None):
+                 weights: tuple[np.ndarray, np.ndarray] | None = None, u0: np.ndarray | None = None):
         self.problem = Problem(cases, f.candidate, f.discrete if discrete is None else discrete, None)
         self.j = j
         self.weights = weights
@@ -165,9 +195,9 @@ class Profile:
         return u
 
     def residuals(self, u: np.ndarray) -> np.ndarray:
-        """The residuals at ``u``, whitened by ``weights`` where given (1)."""
+        """The residuals at ``u``, their bias added and whitened where ``weights`` (W, bias) are given (1)."""
         r = self.problem.residuals(u)
-        return r if self.weights is None else self.weights @ r
+        return r if self.weights is None else self.weights[0] @ (r + self.weights[1])
 
     def __call__(self, t: float, start: np.ndarray) -> tuple[float, np.ndarray]:
         """(P(t), the other unknowns at its minimum) from the other unknowns ``start``."""
@@ -254,14 +284,14 @@ def profile_intervals(cases: list[Case], f: Fit) -> dict:
         ``dof``, ``basis``, ``unit_value``/``unit_lower``/``unit_upper`` (the fitting scale, 1) and the full
         parameter values at each end (``values_at_lower``, ``values_at_upper``).
     """
-    W = whitening(cases)
+    W = whitening(cases, f.candidate)
     start = initial_unit(cases, f)
     centre = Profile(cases, f, None, weights=W, u0=start)  # the whitened misfit's minimum, from the fit
     chi2_min, u = centre(0.0, start)
     dof = f.n - f.candidate.k - f.n_nuisance
     c, q, basis = noise_scale(chi2_min, dof)
     top = chi2_min + c * q
-    sigmas = [case_noise(cs)[1] for cs in cases]
+    sigmas = [case_noise(cs).sigma for cs in cases]
     common = {"level": LEVEL, "dispersion": c, "quantile": q, "dof": dof, "basis": basis,
               "method": "profile likelihood of the misfit whitened by each record's measured noise",
               "misfit_min": chi2_min, "misfit_bound": top, "record_noise": sigmas}

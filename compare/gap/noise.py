@@ -7,16 +7,26 @@ part is what the estimate sees. It is measured by each sample's distance, across
 the record, ``TANGENT_SPAN``), from the straight line through its two neighbours: for a straight stretch that
 distance is Gaussian of variance sigma^2 (1 + (1 - w)^2 + w^2), w where the sample lies between its neighbours
 along the tangent, however closely the samples lie; the median makes the few samples at kinks and the peak (where
-the curve bends) count for nothing. The features' covariance is then a parametric bootstrap: the record with that noise added again,
-``DRAWS`` times, its features in the residuals' units (``compare.gap.features.residuals``).
+the curve bends) count for nothing. The features' covariance and bias are then a parametric bootstrap about a smooth of the record
+(``smooth``): that noise added to it ``DRAWS`` times, their features in the residuals' units
+(``compare.gap.features.residuals``). About the smooth, not the record itself: the peak, the strain at peak (the
+first sample at 98 % of it) and what follows from them are extremes of the noisy samples, and noise added to a
+record that already has its noise moves them further (on a DEM compliance twin of 3487 samples their standard
+deviations came out 20-50 % above those from re-noising its clean curve; about the smooth within 25 %). The bias
+matters as much: the noise shifts the features it enters non-linearly (a tangent fitted to noisy strains is
+flatter, the largest of many noisy stresses lies above the peak), by up to about one standard deviation on the
+twins (Etan50 of a DEM seating twin: -0.26 resolutions at a scatter of 0.3), so a model compared with the record
+without it sits off the centre of the record's scatter.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from scipy import stats
+from scipy.signal import savgol_filter
 
 from compare.gap.features import BY_NAME, Curve, _compared, _reference, features
 
@@ -31,6 +41,13 @@ TANGENT_SPAN = 3
 closer than the noise points anywhere: the estimate would fall short, by 23 % at 2000 samples of a line)."""
 TANGENT_SHARE = 200
 """... and at least the samples / this (the chord spans about 1 % of the record)."""
+SMOOTH_ORDER = 2
+"""Polynomial order of the Savitzky-Golay smooth (in sample index, strain and stress alike: a straight stretch stays
+on its line however unevenly it is sampled)."""
+SMOOTH_SHARE = 25
+"""The smooth's window is the samples / this (odd, at least ``SMOOTH_MIN``): about 4 % of the record, its noise
+left at 0.15 to 0.6 of itself."""
+SMOOTH_MIN = 7
 SEED = 20260
 """Seed of the bootstrap draws (a record's covariance is the same every run)."""
 
@@ -92,14 +109,56 @@ def curve_noise(curve: Curve) -> float:
     return math.sqrt(float(np.median(d * d / g)) / MEDIAN_CHI2_1) if len(d) else 0.0
 
 
-def feature_covariance(curve: Curve, use: tuple[str, ...], scatter: dict | None = None, draws: int = DRAWS,
-                       sigma: float | None = None) -> tuple[np.ndarray, float]:
-    """The covariance of the residuals of the features ``use`` of a record that come from its noise, in the units
-    of ``compare.gap.features.residuals`` (declared resolution and model scatter in quadrature, times the
-    reference), plus the model's own scatter (its variance in those units) on the diagonal.
+def smooth(curve: Curve) -> Curve:
+    """The record smoothed (Savitzky-Golay of order ``SMOOTH_ORDER`` over a window of ``SMOOTH_SHARE``-th of its
+    samples, strain and stress alike): the curve the bootstrap adds its noise to.
+
+    Parameters
+    ----------
+    curve : Curve
+        The record (strain 1, stress Pa).
+
+    Returns
+    -------
+    Curve
+        The smooth, one sample per sample (the record itself where it has fewer than ``SMOOTH_MIN`` samples).
+    """
+    n = len(curve.strain)
+    window = max(SMOOTH_MIN, n // SMOOTH_SHARE) // 2 * 2 + 1
+    if n < window:
+        return curve
+    return Curve(savgol_filter(curve.strain, window, SMOOTH_ORDER), savgol_filter(curve.stress_Pa, window, SMOOTH_ORDER),
+                 curve.failed, curve.post_peak, None)
+
+
+@dataclass(frozen=True)
+class FeatureNoise:
+    """What a record's noise does to its features' residuals (in the units of ``compare.gap.features.residuals``).
+
+    ``cov``: their covariance from the noise; ``model``: the model's scatter per feature, its variance in the same
+    units (to be added on the diagonal where it applies); ``bias``: the mean shift of the record's features that
+    the noise makes (the peak of noisy samples lies above the curve's, a tangent fitted to noisy strains is
+    flatter), as the mean of the draws' features less the smooth's; ``sigma``: the noise (1)."""
+
+    cov: np.ndarray
+    model: np.ndarray
+    bias: np.ndarray
+    sigma: float
+
+    def total(self, with_model: bool = True) -> np.ndarray:
+        """The covariance (1), the model's scatter on its diagonal unless ``with_model`` is False."""
+        return self.cov + np.diag(self.model) if with_model else self.cov
+
+
+def feature_noise(curve: Curve, use: tuple[str, ...], scatter: dict | None = None, draws: int = DRAWS,
+                  sigma: float | None = None) -> FeatureNoise:
+    """The covariance and the bias of the residuals of the features ``use`` of a record that come from its noise,
+    in the units of ``compare.gap.features.residuals`` (declared resolution and model scatter in quadrature, times
+    the reference), and the model's own scatter (its variance in those units).
 
     A feature the bootstrap does not see (the damage shares, not part of the curve; one missing in more than
-    ``1 - MIN_PRESENT`` of the draws) keeps its declared resolution as its noise: variance 1, uncorrelated.
+    ``1 - MIN_PRESENT`` of the draws) keeps its declared resolution and the model's scatter as its noise: variance
+    1, uncorrelated, no bias.
 
     Parameters
     ----------
@@ -116,10 +175,9 @@ def feature_covariance(curve: Curve, use: tuple[str, ...], scatter: dict | None 
 
     Returns
     -------
-    cov : ndarray
-        len(use) x len(use) covariance (1).
-    sigma : float
-        The noise used (1).
+    FeatureNoise
+        len(use) x len(use) covariance (1), the model's scatter (1, variance per feature), bias of the record's
+        features (1, per feature) and the noise (1).
     """
     scatter = scatter or {}
     sigma = curve_noise(curve) if sigma is None else sigma
@@ -127,25 +185,28 @@ def feature_covariance(curve: Curve, use: tuple[str, ...], scatter: dict | None 
     sx, sy = scales(curve)
     h = np.array([math.hypot(BY_NAME[n].scale, scatter.get(n, 0.0)) for n in use])
     ref = np.array([_reference(BY_NAME[n], own) or math.nan for n in use])
-    base = np.array([_value(n, own) for n in use])
+    centre = smooth(curve)
+    at_centre = features(centre)
     rng = np.random.default_rng(SEED)
     rows = np.full((draws, len(use)), math.nan)
     for i in range(draws):
-        drawn = features(Curve(curve.strain + rng.normal(0.0, sigma * sx, len(curve.strain)),
-                               curve.stress_Pa + rng.normal(0.0, sigma * sy, len(curve.strain)),
+        drawn = features(Curve(centre.strain + rng.normal(0.0, sigma * sx, len(curve.strain)),
+                               centre.stress_Pa + rng.normal(0.0, sigma * sy, len(curve.strain)),
                                curve.failed, curve.post_peak, None))
         rows[i] = [_value(n, drawn) for n in use]
-    z = (rows - base) / (h * ref)
-    cov = np.diag(np.ones(len(use)))
+    z = rows / (h * ref)
+    z0 = np.array([_value(n, at_centre) for n in use]) / (h * ref)
+    cov, bias, model = np.diag(np.ones(len(use))), np.zeros(len(use)), np.zeros(len(use))
     seen = np.array([BY_NAME[n].phase != "pattern" and np.isfinite(z[:, j]).mean() >= MIN_PRESENT and
-                     np.isfinite(ref[j]) for j, n in enumerate(use)], bool)
+                     np.isfinite(ref[j]) and np.isfinite(z0[j]) for j, n in enumerate(use)], bool)
     if seen.any():
         rows_ok = np.isfinite(z[:, seen]).all(axis=1)
         if rows_ok.sum() > 2:
             block = np.cov(z[rows_ok][:, seen], rowvar=False).reshape(seen.sum(), seen.sum())
-            model = np.array([scatter.get(n, 0.0) for n in np.asarray(use)[seen]]) / h[seen]
-            cov[np.ix_(seen, seen)] = block + np.diag(model**2)
-    return cov, sigma
+            cov[np.ix_(seen, seen)] = block
+            model[seen] = (np.array([scatter.get(n, 0.0) for n in np.asarray(use)[seen]]) / h[seen]) ** 2
+            bias[seen] = z[rows_ok][:, seen].mean(axis=0) - z0[seen]
+    return FeatureNoise(cov, model, bias, sigma)
 
 
 def _value(name: str, f: dict) -> float:
