@@ -92,7 +92,7 @@ def test_interval_ends_on_a_twin_lie_on_the_stated_bound():
     f = fit([case], candidate)
     iv = profile_intervals([case], f)["compliance"]["machine_compliance_m_N"]
     assert iv["lower"] < f.values["compliance"]["machine_compliance_m_N"] < iv["upper"]
-    W, bias = whitening([case], candidate)
+    W, bias = whitening([case])
     for end in ("lower", "upper"):  # the FEM cube has no nuisance: the residuals at the end, whitened
         r = W @ (Problem([case], candidate, {}, {"compliance": {"machine_compliance_m_N": iv[end]}}).residuals([])
                  + bias)
@@ -106,7 +106,7 @@ def test_whitening_makes_a_records_residuals_white():
     base, clean, _ = maker.make("seating", 1, twin_makers.points(["seating"], 2, 0)["seating"][1])
     case = twin_makers.twin_case(base, clean, twin_makers.noise_rng(0, "seating", 1), "s")
     noise = case_noise(case)
-    W, bias = whitening([case], candidate)
+    W, bias = whitening([case])
     assert W @ noise.total() @ W.T == pytest.approx(np.eye(len(case.use)), abs=1e-6)
     assert list(bias) == list(noise.bias)
     assert case_noise(case) is noise

@@ -41,7 +41,8 @@ def test_noise_of_a_clean_curve_is_small():
 def test_feature_covariance_is_the_renoised_one():
     """The bootstrap about one noisy record against 400 re-noisings of its clean curve at the same samples (an
     independent answer): the standard deviations of the features within 20 % (bootstrap 200 draws: 5 %; the
-    record's own noise shifts the features' slopes a little), the correlations of the linear branch's features
+    record's own noise shifts the features' slopes a little), the rising branch's bias within a quarter of their
+    scatter (its standard error over 400 re-noisings: a twentieth), the correlations of the linear branch's features
     (toe, Etan50, Esec50) within 0.15. Those with the strain at peak are not held to it: near the peak the
     bootstrap adds noise to samples that already have it, so which ones reach 98 % of the peak differs (measured:
     -0.16 against -0.33 with Esec50)."""
@@ -59,7 +60,10 @@ def test_feature_covariance_is_the_renoised_one():
     true = np.cov(np.array(z), rowvar=False)
     sd, sd_true = np.sqrt(np.diag(cov)), np.sqrt(np.diag(true))
     assert sd == pytest.approx(sd_true, rel=0.2)
-    linear = slice(0, 3)
+    bias_true = np.array(z).mean(axis=0)  # the noise's mean shift of the features (1, in resolutions)
+    linear = slice(0, 3)  # the rising branch's: within a quarter of their scatter; the strain at peak's is not given
+    assert np.all(np.abs(got.bias[linear] - bias_true[linear]) <= 0.25 * sd_true[linear])
+    assert got.bias[3] == 0.0
     assert (cov / np.outer(sd, sd))[linear, linear] == pytest.approx(
         (true / np.outer(sd_true, sd_true))[linear, linear], abs=0.15)
 

@@ -29,7 +29,7 @@ from scipy.optimize import least_squares
 
 from scipy.linalg import block_diag
 
-from compare.gap.cases import Candidate, Case
+from compare.gap.cases import Case
 from compare.gap.fit import NUISANCE_SPAN, Fit, Problem
 from compare.gap.noise import FeatureNoise, feature_noise, whitener
 
@@ -97,38 +97,14 @@ def case_noise(case: Case) -> FeatureNoise:
     return case.noise[1]
 
 
-def model_scatter_applies(case: Case, candidate: Candidate | None) -> bool:
-    """Whether the model's measured scatter is part of the case's residuals for ``candidate``: always, but for a
-    DEM run's own packing (a synthetic twin made on it) with no effect re-simulated from its response tables: its
-    curve is then the twin's own, exactly, and neither the tables' steps nor a packing difference enters.
-
-    Parameters
-    ----------
-    case : Case
-        The record and its model.
-    candidate : Candidate or None
-        The effects fitted; None: the scatter applies.
-
-    Returns
-    -------
-    bool
-        True where it applies.
-    """
-    own = getattr(case.base, "own_packing", False)
-    return not (own and candidate is not None and not any(e.resim for e in candidate.effects))
-
-
-def whitening(cases: list[Case], candidate: Candidate | None = None) -> tuple[np.ndarray, np.ndarray]:
+def whitening(cases: list[Case]) -> tuple[np.ndarray, np.ndarray]:
     """The block-diagonal matrix that whitens the residual vector of ``cases`` (``Problem.residuals``) by each
-    record's noise and the model's scatter where it applies (``model_scatter_applies``), and the bias added to it
-    first (``case_noise``).
+    record's noise and the model's scatter, and the bias added to it first (``case_noise``).
 
     Parameters
     ----------
     cases : list of Case
         The cases fitted.
-    candidate : Candidate or None
-        The effects fitted.
 
     Returns
     -------
@@ -138,7 +114,7 @@ def whitening(cases: list[Case], candidate: Candidate | None = None) -> tuple[np
         The residuals' bias (1).
     """
     noise = [case_noise(c) for c in cases]
-    return (block_diag(*[whitener(n.total(model_scatter_applies(c, candidate))) for c, n in zip(cases, noise)]),
+    return (block_diag(*[whitener(n.total()) for n in noise]),
             np.concatenate([n.bias for n in noise]) if noise else np.zeros(0))
 
 
@@ -284,7 +260,7 @@ def profile_intervals(cases: list[Case], f: Fit) -> dict:
         ``dof``, ``basis``, ``unit_value``/``unit_lower``/``unit_upper`` (the fitting scale, 1) and the full
         parameter values at each end (``values_at_lower``, ``values_at_upper``).
     """
-    W = whitening(cases, f.candidate)
+    W = whitening(cases)
     start = initial_unit(cases, f)
     centre = Profile(cases, f, None, weights=W, u0=start)  # the whitened misfit's minimum, from the fit
     chi2_min, u = centre(0.0, start)

@@ -12,11 +12,11 @@ the curve bends) count for nothing. The features' covariance and bias are then a
 (``compare.gap.features.residuals``). About the smooth, not the record itself: the peak, the strain at peak (the
 first sample at 98 % of it) and what follows from them are extremes of the noisy samples, and noise added to a
 record that already has its noise moves them further (on a DEM compliance twin of 3487 samples their standard
-deviations came out 20-50 % above those from re-noising its clean curve; about the smooth within 25 %). The bias
-matters as much: the noise shifts the features it enters non-linearly (a tangent fitted to noisy strains is
-flatter, the largest of many noisy stresses lies above the peak), by up to about one standard deviation on the
-twins (Etan50 of a DEM seating twin: -0.26 resolutions at a scatter of 0.3), so a model compared with the record
-without it sits off the centre of the record's scatter.
+deviations came out 20-50 % above those from re-noising its clean curve; about the smooth within 25 %). The bias of
+the rising branch's features matters too: the noise shifts them non-linearly (a tangent fitted to noisy strains
+is flatter), by up to about one standard deviation on the twins (Etan50 of a DEM seating twin: -0.26 resolutions
+at a scatter of 0.3), so a model compared with the record without it sits off the centre of the record's scatter
+(``BIAS_PHASES``: not the peak's, which the smooth does not give).
 """
 
 from __future__ import annotations
@@ -48,6 +48,10 @@ SMOOTH_SHARE = 25
 """The smooth's window is the samples / this (odd, at least ``SMOOTH_MIN``): about 4 % of the record, its noise
 left at 0.15 to 0.6 of itself."""
 SMOOTH_MIN = 7
+BIAS_PHASES = ("toe", "linear")
+"""Phases whose features get the bootstrap's bias: those of the rising branch, smooth functionals of many samples.
+The peak and what is measured from it are extremes of the samples, whose bias about a smooth is not theirs about
+the curve (a DEM twin's peak: 0.19 resolutions about its smooth, 0.035 from re-noising its clean curve)."""
 SEED = 20260
 """Seed of the bootstrap draws (a record's covariance is the same every run)."""
 
@@ -136,18 +140,18 @@ class FeatureNoise:
     """What a record's noise does to its features' residuals (in the units of ``compare.gap.features.residuals``).
 
     ``cov``: their covariance from the noise; ``model``: the model's scatter per feature, its variance in the same
-    units (to be added on the diagonal where it applies); ``bias``: the mean shift of the record's features that
-    the noise makes (the peak of noisy samples lies above the curve's, a tangent fitted to noisy strains is
-    flatter), as the mean of the draws' features less the smooth's; ``sigma``: the noise (1)."""
+    units (added on the diagonal by ``total``); ``bias``: the mean shift of the record's rising-branch features
+    (``BIAS_PHASES``) that the noise makes (a tangent fitted to noisy strains is flatter), as the mean of the
+    draws' features less the smooth's, 0 for the others; ``sigma``: the noise (1)."""
 
     cov: np.ndarray
     model: np.ndarray
     bias: np.ndarray
     sigma: float
 
-    def total(self, with_model: bool = True) -> np.ndarray:
-        """The covariance (1), the model's scatter on its diagonal unless ``with_model`` is False."""
-        return self.cov + np.diag(self.model) if with_model else self.cov
+    def total(self) -> np.ndarray:
+        """The covariance (1), the model's scatter on its diagonal."""
+        return self.cov + np.diag(self.model)
 
 
 def feature_noise(curve: Curve, use: tuple[str, ...], scatter: dict | None = None, draws: int = DRAWS,
@@ -205,7 +209,8 @@ def feature_noise(curve: Curve, use: tuple[str, ...], scatter: dict | None = Non
             block = np.cov(z[rows_ok][:, seen], rowvar=False).reshape(seen.sum(), seen.sum())
             cov[np.ix_(seen, seen)] = block
             model[seen] = (np.array([scatter.get(n, 0.0) for n in np.asarray(use)[seen]]) / h[seen]) ** 2
-            bias[seen] = z[rows_ok][:, seen].mean(axis=0) - z0[seen]
+            shifted = seen & np.array([BY_NAME[n].phase in BIAS_PHASES for n in use])
+            bias[shifted] = z[rows_ok][:, shifted].mean(axis=0) - z0[shifted]
     return FeatureNoise(cov, model, bias, sigma)
 
 
