@@ -121,3 +121,20 @@ def test_rank_of_the_truth_among_draws():
     ranks = [draws_rank(iv, 0.5, rng, 999) for _ in range(20)]
     share_left = np.mean(ranks) / 999  # the split normal puts 0.1 / (0.1 + 0.2) of its mass below the mode
     assert share_left == pytest.approx(1 / 3, abs=0.02)
+
+
+def test_model_error_variance_makes_the_misfit_its_expectation():
+    """Noise covariance a I on every residual: r' ((a + tau^2) I)^-1 r = dof gives tau^2 = r'r / dof - a exactly;
+    none where the noise alone leaves the misfit at most dof."""
+    from compare.gap.cases import Case
+    from compare.gap.features import Curve
+    from compare.gap.intervals import model_error_variance
+    from compare.gap.noise import FeatureNoise
+
+    use = ("E_tan50_Pa", "peak_stress_Pa", "strain_at_peak")
+    a = 0.04
+    noise = FeatureNoise(a * np.eye(3), np.zeros(3), np.zeros(3), 0.002)
+    case = Case("c", Curve([0.0, 1e-3, 2e-3], [0.0, 20e6, 40e6]), None, use, noise=(use, noise))
+    r = np.array([3.0, -2.0, 1.0])
+    assert model_error_variance([case], r, 2) == pytest.approx(r @ r / 2 - a, rel=1e-6)
+    assert model_error_variance([case], 0.05 * r, 2) == 0.0  # r'r / a = 0.875 < 2

@@ -2,9 +2,9 @@
 record's own noise (docs/diagnosis.md#how-sure-intervals).
 
 The residuals are the fit's (``compare.gap.cases.residual_maps``: features in declared resolutions with the model's
-measured scatter, records of one packing whitened), each record's block whitened by the covariance of its features
-under its own noise, estimated from the record (``compare.gap.noise.feature_covariance``), plus the model's scatter.
-For parameter j the profile is P(t) = min chi2_w over every other unknown (the candidate's other parameters and
+measured scatter, records of one packing whitened); each record's block gets the bias its noise gives its
+rising-branch features added and is whitened by the covariance of its features under that noise, estimated from
+the record, plus the model's scatter (``compare.gap.noise.feature_noise``). For parameter j the profile is P(t) = min chi2_w over every other unknown (the candidate's other parameters and
 the nuisance moduli and strengths) with parameter j held at t. The 90 % set is P(t) <= chi2_min + c q with, where
 the misfit is what that noise explains (chi2_min <= chi2^-1(0.95; n - k - m)),
 
@@ -25,9 +25,8 @@ import math
 
 import numpy as np
 from scipy import stats
-from scipy.optimize import least_squares
-
 from scipy.linalg import block_diag
+from scipy.optimize import brentq, least_squares
 
 from compare.gap.cases import Case
 from compare.gap.fit import NUISANCE_SPAN, Fit, Problem
@@ -97,14 +96,18 @@ def case_noise(case: Case) -> FeatureNoise:
     return case.noise[1]
 
 
-def whitening(cases: list[Case]) -> tuple[np.ndarray, np.ndarray]:
+def whitening(cases: list[Case], model_error: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """The block-diagonal matrix that whitens the residual vector of ``cases`` (``Problem.residuals``) by each
-    record's noise and the model's scatter, and the bias added to it first (``case_noise``).
+    record's noise and the model's scatter (``case_noise``) and a model error of variance ``model_error`` per
+    residual, and the bias added to it first.
 
     Parameters
     ----------
     cases : list of Case
         The cases fitted.
+    model_error : float
+        The model's error beyond its measured scatter, as a variance in declared resolutions (1;
+        ``model_error_variance``).
 
     Returns
     -------
@@ -114,8 +117,38 @@ def whitening(cases: list[Case]) -> tuple[np.ndarray, np.ndarray]:
         The residuals' bias (1).
     """
     noise = [case_noise(c) for c in cases]
-    return (block_diag(*[whitener(n.total()) for n in noise]),
+    return (block_diag(*[whitener(n.total() + model_error * np.eye(len(n.bias))) for n in noise]),
             np.concatenate([n.bias for n in noise]) if noise else np.zeros(0))
+
+
+def model_error_variance(cases: list[Case], r: np.ndarray, dof: int) -> float:
+    """The variance tau^2 (in declared resolutions, the same for every residual) of a model error beyond the
+    records' noise that makes the misfit of the residuals ``r`` (bias added) its expectation:
+    r' (C + tau^2 I)^-1 r = dof, C the records' noise covariance (``case_noise``).
+
+    Parameters
+    ----------
+    cases : list of Case
+        The cases fitted.
+    r : ndarray
+        The residuals at the fit, their bias added (1).
+    dof : int
+        Residuals less the fitted parameters (at least 1).
+
+    Returns
+    -------
+    float
+        tau^2 (1); 0 where the noise alone leaves the misfit at most dof.
+    """
+    C = block_diag(*[case_noise(c).total() for c in cases])
+
+    def excess(log_tau2: float) -> float:
+        return float(r @ np.linalg.solve(C + math.exp(log_tau2) * np.eye(len(r)), r)) - dof
+
+    if excess(-60.0) <= 0:
+        return 0.0
+    high = math.log(max(float(r @ r) / dof, 1e-300)) + 1.0
+    return math.exp(brentq(excess, -60.0, high, xtol=1e-6)) if excess(high) < 0 else math.exp(high)
 
 
 def initial_unit(cases: list[Case], f: Fit) -> np.ndarray:
@@ -266,11 +299,19 @@ def profile_intervals(cases: list[Case], f: Fit) -> dict:
     chi2_min, u = centre(0.0, start)
     dof = f.n - f.candidate.k - f.n_nuisance
     c, q, basis = noise_scale(chi2_min, dof)
+    tau2 = 0.0
+    if c != 1.0:  # the model is further from the records than their noise: its error, in declared resolutions
+        tau2 = model_error_variance(cases, centre.problem.residuals(u) + W[1], dof)
+        W = whitening(cases, tau2)
+        chi2_min, u = Profile(cases, f, None, weights=W, u0=u)(0.0, u)
+        c, q = chi2_min / dof, float(stats.f.ppf(LEVEL, 1, dof))
+        basis = (f"misfit beyond the measured noise: a model error of {math.sqrt(tau2):.3g} declared resolutions "
+                 f"added, its size from the misfit (chi2_min / {dof} dof), F(1, {dof}) quantile")
     top = chi2_min + c * q
     sigmas = [case_noise(cs).sigma for cs in cases]
     common = {"level": LEVEL, "dispersion": c, "quantile": q, "dof": dof, "basis": basis,
               "method": "profile likelihood of the misfit whitened by each record's measured noise",
-              "misfit_min": chi2_min, "misfit_bound": top, "record_noise": sigmas}
+              "misfit_min": chi2_min, "misfit_bound": top, "record_noise": sigmas, "model_error": math.sqrt(tau2)}
     out = {e.name: {} for e in f.candidate.effects}
     for j, (e, p) in enumerate(f.candidate.continuous):
         prof = Profile(cases, f, j, weights=W, u0=u)
