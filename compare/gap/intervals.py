@@ -1,5 +1,5 @@
 """The 90 % intervals of a fitted candidate's parameters: a profile likelihood of the misfit whitened by each
-record's own noise (docs/diagnosis.md#how-sure-intervals).
+record's own noise (docs/diagnosis.md#how-sure-90-intervals).
 
 The residuals are the fit's (``compare.gap.cases.residual_maps``: features in declared resolutions with the model's
 measured scatter, records of one packing whitened); each record's block gets the bias its noise gives its

@@ -1,5 +1,5 @@
 """A record's measurement noise, estimated from the record itself, and the covariance it gives its features: the
-noise model of the 90 % intervals (``compare.gap.intervals``; docs/diagnosis.md#how-sure-intervals).
+noise model of the 90 % intervals (``compare.gap.intervals``; docs/diagnosis.md#how-sure-90-intervals).
 
 The noise is taken as Gaussian, independent from sample to sample and of one size sigma in the curve's normalised
 coordinates (strain / strain at peak, stress / peak): only its part across the curve moves the features, and that
