@@ -130,6 +130,26 @@ def twins_page(path: Path) -> str:
         where(s.get("provenance"))])
 
 
+def gpa_interval(interval: list | None) -> str:
+    """A modulus interval [lower, upper] (Pa) as 'lower-upper' in GPa, '-' where none was stated."""
+    return "-" if not interval else f"{interval[0] / 1e9:.4g}-{interval[1] / 1e9:.4g}"
+
+
+def inside(value: bool | None) -> str:
+    """Whether a value lies inside its interval, in a word ('-': no interval stated)."""
+    return "-" if value is None else ("yes" if value else "no")
+
+
+def coverage_words(check: dict) -> str:
+    """'k of n runs (p %, Clopper-Pearson 90 % lo-hi %)' of an ``emod_check`` coverage, or why there is none."""
+    n = check.get("with_interval_count")
+    if not n:
+        return "no interval stated"
+    lo, hi = check["inside_90_clopper_pearson_pct"]
+    return (f"{check['inside_90_count']} of {n} runs ({check['inside_90_pct']:.0f} %, Clopper-Pearson 90 % "
+            f"{lo:.0f}-{hi:.0f} %)")
+
+
 def lab_checks_page(folder: Path) -> str:
     parts = ["# Real-data checks on the BAM 7188 records, measured\n",
              "`cubestudy diagnose --lab-checks ../shared/data/bam-7188`: the diagnosis on records whose answer it is "
@@ -139,19 +159,22 @@ def lab_checks_page(folder: Path) -> str:
         e = json.loads(emod_file.read_text())
         split = e["split"]
         C = ((split.get("fit") or {}).get("params") or {}).get("machine_compliance_m_N") or {}
-        rows = [[k, r["E_crosshead_Pa"] / 1e9, r["E_specimen_Pa"] / 1e9, r["E_lab_xml_Pa"] / 1e9,
-                 f"{r['error_pct']:+.1f} %"] for k, r in split["per_record"].items()]
+        rows = [[k, r["E_crosshead_Pa"] / 1e9, r["E_specimen_Pa"] / 1e9, gpa_interval(r.get("E_specimen_interval_90_Pa")),
+                 r["E_lab_xml_Pa"] / 1e9, f"{r['error_pct']:+.1f} %", inside(r.get("inside_interval_90"))]
+                for k, r in split["per_record"].items()]
         loo = e["leave_one_out"]
         parts += ["## E-modulus runs, extensometers hidden on the held-out runs\n",
                   f"Machine compliance fitted on {', '.join(split['train'])}: "
                   + (f"{C['value']:.3g} m/N" + (f" +- {C['standard_error']:.2g}" if C.get("standard_error") else "")
                      if C else "none diagnosed") + ".\n",
-                  table(["held-out run", "E crosshead (GPa)", "E specimen (GPa)", "E lab XML, extensometers (GPa)",
-                         "error"], rows),
+                  table(["held-out run", "E crosshead (GPa)", "E specimen (GPa)", "its 90 % interval (GPa)",
+                         "E lab XML, extensometers (GPa)", "error", "lab E inside"], rows),
                   f"RMS error {cell(split.get('rms_error_pct'))} % (mean {cell(split.get('mean_error_pct'))} %, "
-                  f"largest {cell(split.get('max_abs_error_pct'))} %); leave one out: RMS "
+                  f"largest {cell(split.get('max_abs_error_pct'))} %); the extensometer modulus inside the stated 90 % "
+                  f"interval: {coverage_words(split)}. Leave one out: RMS "
                   f"{cell(loo['rms_error_pct'])} %, largest {cell(loo['max_abs_error_pct'])} % over "
-                  f"{len(loo['per_record'])} runs. Every extensometer hidden: {e['all_extensometers_hidden']['verdict']}.\n",
+                  f"{len(loo['per_record'])} runs; inside the stated 90 % interval: {coverage_words(loo)}. Every "
+                  f"extensometer hidden: {e['all_extensometers_hidden']['verdict']}.\n",
                   where(e.get("provenance"))]
     ratio_file = folder / "ratio" / "strength_ratio_check.json"
     if ratio_file.exists():

@@ -295,6 +295,8 @@ def write_results(spec: Specimen, loading: Loading, genesis: GenesisReport, reas
         "strain_at_peak": strain_top,
         "final_stress_Pa": float(stress[-1]),
         "cracks": {"tensile": int(spec.broken[0]), "shear": int(spec.broken[1]), "total": spec.n_cracks},
+        "debris_disks": spec.debris,
+        "debris_note": "disks thrown beyond 10 specimen sizes by the failure, held still there (Specimen.hold_debris)",
         "genesis": dataclasses.asdict(genesis),
         "crack_regions": damage_distribution(cracks[:, 1], cracks[:, 2], crack_boxes(cracks, loading)),
         "quasi_static": {
@@ -343,8 +345,8 @@ def measure_test(config: DemConfig) -> dict:
     Returns
     -------
     dict
-        n_particles, n_bonds, porosity, E_Pa, peak_stress_Pa, strain_at_peak, crack counts,
-        steps, stop_reason, wall_time_s (SI units).
+        n_particles, n_bonds, porosity, E_Pa, peak_stress_Pa, strain_at_peak, crack counts, debris_disks
+        (``Specimen.hold_debris``), steps, stop_reason, wall_time_s (SI units).
     """
     check_time_step(config)
     start = time.perf_counter()
@@ -362,6 +364,7 @@ def measure_test(config: DemConfig) -> dict:
         "strain_at_peak": strain_top,
         "cracks_tensile": int(spec.broken[0]),
         "cracks_shear": int(spec.broken[1]),
+        "debris_disks": spec.debris,
         "steps": int(curve[-1, 0]),
         "stop_reason": reason,
         "wall_time_s": time.perf_counter() - start,

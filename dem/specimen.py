@@ -28,7 +28,8 @@ MAX_CONTACTS = 6
 """Contacts (disks and walls) of the lightest disk the critical step allows for (equal disks: six)."""
 
 BOX_MARGIN = 10.0
-"""A disk farther than this many specimen sizes (max of width and height) from the specimen has diverged."""
+"""A disk farther than this many specimen sizes (max of width and height) from the specimen is debris thrown off by
+the failure: no contact reaches it there, and it is held still where it is (``Specimen.hold_debris``)."""
 
 PAIRS_PER_PARTICLE = 8
 """Capacity of the pair list per particle (2-D disks have at most about 6 neighbours within the skin)."""
@@ -285,6 +286,7 @@ class Specimen:
             The recorder rows (columns ``kernels.REC_*``: step, time s, platen positions m, platen
             reactions N, width m, tensile and shear breaks).
         """
+        self.hold_debris()  # also after a resume: held is a function of the saved positions
         records = np.zeros((nsteps // record_every + 1, K.N_REC))
         band = np.array(band if band is not None else (-np.inf, np.inf), dtype=float)
         groups = {
@@ -320,14 +322,48 @@ class Specimen:
         if why:
             raise Diverged(f"the DEM state diverged by step {self.step}: {why} (dt = {self.dt:.4g} s, critical "
                            f"{self.dt_critical:.4g} s)")
+        self.hold_debris()
         return records[: out.n_records]
+
+    def outside_box(self) -> np.ndarray:
+        """Which disks lie outside the box of ``BOX_MARGIN`` specimen sizes around the specimen (bool, (n,))."""
+        c = self.config
+        margin = BOX_MARGIN * max(c.width_m, c.height_m)
+        low, high = np.array([-margin, -margin]), np.array([c.width_m + margin, c.height_m + margin])
+        return ((self.pos < low) | (self.pos > high)).any(axis=1)
+
+    def hold_debris(self) -> int:
+        """Hold still, where they are, the disks with a finite state, not ``too_fast``, that have left the box of
+        ``BOX_MARGIN`` specimen sizes: fragments thrown off by the failure at a few m/s (a free disk feels no
+        damping, so it flies on). No contact reaches them there; they stay in the arrays (counted by ``debris``), and being a
+        function of the positions, the same disks are held after a resume.
+
+        Returns
+        -------
+        int
+            The disks held now for the first time.
+        """
+        finite = (np.isfinite(self.pos).all(axis=1) & (np.abs(self.pos) <= K.POSITION_LIMIT).all(axis=1)
+                  & np.isfinite(self.vel).all(axis=1) & np.isfinite(self.omega))
+        new = self.outside_box() & finite & ~self.too_fast() & ~self.fixed
+        if new.any():
+            self.fixed[new] = True
+            self.vel[new] = 0.0
+            self.omega[new] = 0.0
+        return int(new.sum())
+
+    @property
+    def debris(self) -> int:
+        """Disks held still as debris outside the box (``hold_debris``)."""
+        return int(self.fixed.sum())
 
     def divergence(self) -> str | None:
         """What shows that the explicit scheme has diverged, or None: the cheap check after every run of steps.
 
-        A position, velocity or spin that is not finite; a disk outside the generous box of ``BOX_MARGIN``
-        specimen sizes around the specimen; a disk whose kinetic energy exceeds 1/2 m (r / dt)^2, the energy
-        of moving its own radius in one step (translation and rotation together).
+        A position, velocity or spin that is not finite; a disk whose kinetic energy exceeds 1/2 m (r / dt)^2, the
+        energy of moving its own radius in one step (translation and rotation together). (A disk beyond the box
+        of ``BOX_MARGIN`` specimen sizes is debris, held by ``hold_debris``, not a divergence; one beyond
+        ``kernels.POSITION_LIMIT`` is caught by the kernels.)
 
         Returns
         -------
@@ -337,21 +373,24 @@ class Specimen:
         bad = ~(np.isfinite(self.pos).all(axis=1) & np.isfinite(self.vel).all(axis=1) & np.isfinite(self.omega))
         if bad.any():
             return f"{int(bad.sum())} disks have a position or velocity that is not finite (disk {int(np.argmax(bad))})"
-        c = self.config
-        margin = BOX_MARGIN * max(c.width_m, c.height_m)
-        low, high = np.array([-margin, -margin]), np.array([c.width_m + margin, c.height_m + margin])
-        outside = ((self.pos < low) | (self.pos > high)).any(axis=1)
-        if outside.any():
-            k = int(np.argmax(outside))
-            return (f"disk {k} at ({self.pos[k, 0]:.3g}, {self.pos[k, 1]:.3g}) m is outside the box "
-                    f"[{low[0]:g}, {high[0]:g}] x [{low[1]:g}, {high[1]:g}] m around the specimen")
-        energy = self.vel[:, 0] ** 2 + self.vel[:, 1] ** 2 + (self.inertia / self.mass) * self.omega**2
-        fast = energy > (self.radius / self.dt) ** 2 if self.dt > 0 else np.zeros(self.n, dtype=bool)
+        fast = self.too_fast()
         if fast.any():
             k = int(np.argmax(fast))
-            return (f"disk {k} moves {math.sqrt(energy[k]) * self.dt / self.radius[k]:.3g} x its radius per step "
-                    f"(kinetic energy {0.5 * self.mass[k] * energy[k]:.3g} J)")
+            energy = self._speed_squared()[k]
+            return (f"disk {k} moves {math.sqrt(energy) * self.dt / self.radius[k]:.3g} x its radius per step "
+                    f"(kinetic energy {0.5 * self.mass[k] * energy:.3g} J)")
         return None
+
+    def _speed_squared(self) -> np.ndarray:
+        """2 E_kin / m of each disk, translation and rotation (m^2/s^2)."""
+        return self.vel[:, 0] ** 2 + self.vel[:, 1] ** 2 + (self.inertia / self.mass) * self.omega**2
+
+    def too_fast(self) -> np.ndarray:
+        """Which disks have a kinetic energy above 1/2 m (r / dt)^2, that of moving their own radius in one step
+        (bool, (n,)): the sign of a diverged scheme."""
+        if self.dt <= 0:
+            return np.zeros(self.n, dtype=bool)
+        return self._speed_squared() > (self.radius / self.dt) ** 2
 
     # the kernels' groups, built from the current arrays at every run (views, nothing copied), so that an
     # array replaced on the specimen (update_mass, a test's edit) is the one the kernels see

@@ -6,6 +6,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import math
 import time
 from pathlib import Path
 
@@ -14,6 +15,7 @@ import numpy as np
 import pytest
 from dem_helpers import config, lattice
 
+import dem.kernels as K
 import dem.specimen
 from dem.checkpoint import read_state
 from dem.compression import LOADING_PREFIX
@@ -192,6 +194,27 @@ def test_a_state_diverging_in_place_is_caught_by_the_chunk_check():
     s.vel[2, 0] = 1e6  # m/s: a hundred radii per step
     with pytest.raises(Diverged, match="moves .* its radius per step"):
         s.run(1, 1)
+
+
+def test_a_disk_thrown_beyond_the_box_is_held_as_debris_and_held_again_after_a_resume():
+    """A fragment thrown off by the failure flies on (a free disk feels no damping); beyond BOX_MARGIN specimen
+    sizes it is debris, held still where it is, not a diverged scheme (the run it stopped: a loading-rate twin)."""
+    s = lattice("hex", 4, 4, config())
+    k = s.n - 1
+    ours = (s.pi[: s.n_pairs] == k) | (s.pj[: s.n_pairs] == k)
+    s.state[: s.n_pairs][ours] = K.UNBONDED  # cut loose
+    c = s.config
+    edge = -dem.specimen.BOX_MARGIN * max(c.width_m, c.height_m)
+    s.pos[k, 0] = edge + 1e-4  # just inside the box, far from the others, between the platens
+    s.vel[k] = (-20.0, 0.0)  # m/s: out of the box within 1e-4 / 20 = 5 us
+    steps = int(math.ceil(1e-5 / s.dt))
+    s.run(steps, steps)
+    assert s.debris == 1 and s.fixed[k] and s.pos[k, 0] < edge
+    assert (s.vel[k] == 0).all() and s.omega[k] == 0 and s.divergence() is None
+    resumed = dem.specimen.Specimen.from_arrays(s.arrays())
+    for spec in (s, resumed):
+        spec.run(100, 100)
+    assert resumed.debris == 1 and np.array_equal(resumed.pos, s.pos) and np.array_equal(resumed.vel, s.vel)
 
 
 def curve_of(folder: Path) -> bytes:
