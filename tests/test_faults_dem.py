@@ -1,12 +1,12 @@
 """Fault cases of a DEM run (issue 21): damaged, inconsistent and old checkpoints, a diverged state, kills
 during checkpointing. Every case is tallied under the group "dem" (tests/faults.py)."""
 
+import math
 import os
 import shutil
 import signal
 import subprocess
 import sys
-import math
 import time
 from pathlib import Path
 
@@ -207,7 +207,7 @@ def test_a_disk_thrown_beyond_the_box_is_held_as_debris_and_held_again_after_a_r
     edge = -dem.specimen.BOX_MARGIN * max(c.width_m, c.height_m)
     s.pos[k, 0] = edge + 1e-4  # just inside the box, far from the others, between the platens
     s.vel[k] = (-20.0, 0.0)  # m/s: out of the box within 1e-4 / 20 = 5 us
-    steps = int(math.ceil(1e-5 / s.dt))
+    steps = math.ceil(1e-5 / s.dt)
     s.run(steps, steps)
     assert s.debris == 1 and s.fixed[k] and s.pos[k, 0] < edge
     assert (s.vel[k] == 0).all() and s.omega[k] == 0 and s.divergence() is None
