@@ -214,7 +214,9 @@ def features(curve: Curve) -> dict[str, float | None]:
     return out
 
 
-def _reference(feature: Feature, lab: dict) -> float | None:
+def reference_value(feature: Feature, lab: dict) -> float | None:
+    """What a feature's difference is normalised by on the record ``lab`` (``Feature.reference``): 1, the lab's own
+    value, its peak stress (Pa) or its strain at peak (1); None where the record lacks it."""
     if feature.reference == "one":
         return 1.0
     if feature.reference == "self":
@@ -225,7 +227,7 @@ def _reference(feature: Feature, lab: dict) -> float | None:
     return lab.get("strain_at_peak") or None
 
 
-def _compared(name: str, value: float, side: dict) -> float:
+def compared_value(name: str, value: float, side: dict) -> float:
     """The quantity a feature is compared through: the post-peak slope through its strain span (with the peak
     of its own side)."""
     if name == "post_peak_slope_Pa":
@@ -261,11 +263,11 @@ def residuals(sim: dict, lab: dict, use: tuple[str, ...] | None = None,
         if use is not None and f.name not in use:
             continue
         a, b = sim.get(f.name), lab.get(f.name)
-        ref = _reference(f, lab)
+        ref = reference_value(f, lab)
         if a is None or b is None or ref is None:
             continue
         if f.name == "post_peak_slope_Pa":
-            a, b = _compared(f.name, a, sim), _compared(f.name, b, lab)
+            a, b = compared_value(f.name, a, sim), compared_value(f.name, b, lab)
         r = (a - b) / (math.hypot(f.scale, scatter.get(f.name, 0.0)) * ref)
         if math.isfinite(r):
             out[f.name] = float(r)

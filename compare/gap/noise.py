@@ -28,7 +28,7 @@ import numpy as np
 from scipy import stats
 from scipy.signal import savgol_filter
 
-from compare.gap.features import BY_NAME, Curve, _compared, _reference, features
+from compare.gap.features import BY_NAME, Curve, compared_value, features, reference_value
 
 DRAWS = 200
 """Bootstrap draws of a record's features (0.5 ms each on this machine): a standard deviation to 5 %."""
@@ -188,7 +188,7 @@ def feature_noise(curve: Curve, use: tuple[str, ...], scatter: dict | None = Non
     own = features(curve)
     sx, sy = scales(curve)
     h = np.array([math.hypot(BY_NAME[n].scale, scatter.get(n, 0.0)) for n in use])
-    ref = np.array([_reference(BY_NAME[n], own) or math.nan for n in use])
+    ref = np.array([reference_value(BY_NAME[n], own) or math.nan for n in use])
     centre = smooth(curve)
     at_centre = features(centre)
     rng = np.random.default_rng(SEED)
@@ -218,7 +218,7 @@ def _value(name: str, f: dict) -> float:
     v = f.get(name)
     if v is None:
         return math.nan
-    return _compared(name, v, f) if name == "post_peak_slope_Pa" else v
+    return compared_value(name, v, f) if name == "post_peak_slope_Pa" else v
 
 
 def whitener(cov: np.ndarray) -> np.ndarray:
