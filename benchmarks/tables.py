@@ -84,6 +84,11 @@ def _share(k, n) -> str:
     return "-" if not n else f"{k}/{n} = {100 * k / n:.0f} %"
 
 
+def _tied(v: dict) -> str:
+    n = v.get("cannot_tell_count", 0)
+    return f"{n} ({v['cannot_tell_with_true_count']})" if n else "0"
+
+
 def twins_page(path: Path) -> str:
     s = json.loads(path.read_text())
     per = s["per_kind"]
@@ -100,7 +105,8 @@ def twins_page(path: Path) -> str:
                     "-" if not c or c.get("median_relative_width") is None else f"{100 * c['median_relative_width']:.1f} %",
                     pct(v["recovered_pct"]),
                     _share(v["named_right_when_resolvable_count"], v["resolvable_count"]),
-                    _share(v["wrong_effect_count"], v["n"]), v["not_resolvable_count"]])
+                    _share(v["wrong_effect_count"], v["n"]), v["not_resolvable_count"],
+                    _tied(v)])
     others = [[k, n, _coverage(c)] for k, v in per.items() for n, c in v["coverage"].items() if n != v.get("primary")]
     labels = s["labels"]
     confusion = [[k] + [s["confusion"][k][lab] for lab in labels] for k in s["confusion"]]
@@ -119,7 +125,7 @@ def twins_page(path: Path) -> str:
         table(["twin", "n", "parameter", "coverage (Clopper-Pearson 90 %)", f"target {lo_t:g}-{hi_t:g} %",
                "SBC flatness p", "median width / true value", "within 10 % (earlier target)",
                "right effect, of the resolvable (target >= 90 %)", "wrong effect, of all (target <= 5 %)",
-               "'not resolvable'"], cal),
+               "'not resolvable'", "'cannot tell apart' (with the true effect among them)"], cal),
         ("No-effect twins: the coverage is the share of every candidate's interval that holds its no-change value. "
          "SBC flatness p: the chi-square test of a flat rank histogram (5 bins of the ranks among "
          f"{s.get('sbc_draws', 19)} draws); the histograms are in `twins-sbc.png` and `twins.html`.\n"),

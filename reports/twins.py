@@ -56,6 +56,7 @@ def twins_page(summary: dict) -> str:
                 f"<td>{_width(cov)}</td><td>{_pct(v['recovered_pct'])}</td>"
                 f"<td>{v['named_right_when_resolvable_count']}/{v['resolvable_count']}</td>"
                 f"<td>{v['wrong_effect_count']}/{v['n']}</td><td>{v['not_resolvable_count']}</td>"
+                f"<td>{v.get('cannot_tell_count', 0)}</td>"
                 f"<td>{escape(others) or '-'}</td></tr>")
     tolerance = 100 * summary["recovery_tolerance"]
     per = "".join(f"<tr><th>{escape(k)}</th><td>{v['n']}</td><td>{_pct(v['named_right_pct'])}</td>"
@@ -74,7 +75,7 @@ def twins_page(summary: dict) -> str:
 <table><tr><th>twin</th><th>n</th><th>parameter</th><th>coverage (Clopper-Pearson 90 %)</th>
 <th>within {lo:g}-{hi:g} %</th><th>SBC flatness p</th><th>median interval width / true value</th>
 <th>parameter within {tolerance:g} % (earlier target)</th><th>right effect, of the resolvable</th>
-<th>wrong effect named</th><th>"not resolvable"</th><th>other parameters' coverage</th></tr>{cal}</table>
+<th>wrong effect named</th><th>"not resolvable"</th><th>"cannot tell apart"</th><th>other parameters' coverage</th></tr>{cal}</table>
 <p>Coverage: the share of twins whose true value lies inside the 90 % interval the diagnosis states for it (no-effect
 twins: the share of candidate intervals that hold the no-change value). Resolvable: the true value is at least the
 smallest change the twin's record resolves (the diagnosis's own resolvability, measured before fitting).

@@ -65,6 +65,19 @@ def test_small_validation_on_fem_twins():
     assert summary["confusion"]["friction"]["friction"] == 3
 
 
+def test_validation_on_two_workers_gives_the_serial_rows():
+    """The twins diagnosed as dask tasks on two worker processes give the rows of the serial run, in its order
+    (only the time each diagnosis took differs)."""
+    from compare.runs import Backend
+
+    kinds = ["friction", "dimension"]
+    serial = twins.validate(2, seed=2, kinds=kinds, progress=lambda _: None)
+    parallel = twins.validate(2, seed=2, kinds=kinds, progress=lambda _: None, backend=Backend("local", workers=2))
+    drop = lambda rows: [{k: v for k, v in r.items() if k != "diagnosis_time_s"} for r in rows]
+    assert drop(parallel["cases"]) == drop(serial["cases"])
+    assert [r["twin"] for r in serial["cases"]] == ["friction"] * 2 + ["dimension"] * 2
+
+
 def test_noise_and_resampling_keep_the_curve():
     base, clean, _ = twin_makers.TwinMaker(None).make("friction", 0, np.array([0.5, 0.5]))
     lab = twin_makers.noisy(clean, np.random.default_rng(1))

@@ -134,7 +134,7 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
                 right = k["named_right_when_resolvable_pct"]
                 text += (f"right effect named in {k['named_right_when_resolvable_count']}/{k['resolvable_count']} "
                          "resolvable" + ("" if right is None else f" ({right:.0f} %)") + "; ")
-                text += f"wrong effect in {k['wrong_effect_count']}/{k['n']}"
+                text += f"wrong effect in {k['wrong_effect_count']}/{k['n']}; cannot tell in {k['cannot_tell_count']}"
                 print(f"[diagnose] twins {kind}: {text}", flush=True)
             print(f"[diagnose] confusion matrix and recovery -> {write_twins_page(args.out)}", flush=True)
             return 0

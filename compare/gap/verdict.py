@@ -177,7 +177,8 @@ def verdict_of(candidates: list[dict], fits: dict, scores: dict, threshold: floa
     (its fitted change at least the smallest resolvable one, ``compare.gap.resolvability``, and its 90 % interval
     without the no-change value), with the ties, what the data cannot determine and what would tell it. A best
     candidate that scores but is not resolvable is "present but not resolvable with this record" (``status``
-    ``not_resolvable``), never another effect.
+    ``not_resolvable``), never another effect; one whose score another effect's comes within ``TIE`` of is "cannot
+    tell apart" (``status`` ``cannot_tell``): the verdict names the tied effects, none of them as the cause.
 
     Parameters
     ----------
@@ -197,8 +198,9 @@ def verdict_of(candidates: list[dict], fits: dict, scores: dict, threshold: floa
     Returns
     -------
     verdict : dict
-        ``diagnosed``, ``status`` (``diagnosed``, ``not_resolvable`` or ``none``), ``effect``, ``text``, where
-        diagnosed ``tied_with``, where not resolvable ``suspected`` (the best candidate).
+        ``diagnosed``, ``status`` (``diagnosed``, ``cannot_tell``, ``not_resolvable`` or ``none``), ``effect``,
+        ``text``; where it cannot tell ``tied`` (the best candidate and those within ``TIE`` of it) and
+        ``suspected`` (the best), where not resolvable ``suspected``.
     messages : list of str
         What the data cannot tell, and what would.
     """
@@ -240,6 +242,13 @@ def verdict_of(candidates: list[dict], fits: dict, scores: dict, threshold: floa
         messages.append(f"cannot tell apart: {best['effect']} (score {best['score']:.3g}) and {c['effect']} "
                         f"(score {c['score']:.3g}) explain the records equally well. What would separate them: "
                         f"{fx.EFFECTS[a].separating}; {fx.EFFECTS[b].separating}.")
+    if tied:
+        names = [best["effect"], *(c["effect"] for c in tied)]
+        text = ("cannot tell apart: " + ", ".join(f"{c['effect']} (score {c['score']:.3g})" for c in [best, *tied])
+                + f" explain the records equally well (scores within {TIE:g} of each other); no one of them is named "
+                "as the cause (see the messages for what would separate them)" + _smallest(resolvable))
+        return {"diagnosed": False, "status": "cannot_tell", "effect": None, "suspected": best["effect"],
+                "tied": names, "text": text}, messages
     if best["moved_outside_signature"]:
         messages.append(f"{best['effect']} lowered the misfit of {', '.join(best['moved_outside_signature'])}, "
                         "which it is not supposed to move (through the refitted specimen modulus or strength): "
@@ -253,11 +262,7 @@ def verdict_of(candidates: list[dict], fits: dict, scores: dict, threshold: floa
     undetermined = [k for k, v in best["params"].items() if not v["identifiable"]]
     if undetermined:
         text += f"; but the data do not determine {', '.join(undetermined)} (see the messages)"
-    if tied:
-        text += (f"; {', '.join(c['effect'] for c in tied)} explain the records equally well: the data cannot tell "
-                 "them apart (see the messages for what would)")
-    return {"diagnosed": True, "status": "diagnosed", "effect": best["effect"], "text": text,
-            "tied_with": [c["effect"] for c in tied]}, messages
+    return {"diagnosed": True, "status": "diagnosed", "effect": best["effect"], "text": text}, messages
 
 
 def _unresolved(best: dict, resolvable: dict | None) -> list[str]:

@@ -44,7 +44,7 @@ from compare.gap.validate.twin_makers import (
     series_cases,
     twin_case,
 )
-from compare.runs import provenance
+from compare.runs import Backend, provenance
 from plotting import pyplot
 
 plt = pyplot()
@@ -54,6 +54,8 @@ so 90 % is told from 80 % and 97 % (``compare.gap.validate.coverage.twins_needed
 COSTLY = (*SERIES_TWINS, *DEM_TWINS, "dem_packing")
 """The kinds whose twins cost most (``costly_cases``): a lab series fits every specimen's modulus, a DEM twin is
 a DEM run."""
+CANNOT_TELL = "cannot tell"
+"""What a twin's verdict named where its best effects tie (``compare.gap.verdict.TIE``): no effect, not a wrong one."""
 RATIO_SHOWN = (0.25, 4.0)
 """Range of fitted / true values drawn as dots in the recovery plot; those beyond are drawn at its edge."""
 
@@ -78,7 +80,7 @@ def validate(cases_per_effect: int = CASES, seed: int = 0, out: Path | None = No
     kinds : list of str or None
         The kinds of twin (``TWINS``); None for all.
     backend : Backend or None
-        Where DEM runs execute.
+        Where the DEM runs and the twins' diagnoses execute (None: serial, in this process).
     progress : callable
         Receives one-line progress messages.
     dem_size : str
@@ -104,29 +106,22 @@ def validate(cases_per_effect: int = CASES, seed: int = 0, out: Path | None = No
     kinds = list(kinds or TWINS)
     if dem_size not in DEM_SIZES:
         raise ValueError(f"dem_size = {dem_size!r} is not one of {', '.join(DEM_SIZES)}")
-    maker = TwinMaker(Path(out) / "dem-runs" if out is not None else None, backend, progress, dem_size)
     if out is None and any(k in ON_DEM or k in DEM_TWINS or k == "dem_packing" for k in kinds):
         raise ValueError("DEM twins need an output folder for their cached runs (out)")
     counts = {k: (costly_cases or cases_per_effect) if k in COSTLY else cases_per_effect for k in kinds}
     draws = {k: points([k], counts[k], seed)[k] for k in kinds}
-    maker.prefetch(kinds, draws, brackets)
-    rows = []
-    for kind in kinds:
-        t0 = time.perf_counter()
-        for i in range(counts[kind]):
-            if kind in SERIES_TWINS:
-                cases, truth, moduli = series_cases(kind, i, draws[kind][i], noise_rng(seed, kind, i))
-                result = analyse(cases, None, None, lambda _: None, held=False, uncertainty=False)
-                rows.append(_row(kind, i, truth, result, cases[-1].base, seed))
-                rows[-1]["E_relative_errors"] = _modulus_errors(result, cases, moduli)
-                continue
-            base, clean, truth = maker.make(kind, i, draws[kind][i])
-            case = twin_case(base, clean, noise_rng(seed, kind, i), f"{kind}-{i}")
-            result = analyse([case], None, None, lambda _: None, held=False, uncertainty=False)
-            rows.append(_row(kind, i, truth, result, base, seed))
-            if kind in DEM_TWINS and brackets:
-                rows[-1].update(maker.resolvability(kind, draws[kind][i], case))
-        progress(f"twins {kind}: {counts[kind]} diagnosed in {time.perf_counter() - t0:.1f} s")
+    folder = Path(out) / "dem-runs" if out is not None else None
+    with (backend or Backend("serial")).session() as b:  # one cluster: the DEM runs, then every twin's diagnosis
+        TwinMaker(folder, b, progress, dem_size).prefetch(kinds, draws, brackets)
+        jobs = [(kind, b.submit(diagnose_twin, kind, i, draws[kind][i], seed, folder, dem_size, brackets))
+                for kind in kinds for i in range(counts[kind])]
+        rows = []
+        for n, (kind, job) in enumerate(jobs):
+            rows.append(job.result())
+            if n + 1 == len(jobs) or jobs[n + 1][0] != kind:
+                mine = [r["diagnosis_time_s"] for r in rows if r["twin"] == kind]
+                progress(f"twins {kind}: {len(mine)} diagnosed, {sum(mine):.1f} s of diagnosis "
+                         f"({time.perf_counter() - start:.0f} s elapsed) on {b.describe()}")
     summary = summarise(rows, kinds)
     summary.update({"cases_per_effect": cases_per_effect, "cases_per_kind": counts, "seed": seed,
                     "dem_size": dem_size, "noise": NOISE, "ranges": RANGES,
@@ -144,13 +139,67 @@ def validate(cases_per_effect: int = CASES, seed: int = 0, out: Path | None = No
     return summary
 
 
+_MAKERS: dict = {}
+"""Each process's ``TwinMaker`` per (DEM-runs folder, specimen): its DEM models are built once per worker."""
+
+
+def diagnose_twin(kind: str, i: int, u: np.ndarray, seed: int, folder: Path | None, dem_size: str = "quick",
+                  brackets: bool = False) -> dict:
+    """Twin ``i`` of ``kind`` made and diagnosed blind: one task of ``validate``, run wherever its backend puts
+    it. Every twin meets its model as it was built (a DEM model's tables are left as they were by each diagnosis,
+    ``compare.gap.rank.dem_check``), so the rows do not depend on which process diagnosed which twin, nor in
+    which order.
+
+    Parameters
+    ----------
+    kind : str
+        One of ``TWINS``.
+    i : int
+        The twin's index.
+    u : ndarray
+        Its point in the unit square (``points``).
+    seed : int
+        Seed of the noise.
+    folder : Path or None
+        Where the DEM runs are cached (None: FEM twins only).
+    dem_size : str
+        The DEM specimen (``DEM_SIZES``).
+    brackets : bool
+        Re-run a DEM twin at (1 -+ RECOVERY) x its value too (``TwinMaker.resolvability``).
+
+    Returns
+    -------
+    dict
+        The twin's row (``_row``) with ``diagnosis_time_s`` (s).
+    """
+    t0 = time.perf_counter()
+    if kind in SERIES_TWINS:
+        cases, truth, moduli = series_cases(kind, i, u, noise_rng(seed, kind, i))
+        result = analyse(cases, None, None, lambda _: None, held=False, uncertainty=False)
+        row = _row(kind, i, truth, result, cases[-1].base, seed)
+        row["E_relative_errors"] = _modulus_errors(result, cases, moduli)
+    else:
+        key = (None if folder is None else str(folder), dem_size)
+        if key not in _MAKERS:
+            _MAKERS[key] = TwinMaker(folder, None, lambda _: None, dem_size)
+        maker = _MAKERS[key]
+        base, clean, truth = maker.make(kind, i, u)
+        case = twin_case(base, clean, noise_rng(seed, kind, i), f"{kind}-{i}")
+        result = analyse([case], None, None, lambda _: None, held=False, uncertainty=False)
+        row = _row(kind, i, truth, result, base, seed)
+        if kind in DEM_TWINS and brackets:
+            row.update(maker.resolvability(kind, u, case))
+    row["diagnosis_time_s"] = time.perf_counter() - t0
+    return row
+
+
 def _row(kind: str, i: int, truth: dict, result: dict, base, seed: int = 0) -> dict:
     verdict = result["verdict"]
-    named = verdict["effect"] if verdict["diagnosed"] else "none"
+    named = verdict["effect"] if verdict["diagnosed"] else CANNOT_TELL if verdict["status"] == "cannot_tell" else "none"
     true_effect = TRUE_EFFECT.get(kind, kind)
     row = {"twin": kind, "i": i, "base": base.label, "true_effect": true_effect, "named": named,
-           "status": verdict.get("status"), "suspected": verdict.get("suspected"),
-           "wrong": named not in ("none", true_effect),
+           "status": verdict.get("status"), "suspected": verdict.get("suspected"), "tied": verdict.get("tied"),
+           "wrong": named not in ("none", CANNOT_TELL, true_effect),
            "top_score": result["candidates"][0]["score"] if result["candidates"] else None,
            "truth": truth, "recovered": None, "fitted": None}
     row.update(_interval_row(kind, i, truth, result, true_effect, seed))
@@ -281,7 +330,10 @@ def _calibration(mine: list[dict]) -> dict:
                                             / len(resolvable) if resolvable else None),
         "named_right_when_resolvable_count": sum(r["named"] == r["true_effect"] for r in resolvable),
         "wrong_effect_pct": 100 * len(wrong) / len(mine) if mine else None, "wrong_effect_count": len(wrong),
-        "not_resolvable_count": sum(r.get("status") == "not_resolvable" for r in mine)})
+        "not_resolvable_count": sum(r.get("status") == "not_resolvable" for r in mine),
+        "cannot_tell_count": sum(r.get("status") == "cannot_tell" for r in mine),
+        "cannot_tell_with_true_count": sum(r.get("status") == "cannot_tell" and r["true_effect"] in r["tied"]
+                                           for r in mine)})
     return out
 
 
