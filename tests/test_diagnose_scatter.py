@@ -48,6 +48,25 @@ def test_table_scatter_recovers_independent_scatter_and_ignores_a_linear_trend()
     assert dem_tables.table_scatter([smooth])["peak_stress_Pa"] < 1e-4
 
 
+def test_interpolation_cov_is_the_leave_one_out_error_with_what_one_step_moves_together():
+    """Peaks on a linear trend plus independent 1 % scatter: a run departs from the line through its two
+    neighbours (equally spaced) with variance (1 + 1/4 + 1/4) x 1e-4, on the diagonal; a scaled stress moves the
+    peak and the secant modulus by the same share, so their covariance is their full correlation halved (the
+    shrinkage); a linear trend alone gives none."""
+    rng = np.random.default_rng(3)
+    v = np.linspace(0.0, 1.0, 201)
+    trend = 1.0 + 0.2 * v
+    names = ("peak_stress_Pa", "E_sec50_Pa")
+    noisy = dem_tables.CurveTable(v, [peaked(t * (1 + 0.01 * rng.standard_normal())) for t in trend])
+    cov = dem_tables.interpolation_cov(noisy, names)
+    assert cov[0, 0] == pytest.approx(1.5e-4, rel=0.2)
+    assert cov[0, 1] == pytest.approx(0.5 * math.sqrt(cov[0, 0] * cov[1, 1]), rel=1e-3)
+    smooth = dem_tables.CurveTable(v, [peaked(t) for t in trend])
+    assert np.abs(dem_tables.interpolation_cov(smooth, names)).max() < 1e-8
+    two = dem_tables.CurveTable(v[:2], [peaked(t) for t in trend[:2]])
+    assert not dem_tables.interpolation_cov(two, names).any()  # no interior run
+
+
 def test_grid_minima_are_the_local_minima_lowest_first():
     assert grid_minima(np.array([3.0, 1.0, 2.0, 0.0, 5.0])) == [3, 1]
     cost = np.array([[5.0, 4.0, 5.0], [4.0, 9.0, 4.0], [5.0, 0.5, 5.0]])

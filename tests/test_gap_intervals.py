@@ -7,11 +7,16 @@ import numpy as np
 import pytest
 from scipy import stats
 
+from compare.gap import dem_tables
+from compare.gap import effects as fx
+from compare.gap.basemodels import CurveBase
 from compare.gap.cases import Candidate
+from compare.gap.features import Curve
 from compare.gap.fit import Problem, fit
 from compare.gap.intervals import (
     EXPLAINED,
     LEVEL,
+    case_covariance,
     case_noise,
     draws_rank,
     noise_scale,
@@ -111,6 +116,34 @@ def test_whitening_makes_a_records_residuals_white():
     assert list(bias) == list(noise.bias)
     assert case_noise(case) is noise
     assert noise.sigma == pytest.approx(twin_makers.NOISE, rel=0.25)
+
+
+def _peaked(scale: float) -> Curve:
+    """A curve with a rounded peak of 30 MPa x ``scale``, its strains fixed (and a crack pattern)."""
+    e = np.linspace(0.0, 0.03, 600)
+    return Curve(e, 30e6 * scale * (e / 0.01) * np.exp(1 - e / 0.01), pattern={"cones": 0.2, "skins": 0.5, "core": 0.3},
+                 meta={"height_m": 0.05, "area_m2": 0.0025})
+
+
+def test_a_dem_candidate_adds_its_tables_interpolation_error_where_the_table_steps():
+    """On a DEM model a candidate fitted through a response table gets that table's interpolation error added to
+    the record's covariance: a positive semi-definite matrix on the features its runs step in (here the stress
+    scale scatters 2 %: the peak and the moduli), none on those they do not (the strains); a closed-form effect
+    and the model alone keep the record's noise and the model's scatter."""
+    rng = np.random.default_rng(5)
+    v = np.linspace(0.0, 0.6, 9)
+    table = dem_tables.CurveTable(v, [_peaked(1.0 - 0.3 * t + 0.02 * rng.standard_normal()) for t in v])
+    base = CurveBase(_peaked(1.0), "dem", config=object(), own_packing=True,
+                     tables={name: table for name in dem_tables.DEM_GRIDS})
+    case = twin_makers.twin_case(base, table(0.33), twin_makers.noise_rng(0, "heterogeneity", 0), "h")
+    alone = case_noise(case).total()
+    assert np.array_equal(case_covariance(case, None), alone)
+    assert np.array_equal(case_covariance(case, Candidate((fx.SEATING,))), alone)
+    added = case_covariance(case, Candidate((fx.HETEROGENEITY,))) - alone
+    assert np.linalg.eigvalsh(added).min() > -1e-12
+    where = dict(zip(case.use, np.diag(added)))
+    assert where["peak_stress_Pa"] > 0.05 and where["E_sec50_Pa"] > 0.05
+    assert where["strain_at_peak"] < 1e-9 and where.get("toe_strain", 0.0) < 1e-9
 
 
 def test_rank_of_the_truth_among_draws():

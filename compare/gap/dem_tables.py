@@ -223,6 +223,44 @@ def table_scatter(tables: list[CurveTable]) -> dict[str, float]:
     return {name: MAD_TO_SD * float(np.median(d)) for name, d in pseudo.items()}
 
 
+def interpolation_cov(table: CurveTable, names: tuple[str, ...]) -> np.ndarray:
+    """The covariance (1, in units of each feature's reference, ``names`` order) of the error of the table's
+    interpolation between two of its runs against a DEM run at a value between them: the mean outer product of
+    each interior run's departure from the line through its two neighbours (leave-one-out, the jumps kept), shrunk
+    half-way to its diagonal (a table has fewer interior runs than features).
+
+    A DEM run's steps move several features at once (a bond that breaks early moves the strain at peak, the
+    energy to the peak and the peak together; correlations up to 0.99 on the quick specimen), and a record
+    between two runs of the table differs from their interpolation by its own step and theirs; ``table_scatter``
+    (a robust per-feature size of one run's step) states neither.
+
+    Parameters
+    ----------
+    table : CurveTable
+        One effect's response table.
+    names : tuple of str
+        The features, in the order of the matrix.
+
+    Returns
+    -------
+    ndarray
+        len(names) x len(names), positive semi-definite (1); zero where the table has no interior run.
+    """
+    x = table._axis(table.values)
+    f = [features(c) for c in table.curves]
+    d = []
+    for j in range(1, len(x) - 1):
+        a = (x[j + 1] - x[j]) / (x[j + 1] - x[j - 1])
+        before, after = residuals(f[j - 1], f[j]), residuals(f[j + 1], f[j])
+        d.append([(a * before[n] + (1.0 - a) * after[n]) * BY_NAME[n].scale if n in before and n in after else 0.0
+                  for n in names])
+    if not d:
+        return np.zeros((len(names), len(names)))
+    d = np.asarray(d)
+    outer = d.T @ d / len(d)
+    return 0.5 * outer + 0.5 * np.diag(np.diag(outer))
+
+
 PACKINGS = 6
 """Other packings of a DEM specimen (seeds ``PACKING_SEED_OFFSET`` + k) whose spread gives its packing scatter."""
 PACKING_SEED_OFFSET = 1000
