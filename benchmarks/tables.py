@@ -19,6 +19,7 @@ import argparse
 import json
 from pathlib import Path
 
+import numpy as np
 from record import PREFIX
 
 OUT = Path(__file__).resolve().parents[1] / "docs" / "measured"
@@ -136,6 +137,20 @@ def twins_page(path: Path) -> str:
         where(s.get("provenance"))])
 
 
+def interval_width(check: dict) -> str:
+    """The median width of the stated E_specimen intervals over their central values (%), '-' where none."""
+    w = [(r["E_specimen_interval_90_Pa"][1] - r["E_specimen_interval_90_Pa"][0]) / r["E_specimen_Pa"]
+         for r in check["per_record"].values() if r.get("E_specimen_interval_90_Pa") and r.get("E_specimen_Pa")]
+    return f"{100 * float(np.median(w)):.0f} %" if w else "-"
+
+
+def interval_basis(check: dict) -> str:
+    """What the stated intervals are (``E_specimen_interval_basis`` of the records; '-' where not recorded)."""
+    bases = sorted({r["E_specimen_interval_basis"] for r in check["per_record"].values()
+                    if r.get("E_specimen_interval_basis")})
+    return "; ".join(bases) or "-"
+
+
 def gpa_interval(interval: list | None) -> str:
     """A modulus interval [lower, upper] (Pa) as 'lower-upper' in GPa, '-' where none was stated."""
     return "-" if not interval else f"{interval[0] / 1e9:.4g}-{interval[1] / 1e9:.4g}"
@@ -179,7 +194,9 @@ def lab_checks_page(folder: Path) -> str:
                   f"largest {cell(split.get('max_abs_error_pct'))} %); the extensometer modulus inside the stated 90 % "
                   f"interval: {coverage_words(split)}. Leave one out: RMS "
                   f"{cell(loo['rms_error_pct'])} %, largest {cell(loo['max_abs_error_pct'])} % over "
-                  f"{len(loo['per_record'])} runs; inside the stated 90 % interval: {coverage_words(loo)}. Every "
+                  f"{len(loo['per_record'])} runs; inside the stated 90 % interval: {coverage_words(loo)}. Median "
+                  f"interval width over the central value: {interval_width(split)} (split), {interval_width(loo)} "
+                  f"(leave one out). The intervals: {interval_basis(split)}. Every "
                   f"extensometer hidden: {e['all_extensometers_hidden']['verdict']}.\n",
                   where(e.get("provenance"))]
     ratio_file = folder / "ratio" / "strength_ratio_check.json"

@@ -94,7 +94,8 @@ from compare.gap.basemodels import CurveBase, ElasticBase  # noqa: E402
 from compare.gap.cases import Candidate, Case  # noqa: E402
 from compare.gap.features import Curve  # noqa: E402
 from compare.gap.fit import Fit, at_bound
-from compare.gap.specimens import E_specimen_error
+from compare.gap.fit import fit as fit_cases  # noqa: E402
+from compare.gap.specimens import E_specimen_error, E_specimen_prediction, record_spread  # noqa: E402
 
 H, A, E = 0.05, 0.0025, 3.0e9
 
@@ -148,11 +149,11 @@ def test_no_credit_outside_the_signature(monkeypatch, signature, named):
         assert set(c["credit_denied_outside_signature"]) >= {"E_tan50_Pa", "peak_stress_Pa"}
 
 
-def _compliance_case(C_lab=1e-7):
+def _compliance_case(C_lab=1e-7, key="c"):
     s = np.linspace(0.0, 30e6, 200)
     clean = Curve(s / E, s, failed=False, post_peak=False, meta={"height_m": H, "area_m2": A})
     lab = fx.COMPLIANCE.transform(clean, {"machine_compliance_m_N": C_lab})
-    return Case("c", lab, CurveBase(clean, "curve"), ("E_tan50_Pa",))
+    return Case(key, lab, CurveBase(clean, "curve"), ("E_tan50_Pa",))
 
 
 @pytest.mark.parametrize("C", [3e-8, 1e-7 * (1 - 1e-5)])
@@ -170,6 +171,35 @@ def test_E_specimen_error_is_the_closed_form_derivative(C):
     se, why = E_specimen_error(case, fit, E_spec)
     assert why is None
     assert se == pytest.approx(E_spec ** 2 * A / H * sd, rel=0.02)
+
+
+def test_record_spread_is_the_standard_deviation_of_each_records_own_fit():
+    """Three records on machines of compliance 2, 5 and 8 x 1e-8 m/N, each against its own clean curve: fitted
+    alone each gives its own compliance, and their spread is the sample standard deviation 3e-8 m/N."""
+    cases = [_compliance_case(C, key=f"r{i}") for i, C in enumerate((2e-8, 5e-8, 8e-8))]
+    joint = fit_cases(cases, Candidate((fx.COMPLIANCE,)), uncertainty=False)
+    spread = record_spread(cases, joint)
+    assert spread["n"] == 3
+    assert spread["sd"]["compliance"]["machine_compliance_m_N"] == pytest.approx(3e-8, rel=1e-3)
+    assert record_spread(cases[:1], joint)["sd"] == {}
+
+
+def test_prediction_interval_of_E_specimen_is_the_closed_form_at_the_spread_ends():
+    """A held-out record's compliance is one more draw: C +- t(0.95; n - 1) s sqrt(1 + 1/n), and its modulus at
+    those ends is 1 / (1/E + (C_lab - C) A / H) (the record made with C_lab); a wider confidence interval is
+    kept; without a spread the confidence interval is returned as it is."""
+    from scipy import stats
+
+    p = fx.COMPLIANCE.params[0]
+    case, C, s, n = _compliance_case(), 3e-8, 4e-9, 5
+    fit = Fit(Candidate((fx.COMPLIANCE,)), {"compliance": {p.name: C}}, 0.0, 1, {}, {})
+    spread = {"n": n, "sd": {"compliance": {p.name: s}}}
+    w = stats.t.ppf(0.95, n - 1) * s * np.sqrt(1 + 1 / n)
+    E_at = lambda c: 1.0 / (1.0 / E + (1e-7 - c) * A / H)
+    lo, hi = E_specimen_prediction(case, fit, spread, (None, None))
+    assert lo == pytest.approx(E_at(C - w), rel=1e-4) and hi == pytest.approx(E_at(C + w), rel=1e-4)
+    assert E_specimen_prediction(case, fit, spread, (0.5 * lo, 2 * hi)) == (0.5 * lo, 2 * hi)
+    assert E_specimen_prediction(case, fit, {"n": 1, "sd": {}}, (1.0, 2.0)) == (1.0, 2.0)
 
 
 def test_E_specimen_error_at_a_bound_is_none_with_a_reason():

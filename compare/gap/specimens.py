@@ -1,5 +1,6 @@
 """Each record's specimen once the diagnosed effect is taken out: its corrected modulus and strength, with the
-standard error that the effect's parameters give."""
+standard error that the effect's parameters give and its 90 % interval (for a record outside the fit, a
+prediction interval with the parameters' record-to-record spread)."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ import numpy as np
 from compare.gap.basemodels import ElasticBase
 from compare.gap.cases import Candidate, Case
 from compare.gap.features import features
-from compare.gap.fit import Fit, at_bound
+from compare.gap.fit import Fit, at_bound, fit
 from compare.gap.records import lab_modulus
 
 
@@ -139,6 +140,83 @@ def E_specimen_interval(case: Case, best: Fit) -> tuple[float | None, float | No
     return float(min(E)), float(max(E))
 
 
+def record_spread(cases: list[Case], best: Fit) -> dict:
+    """How much the diagnosed effect's continuous parameters differ from record to record: each training record
+    fitted alone (``compare.gap.fit.fit``, from the joint fit), and the sample standard deviation of each
+    parameter over them. A held-out record's own value (its machine's compliance on its day, its seating) is one
+    more draw from that spread, not the training records' common value.
+
+    Parameters
+    ----------
+    cases : list of Case
+        The training records and their models.
+    best : Fit
+        The diagnosed candidate's joint fit on them.
+
+    Returns
+    -------
+    dict
+        ``n`` (records) and ``sd``: effect name to parameter name to standard deviation (in the parameter's unit);
+        ``sd`` empty with fewer than two records.
+    """
+    if len(cases) < 2 or not best.candidate.continuous:
+        return {"n": len(cases), "sd": {}}
+    alone = [fit([c], best.candidate, hints=[best.values], uncertainty=False) for c in cases]
+    sd = {}
+    for e, p in best.candidate.continuous:
+        values = np.array([f.values[e.name][p.name] for f in alone])
+        sd.setdefault(e.name, {})[p.name] = float(values.std(ddof=1))
+    return {"n": len(cases), "sd": sd}
+
+
+def E_specimen_prediction(case: Case, best: Fit, spread: dict,
+                          interval: tuple[float | None, float | None]) -> tuple[float | None, float | None]:
+    """The 90 % prediction interval of a held-out record's corrected modulus: each continuous parameter at the
+    joint fit +- t(0.95; n - 1) s sqrt(1 + 1/n) (s its record-to-record spread over the n training records,
+    ``record_spread``; the normal prediction interval of one more record), the modulus's changes from these
+    added in quadrature over the parameters, and never narrower than the confidence interval ``interval``.
+
+    Parameters
+    ----------
+    case : Case
+        The held-out record and its model.
+    best : Fit
+        The diagnosed candidate's fit on the training records.
+    spread : dict
+        ``record_spread`` of the training records.
+    interval : tuple of float or None
+        The confidence interval of the modulus (Pa; ``E_specimen_interval``).
+
+    Returns
+    -------
+    lower, upper : float or None
+        Pa; ``interval`` where the spread is not known, None where the modulus is undefined.
+    """
+    from scipy import stats
+
+    n = spread["n"]
+    if not spread["sd"] or n < 2:
+        return interval
+    E0 = corrected(case, best.candidate, best.values)["E_specimen_Pa"]
+    if E0 is None:
+        return None, None
+    t = float(stats.t.ppf(0.95, n - 1)) * math.sqrt(1.0 + 1.0 / n)
+    down = up = 0.0
+    for e, p in best.candidate.continuous:
+        v, w = best.values[e.name][p.name], t * spread["sd"][e.name][p.name]
+        for end in (max(v - w, p.lower), min(v + w, p.upper)):
+            shifted = {k: dict(x) for k, x in best.values.items()}
+            shifted[e.name][p.name] = end
+            E = corrected(case, best.candidate, shifted)["E_specimen_Pa"]
+            if E is None:
+                return None, None
+            down, up = (down + (E0 - E) ** 2, up) if E < E0 else (down, up + (E - E0) ** 2)
+    lo, hi = E0 - math.sqrt(down), E0 + math.sqrt(up)
+    if interval[0] is not None:
+        lo, hi = min(lo, interval[0]), max(hi, interval[1])
+    return float(lo), float(hi)
+
+
 def specimen_entries(cases: list[Case], result: dict) -> dict:
     """One entry per record: measured and corrected quantities, with uncertainty from the effect parameters.
 
@@ -159,6 +237,8 @@ def specimen_entries(cases: list[Case], result: dict) -> dict:
     """
     best = result["_best"]
     fits, cross = result["_fits"], result["_cross"]
+    train = [c for c in cases if c.key in result["records"]["train"]]
+    spread = record_spread(train, best) if best is not None and len(train) < len(cases) else None
     out = {}
     for c in cases:
         f = c.lab_features
@@ -180,6 +260,13 @@ def specimen_entries(cases: list[Case], result: dict) -> dict:
             se, why = E_specimen_error(c, best, fixed["E_specimen_Pa"])
             entry["E_specimen_standard_error_Pa"] = se
             lo, hi = E_specimen_interval(c, best) if fixed["E_specimen_Pa"] else (None, None)
+            entry["E_specimen_interval_basis"] = "confidence: the profile intervals of the fitted parameters"
+            if spread is not None and not entry["in_training_set"] and fixed["E_specimen_Pa"]:
+                lo, hi = E_specimen_prediction(c, best, spread, (lo, hi))
+                entry["E_specimen_interval_basis"] = (
+                    f"prediction for a record outside the fit: the parameters' record-to-record spread over the "
+                    f"{spread['n']} training records (t quantile), with the confidence interval")
+                entry["record_spread"] = spread["sd"]
             entry["E_specimen_interval_90_Pa"] = [lo, hi] if lo is not None else None
             if why:
                 entry["E_specimen_standard_error_note"] = why

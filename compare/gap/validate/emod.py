@@ -69,6 +69,7 @@ def _errors(result: dict, keys: list[str]) -> dict:
     err = np.array([r["E_specimen_vs_lab_xml_pct"] for r in rows.values()])
     per = {k: {"E_specimen_Pa": r["E_specimen_Pa"], "standard_error_Pa": r["E_specimen_standard_error_Pa"],
                "E_specimen_interval_90_Pa": r.get("E_specimen_interval_90_Pa"),
+               "E_specimen_interval_basis": r.get("E_specimen_interval_basis"),
                "inside_interval_90": _inside(r.get("E_specimen_interval_90_Pa"), r["E_lab_xml_Pa"]),
                "E_lab_xml_Pa": r["E_lab_xml_Pa"], "error_pct": r["E_specimen_vs_lab_xml_pct"],
                "E_crosshead_Pa": r["E_crosshead_Pa"]} for k, r in rows.items()}
