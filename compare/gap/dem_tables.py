@@ -210,23 +210,41 @@ def table_scatter(tables: list[CurveTable]) -> dict[str, float]:
     """
     pseudo = {}
     for table in tables:
-        x = table._axis(table.values)
-        f = [features(c) for c in table.curves]
-        for j in range(1, len(x) - 1):
-            a = (x[j + 1] - x[j]) / (x[j + 1] - x[j - 1])
-            b = 1.0 - a
-            after = residuals(f[j + 1], f[j])
-            for name, r_before in residuals(f[j - 1], f[j]).items():
-                if name in after:
-                    d = (a * r_before + b * after[name]) * BY_NAME[name].scale / math.sqrt(a * a + b * b + 1.0)
-                    pseudo.setdefault(name, []).append(abs(d))
+        for a, departure in departures(table):
+            for name, d in departure.items():
+                pseudo.setdefault(name, []).append(abs(d) / math.sqrt(a * a + (1.0 - a) ** 2 + 1.0))
     return {name: MAD_TO_SD * float(np.median(d)) for name, d in pseudo.items()}
+
+
+def departures(table: CurveTable) -> list[tuple[float, dict[str, float]]]:
+    """Each interior run's departure from the line through its two neighbours on the table's axis, per feature
+    both neighbours have (1, in units of the feature's reference), with the weight a of the lower neighbour in
+    that line (a = (x_j+1 - x_j) / (x_j+1 - x_j-1); the upper one's is 1 - a).
+
+    Parameters
+    ----------
+    table : CurveTable
+        One effect's response table.
+
+    Returns
+    -------
+    list of (float, dict of str to float)
+        One (a, feature name to departure) per interior run, in the table's order.
+    """
+    x = table._axis(table.values)
+    f = [features(c) for c in table.curves]
+    out = []
+    for j in range(1, len(x) - 1):
+        a = (x[j + 1] - x[j]) / (x[j + 1] - x[j - 1])
+        before, after = residuals(f[j - 1], f[j]), residuals(f[j + 1], f[j])
+        out.append((a, {n: (a * before[n] + (1.0 - a) * after[n]) * BY_NAME[n].scale for n in before if n in after}))
+    return out
 
 
 def interpolation_cov(table: CurveTable, names: tuple[str, ...]) -> np.ndarray:
     """The covariance (1, in units of each feature's reference, ``names`` order) of the error of the table's
     interpolation between two of its runs against a DEM run at a value between them: the mean outer product of
-    each interior run's departure from the line through its two neighbours (leave-one-out, the jumps kept), shrunk
+    each interior run's departure from the line through its two neighbours (``departures``; leave-one-out, the jumps kept), shrunk
     half-way to its diagonal (a table has fewer interior runs than features).
 
     A DEM run's steps move several features at once (a bond that breaks early moves the strain at peak, the
@@ -246,17 +264,9 @@ def interpolation_cov(table: CurveTable, names: tuple[str, ...]) -> np.ndarray:
     ndarray
         len(names) x len(names), positive semi-definite (1); zero where the table has no interior run.
     """
-    x = table._axis(table.values)
-    f = [features(c) for c in table.curves]
-    d = []
-    for j in range(1, len(x) - 1):
-        a = (x[j + 1] - x[j]) / (x[j + 1] - x[j - 1])
-        before, after = residuals(f[j - 1], f[j]), residuals(f[j + 1], f[j])
-        d.append([(a * before[n] + (1.0 - a) * after[n]) * BY_NAME[n].scale if n in before and n in after else 0.0
-                  for n in names])
-    if not d:
+    d = np.array([[departure.get(n, 0.0) for n in names] for _, departure in departures(table)])
+    if not len(d):
         return np.zeros((len(names), len(names)))
-    d = np.asarray(d)
     outer = d.T @ d / len(d)
     return 0.5 * outer + 0.5 * np.diag(np.diag(outer))
 

@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy import stats
 
 from compare.gap.basemodels import ElasticBase
 from compare.gap.cases import Candidate, Case
@@ -192,8 +193,6 @@ def E_specimen_prediction(case: Case, best: Fit, spread: dict,
     lower, upper : float or None
         Pa; ``interval`` where the spread is not known, None where the modulus is undefined.
     """
-    from scipy import stats
-
     n = spread["n"]
     if not spread["sd"] or n < 2:
         return interval
