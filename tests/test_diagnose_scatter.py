@@ -58,13 +58,31 @@ def test_interpolation_cov_is_the_leave_one_out_error_with_what_one_step_moves_t
     trend = 1.0 + 0.2 * v
     names = ("peak_stress_Pa", "E_sec50_Pa")
     noisy = dem_tables.CurveTable(v, [peaked(t * (1 + 0.01 * rng.standard_normal())) for t in trend])
-    cov = dem_tables.interpolation_cov(noisy, names)
+    pooled = [dem_tables.interpolation_cov(noisy, names, at) for at in v[1:-1:2]]  # every other run's two
+    cov = np.mean(pooled, axis=0)
     assert cov[0, 0] == pytest.approx(1.5e-4, rel=0.2)
     assert cov[0, 1] == pytest.approx(0.5 * math.sqrt(cov[0, 0] * cov[1, 1]), rel=1e-3)
     smooth = dem_tables.CurveTable(v, [peaked(t) for t in trend])
-    assert np.abs(dem_tables.interpolation_cov(smooth, names)).max() < 1e-8
+    assert np.abs(dem_tables.interpolation_cov(smooth, names, 0.5)).max() < 1e-8
     two = dem_tables.CurveTable(v[:2], [peaked(t) for t in trend[:2]])
-    assert not dem_tables.interpolation_cov(two, names).any()  # no interior run
+    assert not dem_tables.interpolation_cov(two, names, 0.5).any()  # no interior run
+
+
+def test_interpolation_cov_is_the_error_where_the_value_lies():
+    """A table (runs every 0.125) that scatters 2 % above 0.5 and not at all below: at 0.2 the error is none (the
+    runs at 0.125 and 0.25, whose neighbours bracket 0.2, lie on the line); at 0.8 it is the mean square departure
+    of the runs at 0.75 and 0.875, the two whose neighbours bracket it; beyond the table the nearest interior run's."""
+    rng = np.random.default_rng(4)
+    v = np.linspace(0.0, 1.0, 9)
+    scale = np.where(v > 0.5, 1 + 0.02 * rng.standard_normal(9), 1.0)
+    table = dem_tables.CurveTable(v, [peaked((1.0 + 0.2 * t) * s) for t, s in zip(v, scale)])
+    names = ("peak_stress_Pa",)
+    departures = [d["peak_stress_Pa"] for _, d in dem_tables.departures(table)]  # runs at 0.125 ... 0.875
+    assert dem_tables.interpolation_cov(table, names, 0.2)[0, 0] < 1e-12
+    at = dem_tables.interpolation_cov(table, names, 0.8)[0, 0]
+    assert at == pytest.approx((departures[5] ** 2 + departures[6] ** 2) / 2, rel=1e-12)
+    assert at > 1e-5  # the 2 % scatter: far above the smooth half's rounding
+    assert dem_tables.interpolation_cov(table, names, 2.0)[0, 0] == pytest.approx(departures[-1] ** 2)
 
 
 def test_grid_minima_are_the_local_minima_lowest_first():

@@ -139,7 +139,7 @@ def test_a_dem_candidate_adds_its_tables_interpolation_error_where_the_table_ste
     alone = case_noise(case).total()
     assert np.array_equal(case_covariance(case, None), alone)
     assert np.array_equal(case_covariance(case, Candidate((fx.SEATING,))), alone)
-    added = case_covariance(case, Candidate((fx.HETEROGENEITY,))) - alone
+    added = case_covariance(case, Candidate((fx.HETEROGENEITY,)), {"heterogeneity": {"bond_strength_cov": 0.33}}) - alone
     assert np.linalg.eigvalsh(added).min() > -1e-12
     where = dict(zip(case.use, np.diag(added)))
     assert where["peak_stress_Pa"] > 0.05 and where["E_sec50_Pa"] > 0.05

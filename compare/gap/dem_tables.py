@@ -241,16 +241,21 @@ def departures(table: CurveTable) -> list[tuple[float, dict[str, float]]]:
     return out
 
 
-def interpolation_cov(table: CurveTable, names: tuple[str, ...]) -> np.ndarray:
+def interpolation_cov(table: CurveTable, names: tuple[str, ...], at: float) -> np.ndarray:
     """The covariance (1, in units of each feature's reference, ``names`` order) of the error of the table's
-    interpolation between two of its runs against a DEM run at a value between them: the mean outer product of
-    each interior run's departure from the line through its two neighbours (``departures``; leave-one-out, the jumps kept), shrunk
-    half-way to its diagonal (a table has fewer interior runs than features).
+    interpolation at the value ``at`` against a DEM run there: the mean outer product of the departures
+    (``departures``; leave-one-out, the jumps kept) of the interior runs whose two neighbours bracket ``at``
+    (the runs on either side of it; the nearest interior run where none does), shrunk half-way to its diagonal
+    (fewer runs than features).
 
-    A DEM run's steps move several features at once (a bond that breaks early moves the strain at peak, the
-    energy to the peak and the peak together; correlations up to 0.99 on the quick specimen), and a record
-    between two runs of the table differs from their interpolation by its own step and theirs; ``table_scatter``
-    (a robust per-feature size of one run's step) states neither.
+    Local because the DEM's steps are neither of one size nor in one direction along a table (on the quick
+    specimen two heterogeneity runs depart 5-15 times as far as the others, and the loading-rate runs above
+    0.2 m/s in other features than those below): a table-wide mean understates the error where the steps are
+    large (docs/diagnosis.md, "A candidate fitted through a DEM response table"). A DEM run's steps move several
+    features at once (a bond that breaks early moves the strain at peak, the energy to the peak and the peak
+    together; correlations up to 0.99), and a record between two runs of the table differs from their
+    interpolation by its own step and theirs; ``table_scatter`` (a robust per-feature size of one run's step)
+    states neither.
 
     Parameters
     ----------
@@ -258,6 +263,8 @@ def interpolation_cov(table: CurveTable, names: tuple[str, ...]) -> np.ndarray:
         One effect's response table.
     names : tuple of str
         The features, in the order of the matrix.
+    at : float
+        The effect's parameter (its unit), clipped to the table's range.
 
     Returns
     -------
@@ -267,7 +274,10 @@ def interpolation_cov(table: CurveTable, names: tuple[str, ...]) -> np.ndarray:
     d = np.array([[departure.get(n, 0.0) for n in names] for _, departure in departures(table)])
     if not len(d):
         return np.zeros((len(names), len(names)))
-    outer = d.T @ d / len(d)
+    x = table._axis(table.values)
+    t = table._axis(np.clip(at, table.values[0], table.values[-1]))
+    near = [j for j in range(len(d)) if x[j] < t < x[j + 2]] or [int(np.argmin(np.abs(x[1:-1] - t)))]
+    outer = d[near].T @ d[near] / len(near)
     return 0.5 * outer + 0.5 * np.diag(np.diag(outer))
 
 

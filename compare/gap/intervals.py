@@ -98,11 +98,12 @@ def case_noise(case: Case) -> FeatureNoise:
     return case.noise[1]
 
 
-def case_covariance(case: Case, candidate: Candidate | None = None) -> np.ndarray:
+def case_covariance(case: Case, candidate: Candidate | None = None, values: dict | None = None) -> np.ndarray:
     """The covariance of a case's residuals (1, ``case.use`` order): the record's noise and the model's scatter
     (``case_noise``), and where ``candidate`` re-simulates an effect on a DEM model through its response table,
-    that table's interpolation error (``compare.gap.dem_tables.interpolation_cov``) in the residuals' units
-    (declared resolution and model scatter in quadrature, ``compare.gap.features.residuals``).
+    that table's interpolation error at the candidate's ``values`` (``compare.gap.dem_tables.interpolation_cov``)
+    in the residuals' units (declared resolution and model scatter in quadrature,
+    ``compare.gap.features.residuals``).
 
     Parameters
     ----------
@@ -110,6 +111,9 @@ def case_covariance(case: Case, candidate: Candidate | None = None) -> np.ndarra
         The record and its model.
     candidate : Candidate or None
         The candidate fitted; None: the record's noise and the model's scatter only.
+    values : dict or None
+        Its parameters (effect name to parameter name to value, ``Fit.values``); needed for an effect with a DEM
+        table.
 
     Returns
     -------
@@ -123,12 +127,13 @@ def case_covariance(case: Case, candidate: Candidate | None = None) -> np.ndarra
     h = np.array([math.hypot(BY_NAME[n].scale, scatter.get(n, 0.0)) for n in case.use])
     for e in candidate.effects:
         if e.name in dem_tables.DEM_GRIDS:
-            total = total + dem_tables.interpolation_cov(case.base.table(e), case.use) / np.outer(h, h)
+            at = values[e.name][e.params[0].name]
+            total = total + dem_tables.interpolation_cov(case.base.table(e), case.use, at) / np.outer(h, h)
     return total
 
 
-def whitening(cases: list[Case], model_error: float = 0.0,
-              candidate: Candidate | None = None) -> tuple[np.ndarray, np.ndarray]:
+def whitening(cases: list[Case], model_error: float = 0.0, candidate: Candidate | None = None,
+              values: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The block-diagonal matrix that whitens the residual vector of ``cases`` (``Problem.residuals``) by each
     record's noise and the model's scatter, the interpolation error of the candidate's DEM table
     (``case_covariance``) and a model error of variance ``model_error`` per residual, and the bias added to it
@@ -143,6 +148,8 @@ def whitening(cases: list[Case], model_error: float = 0.0,
         ``model_error_variance``).
     candidate : Candidate or None
         The candidate fitted (``case_covariance``).
+    values : dict or None
+        Its parameters (``case_covariance``).
 
     Returns
     -------
@@ -152,11 +159,12 @@ def whitening(cases: list[Case], model_error: float = 0.0,
         The residuals' bias (1).
     """
     noise = [case_noise(c) for c in cases]
-    return (block_diag(*[whitener(case_covariance(c, candidate) + model_error * np.eye(len(c.use))) for c in cases]),
+    return (block_diag(*[whitener(case_covariance(c, candidate, values) + model_error * np.eye(len(c.use))) for c in cases]),
             np.concatenate([n.bias for n in noise]) if noise else np.zeros(0))
 
 
-def model_error_variance(cases: list[Case], r: np.ndarray, dof: int, candidate: Candidate | None = None) -> float:
+def model_error_variance(cases: list[Case], r: np.ndarray, dof: int, candidate: Candidate | None = None,
+                         values: dict | None = None) -> float:
     """The variance tau^2 (in declared resolutions, the same for every residual) of a model error beyond the
     records' noise that makes the misfit of the residuals ``r`` (bias added) its expectation:
     r' (C + tau^2 I)^-1 r = dof, C the records' noise covariance (``case_noise``).
@@ -171,13 +179,15 @@ def model_error_variance(cases: list[Case], r: np.ndarray, dof: int, candidate: 
         Residuals less the fitted parameters (at least 1).
     candidate : Candidate or None
         The candidate fitted (``case_covariance``).
+    values : dict or None
+        Its parameters (``case_covariance``).
 
     Returns
     -------
     float
         tau^2 (1); 0 where the noise alone leaves the misfit at most dof.
     """
-    C = block_diag(*[case_covariance(c, candidate) for c in cases])
+    C = block_diag(*[case_covariance(c, candidate, values) for c in cases])
 
     def excess(log_tau2: float) -> float:
         return float(r @ np.linalg.solve(C + math.exp(log_tau2) * np.eye(len(r)), r)) - dof
@@ -330,7 +340,7 @@ def profile_intervals(cases: list[Case], f: Fit) -> dict:
         ``dof``, ``basis``, ``unit_value``/``unit_lower``/``unit_upper`` (the fitting scale, 1) and the full
         parameter values at each end (``values_at_lower``, ``values_at_upper``).
     """
-    W = whitening(cases, candidate=f.candidate)
+    W = whitening(cases, candidate=f.candidate, values=f.values)
     start = initial_unit(cases, f)
     centre = Profile(cases, f, None, weights=W, u0=start)  # the whitened misfit's minimum, from the fit
     chi2_min, u = centre(0.0, start)
@@ -338,8 +348,8 @@ def profile_intervals(cases: list[Case], f: Fit) -> dict:
     c, q, basis = noise_scale(chi2_min, dof)
     tau2 = 0.0
     if c != 1.0:  # the model is further from the records than their noise: its error, in declared resolutions
-        tau2 = model_error_variance(cases, centre.problem.residuals(u) + W[1], dof, f.candidate)
-        W = whitening(cases, tau2, f.candidate)
+        tau2 = model_error_variance(cases, centre.problem.residuals(u) + W[1], dof, f.candidate, f.values)
+        W = whitening(cases, tau2, f.candidate, f.values)
         chi2_min, u = Profile(cases, f, None, weights=W, u0=u)(0.0, u)
         c, q = chi2_min / dof, float(stats.f.ppf(LEVEL, 1, dof))
         basis = (f"misfit beyond the measured noise: a model error of {math.sqrt(tau2):.3g} declared resolutions "
