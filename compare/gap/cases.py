@@ -105,7 +105,7 @@ def predict(case: Case, candidate: Candidate, values: dict, E: float | None = No
     return curve
 
 
-def case_residual_map(case: Case, model: Curve, scatter: dict | None = None) -> dict[str, float]:
+def case_residual_map(case: Case, model: Curve | dict, scatter: dict | None = None) -> dict[str, float]:
     """Residual of each of the case's compared features (``PENALTY`` for one the model does not have), in the
     features' resolutions with the model's own scatter (``residuals``; ``scatter``: in place of its own).
 
@@ -113,8 +113,8 @@ def case_residual_map(case: Case, model: Curve, scatter: dict | None = None) -> 
     ----------
     case : Case
         The record and its model.
-    model : Curve
-        The model's curve (``predict``).
+    model : Curve or dict
+        The model's curve (``predict``) or its features (``compare.gap.features.features``).
     scatter : dict or None
         Feature name to the model's scatter (1); None for ``case.base.scatter()``.
 
@@ -123,12 +123,12 @@ def case_residual_map(case: Case, model: Curve, scatter: dict | None = None) -> 
     dict of str to float
         Feature name to residual (1).
     """
-    got = residuals(features(model), case.lab_features, case.use,
+    got = residuals(model if isinstance(model, dict) else features(model), case.lab_features, case.use,
                     case.base.scatter() if scatter is None else scatter)
     return {name: got.get(name, PENALTY) for name in case.use}
 
 
-def residual_maps(cases: list[Case], models: list[Curve]) -> list[dict[str, float]]:
+def residual_maps(cases: list[Case], models: list[Curve | dict]) -> list[dict[str, float]]:
     """``case_residual_map`` of each case against its model curve, whitened where several records are compared
     with one DEM packing: their residuals share the model's own error (``CurveBase.shared_scatter``, b per
     feature: its table's steps and its packing's departure), so they are correlated, covariance a I + b 11'
@@ -142,8 +142,8 @@ def residual_maps(cases: list[Case], models: list[Curve]) -> list[dict[str, floa
     ----------
     cases : list of Case
         The records and their models.
-    models : list of Curve
-        The model's curve for each case.
+    models : list of Curve or dict
+        The model's curve (or its features) for each case.
 
     Returns
     -------

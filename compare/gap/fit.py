@@ -14,6 +14,7 @@ from scipy.sparse import lil_matrix
 
 from compare.gap import effects as fx
 from compare.gap.cases import Candidate, Case, predict, residual_maps
+from compare.gap.features import features
 
 SPARSE_FROM = 8
 """Fits with at least this many unknowns use a sparse finite-difference Jacobian."""
@@ -27,6 +28,8 @@ SCAN_STARTS = 3
 """Local fits started from the best minima of that scan."""
 NUISANCE_SPAN = 20.0
 """Fitted specimen moduli and material strengths lie within this factor of their starting guess."""
+FEATURE_MEMO = 20000
+"""Model features a ``Problem`` remembers before it starts afresh (``Problem.model_features``)."""
 BOOTSTRAP_MIN = 3
 BOOTSTRAP_SAMPLES = 30
 
@@ -98,6 +101,7 @@ class Problem:
                 self.ucs_guess.setdefault(c.group, []).append(c.ucs_guess)
         self.ucs_guess = {g: float(np.exp(np.mean(np.log(v)))) for g, v in self.ucs_guess.items()}
         self.rows = [len(c.use) for c in cases]
+        self._features = {}
 
     def values(self, u: np.ndarray) -> dict:
         out = {e.name: {} for e in self.candidate.effects}
@@ -117,9 +121,21 @@ class Problem:
 
     def residuals(self, u: np.ndarray) -> np.ndarray:
         values = self.values(u)
-        models = [predict(c, self.candidate, values, *self.nuisance(u, c)) for c in self.cases]
+        shared = tuple((e, tuple(sorted(p.items()))) for e, p in sorted(values.items()))
+        models = [self.model_features(i, shared, values, *self.nuisance(u, c)) for i, c in enumerate(self.cases)]
         out = [list(m.values()) for m in residual_maps(self.cases, models)]
         return np.concatenate(out) if out else np.zeros(0)
+
+    def model_features(self, i: int, key: tuple, values: dict, E: float | None, ucs: float | None) -> dict:
+        """The features of case ``i``'s model at ``values`` and its nuisance (``predict``), remembered for this
+        problem: a finite-difference step in one specimen's modulus leaves every other specimen's model as it
+        was, and the profile of an interval revisits its points (its models do not change while it lives)."""
+        key = (i, key, E, ucs)
+        if key not in self._features:
+            if len(self._features) >= FEATURE_MEMO:
+                self._features.clear()
+            self._features[key] = features(predict(self.cases[i], self.candidate, values, E, ucs))
+        return self._features[key]
 
     def sparsity(self):
         S = lil_matrix((sum(self.rows), max(self.size, 1)), dtype=int)
