@@ -93,8 +93,10 @@ def tangent_line(x: np.ndarray, load: np.ndarray, fraction: float = 0.5, window:
     band = np.abs(load[:n] - fraction * top) <= window * top
     if band.sum() < 3:
         raise ValueError(f"fewer than three points within {fraction:g} +- {window:g} of the peak on the rising branch")
-    slope, intercept = np.polyfit(x[:n][band], load[:n][band], 1)
-    return float(slope), float(intercept)
+    xs, ys = x[:n][band], load[:n][band]
+    dx = xs - xs.mean()
+    slope = float(dx @ (ys - ys.mean()) / (dx @ dx))  # the least-squares line, centred (as np.polyfit, deg 1)
+    return slope, float(ys.mean() - slope * xs.mean())
 
 
 def tangent_modulus(strain: np.ndarray, stress: np.ndarray, fraction: float = 0.5, window: float = BAND) -> float:
