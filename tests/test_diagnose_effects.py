@@ -59,6 +59,24 @@ def test_gap_closure_closed_form():
     assert fx.SEATING.closure_m(v, np.array([2e6]))[0] == pytest.approx(g * (1 - math.exp(-1)), rel=1e-12)
 
 
+def test_seating_closes_from_the_first_reading():
+    """The layer closes with the load above the record's first reading, where the strain is zeroed: a record
+    whose first reading is noise of +sigma_s about zero load keeps its whole toe g / H (counted from zero stress
+    it lost g (1 - 1/e) of it), and a curve that starts at a preload sigma_0 closes as
+    g (1 - exp(-(sigma - sigma_0) / sigma_s)), the law with the gap left at the first reading."""
+    g, sigma_s = 1e-4, 3e5
+    v = {"seating_gap_m": g, "seating_stress_Pa": sigma_s}
+    c = linear()
+    noisy_start = Curve(c.strain, np.concatenate([[sigma_s], c.stress_Pa[1:]]), failed=True, post_peak=False,
+                        meta=c.meta)
+    assert features(fx.SEATING.transform(noisy_start, v))["toe_strain"] == pytest.approx(g / H, rel=1e-3)
+    s = np.array([5e6, 5.2e6, 5.1e6, 6e6])
+    assert np.array_equal(fx.SEATING.load_since_start(s), [0.0, 0.2e6, 0.2e6, 1e6])
+    preloaded = Curve(s / E, s, failed=False, post_peak=False, meta=c.meta)
+    shift = fx.SEATING.transform(preloaded, v).strain - preloaded.strain
+    assert shift * H == pytest.approx(g * -np.expm1(-(np.maximum.accumulate(s) - s[0]) / sigma_s), rel=1e-12)
+
+
 def test_seating_is_irreversible_so_cycles_keep_their_secant():
     """The layer closes with the largest stress so far: later cycles (EN 12390-13 secant) do not see it."""
     c = cycles()

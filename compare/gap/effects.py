@@ -208,17 +208,43 @@ class Effect:
 
 
 class Seating(Effect):
-    """Platen seating: a soft layer of closure g that closes with the largest stress so far."""
+    """Platen seating: a soft layer of closure g that closes with the largest stress so far, counted from the
+    record's first reading (``load_since_start``)."""
+
+    @staticmethod
+    def load_since_start(stress_Pa: np.ndarray) -> np.ndarray:
+        """The largest stress so far above the first reading (Pa, at least 0): the load that closes the layer.
+
+        Counted from the first reading, where a record's strain is zeroed, because the law is memoryless: a
+        layer loaded from sigma_0 closes as g exp(-sigma_0 / sigma_s) (1 - exp(-(sigma - sigma_0) / sigma_s)),
+        the same law with the gap left at the first reading. Counted from zero stress, the noise of a record's
+        first readings (0.2 % of the peak against a sigma_s of 0.5-3 %) closed up to a third of the gap before
+        the strain's zero in the model and not in the record, and a fit made sigma_s larger to undo it (the
+        series seating twins: sigma_s fitted at a median 3.5 x its truth; docs/diagnosis.md).
+
+        Parameters
+        ----------
+        stress_Pa : ndarray
+            The curve's stress in time order (Pa).
+
+        Returns
+        -------
+        ndarray
+            max(running maximum - first reading, 0) (Pa).
+        """
+        s = np.asarray(stress_Pa, float)
+        return np.maximum(np.maximum.accumulate(s) - s[0], 0.0)
 
     def closure_m(self, values: dict, stress_max_Pa: np.ndarray) -> np.ndarray:
-        """Closure (m) of the layer at the largest stress so far: g (1 - exp(-sigma_max / sigma_s)).
+        """Closure (m) of the layer under the load ``stress_max_Pa`` (``load_since_start``):
+        g (1 - exp(-sigma_max / sigma_s)).
 
         Parameters
         ----------
         values : dict
             ``seating_gap_m`` (m) and ``seating_stress_Pa`` (Pa).
         stress_max_Pa : ndarray
-            The largest stress so far (Pa).
+            The load that closes the layer (Pa, ``load_since_start``).
 
         Returns
         -------
@@ -243,7 +269,7 @@ class Seating(Effect):
             The curve as the crosshead would record it.
         """
         h = curve.meta["height_m"]
-        strain = curve.strain + self.closure_m(values, np.maximum.accumulate(curve.stress_Pa)) / h
+        strain = curve.strain + self.closure_m(values, self.load_since_start(curve.stress_Pa)) / h
         return curve.with_strain(_crosshead_monotone(curve, strain))
 
     def remove(self, curve: Curve, values: dict) -> Curve:
@@ -262,7 +288,7 @@ class Seating(Effect):
             The corrected curve.
         """
         h = curve.meta["height_m"]
-        return curve.with_strain(curve.strain - self.closure_m(values, np.maximum.accumulate(curve.stress_Pa)) / h)
+        return curve.with_strain(curve.strain - self.closure_m(values, self.load_since_start(curve.stress_Pa)) / h)
 
 
 class Compliance(Effect):
