@@ -242,6 +242,20 @@ def test_overdispersion_counts_the_nuisance_parameters():
     assert any("over-dispersion c cannot be estimated" in m for m in result["messages"])
 
 
+def test_a_strength_below_the_records_second_reading_fails_as_a_ramp():
+    """A fit's trial strength below the record's second reading leaves a model that fails at once: its curve is
+    the ramp from zero to that strength, not a curve of two points; above it, the readings up to it."""
+    s = np.linspace(0.0, 30e6, 200)
+    base = ElasticBase(FemSpec("prism", 1.0, 0.2), None, None, s, True, {"height_m": H, "area_m2": A})
+    low = base.curve([], E, 0.1e6)
+    ratio = low.stress_Pa.max() / 0.1e6  # the FEM's capacity over the uniaxial strength
+    assert low.failed and len(low.stress_Pa) >= 3 and low.stress_Pa[0] == 0.0
+    assert np.all(np.diff(low.stress_Pa) > 0)
+    high = base.curve([], E, 15e6)
+    assert high.stress_Pa[-1] == pytest.approx(15e6 * ratio, rel=1e-12)
+    assert np.array_equal(high.stress_Pa[:-1], s[s < 15e6 * ratio])
+
+
 def test_dem_twins_on_the_paper_specimen_run_only_that_specimen(tmp_path, monkeypatch):
     from compare.runs import base_config
 

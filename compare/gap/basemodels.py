@@ -25,6 +25,29 @@ from compare.gap.fem_responses import FemSpec, Response, fem_response
 RAMP_POINTS = 200
 
 
+def _failing_at(history_Pa: np.ndarray, strength_Pa: float) -> np.ndarray:
+    """A stress history cut where it first reaches ``strength_Pa`` and ended there; a ramp from zero to the
+    strength (``RAMP_POINTS``) where that leaves fewer than three points (a strength below the record's second
+    reading, as a fit's trial may set it).
+
+    Parameters
+    ----------
+    history_Pa : ndarray
+        The record's stress readings (Pa).
+    strength_Pa : float
+        The specimen's capacity (Pa), at most their largest.
+
+    Returns
+    -------
+    ndarray
+        The model's stress history (Pa).
+    """
+    j = int(np.argmax(history_Pa >= strength_Pa))
+    if j < 2:
+        return np.linspace(0.0, strength_Pa, RAMP_POINTS)
+    return np.concatenate([history_Pa[:j], [strength_Pa]])
+
+
 @dataclass
 class ElasticBase:
     """Linear-elastic FEM specimen; E_Pa / ucs_Pa None where they are fitted per specimen / material."""
@@ -92,16 +115,11 @@ class ElasticBase:
         elif self.lab_failed:
             s = s[: int(np.argmax(s)) + 1]
             failed = True
-            if strength <= s.max():
-                j = int(np.argmax(s >= strength))
-                s = np.concatenate([s[:j], [strength]])
-            else:
-                s = np.concatenate([s, np.linspace(s[-1], strength, 50)[1:]])
+            s = _failing_at(s, strength) if strength <= s.max() else np.concatenate([s, np.linspace(s[-1], strength, 50)[1:]])
         else:
             failed = strength < s.max()
             if failed:
-                j = int(np.argmax(s >= strength))
-                s = np.concatenate([s[:j], [strength]])
+                s = _failing_at(s, strength)
         return Curve(s / E, s, failed=failed, post_peak=False, meta=dict(self.meta), label=self.label)
 
     def factors(self, resim: list) -> Response:
