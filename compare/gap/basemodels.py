@@ -115,7 +115,10 @@ class ElasticBase:
         elif self.lab_failed:
             s = s[: int(np.argmax(s)) + 1]
             failed = True
-            s = _failing_at(s, strength) if strength <= s.max() else np.concatenate([s, np.linspace(s[-1], strength, 50)[1:]])
+            if strength <= s.max():
+                s = _failing_at(s, strength)
+            else:
+                s = np.concatenate([s, np.linspace(s[-1], strength, 50)[1:]])
         else:
             failed = strength < s.max()
             if failed:
