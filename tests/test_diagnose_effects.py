@@ -9,7 +9,7 @@ from tolerances import ELASTIC, solved
 from compare.gap import dem_tables
 from compare.gap import effects as fx
 from compare.gap.features import Curve, features, misfit, phase_shares, resample, residuals
-from compare.gap.fem_responses import FemSpec, fem_response, solve_spec
+from compare.gap.fem_responses import MU_GRID, FemSpec, fem_response, solve_spec
 from fem.params import FemConfig
 
 H, A = 0.05, 0.0025
@@ -116,6 +116,21 @@ def test_friction_limits_equal_frictionless_and_fixed():
     assert stuck.E_ratio == pytest.approx(fixed.E_ratio, rel=contact)
     assert stuck.capacity_ratio == pytest.approx(fixed.capacity_ratio, rel=contact)
     assert 1.0 < fem_response(FemSpec("prism", 1.0, 0.2, "coulomb", 0.1)).E_ratio < fixed.E_ratio
+
+
+def test_the_mu_table_interpolates_the_exact_solve_between_its_nodes():
+    """Midway between the table's nodes over the twins' and the lab's range of mu (0.05-0.35), where its error is
+    largest, the interpolated cube is the exact Coulomb solve to 0.05 % (modulus, capacity) and 0.15 % (onset). The
+    table of spacing 0.05 it replaced was 0.16 % low in capacity at mu = 0.175."""
+    grid = np.array(MU_GRID)
+    inside = grid[(grid >= 0.05) & (grid <= 0.35)]
+    for mu in (inside[1:] + inside[:-1]) / 2:
+        spec = FemSpec("prism", 1.0, 0.2, "coulomb", float(mu))
+        table, exact = fem_response(spec), fem_response(spec, exact=True)
+        assert table != exact  # interpolated, not the cached solve
+        assert table.E_ratio == pytest.approx(exact.E_ratio, rel=5e-4)
+        assert table.capacity_ratio == pytest.approx(exact.capacity_ratio, rel=5e-4)
+        assert table.onset_ratio == pytest.approx(exact.onset_ratio, rel=1.5e-3)
 
 
 def test_plane_strain_frictionless_is_e_over_one_minus_nu_squared():

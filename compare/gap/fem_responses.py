@@ -14,8 +14,11 @@ FEM_CELLS = 8
 """Elements across the smallest lateral dimension of the 3-D FEM specimens of the response tables."""
 PLANE_CELLS = 24
 """Elements along a side of the 2-D plane model."""
-MU_GRID = (0.0, 0.025, 0.05, 0.1, 0.15, 0.2, 0.3, 0.5, 1.0)
-"""Platen friction coefficients of the FEM response table (1); interpolated monotonically (PCHIP) between."""
+MU_GRID = tuple(round(0.0125 * i, 4) for i in range(29)) + (0.4, 0.5, 0.7, 1.0)
+"""Platen friction coefficients of the FEM response table (1), interpolated monotonically (PCHIP) between: every
+0.0125 up to 0.35, where the platens go from slip to stick and the onset has its kink. On the cube this spacing
+keeps the table within 0.03 % of the exact solve in capacity (0.16 % at the spacing of 0.05 it replaced, which put
+the fitted mu 0.003 high) and 0.09 % in onset."""
 MODES = ("plane-stress", "plane-strain", "3d")
 
 
