@@ -9,7 +9,7 @@ import pytest
 from compare.gap import dem_tables
 from compare.gap import effects as fx
 from compare.gap.basemodels import CurveBase
-from compare.gap.cases import PENALTY, Candidate, Case, residual_maps
+from compare.gap.cases import PENALTY, Candidate, Case, model_features, residual_maps
 from compare.gap.diagnose import analyse
 from compare.gap.features import BY_NAME, Curve, features, misfit, residuals
 from compare.gap.fit import fit, grid_minima
@@ -83,6 +83,35 @@ def test_interpolation_cov_is_the_error_where_the_value_lies():
     assert at == pytest.approx((departures[5] ** 2 + departures[6] ** 2) / 2, rel=1e-12)
     assert at > 1e-5  # the 2 % scatter: far above the smooth half's rounding
     assert dem_tables.interpolation_cov(table, names, 2.0)[0, 0] == pytest.approx(departures[-1] ** 2)
+
+
+def two_humps(early: float) -> Curve:
+    """A polyline with an early hump of ``early`` x the peak at strain 0.01 and the peak (30 MPa) at 0.02."""
+    e = np.array([0.0, 0.01, 0.013, 0.02, 0.04])
+    return Curve(e, 30e6 * np.array([0.0, early, 0.9, 1.0, 0.3]), pattern={"cones": 0.2, "skins": 0.5, "core": 0.3},
+                 meta={"height_m": H, "area_m2": A})
+
+
+def test_a_dem_tables_rising_features_are_mixed_between_its_runs_not_read_off_its_curve():
+    """Two runs whose early humps lie either side of the strain-at-peak level (0.98 of the peak): the table's
+    interpolated curve takes its strain at peak from the hump once the mixed hump reaches the level (at w = 1/3),
+    a jump of half the strain; the model's features are the runs' mixed with the weights (before and after the
+    jump alike), the post-peak ones those of the interpolated curve."""
+    table = dem_tables.CurveTable(np.array([0.3, 0.45]), [two_humps(0.975), two_humps(0.99)])
+    base = CurveBase(two_humps(0.975), "dem", tables={"heterogeneity": table})
+    case = Case("twin", table(0.3), base, ("strain_at_peak", "energy_to_peak_J_m3", "residual_strength_Pa"))
+    candidate = Candidate((fx.HETEROGENEITY,))
+    ends = [features(table(v)) for v in (0.3, 0.45)]
+    assert ends[0]["strain_at_peak"] == pytest.approx(0.0186, rel=5e-3)  # on the peak's flank
+    assert ends[1]["strain_at_peak"] == pytest.approx(0.01 * 0.98 / 0.99, rel=5e-3)  # on the hump
+    jump = [features(table(0.3 + 0.15 * w))["strain_at_peak"] for w in (0.3, 0.36)]
+    assert jump[0] > 1.6 * jump[1]  # the curve's feature steps between w = 0.3 and 0.36
+    for w in (0.1, 0.3, 0.36, 0.8):
+        got = model_features(case, candidate, {"heterogeneity": {"bond_strength_cov": 0.3 + 0.15 * w}})
+        for name in ("strain_at_peak", "energy_to_peak_J_m3", "peak_stress_Pa", "E_tan50_Pa"):
+            assert got[name] == pytest.approx((1 - w) * ends[0][name] + w * ends[1][name], rel=1e-9), name
+        assert got["residual_strength_Pa"] == features(table(0.3 + 0.15 * w))["residual_strength_Pa"]
+    assert model_features(case, candidate, {"heterogeneity": {"bond_strength_cov": 0.45}}) == ends[1]  # a run
 
 
 def test_grid_minima_are_the_local_minima_lowest_first():

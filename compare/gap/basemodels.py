@@ -271,6 +271,30 @@ class CurveBase:
         self.tables[effect.name] = dem_tables.CurveTable(np.append(table.values, value), [*table.curves, curve],
                                                  log=table.log)
 
+    def table_runs(self, resim: list) -> list[tuple[float, list]]:
+        """The response-table runs the model's features are mixed from at ``resim`` (``compare.gap.cases.
+        model_features``): the two either side of its value with their weights (``dem_tables.CurveTable.bracket``),
+        one where the value is a run's; ``[(1.0, resim)]`` where no table applies.
+
+        Parameters
+        ----------
+        resim : list of (Effect, dict)
+            At most one effect with its values (in the parameters' units).
+
+        Returns
+        -------
+        list of (float, list of (Effect, dict))
+            The weights (summing to 1) and ``resim`` at each run's value.
+        """
+        if self.kind != "dem" or len(resim) != 1 or resim[0][0].name not in dem_tables.DEM_GRIDS:
+            return [(1.0, resim)]
+        effect, values = resim[0]
+        name = effect.params[0].name
+        table = self.table(effect)
+        i, w = table.bracket(values[name])
+        return [(weight, [(effect, {**values, name: float(table.values[j])})])
+                for weight, j in ((1.0 - w, i), (w, i + 1)) if weight > 0.0]
+
     def curve(self, resim: list, E_Pa: float | None = None, ucs_Pa: float | None = None, exact: bool = False) -> Curve:
         """The model's curve: ``curve0``, or with one re-simulation effect switched on (its response table, or the FEM's
         ratios for ``dimension``).

@@ -1,5 +1,5 @@
 """A record and its model (``Case``), a set of effects added to the model (``Candidate``), the model's curve with
-the effects at given values (``predict``) and the residuals of its features, whitened where records share one DEM
+the effects at given values (``predict``) and its features (``model_features``), and the residuals of its features, whitened where records share one DEM
 packing (``residual_maps``; docs/diagnosis.md)."""
 
 from __future__ import annotations
@@ -11,6 +11,9 @@ from compare.gap import effects as fx
 from compare.gap.basemodels import CurveBase, ElasticBase
 from compare.gap.features import BY_NAME, Curve, features, residuals
 
+MIXED_PHASES = ("toe", "linear", "pre-peak")
+"""Phases of the features mixed between a DEM table's runs (``model_features``); the post-peak ones and the crack
+shares are read off the table's interpolated curve (whose crack shares are mixed alike)."""
 PENALTY = 30.0
 """Residual of a feature the model loses during a fit (e.g. its peak is no longer reached)."""
 
@@ -103,6 +106,54 @@ def predict(case: Case, candidate: Candidate, values: dict, E: float | None = No
         if not e.resim:
             curve = e.transform(curve, values[e.name])
     return curve
+
+
+def model_features(case: Case, candidate: Candidate, values: dict, E: float | None = None, ucs: float | None = None,
+                   of_run=None) -> dict[str, float | None]:
+    """The features of the model's curve for ``case`` (``predict``); through a DEM response table, its rising-branch
+    features (``MIXED_PHASES``) are those of the table's two runs either side of the value, each with the
+    candidate's other effects applied, mixed linearly with their weights (``CurveBase.table_runs``). A feature
+    either run lacks is lacking.
+
+    The strain at peak is where the curve first reaches 0.98 of its peak (``compare.gap.features``), and a run
+    with a near-equal early maximum reaches it there: the table's interpolated curve then steps between its runs
+    (on the quick specimen's bond-strength table the strain at peak by 8 % between a CoV of 0.35 and 0.36 and
+    back between 0.38 and 0.39, and the energy to the peak with it), the mixed features do not, and their error
+    is what the table's departures measure (``compare.gap.dem_tables.departures``). The post-peak features stay
+    the curve's: mixed, the friction table's run at 0.2 (twice its neighbours' residual strength) misled every
+    twin between 0.15 and 0.2 (docs/diagnosis.md).
+
+    Parameters
+    ----------
+    case : Case
+        The record and its model.
+    candidate : Candidate
+        The effects switched on.
+    values : dict
+        Effect name to parameter name to value (in the parameter's unit).
+    E, ucs : float or None
+        As for ``predict`` (Pa).
+    of_run : callable or None
+        ``of_run(values)`` gives the features at a run's ``values`` (a memo); None for ``features(predict(...))``.
+
+    Returns
+    -------
+    dict of str to float or None
+        Feature name to value (``compare.gap.features.features``).
+    """
+    def at(v: dict) -> dict:
+        return of_run(v) if of_run is not None else features(predict(case, candidate, v, E, ucs))
+
+    resim = [(e, values[e.name]) for e in candidate.effects if e.resim]
+    runs = case.base.table_runs(resim) if isinstance(case.base, CurveBase) else [(1.0, resim)]
+    if len(runs) == 1:
+        return at(values)
+    mixed = [(w, at({**values, **{e.name: v for e, v in r}})) for w, r in runs]
+    out = at(values)
+    for n in out:
+        if BY_NAME[n].phase in MIXED_PHASES:
+            out[n] = None if any(f[n] is None for _, f in mixed) else sum(w * f[n] for w, f in mixed)
+    return out
 
 
 def case_residual_map(case: Case, model: Curve | dict, scatter: dict | None = None) -> dict[str, float]:

@@ -149,7 +149,8 @@ class CurveTable:
     """DEM curves at parameter values, interpolated in normalised shape (strain / strain at peak, stress / peak)
     with the peak point and the crack shares interpolated linearly in the parameter (log for log parameters);
     an interpolated curve ends where the shorter of its two neighbours does (other tables that were tried:
-    docs/diagnosis.md)."""
+    docs/diagnosis.md). The fit reads the post-peak features off this curve and mixes the rising branch's
+    between the two runs (``bracket``, ``compare.gap.cases.model_features``)."""
 
     values: np.ndarray
     curves: list[Curve]
@@ -168,12 +169,28 @@ class CurveTable:
     def _axis(self, v):
         return np.log(v) if self.log else v
 
-    def __call__(self, value: float) -> Curve:
+    def bracket(self, value: float) -> tuple[int, float]:
+        """The runs either side of ``value`` (clipped to the table's range): the lower one's index i and the
+        weight w of the upper one (i + 1), linear on the table's axis (log for log parameters).
+
+        Parameters
+        ----------
+        value : float
+            The effect's parameter (its unit).
+
+        Returns
+        -------
+        int, float
+            i and w in [0, 1].
+        """
         t = self._axis(np.clip(value, self.values[0], self.values[-1]))
         axis = self._axis(self.values)
         weights = np.interp(t, axis, np.arange(len(axis)))
         i = min(int(weights), len(axis) - 2)
-        w = weights - i
+        return i, float(weights - i)
+
+    def __call__(self, value: float) -> Curve:
+        i, w = self.bracket(value)
         mix = lambda a: (1 - w) * a[i] + w * a[i + 1]
         strain_peak, stress_peak = mix(self.peak)
         pattern = None

@@ -13,7 +13,7 @@ from scipy.optimize import least_squares
 from scipy.sparse import lil_matrix
 
 from compare.gap import effects as fx
-from compare.gap.cases import Candidate, Case, predict, residual_maps
+from compare.gap.cases import Candidate, Case, model_features, predict, residual_maps
 from compare.gap.features import features
 
 SPARSE_FROM = 8
@@ -121,21 +121,25 @@ class Problem:
 
     def residuals(self, u: np.ndarray) -> np.ndarray:
         values = self.values(u)
-        shared = tuple((e, tuple(sorted(p.items()))) for e, p in sorted(values.items()))
-        models = [self.model_features(i, shared, values, *self.nuisance(u, c)) for i, c in enumerate(self.cases)]
+        models = [self.model_features(i, values, *self.nuisance(u, c)) for i, c in enumerate(self.cases)]
         out = [list(m.values()) for m in residual_maps(self.cases, models)]
         return np.concatenate(out) if out else np.zeros(0)
 
-    def model_features(self, i: int, key: tuple, values: dict, E: float | None, ucs: float | None) -> dict:
-        """The features of case ``i``'s model at ``values`` and its nuisance (``predict``), remembered for this
-        problem: a finite-difference step in one specimen's modulus leaves every other specimen's model as it
+    def model_features(self, i: int, values: dict, E: float | None, ucs: float | None) -> dict:
+        """The features of case ``i``'s model at ``values`` and its nuisance (``compare.gap.cases.model_features``),
+        those at each value (a DEM table's runs among them) remembered for this problem: a finite-difference step in one specimen's modulus leaves every other specimen's model as it
         was, and the profile of an interval revisits its points (its models do not change while it lives)."""
-        key = (i, key, E, ucs)
-        if key not in self._features:
-            if len(self._features) >= FEATURE_MEMO:
-                self._features.clear()
-            self._features[key] = features(predict(self.cases[i], self.candidate, values, E, ucs))
-        return self._features[key]
+        case = self.cases[i]
+
+        def of_run(v: dict) -> dict:
+            run_key = (i, tuple((e, tuple(sorted(p.items()))) for e, p in sorted(v.items())), E, ucs)
+            if run_key not in self._features:
+                if len(self._features) >= FEATURE_MEMO:
+                    self._features.clear()
+                self._features[run_key] = features(predict(case, self.candidate, v, E, ucs))
+            return self._features[run_key]
+
+        return model_features(case, self.candidate, values, E, ucs, of_run)
 
     def sparsity(self):
         S = lil_matrix((sum(self.rows), max(self.size, 1)), dtype=int)
@@ -256,7 +260,7 @@ def fit(cases: list[Case], candidate: Candidate, theta: dict | None = None, hint
     cost, u, problem, sol = best
     values = problem.values(u)
     nuisance = {c.key: dict(zip(("E_Pa", "ucs_Pa"), problem.nuisance(u, c))) for c in cases}
-    models = [predict(c, candidate, values, nuisance[c.key]["E_Pa"], nuisance[c.key]["ucs_Pa"]) for c in cases]
+    models = [model_features(c, candidate, values, nuisance[c.key]["E_Pa"], nuisance[c.key]["ucs_Pa"]) for c in cases]
     per_case = {c.key: m for c, m in zip(cases, residual_maps(cases, models))}
     out = Fit(candidate, values, cost, int(sum(problem.rows)), per_case, nuisance,
               n_nuisance=problem.size - len(problem.theta), u=np.asarray(u, float), discrete=dict(problem.discrete))
