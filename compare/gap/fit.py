@@ -127,8 +127,9 @@ class Problem:
 
     def model_features(self, i: int, values: dict, E: float | None, ucs: float | None) -> dict:
         """The features of case ``i``'s model at ``values`` and its nuisance (``compare.gap.cases.model_features``),
-        those at each value (a DEM table's runs among them) remembered for this problem: a finite-difference step in one specimen's modulus leaves every other specimen's model as it
-        was, and the profile of an interval revisits its points (its models do not change while it lives)."""
+        those at each value (a DEM table's runs among them) remembered for this problem: a finite-difference step
+        in one specimen's modulus leaves every other specimen's model as it was, and the profile of an interval
+        revisits its points (its models do not change while it lives)."""
         case = self.cases[i]
 
         def of_run(v: dict) -> dict:
