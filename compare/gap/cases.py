@@ -1,6 +1,6 @@
 """A record and its model (``Case``), a set of effects added to the model (``Candidate``), the model's curve with
-the effects at given values (``predict``) and its features (``model_features``), and the residuals of its features, whitened where records share one DEM
-packing (``residual_maps``; docs/diagnosis.md)."""
+the effects at given values (``predict``) and its features (``model_features``), and the residuals of its
+features, whitened where records share one DEM packing (``residual_maps``; docs/diagnosis.md)."""
 
 from __future__ import annotations
 
@@ -125,14 +125,8 @@ def model_features(case: Case, candidate: Candidate, values: dict, E: float | No
 
     Parameters
     ----------
-    case : Case
-        The record and its model.
-    candidate : Candidate
-        The effects switched on.
-    values : dict
-        Effect name to parameter name to value (in the parameter's unit).
-    E, ucs : float or None
-        As for ``predict`` (Pa).
+    case, candidate, values, E, ucs
+        As for ``predict``.
     of_run : callable or None
         ``of_run(values)`` gives the features at a run's ``values`` (a memo); None for ``features(predict(...))``.
 
