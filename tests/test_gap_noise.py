@@ -1,6 +1,7 @@
 """A record's noise estimated from the record itself (compare.gap.noise): a curve with known Gaussian noise gives that
 noise back, however densely or unevenly it is sampled; the bootstrap covariance of its features is the one found by
-re-noising the clean curve many times at the same samples; the whitener whitens."""
+re-noising the clean curve many times at the same samples, and with it the noise a model takes from replaying the
+record's stress history; the whitener whitens."""
 
 import numpy as np
 import pytest
@@ -66,6 +67,33 @@ def test_feature_covariance_is_the_renoised_one():
     assert got.bias[3] == 0.0
     assert (cov / np.outer(sd, sd))[linear, linear] == pytest.approx(
         (true / np.outer(sd_true, sd_true))[linear, linear], abs=0.15)
+
+
+def test_a_model_replaying_the_records_stress_takes_its_noise_with_it():
+    """A linear-elastic model that replays the noisy stress of a straight record (as the lab-series models do):
+    the residual's covariance against 400 re-noisings of the clean record, each against the model on its own stress
+    (an independent answer), the standard deviations within 20 %. The model's toe strain is exactly minus the first
+    reading's stress noise over E (both are zeroed there), sigma / 1 % = 0.2 declared resolutions: the replay adds
+    its variance, 0.04, to the record's own (bootstrap of 1000 draws: +- 0.006)."""
+    t = np.sort(np.concatenate([[0.0, 1.0], np.random.default_rng(11).uniform(0, 1, 398)]))
+    E, sigma = 2e10, 0.002
+    strain, stress = 2e-3 * t, 40e6 * t
+
+    def replay(s):
+        return Curve(s / E, s, failed=True, post_peak=False)
+
+    record = _noisy(strain, stress, sigma, np.random.default_rng(0))
+    got = feature_noise(record, USE, draws=1000, sigma=sigma, replay=replay)
+    alone = feature_noise(record, USE, draws=1000, sigma=sigma)
+    z = []
+    for r in range(400):
+        drawn = _noisy(strain, stress, sigma, np.random.default_rng([2, r]))
+        res = residuals(features(replay(drawn.stress_Pa)), features(drawn), USE)
+        z.append([res[n] for n in USE])
+    sd_true = np.sqrt(np.diag(np.cov(np.array(z), rowvar=False)))
+    assert np.sqrt(np.diag(got.cov)) == pytest.approx(sd_true, rel=0.2)
+    assert got.cov[0, 0] - alone.cov[0, 0] == pytest.approx((sigma / 0.01) ** 2, abs=0.015)
+    assert np.array_equal(got.bias, alone.bias)  # the bias stays the record's
 
 
 def test_features_outside_the_curve_keep_their_declared_resolution():

@@ -22,6 +22,7 @@ degree of freedom left c = 1."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 from scipy import stats
@@ -29,6 +30,7 @@ from scipy.linalg import block_diag
 from scipy.optimize import brentq, least_squares
 
 from compare.gap import dem_tables
+from compare.gap.basemodels import ElasticBase
 from compare.gap.cases import Candidate, Case
 from compare.gap.features import BY_NAME
 from compare.gap.fit import NUISANCE_SPAN, Fit, Problem
@@ -73,8 +75,9 @@ def noise_scale(chi2_min: float, dof: int) -> tuple[float, float, str]:
 def case_noise(case: Case) -> FeatureNoise:
     """What the record's noise does to a case's residuals (``case.use`` order; ``compare.gap.noise.feature_noise``,
     the model's scatter on the diagonal): their covariance, the bias by which the model is moved to be compared
-    as the record measures it, and the noise; a model that is itself a measured curve adds its own noise. Computed
-    once per case.
+    as the record measures it, and the noise; a model that is itself a measured curve adds its own noise, and one
+    that replays the record's stress history that history's noise (``compare.gap.noise.feature_noise``'s
+    ``replay``, at the case's starting modulus and strength, without its effects). Computed once per case.
 
     Parameters
     ----------
@@ -88,7 +91,13 @@ def case_noise(case: Case) -> FeatureNoise:
         coordinates).
     """
     if case.noise is None or case.noise[0] != case.use:
-        noise = feature_noise(case.lab, case.use, case.base.scatter())  # residual = model - record: bias added
+        replay = None
+        if isinstance(case.base, ElasticBase) and case.base.history_Pa is not None:
+            E, ucs = (case.E_guess if case.free_E else None), (case.ucs_guess if case.free_ucs else None)
+
+            def replay(stress_Pa):
+                return replace(case.base, history_Pa=stress_Pa).curve([], E, ucs)
+        noise = feature_noise(case.lab, case.use, case.base.scatter(), replay=replay)  # residual = model - record
         if case.base.kind == "measured":
             own = feature_noise(case.base.curve0, case.use)
             unseen = np.diag(own.cov) == 1.0  # declared resolution, already counted once

@@ -16,12 +16,19 @@ deviations came out 20-50 % above those from re-noising its clean curve; about t
 the rising branch's features matters too: the noise shifts them non-linearly (a tangent fitted to noisy strains
 is flatter), by up to about one standard deviation on the twins (Etan50 of a DEM seating twin: -0.26 resolutions
 at a scatter of 0.3), so a model compared with the record without it sits off the centre of the record's scatter
-(``BIAS_PHASES``: not the peak's, which the smooth does not give).
+(``BIAS_PHASES``: not the peak's, which the smooth does not give). A model that replays the record's stress history
+(``compare.gap.basemodels.ElasticBase``) takes that history's noise with it, most of all its first reading's, where
+model and record are both zeroed: the model's strains shift by that noise over its modulus. On the series seating
+twins that is 0.18 declared resolutions in the toe strain and the strain at peak and 0.33 in Esec50, against
+0.37-0.53 from the record's own noise; left out, the residuals at the true values whitened to a chi-square of 8.7 and
+9.2 for 6 features. Such a model replays each draw's stress (``replay``), and the covariance is that of the
+residual, model less record.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -155,7 +162,7 @@ class FeatureNoise:
 
 
 def feature_noise(curve: Curve, use: tuple[str, ...], scatter: dict | None = None, draws: int = DRAWS,
-                  sigma: float | None = None) -> FeatureNoise:
+                  sigma: float | None = None, replay: Callable[[np.ndarray], Curve] | None = None) -> FeatureNoise:
     """The covariance and the bias of the residuals of the features ``use`` of a record that come from its noise,
     in the units of ``compare.gap.features.residuals`` (declared resolution and model scatter in quadrature, times
     the reference), and the model's own scatter (its variance in those units).
@@ -176,6 +183,10 @@ def feature_noise(curve: Curve, use: tuple[str, ...], scatter: dict | None = Non
         Bootstrap draws.
     sigma : float or None
         The noise (1, ``curve_noise``); None to estimate it.
+    replay : callable or None
+        For a model that replays the record's stress history: stress history (Pa) -> the model's curve on it; each
+        draw's residual is then the model on the draw's stress less the draw (module docstring). None: the
+        record's features alone.
 
     Returns
     -------
@@ -193,20 +204,25 @@ def feature_noise(curve: Curve, use: tuple[str, ...], scatter: dict | None = Non
     at_centre = features(centre)
     rng = np.random.default_rng(SEED)
     rows = np.full((draws, len(use)), math.nan)
+    replayed = np.zeros((draws, len(use)))
     for i in range(draws):
-        drawn = features(Curve(centre.strain + rng.normal(0.0, sigma * sx, len(curve.strain)),
-                               centre.stress_Pa + rng.normal(0.0, sigma * sy, len(curve.strain)),
-                               curve.failed, curve.post_peak, None))
+        strain = centre.strain + rng.normal(0.0, sigma * sx, len(curve.strain))
+        stress = centre.stress_Pa + rng.normal(0.0, sigma * sy, len(curve.strain))
+        drawn = features(Curve(strain, stress, curve.failed, curve.post_peak, None))
         rows[i] = [_value(n, drawn) for n in use]
+        if replay is not None:
+            model = features(replay(stress))
+            replayed[i] = [_value(n, model) for n in use]
     z = rows / (h * ref)
+    spread = z - replayed / (h * ref)  # the residual's variation, less its sign
     z0 = np.array([_value(n, at_centre) for n in use]) / (h * ref)
     cov, bias, model = np.diag(np.ones(len(use))), np.zeros(len(use)), np.zeros(len(use))
-    seen = np.array([BY_NAME[n].phase != "pattern" and np.isfinite(z[:, j]).mean() >= MIN_PRESENT and
+    seen = np.array([BY_NAME[n].phase != "pattern" and np.isfinite(spread[:, j]).mean() >= MIN_PRESENT and
                      np.isfinite(ref[j]) and np.isfinite(z0[j]) for j, n in enumerate(use)], bool)
     if seen.any():
-        rows_ok = np.isfinite(z[:, seen]).all(axis=1)
+        rows_ok = np.isfinite(spread[:, seen]).all(axis=1)
         if rows_ok.sum() > 2:
-            block = np.cov(z[rows_ok][:, seen], rowvar=False).reshape(seen.sum(), seen.sum())
+            block = np.cov(spread[rows_ok][:, seen], rowvar=False).reshape(seen.sum(), seen.sum())
             cov[np.ix_(seen, seen)] = block
             model[seen] = (np.array([scatter.get(n, 0.0) for n in np.asarray(use)[seen]]) / h[seen]) ** 2
             shifted = seen & np.array([BY_NAME[n].phase in BIAS_PHASES for n in use])
