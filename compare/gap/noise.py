@@ -214,7 +214,7 @@ def feature_noise(curve: Curve, use: tuple[str, ...], scatter: dict | None = Non
             model = features(replay(stress))
             replayed[i] = [_value(n, model) for n in use]
     z = rows / (h * ref)
-    spread = z - replayed / (h * ref)  # the residual's variation, less its sign
+    spread = z - replayed / (h * ref)  # record less model: the residual with its sign turned, the same covariance
     z0 = np.array([_value(n, at_centre) for n in use]) / (h * ref)
     cov, bias, model = np.diag(np.ones(len(use))), np.zeros(len(use)), np.zeros(len(use))
     seen = np.array([BY_NAME[n].phase != "pattern" and np.isfinite(spread[:, j]).mean() >= MIN_PRESENT and
