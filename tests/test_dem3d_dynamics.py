@@ -126,6 +126,22 @@ def test_serial_and_parallel_runs_are_identical_bit_for_bit():
     assert serial.n_pairs == parallel.n_pairs and len(rows) == 6
 
 
+def test_a_removed_wall_carries_nothing_from_then_on():
+    """Side walls touched by the block are removed mid-run: their contacts are cleared, and their slots and
+    reactions stay zero while the block spreads against where they were."""
+    a = loaded_block()
+    a.run(100)
+    removed = (G.X_LOW, G.Y_HIGH)
+    assert all(np.count_nonzero(a.walls.normal_force[:, w]) > 0 for w in removed)  # they held the block
+    for w in removed:
+        a.remove_wall(w)
+    a.run(100)
+    for w in removed:
+        assert not a.walls.normal_force[:, w].any() and not a.walls.shear[:, w].any()
+        assert not a.walls.force[w].any()
+    assert np.count_nonzero(a.walls.normal_force[:, G.X_HIGH]) > 0  # the walls kept still touch
+
+
 def test_a_full_pair_list_is_reported_not_overrun():
     pos = np.array([[0.0, 0.0, 0.0], [1.5 * R, 0.0, 0.0], [0.0, 1.5 * R, 0.0]])
     with pytest.raises(RuntimeError, match="pair list overflow"):

@@ -85,7 +85,8 @@ def test_the_servo_settles_a_block_at_the_springs_in_series(target):
 
 def test_a_servo_that_cannot_reach_its_target_reports_it():
     a = block()
-    a.walls.active[[G.X_LOW, G.X_HIGH]] = False  # nothing holds the block along x: it spreads, the stress stays 0
+    for wall in (G.X_LOW, G.X_HIGH):  # nothing holds the block along x: it spreads, the stress stays 0
+        a.remove_wall(wall)
     steps, settled = servo(a, config_of(a), 1e5, axes=(0,))
     assert not settled
     assert steps >= 150 * crossing_steps(a, 2 * R * N)

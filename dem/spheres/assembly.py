@@ -71,7 +71,8 @@ class Assembly:
         self.neighbours = G.Neighbours(
             skin=SKIN * float(radius.min()), ref_pos=np.full((n, 3), 1e300), cell_head=np.zeros(2 * n + 64, np.int64),
             cell_next=np.zeros(n, np.int64), cand_i=np.zeros(cap, np.int64), cand_j=np.zeros(cap, np.int64),
-            merged=make_pairs(cap), adj_start=np.zeros(n + 1, np.int64), adj_pair=np.zeros(2 * cap, np.int64))
+            merged=make_pairs(cap), pair_start=np.zeros(n + 1, np.int64), adj_start=np.zeros(n + 1, np.int64),
+            adj_pair=np.zeros(cap, np.int64))
         self.contacts = G.Contacts(force=np.zeros((cap, 3)), moment_i=np.zeros((cap, 3)),
                                    moment_j=np.zeros((cap, 3)), broke=np.zeros(cap, dtype=np.int8))
         self.walls = G.Walls(pos=np.zeros(G.N_WALLS), vel=np.zeros(G.N_WALLS),
@@ -142,6 +143,14 @@ class Assembly:
         w = self.walls
         w.pos[wall], w.kn[wall], w.ks[wall], w.friction[wall], w.vel[wall] = pos, kn, ks, friction, vel
         w.active[wall] = True
+
+    def remove_wall(self, wall: int) -> None:
+        """Deactivate one of the six walls: its contacts are cleared, and the step passes it over from now on."""
+        w = self.walls
+        w.active[wall] = False
+        w.shear[:, wall] = 0.0
+        w.normal_force[:, wall] = 0.0
+        w.bonded[:, wall] = 0
 
     def bond_to_wall(self, wall: int) -> int:
         """The ``bonded`` platen condition: the spheres touching ``wall`` stick to it (no slip, tension).

@@ -306,7 +306,7 @@ def make_cube(config: CubeConfig, progress: Callable[[str], None] = lambda _: No
     progress(f"genesis: {n_bonds} bonds")
     # (6) remove the four side walls and relax (bounded: a weak cube may slump)
     for wall in (G.X_LOW, G.X_HIGH, G.Y_LOW, G.Y_HIGH):
-        a.walls.active[wall] = False
+        a.remove_wall(wall)
     n, standing = relax(a, config, max_steps=config.relax_max_steps, required=False)
     done("side_walls_removed", n, f"side walls removed and relaxed ({'standing' if standing else 'NOT relaxed'}), "
          f"{a.n_cracks} bonds broke")

@@ -4,7 +4,8 @@ A sphere's wall contacts touch only its own slots of ``Walls``, so spheres can b
 threads with the same result; the walls' reactions are summed afterwards in sphere order
 (:func:`wall_reactions`). Platen conditions: ``bonded`` (a sphere flagged in ``Walls.bonded`` sticks to the
 wall: no slip, tension carried), ``frictional`` (Coulomb, the wall's ``friction``), ``frictionless``
-(friction 0). The wall's tangent plane does not turn, so its shear force is not rotated.
+(friction 0). The wall's tangent plane does not turn, so its shear force is not rotated. An inactive wall is
+passed over: ``Assembly.remove_wall`` cleared its slots.
 """
 
 from __future__ import annotations
@@ -44,15 +45,19 @@ def wall_range(first, last, dt, spheres, walls):
     shear = walls.shear
     for i in range(first, last):
         for w in range(N_WALLS):
+            if not walls.active[w]:
+                continue
             a = WALL_AXIS[w]
             sign = WALL_SIGN[w]
             overlap = radius[i] - sign * (pos[i, a] - walls.pos[w])
             bonded = walls.bonded[i, w] != 0
-            if not walls.active[w] or (not bonded and overlap <= 0.0):
-                walls.normal_force[i, w] = 0.0
-                shear[i, w, 0] = 0.0
-                shear[i, w, 1] = 0.0
-                shear[i, w, 2] = 0.0
+            if not bonded and overlap <= 0.0:
+                if walls.normal_force[i, w] != 0.0 or shear[i, w, 0] != 0.0 or shear[i, w, 1] != 0.0 \
+                        or shear[i, w, 2] != 0.0:
+                    walls.normal_force[i, w] = 0.0
+                    shear[i, w, 0] = 0.0
+                    shear[i, w, 1] = 0.0
+                    shear[i, w, 2] = 0.0
                 continue
             lever = radius[i] - overlap
             # the contact point's velocity v + w x (-l n) relative to the wall, its tangential part
@@ -121,14 +126,9 @@ def wall_reactions(n_spheres, walls):
     nf = walls.normal_force
     shear = walls.shear
     for i in range(n_spheres):
-        touching = False
         for w in range(N_WALLS):
-            if nf[i, w] != 0.0 or shear[i, w, 0] != 0.0 or shear[i, w, 1] != 0.0 or shear[i, w, 2] != 0.0:
-                touching = True
-        if not touching:
-            continue
-        for w in range(N_WALLS):
-            if walls.active[w]:
+            if walls.active[w] and (nf[i, w] != 0.0 or shear[i, w, 0] != 0.0 or shear[i, w, 1] != 0.0
+                                    or shear[i, w, 2] != 0.0):
                 acc[w, 0] += shear[i, w, 0]
                 acc[w, 1] += shear[i, w, 1]
                 acc[w, 2] += shear[i, w, 2]
