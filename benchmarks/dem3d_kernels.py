@@ -81,7 +81,7 @@ def repeat_stage(stage, k, a):
         elif stage == 1:
             log_cracks(0, n_pairs, sp, pr, ct, rec, 0)
         elif stage == 2:
-            gather_range(0, n, sp, pr, nb, ct)
+            gather_range(0, n, sp, nb, ct)
         elif stage == 3:
             wall_range(0, n, dt, sp, w)
         elif stage == 4:

@@ -1,7 +1,8 @@
 """A 3-D run's resume points, each one file written atomically: ``genesis.npz`` and ``checkpoint.npz``.
 
-A file holds the whole state of the assembly (every array the next step reads: spheres, the pair list with its
-adjacency and reference positions, walls, crack log, counters), the configuration, the genesis report and, in
+A file holds the whole state of the assembly (every array the next step reads: spheres, the pair list and the
+reference positions of its last build, walls, crack log, counters; the list's adjacency is rebuilt from the
+list), the configuration, the genesis report and, in
 a checkpoint, the loading record; its parts therefore always belong together, and a killed write leaves the
 previous file whole. Restored, the run goes on with the same bits (``docs/dem3d.md``, "Files and resume").
 """
@@ -23,6 +24,7 @@ from ..errors import RunConflict
 from .assembly import Assembly
 from .compression import Loading, loading_arrays, loading_from
 from .genesis import GenesisReport
+from .neighbours import build_adjacency
 from .params import CubeConfig
 
 FORMAT = 2
@@ -41,14 +43,13 @@ class State:
 
 
 def assembly_arrays(a: Assembly) -> dict:
-    """Every array and counter of ``a`` that a later step reads, by name (the pair list to its length; the
-    scratch of the neighbour search and the per-step contact outputs are rebuilt before they are read)."""
+    """Every array and counter of ``a`` that a later step reads, by name (the pair list to its length; its
+    adjacency, the scratch of the neighbour search and the per-step contact outputs are rebuilt from these)."""
     arrays = {f"spheres.{k}": v for k, v in a.spheres._asdict().items()}
     arrays.update({f"pairs.{k}": v[: a.n_pairs] for k, v in a.pairs._asdict().items()})
     arrays.update({f"walls.{k}": v for k, v in a.walls._asdict().items()})
-    arrays.update({"neighbours.ref_pos": a.neighbours.ref_pos, "neighbours.adj_start": a.neighbours.adj_start,
-                   "neighbours.adj_pair": a.neighbours.adj_pair[: 2 * a.n_pairs],
-                   "cracks": a.cracks[: a.n_cracks], "broken": a.broken})
+    arrays.update({"neighbours.ref_pos": a.neighbours.ref_pos, "cracks": a.cracks[: a.n_cracks],
+                   "broken": a.broken})
     arrays.update({f"counter.{k}": np.array(getattr(a, k)) for k in COUNTERS})
     return arrays
 
@@ -65,9 +66,7 @@ def restore_assembly(arrays: dict, config: CubeConfig) -> Assembly:
         v[:n_pairs] = arrays[f"pairs.{k}"]
     nb = a.neighbours
     np.copyto(nb.ref_pos, arrays["neighbours.ref_pos"])
-    np.copyto(nb.adj_start, arrays["neighbours.adj_start"])
-    nb.adj_pair[...] = 0
-    nb.adj_pair[: 2 * n_pairs] = arrays["neighbours.adj_pair"]
+    build_adjacency(a.n, a.pairs, n_pairs, nb)
     cracks = arrays["cracks"]
     a.cracks[...] = 0.0
     a.cracks[: len(cracks)] = cracks

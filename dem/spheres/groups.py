@@ -67,11 +67,12 @@ Contacts = namedtuple("Contacts", ["force", "moment_i", "moment_j", "broke"])
 0, or the mode of a bond that broke this step)."""
 
 Neighbours = namedtuple("Neighbours", ["skin", "ref_pos", "cell_head", "cell_next", "cand_i", "cand_j",
-                                       "merged", "adj_start", "adj_pair"])
+                                       "merged", "pair_start", "adj_start", "adj_pair"])
 """The Verlet list's bookkeeping: skin m; ref_pos (n, 3) m, the positions at the last build; the cell grid
 (cell_head, cell_next); the candidate pairs (cand_i, cand_j); merged, a ``Pairs`` of scratch the merge
-writes before copying back; the CSR adjacency of the pair list, sphere k's pairs being
-adj_pair[adj_start[k]:adj_start[k + 1]] in ascending order (adj_start (n + 1,), adj_pair (2 cap,))."""
+writes before copying back; the CSR adjacency of the pair list, which is sorted by (i, j): the pairs where
+sphere k is i are pair_start[k] to pair_start[k + 1] - 1 (pair_start (n + 1,)), those where it is j are
+adj_pair[adj_start[k]:adj_start[k + 1]] in ascending order (adj_start (n + 1,), adj_pair (cap,))."""
 
 Walls = namedtuple("Walls", ["pos", "vel", "active", "kn", "ks", "friction", "shear", "bonded",
                              "normal_force", "force"])

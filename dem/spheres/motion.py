@@ -17,9 +17,12 @@ from .walls import wall_range
 
 
 @njit(cache=True, error_model="numpy")
-def gather_range(first, last, spheres, pairs, neighbours, contacts):
+def gather_range(first, last, spheres, neighbours, contacts):
     """Force (N) and moment (N m) of spheres ``first`` to ``last - 1``: the sum over their pairs, in
     ascending pair order, of the force on j (or its opposite on i) and the moment about their centre.
+
+    The pair list is sorted by (i, j), so a sphere's pairs as j (through the adjacency) all come before its
+    pairs as i (a contiguous range of the list): two loops without a branch, in ascending order.
 
     Parameters
     ----------
@@ -27,10 +30,8 @@ def gather_range(first, last, spheres, pairs, neighbours, contacts):
         The range of spheres.
     spheres : Spheres
         Writes force and moment.
-    pairs : Pairs
-        Reads i (which end of each pair the sphere is).
     neighbours : Neighbours
-        Reads the adjacency (adj_start, adj_pair).
+        Reads pair_start and the adjacency (adj_start, adj_pair).
     contacts : Contacts
         Reads force, moment_i, moment_j.
     """
@@ -38,7 +39,10 @@ def gather_range(first, last, spheres, pairs, neighbours, contacts):
     moment = spheres.moment
     start = neighbours.adj_start
     entry = neighbours.adj_pair
+    pair_start = neighbours.pair_start
     cf = contacts.force
+    mi = contacts.moment_i
+    mj = contacts.moment_j
     for s in range(first, last):
         f0 = 0.0
         f1 = 0.0
@@ -46,22 +50,21 @@ def gather_range(first, last, spheres, pairs, neighbours, contacts):
         m0 = 0.0
         m1 = 0.0
         m2 = 0.0
-        for e in range(start[s], start[s + 1]):
+        for e in range(start[s], start[s + 1]):  # s is j: the force on j
             c = entry[e]
-            if pairs.i[c] == s:
-                f0 -= cf[c, 0]
-                f1 -= cf[c, 1]
-                f2 -= cf[c, 2]
-                m0 += contacts.moment_i[c, 0]
-                m1 += contacts.moment_i[c, 1]
-                m2 += contacts.moment_i[c, 2]
-            else:
-                f0 += cf[c, 0]
-                f1 += cf[c, 1]
-                f2 += cf[c, 2]
-                m0 += contacts.moment_j[c, 0]
-                m1 += contacts.moment_j[c, 1]
-                m2 += contacts.moment_j[c, 2]
+            f0 += cf[c, 0]
+            f1 += cf[c, 1]
+            f2 += cf[c, 2]
+            m0 += mj[c, 0]
+            m1 += mj[c, 1]
+            m2 += mj[c, 2]
+        for c in range(pair_start[s], pair_start[s + 1]):  # s is i: its opposite
+            f0 -= cf[c, 0]
+            f1 -= cf[c, 1]
+            f2 -= cf[c, 2]
+            m0 += mi[c, 0]
+            m1 += mi[c, 1]
+            m2 += mi[c, 2]
         force[s, 0] = f0
         force[s, 1] = f1
         force[s, 2] = f2
@@ -114,15 +117,15 @@ def integrate_range(first, last, dt, spheres, alpha):
 
 
 @njit(cache=True, error_model="numpy")
-def sphere_range(first, last, dt, spheres, pairs, neighbours, contacts, walls, alpha):
+def sphere_range(first, last, dt, spheres, neighbours, contacts, walls, alpha):
     """Spheres ``first`` to ``last - 1`` through the per-sphere stages in order: gather, walls, integration."""
-    gather_range(first, last, spheres, pairs, neighbours, contacts)
+    gather_range(first, last, spheres, neighbours, contacts)
     wall_range(first, last, dt, spheres, walls)
     integrate_range(first, last, dt, spheres, alpha)
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def sphere_stages_parallel(dt, spheres, pairs, neighbours, contacts, walls, alpha, chunks):
+def sphere_stages_parallel(dt, spheres, neighbours, contacts, walls, alpha, chunks):
     """:func:`sphere_range` over all spheres, split into ``chunks`` ranges computed on numba's threads.
 
     A parallel loop takes arrays and numbers, not groups: the groups are taken apart before it and put
@@ -130,14 +133,12 @@ def sphere_stages_parallel(dt, spheres, pairs, neighbours, contacts, walls, alph
     """
     n = spheres.pos.shape[0]
     s0, s1, s2, s3, s4, s5, s6, s7, s8 = spheres
-    p0, p1, p2, p3, p4, p5, p6, p7, p8, p9 = pairs
-    skin, ref_pos, cell_head, cell_next, cand_i, cand_j, merged, adj_start, adj_pair = neighbours
+    skin, ref_pos, cell_head, cell_next, cand_i, cand_j, merged, pair_start, adj_start, adj_pair = neighbours
     m0, m1, m2, m3, m4, m5, m6, m7, m8, m9 = merged
     c0, c1, c2, c3 = contacts
     w0, w1, w2, w3, w4, w5, w6, w7, w8, w9 = walls
     for k in prange(chunks):
         sphere_range(k * n // chunks, (k + 1) * n // chunks, dt, Spheres(s0, s1, s2, s3, s4, s5, s6, s7, s8),
-                     Pairs(p0, p1, p2, p3, p4, p5, p6, p7, p8, p9),
                      Neighbours(skin, ref_pos, cell_head, cell_next, cand_i, cand_j,
-                                Pairs(m0, m1, m2, m3, m4, m5, m6, m7, m8, m9), adj_start, adj_pair),
+                                Pairs(m0, m1, m2, m3, m4, m5, m6, m7, m8, m9), pair_start, adj_start, adj_pair),
                      Contacts(c0, c1, c2, c3), Walls(w0, w1, w2, w3, w4, w5, w6, w7, w8, w9), alpha)

@@ -225,7 +225,8 @@ def merge_pairs(pairs, n_old, neighbours, n_new):
 
 @njit(cache=True, error_model="numpy")
 def build_adjacency(n_spheres, pairs, n_pairs, neighbours):
-    """The CSR adjacency of the pair list: for each sphere its pairs in ascending order.
+    """The CSR adjacency of the pair list (sorted by (i, j)): for each sphere the first of its pairs as i, and
+    its pairs as j in ascending order.
 
     Parameters
     ----------
@@ -236,22 +237,22 @@ def build_adjacency(n_spheres, pairs, n_pairs, neighbours):
     n_pairs : int
         Pairs in the list.
     neighbours : Neighbours
-        Writes adj_start (n + 1) and adj_pair (2 n_pairs entries).
+        Writes pair_start (n + 1), adj_start (n + 1) and adj_pair (n_pairs entries).
     """
+    first = neighbours.pair_start
     start = neighbours.adj_start
     entry = neighbours.adj_pair
     for k in range(n_spheres + 1):
+        first[k] = 0
         start[k] = 0
     for c in range(n_pairs):
-        start[pairs.i[c] + 1] += 1
+        first[pairs.i[c] + 1] += 1
         start[pairs.j[c] + 1] += 1
     for k in range(n_spheres):
+        first[k + 1] += first[k]
         start[k + 1] += start[k]
     for c in range(n_pairs):  # start[k] serves as sphere k's cursor, then is shifted back
-        i = pairs.i[c]
         j = pairs.j[c]
-        entry[start[i]] = c
-        start[i] += 1
         entry[start[j]] = c
         start[j] += 1
     for k in range(n_spheres, 0, -1):

@@ -99,9 +99,9 @@ def run_steps(stepping, spheres, pairs, n_pairs, neighbours, contacts, walls, la
         n_cracks = log_cracks(step, n_pairs, spheres, pairs, contacts, recorders, n_cracks)
         # 3. walls and platens, 4. integration (per sphere, after its gather)
         if stepping.parallel:
-            sphere_stages_parallel(dt, spheres, pairs, neighbours, contacts, walls, alpha, chunks)
+            sphere_stages_parallel(dt, spheres, neighbours, contacts, walls, alpha, chunks)
         else:
-            sphere_range(0, n, dt, spheres, pairs, neighbours, contacts, walls, alpha)
+            sphere_range(0, n, dt, spheres, neighbours, contacts, walls, alpha)
         wall_reactions(n, walls)
         # 5. platen control
         move_walls(dt, walls)
