@@ -109,3 +109,23 @@ def test_shear_force_keeps_its_magnitude_and_turns_with_a_rigidly_rotating_pair(
     assert angle < 1000 * (1 / 1000) ** 3  # per step, the two rotations compose to the rigid one to O((w dt)^3)
     assert a.pairs.state[0] == G.BONDED
     assert abs(a.pairs.normal[0] - normal0) <= ROUND_OFF * KN * R  # the distance is kept
+
+
+@pytest.mark.parametrize("twist", [0.0, 5e-5, -0.2], ids=["no twist", "series twist", "libm twist"])
+def test_frame_rotation_is_the_rotation_taking_the_old_normal_onto_the_new_then_the_twist(twist):
+    """``rotate_with_frame`` against scipy's rotations for a finite turn of the normal (0.3 rad): the tangential
+    vector turned about o x n by the angle between the normals, then about n by the twist (both branches of
+    the twist's cos and sin: the series below 1e-4 rad, libm above)."""
+    from dem.spheres.laws import rotate_with_frame
+
+    old = np.array([0.36, -0.48, 0.8])
+    axis = np.cross(old, [1.0, 0.0, 0.0])
+    new = Rotation.from_rotvec(0.3 * axis / np.linalg.norm(axis)).apply(old)
+    v = np.cross(old, [0.2, 0.7, -0.1])  # in the old tangent plane (N)
+    align = Rotation.from_rotvec(0.3 * axis / np.linalg.norm(axis))
+    expected = Rotation.from_rotvec(twist * new).apply(align.apply(v))
+    rows = np.array([v, v])
+    rotate_with_frame(rows, 1, *old, *new, twist)
+    np.testing.assert_allclose(rows[1], expected, rtol=0, atol=ROUND_OFF * np.linalg.norm(v))
+    assert abs(rows[1] @ new) <= ROUND_OFF * np.linalg.norm(v)  # in the new tangent plane
+    np.testing.assert_array_equal(rows[0], v)  # the other rows are not touched
