@@ -150,10 +150,11 @@ def contact_range(first, last, dt, spheres, pairs, contacts, law, bond):
     ks = law.ks
     mu = law.friction
     parallel_bond = bond.model == PARALLEL_BOND
-    for c in range(first, last):
+    for pair in range(first, last):
+        c = np.uint64(pair)  # unsigned indices: numba adds no negative-index wraparound to each access
         contacts.broke[c] = 0
-        i = pairs.i[c]
-        j = pairs.j[c]
+        i = np.uint64(pairs.i[c])
+        j = np.uint64(pairs.j[c])
         d0 = pos[j, 0] - pos[i, 0]
         d1 = pos[j, 1] - pos[i, 1]
         d2 = pos[j, 2] - pos[i, 2]

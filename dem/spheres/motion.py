@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit, prange
 
 from .groups import Contacts, Neighbours, Pairs, Spheres, Walls
@@ -43,22 +44,23 @@ def gather_range(first, last, spheres, neighbours, contacts):
     cf = contacts.force
     mi = contacts.moment_i
     mj = contacts.moment_j
-    for s in range(first, last):
+    for sphere in range(first, last):
+        s = np.uint64(sphere)  # unsigned indices: no negative-index wraparound on each access
         f0 = 0.0
         f1 = 0.0
         f2 = 0.0
         m0 = 0.0
         m1 = 0.0
         m2 = 0.0
-        for e in range(start[s], start[s + 1]):  # s is j: the force on j
-            c = entry[e]
+        for e in range(start[sphere], start[sphere + 1]):  # s is j: the force on j
+            c = np.uint64(entry[e])
             f0 += cf[c, 0]
             f1 += cf[c, 1]
             f2 += cf[c, 2]
             m0 += mj[c, 0]
             m1 += mj[c, 1]
             m2 += mj[c, 2]
-        for c in range(pair_start[s], pair_start[s + 1]):  # s is i: its opposite
+        for c in range(np.uint64(pair_start[sphere]), np.uint64(pair_start[sphere + 1])):  # s is i: its opposite
             f0 -= cf[c, 0]
             f1 -= cf[c, 1]
             f2 -= cf[c, 2]
@@ -105,7 +107,8 @@ def integrate_range(first, last, dt, spheres, alpha):
     pos = spheres.pos
     vel = spheres.vel
     omega = spheres.omega
-    for i in range(first, last):
+    for sphere in range(first, last):
+        i = np.uint64(sphere)  # unsigned indices: no negative-index wraparound on each access
         if not spheres.fixed[i]:
             step_v = dt / spheres.mass[i]
             step_w = dt / spheres.inertia[i]

@@ -10,6 +10,7 @@ passed over: ``Assembly.remove_wall`` cleared its slots.
 
 from __future__ import annotations
 
+import numpy as np
 from numba import njit
 
 from .groups import N_WALLS, WALL_AXIS, WALL_SIGN
@@ -43,7 +44,8 @@ def wall_range(first, last, dt, spheres, walls):
     force = spheres.force
     moment = spheres.moment
     shear = walls.shear
-    for i in range(first, last):
+    for sphere in range(first, last):
+        i = np.uint64(sphere)  # unsigned indices: no negative-index wraparound on each access
         for w in range(N_WALLS):
             if not walls.active[w]:
                 continue
