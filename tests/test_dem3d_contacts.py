@@ -111,11 +111,11 @@ def test_shear_force_keeps_its_magnitude_and_turns_with_a_rigidly_rotating_pair(
     assert abs(a.pairs.normal[0] - normal0) <= ROUND_OFF * KN * R  # the distance is kept
 
 
-@pytest.mark.parametrize("twist", [0.0, 5e-5, -0.2], ids=["no twist", "series twist", "libm twist"])
+@pytest.mark.parametrize("twist", [0.0, 5e-5, -0.2], ids=["no twist", "small twist", "finite twist"])
 def test_frame_rotation_is_the_rotation_taking_the_old_normal_onto_the_new_then_the_twist(twist):
     """``rotate_with_frame`` against scipy's rotations for a finite turn of the normal (0.3 rad): the tangential
-    vector turned about o x n by the angle between the normals, then about n by the twist (both branches of
-    the twist's cos and sin: the series below 1e-4 rad, libm above)."""
+    vector turned about o x n by the angle between the normals, then about n by the twist (none, small, or
+    finite and negative)."""
     from dem.spheres.laws import rotate_with_frame
 
     old = np.array([0.36, -0.48, 0.8])

@@ -35,28 +35,18 @@ from .groups import (
 
 
 @njit(cache=True, error_model="numpy")
-def small_cos_sin(angle):
-    """cos and sin of ``angle`` (rad): below 1e-4 rad by their Taylor series to the fifth order, whose
-    truncation (below 2e-27 of the value) is under double round-off, without libm's call; libm's beyond."""
-    if abs(angle) < 1e-4:
-        a2 = angle * angle
-        return 1.0 - a2 * (0.5 - a2 * (1.0 / 24.0)), angle * (1.0 - a2 * (1.0 / 6.0 - a2 * (1.0 / 120.0)))
-    return math.cos(angle), math.sin(angle)
-
-
-@njit(cache=True, error_model="numpy")
 def rotate_with_frame(v, c, old0, old1, old2, n0, n1, n2, twist):
     """Rotate the tangential vector ``v[c]`` with its contact frame, in place.
 
-    First by the rotation that takes the old unit normal o onto the new one n about their common
-    perpendicular: for a vector v in the old tangent plane, Rodrigues' formula with k = o x n reduces to
-    v - (n . v) / (1 + o . n) (o + n), which lies in the new tangent plane whatever v's round-off normal part;
-    then about n by the angle ``twist``. Both rotations are exact, so the magnitude is kept.
+    First by the rotation that takes the old unit normal onto the new one about their common perpendicular
+    (Rodrigues: v cos phi + k x v + (k . v) k / (1 + cos phi), k = old x new), then about the new normal by
+    the angle ``twist`` (rad); the normal component left by round-off is removed. Both rotations are exact,
+    so the magnitude is kept.
 
     Parameters
     ----------
     v : ndarray, shape (cap, 3)
-        The vectors (N or N m), tangential to the old normal; row ``c`` is rotated.
+        The vectors (N or N m); row ``c`` is rotated.
     c : int
         The row.
     old0, old1, old2 : float
@@ -67,11 +57,20 @@ def rotate_with_frame(v, c, old0, old1, old2, n0, n1, n2, twist):
         The rotation about the new normal (rad), right-handed.
     """
     x, y, z = v[c, 0], v[c, 1], v[c, 2]
-    t = (n0 * x + n1 * y + n2 * z) / (1.0 + (old0 * n0 + old1 * n1 + old2 * n2))
-    rx = x - t * (old0 + n0)
-    ry = y - t * (old1 + n1)
-    rz = z - t * (old2 + n2)
-    ct, st = small_cos_sin(twist)
+    k0 = old1 * n2 - old2 * n1
+    k1 = old2 * n0 - old0 * n2
+    k2 = old0 * n1 - old1 * n0
+    cos_phi = old0 * n0 + old1 * n1 + old2 * n2
+    kv = (k0 * x + k1 * y + k2 * z) / (1.0 + cos_phi)
+    rx = cos_phi * x + (k1 * z - k2 * y) + kv * k0
+    ry = cos_phi * y + (k2 * x - k0 * z) + kv * k1
+    rz = cos_phi * z + (k0 * y - k1 * x) + kv * k2
+    vn = rx * n0 + ry * n1 + rz * n2
+    rx -= vn * n0
+    ry -= vn * n1
+    rz -= vn * n2
+    ct = math.cos(twist)
+    st = math.sin(twist)
     v[c, 0] = ct * rx + st * (n1 * rz - n2 * ry)
     v[c, 1] = ct * ry + st * (n2 * rx - n0 * rz)
     v[c, 2] = ct * rz + st * (n0 * ry - n1 * rx)
@@ -164,10 +163,9 @@ def contact_range(first, last, dt, spheres, pairs, contacts, law, bond):
         if not bonded and overlap <= 0.0:
             clear_contact(c, pairs, contacts)
             continue
-        inv = 1.0 / dist
-        n0 = d0 * inv
-        n1 = d1 * inv
-        n2 = d2 * inv
+        n0 = d0 / dist
+        n1 = d1 / dist
+        n2 = d2 / dist
         li = radius[i] - 0.5 * overlap
         lj = radius[j] - 0.5 * overlap
         # 1. the stored vectors follow the frame: the normal's rotation, then the twist about it
