@@ -1,5 +1,10 @@
 """The 2-D bonded-particle (DEM) model of the concrete cube: genesis, kernels, the platen test, its files.
 
 Yu, Tung & Weng (2008), section 4.2, modelled as PFC2D does (Cundall & Strack
-1979; Potyondy & Cundall 2004); the user guide is ``docs/dem.md``.
+1979; Potyondy & Cundall 2004); the user guide is ``docs/dem.md``. Importing it first deletes numba's cached
+kernels of dem/ if they were compiled from other sources (``dem.kernel_cache``).
 """
+
+from .kernel_cache import clear_stale_kernels
+
+clear_stale_kernels()
