@@ -221,11 +221,15 @@ def test_small_cube_with_the_2d_comparison(tmp_path):
     assert c["platen_fem"] == "both-frictionless"
     assert c["hot_spots"]["hot_spots"] is None  # a uniform FEM field has none
     nu = result["dimension"]["nu_3d"]
-    assert nu == c["nu_fem"] == c["curve"]["poisson_ratio"]  # the FEM takes the DEM's own nu
     row = result["dimension"]["conditions"]["frictionless"]
     assert row["E_2d_Pa"] > 0 and row["E_3d_Pa"] > 0 and row["peak_2d_Pa"] > 0
     assert row["E_2d_over_3d"] == pytest.approx(row["E_2d_Pa"] / row["E_3d_Pa"])
-    assert row["E_2d_over_3d_plane_strain"] == pytest.approx(row["E_2d_over_3d"] * (1 - nu**2))
+    dem_nu = c["curve"]["poisson_ratio"]
+    if dem_nu is not None and 0.0 < dem_nu < 0.5:  # the FEM takes the DEM's own nu
+        assert nu == c["nu_fem"] == dem_nu
+        assert row["E_2d_over_3d_plane_strain"] == pytest.approx(row["E_2d_over_3d"] * (1 - nu**2))
+    else:  # one the FEM cannot take (this 600-sphere cube's moved from 0.45 to 0.56 with round-off alone)
+        assert nu is None and c["nu_fem"] == 0.2 and row["E_2d_over_3d_plane_strain"] is None
     assert row["config_2d"]["platen"] == "frictionless"
     assert list((tmp_path / "cache").glob("*.json"))  # the 2-D run went through the execution layer's cache
 
