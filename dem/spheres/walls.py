@@ -110,8 +110,9 @@ def wall_reactions(n_spheres, walls):
     """The force (N) on each wall: minus the sum, in sphere order, of its contacts' forces on the spheres.
 
     One pass over the spheres with the six walls' sums side by side (each wall's sum still runs in sphere
-    order), reading the (n, 6) and (n, 6, 3) arrays in their memory order; a sphere touching no wall (all
-    its wall forces zero) adds nothing and is passed over (adding zeros leaves these sums' bits alone).
+    order), reading the (n, 6) and (n, 6, 3) arrays in their memory order; only the active walls' slots are
+    read, and a slot whose forces are all zero adds nothing and is passed over (adding zeros leaves these
+    sums' bits alone).
 
     Parameters
     ----------
