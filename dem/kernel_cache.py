@@ -4,7 +4,7 @@ numba keys a cached function on its own source file only, but a kernel carries t
 from other files (``dem.spheres.step.run_steps`` inlines the laws of ``dem/spheres/laws.py``): after such a file
 changed, the caller would load its old machine code and run the old laws. So the hash of every source file of
 dem/ is kept beside the cache (``dem/__pycache__/kernel-sources``); where it differs, every cached kernel of dem/
-is deleted and numba compiles them again (about a minute). Importing ``dem`` does the check.
+is deleted and numba compiles them again on first use. Importing ``dem`` does the check.
 """
 
 from __future__ import annotations

@@ -120,9 +120,9 @@ def test_frame_rotation_is_the_rotation_taking_the_old_normal_onto_the_new_then_
 
     old = np.array([0.36, -0.48, 0.8])
     axis = np.cross(old, [1.0, 0.0, 0.0])
-    new = Rotation.from_rotvec(0.3 * axis / np.linalg.norm(axis)).apply(old)
-    v = np.cross(old, [0.2, 0.7, -0.1])  # in the old tangent plane (N)
     align = Rotation.from_rotvec(0.3 * axis / np.linalg.norm(axis))
+    new = align.apply(old)
+    v = np.cross(old, [0.2, 0.7, -0.1])  # in the old tangent plane (N)
     expected = Rotation.from_rotvec(twist * new).apply(align.apply(v))
     rows = np.array([v, v])
     rotate_with_frame(rows, 1, *old, *new, twist)
