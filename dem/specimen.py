@@ -12,7 +12,6 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numba
 import numpy as np
 
 from atomicfiles import atomic_path
@@ -21,6 +20,7 @@ from . import kernels as K
 from . import kernels_parallel as KP
 from .errors import Diverged, TimeStepError
 from .params import PAPER_TIME_STEP_S, DemConfig
+from .threads import set_threads
 from .version import MODEL_VERSION
 
 SQRT2 = math.sqrt(2.0)
@@ -305,9 +305,7 @@ class Specimen:
         if threads == 1:
             out = K.run_steps(**groups, gather=self._gather)
         else:  # the parallel path (dem.kernels_parallel): the same bits on numba's threads
-            if threads > numba.config.NUMBA_NUM_THREADS:
-                raise ValueError(f"threads = {threads}: numba has {numba.config.NUMBA_NUM_THREADS} threads")
-            numba.set_num_threads(threads)
+            set_threads(threads)
             out = KP.run_steps(**groups, gather=self._gather, chunks=KP.CHUNKS)
         self.rebuilds += int(out.rebuilds)
         if out.n_pairs == K.DIVERGED:

@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
 from ..errors import Diverged, TimeStepError
+from ..threads import set_threads
 from . import groups as G
 from .laws import unbalanced_ratio
 from .neighbours import rebuild_neighbours
@@ -215,9 +215,7 @@ class Assembly:
             A position is not finite or beyond ``groups.POSITION_LIMIT``.
         """
         if threads > 1:
-            if threads > numba.config.NUMBA_NUM_THREADS:
-                raise ValueError(f"threads = {threads}: numba has {numba.config.NUMBA_NUM_THREADS} threads")
-            numba.set_num_threads(threads)
+            set_threads(threads)
         every = max(int(record_every or n_steps), 1)
         rows = np.zeros((n_steps // every + 1, G.N_REC))
         out = run_steps(G.Stepping(dt=float(self.dt), first_step=int(self.step), n_steps=int(n_steps),
