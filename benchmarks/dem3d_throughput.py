@@ -94,7 +94,8 @@ def main() -> dict:
                 bonds_broken=int(a1.broken.sum()), rebuilds=a1.rebuilds - base.rebuilds,
                 genesis_s=genesis_s, genesis_steps=report.steps,
                 particle_steps_per_s_1_thread=one, particle_steps_per_s_2_threads=two, speedup=two / one,
-                particle_steps_per_cpu_s_1_thread=one_cpu, load_average_1_min=os.getloadavg()[0], bit_identical=bool(identical), numba_threads=numba.config.NUMBA_NUM_THREADS)
+                particle_steps_per_cpu_s_1_thread=one_cpu, load_average_1_min=os.getloadavg()[0], bit_identical=bool(identical), numba_threads=numba.config.NUMBA_NUM_THREADS,
+                threading_layer=numba.threading_layer())
 
 
 if __name__ == "__main__":

@@ -15,6 +15,7 @@ thread (issue 3), 3e7 on two (issue 18).
 from __future__ import annotations
 
 import copy
+import os
 import sys
 import tempfile
 import time
@@ -56,6 +57,7 @@ def throughput() -> dict:
         "genesis_s": genesis_s, "threads": 1, "seconds_2_threads": seconds_2,
         "particle_steps_per_s_2_threads": spec.n * STEPS / seconds_2, "speedup": seconds / seconds_2,
         "bit_identical": same, "numba_threads": numba.config.NUMBA_NUM_THREADS,
+        "threading_layer": numba.threading_layer(), "load_average_1_min": os.getloadavg()[0],
     }
 
 

@@ -196,7 +196,8 @@ def make_specimen(config: DemConfig, progress: Callable[[str], None] = lambda _:
     spec.config = config  # the configured contact law from here on
     spec.set_time_step(config.dt_s)
     # (5) remove the side walls, (6) relax again and seat the platens
-    spec.wall_active[K.LEFT] = spec.wall_active[K.RIGHT] = False
+    spec.remove_wall(K.LEFT)
+    spec.remove_wall(K.RIGHT)
     # a weakly bonded specimen without side walls slumps and may never come to rest: bounded, not required
     free_steps, standing = relax(spec, config, max_steps=min(config.relax_max_steps, FREE_RELAX_STEPS), required=False)
     steps += free_steps

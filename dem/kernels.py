@@ -69,19 +69,21 @@ Recorders = namedtuple("Recorders", ["every", "band", "rows", "cracks", "broken"
 REC_* columns; cracks (capacity, 5): step, x m, y m, mode, normal angle rad per bond break; broken (2,)
 int64, tensile and shear breaks so far."""
 
-Gather = namedtuple("Gather", ["adj_start", "adj_pair", "force", "moment_i", "moment_j", "normal_dir", "broke"])
+Gather = namedtuple("Gather", ["adj_start", "adj_pair", "pair_start", "force", "moment_i", "moment_j",
+                               "normal_dir", "broke"])
 """What stage 2 writes per pair (:func:`pair_range`) and the sums read: force (cap, 2) N, the force on j;
 moment_i, moment_j (cap,) N m; normal_dir (cap, 2), the unit normal; broke (cap,) int8, 0 or the mode of a bond
 that broke in this step. The parallel path's per-particle gather also reads the CSR adjacency of the pair list
-(particle k's pairs are adj_pair[adj_start[k]:adj_start[k + 1]], ascending; adj_start (n + 1,), adj_pair
-(2 cap,))."""
+(sorted by (i, j)): particle k's pairs as j are adj_pair[adj_start[k]:adj_start[k + 1]], ascending, and its
+pairs as i the contiguous range pair_start[k]:pair_start[k + 1] of the list (adj_start, pair_start (n + 1,),
+adj_pair (cap,))."""
 
 
 def make_gather(n: int, capacity: int) -> Gather:
     """Empty ``Gather`` arrays for ``n`` particles and a pair list of ``capacity`` entries."""
-    return Gather(adj_start=np.zeros(n + 1, np.int64), adj_pair=np.zeros(2 * capacity, np.int64),
-                  force=np.zeros((capacity, 2)), moment_i=np.zeros(capacity), moment_j=np.zeros(capacity),
-                  normal_dir=np.zeros((capacity, 2)), broke=np.zeros(capacity, np.int8))
+    return Gather(adj_start=np.zeros(n + 1, np.int64), adj_pair=np.zeros(capacity, np.int64),
+                  pair_start=np.zeros(n + 1, np.int64), force=np.zeros((capacity, 2)), moment_i=np.zeros(capacity),
+                  moment_j=np.zeros(capacity), normal_dir=np.zeros((capacity, 2)), broke=np.zeros(capacity, np.int8))
 
 
 Progress = namedtuple("Progress", ["n_pairs", "n_cracks", "n_records", "rebuilds"])
@@ -662,7 +664,7 @@ def wall_forces(dt, particles, walls, law):
     particles : Particles
         Reads the kinematics and radius; adds to force (N) and moment (N m).
     walls : Walls
-        Updates shear and normal_force (N) per particle and wall; writes force (N), the reactions.
+        Updates shear and normal_force (N) per particle and active wall; writes force (N), the reactions.
     law : ContactLaw
         wall_kn, wall_ks (N/m) and platen_friction.
     """
@@ -684,9 +686,7 @@ def wall_forces(dt, particles, walls, law):
         wall_force[w, 1] = 0.0
     for i in range(pos.shape[0]):
         for w in range(4):
-            if not active[w]:
-                normal_force[i, w] = 0.0
-                shear[i, w] = 0.0
+            if not active[w]:  # a removed wall's slots were cleared when it was removed (Specimen.remove_wall)
                 continue
             touching, fn, fs, fx, fy, m = wall_law(w, pos[i, 0], pos[i, 1], radius[i], vel[i, 0], vel[i, 1],
                                                    omega[i], wall_pos[w], wall_vel[w], shear[i, w],

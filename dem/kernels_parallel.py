@@ -22,23 +22,24 @@ result does not depend on the split)."""
 
 @njit(cache=True, error_model="numpy")
 def build_adjacency(n, pairs, n_pairs, gather):
-    """The CSR adjacency of the first ``n_pairs`` pairs: for each of the ``n`` particles its pairs, ascending."""
+    """The CSR adjacency of the first ``n_pairs`` pairs (sorted by (i, j)): for each of the ``n`` particles the
+    first of its pairs as i (``pair_start``), and its pairs as j, ascending (``adj_start``, ``adj_pair``)."""
+    first = gather.pair_start
     start = gather.adj_start
     entry = gather.adj_pair
     pi = pairs.i
     pj = pairs.j
     for k in range(n + 1):
+        first[k] = 0
         start[k] = 0
     for c in range(n_pairs):
-        start[pi[c] + 1] += 1
+        first[pi[c] + 1] += 1
         start[pj[c] + 1] += 1
     for k in range(n):
+        first[k + 1] += first[k]
         start[k + 1] += start[k]
     for c in range(n_pairs):  # start[k] serves as particle k's cursor, then is shifted back
-        i = pi[c]
         j = pj[c]
-        entry[start[i]] = c
-        start[i] += 1
         entry[start[j]] = c
         start[j] += 1
     for k in range(n, 0, -1):
@@ -47,35 +48,47 @@ def build_adjacency(n, pairs, n_pairs, gather):
 
 
 @njit(cache=True, error_model="numpy", fastmath=True, parallel=True)
-def pair_laws_parallel(n_pairs, dt, particles, pairs, law, bond, gather, chunks):
-    """:func:`dem.kernels.pair_range` over all pairs in ``chunks`` ranges on numba's threads (the groups are taken apart
-    before the parallel loop, which takes arrays and numbers, and put together again inside it)."""
+def pair_laws_parallel(dt, particles, pairs, law, bond, gather, chunks):
+    """:func:`dem.kernels.pair_range` over all pairs in ``chunks`` ranges on numba's threads: range k holds the pairs
+    whose i lies in the particles of :func:`particle_stages_parallel`'s range k (``gather.pair_start``), so that the
+    thread that gathers a particle's pairs as i has just computed them. The groups are taken apart before the
+    parallel loop, which takes arrays and numbers, and put together again inside it."""
     p0, p1, p2, p3, p4, p5, p6, p7, p8, p9 = particles
     q0, q1, q2, q3, q4, q5 = pairs
     l0, l1, l2, l3, l4, l5, l6, l7 = law
     b0, b1, b2, b3, b4, b5, b6, b7, b8 = bond
-    g0, g1, g2, g3, g4, g5, g6 = gather
+    g0, g1, g2, g3, g4, g5, g6, g7 = gather
+    n = p0.shape[0]
+    pair_start = g2
     for k in prange(chunks):
-        K.pair_range(k * n_pairs // chunks, (k + 1) * n_pairs // chunks, dt,
+        K.pair_range(pair_start[k * n // chunks], pair_start[(k + 1) * n // chunks], dt,
                    K.Particles(p0, p1, p2, p3, p4, p5, p6, p7, p8, p9), K.Pairs(q0, q1, q2, q3, q4, q5),
                    K.ContactLaw(l0, l1, l2, l3, l4, l5, l6, l7), K.BondLaw(b0, b1, b2, b3, b4, b5, b6, b7, b8),
-                   K.Gather(g0, g1, g2, g3, g4, g5, g6))
+                   K.Gather(g0, g1, g2, g3, g4, g5, g6, g7))
 
 
-@njit(cache=True, error_model="numpy", fastmath=True)
-def particle_range(first, last, dt, particles, pairs, gather, walls, law, alpha):
-    """Particles ``first`` to ``last - 1``: the gather of their pairs' forces (ascending pair order, as the
-    serial sum adds them), their wall contacts (:func:`dem.kernels.wall_law`), the integration. The arrays are
-    taken out of their groups once, before the loop (see :func:`dem.kernels.pair_range`)."""
+@njit(cache=True, error_model="numpy", fastmath=False)
+def particle_range(first, last, dt, particles, gather, walls, law, alpha):
+    """Particles ``first`` to ``last - 1``: the gather of their pairs' forces, their active walls' contacts
+    (:func:`dem.kernels.wall_law`), the integration (:func:`dem.kernels.integrate_range`).
+
+    The gather adds in ascending pair order, as the serial scatter-add does: a particle's pairs as j through
+    the adjacency (their i is lower, so they come first), then its pairs as i, the contiguous range
+    ``pair_start[p]:pair_start[p + 1]`` of the (i, j)-sorted list. This function is compiled with
+    ``fastmath=False`` given, so that its sums stay IEEE additions in that order: with fastmath, LLVM may
+    vectorise the contiguous loop into partial sums (other bits; numba's callees inherit the caller's fastmath
+    unless they set it). The laws it calls set their own. The arrays are taken out of their groups once, before
+    the loop (see :func:`dem.kernels.pair_range`; a call per particle that passes arrays costs more than the
+    gather itself)."""
     pos = particles.pos
     vel = particles.vel
     omega = particles.omega
     radius = particles.radius
     force = particles.force
     moment = particles.moment
-    pi = pairs.i
     start = gather.adj_start
     entry = gather.adj_pair
+    pair_start = gather.pair_start
     cf = gather.force
     moment_i = gather.moment_i
     moment_j = gather.moment_j
@@ -89,20 +102,17 @@ def particle_range(first, last, dt, particles, pairs, gather, walls, law, alpha)
         f0 = 0.0
         f1 = 0.0
         m0 = 0.0
-        for e in range(start[p], start[p + 1]):
+        for e in range(start[p], start[p + 1]):  # p is j
             c = entry[e]
-            if pi[c] == p:
-                f0 -= cf[c, 0]
-                f1 -= cf[c, 1]
-                m0 += moment_i[c]
-            else:
-                f0 += cf[c, 0]
-                f1 += cf[c, 1]
-                m0 += moment_j[c]
+            f0 += cf[c, 0]
+            f1 += cf[c, 1]
+            m0 += moment_j[c]
+        for c in range(pair_start[p], pair_start[p + 1]):  # p is i: the opposite of the force on j
+            f0 -= cf[c, 0]
+            f1 -= cf[c, 1]
+            m0 += moment_i[c]
         for w in range(4):
-            if not active[w]:
-                normal_force[p, w] = 0.0
-                shear[p, w] = 0.0
+            if not active[w]:  # a removed wall's slots were cleared when it was removed (Specimen.remove_wall)
                 continue
             touching, fn, fs, fx, fy, m = K.wall_law(w, pos[p, 0], pos[p, 1], radius[p], vel[p, 0], vel[p, 1],
                                                      omega[p], wall_pos[w], wall_vel[w], shear[p, w],
@@ -120,17 +130,16 @@ def particle_range(first, last, dt, particles, pairs, gather, walls, law, alpha)
 
 
 @njit(cache=True, error_model="numpy", fastmath=True, parallel=True)
-def particle_stages_parallel(dt, particles, pairs, gather, walls, law, alpha, chunks):
+def particle_stages_parallel(dt, particles, gather, walls, law, alpha, chunks):
     """:func:`particle_range` over all particles in ``chunks`` ranges on numba's threads."""
     n = particles.pos.shape[0]
     p0, p1, p2, p3, p4, p5, p6, p7, p8, p9 = particles
-    q0, q1, q2, q3, q4, q5 = pairs
-    g0, g1, g2, g3, g4, g5, g6 = gather
+    g0, g1, g2, g3, g4, g5, g6, g7 = gather
     w0, w1, w2, w3, w4, w5, w6 = walls
     l0, l1, l2, l3, l4, l5, l6, l7 = law
     for k in prange(chunks):
         particle_range(k * n // chunks, (k + 1) * n // chunks, dt, K.Particles(p0, p1, p2, p3, p4, p5, p6, p7, p8, p9),
-                       K.Pairs(q0, q1, q2, q3, q4, q5), K.Gather(g0, g1, g2, g3, g4, g5, g6),
+                       K.Gather(g0, g1, g2, g3, g4, g5, g6, g7),
                        K.Walls(w0, w1, w2, w3, w4, w5, w6), K.ContactLaw(l0, l1, l2, l3, l4, l5, l6, l7), alpha)
 
 
@@ -198,10 +207,10 @@ def run_steps(stepping, particles, pairs, n_pairs, neighbours, walls, contact_la
             rebuilds += 1
             build_adjacency(n, pairs, n_pairs, gather)
         # 2. contact and bond laws
-        pair_laws_parallel(n_pairs, dt, particles, pairs, contact_law, bond_law, gather, chunks)
+        pair_laws_parallel(dt, particles, pairs, contact_law, bond_law, gather, chunks)
         n_cracks = K.log_breaks(step, n_pairs, particles, pairs, gather, recorders, n_cracks)
         # 3. walls and platens, 4. integration (per particle, after its gather)
-        particle_stages_parallel(dt, particles, pairs, gather, walls, contact_law, alpha, chunks)
+        particle_stages_parallel(dt, particles, gather, walls, contact_law, alpha, chunks)
         wall_reactions(n, walls)
         # 5. platen control
         K.move_walls(dt, walls)

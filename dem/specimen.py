@@ -323,6 +323,15 @@ class Specimen:
         self.hold_debris()
         return records[: out.n_records]
 
+    def remove_wall(self, wall: int) -> None:
+        """Take wall ``wall`` (``kernels.BOTTOM`` ... ``RIGHT``) out of the test: inactive, its contacts cleared
+        (shear and normal force, N; bonds). The kernels pass over an inactive wall without touching its slots, so a
+        wall is removed here, not by clearing ``wall_active`` alone."""
+        self.wall_active[wall] = False
+        self.wall_shear[:, wall] = 0.0
+        self.wall_normal_force[:, wall] = 0.0
+        self.wall_bonded[:, wall] = 0
+
     def outside_box(self) -> np.ndarray:
         """Which disks lie outside the box of ``BOX_MARGIN`` specimen sizes around the specimen (bool, (n,))."""
         c = self.config

@@ -50,3 +50,44 @@ def test_threads_beyond_numbas_or_below_one_are_refused_before_anything_runs(thr
                                         words)
     assert len(outcome.err.strip().splitlines()) == 1
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="numba has one thread")
+def test_two_threads_give_the_serial_bits_through_a_genesis_and_a_test():
+    """A random polydisperse packing (up to 6 pairs per disk as i, where a lattice has 3: a sum the compiler
+    could reorder shows only there): the seven genesis steps and 3000 loading steps, serial and on 2 threads."""
+    from dem.compression import start_loading
+    from dem.genesis import make_specimen
+    from dem.params import DemConfig
+
+    runs = []
+    for threads in (1, 2):
+        spec, report = make_specimen(DemConfig(width_m=0.02, height_m=0.02, r_min_m=0.3e-3, threads=threads))
+        start_loading(spec)
+        rows = spec.run(3000, 100)
+        runs.append((spec, report, rows))
+    (serial, report1, rows1), (parallel, report2, rows2) = runs
+    k = serial.n_pairs
+    assert np.bincount(serial.pi[:k][serial.normal[:k] > 0]).max() >= 4  # disks with 4 or more contacts as i
+    assert report1 == report2
+    for name in serial.SAVED:
+        assert np.array_equal(getattr(serial, name), getattr(parallel, name)), name
+    assert np.array_equal(rows1, rows2)
+
+
+def test_a_removed_wall_carries_nothing_from_then_on():
+    """The side walls hold a bonded lattice under the platens, then are removed mid-run: their contacts are
+    cleared, and their slots and reactions stay zero while the lattice spreads where they were."""
+    s = lattice("hex", 10, 8, config(local_damping=0.7))
+    s.wall_active[:] = True
+    s.wall_pos[2], s.wall_pos[3] = 0.0, s.pos[:, 0].max() + R
+    s.wall_vel[0], s.wall_vel[1] = 0.05, -0.05
+    s.run(300, 300)
+    assert all(np.count_nonzero(s.wall_normal_force[:, w]) > 0 for w in (2, 3))  # they held the lattice
+    s.remove_wall(2)
+    s.remove_wall(3)
+    s.run(300, 300)
+    for w in (2, 3):
+        assert not s.wall_normal_force[:, w].any() and not s.wall_shear[:, w].any()
+        assert not s.wall_force[w].any()
+    assert np.count_nonzero(s.wall_normal_force[:, 0]) > 0  # the platens still touch
