@@ -54,8 +54,8 @@ def test_threads_beyond_numbas_or_below_one_are_refused_before_anything_runs(thr
 
 @pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="numba has one thread")
 def test_two_threads_give_the_serial_bits_through_a_genesis_and_a_test():
-    """A random polydisperse packing (up to 6 pairs per disk as i, where a lattice has 3: a sum the compiler
-    could reorder shows only there): the seven genesis steps and 3000 loading steps, serial and on 2 threads."""
+    """A random polydisperse packing (disks with 4 or more contacts as i, where a lattice has 3: a sum the
+    compiler could reorder shows only there): the seven genesis steps and 3000 loading steps, serial and on 2 threads."""
     from dem.compression import start_loading
     from dem.genesis import make_specimen
     from dem.params import DemConfig

@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from dem.threads import set_threads
+from dem.threads import PRIORITY, set_threads
 
 LAUNCH = """
 import numba, numpy as np
@@ -33,9 +33,10 @@ def layer_loaded(env_extra: dict[str, str]) -> str:
 
 
 def first_loadable() -> str:
-    """The first of dem.threads.PRIORITY whose numba module loads here (libgomp, libtbb present or not)."""
+    """The first layer of ``dem.threads.PRIORITY`` whose numba module loads here (libgomp, libtbb present or not)."""
     probe = ("import importlib\n"
-             "for name, module in (('omp', 'omppool'), ('tbb', 'tbbpool'), ('workqueue', 'workqueue')):\n"
+             f"for name in {PRIORITY!r}:\n"
+             "    module = {'omp': 'omppool', 'tbb': 'tbbpool'}.get(name, name)\n"
              "    try:\n"
              "        importlib.import_module('numba.np.ufunc.' + module)\n"
              "    except ImportError:\n"
