@@ -21,7 +21,6 @@ from curves import (
     rising_end,
     secant_modulus,
     tangent_line,
-    tangent_modulus,
 )
 
 AT_PEAK = 0.98
@@ -177,7 +176,7 @@ def features(curve: Curve) -> dict[str, float | None]:
     ce, cs = canonical(e[:end], s[:end])
     try:
         slope, intercept = tangent_line(ce, cs)
-        out["E_tan50_Pa"] = float(tangent_modulus(ce, cs))
+        out["E_tan50_Pa"] = slope  # ISRM Etan50: the tangent line's slope (curves.tangent_modulus)
         if not loaded and slope > 0:
             out["toe_strain"] = -intercept / slope
     except ValueError:
