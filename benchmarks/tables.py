@@ -85,6 +85,22 @@ def _share(k, n) -> str:
     return "-" if not n else f"{k}/{n} = {100 * k / n:.0f} %"
 
 
+def _chance(c: dict | None) -> str:
+    if not c or c.get("p_value_90") is None:
+        return "-"
+    return f"{c['p_value_90']:.2g} / {c['chance_in_target_pct']:.0f} %"
+
+
+def _outside(o: dict | None, lo_t: float, hi_t: float) -> str:
+    """The kinds whose primary coverage lies outside the target, beside how many intervals of exactly 90 % would
+    leave outside with the same counts of twins."""
+    if not o:
+        return ""
+    return (f"Kinds with a continuous true value whose coverage lies outside {lo_t:g}-{hi_t:g} %: {len(o['outside'])} "
+            f"of {len(o['kinds'])} ({', '.join(o['outside']) or 'none'}); intervals that cover exactly 90 % would leave "
+            f"{o['expected_if_right']:.1f} +- {o['sd_if_right']:.1f} of them outside with these counts of twins.\n")
+
+
 def _tied(v: dict) -> str:
     n = v.get("cannot_tell_count", 0)
     return f"{n} ({v['cannot_tell_with_true_count']})" if n else "0"
@@ -101,14 +117,15 @@ def twins_page(path: Path) -> str:
         verdict = "-" if c is None else ("meets" if c["meets_target"] else "misses") + (
             "" if c["n"] >= s["twins_needed"] else f"; {c['n']} < {s['twins_needed']}: too few to tell 90 % from "
             f"{s['coverage_tell_apart_pct'][0]:g} / {s['coverage_tell_apart_pct'][1]:g} %")
-        cal.append([k, v["n"], v.get("primary") or "-", _coverage(c), verdict,
+        cal.append([k, v["n"], v.get("primary") or "-", _coverage(c), verdict, _chance(c),
                     "-" if sbc is None or sbc["p_value"] is None else f"{sbc['p_value']:.2g}",
                     "-" if not c or c.get("median_relative_width") is None else f"{100 * c['median_relative_width']:.1f} %",
                     pct(v["recovered_pct"]),
                     _share(v["named_right_when_resolvable_count"], v["resolvable_count"]),
                     _share(v["wrong_effect_count"], v["n"]), v["not_resolvable_count"],
                     _tied(v)])
-    others = [[k, n, _coverage(c)] for k, v in per.items() for n, c in v["coverage"].items() if n != v.get("primary")]
+    others = [[k, n, _coverage(c), _chance(c)] for k, v in per.items() for n, c in v["coverage"].items()
+              if n != v.get("primary")]
     labels = s["labels"]
     confusion = [[k] + [s["confusion"][k][lab] for lab in labels] for k in s["confusion"]]
     counts = ", ".join(f"{k} {n}" for k, n in s["cases_per_kind"].items())
@@ -124,14 +141,20 @@ def twins_page(path: Path) -> str:
         "and what they say: [the diagnosis](../diagnosis.md#blind-synthetic-twins).\n",
         "## Coverage of the stated 90 % intervals, and the verdicts\n",
         table(["twin", "n", "parameter", "coverage (Clopper-Pearson 90 %)", f"target {lo_t:g}-{hi_t:g} %",
+               "binomial p of 90 % / chance that exact 90 % intervals meet the target",
                "SBC flatness p", "median width / true value", "within 10 % (earlier target)",
                "right effect, of the resolvable (target >= 90 %)", "wrong effect, of all (target <= 5 %)",
                "'not resolvable'", "'cannot tell apart' (with the true effect among them)"], cal),
         ("No-effect twins: the coverage is the share of every candidate's interval that holds its no-change value. "
          "SBC flatness p: the chi-square test of a flat rank histogram (5 bins of the ranks among "
-         f"{s.get('sbc_draws', 19)} draws); the histograms are in `twins-sbc.png` and `twins.html`.\n"),
+         f"{s.get('sbc_draws', 19)} draws); the histograms are in `twins-sbc.png` and `twins.html`. Binomial p: "
+         "the two-sided exact test of the coverage against 90 % (pooled over a no-effect twin's candidates, which are "
+         "not independent, it overstates the evidence); chance: how often intervals that cover exactly 90 % land "
+         "inside the target with this many twins.\n"),
+        _outside(s.get("outside_target"), lo_t, hi_t),
         "## The other parameters' coverage\n",
-        table(["twin", "parameter", "coverage (Clopper-Pearson 90 %)"], others) if others else "none\n",
+        table(["twin", "parameter", "coverage (Clopper-Pearson 90 %)",
+               "binomial p of 90 % / chance that exact 90 % intervals meet the target"], others) if others else "none\n",
         "## Confusion matrix (rows: the effect switched on; columns: the effect named)\n",
         table(["twin"] + labels, confusion),
         where(s.get("provenance"))])

@@ -1,12 +1,22 @@
 """Coverage figures of the twins and the E-modulus check (compare.gap.validate.coverage): the Clopper-Pearson
 interval against the binomial tails it is defined by, the count of twins that tells 90 % from 80 % and 97 %, the
-rank histogram's flatness test, and the E-modulus check's count of extensometer moduli inside their intervals."""
+rank histogram's flatness test, how often intervals of exactly 90 % meet the target by the count of twins (against
+simulated counts), the binomial test against 90 %, and the E-modulus check's count of extensometer moduli inside
+their intervals."""
 
 import numpy as np
 import pytest
 from scipy import stats
 
-from compare.gap.validate.coverage import clopper_pearson, coverage_summary, rank_histogram, twins_needed
+from compare.gap.validate.coverage import (
+    chance_in_target,
+    clopper_pearson,
+    coverage_summary,
+    level_p_value,
+    rank_histogram,
+    twins_needed,
+)
+from compare.gap.validate.twins import outside_target
 from compare.gap.validate.emod import coverage
 
 
@@ -49,3 +59,28 @@ def test_emod_coverage_counts_runs_inside_their_interval():
     got = coverage(per)
     assert (got["inside_90_count"], got["with_interval_count"], got["records"]) == (2, 3, 4)
     assert got["inside_90_pct"] == pytest.approx(200 / 3)
+
+
+@pytest.mark.parametrize("n", [20, 44, 50])
+def test_chance_in_target_is_the_share_of_simulated_counts_in_the_band(n):
+    """Intervals that each cover exactly 90 %: 200000 simulated counts of n twins, the share inside 85-95 %."""
+    inside = np.random.default_rng(n).binomial(n, 0.9, 200_000) / n
+    share = np.mean((inside >= 0.85 - 1e-12) & (inside <= 0.95 + 1e-12))
+    assert chance_in_target(n) == pytest.approx(share, abs=0.005)
+
+
+def test_binomial_p_value_sums_the_counts_no_more_likely_than_the_one_seen():
+    n = 44
+    pmf = stats.binom.pmf(np.arange(n + 1), n, 0.9)
+    for k in (37, 40, 44):
+        assert level_p_value(k, n) == pytest.approx(pmf[pmf <= pmf[k] * (1 + 1e-7)].sum(), rel=1e-6)
+    assert level_p_value(40, n) > 0.5 > level_p_value(33, n)
+
+
+def test_outside_target_counts_the_kinds_with_a_rank_and_their_expected_misses():
+    def kind(k, n, ranked=True):
+        return {"primary": "x", "coverage": {"x": coverage_summary([True] * k + [False] * (n - k))},
+                "sbc": {"x": {}} if ranked else {}}
+    got = outside_target({"a": kind(37, 44), "b": kind(45, 50), "c": kind(50, 50, ranked=False)})
+    assert got["kinds"] == ["a", "b"] and got["outside"] == ["a"]
+    assert got["expected_if_right"] == pytest.approx((1 - chance_in_target(44)) + (1 - chance_in_target(50)))

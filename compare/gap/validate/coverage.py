@@ -4,6 +4,8 @@ checks that tells 90 % from 80 % or 97 %, and the simulation-based-calibration r
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy import stats
 
@@ -67,6 +69,49 @@ def twins_needed(level: float = 0.90, tell: tuple[float, float] = TELL_APART, co
     raise ValueError(f"no count below 2000 tells {level} from {tell}")
 
 
+def chance_in_target(n: int, level: float = 0.90, target: tuple[float, float] = TARGET) -> float:
+    """The probability that n twins whose intervals each cover exactly ``level`` show a coverage inside ``target``
+    (binomial): how often a method that is right meets the target by the count of twins alone.
+
+    Parameters
+    ----------
+    n : int
+        Twins (> 0).
+    level : float
+        The intervals' true coverage (1).
+    target : tuple of float
+        The band a kind's coverage must lie in (1).
+
+    Returns
+    -------
+    float
+        The probability (1): 0.68 for 44 twins, 0.77 for 50, in the band 85-95 %.
+    """
+    lo, hi = math.ceil(target[0] * n - 1e-9), math.floor(target[1] * n + 1e-9)
+    return float(stats.binom.cdf(hi, n, level) - stats.binom.cdf(lo - 1, n, level))
+
+
+def level_p_value(k: int, n: int, level: float = 0.90) -> float:
+    """The two-sided exact binomial test of a coverage k / n against ``level``: the probability, for intervals that
+    cover exactly ``level``, of a count at least as unlikely as k.
+
+    Parameters
+    ----------
+    k : int
+        Twins inside their interval.
+    n : int
+        Twins (> 0).
+    level : float
+        The stated level (1).
+
+    Returns
+    -------
+    float
+        The p-value (1).
+    """
+    return float(stats.binomtest(k, n, level).pvalue)
+
+
 def coverage_summary(inside: list[bool]) -> dict:
     """The coverage of a kind, its binomial interval and whether it meets ``TARGET`` and tells ``TELL_APART``.
 
@@ -79,16 +124,19 @@ def coverage_summary(inside: list[bool]) -> dict:
     -------
     dict
         ``n``, ``inside``, ``coverage_pct`` (%), ``clopper_pearson_pct`` (%), ``meets_target`` and
-        ``tells_80_from_97`` (the binomial interval excludes both); None figures for no twin.
+        ``tells_80_from_97`` (the binomial interval excludes both), ``chance_in_target_pct`` (%, ``chance_in_target``:
+        how often intervals of exactly 90 % would meet the target with n twins) and ``p_value_90`` (``level_p_value``);
+        None figures for no twin.
     """
     n, k = len(inside), int(sum(inside))
     if not n:
         return {"n": 0, "inside": 0, "coverage_pct": None, "clopper_pearson_pct": None, "meets_target": None,
-                "tells_apart": None}
+                "tells_apart": None, "chance_in_target_pct": None, "p_value_90": None}
     lo, hi = clopper_pearson(k, n)
     return {"n": n, "inside": k, "coverage_pct": 100 * k / n, "clopper_pearson_pct": [100 * lo, 100 * hi],
             "meets_target": bool(TARGET[0] <= k / n <= TARGET[1]),
-            "tells_apart": bool(lo > TELL_APART[0] and hi < TELL_APART[1])}
+            "tells_apart": bool(lo > TELL_APART[0] and hi < TELL_APART[1]),
+            "chance_in_target_pct": 100 * chance_in_target(n), "p_value_90": level_p_value(k, n)}
 
 
 def rank_histogram(ranks: list[int], draws: int = SBC_DRAWS, bins: int = SBC_BINS) -> dict:

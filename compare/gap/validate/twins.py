@@ -299,10 +299,35 @@ def summarise(rows: list[dict], kinds: list[str]) -> dict:
                                          if any(r.get("E_relative_errors") for r in mine) else None),
                   "recovered_when_resolvable_pct": (100 * sum(bool(r["recovered"]) for r in resolvable)
                                                     / len(resolvable) if resolvable else None)}
-    return {"labels": labels, "confusion": matrix, "per_kind": per,
+    return {"labels": labels, "confusion": matrix, "per_kind": per, "outside_target": outside_target(per),
             "target": ("coverage of the stated 90 % interval within 85-95 % per kind; the right effect named in "
                        ">= 90 % of the twins whose effect the records resolve; a wrong effect named in <= 5 % of all"),
             "earlier_target": "the right effect named in >= 90 % of the twins; its parameter within 10 %"}
+
+
+def outside_target(per_kind: dict) -> dict:
+    """How many kinds with a continuous true value (an SBC rank) have their primary coverage outside ``TARGET``,
+    beside the number that intervals of exactly 90 % would leave outside with the same counts of twins
+    (``compare.gap.validate.coverage.chance_in_target``): whether the misses are more than the count of twins
+    explains.
+
+    Parameters
+    ----------
+    per_kind : dict
+        ``summarise``'s ``per_kind``.
+
+    Returns
+    -------
+    dict
+        ``kinds`` (those counted), ``outside`` (their names), ``expected_if_right`` (1) and, as the spread of that
+        count, ``sd_if_right`` (1).
+    """
+    counted = [k for k, v in per_kind.items() if v.get("primary") in v.get("sbc", {})]
+    chances = [v["coverage"][v["primary"]]["chance_in_target_pct"] / 100 for k, v in per_kind.items() if k in counted]
+    return {"kinds": counted,
+            "outside": [k for k in counted if not per_kind[k]["coverage"][per_kind[k]["primary"]]["meets_target"]],
+            "expected_if_right": float(sum(1 - c for c in chances)),
+            "sd_if_right": float(np.sqrt(sum(c * (1 - c) for c in chances)))}
 
 
 def _calibration(mine: list[dict]) -> dict:
