@@ -19,6 +19,8 @@ from compare.gap.intervals import (
     case_covariance,
     case_noise,
     draws_rank,
+    fit_noise,
+    initial_unit,
     noise_scale,
     profile_end,
     profile_intervals,
@@ -97,7 +99,7 @@ def test_interval_ends_on_a_twin_lie_on_the_stated_bound():
     f = fit([case], candidate)
     iv = profile_intervals([case], f)["compliance"]["machine_compliance_m_N"]
     assert iv["lower"] < f.values["compliance"]["machine_compliance_m_N"] < iv["upper"]
-    W, bias = whitening([case])
+    W, bias = whitening([case], noise=[fit_noise(case, Problem([case], candidate, {}, None), initial_unit([case], f))])
     for end in ("lower", "upper"):  # the FEM cube has no nuisance: the residuals at the end, whitened
         r = W @ (Problem([case], candidate, {}, {"compliance": {"machine_compliance_m_N": iv[end]}}).residuals([])
                  + bias)

@@ -1,13 +1,16 @@
 """A record's noise estimated from the record itself (compare.gap.noise): a curve with known Gaussian noise gives that
 noise back, however densely or unevenly it is sampled; the bootstrap covariance of its features is the one found by
 re-noising the clean curve many times at the same samples, and with it the noise a model takes from replaying the
-record's stress history; the whitener whitens."""
+record's stress history; about a model's curve the peak's bias is the expected largest of the noisy samples at
+the top, and that curve is placed at the record's sampling; the whitener whitens."""
 
 import numpy as np
 import pytest
 
-from compare.gap.features import Curve, features, residuals
-from compare.gap.noise import curve_noise, feature_noise, whitener
+from scipy import integrate, stats
+
+from compare.gap.features import BY_NAME, Curve, features, reference_value, residuals
+from compare.gap.noise import curve_noise, feature_noise, on_record_sampling, scales, smooth, whitener
 
 USE = ("toe_strain", "E_tan50_Pa", "E_sec50_Pa", "strain_at_peak")
 
@@ -124,3 +127,39 @@ def test_whitener_whitens():
     cov = a @ a.T + 0.1 * np.eye(5)
     W = whitener(cov)
     assert W @ cov @ W.T == pytest.approx(np.eye(5), abs=1e-6)
+
+
+def _expected_largest(m: int) -> float:
+    """E[max of m standard normals] (0, 1/sqrt(pi), 1.163 for m = 1, 2, 5), by quadrature."""
+    return integrate.quad(lambda x: x * m * stats.norm.pdf(x) * stats.norm.cdf(x) ** (m - 1), -12, 12)[0]
+
+
+@pytest.mark.parametrize("m", [1, 2, 5])
+def test_peak_bias_about_a_model_is_the_expected_largest_of_its_top_samples(m):
+    """A ramp to 90 % of a 40 MPa peak, then m samples on a flat top (the ramp 50 noise sizes below it): about the
+    curve itself the peak's bias is E[max of m normals] x sigma; about a smooth it is given none."""
+    e = np.concatenate([np.linspace(0, 0.9e-3, 60), 1e-3 + 1e-5 * np.arange(m)])
+    curve = Curve(e, np.concatenate([np.linspace(0, 36e6, 60), np.full(m, 40e6)]), failed=True, post_peak=False)
+    sigma, use = 0.002, ("peak_stress_Pa", "E_sec50_Pa")
+    in_noise = sigma * 40e6 / (BY_NAME["peak_stress_Pa"].scale * reference_value(BY_NAME["peak_stress_Pa"], features(curve)))
+    about = feature_noise(curve, use, sigma=sigma, centre=curve, draws=2000)
+    assert about.bias[0] / in_noise == pytest.approx(_expected_largest(m), abs=0.06)
+    assert feature_noise(curve, use, sigma=sigma, draws=50).bias[0] == 0.0
+
+
+def test_a_model_at_the_records_sampling_lies_on_the_model_where_the_smooth_lies_along_it():
+    """A straight model and an unevenly sampled noisy record of a bent curve: one sample per record sample, each
+    on the model's line, the ends at the model's ends and the shares of arc length those of the record's smooth."""
+    strain, stress = _clean(700, 3)
+    record = _noisy(strain, stress, 0.002, np.random.default_rng(4))
+    model = Curve(np.linspace(0, 2.2e-3, 50), np.linspace(0, 44e6, 50), failed=True, post_peak=False)
+    at = on_record_sampling(model, record)
+    assert len(at.strain) == len(record.strain)
+    assert at.stress_Pa == pytest.approx(at.strain * 2e10, rel=1e-9, abs=1e-3)
+    assert (at.strain[0], at.strain[-1]) == pytest.approx((0.0, 2.2e-3), abs=1e-12)
+    sx, sy = scales(record)
+
+    def shares(c):
+        d = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(c.strain) / sx, np.diff(c.stress_Pa) / sy))])
+        return d / d[-1]
+    assert shares(at) == pytest.approx(shares(smooth(record)), abs=1e-9)

@@ -3,8 +3,10 @@ record's own noise (docs/diagnosis.md#how-sure-90-intervals).
 
 The residuals are the fit's (``compare.gap.cases.residual_maps``: features in declared resolutions with the model's
 measured scatter, records of one packing whitened); each record's block gets the bias its noise gives its
-rising-branch features added and is whitened by the covariance of its features under that noise, estimated from
-the record, plus the model's scatter (``compare.gap.noise.feature_noise``). For parameter j the profile is P(t) = min chi2_w over every other unknown (the candidate's other parameters and
+features added and is whitened by the covariance of its features under that noise, plus the model's scatter
+(``compare.gap.noise.feature_noise``): the noise's size estimated from the record, its effect on the features a
+parametric bootstrap about the fitted model at the record's sampling (``fit_noise``; about the record's smooth for
+a DEM or measured model, ``case_noise``). For parameter j the profile is P(t) = min chi2_w over every other unknown (the candidate's other parameters and
 the nuisance moduli and strengths) with parameter j held at t. The 90 % set is P(t) <= chi2_min + c q with, where
 the misfit is what that noise explains (chi2_min <= chi2^-1(0.95; n - k - m)),
 
@@ -31,10 +33,10 @@ from scipy.optimize import brentq, least_squares
 
 from compare.gap import dem_tables
 from compare.gap.basemodels import ElasticBase
-from compare.gap.cases import Candidate, Case
+from compare.gap.cases import Candidate, Case, predict
 from compare.gap.features import BY_NAME
 from compare.gap.fit import NUISANCE_SPAN, Fit, Problem
-from compare.gap.noise import FeatureNoise, feature_noise, whitener
+from compare.gap.noise import FeatureNoise, feature_noise, on_record_sampling, whitener
 
 LEVEL = 0.90
 """Confidence level of the stated intervals."""
@@ -107,7 +109,47 @@ def case_noise(case: Case) -> FeatureNoise:
     return case.noise[1]
 
 
-def case_covariance(case: Case, candidate: Candidate | None = None, values: dict | None = None) -> np.ndarray:
+def fit_noise(case: Case, problem: Problem, u: np.ndarray) -> FeatureNoise:
+    """What the record's noise does to a case's residuals about a fit: the parametric bootstrap about the model's
+    curve at the fit ``u`` (its effects and nuisance), at the record's sampling (``compare.gap.noise.
+    on_record_sampling``), rather than about the record's smooth (``case_noise``), for a model that is a curve of
+    its parameters (``ElasticBase``: the FEM of a lab record or a twin; one that replays the record's stress
+    replays each draw's). The smooth rounds the seating toe's kink and the peak's corner, and a bootstrap about
+    it misstates their features' covariance and bias: on the FEM seating twins the seating stress's interval
+    held the truth in 79 % of 125 re-noisings about the smooth, 88 % about the fit (docs/diagnosis.md#how-sure-90-intervals).
+    A DEM or measured model, a curve with its own scatter, keeps ``case_noise``.
+
+    Parameters
+    ----------
+    case : Case
+        The record and its model.
+    problem : Problem
+        The fit's unknowns (``compare.gap.fit.Problem``).
+    u : ndarray
+        The fit on the fitting scale (1).
+
+    Returns
+    -------
+    FeatureNoise
+        As ``case_noise``, the record's noise sigma the same.
+    """
+    noise = case_noise(case)
+    if not isinstance(case.base, ElasticBase):
+        return noise
+    values = problem.values(u)
+    E, ucs = problem.nuisance(u, case)
+    model = predict(case, problem.candidate, values, E, ucs)
+    replay = None
+    if case.base.history_Pa is not None:
+        def replay(stress_Pa):
+            return predict(replace(case, base=replace(case.base, history_Pa=stress_Pa)), problem.candidate, values,
+                           E, ucs)
+    return feature_noise(case.lab, case.use, case.base.scatter(), sigma=noise.sigma, replay=replay,
+                         centre=on_record_sampling(model, case.lab))
+
+
+def case_covariance(case: Case, candidate: Candidate | None = None, values: dict | None = None,
+                    noise: FeatureNoise | None = None) -> np.ndarray:
     """The covariance of a case's residuals (1, ``case.use`` order): the record's noise and the model's scatter
     (``case_noise``), and where ``candidate`` re-simulates an effect on a DEM model through its response table,
     that table's interpolation error at the candidate's ``values`` (``compare.gap.dem_tables.interpolation_cov``)
@@ -123,13 +165,15 @@ def case_covariance(case: Case, candidate: Candidate | None = None, values: dict
     values : dict or None
         Its parameters (effect name to parameter name to value, ``Fit.values``); needed for an effect with a DEM
         table.
+    noise : FeatureNoise or None
+        The record's noise about a fit (``fit_noise``); None: ``case_noise``.
 
     Returns
     -------
     ndarray
         len(case.use) x len(case.use) (1).
     """
-    total = case_noise(case).total()
+    total = (case_noise(case) if noise is None else noise).total()
     if candidate is None or getattr(case.base, "kind", None) != "dem" or case.base.config is None:
         return total
     scatter = case.base.scatter() or {}
@@ -142,7 +186,7 @@ def case_covariance(case: Case, candidate: Candidate | None = None, values: dict
 
 
 def whitening(cases: list[Case], model_error: float = 0.0, candidate: Candidate | None = None,
-              values: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
+              values: dict | None = None, noise: list[FeatureNoise] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The block-diagonal matrix that whitens the residual vector of ``cases`` (``Problem.residuals``) by each
     record's noise and the model's scatter, the interpolation error of the candidate's DEM table
     (``case_covariance``) and a model error of variance ``model_error`` per residual, and the bias added to it
@@ -159,6 +203,8 @@ def whitening(cases: list[Case], model_error: float = 0.0, candidate: Candidate 
         The candidate fitted (``case_covariance``).
     values : dict or None
         Its parameters (``case_covariance``).
+    noise : list of FeatureNoise or None
+        Each case's noise about a fit (``fit_noise``); None: ``case_noise``.
 
     Returns
     -------
@@ -167,13 +213,14 @@ def whitening(cases: list[Case], model_error: float = 0.0, candidate: Candidate 
     bias : ndarray
         The residuals' bias (1).
     """
-    noise = [case_noise(c) for c in cases]
-    return (block_diag(*[whitener(case_covariance(c, candidate, values) + model_error * np.eye(len(c.use))) for c in cases]),
+    noise = [case_noise(c) for c in cases] if noise is None else noise
+    return (block_diag(*[whitener(case_covariance(c, candidate, values, n) + model_error * np.eye(len(c.use)))
+                         for c, n in zip(cases, noise)]),
             np.concatenate([n.bias for n in noise]) if noise else np.zeros(0))
 
 
 def model_error_variance(cases: list[Case], r: np.ndarray, dof: int, candidate: Candidate | None = None,
-                         values: dict | None = None) -> float:
+                         values: dict | None = None, noise: list[FeatureNoise] | None = None) -> float:
     """The variance tau^2 (in declared resolutions, the same for every residual) of a model error beyond the
     records' noise that makes the misfit of the residuals ``r`` (bias added) its expectation:
     r' (C + tau^2 I)^-1 r = dof, C the records' noise covariance (``case_noise``).
@@ -190,13 +237,16 @@ def model_error_variance(cases: list[Case], r: np.ndarray, dof: int, candidate: 
         The candidate fitted (``case_covariance``).
     values : dict or None
         Its parameters (``case_covariance``).
+    noise : list of FeatureNoise or None
+        Each case's noise about a fit (``fit_noise``); None: ``case_noise``.
 
     Returns
     -------
     float
         tau^2 (1); 0 where the noise alone leaves the misfit at most dof.
     """
-    C = block_diag(*[case_covariance(c, candidate, values) for c in cases])
+    C = block_diag(*[case_covariance(c, candidate, values, n)
+                     for c, n in zip(cases, noise or [None] * len(cases))])
 
     def excess(log_tau2: float) -> float:
         return float(r @ np.linalg.solve(C + math.exp(log_tau2) * np.eye(len(r)), r)) - dof
@@ -349,16 +399,18 @@ def profile_intervals(cases: list[Case], f: Fit) -> dict:
         ``dof``, ``basis``, ``unit_value``/``unit_lower``/``unit_upper`` (the fitting scale, 1) and the full
         parameter values at each end (``values_at_lower``, ``values_at_upper``).
     """
-    W = whitening(cases, candidate=f.candidate, values=f.values)
     start = initial_unit(cases, f)
+    problem = Problem(cases, f.candidate, f.discrete, None)
+    noise = [fit_noise(cs, problem, start) for cs in cases]  # the bootstrap about the fitted model
+    W = whitening(cases, candidate=f.candidate, values=f.values, noise=noise)
     centre = Profile(cases, f, None, weights=W, u0=start)  # the whitened misfit's minimum, from the fit
     chi2_min, u = centre(0.0, start)
     dof = f.n - f.candidate.k - f.n_nuisance
     c, q, basis = noise_scale(chi2_min, dof)
     tau2 = 0.0
     if c != 1.0:  # the model is further from the records than their noise: its error, in declared resolutions
-        tau2 = model_error_variance(cases, centre.problem.residuals(u) + W[1], dof, f.candidate, f.values)
-        W = whitening(cases, tau2, f.candidate, f.values)
+        tau2 = model_error_variance(cases, centre.problem.residuals(u) + W[1], dof, f.candidate, f.values, noise)
+        W = whitening(cases, tau2, f.candidate, f.values, noise)
         chi2_min, u = Profile(cases, f, None, weights=W, u0=u)(0.0, u)
         c, q = chi2_min / dof, float(stats.f.ppf(LEVEL, 1, dof))
         basis = (f"misfit beyond the measured noise: a model error of {math.sqrt(tau2):.3g} declared resolutions "

@@ -23,6 +23,12 @@ twins that is 0.18 declared resolutions in the toe strain and the strain at peak
 0.37-0.53 from the record's own noise; left out, the residuals at the true values whitened to a chi-square of 8.7 and
 9.2 for 6 features. Such a model replays each draw's stress (``replay``), and the covariance is that of the
 residual, model less record.
+
+The intervals of a model that is a curve of its parameters (the FEM) take the bootstrap about the fitted model
+instead, at the record's sampling (``on_record_sampling``, ``compare.gap.intervals.fit_noise``): the smooth rounds
+the seating toe's kink, so the toe's features came out with the wrong covariance and bias (the FEM seating twins'
+seating stress inside its interval in 79 % of 125 re-noisings, 90 % with the covariance and bias of re-noising the
+clean twin, 88 % about the fit), and the fitted model's corner at the peak gives the peak's bias the smooth cannot.
 """
 
 from __future__ import annotations
@@ -161,8 +167,40 @@ class FeatureNoise:
         return self.cov + np.diag(self.model)
 
 
+def on_record_sampling(model: Curve, record: Curve) -> Curve:
+    """A model's curve at a record's sampling: each sample of the record's smooth (``smooth``) placed at the same
+    share of the arc length, in the record's normalised coordinates (``scales``), along the model's curve. The
+    centre of the bootstrap about a fit (``feature_noise``'s ``centre``): the model's shape (its toe's kink, its
+    peak's corner, which the smooth rounds) where the record has its samples.
+
+    Parameters
+    ----------
+    model : Curve
+        The model's curve (strain 1, stress Pa), in loading order.
+    record : Curve
+        The record (strain 1, stress Pa).
+
+    Returns
+    -------
+    Curve
+        One sample per sample of the record, on the model's curve (the record's ``failed`` and ``post_peak``).
+    """
+    sx, sy = scales(record)
+
+    def arc(c: Curve) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        x, y = c.strain / sx, c.stress_Pa / sy
+        return np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))]), x, y
+
+    along_record = arc(smooth(record))[0]
+    along_model, x, y = arc(model)
+    at = along_record / max(along_record[-1], 1e-300) * along_model[-1]
+    return Curve(np.interp(at, along_model, x) * sx, np.interp(at, along_model, y) * sy, record.failed,
+                 record.post_peak, None)
+
+
 def feature_noise(curve: Curve, use: tuple[str, ...], scatter: dict | None = None, draws: int = DRAWS,
-                  sigma: float | None = None, replay: Callable[[np.ndarray], Curve] | None = None) -> FeatureNoise:
+                  sigma: float | None = None, replay: Callable[[np.ndarray], Curve] | None = None,
+                  centre: Curve | None = None) -> FeatureNoise:
     """The covariance and the bias of the residuals of the features ``use`` of a record that come from its noise,
     in the units of ``compare.gap.features.residuals`` (declared resolution and model scatter in quadrature, times
     the reference), and the model's own scatter (its variance in those units).
@@ -187,6 +225,11 @@ def feature_noise(curve: Curve, use: tuple[str, ...], scatter: dict | None = Non
         For a model that replays the record's stress history: stress history (Pa) -> the model's curve on it; each
         draw's residual is then the model on the draw's stress less the draw (module docstring). None: the
         record's features alone.
+    centre : Curve or None
+        The curve the noise is added to: a fitted model's at the record's sampling (``on_record_sampling``), whose
+        features' bias is then given to every feature the bootstrap sees, the peak's too, as the mean residual,
+        record less model, less its value at no noise; None: the record's smooth (``smooth``), the bias given to
+        the rising branch's (``BIAS_PHASES``) alone.
 
     Returns
     -------
@@ -200,7 +243,8 @@ def feature_noise(curve: Curve, use: tuple[str, ...], scatter: dict | None = Non
     sx, sy = scales(curve)
     h = np.array([math.hypot(BY_NAME[n].scale, scatter.get(n, 0.0)) for n in use])
     ref = np.array([reference_value(BY_NAME[n], own) or math.nan for n in use])
-    centre = smooth(curve)
+    about_model = centre is not None
+    centre = smooth(curve) if centre is None else centre
     at_centre = features(centre)
     rng = np.random.default_rng(SEED)
     rows = np.full((draws, len(use)), math.nan)
@@ -225,8 +269,13 @@ def feature_noise(curve: Curve, use: tuple[str, ...], scatter: dict | None = Non
             block = np.cov(spread[rows_ok][:, seen], rowvar=False).reshape(seen.sum(), seen.sum())
             cov[np.ix_(seen, seen)] = block
             model[seen] = (np.array([scatter.get(n, 0.0) for n in np.asarray(use)[seen]]) / h[seen]) ** 2
-            shifted = seen & np.array([BY_NAME[n].phase in BIAS_PHASES for n in use])
-            bias[shifted] = z[rows_ok][:, shifted].mean(axis=0) - z0[shifted]
+            if about_model:  # record less model, less what it is at no noise (the model's own misfit)
+                at_rest = z0 - (np.array([_value(n, features(replay(centre.stress_Pa))) for n in use]) / (h * ref)
+                                if replay is not None else 0.0)
+                bias[seen] = spread[rows_ok][:, seen].mean(axis=0) - np.broadcast_to(at_rest, z0.shape)[seen]
+            else:
+                shifted = seen & np.array([BY_NAME[n].phase in BIAS_PHASES for n in use])
+                bias[shifted] = z[rows_ok][:, shifted].mean(axis=0) - z0[shifted]
     return FeatureNoise(cov, model, bias, sigma)
 
 
