@@ -16,8 +16,8 @@ from compare.gap.validate.coverage import (
     rank_histogram,
     twins_needed,
 )
-from compare.gap.validate.twins import outside_target
 from compare.gap.validate.emod import coverage
+from compare.gap.validate.twins import outside_target
 
 
 @pytest.mark.parametrize("k,n", [(45, 50), (3, 8), (0, 10), (10, 10)])

@@ -6,7 +6,6 @@ the top, and that curve is placed at the record's sampling; the whitener whitens
 
 import numpy as np
 import pytest
-
 from scipy import integrate, stats
 
 from compare.gap.features import BY_NAME, Curve, features, reference_value, residuals

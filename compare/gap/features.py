@@ -13,15 +13,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from curves import (
-    failed,
-    first_crossing,
-    last_cycle,
-    loading_start,
-    rising_end,
-    secant_modulus,
-    tangent_line,
-)
+from curves import failed, first_crossing, last_cycle, loading_start, rising_end, secant_modulus, tangent_line
 
 AT_PEAK = 0.98
 """The strain at peak is where the rising branch first reaches this fraction of the peak."""

@@ -116,7 +116,7 @@ def fit_noise(case: Case, problem: Problem, u: np.ndarray) -> FeatureNoise:
     its parameters (``ElasticBase``: the FEM of a lab record or a twin; one that replays the record's stress
     replays each draw's). The smooth rounds the seating toe's kink and the peak's corner, and a bootstrap about
     it misstates their features' covariance and bias: on the FEM seating twins the seating stress's interval
-    held the truth in 79 % of 125 re-noisings about the smooth, 88 % about the fit (docs/diagnosis.md#how-sure-90-intervals).
+    held the truth in 79 % of 125 re-noisings about the smooth, 89 % about the fit (docs/diagnosis.md#how-sure-90-intervals).
     A DEM or measured model, a curve with its own scatter, keeps ``case_noise``.
 
     Parameters

@@ -28,7 +28,7 @@ The intervals of a model that is a curve of its parameters (the FEM) take the bo
 instead, at the record's sampling (``on_record_sampling``, ``compare.gap.intervals.fit_noise``): the smooth rounds
 the seating toe's kink, so the toe's features came out with the wrong covariance and bias (the FEM seating twins'
 seating stress inside its interval in 79 % of 125 re-noisings, 90 % with the covariance and bias of re-noising the
-clean twin, 88 % about the fit), and the fitted model's corner at the peak gives the peak's bias the smooth cannot.
+clean twin, 89 % about the fit), and the fitted model's corner at the peak gives the peak's bias the smooth cannot.
 """
 
 from __future__ import annotations
