@@ -131,11 +131,10 @@ def fit_noise(case: Case, problem: Problem, u: np.ndarray) -> FeatureNoise:
     Returns
     -------
     FeatureNoise
-        As ``case_noise``, the record's noise sigma the same.
+        As ``case_noise`` (the record's noise sigma from the record, ``compare.gap.noise.curve_noise``).
     """
-    noise = case_noise(case)
     if not isinstance(case.base, ElasticBase):
-        return noise
+        return case_noise(case)
     values = problem.values(u)
     E, ucs = problem.nuisance(u, case)
     model = predict(case, problem.candidate, values, E, ucs)
@@ -144,8 +143,7 @@ def fit_noise(case: Case, problem: Problem, u: np.ndarray) -> FeatureNoise:
         def replay(stress_Pa):
             return predict(replace(case, base=replace(case.base, history_Pa=stress_Pa)), problem.candidate, values,
                            E, ucs)
-    return feature_noise(case.lab, case.use, case.base.scatter(), sigma=noise.sigma, replay=replay,
-                         centre=on_record_sampling(model, case.lab))
+    return feature_noise(case.lab, case.use, case.base.scatter(), replay=replay, centre=on_record_sampling(model, case.lab))
 
 
 def case_covariance(case: Case, candidate: Candidate | None = None, values: dict | None = None,
@@ -416,7 +414,7 @@ def profile_intervals(cases: list[Case], f: Fit) -> dict:
         basis = (f"misfit beyond the measured noise: a model error of {math.sqrt(tau2):.3g} declared resolutions "
                  f"added, its size from the misfit (chi2_min / {dof} dof), F(1, {dof}) quantile")
     top = chi2_min + c * q
-    sigmas = [case_noise(cs).sigma for cs in cases]
+    sigmas = [n.sigma for n in noise]
     common = {"level": LEVEL, "dispersion": c, "quantile": q, "dof": dof, "basis": basis,
               "method": "profile likelihood of the misfit whitened by each record's measured noise",
               "misfit_min": chi2_min, "misfit_bound": top, "record_noise": sigmas, "model_error": math.sqrt(tau2)}

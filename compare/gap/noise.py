@@ -272,7 +272,7 @@ def feature_noise(curve: Curve, use: tuple[str, ...], scatter: dict | None = Non
             if about_model:  # record less model, less what it is at no noise (the model's own misfit)
                 at_rest = z0 - (np.array([_value(n, features(replay(centre.stress_Pa))) for n in use]) / (h * ref)
                                 if replay is not None else 0.0)
-                bias[seen] = spread[rows_ok][:, seen].mean(axis=0) - np.broadcast_to(at_rest, z0.shape)[seen]
+                bias[seen] = spread[rows_ok][:, seen].mean(axis=0) - at_rest[seen]
             else:
                 shifted = seen & np.array([BY_NAME[n].phase in BIAS_PHASES for n in use])
                 bias[shifted] = z[rows_ok][:, shifted].mean(axis=0) - z0[shifted]
