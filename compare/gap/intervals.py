@@ -76,10 +76,10 @@ def noise_scale(chi2_min: float, dof: int) -> tuple[float, float, str]:
 
 def case_noise(case: Case) -> FeatureNoise:
     """What the record's noise does to a case's residuals (``case.use`` order; ``compare.gap.noise.feature_noise``,
-    the model's scatter on the diagonal): their covariance, the bias by which the model is moved to be compared
-    as the record measures it, and the noise; a model that is itself a measured curve adds its own noise, and one
-    that replays the record's stress history that history's noise (``compare.gap.noise.feature_noise``'s
-    ``replay``, at the case's starting modulus and strength, without its effects). Computed once per case.
+    the model's scatter on the diagonal), the bootstrap about the record's smooth: their covariance, the bias by
+    which the model is moved to be compared as the record measures it, and the noise; a model that is itself a
+    measured curve adds its own noise. The intervals take it for a DEM or measured model; a FEM model's is taken
+    about its fit (``fit_noise``, which also replays a replayed stress history's noise). Computed once per case.
 
     Parameters
     ----------
@@ -93,13 +93,7 @@ def case_noise(case: Case) -> FeatureNoise:
         coordinates).
     """
     if case.noise is None or case.noise[0] != case.use:
-        replay = None
-        if isinstance(case.base, ElasticBase) and case.base.history_Pa is not None:
-            E, ucs = (case.E_guess if case.free_E else None), (case.ucs_guess if case.free_ucs else None)
-
-            def replay(stress_Pa):
-                return replace(case.base, history_Pa=stress_Pa).curve([], E, ucs)
-        noise = feature_noise(case.lab, case.use, case.base.scatter(), replay=replay)  # residual = model - record
+        noise = feature_noise(case.lab, case.use, case.base.scatter())  # residual = model - record
         if case.base.kind == "measured":
             own = feature_noise(case.base.curve0, case.use)
             unseen = np.diag(own.cov) == 1.0  # declared resolution, already counted once
