@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from dem.regions import VOLUME_FRACTION
 from reports.html import command, escape, figure, missing, read_json, read_toml, si, table
 from reports.interactive import dem3d_scene
 
@@ -128,4 +129,29 @@ def dem3d_measures(s: dict, config: dict, rows: list, clusters: dict, figures: s
               "test; the paper's picture is two cones held by the platens with the lateral skin spalled off:</p>"
             + table(["cluster", "spheres", "volume share", "touches", "cone half-angle bottom / top (deg)",
                      "height / base"], cluster_rows(clusters), {1, 2, 4, 5})
+            + "<p>Where the cracks sit (<code>dem.regions</code>: the platen pyramids, the lateral skins beyond a "
+              "quarter of the width from the axis, the core; relative density 1 = as uniform as the region's share "
+              "of the volume, with its counting standard error; the broken share of the region's own bonds over the "
+              "cube's). The paper's picture would read below 1, above 1 and below 1:</p>"
+            + table(["region", "volume share", "cracks", "relative density", "broken bonds / cube's", "paper"],
+                    region_rows(s.get("crack_regions") or {}), {1, 2, 3, 4})
             + (f"<div class='row'>{figures}</div>" if figures else ""))
+
+
+PAPER_READING = {"cones": "intact", "skins": "peel off", "core": "intact, carries the load"}
+"""The paper's word for each region (``dem.regions.PAPER_DESCRIPTION``)."""
+
+
+def region_rows(regions: dict) -> list[list[str]]:
+    """Rows of the cracks by region of ``summary.json`` ``crack_regions``: volume share, cracks, relative density
+    with its standard error, relative broken share of the region's bonds, the paper's reading."""
+    rows = []
+    for name, volume in VOLUME_FRACTION.items():
+        r = regions.get(name)
+        if not isinstance(r, dict):
+            continue
+        nan = float("nan")
+        rows.append([name, f"{volume:.3f}", f"{r.get('count', '-')}",
+                     f"{r.get('relative_density', nan):.2f} ± {r.get('relative_density_se', nan):.2f}",
+                     f"{r.get('relative_broken_share', nan):.2f}", PAPER_READING[name]])
+    return rows

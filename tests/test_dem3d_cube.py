@@ -7,6 +7,7 @@ import shutil
 import numpy as np
 import pytest
 
+from dem.regions import REGIONS
 from dem.spheres.checkpoint import assembly_arrays, read_state
 from dem.spheres.genesis import make_cube
 from dem.spheres.params import CubeConfig
@@ -76,6 +77,12 @@ def test_quick_cube_cracks_in_both_modes(quick):
     assert len(rows) - 1 == cracks["total"]
     curve = read_curve(out)
     assert curve[-1, 8] == cracks["tensile"] and curve[-1, 9] == cracks["shear"]
+    # by region: every crack placed once, every bond of loading start once, the broken ones the test's cracks
+    regions = s["crack_regions"]
+    assert sum(regions[r]["count"] for r in REGIONS) == cracks["total"] == regions["total"]
+    assert sum(regions[r]["bonds_at_loading_start"] for r in REGIONS) == s["bonds_at_loading_start"]
+    assert sum(regions[r]["bonds_broken"] for r in REGIONS) == cracks["total"]
+    assert all(regions[r]["bonds_at_loading_start"] > 0 for r in REGIONS)
 
 
 def test_frictionless_platens_give_a_poisson_ratio_between_0_and_half(tmp_path):

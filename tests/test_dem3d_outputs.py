@@ -253,6 +253,9 @@ def test_the_report_section_shows_the_cubes_measures_and_clusters(quick, tmp_pat
     assert f"<td>cluster 1</td><td class=\"num\">{first['n_spheres']}</td>" in page
     skin = summary["clusters"]["skin"]
     assert f"{skin['n_detached']} of {skin['n_skin']}" in page
+    core = summary["crack_regions"]["core"]  # where the cracks sit
+    assert (f"<td>core</td><td class=\"num\">0.083</td><td class=\"num\">{core['count']}</td>"
+            f"<td class=\"num\">{core['relative_density']:.2f} ± {core['relative_density_se']:.2f}</td>") in page
     for key in ("broken_bond_slices", "clusters_3d", "force_chains_mid"):  # the run's pictures, shown
         assert f'<img src="dem3d/{summary["pictures"][key]["file"]}"' in page
     assert "cubestudy dem --dim 3" in dem3d_section(tmp_path / "elsewhere")  # missing: the command that makes it

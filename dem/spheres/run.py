@@ -18,11 +18,12 @@ from atomicfiles import write_csv, write_json, write_toml
 from curves import peak, rising_end, tangent_modulus
 
 from ..events import linking_wave_speed, write_events
+from ..regions import cube_damage_distribution
 from . import groups as G
 from .assembly import Assembly
 from .checkpoint import read_state, save_state
-from .clusters import measure_clusters, write_clusters_csv
-from .compression import CURVE_COLUMNS, Loading, compress, start_loading
+from .clusters import intact_bonds, measure_clusters, write_clusters_csv
+from .compression import CURVE_COLUMNS, Loading, compress, pair_keys, start_loading
 from .genesis import GenesisReport, make_cube
 from .params import CubeConfig
 from .vtu import write_contacts_vtu, write_particles_vtu
@@ -130,6 +131,38 @@ def run_cube(config: CubeConfig, out: Path, progress: Callable[[str], None] = pr
     return summary
 
 
+def crack_regions(a: Assembly, loading: Loading, cracks: np.ndarray) -> dict:
+    """The cracks and the broken bonds by region of the cube (``dem.regions.cube_damage_distribution``).
+
+    The cracks in the box of their step (:func:`crack_boxes`); the bonds intact when loading started at their
+    contact point then, in the box of that moment, broken when not intact now.
+    """
+    r, pos0 = a.spheres.radius, loading.pos0_m
+    crack_box = crack_boxes(pos0, r, loading.curve, cracks[:, G.CRACK_STEP] - loading.start_step)
+    i, j = loading.bonded0 // a.n, loading.bonded0 % a.n
+    w = (r[i] / (r[i] + r[j]))[:, None]
+    bond_box = crack_boxes(pos0, r, loading.curve, np.zeros(1))
+    broken = ~np.isin(loading.bonded0, pair_keys(*intact_bonds(a), a.n))
+    return cube_damage_distribution(cracks[:, [G.CRACK_X, G.CRACK_Y, G.CRACK_Z]], crack_box,
+                                    pos0[i] + w * (pos0[j] - pos0[i]), bond_box, broken)
+
+
+def crack_boxes(pos0_m: np.ndarray, radius_m: np.ndarray, curve: np.ndarray, steps: np.ndarray) -> tuple:
+    """The cube's box at loading steps (counted from the start of loading): the spheres' extent when loading
+    started, closed in along z symmetrically by the platens' displacement at each step (``curve``,
+    ``CURVE_COLUMNS``, linear between its rows).
+
+    Returns
+    -------
+    tuple
+        x0, x1, y0, y1 (m, floats) and z0, z1 (m, one per step).
+    """
+    low = (pos0_m - radius_m[:, None]).min(axis=0)
+    high = (pos0_m + radius_m[:, None]).max(axis=0)
+    closed = np.interp(steps, np.r_[0.0, curve[:, 0]], np.r_[0.0, curve[:, 2]])  # no closure when loading starts
+    return low[0], high[0], low[1], high[1], low[2] + closed / 2, high[2] - closed / 2
+
+
 def write_results(a: Assembly, loading: Loading, genesis: GenesisReport, config: CubeConfig, reason: str,
                   out: Path, render: bool = True) -> dict:
     """Write ``curve.csv``, ``cracks.csv``, ``events.csv``, ``clusters.csv``, ``particles.vtu`` and ``contacts.vtu``
@@ -174,6 +207,7 @@ def write_results(a: Assembly, loading: Loading, genesis: GenesisReport, config:
                           "mean displacements, extension positive) against the axial strain, on the pre-peak "
                           f"points within {POISSON_BAND[0]:g}-{POISSON_BAND[1]:g} of the peak stress",
         "cracks": {"tensile": int(a.broken[0]), "shear": int(a.broken[1]), "total": int(a.n_cracks)},
+        "crack_regions": crack_regions(a, loading, cracks),
         "platen": config.platen,
         "bonds_at_loading_start": len(loading.bonded0),
         "clusters": clusters,
