@@ -3,12 +3,13 @@
 Run by hand:  python benchmarks/dem3d_failure_regions.py [--platen P ...] [--seed S ...] [--size quick|default]
                   [--stop-fraction F]
 
-For each seed (default 1) and platen condition (default all three) one ``CubeConfig`` run (its defaults, docs/dem3d.md, but run on to
-``--stop-fraction`` of the peak past it, default 0.2) in a temporary folder. Prints one ``BENCH {...}`` JSON line
-per run: the relative crack density of the regions of ``dem.regions`` (platen pyramids, lateral skins,
-core; 1 = as uniform as the region's share of the volume) from the cracks up to the peak, up to the first point
-past it below half the peak, and up to the end; at the end the broken share of each region's own bonds over the
-cube's; and the bonded clusters (``dem.spheres.clusters``). ``benchmarks/tables.py`` turns it into
+For each seed (default 1) and platen condition (default all three) one ``CubeConfig`` run (its defaults,
+docs/dem3d.md, but run on to ``--stop-fraction`` of the peak past it, default 0.2) in a temporary folder. Prints
+one ``BENCH {...}`` JSON line per run: the relative crack density of the regions of ``dem.regions`` (platen
+pyramids, lateral skins, core; 1 = as uniform as the region's share of the volume) of the cracks up to the peak,
+up to the first point past it below half the peak, and up to the end; at the end the broken share of each
+region's own bonds over the cube's; the share of the cracks up to the peak in the lower half of the box of their
+step; and the bonded clusters (``dem.spheres.clusters``). ``benchmarks/tables.py`` turns it into
 docs/measured/benchmarks.md. The paper's picture (intact pyramids at the platens, damaged skins, intact core)
 would read below 1, above 1 and below 1.
 """
@@ -41,8 +42,8 @@ def stage_steps(curve: np.ndarray) -> dict:
 
 
 def stage_densities(folder: Path) -> dict:
-    """The axial strain at the end (%) and the relative crack density per region of the cracks up to each stage,
-    from the run's files."""
+    """The axial strain at the end (%), the relative crack density per region of the cracks up to each stage and
+    the lower half's share of those up to the peak, from the run's files."""
     curve = np.loadtxt(folder / "curve.csv", delimiter=",", skiprows=1)
     with open(folder / "cracks.csv") as f:
         rows = list(csv.DictReader(f))
@@ -57,6 +58,9 @@ def stage_densities(folder: Path) -> dict:
                                      np.zeros((0, 3)), (0, 1, 0, 1, 0, 1), np.zeros(0, dtype=bool))
         out[f"cracks_to_{stage}"] = d["total"]
         out |= {f"{stage}_{r}": d[r]["relative_density"] for r in REGIONS}
+        if stage == "peak":  # the symmetric regions cannot show an up-down asymmetry: its own column
+            box = crack_boxes(pos0, spheres.point_data["radius_m"], curve, step[mine])
+            out["peak_lower_half"] = float(np.mean(xyz[mine, 2] < 0.5 * (box[4] + box[5]))) if mine.any() else None
     return out
 
 
