@@ -1,7 +1,7 @@
 """Benchmark: where the 3-D cube's damage sits, against the paper's failure picture, under each platen condition.
 
 Run by hand:  python benchmarks/dem3d_failure_regions.py [--platen P ...] [--seed S ...] [--size quick|default]
-                  [--stop-fraction F]
+                  [--stop-fraction F] [--bond-model contact|parallel]
 
 For each seed (default 1) and platen condition (default all three) one ``CubeConfig`` run (its defaults,
 docs/dem3d.md, but run on to ``--stop-fraction`` of the peak past it, default 0.2) in a temporary folder. Prints
@@ -70,16 +70,18 @@ def main() -> None:
     parser.add_argument("--size", default="quick", choices=("quick", "default"))
     parser.add_argument("--stop-fraction", type=float, default=0.2)
     parser.add_argument("--seed", type=int, nargs="+", default=[1], help="genesis seeds, one run each per condition")
+    parser.add_argument("--bond-model", default="contact", choices=("contact", "parallel"),
+                        help="the cube's bonds, with their CubeConfig defaults")
     args = parser.parse_args()
     for seed, platen in ((seed, platen) for seed in args.seed for platen in args.platen):
         config = CubeConfig(size=args.size, platen=platen, stop_fraction=args.stop_fraction, max_strain=0.3,
-                            seed=seed)
+                            seed=seed, bond_model=args.bond_model)
         with tempfile.TemporaryDirectory() as folder:
             s = run_cube(config, Path(folder), progress=lambda _: None)
             stages = stage_densities(Path(folder))
         regions, big = s["crack_regions"], s["clusters"]["largest"][0]
-        emit("dem3d_failure_regions", size=args.size, seed=seed, platen=platen, spheres=s["n_spheres"],
-             bonds=s["bonds_at_loading_start"], stop_fraction=args.stop_fraction,
+        emit("dem3d_failure_regions", size=args.size, bond_model=args.bond_model, seed=seed, platen=platen,
+             spheres=s["n_spheres"], bonds=s["bonds_at_loading_start"], stop_fraction=args.stop_fraction,
              strain_at_peak_pct=100 * s["strain_at_peak"], **stages,
              **{f"end_bonds_{r}": regions[r]["relative_broken_share"] for r in REGIONS},
              broken_share=regions["broken_share"], largest_cluster_volume_share=big["volume_share"],
