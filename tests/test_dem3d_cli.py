@@ -9,7 +9,7 @@ import tomllib
 import faults
 import pytest
 
-from compare.cli.dem import CUBE_ONLY_FLAGS, DEM_FLAGS, TWO_D_ONLY_FLAGS
+from compare.cli.dem import CUBE_ONLY_FLAGS, DEM_FLAGS
 from compare.cli.dem3d import CUBE_FLAGS, CUBE_HELP
 from dem.spheres.compression import CURVE_COLUMNS
 from dem.spheres.params import CubeConfig
@@ -95,10 +95,23 @@ def test_a_damaged_checkpoint_is_one_line_that_names_restart(quick_cube, tmp_pat
     assert len(other.err.strip().splitlines()) == 1
 
 
-def test_a_2d_only_flag_with_dim_3_and_a_3d_only_flag_with_dim_2_are_refused(tmp_path):
-    for flag in TWO_D_ONLY_FLAGS:
-        faults.expect_clear_error(GROUP, ["dem", "--dim", "3", flag, "--out", str(tmp_path / "o")],
-                                  (flag, "not used with --dim 3"))
+@pytest.mark.slow
+def test_no_render_skips_the_pictures_and_keeps_the_vtu_files(quick_cube, tmp_path):
+    out, first = quick_cube
+    assert first.status == 0, first.err
+    copy = tmp_path / "copy"
+    copy.mkdir()
+    for name in ("checkpoint.npz", "genesis.npz"):  # the finished run: resumed, nothing left to step
+        (copy / name).write_bytes((out / name).read_bytes())
+    again = faults.run_cli(["dem", "--dim", "3", "--config", str(out / "config.toml"), "--no-render", "--out",
+                            str(copy)])
+    assert again.status == 0, (again.err, again.traceback)
+    assert not list(copy.glob("*.png")) and (copy / "particles.vtu").is_file() and (copy / "contacts.vtu").is_file()
+    s = json.loads((copy / "summary.json").read_text())
+    assert "pictures" not in s and s["cracks"] == json.loads((out / "summary.json").read_text())["cracks"]
+
+
+def test_a_3d_only_flag_with_dim_2_is_refused(tmp_path):
     for argv, words in ((["dem", "--size", "quick"], ("--size: not used with --dim 2",)),
                         (["dem", "--dim", "2", "--threads", "2", "--isotropic-stress", "1e5"],
                          ("--isotropic-stress, --threads: not used with --dim 2", "need --dim 3"))):

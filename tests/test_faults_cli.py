@@ -10,7 +10,7 @@ from typing import get_args
 import faults
 import pytest
 
-from compare.cli.dem import CUBE_ONLY_FLAGS, DEM_FLAGS, TWO_D_ONLY_FLAGS
+from compare.cli.dem import CUBE_ONLY_FLAGS, DEM_FLAGS
 from compare.cli.dem3d import CUBE_FLAGS
 from compare.cli.diagnose import MODE_OPTIONS
 from compare.cli.fem import DAMAGE_FLAGS, FEM_FLAGS, PLASTIC_FLAGS, UNUSED_FEM_FLAGS
@@ -88,7 +88,6 @@ def unused_flag_cases():
     for field, flag in CUBE_ONLY_FLAGS.items():  # the 3-D cube's own flags with the 2-D model
         value = "quick" if field == "size" else "1"
         cases.append((["dem", "--dim", "2", flag, value], (flag, "not used with --dim 2")))
-    cases += [(["dem", "--dim", "3", flag], (flag, "not used with --dim 3")) for flag in TWO_D_ONLY_FLAGS]
     for study in ("kn", "friction", "bond"):
         cases += [(["sweep", study, "--friction-values", "10,20"], ("--friction-values", f"sweep {study}")),
                   (["sweep", study, "--bond-values", "1e4"], ("--bond-values", f"sweep {study}"))]

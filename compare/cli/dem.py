@@ -38,9 +38,6 @@ DEM_FLAGS = {
 
 CUBE_ONLY_FLAGS = {name: flag for name, flag in CUBE_FLAGS.items() if flag not in DEM_FLAGS.values()}
 """The flags of the 3-D cube that the 2-D model does not have (refused with ``--dim 2``)."""
-TWO_D_ONLY_FLAGS = ("--no-render",)
-"""The flags of the 2-D model that the 3-D cube does not have (refused with ``--dim 3``): it draws no pictures."""
-
 DEFAULT_OUT = Path("results/dem")
 """The output folder of the 2-D model where ``--out`` is not given."""
 
@@ -100,7 +97,8 @@ def add_dem_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--stop-fraction", type=float, help=f"stop below this fraction of the peak, 1 (default {d.stop_fraction})")
     p.add_argument("--max-strain", type=float, help=f"stop at this axial strain at the latest, 1 (default {d.max_strain})")
     p.add_argument("--restart", action="store_true", help="ignore genesis and checkpoint files already in DIR")
-    p.add_argument("--no-render", action="store_true", help="skip the PNG pictures and the VTU file")
+    p.add_argument("--no-render", action="store_true",
+                   help="skip the PNG pictures (in 2-D the VTU file too; the 3-D cube still writes its VTU files)")
     p.add_argument("--out", type=Path, help="output folder (default results/dem; results/dem3d with --dim 3)")
     add_cube_arguments(p)
 
@@ -169,7 +167,7 @@ def dem_config(args: argparse.Namespace) -> DemConfig:
 
 
 def check_dimension_flags(args: argparse.Namespace) -> None:
-    """Refuse the flags of the other dimension: the 3-D cube's with ``--dim 2``, the 2-D model's with ``--dim 3``.
+    """Refuse the 3-D cube's own flags with ``--dim 2`` (every flag of the 2-D model has a meaning in 3-D).
 
     Parameters
     ----------
@@ -185,11 +183,6 @@ def check_dimension_flags(args: argparse.Namespace) -> None:
         stray = given_flags(args, CUBE_ONLY_FLAGS)
         if stray:
             raise BadInput(f"{', '.join(stray)}: not used with --dim 2 (options of the 3-D cube: need --dim 3)")
-    else:
-        stray = [flag for flag in TWO_D_ONLY_FLAGS if getattr(args, flag.lstrip("-").replace("-", "_"))]
-        if stray:
-            raise BadInput(f"{', '.join(stray)}: not used with --dim 3 (the 3-D cube writes no pictures or VTU "
-                           f"file; its files are in docs/cli.md)")
 
 
 def cmd_dem(args: argparse.Namespace) -> int:

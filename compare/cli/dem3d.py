@@ -178,7 +178,8 @@ def cmd_dem3d(args: argparse.Namespace) -> int:
     out = args.out or DEFAULT_OUT
     check_output_folder(out)
     try:
-        s = run_cube(config, out, progress=lambda m: print(m, flush=True), restart=args.restart)
+        s = run_cube(config, out, progress=lambda m: print(m, flush=True), restart=args.restart,
+                     render=not args.no_render)
     except RunConflict as e:
         raise BadInput(str(e).replace(RESTART, "--restart starts over (or use another --out)"))
     files = ", ".join(n for n in ("config.toml", "genesis.json", "curve.csv", "cracks.csv", "events.csv",
