@@ -53,7 +53,8 @@ def cluster_figures(clusters: dict) -> dict:
                 f"{name}_half_angle_bottom_deg": c["half_angle_bottom_deg"] if c else None,
                 f"{name}_half_angle_top_deg": c["half_angle_top_deg"] if c else None}
     return out | {"clusters": clusters["n_clusters"],
-                  "clusters_at_loading_start": clusters["n_clusters_at_loading_start"], "skin_spheres": clusters["skin"]["n_skin"], "skin_detached": clusters["skin"]["n_detached"]}
+                  "clusters_at_loading_start": clusters["n_clusters_at_loading_start"],
+                  "skin_spheres": clusters["skin"]["n_skin"], "skin_detached": clusters["skin"]["n_detached"]}
 
 
 if __name__ == "__main__":
