@@ -1,10 +1,10 @@
 """Benchmark: the 3-D quick cube (dem.spheres, about 2000 spheres) end to end: genesis, the platen test, its figures.
 
 Run by hand:  python benchmarks/dem3d_quick_cube.py [--platen frictional|frictionless|bonded]
-                  [--bond-model contact|parallel] [--stop-fraction F]
+                  [--bond-model contact|parallel] [--stop-fraction F] [--seed S]
 
-One ``CubeConfig(size="quick")`` run with its defaults (docs/dem3d.md; the bond model and the stop fraction as
-given) in a temporary folder; prints one ``BENCH {...}`` JSON line with the run's own figures from its
+One ``CubeConfig(size="quick")`` run with its defaults (docs/dem3d.md; the bond model, the stop fraction and the
+seed as given) in a temporary folder; prints one ``BENCH {...}`` JSON line with the run's own figures from its
 ``summary.json`` (counts, porosity, timings, E, peak, Poisson's ratio, cracks, the two largest bonded clusters
 and the lateral skin detached), which ``benchmarks/tables.py`` turns into docs/measured/benchmarks.md.
 """
@@ -26,11 +26,14 @@ def main() -> None:
     parser.add_argument("--platen", default="frictional", choices=("frictional", "frictionless", "bonded"))
     parser.add_argument("--bond-model", default="contact", choices=("contact", "parallel"))
     parser.add_argument("--stop-fraction", type=float, default=CubeConfig.model_fields["stop_fraction"].default)
+    parser.add_argument("--seed", type=int, default=CubeConfig.model_fields["seed"].default)
     args = parser.parse_args()
-    config = CubeConfig(size="quick", platen=args.platen, bond_model=args.bond_model, stop_fraction=args.stop_fraction)
+    config = CubeConfig(size="quick", platen=args.platen, bond_model=args.bond_model, stop_fraction=args.stop_fraction,
+                        seed=args.seed)
     with tempfile.TemporaryDirectory() as folder:
         s = run_cube(config, Path(folder), progress=lambda _: None)
     emit("dem3d_quick_cube", platen=s["platen"], bond_model=args.bond_model, stop_fraction=args.stop_fraction,
+         seed=args.seed,
          spheres=s["n_spheres"], bonds=s["n_bonds"],
          porosity=s["porosity"], genesis_s=s["timings_s"]["genesis_s"], loading_s=s["timings_s"]["loading_s"],
          loading_steps=s["steps"], particle_steps_per_s=s["timings_s"]["particle_steps_per_s"],
