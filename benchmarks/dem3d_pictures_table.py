@@ -16,7 +16,7 @@ docs/measured/benchmarks.md):
 - ``dem3d_slice_rows``: per row of cells (z, bottom first) the bonds and the broken bonds of the five slabs of
   ``slices-broken-bonds.png`` and of the whole cube, their shares, and the largest share of one cell the picture
   shows in that row (cells of at least ``MIN_BONDS`` bonds);
-- ``dem3d_grey_spheres``: the spheres ``clusters-3d.png`` draws grey (not in the ten largest clusters of at least
+- ``dem3d_grey_spheres``: the spheres ``clusters-3d.png`` draws grey (not in the nine largest clusters of at least
   10 spheres), how many had no bond when loading started and how many bonds then tied a grey sphere to a
   coloured one, how many lie in the lower half (their centre below the cube's mid-height, at the end) and within
   r_max of a side face (their surface, at loading start), beside the share of all spheres there.

@@ -20,7 +20,7 @@ from dem.spheres.genesis import GenesisReport
 from dem.spheres.lattices import simple_cubic
 from dem.spheres.params import CubeConfig
 from dem.spheres.pictures import FILES, cube_box
-from dem.spheres.pictures_clusters import DEBRIS_COLOUR, PALETTE, cluster_colours, render_clusters
+from dem.spheres.pictures_clusters import DEBRIS_COLOUR, PALETTE, WINDOW_PX, cluster_colours, render_clusters
 from dem.spheres.pictures_slices import (
     FEM_CELLS,
     FEM_SLICES,
@@ -237,7 +237,7 @@ def test_vtk_renders_the_clusters_where_it_can(tmp_path):
     info = render_clusters(pos, radius, labels, box, (0.0, box[2, 1]), tmp_path / "c.png")
     assert info["renderer"] == "vtk"
     with Image.open(tmp_path / "c.png") as png:
-        assert png.info["Software"].startswith("VTK") and png.size == (1400, 760)
+        assert png.info["Software"].startswith("VTK") and png.size == WINDOW_PX
         image = np.asarray(png.convert("RGB")).astype(float)
     # shaded spheres: the pixels of cluster 0's hue (blue over red and green) and of cluster 1's (orange)
     r, g, b = image[..., 0], image[..., 1], image[..., 2]

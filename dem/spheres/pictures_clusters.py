@@ -20,13 +20,17 @@ from plotting.png import write_png
 
 from .clusters import MIN_SPHERES
 
-N_COLOURED = 10
-"""The largest clusters of at least ``clusters.MIN_SPHERES`` spheres get the first colours of tab10, in rank."""
-PALETTE = tuple(colormaps["tab10"].colors[:N_COLOURED])
+PALETTE = tuple(c for k, c in enumerate(colormaps["tab10"].colors) if k != 7)
+"""The colours of the largest clusters of at least ``clusters.MIN_SPHERES`` spheres, in rank: tab10 without its
+grey, which read as the debris' grey."""
+N_COLOURED = len(PALETTE)
 DEBRIS_COLOUR = (0.6, 0.6, 0.6)
 """Spheres of smaller clusters (debris, loose spheres) and of clusters beyond the first ``N_COLOURED``."""
 PLATEN_COLOUR = "#8c8c8c"
-WINDOW_PX = (1400, 760)
+WINDOW_PX = (1700, 760)
+PANEL_WEIGHTS = (1.0, 1.0, 0.45)
+"""Widths of the VTK picture's panels: the two views, then the legend's own panel (on the cut view it hid
+spheres)."""
 VIEWS = ("whole cube", "half y > y_mid, seen from -y: the cut at the centre")
 RENDERERS = ("auto", "vtk", "matplotlib")
 SPHERE_RESOLUTION = 12
@@ -99,7 +103,8 @@ def draw_vtk(pos, radius, rgb, box, platens_m, title: str, legend: list[dict]) -
     configure_vtk()
     import pyvista as pv
 
-    plotter = pv.Plotter(off_screen=True, shape=(1, 2), window_size=list(WINDOW_PX), border=False)
+    plotter = pv.Plotter(off_screen=True, shape=(1, 3), col_weights=list(PANEL_WEIGHTS), window_size=list(WINDOW_PX),
+                         border=False)
     try:
         plotter.set_background("white")
         centre = box.mean(axis=1)
@@ -123,11 +128,12 @@ def draw_vtk(pos, radius, rgb, box, platens_m, title: str, legend: list[dict]) -
             plotter.camera.zoom(ZOOM)
             if view == 0:
                 plotter.add_text(title, position="lower_left", font_size=10, color="black")
-            else:
-                for k, entry in enumerate(reversed(legend)):
-                    plotter.add_text(legend_text(entry), position=(WINDOW_PX[0] // 4, 12 + LEGEND_LINE_PX * k),
-                                     font_size=10, color=entry["rgb"])
             plotter.add_axes(color="black", line_width=2)
+        plotter.subplot(0, 2)
+        top = WINDOW_PX[1] - 80
+        for k, entry in enumerate(legend):
+            plotter.add_text(legend_text(entry), position=(8, top - LEGEND_LINE_PX * k), font_size=10,
+                             color=entry["rgb"])
         image = plotter.screenshot(return_img=True)
         software = (f"VTK {pv.vtk_version_info.major}.{pv.vtk_version_info.minor} "
                     f"(pyvista {pv.__version__}, off screen)")
