@@ -6,10 +6,12 @@ Throughput specimen (issue 3): radii 0.306-0.508 mm, kn = 1e9 N/m, ks = 2.083e8 
 density 2500 kg/m3, bonds 1e4 N normal and shear, friction 20 deg, damping 0.7,
 each platen at 0.02 m/s; measured over 5000 loading steps on the serial path (1
 thread) and, from the same state, on the parallel path (2 threads,
-dem.kernels_parallel), whose end state must be the serial one bit for bit. Prints
-one JSON line. Reference figures quoted by the issue for this machine: Yade
-2023.02a 1.2e6 particle-steps/s (1.7e6 with two threads); target >= 1.2e7 on one
-thread (issue 3), 3e7 on two (issue 18).
+dem.kernels_parallel), whose end state must be the serial one bit for bit; then the
+same with the disks numbered by height (``numbering = "height"``: another packing of
+the same model, whose neighbours lie near in memory). Prints one JSON line each.
+Reference figures quoted by the issue for this machine: Yade 2023.02a 1.2e6
+particle-steps/s (1.7e6 with two threads); target >= 1.2e7 on one thread
+(issue 3), 3e7 on two (issue 18).
 """
 
 from __future__ import annotations
@@ -32,10 +34,10 @@ from dem.run import run_test
 STEPS = 5000
 
 
-def throughput() -> dict:
+def throughput(numbering: str = "fill") -> dict:
     config = DemConfig(r_min_m=0.306e-3, radius_ratio=0.508 / 0.306, kn_N_m=1e9, ks_N_m=2.083e8,
                        density_kg_m3=2500.0, bond_normal_N=1e4, bond_shear_N=1e4, friction_deg=20.0,
-                       local_damping=0.7, platen_speed_m_s=0.02)
+                       local_damping=0.7, platen_speed_m_s=0.02, numbering=numbering)
     start = time.perf_counter()
     spec, report = make_specimen(config)
     genesis_s = time.perf_counter() - start
@@ -51,7 +53,7 @@ def throughput() -> dict:
     mean_contacts = float(np.mean(contacts))
     same = all(np.array_equal(getattr(spec, name), getattr(two, name)) for name in spec.SAVED)
     return {
-        "benchmark": "dem_throughput", "n_particles": spec.n, "n_bonds": report.n_bonds,
+        "benchmark": "dem_throughput", "numbering": numbering, "n_particles": spec.n, "n_bonds": report.n_bonds,
         "mean_contacts": mean_contacts, "pairs_in_list": spec.n_pairs, "steps": STEPS, "seconds": seconds,
         "particle_steps_per_s": spec.n * STEPS / seconds, "contact_steps_per_s": mean_contacts * STEPS / seconds,
         "genesis_s": genesis_s, "threads": 1, "seconds_2_threads": seconds_2,
@@ -85,5 +87,6 @@ def full_paper_test() -> dict:
 
 if __name__ == "__main__":
     emit(**throughput())
+    emit(**throughput("height"))
     if "--skip-full" not in sys.argv:
         emit(**full_paper_test())

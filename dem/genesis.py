@@ -87,13 +87,17 @@ def new_specimen(config: DemConfig) -> Specimen:
     Specimen
         Radii at their final value, centres at least ``EXPANSION_START`` x radius from the
         walls (``make_specimen`` grows the radii from that fraction), all four walls
-        active, frictionless disks, the time step set.
+        active, frictionless disks, the time step set; numbered as drawn, or by height
+        (``config.numbering``).
     """
     rng = np.random.default_rng(config.seed)
     radii = sample_radii(config, rng)
     W, H = config.width_m, config.height_m
     margin = radii * EXPANSION_START
     pos = np.column_stack([rng.uniform(margin, W - margin), rng.uniform(margin, H - margin)])
+    if config.numbering == "height":  # by y, then x: a thread's range of disks is a band of the specimen
+        order = np.lexsort((pos[:, 0], pos[:, 1]))
+        pos, radii = pos[order], radii[order]
     spec = Specimen(pos=pos, radius=radii.copy(), config=config)
     spec.wall_pos[:] = (0.0, H, 0.0, W)
     spec.wall_active[:] = True

@@ -76,6 +76,10 @@ class DemConfig(BaseModel):
     platen_speed_m_s: float = _param(0.05, "m/s", "speed of each platen toward the other (quasi-static: see summary quasi_static)", gt=0, le=10)
     # genesis and run control
     seed: int = _param(1, "1", "seed of the packing", ge=0, le=2**31 - 1)
+    numbering: Literal["fill", "height"] = _param(
+        "fill", "-", "disk numbering: 'fill' (the order the fill draws them) or 'height' (sorted by the height of "
+        "their fill centre: neighbours near in memory, so the parallel path's threads pay; the same model, another "
+        "packing from the same seed; docs/dem.md, Threads)")
     seating_stress_Pa: float = _param(1e5, "Pa", "platen stress left after genesis (locked-in stress released)", gt=0, le=1e8)
     unbalanced_ratio: float = _param(1e-3, "1", "relaxation ends when mean unbalanced force / mean contact force is below this", gt=0, le=0.5)
     relax_max_steps: int = _param(200_000, "1", "step limit of each relaxation stage", ge=500, le=10**8)

@@ -53,16 +53,19 @@ def test_threads_beyond_numbas_or_below_one_are_refused_before_anything_runs(thr
 
 
 @pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="numba has one thread")
-def test_two_threads_give_the_serial_bits_through_a_genesis_and_a_test():
+@pytest.mark.parametrize("numbering", ["fill", "height"])
+def test_two_threads_give_the_serial_bits_through_a_genesis_and_a_test(numbering):
     """A random polydisperse packing (disks with 4 or more contacts as i, where a lattice has 3: a sum the
-    compiler could reorder shows only there): the seven genesis steps and 3000 loading steps, serial and on 2 threads."""
+    compiler could reorder shows only there): the seven genesis steps and 3000 loading steps, serial and on 2 threads,
+    with the disks numbered as filled and by height."""
     from dem.compression import start_loading
     from dem.genesis import make_specimen
     from dem.params import DemConfig
 
     runs = []
     for threads in (1, 2):
-        spec, report = make_specimen(DemConfig(width_m=0.02, height_m=0.02, r_min_m=0.3e-3, threads=threads))
+        spec, report = make_specimen(DemConfig(width_m=0.02, height_m=0.02, r_min_m=0.3e-3, threads=threads,
+                                               numbering=numbering))
         start_loading(spec)
         rows = spec.run(3000, 100)
         runs.append((spec, report, rows))

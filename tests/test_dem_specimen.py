@@ -62,6 +62,16 @@ def test_same_seed_gives_the_same_curve_bit_for_bit(small_run):
     assert np.array_equal(loading.curve, again)
 
 
+def test_height_numbering_is_the_fill_sorted_by_height():
+    from dem.genesis import new_specimen
+
+    fill, height = new_specimen(small()), new_specimen(small(numbering="height"))
+    order = np.lexsort((fill.pos[:, 0], fill.pos[:, 1]))
+    assert not np.array_equal(order, np.arange(fill.n))  # the fill is in no such order
+    assert np.array_equal(height.pos, fill.pos[order]) and np.array_equal(height.radius, fill.radius[order])
+    assert np.all(np.diff(height.pos[:, 1]) >= 0)
+
+
 def test_another_seed_gives_another_specimen():
     a, _ = make_specimen(small())
     b, _ = make_specimen(small(seed=2))
