@@ -16,9 +16,16 @@ from numba import njit, prange
 
 from . import kernels as K
 
-CHUNKS = 64
-"""Ranges the parallel path splits the pairs and the particles into (each computed whole by one thread; the
-result does not depend on the split)."""
+CHUNKS_PER_THREAD = 4
+"""Ranges per thread the parallel path splits the pairs and the particles into (each computed whole by one
+thread; the result does not depend on the split). Fewer, longer ranges keep a thread's disks together: on the
+4011-disk benchmark numbered by height, 1 to 8 ranges per thread gave 3.05e7-3.14e7 particle-steps/s on two
+threads and 32 per thread 2.93e7 (the best of three rounds each; docs/dem.md, Throughput)."""
+
+
+def chunks(threads: int) -> int:
+    """The ranges of the parallel loops on ``threads`` threads."""
+    return CHUNKS_PER_THREAD * threads
 
 @njit(cache=True, error_model="numpy")
 def build_adjacency(n, pairs, n_pairs, gather):
@@ -182,7 +189,7 @@ def run_steps(stepping, particles, pairs, n_pairs, neighbours, walls, contact_la
     gather : Gather
         The per-pair arrays and the adjacency (rebuilt here; no state is carried between calls).
     chunks : int
-        Ranges of the parallel loops (``CHUNKS``); the result does not depend on it.
+        Ranges of the parallel loops (:func:`chunks`); the result does not depend on it.
 
     Returns
     -------

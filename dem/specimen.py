@@ -306,7 +306,7 @@ class Specimen:
             out = K.run_steps(**groups, gather=self._gather)
         else:  # the parallel path (dem.kernels_parallel): the same bits on numba's threads
             set_threads(threads)
-            out = KP.run_steps(**groups, gather=self._gather, chunks=KP.CHUNKS)
+            out = KP.run_steps(**groups, gather=self._gather, chunks=KP.chunks(threads))
         self.rebuilds += int(out.rebuilds)
         if out.n_pairs == K.DIVERGED:
             raise Diverged(f"the DEM state diverged within steps {self.step}-{self.step + nsteps}: a disk position is "
