@@ -54,12 +54,11 @@ def stage_densities(folder: Path) -> dict:
     out = {"strain_at_end_pct": 100 * float(curve[-1, 3])}
     for stage, until in stage_steps(curve).items():
         mine = step <= until
-        d = cube_damage_distribution(xyz[mine], crack_boxes(pos0, spheres.point_data["radius_m"], curve, step[mine]),
-                                     np.zeros((0, 3)), (0, 1, 0, 1, 0, 1), np.zeros(0, dtype=bool))
+        box = crack_boxes(pos0, spheres.point_data["radius_m"], curve, step[mine])
+        d = cube_damage_distribution(xyz[mine], box, np.zeros((0, 3)), (0, 1, 0, 1, 0, 1), np.zeros(0, dtype=bool))
         out[f"cracks_to_{stage}"] = d["total"]
         out |= {f"{stage}_{r}": d[r]["relative_density"] for r in REGIONS}
         if stage == "peak":  # the symmetric regions cannot show an up-down asymmetry: its own column
-            box = crack_boxes(pos0, spheres.point_data["radius_m"], curve, step[mine])
             out["peak_lower_half"] = float(np.mean(xyz[mine, 2] < 0.5 * (box[4] + box[5]))) if mine.any() else None
     return out
 
