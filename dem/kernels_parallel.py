@@ -19,13 +19,15 @@ from . import kernels as K
 CHUNKS_PER_THREAD = 4
 """Ranges per thread the parallel path splits the pairs and the particles into (each computed whole by one
 thread; the result does not depend on the split). Fewer, longer ranges keep a thread's disks together: on the
-4011-disk benchmark numbered by height, 1 to 8 ranges per thread gave 3.05e7-3.14e7 particle-steps/s on two
-threads and 32 per thread 2.93e7 (the best of three rounds each; docs/dem.md, Throughput)."""
+4011-disk benchmark numbered by height (``benchmarks/dem_throughput.py``) two threads gave 2.80e7-2.86e7
+particle-steps/s with 64 ranges in all and 2.78e7-3.05e7 in four of five runs with 4 per thread (docs/dem.md,
+Throughput)."""
 
 
 def chunks(threads: int) -> int:
     """The ranges of the parallel loops on ``threads`` threads."""
     return CHUNKS_PER_THREAD * threads
+
 
 @njit(cache=True, error_model="numpy")
 def build_adjacency(n, pairs, n_pairs, gather):

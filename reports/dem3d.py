@@ -145,12 +145,11 @@ PAPER_READING = {"cones": "intact", "skins": "peel off", "core": "intact, carrie
 def region_rows(regions: dict) -> list[list[str]]:
     """Rows of the cracks by region of ``summary.json`` ``crack_regions``: volume share, cracks, relative density
     with its standard error, relative broken share of the region's bonds, the paper's reading."""
-    rows = []
+    rows, nan = [], float("nan")
     for name, volume in VOLUME_FRACTION.items():
         r = regions.get(name)
         if not isinstance(r, dict):
             continue
-        nan = float("nan")
         rows.append([name, f"{volume:.3f}", f"{r.get('count', '-')}",
                      f"{r.get('relative_density', nan):.2f} ± {r.get('relative_density_se', nan):.2f}",
                      f"{r.get('relative_broken_share', nan):.2f}", PAPER_READING[name]])
