@@ -129,3 +129,13 @@ def test_frame_rotation_is_the_rotation_taking_the_old_normal_onto_the_new_then_
     np.testing.assert_allclose(rows[1], expected, rtol=0, atol=ROUND_OFF * np.linalg.norm(v))
     assert abs(rows[1] @ new) <= ROUND_OFF * np.linalg.norm(v)  # in the new tangent plane
     np.testing.assert_array_equal(rows[0], v)  # the other rows are not touched
+
+
+@pytest.mark.parametrize("angle", [0.0, 1e-9, -3e-6, 2e-4, -9.99e-3, 1e-2, 0.7, -2.5])
+def test_cos_sin_of_the_twist_are_the_librarys_to_round_off(angle):
+    """The twist's cosine and sine: below ``SMALL_ANGLE`` a Taylor series whose first omitted term is below
+    2.5e-21, at and above it the library's; both within round-off of math.cos and math.sin."""
+    from dem.spheres.laws import cos_sin
+
+    c, s = cos_sin(angle)
+    assert abs(c - math.cos(angle)) <= 4e-16 and abs(s - math.sin(angle)) <= 4e-16 * max(abs(angle), 1e-300)

@@ -53,7 +53,7 @@ def test_roll_and_twist_give_the_beams_moments(roll, twist):
     np.testing.assert_allclose(a.spheres.moment[1], -bending * TANGENT - twisting * DIRECTION, rtol=1e-9,
                                atol=scale)
     np.testing.assert_allclose(a.spheres.moment[0], -a.spheres.moment[1], rtol=ROUND_OFF, atol=scale)
-    assert np.abs(a.pairs.pb_shear[0]).max() <= scale and a.pairs.pb_normal[0] == 0.0
+    assert np.abs(a.pairs.pb_shear[0]).max() <= scale / rb and abs(a.pairs.pb_normal[0]) <= scale / rb  # N: round-off
 
 
 def after_one_step(vel=(0.0, 0.0, 0.0), roll=0.0, twist=0.0, tensile=TENSILE, shear=SHEAR):

@@ -41,6 +41,10 @@ POSITION_LIMIT = 1e150
 CHUNKS = 64
 """Ranges the parallel path splits the contacts and the spheres into (each range is computed whole by one
 thread; the result does not depend on the split)."""
+FASTMATH = {"contract"}
+"""LLVM fast-math flags of the 3-D kernels: contraction only (a * b + c as one fused multiply-add, rounded once).
+Without reassociation every sum keeps its order, so the serial and the parallel builds give the same bits; without
+'nnan' and 'ninf' a diverged state is still seen."""
 
 Stepping = namedtuple("Stepping", ["dt", "first_step", "n_steps", "rebuild_first", "parallel"])
 """dt (s); number of the first step; steps to take; rebuild the neighbour list before the first one (bool);

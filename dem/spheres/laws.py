@@ -22,6 +22,7 @@ from .groups import (
     CRACK_X,
     CRACK_Y,
     CRACK_Z,
+    FASTMATH,
     PARALLEL_BOND,
     SHEAR,
     TENSILE,
@@ -33,8 +34,11 @@ from .groups import (
     Spheres,
 )
 
+SMALL_ANGLE = 1e-2
+"""Angle (rad) below which :func:`cos_sin` uses its series."""
 
-@njit(cache=True, error_model="numpy")
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def rotate_with_frame(v, c, old0, old1, old2, n0, n1, n2, twist):
     """Rotate the tangential vector ``v[c]`` with its contact frame, in place.
 
@@ -69,24 +73,34 @@ def rotate_with_frame(v, c, old0, old1, old2, n0, n1, n2, twist):
     rx -= vn * n0
     ry -= vn * n1
     rz -= vn * n2
-    ct = math.cos(twist)
-    st = math.sin(twist)
+    ct, st = cos_sin(twist)
     v[c, 0] = ct * rx + st * (n1 * rz - n2 * ry)
     v[c, 1] = ct * ry + st * (n2 * rx - n0 * rz)
     v[c, 2] = ct * rz + st * (n0 * ry - n1 * rx)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def cos_sin(angle):
+    """cos and sin of ``angle`` (rad); below ``SMALL_ANGLE`` by their Taylor series to the 7th order, whose first
+    term left out is below 1e-18 of the result there (a step's twist is about 1e-5 rad), faster than the library's."""
+    if abs(angle) >= SMALL_ANGLE:
+        return math.cos(angle), math.sin(angle)
+    a2 = angle * angle
+    return (1.0 - a2 * (0.5 - a2 * (1.0 / 24.0 - a2 * (1.0 / 720.0))),
+            angle * (1.0 - a2 * (1.0 / 6.0 - a2 * (1.0 / 120.0 - a2 * (1.0 / 5040.0)))))
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def coulomb(f0, f1, f2, limit):
     """The shear force (N) capped at ``limit`` (N) in magnitude, its direction kept."""
-    size = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
-    if size > limit:
-        scale = limit / size
+    size2 = f0 * f0 + f1 * f1 + f2 * f2
+    if size2 > limit * limit:
+        scale = limit / math.sqrt(size2)
         return f0 * scale, f1 * scale, f2 * scale
     return f0, f1, f2
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def clear_contact(c, pairs, contacts):
     """Pair ``c`` carries nothing (unbonded and apart): its shear, frame and contact outputs are zeroed."""
     pairs.normal[c] = 0.0
@@ -98,7 +112,7 @@ def clear_contact(c, pairs, contacts):
         contacts.moment_j[c, k] = 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def clear_parallel_bond(c, pairs):
     """The parallel bond of pair ``c`` is gone: its forces and moments are zeroed."""
     pairs.pb_normal[c] = 0.0
@@ -108,7 +122,7 @@ def clear_parallel_bond(c, pairs):
         pairs.pb_bend[c, k] = 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def contact_range(first, last, dt, spheres, pairs, contacts, law, bond):
     """The laws of pairs ``first`` to ``last - 1``: linear contact, Coulomb friction, contact or parallel bond.
 
@@ -163,9 +177,10 @@ def contact_range(first, last, dt, spheres, pairs, contacts, law, bond):
         if not bonded and overlap <= 0.0:
             clear_contact(c, pairs, contacts)
             continue
-        n0 = d0 / dist
-        n1 = d1 / dist
-        n2 = d2 / dist
+        inv = 1.0 / dist
+        n0 = d0 * inv
+        n1 = d1 * inv
+        n2 = d2 * inv
         li = radius[i] - 0.5 * overlap
         lj = radius[j] - 0.5 * overlap
         # 1. the stored vectors follow the frame: the normal's rotation, then the twist about it
@@ -244,7 +259,7 @@ def contact_range(first, last, dt, spheres, pairs, contacts, law, bond):
         elif bonded:  # a contact bond: tension and shear up to the strengths, no slip
             if -fn > bond.normal_strength:
                 mode = TENSILE
-            elif math.sqrt(fs0 * fs0 + fs1 * fs1 + fs2 * fs2) > bond.shear_strength:
+            elif fs0 * fs0 + fs1 * fs1 + fs2 * fs2 > bond.shear_strength * bond.shear_strength:
                 mode = SHEAR
             if mode != 0:
                 bonded = False
@@ -282,7 +297,7 @@ def contact_range(first, last, dt, spheres, pairs, contacts, law, bond):
         contacts.moment_j[c, 2] = -lj * x2 + mb2
 
 
-@njit(cache=True, error_model="numpy", parallel=True)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, parallel=True)
 def contact_laws_parallel(n_pairs, dt, spheres, pairs, contacts, law, bond, chunks):
     """:func:`contact_range` over all pairs, split into ``chunks`` ranges computed on numba's threads.
 
@@ -300,7 +315,7 @@ def contact_laws_parallel(n_pairs, dt, spheres, pairs, contacts, law, bond, chun
                       Contacts(c0, c1, c2, c3), Law(l0, l1, l2, l3), Bond(b0, b1, b2, b3, b4, b5, b6, b7))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def log_cracks(step, n_pairs, spheres, pairs, contacts, recorders, n_cracks):
     """Log this step's bond breaks in pair order: step, contact point, mode, unit normal; count them by mode.
 
@@ -353,7 +368,7 @@ def log_cracks(step, n_pairs, spheres, pairs, contacts, recorders, n_cracks):
     return n_cracks
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def unbalanced_ratio(force, n_pairs, normal):
     """PFC's equilibrium measure: mean sphere unbalanced force over mean contact force.
 

@@ -13,11 +13,11 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .groups import Contacts, Neighbours, Pairs, Spheres, Walls
+from .groups import FASTMATH, Contacts, Neighbours, Pairs, Spheres, Walls
 from .walls import wall_range
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def gather_range(first, last, spheres, neighbours, contacts):
     """Force (N) and moment (N m) of spheres ``first`` to ``last - 1``: the sum over their pairs, in
     ascending pair order, of the force on j (or its opposite on i) and the moment about their centre.
@@ -75,7 +75,7 @@ def gather_range(first, last, spheres, neighbours, contacts):
         moment[s, 2] = m2
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def damped(f, v, alpha):
     """PFC local damping of one component: f - alpha |f| sign(v).
 
@@ -86,7 +86,7 @@ def damped(f, v, alpha):
     return g if v != 0.0 else f
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def integrate_range(first, last, dt, spheres, alpha):
     """Central differences (velocity Verlet) for spheres ``first`` to ``last - 1``, with PFC local damping
     per component of force and moment; spherical inertia, so the spin needs no gyroscopic term.
@@ -119,7 +119,7 @@ def integrate_range(first, last, dt, spheres, alpha):
             pos[i, k] += vel[i, k] * dt
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def sphere_range(first, last, dt, spheres, neighbours, contacts, walls, alpha):
     """Spheres ``first`` to ``last - 1`` through the per-sphere stages in order: gather, walls, integration."""
     gather_range(first, last, spheres, neighbours, contacts)
@@ -127,7 +127,7 @@ def sphere_range(first, last, dt, spheres, neighbours, contacts, walls, alpha):
     integrate_range(first, last, dt, spheres, alpha)
 
 
-@njit(cache=True, error_model="numpy", parallel=True)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, parallel=True)
 def sphere_stages_parallel(dt, spheres, neighbours, contacts, walls, alpha, chunks):
     """:func:`sphere_range` over all spheres, split into ``chunks`` ranges computed on numba's threads.
 

@@ -13,11 +13,11 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .groups import N_WALLS, WALL_AXIS, WALL_SIGN
+from .groups import FASTMATH, N_WALLS, WALL_AXIS, WALL_SIGN
 from .laws import coulomb
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def wall_range(first, last, dt, spheres, walls):
     """Wall contacts of spheres ``first`` to ``last - 1``: adds their forces (N) and moments (N m) to the
     spheres'.
@@ -105,7 +105,7 @@ def wall_range(first, last, dt, spheres, walls):
                 moment[i, 1] -= lever * sign * fs0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def wall_reactions(n_spheres, walls):
     """The force (N) on each wall: minus the sum, in sphere order, of its contacts' forces on the spheres.
 
@@ -142,7 +142,7 @@ def wall_reactions(n_spheres, walls):
         acc[w, 2] = -acc[w, 2]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def move_walls(dt, walls):
     """Stage 5, platen control: every wall moves at its constant speed ``walls.vel`` (m/s) for ``dt`` (s)."""
     for w in range(N_WALLS):
