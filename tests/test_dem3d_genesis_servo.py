@@ -90,3 +90,37 @@ def test_a_servo_that_cannot_reach_its_target_reports_it():
     steps, settled = servo(a, config_of(a), 1e5, axes=(0,))
     assert not settled
     assert steps >= 150 * crossing_steps(a, 2 * R * N)
+
+
+def test_cell_order_numbers_layer_by_layer_then_row_by_row_then_along_x():
+    """The order's keys (z layer, y row, x) never decrease, and it is a permutation."""
+    from dem.spheres.packing import cell_order
+
+    pos = np.random.default_rng(3).uniform(0.0, 0.05, (3000, 3))
+    cell = 0.004
+    order = cell_order(pos, cell)
+    assert np.array_equal(np.sort(order), np.arange(len(pos)))
+    dl, dr, dx = (np.diff(np.floor(pos[order, 2] / cell)), np.diff(np.floor(pos[order, 1] / cell)),
+                  np.diff(pos[order, 0]))
+    assert np.all((dl > 0) | ((dl == 0) & ((dr > 0) | ((dr == 0) & (dx > 0)))))
+
+
+def test_the_fill_is_numbered_in_cell_order_with_its_radii_kept():
+    """``new_assembly`` has the fill's spheres (each centre with its radius), numbered by z layer, then y row,
+    of the largest final diameter, then x."""
+    from dem.spheres.genesis import FILL_FRACTION, new_assembly
+    from dem.spheres.packing import PLACEMENT_TRIES, random_fill, sample_radii
+
+    config = CubeConfig(size="quick")
+    a, final = new_assembly(config)
+    rng = np.random.default_rng(config.seed)  # the draws new_assembly makes, in its order
+    radii = sample_radii(config.cube_side_m, config.porosity, config.r_min, config.radius_ratio, rng)
+    pos = random_fill(FILL_FRACTION * radii, config.cube_side_m, int(rng.integers(2**31 - 1)), PLACEMENT_TRIES)
+    spheres = np.column_stack([a.spheres.pos, final])
+    np.testing.assert_array_equal(np.unique(spheres, axis=0), np.unique(np.column_stack([pos, radii]), axis=0))
+    np.testing.assert_array_equal(a.spheres.radius, FILL_FRACTION * final)
+    cell = 2.0 * radii.max()
+    layer, row = np.floor(a.spheres.pos[:, 2] / cell), np.floor(a.spheres.pos[:, 1] / cell)
+    dl, dr, dx = np.diff(layer), np.diff(row), np.diff(a.spheres.pos[:, 0])
+    assert np.all((dl > 0) | ((dl == 0) & ((dr > 0) | ((dr == 0) & (dx > 0)))))
+    assert not np.array_equal(a.spheres.pos, pos)  # the fill's own order is another

@@ -16,7 +16,7 @@ import numpy as np
 from ..errors import RelaxationNotConverged
 from . import groups as G
 from .assembly import Assembly
-from .packing import PLACEMENT_TRIES, porosity_in_box, random_fill, sample_radii
+from .packing import PLACEMENT_TRIES, cell_order, porosity_in_box, random_fill, sample_radii
 from .params import CubeConfig
 
 FILL_FRACTION = 0.5
@@ -229,7 +229,8 @@ def servo(a: Assembly, config: CubeConfig, target: float, axes: tuple[int, ...])
 
 def new_assembly(config: CubeConfig) -> tuple[Assembly, np.ndarray]:
     """Step (1): spheres at random non-overlapping centres in the box of six frictionless walls, placed at
-    ``FILL_FRACTION`` of their radius.
+    ``FILL_FRACTION`` of their radius, then numbered in cell order (:func:`packing.cell_order`, cells of the
+    largest final diameter).
 
     Returns
     -------
@@ -245,6 +246,8 @@ def new_assembly(config: CubeConfig) -> tuple[Assembly, np.ndarray]:
     pos = random_fill(FILL_FRACTION * final, L, int(rng.integers(2**31 - 1)), PLACEMENT_TRIES)
     if np.isnan(pos).any():
         raise RuntimeError(f"random fill found no room for sphere {int(np.isnan(pos[:, 0]).argmax())} of {len(final)}")
+    order = cell_order(pos, 2.0 * float(final.max()))
+    pos, final = pos[order], final[order]
     a = Assembly(pos, final, config.density_kg_m3, config.law(friction=0.0), config.bond())
     for wall, position in zip(range(G.N_WALLS), (0.0, L, 0.0, L, 0.0, L)):
         a.set_wall(wall, position, config.wall_kn_N_m, config.wall_ks_N_m, friction=0.0)

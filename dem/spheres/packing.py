@@ -115,6 +115,29 @@ def random_fill(radius, side, seed, tries):
     return pos
 
 
+def cell_order(pos: np.ndarray, cell: float) -> np.ndarray:
+    """The permutation that numbers spheres along the rows of a cell grid: by layer of height ``cell`` (z), then
+    by row of depth ``cell`` (y) within a layer, then by x within a row.
+
+    Spheres that touch then lie at most about two layers apart in the numbering, so a pair's data are near
+    each other in memory (``docs/dem3d.md``, "Throughput": the loading of the default cube 1.10 x, its genesis
+    1.2 x, against the fill's random numbering).
+
+    Parameters
+    ----------
+    pos : ndarray, shape (n, 3)
+        Centres (m).
+    cell : float
+        Layer and row size (m), > 0.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        Indices into ``pos``, in the new order.
+    """
+    return np.lexsort((pos[:, 0], np.floor(pos[:, 1] / cell), np.floor(pos[:, 2] / cell)))
+
+
 def lens_volume(r1: np.ndarray, r2: np.ndarray, d: np.ndarray) -> np.ndarray:
     """Volume (m^3) common to two overlapping spheres of radii r1, r2 at centre distance d (0 apart):
     pi (r1 + r2 - d)^2 (d^2 + 2 d (r1 + r2) - 3 (r1 - r2)^2) / (12 d).
