@@ -57,10 +57,10 @@ def test_a_3d_calibration_finds_the_kn_and_bond_of_a_synthetic_target(tmp_path):
     iterate.
 
     The genesis makes one packing per seed whatever the kn (``dem.spheres.genesis.PACKING_STIFFNESS``), so the
-    iterates differ by their parameters only; measured: kn to 0.01 % and the bond to 1 % in 4 iterates
-    (docs/studies.md)."""
+    iterates differ by their parameters only. The peak of this 700-sphere cube is still no smooth function of them
+    (it moves by 1-3 % against the trend between runs 1 % apart in the bond or 0.2 % in kn, docs/studies.md), so the targets are asked to 3 %."""
     target = measure_cube(SMALL.config(1.5e7, 60.0, 1, 20.0))
-    tolerance = 0.01
+    tolerance = 0.03
     r = calibrate(target["E_Pa"], target["peak_stress_Pa"], 20.0, [1], SMALL, tmp_path, Backend("serial"),
                   tolerance=tolerance, max_iterations=6, progress=QUIET)
     assert r["converged"]
