@@ -139,3 +139,37 @@ def test_cos_sin_of_the_twist_are_the_librarys_to_round_off(angle):
 
     c, s = cos_sin(angle)
     assert abs(c - math.cos(angle)) <= 4e-16 and abs(s - math.sin(angle)) <= 4e-16 * max(abs(angle), 1e-300)
+
+
+@pytest.mark.parametrize("capacity", [10, 3])
+def test_the_crack_log_takes_the_breaks_in_pair_order_through_whole_words_and_the_tail(capacity):
+    """Breaks flagged in the first and last pair of an 8-pair word, inside one, and in the tail after the last
+    whole word (21 pairs) are logged in pair order with their point and normal, and counted by mode; a log with
+    room for 3 counts all five and writes the first three."""
+    from dem.spheres.laws import log_cracks
+
+    n, n_pairs = 30, 21
+    pos = np.column_stack([np.arange(n) * 1e-3, np.zeros(n), np.zeros(n)])
+    radius = np.full(n, 0.5e-3)
+    spheres = G.Spheres(pos, np.zeros((n, 3)), np.zeros((n, 3)), radius, np.ones(n), np.ones(n),
+                        np.zeros(n, np.bool_), np.zeros((n, 3)), np.zeros((n, 3)))
+    cap = 24
+    i = np.arange(cap, dtype=np.int64)
+    normal_dir = np.tile([1.0, 0.0, 0.0], (cap, 1))
+    pairs = G.Pairs(i, i + 1, np.zeros(cap, np.int8), normal_dir, np.zeros((cap, 3)), np.zeros(cap), np.zeros(cap),
+                    np.zeros((cap, 3)), np.zeros(cap), np.zeros((cap, 3)))
+    broke = np.zeros(cap, np.int8)
+    flagged = {0: G.TENSILE, 7: G.SHEAR, 8: G.TENSILE, 13: G.SHEAR, 20: G.TENSILE, 22: G.SHEAR}  # 22: not listed
+    for c, mode in flagged.items():
+        broke[c] = mode
+    contacts = G.Contacts(np.zeros((cap, 3)), np.zeros((cap, 3)), np.zeros((cap, 3)), broke)
+    recorders = G.Recorders(1, np.zeros((1, G.N_REC)), np.zeros((capacity, G.N_CRACK)), np.zeros(2, np.int64))
+    assert log_cracks(7, n_pairs, spheres, pairs, contacts, recorders, 0) == 5
+    assert recorders.broken.tolist() == [3, 2]
+    logged = [c for c in sorted(flagged) if c < n_pairs][:capacity]
+    rows = recorders.cracks[: len(logged)]
+    assert rows[:, G.CRACK_STEP].tolist() == [7] * len(logged)
+    assert rows[:, G.CRACK_MODE].tolist() == [flagged[c] for c in logged]
+    np.testing.assert_allclose(rows[:, G.CRACK_X], (np.array(logged) + 0.5) * 1e-3, rtol=ROUND_OFF)
+    assert rows[:, G.CRACK_NX].tolist() == [1.0] * len(logged)
+    assert not recorders.cracks[len(logged):].any()

@@ -344,28 +344,41 @@ def log_cracks(step, n_pairs, spheres, pairs, contacts, recorders, n_cracks):
     int
         Breaks after this step.
     """
-    pos = spheres.pos
-    radius = spheres.radius
-    cracks = recorders.cracks
-    for c in range(n_pairs):
-        mode = contacts.broke[c]
-        if mode == 0:
-            continue
-        recorders.broken[mode - 1] += 1
-        if n_cracks < cracks.shape[0]:
-            i = pairs.i[c]
-            j = pairs.j[c]
-            w = radius[i] / (radius[i] + radius[j])
-            cracks[n_cracks, CRACK_STEP] = step
-            cracks[n_cracks, CRACK_X] = pos[i, 0] + w * (pos[j, 0] - pos[i, 0])
-            cracks[n_cracks, CRACK_Y] = pos[i, 1] + w * (pos[j, 1] - pos[i, 1])
-            cracks[n_cracks, CRACK_Z] = pos[i, 2] + w * (pos[j, 2] - pos[i, 2])
-            cracks[n_cracks, CRACK_MODE] = mode
-            cracks[n_cracks, CRACK_NX] = pairs.normal_dir[c, 0]
-            cracks[n_cracks, CRACK_NY] = pairs.normal_dir[c, 1]
-            cracks[n_cracks, CRACK_NZ] = pairs.normal_dir[c, 2]
-        n_cracks += 1
+    broke = contacts.broke
+    n_words = n_pairs // 8
+    words = broke[: 8 * n_words].view(np.uint64)  # eight flags a word: a step without breaks reads an eighth
+    for w in range(n_words):
+        if words[w] != 0:
+            for c in range(8 * w, 8 * w + 8):
+                if broke[c] != 0:
+                    n_cracks = log_crack(step, c, broke[c], spheres, pairs, recorders, n_cracks)
+    for c in range(8 * n_words, n_pairs):
+        if broke[c] != 0:
+            n_cracks = log_crack(step, c, broke[c], spheres, pairs, recorders, n_cracks)
     return n_cracks
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def log_crack(step, c, mode, spheres, pairs, recorders, n_cracks):
+    """Count the break of pair ``c`` in ``mode`` and log it as row ``n_cracks`` (where the log has room); returns
+    n_cracks + 1."""
+    recorders.broken[mode - 1] += 1
+    cracks = recorders.cracks
+    if n_cracks < cracks.shape[0]:
+        pos = spheres.pos
+        radius = spheres.radius
+        i = pairs.i[c]
+        j = pairs.j[c]
+        w = radius[i] / (radius[i] + radius[j])
+        cracks[n_cracks, CRACK_STEP] = step
+        cracks[n_cracks, CRACK_X] = pos[i, 0] + w * (pos[j, 0] - pos[i, 0])
+        cracks[n_cracks, CRACK_Y] = pos[i, 1] + w * (pos[j, 1] - pos[i, 1])
+        cracks[n_cracks, CRACK_Z] = pos[i, 2] + w * (pos[j, 2] - pos[i, 2])
+        cracks[n_cracks, CRACK_MODE] = mode
+        cracks[n_cracks, CRACK_NX] = pairs.normal_dir[c, 0]
+        cracks[n_cracks, CRACK_NY] = pairs.normal_dir[c, 1]
+        cracks[n_cracks, CRACK_NZ] = pairs.normal_dir[c, 2]
+    return n_cracks + 1
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
