@@ -22,6 +22,7 @@ import matplotlib as mpl
 import meshio
 import numpy as np
 
+from dem.spheres.pictures_clusters import N_COLOURED, PALETTE
 from fem.slice_layout import CONTINUOUS_CMAP, colour_limits
 from reports.html import escape, href, note
 from reports.vtkjs import SceneUnavailable, actor, polydata, scene_state, write_page
@@ -37,9 +38,9 @@ FEM_GAP = 0.5
 COLOUR_NODES = 32
 """Samples of the matplotlib colour map in a scene's colour transfer function and in the page's legend."""
 
-CLUSTER_PALETTE = "tab10"
-DISTINCT_CLUSTERS = 10
-"""Clusters 0 .. 9 (the largest) in the palette's colours, the others in OTHER_CLUSTER_RGB."""
+DISTINCT_CLUSTERS = N_COLOURED
+"""Clusters 0 .. 8 (the largest) in the colours of ``clusters-3d.png`` (tab10 without its grey), the others in
+OTHER_CLUSTER_RGB."""
 OTHER_CLUSTER_RGB = (215, 215, 215)
 SPHERE_RESOLUTION = (10, 6)
 """vtkSphereSource theta and phi resolution of each sphere (1)."""
@@ -186,8 +187,8 @@ def fem_pages(folder: Path, conditions: tuple[str, ...]) -> dict[str, Path]:
 
 
 def cluster_colours(cluster_id: np.ndarray) -> np.ndarray:
-    """RGB (uint8) of each sphere by its cluster: the ten largest (ids 0 .. 9) in the palette, the others light
-    grey.
+    """RGB (uint8) of each sphere by its cluster: the ``DISTINCT_CLUSTERS`` largest in the colours of
+    ``clusters-3d.png``, the others light grey.
 
     Parameters
     ----------
@@ -198,7 +199,7 @@ def cluster_colours(cluster_id: np.ndarray) -> np.ndarray:
     -------
     ndarray of uint8, shape (n, 3)
     """
-    palette = np.round(255 * np.asarray(mpl.colormaps[CLUSTER_PALETTE].colors)[:DISTINCT_CLUSTERS, :3]).astype(np.uint8)
+    palette = np.round(255 * np.asarray(PALETTE)[:DISTINCT_CLUSTERS, :3]).astype(np.uint8)
     rgb = np.tile(np.asarray(OTHER_CLUSTER_RGB, dtype=np.uint8), (len(cluster_id), 1))
     distinct = (cluster_id >= 0) & (cluster_id < DISTINCT_CLUSTERS)
     rgb[distinct] = palette[cluster_id[distinct]]
@@ -266,8 +267,8 @@ def dem_page(folder: Path) -> Path | None:
         f"<span class='legend'><span class='bar' style='width:1.2em;background:rgb{tuple(int(c) for c in colour)}'>"
         f"</span>cluster {i} ({n} spheres)</span>" for i, n, colour in zip(ids, counts, cluster_colours(ids)))
     about = (f"<p>The {len(centres)} spheres of the 3-D DEM cube after the test, at their centres and radii, "
-             "coloured by bonded cluster (connected components of the intact bonds; 0 the largest): the ten largest "
-             f"in colour, the {len(others)} spheres of the {len(np.unique(others))} other clusters light grey. From "
+             "coloured by bonded cluster (connected components of the intact bonds; 0 the largest): the "
+             f"{DISTINCT_CLUSTERS} largest in colour, the {len(others)} spheres of the {len(np.unique(others))} other clusters light grey. From "
              f"<code>dem3d/particles.vtu</code>.</p><p>{swatches}</p>")
     return write_page(folder / SCENE_FOLDER / "dem3d.html", "3-D DEM cube after the test: bonded clusters", about,
                       state)

@@ -31,7 +31,7 @@ WEBGL_FLAGS = ("--enable-unsafe-swiftshader", "--use-angle=swiftshader")
 SPHERES = {  # centre (m), radius (m), cluster id: a hand-made particles.vtu
     "points": [[0.01, 0.01, 0.01], [0.02, 0.01, 0.01], [0.01, 0.03, 0.02], [0.04, 0.04, 0.04], [0.03, 0.02, 0.045]],
     "radius_m": [2.0e-3, 2.5e-3, 1.5e-3, 3.0e-3, 2.2e-3],
-    "cluster_id": [0, 0, 1, 12, 9],
+    "cluster_id": [0, 0, 1, 12, 8],
 }
 
 
@@ -138,7 +138,7 @@ def test_dem_scene_draws_each_sphere_at_its_centre_and_radius_in_its_clusters_co
     colours = fields["cluster_colour"].reshape(n, per, 3)
     assert (colours == colours[:, :1]).all()  # one colour per sphere
     tab10 = np.round(255 * np.array(mpl.colormaps["tab10"].colors)).astype(np.uint8)
-    expected = [tab10[0], tab10[0], tab10[1], interactive.OTHER_CLUSTER_RGB, tab10[9]]
+    expected = [tab10[0], tab10[0], tab10[1], interactive.OTHER_CLUSTER_RGB, tab10[9]]  # cluster 8: tab10's grey skipped
     np.testing.assert_array_equal(colours[:, 0], np.array(expected, dtype=np.uint8))
     (mapper,) = nodes_of(state, "vtkMapper")
     assert mapper["properties"]["colorMode"] == 2  # direct RGB scalars
