@@ -265,7 +265,7 @@ def dem_page(folder: Path) -> Path | None:
     others = cluster[(cluster < 0) | (cluster >= DISTINCT_CLUSTERS)]
     swatches = "".join(
         f"<span class='legend'><span class='bar' style='width:1.2em;background:rgb{tuple(int(c) for c in colour)}'>"
-        f"</span>cluster {i} ({n} spheres)</span>" for i, n, colour in zip(ids, counts, cluster_colours(ids)))
+        f"</span>cluster {i} ({n} sphere{'s' if n != 1 else ''})</span>" for i, n, colour in zip(ids, counts, cluster_colours(ids)))
     about = (f"<p>The {len(centres)} spheres of the 3-D DEM cube after the test, at their centres and radii, "
              "coloured by bonded cluster (connected components of the intact bonds; 0 the largest): the "
              f"{DISTINCT_CLUSTERS} largest in colour, the {len(others)} spheres of the {len(np.unique(others))} other clusters light grey. From "
