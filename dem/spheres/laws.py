@@ -82,7 +82,7 @@ def rotate_with_frame(v, c, old0, old1, old2, n0, n1, n2, twist):
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def cos_sin(angle):
     """cos and sin of ``angle`` (rad); below ``SMALL_ANGLE`` by their Taylor series to the 7th order, whose first
-    term left out is below 1e-18 of the result there (a step's twist is about 1e-5 rad), faster than the library's."""
+    term left out is below 2.5e-21 of the result there (a step's twist is about 1e-5 rad), faster than the library's."""
     if abs(angle) >= SMALL_ANGLE:
         return math.cos(angle), math.sin(angle)
     a2 = angle * angle
