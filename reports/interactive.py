@@ -9,7 +9,7 @@ they are:
   y = 0 and the centre slice, the paper's outer and inner slices, and the four other faces) coloured by
   -sigma_zz and, beside it, by the failure index, on colour scales common to the three conditions.
 - DEM: every sphere of ``particles.vtu`` at its centre and radius, coloured by its bonded cluster
-  (``cluster_id``: 0 the largest; the ten largest in distinct colours, the rest light grey).
+  (``cluster_id``: 0 the largest), in the colours of ``clusters-3d.png`` and by its rule.
 
 Where a scene cannot be made (trame-vtk missing, a VTU without the fields), the report's line says why.
 """
@@ -22,7 +22,8 @@ import matplotlib as mpl
 import meshio
 import numpy as np
 
-from dem.spheres.pictures_clusters import N_COLOURED, PALETTE
+from dem.spheres import pictures_clusters
+from dem.spheres.clusters import MIN_SPHERES
 from fem.slice_layout import CONTINUOUS_CMAP, colour_limits
 from reports.html import escape, href, note
 from reports.vtkjs import SceneUnavailable, actor, polydata, scene_state, write_page
@@ -38,10 +39,6 @@ FEM_GAP = 0.5
 COLOUR_NODES = 32
 """Samples of the matplotlib colour map in a scene's colour transfer function and in the page's legend."""
 
-DISTINCT_CLUSTERS = N_COLOURED
-"""Clusters 0 .. 8 (the largest) in the colours of ``clusters-3d.png`` (tab10 without its grey), the others in
-OTHER_CLUSTER_RGB."""
-OTHER_CLUSTER_RGB = (215, 215, 215)
 SPHERE_RESOLUTION = (10, 6)
 """vtkSphereSource theta and phi resolution of each sphere (1)."""
 
@@ -186,9 +183,10 @@ def fem_pages(folder: Path, conditions: tuple[str, ...]) -> dict[str, Path]:
     return pages
 
 
-def cluster_colours(cluster_id: np.ndarray) -> np.ndarray:
-    """RGB (uint8) of each sphere by its cluster: the ``DISTINCT_CLUSTERS`` largest in the colours of
-    ``clusters-3d.png``, the others light grey.
+def cluster_colours(cluster_id: np.ndarray) -> tuple[np.ndarray, list[dict]]:
+    """RGB (uint8) of each sphere by its cluster and the legend, as ``clusters-3d.png`` draws them
+    (:func:`dem.spheres.pictures_clusters.cluster_colours`: the largest clusters of at least
+    ``clusters.MIN_SPHERES`` spheres in tab10 without its grey, the others grey).
 
     Parameters
     ----------
@@ -197,13 +195,20 @@ def cluster_colours(cluster_id: np.ndarray) -> np.ndarray:
 
     Returns
     -------
-    ndarray of uint8, shape (n, 3)
+    rgb : ndarray of uint8, shape (n, 3)
+    legend : list of dict
+        cluster_id (None for the grey ones), n_spheres and rgb (in [0, 1]) of each colour drawn.
+
+    Raises
+    ------
+    SceneUnavailable
+        For a negative cluster id.
     """
-    palette = np.round(255 * np.asarray(PALETTE)[:DISTINCT_CLUSTERS, :3]).astype(np.uint8)
-    rgb = np.tile(np.asarray(OTHER_CLUSTER_RGB, dtype=np.uint8), (len(cluster_id), 1))
-    distinct = (cluster_id >= 0) & (cluster_id < DISTINCT_CLUSTERS)
-    rgb[distinct] = palette[cluster_id[distinct]]
-    return rgb
+    cluster_id = np.asarray(cluster_id, dtype=np.int64)
+    if len(cluster_id) and cluster_id.min() < 0:
+        raise SceneUnavailable(f"cluster_id must be 0 or more (0 the largest cluster), got {cluster_id.min()}")
+    rgb, legend = pictures_clusters.cluster_colours(cluster_id)
+    return np.round(255 * rgb).astype(np.uint8), legend
 
 
 def sphere_template() -> tuple[np.ndarray, np.ndarray]:
@@ -256,19 +261,20 @@ def dem_page(folder: Path) -> Path | None:
     k = len(unit)
     points = (centres[:, None, :] + radius[:, None, None] * unit[None]).reshape(-1, 3)
     polys = (triangles[None] + k * np.arange(len(centres))[:, None, None]).reshape(-1, 3)
-    rgb = np.repeat(cluster_colours(cluster), k, axis=0)
+    colours, legend = cluster_colours(cluster)
+    rgb = np.repeat(colours, k, axis=0)
     data = polydata(points, polys, {"cluster_colour": rgb}, normals=np.tile(unit, (len(centres), 1)))
     lo, hi = centres.min(axis=0), centres.max(axis=0)
     centre, side = (lo + hi) / 2, float(np.max(hi - lo))
     state = scene_state([actor(data)], centre, centre + side * np.array([1.6, -2.6, 1.3]))
-    ids, counts = np.unique(cluster[(cluster >= 0) & (cluster < DISTINCT_CLUSTERS)], return_counts=True)
-    others = cluster[(cluster < 0) | (cluster >= DISTINCT_CLUSTERS)]
     swatches = "".join(
-        f"<span class='legend'><span class='bar' style='width:1.2em;background:rgb{tuple(int(c) for c in colour)}'>"
-        f"</span>cluster {i} ({n} sphere{'s' if n != 1 else ''})</span>" for i, n, colour in zip(ids, counts, cluster_colours(ids)))
+        "<span class='legend'><span class='bar' style='width:1.2em;background:rgb"
+        f"{tuple(round(255 * c) for c in entry['rgb'])}'></span>"
+        f"{escape(pictures_clusters.legend_text(entry))}</span>" for entry in legend)
     about = (f"<p>The {len(centres)} spheres of the 3-D DEM cube after the test, at their centres and radii, "
-             "coloured by bonded cluster (connected components of the intact bonds; 0 the largest): the "
-             f"{DISTINCT_CLUSTERS} largest in colour, the {len(others)} spheres of the {len(np.unique(others))} other clusters light grey. From "
+             "coloured by bonded cluster (connected components of the intact bonds; 0 the largest) as in "
+             f"<code>clusters-3d.png</code>: the {pictures_clusters.N_COLOURED} largest clusters of at least "
+             f"{MIN_SPHERES} spheres in colour, the others grey. From "
              f"<code>dem3d/particles.vtu</code>.</p><p>{swatches}</p>")
     return write_page(folder / SCENE_FOLDER / "dem3d.html", "3-D DEM cube after the test: bonded clusters", about,
                       state)

@@ -20,6 +20,7 @@ from PIL import Image
 from system_libs import chromium_binaries
 
 from compare.cli import main
+from dem.spheres.pictures_clusters import DEBRIS_COLOUR
 from reports import interactive, vtkjs
 from reports.main import build_report
 from reports.sections import FEM_CONDITIONS
@@ -28,11 +29,21 @@ CELLS = 6
 SIDE_M = 0.05
 WEBGL_FLAGS = ("--enable-unsafe-swiftshader", "--use-angle=swiftshader")
 """Software WebGL (SwiftShader) in headless Chromium, opted into, so that it logs no deprecation warning."""
-SPHERES = {  # centre (m), radius (m), cluster id: a hand-made particles.vtu
-    "points": [[0.01, 0.01, 0.01], [0.02, 0.01, 0.01], [0.01, 0.03, 0.02], [0.04, 0.04, 0.04], [0.03, 0.02, 0.045]],
-    "radius_m": [2.0e-3, 2.5e-3, 1.5e-3, 3.0e-3, 2.2e-3],
-    "cluster_id": [0, 0, 1, 12, 8],
-}
+CLUSTER_SIZES = {0: 12, 1: 10, 8: 10, 3: 4, 12: 1}
+"""Spheres per cluster id of the hand-made particles.vtu: clusters 0, 1 and 8 of at least MIN_SPHERES (10) spheres,
+in colour; cluster 3 below it and cluster 12 of one sphere, grey (as clusters-3d.png draws them)."""
+
+
+def hand_made_spheres() -> dict:
+    """Centre (m), radius (m) and cluster id of each sphere: ``CLUSTER_SIZES`` on a 12 mm grid in the 5 cm cube."""
+    cluster_id = np.repeat(list(CLUSTER_SIZES), list(CLUSTER_SIZES.values()))
+    n = len(cluster_id)
+    grid = np.stack(np.unravel_index(np.arange(n), (4, 4, 3)), axis=1)
+    return {"points": 0.006 + 0.012 * grid, "radius_m": 2.0e-3 + 0.5e-3 * (np.arange(n) % 3),
+            "cluster_id": cluster_id}
+
+
+SPHERES = hand_made_spheres()
 
 
 @pytest.fixture(scope="module")
@@ -42,7 +53,8 @@ def folder(tmp_path_factory):
     out = tmp_path_factory.mktemp("interactive")
     assert main(["fem", "--cells", str(CELLS), "--slices", "3", "--out", str(out / "fem")]) == 0
     write_particles(out / "dem3d" / "particles.vtu")
-    (out / "dem3d" / "summary.json").write_text('{"n_spheres": 5}')  # the section is drawn where a summary is
+    n = len(SPHERES["cluster_id"])
+    (out / "dem3d" / "summary.json").write_text(f'{{"n_spheres": {n}}}')  # the section is drawn where a summary is
     return out
 
 
@@ -138,10 +150,24 @@ def test_dem_scene_draws_each_sphere_at_its_centre_and_radius_in_its_clusters_co
     colours = fields["cluster_colour"].reshape(n, per, 3)
     assert (colours == colours[:, :1]).all()  # one colour per sphere
     tab10 = np.round(255 * np.array(mpl.colormaps["tab10"].colors)).astype(np.uint8)
-    expected = [tab10[0], tab10[0], tab10[1], interactive.OTHER_CLUSTER_RGB, tab10[9]]  # cluster 8: tab10's grey skipped
-    np.testing.assert_array_equal(colours[:, 0], np.array(expected, dtype=np.uint8))
+    grey = np.round(255 * np.array(DEBRIS_COLOUR)).astype(np.uint8)
+    expected = {0: tab10[0], 1: tab10[1], 8: tab10[9], 3: grey, 12: grey}  # cluster 8: tab10's grey skipped
+    np.testing.assert_array_equal(colours[:, 0], np.array([expected[c] for c in SPHERES["cluster_id"]]))
     (mapper,) = nodes_of(state, "vtkMapper")
     assert mapper["properties"]["colorMode"] == 2  # direct RGB scalars
+
+
+def test_dem_scene_legend_lists_the_coloured_clusters_and_the_grey_rest(folder):
+    text = interactive.dem_page(folder).read_text()
+    for line in ("cluster 0: 12 spheres", "cluster 1: 10 spheres", "cluster 8: 10 spheres",
+                 "smaller clusters: 5 spheres"):  # clusters 3 (4 spheres) and 12 (1)
+        assert line in text
+    assert "cluster 3:" not in text and "cluster 12:" not in text
+
+
+def test_a_negative_cluster_id_is_refused():
+    with pytest.raises(vtkjs.SceneUnavailable, match="cluster_id must be 0 or more.*-1"):
+        interactive.cluster_colours(np.array([0, -1, 0]))
 
 
 def test_scene_pages_and_report_are_self_contained(folder):
@@ -288,4 +314,4 @@ def test_scene_of_a_real_quick_cube(tmp_path):
     centres = points.reshape(n, -1, 3).astype(float).mean(axis=1)
     np.testing.assert_allclose(centres, particles.points, atol=1e-7)
     colours = fields["cluster_colour"].reshape(n, -1, 3)[:, 0]
-    np.testing.assert_array_equal(colours, interactive.cluster_colours(particles.point_data["cluster_id"]))
+    np.testing.assert_array_equal(colours, interactive.cluster_colours(particles.point_data["cluster_id"])[0])
