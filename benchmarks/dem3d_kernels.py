@@ -77,17 +77,17 @@ def repeat_stage(stage, k, a):
     moved = 0
     for _ in range(k):
         if stage == 0:
-            contact_range(0, n_pairs, dt, sp, pr, ct, law, bond)
+            contact_range(0, n_pairs, dt, sp, pr, ct, law, bond, ct.lanes[0])
         elif stage == 1:
             log_cracks(0, n_pairs, sp, pr, ct, rec, 0)
         elif stage == 2:
             gather_range(0, n, sp, nb, ct)
         elif stage == 3:
-            wall_range(0, n, dt, sp, w)
+            wall_range(0, n, dt, sp, w, nb)
         elif stage == 4:
             integrate_range(0, n, 0.0, sp, law.local_damping)
         elif stage == 5:
-            wall_reactions(n, w)
+            wall_reactions(w, nb)
         else:
             moved += moved_beyond_skin(sp, nb)
     return moved

@@ -162,7 +162,7 @@ def test_the_crack_log_takes_the_breaks_in_pair_order_through_whole_words_and_th
     flagged = {0: G.TENSILE, 7: G.SHEAR, 8: G.TENSILE, 13: G.SHEAR, 20: G.TENSILE, 22: G.SHEAR}  # 22: not listed
     for c, mode in flagged.items():
         broke[c] = mode
-    contacts = G.Contacts(np.zeros((cap, 3)), np.zeros((cap, 3)), np.zeros((cap, 3)), broke)
+    contacts = G.Contacts(np.zeros((1, G.N_OUTPUTS * G.LANES)), broke, np.zeros((G.CHUNKS, G.N_LANE_ROWS * G.LANES)))
     recorders = G.Recorders(1, np.zeros((1, G.N_REC)), np.zeros((capacity, G.N_CRACK)), np.zeros(2, np.int64))
     assert log_cracks(7, n_pairs, spheres, pairs, contacts, recorders, 0) == 5
     assert recorders.broken.tolist() == [3, 2]

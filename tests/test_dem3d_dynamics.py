@@ -12,6 +12,7 @@ from dem3d_helpers import KN, R, contact_bond, lattice, law, parallel_bond
 from dem.errors import Diverged
 from dem.spheres import groups as G
 from dem.spheres.assembly import Assembly
+from dem.spheres.laws import contact_outputs
 
 
 def shaken(a, seed=7, speed=1e-3):
@@ -119,9 +120,13 @@ def test_serial_and_parallel_runs_are_identical_bit_for_bit():
     serial.run(300, threads=1, record_every=50)
     rows = parallel.run(300, threads=2, record_every=50)
     assert serial.rebuilds > 0 and serial.broken.min() > 0  # the test exercises rebuilds and both break modes
-    for group in ("spheres", "pairs", "contacts", "walls"):
+    for group in ("spheres", "pairs", "walls"):
         for name, x in getattr(serial, group)._asdict().items():
             assert np.array_equal(x, getattr(getattr(parallel, group), name)), f"{group}.{name}"
+    n = serial.n_pairs  # the contacts' forces and moments (beyond the list: no pair's, not compared)
+    for x, y in zip(contact_outputs(serial.contacts, n), contact_outputs(parallel.contacts, n)):
+        assert np.array_equal(x, y)
+    assert np.array_equal(serial.contacts.broke, parallel.contacts.broke)
     assert np.array_equal(serial.cracks, parallel.cracks) and serial.n_cracks == parallel.n_cracks
     assert serial.n_pairs == parallel.n_pairs and len(rows) == 6
 

@@ -11,6 +11,7 @@ from dem3d_helpers import KN, R, contact_bond, lattice, law
 from tolerances import ROUND_OFF
 
 from dem.spheres import groups as G
+from dem.spheres.laws import contact_outputs
 
 LATTICE_TOL = 5e-3
 """The issue's 0.5 % on E and nu."""
@@ -55,7 +56,7 @@ def love_weber_stress(a, inner):
     dist = np.linalg.norm(d, axis=1)
     n = d / dist[:, None]
     lever = s.radius[i] - 0.5 * (s.radius[i] + s.radius[j] - dist)  # equal radii: the same for both
-    moment = -lever[:, None, None] * n[:, :, None] * c.force[k][:, None, :]  # -l n (x) F, for i and for j
+    moment = -lever[:, None, None] * n[:, :, None] * contact_outputs(c, a.n_pairs)[0][:, None, :]  # -l n (x) F, for i and for j
     weight = inner[i].astype(float) + inner[j]
     return (weight[:, None, None] * moment).sum(axis=0) / (inner.sum() * 4 * math.sqrt(2) * R**3)
 

@@ -8,6 +8,7 @@ import pytest
 from dem3d_helpers import KN, R, contact_bond, lattice, law
 
 from dem.spheres import groups as G
+from dem.spheres.laws import contact_outputs
 from dem.spheres.stress import (
     box_stress,
     cell_average,
@@ -91,7 +92,7 @@ def test_volume_minus_boundary_is_the_unbalanced_term_off_equilibrium():
     a.run(40)
     box = specimen_box(a)
     mean = box_stress(a, box)
-    assert np.abs(net_forces(a)).max() > 1e-3 * np.abs(a.contacts.force).max()  # not at rest
+    assert np.abs(net_forces(a)).max() > 1e-3 * np.abs(contact_outputs(a.contacts, a.n_pairs)[0]).max()  # not at rest
     scale = np.abs(mean.volume).max()
     assert np.abs(mean.unbalanced).max() > 1e-3 * scale
     np.testing.assert_allclose(mean.volume, mean.boundary - mean.unbalanced, rtol=0, atol=1e-12 * scale)
@@ -138,6 +139,6 @@ def test_a_pair_gives_minus_the_centre_distance_times_its_force():
     a.run(3)
     k = sphere_moments(a)
     d = a.spheres.pos[1] - a.spheres.pos[0]
-    f = a.contacts.force[0]
+    f = contact_outputs(a.contacts, a.n_pairs)[0][0]
     assert np.abs(f).min() > 0
     np.testing.assert_allclose(k.sum(axis=0), -np.outer(d, f), rtol=1e-12, atol=1e-12 * np.abs(np.outer(d, f)).max())

@@ -72,9 +72,11 @@ class Assembly:
             skin=SKIN * float(radius.min()), ref_pos=np.full((n, 3), 1e300), cell_head=np.zeros(2 * n + 64, np.int64),
             cell_next=np.zeros(n, np.int64), cand_i=np.zeros(cap, np.int64), cand_j=np.zeros(cap, np.int64),
             merged=make_pairs(cap), pair_start=np.zeros(n + 1, np.int64), adj_start=np.zeros(n + 1, np.int64),
-            adj_pair=np.zeros(cap, np.int64))
-        self.contacts = G.Contacts(force=np.zeros((cap, 3)), moment_i=np.zeros((cap, 3)),
-                                   moment_j=np.zeros((cap, 3)), broke=np.zeros(cap, dtype=np.int8))
+            adj_pair=np.zeros(cap, np.int64), wall_spheres=np.zeros((G.N_WALLS, n), np.int64),
+            wall_count=np.zeros(G.N_WALLS, np.int64), wall_ref=np.zeros(G.N_WALLS))
+        self.contacts = G.Contacts(forces=np.zeros((-(-cap // G.LANES), G.N_OUTPUTS * G.LANES)),
+                                   broke=np.zeros(cap, dtype=np.int8),
+                                   lanes=np.zeros((G.CHUNKS, G.N_LANE_ROWS * G.LANES)))
         self.walls = G.Walls(pos=np.zeros(G.N_WALLS), vel=np.zeros(G.N_WALLS),
                              active=np.zeros(G.N_WALLS, dtype=np.bool_), kn=np.zeros(G.N_WALLS),
                              ks=np.zeros(G.N_WALLS), friction=np.zeros(G.N_WALLS), shear=np.zeros((n, G.N_WALLS, 3)),

@@ -46,6 +46,14 @@ FASTMATH = {"contract"}
 Without reassociation every sum keeps its order, so the serial and the parallel builds give the same bits; without
 'nnan' and 'ninf' a diverged state is still seen."""
 
+LANES = 64
+"""Pairs the contact laws take as one block: each is a lane of the rows of ``Contacts.forces`` and
+``Contacts.lanes``."""
+FORCE_X, FORCE_Y, FORCE_Z, MOMENT_I_X, MOMENT_I_Y, MOMENT_I_Z, MOMENT_J_X, MOMENT_J_Y, MOMENT_J_Z = range(9)
+N_OUTPUTS = 9
+N_LANE_ROWS = 23
+"""Rows of a block of lanes (``dem.spheres.laws``, the LANE_* rows)."""
+
 Stepping = namedtuple("Stepping", ["dt", "first_step", "n_steps", "rebuild_first", "parallel"])
 """dt (s); number of the first step; steps to take; rebuild the neighbour list before the first one (bool);
 parallel (bool): the numba prange path, bit-identical to the serial one."""
@@ -65,18 +73,24 @@ of the last step (compression positive); the parallel bond's normal force pb_nor
 positive), shear force pb_shear (cap, 3) N, twisting moment pb_twist N m (on j, about n) and bending moment
 pb_bend (cap, 3) N m (on j)."""
 
-Contacts = namedtuple("Contacts", ["force", "moment_i", "moment_j", "broke"])
-"""What the contact laws write per pair each step, for the gather: force (cap, 3) N, the total force on j
-(the force on i is its opposite); moment_i, moment_j (cap, 3) N m about the centres of i and j; broke (int8:
-0, or the mode of a bond that broke this step)."""
+Contacts = namedtuple("Contacts", ["forces", "broke", "lanes"])
+"""What the contact laws write per pair each step, for the gather: forces (cap / LANES, 9 LANES), in blocks of
+LANES pairs, a row of LANES values per component: pair c's total force on j (N; the force on i is its opposite)
+and its moments about the centres of i and j (N m) are forces[c // LANES, row * LANES + c % LANES] for the
+rows FORCE_X .. MOMENT_J_Z (``dem.spheres.laws.contact_outputs`` gives them as (n, 3) arrays); broke (int8:
+0, or the mode of a bond that broke this step); lanes (CHUNKS, N_LANE_ROWS LANES), the scratch of the
+contact-bond laws, one block of lanes per range (``dem.spheres.laws``)."""
 
 Neighbours = namedtuple("Neighbours", ["skin", "ref_pos", "cell_head", "cell_next", "cand_i", "cand_j",
-                                       "merged", "pair_start", "adj_start", "adj_pair"])
+                                       "merged", "pair_start", "adj_start", "adj_pair", "wall_spheres",
+                                       "wall_count", "wall_ref"])
 """The Verlet list's bookkeeping: skin m; ref_pos (n, 3) m, the positions at the last build; the cell grid
 (cell_head, cell_next); the candidate pairs (cand_i, cand_j); merged, a ``Pairs`` of scratch the merge
 writes before copying back; the CSR adjacency of the pair list, which is sorted by (i, j): the pairs where
 sphere k is i are pair_start[k] to pair_start[k + 1] - 1 (pair_start (n + 1,)), those where it is j are
-adj_pair[adj_start[k]:adj_start[k + 1]] in ascending order (adj_start (n + 1,), adj_pair (cap,))."""
+adj_pair[adj_start[k]:adj_start[k + 1]] in ascending order (adj_start (n + 1,), adj_pair (cap,)); the walls'
+lists: wall w's spheres that may touch it before the next build are wall_spheres[w, :wall_count[w]], ascending
+(wall_spheres (6, n), wall_count (6,)), built with the walls at wall_ref (6,) m (``dem.spheres.walls``)."""
 
 Walls = namedtuple("Walls", ["pos", "vel", "active", "kn", "ks", "friction", "shear", "bonded",
                              "normal_force", "force"])

@@ -2,7 +2,9 @@
 
 Each pair reads the spheres and writes only its own slots, so the pairs can be computed in any order and on
 any number of threads with the same result; a bond that breaks is flagged in ``Contacts.broke`` and logged
-afterwards, in pair order, by :func:`log_cracks` (``docs/dem3d.md``, "Contact and bond laws").
+afterwards, in pair order, by :func:`log_cracks` (``docs/dem3d.md``, "Contact and bond laws"). Contact bonds
+are computed in blocks of ``LANES`` pairs whose arithmetic the compiler spreads over SIMD lanes
+(:func:`contact_range`); :func:`pair_laws` computes one pair at a time, for parallel bonds and the rare pairs.
 """
 
 from __future__ import annotations
@@ -23,6 +25,18 @@ from .groups import (
     CRACK_Y,
     CRACK_Z,
     FASTMATH,
+    FORCE_X,
+    FORCE_Y,
+    FORCE_Z,
+    LANES,
+    MOMENT_I_X,
+    MOMENT_I_Y,
+    MOMENT_I_Z,
+    MOMENT_J_X,
+    MOMENT_J_Y,
+    MOMENT_J_Z,
+    N_LANE_ROWS,
+    N_OUTPUTS,
     PARALLEL_BOND,
     SHEAR,
     TENSILE,
@@ -40,12 +54,7 @@ SMALL_ANGLE = 1e-2
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def rotate_with_frame(v, c, old0, old1, old2, n0, n1, n2, twist):
-    """Rotate the tangential vector ``v[c]`` with its contact frame, in place.
-
-    First by the rotation that takes the old unit normal onto the new one about their common perpendicular
-    (Rodrigues: v cos phi + k x v + (k . v) k / (1 + cos phi), k = old x new), then about the new normal by
-    the angle ``twist`` (rad); the normal component left by round-off is removed. Both rotations are exact,
-    so the magnitude is kept.
+    """Rotate the tangential vector ``v[c]`` with its contact frame, in place (:func:`frame_rotation`).
 
     Parameters
     ----------
@@ -60,7 +69,19 @@ def rotate_with_frame(v, c, old0, old1, old2, n0, n1, n2, twist):
     twist : float
         The rotation about the new normal (rad), right-handed.
     """
-    x, y, z = v[c, 0], v[c, 1], v[c, 2]
+    ct, st = cos_sin(twist)
+    v[c, 0], v[c, 1], v[c, 2] = frame_rotation(v[c, 0], v[c, 1], v[c, 2], old0, old1, old2, n0, n1, n2, ct, st)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def frame_rotation(x, y, z, old0, old1, old2, n0, n1, n2, cos_twist, sin_twist):
+    """The tangential vector (x, y, z) turned with its contact frame.
+
+    First by the rotation that takes the old unit normal onto the new one about their common perpendicular
+    (Rodrigues: v cos phi + k x v + (k . v) k / (1 + cos phi), k = old x new), then about the new normal by
+    the twist whose cosine and sine are given; the normal component left by round-off is removed. Both
+    rotations are exact, so the magnitude is kept.
+    """
     k0 = old1 * n2 - old2 * n1
     k1 = old2 * n0 - old0 * n2
     k2 = old0 * n1 - old1 * n0
@@ -73,21 +94,37 @@ def rotate_with_frame(v, c, old0, old1, old2, n0, n1, n2, twist):
     rx -= vn * n0
     ry -= vn * n1
     rz -= vn * n2
-    ct, st = cos_sin(twist)
-    v[c, 0] = ct * rx + st * (n1 * rz - n2 * ry)
-    v[c, 1] = ct * ry + st * (n2 * rx - n0 * rz)
-    v[c, 2] = ct * rz + st * (n0 * ry - n1 * rx)
+    return (cos_twist * rx + sin_twist * (n1 * rz - n2 * ry),
+            cos_twist * ry + sin_twist * (n2 * rx - n0 * rz),
+            cos_twist * rz + sin_twist * (n0 * ry - n1 * rx))
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def cos_sin(angle):
-    """cos and sin of ``angle`` (rad); below ``SMALL_ANGLE`` by their Taylor series to the 7th order, whose first
-    term left out is below 2.5e-21 of the result there (a step's twist is about 1e-5 rad), faster than the library's."""
+    """cos and sin of ``angle`` (rad): :func:`cos_sin_series` below ``SMALL_ANGLE``, faster than the library's."""
     if abs(angle) >= SMALL_ANGLE:
         return math.cos(angle), math.sin(angle)
+    return cos_sin_series(angle)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def cos_sin_series(angle):
+    """cos and sin of ``angle`` (rad) by their Taylor series to the 7th order, whose first term left out is below
+    2.5e-21 of the result for |angle| < ``SMALL_ANGLE`` (a step's twist is about 1e-5 rad)."""
     a2 = angle * angle
     return (1.0 - a2 * (0.5 - a2 * (1.0 / 24.0 - a2 * (1.0 / 720.0))),
             angle * (1.0 - a2 * (1.0 / 6.0 - a2 * (1.0 / 120.0 - a2 * (1.0 / 5040.0)))))
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def tangential_velocity(dv0, dv1, dv2, w0, w1, w2, n0, n1, n2):
+    """The normal and tangential parts of the velocity of j's contact point relative to i's (m/s):
+    dv - w x n, where dv = v_j - v_i and w = l_i w_i + l_j w_j; returns vn, vt0, vt1, vt2."""
+    vr0 = dv0 - (w1 * n2 - w2 * n1)
+    vr1 = dv1 - (w2 * n0 - w0 * n2)
+    vr2 = dv2 - (w0 * n1 - w1 * n0)
+    vn = vr0 * n0 + vr1 * n1 + vr2 * n2
+    return vn, vr0 - vn * n0, vr1 - vn * n1, vr2 - vn * n2
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
@@ -107,9 +144,39 @@ def clear_contact(c, pairs, contacts):
     for k in range(3):
         pairs.shear[c, k] = 0.0
         pairs.normal_dir[c, k] = 0.0
-        contacts.force[c, k] = 0.0
-        contacts.moment_i[c, k] = 0.0
-        contacts.moment_j[c, k] = 0.0
+    put_outputs(contacts, c, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def output_slot(c):
+    """Block and lane of pair ``c`` in ``Contacts.forces``, unsigned (numba then adds no negative-index
+    wraparound to each access)."""
+    u = np.uint64(c)
+    return u // np.uint64(LANES), u % np.uint64(LANES)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def put_outputs(contacts, c, f0, f1, f2, mi0, mi1, mi2, mj0, mj1, mj2):
+    """Pair ``c``'s force on j (N) and moments about the centres of i and j (N m) into ``Contacts.forces``."""
+    out = contacts.forces
+    block, lane = output_slot(c)
+    out[block, lane + np.uint64(FORCE_X * LANES)] = f0
+    out[block, lane + np.uint64(FORCE_Y * LANES)] = f1
+    out[block, lane + np.uint64(FORCE_Z * LANES)] = f2
+    out[block, lane + np.uint64(MOMENT_I_X * LANES)] = mi0
+    out[block, lane + np.uint64(MOMENT_I_Y * LANES)] = mi1
+    out[block, lane + np.uint64(MOMENT_I_Z * LANES)] = mi2
+    out[block, lane + np.uint64(MOMENT_J_X * LANES)] = mj0
+    out[block, lane + np.uint64(MOMENT_J_Y * LANES)] = mj1
+    out[block, lane + np.uint64(MOMENT_J_Z * LANES)] = mj2
+
+
+def contact_outputs(contacts, n_pairs: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The first ``n_pairs`` pairs' outputs as (n_pairs, 3) arrays: force on j (N), moments about the centres of
+    i and j (N m) (copies of ``Contacts.forces``' blocks)."""
+    out = contacts.forces.reshape(-1, N_OUTPUTS, LANES).transpose(0, 2, 1).reshape(-1, N_OUTPUTS)[:n_pairs]
+    return out[:, FORCE_X:FORCE_Z + 1].copy(), out[:, MOMENT_I_X:MOMENT_I_Z + 1].copy(), \
+        out[:, MOMENT_J_X:MOMENT_J_Z + 1].copy()
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
@@ -123,8 +190,9 @@ def clear_parallel_bond(c, pairs):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def contact_range(first, last, dt, spheres, pairs, contacts, law, bond):
-    """The laws of pairs ``first`` to ``last - 1``: linear contact, Coulomb friction, contact or parallel bond.
+def pair_laws(first, last, dt, spheres, pairs, contacts, law, bond):
+    """The laws of pairs ``first`` to ``last - 1``, one at a time: linear contact, Coulomb friction, contact or
+    parallel bond.
 
     Per pair: the stored shear vectors are rotated with the contact frame (:func:`rotate_with_frame`, the
     twist being the mean spin's normal component times dt), incremented by -k v_t dt from the relative
@@ -144,7 +212,7 @@ def contact_range(first, last, dt, spheres, pairs, contacts, law, bond):
     pairs : Pairs
         Updates state, normal_dir, shear, normal and the parallel-bond fields.
     contacts : Contacts
-        Writes force, moment_i, moment_j (N, N m) and broke.
+        Writes forces (N, N m) and broke.
     law : Law
         kn, ks (N/m) and friction.
     bond : Bond
@@ -199,13 +267,8 @@ def contact_range(first, last, dt, spheres, pairs, contacts, law, bond):
         w0 = li * omega[i, 0] + lj * omega[j, 0]
         w1 = li * omega[i, 1] + lj * omega[j, 1]
         w2 = li * omega[i, 2] + lj * omega[j, 2]
-        vr0 = vel[j, 0] - vel[i, 0] - (w1 * n2 - w2 * n1)
-        vr1 = vel[j, 1] - vel[i, 1] - (w2 * n0 - w0 * n2)
-        vr2 = vel[j, 2] - vel[i, 2] - (w0 * n1 - w1 * n0)
-        vn = vr0 * n0 + vr1 * n1 + vr2 * n2
-        vt0 = vr0 - vn * n0
-        vt1 = vr1 - vn * n1
-        vt2 = vr2 - vn * n2
+        vn, vt0, vt1, vt2 = tangential_velocity(vel[j, 0] - vel[i, 0], vel[j, 1] - vel[i, 1], vel[j, 2] - vel[i, 2],
+                                                w0, w1, w2, n0, n1, n2)
         fs0 = shear[c, 0] - ks * vt0 * dt
         fs1 = shear[c, 1] - ks * vt1 * dt
         fs2 = shear[c, 2] - ks * vt2 * dt
@@ -283,36 +346,215 @@ def contact_range(first, last, dt, spheres, pairs, contacts, law, bond):
         fs1 += ps1
         fs2 += ps2
         pairs.normal[c] = fn
-        contacts.force[c, 0] = fn * n0 + fs0
-        contacts.force[c, 1] = fn * n1 + fs1
-        contacts.force[c, 2] = fn * n2 + fs2
         x0 = n1 * fs2 - n2 * fs1
         x1 = n2 * fs0 - n0 * fs2
         x2 = n0 * fs1 - n1 * fs0
-        contacts.moment_i[c, 0] = -li * x0 - mb0
-        contacts.moment_i[c, 1] = -li * x1 - mb1
-        contacts.moment_i[c, 2] = -li * x2 - mb2
-        contacts.moment_j[c, 0] = -lj * x0 + mb0
-        contacts.moment_j[c, 1] = -lj * x1 + mb1
-        contacts.moment_j[c, 2] = -lj * x2 + mb2
+        put_outputs(contacts, c, fn * n0 + fs0, fn * n1 + fs1, fn * n2 + fs2, -li * x0 - mb0, -li * x1 - mb1,
+                    -li * x2 - mb2, -lj * x0 + mb0, -lj * x1 + mb1, -lj * x2 + mb2)
+
+
+# rows of a block of lanes (Contacts.lanes[k], LANES values a row): the inputs gathered, then two outputs
+(LANE_D0, LANE_D1, LANE_D2, LANE_DV0, LANE_DV1, LANE_DV2, LANE_WI0, LANE_WI1, LANE_WI2, LANE_WJ0, LANE_WJ1,
+ LANE_WJ2, LANE_RI, LANE_RJ, LANE_BONDED, LANE_N0, LANE_N1, LANE_N2, LANE_S0, LANE_S1, LANE_S2, LANE_FN,
+ LANE_RARE) = range(0, N_LANE_ROWS * LANES, LANES)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def contact_range(first, last, dt, spheres, pairs, contacts, law, bond, lanes):
+    """The laws of pairs ``first`` to ``last - 1`` (``first`` a multiple of ``LANES``), as :func:`pair_laws`.
+
+    Contact bonds go by blocks of ``LANES`` pairs: a block's inputs are gathered into the rows of ``lanes``
+    (:func:`gather_block`), its laws computed lane by lane without branches, which the compiler turns into
+    SIMD instructions of several lanes each (:func:`block_laws`, writing the forces and moments straight into
+    the block of ``Contacts.forces``), and the pairs' new state written back (:func:`commit_block`); a pair
+    whose bond breaks or whose frame twists by ``SMALL_ANGLE`` or more is computed again by :func:`pair_laws`
+    from its state before the step. Parallel bonds are computed by :func:`pair_laws` throughout.
+
+    Parameters
+    ----------
+    first, last : int
+        The range of pairs.
+    dt : float
+        Time step (s).
+    spheres, pairs, contacts, law, bond
+        As for :func:`pair_laws`.
+    lanes : ndarray, shape (N_LANE_ROWS * LANES,)
+        Scratch for one block.
+    """
+    if bond.model == PARALLEL_BOND:
+        pair_laws(first, last, dt, spheres, pairs, contacts, law, bond)
+        return
+    for start in range(first, last, LANES):
+        count = min(LANES, last - start)
+        gather_block(start, count, spheres, pairs, lanes)
+        block_laws(dt, law, bond, lanes, contacts.forces[start // LANES])
+        commit_block(start, count, dt, spheres, pairs, contacts, law, bond, lanes)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def gather_block(first, count, spheres, pairs, lanes):
+    """The inputs of pairs ``first`` to ``first + count - 1`` into the rows LANE_D0 to LANE_S2 of ``lanes``."""
+    pos = spheres.pos
+    vel = spheres.vel
+    omega = spheres.omega
+    radius = spheres.radius
+    for lane in range(count):
+        c = np.uint64(first + lane)
+        i = np.uint64(pairs.i[c])
+        j = np.uint64(pairs.j[c])
+        lanes[LANE_D0 + lane] = pos[j, 0] - pos[i, 0]
+        lanes[LANE_D1 + lane] = pos[j, 1] - pos[i, 1]
+        lanes[LANE_D2 + lane] = pos[j, 2] - pos[i, 2]
+        lanes[LANE_DV0 + lane] = vel[j, 0] - vel[i, 0]
+        lanes[LANE_DV1 + lane] = vel[j, 1] - vel[i, 1]
+        lanes[LANE_DV2 + lane] = vel[j, 2] - vel[i, 2]
+        lanes[LANE_WI0 + lane] = omega[i, 0]
+        lanes[LANE_WI1 + lane] = omega[i, 1]
+        lanes[LANE_WI2 + lane] = omega[i, 2]
+        lanes[LANE_WJ0 + lane] = omega[j, 0]
+        lanes[LANE_WJ1 + lane] = omega[j, 1]
+        lanes[LANE_WJ2 + lane] = omega[j, 2]
+        lanes[LANE_RI + lane] = radius[i]
+        lanes[LANE_RJ + lane] = radius[j]
+        lanes[LANE_BONDED + lane] = 1.0 if pairs.state[c] == BONDED else 0.0
+        lanes[LANE_N0 + lane] = pairs.normal_dir[c, 0]
+        lanes[LANE_N1 + lane] = pairs.normal_dir[c, 1]
+        lanes[LANE_N2 + lane] = pairs.normal_dir[c, 2]
+        lanes[LANE_S0 + lane] = pairs.shear[c, 0]
+        lanes[LANE_S1 + lane] = pairs.shear[c, 1]
+        lanes[LANE_S2 + lane] = pairs.shear[c, 2]
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def block_laws(dt, law, bond, lanes, out):
+    """:func:`pair_laws` for contact bonds on every lane of a block, with selects in place of branches.
+
+    All ``LANES`` lanes are computed (those beyond the pairs gathered hold what an earlier block left, and
+    write slots no pair reads), so that the count and the rows are fixed and the compiler can see that no two
+    rows overlap. Writes the new normal and shear in place of the old (zero for a pair that carries nothing),
+    the normal force (LANE_FN), LANE_RARE = 1 for a pair :func:`pair_laws` must compute instead (a bond that
+    breaks, a twist of ``SMALL_ANGLE`` or more), and into ``out``, the block's row of ``Contacts.forces``,
+    the force on j and the moments.
+    """
+    kn = law.kn
+    ks = law.ks
+    mu = law.friction
+    tensile = bond.normal_strength
+    shear2 = bond.shear_strength * bond.shear_strength
+    for lane in range(LANES):
+        d0 = lanes[LANE_D0 + lane]
+        d1 = lanes[LANE_D1 + lane]
+        d2 = lanes[LANE_D2 + lane]
+        dist = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        ri = lanes[LANE_RI + lane]
+        rj = lanes[LANE_RJ + lane]
+        overlap = ri + rj - dist
+        bonded = lanes[LANE_BONDED + lane] != 0.0
+        active = bonded or overlap > 0.0
+        inv = 1.0 / dist
+        n0 = d0 * inv
+        n1 = d1 * inv
+        n2 = d2 * inv
+        li = ri - 0.5 * overlap
+        lj = rj - 0.5 * overlap
+        wi0 = lanes[LANE_WI0 + lane]
+        wi1 = lanes[LANE_WI1 + lane]
+        wi2 = lanes[LANE_WI2 + lane]
+        wj0 = lanes[LANE_WJ0 + lane]
+        wj1 = lanes[LANE_WJ1 + lane]
+        wj2 = lanes[LANE_WJ2 + lane]
+        # 1. the shear follows the frame (rotate_with_frame, the twist by its series)
+        o0 = lanes[LANE_N0 + lane]
+        o1 = lanes[LANE_N1 + lane]
+        o2 = lanes[LANE_N2 + lane]
+        x = lanes[LANE_S0 + lane]
+        y = lanes[LANE_S1 + lane]
+        z = lanes[LANE_S2 + lane]
+        twist = 0.5 * dt * ((wi0 + wj0) * n0 + (wi1 + wj1) * n1 + (wi2 + wj2) * n2)
+        ct, st = cos_sin_series(twist)
+        rx, ry, rz = frame_rotation(x, y, z, o0, o1, o2, n0, n1, n2, ct, st)
+        if o0 != 0.0 or o1 != 0.0 or o2 != 0.0:  # a frame to turn from
+            x, y, z = rx, ry, rz
+        # 2. relative velocity of j's contact point over i's, the shear increment, the normal force
+        _, vt0, vt1, vt2 = tangential_velocity(lanes[LANE_DV0 + lane], lanes[LANE_DV1 + lane],
+                                                lanes[LANE_DV2 + lane], li * wi0 + lj * wj0, li * wi1 + lj * wj1,
+                                                li * wi2 + lj * wj2, n0, n1, n2)
+        fs0 = x - ks * vt0 * dt
+        fs1 = y - ks * vt1 * dt
+        fs2 = z - ks * vt2 * dt
+        fn = kn * overlap
+        # 3. a contact bond holds below its strengths (else the pair is rare); a contact slides at mu F_n
+        breaks = bonded and (-fn > tensile or fs0 * fs0 + fs1 * fs1 + fs2 * fs2 > shear2)
+        if not bonded:
+            fs0, fs1, fs2 = coulomb(fs0, fs1, fs2, mu * fn)
+        if not active:
+            n0 = 0.0
+            n1 = 0.0
+            n2 = 0.0
+            fn = 0.0
+            fs0 = 0.0
+            fs1 = 0.0
+            fs2 = 0.0
+        lanes[LANE_RARE + lane] = 1.0 if breaks or abs(twist) >= SMALL_ANGLE else 0.0
+        lanes[LANE_N0 + lane] = n0
+        lanes[LANE_N1 + lane] = n1
+        lanes[LANE_N2 + lane] = n2
+        lanes[LANE_S0 + lane] = fs0
+        lanes[LANE_S1 + lane] = fs1
+        lanes[LANE_S2 + lane] = fs2
+        lanes[LANE_FN + lane] = fn
+        # 4. the force on j and the moments about both centres: -l n x F_s
+        out[FORCE_X * LANES + lane] = fn * n0 + fs0
+        out[FORCE_Y * LANES + lane] = fn * n1 + fs1
+        out[FORCE_Z * LANES + lane] = fn * n2 + fs2
+        x0 = n1 * fs2 - n2 * fs1
+        x1 = n2 * fs0 - n0 * fs2
+        x2 = n0 * fs1 - n1 * fs0
+        out[MOMENT_I_X * LANES + lane] = -li * x0
+        out[MOMENT_I_Y * LANES + lane] = -li * x1
+        out[MOMENT_I_Z * LANES + lane] = -li * x2
+        out[MOMENT_J_X * LANES + lane] = -lj * x0
+        out[MOMENT_J_Y * LANES + lane] = -lj * x1
+        out[MOMENT_J_Z * LANES + lane] = -lj * x2
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def commit_block(first, count, dt, spheres, pairs, contacts, law, bond, lanes):
+    """The new state of pairs ``first`` to ``first + count - 1`` from :func:`block_laws`' rows; the rare pairs
+    by :func:`pair_laws` (their state is still the step's old one)."""
+    for lane in range(count):
+        c = np.uint64(first + lane)
+        if lanes[LANE_RARE + lane] != 0.0:
+            pair_laws(first + lane, first + lane + 1, dt, spheres, pairs, contacts, law, bond)
+            continue
+        contacts.broke[c] = 0
+        pairs.normal_dir[c, 0] = lanes[LANE_N0 + lane]
+        pairs.normal_dir[c, 1] = lanes[LANE_N1 + lane]
+        pairs.normal_dir[c, 2] = lanes[LANE_N2 + lane]
+        pairs.shear[c, 0] = lanes[LANE_S0 + lane]
+        pairs.shear[c, 1] = lanes[LANE_S1 + lane]
+        pairs.shear[c, 2] = lanes[LANE_S2 + lane]
+        pairs.normal[c] = lanes[LANE_FN + lane]
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, parallel=True)
 def contact_laws_parallel(n_pairs, dt, spheres, pairs, contacts, law, bond, chunks):
-    """:func:`contact_range` over all pairs, split into ``chunks`` ranges computed on numba's threads.
+    """:func:`contact_range` over all pairs, split into ``chunks`` ranges of whole blocks computed on numba's
+    threads, each with its own scratch ``Contacts.lanes[k]``.
 
     A parallel loop takes arrays and numbers, not groups: the groups are taken apart before it and put
     together again (no copy) inside it.
     """
     s0, s1, s2, s3, s4, s5, s6, s7, s8 = spheres
     p0, p1, p2, p3, p4, p5, p6, p7, p8, p9 = pairs
-    c0, c1, c2, c3 = contacts
+    c0, c1, c2 = contacts
     l0, l1, l2, l3 = law
     b0, b1, b2, b3, b4, b5, b6, b7 = bond
+    n_blocks = (n_pairs + LANES - 1) // LANES
     for k in prange(chunks):
-        contact_range(k * n_pairs // chunks, (k + 1) * n_pairs // chunks, dt,
+        contact_range(k * n_blocks // chunks * LANES, min((k + 1) * n_blocks // chunks * LANES, n_pairs), dt,
                       Spheres(s0, s1, s2, s3, s4, s5, s6, s7, s8), Pairs(p0, p1, p2, p3, p4, p5, p6, p7, p8, p9),
-                      Contacts(c0, c1, c2, c3), Law(l0, l1, l2, l3), Bond(b0, b1, b2, b3, b4, b5, b6, b7))
+                      Contacts(c0, c1, c2), Law(l0, l1, l2, l3), Bond(b0, b1, b2, b3, b4, b5, b6, b7), c2[k])
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)

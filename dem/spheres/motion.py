@@ -13,7 +13,25 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .groups import FASTMATH, Contacts, Neighbours, Pairs, Spheres, Walls
+from .groups import (
+    FASTMATH,
+    FORCE_X,
+    FORCE_Y,
+    FORCE_Z,
+    LANES,
+    MOMENT_I_X,
+    MOMENT_I_Y,
+    MOMENT_I_Z,
+    MOMENT_J_X,
+    MOMENT_J_Y,
+    MOMENT_J_Z,
+    Contacts,
+    Neighbours,
+    Pairs,
+    Spheres,
+    Walls,
+)
+from .laws import output_slot
 from .walls import wall_range
 
 
@@ -34,16 +52,14 @@ def gather_range(first, last, spheres, neighbours, contacts):
     neighbours : Neighbours
         Reads pair_start and the adjacency (adj_start, adj_pair).
     contacts : Contacts
-        Reads force, moment_i, moment_j.
+        Reads forces.
     """
     force = spheres.force
     moment = spheres.moment
     start = neighbours.adj_start
     entry = neighbours.adj_pair
     pair_start = neighbours.pair_start
-    cf = contacts.force
-    mi = contacts.moment_i
-    mj = contacts.moment_j
+    out = contacts.forces
     for sphere in range(first, last):
         s = np.uint64(sphere)  # unsigned indices: no negative-index wraparound on each access
         f0 = 0.0
@@ -54,19 +70,21 @@ def gather_range(first, last, spheres, neighbours, contacts):
         m2 = 0.0
         for e in range(start[sphere], start[sphere + 1]):  # s is j: the force on j
             c = np.uint64(entry[e])
-            f0 += cf[c, 0]
-            f1 += cf[c, 1]
-            f2 += cf[c, 2]
-            m0 += mj[c, 0]
-            m1 += mj[c, 1]
-            m2 += mj[c, 2]
+            block, lane = output_slot(c)
+            f0 += out[block, lane + np.uint64(FORCE_X * LANES)]
+            f1 += out[block, lane + np.uint64(FORCE_Y * LANES)]
+            f2 += out[block, lane + np.uint64(FORCE_Z * LANES)]
+            m0 += out[block, lane + np.uint64(MOMENT_J_X * LANES)]
+            m1 += out[block, lane + np.uint64(MOMENT_J_Y * LANES)]
+            m2 += out[block, lane + np.uint64(MOMENT_J_Z * LANES)]
         for c in range(np.uint64(pair_start[sphere]), np.uint64(pair_start[sphere + 1])):  # s is i: its opposite
-            f0 -= cf[c, 0]
-            f1 -= cf[c, 1]
-            f2 -= cf[c, 2]
-            m0 += mi[c, 0]
-            m1 += mi[c, 1]
-            m2 += mi[c, 2]
+            block, lane = output_slot(c)
+            f0 -= out[block, lane + np.uint64(FORCE_X * LANES)]
+            f1 -= out[block, lane + np.uint64(FORCE_Y * LANES)]
+            f2 -= out[block, lane + np.uint64(FORCE_Z * LANES)]
+            m0 += out[block, lane + np.uint64(MOMENT_I_X * LANES)]
+            m1 += out[block, lane + np.uint64(MOMENT_I_Y * LANES)]
+            m2 += out[block, lane + np.uint64(MOMENT_I_Z * LANES)]
         force[s, 0] = f0
         force[s, 1] = f1
         force[s, 2] = f2
@@ -123,7 +141,7 @@ def integrate_range(first, last, dt, spheres, alpha):
 def sphere_range(first, last, dt, spheres, neighbours, contacts, walls, alpha):
     """Spheres ``first`` to ``last - 1`` through the per-sphere stages in order: gather, walls, integration."""
     gather_range(first, last, spheres, neighbours, contacts)
-    wall_range(first, last, dt, spheres, walls)
+    wall_range(first, last, dt, spheres, walls, neighbours)
     integrate_range(first, last, dt, spheres, alpha)
 
 
@@ -136,12 +154,14 @@ def sphere_stages_parallel(dt, spheres, neighbours, contacts, walls, alpha, chun
     """
     n = spheres.pos.shape[0]
     s0, s1, s2, s3, s4, s5, s6, s7, s8 = spheres
-    skin, ref_pos, cell_head, cell_next, cand_i, cand_j, merged, pair_start, adj_start, adj_pair = neighbours
+    (skin, ref_pos, cell_head, cell_next, cand_i, cand_j, merged, pair_start, adj_start, adj_pair, wall_spheres,
+     wall_count, wall_ref) = neighbours
     m0, m1, m2, m3, m4, m5, m6, m7, m8, m9 = merged
-    c0, c1, c2, c3 = contacts
+    c0, c1, c2 = contacts
     w0, w1, w2, w3, w4, w5, w6, w7, w8, w9 = walls
     for k in prange(chunks):
         sphere_range(k * n // chunks, (k + 1) * n // chunks, dt, Spheres(s0, s1, s2, s3, s4, s5, s6, s7, s8),
                      Neighbours(skin, ref_pos, cell_head, cell_next, cand_i, cand_j,
-                                Pairs(m0, m1, m2, m3, m4, m5, m6, m7, m8, m9), pair_start, adj_start, adj_pair),
-                     Contacts(c0, c1, c2, c3), Walls(w0, w1, w2, w3, w4, w5, w6, w7, w8, w9), alpha)
+                                Pairs(m0, m1, m2, m3, m4, m5, m6, m7, m8, m9), pair_start, adj_start, adj_pair,
+                                wall_spheres, wall_count, wall_ref),
+                     Contacts(c0, c1, c2), Walls(w0, w1, w2, w3, w4, w5, w6, w7, w8, w9), alpha)

@@ -22,7 +22,7 @@ from .groups import (
 from .laws import contact_laws_parallel, contact_range, log_cracks
 from .motion import sphere_range, sphere_stages_parallel
 from .neighbours import moved_beyond_skin, rebuild_neighbours
-from .walls import move_walls, wall_reactions
+from .walls import build_wall_lists, move_walls, wall_reactions, walls_moved_beyond_skin
 
 
 @njit(cache=True, error_model="numpy")
@@ -46,7 +46,8 @@ def run_steps(stepping, spheres, pairs, n_pairs, neighbours, contacts, walls, la
     """Advance ``stepping.n_steps`` explicit steps in a fixed order (bit-reproducible, serial or parallel).
 
     Nothing is allocated: every array is one of the groups', updated in place. Per step: (1) the pair list
-    rebuilt if a sphere moved more than skin / 2; (2) the laws of every pair into ``contacts``, then the
+    rebuilt if a sphere moved more than skin / 2, and with it the walls' lists, which are also rebuilt at the
+    first step and when a wall moved more than skin / 2; (2) the laws of every pair into ``contacts``, then the
     breaks logged in pair order; (3-4) per sphere: the gather through the adjacency, the walls, the
     integration; the walls' reactions; (5) the walls moved; (6) a recorder row every ``recorders.every``
     steps.
@@ -91,18 +92,21 @@ def run_steps(stepping, spheres, pairs, n_pairs, neighbours, contacts, walls, la
             if n_pairs < 0:
                 return Progress(n_pairs, n_cracks, n_records, rebuilds)
             rebuilds += 1
+            build_wall_lists(spheres, walls, neighbours)
+        elif s == 0 or walls_moved_beyond_skin(walls, neighbours):  # s == 0: walls set between the calls
+            build_wall_lists(spheres, walls, neighbours)
         # 2. contact and bond laws
         if stepping.parallel:
             contact_laws_parallel(n_pairs, dt, spheres, pairs, contacts, law, bond, chunks)
         else:
-            contact_range(0, n_pairs, dt, spheres, pairs, contacts, law, bond)
+            contact_range(0, n_pairs, dt, spheres, pairs, contacts, law, bond, contacts.lanes[0])
         n_cracks = log_cracks(step, n_pairs, spheres, pairs, contacts, recorders, n_cracks)
         # 3. walls and platens, 4. integration (per sphere, after its gather)
         if stepping.parallel:
             sphere_stages_parallel(dt, spheres, neighbours, contacts, walls, alpha, chunks)
         else:
             sphere_range(0, n, dt, spheres, neighbours, contacts, walls, alpha)
-        wall_reactions(n, walls)
+        wall_reactions(walls, neighbours)
         # 5. platen control
         move_walls(dt, walls)
         # 6. recorders

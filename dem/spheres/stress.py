@@ -31,6 +31,7 @@ import numpy as np
 
 from . import groups as G
 from .assembly import Assembly
+from .laws import contact_outputs
 
 
 def specimen_box(a: Assembly) -> np.ndarray:
@@ -93,7 +94,7 @@ def pair_terms(a: Assembly) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndar
     dist = np.linalg.norm(d, axis=1)
     n = d / np.where(dist > 0.0, dist, 1.0)[:, None]
     overlap = r[i] + r[j] - dist
-    return (i, j, a.contacts.force[:k], (r[i] - 0.5 * overlap)[:, None] * n,
+    return (i, j, contact_outputs(a.contacts, k)[0], (r[i] - 0.5 * overlap)[:, None] * n,
             -(r[j] - 0.5 * overlap)[:, None] * n)
 
 

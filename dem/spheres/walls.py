@@ -2,10 +2,13 @@
 
 A sphere's wall contacts touch only its own slots of ``Walls``, so spheres can be computed on any number of
 threads with the same result; the walls' reactions are summed afterwards in sphere order
-(:func:`wall_reactions`). Platen conditions: ``bonded`` (a sphere flagged in ``Walls.bonded`` sticks to the
-wall: no slip, tension carried), ``frictional`` (Coulomb, the wall's ``friction``), ``frictionless``
-(friction 0). The wall's tangent plane does not turn, so its shear force is not rotated. An inactive wall is
-passed over: ``Assembly.remove_wall`` cleared its slots.
+(:func:`wall_reactions`). Each wall visits only the spheres of its list (:func:`build_wall_lists`, a Verlet
+list per wall: the spheres within reach of it, and those bonded to it); a sphere off the list has no contact
+with the wall and its slots are zero, so the lists change no bit of the result, only the work. Platen
+conditions: ``bonded`` (a sphere flagged in ``Walls.bonded`` sticks to the wall: no slip, tension carried),
+``frictional`` (Coulomb, the wall's ``friction``), ``frictionless`` (friction 0). The wall's tangent plane
+does not turn, so its shear force is not rotated. An inactive wall is passed over: ``Assembly.remove_wall``
+cleared its slots.
 """
 
 from __future__ import annotations
@@ -16,11 +19,67 @@ from numba import njit
 from .groups import FASTMATH, N_WALLS, WALL_AXIS, WALL_SIGN
 from .laws import coulomb
 
+WALL_REACH = 1.5
+"""A wall's list holds the spheres whose gap to it is below WALL_REACH skins (or that are bonded to it). The list
+is rebuilt with the pair list (until then a sphere moves by up to a skin from where it was at the walls' build:
+skin / 2 on either side of the pair list's reference) and when a wall has moved by skin / 2, so no sphere off
+the list can reach its wall before the next build."""
+
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def wall_range(first, last, dt, spheres, walls):
-    """Wall contacts of spheres ``first`` to ``last - 1``: adds their forces (N) and moments (N m) to the
-    spheres'.
+def build_wall_lists(spheres, walls, neighbours):
+    """Each active wall's list of the spheres that may touch it before the next build, ascending.
+
+    A sphere is listed when its gap to the wall is below ``WALL_REACH`` skins or it is bonded to the wall; an
+    unlisted sphere whose slots still hold a force (it cannot have touched the wall in the last step, but the
+    slots are cleared all the same) is cleared, so that every unlisted slot is zero.
+
+    Parameters
+    ----------
+    spheres : Spheres
+        Reads pos and radius (m).
+    walls : Walls
+        Reads pos, active, bonded; clears the slots of unlisted spheres.
+    neighbours : Neighbours
+        Reads skin (m); writes wall_spheres, wall_count and wall_ref (m).
+    """
+    pos = spheres.pos
+    radius = spheres.radius
+    reach = WALL_REACH * neighbours.skin
+    for w in range(N_WALLS):
+        count = 0
+        neighbours.wall_ref[w] = walls.pos[w]
+        if walls.active[w]:
+            a = WALL_AXIS[w]
+            sign = WALL_SIGN[w]
+            for i in range(pos.shape[0]):
+                gap = sign * (pos[i, a] - walls.pos[w]) - radius[i]
+                if gap < reach or walls.bonded[i, w] != 0:
+                    neighbours.wall_spheres[w, count] = i
+                    count += 1
+                elif walls.normal_force[i, w] != 0.0:
+                    walls.normal_force[i, w] = 0.0
+                    walls.shear[i, w, 0] = 0.0
+                    walls.shear[i, w, 1] = 0.0
+                    walls.shear[i, w, 2] = 0.0
+        neighbours.wall_count[w] = count
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def walls_moved_beyond_skin(walls, neighbours):
+    """The test: has an active wall moved more than skin / 2 since its list was built (or is its position not a
+    number)?"""
+    half_skin = 0.5 * neighbours.skin
+    for w in range(N_WALLS):
+        if walls.active[w] and not abs(walls.pos[w] - neighbours.wall_ref[w]) <= half_skin:
+            return True
+    return False
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def wall_range(first, last, dt, spheres, walls, neighbours):
+    """Wall contacts of spheres ``first`` to ``last - 1`` on the walls' lists: adds their forces (N) and moments
+    (N m) to the spheres', wall by wall (so each sphere's sum runs in wall order).
 
     Linear springs (the wall's kn, ks) with the overlap r - gap, the shear force incremented by -ks v_t dt
     from the velocity of the sphere's contact point relative to the wall; unbonded contacts slide at
@@ -36,6 +95,8 @@ def wall_range(first, last, dt, spheres, walls):
         Reads the kinematics and radius; adds to force and moment.
     walls : Walls
         Updates shear and normal_force of these spheres.
+    neighbours : Neighbours
+        Reads the walls' lists (wall_spheres, wall_count).
     """
     pos = spheres.pos
     vel = spheres.vel
@@ -44,18 +105,18 @@ def wall_range(first, last, dt, spheres, walls):
     force = spheres.force
     moment = spheres.moment
     shear = walls.shear
-    for sphere in range(first, last):
-        i = np.uint64(sphere)  # unsigned indices: no negative-index wraparound on each access
-        for w in range(N_WALLS):
-            if not walls.active[w]:
-                continue
-            a = WALL_AXIS[w]
-            sign = WALL_SIGN[w]
+    for w in range(N_WALLS):
+        if not walls.active[w]:
+            continue
+        a = WALL_AXIS[w]
+        sign = WALL_SIGN[w]
+        listed = neighbours.wall_spheres[w, : neighbours.wall_count[w]]
+        for e in range(np.searchsorted(listed, first), np.searchsorted(listed, last)):
+            i = np.uint64(listed[e])  # unsigned indices: no negative-index wraparound on each access
             overlap = radius[i] - sign * (pos[i, a] - walls.pos[w])
             bonded = walls.bonded[i, w] != 0
             if not bonded and overlap <= 0.0:
-                if walls.normal_force[i, w] != 0.0 or shear[i, w, 0] != 0.0 or shear[i, w, 1] != 0.0 \
-                        or shear[i, w, 2] != 0.0:
+                if walls.normal_force[i, w] != 0.0:  # touched last step; unbonded, F_n = 0 gives F_s = 0
                     walls.normal_force[i, w] = 0.0
                     shear[i, w, 0] = 0.0
                     shear[i, w, 1] = 0.0
@@ -106,40 +167,44 @@ def wall_range(first, last, dt, spheres, walls):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def wall_reactions(n_spheres, walls):
+def wall_reactions(walls, neighbours):
     """The force (N) on each wall: minus the sum, in sphere order, of its contacts' forces on the spheres.
 
-    One pass over the spheres with the six walls' sums side by side (each wall's sum still runs in sphere
-    order), reading the (n, 6) and (n, 6, 3) arrays in their memory order; only the active walls' slots are
-    read, and a slot whose forces are all zero adds nothing and is passed over (adding zeros leaves these
-    sums' bits alone).
+    Each active wall sums the spheres of its list (the others' slots are zero); a slot whose forces are all
+    zero adds nothing and is passed over (adding zeros leaves these sums' bits alone): an unbonded contact
+    without normal force has no shear either (|F_s| <= friction F_n).
 
     Parameters
     ----------
-    n_spheres : int
-        Number of spheres.
     walls : Walls
-        Reads normal_force and shear; writes force (6, 3).
+        Reads normal_force, shear and bonded; writes force (6, 3).
+    neighbours : Neighbours
+        Reads the walls' lists (wall_spheres, wall_count).
     """
     acc = walls.force
-    for w in range(N_WALLS):
-        acc[w, 0] = 0.0
-        acc[w, 1] = 0.0
-        acc[w, 2] = 0.0
     nf = walls.normal_force
     shear = walls.shear
-    for i in range(n_spheres):
-        for w in range(N_WALLS):
-            if walls.active[w] and (nf[i, w] != 0.0 or shear[i, w, 0] != 0.0 or shear[i, w, 1] != 0.0
-                                    or shear[i, w, 2] != 0.0):
-                acc[w, 0] += shear[i, w, 0]
-                acc[w, 1] += shear[i, w, 1]
-                acc[w, 2] += shear[i, w, 2]
-                acc[w, WALL_AXIS[w]] += WALL_SIGN[w] * nf[i, w]
     for w in range(N_WALLS):
-        acc[w, 0] = -acc[w, 0]
-        acc[w, 1] = -acc[w, 1]
-        acc[w, 2] = -acc[w, 2]
+        f0 = 0.0
+        f1 = 0.0
+        f2 = 0.0
+        if walls.active[w]:
+            for e in range(neighbours.wall_count[w]):
+                i = np.uint64(neighbours.wall_spheres[w, e])
+                if nf[i, w] != 0.0 or walls.bonded[i, w] != 0 and (
+                        shear[i, w, 0] != 0.0 or shear[i, w, 1] != 0.0 or shear[i, w, 2] != 0.0):
+                    f0 += shear[i, w, 0]
+                    f1 += shear[i, w, 1]
+                    f2 += shear[i, w, 2]
+                    if WALL_AXIS[w] == 0:
+                        f0 += WALL_SIGN[w] * nf[i, w]
+                    elif WALL_AXIS[w] == 1:
+                        f1 += WALL_SIGN[w] * nf[i, w]
+                    else:
+                        f2 += WALL_SIGN[w] * nf[i, w]
+        acc[w, 0] = -f0
+        acc[w, 1] = -f1
+        acc[w, 2] = -f2
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
