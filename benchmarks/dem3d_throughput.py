@@ -33,6 +33,7 @@ from dem.spheres.assembly import Assembly
 from dem.spheres.checkpoint import read_state, save_state
 from dem.spheres.compression import start_loading
 from dem.spheres.genesis import GenesisReport, make_cube
+from dem.spheres.laws import pair_vectors
 from dem.spheres.params import CubeConfig
 
 STEPS = 2000
@@ -86,7 +87,7 @@ def main() -> dict:
     k = slice(0, a1.n_pairs)
     identical = all(np.array_equal(x, y) for x, y in ((a1.spheres.pos, a2.spheres.pos),
                                                        (a1.spheres.vel, a2.spheres.vel),
-                                                       (a1.pairs.shear[k], a2.pairs.shear[: a2.n_pairs])))
+                                                       (pair_vectors(a1.pairs, a1.n_pairs)[1], pair_vectors(a2.pairs, a2.n_pairs)[1])))
     return emit("dem3d_throughput", n_particles=a1.n, n_bonds=report.n_bonds,
                 bonds_intact=int((base.pairs.state[: base.n_pairs] == G.BONDED).sum()), pairs_in_list=a1.n_pairs,
                 contacts_at_end=int((a1.pairs.normal[k] != 0.0).sum()), steps=args.steps, dt_s=a1.dt,

@@ -10,6 +10,12 @@ from scipy.spatial.transform import Rotation
 from tolerances import ROUND_OFF
 
 from dem.spheres import groups as G
+from dem.spheres.laws import pair_vectors
+
+
+def shear_force(a):
+    """The first pair's shear force on j (N)."""
+    return pair_vectors(a.pairs, 1)[1][0]
 
 
 def test_normal_force_is_kn_times_overlap():
@@ -50,11 +56,11 @@ def test_contact_bond_breaks_in_shear_exactly_at_its_strength(factor, intact):
     one_step(a, vel1=speed * TANGENT)
     if intact:
         assert a.pairs.state[0] == G.BONDED
-        np.testing.assert_allclose(a.pairs.shear[0], -factor * strength * TANGENT, rtol=1e-12)
+        np.testing.assert_allclose(shear_force(a), -factor * strength * TANGENT, rtol=1e-12)
     else:
         assert a.pairs.state[0] == G.UNBONDED and a.cracks[0, G.CRACK_MODE] == G.SHEAR
         assert tuple(a.broken) == (0, 1)
-        assert np.all(a.pairs.shear[0] == 0.0)  # broken at zero overlap: a frictional contact carrying nothing
+        assert np.all(shear_force(a) == 0.0)  # broken at zero overlap: a frictional contact carrying nothing
 
 
 def test_sliding_obeys_coulomb():
@@ -67,7 +73,7 @@ def test_sliding_obeys_coulomb():
     for k in range(60):
         one_step(a, vel1=speed * TANGENT)
         fn = a.pairs.normal[0]
-        fs = np.linalg.norm(a.pairs.shear[0])
+        fs = np.linalg.norm(shear_force(a))
         assert fs <= mu * fn * (1 + ROUND_OFF)
         if fs < mu * fn * (1 - 1e-9):
             assert stick is None  # no sticking again once sliding
@@ -76,7 +82,7 @@ def test_sliding_obeys_coulomb():
         elif stick is None:
             stick = k
     assert stick is not None and stick < 59
-    direction = a.pairs.shear[0] / np.linalg.norm(a.pairs.shear[0])
+    direction = shear_force(a) / np.linalg.norm(shear_force(a))
     assert direction @ TANGENT < -0.999  # opposing the drag (the normal turns a little as sphere 1 moves)
 
 
@@ -90,7 +96,7 @@ def test_shear_force_keeps_its_magnitude_and_turns_with_a_rigidly_rotating_pair(
     a = two_spheres(law(), contact_bond(), bonded=True)
     one_step(a, vel1=1e-3 * TANGENT)  # a shear force along -TANGENT
     a.run(1)  # at rest: the frame of the displaced pair
-    f0 = a.pairs.shear[0].copy()
+    f0 = shear_force(a).copy()
     normal0 = a.pairs.normal[0]
     size = np.linalg.norm(f0)
     x0 = a.spheres.pos.copy()
@@ -102,9 +108,9 @@ def test_shear_force_keeps_its_magnitude_and_turns_with_a_rigidly_rotating_pair(
         a.spheres.vel[:] = np.cross(spin, a.spheres.pos - centre)
         a.spheres.omega[:] = spin
         a.run(1)
-        assert np.linalg.norm(a.pairs.shear[0]) == pytest.approx(size, rel=1e-12)
+        assert np.linalg.norm(shear_force(a)) == pytest.approx(size, rel=1e-12)
     expected = Rotation.from_rotvec(spin * a.dt * 1000).apply(f0)
-    angle = math.atan2(np.linalg.norm(np.cross(a.pairs.shear[0], expected)), a.pairs.shear[0] @ expected)
+    angle = math.atan2(np.linalg.norm(np.cross(shear_force(a), expected)), shear_force(a) @ expected)
     print(f"angle between the shear force and the rigidly turned one after 1 rad in 1000 steps: {angle:.2e} rad")
     assert angle < 1000 * (1 / 1000) ** 3  # per step, the two rotations compose to the rigid one to O((w dt)^3)
     assert a.pairs.state[0] == G.BONDED
@@ -153,11 +159,12 @@ def test_the_crack_log_takes_the_breaks_in_pair_order_through_whole_words_and_th
     radius = np.full(n, 0.5e-3)
     spheres = G.Spheres(pos, np.zeros((n, 3)), np.zeros((n, 3)), radius, np.ones(n), np.ones(n),
                         np.zeros(n, np.bool_), np.zeros((n, 3)), np.zeros((n, 3)))
-    cap = 24
-    i = np.arange(cap, dtype=np.int64)
-    normal_dir = np.tile([1.0, 0.0, 0.0], (cap, 1))
-    pairs = G.Pairs(i, i + 1, np.zeros(cap, np.int8), normal_dir, np.zeros((cap, 3)), np.zeros(cap), np.zeros(cap),
-                    np.zeros((cap, 3)), np.zeros(cap), np.zeros((cap, 3)))
+    cap = G.LANES
+    i = np.arange(cap, dtype=np.int64) % (n - 1)
+    vectors = np.zeros((1, G.N_VECTORS * G.LANES))
+    vectors[0, G.NORMAL_X * G.LANES:(G.NORMAL_X + 1) * G.LANES] = 1.0  # every normal along x
+    pairs = G.Pairs(i, i + 1, np.zeros(cap, np.int8), vectors, np.zeros(cap), np.zeros(cap), np.zeros((cap, 3)),
+                    np.zeros(cap), np.zeros((cap, 3)))
     broke = np.zeros(cap, np.int8)
     flagged = {0: G.TENSILE, 7: G.SHEAR, 8: G.TENSILE, 13: G.SHEAR, 20: G.TENSILE, 22: G.SHEAR}  # 22: not listed
     for c, mode in flagged.items():

@@ -9,7 +9,7 @@ import numpy as np
 from dem3d_helpers import R, contact_bond, lattice, law
 
 from dem.spheres import groups as G
-from dem.spheres.laws import SMALL_ANGLE, contact_outputs, contact_range, pair_laws
+from dem.spheres.laws import SMALL_ANGLE, contact_outputs, contact_range, pair_laws, pair_vectors
 
 
 def shaken_block():
@@ -49,14 +49,17 @@ def test_the_blocks_of_lanes_give_the_bits_of_the_pair_by_pair_laws():
         laws_step(by_blocks, blocks=True)
         laws_step(by_pairs, blocks=False)
         for name, x in by_pairs.pairs._asdict().items():
-            assert np.array_equal(getattr(by_blocks.pairs, name)[:n], x[:n]), f"step {step}: pairs.{name}"
+            if name != "vectors":
+                assert np.array_equal(getattr(by_blocks.pairs, name)[:n], x[:n]), f"step {step}: pairs.{name}"
+        for x, y in zip(pair_vectors(by_blocks.pairs, n), pair_vectors(by_pairs.pairs, n)):
+            assert np.array_equal(x, y), f"step {step}: pair vectors"
         for x, y in zip(contact_outputs(by_blocks.contacts, n), contact_outputs(by_pairs.contacts, n)):
             assert np.array_equal(x, y), f"step {step}: contact outputs"
         assert np.array_equal(by_blocks.contacts.broke[:n], by_pairs.contacts.broke[:n]), f"step {step}: broke"
         broke += np.bincount(by_pairs.contacts.broke[:n], minlength=3)
     p = by_pairs.pairs
     unbonded = p.state[:n] == G.UNBONDED
-    sliding = unbonded & (p.normal[:n] > 0) & np.isclose(np.linalg.norm(p.shear[:n], axis=1),
+    sliding = unbonded & (p.normal[:n] > 0) & np.isclose(np.linalg.norm(pair_vectors(p, n)[1], axis=1),
                                                           0.36 * p.normal[:n], rtol=1e-12)
     apart = unbonded & (p.normal[:n] == 0)
     assert broke[G.TENSILE] > 0 and broke[G.SHEAR] > 0  # both modes broke, through pair_laws

@@ -17,6 +17,7 @@ from dem.spheres.checkpoint import read_state
 from dem.spheres.clusters import CLUSTER_COLUMNS, MIN_SPHERES, cluster_shapes, measure_clusters, ranked_clusters
 from dem.spheres.compression import pair_keys
 from dem.spheres.lattices import simple_cubic
+from dem.spheres.laws import pair_vectors, set_pair_vectors
 from dem.spheres.params import CubeConfig
 from dem.spheres.run import run_cube
 from dem.spheres.vtu import BROKEN, INTACT, NEVER_BONDED, contact_table, write_contacts_vtu
@@ -151,7 +152,8 @@ def test_contact_table_holds_the_parallel_bond_moments_and_the_bonds_gone_from_t
     assert a.n_pairs == 2 and a.pairs.state[:2].tolist() == [G.BONDED, G.BONDED]
     p = a.pairs
     p.pb_twist[0], p.pb_bend[0] = -3.0e-4, [0.0, 3e-4, 4e-4]
-    p.normal[0], p.shear[0], p.pb_shear[0] = 7.0, [0.0, 1.0, 0.0], [0.0, 2.0, 0.0]
+    set_pair_vectors(p, pair_vectors(p, 1)[0], [[0.0, 1.0, 0.0]])  # the shear force on j, its normal kept
+    p.normal[0], p.pb_shear[0] = 7.0, [0.0, 2.0, 0.0]
     p.state[1] = G.UNBONDED  # broken in the test
     bonded0 = np.sort(pair_keys([0, 1, 2], [1, 2, 3], a.n))  # the pair (2, 3) has left the list
     t = contact_table(a, bonded0)
@@ -205,7 +207,7 @@ def test_contacts_vtu_holds_every_pair_and_every_broken_bond(quick):
     m = a.n_pairs
     assert np.array_equal(lines[:m], np.column_stack([a.pairs.i[:m], a.pairs.j[:m]]))
     assert np.array_equal(d["normal_force_N"][:m], a.pairs.normal[:m])
-    assert np.allclose(d["shear_force_N"][:m], np.linalg.norm(a.pairs.shear[:m], axis=1), rtol=ROUND_OFF, atol=0)
+    assert np.allclose(d["shear_force_N"][:m], np.linalg.norm(pair_vectors(a.pairs, m)[1], axis=1), rtol=ROUND_OFF, atol=0)
     assert "pb_twist_N_m" not in d  # contact bonds: no moments
     state_ = d["bond_state"]
     assert (state_ == INTACT).sum() == (a.pairs.state[:m] == G.BONDED).sum()

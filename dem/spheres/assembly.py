@@ -14,7 +14,7 @@ import numpy as np
 from ..errors import Diverged, TimeStepError
 from ..threads import set_threads
 from . import groups as G
-from .laws import unbalanced_ratio
+from .laws import pair_vectors, unbalanced_ratio
 from .neighbours import rebuild_neighbours
 from .step import run_steps
 from .timestep import critical_time_step
@@ -27,11 +27,19 @@ SKIN = 0.25
 """The Verlet skin over the smallest radius."""
 
 
+def pair_capacity(n_spheres: int, pairs_per_sphere: int) -> int:
+    """Entries of the pair list: ``pairs_per_sphere`` per sphere, rounded up to whole blocks of ``LANES``."""
+    return -(-pairs_per_sphere * n_spheres // G.LANES) * G.LANES
+
+
 def make_pairs(capacity: int) -> G.Pairs:
-    """An empty pair list of ``capacity`` entries."""
+    """An empty pair list of ``capacity`` entries (a multiple of ``LANES``)."""
+    if capacity % G.LANES:
+        raise ValueError(f"capacity must be a multiple of LANES = {G.LANES} pairs, got {capacity}")
     return G.Pairs(i=np.zeros(capacity, dtype=np.int64), j=np.zeros(capacity, dtype=np.int64),
-                   state=np.zeros(capacity, dtype=np.int8), normal_dir=np.zeros((capacity, 3)),
-                   shear=np.zeros((capacity, 3)), normal=np.zeros(capacity), pb_normal=np.zeros(capacity),
+                   state=np.zeros(capacity, dtype=np.int8),
+                   vectors=np.zeros((capacity // G.LANES, G.N_VECTORS * G.LANES)),
+                   normal=np.zeros(capacity), pb_normal=np.zeros(capacity),
                    pb_shear=np.zeros((capacity, 3)), pb_twist=np.zeros(capacity), pb_bend=np.zeros((capacity, 3)))
 
 
@@ -59,7 +67,7 @@ class Assembly:
         pos = np.array(pos, dtype=float)
         radius = np.array(radius, dtype=float)
         n = len(radius)
-        cap = pairs_per_sphere * n
+        cap = pair_capacity(n, pairs_per_sphere)
         mass = 4.0 / 3.0 * math.pi * density * radius**3
         self.density = float(density)
         self.law = law
@@ -74,7 +82,7 @@ class Assembly:
             merged=make_pairs(cap), pair_start=np.zeros(n + 1, np.int64), adj_start=np.zeros(n + 1, np.int64),
             adj_pair=np.zeros(cap, np.int64), wall_spheres=np.zeros((G.N_WALLS, n), np.int64),
             wall_count=np.zeros(G.N_WALLS, np.int64), wall_ref=np.zeros(G.N_WALLS))
-        self.contacts = G.Contacts(forces=np.zeros((-(-cap // G.LANES), G.N_OUTPUTS * G.LANES)),
+        self.contacts = G.Contacts(forces=np.zeros((cap // G.LANES, G.N_OUTPUTS * G.LANES)),
                                    broke=np.zeros(cap, dtype=np.int8),
                                    lanes=np.zeros((G.CHUNKS, G.N_LANE_ROWS * G.LANES)))
         self.walls = G.Walls(pos=np.zeros(G.N_WALLS), vel=np.zeros(G.N_WALLS),
@@ -266,7 +274,7 @@ class Assembly:
         carried = ((p.state[c] == G.BONDED) & (bond.model == G.CONTACT_BOND)) | (overlap > 0)
         energy = 0.5 * law.kn * float((overlap[carried] ** 2).sum())
         if law.ks > 0:
-            energy += 0.5 / law.ks * float((p.shear[c] ** 2).sum())
+            energy += 0.5 / law.ks * float((pair_vectors(p, self.n_pairs)[1] ** 2).sum())
         if bond.model == G.PARALLEL_BOND:
             rb = bond.pb_radius_multiplier * np.minimum(s.radius[i], s.radius[j])
             area, inertia = math.pi * rb**2, 0.25 * math.pi * rb**4

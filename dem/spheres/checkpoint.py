@@ -24,6 +24,7 @@ from ..errors import RunConflict
 from .assembly import Assembly
 from .compression import Loading, loading_arrays, loading_from
 from .genesis import GenesisReport
+from .laws import pair_vectors, set_pair_vectors
 from .neighbours import build_adjacency
 from .params import CubeConfig
 
@@ -46,7 +47,8 @@ def assembly_arrays(a: Assembly) -> dict:
     """Every array and counter of ``a`` that a later step reads, by name (the pair list to its length; its
     adjacency, the scratch of the neighbour search and the per-step contact outputs are rebuilt from these)."""
     arrays = {f"spheres.{k}": v for k, v in a.spheres._asdict().items()}
-    arrays.update({f"pairs.{k}": v[: a.n_pairs] for k, v in a.pairs._asdict().items()})
+    arrays.update({f"pairs.{k}": v[: a.n_pairs] for k, v in a.pairs._asdict().items() if k != "vectors"})
+    arrays["pairs.normal_dir"], arrays["pairs.shear"] = pair_vectors(a.pairs, a.n_pairs)
     arrays.update({f"walls.{k}": v for k, v in a.walls._asdict().items()})
     arrays.update({"neighbours.ref_pos": a.neighbours.ref_pos, "cracks": a.cracks[: a.n_cracks],
                    "broken": a.broken})
@@ -63,7 +65,9 @@ def restore_assembly(arrays: dict, config: CubeConfig) -> Assembly:
             np.copyto(v, arrays[f"{prefix}.{k}"])
     for k, v in a.pairs._asdict().items():
         v[...] = 0
-        v[:n_pairs] = arrays[f"pairs.{k}"]
+        if k != "vectors":
+            v[:n_pairs] = arrays[f"pairs.{k}"]
+    set_pair_vectors(a.pairs, arrays["pairs.normal_dir"], arrays["pairs.shear"])
     nb = a.neighbours
     np.copyto(nb.ref_pos, arrays["neighbours.ref_pos"])
     build_adjacency(a.n, a.pairs, n_pairs, nb)

@@ -13,6 +13,7 @@ from __future__ import annotations
 from collections import namedtuple
 
 import numpy as np
+from numba import njit
 
 # pair states
 UNBONDED, BONDED = 0, 1
@@ -47,11 +48,15 @@ Without reassociation every sum keeps its order, so the serial and the parallel 
 'nnan' and 'ninf' a diverged state is still seen."""
 
 LANES = 64
-"""Pairs the contact laws take as one block: each is a lane of the rows of ``Contacts.forces`` and
-``Contacts.lanes``."""
+"""Pairs the contact laws take as one block: each is a lane of the rows of ``Pairs.vectors``,
+``Contacts.forces`` and ``Contacts.lanes``; the pair list's capacity is a multiple of it."""
+NORMAL_X, NORMAL_Y, NORMAL_Z, SHEAR_X, SHEAR_Y, SHEAR_Z = range(6)
+N_VECTORS = 6
+"""Rows of a block of ``Pairs.vectors``."""
 FORCE_X, FORCE_Y, FORCE_Z, MOMENT_I_X, MOMENT_I_Y, MOMENT_I_Z, MOMENT_J_X, MOMENT_J_Y, MOMENT_J_Z = range(9)
 N_OUTPUTS = 9
-N_LANE_ROWS = 23
+"""Rows of a block of ``Contacts.forces``."""
+N_LANE_ROWS = 15
 """Rows of a block of lanes (``dem.spheres.laws``, the LANE_* rows)."""
 
 Stepping = namedtuple("Stepping", ["dt", "first_step", "n_steps", "rebuild_first", "parallel"])
@@ -64,20 +69,21 @@ Spheres = namedtuple("Spheres", ["pos", "vel", "omega", "radius", "mass", "inert
 (2/5 m r^2), fixed (bool: velocity and spin prescribed, not changed by forces), force (n, 3) N and
 moment (n, 3) N m (gathered each step)."""
 
-Pairs = namedtuple("Pairs", ["i", "j", "state", "normal_dir", "shear", "normal", "pb_normal", "pb_shear",
-                             "pb_twist", "pb_bend"])
-"""Per pair of the list, i < j (capacity-sized; the first n_pairs are used): state UNBONDED / BONDED (int8);
-normal_dir (cap, 3), the unit normal of the last step (zero before the first), the frame the stored vectors
-are rotated from; shear (cap, 3) N, the linear contact's shear force on j; normal N, the total normal force
-of the last step (compression positive); the parallel bond's normal force pb_normal N (compression
-positive), shear force pb_shear (cap, 3) N, twisting moment pb_twist N m (on j, about n) and bending moment
-pb_bend (cap, 3) N m (on j)."""
+Pairs = namedtuple("Pairs", ["i", "j", "state", "vectors", "normal", "pb_normal", "pb_shear", "pb_twist",
+                             "pb_bend"])
+"""Per pair of the list, i < j (capacity-sized, a multiple of LANES; the first n_pairs are used): state
+UNBONDED / BONDED (int8); vectors (cap / LANES, 6 LANES), in blocks of LANES pairs, a row of LANES values
+per component (pair c's are vectors[c // LANES, row * LANES + c % LANES]; ``dem.spheres.laws.pair_vectors``
+gives them as (n, 3) arrays): the rows NORMAL_X .. NORMAL_Z, the unit normal of the last step (zero before
+the first), the frame the stored vectors are rotated from, and SHEAR_X .. SHEAR_Z, the linear contact's
+shear force on j (N); normal N, the total normal force of the last step (compression positive); the
+parallel bond's normal force pb_normal N (compression positive), shear force pb_shear (cap, 3) N, twisting
+moment pb_twist N m (on j, about n) and bending moment pb_bend (cap, 3) N m (on j)."""
 
 Contacts = namedtuple("Contacts", ["forces", "broke", "lanes"])
-"""What the contact laws write per pair each step, for the gather: forces (cap / LANES, 9 LANES), in blocks of
-LANES pairs, a row of LANES values per component: pair c's total force on j (N; the force on i is its opposite)
-and its moments about the centres of i and j (N m) are forces[c // LANES, row * LANES + c % LANES] for the
-rows FORCE_X .. MOMENT_J_Z (``dem.spheres.laws.contact_outputs`` gives them as (n, 3) arrays); broke (int8:
+"""What the contact laws write per pair each step, for the gather: forces (cap / LANES, 9 LANES), in blocks as
+``Pairs.vectors``: pair c's total force on j (N; the force on i is its opposite) and its moments about the
+centres of i and j (N m) are forces[c // LANES, row * LANES + c % LANES] for the rows FORCE_X .. MOMENT_J_Z (``dem.spheres.laws.contact_outputs`` gives them as (n, 3) arrays); broke (int8:
 0, or the mode of a bond that broke this step); lanes (CHUNKS, N_LANE_ROWS LANES), the scratch of the
 contact-bond laws, one block of lanes per range (``dem.spheres.laws``)."""
 
@@ -117,3 +123,28 @@ breaks so far."""
 Progress = namedtuple("Progress", ["n_pairs", "n_cracks", "n_records", "rebuilds"])
 """What :func:`dem.spheres.step.run_steps` returns: pair and crack counts after the steps, rows written,
 list rebuilds (n_pairs OVERFLOW or DIVERGED: stopped there)."""
+
+
+@njit(cache=True, error_model="numpy")
+def block_slot(c):
+    """Block and lane of pair ``c`` in ``Pairs.vectors`` and ``Contacts.forces``, unsigned (numba then adds no
+    negative-index wraparound to each access)."""
+    u = np.uint64(c)
+    return u // np.uint64(LANES), u % np.uint64(LANES)
+
+
+def unblocked(blocked: np.ndarray, n_rows: int, n: int) -> np.ndarray:
+    """The first ``n`` pairs' values of an array in blocks of ``LANES`` (``Pairs.vectors``, ``Contacts.forces``)
+    as an (n, n_rows) array, pair by pair (a copy)."""
+    return blocked.reshape(-1, n_rows, LANES).transpose(0, 2, 1).reshape(-1, n_rows)[:n].copy()
+
+
+def put_blocked(blocked: np.ndarray, n_rows: int, values: np.ndarray) -> None:
+    """Write ``values`` (n, n_rows), pair by pair, into the first n pairs of an array in blocks of ``LANES``."""
+    values = np.asarray(values, dtype=float)
+    n = len(values)
+    lanes = blocked.reshape(-1, n_rows, LANES).transpose(0, 2, 1)  # a view: (blocks, LANES, n_rows)
+    whole = n // LANES
+    lanes[:whole] = values[: whole * LANES].reshape(whole, LANES, n_rows)
+    if n > whole * LANES:
+        lanes[whole, : n - whole * LANES] = values[whole * LANES:]

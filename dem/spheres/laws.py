@@ -37,8 +37,15 @@ from .groups import (
     MOMENT_J_Z,
     N_LANE_ROWS,
     N_OUTPUTS,
+    N_VECTORS,
+    NORMAL_X,
+    NORMAL_Y,
+    NORMAL_Z,
     PARALLEL_BOND,
     SHEAR,
+    SHEAR_X,
+    SHEAR_Y,
+    SHEAR_Z,
     TENSILE,
     UNBONDED,
     Bond,
@@ -46,6 +53,9 @@ from .groups import (
     Law,
     Pairs,
     Spheres,
+    block_slot,
+    put_blocked,
+    unblocked,
 )
 
 SMALL_ANGLE = 1e-2
@@ -141,25 +151,17 @@ def coulomb(f0, f1, f2, limit):
 def clear_contact(c, pairs, contacts):
     """Pair ``c`` carries nothing (unbonded and apart): its shear, frame and contact outputs are zeroed."""
     pairs.normal[c] = 0.0
-    for k in range(3):
-        pairs.shear[c, k] = 0.0
-        pairs.normal_dir[c, k] = 0.0
+    block, lane = block_slot(c)
+    for row in range(N_VECTORS):
+        pairs.vectors[block, lane + np.uint64(row * LANES)] = 0.0
     put_outputs(contacts, c, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-
-
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def output_slot(c):
-    """Block and lane of pair ``c`` in ``Contacts.forces``, unsigned (numba then adds no negative-index
-    wraparound to each access)."""
-    u = np.uint64(c)
-    return u // np.uint64(LANES), u % np.uint64(LANES)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def put_outputs(contacts, c, f0, f1, f2, mi0, mi1, mi2, mj0, mj1, mj2):
     """Pair ``c``'s force on j (N) and moments about the centres of i and j (N m) into ``Contacts.forces``."""
     out = contacts.forces
-    block, lane = output_slot(c)
+    block, lane = block_slot(c)
     out[block, lane + np.uint64(FORCE_X * LANES)] = f0
     out[block, lane + np.uint64(FORCE_Y * LANES)] = f1
     out[block, lane + np.uint64(FORCE_Z * LANES)] = f2
@@ -174,9 +176,21 @@ def put_outputs(contacts, c, f0, f1, f2, mi0, mi1, mi2, mj0, mj1, mj2):
 def contact_outputs(contacts, n_pairs: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The first ``n_pairs`` pairs' outputs as (n_pairs, 3) arrays: force on j (N), moments about the centres of
     i and j (N m) (copies of ``Contacts.forces``' blocks)."""
-    out = contacts.forces.reshape(-1, N_OUTPUTS, LANES).transpose(0, 2, 1).reshape(-1, N_OUTPUTS)[:n_pairs]
-    return out[:, FORCE_X:FORCE_Z + 1].copy(), out[:, MOMENT_I_X:MOMENT_I_Z + 1].copy(), \
-        out[:, MOMENT_J_X:MOMENT_J_Z + 1].copy()
+    out = unblocked(contacts.forces, N_OUTPUTS, n_pairs)
+    return out[:, FORCE_X:FORCE_Z + 1], out[:, MOMENT_I_X:MOMENT_I_Z + 1], out[:, MOMENT_J_X:MOMENT_J_Z + 1]
+
+
+def pair_vectors(pairs, n_pairs: int) -> tuple[np.ndarray, np.ndarray]:
+    """The first ``n_pairs`` pairs' unit normal (1) and shear force on j (N) as (n_pairs, 3) arrays (copies of
+    ``Pairs.vectors``' blocks)."""
+    vectors = unblocked(pairs.vectors, N_VECTORS, n_pairs)
+    return vectors[:, NORMAL_X:NORMAL_Z + 1], vectors[:, SHEAR_X:SHEAR_Z + 1]
+
+
+def set_pair_vectors(pairs, normal_dir: np.ndarray, shear: np.ndarray) -> None:
+    """Set the first len(normal_dir) pairs' unit normal (1) and shear force on j (N), each (n, 3), in
+    ``Pairs.vectors``."""
+    put_blocked(pairs.vectors, N_VECTORS, np.concatenate([normal_dir, shear], axis=1))
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
@@ -210,7 +224,7 @@ def pair_laws(first, last, dt, spheres, pairs, contacts, law, bond):
     spheres : Spheres
         Reads pos, vel, omega and radius.
     pairs : Pairs
-        Updates state, normal_dir, shear, normal and the parallel-bond fields.
+        Updates state, vectors, normal and the parallel-bond fields.
     contacts : Contacts
         Writes forces (N, N m) and broke.
     law : Law
@@ -223,8 +237,7 @@ def pair_laws(first, last, dt, spheres, pairs, contacts, law, bond):
     omega = spheres.omega
     radius = spheres.radius
     state = pairs.state
-    ndir = pairs.normal_dir
-    shear = pairs.shear
+    vec = pairs.vectors
     pbs = pairs.pb_shear
     pbb = pairs.pb_bend
     kn = law.kn
@@ -252,26 +265,33 @@ def pair_laws(first, last, dt, spheres, pairs, contacts, law, bond):
         li = radius[i] - 0.5 * overlap
         lj = radius[j] - 0.5 * overlap
         # 1. the stored vectors follow the frame: the normal's rotation, then the twist about it
-        if ndir[c, 0] != 0.0 or ndir[c, 1] != 0.0 or ndir[c, 2] != 0.0:
+        block, lane = block_slot(c)
+        o0 = vec[block, lane + np.uint64(NORMAL_X * LANES)]
+        o1 = vec[block, lane + np.uint64(NORMAL_Y * LANES)]
+        o2 = vec[block, lane + np.uint64(NORMAL_Z * LANES)]
+        s0 = vec[block, lane + np.uint64(SHEAR_X * LANES)]
+        s1 = vec[block, lane + np.uint64(SHEAR_Y * LANES)]
+        s2 = vec[block, lane + np.uint64(SHEAR_Z * LANES)]
+        if o0 != 0.0 or o1 != 0.0 or o2 != 0.0:
             twist = 0.5 * dt * ((omega[i, 0] + omega[j, 0]) * n0 + (omega[i, 1] + omega[j, 1]) * n1
                                 + (omega[i, 2] + omega[j, 2]) * n2)
-            o0, o1, o2 = ndir[c, 0], ndir[c, 1], ndir[c, 2]
-            rotate_with_frame(shear, c, o0, o1, o2, n0, n1, n2, twist)
+            ct, st = cos_sin(twist)
+            s0, s1, s2 = frame_rotation(s0, s1, s2, o0, o1, o2, n0, n1, n2, ct, st)
             if bonded and parallel_bond:
                 rotate_with_frame(pbs, c, o0, o1, o2, n0, n1, n2, twist)
                 rotate_with_frame(pbb, c, o0, o1, o2, n0, n1, n2, twist)
-        ndir[c, 0] = n0
-        ndir[c, 1] = n1
-        ndir[c, 2] = n2
+        vec[block, lane + np.uint64(NORMAL_X * LANES)] = n0
+        vec[block, lane + np.uint64(NORMAL_Y * LANES)] = n1
+        vec[block, lane + np.uint64(NORMAL_Z * LANES)] = n2
         # 2. relative velocity of j's contact point over i's: v_j - v_i - (l_i w_i + l_j w_j) x n
         w0 = li * omega[i, 0] + lj * omega[j, 0]
         w1 = li * omega[i, 1] + lj * omega[j, 1]
         w2 = li * omega[i, 2] + lj * omega[j, 2]
         vn, vt0, vt1, vt2 = tangential_velocity(vel[j, 0] - vel[i, 0], vel[j, 1] - vel[i, 1], vel[j, 2] - vel[i, 2],
                                                 w0, w1, w2, n0, n1, n2)
-        fs0 = shear[c, 0] - ks * vt0 * dt
-        fs1 = shear[c, 1] - ks * vt1 * dt
-        fs2 = shear[c, 2] - ks * vt2 * dt
+        fs0 = s0 - ks * vt0 * dt
+        fs1 = s1 - ks * vt1 * dt
+        fs2 = s2 - ks * vt2 * dt
         fn = kn * overlap
         # 3. the bond
         mb0 = 0.0
@@ -337,9 +357,9 @@ def pair_laws(first, last, dt, spheres, pairs, contacts, law, bond):
                 fs2 = 0.0
             else:
                 fs0, fs1, fs2 = coulomb(fs0, fs1, fs2, mu * fn)
-        shear[c, 0] = fs0
-        shear[c, 1] = fs1
-        shear[c, 2] = fs2
+        vec[block, lane + np.uint64(SHEAR_X * LANES)] = fs0
+        vec[block, lane + np.uint64(SHEAR_Y * LANES)] = fs1
+        vec[block, lane + np.uint64(SHEAR_Z * LANES)] = fs2
         # 4. the totals on j, and the moments about both centres: -l n x F_s, and the bond's couple
         fn += pn
         fs0 += ps0
@@ -353,22 +373,21 @@ def pair_laws(first, last, dt, spheres, pairs, contacts, law, bond):
                     -li * x2 - mb2, -lj * x0 + mb0, -lj * x1 + mb1, -lj * x2 + mb2)
 
 
-# rows of a block of lanes (Contacts.lanes[k], LANES values a row): the inputs gathered, then two outputs
+# rows of a block of lanes (Contacts.lanes[k], LANES values a row): the spheres' data gathered, then a flag
 (LANE_D0, LANE_D1, LANE_D2, LANE_DV0, LANE_DV1, LANE_DV2, LANE_WI0, LANE_WI1, LANE_WI2, LANE_WJ0, LANE_WJ1,
- LANE_WJ2, LANE_RI, LANE_RJ, LANE_BONDED, LANE_N0, LANE_N1, LANE_N2, LANE_S0, LANE_S1, LANE_S2, LANE_FN,
- LANE_RARE) = range(0, N_LANE_ROWS * LANES, LANES)
+ LANE_WJ2, LANE_RI, LANE_RJ, LANE_RARE) = range(0, N_LANE_ROWS * LANES, LANES)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def contact_range(first, last, dt, spheres, pairs, contacts, law, bond, lanes):
     """The laws of pairs ``first`` to ``last - 1`` (``first`` a multiple of ``LANES``), as :func:`pair_laws`.
 
-    Contact bonds go by blocks of ``LANES`` pairs: a block's inputs are gathered into the rows of ``lanes``
-    (:func:`gather_block`), its laws computed lane by lane without branches, which the compiler turns into
-    SIMD instructions of several lanes each (:func:`block_laws`, writing the forces and moments straight into
-    the block of ``Contacts.forces``), and the pairs' new state written back (:func:`commit_block`); a pair
-    whose bond breaks or whose frame twists by ``SMALL_ANGLE`` or more is computed again by :func:`pair_laws`
-    from its state before the step. Parallel bonds are computed by :func:`pair_laws` throughout.
+    Contact bonds go by blocks of ``LANES`` pairs: the spheres' data of a block are gathered into the rows of
+    ``lanes`` (:func:`gather_block`), its laws computed lane by lane without branches, which the compiler turns
+    into SIMD instructions of several lanes each (:func:`block_laws`, reading and writing the block of
+    ``Pairs.vectors`` and writing that of ``Contacts.forces`` in place); a pair whose bond breaks or whose
+    frame twists by ``SMALL_ANGLE`` or more keeps its state of before the step and is computed again by
+    :func:`pair_laws` (:func:`rare_pairs`). Parallel bonds are computed by :func:`pair_laws` throughout.
 
     Parameters
     ----------
@@ -387,13 +406,18 @@ def contact_range(first, last, dt, spheres, pairs, contacts, law, bond, lanes):
     for start in range(first, last, LANES):
         count = min(LANES, last - start)
         gather_block(start, count, spheres, pairs, lanes)
-        block_laws(dt, law, bond, lanes, contacts.forces[start // LANES])
-        commit_block(start, count, dt, spheres, pairs, contacts, law, bond, lanes)
+        block = start // LANES
+        contacts.broke[start:start + count] = 0
+        if block_laws(dt, law, bond, lanes, pairs.vectors[block], pairs.state[start:start + LANES],
+                      pairs.normal[start:start + LANES], contacts.forces[block]):
+            rare_pairs(start, count, dt, spheres, pairs, contacts, law, bond, lanes)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def gather_block(first, count, spheres, pairs, lanes):
-    """The inputs of pairs ``first`` to ``first + count - 1`` into the rows LANE_D0 to LANE_S2 of ``lanes``."""
+    """The spheres' data of pairs ``first`` to ``first + count - 1`` into the rows LANE_D0 to LANE_RJ of
+    ``lanes``; the lanes beyond ``count`` as of two spheres of no size 1 m apart (so that they hold no stale
+    data: a lane beyond the list writes slots no pair reads, the same whatever was computed before)."""
     pos = spheres.pos
     vel = spheres.vel
     omega = spheres.omega
@@ -416,31 +440,30 @@ def gather_block(first, count, spheres, pairs, lanes):
         lanes[LANE_WJ2 + lane] = omega[j, 2]
         lanes[LANE_RI + lane] = radius[i]
         lanes[LANE_RJ + lane] = radius[j]
-        lanes[LANE_BONDED + lane] = 1.0 if pairs.state[c] == BONDED else 0.0
-        lanes[LANE_N0 + lane] = pairs.normal_dir[c, 0]
-        lanes[LANE_N1 + lane] = pairs.normal_dir[c, 1]
-        lanes[LANE_N2 + lane] = pairs.normal_dir[c, 2]
-        lanes[LANE_S0 + lane] = pairs.shear[c, 0]
-        lanes[LANE_S1 + lane] = pairs.shear[c, 1]
-        lanes[LANE_S2 + lane] = pairs.shear[c, 2]
+    for lane in range(count, LANES):
+        for row in range(LANE_D0, LANE_RARE, LANES):
+            lanes[row + lane] = 0.0
+        lanes[LANE_D0 + lane] = 1.0
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def block_laws(dt, law, bond, lanes, out):
+def block_laws(dt, law, bond, lanes, vectors, state, normal, out):
     """:func:`pair_laws` for contact bonds on every lane of a block, with selects in place of branches.
 
-    All ``LANES`` lanes are computed (those beyond the pairs gathered hold what an earlier block left, and
-    write slots no pair reads), so that the count and the rows are fixed and the compiler can see that no two
-    rows overlap. Writes the new normal and shear in place of the old (zero for a pair that carries nothing),
-    the normal force (LANE_FN), LANE_RARE = 1 for a pair :func:`pair_laws` must compute instead (a bond that
-    breaks, a twist of ``SMALL_ANGLE`` or more), and into ``out``, the block's row of ``Contacts.forces``,
-    the force on j and the moments.
+    All ``LANES`` lanes are computed (those beyond the pairs gathered write slots no pair reads), so that the
+    count and the rows are fixed and the compiler can see that no two rows overlap. Reads and writes the
+    block's row of ``Pairs.vectors`` (the new normal and shear in place of the old; zero for a pair that
+    carries nothing) and its ``LANES`` entries of ``Pairs.normal``, reads those of ``Pairs.state``, and writes
+    into ``out``, the block's row of ``Contacts.forces``, the force on j and the moments. A pair
+    :func:`pair_laws` must compute instead (a bond that breaks, a twist of ``SMALL_ANGLE`` or more) gets
+    LANE_RARE = 1 and keeps its vectors and normal force of before the step; returns the number of these.
     """
     kn = law.kn
     ks = law.ks
     mu = law.friction
     tensile = bond.normal_strength
     shear2 = bond.shear_strength * bond.shear_strength
+    n_rare = 0
     for lane in range(LANES):
         d0 = lanes[LANE_D0 + lane]
         d1 = lanes[LANE_D1 + lane]
@@ -449,7 +472,7 @@ def block_laws(dt, law, bond, lanes, out):
         ri = lanes[LANE_RI + lane]
         rj = lanes[LANE_RJ + lane]
         overlap = ri + rj - dist
-        bonded = lanes[LANE_BONDED + lane] != 0.0
+        bonded = state[lane] == BONDED
         active = bonded or overlap > 0.0
         inv = 1.0 / dist
         n0 = d0 * inv
@@ -464,17 +487,18 @@ def block_laws(dt, law, bond, lanes, out):
         wj1 = lanes[LANE_WJ1 + lane]
         wj2 = lanes[LANE_WJ2 + lane]
         # 1. the shear follows the frame (rotate_with_frame, the twist by its series)
-        o0 = lanes[LANE_N0 + lane]
-        o1 = lanes[LANE_N1 + lane]
-        o2 = lanes[LANE_N2 + lane]
-        x = lanes[LANE_S0 + lane]
-        y = lanes[LANE_S1 + lane]
-        z = lanes[LANE_S2 + lane]
+        o0 = vectors[NORMAL_X * LANES + lane]
+        o1 = vectors[NORMAL_Y * LANES + lane]
+        o2 = vectors[NORMAL_Z * LANES + lane]
+        s0 = vectors[SHEAR_X * LANES + lane]
+        s1 = vectors[SHEAR_Y * LANES + lane]
+        s2 = vectors[SHEAR_Z * LANES + lane]
+        old_fn = normal[lane]
         twist = 0.5 * dt * ((wi0 + wj0) * n0 + (wi1 + wj1) * n1 + (wi2 + wj2) * n2)
         ct, st = cos_sin_series(twist)
-        rx, ry, rz = frame_rotation(x, y, z, o0, o1, o2, n0, n1, n2, ct, st)
-        if o0 != 0.0 or o1 != 0.0 or o2 != 0.0:  # a frame to turn from
-            x, y, z = rx, ry, rz
+        x, y, z = frame_rotation(s0, s1, s2, o0, o1, o2, n0, n1, n2, ct, st)
+        if o0 == 0.0 and o1 == 0.0 and o2 == 0.0:  # no frame to turn from
+            x, y, z = s0, s1, s2
         # 2. relative velocity of j's contact point over i's, the shear increment, the normal force
         _, vt0, vt1, vt2 = tangential_velocity(lanes[LANE_DV0 + lane], lanes[LANE_DV1 + lane],
                                                 lanes[LANE_DV2 + lane], li * wi0 + lj * wj0, li * wi1 + lj * wj1,
@@ -495,14 +519,16 @@ def block_laws(dt, law, bond, lanes, out):
             fs0 = 0.0
             fs1 = 0.0
             fs2 = 0.0
-        lanes[LANE_RARE + lane] = 1.0 if breaks or abs(twist) >= SMALL_ANGLE else 0.0
-        lanes[LANE_N0 + lane] = n0
-        lanes[LANE_N1 + lane] = n1
-        lanes[LANE_N2 + lane] = n2
-        lanes[LANE_S0 + lane] = fs0
-        lanes[LANE_S1 + lane] = fs1
-        lanes[LANE_S2 + lane] = fs2
-        lanes[LANE_FN + lane] = fn
+        rare = breaks or abs(twist) >= SMALL_ANGLE
+        lanes[LANE_RARE + lane] = 1.0 if rare else 0.0
+        n_rare += 1 if rare else 0
+        vectors[NORMAL_X * LANES + lane] = o0 if rare else n0
+        vectors[NORMAL_Y * LANES + lane] = o1 if rare else n1
+        vectors[NORMAL_Z * LANES + lane] = o2 if rare else n2
+        vectors[SHEAR_X * LANES + lane] = s0 if rare else fs0
+        vectors[SHEAR_Y * LANES + lane] = s1 if rare else fs1
+        vectors[SHEAR_Z * LANES + lane] = s2 if rare else fs2
+        normal[lane] = old_fn if rare else fn
         # 4. the force on j and the moments about both centres: -l n x F_s
         out[FORCE_X * LANES + lane] = fn * n0 + fs0
         out[FORCE_Y * LANES + lane] = fn * n1 + fs1
@@ -516,25 +542,16 @@ def block_laws(dt, law, bond, lanes, out):
         out[MOMENT_J_X * LANES + lane] = -lj * x0
         out[MOMENT_J_Y * LANES + lane] = -lj * x1
         out[MOMENT_J_Z * LANES + lane] = -lj * x2
+    return n_rare
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def commit_block(first, count, dt, spheres, pairs, contacts, law, bond, lanes):
-    """The new state of pairs ``first`` to ``first + count - 1`` from :func:`block_laws`' rows; the rare pairs
-    by :func:`pair_laws` (their state is still the step's old one)."""
+def rare_pairs(first, count, dt, spheres, pairs, contacts, law, bond, lanes):
+    """After :func:`block_laws`: the pairs among ``first`` to ``first + count - 1`` flagged LANE_RARE computed again
+    by :func:`pair_laws` from their state of before the step."""
     for lane in range(count):
-        c = np.uint64(first + lane)
         if lanes[LANE_RARE + lane] != 0.0:
             pair_laws(first + lane, first + lane + 1, dt, spheres, pairs, contacts, law, bond)
-            continue
-        contacts.broke[c] = 0
-        pairs.normal_dir[c, 0] = lanes[LANE_N0 + lane]
-        pairs.normal_dir[c, 1] = lanes[LANE_N1 + lane]
-        pairs.normal_dir[c, 2] = lanes[LANE_N2 + lane]
-        pairs.shear[c, 0] = lanes[LANE_S0 + lane]
-        pairs.shear[c, 1] = lanes[LANE_S1 + lane]
-        pairs.shear[c, 2] = lanes[LANE_S2 + lane]
-        pairs.normal[c] = lanes[LANE_FN + lane]
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, parallel=True)
@@ -546,14 +563,14 @@ def contact_laws_parallel(n_pairs, dt, spheres, pairs, contacts, law, bond, chun
     together again (no copy) inside it.
     """
     s0, s1, s2, s3, s4, s5, s6, s7, s8 = spheres
-    p0, p1, p2, p3, p4, p5, p6, p7, p8, p9 = pairs
+    p0, p1, p2, p3, p4, p5, p6, p7, p8 = pairs
     c0, c1, c2 = contacts
     l0, l1, l2, l3 = law
     b0, b1, b2, b3, b4, b5, b6, b7 = bond
     n_blocks = (n_pairs + LANES - 1) // LANES
     for k in prange(chunks):
         contact_range(k * n_blocks // chunks * LANES, min((k + 1) * n_blocks // chunks * LANES, n_pairs), dt,
-                      Spheres(s0, s1, s2, s3, s4, s5, s6, s7, s8), Pairs(p0, p1, p2, p3, p4, p5, p6, p7, p8, p9),
+                      Spheres(s0, s1, s2, s3, s4, s5, s6, s7, s8), Pairs(p0, p1, p2, p3, p4, p5, p6, p7, p8),
                       Contacts(c0, c1, c2), Law(l0, l1, l2, l3), Bond(b0, b1, b2, b3, b4, b5, b6, b7), c2[k])
 
 
@@ -573,7 +590,7 @@ def log_cracks(step, n_pairs, spheres, pairs, contacts, recorders, n_cracks):
     spheres : Spheres
         Reads pos and radius (m).
     pairs : Pairs
-        Reads i, j and normal_dir.
+        Reads i, j and the normals (vectors).
     contacts : Contacts
         Reads broke.
     recorders : Recorders
@@ -617,9 +634,10 @@ def log_crack(step, c, mode, spheres, pairs, recorders, n_cracks):
         cracks[n_cracks, CRACK_Y] = pos[i, 1] + w * (pos[j, 1] - pos[i, 1])
         cracks[n_cracks, CRACK_Z] = pos[i, 2] + w * (pos[j, 2] - pos[i, 2])
         cracks[n_cracks, CRACK_MODE] = mode
-        cracks[n_cracks, CRACK_NX] = pairs.normal_dir[c, 0]
-        cracks[n_cracks, CRACK_NY] = pairs.normal_dir[c, 1]
-        cracks[n_cracks, CRACK_NZ] = pairs.normal_dir[c, 2]
+        block, lane = block_slot(c)
+        cracks[n_cracks, CRACK_NX] = pairs.vectors[block, lane + np.uint64(NORMAL_X * LANES)]
+        cracks[n_cracks, CRACK_NY] = pairs.vectors[block, lane + np.uint64(NORMAL_Y * LANES)]
+        cracks[n_cracks, CRACK_NZ] = pairs.vectors[block, lane + np.uint64(NORMAL_Z * LANES)]
     return n_cracks + 1
 
 

@@ -30,8 +30,8 @@ from .groups import (
     Pairs,
     Spheres,
     Walls,
+    block_slot,
 )
-from .laws import output_slot
 from .walls import wall_range
 
 
@@ -70,7 +70,7 @@ def gather_range(first, last, spheres, neighbours, contacts):
         m2 = 0.0
         for e in range(start[sphere], start[sphere + 1]):  # s is j: the force on j
             c = np.uint64(entry[e])
-            block, lane = output_slot(c)
+            block, lane = block_slot(c)
             f0 += out[block, lane + np.uint64(FORCE_X * LANES)]
             f1 += out[block, lane + np.uint64(FORCE_Y * LANES)]
             f2 += out[block, lane + np.uint64(FORCE_Z * LANES)]
@@ -78,7 +78,7 @@ def gather_range(first, last, spheres, neighbours, contacts):
             m1 += out[block, lane + np.uint64(MOMENT_J_Y * LANES)]
             m2 += out[block, lane + np.uint64(MOMENT_J_Z * LANES)]
         for c in range(np.uint64(pair_start[sphere]), np.uint64(pair_start[sphere + 1])):  # s is i: its opposite
-            block, lane = output_slot(c)
+            block, lane = block_slot(c)
             f0 -= out[block, lane + np.uint64(FORCE_X * LANES)]
             f1 -= out[block, lane + np.uint64(FORCE_Y * LANES)]
             f2 -= out[block, lane + np.uint64(FORCE_Z * LANES)]
@@ -156,12 +156,12 @@ def sphere_stages_parallel(dt, spheres, neighbours, contacts, walls, alpha, chun
     s0, s1, s2, s3, s4, s5, s6, s7, s8 = spheres
     (skin, ref_pos, cell_head, cell_next, cand_i, cand_j, merged, pair_start, adj_start, adj_pair, wall_spheres,
      wall_count, wall_ref) = neighbours
-    m0, m1, m2, m3, m4, m5, m6, m7, m8, m9 = merged
+    m0, m1, m2, m3, m4, m5, m6, m7, m8 = merged
     c0, c1, c2 = contacts
     w0, w1, w2, w3, w4, w5, w6, w7, w8, w9 = walls
     for k in prange(chunks):
         sphere_range(k * n // chunks, (k + 1) * n // chunks, dt, Spheres(s0, s1, s2, s3, s4, s5, s6, s7, s8),
                      Neighbours(skin, ref_pos, cell_head, cell_next, cand_i, cand_j,
-                                Pairs(m0, m1, m2, m3, m4, m5, m6, m7, m8, m9), pair_start, adj_start, adj_pair,
+                                Pairs(m0, m1, m2, m3, m4, m5, m6, m7, m8), pair_start, adj_start, adj_pair,
                                 wall_spheres, wall_count, wall_ref),
                      Contacts(c0, c1, c2), Walls(w0, w1, w2, w3, w4, w5, w6, w7, w8, w9), alpha)

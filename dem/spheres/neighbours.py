@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .groups import BONDED, DIVERGED, OVERFLOW, POSITION_LIMIT, UNBONDED
+from .groups import BONDED, DIVERGED, LANES, N_VECTORS, OVERFLOW, POSITION_LIMIT, UNBONDED, block_slot
 
 
 @njit(cache=True, error_model="numpy")
@@ -142,9 +142,11 @@ def copy_pair(src, dst, source, target):
     target.state[dst] = source.state[src]
     target.pb_normal[dst] = source.pb_normal[src]
     target.pb_twist[dst] = source.pb_twist[src]
+    from_block, from_lane = block_slot(src)
+    to_block, to_lane = block_slot(dst)
+    for row in range(0, N_VECTORS * LANES, LANES):
+        target.vectors[to_block, to_lane + np.uint64(row)] = source.vectors[from_block, from_lane + np.uint64(row)]
     for k in range(3):
-        target.normal_dir[dst, k] = source.normal_dir[src, k]
-        target.shear[dst, k] = source.shear[src, k]
         target.pb_shear[dst, k] = source.pb_shear[src, k]
         target.pb_bend[dst, k] = source.pb_bend[src, k]
 
@@ -155,9 +157,10 @@ def clear_pair(dst, target):
     target.state[dst] = UNBONDED
     target.pb_normal[dst] = 0.0
     target.pb_twist[dst] = 0.0
+    block, lane = block_slot(dst)
+    for row in range(0, N_VECTORS * LANES, LANES):
+        target.vectors[block, lane + np.uint64(row)] = 0.0
     for k in range(3):
-        target.normal_dir[dst, k] = 0.0
-        target.shear[dst, k] = 0.0
         target.pb_shear[dst, k] = 0.0
         target.pb_bend[dst, k] = 0.0
 

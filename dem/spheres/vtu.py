@@ -16,6 +16,7 @@ from atomicfiles import atomic_path
 
 from . import groups as G
 from .compression import pair_keys
+from .laws import pair_vectors
 
 NEVER_BONDED, INTACT, BROKEN = 0, 1, 2
 """``bond_state`` of contacts.vtu: no bond when loading started, a bond intact now, a bond broken in the
@@ -58,7 +59,7 @@ def contact_table(a, bonded0: np.ndarray) -> dict:
         "j": np.concatenate([p.j[:m], gone % a.n]).astype(np.int64),
         "bond_state": np.concatenate([state, np.full(extra, BROKEN)]).astype(np.int32),
         "normal_force_N": np.concatenate([p.normal[:m], np.zeros(extra)]),
-        "shear_force_N": np.concatenate([np.linalg.norm(p.shear[:m] + p.pb_shear[:m], axis=1), np.zeros(extra)]),
+        "shear_force_N": np.concatenate([np.linalg.norm(pair_vectors(p, m)[1] + p.pb_shear[:m], axis=1), np.zeros(extra)]),
     }
     if a.bond.model == G.PARALLEL_BOND:
         table["pb_twist_N_m"] = np.concatenate([np.abs(p.pb_twist[:m]), np.zeros(extra)])
