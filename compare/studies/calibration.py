@@ -31,10 +31,11 @@ START = {2: ((1e9, 2e9), 3.2e4), 3: ((1e7, 2e7), 40.0)}
 """Per dimension: the two kn of the E-kn line (N/m; per m of thickness in 2-D) and the bond strength of the probes
 and the first iterate (N; per m in 2-D): the paper's values in 2-D, the issue's benchmark cube's in 3-D."""
 RECORDED_3D = {
-    "quick": {"kn_N_m": 37274653.82661614, "bond_N": 469.6749010991293, "seed": 1, "friction_deg": 20.0,
-              "E_Pa": 3266826525.0338507, "strength_Pa": 32814569.12344034,
-              "source": "cubestudy calibrate --dim 3 --seeds 1 --start 3.662e7 458.8, converged in 2 iterates at "
-                        "7097b6a (the code of the cube as at 9a62721)"},
+    "quick": {"kn_N_m": 34435007.608525895, "bond_N": 425.8861963409488, "seed": 1, "friction_deg": 20.0,
+              "E_Pa": 3263690577.9918604, "strength_Pa": 33249363.26429967,
+              "source": "cubestudy reproduce at 7b6f053 (the code of the cube as at 0317ae4): calibrated again from "
+                        "the record of 7097b6a (kn 37274653.82661614 N/m, bond 469.6749010991293 N, which gave "
+                        "3.539 GPa and 36.39 MPa there), converged in 2 iterates"},
 }
 """The 3-D cube calibrated to the lab (``LAB``, friction 20 deg) earlier, by specimen: kn (N/m per contact), bond
 strength (N), the seed it was found on, the E (Pa) and strength (Pa) it gave, and the command. ``cubestudy reproduce``
