@@ -412,9 +412,10 @@ def pair_range(first, last, dt, particles, pairs, law, bond, gather):
     mu = law.friction
     beta = law.viscous_damping
     parallel_bond = bond.model == 1
-    for c in range(first, last):
-        i = pi[c]
-        j = pj[c]
+    for pair in range(first, last):
+        c = np.uint64(pair)  # unsigned indices: numba adds no negative-index wraparound to each access
+        i = np.uint64(pi[c])
+        j = np.uint64(pj[c])
         dx = pos[j, 0] - pos[i, 0]
         dy = pos[j, 1] - pos[i, 1]
         d = np.sqrt(dx * dx + dy * dy)
@@ -549,8 +550,8 @@ def add_pair_forces(n_pairs, particles, pairs, gather):
         force[i, 1] = 0.0
         moment[i] = 0.0
     for c in range(n_pairs):
-        i = pi[c]
-        j = pj[c]
+        i = np.uint64(pi[c])  # unsigned indices: no negative-index wraparound on each access
+        j = np.uint64(pj[c])
         force[j, 0] += pair_force[c, 0]
         force[j, 1] += pair_force[c, 1]
         force[i, 0] -= pair_force[c, 0]

@@ -12,6 +12,7 @@ the integration follow per particle, the wall reactions per wall in particle ord
 
 from __future__ import annotations
 
+import numpy as np
 from numba import njit, prange
 
 from . import kernels as K
@@ -107,16 +108,17 @@ def particle_range(first, last, dt, particles, gather, walls, law, alpha):
     shear = walls.shear
     bonded = walls.bonded
     normal_force = walls.normal_force
-    for p in range(first, last):
+    for particle in range(first, last):
+        p = np.uint64(particle)  # unsigned indices: numba adds no negative-index wraparound to each access
         f0 = 0.0
         f1 = 0.0
         m0 = 0.0
-        for e in range(start[p], start[p + 1]):  # p is j
-            c = entry[e]
+        for e in range(start[p], start[p + np.uint64(1)]):  # p is j
+            c = np.uint64(entry[e])
             f0 += cf[c, 0]
             f1 += cf[c, 1]
             m0 += moment_j[c]
-        for c in range(pair_start[p], pair_start[p + 1]):  # p is i: the opposite of the force on j
+        for c in range(np.uint64(pair_start[p]), np.uint64(pair_start[p + np.uint64(1)])):  # p is i: minus its force
             f0 -= cf[c, 0]
             f1 -= cf[c, 1]
             m0 += moment_i[c]
