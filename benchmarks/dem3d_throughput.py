@@ -85,9 +85,9 @@ def main() -> dict:
     one, one_cpu, a1 = loading_throughput(base, config, 1, args.steps)
     two, _, a2 = loading_throughput(base, config, 2, args.steps)
     k = slice(0, a1.n_pairs)
+    shear1, shear2 = pair_vectors(a1.pairs, a1.n_pairs)[1], pair_vectors(a2.pairs, a2.n_pairs)[1]
     identical = all(np.array_equal(x, y) for x, y in ((a1.spheres.pos, a2.spheres.pos),
-                                                       (a1.spheres.vel, a2.spheres.vel),
-                                                       (pair_vectors(a1.pairs, a1.n_pairs)[1], pair_vectors(a2.pairs, a2.n_pairs)[1])))
+                                                       (a1.spheres.vel, a2.spheres.vel), (shear1, shear2)))
     return emit("dem3d_throughput", n_particles=a1.n, n_bonds=report.n_bonds,
                 bonds_intact=int((base.pairs.state[: base.n_pairs] == G.BONDED).sum()), pairs_in_list=a1.n_pairs,
                 contacts_at_end=int((a1.pairs.normal[k] != 0.0).sum()), steps=args.steps, dt_s=a1.dt,

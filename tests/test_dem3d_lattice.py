@@ -56,7 +56,8 @@ def love_weber_stress(a, inner):
     dist = np.linalg.norm(d, axis=1)
     n = d / dist[:, None]
     lever = s.radius[i] - 0.5 * (s.radius[i] + s.radius[j] - dist)  # equal radii: the same for both
-    moment = -lever[:, None, None] * n[:, :, None] * contact_outputs(c, a.n_pairs)[0][:, None, :]  # -l n (x) F, for i and for j
+    force = contact_outputs(c, a.n_pairs)[0]
+    moment = -lever[:, None, None] * n[:, :, None] * force[:, None, :]  # -l n (x) F, for i and for j
     weight = inner[i].astype(float) + inner[j]
     return (weight[:, None, None] * moment).sum(axis=0) / (inner.sum() * 4 * math.sqrt(2) * R**3)
 

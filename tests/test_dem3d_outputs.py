@@ -207,7 +207,8 @@ def test_contacts_vtu_holds_every_pair_and_every_broken_bond(quick):
     m = a.n_pairs
     assert np.array_equal(lines[:m], np.column_stack([a.pairs.i[:m], a.pairs.j[:m]]))
     assert np.array_equal(d["normal_force_N"][:m], a.pairs.normal[:m])
-    assert np.allclose(d["shear_force_N"][:m], np.linalg.norm(pair_vectors(a.pairs, m)[1], axis=1), rtol=ROUND_OFF, atol=0)
+    shear = np.linalg.norm(pair_vectors(a.pairs, m)[1], axis=1)
+    assert np.allclose(d["shear_force_N"][:m], shear, rtol=ROUND_OFF, atol=0)
     assert "pb_twist_N_m" not in d  # contact bonds: no moments
     state_ = d["bond_state"]
     assert (state_ == INTACT).sum() == (a.pairs.state[:m] == G.BONDED).sum()

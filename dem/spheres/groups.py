@@ -83,8 +83,9 @@ moment pb_twist N m (on j, about n) and bending moment pb_bend (cap, 3) N m (on 
 Contacts = namedtuple("Contacts", ["forces", "broke", "lanes"])
 """What the contact laws write per pair each step, for the gather: forces (cap / LANES, 9 LANES), in blocks as
 ``Pairs.vectors``: pair c's total force on j (N; the force on i is its opposite) and its moments about the
-centres of i and j (N m) are forces[c // LANES, row * LANES + c % LANES] for the rows FORCE_X .. MOMENT_J_Z (``dem.spheres.laws.contact_outputs`` gives them as (n, 3) arrays); broke (int8:
-0, or the mode of a bond that broke this step); lanes (CHUNKS, N_LANE_ROWS LANES), the scratch of the
+centres of i and j (N m) are forces[c // LANES, row * LANES + c % LANES] for the rows FORCE_X .. MOMENT_J_Z
+(``dem.spheres.laws.contact_outputs`` gives them as (n, 3) arrays); broke (int8: 0, or the mode of a bond that
+broke this step); lanes (CHUNKS, N_LANE_ROWS LANES), the scratch of the
 contact-bond laws, one block of lanes per range (``dem.spheres.laws``)."""
 
 Neighbours = namedtuple("Neighbours", ["skin", "ref_pos", "cell_head", "cell_next", "cand_i", "cand_j",

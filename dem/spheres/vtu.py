@@ -50,6 +50,7 @@ def contact_table(a, bonded0: np.ndarray) -> dict:
         A bond broken and gone from the list (its spheres apart beyond the skin) carries nothing.
     """
     p, m = a.pairs, a.n_pairs
+    shear = pair_vectors(p, m)[1]
     keys = pair_keys(p.i[:m], p.j[:m], a.n)
     gone = np.setdiff1d(bonded0, keys)  # sorted, like the list: broken bonds whose spheres have separated
     extra = len(gone)
@@ -59,7 +60,7 @@ def contact_table(a, bonded0: np.ndarray) -> dict:
         "j": np.concatenate([p.j[:m], gone % a.n]).astype(np.int64),
         "bond_state": np.concatenate([state, np.full(extra, BROKEN)]).astype(np.int32),
         "normal_force_N": np.concatenate([p.normal[:m], np.zeros(extra)]),
-        "shear_force_N": np.concatenate([np.linalg.norm(pair_vectors(p, m)[1] + p.pb_shear[:m], axis=1), np.zeros(extra)]),
+        "shear_force_N": np.concatenate([np.linalg.norm(shear + p.pb_shear[:m], axis=1), np.zeros(extra)]),
     }
     if a.bond.model == G.PARALLEL_BOND:
         table["pb_twist_N_m"] = np.concatenate([np.abs(p.pb_twist[:m]), np.zeros(extra)])
