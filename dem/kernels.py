@@ -314,10 +314,14 @@ def moved_beyond_skin(particles, neighbours):
     bool
     """
     pos = particles.pos
-    ref_pos = neighbours.ref_pos
-    skin = neighbours.skin
+    return moved_in_range(0, pos.shape[0], pos, neighbours.ref_pos, neighbours.skin)
+
+
+@njit(cache=True, error_model="numpy", fastmath=True)
+def moved_in_range(first, last, pos, ref_pos, skin):
+    """:func:`moved_beyond_skin` for particles ``first`` to ``last - 1`` only (pos, ref_pos (n, 2) m, skin m)."""
     half_skin2 = 0.25 * skin * skin
-    for i in range(pos.shape[0]):
+    for i in range(first, last):
         ddx = pos[i, 0] - ref_pos[i, 0]
         ddy = pos[i, 1] - ref_pos[i, 1]
         if ddx * ddx + ddy * ddy > half_skin2:
@@ -524,6 +528,8 @@ def log_breaks(step, n_pairs, particles, pairs, gather, recorders, n_cracks):
     pj = pairs.j
     broke = gather.broke
     normal_dir = gather.normal_dir
+    if not any_broke(broke, n_pairs):
+        return n_cracks
     before = n_cracks
     for c in range(n_pairs):
         mode = broke[c]
@@ -532,6 +538,17 @@ def log_breaks(step, n_pairs, particles, pairs, gather, recorders, n_cracks):
                                     normal_dir[c, 1], mode)
     count_breaks(recorders, before, n_cracks)
     return n_cracks
+
+
+@njit(cache=True, error_model="numpy", fastmath=True)
+def any_broke(broke, n_pairs):
+    """Whether a bond broke in this step (a nonzero ``broke`` among the first ``n_pairs``): one OR over the
+    flags, which the compiler vectorises, so that the steps without a break skip the log's loop (3.7 us of the
+    4000-disk benchmark's step, against about 0.3 us for this test)."""
+    found = 0
+    for c in range(n_pairs):
+        found |= broke[c]
+    return found != 0
 
 
 @njit(cache=True, error_model="numpy", fastmath=True)

@@ -12,6 +12,8 @@ the integration follow per particle, the wall reactions per wall in particle ord
 
 from __future__ import annotations
 
+from collections import namedtuple
+
 import numpy as np
 from numba import njit, prange
 
@@ -28,6 +30,25 @@ Throughput)."""
 def chunks(threads: int) -> int:
     """The ranges of the parallel loops on ``threads`` threads."""
     return CHUNKS_PER_THREAD * threads
+
+
+MOVED = 4
+"""Column of ``ChunkScratch.per_chunk``: 1 where a particle of the range moved more than skin / 2 since the
+last neighbour build (columns 0-3: the range's particles touching each wall, BOTTOM to RIGHT)."""
+ROW = 8
+"""Entries of a row of ``ChunkScratch.per_chunk``: 8 int64, one 64-byte cache line, so that no two threads
+write the same line."""
+
+ChunkScratch = namedtuple("ChunkScratch", ["per_chunk", "wall_touch"])
+"""What each range of the per-particle stage hands to the serial part of the step, so that it need not pass
+over every particle again: per_chunk (chunks, ROW) int64, per range its particles touching each wall (columns
+0-3) and whether one moved beyond the skin (MOVED); wall_touch (4, n) int64, per wall the touching particles of
+range k, ascending, from the range's first particle's slot on: wall_touch[w, first:first + per_chunk[k, w]]."""
+
+
+def make_chunk_scratch(n: int, n_chunks: int) -> ChunkScratch:
+    """Empty ``ChunkScratch`` arrays for ``n`` particles in ``n_chunks`` ranges."""
+    return ChunkScratch(per_chunk=np.zeros((n_chunks, ROW), np.int64), wall_touch=np.zeros((4, n), np.int64))
 
 
 @njit(cache=True, error_model="numpy")
@@ -78,9 +99,12 @@ def pair_laws_parallel(dt, particles, pairs, law, bond, gather, chunks):
 
 
 @njit(cache=True, error_model="numpy", fastmath=False)
-def particle_range(first, last, dt, particles, gather, walls, law, alpha):
-    """Particles ``first`` to ``last - 1``: the gather of their pairs' forces, their active walls' contacts
-    (:func:`dem.kernels.wall_law`), the integration (:func:`dem.kernels.integrate_range`).
+def particle_range(k, first, last, dt, particles, gather, walls, law, alpha, ref_pos, skin, per_chunk, wall_touch):
+    """Range ``k``, particles ``first`` to ``last - 1``: the gather of their pairs' forces, their active walls'
+    contacts (:func:`dem.kernels.wall_law`), the integration (:func:`dem.kernels.integrate_range`), and for the
+    serial part of the step the range's row of ``per_chunk`` and its slots of ``wall_touch``
+    (:class:`ChunkScratch`: the particles touching each wall, whether one moved beyond the skin from
+    ``ref_pos`` (m) by ``skin`` / 2 (m)).
 
     The gather adds in ascending pair order, as the serial scatter-add does: a particle's pairs as j through
     the adjacency (their i is lower, so they come first), then its pairs as i, the contiguous range
@@ -108,6 +132,8 @@ def particle_range(first, last, dt, particles, gather, walls, law, alpha):
     shear = walls.shear
     bonded = walls.bonded
     normal_force = walls.normal_force
+    for w in range(4):
+        per_chunk[k, w] = 0
     for particle in range(first, last):
         p = np.uint64(particle)  # unsigned indices: numba adds no negative-index wraparound to each access
         f0 = 0.0
@@ -130,6 +156,9 @@ def particle_range(first, last, dt, particles, gather, walls, law, alpha):
                                                      bonded[p, w] != 0, law, dt)
             shear[p, w] = fs
             normal_force[p, w] = fn
+            if fn != 0.0 or fs != 0.0:  # the contacts the wall's reaction sums (wall_reactions)
+                wall_touch[w, first + per_chunk[k, w]] = p
+                per_chunk[k, w] += 1
             if touching:
                 f0 += fx
                 f1 += fy
@@ -138,29 +167,39 @@ def particle_range(first, last, dt, particles, gather, walls, law, alpha):
         force[p, 1] = f1
         moment[p] = m0
     K.integrate_range(first, last, dt, particles, alpha)
+    per_chunk[k, MOVED] = 1 if K.moved_in_range(first, last, pos, ref_pos, skin) else 0
 
 
 @njit(cache=True, error_model="numpy", fastmath=True, parallel=True)
-def particle_stages_parallel(dt, particles, gather, walls, law, alpha, chunks):
-    """:func:`particle_range` over all particles in ``chunks`` ranges on numba's threads."""
+def particle_stages_parallel(dt, particles, gather, walls, law, alpha, ref_pos, skin, scratch, chunks):
+    """:func:`particle_range` over all particles in ``chunks`` ranges on numba's threads; returns whether a
+    particle moved beyond the skin (``ref_pos`` m, ``skin`` m), from the ranges' rows of ``scratch``."""
     n = particles.pos.shape[0]
     p0, p1, p2, p3, p4, p5, p6, p7, p8, p9 = particles
     g0, g1, g2, g3, g4, g5, g6, g7 = gather
     w0, w1, w2, w3, w4, w5, w6 = walls
     l0, l1, l2, l3, l4, l5, l6, l7 = law
+    per_chunk, wall_touch = scratch
     for k in prange(chunks):
-        particle_range(k * n // chunks, (k + 1) * n // chunks, dt, K.Particles(p0, p1, p2, p3, p4, p5, p6, p7, p8, p9),
-                       K.Gather(g0, g1, g2, g3, g4, g5, g6, g7),
-                       K.Walls(w0, w1, w2, w3, w4, w5, w6), K.ContactLaw(l0, l1, l2, l3, l4, l5, l6, l7), alpha)
+        particle_range(k, k * n // chunks, (k + 1) * n // chunks, dt,
+                       K.Particles(p0, p1, p2, p3, p4, p5, p6, p7, p8, p9), K.Gather(g0, g1, g2, g3, g4, g5, g6, g7),
+                       K.Walls(w0, w1, w2, w3, w4, w5, w6), K.ContactLaw(l0, l1, l2, l3, l4, l5, l6, l7), alpha,
+                       ref_pos, skin, per_chunk, wall_touch)
+    moved = False
+    for k in range(chunks):
+        moved = moved or per_chunk[k, MOVED] != 0
+    return moved
 
 
 @njit(cache=True, error_model="numpy", fastmath=True)
-def wall_reactions(n, walls):
+def wall_reactions(n, walls, scratch, chunks):
     """The force on each wall (N): minus its contacts' forces on the particles, summed in particle order (the
-    serial stage 3's order) from the stored normal and shear forces."""
+    serial stage 3's order) from the stored normal and shear forces, over the contacts the ranges listed
+    (``scratch.wall_touch``: range by range, each ascending; a particle not listed adds nothing)."""
     wall_force = walls.force
     normal_force = walls.normal_force
     shear = walls.shear
+    per_chunk, wall_touch = scratch
     for w in range(4):
         wall_force[w, 0] = 0.0
         wall_force[w, 1] = 0.0
@@ -168,23 +207,28 @@ def wall_reactions(n, walls):
             continue
         nx = K.WALL_NORMALS[w, 0]
         ny = K.WALL_NORMALS[w, 1]
-        for i in range(n):
-            fn = normal_force[i, w]
-            fs = shear[i, w]
-            if fn != 0.0 or fs != 0.0:
+        for k in range(chunks):
+            first = k * n // chunks
+            for e in range(first, first + per_chunk[k, w]):
+                i = wall_touch[w, e]
+                fn = normal_force[i, w]
+                fs = shear[i, w]
                 wall_force[w, 0] -= fn * nx + fs * -ny
                 wall_force[w, 1] -= fn * ny + fs * nx
 
 
 @njit(cache=True, error_model="numpy", fastmath=True)
 def run_steps(stepping, particles, pairs, n_pairs, neighbours, walls, contact_law, bond_law, recorders, n_cracks,
-              gather, chunks):
+              gather, scratch, chunks):
     """:func:`dem.kernels.run_steps` on numba's threads, with the same bits.
 
-    Per step: (1) the pair list rebuilt as in the serial path, then its adjacency; (2) the laws of every pair
+    Per step: (1) the pair list rebuilt as in the serial path (the skin test of the serial path's step start
+    made by the ranges of the step before, after their integration, and by
+    :func:`dem.kernels.moved_beyond_skin` before the first step), then its adjacency; (2) the laws of every pair
     into ``gather`` (:func:`pair_laws_parallel`), the breaks logged in pair order; (3-4) per particle the
-    gather, the walls and the integration (:func:`particle_stages_parallel`), the wall reactions; (5) the walls
-    moved; (6) a recorder row every ``recorders.every`` steps. Nothing is allocated.
+    gather, the walls and the integration (:func:`particle_stages_parallel`), the wall reactions over the
+    contacts the ranges listed; (5) the walls moved; (6) a recorder row every ``recorders.every`` steps.
+    Nothing is allocated.
 
     Parameters
     ----------
@@ -192,6 +236,9 @@ def run_steps(stepping, particles, pairs, n_pairs, neighbours, walls, contact_la
         As :func:`dem.kernels.run_steps`.
     gather : Gather
         The per-pair arrays and the adjacency (rebuilt here; no state is carried between calls).
+    scratch : ChunkScratch
+        Per range, what the per-particle stage hands on (:func:`make_chunk_scratch` with at least ``chunks``
+        rows; written here, no state is carried between calls).
     chunks : int
         Ranges of the parallel loops (:func:`chunks`); the result does not depend on it.
 
@@ -208,10 +255,11 @@ def run_steps(stepping, particles, pairs, n_pairs, neighbours, walls, contact_la
     n_records = 0
     rebuilds = 0
     build_adjacency(n, pairs, n_pairs, gather)
+    moved = K.moved_beyond_skin(particles, neighbours)
     for s in range(stepping.n_steps):
         step = stepping.first_step + s
         # 1. neighbours
-        if (stepping.rebuild_first and s == 0) or K.moved_beyond_skin(particles, neighbours):
+        if (stepping.rebuild_first and s == 0) or moved:
             n_pairs = K.rebuild_neighbours(particles, pairs, n_pairs, neighbours)
             if n_pairs < 0:
                 return K.Progress(n_pairs, n_cracks, n_records, rebuilds)
@@ -221,8 +269,9 @@ def run_steps(stepping, particles, pairs, n_pairs, neighbours, walls, contact_la
         pair_laws_parallel(dt, particles, pairs, contact_law, bond_law, gather, chunks)
         n_cracks = K.log_breaks(step, n_pairs, particles, pairs, gather, recorders, n_cracks)
         # 3. walls and platens, 4. integration (per particle, after its gather)
-        particle_stages_parallel(dt, particles, gather, walls, contact_law, alpha, chunks)
-        wall_reactions(n, walls)
+        moved = particle_stages_parallel(dt, particles, gather, walls, contact_law, alpha, neighbours.ref_pos,
+                                         neighbours.skin, scratch, chunks)
+        wall_reactions(n, walls, scratch, chunks)
         # 5. platen control
         K.move_walls(dt, walls)
         # 6. recorders

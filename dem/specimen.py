@@ -220,6 +220,7 @@ class Specimen:
         }
         self.wall_force = np.zeros((4, 2))
         self._gather = None  # stage 2's per-pair scratch (kernels.Gather), made at the first run
+        self._chunk_scratch = None  # the parallel path's per-range scratch (kernels_parallel.ChunkScratch)
 
     def update_mass(self) -> None:
         """Masses (kg) and moments of inertia (kg m^2) of the disks from their current radii."""
@@ -306,7 +307,11 @@ class Specimen:
             out = K.run_steps(**groups, gather=self._gather)
         else:  # the parallel path (dem.kernels_parallel): the same bits on numba's threads
             set_threads(threads)
-            out = KP.run_steps(**groups, gather=self._gather, chunks=KP.chunks(threads))
+            n_chunks = KP.chunks(threads)
+            scratch = self._chunk_scratch
+            if scratch is None or scratch.per_chunk.shape[0] < n_chunks or scratch.wall_touch.shape[1] != self.n:
+                self._chunk_scratch = scratch = KP.make_chunk_scratch(self.n, n_chunks)
+            out = KP.run_steps(**groups, gather=self._gather, scratch=scratch, chunks=n_chunks)
         self.rebuilds += int(out.rebuilds)
         if out.n_pairs == K.DIVERGED:
             raise Diverged(f"the DEM state diverged within steps {self.step}-{self.step + nsteps}: a disk position is "
