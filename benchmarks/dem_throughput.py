@@ -8,7 +8,10 @@ each platen at 0.02 m/s; measured over 5000 loading steps on the serial path (1
 thread) and, from the same state, on the parallel path (2 threads,
 dem.kernels_parallel), whose end state must be the serial one bit for bit; then the
 same with the disks numbered by height (``numbering = "height"``: another packing of
-the same model, whose neighbours lie near in memory). Prints one JSON line each.
+the same model, whose neighbours lie near in memory). The two paths take turns in
+10 rounds of 500 steps; besides the whole run's figures it reports the median and
+the best round of each and the median of the rounds' ratios (``speedup_median_round``).
+Prints one JSON line each.
 Reference figures quoted by the issue for this machine: Yade 2023.02a 1.2e6
 particle-steps/s (1.7e6 with two threads); target >= 1.2e7 on one thread
 (issue 3), 3e7 on two (issue 18).
@@ -32,6 +35,7 @@ from dem.params import DemConfig
 from dem.run import run_test
 
 STEPS = 5000
+ROUND_STEPS = 500
 
 
 def throughput(numbering: str = "fill") -> dict:
@@ -48,29 +52,42 @@ def throughput(numbering: str = "fill") -> dict:
     two.run(100, 100)  # compiled (or loaded from the cache) and warm
     two = copy.deepcopy(spec)
     two.config = config.model_copy(update={"threads": 2})
-    seconds, contacts = timed(spec)
-    seconds_2, _ = timed(two)
+    one_s, two_s, contacts = timed_rounds(spec, two)
+    seconds, seconds_2 = float(one_s.sum()), float(two_s.sum())
     mean_contacts = float(np.mean(contacts))
     same = all(np.array_equal(getattr(spec, name), getattr(two, name)) for name in spec.SAVED)
+    per_round = spec.n * ROUND_STEPS
     return {
         "benchmark": "dem_throughput", "numbering": numbering, "n_particles": spec.n, "n_bonds": report.n_bonds,
         "mean_contacts": mean_contacts, "pairs_in_list": spec.n_pairs, "steps": STEPS, "seconds": seconds,
         "particle_steps_per_s": spec.n * STEPS / seconds, "contact_steps_per_s": mean_contacts * STEPS / seconds,
         "genesis_s": genesis_s, "threads": 1, "seconds_2_threads": seconds_2,
         "particle_steps_per_s_2_threads": spec.n * STEPS / seconds_2, "speedup": seconds / seconds_2,
+        "rounds": len(one_s), "particle_steps_per_s_median_round": per_round / float(np.median(one_s)),
+        "particle_steps_per_s_2_threads_median_round": per_round / float(np.median(two_s)),
+        "particle_steps_per_s_best_round": per_round / float(one_s.min()),
+        "particle_steps_per_s_2_threads_best_round": per_round / float(two_s.min()),
+        "speedup_median_round": float(np.median(one_s / two_s)),
         "bit_identical": same, "numba_threads": numba.config.NUMBA_NUM_THREADS,
         "threading_layer": numba.threading_layer(), "load_average_1_min": os.getloadavg()[0],
     }
 
 
-def timed(spec) -> tuple[float, list[int]]:
-    """Seconds of STEPS loading steps of ``spec`` (on its config's threads), and its contacts every 500."""
-    contacts = []
-    start = time.perf_counter()
-    for _ in range(STEPS // 500):
-        spec.run(500, 500, rebuild_first=False)
-        contacts.append(len(spec.contacts()))
-    return time.perf_counter() - start, contacts
+def timed_rounds(one, two) -> tuple[np.ndarray, np.ndarray, list[int]]:
+    """Seconds of each round of ROUND_STEPS loading steps of ``one`` (1 thread) and ``two`` (2 threads), in
+    STEPS // ROUND_STEPS rounds that alternate which goes first, and ``one``'s contacts after each round.
+
+    The two runs take turns, so that each round's pair saw the same machine: on a shared machine whose speed
+    swings by 2 x from minute to minute (docs/dem.md, Throughput) the ratio within a round is the measure of
+    the second thread, and the best round the measure of the code where nothing else ran."""
+    one_s, two_s, contacts = [], [], []
+    for r in range(STEPS // ROUND_STEPS):
+        for spec, seconds in ((one, one_s), (two, two_s))[:: 1 if r % 2 == 0 else -1]:
+            start = time.perf_counter()
+            spec.run(ROUND_STEPS, ROUND_STEPS, rebuild_first=False)
+            seconds.append(time.perf_counter() - start)
+        contacts.append(len(one.contacts()))
+    return np.array(one_s), np.array(two_s), contacts
 
 
 def full_paper_test() -> dict:

@@ -9,7 +9,7 @@ kept in ``--cache``). Its state when loading starts is exported to ``DIR/yade_sp
 intact bonded pairs, the platens' positions and speeds, the contact, bond and damping parameters and the time step,
 SI); ``yade -j1`` and ``yade -j2`` run ``benchmarks/yade_loading.py`` on it for ``--steps`` steps, and cubestudy
 runs the same steps from the same state on 1 and 2 threads in this process, just before, so that both see the same
-machine. Prints one ``BENCH {...}`` JSON line: particle-steps per second of wall time of each, the single-thread
+machine (its two runs taking turns in rounds, as ``dem3d_throughput.py``'s). Prints one ``BENCH {...}`` JSON line: particle-steps per second of wall time of each, the single-thread
 ones also per CPU second (the comparison a machine shared with other jobs does not change much), the ratios and the
 load average.
 """
@@ -24,7 +24,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from dem3d_throughput import CACHE, loading_throughput, specimen
+from dem3d_throughput import CACHE, ROUNDS, loading_rounds, specimen
 from record import emit
 
 from dem.spheres import groups as G
@@ -71,7 +71,11 @@ def main() -> dict:
     args = parser.parse_args()
     config = CubeConfig()
     base = specimen(args.cache, config)[0]
-    ours = {threads: loading_throughput(base, config, threads, args.steps)[:2] for threads in (1, 2)}
+    if args.steps < ROUNDS:
+        parser.error(f"--steps {args.steps}: allowed {ROUNDS} or more (the rounds cubestudy's steps are split into)")
+    runs = loading_rounds(base, config, args.steps)
+    work = base.n * runs["steps_per_round"] * ROUNDS
+    ours = {1: (work / runs["wall_1"].sum(), work / runs["cpu_1"].sum()), 2: (work / runs["wall_2"].sum(),)}
     specimen_file = args.cache / "yade_specimen.npz"
     n_bonds = export(base, config, specimen_file)
     yade = {threads: run_yade(args.yade, threads, specimen_file, args.steps, args.cache / f"yade_j{threads}.json")
@@ -88,7 +92,8 @@ def main() -> dict:
                 yade_omp_threads=[yade[1]["omp_threads"], yade[2]["omp_threads"]],
                 yade_particle_steps_per_cpu_s_1_thread=rate_cpu,
                 particle_steps_per_s_1_thread=ours[1][0], particle_steps_per_s_2_threads=ours[2][0],
-                speedup=ours[2][0] / ours[1][0], particle_steps_per_cpu_s_1_thread=ours[1][1],
+                speedup=ours[2][0] / ours[1][0], speedup_median_round=float(np.median(runs["wall_1"] / runs["wall_2"])),
+                particle_steps_per_cpu_s_1_thread=ours[1][1],
                 ratio_1_thread=ours[1][0] / rate[1], ratio_2_threads=ours[2][0] / rate[2],
                 ratio_1_thread_cpu=ours[1][1] / rate_cpu, load_average_1_min=os.getloadavg()[0])
 
