@@ -43,10 +43,12 @@ shear N (shear force on j along t, kept across steps), normal N (normal force of
 positive), pb (capacity, 3) parallel-bond normal force N, shear force N, moment N m."""
 
 Neighbours = namedtuple("Neighbours", ["skin", "ref_pos", "cell_head", "cell_next", "cand_i", "cand_j",
-                                       "merged"])
+                                       "merged", "wall_near", "wall_ref"])
 """The Verlet list's bookkeeping: skin m; ref_pos (n, 2) m, the positions at the last build; the cell grid
 (cell_head, cell_next); the candidate pairs (cand_i, cand_j); merged, a ``Pairs`` of scratch the merge
-writes before copying back (its ``normal`` is not used: the laws rewrite it every step)."""
+writes before copying back (its ``normal`` is not used: the laws rewrite it every step); the walls' lists
+(:func:`build_wall_lists`): wall_near (n, 4) int8, 1 where the particle may touch the wall before the next
+build, and wall_ref (4,) m, the walls' positions at that build."""
 
 Walls = namedtuple("Walls", ["pos", "vel", "active", "shear", "bonded", "normal_force", "force"])
 """Bottom, top, left, right: pos (4,) m (y, y, x, x), vel (4,) m/s (rate of pos), active (bool); per particle
@@ -363,6 +365,60 @@ def rebuild_neighbours(particles, pairs, n_pairs, neighbours):
     return n_pairs
 
 
+WALL_REACH = 1.5
+"""A wall's list holds the particles whose gap to it is below WALL_REACH skins (or that are bonded to it). It is
+rebuilt with the pair list (until then a particle moves by up to a skin from where it was at the walls' build:
+skin / 2 on either side of the pair list's reference) and when a wall has moved by skin / 2, so no particle off
+the list can reach its wall before the next build (as the 3-D walls', ``dem.spheres.walls``)."""
+
+
+@njit(cache=True, error_model="numpy", fastmath=True)
+def build_wall_lists(particles, walls, neighbours):
+    """Stage 1 for the walls: which particles each active wall may touch before the next build
+    (``neighbours.wall_near``), the walls' positions kept (``wall_ref``, m).
+
+    A particle is listed when its gap to the wall is below ``WALL_REACH`` skins or it is bonded to the wall. The
+    slots of an unlisted particle are cleared (it is apart from the wall and unbonded, so the wall law would
+    give it zero), so that the stages that pass over unlisted particles leave every slot as the wall law
+    would (``docs/dem.md``, "Walls")."""
+    pos = particles.pos
+    radius = particles.radius
+    near = neighbours.wall_near
+    reach = WALL_REACH * neighbours.skin
+    wall_pos = walls.pos
+    for w in range(4):
+        neighbours.wall_ref[w] = wall_pos[w]
+        for i in range(pos.shape[0]):
+            if not walls.active[w]:
+                near[i, w] = 0
+                continue
+            if w == BOTTOM:
+                gap = pos[i, 1] - wall_pos[w]
+            elif w == TOP:
+                gap = wall_pos[w] - pos[i, 1]
+            elif w == LEFT:
+                gap = pos[i, 0] - wall_pos[w]
+            else:
+                gap = wall_pos[w] - pos[i, 0]
+            if gap - radius[i] < reach or walls.bonded[i, w] != 0:
+                near[i, w] = 1
+            else:
+                near[i, w] = 0
+                walls.shear[i, w] = 0.0
+                walls.normal_force[i, w] = 0.0
+
+
+@njit(cache=True, error_model="numpy", fastmath=True)
+def walls_moved_beyond_skin(walls, neighbours):
+    """Stage 1 for the walls, the test: has an active wall moved more than skin / 2 since its list was built (or
+    is its position not a number)?"""
+    half_skin = 0.5 * neighbours.skin
+    for w in range(4):
+        if walls.active[w] and not abs(walls.pos[w] - neighbours.wall_ref[w]) <= half_skin:
+            return True
+    return False
+
+
 # ---------------------------------------------------------------------- 2. contact and bond laws
 @njit(cache=True, error_model="numpy", fastmath=True)
 def pair_range(first, last, dt, particles, pairs, law, bond, gather):
@@ -671,9 +727,10 @@ def wall_law(w, x, y, radius, vx, vy, omega, wall_pos, wall_speed, shear, bonded
 
 
 @njit(cache=True, error_model="numpy", fastmath=True)
-def wall_forces(dt, particles, walls, law):
-    """Stage 3 (serial path): particle-wall contacts (:func:`wall_law`); accumulates the particles' force
-    and moment and the wall reactions.
+def wall_forces(dt, particles, walls, law, near):
+    """Stage 3 (serial path): particle-wall contacts (:func:`wall_law`) of the walls' listed particles
+    (``near``, ``Neighbours.wall_near``; the others' slots are zero); accumulates the particles' force and moment
+    and the wall reactions.
 
     Parameters
     ----------
@@ -685,6 +742,8 @@ def wall_forces(dt, particles, walls, law):
         Updates shear and normal_force (N) per particle and active wall; writes force (N), the reactions.
     law : ContactLaw
         wall_kn, wall_ks (N/m) and platen_friction.
+    near : ndarray of int8, shape (n, 4)
+        The walls' lists (:func:`build_wall_lists`).
     """
     pos = particles.pos
     vel = particles.vel
@@ -704,7 +763,7 @@ def wall_forces(dt, particles, walls, law):
         wall_force[w, 1] = 0.0
     for i in range(pos.shape[0]):
         for w in range(4):
-            if not active[w]:  # a removed wall's slots were cleared when it was removed (Specimen.remove_wall)
+            if not active[w] or near[i, w] == 0:  # cleared: when the wall was removed, or the list built
                 continue
             touching, fn, fs, fx, fy, m = wall_law(w, pos[i, 0], pos[i, 1], radius[i], vel[i, 0], vel[i, 1],
                                                    omega[i], wall_pos[w], wall_vel[w], shear[i, w],
@@ -885,12 +944,15 @@ def run_steps(stepping, particles, pairs, n_pairs, neighbours, walls, contact_la
             if n_pairs < 0:
                 return Progress(n_pairs, n_cracks, n_records, rebuilds)
             rebuilds += 1
+            build_wall_lists(particles, walls, neighbours)
+        elif s == 0 or walls_moved_beyond_skin(walls, neighbours):  # s == 0: walls and radii set between calls
+            build_wall_lists(particles, walls, neighbours)
         # 2. contact and bond laws
         pair_range(0, n_pairs, dt, particles, pairs, contact_law, bond_law, gather)
         n_cracks = log_breaks(step, n_pairs, particles, pairs, gather, recorders, n_cracks)
         add_pair_forces(n_pairs, particles, pairs, gather)
         # 3. walls and platens
-        wall_forces(dt, particles, walls, contact_law)
+        wall_forces(dt, particles, walls, contact_law, neighbours.wall_near)
         # 4. integration
         integrate_range(0, particles.pos.shape[0], dt, particles, alpha)
         # 5. platen control

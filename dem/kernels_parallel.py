@@ -99,9 +99,11 @@ def pair_laws_parallel(dt, particles, pairs, law, bond, gather, chunks):
 
 
 @njit(cache=True, error_model="numpy", fastmath=False)
-def particle_range(k, first, last, dt, particles, gather, walls, law, alpha, ref_pos, skin, per_chunk, wall_touch):
-    """Range ``k``, particles ``first`` to ``last - 1``: the gather of their pairs' forces, their active walls'
-    contacts (:func:`dem.kernels.wall_law`), the integration (:func:`dem.kernels.integrate_range`), and for the
+def particle_range(k, first, last, dt, particles, gather, walls, law, alpha, ref_pos, skin, near, per_chunk,
+                   wall_touch):
+    """Range ``k``, particles ``first`` to ``last - 1``: the gather of their pairs' forces, their contacts with
+    the active walls that list them (``near``; :func:`dem.kernels.wall_law`), the integration
+    (:func:`dem.kernels.integrate_range`), and for the
     serial part of the step the range's row of ``per_chunk`` and its slots of ``wall_touch``
     (:class:`ChunkScratch`: the particles touching each wall, whether one moved beyond the skin from
     ``ref_pos`` (m) by ``skin`` / 2 (m)).
@@ -149,7 +151,7 @@ def particle_range(k, first, last, dt, particles, gather, walls, law, alpha, ref
             f1 -= cf[c, 1]
             m0 += moment_i[c]
         for w in range(4):
-            if not active[w]:  # a removed wall's slots were cleared when it was removed (Specimen.remove_wall)
+            if not active[w] or near[p, w] == 0:  # cleared: when the wall was removed, or the list built
                 continue
             touching, fn, fs, fx, fy, m = K.wall_law(w, pos[p, 0], pos[p, 1], radius[p], vel[p, 0], vel[p, 1],
                                                      omega[p], wall_pos[w], wall_vel[w], shear[p, w],
@@ -171,9 +173,10 @@ def particle_range(k, first, last, dt, particles, gather, walls, law, alpha, ref
 
 
 @njit(cache=True, error_model="numpy", fastmath=True, parallel=True)
-def particle_stages_parallel(dt, particles, gather, walls, law, alpha, ref_pos, skin, scratch, chunks):
-    """:func:`particle_range` over all particles in ``chunks`` ranges on numba's threads; returns whether a
-    particle moved beyond the skin (``ref_pos`` m, ``skin`` m), from the ranges' rows of ``scratch``."""
+def particle_stages_parallel(dt, particles, gather, walls, law, alpha, ref_pos, skin, near, scratch, chunks):
+    """:func:`particle_range` over all particles in ``chunks`` ranges on numba's threads, each wall's contacts
+    of its listed particles (``near``, ``Neighbours.wall_near``); returns whether a particle moved beyond the skin
+    (``ref_pos`` m, ``skin`` m), from the ranges' rows of ``scratch``."""
     n = particles.pos.shape[0]
     p0, p1, p2, p3, p4, p5, p6, p7, p8, p9 = particles
     g0, g1, g2, g3, g4, g5, g6, g7 = gather
@@ -184,7 +187,7 @@ def particle_stages_parallel(dt, particles, gather, walls, law, alpha, ref_pos, 
         particle_range(k, k * n // chunks, (k + 1) * n // chunks, dt,
                        K.Particles(p0, p1, p2, p3, p4, p5, p6, p7, p8, p9), K.Gather(g0, g1, g2, g3, g4, g5, g6, g7),
                        K.Walls(w0, w1, w2, w3, w4, w5, w6), K.ContactLaw(l0, l1, l2, l3, l4, l5, l6, l7), alpha,
-                       ref_pos, skin, per_chunk, wall_touch)
+                       ref_pos, skin, near, per_chunk, wall_touch)
     moved = False
     for k in range(chunks):
         moved = moved or per_chunk[k, MOVED] != 0
@@ -265,12 +268,15 @@ def run_steps(stepping, particles, pairs, n_pairs, neighbours, walls, contact_la
                 return K.Progress(n_pairs, n_cracks, n_records, rebuilds)
             rebuilds += 1
             build_adjacency(n, pairs, n_pairs, gather)
+            K.build_wall_lists(particles, walls, neighbours)
+        elif s == 0 or K.walls_moved_beyond_skin(walls, neighbours):  # s == 0: walls and radii set between calls
+            K.build_wall_lists(particles, walls, neighbours)
         # 2. contact and bond laws
         pair_laws_parallel(dt, particles, pairs, contact_law, bond_law, gather, chunks)
         n_cracks = K.log_breaks(step, n_pairs, particles, pairs, gather, recorders, n_cracks)
         # 3. walls and platens, 4. integration (per particle, after its gather)
         moved = particle_stages_parallel(dt, particles, gather, walls, contact_law, alpha, neighbours.ref_pos,
-                                         neighbours.skin, scratch, chunks)
+                                         neighbours.skin, neighbours.wall_near, scratch, chunks)
         wall_reactions(n, walls, scratch, chunks)
         # 5. platen control
         K.move_walls(dt, walls)

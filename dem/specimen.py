@@ -217,6 +217,7 @@ class Specimen:
             "merged": K.Pairs(i=np.zeros(cap, dtype=np.int64), j=np.zeros(cap, dtype=np.int64),
                               state=np.zeros(cap, dtype=np.int8), shear=np.zeros(cap), normal=np.zeros(cap),
                               pb=np.zeros((cap, 3))),
+            "wall_near": np.zeros((n, 4), dtype=np.int8), "wall_ref": np.zeros(4),
         }
         self.wall_force = np.zeros((4, 2))
         self._gather = None  # stage 2's per-pair scratch (kernels.Gather), made at the first run
