@@ -81,7 +81,7 @@ class Assembly:
             cell_next=np.zeros(n, np.int64), cand_i=np.zeros(cap, np.int64), cand_j=np.zeros(cap, np.int64),
             merged=make_pairs(cap), pair_start=np.zeros(n + 1, np.int64), adj_start=np.zeros(n + 1, np.int64),
             adj_pair=np.zeros(cap, np.int64), wall_spheres=np.zeros((G.N_WALLS, n), np.int64),
-            wall_count=np.zeros(G.N_WALLS, np.int64), wall_ref=np.zeros(G.N_WALLS))
+            wall_count=np.zeros(G.N_WALLS, np.int64), wall_ref=np.zeros(G.N_WALLS), moved=np.zeros(G.CHUNKS, np.int8))
         self.contacts = G.Contacts(forces=np.zeros((cap // G.LANES, G.N_OUTPUTS * G.LANES)),
                                    broke=np.zeros(cap, dtype=np.int8),
                                    lanes=np.zeros((G.CHUNKS, G.N_LANE_ROWS * G.LANES)))

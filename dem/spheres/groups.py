@@ -90,14 +90,16 @@ contact-bond laws, one block of lanes per range (``dem.spheres.laws``)."""
 
 Neighbours = namedtuple("Neighbours", ["skin", "ref_pos", "cell_head", "cell_next", "cand_i", "cand_j",
                                        "merged", "pair_start", "adj_start", "adj_pair", "wall_spheres",
-                                       "wall_count", "wall_ref"])
+                                       "wall_count", "wall_ref", "moved"])
 """The Verlet list's bookkeeping: skin m; ref_pos (n, 3) m, the positions at the last build; the cell grid
 (cell_head, cell_next); the candidate pairs (cand_i, cand_j); merged, a ``Pairs`` of scratch the merge
 writes before copying back; the CSR adjacency of the pair list, which is sorted by (i, j): the pairs where
 sphere k is i are pair_start[k] to pair_start[k + 1] - 1 (pair_start (n + 1,)), those where it is j are
 adj_pair[adj_start[k]:adj_start[k + 1]] in ascending order (adj_start (n + 1,), adj_pair (cap,)); the walls'
 lists: wall w's spheres that may touch it before the next build are wall_spheres[w, :wall_count[w]], ascending
-(wall_spheres (6, n), wall_count (6,)), built with the walls at wall_ref (6,) m (``dem.spheres.walls``)."""
+(wall_spheres (6, n), wall_count (6,)), built with the walls at wall_ref (6,) m (``dem.spheres.walls``); moved
+(CHUNKS,) int8, per range of the per-sphere stages, 1 where a sphere moved more than skin / 2 since the last build
+(written by the range after its integration, read by the next step's skin test)."""
 
 Walls = namedtuple("Walls", ["pos", "vel", "active", "kn", "ks", "friction", "shear", "bonded",
                              "normal_force", "force"])

@@ -32,6 +32,7 @@ from .groups import (
     Walls,
     block_slot,
 )
+from .neighbours import moved_in_range
 from .walls import wall_range
 
 
@@ -139,15 +140,19 @@ def integrate_range(first, last, dt, spheres, alpha):
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def sphere_range(first, last, dt, spheres, neighbours, contacts, walls, alpha):
-    """Spheres ``first`` to ``last - 1`` through the per-sphere stages in order: gather, walls, integration."""
+    """Spheres ``first`` to ``last - 1`` through the per-sphere stages in order: gather, walls, integration; then
+    the next step's skin test on them (:func:`dem.spheres.neighbours.moved_in_range`, on the positions the next
+    step starts from), whose result it returns."""
     gather_range(first, last, spheres, neighbours, contacts)
     wall_range(first, last, dt, spheres, walls, neighbours)
     integrate_range(first, last, dt, spheres, alpha)
+    return moved_in_range(first, last, spheres, neighbours)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, parallel=True)
 def sphere_stages_parallel(dt, spheres, neighbours, contacts, walls, alpha, chunks):
-    """:func:`sphere_range` over all spheres, split into ``chunks`` ranges computed on numba's threads.
+    """:func:`sphere_range` over all spheres, split into ``chunks`` ranges computed on numba's threads; returns
+    whether a sphere moved beyond the skin (the ranges' flags, ``Neighbours.moved``).
 
     A parallel loop takes arrays and numbers, not groups: the groups are taken apart before it and put
     together again (no copy) inside it.
@@ -155,13 +160,18 @@ def sphere_stages_parallel(dt, spheres, neighbours, contacts, walls, alpha, chun
     n = spheres.pos.shape[0]
     s0, s1, s2, s3, s4, s5, s6, s7, s8 = spheres
     (skin, ref_pos, cell_head, cell_next, cand_i, cand_j, merged, pair_start, adj_start, adj_pair, wall_spheres,
-     wall_count, wall_ref) = neighbours
+     wall_count, wall_ref, moved) = neighbours
     m0, m1, m2, m3, m4, m5, m6, m7, m8 = merged
     c0, c1, c2 = contacts
     w0, w1, w2, w3, w4, w5, w6, w7, w8, w9 = walls
     for k in prange(chunks):
-        sphere_range(k * n // chunks, (k + 1) * n // chunks, dt, Spheres(s0, s1, s2, s3, s4, s5, s6, s7, s8),
-                     Neighbours(skin, ref_pos, cell_head, cell_next, cand_i, cand_j,
-                                Pairs(m0, m1, m2, m3, m4, m5, m6, m7, m8), pair_start, adj_start, adj_pair,
-                                wall_spheres, wall_count, wall_ref),
-                     Contacts(c0, c1, c2), Walls(w0, w1, w2, w3, w4, w5, w6, w7, w8, w9), alpha)
+        moved[k] = sphere_range(k * n // chunks, (k + 1) * n // chunks, dt,
+                                Spheres(s0, s1, s2, s3, s4, s5, s6, s7, s8),
+                                Neighbours(skin, ref_pos, cell_head, cell_next, cand_i, cand_j,
+                                           Pairs(m0, m1, m2, m3, m4, m5, m6, m7, m8), pair_start, adj_start, adj_pair,
+                                           wall_spheres, wall_count, wall_ref, moved),
+                                Contacts(c0, c1, c2), Walls(w0, w1, w2, w3, w4, w5, w6, w7, w8, w9), alpha)
+    any_moved = False
+    for k in range(chunks):
+        any_moved = any_moved or moved[k] != 0
+    return any_moved

@@ -278,10 +278,16 @@ def moved_beyond_skin(spheres, neighbours):
     -------
     bool
     """
+    return moved_in_range(0, spheres.pos.shape[0], spheres, neighbours)
+
+
+@njit(cache=True, error_model="numpy")
+def moved_in_range(first, last, spheres, neighbours):
+    """:func:`moved_beyond_skin` for spheres ``first`` to ``last - 1`` only."""
     pos = spheres.pos
     ref = neighbours.ref_pos
     half_skin2 = 0.25 * neighbours.skin * neighbours.skin
-    for i in range(pos.shape[0]):
+    for i in range(first, last):
         d0 = pos[i, 0] - ref[i, 0]
         d1 = pos[i, 1] - ref[i, 1]
         d2 = pos[i, 2] - ref[i, 2]

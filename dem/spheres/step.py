@@ -49,8 +49,9 @@ def run_steps(stepping, spheres, pairs, n_pairs, neighbours, contacts, walls, la
     rebuilt if a sphere moved more than skin / 2, and with it the walls' lists, which are also rebuilt at the
     first step and when a wall moved more than skin / 2; (2) the laws of every pair into ``contacts``, then the
     breaks logged in pair order; (3-4) per sphere: the gather through the adjacency, the walls, the
-    integration; the walls' reactions; (5) the walls moved; (6) a recorder row every ``recorders.every``
-    steps.
+    integration, and the next step's skin test on the new positions (so that on threads it is split between
+    them; before the first step it is made here); the walls' reactions; (5) the walls moved; (6) a recorder row
+    every ``recorders.every`` steps.
 
     Parameters
     ----------
@@ -84,10 +85,11 @@ def run_steps(stepping, spheres, pairs, n_pairs, neighbours, contacts, walls, la
     max_records = recorders.rows.shape[0]
     n_records = 0
     rebuilds = 0
+    moved = moved_beyond_skin(spheres, neighbours)  # then made by the per-sphere stages, after the integration
     for s in range(stepping.n_steps):
         step = stepping.first_step + s
         # 1. neighbours
-        if (stepping.rebuild_first and s == 0) or moved_beyond_skin(spheres, neighbours):
+        if (stepping.rebuild_first and s == 0) or moved:
             n_pairs = rebuild_neighbours(spheres, pairs, n_pairs, neighbours)
             if n_pairs < 0:
                 return Progress(n_pairs, n_cracks, n_records, rebuilds)
@@ -103,9 +105,9 @@ def run_steps(stepping, spheres, pairs, n_pairs, neighbours, contacts, walls, la
         n_cracks = log_cracks(step, n_pairs, spheres, pairs, contacts, recorders, n_cracks)
         # 3. walls and platens, 4. integration (per sphere, after its gather)
         if stepping.parallel:
-            sphere_stages_parallel(dt, spheres, neighbours, contacts, walls, alpha, chunks)
+            moved = sphere_stages_parallel(dt, spheres, neighbours, contacts, walls, alpha, chunks)
         else:
-            sphere_range(0, n, dt, spheres, neighbours, contacts, walls, alpha)
+            moved = sphere_range(0, n, dt, spheres, neighbours, contacts, walls, alpha)
         wall_reactions(walls, neighbours)
         # 5. platen control
         move_walls(dt, walls)
