@@ -103,10 +103,9 @@ def particle_range(k, first, last, dt, particles, gather, walls, law, alpha, ref
                    wall_touch):
     """Range ``k``, particles ``first`` to ``last - 1``: the gather of their pairs' forces, their contacts with
     the active walls that list them (``near``; :func:`dem.kernels.wall_law`), the integration
-    (:func:`dem.kernels.integrate_range`), and for the
-    serial part of the step the range's row of ``per_chunk`` and its slots of ``wall_touch``
-    (:class:`ChunkScratch`: the particles touching each wall, whether one moved beyond the skin from
-    ``ref_pos`` (m) by ``skin`` / 2 (m)).
+    (:func:`dem.kernels.integrate_range`), and for the serial part of the step the range's row of
+    ``per_chunk`` and its slots of ``wall_touch`` (:class:`ChunkScratch`: the particles touching each wall,
+    whether one moved beyond the skin from ``ref_pos`` (m) by ``skin`` / 2 (m)).
 
     The gather adds in ascending pair order, as the serial scatter-add does: a particle's pairs as j through
     the adjacency (their i is lower, so they come first), then its pairs as i, the contiguous range
