@@ -380,7 +380,7 @@ def build_wall_lists(particles, walls, neighbours):
     A particle is listed when its gap to the wall is below ``WALL_REACH`` skins or it is bonded to the wall. The
     slots of an unlisted particle are cleared (it is apart from the wall and unbonded, so the wall law would
     give it zero), so that the stages that pass over unlisted particles leave every slot as the wall law
-    would (``docs/dem.md``, "Walls")."""
+    would (``docs/dem.md``, "The step")."""
     pos = particles.pos
     radius = particles.radius
     near = neighbours.wall_near
@@ -408,10 +408,10 @@ def build_wall_lists(particles, walls, neighbours):
                 walls.normal_force[i, w] = 0.0
 
 
-@njit(cache=True, error_model="numpy", fastmath=True)
+@njit(cache=True, error_model="numpy", fastmath=False)
 def walls_moved_beyond_skin(walls, neighbours):
     """Stage 1 for the walls, the test: has an active wall moved more than skin / 2 since its list was built (or
-    is its position not a number)?"""
+    is its position not a number: compiled without fastmath, which would let the compiler assume none is)?"""
     half_skin = 0.5 * neighbours.skin
     for w in range(4):
         if walls.active[w] and not abs(walls.pos[w] - neighbours.wall_ref[w]) <= half_skin:
@@ -600,7 +600,7 @@ def log_breaks(step, n_pairs, particles, pairs, gather, recorders, n_cracks):
 def any_broke(broke, n_pairs):
     """Whether a bond broke in this step (a nonzero ``broke`` among the first ``n_pairs``): one OR over the
     flags, which the compiler vectorises, so that the steps without a break skip the log's loop (3.7 us of the
-    4000-disk benchmark's step, against about 0.3 us for this test)."""
+    4000-disk benchmark's step, against about 0.5 us for the log with this test)."""
     found = 0
     for c in range(n_pairs):
         found |= broke[c]
