@@ -123,8 +123,9 @@ def main() -> dict:
                 particle_steps_per_s_2_threads_median_round=round_work / float(np.median(runs["wall_2"])),
                 particle_steps_per_s_1_thread_best_round=round_work / float(runs["wall_1"].min()),
                 particle_steps_per_s_2_threads_best_round=round_work / float(runs["wall_2"].min()),
-                speedup_median_round=float(np.median(runs["wall_1"] / runs["wall_2"])), load_average_1_min=os.getloadavg()[0], bit_identical=bool(identical), numba_threads=numba.config.NUMBA_NUM_THREADS,
-                threading_layer=numba.threading_layer())
+                speedup_median_round=float(np.median(runs["wall_1"] / runs["wall_2"])),
+                load_average_1_min=os.getloadavg()[0], bit_identical=bool(identical),
+                numba_threads=numba.config.NUMBA_NUM_THREADS, threading_layer=numba.threading_layer())
 
 
 if __name__ == "__main__":

@@ -183,12 +183,14 @@ def main() -> dict:
     figures = {}
     for name, t in times.items():
         one, two = np.array(t["one"]), np.array(t["two"])
-        figures.update({f"{name}_1_thread_us_median": float(np.median(one)), f"{name}_1_thread_us_best": float(one.min()),
+        figures.update({f"{name}_1_thread_us_median": float(np.median(one)),
+                        f"{name}_1_thread_us_best": float(one.min()),
                         f"{name}_2_threads_us_median": float(np.median(two)),
                         f"{name}_2_threads_us_best": float(two.min()),
                         f"{name}_second_core_gain_median": float(np.median(one / two)),
                         f"{name}_second_core_gain_of_bests": float(one.min() / two.min())})
-    return emit("two_cores", n_particles=a.n, pairs=n_pairs, n_spheres=c.n, pairs_3d=n3, rounds=args.rounds, repeats=REPEATS, **figures,
+    return emit("two_cores", n_particles=a.n, pairs=n_pairs, n_spheres=c.n, pairs_3d=n3, rounds=args.rounds,
+                repeats=REPEATS, **figures,
                 numba_threads=numba.config.NUMBA_NUM_THREADS, threading_layer=numba.threading_layer(),
                 load_average_1_min=os.getloadavg()[0])
 

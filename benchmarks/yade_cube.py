@@ -9,9 +9,9 @@ kept in ``--cache``). Its state when loading starts is exported to ``DIR/yade_sp
 intact bonded pairs, the platens' positions and speeds, the contact, bond and damping parameters and the time step,
 SI); ``yade -j1`` and ``yade -j2`` run ``benchmarks/yade_loading.py`` on it for ``--steps`` steps, and cubestudy
 runs the same steps from the same state on 1 and 2 threads in this process, just before, so that both see the same
-machine (its two runs taking turns in rounds, as ``dem3d_throughput.py``'s). Prints one ``BENCH {...}`` JSON line: particle-steps per second of wall time of each, the single-thread
-ones also per CPU second (the comparison a machine shared with other jobs does not change much), the ratios and the
-load average.
+machine (its two runs taking turns in rounds, as ``dem3d_throughput.py``'s). Prints one ``BENCH {...}`` JSON line:
+particle-steps per second of wall time of each, the single-thread ones also per CPU second (the comparison a
+machine shared with other jobs does not change much), the ratios and the load average.
 """
 
 from __future__ import annotations
@@ -92,7 +92,8 @@ def main() -> dict:
                 yade_omp_threads=[yade[1]["omp_threads"], yade[2]["omp_threads"]],
                 yade_particle_steps_per_cpu_s_1_thread=rate_cpu,
                 particle_steps_per_s_1_thread=ours[1][0], particle_steps_per_s_2_threads=ours[2][0],
-                speedup=ours[2][0] / ours[1][0], speedup_median_round=float(np.median(runs["wall_1"] / runs["wall_2"])),
+                speedup=ours[2][0] / ours[1][0],
+                speedup_median_round=float(np.median(runs["wall_1"] / runs["wall_2"])),
                 particle_steps_per_cpu_s_1_thread=ours[1][1],
                 ratio_1_thread=ours[1][0] / rate[1], ratio_2_threads=ours[2][0] / rate[2],
                 ratio_1_thread_cpu=ours[1][1] / rate_cpu, load_average_1_min=os.getloadavg()[0])

@@ -392,7 +392,7 @@ def build_wall_lists(particles, walls, neighbours):
             if not walls.active[w]:
                 near[i, w] = 0
                 continue
-            if w == BOTTOM:
+            if w == BOTTOM:  # wall_law's gap, written out as there (a shared helper moves its fastmath bits)
                 gap = pos[i, 1] - wall_pos[w]
             elif w == TOP:
                 gap = wall_pos[w] - pos[i, 1]
